@@ -1,0 +1,211 @@
+"""The command line: thin click wrappers over the library."""
+from __future__ import annotations
+
+import os
+import sys
+
+import click
+
+from . import __version__
+from .errors import SkelcliError
+
+CONTEXT = {"help_option_names": ["-h", "--help"], "max_content_width": 100}
+
+
+class Group(click.Group):
+    """Turns every failure into one line on stderr (exit 2); tracebacks only with --debug."""
+
+    def invoke(self, ctx: click.Context):
+        try:
+            return super().invoke(ctx)
+        except (click.exceptions.Exit, click.exceptions.Abort, click.ClickException):
+            raise
+        except SkelcliError as e:
+            _fail(ctx, str(e))
+        except BrokenPipeError:
+            _quiet_pipe()
+        except RecursionError:
+            _fail(ctx, "input nested too deeply")
+        except MemoryError:
+            _fail(ctx, "out of memory (the request is too large for this machine)")
+        except KeyboardInterrupt:
+            sys.exit(130)
+        except Exception as e:  # last resort: a bug in skelcli, never a traceback for users
+            if _debug(ctx):
+                raise
+            _fail(ctx, f"internal error: {type(e).__name__}: {e} (rerun with --debug for a traceback)")
+
+
+def _debug(ctx: click.Context) -> bool:
+    root = ctx.find_root()
+    return bool((root.params or {}).get("debug")) or os.environ.get("SKELCLI_DEBUG") == "1"
+
+
+def _fail(ctx: click.Context, msg: str) -> None:
+    if _debug(ctx):
+        raise
+    click.echo(f"skelcli: error: {msg}", err=True)
+    ctx.exit(2)
+
+
+def _quiet_pipe() -> None:
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except OSError:
+        pass
+    sys.exit(0)
+
+
+@click.group(cls=Group, context_settings=CONTEXT)
+@click.version_option(__version__, "-V", "--version", prog_name="skelcli")
+@click.option("--debug", is_flag=True, envvar="SKELCLI_DEBUG", help="Show Python tracebacks on errors.")
+def cli(debug: bool) -> None:
+    """Inspect the skeletons inside glTF 2.0 assets.
+
+    \b
+    Examples:
+      skelcli tree model.glb                  joint hierarchy of every skin
+      skelcli fk model.glb --format json      world matrices of skin 0
+      skelcli fk --pose pose.json             FK of a pose file
+    """
+
+
+def _open(model: str, allow_outside: bool):
+    from .loader import load
+
+    return load(model, allow_outside=allow_outside)
+
+
+def _hierarchies(asset, skin, scene: bool):
+    if scene:
+        return [asset.scene_hierarchy()]
+    if skin is not None:
+        return [asset.skeleton(skin)]
+    return asset.skeletons() or [asset.scene_hierarchy()]
+
+
+def _skin_arg(value: str | None):
+    return None if value is None else (int(value) if value.lstrip("-").isdigit() else value)
+
+
+skin_option = click.option("--skin", "skin", metavar="S", help="Skin index or name.")
+scene_option = click.option("--scene", is_flag=True, help="The whole scene graph instead of a skin.")
+outside_option = click.option("--allow-outside", is_flag=True,
+                              help="Allow buffer files outside the asset's folder (never network).")
+
+
+@cli.command(context_settings=CONTEXT)
+@click.argument("model", type=click.Path(dir_okay=False))
+@skin_option
+@scene_option
+@click.option("--animation", "-a", metavar="A", help="Mark joints by what this clip drives.")
+@click.option("--json", "as_json", is_flag=True, help="Machine-readable JSON.")
+@click.option("-o", "--output", default="-", metavar="OUT", help="Output file ('-': stdout).")
+@outside_option
+def tree(model, skin, scene, animation, as_json, output, allow_outside):
+    """Print the joint hierarchy of every skin (or of the scene) as a tree.
+
+    Each line: name, flat (depth-sorted) index, glTF node index; non-joint nodes
+    between joints are marked. With --animation, joints are marked revolute
+    (rotation), prismatic (translation), revolute+prismatic, or +scale.
+
+    \b
+    Examples:
+      skelcli tree Fox.gltf
+      skelcli tree Fox.gltf --animation Walk
+      skelcli tree scene.glb --scene --json
+    """
+    import json
+
+    from .output import atomic_output, hierarchy_json, hierarchy_title, tree_lines
+
+    if skin is not None and scene:
+        raise click.UsageError("--skin and --scene exclude each other")
+    asset = _open(model, allow_outside)
+    hs = _hierarchies(asset, _skin_arg(skin), scene)
+    kinds = asset.animation(_skin_arg(animation)).kinds() if animation is not None else None
+    with atomic_output(output, protect=(model,)) as out:
+        if as_json:
+            doc = {"model": model, "hierarchies": [hierarchy_json(h.hierarchy, kinds) for h in hs]}
+            json.dump(doc, out)
+            out.write("\n")
+            return
+        for k, h in enumerate(hs):
+            if k:
+                out.write("\n")
+            out.write(hierarchy_title(h.hierarchy) + "\n")
+            for line in tree_lines(h.hierarchy, kinds):
+                out.write(line + "\n")
+
+
+def _times(values: tuple[str, ...]) -> list[float]:
+    out = []
+    for v in values:
+        for part in v.split(","):
+            part = part.strip()
+            try:
+                t = float(part)
+            except ValueError:
+                raise click.BadParameter(f"{part!r} is not a number", param_hint="--time") from None
+            if t != t or t in (float("inf"), float("-inf")):
+                raise click.BadParameter(f"{part!r} is not a finite time", param_hint="--time")
+            out.append(t)
+    return out
+
+
+@cli.command(context_settings=CONTEXT)
+@click.argument("model", required=False, type=click.Path(dir_okay=False))
+@click.option("--pose", "pose_path", metavar="POSE", type=click.Path(dir_okay=False),
+              help="Pose JSON file (its 'model' is used when MODEL is omitted).")
+@skin_option
+@scene_option
+@click.option("--animation", "-a", metavar="A", help="Animation index or name.")
+@click.option("--time", "-t", "times", multiple=True, metavar="T",
+              help="Time in seconds; repeatable or a comma list.")
+@click.option("--fps", type=click.FloatRange(min=0, min_open=True, max=1e6), metavar="F",
+              help="Sample the whole clip every 1/F s, both ends included.")
+@click.option("--relative-to", metavar="NODE", help="Output ᴺᴼᴰᴱTₙ = world(NODE)⁻¹·world(n).")
+@click.option("--skinning", is_flag=True, help="Output world(j)·IBM(j) in skin joint order.")
+@click.option("--format", "-f", "fmt", type=click.Choice(["table", "json", "csv", "npy"]),
+              default="table", show_default=True)
+@click.option("-o", "--output", default="-", metavar="OUT", help="Output file ('-': stdout).")
+@outside_option
+def fk(model, pose_path, skin, scene, animation, times, fps, relative_to, skinning, fmt, output,
+       allow_outside):
+    """Forward kinematics: the world matrix of every node of one hierarchy.
+
+    Default hierarchy: skin 0 (the scene for a file without skins). Without
+    --animation the rest pose is used. Matrices are row-major, translation in
+    the last column.
+
+    \b
+    Examples:
+      skelcli fk Fox.gltf
+      skelcli fk Fox.gltf --animation Walk --time 0.25,0.5 --format json
+      skelcli fk Fox.gltf -a Run --fps 30 --format npy -o run.npy
+      skelcli fk Fox.gltf --relative-to b_Hip_01 --format csv
+      skelcli fk --pose pose.json --skinning
+    """
+    from .commands import run_fk
+
+    if skin is not None and scene:
+        raise click.UsageError("--skin and --scene exclude each other")
+    if times and fps:
+        raise click.UsageError("--time and --fps exclude each other")
+    if (times or fps) and animation is None:
+        raise click.UsageError("--time/--fps need --animation")
+    if skinning and (scene or relative_to):
+        raise click.UsageError("--skinning works on a skin, without --relative-to")
+    run_fk(model=model, pose_path=pose_path, skin=_skin_arg(skin), scene=scene,
+           animation=_skin_arg(animation), times=_times(times) if times else None, fps=fps,
+           relative_to=relative_to, skinning=skinning, fmt=fmt, output=output,
+           allow_outside=allow_outside)
+
+
+def main() -> None:
+    cli(prog_name="skelcli")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,84 @@
+"""Command bodies that are more than a few lines (the CLI stays declarative)."""
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import UsageError, closest
+
+
+def run_fk(*, model, pose_path, skin, scene, animation, times, fps, relative_to, skinning, fmt,
+           output, allow_outside) -> None:
+    from .animation import clip_times
+    from .fk import solve_fk
+    from .loader import load
+    from .output import atomic_output, fk_csv, fk_json, fk_table
+    from .pose import read_pose
+
+    pose_file = read_pose(pose_path) if pose_path else None
+    if model is None:
+        if pose_file is None or pose_file.model is None:
+            raise UsageError("give a MODEL, or a --pose file with a \"model\" entry")
+        model = pose_file.model
+    if skin is None and not scene and pose_file is not None:
+        skin = pose_file.skin
+    asset = load(model, allow_outside=allow_outside)
+    if scene:
+        sk = asset.scene_hierarchy()
+    elif skin is not None or asset.nskins:
+        sk = asset.skeleton(0 if skin is None else skin)
+    else:
+        sk = asset.scene_hierarchy()
+    h = sk.hierarchy
+    clip = asset.animation(animation) if animation is not None else None
+    t = None
+    if clip is not None:
+        t = np.asarray(times if times else clip_times(clip, fps) if fps else [clip.time_range[0]])
+    pose = None
+    if pose_file is not None:
+        pose = pose_file.resolve(list(asset.graph.names), h.nodes.tolist())
+    world = solve_fk(h.parents, asset.local_pose(h, t, clip, pose))
+    rows = [(i, int(h.nodes[i]), h.names[i], int(h.parents[i])) for i in range(len(h))]
+    space, rel = "world", None
+    mats = world
+    if skinning:
+        space = "skinning"
+        joints = sk.skin_joints()
+        mats = sk.skinning(world)
+        rows = [(h.flat_index(j), j, h.names[h.flat_index(j)],
+                 int(h.parents[h.flat_index(j)]), k) for k, j in enumerate(joints)]
+    elif relative_to is not None:
+        space = "relative"
+        node = _node(asset, relative_to)
+        rel = node
+        flat = h.flat_index(node)
+        ref = world[:, flat] if flat is not None else asset_node_world(asset, node, t, clip, pose)
+        mats = np.linalg.inv(ref)[:, None] @ world
+    binary = fmt == "npy"
+    with atomic_output(output, binary=binary, protect=(model, pose_path or "")) as out:
+        if fmt == "npy":
+            np.save(out, np.ascontiguousarray(mats, dtype=np.float64))
+        elif fmt == "json":
+            fk_json(out, model, h, space, rel, t, mats, rows)
+        elif fmt == "csv":
+            fk_csv(out, t, mats, rows)
+        else:
+            fk_table(out, h, space, t, mats, rows)
+
+
+def asset_node_world(asset, node: int, t, clip, pose) -> np.ndarray:
+    """Global transform of any glTF node, (F, 4, 4), under the same animation and pose."""
+    from .fk import solve_fk
+    from .hierarchy import ancestor_hierarchy
+
+    anc = ancestor_hierarchy(asset.graph, np.array([node]))
+    w = solve_fk(anc.parents, asset.local_pose(anc, t, clip, pose))
+    return w[:, anc.flat_index(node)]
+
+
+def _node(asset, key: str) -> int:
+    names = list(asset.graph.names)
+    if key in names:
+        return names.index(key)
+    if key.isdigit() and int(key) < len(names):
+        return int(key)
+    raise UsageError(f"--relative-to: no node named {key!r}{closest(key, names)}")

@@ -1,0 +1,281 @@
+"""Reading a glTF file: the JSON document, the GLB container and buffers.
+
+Everything here treats the input as untrusted: sizes are checked before memory is
+allocated, and buffer URIs never leave the asset's folder (unless allowed) and are
+never fetched from a network.
+"""
+from __future__ import annotations
+
+import base64
+import binascii
+import json
+import os
+import struct
+from pathlib import Path
+from typing import Any
+from urllib.parse import unquote
+
+from .errors import AssetError, pointer
+
+GLB_MAGIC = 0x46546C67  # "glTF"
+CHUNK_JSON = 0x4E4F534A
+CHUNK_BIN = 0x004E4942
+DATA_MIME = ("application/octet-stream", "application/gltf-buffer")
+MAX_JSON_BYTES = 1 << 30
+
+
+# ---------------------------------------------------------------- typed access
+def is_int(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def is_number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def index(v: Any, ptr: str, count: int, what: str) -> int:
+    """Validate a reference to the ``what`` array (of length ``count``)."""
+    if not is_int(v):
+        raise AssetError(f"expected an index into {what}, got {_show(v)}", ptr)
+    if not 0 <= v < count:
+        raise AssetError(f"{what} index {v} out of range ({count} {what})", ptr)
+    return v
+
+
+def opt_index(obj: dict, key: str, ptr: str, count: int, what: str) -> int | None:
+    if key not in obj:
+        return None
+    return index(obj[key], f"{ptr}/{key}", count, what)
+
+
+def get_list(obj: dict, key: str, ptr: str) -> list:
+    v = obj.get(key, [])
+    if not isinstance(v, list):
+        raise AssetError(f"expected an array, got {_show(v)}", f"{ptr}/{key}")
+    return v
+
+
+def get_obj(container: list, i: int, ptr: str) -> dict:
+    v = container[i]
+    if not isinstance(v, dict):
+        raise AssetError(f"expected an object, got {_show(v)}", f"{ptr}/{i}")
+    return v
+
+
+def get_int(obj: dict, key: str, ptr: str, default: int | None = None, lo: int = 0) -> int:
+    if key not in obj:
+        if default is None:
+            raise AssetError(f"missing required property '{key}'", ptr)
+        return default
+    v = obj[key]
+    if not is_int(v) or v < lo:
+        raise AssetError(f"expected an integer >= {lo}, got {_show(v)}", f"{ptr}/{key}")
+    return v
+
+
+def get_str(obj: dict, key: str, ptr: str, default: str | None = None) -> str | None:
+    v = obj.get(key, default)
+    if v is not None and not isinstance(v, str):
+        raise AssetError(f"expected a string, got {_show(v)}", f"{ptr}/{key}")
+    return v
+
+
+def get_numbers(obj: dict, key: str, ptr: str, length: int) -> list[float] | None:
+    """A fixed-length number array (``translation``, ``matrix``...), or None if absent."""
+    if key not in obj:
+        return None
+    v = obj[key]
+    if not isinstance(v, list) or len(v) != length or not all(is_number(x) for x in v):
+        raise AssetError(f"expected an array of {length} numbers, got {_show(v)}", f"{ptr}/{key}")
+    return [float(x) for x in v]
+
+
+def _show(v: Any) -> str:
+    s = json.dumps(v, allow_nan=True) if not isinstance(v, (dict, list)) else type(v).__name__
+    if isinstance(v, dict):
+        s = "an object"
+    elif isinstance(v, list):
+        s = f"an array of {len(v)}"
+    return s if len(s) <= 40 else s[:37] + "..."
+
+
+# ---------------------------------------------------------------- the document
+class Document:
+    """The glTF JSON plus lazily loaded, size-checked buffers."""
+
+    def __init__(self, path: str | os.PathLike, allow_outside: bool = False):
+        self.path = Path(path)
+        self.file = str(path)
+        self.folder = self.path.resolve().parent
+        self.allow_outside = allow_outside
+        self.bin: memoryview | None = None
+        self._buffers: dict[int, memoryview] = {}
+        try:
+            self.json = self._read()
+        except AssetError as e:
+            e.file = e.file or self.file
+            raise
+        if not isinstance(self.json, dict):
+            raise AssetError("the glTF JSON must be an object", "", self.file)
+
+    # ------------------------------------------------------------ container
+    def _read(self) -> Any:
+        try:
+            with open(self.path, "rb") as f:
+                head = f.read(4)
+                f.seek(0)
+                if len(head) == 4 and struct.unpack("<I", head)[0] == GLB_MAGIC:
+                    return self._read_glb(f.read())
+                data = f.read(MAX_JSON_BYTES + 1)
+        except FileNotFoundError:
+            raise AssetError("no such file") from None
+        except IsADirectoryError:
+            raise AssetError("is a directory, not a glTF file") from None
+        except OSError as e:
+            raise AssetError(f"cannot read: {e.strerror or e}") from None
+        if len(data) > MAX_JSON_BYTES:
+            raise AssetError("JSON larger than 1 GiB")
+        return parse_json(data)
+
+    def _read_glb(self, data: bytes) -> Any:
+        if len(data) < 12:
+            raise AssetError("GLB header truncated (file shorter than 12 bytes)")
+        _, version, length = struct.unpack_from("<III", data, 0)
+        if version != 2:
+            raise AssetError(f"unsupported GLB version {version} (expected 2)")
+        if length > len(data):
+            raise AssetError(f"GLB header length {length} exceeds the file size {len(data)}")
+        if length % 4:
+            raise AssetError(f"GLB length {length} is not a multiple of 4")
+        view = memoryview(data)[:length]
+        offset, chunks = 12, []
+        while offset < length:
+            if offset + 8 > length:
+                raise AssetError(f"GLB chunk header at byte {offset} truncated")
+            clen, ctype = struct.unpack_from("<II", data, offset)
+            start = offset + 8
+            if clen > length - start:
+                raise AssetError(f"GLB chunk at byte {offset} claims {clen} bytes, only {length - start} left")
+            if clen % 4:
+                raise AssetError(f"GLB chunk at byte {offset} length {clen} is not a multiple of 4")
+            chunks.append((ctype, view[start:start + clen], offset))
+            offset = start + clen
+        if not chunks or chunks[0][0] != CHUNK_JSON:
+            raise AssetError("GLB first chunk is not a JSON chunk")
+        for ctype, body, off in chunks[1:]:
+            if ctype == CHUNK_JSON:
+                raise AssetError(f"GLB has a second JSON chunk at byte {off}")
+            if ctype == CHUNK_BIN:
+                if self.bin is not None:
+                    raise AssetError(f"GLB has a second BIN chunk at byte {off}")
+                self.bin = body
+        return parse_json(bytes(chunks[0][1]))
+
+    # ------------------------------------------------------------ arrays
+    def array(self, key: str) -> list:
+        return get_list(self.json, key, "")
+
+    def item(self, key: str, i: int) -> dict:
+        return get_obj(self.array(key), i, f"/{key}")
+
+    # ------------------------------------------------------------ buffers
+    def buffer(self, i: int) -> memoryview:
+        """Bytes of buffer ``i``, exactly ``byteLength`` long."""
+        if i not in self._buffers:
+            try:
+                self._buffers[i] = self._load_buffer(i)
+            except AssetError as e:
+                e.file = e.file or self.file
+                raise
+        return self._buffers[i]
+
+    def buffer_length(self, i: int) -> int:
+        buf = self.item("buffers", i)
+        return get_int(buf, "byteLength", f"/buffers/{i}", lo=1)
+
+    def _load_buffer(self, i: int) -> memoryview:
+        ptr = f"/buffers/{i}"
+        buf = self.item("buffers", i)
+        length = get_int(buf, "byteLength", ptr, lo=1)
+        uri = get_str(buf, "uri", ptr)
+        if uri is None:
+            if i != 0 or self.bin is None:
+                raise AssetError("buffer has no uri and there is no GLB BIN chunk", ptr)
+            data = self.bin
+        elif uri.startswith("data:"):
+            data = memoryview(decode_data_uri(uri, f"{ptr}/uri", length))
+        else:
+            data = memoryview(self.read_uri(uri, f"{ptr}/uri", length))
+        if len(data) < length:
+            raise AssetError(f"buffer holds {len(data)} bytes, byteLength says {length}", ptr)
+        return data[:length]
+
+    def resolve_uri(self, uri: str, ptr: str) -> Path:
+        """The local file a relative URI names, refusing anything outside the asset folder."""
+        return resolve_uri(uri, ptr, self.folder, self.allow_outside)
+
+    def read_uri(self, uri: str, ptr: str, max_bytes: int) -> bytes:
+        path = self.resolve_uri(uri, ptr)
+        try:
+            size = path.stat().st_size
+            if size < max_bytes:
+                raise AssetError(f"file '{uri}' holds {size} bytes, byteLength says {max_bytes}", ptr)
+            with open(path, "rb") as f:
+                return f.read(max_bytes)
+        except FileNotFoundError:
+            raise AssetError(f"referenced file '{uri}' not found", ptr) from None
+        except OSError as e:
+            raise AssetError(f"cannot read '{uri}': {e.strerror or e}", ptr) from None
+
+
+def parse_json(data: bytes) -> Any:
+    if data[:3] == b"\xef\xbb\xbf":
+        raise AssetError("JSON must not start with a byte order mark")
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise AssetError(f"invalid UTF-8 at byte {e.start}") from None
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as e:
+        raise AssetError(f"invalid JSON: {e.msg} (line {e.lineno}, column {e.colno})") from None
+    except RecursionError:
+        raise AssetError("invalid JSON: nested too deeply") from None
+
+
+def decode_data_uri(uri: str, ptr: str, max_bytes: int | None = None) -> bytes:
+    head, sep, payload = uri.partition(",")
+    if not sep or not head.endswith(";base64"):
+        raise AssetError("data: URI is not base64-encoded", ptr)
+    mime = head[5:-7]
+    if mime not in DATA_MIME:
+        raise AssetError(f"data: URI has MIME type '{mime}', expected one of {', '.join(DATA_MIME)}", ptr)
+    if max_bytes is not None and len(payload) > 4 * (max_bytes // 3 + 2) + 64:
+        payload = payload[: 4 * (max_bytes // 3 + 2)]  # decode only what byteLength can use
+    try:
+        return base64.b64decode(payload + "=" * (-len(payload) % 4), validate=True)
+    except (binascii.Error, ValueError):
+        raise AssetError("data: URI holds invalid base64", ptr) from None
+
+
+def resolve_uri(uri: str, ptr: str, folder: Path, allow_outside: bool = False) -> Path:
+    scheme = uri.split(":", 1)[0] if ":" in uri else ""
+    if scheme and scheme.replace("+", "").replace("-", "").replace(".", "").isalnum() and len(scheme) > 1:
+        if scheme.lower() in ("http", "https", "ftp", "ws", "wss"):
+            raise AssetError(f"remote URI '{_cut(uri)}' is never fetched", ptr)
+        raise AssetError(f"URI scheme '{scheme}:' is not supported (only relative paths and data:)", ptr)
+    rel = unquote(uri)
+    if "\x00" in rel:
+        raise AssetError("URI contains a NUL byte", ptr)
+    if rel.startswith(("/", "\\")) or (len(rel) > 1 and rel[1] == ":"):
+        if not allow_outside:
+            raise AssetError(f"absolute path '{_cut(uri)}' refused (outside the asset's folder)", ptr)
+    target = (folder / rel).resolve()
+    if not allow_outside and not (target == folder or folder in target.parents):
+        raise AssetError(f"'{_cut(uri)}' points outside the asset's folder (refused; --allow-outside lifts this)", ptr)
+    return target
+
+
+def _cut(s: str, n: int = 60) -> str:
+    return s if len(s) <= n else s[: n - 3] + "..."
+

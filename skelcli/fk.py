@@ -1,0 +1,79 @@
+"""Forward kinematics: world(n) = world(parent(n)) · local(n), one ordered pass.
+
+``solve_fk`` is batched over any leading dimensions (frames) and processes one depth
+level per step, so the Python loop runs ``depth`` times, never once per frame.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import SkelcliError
+
+
+def levels_of(parents: np.ndarray) -> list[np.ndarray | slice]:
+    """Node groups by depth; contiguous slices when the array is level-sorted."""
+    n = len(parents)
+    depth = np.zeros(n, dtype=np.int64)
+    plist = parents.tolist()
+    for i, p in enumerate(plist):
+        if p >= 0:
+            depth[i] = depth[p] + 1
+    order = np.argsort(depth, kind="stable")
+    bounds = np.searchsorted(depth[order], np.arange(int(depth.max(initial=0)) + 2))
+    groups: list[np.ndarray | slice] = []
+    sorted_levels = bool((np.diff(depth) >= 0).all())
+    for d in range(len(bounds) - 1):
+        a, b = int(bounds[d]), int(bounds[d + 1])
+        groups.append(slice(a, b) if sorted_levels else order[a:b])
+    return groups
+
+
+def check_parents(parents, n: int) -> np.ndarray:
+    p = np.asarray(parents)
+    if p.ndim != 1 or len(p) != n or p.dtype.kind not in "iu":
+        raise SkelcliError(f"parents must be a 1-D integer array of length {n}")
+    p = p.astype(np.int64)
+    if n and ((p >= np.arange(n)).any() or (p < -1).any()):
+        raise SkelcliError("parents must be depth-sorted: -1 <= parents[i] < i")
+    return p
+
+
+def solve_fk(parents, local: np.ndarray, root: np.ndarray | None = None) -> np.ndarray:
+    """World transforms (..., N, 4, 4) from locals (..., N, 4, 4).
+
+    ``parents[i] < i`` (root = -1). ``root`` (..., 4, 4), if given, is the transform of
+    the space the roots live in: world(r) = root · local(r).
+    """
+    local = np.asarray(local, dtype=np.float64)
+    root = None if root is None else np.asarray(root, dtype=np.float64)
+    if local.ndim < 3 or local.shape[-2:] != (4, 4):
+        raise SkelcliError(f"local must have shape (..., N, 4, 4), got {local.shape}")
+    n = local.shape[-3]
+    p = check_parents(parents, n)
+    world = np.empty(np.broadcast_shapes(local.shape, (root.shape[:-2] + (1, 4, 4)) if root is not None
+                                         else local.shape))
+    world[...] = local
+    if n == 0:
+        return world
+    for g in levels_of(p):
+        par = p[g]
+        if isinstance(g, slice) and par[0] < 0:
+            roots = g
+            if root is not None:
+                world[..., roots, :, :] = root[..., None, :, :] @ world[..., roots, :, :]
+            continue
+        has = par >= 0
+        if not has.all():  # only in unsorted-level input: a root mixed into a level
+            idx = np.asarray(g) if not isinstance(g, slice) else np.arange(g.start, g.stop)
+            if root is not None:
+                r = idx[~has]
+                world[..., r, :, :] = root[..., None, :, :] @ world[..., r, :, :]
+            g, par = idx[has], par[has]
+        world[..., g, :, :] = world[..., par, :, :] @ world[..., g, :, :]
+    return world
+
+
+def relative(world: np.ndarray, m: int | np.ndarray) -> np.ndarray:
+    """ᵐTₙ = world(m)⁻¹ · world(n) for every n; ``m`` a flat index or a (..., 4, 4) transform."""
+    wm = world[..., m, :, :] if isinstance(m, (int, np.integer)) else np.asarray(m)
+    return np.linalg.inv(wm)[..., None, :, :] @ world

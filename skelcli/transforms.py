@@ -1,0 +1,100 @@
+"""Coordinate frames: quaternions, TRS composition (T·R·S) and decomposition.
+
+All functions are vectorised over leading dimensions. Quaternions are glTF order
+``[x, y, z, w]``; matrices are row-major numpy arrays (translation in column 3).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+
+def quat_to_matrix(q: np.ndarray) -> np.ndarray:
+    """(..., 4) quaternions -> (..., 3, 3) rotation matrices (as written, not renormalised)."""
+    q = np.asarray(q, dtype=np.float64)
+    x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    out = np.empty(q.shape[:-1] + (3, 3))
+    out[..., 0, 0] = 1 - 2 * (y * y + z * z)
+    out[..., 0, 1] = 2 * (x * y - z * w)
+    out[..., 0, 2] = 2 * (x * z + y * w)
+    out[..., 1, 0] = 2 * (x * y + z * w)
+    out[..., 1, 1] = 1 - 2 * (x * x + z * z)
+    out[..., 1, 2] = 2 * (y * z - x * w)
+    out[..., 2, 0] = 2 * (x * z - y * w)
+    out[..., 2, 1] = 2 * (y * z + x * w)
+    out[..., 2, 2] = 1 - 2 * (x * x + y * y)
+    return out
+
+
+def compose(t: np.ndarray, r: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """Local matrix T·R·S from translation (...,3), rotation (...,4), scale (...,3)."""
+    rot = quat_to_matrix(r)
+    t = np.asarray(t, dtype=np.float64)
+    s = np.asarray(s, dtype=np.float64)
+    shape = np.broadcast_shapes(rot.shape[:-2], t.shape[:-1], s.shape[:-1])
+    out = np.zeros(shape + (4, 4))
+    out[..., :3, :3] = rot * s[..., None, :]  # scales the basis columns
+    out[..., :3, 3] = t
+    out[..., 3, 3] = 1.0
+    return out
+
+
+def matrix_to_quat(m: np.ndarray) -> np.ndarray:
+    """(..., 3, 3) rotation matrices -> (..., 4) unit quaternions [x, y, z, w], w >= 0."""
+    m = np.asarray(m, dtype=np.float64)
+    tr = m[..., 0, 0] + m[..., 1, 1] + m[..., 2, 2]
+    cand = np.stack([
+        np.stack([1 + m[..., 0, 0] - m[..., 1, 1] - m[..., 2, 2], m[..., 0, 1] + m[..., 1, 0],
+                  m[..., 0, 2] + m[..., 2, 0], m[..., 2, 1] - m[..., 1, 2]], -1),
+        np.stack([m[..., 0, 1] + m[..., 1, 0], 1 - m[..., 0, 0] + m[..., 1, 1] - m[..., 2, 2],
+                  m[..., 1, 2] + m[..., 2, 1], m[..., 0, 2] - m[..., 2, 0]], -1),
+        np.stack([m[..., 0, 2] + m[..., 2, 0], m[..., 1, 2] + m[..., 2, 1],
+                  1 - m[..., 0, 0] - m[..., 1, 1] + m[..., 2, 2], m[..., 1, 0] - m[..., 0, 1]], -1),
+        np.stack([m[..., 2, 1] - m[..., 1, 2], m[..., 0, 2] - m[..., 2, 0],
+                  m[..., 1, 0] - m[..., 0, 1], 1 + tr], -1),
+    ], -2)  # (..., 4 candidates, 4)
+    diag = np.stack([m[..., 0, 0], m[..., 1, 1], m[..., 2, 2], tr], -1)
+    best = np.argmax(diag, axis=-1)
+    q = np.take_along_axis(cand, best[..., None, None], axis=-2)[..., 0, :]
+    q /= np.linalg.norm(q, axis=-1, keepdims=True)
+    return np.where(q[..., 3:4] < 0, -q, q)
+
+
+def decompose(m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Split (4, 4) local matrices into T, R (quaternion), S; a mirror goes into scale x."""
+    m = np.asarray(m, dtype=np.float64)
+    t = m[..., :3, 3].copy()
+    basis = m[..., :3, :3]
+    s = np.linalg.norm(basis, axis=-2)
+    det = np.linalg.det(basis)
+    s[..., 0] = np.where(det < 0, -s[..., 0], s[..., 0])
+    safe = np.where(s == 0, 1.0, s)
+    r = matrix_to_quat(basis / safe[..., None, :])
+    return t, r, s
+
+
+def axis_rotation(axis: str, angle: np.ndarray) -> np.ndarray:
+    c, s = np.cos(angle), np.sin(angle)
+    o, z = np.ones_like(c), np.zeros_like(c)
+    rows = {
+        "X": [[o, z, z], [z, c, -s], [z, s, c]],
+        "Y": [[c, z, s], [z, o, z], [-s, z, c]],
+        "Z": [[c, -s, z], [s, c, z], [z, z, o]],
+    }[axis]
+    return np.moveaxis(np.array(rows, dtype=np.float64), (0, 1), (-2, -1))
+
+
+def euler_to_quat(angles, order: str = "XYZ", degrees: bool = True) -> np.ndarray:
+    """Euler angles [a, b, c] for axes ``order``: R = R_order[0](a)·R_order[1](b)·R_order[2](c)."""
+    a = np.asarray(angles, dtype=np.float64)
+    if degrees:
+        a = np.radians(a)
+    values = dict(zip("XYZ", a))
+    rot = np.eye(3)
+    for ax in order:
+        rot = rot @ axis_rotation(ax, values[ax])
+    return matrix_to_quat(rot)
+
+
+def invert_affine(m: np.ndarray) -> np.ndarray:
+    """Inverse of (..., 4, 4) matrices (general inverse; affine in practice)."""
+    return np.linalg.inv(m)
