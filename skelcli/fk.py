@@ -5,9 +5,18 @@ level per step, so the Python loop runs ``depth`` times, never once per frame.
 """
 from __future__ import annotations
 
+import os
+
 import numpy as np
 
 from .errors import SkelcliError
+
+try:  # the optional compiled kernel (setup.py builds it when a C compiler is there)
+    from . import _fkc
+except ImportError:  # pragma: no cover - depends on the build
+    _fkc = None
+if os.environ.get("SKELCLI_NO_EXT") == "1":
+    _fkc = None
 
 
 def levels_of(parents: np.ndarray) -> list[np.ndarray | slice]:
@@ -43,13 +52,40 @@ def solve_fk(parents, local: np.ndarray, root: np.ndarray | None = None) -> np.n
 
     ``parents[i] < i`` (root = -1). ``root`` (..., 4, 4), if given, is the transform of
     the space the roots live in: world(r) = root · local(r).
+
+    Uses the compiled kernel when it was built (one pass over nodes per frame, full 4x4
+    products, about 10x faster than numpy), else :func:`solve_fk_numpy`; both give the
+    same numbers up to rounding (see tests/test_fast_paths.py and BENCHMARKS.md).
     """
+    local, root, p = _prepare(parents, local, root)
+    if _fkc is None:
+        return _solve_numpy(p, local, root)
+    n = local.shape[-3]
+    batch = local.shape[:-3] if root is None else np.broadcast_shapes(local.shape[:-3], root.shape[:-2])
+    lc = np.ascontiguousarray(np.broadcast_to(local, batch + (n, 4, 4)))
+    rc = None if root is None else np.ascontiguousarray(np.broadcast_to(root, batch + (4, 4)))
+    world = np.empty(batch + (n, 4, 4))
+    _fkc.solve(world, lc, np.ascontiguousarray(p), rc, int(np.prod(batch, dtype=np.int64)), n)
+    return world
+
+
+def _prepare(parents, local, root):
     local = np.asarray(local, dtype=np.float64)
     root = None if root is None else np.asarray(root, dtype=np.float64)
     if local.ndim < 3 or local.shape[-2:] != (4, 4):
         raise SkelcliError(f"local must have shape (..., N, 4, 4), got {local.shape}")
+    if root is not None and (root.ndim < 2 or root.shape[-2:] != (4, 4)):
+        raise SkelcliError(f"root must have shape (..., 4, 4), got {root.shape}")
+    return local, root, check_parents(parents, local.shape[-3])
+
+
+def solve_fk_numpy(parents, local: np.ndarray, root: np.ndarray | None = None) -> np.ndarray:
+    """The numpy implementation of :func:`solve_fk`: one stacked matmul per depth level."""
+    return _solve_numpy(*_prepare(parents, local, root))
+
+
+def _solve_numpy(p: np.ndarray, local: np.ndarray, root: np.ndarray | None) -> np.ndarray:
     n = local.shape[-3]
-    p = check_parents(parents, n)
     world = np.empty(np.broadcast_shapes(local.shape, (root.shape[:-2] + (1, 4, 4)) if root is not None
                                          else local.shape))
     world[...] = local

@@ -38,9 +38,9 @@ def hierarchy_title(h, asset_skin_joints: int | None = None) -> str:
         name = f" {h.name!r}" if h.name else ""
         roots = len(h.roots)
         extra = f", {roots} roots (no common root)" if roots > 1 else ""
-        return f"skin {h.skin}{name}: {joints} joints, {n} nodes, depth {depth}{extra}"
+        return f"skin {h.skin}{name}: {_n(joints, 'joint')}, {_n(n, 'node')}, depth {depth}{extra}"
     name = f" {h.name!r}" if h.name else ""
-    return f"scene{name}: {n} nodes, depth {depth}"
+    return f"scene{name}: {_n(n, 'node')}, depth {depth}"
 
 
 def tree_lines(h, kinds: dict[int, set[str]] | None = None) -> Iterator[str]:
@@ -182,3 +182,7 @@ def atomic_output(path: str, binary: bool = False, protect: tuple[str, ...] = ()
 
 def text_buffer() -> io.StringIO:
     return io.StringIO()
+
+
+def _n(k: int, word: str) -> str:
+    return f"{k} {word}" + ("" if k == 1 else "s")
