@@ -1,0 +1,201 @@
+"""The command line, through click's CliRunner and once through real subprocesses."""
+from __future__ import annotations
+
+import csv
+import io
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+import skelcli
+from conftest import FIXTURES, GEN
+from skelcli.cli import cli
+
+CHAIN = str(GEN / "chain.gltf")
+SHUF = str(GEN / "shuffled.gltf")
+FOX = str(FIXTURES / "models" / "Fox" / "Fox.gltf")
+
+
+def run(*args, ok=True):
+    r = CliRunner().invoke(cli, list(args), catch_exceptions=False)
+    if ok:
+        assert r.exit_code == 0, r.output
+    return r
+
+
+def test_tree_text_exact():
+    out = run("tree", SHUF).output
+    assert out == (
+        "skin 0 'Body': 5 joints, 6 nodes, depth 5\n"
+        "Hips  #0 node 4\n"
+        "└── Spine  #1 node 3\n"
+        "    ├── Twist  #2 node 2  (not a joint)\n"
+        "    │   └── Arm  #4 node 1\n"
+        "    │       └── Hand  #5 node 0\n"
+        "    └── Head  #3 node 5\n")
+
+
+def test_tree_json_shape():
+    doc = json.loads(run("tree", SHUF, "--json").output)
+    assert doc["model"] == SHUF
+    (h,) = doc["hierarchies"]
+    assert (h["kind"], h["skin"], h["name"]) == ("skin", 0, "Body")
+    assert h["nodes"][2] == {"index": 2, "node": 2, "name": "Twist", "parent": 1, "depth": 2, "joint": False}
+    assert [n["parent"] for n in h["nodes"]] == [-1, 0, 1, 1, 2, 4]
+
+
+def test_tree_scene_and_animation_kinds():
+    doc = json.loads(run("tree", CHAIN, "--scene", "--json", "--animation", "Wave").output)
+    (h,) = doc["hierarchies"]
+    assert h["kind"] == "scene" and h["skin"] is None
+    kinds = {n["name"]: n["kind"] for n in h["nodes"]}
+    assert kinds == {"Root": "revolute", "Mid": "prismatic", "Tip": "scale", "Mesh": None}
+    text = run("tree", CHAIN, "--animation", "0").output
+    assert "Root  #0 node 0  <revolute>" in text and "<prismatic>" in text
+
+
+def test_fk_json_matches_library_and_times():
+    r = run("fk", CHAIN, "--animation", "Wave", "--time", "0.5,1", "-t", "3", "--format", "json")
+    doc = json.loads(r.output)
+    assert doc["space"] == "world" and doc["relative_to"] is None
+    assert doc["hierarchy"] == {"kind": "skin", "skin": 0, "name": "Chain"}
+    assert [f["time"] for f in doc["frames"]] == [0.5, 1.0, 3.0]  # 3.0 clamps, but is reported as asked
+    sk = skelcli.load(CHAIN).skeleton(0)
+    w = sk.world([0.5, 1.0, 3.0], "Wave")
+    for f, frame in enumerate(doc["frames"]):
+        for j in frame["joints"]:
+            assert np.array(j["matrix"]).tolist() == w[f, j["index"]].tolist()
+    assert doc["frames"][0]["joints"][1]["name"] == "Mid" and doc["frames"][0]["joints"][1]["parent"] == 0
+
+
+def test_fk_rest_by_hand():
+    doc = json.loads(run("fk", CHAIN, "--format", "json").output)
+    (frame,) = doc["frames"]
+    assert frame["time"] is None
+    tip = np.array(frame["joints"][2]["matrix"])
+    assert np.allclose(tip[:3, 3], [-3, 0, 0], atol=1e-6)
+
+
+def test_fk_fps_frames(tmp_path):
+    out = tmp_path / "w.npy"
+    run("fk", CHAIN, "-a", "Wave", "--fps", "10", "--format", "npy", "-o", str(out))
+    arr = np.load(out)
+    assert arr.shape == (21, 3, 4, 4) and arr.dtype == np.float64
+    sk = skelcli.load(CHAIN).skeleton(0)
+    assert np.array_equal(arr, sk.world(np.arange(21) / 10, "Wave"))
+
+
+def test_fk_csv_and_table():
+    rows = list(csv.reader(io.StringIO(run("fk", CHAIN, "--format", "csv").output)))
+    assert rows[0][:6] == ["frame", "time", "index", "node", "name", "parent"] and len(rows[0]) == 22
+    assert len(rows) == 4
+    tip = np.array([float(x) for x in rows[3][6:]]).reshape(4, 4)
+    assert np.allclose(tip[:3, 3], [-3, 0, 0], atol=1e-6)
+    table = run("fk", CHAIN).output
+    assert "frame 0 (rest pose), world matrices" in table
+    lines = table.splitlines()
+    assert lines[2].split()[:3] == ["0", "0", "Root"] and len(lines) == 2 + 3 * 4
+
+
+def test_fk_relative_to():
+    doc = json.loads(run("fk", CHAIN, "--relative-to", "Mid", "--format", "json").output)
+    assert doc["space"] == "relative" and doc["relative_to"] == 1
+    j = {x["name"]: np.array(x["matrix"]) for x in doc["frames"][0]["joints"]}
+    assert np.allclose(j["Mid"], np.eye(4), atol=1e-12)
+    # Tip relative to Mid: T(0,1,0)·Rx(90) (Mid's scale does not enter ᵐTₙ of its child's local)
+    assert np.allclose(j["Tip"][:3, 3], [0, 1, 0], atol=1e-6)
+
+
+def test_fk_skinning_in_skin_joint_order():
+    doc = json.loads(run("fk", SHUF, "--skinning", "--format", "json").output)
+    joints = doc["frames"][0]["joints"]
+    assert doc["space"] == "skinning"
+    assert [j["node"] for j in joints] == [0, 5, 1, 4, 3]  # skin.joints order
+    assert [j["joint"] for j in joints] == [0, 1, 2, 3, 4]
+
+
+def test_pose_file(tmp_path):
+    pose = {"model": str(GEN / "chain.gltf"), "skin": 0, "joints": {
+        "Root": {"rotation": [0, 0, 0, 1]},
+        "Mid": {"euler": [0, 0, 90], "order": "XYZ", "degrees": True},
+        "2": {"translation": [0, 5, 0]}}}
+    p = tmp_path / "pose.json"
+    p.write_text(json.dumps(pose))
+    doc = json.loads(run("fk", "--pose", str(p), "--format", "json").output)
+    j = {x["name"]: np.array(x["matrix"]) for x in doc["frames"][0]["joints"]}
+    assert np.allclose(j["Mid"][:3, 3], [1, 2, 0])
+    # Tip = Mid · T(0,5,0): Mid rotated 90° about Z and scaled 2: (0,5,0) -> (-10,0,0)
+    assert np.allclose(j["Tip"][:3, 3], [1 - 10, 2, 0], atol=1e-9)
+    # a list of poses is one frame each; a matrix replaces the whole local
+    m = np.eye(4)
+    m[:3, 3] = [7, 0, 0]
+    p.write_text(json.dumps([pose, {"model": str(GEN / "chain.gltf"), "joints": {"Root": {"matrix": m.tolist()}}}]))
+    doc = json.loads(run("fk", "--pose", str(p), "--format", "json").output)
+    assert len(doc["frames"]) == 2
+    assert np.allclose(np.array(doc["frames"][1]["joints"][0]["matrix"]), m)
+
+
+def test_pose_model_is_relative_to_pose_file(tmp_path):
+    p = GEN / "pose_rel.json"
+    try:
+        p.write_text(json.dumps({"model": "chain.gltf", "joints": {}}))
+        r = run("fk", "--pose", str(p), "--format", "csv")
+        assert len(r.output.splitlines()) == 4
+    finally:
+        p.unlink()
+
+
+@pytest.mark.parametrize("args,message", [
+    (["tree", "missing.gltf"], "skelcli: error: missing.gltf: no such file\n"),
+    (["tree", SHUF, "--skin", "Bdy"], "skelcli: error: no skin named 'Bdy' (did you mean 'Body'?)\n"),
+    (["fk", CHAIN, "-a", "Wav"], "skelcli: error: no animation named 'Wav' (did you mean 'Wave'?)\n"),
+    (["fk", CHAIN, "--relative-to", "Mdi"], "skelcli: error: --relative-to: no node named 'Mdi' (did you mean 'Mid'?)\n"),
+])
+def test_errors_are_one_line_exit_2(args, message):
+    r = CliRunner().invoke(cli, args)
+    assert r.exit_code == 2 and r.stderr == message and r.stdout == ""
+
+
+def test_bad_pose_names_the_pointer(tmp_path):
+    p = tmp_path / "pose.json"
+    p.write_text(json.dumps({"joints": {"Root": {"rotation": [0, 0, 1]}}}))
+    r = CliRunner().invoke(cli, ["fk", CHAIN, "--pose", str(p)])
+    assert r.exit_code == 2
+    assert r.stderr == f"skelcli: error: {p}: /joints/Root/rotation: expected 4 finite numbers\n"
+    p.write_text(json.dumps({"joints": {"Rot": {}}}))
+    r = CliRunner().invoke(cli, ["fk", CHAIN, "--pose", str(p)])
+    assert r.stderr == f"skelcli: error: {p}: /joints/Rot: no joint named 'Rot' in the hierarchy (did you mean 'Root'?)\n"
+
+
+def test_usage_errors_exit_2():
+    r = CliRunner().invoke(cli, ["fk", CHAIN, "--time", "1"])
+    assert r.exit_code == 2 and "--time/--fps need --animation" in r.stderr
+
+
+def test_version_and_help():
+    assert run("--version").output == f"skelcli, version {skelcli.__version__}\n"
+    assert "Examples:" in run("--help").output
+    for cmd in ("tree", "fk"):
+        assert "Examples:" in run(cmd, "--help").output
+
+
+def test_output_file_written_atomically(tmp_path):
+    out = tmp_path / "tree.json"
+    run("tree", SHUF, "--json", "-o", str(out))
+    assert json.loads(out.read_text())["hierarchies"][0]["name"] == "Body"
+    assert [p.name for p in tmp_path.iterdir()] == ["tree.json"]  # no temp file left
+    r = CliRunner().invoke(cli, ["tree", SHUF, "-o", SHUF])
+    assert r.exit_code == 2 and "refusing to overwrite an input file" in r.stderr
+
+
+def test_real_subprocess():
+    r = subprocess.run([sys.executable, "-m", "skelcli", "tree", FOX, "--json"], capture_output=True, text=True)
+    assert r.returncode == 0 and r.stderr == ""
+    doc = json.loads(r.stdout)
+    assert len(doc["hierarchies"][0]["nodes"]) == 24
+    r = subprocess.run([sys.executable, "-m", "skelcli", "fk", "nope.glb"], capture_output=True, text=True)
+    assert r.returncode == 2 and r.stderr == "skelcli: error: nope.glb: no such file\n"
