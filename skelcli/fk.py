@@ -81,7 +81,8 @@ def _prepare(parents, local, root):
 
 def solve_fk_numpy(parents, local: np.ndarray, root: np.ndarray | None = None) -> np.ndarray:
     """The numpy implementation of :func:`solve_fk`: one stacked matmul per depth level."""
-    return _solve_numpy(*_prepare(parents, local, root))
+    local, root, p = _prepare(parents, local, root)
+    return _solve_numpy(p, local, root)
 
 
 def _solve_numpy(p: np.ndarray, local: np.ndarray, root: np.ndarray | None) -> np.ndarray:

@@ -1,0 +1,12 @@
+"""Build hook for the optional compiled FK kernel (everything else is in pyproject.toml).
+
+``optional=True``: without a C compiler or Python headers the build is skipped and
+skelcli uses its numpy implementation (same results, slower).
+"""
+import sys
+
+from setuptools import Extension, setup
+
+args = [] if sys.platform == "win32" else ["-O3", "-std=c99"]
+setup(ext_modules=[Extension("skelcli._fkc", ["skelcli/_fkc.c"], optional=True,
+                             extra_compile_args=args)])

@@ -1,0 +1,173 @@
+"""Every fast path against the simple reference implementation (issue 5).
+
+FK: the compiled kernel (when built) and the numpy level-batched path against a
+recursive reference, to 1e-12 relative in float64: arbitrary batch dims, ``root=``,
+non-affine bottom rows, non-finite values, parents that are valid (parents[i] < i)
+but not level-sorted. Loading: the bulk-validated node paths against the per-node loop.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from skelcli import fk
+
+RTOL = 1e-12
+pytestmark = pytest.mark.filterwarnings("ignore::RuntimeWarning")  # inf/nan inputs on purpose
+
+
+def reference_fk(parents, local, root=None):
+    """The recursive form of the course notes, one matrix at a time."""
+    parents = [int(p) for p in parents]
+    local = np.asarray(local, dtype=np.float64)
+    batch = local.shape[:-3] if root is None else np.broadcast_shapes(local.shape[:-3], np.shape(root)[:-2])
+    lb = np.broadcast_to(local, batch + local.shape[-3:])
+    rb = None if root is None else np.broadcast_to(np.asarray(root, dtype=np.float64), batch + (4, 4))
+    out = np.empty(lb.shape)
+    for b in np.ndindex(*batch):
+        memo = {}
+
+        def world(i):
+            if i not in memo:
+                p = parents[i]
+                if p < 0 and rb is None:
+                    memo[i] = np.array(lb[b][i])
+                else:
+                    memo[i] = _mul(rb[b] if p < 0 else world(p), lb[b][i])
+            return memo[i]
+
+        for i in range(len(parents)):
+            out[b][i] = world(i)
+    return out
+
+
+def _mul(a, b):
+    c = np.empty((4, 4))
+    for r in range(4):
+        for k in range(4):
+            c[r, k] = a[r, 0] * b[0, k] + a[r, 1] * b[1, k] + a[r, 2] * b[2, k] + a[r, 3] * b[3, k]
+    return c
+
+
+def close(a, b):
+    scale = max(1.0, float(np.nanmax(np.abs(np.where(np.isfinite(b), b, 0)), initial=0)))
+    np.testing.assert_allclose(a, b, rtol=RTOL, atol=RTOL * scale, equal_nan=True)
+
+
+def random_parents(rng, n, sorted_levels):
+    p = np.array([-1] + [int(rng.integers(-1, i)) if rng.random() < 0.1 else int(rng.integers(0, i))
+                         for i in range(1, n)], dtype=np.int64)
+    if sorted_levels:  # renumber level by level (the loader's order)
+        depth = np.zeros(n, dtype=np.int64)
+        for i in range(n):
+            depth[i] = 0 if p[i] < 0 else depth[p[i]] + 1
+        order = np.argsort(depth, kind="stable")
+        flat = np.empty(n, dtype=np.int64)
+        flat[order] = np.arange(n)
+        p = np.where(p[order] >= 0, flat[np.maximum(p[order], 0)], -1)
+    return p
+
+
+def random_local(rng, shape, affine=True):
+    m = rng.normal(size=shape + (4, 4))
+    if affine:
+        m[..., 3, :] = (0.0, 0.0, 0.0, 1.0)
+    return m
+
+
+SOLVERS = {"solve_fk": fk.solve_fk, "numpy": fk.solve_fk_numpy}
+
+
+def kernel_solver(parents, local, root=None):
+    if fk._fkc is None:
+        pytest.skip("compiled kernel not built")
+    return fk.solve_fk(parents, local, root)
+
+
+SOLVERS["kernel"] = kernel_solver
+
+
+@pytest.fixture(params=sorted(SOLVERS))
+def solver(request):
+    return SOLVERS[request.param]
+
+
+@pytest.mark.parametrize("sorted_levels", [True, False])
+@pytest.mark.parametrize("affine", [True, False])
+@pytest.mark.parametrize("batch", [(), (1,), (5,), (2, 3)])
+def test_fk_matches_reference(solver, sorted_levels, affine, batch):
+    rng = np.random.default_rng(hash((sorted_levels, affine, batch)) % 2**32)
+    for n in (1, 2, 7, 30):
+        parents = random_parents(rng, n, sorted_levels)
+        local = random_local(rng, batch + (n,), affine)
+        close(solver(parents, local), reference_fk(parents, local))
+
+
+@pytest.mark.parametrize("root_shape,local_batch", [((4, 4), (3,)), ((3, 4, 4), (3,)), ((3, 4, 4), ()),
+                                                     ((2, 1, 4, 4), (3,)), ((4, 4), ())])
+@pytest.mark.parametrize("affine", [True, False])
+def test_fk_root_broadcasts(solver, root_shape, local_batch, affine):
+    rng = np.random.default_rng(7)
+    parents = random_parents(rng, 12, sorted_levels=False)
+    local = random_local(rng, local_batch + (12,), affine)
+    root = random_local(rng, root_shape[:-2], affine)
+    got = solver(parents, local, root)
+    want = reference_fk(parents, local, root)
+    assert got.shape == want.shape
+    close(got, want)
+
+
+def test_fk_nonfinite_same_as_reference(solver):
+    rng = np.random.default_rng(3)
+    parents = random_parents(rng, 10, sorted_levels=False)
+    local = random_local(rng, (4, 10))
+    local[1, 3, 0, 3] = np.inf
+    local[2, 5, 1, 1] = np.nan
+    local[3, 0, 3, 0] = -np.inf  # a non-affine, non-finite bottom row
+    got, want = solver(parents, local), reference_fk(parents, local)
+    assert (np.isnan(got) == np.isnan(want)).all()
+    close(got, want)
+
+
+def test_fk_inputs_other_layouts(solver):
+    rng = np.random.default_rng(5)
+    parents = random_parents(rng, 9, sorted_levels=True).astype(np.int32)
+    base = random_local(rng, (9, 6))           # (N, F, 4, 4): frames are not the leading dim
+    local = np.swapaxes(base, 0, 1)             # a non-contiguous view
+    close(solver(parents, local), reference_fk(parents, local))
+    close(solver(parents.tolist(), local.astype(np.float32)), reference_fk(parents, local.astype(np.float32)))
+    t = np.swapaxes(random_local(rng, (6, 9)), -1, -2)  # transposed matrices: general 4x4
+    close(solver(parents, t), reference_fk(parents, t))
+
+
+def test_fk_does_not_modify_inputs(solver):
+    rng = np.random.default_rng(9)
+    parents = random_parents(rng, 8, sorted_levels=False)
+    local, root = random_local(rng, (3, 8)), random_local(rng, ())
+    lc, rc = local.copy(), root.copy()
+    solver(parents, local, root)
+    assert (local == lc).all() and (root == rc).all()
+
+
+def test_fk_empty_and_errors(solver):
+    assert solver(np.zeros(0, dtype=np.int64), np.zeros((3, 0, 4, 4))).shape == (3, 0, 4, 4)
+    with pytest.raises(fk.SkelcliError):
+        solver([-1, 1], np.zeros((2, 4, 4)))
+    with pytest.raises(fk.SkelcliError):
+        solver([-1, -2], np.zeros((2, 4, 4)))
+    with pytest.raises(fk.SkelcliError):
+        solver([-1], np.zeros((1, 3, 3)))
+    with pytest.raises(fk.SkelcliError):
+        solver([-1], np.zeros((1, 4, 4)), np.zeros((3,)))
+
+
+def test_kernel_refuses_bad_buffers():
+    if fk._fkc is None:
+        pytest.skip("compiled kernel not built")
+    w, l = np.empty((1, 2, 4, 4)), np.zeros((1, 2, 4, 4))
+    with pytest.raises(ValueError):
+        fk._fkc.solve(w, l, np.array([-1, 1]), None, 1, 2)  # parents[i] >= i
+    with pytest.raises(ValueError):
+        fk._fkc.solve(w, l, np.array([-1, 0]), None, 2, 2)  # sizes that do not match
+    with pytest.raises((ValueError, BufferError, TypeError)):
+        fk._fkc.solve(w[:, ::-1], l, np.array([-1, 0]), None, 1, 2)  # not contiguous
