@@ -130,9 +130,10 @@ def fk_table(out: IO[str], h, space: str, times, mats, rows, digits: int = 6) ->
         t = "rest pose" if times is None else f"t = {float(times[f]):g} s"
         out.write(f"frame {f} ({t}), {space} matrices, row-major\n")
         out.write(f"{'idx':>5} {'node':>5}  {'name':<{width}}  matrix\n")
+        shown = np.round(mats[f], digits) + 0.0  # no "-0.000000"
         for k, (r, name) in enumerate(zip(rows, names)):
             for row in range(4):
-                vals = " ".join(f"{v:{num}.{digits}f}" for v in mats[f, k, row])
+                vals = " ".join(f"{v:{num}.{digits}f}" for v in shown[k, row])
                 lead = f"{r[0]:>5} {r[1]:>5}  {name:<{width}}" if row == 0 else " " * (13 + width)
                 out.write(f"{lead}  {vals}\n")
         if f + 1 < mats.shape[0]:
