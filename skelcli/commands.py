@@ -9,7 +9,6 @@ from .errors import UsageError, closest
 def run_fk(*, model, pose_path, skin, scene, animation, times, fps, relative_to, skinning, fmt,
            output, allow_outside) -> None:
     from .animation import clip_times
-    from .fk import solve_fk
     from .loader import load
     from .output import atomic_output, fk_csv, fk_json, fk_table
     from .pose import read_pose
@@ -36,7 +35,7 @@ def run_fk(*, model, pose_path, skin, scene, animation, times, fps, relative_to,
     pose = None
     if pose_file is not None:
         pose = pose_file.resolve(list(asset.graph.names), h.nodes.tolist())
-    world = solve_fk(h.parents, asset.local_pose(h, t, clip, pose))
+    world = sk.state(t, clip, pose).solve()
     rows = [(i, int(h.nodes[i]), h.names[i], int(h.parents[i])) for i in range(len(h))]
     space, rel = "world", None
     mats = world

@@ -17,6 +17,7 @@ from .animation import Clip, parse_clips
 from .document import Document, get_numbers, get_obj
 from .errors import AssetError, UsageError, closest
 from .fk import solve_fk
+from .state import HierarchyState
 from .hierarchy import (Hierarchy, NodeGraph, ancestor_hierarchy, scene_hierarchy,
                         skin_hierarchy, skin_joints)
 
@@ -71,6 +72,8 @@ class Skeleton:
         self.hierarchy = hierarchy
 
     def __getattr__(self, name):
+        if name == "hierarchy":  # not yet set (e.g. while unpickling)
+            raise AttributeError(name)
         return getattr(self.hierarchy, name)
 
     def __len__(self) -> int:
@@ -83,9 +86,14 @@ class Skeleton:
     def local(self, times=None, animation=None, pose=None) -> np.ndarray:
         return self.asset.local_pose(self.hierarchy, times, animation, pose)
 
+    def state(self, times=None, animation=None, pose=None) -> HierarchyState:
+        """The hierarchy state at ``times`` of ``animation`` with ``pose`` applied."""
+        t = None if times is None else np.atleast_1d(np.asarray(times, dtype=np.float64))
+        return HierarchyState(self.hierarchy, self.local(t, animation, pose), t)
+
     def world(self, times=None, animation=None, pose=None) -> np.ndarray:
         """(F, N, 4, 4) scene-global world transforms."""
-        return solve_fk(self.parents, self.local(times, animation, pose))
+        return self.state(times, animation, pose).solve()
 
     def skin_joints(self) -> list[int]:
         if self.skin is None:
