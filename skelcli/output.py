@@ -92,10 +92,12 @@ def fk_json(out: IO[str], model: str | None, h, space: str, relative_to, times, 
             "space": space, "relative_to": relative_to}
     out.write(json.dumps(head)[:-1] + ', "frames": [')
     prefix = [json.dumps(r)[:-1] for r in _row_dicts(rows)]
+    finite = bool(np.isfinite(mats).all())
     for f in range(mats.shape[0]):
         t = None if times is None else float(times[f])
         out.write(("," if f else "") + '\n{"time": ' + json.dumps(t) + ', "joints": [')
-        m = mats[f].tolist()
+        # JSON has no NaN/Infinity: a non-finite entry (from a broken file) is written as null
+        m = mats[f].tolist() if finite else np.where(np.isfinite(mats[f]), mats[f], None).tolist()
         out.write(",".join(f'{p}, "matrix": {json.dumps(mm)}}}' for p, mm in zip(prefix, m)))
         out.write("]}")
     out.write("\n]}\n")
