@@ -128,7 +128,7 @@ def tree(model, skin, scene, animation, as_json, output, allow_outside):
     with atomic_output(output, protect=(model,)) as out:
         if as_json:
             doc = {"model": model, "hierarchies": [hierarchy_json(h.hierarchy, kinds) for h in hs]}
-            json.dump(doc, out)
+            out.write(json.dumps(doc))  # the C encoder; json.dump streams in Python (10x slower)
             out.write("\n")
             return
         for k, h in enumerate(hs):

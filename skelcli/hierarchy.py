@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import bulk
 from .document import Document, get_list, get_obj, get_str, index, is_int
 from .errors import AssetError
 
@@ -55,6 +56,13 @@ class NodeGraph:
     def __init__(self, doc: Document):
         nodes = doc.array("nodes")
         n = len(nodes)
+        fast = bulk.child_lists(nodes) if bulk.all_dicts(nodes) else None
+        if fast is not None:  # every reference valid: the per-node loop would find nothing
+            self.parent, self.children = fast
+            self.names = bulk.names(nodes)
+            depth = bulk.depths(self.parent)
+            self.depth = depth if depth is not None else self._depths(n)  # a loop: the precise error
+            return
         parent = [-1] * n
         kids: list[list[int]] = [[] for _ in range(n)]
         for i in range(n):
@@ -106,12 +114,10 @@ class NodeGraph:
         inside = gp >= 0
         inside[inside] = members[gp[inside]]
         hparent = np.where(inside, gp, -1)
-        # depth inside the subset: walk in graph-depth order so parents are done first
-        hdepth = np.zeros(len(self), dtype=np.int64)
-        for nd in nodes[np.argsort(self.depth[nodes], kind="stable")].tolist():
-            p = self.parent[nd]
-            hdepth[nd] = hdepth[p] + 1 if p >= 0 and members[p] else 0
-        depth = hdepth[nodes]
+        # depth inside the subset: pointer jumping over the in-subset parents
+        sub_parent = np.full(len(self), -1, dtype=np.int64)
+        sub_parent[nodes] = hparent
+        depth = bulk.depths(sub_parent)[nodes]
         order = np.lexsort((nodes, depth))
         nodes, depth, hparent = nodes[order], depth[order], hparent[order]
         flat = np.full(len(self), -1, dtype=np.int64)
@@ -119,8 +125,10 @@ class NodeGraph:
         parents = np.where(hparent >= 0, flat[np.maximum(hparent, 0)], -1)
         anchors = np.where(parents < 0, self.parent[nodes], -1)
         levels = np.searchsorted(depth, np.arange(int(depth.max(initial=-1)) + 2))
-        jset = joints if joints is not None else set()
-        joint = np.array([int(x) in jset for x in nodes.tolist()], dtype=bool)
+        jmask = np.zeros(len(self), dtype=bool)
+        jlist = [int(j) for j in (joints or ()) if 0 <= int(j) < len(self)]
+        jmask[np.array(jlist, dtype=np.int64)] = True
+        joint = jmask[nodes]
         return Hierarchy(kind, skin, name, tuple(self.names[i] for i in nodes.tolist()),
                          nodes, parents, depth, levels, joint, anchors)
 
@@ -194,14 +202,7 @@ def scene_roots(doc: Document, graph: NodeGraph) -> tuple[int | None, list[int]]
 
 def scene_hierarchy(doc: Document, graph: NodeGraph, joints: set[int]) -> Hierarchy:
     s, roots = scene_roots(doc, graph)
-    members = np.zeros(len(graph), dtype=bool)
-    stack = list(roots)
-    while stack:
-        i = stack.pop()
-        if members[i]:
-            continue
-        members[i] = True
-        stack.extend(graph.children[i])
+    members = bulk.reachable(graph.parent, roots)  # every node at or below the scene's nodes
     name = None
     if s is not None:
         name = get_str(get_obj(doc.array("scenes"), s, "/scenes"), "name", f"/scenes/{s}")

@@ -12,7 +12,7 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-from . import transforms
+from . import bulk, transforms
 from .animation import Clip, parse_clips
 from .document import Document, get_numbers, get_obj
 from .errors import AssetError, UsageError, closest
@@ -45,7 +45,17 @@ class RestPose:
         self.s = np.ones((n, 3))
         self.has_matrix = np.zeros(n, dtype=bool)
         mats = {}
-        for i in range(n):
+        fast = None
+        if len(nodes) == n and bulk.all_dicts(nodes):  # one C-level pass per key (bulk.py)
+            fast = [bulk.numbers(nodes, k, w) for k, w in
+                    (("matrix", 16), ("translation", 3), ("rotation", 4), ("scale", 3))]
+        slow = fast is None or any(v is None for v in fast)  # the per-node loop gives the error
+        if not slow:
+            (mi, mv), *trs = fast
+            for (idx, vals), arr in zip(trs, (self.t, self.r, self.s)):
+                arr[idx] = vals
+            mats = dict(zip(mi.tolist(), mv.reshape(-1, 4, 4).transpose(0, 2, 1)))
+        for i in range(n) if slow else ():
             node, ptr = get_obj(nodes, i, "/nodes"), f"/nodes/{i}"
             m = get_numbers(node, "matrix", ptr, 16)
             if m is not None:

@@ -73,15 +73,13 @@ def _label(h, i: int, kinds) -> str:
 
 
 def hierarchy_json(h, kinds: dict[int, set[str]] | None = None) -> dict:
-    nodes = []
-    for i in range(len(h)):
-        d = {"index": i, "node": int(h.nodes[i]), "name": h.names[i] or None,
-             "parent": int(h.parents[i]), "depth": int(h.depth[i]), "joint": bool(h.joint[i])}
-        if kinds is not None:
-            paths = kinds.get(int(h.nodes[i]), set())
-            d["animated"] = sorted(paths)
-            d["kind"] = joint_kind(paths)
-        nodes.append(d)
+    nodes = [{"index": i, "node": nd, "name": nm or None, "parent": p, "depth": d, "joint": j}
+             for i, (nd, nm, p, d, j) in enumerate(zip(h.nodes.tolist(), h.names, h.parents.tolist(),
+                                                        h.depth.tolist(), h.joint.tolist()))]
+    for d in nodes if kinds is not None else ():
+        paths = kinds.get(d["node"], set())
+        d["animated"] = sorted(paths)
+        d["kind"] = joint_kind(paths)
     return {"kind": h.kind, "skin": h.skin, "name": h.name, "nodes": nodes}
 
 

@@ -171,3 +171,168 @@ def test_kernel_refuses_bad_buffers():
         fk._fkc.solve(w, l, np.array([-1, 0]), None, 2, 2)  # sizes that do not match
     with pytest.raises((ValueError, BufferError, TypeError)):
         fk._fkc.solve(w[:, ::-1], l, np.array([-1, 0]), None, 1, 2)  # not contiguous
+
+
+# ---------------------------------------------------------------- loading fast paths
+import copy  # noqa: E402
+import json  # noqa: E402
+
+from conftest import FIXTURES, all_models  # noqa: E402
+
+from skelcli import bulk, hierarchy, loader  # noqa: E402
+from skelcli.document import Document  # noqa: E402
+from skelcli.errors import AssetError  # noqa: E402
+
+
+def _doc(tmp_path, obj, name="t.gltf"):
+    p = tmp_path / name
+    p.write_text(json.dumps(obj))
+    return Document(p)
+
+
+def _slow(monkeypatch):
+    """Force the per-node loops (the reference) by failing the bulk pre-check."""
+    monkeypatch.setattr(bulk, "all_dicts", lambda items: False)
+
+
+def _graph_and_rest(doc):
+    g = hierarchy.NodeGraph(doc)
+    return g, loader.RestPose(doc, len(g))
+
+
+def _same_graph(a, b):
+    assert a[0].parent.tolist() == b[0].parent.tolist()
+    assert a[0].children == b[0].children
+    assert a[0].names == b[0].names
+    assert a[0].depth.tolist() == b[0].depth.tolist()
+    for key in ("t", "r", "s", "local", "has_matrix"):
+        np.testing.assert_array_equal(getattr(a[1], key), getattr(b[1], key))
+
+
+def _reference_scene_members(graph, roots):
+    members = np.zeros(len(graph), dtype=bool)
+    stack = list(roots)
+    while stack:
+        i = stack.pop()
+        if not members[i]:
+            members[i] = True
+            stack.extend(graph.children[i])
+    return members
+
+
+def _reference_subset_depth(graph, members):
+    nodes = np.flatnonzero(members)
+    hdepth = np.zeros(len(graph), dtype=np.int64)
+    for nd in nodes[np.argsort(graph.depth[nodes], kind="stable")].tolist():
+        p = graph.parent[nd]
+        hdepth[nd] = hdepth[p] + 1 if p >= 0 and members[p] else 0
+    return hdepth[nodes]
+
+
+MODELS = all_models() + sorted((FIXTURES / "gen").glob("*.gltf"))
+
+
+@pytest.mark.parametrize("path", MODELS, ids=lambda p: p.stem)
+def test_loading_fast_path_equals_per_node_loop(path, monkeypatch):
+    doc = Document(path)
+    fast = _graph_and_rest(doc)
+    asset = loader.Asset(doc)
+    hs = [asset.scene_hierarchy()] + asset.skeletons()
+    with monkeypatch.context() as m:
+        _slow(m)
+        slow = _graph_and_rest(doc)
+    _same_graph(fast, slow)
+    g = fast[0]
+    _, roots = hierarchy.scene_roots(doc, g)
+    assert bulk.reachable(g.parent, roots).tolist() == _reference_scene_members(g, roots).tolist()
+    for h in hs:
+        members = np.zeros(len(g), dtype=bool)
+        members[h.nodes] = True
+        order = np.lexsort((np.flatnonzero(members), _reference_subset_depth(g, members)))
+        assert h.nodes.tolist() == np.flatnonzero(members)[order].tolist()
+        assert h.depth.tolist() == _reference_subset_depth(g, members)[order].tolist()
+        assert all(bool(h.joint[i]) == (int(n) in set(asset.skin_joints(h.skin)) if h.skin is not None
+                                        else h.joint[i]) for i, n in enumerate(h.nodes.tolist()))
+
+
+def _random_scene(rng, n):
+    parents = np.maximum(np.arange(n) - 1 - rng.integers(0, 4, size=n), -1)
+    perm = rng.permutation(n)
+    nodes = [{"name": f"n{i}"} for i in range(n)]
+    for i in range(n):
+        nd = nodes[perm[i]]
+        if parents[i] >= 0:
+            nodes[perm[parents[i]]].setdefault("children", []).append(int(perm[i]))
+        kind = rng.integers(0, 4)
+        if kind == 0:
+            nd["matrix"] = [float(x) for x in rng.normal(size=16)]
+        elif kind == 1:
+            nd["translation"] = [1, 2.5, -3]
+            nd["rotation"] = [0.0, 0.0, 0.6, 0.8]
+        elif kind == 2:
+            nd["scale"] = [2, 2, 2]
+    return {"asset": {"version": "2.0"}, "nodes": nodes,
+            "scenes": [{"nodes": [int(perm[i]) for i in np.flatnonzero(parents < 0)]}]}
+
+
+def test_random_scenes_fast_equals_slow(tmp_path, monkeypatch):
+    rng = np.random.default_rng(11)
+    for n in (1, 5, 60, 400):
+        doc = _doc(tmp_path, _random_scene(rng, n))
+        fast = _graph_and_rest(doc)
+        with monkeypatch.context() as m:
+            _slow(m)
+            slow = _graph_and_rest(doc)
+        _same_graph(fast, slow)
+        assert bulk.depths(fast[0].parent).tolist() == fast[0].depth.tolist()
+
+
+BAD_NODES = [
+    ("children", "x"), ("children", None), ("children", [True]), ("children", [1.0]),
+    ("children", [-1]), ("children", [99]), ("children", [0]), ("children", [2, 2]),
+    ("children", [10 ** 30]), ("translation", [1, 2]), ("translation", [1, 2, True]),
+    ("translation", [1, 2, "3"]), ("translation", None), ("translation", [1, 2, 10 ** 400]),
+    ("rotation", [0, 0, 0]), ("scale", {"x": 1}), ("matrix", [1] * 15), ("matrix", [None] * 16),
+    ("name", 5),
+]
+
+
+@pytest.mark.parametrize("key,value", BAD_NODES, ids=[f"{k}={v!r}"[:30] for k, v in BAD_NODES])
+def test_bad_nodes_same_error_fast_and_slow(tmp_path, monkeypatch, key, value):
+    base = {"asset": {"version": "2.0"}, "nodes": [{"children": [1]}, {"children": [2]}, {}, {"children": [1]}]}
+    base["nodes"][3] = {}
+    obj = copy.deepcopy(base)
+    obj["nodes"][1][key] = value
+    doc = _doc(tmp_path, obj)
+
+    def outcome():
+        try:
+            g, r = _graph_and_rest(doc)
+            return ("ok", g.parent.tolist(), g.names, r.local.tolist())
+        except (AssetError, OverflowError) as e:
+            return ("error", type(e).__name__, str(e))
+
+    fast = outcome()
+    with monkeypatch.context() as m:
+        _slow(m)
+        slow = outcome()
+    assert fast == slow
+
+
+def test_node_loop_same_error(tmp_path, monkeypatch):
+    obj = {"asset": {"version": "2.0"}, "nodes": [{}, {"children": [2]}, {"children": [1]}]}
+    doc = _doc(tmp_path, obj)
+    with pytest.raises(AssetError) as fast:
+        hierarchy.NodeGraph(doc)
+    _slow(monkeypatch)
+    with pytest.raises(AssetError) as slow:
+        hierarchy.NodeGraph(doc)
+    assert str(fast.value) == str(slow.value) and "loop" in str(fast.value)
+    assert bulk.depths(np.array([-1, 2, 1])) is None
+
+
+def test_depths_and_reachable_deep_chain():
+    n = 100_000
+    parent = np.arange(n) - 1
+    assert bulk.depths(parent).tolist() == list(range(n))
+    assert bulk.reachable(parent, [n // 2]).sum() == n - n // 2
