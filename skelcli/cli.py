@@ -203,6 +203,54 @@ def fk(model, pose_path, skin, scene, animation, times, fps, relative_to, skinni
            allow_outside=allow_outside)
 
 
+@cli.command(context_settings=CONTEXT)
+@click.argument("paths", nargs=-1, required=True, metavar="PATH...")
+@click.option("--format", "-f", "fmt", type=click.Choice(["text", "json", "github", "junit", "sarif"]),
+              default="text", show_default=True)
+@click.option("--select", multiple=True, metavar="CODES", help="Only these rules (codes, prefixes: SK1,SK305).")
+@click.option("--ignore", multiple=True, metavar="CODES", help="Skip these rules.")
+@click.option("--fail-on", type=click.Choice(["error", "warning", "info"]), default=None,
+              help="Exit 1 on findings at or above this severity  [default: error]")
+@click.option("--tolerance", type=float, default=None, metavar="EPS", help="Relative tolerance  [default: 1e-5]")
+@click.option("--jobs", "-j", type=click.IntRange(min=1), default=None, metavar="N",
+              help="Parallel processes  [default: one per CPU for many files]")
+@click.option("--shard", "shard_spec", metavar="K/N", help="Check only the K-th of N slices of the files.")
+@click.option("--config", type=click.Path(dir_okay=False), metavar="FILE",
+              help="Config file  [default: nearest pyproject.toml with [tool.skelcli]]")
+@click.option("-o", "--output", default="-", metavar="OUT", help="Output file ('-': stdout).")
+@outside_option
+def check(paths, fmt, select, ignore, fail_on, tolerance, jobs, shard_spec, config, output, allow_outside):
+    """Lint glTF assets: frames, skins, animations, skin weights (asset CI).
+
+    PATH: files, directories (searched for *.gltf / *.glb) or glob patterns.
+    Exit codes: 0 clean, 1 findings at or above --fail-on, 2 usage errors.
+
+    \b
+    Examples:
+      skelcli check assets/
+      skelcli check "assets/**/*.glb" --format sarif -o skelcli.sarif
+      skelcli check assets/ --select SK2 --fail-on warning --jobs 4 --shard 1/4
+    """
+    from .check.command import run_check
+
+    code = run_check(paths=paths, fmt=fmt, select=select, ignore=ignore, fail_on=fail_on,
+                     tolerance=tolerance, jobs=jobs, shard_spec=shard_spec, config=config,
+                     output=output, allow_outside=allow_outside)
+    click.get_current_context().exit(code)
+
+
+@cli.command(context_settings=CONTEXT)
+@click.option("--format", "-f", "fmt", type=click.Choice(["text", "markdown", "json"]), default="text",
+              show_default=True)
+def rules(fmt):
+    """List the rules of `skelcli check` (markdown: the README table)."""
+    import sys
+
+    from .check.command import run_rules
+
+    run_rules(fmt, sys.stdout)
+
+
 def main() -> None:
     cli(prog_name="skelcli")
 

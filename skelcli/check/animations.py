@@ -1,0 +1,202 @@
+"""Animation rules: keyframe times, rotation keys, output counts, targets."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..animation import sample
+from .context import Ctx
+
+PATHS = ("translation", "rotation", "scale")
+UNIT_TOL = 5e-4  # unit-length leeway for quaternions written with few digits (as the validator)
+WIDTH = {"translation": 3, "rotation": 4, "scale": 3}
+
+
+@dataclass
+class Track:
+    """A decodable channel: (node, path) driven by valid keys."""
+
+    anim: int
+    channel: int
+    node: int
+    path: str
+    times: np.ndarray
+    values: np.ndarray  # (K, C), or (3K, C) for CUBICSPLINE
+    interp: str
+
+    def sample(self, t: np.ndarray) -> np.ndarray | None:
+        return sample(self.times, self.values, self.interp, t, rotation=self.path == "rotation")
+
+
+def _samplers(ctx: Ctx, anim: dict) -> list[tuple[int | None, int | None, str]]:
+    out = []
+    for smp in ctx.arr("samplers", anim):
+        smp = smp if isinstance(smp, dict) else {}
+        interp = smp.get("interpolation", "LINEAR")
+        out.append((ctx.ref(smp.get("input"), "accessors"), ctx.ref(smp.get("output"), "accessors"),
+                    interp if isinstance(interp, str) else "LINEAR"))
+    return out
+
+
+def channels(ctx: Ctx):
+    """Yield (anim, channel, node, path, sampler, (input, output, interp)) of resolvable channels."""
+    for a, anim in enumerate(ctx.arr("animations")):
+        if not isinstance(anim, dict):
+            continue
+        smps = _samplers(ctx, anim)
+        for c, ch in enumerate(ctx.arr("channels", anim)):
+            if not isinstance(ch, dict):
+                continue
+            t = ch.get("target")
+            t = t if isinstance(t, dict) else {}
+            s = ch.get("sampler")
+            s = s if isinstance(s, int) and not isinstance(s, bool) and 0 <= s < len(smps) else None
+            yield a, c, ctx.ref(t.get("node"), "nodes"), t.get("path"), s, smps[s] if s is not None else None
+
+
+def _times(ctx: Ctx, acc: int | None) -> np.ndarray | None:
+    info = ctx.accessor(acc)
+    if info is None or info.type != "SCALAR" or info.ctype != 5126:
+        return None
+    return ctx.read(acc)
+
+
+def tracks(ctx: Ctx) -> list[Track]:
+    """Channels that can be sampled (valid keys only), cached."""
+    cached = getattr(ctx, "_tracks", None)
+    if cached is not None:
+        return cached
+    out = []
+    for a, c, node, path, s, smp in channels(ctx):
+        if node is None or path not in PATHS or smp is None:
+            continue
+        inp, outp, interp = smp
+        times = _times(ctx, inp)
+        info = ctx.accessor(outp)
+        if times is None or info is None or len(times) == 0 or interp not in ("LINEAR", "STEP", "CUBICSPLINE"):
+            continue
+        if not np.isfinite(times).all() or (np.diff(times) <= 0).any():
+            continue
+        values = ctx.read(outp)
+        if values is None:
+            continue
+        values = values.reshape(len(values), -1)
+        need = len(times) * (3 if interp == "CUBICSPLINE" else 1)
+        if values.shape != (need, WIDTH[path]):
+            continue
+        out.append(Track(a, c, node, path, times, values, interp))
+    ctx._tracks = out
+    return out
+
+
+def _more(n: int) -> str:
+    return f" (and {n} more)" if n > 0 else ""
+
+
+def check_inputs(ctx: Ctx) -> None:
+    for a, anim in enumerate(ctx.arr("animations")):
+        if not isinstance(anim, dict):
+            continue
+        for s, (inp, _, interp) in enumerate(_samplers(ctx, anim)):
+            ptr = f"/animations/{a}/samplers/{s}/input"
+            info = ctx.accessor(inp)
+            if info is None:
+                continue
+            if interp == "CUBICSPLINE" and info.count < 2:
+                ctx.add("SK607", ptr, interp=interp, keys=info.count, need=2)
+            times = _times(ctx, inp)
+            if times is None:
+                continue
+            neg = np.flatnonzero(times < 0)
+            if neg.size:
+                ctx.add("SK602", ptr, key=int(neg[0]), value=float(times[neg[0]]), more=_more(neg.size - 1))
+            bad = np.flatnonzero(~(np.diff(times) > 0)) + 1
+            if bad.size:
+                k = int(bad[0])
+                ctx.add("SK603", ptr, key=k, value=float(times[k]), prev=float(times[k - 1]),
+                        more=_more(bad.size - 1))
+
+
+def _morph_targets(ctx: Ctx, node: int) -> int | None:
+    mesh = ctx.ref(ctx.item("nodes", node).get("mesh"), "meshes")
+    if mesh is None:
+        return None
+    prims = [p for p in ctx.arr("primitives", ctx.item("meshes", mesh)) if isinstance(p, dict)]
+    return len(ctx.arr("targets", prims[0])) if prims else None
+
+
+def check_channels(ctx: Ctx) -> None:
+    seen: dict[tuple[int, int, str], int] = {}
+    first_ptr: dict[tuple[int, int, str], str] = {}
+    for a, c, node, path, s, smp in channels(ctx):
+        cp = f"/animations/{a}/channels/{c}"
+        if node is not None and path in PATHS + ("weights",):
+            key = (a, node, path)
+            if key in seen:
+                ctx.add("SK605", first_ptr[key] + "/target", channel=seen[key], other=c, path=path,
+                        node=ctx.label(node))
+            else:
+                seen[key], first_ptr[key] = c, cp
+        if node is not None and path in PATHS:
+            nd = ctx.item("nodes", node)
+            if "matrix" in nd:
+                ctx.add("SK604", f"{cp}/target", path=path, node=ctx.label(node))
+            if "skin" in nd and "mesh" in nd:
+                ctx.add("SK406", f"{cp}/target/path", anim=a, channel=c, path=path, node=ctx.label(node))
+        if smp is None:
+            continue
+        _check_output(ctx, a, c, node, path, smp)
+
+
+def _check_output(ctx: Ctx, a: int, c: int, node, path, smp) -> None:
+    inp, outp, interp = smp
+    iinfo, oinfo = ctx.accessor(inp), ctx.accessor(outp)
+    if iinfo is None or oinfo is None:
+        return
+    per_key = 3 if interp == "CUBICSPLINE" else 1
+    if path in PATHS:
+        width = 1
+    elif path == "weights" and node is not None and _morph_targets(ctx, node):
+        width = _morph_targets(ctx, node)
+    else:
+        return
+    need = iinfo.count * per_key * width
+    ptr = f"/animations/{a}/channels/{c}/sampler"
+    if oinfo.count != need:
+        ctx.add("SK606", ptr, interp=interp, keys=iinfo.count, need=need, count=oinfo.count)
+        return
+    if path == "rotation":
+        _check_rotations(ctx, a, c, node, outp, oinfo, interp, ptr)
+
+
+def _check_rotations(ctx: Ctx, a, c, node, outp, oinfo, interp, ptr) -> None:
+    if oinfo.type != "VEC4":
+        return
+    q = ctx.read(outp)
+    if q is None:
+        return
+    keys = q[1::3] if interp == "CUBICSPLINE" else q
+    tol = max(ctx.opts.tolerance, UNIT_TOL)
+    if oinfo.ctype != 5126 and oinfo.normalized:  # quantised: allow the rounding of 4 components
+        tol = max(tol, 2.0 / {5120: 127.0, 5121: 255.0, 5122: 32767.0, 5123: 65535.0}.get(oinfo.ctype, 1.0))
+    with np.errstate(all="ignore"):
+        length = np.linalg.norm(keys, axis=-1)
+    bad = np.flatnonzero(~(np.abs(length - 1.0) <= tol))
+    if bad.size:
+        ctx.add("SK601", ptr, key=int(bad[0]), length=float(length[bad[0]]), more=_more(bad.size - 1))
+    if interp == "LINEAR" and len(keys) > 1 and node is not None:
+        dots = np.sum(keys[:-1] * keys[1:], axis=-1)
+        flip = np.flatnonzero(dots < -ctx.opts.tolerance)
+        if flip.size:
+            k = int(flip[0])
+            ctx.add("SK608", f"/animations/{a}/samplers/{_sampler_of(ctx, a, c)}/output", key=k, next=k + 1,
+                    node=ctx.label(node), dot=float(dots[k]), more=_more(flip.size - 1))
+
+
+def _sampler_of(ctx: Ctx, a: int, c: int) -> int:
+    ch = ctx.arr("channels", ctx.item("animations", a))[c]
+    return ch.get("sampler")
+
+
+FAMILIES = (("animation-inputs", check_inputs), ("animation-channels", check_channels))

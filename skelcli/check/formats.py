@@ -1,0 +1,161 @@
+"""Renderers over the findings of many files: text, json, github, junit, sarif."""
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from typing import IO
+from xml.sax.saxutils import escape, quoteattr
+
+from .context import Finding
+from .rules import BY_CODE, RANK, RULES
+
+FORMATS = ("text", "json", "github", "junit", "sarif")
+SARIF_LEVEL = {"error": "error", "warning": "warning", "info": "note"}
+GITHUB_LEVEL = {"error": "error", "warning": "warning", "info": "notice"}
+COLOURS = {"error": "\x1b[31m", "warning": "\x1b[33m", "info": "\x1b[36m"}
+
+
+@dataclass
+class FileResult:
+    file: str
+    findings: list[Finding]
+
+
+def summary(results: list[FileResult]) -> dict:
+    counts = {s: 0 for s in ("error", "warning", "info")}
+    for r in results:
+        for f in r.findings:
+            counts[f.severity] += 1
+    return {"files": len(results), "errors": counts["error"], "warnings": counts["warning"],
+            "infos": counts["info"]}
+
+
+def failing(f: Finding, fail_on: str) -> bool:
+    return RANK[f.severity] >= RANK[fail_on]
+
+
+def render(fmt: str, results: list[FileResult], out: IO[str], fail_on: str = "error",
+           colour: bool = False) -> None:
+    {"text": _text, "json": _json, "github": _github, "junit": _junit, "sarif": _sarif}[fmt](
+        results, out, fail_on, colour)
+
+
+def _text(results, out, fail_on, colour) -> None:
+    for r in results:
+        for f in r.findings:
+            sev = f.severity
+            if colour:
+                sev = f"{COLOURS[sev]}{sev}\x1b[0m"
+                code = f"\x1b[1m{f.code}\x1b[0m"
+            else:
+                code = f.code
+            out.write(f"{r.file}:{f.pointer}: {code} {sev} {f.message}\n")
+    s = summary(results)
+    n = s["files"]
+    files = f"{n} file{'s' if n != 1 else ''}"
+    if not (s["errors"] or s["warnings"] or s["infos"]):
+        out.write(f"All checks passed ({files}).\n")
+    else:
+        out.write(f"Checked {files}: {s['errors']} error(s), {s['warnings']} warning(s), {s['infos']} info(s).\n")
+
+
+def finding_json(f: Finding) -> dict:
+    return {"code": f.code, "name": f.name, "severity": f.severity, "pointer": f.pointer,
+            "message": f.message, "gltf_validator": f.gltf_validator}
+
+
+def _json(results, out, fail_on, colour) -> None:
+    doc = {"files": [{"file": r.file, "findings": [finding_json(f) for f in r.findings]} for r in results],
+           "summary": summary(results)}
+    json.dump(doc, out, indent=1)
+    out.write("\n")
+
+
+def _gh_data(s: str) -> str:
+    return s.replace("%", "%25").replace("\r", "%0D").replace("\n", "%0A")
+
+
+def _gh_prop(s: str) -> str:
+    return _gh_data(s).replace(":", "%3A").replace(",", "%2C")
+
+
+def _github(results, out, fail_on, colour) -> None:
+    for r in results:
+        for f in r.findings:
+            title = f"{f.code} {f.name}"
+            msg = f"{f.pointer}: {f.message}" if f.pointer else f.message
+            out.write(f"::{GITHUB_LEVEL[f.severity]} file={_gh_prop(r.file)},title={_gh_prop(title)}::"
+                      f"{_gh_data(msg)}\n")
+
+
+def _junit(results, out, fail_on, colour) -> None:
+    nfail = sum(1 for r in results if any(failing(f, fail_on) for f in r.findings))
+    out.write('<?xml version="1.0" encoding="UTF-8"?>\n')
+    out.write(f'<testsuites name="skelcli check" tests="{len(results)}" failures="{nfail}" errors="0">\n')
+    out.write(f'  <testsuite name="skelcli check" tests="{len(results)}" failures="{nfail}" errors="0" '
+              'skipped="0">\n')
+    for r in results:
+        out.write(f'    <testcase classname="skelcli.check" name={quoteattr(r.file)}>\n')
+        fails = [f for f in r.findings if failing(f, fail_on)]
+        others = [f for f in r.findings if not failing(f, fail_on)]
+        for f in fails:
+            line = f"{f.pointer}: {f.code} {f.severity} {f.message}"
+            out.write(f'      <failure type={quoteattr(f.code)} message={quoteattr(f.message)}>'
+                      f'{escape(line)}</failure>\n')
+        if others:
+            text = "\n".join(f"{f.pointer}: {f.code} {f.severity} {f.message}" for f in others)
+            out.write(f"      <system-out>{escape(text)}</system-out>\n")
+        out.write("    </testcase>\n")
+    out.write("  </testsuite>\n</testsuites>\n")
+
+
+def sarif_rules() -> list[dict]:
+    out = []
+    for r in RULES:
+        d = {"id": r.code, "name": _pascal(r.name), "shortDescription": {"text": r.description},
+             "fullDescription": {"text": r.description},
+             "defaultConfiguration": {"level": SARIF_LEVEL[r.severity]},
+             "helpUri": f"https://github.com/skelcli/skelcli#{r.code.lower()}",
+             "help": {"text": r.description},
+             "properties": {"kebabName": r.name}}
+        if r.gltf_validator:
+            d["properties"]["gltfValidator"] = r.gltf_validator
+        out.append(d)
+    return out
+
+
+def _pascal(name: str) -> str:
+    return "".join(p.capitalize() for p in name.split("-"))
+
+
+def _uri(path: str) -> str:
+    from pathlib import PurePath
+    from urllib.parse import quote
+
+    p = PurePath(path)
+    return quote(p.as_posix()) if not p.is_absolute() else "file://" + quote(p.as_posix())
+
+
+def _sarif(results, out, fail_on, colour) -> None:
+    from .. import __version__
+
+    index = {r.code: i for i, r in enumerate(RULES)}
+    res = []
+    for r in results:
+        for f in r.findings:
+            loc = {"physicalLocation": {"artifactLocation": {"uri": _uri(r.file)}}}
+            if f.pointer:
+                loc["logicalLocations"] = [{"fullyQualifiedName": f.pointer, "kind": "member"}]
+            res.append({"ruleId": f.code, "ruleIndex": index[f.code], "level": SARIF_LEVEL[f.severity],
+                        "message": {"text": f.message}, "locations": [loc],
+                        "properties": {"pointer": f.pointer, "gltfValidator": f.gltf_validator}})
+    run = {"tool": {"driver": {"name": "skelcli", "version": __version__, "semanticVersion": __version__,
+                               "informationUri": "https://github.com/skelcli/skelcli", "rules": sarif_rules()}},
+           "artifacts": [{"location": {"uri": _uri(r.file)}} for r in results],
+           "results": res, "columnKind": "unicodeCodePoints"}
+    doc = {"$schema": "https://json.schemastore.org/sarif-2.1.0.json", "version": "2.1.0", "runs": [run]}
+    json.dump(doc, out, indent=1)
+    out.write("\n")
+
+
+__all__ = ["FORMATS", "FileResult", "render", "summary", "failing", "BY_CODE"]

@@ -1,0 +1,281 @@
+"""Orthonormality rules: local frames of every node, world frames of every joint after
+FK at rest and at each animation's keyframe times (batched through ``solve_fk``)."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import transforms
+from ..fk import solve_fk
+from .context import Ctx
+
+UNIT_TOL = 5e-4  # quaternion unit-length leeway (values written with few digits)
+MAX_MATRICES = 400_000  # frames x nodes per animation batch (bounded memory)
+
+
+@dataclass
+class Rest:
+    t: np.ndarray
+    r: np.ndarray  # as written
+    s: np.ndarray
+    local: np.ndarray  # (N, 4, 4); rotations normalised, matrices as written
+    has_matrix: np.ndarray
+    has_rotation: np.ndarray
+
+
+def rest_locals(ctx: Ctx) -> Rest:
+    n = ctx.count("nodes")
+    t, r, s = np.zeros((n, 3)), np.tile([0.0, 0.0, 0.0, 1.0], (n, 1)), np.ones((n, 3))
+    has_m, has_r = np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
+    mats = {}
+    for i, node in enumerate(ctx.arr("nodes")):
+        if not isinstance(node, dict):
+            continue
+        m = ctx.numbers(node, "matrix")
+        if m is not None:
+            mats[i] = np.array(m).reshape(4, 4).T
+        for key, arr in (("translation", t), ("rotation", r), ("scale", s)):
+            v = ctx.numbers(node, key)
+            if v is not None:
+                arr[i] = v
+                has_r[i] |= key == "rotation"
+    with np.errstate(all="ignore"):
+        local = transforms.compose(t, _unit(r), s)
+    if mats:
+        idx = np.fromiter(mats, dtype=np.int64)
+        local[idx] = np.stack(list(mats.values()))
+        has_m[idx] = True
+    return Rest(t, r, s, local, has_m, has_r)
+
+
+def _unit(q: np.ndarray) -> np.ndarray:
+    n = np.linalg.norm(q, axis=-1, keepdims=True)
+    return np.where(n > 0, q / np.where(n > 0, n, 1.0), q)
+
+
+# ------------------------------------------------------------------ frame measures
+def measures(m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(finite, shear, det, column norms) of (..., 4, 4) transforms.
+
+    shear = the largest |cos| between two basis columns (0 for an orthogonal basis)."""
+    with np.errstate(all="ignore"):
+        finite = np.isfinite(m).all(axis=(-2, -1))
+        b = np.where(finite[..., None, None], m, 0.0)[..., :3, :3]
+        norms = np.linalg.norm(b, axis=-2)
+        big = norms.max(axis=-1, keepdims=True)
+        ok = norms > 1e-12 * np.maximum(big, 1e-300)
+        bn = b / np.where(ok, norms, 1.0)[..., None, :]
+        g = np.abs(np.einsum("...ki,...kj->...ij", bn, bn))
+        mask = ok[..., :, None] & ok[..., None, :] & ~np.eye(3, dtype=bool)
+        shear = np.where(mask, g, 0.0).max(axis=(-2, -1))
+        det = np.linalg.det(b)
+    return finite, shear, det, norms
+
+
+# ------------------------------------------------------------------ local frames
+def check_local(ctx: Ctx) -> None:
+    rest, tol = ctx.rest, ctx.opts.tolerance
+    n = len(rest.local)
+    if not n:
+        return
+    finite, shear, det, norms = measures(rest.local)
+    qlen = np.linalg.norm(rest.r, axis=-1)
+    joints = ctx.joint_nodes
+    rotating = _rotating(ctx, rest, tol)
+    for i in range(n):
+        label, p = ctx.label(i), f"/nodes/{i}"
+        if not finite[i] or not np.isfinite(rest.r[i]).all():
+            key = _bad_key(ctx, i)
+            ctx.add("SK201", f"{p}/{key}", node=label, key=key)
+            continue
+        if rest.has_matrix[i]:
+            row = rest.local[i, 3]
+            if np.abs(row - [0, 0, 0, 1]).max() > tol:
+                ctx.add("SK207", f"{p}/matrix", node=label, row=_fmt(row))
+            if shear[i] > tol:
+                ctx.add("SK202", f"{p}/matrix", node=label, value=float(shear[i]))
+        if rest.has_rotation[i] and abs(qlen[i] - 1.0) > max(tol, UNIT_TOL):
+            ctx.add("SK206", f"{p}/rotation", node=label, length=float(qlen[i]))
+        key = "matrix" if rest.has_matrix[i] else "scale"
+        nz = norms[i]
+        if np.abs(nz - 1.0).max() > tol:
+            ctx.add("SK203", f"{p}/{key}", node=label, scale=_fmt(nz))
+        if det[i] < 0:
+            ctx.add("SK205", f"{p}/{key}", node=label, det=float(det[i]))
+        if i in joints and nz.min() > 0 and nz.max() / nz.min() - 1.0 > tol and _below(ctx, i, rotating):
+            ctx.add("SK204", f"{p}/{key}", node=label, scale=_fmt(nz))
+
+
+def _bad_key(ctx: Ctx, i: int) -> str:
+    node = ctx.item("nodes", i)
+    for key in ("matrix", "translation", "rotation", "scale"):
+        v = ctx.numbers(node, key)
+        if v is not None and not np.isfinite(v).all():
+            return key
+    return "matrix"
+
+
+def _fmt(v) -> str:
+    return "[" + ", ".join(f"{float(x):.6g}" for x in v) + "]"
+
+
+def _rotating(ctx: Ctx, rest: Rest, tol: float) -> np.ndarray:
+    """Nodes with a non-identity rest rotation or an animated rotation."""
+    with np.errstate(all="ignore"):
+        rq = _unit(rest.r)
+        rot = (1.0 - np.abs(rq[:, 3])) > tol
+        if rest.has_matrix.any():
+            b = rest.local[:, :3, :3]
+            nb = b / np.where(np.linalg.norm(b, axis=-2) > 0, np.linalg.norm(b, axis=-2), 1.0)[:, None, :]
+            mrot = np.abs(nb - np.eye(3)).max(axis=(-2, -1)) > tol
+            rot = np.where(rest.has_matrix, mrot, rot)
+    from .animations import tracks
+
+    for tr in tracks(ctx):
+        if tr.path == "rotation":
+            rot[tr.node] = True
+    return rot
+
+
+def _below(ctx: Ctx, i: int, mask: np.ndarray) -> bool:
+    kids = ctx.graph.children
+    stack = list(kids[i])
+    while stack:
+        c = stack.pop()
+        if mask[c]:
+            return True
+        stack.extend(kids[c])
+    return False
+
+
+# ------------------------------------------------------------------ world frames
+class Subset:
+    """Joints and all their ancestors, depth-sorted, with flat parents for ``solve_fk``."""
+
+    def __init__(self, ctx: Ctx):
+        g = ctx.graph
+        member = np.zeros(len(g.tree), dtype=bool)
+        for j in ctx.joint_nodes:
+            while j >= 0 and not member[j]:
+                member[j] = True
+                j = int(g.tree[j])
+        self.nodes = g.order[member[g.order]]
+        flat = np.full(len(g.tree), -1, dtype=np.int64)
+        flat[self.nodes] = np.arange(len(self.nodes))
+        par = g.tree[self.nodes]
+        self.parents = np.where(par >= 0, flat[np.maximum(par, 0)], -1)
+        self.flat = flat
+        self.joint = np.array([int(x) in ctx.joint_nodes for x in self.nodes.tolist()], dtype=bool)
+
+
+def rest_world(ctx: Ctx) -> tuple[Subset, np.ndarray]:
+    """(subset, rest world transforms) of joints and their ancestors; cached."""
+    cached = getattr(ctx, "_rest_world", None)
+    if cached is None:
+        sub = Subset(ctx)
+        with np.errstate(all="ignore"):
+            world = solve_fk(sub.parents, ctx.rest.local[sub.nodes])
+        cached = ctx._rest_world = (sub, world)
+    return cached
+
+
+def check_world(ctx: Ctx) -> None:
+    if not ctx.joint_nodes:
+        return
+    sub, world = rest_world(ctx)
+    finite, shear, det, _ = measures(world)
+    bad_rest = _report(ctx, sub, finite, shear, det, "at rest", ("SK210", "SK211", "SK212"), None)
+    _check_animations(ctx, sub, bad_rest)
+
+
+def _report(ctx: Ctx, sub: Subset, finite, shear, det, when: str, codes, skip) -> np.ndarray:
+    """Report onsets (bad joints without a bad joint above) of each defect; returns bad mask."""
+    tol = ctx.opts.tolerance
+    nonfin, sheared, mirrored = ~finite, finite & (shear > tol), finite & (det < 0)
+    for code, bad, val in zip(codes, (nonfin, sheared, mirrored), (None, shear, None)):
+        if skip is not None:
+            bad = bad & ~skip
+        for k, more in _onsets(sub, bad):
+            node = int(sub.nodes[k])
+            extra = f" (and {more} joint{'s' if more > 1 else ''} below)" if more else ""
+            fields = dict(node=ctx.label(node), when=when, more=extra)
+            if val is not None:
+                fields["value"] = float(val[k])
+            ctx.add(code, f"/nodes/{node}", **fields)
+    return nonfin | sheared | mirrored
+
+
+def _onsets(sub: Subset, bad: np.ndarray) -> list[tuple[int, int]]:
+    n = len(sub.nodes)
+    top = np.full(n, -1, dtype=np.int64)  # the reported bad joint that covers each node
+    counts: dict[int, int] = {}
+    par = sub.parents.tolist()
+    badj = bad & sub.joint
+    for k in range(n):
+        above = top[par[k]] if par[k] >= 0 else -1
+        if badj[k]:
+            if above < 0:
+                top[k] = k
+                counts[k] = 0
+            else:
+                top[k] = above
+                counts[int(above)] += 1
+        else:
+            top[k] = above
+    return sorted(counts.items())
+
+
+def _check_animations(ctx: Ctx, sub: Subset, bad_rest: np.ndarray) -> None:
+    from .animations import tracks
+
+    by_anim: dict[int, list] = {}
+    for tr in tracks(ctx):
+        if sub.flat[tr.node] >= 0 and not ctx.rest.has_matrix[tr.node]:
+            by_anim.setdefault(tr.anim, []).append(tr)
+    for a, trs in sorted(by_anim.items()):
+        times = np.unique(np.concatenate([tr.times for tr in trs]))
+        cap = max(1, MAX_MATRICES // max(1, len(sub.nodes)))
+        if len(times) > cap:
+            times = times[np.linspace(0, len(times) - 1, cap).round().astype(np.int64)]
+        finite, shear, det = _animated_measures(ctx, sub, trs, times)
+        bad_any = (~finite | (shear > ctx.opts.tolerance) | (det < 0))
+        first = np.where(bad_any.any(axis=0), bad_any.argmax(axis=0), 0)
+        name = ctx.item("animations", a).get("name")
+        label = f"animation {a}" + (f" {name!r}" if isinstance(name, str) and name else "")
+        for code, bad, val in (("SK210", ~finite, None), ("SK213", finite & (shear > ctx.opts.tolerance), shear),
+                               ("SK214", finite & (det < 0), None)):
+            anyb = bad.any(axis=0) & ~bad_rest
+            for k, more in _onsets(sub, anyb):
+                f = int(first[k])
+                node = int(sub.nodes[k])
+                extra = f" (and {more} joint{'s' if more > 1 else ''} below)" if more else ""
+                fields = dict(node=ctx.label(node), when=f"in {label} at t={times[f]:g}s", more=extra)
+                if val is not None:
+                    fields["value"] = float(val[f, k])
+                ctx.add(code, f"/animations/{a}", **fields)
+
+
+def _animated_measures(ctx: Ctx, sub: Subset, trs, times: np.ndarray):
+    rest = ctx.rest
+    f, m = len(times), len(sub.nodes)
+    t = np.broadcast_to(rest.t[sub.nodes], (f, m, 3)).copy()
+    r = np.broadcast_to(_unit(rest.r[sub.nodes]), (f, m, 4)).copy()
+    s = np.broadcast_to(rest.s[sub.nodes], (f, m, 3)).copy()
+    dest = {"translation": t, "rotation": r, "scale": s}
+    with np.errstate(all="ignore"):
+        for tr in trs:
+            v = tr.sample(times)
+            if v is None:
+                continue
+            dest[tr.path][:, sub.flat[tr.node]] = _unit(v) if tr.path == "rotation" else v
+        local = transforms.compose(t, r, s)
+        mat = rest.has_matrix[sub.nodes]
+        if mat.any():
+            local[:, mat] = rest.local[sub.nodes[mat]]
+        world = solve_fk(sub.parents, local)
+    finite, shear, det, _ = measures(world)
+    return finite, shear, det
+
+
+FAMILIES = (("local-frames", check_local), ("world-frames", check_world))

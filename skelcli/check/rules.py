@@ -1,0 +1,196 @@
+"""The rule catalogue: one table, the single source of codes, names, severities and
+messages (the README table and SARIF's ``tool.driver.rules`` are generated from it)."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+SEVERITIES = ("info", "warning", "error")  # ascending
+RANK = {s: i for i, s in enumerate(SEVERITIES)}
+
+
+@dataclass(frozen=True)
+class Rule:
+    code: str
+    name: str
+    severity: str
+    message: str  # str.format template
+    gltf_validator: str | None
+    description: str
+
+
+def _r(code, name, severity, message, validator, description) -> Rule:
+    return Rule(code, name, severity, message, validator, description)
+
+
+RULES: tuple[Rule, ...] = (
+    # -- files and data
+    _r("SK000", "unreadable-file", "error", "{detail}", None,
+       "The file cannot be read or parsed as glTF (I/O error, bad GLB container, invalid JSON)."),
+    _r("SK001", "internal-error", "error", "check '{family}' failed: {detail}", None,
+       "A rule family hit an unexpected condition; the other families still ran."),
+    _r("SK002", "invalid-data", "error", "{detail}", None,
+       "An accessor, bufferView or buffer a rule needs cannot be decoded (out of bounds, missing file...)."),
+    # -- structure
+    _r("SK101", "unresolved-reference", "error", "{what} index {value} does not exist ({count} {what})",
+       "UNRESOLVED_REFERENCE", "An index points past the end of its array (node, mesh, skin, accessor...)."),
+    _r("SK102", "type-mismatch", "error", "expected {expected}, got {got}", "TYPE_MISMATCH",
+       "A property has the wrong JSON type (string for an index, object for an array...)."),
+    _r("SK103", "node-loop", "error", "node {node} is part of a node loop", "NODE_LOOP",
+       "A node is its own ancestor."),
+    _r("SK104", "node-parent-override", "error", "{node} already has parent {old}; node {new} lists it too",
+       "NODE_PARENT_OVERRIDE", "A node is listed as a child of two nodes."),
+    _r("SK105", "scene-non-root-node", "error", "scene lists {node}, which has parent {parent}",
+       "SCENE_NON_ROOT_NODE", "A scene lists a node that is not a root of the node graph."),
+    _r("SK106", "node-matrix-trs", "error", "{node} has both 'matrix' and {trs}", "NODE_MATRIX_TRS",
+       "A node defines both `matrix` and translation/rotation/scale."),
+    _r("SK107", "hierarchy-too-deep", "warning", "{node} is at depth {depth} (limit max-depth = {limit})", None,
+       "The node hierarchy is deeper than `max-depth` (default 64)."),
+    # -- local frames
+    _r("SK201", "local-non-finite", "error", "{node} local transform has NaN/Inf in {key}", None,
+       "A node's matrix/translation/rotation/scale holds NaN or infinity."),
+    _r("SK202", "local-shear", "error", "{node} matrix basis is not orthogonal (shear {value:.3g})",
+       "NODE_MATRIX_NON_TRS", "A node `matrix` has non-orthogonal basis columns: it cannot be written as TRS."),
+    _r("SK203", "local-scale", "info", "{node} local frame is scaled ({scale})", None,
+       "A node's basis columns are not unit length (its frame is scaled)."),
+    _r("SK204", "joint-non-uniform-scale", "warning",
+       "joint {node} has non-uniform scale {scale} and rotating descendants (their world frames shear)", None,
+       "Non-uniform scale on a joint whose descendants rotate: the world frames below it shear."),
+    _r("SK205", "local-mirror", "warning", "{node} local frame is mirrored (determinant {det:.3g})", None,
+       "A node's local frame is left-handed (negative determinant)."),
+    _r("SK206", "rotation-non-unit", "error", "{node} rotation quaternion has length {length:.6g}",
+       "ROTATION_NON_UNIT", "A node `rotation` is not a unit quaternion."),
+    _r("SK207", "matrix-not-affine", "error", "{node} matrix last row is {row}, expected [0, 0, 0, 1]",
+       "NODE_MATRIX_NON_TRS", "A node `matrix` is projective (last row not 0 0 0 1)."),
+    # -- world frames
+    _r("SK210", "world-non-finite", "error", "joint {node} world transform is NaN/Inf {when}", None,
+       "Forward kinematics gives a non-finite world transform for a joint."),
+    _r("SK211", "world-shear", "warning", "joint {node} world frame is sheared (shear {value:.3g}) {when}{more}",
+       None, "A joint's world frame at rest is not orthogonal (non-uniform scale above a rotation)."),
+    _r("SK212", "world-mirror", "warning", "joint {node} world frame is mirrored {when}{more}", None,
+       "A joint's world frame at rest is left-handed."),
+    _r("SK213", "animated-world-shear", "warning",
+       "joint {node} world frame shears (shear {value:.3g}) {when}{more}", None,
+       "A joint's world frame shears at some keyframe of an animation (not at rest)."),
+    _r("SK214", "animated-world-mirror", "warning", "joint {node} world frame is mirrored {when}{more}", None,
+       "A joint's world frame becomes left-handed at some keyframe of an animation (not at rest)."),
+    # -- skins
+    _r("SK301", "ibm-invalid-last-row", "error", "inverse bind matrix {k} (joint {node}) last row is {row}",
+       "ACCESSOR_INVALID_IBM", "An inverse bind matrix's last row is not 0 0 0 1."),
+    _r("SK302", "ibm-non-finite", "error", "inverse bind matrix {k} (joint {node}) holds NaN/Inf", None,
+       "An inverse bind matrix holds NaN or infinity."),
+    _r("SK303", "ibm-singular", "error", "inverse bind matrix {k} (joint {node}) is not invertible (det {det:.3g})",
+       None, "An inverse bind matrix is singular."),
+    _r("SK304", "ibm-shear", "warning", "inverse bind matrix {k} (joint {node}) basis is not orthogonal "
+       "(shear {value:.3g})", None, "An inverse bind matrix has a sheared basis."),
+    _r("SK305", "bind-pose-mismatch", "info",
+       "bind pose differs from rest pose at {n} of {total} joints; largest at joint {node}: "
+       "{dt:.4g} units, {angle:.3g} deg ({kind})", None,
+       "IBM(j)^-1 differs from the rest world(j): the mesh moves when the rig is posed at rest."),
+    _r("SK306", "skin-no-common-root", "error", "joints of skin {skin} do not have a common root{detail}",
+       "SKIN_NO_COMMON_ROOT", "The skin's joints are not all in one tree."),
+    _r("SK307", "skin-skeleton-invalid", "error", "skeleton {node} is not a common root of skin {skin}'s joints",
+       "SKIN_SKELETON_INVALID", "`skin.skeleton` is not an ancestor (or self) of every joint."),
+    _r("SK308", "skin-duplicate-joint", "error", "skin {skin} lists joint {node} twice (also at {first})",
+       "DUPLICATE_ELEMENTS", "A node is listed twice in `skin.joints`."),
+    _r("SK309", "skin-no-scene", "error", "skinned {node} is in scene {scene}, which holds none of skin {skin}'s joints",
+       "NODE_SKIN_NO_SCENE", "A skinned mesh node is used in a scene that contains none of its joints."),
+    _r("SK310", "ibm-count-too-small", "error", "inverse bind matrix accessor has {count} elements, skin {skin} "
+       "has {joints} joints", "INVALID_IBM_ACCESSOR_COUNT", "Fewer inverse bind matrices than joints."),
+    _r("SK311", "ibm-invalid-format", "error", "inverse bind matrix accessor is {{{type}, {ctype}}}, "
+       "expected {{MAT4, FLOAT}}", "SKIN_IBM_INVALID_FORMAT", "The IBM accessor is not MAT4 of FLOAT."),
+    _r("SK312", "ibm-bytestride", "error", "inverse bind matrix bufferView {view} defines byteStride",
+       "SKIN_IBM_ACCESSOR_WITH_BYTESTRIDE", "The IBM accessor's bufferView has a byteStride."),
+    _r("SK313", "joint-empty-name", "warning", "joint {node} of skin {skin} has no name", None,
+       "A joint without a name (name-based retargeting and animation binding break)."),
+    _r("SK314", "joint-duplicate-name", "warning", "joint {node} of skin {skin} has the same name as joint {other}",
+       None, "Two joints of one skin share a name."),
+    _r("SK315", "zero-length-bone", "info", "joint {node} sits on its parent joint {parent} (zero-length bone)", None,
+       "A joint's rest position coincides with its parent joint's."),
+    _r("SK316", "skin-too-many-joints", "warning", "skin {skin} has {count} joints (limit max-joints = {limit})",
+       None, "A skin has more joints than `max-joints` (default 256; GPU budgets)."),
+    # -- skinned mesh nodes
+    _r("SK401", "skinned-mesh-local-transform", "warning",
+       "skinned {node} has a local transform, which skinning ignores", "NODE_SKINNED_MESH_LOCAL_TRANSFORMS",
+       "A skinned mesh node has its own transform (the spec says it is ignored)."),
+    _r("SK402", "skinned-mesh-parent-transform", "warning",
+       "skinned {node} has ancestor {parent} with a transform, which skinning ignores",
+       "NODE_SKINNED_MESH_PARENT_TRANSFORMS", "A skinned mesh node's ancestors have transforms (ignored)."),
+    _r("SK403", "skinned-mesh-non-root", "info", "skinned {node} is not a root node (parent {parent})",
+       "NODE_SKINNED_MESH_NON_ROOT", "A skinned mesh node has a parent."),
+    _r("SK404", "skin-non-skinned-mesh", "error", "{node} has skin {skin} but mesh {mesh} has no JOINTS_0/WEIGHTS_0",
+       "NODE_SKIN_WITH_NON_SKINNED_MESH", "A node with a skin uses a mesh without skinning attributes."),
+    _r("SK405", "skinned-mesh-without-skin", "warning", "{node} uses skinned mesh {mesh} but has no skin",
+       "NODE_SKINNED_MESH_WITHOUT_SKIN", "A mesh with JOINTS/WEIGHTS is used by a node without a skin."),
+    _r("SK406", "animated-skinned-mesh", "warning",
+       "animation {anim} channel {channel} animates {path} of skinned {node}, which skinning ignores",
+       "ANIMATION_CHANNEL_TARGET_NODE_SKIN", "An animation drives the TRS of a skinned mesh node (ignored)."),
+    # -- vertex skin data
+    _r("SK501", "joints-index-oob", "error", "vertex {vertex} uses joint {value}, skin {skin} has {joints} joints"
+       "{more}", "ACCESSOR_JOINTS_INDEX_OOB", "A JOINTS_n value is beyond the skin's joint count."),
+    _r("SK502", "joints-index-duplicate", "error", "vertex {vertex} uses joint {value} twice{more}",
+       "ACCESSOR_JOINTS_INDEX_DUPLICATE", "The same joint appears twice (with weight) in one vertex."),
+    _r("SK503", "weights-non-normalized", "error", "vertex {vertex} weights sum to {value:.6g}{more}",
+       "ACCESSOR_WEIGHTS_NON_NORMALIZED", "Valid influences of a vertex do not sum to 1."),
+    _r("SK504", "weights-negative", "error", "vertex {vertex} has negative weight {value:.6g}{more}",
+       "ACCESSOR_WEIGHTS_NEGATIVE", "A WEIGHTS_n value is negative."),
+    _r("SK505", "more-than-four-influences", "info", "{n} vertices use more than 4 influences ({sets} sets)", None,
+       "Vertices use JOINTS_1/WEIGHTS_1 (several engines keep only the first 4 influences)."),
+    # -- animations
+    _r("SK601", "animation-quaternion-non-unit", "error", "rotation key {key} has length {length:.6g}{more}",
+       "ACCESSOR_ANIMATION_SAMPLER_OUTPUT_NON_NORMALIZED_QUATERNION", "A rotation output key is not unit length."),
+    _r("SK602", "animation-input-negative", "error", "key time {key} is negative ({value:g}){more}",
+       "ACCESSOR_ANIMATION_INPUT_NEGATIVE", "A sampler input time is negative."),
+    _r("SK603", "animation-input-non-increasing", "error", "key time {key} ({value:g}) is not after the "
+       "previous ({prev:g}){more}", "ACCESSOR_ANIMATION_INPUT_NON_INCREASING",
+       "Sampler input times are not strictly increasing."),
+    _r("SK604", "animation-target-node-matrix", "error", "channel animates {path} of {node}, which has a matrix",
+       "ANIMATION_CHANNEL_TARGET_NODE_MATRIX", "A channel targets TRS of a node that uses `matrix`."),
+    _r("SK605", "animation-duplicate-targets", "error", "channel {channel} has the same target as channel {other} "
+       "({path} of {node})", "ANIMATION_DUPLICATE_TARGETS", "Two channels of one animation drive the same property."),
+    _r("SK606", "animation-output-count", "error", "{interp} sampler with {keys} keys needs {need} output "
+       "values, has {count}", "ANIMATION_SAMPLER_OUTPUT_ACCESSOR_INVALID_COUNT",
+       "The output accessor count does not match the input count and interpolation."),
+    _r("SK607", "animation-too-few-keys", "error", "{interp} sampler has {keys} key(s), needs at least {need}",
+       "ANIMATION_SAMPLER_INPUT_ACCESSOR_TOO_FEW_ELEMENTS", "Too few keyframes for the interpolation."),
+    _r("SK608", "rotation-hemisphere-flip", "warning", "rotation keys {key} and {next} of {node} are in opposite "
+       "hemispheres (dot {dot:.3g}){more}", None,
+       "Consecutive rotation keys with a negative dot product: engines that nlerp spin the long way."),
+)
+
+BY_CODE: dict[str, Rule] = {r.code: r for r in RULES}
+BY_NAME: dict[str, Rule] = {r.name: r for r in RULES}
+
+
+def resolve_selectors(items, what: str) -> set[str]:
+    """Codes matched by selectors (code prefixes like 'SK1', full codes, rule names or 'ALL')."""
+    out: set[str] = set()
+    for item in items:
+        s = str(item).strip()
+        if not s:
+            continue
+        if s.upper() == "ALL":
+            out.update(BY_CODE)
+            continue
+        if s in BY_NAME:
+            out.add(BY_NAME[s].code)
+            continue
+        hits = {c for c in BY_CODE if c.startswith(s.upper())}
+        if not hits:
+            raise ValueError(f"{what}: unknown rule code or prefix {s!r}")
+        out |= hits
+    return out
+
+
+def markdown_table() -> str:
+    """The README rule table."""
+    lines = ["| Code | Name | Severity | glTF-Validator | Description |", "|---|---|---|---|---|"]
+    for r in RULES:
+        v = f"`{r.gltf_validator}`" if r.gltf_validator else "–"
+        desc = r.description.replace("|", "\\|")
+        lines.append(f"| {r.code} | `{r.name}` | {r.severity} | {v} | {desc} |")
+    return "\n".join(lines) + "\n"
+
+
+def text_table() -> str:
+    w = max(len(r.name) for r in RULES)
+    return "".join(f"{r.code}  {r.name:<{w}}  {r.severity:<7}  {r.gltf_validator or '-'}\n" for r in RULES)

@@ -1,0 +1,143 @@
+"""Structure rules: references, JSON types, node graph, scenes, matrix+TRS, depth."""
+from __future__ import annotations
+
+from typing import Any, Iterator
+
+from ..document import _show, is_int
+from .context import TRS_WIDTH, Ctx
+
+TOP_ARRAYS = ("accessors", "animations", "bufferViews", "buffers", "cameras", "images", "materials",
+              "meshes", "nodes", "samplers", "scenes", "skins", "textures")
+
+
+def check_types(ctx: Ctx) -> None:
+    """Top-level arrays and their items, and node transform properties."""
+    for key in TOP_ARRAYS:
+        if key not in ctx.json:
+            continue
+        v = ctx.json[key]
+        if not isinstance(v, list):
+            ctx.add("SK102", f"/{key}", expected="an array", got=_show(v))
+            continue
+        for i, item in enumerate(v):
+            if not isinstance(item, dict):
+                ctx.add("SK102", f"/{key}/{i}", expected="an object", got=_show(item))
+    for i, node in enumerate(ctx.arr("nodes")):
+        if not isinstance(node, dict):
+            continue
+        for key, width in TRS_WIDTH.items():
+            if key in node and ctx.numbers(node, key) is None:
+                ctx.add("SK102", f"/nodes/{i}/{key}", expected=f"an array of {width} numbers",
+                        got=_show(node[key]))
+        for key in ("children", "name"):
+            want = list if key == "children" else str
+            if key in node and not isinstance(node[key], want):
+                ctx.add("SK102", f"/nodes/{i}/{key}", expected="an array" if want is list else "a string",
+                        got=_show(node[key]))
+
+
+def references(ctx: Ctx) -> Iterator[tuple[str, Any, str]]:
+    """Every (pointer, value, target array) index reference this tool relies on."""
+    j = ctx.json
+    if "scene" in j:
+        yield "/scene", j["scene"], "scenes"
+    for s, scene in _objs(ctx, "scenes"):
+        yield from _list_refs(ctx, scene, "nodes", f"/scenes/{s}", "nodes")
+    for i, node in _objs(ctx, "nodes"):
+        p = f"/nodes/{i}"
+        yield from _list_refs(ctx, node, "children", p, "nodes")
+        for key, target in (("mesh", "meshes"), ("skin", "skins"), ("camera", "cameras")):
+            if key in node:
+                yield f"{p}/{key}", node[key], target
+    for s, skin in _objs(ctx, "skins"):
+        p = f"/skins/{s}"
+        yield from _list_refs(ctx, skin, "joints", p, "nodes")
+        if "skeleton" in skin:
+            yield f"{p}/skeleton", skin["skeleton"], "nodes"
+        if "inverseBindMatrices" in skin:
+            yield f"{p}/inverseBindMatrices", skin["inverseBindMatrices"], "accessors"
+    for m, mesh in _objs(ctx, "meshes"):
+        for k, prim in enumerate(ctx.arr("primitives", mesh)):
+            if not isinstance(prim, dict):
+                continue
+            p = f"/meshes/{m}/primitives/{k}"
+            attrs = prim.get("attributes")
+            if isinstance(attrs, dict):
+                for name, v in attrs.items():
+                    yield f"{p}/attributes/{_esc(name)}", v, "accessors"
+            if "indices" in prim:
+                yield f"{p}/indices", prim["indices"], "accessors"
+            if "material" in prim:
+                yield f"{p}/material", prim["material"], "materials"
+    for a, anim in _objs(ctx, "animations"):
+        p = f"/animations/{a}"
+        for s, smp in enumerate(ctx.arr("samplers", anim)):
+            if isinstance(smp, dict):
+                for key in ("input", "output"):
+                    if key in smp:
+                        yield f"{p}/samplers/{s}/{key}", smp[key], "accessors"
+        nsamp = len(ctx.arr("samplers", anim))
+        for c, ch in enumerate(ctx.arr("channels", anim)):
+            if not isinstance(ch, dict):
+                continue
+            if "sampler" in ch:
+                yield f"{p}/channels/{c}/sampler", ch["sampler"], ("samplers", nsamp)
+            t = ch.get("target")
+            if isinstance(t, dict) and "node" in t:
+                yield f"{p}/channels/{c}/target/node", t["node"], "nodes"
+    for i, acc in _objs(ctx, "accessors"):
+        if "bufferView" in acc:
+            yield f"/accessors/{i}/bufferView", acc["bufferView"], "bufferViews"
+    for i, bv in _objs(ctx, "bufferViews"):
+        if "buffer" in bv:
+            yield f"/bufferViews/{i}/buffer", bv["buffer"], "buffers"
+
+
+def _objs(ctx: Ctx, key: str) -> Iterator[tuple[int, dict]]:
+    for i, v in enumerate(ctx.arr(key)):
+        if isinstance(v, dict):
+            yield i, v
+
+
+def _list_refs(ctx: Ctx, obj: dict, key: str, ptr: str, target: str):
+    for k, v in enumerate(ctx.arr(key, obj)):
+        yield f"{ptr}/{key}/{k}", v, target
+
+
+def _esc(s: str) -> str:
+    return str(s).replace("~", "~0").replace("/", "~1")
+
+
+def check_references(ctx: Ctx) -> None:
+    for ptr, value, target in references(ctx):
+        what, count = target if isinstance(target, tuple) else (target, ctx.count(target))
+        if not is_int(value):
+            ctx.add("SK102", ptr, expected=f"an index into {what}", got=_show(value))
+        elif not 0 <= value < count:
+            ctx.add("SK101", ptr, what=what, value=value, count=count)
+
+
+def check_graph(ctx: Ctx) -> None:
+    g = ctx.graph
+    for ptr, child, old, new in g.overrides:
+        ctx.add("SK104", ptr, node=ctx.label(child), old=old, new=new)
+    for i in range(len(g.loop)):
+        if g.loop[i]:
+            ctx.add("SK103", f"/nodes/{i}", node=ctx.label(i))
+    for s, scene in _objs(ctx, "scenes"):
+        for k, v in enumerate(ctx.arr("nodes", scene)):
+            n = ctx.ref(v, "nodes")
+            if n is not None and g.parent[n] >= 0:
+                ctx.add("SK105", f"/scenes/{s}/nodes/{k}", node=ctx.label(n), parent=int(g.parent[n]))
+    for i, node in _objs(ctx, "nodes"):
+        trs = [k for k in ("translation", "rotation", "scale") if k in node]
+        if "matrix" in node and trs:
+            ctx.add("SK106", f"/nodes/{i}/matrix", node=ctx.label(i), trs="/".join(trs))
+    if len(g.depth):
+        deepest = int(g.depth.argmax())
+        levels = int(g.depth[deepest]) + 1
+        if levels > ctx.opts.max_depth:
+            ctx.add("SK107", f"/nodes/{deepest}", node=ctx.label(deepest), depth=levels, limit=ctx.opts.max_depth)
+
+
+FAMILIES = (("types", check_types), ("references", check_references), ("graph", check_graph))
