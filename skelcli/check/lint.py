@@ -3,6 +3,8 @@ from __future__ import annotations
 
 from typing import Callable
 
+import numpy as np
+
 from ..document import Document
 from ..errors import AssetError
 from . import animations, frames, meshes, skins, structure
@@ -27,7 +29,8 @@ def lint_file(path: str, opts: Options | None = None) -> list[Finding]:
     ctx = Ctx(doc, opts)
     for name, fn in FAMILIES:
         try:
-            fn(ctx)
+            with np.errstate(all="ignore"):
+                fn(ctx)
         except AssetError as e:
             ctx.add("SK002", e.pointer, detail=e.message)
         except (RecursionError, MemoryError) as e:

@@ -121,6 +121,7 @@ def _check_ibm_data(ctx: Ctx, s: int, ptr: str, acc: int, joints: list[int | Non
         return
     tol = ctx.opts.tolerance
     finite, shear, det, norms = measures(m)
+    usable = finite.copy()
     for k in range(min(len(m), len(joints))):
         j = joints[k]
         label = ctx.label(j) if j is not None else f"index {k}"
@@ -129,33 +130,37 @@ def _check_ibm_data(ctx: Ctx, s: int, ptr: str, acc: int, joints: list[int | Non
             continue
         if np.abs(m[k, 3] - [0, 0, 0, 1]).max() > tol:
             ctx.add("SK301", ptr, k=k, node=label, row="[" + ", ".join(f"{x:g}" for x in m[k, 3]) + "]")
+            usable[k] = False
             continue
         scale = max(float(norms[k].max()), 1e-300)
         if not abs(det[k]) > 1e-9 * scale ** 3:
             ctx.add("SK303", ptr, k=k, node=label, det=float(det[k]))
+            usable[k] = False
         elif shear[k] > tol:
             ctx.add("SK304", ptr, k=k, node=label, value=float(shear[k]))
-    _check_bind_pose(ctx, s, ptr, m, finite, det, joints)
+    _check_bind_pose(ctx, s, ptr, m, usable, joints)
 
 
-def _check_bind_pose(ctx: Ctx, s, ptr, ibm, finite, det, joints) -> None:
-    """world(j) · IBM(j) should be the identity at rest (the mesh stays where it was bound)."""
+def _check_bind_pose(ctx: Ctx, s, ptr, ibm, usable, joints) -> None:
+    """world(j) · IBM(j) should be the identity at rest (the mesh stays where it was bound),
+    or the global transform of the skinned mesh node (with or without its own local, which
+    skinning ignores) for exporters that bind in that space."""
     sub, world = rest_world(ctx)
     ks = [k for k in range(min(len(ibm), len(joints)))
-          if joints[k] is not None and finite[k] and abs(det[k]) > 0 and np.isfinite(world[sub.flat[joints[k]]]).all()]
+          if joints[k] is not None and usable[k] and np.isfinite(world[sub.flat[joints[k]]]).all()]
     if not ks:
         return
     w = world[[sub.flat[joints[k]] for k in ks]]
-    d = np.linalg.inv(_mesh_global(ctx, s)) @ w @ ibm[ks]
-    with np.errstate(all="ignore"):
-        inv = np.linalg.inv(ibm[ks])
-    size = max(1.0, float(np.abs(inv[:, :3, 3]).max()), float(np.abs(w[:, :3, 3]).max()))
-    dt = np.linalg.norm(d[:, :3, 3], axis=-1)
-    cosang = np.clip((np.trace(_orth(d[:, :3, :3]), axis1=-2, axis2=-1) - 1.0) / 2.0, -1.0, 1.0)
-    angle = np.degrees(np.arccos(cosang))
-    lin = np.abs(d[:, :3, :3] - np.eye(3)).max(axis=(-2, -1))
-    tol = ctx.opts.tolerance * 10  # float32 data composed along a chain
-    bad = (dt > tol * size) | (lin > tol)
+    best = None
+    for ref in _references(ctx, s):
+        d = np.linalg.inv(ref) @ w @ ibm[ks]
+        res = _mismatch(ctx, d, w, ibm[ks])
+        if best is None or res[0].sum() < best[0].sum():
+            best = res
+        if not res[0].any():
+            return
+    bad, dt, angle, lin, size, d = best
+    tol = ctx.opts.tolerance * 10
     if bad.any():
         score = dt / size + np.radians(angle) + lin
         worst = int(np.argmax(np.where(bad, score, -1)))
@@ -167,20 +172,35 @@ def _check_bind_pose(ctx: Ctx, s, ptr, ibm, finite, det, joints) -> None:
                 dt=float(dt[worst]), angle=float(angle[worst]), kind=kind)
 
 
-def _mesh_global(ctx: Ctx, s: int) -> np.ndarray:
-    """Global rest transform of the first node that uses skin ``s`` (identity if none):
-    the space the bind pose is expected in (the mesh node's own transform counts once)."""
+def _mismatch(ctx: Ctx, d, w, ibm):
+    """(bad mask, translation error, angle in degrees, linear error, size, d) of d vs identity."""
+    inv = np.linalg.inv(ibm)
+    size = max(1.0, float(np.abs(inv[:, :3, 3]).max()), float(np.abs(w[:, :3, 3]).max()))
+    dt = np.linalg.norm(d[:, :3, 3], axis=-1)
+    cosang = np.clip((np.trace(_orth(d[:, :3, :3]), axis1=-2, axis2=-1) - 1.0) / 2.0, -1.0, 1.0)
+    angle = np.degrees(np.arccos(cosang))
+    lin = np.abs(d[:, :3, :3] - np.eye(3)).max(axis=(-2, -1))
+    tol = ctx.opts.tolerance * 10  # float32 data composed along a chain
+    bad = ~((dt <= tol * size) & (lin <= tol))
+    return bad, dt, angle, lin, size, d
+
+
+def _references(ctx: Ctx, s: int) -> list[np.ndarray]:
+    """Spaces a bind pose may be expressed in: scene space, and the global transform of the
+    first node using skin ``s`` (with and without its own local transform)."""
     g, rest = ctx.graph, ctx.rest
+    refs = [np.eye(4)]
     for n, node in enumerate(ctx.arr("nodes")):
         if isinstance(node, dict) and ctx.ref(node.get("skin"), "skins") == s:
-            m, a = np.eye(4), n
+            m, a = np.eye(4), int(g.tree[n])
             while a >= 0:
                 m = rest.local[a] @ m
                 a = int(g.tree[a])
-            if np.isfinite(m).all() and abs(np.linalg.det(m)) > 1e-12:
-                return m
+            for ref in (m, m @ rest.local[n]):
+                if np.isfinite(ref).all() and abs(np.linalg.det(ref[:3, :3])) > 1e-12:
+                    refs.append(ref)
             break
-    return np.eye(4)
+    return refs
 
 
 def _orth(b: np.ndarray) -> np.ndarray:
