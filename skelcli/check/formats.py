@@ -139,11 +139,16 @@ def _uri(path: str) -> str:
 def _sarif(results, out, fail_on, colour) -> None:
     from .. import __version__
 
+    from .locate import regions
+
     index = {r.code: i for i, r in enumerate(RULES)}
     res = []
     for r in results:
+        where = regions(r.file, {f.pointer for f in r.findings}) if r.findings else {}
         for f in r.findings:
             loc = {"physicalLocation": {"artifactLocation": {"uri": _uri(r.file)}}}
+            if f.pointer in where:
+                loc["physicalLocation"]["region"] = where[f.pointer]
             if f.pointer:
                 loc["logicalLocations"] = [{"fullyQualifiedName": f.pointer, "kind": "member"}]
             res.append({"ruleId": f.code, "ruleIndex": index[f.code], "level": SARIF_LEVEL[f.severity],
