@@ -33,6 +33,7 @@ class Channel:
     node: int
     path: str
     sampler: int
+    index: int = -1  # position in the glTF ``channels`` array (for error pointers)
 
 
 @dataclass
@@ -48,7 +49,11 @@ class Clip:
 
     def sampler(self, i: int) -> Sampler:
         if i not in self._cache:
-            self._cache[i] = self._decode(i)
+            try:
+                self._cache[i] = self._decode(i)
+            except AssetError as e:
+                e.file = e.file or self._doc.file
+                raise
         return self._cache[i]
 
     def _decode(self, i: int) -> Sampler:
@@ -65,6 +70,10 @@ class Clip:
         if len(values) != need:
             raise AssetError(f"{interp} sampler needs {need} output values for {len(times)} keys, "
                              f"has {len(values)}", f"{ptr}/output")
+        if not np.isfinite(times).all():
+            raise AssetError("sampler input times hold NaN or infinity", f"/accessors/{inp}")
+        if not np.isfinite(values).all():
+            raise AssetError("sampler output values hold NaN or infinity", f"/accessors/{out}")
         return Sampler(times, values, interp)
 
     @property
@@ -84,6 +93,10 @@ class Clip:
             if nodes is not None and ch.node not in nodes:
                 continue
             s = self.sampler(ch.sampler)
+            if s.values.shape[1] != PATH_WIDTH[ch.path]:
+                raise AssetError(f"a {ch.path} channel needs {PATH_WIDTH[ch.path]} components per "
+                                 f"output value, sampler {ch.sampler} has {s.values.shape[1]}",
+                                 f"/animations/{self.index}/channels/{ch.index}", self._doc.file)
             out[(ch.node, ch.path)] = s.sample(times, rotation=ch.path == "rotation")
         return out
 
@@ -126,7 +139,7 @@ def parse_clips(doc: Document) -> list[Clip]:
             if path not in PATH_WIDTH or "node" not in target:
                 continue  # morph weights, or a target this tool does not animate
             node = index(target["node"], f"{cp}/target/node", nnodes, "nodes")
-            channels.append(Channel(node, path, smp))
+            channels.append(Channel(node, path, smp, c))
         clips.append(Clip(a, get_str(anim, "name", ptr), channels, refs, doc))
     return clips
 
@@ -135,6 +148,12 @@ def parse_clips(doc: Document) -> list[Clip]:
 def sample(times: np.ndarray, values: np.ndarray, interpolation: str, t: np.ndarray,
            rotation: bool = False) -> np.ndarray:
     """Values at times ``t`` (T,) -> (T, C). Clamped to the first/last key outside the clip."""
+    with np.errstate(all="ignore"):  # extreme (finite) times and values: clamped, no warnings
+        return _sample(times, values, interpolation, t, rotation)
+
+
+def _sample(times: np.ndarray, values: np.ndarray, interpolation: str, t: np.ndarray,
+            rotation: bool = False) -> np.ndarray:
     t = np.asarray(t, dtype=np.float64).reshape(-1)
     n = len(times)
     cubic = interpolation == "CUBICSPLINE"
@@ -191,9 +210,18 @@ def _normalize(q: np.ndarray) -> np.ndarray:
     return q / np.where(n > 0, n, 1.0)
 
 
-def clip_times(clip: Clip, fps: float) -> np.ndarray:
-    """Every 1/fps seconds over the clip's key range, both ends included."""
+def clip_times(clip: Clip, fps: float, max_frames: int | None = None) -> np.ndarray:
+    """Every 1/fps seconds over the clip's key range, both ends included.
+
+    Raises UsageError, before allocating, when that is more than ``max_frames`` frames."""
+    from .errors import UsageError
+
     lo, hi = clip.time_range
+    frames = (hi - lo) * fps + 1
+    limit = max_frames if max_frames is not None else 20_000_000
+    if not np.isfinite(frames) or frames > limit:
+        raise UsageError(f"--fps {fps:g} over the clip's {hi - lo:g} s is {frames:.4g} frames, "
+                         f"more than the limit of {limit:,}")
     n = int(np.floor((hi - lo) * fps + 1e-9)) + 1
     t = lo + np.arange(n) / fps
     if hi - t[-1] > 1e-9:

@@ -39,6 +39,8 @@ def numbers(nodes: list[dict], key: str, width: int) -> tuple[np.ndarray, np.nda
         arr = np.fromiter(chain.from_iterable(vals), np.float64, len(vals) * width).reshape(-1, width)
     except (OverflowError, ValueError):  # an integer too large for a float: the slow path decides
         return None
+    if not np.isfinite(arr).all():  # inf from 1e999: the slow path gives the exact error
+        return None
     return np.array(idx, dtype=np.int64), arr
 
 

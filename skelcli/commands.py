@@ -3,7 +3,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import UsageError, closest
+from .errors import AssetError, UsageError, closest
+
+MAX_TEXT_MATRICES = 1_000_000  # table/json/csv print ~10-25 µs per matrix; npy goes to MAX_MATRICES
 
 
 def run_fk(*, model, pose_path, skin, scene, animation, times, fps, relative_to, skinning, fmt,
@@ -30,12 +32,22 @@ def run_fk(*, model, pose_path, skin, scene, animation, times, fps, relative_to,
     h = sk.hierarchy
     clip = asset.animation(animation) if animation is not None else None
     t = None
+    from .loader import MAX_MATRICES
+
+    limit = MAX_MATRICES if fmt == "npy" else MAX_TEXT_MATRICES
     if clip is not None:
-        t = np.asarray(times if times else clip_times(clip, fps) if fps else [clip.time_range[0]])
+        t = np.asarray(times if times else clip_times(clip, fps, limit // max(len(h), 1)) if fps
+                       else [clip.time_range[0]])
+    frames = 1 if t is None else len(t)
+    if frames * max(len(h), 1) > limit:
+        raise UsageError(f"{frames:,} frames × {len(h):,} nodes is more than {limit:,} matrices"
+                         + ("" if fmt == "npy" else " for text output (--format npy allows more)"))
     pose = None
     if pose_file is not None:
         pose = pose_file.resolve(list(asset.graph.names), h.nodes.tolist())
-    world = sk.state(t, clip, pose).solve()
+    with np.errstate(all="ignore"):  # overflow is reported below, with the node it starts at
+        world = sk.state(t, clip, pose).solve()
+    _check_finite(asset, h, world)
     rows = [(i, int(h.nodes[i]), h.names[i], int(h.parents[i])) for i in range(len(h))]
     space, rel = "world", None
     mats = world
@@ -50,10 +62,16 @@ def run_fk(*, model, pose_path, skin, scene, animation, times, fps, relative_to,
         node = _node(asset, relative_to)
         rel = node
         flat = h.flat_index(node)
-        ref = world[:, flat] if flat is not None else asset_node_world(asset, node, t, clip, pose)
-        mats = np.linalg.inv(ref)[:, None] @ world
+        with np.errstate(all="ignore"):
+            ref = world[:, flat] if flat is not None else asset_node_world(asset, node, t, clip, pose)
+        if not np.isfinite(ref).all() or (np.abs(np.linalg.det(ref)) < 1e-300).any():
+            raise AssetError(f"--relative-to: the world matrix of node {node} is not invertible "
+                             "(zero scale?)", f"/nodes/{node}", asset.path)
+        with np.errstate(all="ignore"):
+            mats = np.linalg.inv(ref)[:, None] @ world
     binary = fmt == "npy"
-    with atomic_output(output, binary=binary, protect=(model, pose_path or "")) as out:
+    protect = (model, pose_path or "", *map(str, getattr(asset, "input_files", ())))
+    with atomic_output(output, binary=binary, protect=protect) as out:
         if fmt == "npy":
             np.save(out, np.ascontiguousarray(mats, dtype=np.float64))
         elif fmt == "json":
@@ -62,6 +80,18 @@ def run_fk(*, model, pose_path, skin, scene, animation, times, fps, relative_to,
             fk_csv(out, t, mats, rows)
         else:
             fk_table(out, h, space, t, mats, rows)
+
+
+def _check_finite(asset, h, world: np.ndarray) -> None:
+    """Finite inputs can still overflow (1e300 translations): name the first such node."""
+    ok = np.isfinite(world).all(axis=(-2, -1))
+    if ok.all():
+        return
+    bad = int(np.flatnonzero(~ok.all(axis=tuple(range(ok.ndim - 1))))[0])  # depth order: the first
+    node = int(h.nodes[bad])
+    name = f" {h.names[bad]!r}" if h.names[bad] else ""
+    raise AssetError(f"the world matrix of node {node}{name} overflows (not finite)", f"/nodes/{node}",
+                     asset.path)
 
 
 def asset_node_world(asset, node: int, t, clip, pose) -> np.ndarray:

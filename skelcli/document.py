@@ -9,7 +9,9 @@ from __future__ import annotations
 import base64
 import binascii
 import json
+import math
 import os
+import stat
 import struct
 from pathlib import Path
 from typing import Any
@@ -87,10 +89,18 @@ def get_numbers(obj: dict, key: str, ptr: str, length: int) -> list[float] | Non
     v = obj[key]
     if not isinstance(v, list) or len(v) != length or not all(is_number(x) for x in v):
         raise AssetError(f"expected an array of {length} numbers, got {_show(v)}", f"{ptr}/{key}")
-    return [float(x) for x in v]
+    out = []
+    for k, x in enumerate(v):
+        f = float(x) if isinstance(x, float) or abs(x) < 1 << 1000 else math.inf
+        if not math.isfinite(f):
+            raise AssetError(f"expected finite numbers, element {k} is {_show(x)}", f"{ptr}/{key}")
+        out.append(f)
+    return out
 
 
 def _show(v: Any) -> str:
+    if is_int(v) and abs(v) >= 10 ** 30:
+        return f"an integer of {len(str(abs(v)))} digits"
     s = json.dumps(v, allow_nan=True) if not isinstance(v, (dict, list)) else type(v).__name__
     if isinstance(v, dict):
         s = "an object"
@@ -122,11 +132,16 @@ class Document:
     def _read(self) -> Any:
         try:
             with open(self.path, "rb") as f:
-                head = f.read(4)
-                f.seek(0)
-                if len(head) == 4 and struct.unpack("<I", head)[0] == GLB_MAGIC:
-                    return self._read_glb(f.read())
-                data = f.read(MAX_JSON_BYTES + 1)
+                st = os.fstat(f.fileno())
+                if stat.S_ISREG(st.st_mode) and st.st_size > MAX_JSON_BYTES:
+                    raise AssetError(f"file of {st.st_size} bytes is larger than the 1 GiB limit")
+                data = f.read(MAX_JSON_BYTES + 1)  # also bounds FIFOs and devices
+                if data[:4] == b"glTF":
+                    return self._read_glb(data)
+                if self.path.suffix.lower() == ".glb":
+                    if len(data) < 4:
+                        raise AssetError(f"not a GLB file: only {len(data)} bytes, shorter than the 12-byte header")
+                    raise AssetError(f"not a GLB file: magic {bytes(data[:4])!r}, expected b'glTF'")
         except FileNotFoundError:
             raise AssetError("no such file") from None
         except IsADirectoryError:
@@ -134,7 +149,7 @@ class Document:
         except OSError as e:
             raise AssetError(f"cannot read: {e.strerror or e}") from None
         if len(data) > MAX_JSON_BYTES:
-            raise AssetError("JSON larger than 1 GiB")
+            raise AssetError("file larger than the 1 GiB limit")
         return parse_json(data)
 
     def _read_glb(self, data: bytes) -> Any:
@@ -210,6 +225,27 @@ class Document:
             raise AssetError(f"buffer holds {len(data)} bytes, byteLength says {length}", ptr)
         return data[:length]
 
+    def check_uris(self) -> list[Path]:
+        """Validate every buffer URI without reading anything (remote, escaping and
+        unsupported URIs are refused here); returns the local files they name."""
+        files = []
+        try:
+            for i in range(len(self.array("buffers"))):
+                ptr = f"/buffers/{i}"
+                uri = get_str(self.item("buffers", i), "uri", ptr)
+                if uri is None:
+                    continue
+                if uri.startswith("data:"):
+                    head = uri[:200].partition(",")[0]
+                    if not head.endswith(";base64") or head[5:-7] not in DATA_MIME:
+                        decode_data_uri(head + ",", f"{ptr}/uri")  # raises the precise error
+                    continue
+                files.append(self.resolve_uri(uri, f"{ptr}/uri"))
+        except AssetError as e:
+            e.file = e.file or self.file
+            raise
+        return files
+
     def resolve_uri(self, uri: str, ptr: str) -> Path:
         """The local file a relative URI names, refusing anything outside the asset folder."""
         return resolve_uri(uri, ptr, self.folder, self.allow_outside)
@@ -217,7 +253,10 @@ class Document:
     def read_uri(self, uri: str, ptr: str, max_bytes: int) -> bytes:
         path = self.resolve_uri(uri, ptr)
         try:
-            size = path.stat().st_size
+            st = path.stat()
+            if not stat.S_ISREG(st.st_mode):
+                raise AssetError(f"'{_cut(uri)}' is not a regular file", ptr)
+            size = st.st_size
             if size < max_bytes:
                 raise AssetError(f"file '{uri}' holds {size} bytes, byteLength says {max_bytes}", ptr)
             with open(path, "rb") as f:
@@ -236,11 +275,13 @@ def parse_json(data: bytes) -> Any:
     except UnicodeDecodeError as e:
         raise AssetError(f"invalid UTF-8 at byte {e.start}") from None
     try:
-        return json.loads(text)
+        return json.loads(text)  # NaN/Infinity tokens parse; get_numbers refuses them with a pointer
     except json.JSONDecodeError as e:
         raise AssetError(f"invalid JSON: {e.msg} (line {e.lineno}, column {e.colno})") from None
     except RecursionError:
         raise AssetError("invalid JSON: nested too deeply") from None
+    except ValueError as e:  # e.g. an integer of more than 4300 digits
+        raise AssetError(f"invalid JSON: {str(e).split(';')[0]}") from None
 
 
 def decode_data_uri(uri: str, ptr: str, max_bytes: int | None = None) -> bytes:
@@ -267,6 +308,8 @@ def resolve_uri(uri: str, ptr: str, folder: Path, allow_outside: bool = False) -
     rel = unquote(uri)
     if "\x00" in rel:
         raise AssetError("URI contains a NUL byte", ptr)
+    if not rel:
+        raise AssetError("empty URI", ptr)
     if rel.startswith(("/", "\\")) or (len(rel) > 1 and rel[1] == ":"):
         if not allow_outside:
             raise AssetError(f"absolute path '{_cut(uri)}' refused (outside the asset's folder)", ptr)

@@ -125,6 +125,7 @@ class Asset:
     def __init__(self, doc: Document):
         self.doc = doc
         try:
+            self.input_files = doc.check_uris()  # refuses remote/escaping URIs; reads nothing
             self.graph = NodeGraph(doc)
             self.rest = RestPose(doc, len(self.graph))
             self.nskins = len(doc.array("skins"))
@@ -212,16 +213,21 @@ class Asset:
     def _locals(self, nodes: np.ndarray, frames: int, clip: Clip | None, t, pose) -> np.ndarray:
         rest = self.rest
         out = np.empty((frames, len(nodes), 4, 4))
-        out[...] = rest.local[nodes]
         where = {int(n): i for i, n in enumerate(nodes.tolist())}
         samples = clip.sample(t, where) if clip is not None else {}
         touched = {n for n, _ in samples}
         for fr in pose or ():
             touched.update(n for n in fr if n in where)
         if not touched:
+            out[...] = rest.local[nodes]
             return out
         idx = np.array(sorted(touched), dtype=np.int64)
         col = {n: k for k, n in enumerate(idx.tolist())}
+        cols = np.array([where[n] for n in idx.tolist()], dtype=np.int64)
+        still = np.ones(len(nodes), dtype=bool)
+        still[cols] = False
+        if still.any():  # only the nodes nothing animates get the rest pose (no double write)
+            out[:, still] = rest.local[nodes[still]]
         trs = {"translation": np.repeat(rest.t[idx][None], frames, 0),
                "rotation": np.repeat(rest.r[idx][None], frames, 0),
                "scale": np.repeat(rest.s[idx][None], frames, 0)}
@@ -237,11 +243,10 @@ class Asset:
                         trs[path][f, col[n]] = entry[path]
                 if "matrix" in entry:
                     mats.append((f, col[n], entry["matrix"]))
-        with np.errstate(all="ignore"):
-            local = transforms.compose(trs["translation"], trs["rotation"], trs["scale"])
+        with np.errstate(all="ignore"):  # T·R·S written straight into out[:, cols]
+            transforms.compose_into(out, cols, trs["translation"], trs["rotation"], trs["scale"])
         for f, k, m in mats:
-            local[f, k] = m
-        out[:, [where[n] for n in idx.tolist()]] = local
+            out[f, cols[k]] = m
         return out
 
     @_with_file
@@ -261,7 +266,12 @@ class Asset:
         if len(m) < len(joints):
             raise AssetError(f"{len(m)} inverse bind matrices for {len(joints)} joints",
                              f"{ptr}/inverseBindMatrices")
-        return m[: len(joints)]
+        m = m[: len(joints)]
+        bad = np.flatnonzero(~np.isfinite(m).all(axis=(1, 2)))
+        if bad.size:
+            raise AssetError(f"inverse bind matrix {int(bad[0])} holds NaN or infinity",
+                             f"/accessors/{acc}")
+        return m
 
 
 def _cycle(pose, frames: int) -> Iterable[dict]:

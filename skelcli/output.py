@@ -4,6 +4,7 @@ from __future__ import annotations
 import io
 import json
 import os
+import stat
 import sys
 import tempfile
 from contextlib import contextmanager
@@ -44,19 +45,23 @@ def hierarchy_title(h, asset_skin_joints: int | None = None) -> str:
 
 
 def tree_lines(h, kinds: dict[int, set[str]] | None = None) -> Iterator[str]:
-    """Indented box-drawing tree, iterative (no recursion limit)."""
+    """Indented box-drawing tree, iterative (no recursion limit).
+
+    Only the last MAX_GUIDES guide columns are drawn; deeper lines start with
+    ``┆+K`` (K columns elided), so every line has bounded length and the output
+    of a 100k-node chain is linear in its size."""
     kids = h.children()
-    stack = [(int(r), "", "", True) for r in reversed(h.roots.tolist())]
+    stack = [(int(r), "", "", 0) for r in reversed(h.roots.tolist())]
     while stack:
-        i, lead, conn, _ = stack.pop()
-        yield lead + conn + _label(h, i, kinds)
+        i, lead, conn, hidden = stack.pop()
+        yield (f"┆+{hidden} " if hidden else "") + lead + conn + _label(h, i, kinds)
         if conn:
             lead = lead + ("    " if conn.startswith("└") else "│   ")
-        if h.depth[i] >= MAX_GUIDES and lead and not lead.startswith("┆"):
-            lead = f"┆ depth {int(h.depth[i]) + 1}: "
+            if len(lead) > 4 * MAX_GUIDES:
+                lead, hidden = lead[4:], hidden + 1
         ch = kids[i]
         for k in range(len(ch) - 1, -1, -1):
-            stack.append((ch[k], lead, "└── " if k == len(ch) - 1 else "├── ", False))
+            stack.append((ch[k], lead, "└── " if k == len(ch) - 1 else "├── ", hidden))
 
 
 def _label(h, i: int, kinds) -> str:
@@ -130,7 +135,9 @@ def fk_table(out: IO[str], h, space: str, times, mats, rows, digits: int = 6) ->
         t = "rest pose" if times is None else f"t = {float(times[f]):g} s"
         out.write(f"frame {f} ({t}), {space} matrices, row-major\n")
         out.write(f"{'idx':>5} {'node':>5}  {'name':<{width}}  matrix\n")
-        shown = np.round(mats[f], digits) + 0.0  # no "-0.000000"
+        with np.errstate(all="ignore"):  # np.round overflows near 1e308: keep such values as they are
+            m = mats[f]
+            shown = np.where(np.abs(m) < 1e300, np.round(m, digits), m) + 0.0  # no "-0.000000"
         for k, (r, name) in enumerate(zip(rows, names)):
             for row in range(4):
                 vals = " ".join(f"{v:{num}.{digits}f}" for v in shown[k, row])
@@ -150,35 +157,76 @@ def same_file(a: str, b: str) -> bool:
 
 @contextmanager
 def atomic_output(path: str, binary: bool = False, protect: tuple[str, ...] = ()) -> Iterator[IO]:
-    """Write to ``path`` via a temporary file renamed into place on success; '-' is stdout."""
+    """Write to ``path`` via a temporary file renamed into place on success; '-' is stdout.
+
+    A failure (an exception, a full disk) leaves any previous file untouched and no
+    temporary file behind. A symlink is written through (the link stays); an existing
+    device, FIFO or socket (/dev/null, a pipe) is written in place, never replaced.
+    Refuses to write over any file in ``protect`` (the inputs). Errors: SkelcliError."""
     if path == "-":
-        if binary:
-            if sys.stdout.isatty():
-                raise SkelcliError("refusing to write binary .npy data to a terminal (use -o FILE)")
-            yield sys.stdout.buffer
-            sys.stdout.buffer.flush()
-        else:
-            yield sys.stdout
-            sys.stdout.flush()
+        try:
+            if binary:
+                if sys.stdout.isatty():
+                    raise SkelcliError("refusing to write binary .npy data to a terminal (use -o FILE)")
+                yield sys.stdout.buffer
+                sys.stdout.buffer.flush()
+            else:
+                yield sys.stdout
+                sys.stdout.flush()
+        except BrokenPipeError:
+            raise
+        except OSError as e:
+            raise SkelcliError(f"cannot write to standard output: {e.strerror or e}") from None
         return
+    if not path:
+        raise SkelcliError("-o: empty file name")
     for p in protect:
         if p and same_file(p, path):
             raise SkelcliError(f"{path}: refusing to overwrite an input file")
-    folder = os.path.dirname(os.path.abspath(path))
-    if not os.path.isdir(folder):
-        raise SkelcliError(f"{path}: folder {folder} does not exist")
-    fd, tmp = tempfile.mkstemp(prefix=".skelcli-", suffix=".tmp", dir=folder)
+    real = os.path.realpath(path)
     try:
-        with os.fdopen(fd, "wb" if binary else "w", encoding=None if binary else "utf-8",
-                       newline=None if binary else "") as f:
+        st = os.stat(real)
+    except FileNotFoundError:
+        st = None
+    except OSError as e:
+        raise SkelcliError(f"{path}: cannot write: {e.strerror or e}") from None
+    mode_w = "wb" if binary else "w"
+    enc = {} if binary else {"encoding": "utf-8", "newline": ""}
+    if st is not None and stat.S_ISDIR(st.st_mode):
+        raise SkelcliError(f"{path}: is a directory")
+    if st is not None and not stat.S_ISREG(st.st_mode):  # a device or pipe: nothing to replace
+        try:
+            with open(real, mode_w, **enc) as f:
+                yield f
+        except OSError as e:
+            raise SkelcliError(f"{path}: cannot write: {e.strerror or e}") from None
+        return
+    folder = os.path.dirname(real)
+    if not os.path.isdir(folder):
+        raise SkelcliError(f"{path}: folder {os.path.dirname(os.path.abspath(path))} does not exist")
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=".skelcli-", suffix=".tmp", dir=folder)
+    except OSError as e:
+        raise SkelcliError(f"{path}: cannot write: {e.strerror or e}") from None
+    try:
+        with os.fdopen(fd, mode_w, **enc) as f:
             yield f
-        os.replace(tmp, path)
-    except BaseException:
+        os.chmod(tmp, stat.S_IMODE(st.st_mode) if st is not None else 0o666 & ~_umask())
+        os.replace(tmp, real)
+    except BaseException as e:
         try:
             os.unlink(tmp)
         except OSError:
             pass
+        if isinstance(e, OSError) and not isinstance(e, BrokenPipeError):
+            raise SkelcliError(f"{path}: cannot write: {e.strerror or e}") from None
         raise
+
+
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
 
 
 def text_buffer() -> io.StringIO:
