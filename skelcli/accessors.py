@@ -21,6 +21,7 @@ COMPONENTS = {  # componentType: (numpy dtype, size, normalization divisor, sign
 TYPES = {"SCALAR": (1, 1), "VEC2": (1, 2), "VEC3": (1, 3), "VEC4": (1, 4),
          "MAT2": (2, 2), "MAT3": (3, 3), "MAT4": (4, 4)}  # (columns, rows)
 INDEX_TYPES = (5121, 5123, 5125)
+MAX_IMPLICIT_BYTES = 1 << 28  # an accessor without a bufferView (zeros, maybe sparse), as float64
 
 
 def element_layout(ctype: int, atype: str) -> tuple[int, int]:
@@ -110,7 +111,10 @@ def read_accessor(doc: Document, i: int, *, as_float: bool = True) -> np.ndarray
     info = AccessorInfo(doc, i)
     cols, rows = TYPES[info.type]
     dtype, _, divisor, _ = COMPONENTS[info.ctype]
-    if info.view is None:
+    if info.view is None:  # all zeros by the spec: bounded, since no buffer bounds it
+        if info.count * cols * rows * 8 > MAX_IMPLICIT_BYTES:
+            raise AssetError(f"accessor without a bufferView claims {info.count} elements, more than "
+                             f"{MAX_IMPLICIT_BYTES >> 20} MiB of zeros (refused)", f"{info.ptr}/count")
         raw = np.zeros((info.count, cols, rows), dtype=dtype)
     else:
         data, stride, _ = _view_bytes(doc, info.view)

@@ -86,7 +86,7 @@ def _hierarchies(asset, skin, scene: bool):
 
 
 def _skin_arg(value: str | None):
-    return None if value is None else (int(value) if value.lstrip("-").isdigit() else value)
+    return None if value is None else (int(value) if value.lstrip("-").isascii() and value.lstrip("-").isdigit() else value)
 
 
 skin_option = click.option("--skin", "skin", metavar="S", help="Skin index or name.")

@@ -108,6 +108,6 @@ def _node(asset, key: str) -> int:
     names = list(asset.graph.names)
     if key in names:
         return names.index(key)
-    if key.isdigit() and int(key) < len(names):
+    if key.isascii() and key.isdigit() and int(key) < len(names):
         return int(key)
     raise UsageError(f"--relative-to: no node named {key!r}{closest(key, names)}")

@@ -288,7 +288,7 @@ def _pick(kind: str, which: int | str, names: list[str]) -> int:
         raise UsageError(f"no {kind} {which} (the file has {len(names)} {kind}s)")
     if which in names:
         return names.index(which)
-    if isinstance(which, str) and which.lstrip("-").isdigit():
+    if isinstance(which, str) and which.lstrip("-").isascii() and which.lstrip("-").isdigit():
         return _pick(kind, int(which), names)
     avail = ", ".join(repr(n) for n in names[:10] if n)
     raise UsageError(f"no {kind} named {which!r}{closest(str(which), names)}"

@@ -21,6 +21,7 @@ from .document import is_int, is_number
 from .errors import SkelcliError, closest
 from .transforms import euler_to_quat
 
+MAX_POSE_BYTES = 64 << 20
 KEYS = {"translation", "rotation", "scale", "euler", "order", "degrees", "matrix"}
 
 
@@ -47,7 +48,7 @@ class PoseFile:
             for key, entry in frame.items():
                 if key in by_name:
                     node = by_name[key]
-                elif key.isdigit() and int(key) in nodes:
+                elif key.isascii() and key.isdigit() and int(key) in nodes:
                     node = int(key)
                 else:
                     raise PoseError(self.path, self._ptr(f, key),
@@ -64,16 +65,24 @@ class PoseFile:
 
 
 def read_pose(path: str) -> PoseFile:
+    from .document import parse_json
+    from .errors import AssetError
+
     try:
-        data = json.loads(Path(path).read_text(encoding="utf-8"))
+        with open(path, "rb") as f:
+            raw = f.read(MAX_POSE_BYTES + 1)  # bounded, also for a FIFO or /dev/zero
     except FileNotFoundError:
         raise PoseError(path, "", "no such file") from None
-    except (OSError, UnicodeDecodeError) as e:
-        raise PoseError(path, "", f"cannot read: {e}") from None
-    except json.JSONDecodeError as e:
-        raise PoseError(path, "", f"invalid JSON: {e.msg} (line {e.lineno}, column {e.colno})") from None
-    except RecursionError:
-        raise PoseError(path, "", "invalid JSON: nested too deeply") from None
+    except IsADirectoryError:
+        raise PoseError(path, "", "is a directory, not a pose file") from None
+    except OSError as e:
+        raise PoseError(path, "", f"cannot read: {e.strerror or e}") from None
+    if len(raw) > MAX_POSE_BYTES:
+        raise PoseError(path, "", f"larger than the {MAX_POSE_BYTES >> 20} MiB limit for pose files")
+    try:
+        data = parse_json(raw[3:] if raw[:3] == b"\xef\xbb\xbf" else raw)  # an editor's BOM is fine
+    except AssetError as e:
+        raise PoseError(path, "", e.message) from None
     is_list = isinstance(data, list)
     items = data if is_list else [data]
     if not items:
@@ -101,8 +110,12 @@ def read_pose(path: str) -> PoseFile:
     return PoseFile(path, model, skin, frames, is_list)
 
 
+def _finite(x) -> bool:
+    return math.isfinite(x) if isinstance(x, float) else abs(x) < 1 << 1000
+
+
 def _vec(path: str, ptr: str, v, n: int) -> np.ndarray:
-    if not isinstance(v, list) or len(v) != n or not all(is_number(x) and math.isfinite(x) for x in v):
+    if not isinstance(v, list) or len(v) != n or not all(is_number(x) and _finite(x) for x in v):
         raise PoseError(path, ptr, f"expected {n} finite numbers")
     return np.array(v, dtype=np.float64)
 
