@@ -1,0 +1,263 @@
+"""skelcli check / rules on the command line: exit codes, formats (parsed), config, jobs, shards."""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import xml.etree.ElementTree as ET
+
+import pytest
+from click.testing import CliRunner
+
+from conftest import REPO
+from skelcli.check.rules import BY_CODE, RULES, markdown_table
+from skelcli.cli import cli
+
+LINT = REPO / "fixtures" / "lint"
+
+
+def run(*args, cwd=None):
+    runner = CliRunner()
+    old = os.getcwd()
+    try:
+        if cwd:
+            os.chdir(cwd)
+        r = runner.invoke(cli, ["check", *map(str, args)], catch_exceptions=False)
+    finally:
+        os.chdir(old)
+    return r.exit_code, r.output
+
+
+@pytest.fixture
+def assets(tmp_path):
+    """A folder with a clean file, a warning-only file, an error file and an unreadable one."""
+    d = tmp_path / "assets"
+    (d / "legacy").mkdir(parents=True)
+    shutil.copy(LINT / "clean.gltf", d / "a_clean.gltf")
+    shutil.copy(LINT / "SK205.gltf", d / "b_warn.gltf")  # mirrored node: warning
+    shutil.copy(LINT / "SK306.gltf", d / "legacy" / "c_error.gltf")  # no common root: error
+    shutil.copy(LINT / "SK000.gltf", d / "d_broken.glb")
+    (d / "notes.txt").write_text("not an asset")
+    return d
+
+
+# ------------------------------------------------------------------ exit codes
+def test_exit_codes(assets):
+    assert run(assets / "a_clean.gltf")[0] == 0
+    assert run(assets / "b_warn.gltf")[0] == 0
+    assert run(assets / "b_warn.gltf", "--fail-on", "warning")[0] == 1
+    assert run(assets)[0] == 1
+    assert run(assets, "--ignore", "SK306,SK000")[0] == 0
+    code, out = run(assets / "missing.gltf")
+    assert code == 2 and "missing.gltf" in out
+    assert run(assets, "--format", "yaml")[0] == 2
+    assert run(assets, "--select", "SK999")[0] == 2
+    assert run(assets, "--shard", "3/2")[0] == 2
+    assert run(assets, "--tolerance", "2")[0] == 2
+
+
+def test_text_format_and_paths(assets):
+    code, out = run(assets)
+    lines = out.splitlines()
+    files = [ln.split(":", 1)[0] for ln in lines[:-1]]
+    assert files == sorted(files)
+    assert any(ln.endswith(".glb:: SK000 error " + ln.split(" error ", 1)[-1]) for ln in lines if "SK000" in ln)
+    assert f"{assets / 'legacy' / 'c_error.gltf'}:/skins/0/joints: SK306 error" in out
+    assert lines[-1].startswith("Checked 4 files: 2 error(s), 1 warning(s)")
+    assert "\x1b[" not in out  # no colour off a terminal
+    assert run(assets / "a_clean.gltf")[1] == "All checks passed (1 file).\n"
+
+
+def test_globs_and_directories(assets, tmp_path):
+    code, out = run(str(assets / "**" / "*.gltf"))
+    assert "c_error.gltf" in out and "d_broken" not in out
+    code, out = run(str(assets / "*.nothing"))
+    assert code == 2
+
+
+def test_unreadable_file_is_a_finding_and_others_continue(assets):
+    code, out = run(assets / "d_broken.glb", assets / "b_warn.gltf", "--format", "json")
+    doc = json.loads(out)
+    assert [f["file"].rsplit("/", 1)[-1] for f in doc["files"]] == ["b_warn.gltf", "d_broken.glb"]
+    assert doc["files"][1]["findings"][0]["code"] == "SK000"
+    assert code == 1
+
+
+# ------------------------------------------------------------------ formats
+def test_json_format(assets):
+    code, out = run(assets, "--format", "json")
+    doc = json.loads(out)
+    assert set(doc) == {"files", "summary"}
+    assert doc["summary"] == {"files": 4, "errors": 2, "warnings": 1, "infos": 0}
+    for f in doc["files"]:
+        assert set(f) == {"file", "findings"}
+        for x in f["findings"]:
+            assert set(x) == {"code", "name", "severity", "pointer", "message", "gltf_validator"}
+            assert x["name"] == BY_CODE[x["code"]].name
+            assert x["severity"] in ("error", "warning", "info")
+    err = next(x for f in doc["files"] for x in f["findings"] if x["code"] == "SK306")
+    assert err["gltf_validator"] == "SKIN_NO_COMMON_ROOT" and err["pointer"] == "/skins/0/joints"
+
+
+def test_github_format(assets):
+    code, out = run(assets, "--format", "github")
+    lines = out.splitlines()
+    assert len(lines) == 3
+    assert all(ln.startswith(("::error file=", "::warning file=", "::notice file=")) for ln in lines)
+    err = next(ln for ln in lines if "SK306" in ln)
+    assert ",title=SK306 skin-no-common-root::/skins/0/joints: " in err
+
+
+def test_junit_format(assets):
+    code, out = run(assets, "--format", "junit", "--fail-on", "warning")
+    root = ET.fromstring(out)
+    assert root.tag == "testsuites"
+    cases = root.findall("./testsuite/testcase")
+    assert len(cases) == 4
+    failed = {c.get("name").rsplit("/", 1)[-1]: [f.get("type") for f in c.findall("failure")] for c in cases}
+    assert failed == {"a_clean.gltf": [], "b_warn.gltf": ["SK205"], "c_error.gltf": ["SK306"],
+                      "d_broken.glb": ["SK000"]}
+    assert root.find("testsuite").get("failures") == "3"
+    code, out = run(assets, "--format", "junit")  # warning below --fail-on: system-out, not a failure
+    case = next(c for c in ET.fromstring(out).iter("testcase") if c.get("name").endswith("b_warn.gltf"))
+    assert not case.findall("failure") and "SK205" in case.find("system-out").text
+
+
+def _sarif(out):
+    doc = json.loads(out)
+    assert doc["version"] == "2.1.0" and "sarif" in doc["$schema"]
+    (run_,) = doc["runs"]
+    rules = run_["tool"]["driver"]["rules"]
+    assert [r["id"] for r in rules] == [r.code for r in RULES]
+    for r in rules:
+        assert r["defaultConfiguration"]["level"] in ("error", "warning", "note")
+        assert r["shortDescription"]["text"]
+    for res in run_["results"]:
+        assert rules[res["ruleIndex"]]["id"] == res["ruleId"]
+        assert res["level"] in ("error", "warning", "note") and res["message"]["text"]
+        loc = res["locations"][0]["physicalLocation"]
+        assert loc["artifactLocation"]["uri"] and loc["region"]
+    return doc
+
+
+def test_sarif_format(assets):
+    code, out = run(assets, "--format", "sarif")
+    doc = _sarif(out)
+    res = doc["runs"][0]["results"]
+    err = next(r for r in res if r["ruleId"] == "SK306")
+    assert err["level"] == "error"
+    assert err["locations"][0]["logicalLocations"][0]["fullyQualifiedName"] == "/skins/0/joints"
+    region = err["locations"][0]["physicalLocation"]["region"]
+    text = (assets / "legacy" / "c_error.gltf").read_text().splitlines()
+    assert text[region["startLine"] - 1][region["startColumn"] - 1] == "["  # the joints array
+
+
+def _multitool():
+    exe = os.environ.get("SARIF_MULTITOOL") or shutil.which("sarif-multitool")
+    if not exe and os.path.exists("/tmp/sarif/node_modules/.bin/sarif-multitool"):
+        exe = "/tmp/sarif/node_modules/.bin/sarif-multitool"
+    return exe
+
+
+@pytest.mark.skipif(not _multitool(), reason="SARIF Multitool not found (set SARIF_MULTITOOL or "
+                    "`npm install @microsoft/sarif-multitool`)")
+def test_sarif_passes_multitool_validate(assets, tmp_path):
+    sarif = tmp_path / "out.sarif"
+    code, _ = run(assets, LINT, "--format", "sarif", "-o", sarif)
+    log = tmp_path / "validation.sarif"
+    subprocess.run([_multitool(), "validate", str(sarif), "--output", str(log), "--log", "ForceOverwrite"],
+                   check=True, capture_output=True, timeout=300)
+    results = json.loads(log.read_text())["runs"][0]["results"]
+    assert not [r for r in results if r.get("level", "warning") == "error"], results
+
+
+def test_output_file(assets, tmp_path):
+    out = tmp_path / "report.json"
+    code, text = run(assets, "-f", "json", "-o", out)
+    assert code == 1 and text == ""
+    assert json.loads(out.read_text())["summary"]["files"] == 4
+
+
+# ------------------------------------------------------------------ selection and config
+def test_select_and_ignore(assets):
+    code, out = run(assets, "--select", "SK3", "-f", "json")
+    codes = {x["code"] for f in json.loads(out)["files"] for x in f["findings"]}
+    assert codes == {"SK306"}
+    code, out = run(assets, "--ignore", "skin-no-common-root", "-f", "json")
+    codes = {x["code"] for f in json.loads(out)["files"] for x in f["findings"]}
+    assert "SK306" not in codes and "SK205" in codes
+
+
+def test_config_pyproject(assets, tmp_path):
+    (tmp_path / "pyproject.toml").write_text(
+        '[tool.skelcli]\nfail-on = "warning"\nseverity = {SK205 = "error"}\n'
+        'per-path-ignores = {"assets/legacy/**" = ["SK306"]}\nignore = ["SK000"]\n')
+    sub = assets / "legacy"
+    code, out = run(assets, "-f", "json", cwd=sub)  # found by searching upward
+    doc = json.loads(out)
+    found = {f["file"].rsplit("/", 1)[-1]: [x["code"] for x in f["findings"]] for f in doc["files"]}
+    assert found == {"a_clean.gltf": [], "b_warn.gltf": ["SK205"], "c_error.gltf": [], "d_broken.glb": []}
+    sev = next(x["severity"] for f in doc["files"] for x in f["findings"])
+    assert sev == "error" and code == 1
+    code, out = run(assets, "--select", "SK306", "--fail-on", "error", cwd=sub)  # flags override config
+    assert code == 0
+
+
+@pytest.mark.parametrize("body,needle", [
+    ("colour = true", "'colour'"), ('fail-on = "fatal"', "fail-on"), ('select = ["SK9"]', "SK9"),
+    ("tolerance = -1", "tolerance"), ('max-joints = "many"', "max-joints"), ('severity = {SK101 = "loud"}', "loud"),
+])
+def test_config_errors_are_usage_errors(assets, tmp_path, body, needle):
+    cfg = tmp_path / "pyproject.toml"
+    cfg.write_text(f"[tool.skelcli]\n{body}\n")
+    code, out = run(assets, "--config", cfg)
+    assert code == 2 and needle in out
+
+
+def test_config_limits(tmp_path):
+    (tmp_path / "pyproject.toml").write_text("[tool.skelcli]\nmax-joints = 2\nmax-depth = 2\n")
+    code, out = run(LINT / "clean.gltf", "-f", "json", cwd=tmp_path)
+    codes = {x["code"] for f in json.loads(out)["files"] for x in f["findings"]}
+    assert codes == {"SK316", "SK107"}
+
+
+# ------------------------------------------------------------------ jobs and shards
+def test_jobs_keep_sorted_order(assets):
+    one = run(LINT, "-f", "json", "--jobs", "1")[1]
+    two = run(LINT, "-f", "json", "--jobs", "2")[1]
+    assert one == two
+    files = [f["file"] for f in json.loads(one)["files"]]
+    assert files == sorted(files) and len(files) == len(list(LINT.glob("*.gltf")))
+
+
+def test_shards_partition_the_files():
+    everything = [f["file"] for f in json.loads(run(LINT, "-f", "json")[1])["files"]]
+    parts = [[f["file"] for f in json.loads(run(LINT, "-f", "json", "--shard", f"{k}/3")[1])["files"]]
+             for k in (1, 2, 3)]
+    assert sorted(sum(parts, [])) == everything
+    assert all(parts) and not set(parts[0]) & set(parts[1])
+
+
+def test_subprocess_no_traceback_and_no_progress_off_tty(assets):
+    r = subprocess.run([sys.executable, "-m", "skelcli", "check", str(assets), str(LINT), "--jobs", "2"],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 1 and r.stderr == ""
+    assert "Traceback" not in r.stdout
+
+
+# ------------------------------------------------------------------ rules command
+def test_rules_command():
+    r = CliRunner().invoke(cli, ["rules", "--format", "markdown"])
+    assert r.exit_code == 0 and r.output == markdown_table()
+    r = CliRunner().invoke(cli, ["rules", "--format", "json"])
+    assert [x["code"] for x in json.loads(r.output)] == [x.code for x in RULES]
+    r = CliRunner().invoke(cli, ["rules"])
+    assert "SK306" in r.output and "skin-no-common-root" in r.output
+
+
+def test_pre_commit_hook_definition():
+    text = (REPO / ".pre-commit-hooks.yaml").read_text()
+    assert "id: skelcli-check" in text and "entry: skelcli check" in text
+    assert r"\.(gltf|glb)$" in text
