@@ -7,6 +7,6 @@ import sys
 
 from setuptools import Extension, setup
 
-args = [] if sys.platform == "win32" else ["-O3", "-std=c99"]
+args = [] if sys.platform == "win32" else ["-O3", "-std=c99", "-ffp-contract=off"]  # no FMA: numpy-equal sums
 setup(ext_modules=[Extension("skelcli._fkc", ["skelcli/_fkc.c"], optional=True,
                              extra_compile_args=args)])

@@ -98,3 +98,17 @@ def euler_to_quat(angles, order: str = "XYZ", degrees: bool = True) -> np.ndarra
 def invert_affine(m: np.ndarray) -> np.ndarray:
     """Inverse of (..., 4, 4) matrices (general inverse; affine in practice)."""
     return np.linalg.inv(m)
+
+
+def compose_into(out: np.ndarray, cols: np.ndarray, t: np.ndarray, r: np.ndarray, s: np.ndarray) -> None:
+    """``out[:, cols] = compose(t, r, s)`` for ``out`` (F, N, 4, 4) and t/r/s (F, K, 3|4|3),
+    written in place (with the compiled kernel when it is built: one pass, no temporaries)."""
+    from .fk import _fkc
+
+    f, n, k = out.shape[0], out.shape[1], len(cols)
+    if _fkc is not None and out.dtype == np.float64 and out.flags.c_contiguous:
+        args = [np.ascontiguousarray(a, dtype=np.float64) for a in (t, r, s)]
+        if all(a.shape == (f, k, w) for a, w in zip(args, (3, 4, 3))):
+            _fkc.compose(out, *args, np.ascontiguousarray(cols, dtype=np.int64), f, n, k)
+            return
+    out[:, cols] = compose(t, r, s)
