@@ -199,3 +199,20 @@ def test_real_subprocess():
     assert len(doc["hierarchies"][0]["nodes"]) == 24
     r = subprocess.run([sys.executable, "-m", "skelcli", "fk", "nope.glb"], capture_output=True, text=True)
     assert r.returncode == 2 and r.stderr == "skelcli: error: nope.glb: no such file\n"
+
+
+@pytest.mark.parametrize("path", __import__("conftest").all_models(), ids=lambda p: p.stem)
+def test_every_model_through_the_cli(path):
+    """tree and fk (rest, and each animation at several times) run cleanly on every real model."""
+    asset = skelcli.load(path)
+    assert run("tree", str(path)).stderr == ""
+    doc = json.loads(run("fk", str(path), "--format", "json").output)
+    sk = asset.skeletons()[0] if asset.nskins else asset.scene_hierarchy()
+    assert len(doc["frames"][0]["joints"]) == len(sk)
+    for clip in asset.clips:
+        lo, hi = clip.time_range
+        times = ",".join(repr(t) for t in (lo, (lo + hi) / 3, hi, hi + 1))
+        doc = json.loads(run("fk", str(path), "-a", str(clip.index), "-t", times, "--format", "json").output)
+        w = sk.world([lo, (lo + hi) / 3, hi, hi + 1], clip)
+        got = np.array([[j["matrix"] for j in f["joints"]] for f in doc["frames"]])
+        assert np.array_equal(got, w)
