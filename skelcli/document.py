@@ -40,7 +40,8 @@ def index(v: Any, ptr: str, count: int, what: str) -> int:
     if not is_int(v):
         raise AssetError(f"expected an index into {what}, got {_show(v)}", ptr)
     if not 0 <= v < count:
-        raise AssetError(f"{what} index {v} out of range ({count} {what})", ptr)
+        raise AssetError(f"{what} index {v if abs(v) < 10 ** 30 else _show(v)} out of range "
+                         f"({count} {what})", ptr)
     return v
 
 
@@ -135,7 +136,7 @@ class Document:
                 st = os.fstat(f.fileno())
                 if stat.S_ISREG(st.st_mode) and st.st_size > MAX_JSON_BYTES:
                     raise AssetError(f"file of {st.st_size} bytes is larger than the 1 GiB limit")
-                data = f.read(MAX_JSON_BYTES + 1)  # also bounds FIFOs and devices
+                data = f.read() if stat.S_ISREG(st.st_mode) else read_bounded(f, MAX_JSON_BYTES + 1)
                 if data[:4] == b"glTF":
                     return self._read_glb(data)
                 if self.path.suffix.lower() == ".glb":
@@ -265,6 +266,18 @@ class Document:
             raise AssetError(f"referenced file '{uri}' not found", ptr) from None
         except OSError as e:
             raise AssetError(f"cannot read '{uri}': {e.strerror or e}", ptr) from None
+
+
+def read_bounded(f, limit: int, chunk: int = 1 << 20) -> bytes:
+    """At most ``limit`` bytes of a stream (FIFO, device) without allocating ``limit`` up front."""
+    parts, n = [], 0
+    while n < limit:
+        b = f.read(min(chunk, limit - n))
+        if not b:
+            break
+        parts.append(b)
+        n += len(b)
+    return b"".join(parts)
 
 
 def parse_json(data: bytes) -> Any:

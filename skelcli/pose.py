@@ -65,12 +65,12 @@ class PoseFile:
 
 
 def read_pose(path: str) -> PoseFile:
-    from .document import parse_json
+    from .document import parse_json, read_bounded
     from .errors import AssetError
 
     try:
         with open(path, "rb") as f:
-            raw = f.read(MAX_POSE_BYTES + 1)  # bounded, also for a FIFO or /dev/zero
+            raw = read_bounded(f, MAX_POSE_BYTES + 1)  # also for a FIFO or /dev/zero
     except FileNotFoundError:
         raise PoseError(path, "", "no such file") from None
     except IsADirectoryError:
