@@ -148,8 +148,31 @@ def parse_clips(doc: Document) -> list[Clip]:
 def sample(times: np.ndarray, values: np.ndarray, interpolation: str, t: np.ndarray,
            rotation: bool = False) -> np.ndarray:
     """Values at times ``t`` (T,) -> (T, C). Clamped to the first/last key outside the clip."""
+    fast = _sample_kernel(times, values, interpolation, t, rotation)
+    if fast is not None:  # the compiled loop (skelcli/_fkc.c): same steps, no temporaries
+        return fast
     with np.errstate(all="ignore"):  # extreme (finite) times and values: clamped, no warnings
         return _sample(times, values, interpolation, t, rotation)
+
+
+_INTERP_CODE = {"LINEAR": 0, "STEP": 1, "CUBICSPLINE": 2}
+
+
+def _sample_kernel(times, values, interpolation, t, rotation) -> np.ndarray | None:
+    from .fk import _fkc
+
+    values = np.asarray(values)
+    if (_fkc is None or values.ndim != 2 or interpolation not in _INTERP_CODE
+            or (rotation and values.shape[1] != 4)):
+        return None
+    n, c = len(times), values.shape[1]
+    if n < 1 or c < 1 or len(values) != (3 * n if interpolation == "CUBICSPLINE" else n):
+        return None
+    t = np.ascontiguousarray(np.asarray(t, dtype=np.float64).reshape(-1))
+    out = np.empty((len(t), c))
+    _fkc.sample(np.ascontiguousarray(times, dtype=np.float64), np.ascontiguousarray(values, dtype=np.float64),
+                t, out, _INTERP_CODE[interpolation], int(bool(rotation)), n, c, len(t))
+    return out
 
 
 def _sample(times: np.ndarray, values: np.ndarray, interpolation: str, t: np.ndarray,

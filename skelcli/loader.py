@@ -214,8 +214,15 @@ class Asset:
         rest = self.rest
         out = np.empty((frames, len(nodes), 4, 4))
         where = {int(n): i for i, n in enumerate(nodes.tolist())}
-        samples = clip.sample(t, where) if clip is not None else {}
-        touched = {n for n, _ in samples}
+
+        def samples_for(a: int, b: int) -> dict:  # frames [a, b): one time, or one per frame
+            if clip is None:
+                return {}
+            return clip.sample(t if len(t) == 1 else t[a:b], where)
+
+        chunk = _FRAME_CHUNK  # frames per pass: the T/R/S scratch arrays stay in cache
+        first = samples_for(0, min(chunk, frames))
+        touched = {n for n, _ in first}
         for fr in pose or ():
             touched.update(n for n in fr if n in where)
         if not touched:
@@ -228,23 +235,27 @@ class Asset:
         still[cols] = False
         if still.any():  # only the nodes nothing animates get the rest pose (no double write)
             out[:, still] = rest.local[nodes[still]]
-        trs = {"translation": np.repeat(rest.t[idx][None], frames, 0),
-               "rotation": np.repeat(rest.r[idx][None], frames, 0),
-               "scale": np.repeat(rest.s[idx][None], frames, 0)}
-        for (n, path), v in samples.items():
-            trs[path][:, col[n]] = v
+        cyc = list(_cycle(pose, frames))
         mats = []
-        for f, fr in enumerate(_cycle(pose, frames)):
-            for n, entry in fr.items():
-                if n not in col:
-                    continue
-                for path in ("translation", "rotation", "scale"):
-                    if path in entry:
-                        trs[path][f, col[n]] = entry[path]
-                if "matrix" in entry:
-                    mats.append((f, col[n], entry["matrix"]))
-        with np.errstate(all="ignore"):  # T·R·S written straight into out[:, cols]
-            transforms.compose_into(out, cols, trs["translation"], trs["rotation"], trs["scale"])
+        for a in range(0, frames, chunk):
+            b = min(a + chunk, frames)
+            samples = first if a == 0 else samples_for(a, b)
+            trs = {"translation": np.repeat(rest.t[idx][None], b - a, 0),
+                   "rotation": np.repeat(rest.r[idx][None], b - a, 0),
+                   "scale": np.repeat(rest.s[idx][None], b - a, 0)}
+            for (n, path), v in samples.items():
+                trs[path][:, col[n]] = v
+            for f in range(a, b) if cyc else ():
+                for n, entry in cyc[f].items():
+                    if n not in col:
+                        continue
+                    for path in ("translation", "rotation", "scale"):
+                        if path in entry:
+                            trs[path][f - a, col[n]] = entry[path]
+                    if "matrix" in entry:
+                        mats.append((f, col[n], entry["matrix"]))
+            with np.errstate(all="ignore"):  # T·R·S written straight into out[a:b, cols]
+                transforms.compose_into(out[a:b], cols, trs["translation"], trs["rotation"], trs["scale"])
         for f, k, m in mats:
             out[f, cols[k]] = m
         return out
@@ -272,6 +283,9 @@ class Asset:
             raise AssetError(f"inverse bind matrix {int(bad[0])} holds NaN or infinity",
                              f"/accessors/{acc}")
         return m
+
+
+_FRAME_CHUNK = 2048
 
 
 def _cycle(pose, frames: int) -> Iterable[dict]:

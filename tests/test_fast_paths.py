@@ -336,3 +336,56 @@ def test_depths_and_reachable_deep_chain():
     parent = np.arange(n) - 1
     assert bulk.depths(parent).tolist() == list(range(n))
     assert bulk.reachable(parent, [n // 2]).sum() == n - n // 2
+
+
+# ---------------------------------------------------------------- sampling kernel
+from skelcli import animation  # noqa: E402
+
+
+def _keys(rng, n, c, interp, rotation, dup=False):
+    times = np.sort(rng.uniform(0, 3, size=n))
+    if dup and n > 2:
+        times[1] = times[2]  # two keys at the same time (td == 0)
+    m = 3 * n if interp == "CUBICSPLINE" else n
+    values = rng.normal(size=(m, c))
+    if rotation and rng.random() < 0.5:
+        values[1::2] *= -1  # opposite hemispheres: the shortest-arc sign flip
+    if rotation and n > 1:
+        values[1] = values[0] * (1 + 1e-12)  # nearly identical keys: the small-angle branch
+    return times, values
+
+
+@pytest.mark.parametrize("interp", ["LINEAR", "STEP", "CUBICSPLINE"])
+@pytest.mark.parametrize("rotation", [False, True])
+@pytest.mark.parametrize("n", [1, 2, 5, 40])
+def test_sampler_kernel_matches_numpy(interp, rotation, n):
+    if fk._fkc is None:
+        pytest.skip("compiled kernel not built")
+    rng = np.random.default_rng(n * 7 + rotation)
+    for dup in (False, True):
+        c = 4 if rotation else int(rng.integers(1, 5))
+        times, values = _keys(rng, n, c, interp, rotation, dup)
+        t = np.concatenate([rng.uniform(-1, 4, size=300), times, [times[0], times[-1], -np.inf, np.inf, np.nan]])
+        got = animation._sample_kernel(times, values, interp, t, rotation)
+        with np.errstate(all="ignore"):
+            want = animation._sample(times, values, interp, t, rotation)
+        assert got.shape == want.shape
+        close(got, want)
+
+
+@pytest.mark.parametrize("path", MODELS, ids=lambda p: p.stem)
+def test_clip_sampling_kernel_equals_numpy(path, monkeypatch):
+    asset = loader.load(path)
+    for clip in asset.clips:
+        lo, hi = clip.time_range
+        t = np.linspace(lo - 0.3, hi + 0.3, 501)
+        try:
+            fast = clip.sample(t)
+        except AssetError:
+            continue
+        with monkeypatch.context() as m:
+            m.setattr(animation, "_sample_kernel", lambda *a: None)
+            slow = clip.sample(t)
+        assert fast.keys() == slow.keys()
+        for k in fast:
+            close(fast[k], slow[k])
