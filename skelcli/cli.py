@@ -116,9 +116,7 @@ def tree(model, skin, scene, animation, as_json, output, allow_outside):
       skelcli tree Fox.gltf --animation Walk
       skelcli tree scene.glb --scene --json
     """
-    import json
-
-    from .output import atomic_output, hierarchy_json, hierarchy_title, tree_lines
+    from .output import atomic_output, hierarchy_title, tree_json_text, tree_lines
 
     if skin is not None and scene:
         raise click.UsageError("--skin and --scene exclude each other")
@@ -127,8 +125,7 @@ def tree(model, skin, scene, animation, as_json, output, allow_outside):
     kinds = asset.animation(_skin_arg(animation)).kinds() if animation is not None else None
     with atomic_output(output, protect=(model,)) as out:
         if as_json:
-            doc = {"model": model, "hierarchies": [hierarchy_json(h.hierarchy, kinds) for h in hs]}
-            out.write(json.dumps(doc))  # the C encoder; json.dump streams in Python (10x slower)
+            out.write(tree_json_text(model, [h.hierarchy for h in hs], kinds))  # = json.dumps(doc), faster
             out.write("\n")
             return
         for k, h in enumerate(hs):

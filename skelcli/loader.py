@@ -8,18 +8,20 @@ from __future__ import annotations
 
 import functools
 import os
-from typing import Iterable, Sequence
+from typing import TYPE_CHECKING, Iterable, Sequence
 
 import numpy as np
 
 from . import bulk, transforms
-from .animation import Clip, parse_clips
 from .document import Document, get_numbers, get_obj
 from .errors import AssetError, UsageError, closest
 from .fk import solve_fk
-from .state import HierarchyState
 from .hierarchy import (Hierarchy, NodeGraph, ancestor_hierarchy, scene_hierarchy,
                         skin_hierarchy, skin_joints)
+
+if TYPE_CHECKING:  # imported on use below, so `skelcli tree` does not pay for them
+    from .animation import Clip
+    from .state import HierarchyState
 
 MAX_MATRICES = 20_000_000  # frames × nodes; ~2.5 GB of float64 4×4 matrices
 
@@ -98,6 +100,8 @@ class Skeleton:
 
     def state(self, times=None, animation=None, pose=None) -> HierarchyState:
         """The hierarchy state at ``times`` of ``animation`` with ``pose`` applied."""
+        from .state import HierarchyState  # imported on use: `tree` never needs it
+
         t = None if times is None else np.atleast_1d(np.asarray(times, dtype=np.float64))
         return HierarchyState(self.hierarchy, self.local(t, animation, pose), t)
 
@@ -175,6 +179,8 @@ class Asset:
     def clips(self) -> list[Clip]:
         if self._clips is None:
             try:
+                from .animation import parse_clips  # imported on use: `tree` rarely needs it
+
                 self._clips = parse_clips(self.doc)
             except AssetError as e:
                 e.file = e.file or self.doc.file

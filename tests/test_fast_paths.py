@@ -389,3 +389,26 @@ def test_clip_sampling_kernel_equals_numpy(path, monkeypatch):
         assert fast.keys() == slow.keys()
         for k in fast:
             close(fast[k], slow[k])
+
+
+# ---------------------------------------------------------------- tree --json text
+from skelcli import output  # noqa: E402
+
+
+@pytest.mark.parametrize("path", MODELS, ids=lambda p: p.stem)
+def test_tree_json_text_is_json_dumps(path):
+    asset = loader.load(path)
+    hs = [h.hierarchy for h in [asset.scene_hierarchy()] + asset.skeletons()]
+    model = f"{path.name} \u00e9\"\\/"  # escapes in the model path too
+    want = json.dumps({"model": model, "hierarchies": [output.hierarchy_json(h) for h in hs]})
+    assert output.tree_json_text(model, hs) == want
+
+
+def test_tree_json_text_escapes_names(tmp_path):
+    names = ["", "plain", 'q"uote', "back\\slash", "tab\there", "\u00e9\u4e2d\U0001f600", "\x00\x1f", "</script>"]
+    nodes = [{"name": n} for n in names]
+    nodes[0]["children"] = list(range(1, len(names)))
+    doc = loader.Asset(_doc(tmp_path, {"asset": {"version": "2.0"}, "nodes": nodes}))
+    h = doc.scene_hierarchy().hierarchy
+    assert output.hierarchy_json_text(h) == json.dumps(output.hierarchy_json(h))
+    assert json.loads(output.hierarchy_json_text(h))["nodes"][5]["name"] == names[5]
