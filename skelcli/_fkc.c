@@ -276,12 +276,18 @@ static PyObject *sample(PyObject *self, PyObject *args)
                 const double *q0 = keys + k * ks, *q1 = keys + (k + 1) * ks;
                 const double d = q0[0] * q1[0] + q0[1] * q1[1] + q0[2] * q1[2] + q0[3] * q1[3];
                 const double sg = d < 0 ? -1.0 : 1.0;
+                if (q0[0] == q1[0] && q0[1] == q1[1] && q0[2] == q1[2] && q0[3] == q1[3]) {
+                    for (int i = 0; i < 4; i++)  /* equal keys: the key itself */
+                        o[i] = q0[i];
+                    continue;
+                }
                 double ad = fabs(d);
                 if (ad > 1.0)
                     ad = 1.0;
                 const double a = acos(ad), sa = sin(a);
                 double w0, w1;
-                if (sa < 1e-9) {
+                const int small = sa * sa <= 2.220446049250313e-16;
+                if (small) {
                     w0 = 1.0 - u;
                     w1 = u;
                 } else {
@@ -291,6 +297,12 @@ static PyObject *sample(PyObject *self, PyObject *args)
                 const double sw1 = sg * w1;
                 for (int i = 0; i < 4; i++)
                     o[i] = w0 * q0[i] + sw1 * q1[i];
+                if (small) {  /* a lerp: renormalise */
+                    const double nn = sqrt(o[0] * o[0] + o[1] * o[1] + o[2] * o[2] + o[3] * o[3]);
+                    if (nn > 0)
+                        for (int i = 0; i < 4; i++)
+                            o[i] = o[i] / nn;
+                }
                 continue;
             } else {
                 const double *p0 = keys + k * ks, *p1 = keys + (k + 1) * ks;

@@ -215,17 +215,26 @@ def _hermite(values: np.ndarray, k: np.ndarray, u: np.ndarray, td: np.ndarray) -
 
 
 def slerp(q0: np.ndarray, q1: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """Appendix C slerp along the shortest arc; linear where the angle is ~0."""
+    """Appendix C slerp along the shortest arc.
+
+    Where the angle is ~0 it turns into linear interpolation (renormalised), and equal
+    keys give the key itself, even slightly off unit length (as three.js does), so a
+    held pose of hand-written keys does not shrink between its keys."""
     d = np.sum(q0 * q1, axis=-1, keepdims=True)
     s = np.where(d < 0, -1.0, 1.0)
     ad = np.minimum(np.abs(d), 1.0)
     a = np.arccos(ad)
     sa = np.sin(a)
-    small = sa < 1e-9
+    small = sa * sa <= SMALL_SIN2
     safe = np.where(small, 1.0, sa)
     w0 = np.where(small, 1.0 - u, np.sin(a * (1.0 - u)) / safe)
     w1 = np.where(small, u, np.sin(a * u) / safe)
-    return w0 * q0 + (s * w1) * q1
+    out = w0 * q0 + (s * w1) * q1
+    out = np.where(small, _normalize(out), out)
+    return np.where((q0 == q1).all(axis=-1, keepdims=True), q0, out)
+
+
+SMALL_SIN2 = 2.220446049250313e-16  # sin² of the angle below which slerp is a lerp
 
 
 def _normalize(q: np.ndarray) -> np.ndarray:

@@ -118,10 +118,14 @@ def sample_one(times, vals, interp, t, rot):
     if not rot:
         return [(1 - u) * x + u * y for x, y in zip(a, b)]
     d = sum(x * y for x, y in zip(a, b))
+    if a == b:
+        return list(a)  # equal keys: the key itself
     ang = math.acos(min(abs(d), 1.0))
     sgn = 1.0 if d >= 0 else -1.0
-    if math.sin(ang) < 1e-9:
-        return [(1 - u) * x + u * sgn * y for x, y in zip(a, b)]
+    if math.sin(ang) ** 2 <= 2.220446049250313e-16:
+        out = [(1 - u) * x + u * sgn * y for x, y in zip(a, b)]
+        nrm = math.sqrt(sum(x * x for x in out))
+        return [x / nrm for x in out]
     return [math.sin(ang * (1 - u)) / math.sin(ang) * x + sgn * math.sin(ang * u) / math.sin(ang) * y
             for x, y in zip(a, b)]
 

@@ -106,3 +106,10 @@ def test_clip_times_include_both_ends():
     assert len(t) == 7 and t[-1] == pytest.approx(2.0)
     t = clip_times(clip, 0.8)  # 0, 1.25 and the end
     assert np.allclose(t, [0, 1.25, 2.0])
+
+
+def test_slerp_of_equal_slightly_non_unit_keys_is_the_key():
+    # |q| = 0.99985 (hand-written 3-decimal keys): equal keys must not shrink in between
+    q = np.array([0.0, 0.0, -0.707, 0.707])
+    got = sample(np.array([0.0, 1.0]), np.array([q, q]), "LINEAR", [0.3, 0.91], rotation=True)
+    assert np.allclose(got, q, rtol=0, atol=1e-15)

@@ -1,6 +1,7 @@
-"""Rest-pose world matrices of every node against an independent engine, glTF-Transform
-(`Node.getWorldMatrix()`), run with Node.js. Skips when node or the package is missing
-(`npm install --prefix tests/crosscheck` installs it; .ci/run tries to)."""
+"""World matrices of every node against independent engines run with Node.js: glTF-Transform
+(`Node.getWorldMatrix()`, rest pose) and three.js (GLTFLoader + AnimationMixer, every clip).
+Skips when node or the packages are missing (`npm install --prefix tests/crosscheck`;
+.ci/run tries to)."""
 from __future__ import annotations
 
 import json
@@ -18,14 +19,19 @@ from skelcli.commands import asset_node_world
 HERE = Path(__file__).resolve().parent / "crosscheck"
 
 
-def engine_worlds(path: Path) -> list[np.ndarray]:
+def node_json(script: str, package: str, *args: str):
     if shutil.which("node") is None:
         pytest.skip("node is not installed")
-    if not (HERE / "node_modules" / "@gltf-transform" / "core").is_dir():
-        pytest.skip("@gltf-transform/core not installed (npm install --prefix tests/crosscheck)")
-    r = subprocess.run(["node", str(HERE / "world.mjs"), str(path)], capture_output=True, text=True, timeout=60)
+    if not (HERE / "node_modules" / package).is_dir():
+        pytest.skip(f"{package} not installed (npm install --prefix tests/crosscheck)")
+    r = subprocess.run(["node", str(HERE / script), *args], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stderr
-    return [np.array(m).reshape(4, 4).T for m in json.loads(r.stdout)]  # column-major
+    return json.loads(r.stdout)
+
+
+def engine_worlds(path: Path) -> list[np.ndarray]:
+    worlds = node_json("world.mjs", "@gltf-transform/core", str(path))
+    return [np.array(m).reshape(4, 4).T for m in worlds]  # column-major
 
 
 @pytest.mark.parametrize("path", all_models() + sorted(GEN.glob("*.gl*")), ids=lambda p: p.stem)
@@ -39,3 +45,22 @@ def test_world_matrices_match_gltf_transform(path):
         w = sk.world()[0]
         for k, n in enumerate(sk.nodes.tolist()):
             assert np.allclose(w[k], ref[n], rtol=1e-9, atol=1e-9 * max(1.0, np.abs(ref[n]).max()))
+
+
+ANIMATED = [p for p in all_models() + [GEN / "chain.gltf"] if p.suffix == ".gltf" and skelcli.load(p).clips]
+
+
+@pytest.mark.parametrize("path", ANIMATED, ids=lambda p: p.stem)
+def test_animated_world_matrices_match_three_js(path):
+    """three.js samples in float32, hence the 1e-5 relative tolerance."""
+    asset = skelcli.load(path)
+    for clip in asset.clips:
+        lo, hi = clip.time_range
+        # interior times: three's looping action wraps at the clip's end
+        ts = [lo + (hi - lo) * u for u in (0.13, 0.37, 0.5, 0.81, 0.99)]
+        frames = node_json("anim.mjs", "three", str(path), str(clip.index), ",".join(map(repr, ts)))
+        for i in range(len(asset.graph)):
+            w = asset_node_world(asset, i, np.array(ts), clip, None)
+            for k in range(len(ts)):
+                m = np.array(frames[k][i]).reshape(4, 4).T
+                assert np.allclose(w[k], m, rtol=0, atol=1e-5 * max(1.0, np.abs(m).max())), (clip.index, ts[k], i)
