@@ -168,6 +168,8 @@ def _sample_kernel(times, values, interpolation, t, rotation) -> np.ndarray | No
     n, c = len(times), values.shape[1]
     if n < 1 or c < 1 or len(values) != (3 * n if interpolation == "CUBICSPLINE" else n):
         return None
+    if n > 1 and not (np.diff(times) > 0).all():  # key search on unsorted times: numpy decides
+        return None
     t = np.ascontiguousarray(np.asarray(t, dtype=np.float64).reshape(-1))
     out = np.empty((len(t), c))
     _fkc.sample(np.ascontiguousarray(times, dtype=np.float64), np.ascontiguousarray(values, dtype=np.float64),

@@ -367,10 +367,19 @@ def test_sampler_kernel_matches_numpy(interp, rotation, n):
         times, values = _keys(rng, n, c, interp, rotation, dup)
         t = np.concatenate([rng.uniform(-1, 4, size=300), times, [times[0], times[-1], -np.inf, np.inf, np.nan]])
         got = animation._sample_kernel(times, values, interp, t, rotation)
+        if dup and n > 2:  # repeated key times: not strictly increasing, left to numpy
+            assert got is None
+            continue
         with np.errstate(all="ignore"):
             want = animation._sample(times, values, interp, t, rotation)
         assert got.shape == want.shape
         close(got, want)
+
+
+def test_sampler_kernel_leaves_unsorted_times_to_numpy():
+    times, values = np.array([0.0, 2.0, 1.0, 3.0]), np.arange(8.0).reshape(4, 2)
+    assert animation._sample_kernel(times, values, "LINEAR", np.array([0.5]), False) is None
+    assert animation._sample_kernel(times[[0, 1, 1, 3]], values, "LINEAR", np.array([0.5]), False) is None
 
 
 @pytest.mark.parametrize("path", MODELS, ids=lambda p: p.stem)
