@@ -130,7 +130,8 @@ def _convert(raw: np.ndarray, info: AccessorInfo, as_float: bool) -> np.ndarray:
     dtype, _, divisor, signed = COMPONENTS[info.ctype]
     if not as_float:
         return np.array(raw, dtype=np.int64 if dtype.kind != "f" else np.float64)
-    out = np.array(raw, dtype=np.float64)
+    with np.errstate(invalid="ignore"):  # a signalling NaN in the data: NaN, checked by the callers
+        out = np.array(raw, dtype=np.float64)
     if info.normalized and divisor is not None:
         out /= divisor
         if signed:

@@ -64,7 +64,8 @@ def run_fk(*, model, pose_path, skin, scene, animation, times, fps, relative_to,
         flat = h.flat_index(node)
         with np.errstate(all="ignore"):
             ref = world[:, flat] if flat is not None else asset_node_world(asset, node, t, clip, pose)
-        if not np.isfinite(ref).all() or (np.abs(np.linalg.det(ref)) < 1e-300).any():
+            det = np.linalg.det(ref) if np.isfinite(ref).all() else np.zeros(1)
+        if not (np.abs(det) >= 1e-300).all():
             raise AssetError(f"--relative-to: the world matrix of node {node} is not invertible "
                              "(zero scale?)", f"/nodes/{node}", asset.path)
         with np.errstate(all="ignore"):

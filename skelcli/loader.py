@@ -66,7 +66,8 @@ class RestPose:
                 v = get_numbers(node, key, ptr, width)
                 if v is not None:
                     arr[i] = v
-        self.local = transforms.compose(self.t, self.r, self.s)
+        with np.errstate(all="ignore"):  # huge (finite) values overflow: fk reports the node
+            self.local = transforms.compose(self.t, self.r, self.s)
         if mats:
             idx = np.fromiter(mats, dtype=np.int64)
             m = np.stack(list(mats.values()))
