@@ -44,7 +44,9 @@ def _debug(ctx: click.Context) -> bool:
 def _fail(ctx: click.Context, msg: str) -> None:
     if _debug(ctx):
         raise
-    click.echo(f"skelcli: error: {msg}", err=True)
+    from .errors import printable
+
+    click.echo(f"skelcli: error: {printable(msg)}", err=True)  # always one line
     ctx.exit(2)
 
 

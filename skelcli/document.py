@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 from urllib.parse import unquote
 
-from .errors import AssetError, pointer
+from .errors import AssetError, pointer, printable
 
 GLB_MAGIC = 0x46546C67  # "glTF"
 CHUNK_JSON = 0x4E4F534A
@@ -333,5 +333,6 @@ def resolve_uri(uri: str, ptr: str, folder: Path, allow_outside: bool = False) -
 
 
 def _cut(s: str, n: int = 60) -> str:
+    s = printable(s)
     return s if len(s) <= n else s[: n - 3] + "..."
 

@@ -36,6 +36,16 @@ def pointer(*parts: object) -> str:
     return "".join(out)
 
 
+_UNSAFE = {c: f"\\x{c:02x}" for c in [*range(0x20), *range(0x7F, 0xA0)]}
+_UNSAFE.update({c: f"\\u{c:04x}" for c in [*range(0x202A, 0x202F), *range(0x2066, 0x206A)]})
+
+
+def printable(s: str) -> str:
+    """``s`` with control characters (newlines, terminal escapes, bidi overrides) escaped,
+    so text from a file can never break a line or drive the terminal."""
+    return s.translate(_UNSAFE)
+
+
 def closest(name: str, candidates: list[str], n: int = 3) -> str:
     """A ' (did you mean ...?)' hint, or ''."""
     import difflib

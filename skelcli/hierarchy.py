@@ -5,6 +5,7 @@ and by glTF node index within a level, so ``levels[d]:levels[d+1]`` is depth ``d
 """
 from __future__ import annotations
 
+import functools
 from collections import deque
 from dataclasses import dataclass
 
@@ -39,8 +40,12 @@ class Hierarchy:
         return np.flatnonzero(self.parents < 0)
 
     def flat_index(self, node: int) -> int | None:
-        hit = np.flatnonzero(self.nodes == node)
-        return int(hit[0]) if hit.size else None
+        return self._flat_of.get(int(node))
+
+    @functools.cached_property
+    def _flat_of(self) -> dict[int, int]:
+        """glTF node -> flat index (built once: O(1) lookups for 100k-joint skins)."""
+        return {int(n): i for i, n in enumerate(self.nodes.tolist())}
 
     def children(self) -> list[list[int]]:
         kids: list[list[int]] = [[] for _ in range(len(self))]

@@ -11,7 +11,7 @@ from typing import IO, Iterator
 
 import numpy as np
 
-from .errors import SkelcliError
+from .errors import SkelcliError, printable
 
 MAX_GUIDES = 40  # deeper levels are summarised so a 100k-node chain prints in linear size
 
@@ -27,7 +27,7 @@ def joint_kind(paths: set[str]) -> str | None:
 
 
 def display_name(name: str) -> str:
-    return name if name else "<unnamed>"
+    return printable(name) if name else "<unnamed>"
 
 
 # ------------------------------------------------------------------ tree
