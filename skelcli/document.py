@@ -24,6 +24,7 @@ CHUNK_JSON = 0x4E4F534A
 CHUNK_BIN = 0x004E4942
 DATA_MIME = ("application/octet-stream", "application/gltf-buffer")
 MAX_JSON_BYTES = 1 << 30
+MAX_GLB_BYTES = 1 << 32  # the GLB header's length is a u32
 
 
 # ---------------------------------------------------------------- typed access
@@ -133,12 +134,15 @@ class Document:
     def _read(self) -> Any:
         try:
             with open(self.path, "rb") as f:
-                st = os.fstat(f.fileno())
-                if stat.S_ISREG(st.st_mode) and st.st_size > MAX_JSON_BYTES:
-                    raise AssetError(f"file of {st.st_size} bytes is larger than the 1 GiB limit")
-                data = f.read() if stat.S_ISREG(st.st_mode) else read_bounded(f, MAX_JSON_BYTES + 1)
-                if data[:4] == b"glTF":
+                regular = stat.S_ISREG(os.fstat(f.fileno()).st_mode)
+                data = read_bounded(f, 4)
+                if data == b"glTF":  # a GLB is at most 4 GiB (u32 length); read what it holds
+                    data += f.read() if regular else read_bounded(f, MAX_GLB_BYTES)
                     return self._read_glb(data)
+                size = os.fstat(f.fileno()).st_size
+                if regular and size > MAX_JSON_BYTES:
+                    raise AssetError(f"file of {size} bytes is larger than the 1 GiB limit for glTF JSON")
+                data += f.read() if regular else read_bounded(f, MAX_JSON_BYTES + 1)
                 if self.path.suffix.lower() == ".glb":
                     if len(data) < 4:
                         raise AssetError(f"not a GLB file: only {len(data)} bytes, shorter than the 12-byte header")
@@ -150,7 +154,7 @@ class Document:
         except OSError as e:
             raise AssetError(f"cannot read: {e.strerror or e}") from None
         if len(data) > MAX_JSON_BYTES:
-            raise AssetError("file larger than the 1 GiB limit")
+            raise AssetError("larger than the 1 GiB limit for glTF JSON")
         return parse_json(data)
 
     def _read_glb(self, data: bytes) -> Any:
