@@ -263,13 +263,13 @@ class Document:
                 raise AssetError(f"'{_cut(uri)}' is not a regular file", ptr)
             size = st.st_size
             if size < max_bytes:
-                raise AssetError(f"file '{uri}' holds {size} bytes, byteLength says {max_bytes}", ptr)
+                raise AssetError(f"file '{_cut(uri)}' holds {size} bytes, byteLength says {max_bytes}", ptr)
             with open(path, "rb") as f:
                 return f.read(max_bytes)
         except FileNotFoundError:
-            raise AssetError(f"referenced file '{uri}' not found", ptr) from None
+            raise AssetError(f"referenced file '{_cut(uri)}' not found", ptr) from None
         except OSError as e:
-            raise AssetError(f"cannot read '{uri}': {e.strerror or e}", ptr) from None
+            raise AssetError(f"cannot read '{_cut(uri)}': {e.strerror or e}", ptr) from None
 
 
 def read_bounded(f, limit: int, chunk: int = 1 << 20) -> bytes:
