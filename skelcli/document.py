@@ -258,13 +258,16 @@ class Document:
     def read_uri(self, uri: str, ptr: str, max_bytes: int) -> bytes:
         path = self.resolve_uri(uri, ptr)
         try:
-            st = path.stat()
-            if not stat.S_ISREG(st.st_mode):
-                raise AssetError(f"'{_cut(uri)}' is not a regular file", ptr)
-            size = st.st_size
-            if size < max_bytes:
-                raise AssetError(f"file '{_cut(uri)}' holds {size} bytes, byteLength says {max_bytes}", ptr)
-            with open(path, "rb") as f:
+            # the resolved path, opened without following a link swapped in since and without
+            # blocking on a FIFO; fstat then decides on the file actually opened
+            fd = os.open(path, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_NONBLOCK", 0))
+            with open(fd, "rb") as f:
+                st = os.fstat(fd)
+                if not stat.S_ISREG(st.st_mode):
+                    raise AssetError(f"'{_cut(uri)}' is not a regular file", ptr)
+                size = st.st_size
+                if size < max_bytes:
+                    raise AssetError(f"file '{_cut(uri)}' holds {size} bytes, byteLength says {max_bytes}", ptr)
                 return f.read(max_bytes)
         except FileNotFoundError:
             raise AssetError(f"referenced file '{_cut(uri)}' not found", ptr) from None

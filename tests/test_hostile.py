@@ -250,7 +250,7 @@ def test_uri_to_a_device_or_directory_refused(tmp_path, external):
     folder, doc, binary = external
     os.mkfifo(folder / "fifo.bin")  # would block forever if opened
     for uri, msg in (("fifo.bin", "'fifo.bin' is not a regular file"),
-                     (".", "'.' is not a regular file"), ("", "empty URI"),
+                     (".", "cannot read '.': Is a directory"), ("", "empty URI"),
                      ("a%00b", "URI contains a NUL byte")):
         d = copy.deepcopy(doc)
         d["buffers"][0]["uri"] = uri
