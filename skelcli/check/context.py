@@ -71,6 +71,8 @@ class Ctx:
         self._graph: Graph | None = None
         self._rest = None
         self._joint_nodes: set[int] | None = None
+        self._names: list[str] | None = None
+        self._skin_joints: dict[int, list[int | None]] = {}
 
     # ------------------------------------------------------------ findings
     def add(self, code: str, ptr: str, **fields) -> None:
@@ -103,18 +105,27 @@ class Ctx:
         return v if is_int(v) and 0 <= v < self.count(key) else None
 
     def node_name(self, i: int) -> str:
-        v = self.item("nodes", i).get("name")
-        return v if isinstance(v, str) else ""
+        if self._names is None:
+            self._names = [n.get("name") if isinstance(n, dict) and isinstance(n.get("name"), str) else ""
+                           for n in self.arr("nodes")]
+        return self._names[i] if 0 <= i < len(self._names) else ""
 
     def numbers(self, obj: dict, key: str) -> list[float] | None:
         v = obj.get(key)
-        if isinstance(v, list) and len(v) == TRS_WIDTH.get(key, len(v)) and all(is_number(x) for x in v):
-            return [float(x) for x in v]
+        if type(v) is list and len(v) == TRS_WIDTH.get(key, len(v)):
+            for x in v:
+                if type(x) is not float and type(x) is not int:
+                    return None if not all(is_number(y) for y in v) else [float(y) for y in v]
+            return v
         return None
 
     # ------------------------------------------------------------ skins
     def skin_joints(self, s: int) -> list[int | None]:
-        return [self.ref(j, "nodes") for j in self.arr("joints", self.item("skins", s))]
+        if s not in self._skin_joints:
+            n = self.count("nodes")
+            self._skin_joints[s] = [j if type(j) is int and 0 <= j < n else None
+                                    for j in self.arr("joints", self.item("skins", s))]
+        return self._skin_joints[s]
 
     @property
     def joint_nodes(self) -> set[int]:

@@ -80,31 +80,53 @@ def check_local(ctx: Ctx) -> None:
     if not n:
         return
     finite, shear, det, norms = measures(rest.local)
+    finite &= np.isfinite(rest.r).all(axis=-1)
     qlen = np.linalg.norm(rest.r, axis=-1)
-    joints = ctx.joint_nodes
-    rotating = _rotating(ctx, rest, tol)
-    for i in range(n):
+    m = rest.has_matrix & finite
+    bad_row = m & (np.abs(rest.local[:, 3] - [0, 0, 0, 1]).max(axis=-1) > tol)
+    sheared = m & (shear > tol)
+    bad_q = finite & rest.has_rotation & ~(np.abs(qlen - 1.0) <= max(tol, UNIT_TOL))
+    scaled = finite & (np.abs(norms - 1.0).max(axis=-1) > tol)
+    mirrored = finite & (det < 0)
+    lo, hi = norms.min(axis=-1), norms.max(axis=-1)
+    joint = np.zeros(n, dtype=bool)
+    joint[list(ctx.joint_nodes)] = True
+    nonuni = finite & joint & (lo > 0) & (hi / np.where(lo > 0, lo, 1.0) - 1.0 > tol)
+    if nonuni.any():
+        nonuni &= _rotating_below(ctx, _rotating(ctx, rest, tol))
+    flagged = ~finite | bad_row | sheared | bad_q | scaled | mirrored | nonuni
+    for i in np.flatnonzero(flagged).tolist():
         label, p = ctx.label(i), f"/nodes/{i}"
-        if not finite[i] or not np.isfinite(rest.r[i]).all():
+        if not finite[i]:
             key = _bad_key(ctx, i)
             ctx.add("SK201", f"{p}/{key}", node=label, key=key)
             continue
-        if rest.has_matrix[i]:
-            row = rest.local[i, 3]
-            if np.abs(row - [0, 0, 0, 1]).max() > tol:
-                ctx.add("SK207", f"{p}/matrix", node=label, row=_fmt(row))
-            if shear[i] > tol:
-                ctx.add("SK202", f"{p}/matrix", node=label, value=float(shear[i]))
-        if rest.has_rotation[i] and abs(qlen[i] - 1.0) > max(tol, UNIT_TOL):
+        if bad_row[i]:
+            ctx.add("SK207", f"{p}/matrix", node=label, row=_fmt(rest.local[i, 3]))
+        if sheared[i]:
+            ctx.add("SK202", f"{p}/matrix", node=label, value=float(shear[i]))
+        if bad_q[i]:
             ctx.add("SK206", f"{p}/rotation", node=label, length=float(qlen[i]))
         key = "matrix" if rest.has_matrix[i] else "scale"
-        nz = norms[i]
-        if np.abs(nz - 1.0).max() > tol:
-            ctx.add("SK203", f"{p}/{key}", node=label, scale=_fmt(nz))
-        if det[i] < 0:
+        if scaled[i]:
+            ctx.add("SK203", f"{p}/{key}", node=label, scale=_fmt(norms[i]))
+        if mirrored[i]:
             ctx.add("SK205", f"{p}/{key}", node=label, det=float(det[i]))
-        if i in joints and nz.min() > 0 and nz.max() / nz.min() - 1.0 > tol and _below(ctx, i, rotating):
-            ctx.add("SK204", f"{p}/{key}", node=label, scale=_fmt(nz))
+        if nonuni[i]:
+            ctx.add("SK204", f"{p}/{key}", node=label, scale=_fmt(norms[i]))
+
+
+def _rotating_below(ctx: Ctx, rot: np.ndarray) -> np.ndarray:
+    """Nodes with a rotating strict descendant (one bottom-up pass)."""
+    g = ctx.graph
+    below = np.zeros(len(rot), dtype=bool)
+    par = g.tree.tolist()
+    rl, bl = rot.tolist(), below.tolist()
+    for i in reversed(g.order.tolist()):
+        p = par[i]
+        if p >= 0 and (rl[i] or bl[i]):
+            bl[p] = True
+    return np.array(bl, dtype=bool)
 
 
 def _bad_key(ctx: Ctx, i: int) -> str:
@@ -136,17 +158,6 @@ def _rotating(ctx: Ctx, rest: Rest, tol: float) -> np.ndarray:
         if tr.path == "rotation":
             rot[tr.node] = True
     return rot
-
-
-def _below(ctx: Ctx, i: int, mask: np.ndarray) -> bool:
-    kids = ctx.graph.children
-    stack = list(kids[i])
-    while stack:
-        c = stack.pop()
-        if mask[c]:
-            return True
-        stack.extend(kids[c])
-    return False
 
 
 # ------------------------------------------------------------------ world frames

@@ -17,8 +17,29 @@ def _skins(ctx: Ctx):
             yield s, skin, f"/skins/{s}"
 
 
-def check_joints(ctx: Ctx) -> None:
+def _tops(ctx: Ctx) -> np.ndarray:
+    """The root of every node's tree (one pass in depth order)."""
     g = ctx.graph
+    top = np.arange(len(g.tree))
+    tl, par = top.tolist(), g.tree.tolist()
+    for i in g.order.tolist():
+        if par[i] >= 0:
+            tl[i] = tl[par[i]]
+    return np.array(tl, dtype=np.int64)
+
+
+def _subtree(ctx: Ctx, root: int) -> np.ndarray:
+    mask = np.zeros(len(ctx.graph.tree), dtype=bool)
+    stack = [root]
+    while stack:
+        i = stack.pop()
+        mask[i] = True
+        stack.extend(ctx.graph.children[i])
+    return mask
+
+
+def check_joints(ctx: Ctx) -> None:
+    top = _tops(ctx) if ctx.count("skins") else None
     for s, skin, p in _skins(ctx):
         joints = ctx.skin_joints(s)
         first: dict[int, int] = {}
@@ -30,30 +51,16 @@ def check_joints(ctx: Ctx) -> None:
             else:
                 first[j] = k
         valid = [j for j in joints if j is not None]
-        tops = {_top(g.tree, j) for j in valid}
+        tops = set(top[valid].tolist()) if valid else set()
         if joints and (len(tops) > 1 or len(valid) < len(joints)):
             detail = f" ({len(tops)} separate trees)" if len(tops) > 1 else " (unresolved joints)"
             ctx.add("SK306", f"{p}/joints", skin=s, detail=detail)
         sk = ctx.ref(skin.get("skeleton"), "nodes")
-        if sk is not None and valid and not all(_is_ancestor(g.tree, sk, j) for j in valid):
+        if sk is not None and valid and not _subtree(ctx, sk)[valid].all():
             ctx.add("SK307", f"{p}/skeleton", node=ctx.label(sk), skin=s)
         if len(joints) > ctx.opts.max_joints:
             ctx.add("SK316", f"{p}/joints", skin=s, count=len(joints), limit=ctx.opts.max_joints)
         _check_names(ctx, s, p, joints)
-
-
-def _top(tree: np.ndarray, j: int) -> int:
-    while tree[j] >= 0:
-        j = int(tree[j])
-    return j
-
-
-def _is_ancestor(tree: np.ndarray, a: int, j: int) -> bool:
-    while j >= 0:
-        if j == a:
-            return True
-        j = int(tree[j])
-    return False
 
 
 def _check_names(ctx: Ctx, s: int, p: str, joints: list[int | None]) -> None:
@@ -214,23 +221,29 @@ def check_bones(ctx: Ctx) -> None:
         return
     sub, world = rest_world(ctx)
     pos = world[:, :3, 3]
-    g = ctx.graph
+    par = sub.parents.tolist()
     tol = ctx.opts.tolerance
     for s, skin, p in _skins(ctx):
-        joints = [j for j in ctx.skin_joints(s) if j is not None]
-        jset = set(joints)
+        jset = sorted({j for j in ctx.skin_joints(s) if j is not None})
         if len(jset) < 2:
             continue
-        size = max(1e-12, float(np.ptp(pos[[sub.flat[j] for j in jset]], axis=0).max()))
-        for j in sorted(jset):
-            a = int(g.tree[j])
-            while a >= 0 and a not in jset:
-                a = int(g.tree[a])
-            if a < 0:
-                continue
-            dist = float(np.linalg.norm(pos[sub.flat[j]] - pos[sub.flat[a]]))
-            if np.isfinite(dist) and dist <= tol * size:
-                ctx.add("SK315", f"/nodes/{j}", node=ctx.label(j), parent=ctx.label(a))
+        isj = np.zeros(len(sub.nodes), dtype=bool)
+        isj[sub.flat[jset]] = True
+        near = [-1] * len(par)  # nearest joint strictly above, in flat indices
+        for k in range(len(par)):
+            q = par[k]
+            near[k] = -1 if q < 0 else (q if isj[q] else near[q])
+        near = np.array(near, dtype=np.int64)
+        ks = sub.flat[jset]
+        ks = ks[near[ks] >= 0]
+        if not len(ks):
+            continue
+        with np.errstate(all="ignore"):
+            size = max(1e-12, float(np.ptp(pos[sub.flat[jset]], axis=0).max()))
+            dist = np.linalg.norm(pos[ks] - pos[near[ks]], axis=-1)
+        for k in ks[np.isfinite(dist) & (dist <= tol * size)].tolist():
+            j, a = int(sub.nodes[k]), int(sub.nodes[near[k]])
+            ctx.add("SK315", f"/nodes/{j}", node=ctx.label(j), parent=ctx.label(a))
 
 
 FAMILIES = (("skin-joints", check_joints), ("skin-scenes", check_scenes), ("skin-ibm", check_ibm),
