@@ -16,6 +16,7 @@ import argparse
 import json
 import os
 import platform
+import resource
 import shutil
 import statistics
 import subprocess
@@ -41,24 +42,33 @@ START, END = "<!-- results:start -->", "<!-- results:end -->"
 
 
 # ---------------------------------------------------------------- timing
-def wall(argv, cwd=None) -> float:
+CPU: dict[str, float] = {}  # command label -> median CPU seconds (user + sys) of its last compare()
+
+
+def wall(argv, cwd=None, env=None) -> tuple[float, float]:
+    """(wall, CPU user+sys) seconds of one run of ``argv`` (its children included)."""
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
-    r = subprocess.run(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, cwd=cwd)
+    r = subprocess.run(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, cwd=cwd, env=env)
     dt = time.perf_counter() - t0
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
     if r.returncode not in (0, 1):
         raise RuntimeError(f"{' '.join(map(str, argv))} exited {r.returncode}: {r.stderr.decode()[-500:]}")
-    return dt
+    return dt, (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
 
 
-def compare(cmds: dict[str, list], repeat: int, cwd=None) -> dict[str, float]:
-    """Median wall time of each command, runs interleaved (one warm-up round first)."""
-    times: dict[str, list[float]] = {k: [] for k in cmds}
+def compare(cmds: dict[str, list], repeat: int, cwd=None, env=None) -> dict[str, float]:
+    """Median wall time of each command, runs interleaved (one warm-up round first).
+    The median CPU time of each goes to ``CPU`` (steadier than wall on a busy machine)."""
+    times: dict[str, list[tuple[float, float]]] = {k: [] for k in cmds}
     for k, c in cmds.items():
-        wall(c, cwd)
+        wall(c, cwd, env)
     for _ in range(repeat):
         for k, c in cmds.items():
-            times[k].append(wall(c, cwd))
-    return {k: statistics.median(v) for k, v in times.items()}
+            times[k].append(wall(c, cwd, env))
+    for k, v in times.items():
+        CPU[k] = statistics.median(x[1] for x in v)
+    return {k: statistics.median(x[0] for x in v) for k, v in times.items()}
 
 
 def inproc(fns: dict, repeat: int, inner: int = 1) -> dict[str, float]:
@@ -168,12 +178,29 @@ def target1(rep: Report, repeat: int):
 def target2(rep: Report, repeat: int):
     rep.h("2. Loading: tree --scene --json on 20,000 nodes vs json.load")
     f = str(DATA / "scene_20k.gltf")
-    t = compare({"json.load": [PY, "-c", f"import json; json.load(open({f!r}))"],
-                 "skelcli tree --scene --json": [SKELCLI, "tree", "--scene", "--json", f]}, repeat)
-    r = t["skelcli tree --scene --json"] / t["json.load"]
-    rep.table(["command (whole process)", "wall", "ratio"], [[k, ms(v), f"{v / t['json.load']:.2f}×"]
-                                                           for k, v in t.items()])
-    rep.target("2 tree --scene --json 20k", f"{r:.2f}× json.load", "≤ 3×", r <= 3)
+    cmds = {"json.load": [PY, "-c", f"import json; json.load(open({f!r}))"],
+            "skelcli tree --scene --json": [SKELCLI, "tree", "--scene", "--json", f],
+            "floor: import numpy, click + json.load": [PY, "-c", f"import numpy, click, json; json.load(open({f!r}))"],
+            "skelcli tree --scene --json, SKELCLI_NO_EXT=1": ["env", "SKELCLI_NO_EXT=1", SKELCLI, "tree",
+                                                             "--scene", "--json", f]}
+    old = _foundation()
+    if old:
+        cmds["the foundation's tree (per-node loops, json.dump)"] = [
+            PY, "-c", f"import sys; sys.path.insert(0, {old!r}); from skelcli.cli import main; main()",
+            "tree", "--scene", "--json", f]
+    t = compare(cmds, repeat)
+    pyg = [PY, "-c", f"import pygltflib; pygltflib.GLTF2().load({f!r})"]  # ~10 s: one run
+    t["pygltflib object model: GLTF2().load (1 run)"], CPU["pygltflib object model: GLTF2().load (1 run)"] = wall(pyg)
+    base, cbase = t["json.load"], CPU["json.load"]
+    rep.table(["command (whole process)", "wall", "ratio (wall)", "CPU", "ratio (CPU)"],
+              [[k, ms(v), f"{v / base:.2f}×", ms(CPU[k]), f"{CPU[k] / cbase:.2f}×"] for k, v in t.items()])
+    r = t["skelcli tree --scene --json"] / base
+    floor = t["floor: import numpy, click + json.load"] / base
+    rep.note(f"The floor line is what any numpy + click program pays before its first node: {floor:.2f}× "
+             f"json.load here, so skelcli's own work (graph, rest pose, hierarchy, output) is the "
+             f"remaining {ms(t['skelcli tree --scene --json'] - t['floor: import numpy, click + json.load'])}.")
+    rep.target("2 tree --scene --json 20k", f"{r:.2f}× json.load (CPU {CPU['skelcli tree --scene --json'] / cbase:.2f}×; "
+               f"numpy+click+json floor {floor:.2f}×)", "≤ 3×", r <= 3)
 
     rep.note("A 200-joint rig with and without a 50,000-vertex skinned mesh (GLB): the mesh must cost "
              "nothing, because no mesh accessor is decoded.")
@@ -190,6 +217,23 @@ def target2(rep: Report, repeat: int):
     worst = max(t["tree rig+mesh"] / t["tree rig"], t["fk rig+mesh"] / t["fk rig"])
     rep.target("2 rig 200 joints + 50k-vertex mesh", f"{worst:.2f}× the rig alone; decoded {decoded}",
                "no mesh decoding", decoded == ["inverseBindMatrices"])
+
+
+FOUNDATION = "cb7f3e1"  # the commit before issue 5: per-node Python loops in the loader
+
+
+def _foundation() -> str | None:
+    """The foundation's skelcli package, extracted from git (for a before/after figure)."""
+    dst = DATA / "foundation"
+    if not (dst / "skelcli" / "cli.py").exists():
+        dst.mkdir(parents=True, exist_ok=True)
+        try:
+            arc = subprocess.run(["git", "-C", str(REPO), "archive", FOUNDATION, "skelcli"],
+                                 capture_output=True, check=True).stdout
+            subprocess.run(["tar", "-x", "-C", str(dst)], input=arc, check=True)
+        except (OSError, subprocess.CalledProcessError):
+            return None
+    return str(dst)
 
 
 def _decoded_accessors(path: str) -> list[str]:
@@ -301,12 +345,27 @@ def target4(rep: Report, repeat: int):
     t0 = time.perf_counter()
     ref = loop()
     t_loop = time.perf_counter() - t0
-    t = inproc({"vectorised": lambda: clip.sample(times)}, repeat)["vectorised"]
-    got = clip.sample(times)
-    same = all(np.allclose(got[k], np.array(v), rtol=1e-12, atol=1e-12) for k, v in ref.items())
+    from skelcli import animation
+
+    kernel = animation._sample_kernel
+
+    def numpy_only():
+        animation._sample_kernel = lambda *a: None
+        try:
+            return clip.sample(times)
+        finally:
+            animation._sample_kernel = kernel
+
+    tt = inproc({"vectorised": lambda: clip.sample(times), "numpy": numpy_only}, repeat)
+    t = tt["vectorised"]
+    got, got_np = clip.sample(times), numpy_only()
+    same = all(np.allclose(got[k], np.array(v), rtol=1e-12, atol=1e-12) and
+               np.allclose(got_np[k], np.array(v), rtol=1e-12, atol=1e-12) for k, v in ref.items())
     r = t_loop / t
-    rep.table(["approach", "time", "speed-up"], [["per-time Python loop (1 run)", ms(t_loop), "1×"],
-                                                 ["Clip.sample (vectorised)", ms(t), f"{r:.0f}×"]])
+    rep.table(["approach", "time", "speed-up"], [
+        ["per-time Python loop (1 run)", ms(t_loop), "1×"],
+        ["Clip.sample, numpy over all times (the fallback)", ms(tt["numpy"]), f"{t_loop / tt['numpy']:.0f}×"],
+        ["Clip.sample, compiled sampler (default)", ms(t), f"{r:.0f}×"]])
     rep.note(f"{len(clip.channels)} channels (LINEAR rotation + translation), 10,000 times; "
              f"same results to 1e-12: {same}.")
     rep.target("4 sampling 100 joints × 10k times", f"{r:.0f}× the per-time loop", "≥ 20×", r >= 20 and same)
@@ -358,7 +417,7 @@ def target5(rep: Report, repeat: int):
         cmds = {"validator": val + [f"@{listing}"],
                 "check --jobs 1": [SKELCLI, "check", str(root), "--jobs", "1"],
                 "check --jobs 2": [SKELCLI, "check", str(root), "--jobs", "2"]}
-        t = _compare_env(cmds, max(3, repeat // 2), env)
+        t = compare(cmds, max(3, repeat // 2), env=env)
         for k, v in t.items():
             rows.append([label, k, len(files), ms(v), f"{len(files) / v:.0f}", f"{t['validator'] / v:.2f}×"])
         r = t["validator"] / t["check --jobs 2"]
@@ -368,31 +427,25 @@ def target5(rep: Report, repeat: int):
              "Python start-up, imports and worker processes for skelcli).")
 
 
-def _compare_env(cmds, repeat, env):
-    times = {k: [] for k in cmds}
-    for _ in range(repeat + 1):
-        for k, c in cmds.items():
-            t0 = time.perf_counter()
-            r = subprocess.run(c, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env)
-            if r.returncode not in (0, 1):
-                raise RuntimeError(f"{c} exited {r.returncode}: {r.stderr.decode()[-300:]}")
-            times[k].append(time.perf_counter() - t0)
-    return {k: statistics.median(v[1:]) for k, v in times.items()}
-
-
 def target6(rep: Report, repeat: int):
     rep.h("6. End to end: fk --animation 0 --fps 5000 --format npy (10,001 frames) vs the rest pose")
     f = str(DATA / "clip_100.gltf")
     out = DATA / "out.npy"
     t = compare({"rest pose": [SKELCLI, "fk", f, "--format", "npy", "-o", str(out)],
                  "10,001 frames": [SKELCLI, "fk", f, "--animation", "0", "--fps", "5000", "--format", "npy",
-                                   "-o", str(out)]}, repeat)
+                                   "-o", str(out)],
+                 "10,001 frames, SKELCLI_NO_EXT=1 (numpy only)": [
+                     "env", "SKELCLI_NO_EXT=1", SKELCLI, "fk", f, "--animation", "0", "--fps", "5000",
+                     "--format", "npy", "-o", str(out)]}, repeat)
     size = out.stat().st_size
     out.unlink()
     r = t["10,001 frames"] / t["rest pose"]
-    rep.table(["command", "wall", "ratio"], [[k, ms(v), f"{v / t['rest pose']:.2f}×"] for k, v in t.items()])
+    rep.table(["command", "wall", "ratio (wall)", "CPU", "ratio (CPU)"],
+              [[k, ms(v), f"{v / t['rest pose']:.2f}×", ms(CPU[k]), f"{CPU[k] / CPU['rest pose']:.2f}×"]
+               for k, v in t.items()])
     rep.note(f"The 10,001-frame output is {size / 2**20:.0f} MiB of float64 matrices.")
-    rep.target("6 fk 10,001 frames → npy", f"{r:.2f}× the rest-pose command", "≤ 3×", r <= 3)
+    rep.target("6 fk 10,001 frames → npy", f"{r:.2f}× the rest-pose command (CPU "
+               f"{CPU['10,001 frames'] / CPU['rest pose']:.2f}×)", "≤ 3×", r <= 3)
 
 
 def target7(rep: Report, repeat: int):
