@@ -161,7 +161,7 @@ class Ctx:
                 self._acc[i] = AccessorInfo(self.doc, i)
             except AssetError as e:
                 self._acc[i] = None
-                self.add("SK002", e.pointer or f"/accessors/{i}", detail=f"accessor {i}: {e.message}")
+                self.data_error(e, i)
         return self._acc[i]
 
     def read(self, i: int | None, as_float: bool = True) -> np.ndarray | None:
@@ -178,8 +178,14 @@ class Ctx:
             except AssetError as e:
                 self._data[key] = None
                 if (i, not as_float) not in self._data:
-                    self.add("SK002", e.pointer or f"/accessors/{i}", detail=f"accessor {i}: {e.message}")
+                    self.data_error(e, i)
         return self._data[key]
+
+    def data_error(self, e: AssetError, i: int) -> None:
+        """One SK002 per defective place (many accessors may share a broken buffer)."""
+        ptr = e.pointer or f"/accessors/{i}"
+        detail = e.message if not ptr.startswith("/accessors/") else f"accessor {i}: {e.message}"
+        self.add("SK002", ptr, detail=detail)
 
 
 def build_graph(ctx: Ctx) -> Graph:

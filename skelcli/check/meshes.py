@@ -129,7 +129,7 @@ def _check_prim(ctx: Ctx, ap: str, attrs: dict, skin) -> None:
         _first(ctx, "SK504", f"{ap}/WEIGHTS_{n}", neg[:, 4 * n:4 * n + 4], weights[:, 4 * n:4 * n + 4])
     valid &= ~dup & ~neg
     total = np.where(valid, weights, 0.0).sum(axis=1)
-    bad = np.flatnonzero(~(np.abs(total - 1.0) <= max(ctx.opts.tolerance, 2e-7 * weights.shape[1])))
+    bad = np.flatnonzero(~(np.abs(total - 1.0) <= _weight_tolerance(ctx, sets, weights.shape[1])))
     if bad.size:
         for n, _, _ in sets:
             ctx.add("SK503", f"{ap}/WEIGHTS_{n}", vertex=int(bad[0]), value=float(total[bad[0]]),
@@ -139,6 +139,17 @@ def _check_prim(ctx: Ctx, ap: str, attrs: dict, skin) -> None:
         if many:
             ctx.add("SK505", f"{ap}/WEIGHTS_1", n=many, sets=len(sets))
     del nv
+
+
+def _weight_tolerance(ctx: Ctx, sets, ncomp: int) -> float:
+    """Float weights: the tolerance (at least float32 rounding of the sum); normalized
+    integers: half a quantum per component (exporters round each weight)."""
+    tol = max(ctx.opts.tolerance, 2e-7 * ncomp)
+    for _, _, w in sets:
+        info = ctx.accessor(w)
+        if info is not None and info.normalized and info.ctype in (5121, 5123):
+            tol = max(tol, 0.5 * ncomp / (255.0 if info.ctype == 5121 else 65535.0))
+    return tol
 
 
 def _duplicates(joints: np.ndarray, live: np.ndarray) -> np.ndarray:

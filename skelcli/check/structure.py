@@ -22,6 +22,22 @@ def check_types(ctx: Ctx) -> None:
         for i, item in enumerate(v):
             if not isinstance(item, dict):
                 ctx.add("SK102", f"/{key}/{i}", expected="an object", got=_show(item))
+    for top, key, want in NESTED:
+        for i, obj in _objs(ctx, top):
+            if key in obj and not isinstance(obj[key], want):
+                ctx.add("SK102", f"/{top}/{i}/{key}", expected=_WANT[want], got=_show(obj[key]))
+    for m, mesh in _objs(ctx, "meshes"):
+        for k, prim in enumerate(ctx.arr("primitives", mesh)):
+            p = f"/meshes/{m}/primitives/{k}"
+            if not isinstance(prim, dict):
+                ctx.add("SK102", p, expected="an object", got=_show(prim))
+            elif "attributes" in prim and not isinstance(prim["attributes"], dict):
+                ctx.add("SK102", f"{p}/attributes", expected="an object", got=_show(prim["attributes"]))
+    for a, anim in _objs(ctx, "animations"):
+        for c, ch in enumerate(ctx.arr("channels", anim)):
+            if isinstance(ch, dict) and "target" in ch and not isinstance(ch["target"], dict):
+                ctx.add("SK102", f"/animations/{a}/channels/{c}/target", expected="an object",
+                        got=_show(ch["target"]))
     for i, node in enumerate(ctx.arr("nodes")):
         if not isinstance(node, dict):
             continue
@@ -34,6 +50,11 @@ def check_types(ctx: Ctx) -> None:
             if key in node and not isinstance(node[key], want):
                 ctx.add("SK102", f"/nodes/{i}/{key}", expected="an array" if want is list else "a string",
                         got=_show(node[key]))
+
+
+NESTED = (("scenes", "nodes", list), ("skins", "joints", list), ("meshes", "primitives", list),
+          ("animations", "channels", list), ("animations", "samplers", list))
+_WANT = {list: "an array", dict: "an object"}
 
 
 def references(ctx: Ctx) -> Iterator[tuple[str, Any, str]]:

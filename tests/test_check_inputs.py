@@ -1,0 +1,112 @@
+"""skelcli check on GLB containers, external and broken buffers, hostile structure, big scenes."""
+from __future__ import annotations
+
+import base64
+import io
+import json
+import struct
+import time
+
+from conftest import REPO
+from skelcli.check.config import Settings
+from skelcli.check.lint import lint_file
+from skelcli.check.locate import regions
+from skelcli.check.runner import check_files
+
+LINT = REPO / "fixtures" / "lint"
+
+
+def to_glb(gltf_path, out):
+    doc = json.loads(gltf_path.read_text())
+    uri = doc["buffers"][0].pop("uri")
+    data = base64.b64decode(uri.split(",", 1)[1])
+    data += b"\0" * (-len(data) % 4)
+    js = json.dumps(doc).encode()
+    js += b" " * (-len(js) % 4)
+    body = struct.pack("<II", len(js), 0x4E4F534A) + js + struct.pack("<II", len(data), 0x004E4942) + data
+    out.write_bytes(struct.pack("<III", 0x46546C67, 2, 12 + len(body)) + body)
+    return out
+
+
+def codes(path):
+    return {f.code for f in lint_file(str(path))}
+
+
+def test_glb_clean_and_defective(tmp_path):
+    assert codes(to_glb(LINT / "clean.gltf", tmp_path / "clean.glb")) == set()
+    glb = to_glb(LINT / "SK305.gltf", tmp_path / "bind.glb")
+    assert codes(glb) == {"SK305"}
+    reg = regions(str(glb), {"/skins/0/inverseBindMatrices"})["/skins/0/inverseBindMatrices"]
+    raw = glb.read_bytes()
+    assert reg["byteOffset"] > 20 and raw[reg["byteOffset"]:reg["byteOffset"] + reg["byteLength"]].isdigit()
+
+
+def test_external_buffer_missing_is_one_finding(tmp_path):
+    doc = json.loads((LINT / "clean.gltf").read_text())
+    doc["buffers"][0]["uri"] = "missing.bin"
+    p = tmp_path / "ext.gltf"
+    p.write_text(json.dumps(doc))
+    found = lint_file(str(p))
+    assert [(f.code, f.pointer) for f in found] == [("SK002", "/buffers/0/uri")]
+
+
+def test_remote_and_escaping_uris_are_findings_not_fetches(tmp_path):
+    for uri in ("https://example.com/a.bin", "../../etc/passwd", "file:///etc/passwd"):
+        doc = json.loads((LINT / "clean.gltf").read_text())
+        doc["buffers"][0]["uri"] = uri
+        p = tmp_path / "u.gltf"
+        p.write_text(json.dumps(doc))
+        found = lint_file(str(p))
+        assert {f.code for f in found} == {"SK002"} and found[0].pointer == "/buffers/0/uri", (uri, found)
+
+
+def test_hostile_structure_reports_each_defect(tmp_path):
+    doc = json.loads((LINT / "clean.gltf").read_text())
+    doc["nodes"][3]["children"] = [1]  # loop root -> mid -> tip -> root
+    doc["skins"][0]["joints"].append(42)  # unresolved joint
+    doc["nodes"][2]["rotation"] = "spin"  # wrong JSON type
+    doc["animations"][0]["channels"][0]["sampler"] = 9
+    p = tmp_path / "h.gltf"
+    p.write_text(json.dumps(doc))
+    got = {(f.code, f.pointer) for f in lint_file(str(p))}
+    assert {("SK103", "/nodes/1"), ("SK103", "/nodes/2"), ("SK103", "/nodes/3"),
+            ("SK101", "/skins/0/joints/3"), ("SK306", "/skins/0/joints"),
+            ("SK102", "/nodes/2/rotation"), ("SK101", "/animations/0/channels/0/sampler")} <= got
+    assert "SK001" not in {c for c, _ in got}
+
+
+def test_garbage_files(tmp_path):
+    cases = {"empty.gltf": b"", "bin.glb": b"glTF\x02\x00\x00\x00\xff\xff\xff\xff", "arr.gltf": b"[1, 2]",
+             "deep.gltf": b"[" * 100000, "utf.gltf": b'{"asset": "\xff"}'}
+    for name, data in cases.items():
+        p = tmp_path / name
+        p.write_bytes(data)
+        found = lint_file(str(p))
+        assert [f.code for f in found] == ["SK000"], (name, found)
+
+
+def test_big_flat_scene_is_linear_and_quick(tmp_path):
+    n = 20000
+    doc = {"asset": {"version": "2.0"}, "scenes": [{"nodes": list(range(n))}],
+           "nodes": [{"name": f"n{i}", "translation": [i, 0, 0]} for i in range(n)],
+           "skins": [{"joints": list(range(0, n, 7))}]}
+    p = tmp_path / "big.gltf"
+    p.write_text(json.dumps(doc))
+    t = time.perf_counter()
+    found = lint_file(str(p))
+    assert time.perf_counter() - t < 10
+    assert {f.code for f in found} == {"SK306", "SK316"}
+
+
+def test_progress_bar_only_when_asked(capsys, monkeypatch):
+    import sys
+
+    files = sorted(str(p) for p in LINT.glob("SK1*.gltf"))
+    err = io.StringIO()
+    monkeypatch.setattr(sys, "stderr", err)
+    check_files(files, Settings(), jobs=1, progress=True)
+    assert f"{len(files)}/{len(files)} files" in err.getvalue()
+    err2 = io.StringIO()
+    monkeypatch.setattr(sys, "stderr", err2)
+    check_files(files, Settings(), jobs=1)  # not a terminal: nothing
+    assert err2.getvalue() == ""
