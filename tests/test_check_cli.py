@@ -107,7 +107,7 @@ def test_github_format(assets):
     assert len(lines) == 3
     assert all(ln.startswith(("::error file=", "::warning file=", "::notice file=")) for ln in lines)
     err = next(ln for ln in lines if "SK306" in ln)
-    assert ",title=SK306 skin-no-common-root::/skins/0/joints: " in err
+    assert ",title=SK306::/skins/0/joints: " in err and err.endswith("(skin-no-common-root)")
 
 
 def test_junit_format(assets):

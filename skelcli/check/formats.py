@@ -82,8 +82,8 @@ def _gh_prop(s: str) -> str:
 def _github(results, out, fail_on, colour) -> None:
     for r in results:
         for f in r.findings:
-            title = f"{f.code} {f.name}"
-            msg = f"{f.pointer}: {f.message}" if f.pointer else f.message
+            title = f.code
+            msg = f"{f.pointer}: {f.message} ({f.name})" if f.pointer else f"{f.message} ({f.name})"
             out.write(f"::{GITHUB_LEVEL[f.severity]} file={_gh_prop(r.file)},title={_gh_prop(title)}::"
                       f"{_gh_data(msg)}\n")
 
