@@ -11,7 +11,7 @@ from ..fk import solve_fk
 from .context import Ctx
 
 UNIT_TOL = 5e-4  # quaternion unit-length leeway (values written with few digits)
-MAX_MATRICES = 400_000  # frames x nodes per animation batch (bounded memory)
+MAX_MATRICES = 200_000  # frames x nodes per animation batch (bounded memory)
 
 
 @dataclass
