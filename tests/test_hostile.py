@@ -987,3 +987,23 @@ def test_internal_errors_are_one_line(model, monkeypatch):
     r = invoke("tree", p)
     assert (r.exit_code, r.stderr) == (2, "skelcli: error: internal error: ZeroDivisionError: division by "
                                           "zero (rerun with --debug for a traceback)\n")
+
+
+# ------------------------------------------------------------------ check over hostile folders
+def test_check_walk_skips_fifos_and_survives_links(model, tmp_path):
+    """A FIFO named *.gltf in a checked folder would block forever if opened; links to
+    nowhere and link loops are reported or skipped, never followed forever."""
+    p = model()
+    folder = p.parent
+    os.mkfifo(folder / "pipe.gltf")
+    (folder / "dangling.gltf").symlink_to(tmp_path / "nowhere.gltf")
+    (folder / "sub").mkdir()
+    (folder / "sub" / "loop").symlink_to(folder)
+    t0 = time.perf_counter()
+    r = invoke("check", folder, "-f", "json")
+    assert time.perf_counter() - t0 < 20
+    assert r.exit_code == 1 and "Traceback" not in r.output, r.output
+    assert "pipe.gltf" not in r.stdout and "dangling.gltf" in r.stdout
+    before = p.read_bytes()
+    fails(["check", folder, "-o", p], p, "", "refusing to overwrite an input file")
+    assert p.read_bytes() == before

@@ -36,7 +36,8 @@ def _expand(p: str) -> list[str]:
     if glob.has_magic(p):
         out = []
         for h in glob.glob(p, recursive=True):
-            out.extend(_walk(h) if os.path.isdir(h) else [h] if h.lower().endswith(EXTENSIONS) else [])
+            out.extend(_walk(h) if os.path.isdir(h) else [h] if h.lower().endswith(EXTENSIONS)
+                       and not _special(h) else [])
         return out
     return []
 
@@ -45,8 +46,19 @@ def _walk(d: str) -> list[str]:
     out = []
     for root, dirs, files in os.walk(d):
         dirs.sort()
-        out.extend(os.path.join(root, f) for f in files if f.lower().endswith(EXTENSIONS))
+        out.extend(os.path.join(root, f) for f in files
+                   if f.lower().endswith(EXTENSIONS) and not _special(os.path.join(root, f)))
     return out
+
+
+def _special(path: str) -> bool:
+    """A FIFO, device or socket found by a walk: opening it could block forever."""
+    import stat
+
+    try:
+        return not stat.S_ISREG(os.stat(path).st_mode)
+    except OSError:  # a dangling link: reported as unreadable
+        return False
 
 
 def parse_shard(s: str | None) -> tuple[int, int] | None:
