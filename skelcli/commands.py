@@ -48,7 +48,7 @@ def run_fk(*, model, pose_path, skin, scene, animation, times, fps, relative_to,
     with np.errstate(all="ignore"):  # overflow is reported below, with the node it starts at
         world = sk.state(t, clip, pose).solve()
     _check_finite(asset, h, world)
-    rows = [(i, int(h.nodes[i]), h.names[i], int(h.parents[i])) for i in range(len(h))]
+    rows = list(zip(range(len(h)), h.nodes.tolist(), h.names, h.parents.tolist()))
     space, rel = "world", None
     mats = world
     if skinning:
