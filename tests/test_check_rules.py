@@ -203,3 +203,61 @@ def test_planted_ibm_offset_is_a_bind_pose_mismatch(tmp_path):
     out.write_text(json.dumps(doc))
     f = [x for x in lf(str(out)) if x.code == "SK305"]
     assert f and "deforms" in f[0].message
+
+
+# ------------------------------------------------------------------ planted binary defects
+def _patch(tmp_path: Path, name: str, acc_of, fn) -> set[str]:
+    """Edit the decoded data of one accessor of a real model (data: URI buffers) in place."""
+    import base64
+
+    need_shared()
+    doc = json.loads((CORPUS / name / f"{name}.gltf").read_text())
+    a = acc_of(doc)
+    acc = doc["accessors"][a]
+    view = doc["bufferViews"][acc["bufferView"]]
+    buf = doc["buffers"][view["buffer"]]
+    head, data = buf["uri"].split(",", 1)
+    raw = bytearray(base64.b64decode(data))
+    width = {"SCALAR": 1, "VEC3": 3, "VEC4": 4, "MAT4": 16}[acc["type"]]
+    dtype = {5126: "<f4", 5121: "u1", 5123: "<u2"}[acc["componentType"]]
+    start = view.get("byteOffset", 0) + acc.get("byteOffset", 0)
+    n = acc["count"] * width
+    assert view.get("byteStride") in (None, np.dtype(dtype).itemsize * width)
+    arr = np.frombuffer(raw, dtype=dtype, count=n, offset=start).reshape(acc["count"], width).copy()
+    fn(arr)
+    raw[start:start + arr.nbytes] = arr.tobytes()
+    buf["uri"] = head + "," + base64.b64encode(bytes(raw)).decode()
+    out = tmp_path / f"{name}.gltf"
+    out.write_text(json.dumps(doc))
+    return codes(out)
+
+
+def _rot_sampler(doc, what="output"):
+    anim = doc["animations"][0]
+    ch = next(c for c in anim["channels"] if c["target"]["path"] == "rotation")
+    return anim["samplers"][ch["sampler"]][what]
+
+
+def _first_prim_attr(doc, name):
+    return doc["meshes"][0]["primitives"][0]["attributes"][name]
+
+
+BINARY = {
+    "SK601": (_rot_sampler, lambda a: a.__setitem__(2, a[2] * 1.5)),
+    "SK608": (_rot_sampler, lambda a: a.__setitem__(slice(3, None), -a[3:])),
+    "SK602": (lambda d: _rot_sampler(d, "input"), lambda a: a.__setitem__(0, -0.5)),
+    "SK603": (lambda d: _rot_sampler(d, "input"), lambda a: a.__setitem__(2, a[1])),
+    "SK301": (lambda d: d["skins"][0]["inverseBindMatrices"], lambda a: a.__setitem__((4, 3), 0.5)),
+    "SK305": (lambda d: d["skins"][0]["inverseBindMatrices"], lambda a: a.__setitem__((4, 12), a[4, 12] + 3)),
+    "SK503": (lambda d: _first_prim_attr(d, "WEIGHTS_0"), lambda a: a.__setitem__(10, a[10] * 0.5)),
+    "SK504": (lambda d: _first_prim_attr(d, "WEIGHTS_0"), lambda a: a.__setitem__((10, 0), -a[10, 0])),
+    "SK501": (lambda d: _first_prim_attr(d, "JOINTS_0"), lambda a: a.__setitem__((10, 0), 200)),
+}
+
+
+@pytest.mark.parametrize("code", sorted(BINARY))
+def test_planted_binary_defect_in_fox(tmp_path, code):
+    acc_of, fn = BINARY[code]
+    got = _patch(tmp_path, "Fox", acc_of, fn)
+    assert code in got, got
+    assert got - {code} <= {"SK315", "SK403", "SK503", "SK305"}, got

@@ -17,8 +17,11 @@ def _prims(ctx: Ctx, m: int):
             yield k, prim, attrs if isinstance(attrs, dict) else {}
 
 
-def _skinned_mesh(ctx: Ctx, m: int) -> bool:
-    return any("JOINTS_0" in a for _, _, a in _prims(ctx, m))
+def _skinned_mesh(ctx: Ctx, m: int, both: bool = True) -> bool:
+    """Some primitive has JOINTS_0 and WEIGHTS_0 (``both=False``: either of them)."""
+    if both:
+        return any("JOINTS_0" in a and "WEIGHTS_0" in a for _, _, a in _prims(ctx, m))
+    return any("JOINTS_0" in a or "WEIGHTS_0" in a for _, _, a in _prims(ctx, m))
 
 
 def _identity(ctx: Ctx, i: int) -> bool:
@@ -38,7 +41,7 @@ def check_nodes(ctx: Ctx) -> None:
             continue
         skinned = _skinned_mesh(ctx, m)
         if s is None:
-            if skinned and "skin" not in node:
+            if _skinned_mesh(ctx, m, both=False) and "skin" not in node:
                 ctx.add("SK405", p, node=label, mesh=m)
             continue
         if not skinned:
