@@ -7,7 +7,7 @@ Every run must end with exit 0/2 (tree, fk) or 0/1 (check), no traceback, no
 "internal error", no numpy warning, one line on stderr for an error, and within
 a wall limit.
 
-    SKELCLI_FUZZ=5000 pytest tests/test_fuzz.py      # a longer run (default: 1500 cases, at most 45 s)
+    SKELCLI_FUZZ=5000 pytest tests/test_fuzz.py      # a longer run (default: 3000 cases, at most 45 s)
     SKELCLI_FUZZ_SEED=7 ...                          # another deterministic sequence
     SKELCLI_FUZZ_SAVE=/tmp/crashes ...               # keep every failing input there
 
@@ -32,10 +32,10 @@ from pathlib import Path
 import pytest
 from click.testing import CliRunner
 
-from conftest import FIXTURES, VALIDATOR
+from conftest import CORPUS, FIXTURES, VALIDATOR
 from skelcli.cli import cli
 
-CASES = int(os.environ.get("SKELCLI_FUZZ", "1500"))
+CASES = int(os.environ.get("SKELCLI_FUZZ", "3000"))
 SEED = os.environ.get("SKELCLI_FUZZ_SEED", "skelcli")
 ONLY = os.environ.get("SKELCLI_FUZZ_CASE")
 SAVE = os.environ.get("SKELCLI_FUZZ_SAVE")
@@ -66,6 +66,8 @@ class Seed:
 def _seeds() -> list[Seed]:
     paths = sorted((FIXTURES / "hostile").glob("*.gl*")) + sorted((FIXTURES / "gen").glob("*.gl*")) \
         + sorted((FIXTURES / "models").glob("*/*.gltf")) + sorted((FIXTURES / "lint").glob("*.gltf"))[:12]
+    have = {p.name for p in paths}
+    paths += [p for p in sorted(CORPUS.glob("*/*.gltf")) if p.name not in have]  # ../shared, when present
     out = []
     for p in paths:
         raw = p.read_bytes()
