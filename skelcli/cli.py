@@ -12,8 +12,33 @@ from .errors import SkelcliError
 CONTEXT = {"help_option_names": ["-h", "--help"], "max_content_width": 100}
 
 
+class _Context(click.Context):
+    """click's help width without importing shutil (which pulls in bz2/lzma/zlib and costs more
+    than rendering `skelcli --help`): the same columns as shutil.get_terminal_size."""
+
+    def make_formatter(self) -> click.HelpFormatter:
+        from click import formatting
+
+        width = self.terminal_width or formatting.FORCED_WIDTH
+        if width is None:
+            max_width = self.max_content_width or 80
+            try:
+                cols = int(os.environ.get("COLUMNS", "0"))
+            except ValueError:
+                cols = 0
+            if cols <= 0:
+                try:
+                    cols = os.get_terminal_size(sys.__stdout__.fileno()).columns
+                except (AttributeError, ValueError, OSError):
+                    cols = 0
+            width = max(min(cols or 80, max_width) - 2, 50)
+        return self.formatter_class(width=width, max_width=self.max_content_width)
+
+
 class Group(click.Group):
     """Turns every failure into one line on stderr (exit 2); tracebacks only with --debug."""
+
+    context_class = _Context
 
     def invoke(self, ctx: click.Context):
         try:
