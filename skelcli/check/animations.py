@@ -6,7 +6,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..animation import sample
-from .context import Ctx
+from .context import Ctx, as_index
 
 PATHS = ("translation", "rotation", "scale")
 UNIT_TOL = 5e-4  # unit-length leeway for quaternions written with few digits (as the validator)
@@ -50,8 +50,8 @@ def channels(ctx: Ctx):
                 continue
             t = ch.get("target")
             t = t if isinstance(t, dict) else {}
-            s = ch.get("sampler")
-            s = s if isinstance(s, int) and not isinstance(s, bool) and 0 <= s < len(smps) else None
+            s = as_index(ch.get("sampler"))
+            s = s if s is not None and s < len(smps) else None
             yield a, c, ctx.ref(t.get("node"), "nodes"), t.get("path"), s, smps[s] if s is not None else None
 
 

@@ -53,6 +53,15 @@ class Graph:
     overrides: list[tuple[str, int, int, int]] = field(default_factory=list)  # (ptr, child, old, new)
 
 
+def as_index(v: Any) -> int | None:
+    """A non-negative integer, also when written as a float (``1.0``, as the validator allows)."""
+    if is_int(v):
+        return v if v >= 0 else None
+    if type(v) is float and v.is_integer() and 0 <= v < 2**53:
+        return int(v)
+    return None
+
+
 def node_label(ctx: "Ctx", i: int) -> str:
     name = ctx.node_name(i)
     return f"node {i} {name!r}" if name else f"node {i}"
@@ -102,7 +111,8 @@ class Ctx:
 
     def ref(self, v: Any, key: str) -> int | None:
         """``v`` as a valid index into the top-level array ``key``, else None."""
-        return v if is_int(v) and 0 <= v < self.count(key) else None
+        v = as_index(v)
+        return v if v is not None and v < self.count(key) else None
 
     def node_name(self, i: int) -> str:
         if self._names is None:
@@ -123,7 +133,7 @@ class Ctx:
     def skin_joints(self, s: int) -> list[int | None]:
         if s not in self._skin_joints:
             n = self.count("nodes")
-            self._skin_joints[s] = [j if type(j) is int and 0 <= j < n else None
+            self._skin_joints[s] = [j if type(j) is int and 0 <= j < n else self.ref(j, "nodes")
                                     for j in self.arr("joints", self.item("skins", s))]
         return self._skin_joints[s]
 

@@ -3,8 +3,8 @@ from __future__ import annotations
 
 from typing import Any, Iterator
 
-from ..document import _show, is_int
-from .context import TRS_WIDTH, Ctx
+from ..document import _show, is_int, is_number
+from .context import TRS_WIDTH, Ctx, as_index
 
 TOP_ARRAYS = ("accessors", "animations", "bufferViews", "buffers", "cameras", "images", "materials",
               "meshes", "nodes", "samplers", "scenes", "skins", "textures")
@@ -132,10 +132,11 @@ def _esc(s: str) -> str:
 def check_references(ctx: Ctx) -> None:
     for ptr, value, target in references(ctx):
         what, count = target if isinstance(target, tuple) else (target, ctx.count(target))
-        if not is_int(value):
+        idx = as_index(value)
+        if idx is None and not (is_int(value) or is_number(value) and float(value).is_integer()):
             ctx.add("SK102", ptr, expected=f"an index into {what}", got=_show(value))
-        elif not 0 <= value < count:
-            ctx.add("SK101", ptr, what=what, value=value, count=count)
+        elif idx is None or idx >= count:
+            ctx.add("SK101", ptr, what=what, value=_show(value), count=count)
 
 
 def check_graph(ctx: Ctx) -> None:
