@@ -56,6 +56,15 @@ def test_validator_coverage_count():
     assert total >= 61 and hit == total, (hit, total)
 
 
+def test_no_error_on_any_validator_clean_file():
+    """Beyond the issue's folders: every file the validator finds free of errors, all folders."""
+    need_validator()
+    for report in sorted(VALIDATOR.rglob("*.report.json")):
+        if json.loads(report.read_text())["issues"]["numErrors"] == 0:
+            errors = [f for f in lint_file(str(_asset(report))) if f.severity == "error"]
+            assert not errors, (report, errors)
+
+
 def test_whole_corpus_without_a_crash():
     need_validator()
     files = sorted(p for p in VALIDATOR.rglob("*") if p.suffix in (".gltf", ".glb"))

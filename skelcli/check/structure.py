@@ -88,6 +88,10 @@ def references(ctx: Ctx) -> Iterator[tuple[str, Any, str]]:
                     yield f"{p}/attributes/{_esc(name)}", v, "accessors"
             if "indices" in prim:
                 yield f"{p}/indices", prim["indices"], "accessors"
+            for t, target in enumerate(ctx.arr("targets", prim)):
+                if isinstance(target, dict):
+                    for name, v in target.items():
+                        yield f"{p}/targets/{t}/{_esc(name)}", v, "accessors"
             if "material" in prim:
                 yield f"{p}/material", prim["material"], "materials"
     for a, anim in _objs(ctx, "animations"):
@@ -109,9 +113,38 @@ def references(ctx: Ctx) -> Iterator[tuple[str, Any, str]]:
     for i, acc in _objs(ctx, "accessors"):
         if "bufferView" in acc:
             yield f"/accessors/{i}/bufferView", acc["bufferView"], "bufferViews"
+        sparse = acc.get("sparse")
+        if isinstance(sparse, dict):
+            for part in ("indices", "values"):
+                sp = sparse.get(part)
+                if isinstance(sp, dict) and "bufferView" in sp:
+                    yield f"/accessors/{i}/sparse/{part}/bufferView", sp["bufferView"], "bufferViews"
+    for i, tex in _objs(ctx, "textures"):
+        for key, target in (("source", "images"), ("sampler", "samplers")):
+            if key in tex:
+                yield f"/textures/{i}/{key}", tex[key], target
+    for i, img in _objs(ctx, "images"):
+        if "bufferView" in img:
+            yield f"/images/{i}/bufferView", img["bufferView"], "bufferViews"
+    for i, mat in _objs(ctx, "materials"):
+        yield from _texture_refs(f"/materials/{i}", mat)
     for i, bv in _objs(ctx, "bufferViews"):
         if "buffer" in bv:
             yield f"/bufferViews/{i}/buffer", bv["buffer"], "buffers"
+
+
+TEXTURE_INFOS = ("normalTexture", "occlusionTexture", "emissiveTexture")
+PBR_INFOS = ("baseColorTexture", "metallicRoughnessTexture")
+
+
+def _texture_refs(p: str, mat: dict):
+    infos = [(f"{p}/{k}", mat.get(k)) for k in TEXTURE_INFOS]
+    pbr = mat.get("pbrMetallicRoughness")
+    if isinstance(pbr, dict):
+        infos += [(f"{p}/pbrMetallicRoughness/{k}", pbr.get(k)) for k in PBR_INFOS]
+    for ptr, info in infos:
+        if isinstance(info, dict) and "index" in info:
+            yield f"{ptr}/index", info["index"], "textures"
 
 
 def _objs(ctx: Ctx, key: str) -> Iterator[tuple[int, dict]]:
