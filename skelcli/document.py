@@ -25,6 +25,9 @@ CHUNK_BIN = 0x004E4942
 DATA_MIME = ("application/octet-stream", "application/gltf-buffer")
 MAX_JSON_BYTES = 1 << 30
 MAX_GLB_BYTES = 1 << 32  # the GLB header's length is a u32
+DENSITY_CHECK_BYTES = 1 << 26
+MAX_JSON_CONTAINERS = 10_000_000  # ~1 GB of Python dicts/lists (a 2-million-node file has ~5M)
+MAX_JSON_VALUES = 60_000_000  # commas: ~2 GB of Python floats at most
 
 
 # ---------------------------------------------------------------- typed access
@@ -290,6 +293,11 @@ def read_bounded(f, limit: int, chunk: int = 1 << 20) -> bytes:
 def parse_json(data: bytes) -> Any:
     if data[:3] == b"\xef\xbb\xbf":
         raise AssetError("JSON must not start with a byte order mark")
+    if len(data) > DENSITY_CHECK_BYTES:  # Python objects cost 10-25x their JSON text: bound them first
+        containers, values = data.count(b"{") + data.count(b"["), data.count(b",")
+        if containers > MAX_JSON_CONTAINERS or values > MAX_JSON_VALUES:
+            raise AssetError(f"JSON too dense to parse safely ({containers:,} objects/arrays, {values:,} "
+                             f"values; limits {MAX_JSON_CONTAINERS:,} and {MAX_JSON_VALUES:,})")
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as e:

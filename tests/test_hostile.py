@@ -1007,3 +1007,19 @@ def test_check_walk_skips_fifos_and_survives_links(model, tmp_path):
     before = p.read_bytes()
     fails(["check", folder, "-o", p], p, "", "refusing to overwrite an input file")
     assert p.read_bytes() == before
+
+
+def test_json_too_dense_to_parse_is_refused_before_parsing(model, monkeypatch):
+    """1 GiB of `{},` would need ~25 GB of Python dicts: refused by counting first."""
+    import skelcli.document as document
+
+    monkeypatch.setattr(document, "DENSITY_CHECK_BYTES", 1000)
+    monkeypatch.setattr(document, "MAX_JSON_CONTAINERS", 5000)
+    monkeypatch.setattr(document, "MAX_JSON_VALUES", 20000)
+    p = model(raw=b'{"extras": [' + b"{}," * 9999 + b"{}]}")
+    fails(["tree", p], p, "", "JSON too dense to parse safely (10,001 objects/arrays, 9,999 values; "
+                              "limits 5,000 and 20,000)")
+    q = model(raw=b'{"extras": [' + b"0," * 30000 + b"0]}", name="q.gltf")
+    fails(["tree", q], q, "", "JSON too dense to parse safely (2 objects/arrays, 30,000 values; "
+                              "limits 5,000 and 20,000)")
+    assert invoke("tree", model(name="ok.gltf")).exit_code == 0  # a normal file passes
