@@ -1017,7 +1017,7 @@ def test_json_too_dense_to_parse_is_refused_before_parsing(model, monkeypatch):
     monkeypatch.setattr(document, "MAX_JSON_CONTAINERS", 5000)
     monkeypatch.setattr(document, "MAX_JSON_VALUES", 20000)
     p = model(raw=b'{"extras": [' + b"{}," * 9999 + b"{}]}")
-    fails(["tree", p], p, "", "JSON too dense to parse safely (10,001 objects/arrays, 9,999 values; "
+    fails(["tree", p], p, "", "JSON too dense to parse safely (10,002 objects/arrays, 9,999 values; "
                               "limits 5,000 and 20,000)")
     q = model(raw=b'{"extras": [' + b"0," * 30000 + b"0]}", name="q.gltf")
     fails(["tree", q], q, "", "JSON too dense to parse safely (2 objects/arrays, 30,000 values; "
