@@ -460,7 +460,7 @@ def target7(rep: Report, repeat: int):
                 "fk --scene --format npy": [SKELCLI, "fk", "--scene", f, "--format", "npy", "-o", os.devnull]}
         if has_check:
             cmds["check"] = [SKELCLI, "check", f, "--jobs", "1"]
-        t = compare(cmds, max(3, repeat // 2))
+        t = compare(cmds, repeat)
         for k, v in t.items():
             per.setdefault(k, {})[key] = v
         rows.append([f"{n:,}"] + [ms(v) for v in t.values()])
@@ -471,11 +471,17 @@ def target7(rep: Report, repeat: int):
         slope = (v["100k"] - v["10k"]) / 90_000
         slope0 = (v["10k"] - v["1k"]) / 9_000
         inc.append([k, f"{slope0 * 1e6:.2f} µs", f"{slope * 1e6:.2f} µs", f"{slope / slope0:.2f}"])
+    ref = float(inc[0][3])  # json.load: linear by construction; its ratio is the machine's own drift
+    for r in inc:
+        r.append(f"{float(r[3]) / ref:.2f}")
     rep.note("Marginal cost per node (the start-up constant removed): linear growth means the two "
-             "slopes agree (ratio ≈ 1; below 1 when fixed costs still dominate at 10k).")
-    rep.table(["command", "per node, 1k→10k", "per node, 10k→100k", "ratio"], inc)
-    worst = max(float(r[3]) for r in inc[1:])
-    rep.target("7 scaling 1k/10k/100k", f"per-node slope ratio ≤ {worst:.2f}", "linear (≈ 1)", worst < 1.5)
+             "slopes agree (ratio ≈ 1). json.load is the linear reference of the same run: its own ratio "
+             "shows what the machine does to a 10× larger input (memory, allocator, cache), so the last "
+             "column divides each ratio by it.")
+    rep.table(["command", "per node, 1k→10k", "per node, 10k→100k", "ratio", "ratio / json.load's"], inc)
+    worst = max(float(r[4]) for r in inc[1:])
+    rep.target("7 scaling 1k/10k/100k", f"per-node slope ratio ≤ {worst:.2f}× json.load's ({ref:.2f})",
+               "linear (≈ 1)", worst < 1.5)
 
 
 TARGETS = {1: target1, 2: target2, 3: target3, 4: target4, 5: target5, 6: target6, 7: target7}
