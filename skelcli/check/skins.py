@@ -71,10 +71,11 @@ def _check_names(ctx: Ctx, s: int, p: str, joints: list[int | None]) -> None:
             continue
         done.add(j)
         name = ctx.node_name(j)
+        where = f"/nodes/{j}/name" if "name" in ctx.item("nodes", j) else f"/nodes/{j}"
         if not name:
-            ctx.add("SK313", f"/nodes/{j}", node=ctx.label(j), skin=s)
+            ctx.add("SK313", where, node=ctx.label(j), skin=s)
         elif name in seen:
-            ctx.add("SK314", f"{p}/joints/{k}", node=ctx.label(j), skin=s, other=ctx.label(seen[name]))
+            ctx.add("SK314", where, node=ctx.label(j), skin=s, other=ctx.label(seen[name]))
         else:
             seen[name] = j
 
@@ -243,7 +244,9 @@ def check_bones(ctx: Ctx) -> None:
             dist = np.linalg.norm(pos[ks] - pos[near[ks]], axis=-1)
         for k in ks[np.isfinite(dist) & (dist <= tol * size)].tolist():
             j, a = int(sub.nodes[k]), int(sub.nodes[near[k]])
-            ctx.add("SK315", f"/nodes/{j}", node=ctx.label(j), parent=ctx.label(a))
+            node = ctx.item("nodes", j)
+            key = next((f"/{name}" for name in ("matrix", "translation") if name in node), "")
+            ctx.add("SK315", f"/nodes/{j}{key}", node=ctx.label(j), parent=ctx.label(a))
 
 
 FAMILIES = (("skin-joints", check_joints), ("skin-scenes", check_scenes), ("skin-ibm", check_ibm),
