@@ -5,6 +5,7 @@ level per step, so the Python loop runs ``depth`` times, never once per frame.
 """
 from __future__ import annotations
 
+import math
 import os
 
 import numpy as np
@@ -57,6 +58,18 @@ def solve_fk(parents, local: np.ndarray, root: np.ndarray | None = None) -> np.n
     products, about 10x faster than numpy), else :func:`solve_fk_numpy`; both give the
     same numbers up to rounding (see tests/test_fast_paths.py and BENCHMARKS.md).
     """
+    if (_fkc is not None and root is None and type(local) is np.ndarray and type(parents) is np.ndarray
+            and local.dtype == np.float64 and parents.dtype == np.int64 and local.ndim >= 3
+            and local.shape[-2:] == (4, 4) and parents.ndim == 1 and len(parents) == local.shape[-3]
+            and local.flags.c_contiguous and parents.flags.c_contiguous):
+        # the common case (float64 locals, int64 parents, no root), without the numpy checks:
+        # the kernel validates parents itself before computing anything
+        world = np.empty(local.shape)
+        try:
+            _fkc.solve(world, local, parents, None, math.prod(local.shape[:-3]), len(parents))
+        except ValueError:
+            raise SkelcliError("parents must be depth-sorted: -1 <= parents[i] < i") from None
+        return world
     local, root, p = _prepare(parents, local, root)
     if _fkc is None:
         return _solve_numpy(p, local, root)

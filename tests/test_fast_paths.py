@@ -161,6 +161,16 @@ def test_fk_empty_and_errors(solver):
         solver([-1], np.zeros((1, 4, 4)), np.zeros((3,)))
 
 
+def test_fk_errors_on_int64_arrays(solver):
+    """The direct kernel path (float64 locals, int64 parents) gives the same errors."""
+    for bad in ([-1, 1], [-1, -2], [0, 0]):
+        with pytest.raises(fk.SkelcliError, match="depth-sorted"):
+            solver(np.array(bad, dtype=np.int64), np.zeros((3, 2, 4, 4)))
+    with pytest.raises(fk.SkelcliError):
+        solver(np.array([-1, 0], dtype=np.int64), np.zeros((3, 3, 4, 4)))
+    assert solver(np.zeros(0, dtype=np.int64), np.zeros((0, 4, 4))).shape == (0, 4, 4)
+
+
 def test_kernel_refuses_bad_buffers():
     if fk._fkc is None:
         pytest.skip("compiled kernel not built")
