@@ -38,7 +38,7 @@ def run_fk(*, model, pose_path, skin, scene, animation, times, fps, relative_to,
     if clip is not None:
         t = np.asarray(times if times else clip_times(clip, fps, limit // max(len(h), 1)) if fps
                        else [clip.time_range[0]])
-    frames = 1 if t is None else len(t)
+    frames = max(1 if t is None else len(t), len(pose_file.frames) if pose_file is not None else 1)
     if frames * max(len(h), 1) > limit:
         raise UsageError(f"{frames:,} frames × {len(h):,} nodes is more than {limit:,} matrices"
                          + ("" if fmt == "npy" else " for text output (--format npy allows more)"))

@@ -1023,3 +1023,14 @@ def test_json_too_dense_to_parse_is_refused_before_parsing(model, monkeypatch):
     fails(["tree", q], q, "", "JSON too dense to parse safely (2 objects/arrays, 30,000 values; "
                               "limits 5,000 and 20,000)")
     assert invoke("tree", model(name="ok.gltf")).exit_code == 0  # a normal file passes
+
+
+def test_pose_file_with_many_frames_is_bounded(model):
+    p = model()
+    pose = p.parent / "pose.json"
+    pose.write_text(json.dumps([{"joints": {}}] * 300_000))
+    t0 = time.perf_counter()
+    r = invoke("fk", p, "--pose", pose)
+    assert (r.exit_code, r.stderr) == (2, "skelcli: error: 300,000 frames × 4 nodes is more than 1,000,000 "
+                                          "matrices for text output (--format npy allows more)\n")
+    assert time.perf_counter() - t0 < 5
