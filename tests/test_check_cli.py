@@ -155,10 +155,9 @@ def test_sarif_format(assets):
 
 
 def _multitool():
-    exe = os.environ.get("SARIF_MULTITOOL") or shutil.which("sarif-multitool")
-    if not exe and os.path.exists("/tmp/sarif/node_modules/.bin/sarif-multitool"):
-        exe = "/tmp/sarif/node_modules/.bin/sarif-multitool"
-    return exe
+    """SARIF_MULTITOOL=path/to/sarif-multitool, or one on PATH
+    (`npm install @microsoft/sarif-multitool` puts it in node_modules/.bin)."""
+    return os.environ.get("SARIF_MULTITOOL") or shutil.which("sarif-multitool")
 
 
 @pytest.mark.skipif(not _multitool(), reason="SARIF Multitool not found (set SARIF_MULTITOOL or "
@@ -171,6 +170,19 @@ def test_sarif_passes_multitool_validate(assets, tmp_path):
                    check=True, capture_output=True, timeout=300)
     results = json.loads(log.read_text())["runs"][0]["results"]
     assert not [r for r in results if r.get("level", "warning") == "error"], results
+
+
+def test_colour_only_when_asked(assets):
+    import io
+
+    from skelcli.check.formats import FileResult, render
+    from skelcli.check.lint import lint_file
+
+    res = [FileResult("x.gltf", lint_file(str(assets / "b_warn.gltf")))]
+    plain, colour = io.StringIO(), io.StringIO()
+    render("text", res, plain)
+    render("text", res, colour, colour=True)
+    assert "\x1b[" not in plain.getvalue() and "\x1b[33mwarning\x1b[0m" in colour.getvalue()
 
 
 def test_output_file(assets, tmp_path):
