@@ -273,3 +273,20 @@ def test_pre_commit_hook_definition():
     text = (REPO / ".pre-commit-hooks.yaml").read_text()
     assert "id: skelcli-check" in text and "entry: skelcli check" in text
     assert r"\.(gltf|glb)$" in text
+
+
+def test_config_file_option_and_output_protection(assets, tmp_path):
+    cfg = tmp_path / "lint.toml"
+    cfg.write_text('[tool.skelcli]\nignore = ["SK2"]\n')
+    code, out = run(assets / "b_warn.gltf", "--config", cfg, "--fail-on", "warning")
+    assert code == 0 and "All checks passed" in out
+    code, out = run(assets / "b_warn.gltf", "--config", tmp_path / "nope.toml")
+    assert code == 2 and "nope.toml" in out
+    code, out = run(assets / "b_warn.gltf", "-o", assets / "b_warn.gltf")
+    assert code == 2 and "refusing" in out
+
+
+def test_python_api():
+    from skelcli.check import RULES as R, lint_file
+
+    assert R and [f.code for f in lint_file(str(LINT / "SK103.gltf"))] == ["SK103", "SK103"]
