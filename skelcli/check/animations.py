@@ -90,6 +90,10 @@ def tracks(ctx: Ctx) -> list[Track]:
     return out
 
 
+def _label(ctx: Ctx, node: int | None) -> str:
+    return ctx.label(node) if node is not None else "an unresolved node"
+
+
 def _more(n: int) -> str:
     return f" (and {n} more)" if n > 0 else ""
 
@@ -104,17 +108,18 @@ def check_inputs(ctx: Ctx) -> None:
             if info is None:
                 continue
             if interp == "CUBICSPLINE" and info.count < 2:
-                ctx.add("SK607", ptr, interp=interp, keys=info.count, need=2)
+                ctx.add("SK607", ptr, anim=a, sampler=s, interp=interp, keys=info.count, need=2)
             times = _times(ctx, inp)
             if times is None:
                 continue
             neg = np.flatnonzero(times < 0)
             if neg.size:
-                ctx.add("SK602", ptr, key=int(neg[0]), value=float(times[neg[0]]), more=_more(neg.size - 1))
+                ctx.add("SK602", ptr, anim=a, sampler=s, key=int(neg[0]), value=float(times[neg[0]]),
+                        more=_more(neg.size - 1))
             bad = np.flatnonzero(~(np.diff(times) > 0)) + 1
             if bad.size:
                 k = int(bad[0])
-                ctx.add("SK603", ptr, key=k, value=float(times[k]), prev=float(times[k - 1]),
+                ctx.add("SK603", ptr, anim=a, sampler=s, key=k, value=float(times[k]), prev=float(times[k - 1]),
                         more=_more(bad.size - 1))
 
 
@@ -164,7 +169,8 @@ def _check_output(ctx: Ctx, a: int, c: int, node, path, smp) -> None:
     need = iinfo.count * per_key * width
     ptr = f"/animations/{a}/channels/{c}/sampler"
     if oinfo.count != need:
-        ctx.add("SK606", ptr, interp=interp, keys=iinfo.count, need=need, count=oinfo.count)
+        ctx.add("SK606", ptr, channel=c, path=path, node=_label(ctx, node), interp=interp, keys=iinfo.count,
+                need=need, count=oinfo.count)
         return
     if path == "rotation":
         _check_rotations(ctx, a, c, node, outp, oinfo, interp, ptr)
@@ -184,7 +190,8 @@ def _check_rotations(ctx: Ctx, a, c, node, outp, oinfo, interp, ptr) -> None:
         length = np.linalg.norm(keys, axis=-1)
     bad = np.flatnonzero(~(np.abs(length - 1.0) <= tol))
     if bad.size:
-        ctx.add("SK601", ptr, key=int(bad[0]), length=float(length[bad[0]]), more=_more(bad.size - 1))
+        ctx.add("SK601", ptr, key=int(bad[0]), node=_label(ctx, node), length=float(length[bad[0]]),
+                more=_more(bad.size - 1))
     if interp == "LINEAR" and len(keys) > 1 and node is not None:
         dots = np.sum(keys[:-1] * keys[1:], axis=-1)
         flip = np.flatnonzero(dots < -ctx.opts.tolerance)

@@ -136,21 +136,22 @@ RULES: tuple[Rule, ...] = (
     _r("SK505", "more-than-four-influences", "info", "{n} vertices use more than 4 influences ({sets} sets)", None,
        "Vertices use JOINTS_1/WEIGHTS_1 (several engines keep only the first 4 influences)."),
     # -- animations
-    _r("SK601", "animation-quaternion-non-unit", "error", "rotation key {key} has length {length:.6g}{more}",
+    _r("SK601", "animation-quaternion-non-unit", "error", "rotation key {key} of {node} has length {length:.6g}{more}",
        "ACCESSOR_ANIMATION_SAMPLER_OUTPUT_NON_NORMALIZED_QUATERNION", "A rotation output key is not unit length."),
-    _r("SK602", "animation-input-negative", "error", "key time {key} is negative ({value:g}){more}",
+    _r("SK602", "animation-input-negative", "error", "animation {anim} sampler {sampler}: key time {key} is negative ({value:g}){more}",
        "ACCESSOR_ANIMATION_INPUT_NEGATIVE", "A sampler input time is negative."),
-    _r("SK603", "animation-input-non-increasing", "error", "key time {key} ({value:g}) is not after the "
-       "previous ({prev:g}){more}", "ACCESSOR_ANIMATION_INPUT_NON_INCREASING",
+    _r("SK603", "animation-input-non-increasing", "error", "animation {anim} sampler {sampler}: key time {key} "
+       "({value:g}) is not after the previous ({prev:g}){more}", "ACCESSOR_ANIMATION_INPUT_NON_INCREASING",
        "Sampler input times are not strictly increasing."),
     _r("SK604", "animation-target-node-matrix", "error", "channel animates {path} of {node}, which has a matrix",
        "ANIMATION_CHANNEL_TARGET_NODE_MATRIX", "A channel targets TRS of a node that uses `matrix`."),
     _r("SK605", "animation-duplicate-targets", "error", "channel {channel} has the same target as channel {other} "
        "({path} of {node})", "ANIMATION_DUPLICATE_TARGETS", "Two channels of one animation drive the same property."),
-    _r("SK606", "animation-output-count", "error", "{interp} sampler with {keys} keys needs {need} output "
-       "values, has {count}", "ANIMATION_SAMPLER_OUTPUT_ACCESSOR_INVALID_COUNT",
+    _r("SK606", "animation-output-count", "error", "channel {channel} ({path} of {node}): {interp} sampler with "
+       "{keys} keys needs {need} output values, has {count}", "ANIMATION_SAMPLER_OUTPUT_ACCESSOR_INVALID_COUNT",
        "The output accessor count does not match the input count and interpolation."),
-    _r("SK607", "animation-too-few-keys", "error", "{interp} sampler has {keys} key(s), needs at least {need}",
+    _r("SK607", "animation-too-few-keys", "error", "animation {anim} sampler {sampler}: {interp} needs at least "
+       "{need} keys, has {keys}",
        "ANIMATION_SAMPLER_INPUT_ACCESSOR_TOO_FEW_ELEMENTS", "Too few keyframes for the interpolation."),
     _r("SK608", "rotation-hemisphere-flip", "warning", "rotation keys {key} and {next} of {node} are in opposite "
        "hemispheres (dot {dot:.3g}){more}", None,
