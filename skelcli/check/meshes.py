@@ -114,7 +114,6 @@ def _check_prim(ctx: Ctx, ap: str, attrs: dict, skin) -> None:
         return
     sets = sets[:len(js)]
     joints, weights = np.concatenate(js, axis=1), np.concatenate(ws, axis=1)
-    nv = len(joints)
     live = weights != 0
     valid = live.copy()
     if skin is not None:
@@ -141,7 +140,6 @@ def _check_prim(ctx: Ctx, ap: str, attrs: dict, skin) -> None:
         many = int(live[:, 4:].any(axis=1).sum())
         if many:
             ctx.add("SK505", f"{ap}/WEIGHTS_1", n=many, sets=len(sets))
-    del nv
 
 
 def _weight_tolerance(ctx: Ctx, sets, ncomp: int) -> float:
