@@ -290,3 +290,18 @@ def test_python_api():
     from skelcli.check import RULES as R, lint_file
 
     assert R and [f.code for f in lint_file(str(LINT / "SK103.gltf"))] == ["SK103", "SK103"]
+
+
+def test_hostile_names_stay_well_formed(tmp_path):
+    doc = json.loads((LINT / "SK313.gltf").read_text())
+    doc["nodes"][2]["name"] = "a\x01b\x1b[31m<&>\"'"
+    doc["nodes"][3]["name"] = doc["nodes"][2]["name"]
+    p = tmp_path / "weird, name:%.gltf"
+    p.write_text(json.dumps(doc))
+    code, out = run(p, "-f", "junit", "--fail-on", "warning")
+    assert ET.fromstring(out).find("./testsuite/testcase/failure") is not None
+    code, out = run(p)
+    assert "\x1b" not in out and "\x01" not in out
+    code, out = run(p, "-f", "github")
+    assert "file=" + str(p).replace("%", "%25").replace(",", "%2C").replace(":", "%3A") in out
+    json.loads(run(p, "-f", "sarif")[1])

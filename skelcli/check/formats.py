@@ -88,6 +88,15 @@ def _github(results, out, fail_on, colour) -> None:
                       f"{_gh_data(msg)}\n")
 
 
+_XML_BAD = dict.fromkeys(c for c in range(0x20) if c not in (9, 10, 13))
+_XML_BAD.update({0xFFFE: None, 0xFFFF: None})
+
+
+def _x(s: str) -> str:
+    """Text XML 1.0 can hold (control characters dropped, surrogates replaced)."""
+    return s.translate(_XML_BAD).encode("utf-8", "replace").decode("utf-8")
+
+
 def _junit(results, out, fail_on, colour) -> None:
     nfail = sum(1 for r in results if any(failing(f, fail_on) for f in r.findings))
     out.write('<?xml version="1.0" encoding="UTF-8"?>\n')
@@ -95,16 +104,16 @@ def _junit(results, out, fail_on, colour) -> None:
     out.write(f'  <testsuite name="skelcli check" tests="{len(results)}" failures="{nfail}" errors="0" '
               'skipped="0">\n')
     for r in results:
-        out.write(f'    <testcase classname="skelcli.check" name={quoteattr(r.file)}>\n')
+        out.write(f'    <testcase classname="skelcli.check" name={quoteattr(_x(r.file))}>\n')
         fails = [f for f in r.findings if failing(f, fail_on)]
         others = [f for f in r.findings if not failing(f, fail_on)]
         for f in fails:
             line = f"{f.pointer}: {f.code} {f.severity} {f.message}"
-            out.write(f'      <failure type={quoteattr(f.code)} message={quoteattr(f.message)}>'
-                      f'{escape(line)}</failure>\n')
+            out.write(f'      <failure type={quoteattr(f.code)} message={quoteattr(_x(f.message))}>'
+                      f'{escape(_x(line))}</failure>\n')
         if others:
             text = "\n".join(f"{f.pointer}: {f.code} {f.severity} {f.message}" for f in others)
-            out.write(f"      <system-out>{escape(text)}</system-out>\n")
+            out.write(f"      <system-out>{escape(_x(text))}</system-out>\n")
         out.write("    </testcase>\n")
     out.write("  </testsuite>\n</testsuites>\n")
 
