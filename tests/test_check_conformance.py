@@ -22,7 +22,7 @@ def need_validator() -> None:
 
 def reports() -> list:
     if not VALIDATOR.is_dir():
-        return []
+        return [None]  # one test that skips, saying why
     return sorted(p for d in FOLDERS for p in (VALIDATOR / d).glob("*.report.json"))
 
 
@@ -30,8 +30,9 @@ def _asset(report):
     return report.with_name(report.name[: -len(".report.json")])
 
 
-@pytest.mark.parametrize("report", reports(), ids=lambda p: f"{p.parent.name}/{p.name[:-12]}")
+@pytest.mark.parametrize("report", reports(), ids=lambda p: f"{p.parent.name}/{p.name[:-12]}" if p else "absent")
 def test_validator_file(report):
+    need_validator()
     expected = json.loads(report.read_text())
     found = lint_file(str(_asset(report)))
     got = {(f.gltf_validator, f.pointer) for f in found}
@@ -47,6 +48,7 @@ def test_validator_coverage_count():
     need_validator()
     total = hit = 0
     for report in reports():
+        assert report is not None
         found = lint_file(str(_asset(report)))
         got = {(f.gltf_validator, f.pointer) for f in found}
         for m in json.loads(report.read_text())["issues"]["messages"]:
