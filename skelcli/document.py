@@ -39,10 +39,21 @@ def is_number(v: Any) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
+def as_int(v: Any) -> int | None:
+    """``v`` as an integer: a JSON integer, or a float with no fraction (``2.0``, an integer
+    in JSON Schema's sense, as the glTF-Validator accepts); else None (bools never)."""
+    if is_int(v):
+        return v
+    if type(v) is float and v.is_integer() and abs(v) < 2 ** 53:
+        return int(v)
+    return None
+
+
 def index(v: Any, ptr: str, count: int, what: str) -> int:
     """Validate a reference to the ``what`` array (of length ``count``)."""
-    if not is_int(v):
+    if as_int(v) is None:
         raise AssetError(f"expected an index into {what}, got {_show(v)}", ptr)
+    v = as_int(v)
     if not 0 <= v < count:
         raise AssetError(f"{what} index {v if abs(v) < 10 ** 30 else _show(v)} out of range "
                          f"({count} {what})", ptr)
@@ -74,9 +85,9 @@ def get_int(obj: dict, key: str, ptr: str, default: int | None = None, lo: int =
         if default is None:
             raise AssetError(f"missing required property '{key}'", ptr)
         return default
-    v = obj[key]
-    if not is_int(v) or v < lo:
-        raise AssetError(f"expected an integer >= {lo}, got {_show(v)}", f"{ptr}/{key}")
+    v = as_int(obj[key])
+    if v is None or v < lo:
+        raise AssetError(f"expected an integer >= {lo}, got {_show(obj[key])}", f"{ptr}/{key}")
     return v
 
 

@@ -580,7 +580,6 @@ def test_data_uri_mime_gltf_buffer_accepted(model):
 # ------------------------------------------------------------------ wrong JSON types
 WRONG = [  # (where, value, pointer, message)
     ("joint", "1", "/skins/0/joints/0", 'expected an index into nodes, got "1"'),
-    ("joint", 1.0, "/skins/0/joints/0", "expected an index into nodes, got 1.0"),
     ("joint", 1.5, "/skins/0/joints/0", "expected an index into nodes, got 1.5"),
     ("joint", -1, "/skins/0/joints/0", "nodes index -1 out of range (6 nodes)"),
     ("joint", 6, "/skins/0/joints/0", "nodes index 6 out of range (6 nodes)"),
@@ -592,7 +591,8 @@ WRONG = [  # (where, value, pointer, message)
     ("joint", {}, "/skins/0/joints/0", "expected an index into nodes, got an object"),
     ("child", "2", "/nodes/1/children/0", 'expected an index into nodes, got "2"'),
     ("child", -3, "/nodes/1/children/0", "nodes index -3 out of range (6 nodes)"),
-    ("child", 2.0, "/nodes/1/children/0", "expected an index into nodes, got 2.0"),
+    ("child", 2.5, "/nodes/1/children/0", "expected an index into nodes, got 2.5"),
+    ("child", 1e300, "/nodes/1/children/0", "expected an index into nodes, got 1e+300"),
     ("child", False, "/nodes/1/children/0", "expected an index into nodes, got false"),
     ("children", 2, "/nodes/1/children", "expected an array, got 2"),
     ("children", None, "/nodes/1/children", "expected an array, got null"),
@@ -617,7 +617,8 @@ WRONG = [  # (where, value, pointer, message)
     ("skinname", 5, "/skins/0/name", "expected a string, got 5"),
     ("scene", -1, "/scene", "scenes index -1 out of range (1 scenes)"),
     ("scene", "0", "/scene", 'expected an index into scenes, got "0"'),
-    ("scene", 0.0, "/scene", "expected an index into scenes, got 0.0"),
+    ("scene", 0.5, "/scene", "expected an index into scenes, got 0.5"),
+    ("scene", 1.0, "/scene", "scenes index 1 out of range (1 scenes)"),
     ("scenenodes", [99], "/scenes/0/nodes/0", "nodes index 99 out of range (6 nodes)"),
     ("scenenodes", None, "/scenes/0/nodes", "expected an array, got null"),
 ]
@@ -1034,3 +1035,17 @@ def test_pose_file_with_many_frames_is_bounded(model):
     assert (r.exit_code, r.stderr) == (2, "skelcli: error: 300,000 frames × 4 nodes is more than 1,000,000 "
                                           "matrices for text output (--format npy allows more)\n")
     assert time.perf_counter() - t0 < 5
+
+
+def test_integral_floats_are_indices_as_in_json_schema(model):
+    """`2.0` is an integer in JSON Schema (the validator accepts it): same result as `2`."""
+    def floats(d):
+        d["skins"][0]["joints"] = [float(j) for j in d["skins"][0]["joints"]]
+        d["nodes"][1]["children"] = [2.0]
+        d["scene"] = 0.0
+        d["accessors"][0]["count"] = 4.0
+    p, q = model(), model(floats, name="f.gltf")
+    for args in (["tree", "--json"], ["tree", "--scene"], ["fk", "--skinning", "-f", "json"]):
+        a, b = invoke(args[0], p, *args[1:]), invoke(args[0], q, *args[1:])
+        assert a.exit_code == b.exit_code == 0, b.output
+        assert a.stdout.replace(str(p), "M") == b.stdout.replace(str(q), "M")
