@@ -157,7 +157,9 @@ def test_sarif_format(assets):
 def _multitool():
     """SARIF_MULTITOOL=path/to/sarif-multitool, or one on PATH
     (`npm install @microsoft/sarif-multitool` puts it in node_modules/.bin)."""
-    return os.environ.get("SARIF_MULTITOOL") or shutil.which("sarif-multitool")
+    local = REPO / "tests" / "sarif" / "node_modules" / ".bin" / "sarif-multitool"  # .ci/run installs it
+    return os.environ.get("SARIF_MULTITOOL") or shutil.which("sarif-multitool") or (
+        str(local) if local.exists() else None)
 
 
 @pytest.mark.skipif(not _multitool(), reason="SARIF Multitool not found (set SARIF_MULTITOOL or "
