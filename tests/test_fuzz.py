@@ -416,7 +416,8 @@ def _fuzz(tmp_path: Path, cases, budget: float | None = None) -> tuple[int, list
         seed, raw, desc = mutate(case)
         p = _prepare(folder, seed, raw, case)
         # every case runs tree + fk + check; the other commands rotate to keep the default run short
-        picks = [COMMANDS[0], COMMANDS[2], COMMANDS[6], COMMANDS[1 + 2 * (case % 2)], COMMANDS[4 + case % 2]]
+        check = ["check", "{f}", "-f", ("json", "text", "github", "junit", "sarif")[case % 5]]
+        picks = [COMMANDS[0], COMMANDS[2], check, COMMANDS[1 + 2 * (case % 2)], COMMANDS[4 + case % 2]]
         for args in picks:
             bad = run_one(p, args, out)
             if bad:
