@@ -54,7 +54,13 @@ def run_fk(*, model, pose_path, skin, scene, animation, times, fps, relative_to,
     if skinning:
         space = "skinning"
         joints = sk.skin_joints()
-        mats = sk.skinning(world)
+        with np.errstate(all="ignore"):
+            mats = sk.skinning(world)
+        bad = np.flatnonzero(~np.isfinite(mats).all(axis=(0, 2, 3)))
+        if bad.size:
+            k = int(bad[0])
+            raise AssetError(f"the skinning matrix world·IBM of joint {k} (node {joints[k]}) overflows "
+                             "(not finite)", f"/skins/{h.skin}/joints/{k}", asset.path)
         rows = [(h.flat_index(j), j, h.names[h.flat_index(j)],
                  int(h.parents[h.flat_index(j)]), k) for k, j in enumerate(joints)]
     elif relative_to is not None:
@@ -70,6 +76,9 @@ def run_fk(*, model, pose_path, skin, scene, animation, times, fps, relative_to,
                              "(zero scale?)", f"/nodes/{node}", asset.path)
         with np.errstate(all="ignore"):
             mats = np.linalg.inv(ref)[:, None] @ world
+        if not np.isfinite(mats).all():
+            raise AssetError(f"--relative-to: the world matrix of node {node} is too close to singular "
+                             "(the relative matrices overflow)", f"/nodes/{node}", asset.path)
     binary = fmt == "npy"
     protect = (model, pose_path or "", *map(str, getattr(asset, "input_files", ())))
     with atomic_output(output, binary=binary, protect=protect) as out:

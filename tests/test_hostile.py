@@ -1049,3 +1049,12 @@ def test_integral_floats_are_indices_as_in_json_schema(model):
         a, b = invoke(args[0], p, *args[1:]), invoke(args[0], q, *args[1:])
         assert a.exit_code == b.exit_code == 0, b.output
         assert a.stdout.replace(str(p), "M") == b.stdout.replace(str(q), "M")
+
+
+def test_skinning_that_overflows(model):
+    def huge(d):
+        d["nodes"][1]["scale"] = [1e290] * 3  # world finite (1e290), IBM scale 1e38: 1e328
+        d["buffers"][0]["uri"] = _patch_floats(d, 0, [1e38, 0, 0, 0, 0, 1e38, 0, 0, 0, 0, 1e38])
+    p = model(huge)
+    fails(["fk", p, "--skinning"], p, "/skins/0/joints/0",
+          "the skinning matrix world·IBM of joint 0 (node 1) overflows (not finite)")
