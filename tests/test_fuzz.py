@@ -535,3 +535,39 @@ def test_validator_corpus_check_in_one_run():
     assert "Traceback" not in r.output and "internal error" not in r.output
     doc = json.loads(r.stdout)
     assert doc  # a report came out
+
+
+def test_fuzz_python_api(tmp_path):
+    """The library itself: mutants raise only SkelcliError (AssetError/UsageError), nothing else."""
+    import numpy as np
+
+    import skelcli
+    from skelcli.errors import SkelcliError
+
+    folder = tmp_path / "asset"
+    folder.mkdir()
+    failures = []
+    n = max(300, CASES // 10)
+    t0 = time.perf_counter()
+    for case in range(n):
+        if "SKELCLI_FUZZ" not in os.environ and time.perf_counter() - t0 > 15:
+            break
+        seed, raw, desc = mutate(case)
+        p = _prepare(folder, seed, raw, case)
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)  # numpy's own overflow notes (API only)
+                a = skelcli.load(p)
+                for sk in a.skeletons() + [a.scene_hierarchy()]:
+                    w = sk.world()
+                    if sk.skin is not None:
+                        sk.skinning(w)
+                for k, clip in enumerate(a.clips):
+                    clip.sample(np.array([0.0, 0.5, 1e9]))
+                    a.scene_hierarchy().world(times=[0.0, 0.25], animation=k)
+        except SkelcliError:
+            pass
+        except Exception as e:  # noqa: BLE001
+            failures.append(f"case {case} ({seed.path.name}; {desc}): {type(e).__name__}: {e}"[:300])
+        p.unlink()
+    assert not failures, "\n".join(failures[:20])
