@@ -181,6 +181,8 @@ class Document:
             raise AssetError(f"GLB header length {length} exceeds the file size {len(data)}")
         if length % 4:
             raise AssetError(f"GLB length {length} is not a multiple of 4")
+        if length < 20:
+            raise AssetError(f"GLB header length {length} leaves no room for a JSON chunk")
         view = memoryview(data)[:length]
         offset, chunks = 12, []
         while offset < length:

@@ -308,6 +308,8 @@ def test_glb_header_length_lies(model, good_glb):
     fails(args, p, "", f"GLB header length {len(g) + 400} exceeds the file size {len(g)}")
     p, args = _glb_case(model, "n.glb", g[:8] + struct.pack("<I", len(g) - 2) + g[12:])
     fails(args, p, "", f"GLB length {len(g) - 2} is not a multiple of 4")
+    p, args = _glb_case(model, "o.glb", g[:8] + struct.pack("<I", 8) + g[12:])
+    fails(args, p, "", "GLB header length 8 leaves no room for a JSON chunk")
 
 
 def test_glb_missing_bin_chunk(model, good_glb):
