@@ -496,11 +496,13 @@ def big(tmp_path_factory):
 def test_100k_nodes_tree_and_fk_in_seconds(big, kind):
     p = big / f"{kind}.gltf"
     for args in (["tree", p], ["tree", p, "--json"], ["fk", p, "-f", "npy", "-o", big / "w.npy"],
-                 ["fk", p, "-f", "csv", "-o", big / "w.csv"]):
+                 ["fk", p, "-f", "csv", "-o", big / "w.csv"], ["fk", p, "--scene", "--relative-to", "n5",
+                                                               "-f", "npy", "-o", big / "r.npy"],
+                 ["check", p, "-f", "json"]):
         t0 = time.perf_counter()
         r = invoke(*args)
         dt = time.perf_counter() - t0
-        assert r.exit_code == 0, r.output[-500:]
+        assert r.exit_code in ((0, 1) if args[0] == "check" else (0,)), r.output[-500:]
         assert dt < 20, (args, dt)
         if args[0] == "tree" and "--json" not in args:
             lines = r.stdout.splitlines()
