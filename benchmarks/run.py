@@ -99,6 +99,7 @@ class Report:
         print(f"\n== {title}", flush=True)
 
     def table(self, head: list[str], rows: list[list]):
+        self.lines.append("")
         self.lines.append("| " + " | ".join(head) + " |")
         self.lines.append("|" + "---|" * len(head))
         for r in rows:
