@@ -458,11 +458,14 @@ def test_fps_with_huge_clip_or_huge_fps_is_refused_before_allocating(model):
     p = model(long_clip)
     t0 = time.perf_counter()
     r = invoke("fk", p, "-a", "0", "--fps", "30", "-f", "npy", "-o", p.parent / "o.npy")
+    from skelcli.commands import MAX_TEXT_MATRICES
+    from skelcli.loader import MAX_MATRICES
+
     assert r.exit_code == 2 and r.stderr == (
         "skelcli: error: --fps 30 over the clip's 1e+09 s is 3e+10 frames, more than the limit of "
-        "5,000,000\n"), r.output
+        f"{MAX_MATRICES // 4:,}\n"), r.output  # 4 nodes in the skin
     r = invoke("fk", p, "-a", "0", "--fps", "1000000")  # 1e15 frames as text
-    assert r.exit_code == 2 and "frames, more than the limit of 250,000" in r.stderr
+    assert r.exit_code == 2 and f"frames, more than the limit of {MAX_TEXT_MATRICES // 4:,}" in r.stderr
     q = model(name="short.gltf")
     r = invoke("fk", q, "-a", "0", "--fps", "1000000")  # a 1 s clip: 1e6 frames × 4 nodes as text
     assert r.exit_code == 2 and r.stderr.startswith("skelcli: error: --fps 1e+06 over the clip's 1 s")
