@@ -255,7 +255,7 @@ def clip_times(clip: Clip, fps: float, max_frames: int | None = None) -> np.ndar
     limit = max_frames if max_frames is not None else 20_000_000
     if not np.isfinite(frames) or frames > limit:
         raise UsageError(f"--fps {fps:g} over the clip's {hi - lo:g} s is {frames:.4g} frames, "
-                         f"more than the limit of {limit:,}")
+                         f"more than the limit of {limit:,} frames for this request")
     n = int(np.floor((hi - lo) * fps + 1e-9)) + 1
     t = lo + np.arange(n) / fps
     if hi - t[-1] > 1e-9:

@@ -463,7 +463,7 @@ def test_fps_with_huge_clip_or_huge_fps_is_refused_before_allocating(model):
 
     assert r.exit_code == 2 and r.stderr == (
         "skelcli: error: --fps 30 over the clip's 1e+09 s is 3e+10 frames, more than the limit of "
-        f"{MAX_MATRICES // 4:,}\n"), r.output  # 4 nodes in the skin
+        f"{MAX_MATRICES // 4:,} frames for this request\n"), r.output  # 4 nodes in the skin
     r = invoke("fk", p, "-a", "0", "--fps", "1000000")  # 1e15 frames as text
     assert r.exit_code == 2 and f"frames, more than the limit of {MAX_TEXT_MATRICES // 4:,}" in r.stderr
     q = model(name="short.gltf")
