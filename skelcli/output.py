@@ -159,11 +159,17 @@ def fk_table(out: IO[str], h, space: str, times, mats, rows, digits: int = 6) ->
             shown = np.where(np.abs(m) < 1e300, np.round(m, digits), m) + 0.0  # no "-0.000000"
         for k, (r, name) in enumerate(zip(rows, names)):
             for row in range(4):
-                vals = " ".join(f"{v:{num}.{digits}f}" for v in shown[k, row])
+                vals = " ".join(_cell(v, num, digits) for v in shown[k, row])
                 lead = f"{r[0]:>5} {r[1]:>5}  {name:<{width}}" if row == 0 else " " * (13 + width)
                 out.write(f"{lead}  {vals}\n")
         if f + 1 < mats.shape[0]:
             out.write("\n")
+
+
+def _cell(v: float, width: int, digits: int) -> str:
+    """Fixed point where it fits the column, else exponent form (same width, aligned)."""
+    s = f"{v:{width}.{digits}f}"
+    return s if len(s) <= width else f"{v:{width}.{digits - 2}e}"
 
 
 # ------------------------------------------------------------------ files

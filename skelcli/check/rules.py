@@ -45,6 +45,9 @@ RULES: tuple[Rule, ...] = (
        "A node defines both `matrix` and translation/rotation/scale."),
     _r("SK107", "hierarchy-too-deep", "warning", "{node} is at depth {depth} (limit max-depth = {limit})", None,
        "The node hierarchy is deeper than `max-depth` (default 64)."),
+    _r("SK108", "image-uri-not-local", "warning", "image URI is never read: {detail}", None,
+       "An image URI is remote, uses a scheme other than data:, or leaves the asset's folder: portable "
+       "engines will not load it (skelcli never reads images; such buffer URIs are SK002)."),
     # -- local frames
     _r("SK201", "local-non-finite", "error", "{node} local transform has NaN/Inf in {key}", None,
        "A node's matrix/translation/rotation/scale holds NaN or infinity."),

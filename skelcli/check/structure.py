@@ -3,7 +3,8 @@ from __future__ import annotations
 
 from typing import Any, Iterator
 
-from ..document import _show, is_int, is_number
+from ..document import _show, is_int, is_number, resolve_uri
+from ..errors import AssetError
 from .context import TRS_WIDTH, Ctx, as_index
 
 TOP_ARRAYS = ("accessors", "animations", "bufferViews", "buffers", "cameras", "images", "materials",
@@ -195,4 +196,18 @@ def check_graph(ctx: Ctx) -> None:
             ctx.add("SK107", f"/nodes/{deepest}", node=ctx.label(deepest), depth=levels, limit=ctx.opts.max_depth)
 
 
-FAMILIES = (("types", check_types), ("references", check_references), ("graph", check_graph))
+def check_uris(ctx: Ctx) -> None:
+    """Image URIs that are not local files inside the asset's folder (buffers: SK002)."""
+    for i, obj in _objs(ctx, "images"):
+        uri = obj.get("uri")
+        if not isinstance(uri, str) or uri.startswith("data:"):
+            continue
+        ptr = f"/images/{i}/uri"
+        try:
+            resolve_uri(uri, ptr, ctx.doc.folder, ctx.opts.allow_outside)
+        except AssetError as e:
+            ctx.add("SK108", ptr, detail=e.message)
+
+
+FAMILIES = (("types", check_types), ("references", check_references), ("graph", check_graph),
+            ("uris", check_uris))
