@@ -35,7 +35,7 @@ RULES: tuple[Rule, ...] = (
        "UNRESOLVED_REFERENCE", "An index points past the end of its array (node, mesh, skin, accessor...)."),
     _r("SK102", "type-mismatch", "error", "expected {expected}, got {got}", "TYPE_MISMATCH",
        "A property has the wrong JSON type (string for an index, object for an array...)."),
-    _r("SK103", "node-loop", "error", "node {node} is part of a node loop", "NODE_LOOP",
+    _r("SK103", "node-loop", "error", "{node} is part of a node loop", "NODE_LOOP",
        "A node is its own ancestor."),
     _r("SK104", "node-parent-override", "error", "{node} already has parent {old}; node {new} lists it too",
        "NODE_PARENT_OVERRIDE", "A node is listed as a child of two nodes."),
