@@ -505,12 +505,24 @@ def machine() -> str:
             f"{load:.2f}")
 
 
+def bytecode() -> None:
+    """Measure skelcli as installed: pip byte-compiles a package at install time, but an
+    editable checkout on a machine with PYTHONDONTWRITEBYTECODE=1 (this one) would recompile
+    skelcli's modules on every run (~15 ms) while numpy, click and the stdlib load bytecode."""
+    import compileall
+
+    os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
+    sys.dont_write_bytecode = False
+    compileall.compile_dir(str(REPO / "skelcli"), quiet=1)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--only", help="comma list of targets (1-7)")
     ap.add_argument("--repeat", type=int, default=7, help="runs per figure (median)")
     ap.add_argument("--no-write", action="store_true", help="do not rewrite BENCHMARKS.md")
     args = ap.parse_args(argv)
+    bytecode()
     only = sorted(int(x) for x in args.only.split(",")) if args.only else sorted(TARGETS)
     gen.main(DATA)
     rep = Report()

@@ -45,51 +45,86 @@ def run_fk(*, model, pose_path, skin, scene, animation, times, fps, relative_to,
     pose = None
     if pose_file is not None:
         pose = pose_file.resolve(list(asset.graph.names), h.nodes.tolist())
-    with np.errstate(all="ignore"):  # overflow is reported below, with the node it starts at
-        world = sk.state(t, clip, pose).solve()
-    _check_finite(asset, h, world)
     rows = list(zip(range(len(h)), h.nodes.tolist(), h.names, h.parents.tolist()))
     space, rel = "world", None
-    mats = world
     if skinning:
         space = "skinning"
-        joints = sk.skin_joints()
-        with np.errstate(all="ignore"):
-            mats = sk.skinning(world)
-        bad = np.flatnonzero(~np.isfinite(mats).all(axis=(0, 2, 3)))
-        if bad.size:
-            k = int(bad[0])
-            raise AssetError(f"the skinning matrix world·IBM of joint {k} (node {joints[k]}) overflows "
-                             "(not finite)", f"/skins/{h.skin}/joints/{k}", asset.path)
-        rows = [(h.flat_index(j), j, h.names[h.flat_index(j)],
-                 int(h.parents[h.flat_index(j)]), k) for k, j in enumerate(joints)]
+        flat = [h.flat_index(j) for j in sk.skin_joints()]
+        rows = [(i, j, h.names[i], int(h.parents[i]), k) for k, (i, j) in enumerate(zip(flat, sk.skin_joints()))]
     elif relative_to is not None:
-        space = "relative"
-        node = _node(asset, relative_to)
-        rel = node
-        flat = h.flat_index(node)
-        with np.errstate(all="ignore"):
-            ref = world[:, flat] if flat is not None else asset_node_world(asset, node, t, clip, pose)
-            det = np.linalg.det(ref) if np.isfinite(ref).all() else np.zeros(1)
-        if not (np.abs(det) >= 1e-300).all():
-            raise AssetError(f"--relative-to: the world matrix of node {node} is not invertible "
-                             "(zero scale?)", f"/nodes/{node}", asset.path)
-        with np.errstate(all="ignore"):
-            mats = np.linalg.inv(ref)[:, None] @ world
-        if not np.isfinite(mats).all():
-            raise AssetError(f"--relative-to: the world matrix of node {node} is too close to singular "
-                             "(the relative matrices overflow)", f"/nodes/{node}", asset.path)
-    binary = fmt == "npy"
+        space, rel = "relative", _node(asset, relative_to)
+
+    def matrices(sl: slice) -> np.ndarray:
+        """The output matrices of frames ``sl``."""
+        tt = t if t is None or len(t) == 1 else t[sl]
+        pp = pose if pose is None or len(pose) == 1 else pose[sl]
+        with np.errstate(all="ignore"):  # overflow is reported below, with the node it starts at
+            world = sk.state(tt, clip, pp).solve()
+        _check_finite(asset, h, world)
+        if skinning:
+            return _skinning(asset, sk, world)
+        if rel is not None:
+            return _relative(asset, h, world, rel, tt, clip, pp)
+        return world
+
     protect = (model, pose_path or "", *map(str, getattr(asset, "input_files", ())))
-    with atomic_output(output, binary=binary, protect=protect) as out:
-        if fmt == "npy":
-            np.save(out, np.ascontiguousarray(mats, dtype=np.float64))
-        elif fmt == "json":
+    if fmt == "npy":  # streamed in chunks: bounded memory, buffers reused (no fresh pages per frame)
+        with atomic_output(output, binary=True, protect=protect) as out:
+            from numpy.lib import format as npformat
+
+            npformat.write_array_header_1_0(out, {"descr": "<f8", "fortran_order": False,
+                                                  "shape": (frames, len(rows), 4, 4)})
+            for sl in frame_chunks(frames, len(rows)):
+                out.write(np.ascontiguousarray(matrices(sl), dtype="<f8").data)
+        return
+    mats = matrices(slice(0, frames))  # text: everything is checked before anything is printed
+    with atomic_output(output, protect=protect) as out:
+        if fmt == "json":
             fk_json(out, model, h, space, rel, t, mats, rows)
         elif fmt == "csv":
             fk_csv(out, t, mats, rows)
         else:
             fk_table(out, h, space, t, mats, rows)
+
+
+CHUNK_BYTES = 16 << 20  # under glibc's largest mmap threshold, so chunk buffers are reused
+
+
+def frame_chunks(frames: int, nodes: int):
+    """Slices of at most ~CHUNK_BYTES of 4×4 float64 matrices each."""
+    step = max(1, CHUNK_BYTES // (128 * max(nodes, 1)))
+    for a in range(0, frames, step):
+        yield slice(a, min(a + step, frames))
+
+
+def _skinning(asset, sk, world: np.ndarray) -> np.ndarray:
+    h, joints = sk.hierarchy, sk.skin_joints()
+    with np.errstate(all="ignore"):
+        mats = sk.skinning(world)
+    bad = np.flatnonzero(~np.isfinite(mats).all(axis=(0, 2, 3)))
+    if bad.size:
+        k = int(bad[0])
+        raise AssetError(f"the skinning matrix world·IBM of joint {k} (node {joints[k]}) overflows "
+                         "(not finite)", f"/skins/{h.skin}/joints/{k}", asset.path)
+    return mats
+
+
+def _relative(asset, h, world: np.ndarray, node: int, t, clip, pose) -> np.ndarray:
+    flat = h.flat_index(node)
+    with np.errstate(all="ignore"):
+        ref = world[:, flat] if flat is not None else asset_node_world(asset, node, t, clip, pose)
+        if len(ref) != len(world):
+            ref = np.broadcast_to(ref, (len(world), 4, 4))
+        det = np.linalg.det(ref) if np.isfinite(ref).all() else np.zeros(1)
+    if not (np.abs(det) >= 1e-300).all():
+        raise AssetError(f"--relative-to: the world matrix of node {node} is not invertible "
+                         "(zero scale?)", f"/nodes/{node}", asset.path)
+    with np.errstate(all="ignore"):
+        mats = np.linalg.inv(ref)[:, None] @ world
+    if not np.isfinite(mats).all():
+        raise AssetError(f"--relative-to: the world matrix of node {node} is too close to singular "
+                         "(the relative matrices overflow)", f"/nodes/{node}", asset.path)
+    return mats
 
 
 def _check_finite(asset, h, world: np.ndarray) -> None:

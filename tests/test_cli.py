@@ -4,6 +4,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import math
 import subprocess
 import sys
 
@@ -216,3 +217,34 @@ def test_every_model_through_the_cli(path):
         w = sk.world([lo, (lo + hi) / 3, hi, hi + 1], clip)
         got = np.array([[j["matrix"] for j in f["joints"]] for f in doc["frames"]])
         assert np.array_equal(got, w)
+
+
+@pytest.mark.parametrize("extra", [[], ["--skinning"], ["--relative-to", "Mid"], ["--relative-to", "Mesh"]])
+def test_npy_streamed_in_chunks_equals_json(tmp_path, monkeypatch, extra):
+    """npy output is computed chunk by chunk; every chunking gives the same matrices."""
+    import skelcli.commands as commands
+
+    args = ["fk", CHAIN, "-a", "Wave", "--fps", "7"] + extra
+    doc = json.loads(run(*args, "--format", "json").output)
+    expect = np.array([[j["matrix"] for j in f["joints"]] for f in doc["frames"]])
+    for chunk in (128 * 3, 128 * 3 * 4, 1 << 30):  # 1 frame, 4 frames, everything at once
+        monkeypatch.setattr(commands, "CHUNK_BYTES", chunk)
+        out = tmp_path / f"w{chunk}.npy"
+        run(*args, "--format", "npy", "-o", str(out))
+        assert np.array_equal(np.load(out), expect)
+
+
+def test_npy_pose_frames_chunked(tmp_path, monkeypatch):
+    import skelcli.commands as commands
+
+    poses = [{"joints": {"Root": {"euler": [0, 0, 10 * k]}}} for k in range(5)]
+    p = tmp_path / "poses.json"
+    p.write_text(json.dumps(poses))
+    monkeypatch.setattr(commands, "CHUNK_BYTES", 128 * 3 * 2)
+    out = tmp_path / "p.npy"
+    run("fk", CHAIN, "--pose", str(p), "--format", "npy", "-o", str(out))
+    arr = np.load(out)
+    assert arr.shape == (5, 3, 4, 4)
+    for k in range(5):  # the root's rotation is the pose's: 10·k degrees about Z
+        c, s = math.cos(math.radians(10 * k)), math.sin(math.radians(10 * k))
+        assert np.allclose(arr[k, 0, :2, :2], [[c, -s], [s, c]], atol=1e-12)
