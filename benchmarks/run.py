@@ -13,7 +13,6 @@ subject interleaved); library calls in-process with time.perf_counter.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import resource

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .document import Document, get_int, get_obj, get_str, index, opt_index
+from .document import Document, get_int, get_str, index, opt_index
 from .errors import AssetError
 
 COMPONENTS = {  # componentType: (numpy dtype, size, normalization divisor, signed)
@@ -167,8 +167,4 @@ def _apply_sparse(doc: Document, info: AccessorInfo, raw: np.ndarray) -> np.ndar
     return out
 
 
-def accessor_count(doc: Document, i: int) -> int:
-    return AccessorInfo(doc, i).count
-
-
-__all__ = ["AccessorInfo", "read_accessor", "accessor_count", "COMPONENTS", "TYPES", "get_obj"]
+__all__ = ["AccessorInfo", "read_accessor", "COMPONENTS", "TYPES"]

@@ -1,7 +1,6 @@
 """Renderers for hierarchies and FK results, and atomic output files."""
 from __future__ import annotations
 
-import io
 import json
 import os
 import stat
@@ -255,9 +254,6 @@ def _umask() -> int:
     os.umask(mask)
     return mask
 
-
-def text_buffer() -> io.StringIO:
-    return io.StringIO()
 
 
 def _n(k: int, word: str) -> str:

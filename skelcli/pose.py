@@ -10,7 +10,6 @@ A file may also hold a list of such objects: one frame each.
 """
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path

@@ -95,11 +95,6 @@ def euler_to_quat(angles, order: str = "XYZ", degrees: bool = True) -> np.ndarra
     return matrix_to_quat(rot)
 
 
-def invert_affine(m: np.ndarray) -> np.ndarray:
-    """Inverse of (..., 4, 4) matrices (general inverse; affine in practice)."""
-    return np.linalg.inv(m)
-
-
 def compose_into(out: np.ndarray, cols: np.ndarray, t: np.ndarray, r: np.ndarray, s: np.ndarray) -> None:
     """``out[:, cols] = compose(t, r, s)`` for ``out`` (F, N, 4, 4) and t/r/s (F, K, 3|4|3),
     written in place (with the compiled kernel when it is built: one pass, no temporaries)."""
