@@ -32,6 +32,7 @@ from pathlib import Path
 import pytest
 from click.testing import CliRunner
 
+import gltfgen
 from conftest import CORPUS, FIXTURES, VALIDATOR
 from skelcli.cli import cli
 
@@ -94,14 +95,7 @@ def _seeds() -> list[Seed]:
 SEEDS = _seeds()
 
 
-def _pack_glb(doc: dict, binary: bytes | None) -> bytes:
-    js = json.dumps(doc, separators=(",", ":")).encode()
-    js += b" " * (-len(js) % 4)
-    body = struct.pack("<II", len(js), 0x4E4F534A) + js
-    if binary is not None:
-        b = bytes(binary) + b"\0" * (-len(binary) % 4)
-        body += struct.pack("<II", len(b), 0x004E4942) + b
-    return struct.pack("<III", 0x46546C67, 2, 12 + len(body)) + body
+_pack_glb = gltfgen.glb
 
 
 # ------------------------------------------------------------------ mutators
