@@ -10,6 +10,7 @@ import os
 
 import numpy as np
 
+from . import bulk
 from .errors import SkelcliError
 
 try:  # the optional compiled kernel (setup.py builds it when a C compiler is there)
@@ -22,12 +23,7 @@ if os.environ.get("SKELCLI_NO_EXT") == "1":
 
 def levels_of(parents: np.ndarray) -> list[np.ndarray | slice]:
     """Node groups by depth; contiguous slices when the array is level-sorted."""
-    n = len(parents)
-    depth = np.zeros(n, dtype=np.int64)
-    plist = parents.tolist()
-    for i, p in enumerate(plist):
-        if p >= 0:
-            depth[i] = depth[p] + 1
+    depth = bulk.depths(parents)  # parents[i] < i: never a loop
     order = np.argsort(depth, kind="stable")
     bounds = np.searchsorted(depth[order], np.arange(int(depth.max(initial=0)) + 2))
     groups: list[np.ndarray | slice] = []
