@@ -24,6 +24,12 @@ INDEX_TYPES = (5121, 5123, 5125)
 MAX_IMPLICIT_BYTES = 1 << 28  # an accessor without a bufferView (zeros, maybe sparse), as float64
 
 
+def quantum(ctype: int) -> float:
+    """The step of a normalized integer component type (1/255, 1/32767...); 0 for floats."""
+    divisor = COMPONENTS[ctype][2]
+    return 1.0 / divisor if divisor else 0.0
+
+
 def element_layout(ctype: int, atype: str) -> tuple[int, int]:
     """(column stride, element size) in bytes, with the spec's 4-byte column padding."""
     cols, rows = TYPES[atype]
@@ -56,7 +62,6 @@ class AccessorInfo:
         self.sparse = acc.get("sparse")
         cols, rows = TYPES[self.type]
         self.shape = () if rows == 1 else (rows,) if cols == 1 else (rows, cols)
-        self.stride = None
 
     @property
     def ncomp(self) -> int:

@@ -5,12 +5,19 @@ animated node and path, the values at every requested time.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .document import Document, get_list, get_obj, get_str, index
+from .document import _show
 from .errors import AssetError
+from .reader import detail, diagnostic, reference
+from .transforms import unit_quaternions
+
+if TYPE_CHECKING:
+    from .reader import Reader
+    from .rest import RestPose
 
 PATH_WIDTH = {"translation": 3, "rotation": 4, "scale": 3}
 INTERPOLATIONS = ("LINEAR", "STEP", "CUBICSPLINE")
@@ -37,43 +44,82 @@ class Channel:
 
 
 @dataclass
+class Target:
+    """Any channel as written: its target node and path, and sampler (None where invalid)."""
+
+    index: int
+    node: int | None
+    path: Any
+    sampler: int | None
+
+
+@dataclass
 class Clip:
-    """One glTF animation: channels over samplers (decoded lazily)."""
+    """One glTF animation: channels over samplers (keyframes decoded on first use).
+    ``channels`` are the node TRS channels FK uses; ``targets`` every channel."""
 
     index: int
     name: str | None
     channels: list[Channel]
-    sampler_refs: list[tuple[int, int, str]]  # (input accessor, output accessor, interpolation)
-    _doc: Document = field(repr=False)
-    _cache: dict = field(default_factory=dict, repr=False)
+    sampler_refs: list[tuple[int | None, int | None, str]]  # (input accessor, output accessor, interpolation)
+    _reader: "Reader" = field(repr=False)
+    targets: list[Target] = field(default_factory=list)
+
+    def track(self, ch: Channel, strict: bool = True) -> Sampler | None:
+        """The keys driving channel ``ch``, validated against its path. ``strict`` raises the
+        first problem (the loader); else None with the diagnostics kept (check)."""
+        key, build = ("channel", self.index, ch.index), (lambda d: self._track(ch, d))
+        return self._reader.strict(key, build) if strict else self._reader.part(key, build)
 
     def sampler(self, i: int) -> Sampler:
-        if i not in self._cache:
-            try:
-                self._cache[i] = self._decode(i)
-            except AssetError as e:
-                e.file = e.file or self._doc.file
-                raise
-        return self._cache[i]
+        """Sampler ``i`` decoded (strict)."""
+        return self._reader.strict(("sampler", self.index, i), lambda d: self._decode(i, d))
 
-    def _decode(self, i: int) -> Sampler:
+    def _track(self, ch: Channel, diags: list) -> Sampler | None:
+        key = ("sampler", self.index, ch.sampler)
+        s = self._reader.part(key, lambda d: self._decode(ch.sampler, d))
+        diags.extend(self._reader.diagnostics_of(key))  # the loader raises them with the channel
+        if s is None:
+            return None
+        cp = f"/animations/{self.index}/channels/{ch.index}"
+        width = PATH_WIDTH[ch.path]
+        keys = len(s.times)
+        need = keys * (3 if s.interpolation == "CUBICSPLINE" else 1)
+        if len(s.values) != need:
+            diags.append(diagnostic("SK606", f"{cp}/sampler", channel=ch.index, path=ch.path,
+                                    node=self._reader.label(ch.node), interp=s.interpolation, keys=keys,
+                                    need=need, count=len(s.values)))
+            return None
+        if s.values.shape[1] != width:
+            diags.append(detail(cp, f"a {ch.path} channel needs {width} components per output "
+                                f"value, sampler {ch.sampler} has {s.values.shape[1]}"))
+            return None
+        return s
+
+    def _decode(self, i: int, diags: list) -> Sampler | None:
         from .accessors import read_accessor
 
         inp, out, interp = self.sampler_refs[i]
+        if inp is None or out is None:
+            return None  # the clip's own diagnostics name the reference
+        doc = self._reader.doc
+        try:
+            times = read_accessor(doc, inp)
+            values = read_accessor(doc, out)
+        except AssetError as e:
+            diags.append(detail(e.pointer, e.message))
+            return None
         ptr = f"/animations/{self.index}/samplers/{i}"
-        times = read_accessor(self._doc, inp)
         if times.ndim != 1:
-            raise AssetError("sampler input must be a SCALAR accessor", f"{ptr}/input")
-        values = read_accessor(self._doc, out)
-        values = values.reshape(len(values), -1)
-        need = 3 * len(times) if interp == "CUBICSPLINE" else len(times)
-        if len(values) != need:
-            raise AssetError(f"{interp} sampler needs {need} output values for {len(times)} keys, "
-                             f"has {len(values)}", f"{ptr}/output")
+            diags.append(detail(f"{ptr}/input", "sampler input must be a SCALAR accessor"))
+            return None
         if not np.isfinite(times).all():
-            raise AssetError("sampler input times hold NaN or infinity", f"/accessors/{inp}")
+            diags.append(detail(f"/accessors/{inp}", "sampler input times hold NaN or infinity"))
+            return None
+        values = values.reshape(len(values), -1)
         if not np.isfinite(values).all():
-            raise AssetError("sampler output values hold NaN or infinity", f"/accessors/{out}")
+            diags.append(detail(f"/accessors/{out}", "sampler output values hold NaN or infinity"))
+            return None
         return Sampler(times, values, interp)
 
     @property
@@ -81,7 +127,7 @@ class Clip:
         """(first key, last key) over every skeletal channel of the clip."""
         lo, hi = np.inf, -np.inf
         for ch in self.channels:
-            t = self.sampler(ch.sampler).times
+            t = self.track(ch).times
             lo, hi = min(lo, float(t[0])), max(hi, float(t[-1]))
         return (0.0, 0.0) if lo > hi else (lo, hi)
 
@@ -92,56 +138,115 @@ class Clip:
         for ch in self.channels:
             if nodes is not None and ch.node not in nodes:
                 continue
-            s = self.sampler(ch.sampler)
-            if s.values.shape[1] != PATH_WIDTH[ch.path]:
-                raise AssetError(f"a {ch.path} channel needs {PATH_WIDTH[ch.path]} components per "
-                                 f"output value, sampler {ch.sampler} has {s.values.shape[1]}",
-                                 f"/animations/{self.index}/channels/{ch.index}", self._doc.file)
-            out[(ch.node, ch.path)] = s.sample(times, rotation=ch.path == "rotation")
+            out[(ch.node, ch.path)] = self.track(ch).sample(times, rotation=ch.path == "rotation")
         return out
 
-    def kinds(self) -> dict[int, set[str]]:
-        """The paths each node's channels drive."""
+    def kinds(self, rest: "RestPose | None" = None) -> dict[int, set[str]]:
+        """The paths each node's channels really move: a path counts when its value changes
+        over the clip or differs from the rest value (exporters bake constant channels)."""
         k: dict[int, set[str]] = {}
         for ch in self.channels:
-            k.setdefault(ch.node, set()).add(ch.path)
+            if rest is None or _moves(self.track(ch), ch, rest):
+                k.setdefault(ch.node, set()).add(ch.path)
         return k
 
 
-def parse_clips(doc: Document) -> list[Clip]:
-    """Validate the animation JSON; keyframe data is decoded on first use."""
-    anims = doc.array("animations")
-    nacc, nnodes = len(doc.array("accessors")), len(doc.array("nodes"))
+MOVE_TOL = 1e-6  # relative: above float32 rounding of a baked rest value
+
+
+def _moves(s: Sampler, ch: Channel, rest: "RestPose") -> bool:
+    keys = s.values[1::3] if s.interpolation == "CUBICSPLINE" else s.values
+    ref = {"translation": rest.t, "rotation": rest.r, "scale": rest.s}[ch.path][ch.node]
+    scale = max(1.0, float(np.abs(keys).max(initial=0.0)), float(np.abs(ref).max()))
+    tol = MOVE_TOL * scale
+    if ch.path == "rotation":  # q and -q are one rotation
+        d = np.minimum(np.abs(keys - ref).max(axis=-1), np.abs(keys + ref).max(axis=-1))
+        changes = np.minimum(np.abs(keys - keys[:1]).max(axis=-1), np.abs(keys + keys[:1]).max(axis=-1))
+    else:
+        d = np.abs(keys - ref).max(axis=-1)
+        changes = np.abs(keys - keys[:1]).max(axis=-1)
+    if s.interpolation == "CUBICSPLINE" and np.abs(np.delete(s.values, np.s_[1::3], axis=0)).max(initial=0) > tol:
+        return True  # non-zero tangents move the value between keys
+    return bool((d > tol).any() or (changes > tol).any())
+
+
+def parse_clips(reader: "Reader", diags: list) -> list[Clip]:
+    """The animations' JSON, tolerant: invalid samplers and channels are diagnostics."""
+    nacc, nnodes = reader.count("accessors"), reader.count("nodes")
     clips = []
-    for a in range(len(anims)):
+    if "animations" in reader.json and not isinstance(reader.json["animations"], list):
+        diags.append(diagnostic("SK102", "/animations", expected="an array", got=_show(reader.json["animations"])))
+    for a, anim in enumerate(reader.array("animations")):
         ptr = f"/animations/{a}"
-        anim = get_obj(anims, a, "/animations")
-        samplers = get_list(anim, "samplers", ptr)
-        refs = []
-        for s in range(len(samplers)):
-            sp = f"{ptr}/samplers/{s}"
-            smp = get_obj(samplers, s, f"{ptr}/samplers")
-            interp = get_str(smp, "interpolation", sp, "LINEAR")
-            if interp not in INTERPOLATIONS:
-                raise AssetError(f"unknown interpolation {interp!r}", f"{sp}/interpolation")
-            refs.append((index(smp.get("input"), f"{sp}/input", nacc, "accessors"),
-                         index(smp.get("output"), f"{sp}/output", nacc, "accessors"), interp))
+        if not isinstance(anim, dict):
+            diags.append(diagnostic("SK102", ptr, expected="an object", got=_show(anim)))
+            clips.append(Clip(a, None, [], [], reader))
+            continue
+        targets: list[Target] = []
+        refs = [_sampler_ref(smp, f"{ptr}/samplers/{s}", nacc, diags)
+                for s, smp in enumerate(_list(anim, "samplers", ptr, diags))]
         channels = []
-        chans = get_list(anim, "channels", ptr)
-        for c in range(len(chans)):
-            cp = f"{ptr}/channels/{c}"
-            ch = get_obj(chans, c, f"{ptr}/channels")
-            target = ch.get("target")
-            if not isinstance(target, dict):
-                raise AssetError("channel needs a 'target' object", f"{cp}/target")
-            path = get_str(target, "path", f"{cp}/target")
-            smp = index(ch.get("sampler"), f"{cp}/sampler", len(samplers), "samplers")
-            if path not in PATH_WIDTH or "node" not in target:
-                continue  # morph weights, or a target this tool does not animate
-            node = index(target["node"], f"{cp}/target/node", nnodes, "nodes")
-            channels.append(Channel(node, path, smp, c))
-        clips.append(Clip(a, get_str(anim, "name", ptr), channels, refs, doc))
+        for c, ch in enumerate(_list(anim, "channels", ptr, diags)):
+            channel = _channel(ch, f"{ptr}/channels/{c}", c, len(refs), nnodes, diags, targets)
+            if channel is not None:
+                channels.append(channel)
+        name = anim.get("name")
+        if name is not None and not isinstance(name, str):
+            diags.append(diagnostic("SK102", f"{ptr}/name", expected="a string", got=_show(name)))
+        clips.append(Clip(a, name if isinstance(name, str) else None, channels, refs, reader, targets))
     return clips
+
+
+def _list(obj: dict, key: str, ptr: str, diags: list) -> list:
+    v = obj.get(key, [])
+    if not isinstance(v, list):
+        diags.append(diagnostic("SK102", f"{ptr}/{key}", expected="an array", got=_show(v)))
+        return []
+    return v
+
+
+def _sampler_ref(smp, sp: str, nacc: int, diags: list) -> tuple[int | None, int | None, str]:
+    if not isinstance(smp, dict):
+        diags.append(diagnostic("SK102", sp, expected="an object", got=_show(smp)))
+        return None, None, "LINEAR"
+    interp = smp.get("interpolation", "LINEAR")
+    if interp not in INTERPOLATIONS:
+        diags.append(diagnostic("SK102", f"{sp}/interpolation", expected="LINEAR, STEP or CUBICSPLINE",
+                                got=_show(interp)))
+        interp = None
+    out = []
+    for key in ("input", "output"):
+        i, d = reference(smp.get(key), f"{sp}/{key}", nacc, "accessors")
+        if d:
+            diags.append(d)
+        out.append(i if interp is not None else None)
+    return out[0], out[1], interp or "LINEAR"
+
+
+def _channel(ch, cp: str, c: int, nsamplers: int, nnodes: int, diags: list,
+             targets: list[Target]) -> Channel | None:
+    if not isinstance(ch, dict):
+        diags.append(diagnostic("SK102", cp, expected="an object", got=_show(ch)))
+        return None
+    target = ch.get("target")
+    if not isinstance(target, dict):
+        diags.append(diagnostic("SK102", f"{cp}/target", expected="an object", got=_show(target)))
+        return None
+    smp, d = reference(ch.get("sampler"), f"{cp}/sampler", nsamplers, "samplers")
+    if d:
+        diags.append(d)
+    path = target.get("path")
+    if not isinstance(path, str):
+        diags.append(diagnostic("SK102", f"{cp}/target/path", expected="a string", got=_show(path)))
+    node = None
+    if "node" in target:
+        node, d = reference(target["node"], f"{cp}/target/node", nnodes, "nodes")
+        if d:  # only a skeletal channel's broken node can make FK wrong
+            diags.append(d if path in PATH_WIDTH else replace(d, fatal=False))
+    targets.append(Target(c, node, path, smp))
+    if path not in PATH_WIDTH or node is None or smp is None:  # morph weights, or nothing FK animates
+        return None
+    return Channel(node, path, smp, c)
 
 
 # ------------------------------------------------------------------ interpolation
@@ -196,7 +301,7 @@ def _sample(times: np.ndarray, values: np.ndarray, interpolation: str, t: np.nda
     elif cubic:
         out = _hermite(values, k, u, td[:, None])
         if rotation:
-            out = _normalize(out)
+            out = unit_quaternions(out)
     elif rotation:
         out = slerp(keys[k], keys[k + 1], u)
     else:
@@ -232,16 +337,11 @@ def slerp(q0: np.ndarray, q1: np.ndarray, u: np.ndarray) -> np.ndarray:
     w0 = np.where(small, 1.0 - u, np.sin(a * (1.0 - u)) / safe)
     w1 = np.where(small, u, np.sin(a * u) / safe)
     out = w0 * q0 + (s * w1) * q1
-    out = np.where(small, _normalize(out), out)
+    out = np.where(small, unit_quaternions(out), out)
     return np.where((q0 == q1).all(axis=-1, keepdims=True), q0, out)
 
 
 SMALL_SIN2 = 2.220446049250313e-16  # sin² of the angle below which slerp is a lerp
-
-
-def _normalize(q: np.ndarray) -> np.ndarray:
-    n = np.linalg.norm(q, axis=-1, keepdims=True)
-    return q / np.where(n > 0, n, 1.0)
 
 
 def clip_times(clip: Clip, fps: float, max_frames: int | None = None) -> np.ndarray:
@@ -249,10 +349,11 @@ def clip_times(clip: Clip, fps: float, max_frames: int | None = None) -> np.ndar
 
     Raises UsageError, before allocating, when that is more than ``max_frames`` frames."""
     from .errors import UsageError
+    from .limits import MAX_MATRICES
 
     lo, hi = clip.time_range
     frames = (hi - lo) * fps + 1
-    limit = max_frames if max_frames is not None else 20_000_000
+    limit = max_frames if max_frames is not None else MAX_MATRICES
     if not np.isfinite(frames) or frames > limit:
         raise UsageError(f"--fps {fps:g} over the clip's {hi - lo:g} s is {frames:.4g} frames, "
                          f"more than the limit of {limit:,} frames for this request")

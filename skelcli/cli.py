@@ -7,7 +7,7 @@ import sys
 import click
 
 from . import __version__
-from .errors import SkelcliError
+from .errors import SkelcliError, UsageError
 
 CONTEXT = {"help_option_names": ["-h", "--help"], "max_content_width": 100}
 
@@ -104,14 +104,6 @@ def _open(model: str, allow_outside: bool):
     return load(model, allow_outside=allow_outside)
 
 
-def _hierarchies(asset, skin, scene: bool):
-    if scene:
-        return [asset.scene_hierarchy()]
-    if skin is not None:
-        return [asset.skeleton(skin)]
-    return asset.skeletons() or [asset.scene_hierarchy()]
-
-
 def _skin_arg(value: str | None):
     return None if value is None else (int(value) if value.lstrip("-").isascii() and value.lstrip("-").isdigit() else value)
 
@@ -143,24 +135,18 @@ def tree(model, skin, scene, animation, as_json, output, allow_outside):
       skelcli tree Fox.gltf --animation Walk
       skelcli tree scene.glb --scene --json
     """
-    from .output import atomic_output, hierarchy_title, tree_json_text, tree_lines
+    from .output import atomic_output
+    from .report import tree_report
+    from .tree_render import tree_json_text, tree_text
 
     if skin is not None and scene:
         raise click.UsageError("--skin and --scene exclude each other")
-    asset = _open(model, allow_outside)
-    hs = _hierarchies(asset, _skin_arg(skin), scene)
-    kinds = asset.animation(_skin_arg(animation)).kinds() if animation is not None else None
+    report = tree_report(_open(model, allow_outside), _skin_arg(skin), scene, _skin_arg(animation))
     with atomic_output(output, protect=(model,)) as out:
         if as_json:
-            out.write(tree_json_text(model, [h.hierarchy for h in hs], kinds))  # = json.dumps(doc), faster
-            out.write("\n")
-            return
-        for k, h in enumerate(hs):
-            if k:
-                out.write("\n")
-            out.write(hierarchy_title(h.hierarchy) + "\n")
-            for line in tree_lines(h.hierarchy, kinds):
-                out.write(line + "\n")
+            out.write(tree_json_text(report) + "\n")
+        else:
+            tree_text(report, out)
 
 
 def _times(values: tuple[str, ...]) -> list[float]:
@@ -191,8 +177,8 @@ def _times(values: tuple[str, ...]) -> list[float]:
               help="Sample the whole clip every 1/F s, both ends included.")
 @click.option("--relative-to", metavar="NODE", help="Output ᴺᴼᴰᴱTₙ = world(NODE)⁻¹·world(n).")
 @click.option("--skinning", is_flag=True, help="Output world(j)·IBM(j) in skin joint order.")
-@click.option("--format", "-f", "fmt", type=click.Choice(["table", "json", "csv", "npy"]),
-              default="table", show_default=True)
+@click.option("--format", "-f", "fmt", type=click.Choice(["table", "json", "csv", "npy"]), default=None,
+              help="Output format  [default: from the -o extension (.npy, .json, .csv), else table]")
 @click.option("-o", "--output", default="-", metavar="OUT", help="Output file ('-': stdout).")
 @outside_option
 def fk(model, pose_path, skin, scene, animation, times, fps, relative_to, skinning, fmt, output,
@@ -211,7 +197,10 @@ def fk(model, pose_path, skin, scene, animation, times, fps, relative_to, skinni
       skelcli fk Fox.gltf --relative-to b_Hip_01 --format csv
       skelcli fk --pose pose.json --skinning
     """
-    from .commands import run_fk
+    from .fk_render import fk_npy, fk_text
+    from .output import atomic_output
+    from .pose import read_pose
+    from .report import fk_report
 
     if skin is not None and scene:
         raise click.UsageError("--skin and --scene exclude each other")
@@ -221,10 +210,35 @@ def fk(model, pose_path, skin, scene, animation, times, fps, relative_to, skinni
         raise click.UsageError("--time/--fps need --animation")
     if skinning and (scene or relative_to):
         raise click.UsageError("--skinning works on a skin, without --relative-to")
-    run_fk(model=model, pose_path=pose_path, skin=_skin_arg(skin), scene=scene,
-           animation=_skin_arg(animation), times=_times(times) if times else None, fps=fps,
-           relative_to=relative_to, skinning=skinning, fmt=fmt, output=output,
-           allow_outside=allow_outside)
+    fmt = _format(fmt, output)
+    pose = read_pose(pose_path) if pose_path else None
+    if model is None:
+        if pose is None or pose.model is None:
+            raise UsageError('give a MODEL, or a --pose file with a "model" entry')
+        model = pose.model
+    if skin is None and not scene and pose is not None:
+        skin = pose.skin
+    asset = _open(model, allow_outside)
+    report = fk_report(asset, skin=_skin_arg(skin) if isinstance(skin, str) else skin, scene=scene,
+                       animation=_skin_arg(animation), times=_times(times) if times else None, fps=fps,
+                       pose=pose, relative_to=relative_to, skinning=skinning, binary=fmt == "npy")
+    protect = (model, pose_path or "", *map(str, asset.input_files))
+    with atomic_output(output, binary=fmt == "npy", protect=protect) as out:
+        fk_npy(out, report) if fmt == "npy" else fk_text(out, report, fmt)
+
+
+FORMAT_OF_SUFFIX = {".npy": "npy", ".json": "json", ".csv": "csv"}
+
+
+def _format(fmt: str | None, output: str) -> str:
+    """--format, else the -o file's extension (.npy, .json, .csv), else table."""
+    suffix = os.path.splitext(output)[1].lower() if output != "-" else ""
+    implied = FORMAT_OF_SUFFIX.get(suffix)
+    if fmt is None:
+        return implied or "table"
+    if implied and implied != fmt:
+        raise click.UsageError(f"--format {fmt} conflicts with -o {output} (a {suffix} file)")
+    return fmt
 
 
 @cli.command(context_settings=CONTEXT)

@@ -52,3 +52,8 @@ def closest(name: str, candidates: list[str], n: int = 3) -> str:
 
     hits = difflib.get_close_matches(name, [c for c in candidates if c], n=n, cutoff=0.5)
     return f" (did you mean {', '.join(repr(h) for h in hits)}?)" if hits else ""
+
+
+def plural(k: int, word: str) -> str:
+    """``1 skin``, ``2 skins``."""
+    return f"{k} {word}" + ("" if k == 1 else "s")

@@ -6,14 +6,18 @@ and by glTF node index within a level, so ``levels[d]:levels[d+1]`` is depth ``d
 from __future__ import annotations
 
 import functools
-from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
 
+from typing import TYPE_CHECKING
+
 from . import bulk
-from .document import Document, get_list, get_obj, get_str, index, is_int
-from .errors import AssetError
+from .document import _show
+from .reader import diagnostic, reference
+
+if TYPE_CHECKING:
+    from .reader import Reader
 
 
 @dataclass(frozen=True)
@@ -56,50 +60,64 @@ class Hierarchy:
 
 
 class NodeGraph:
-    """The glTF node graph: a validated parent for every node (one pass, no recursion)."""
+    """The glTF node graph as a forest: a parent for every node (one pass, no recursion).
 
-    def __init__(self, doc: Document):
-        nodes = doc.array("nodes")
+    Tolerant, as the glTF-Validator reads it: a node listed by two parents keeps the last,
+    a loop is cut at its smallest node, invalid references are skipped. Each of these is a
+    diagnostic (SK104, SK103, SK101/SK102); the loader raises the first.
+    ``parent`` is the forest, ``listed`` the parents as written (loops included)."""
+
+    def __init__(self, reader: "Reader", diags: list):
+        nodes = reader.array("nodes")
+        if "nodes" in reader.json and not isinstance(reader.json["nodes"], list):
+            diags.append(diagnostic("SK102", "/nodes", expected="an array", got=_show(reader.json["nodes"])))
         n = len(nodes)
+        self.names = bulk.names(nodes) if bulk.all_dicts(nodes) else [_name(v) for v in nodes]
         fast = bulk.child_lists(nodes) if bulk.all_dicts(nodes) else None
-        if fast is not None:  # every reference valid: the per-node loop would find nothing
-            self.parent, self.children = fast
-            self.names = bulk.names(nodes)
-            depth = bulk.depths(self.parent)
-            self.depth = depth if depth is not None else self._depths(n)  # a loop: the precise error
-            return
-        parent = [-1] * n
+        if fast is not None:  # every reference valid, one parent each: nothing to diagnose but loops
+            parent, self.children = fast
+        else:
+            parent, self.children = self._read(nodes, diags)
+        self.listed = parent
+        self.loop = np.zeros(n, dtype=bool)
+        depth = bulk.depths(parent)
+        if depth is None:  # a loop: cut it, so what remains is a forest
+            self.loop = _loops(parent)
+            parent = parent.copy()
+            parent[_cut_points(parent, self.loop)] = -1
+            self.children = [[c for c in kids if parent[c] == i] for i, kids in enumerate(self.children)]
+            for i in np.flatnonzero(self.loop).tolist():
+                diags.append(diagnostic("SK103", f"/nodes/{i}", node=_label(self.names, i)))
+            depth = bulk.depths(parent)
+        self.parent = parent
+        self.depth = depth
+        self.order = np.lexsort((np.arange(n), depth))  # depth-sorted: parents first
+
+    def _read(self, nodes: list, diags: list) -> tuple[np.ndarray, list[list[int]]]:
+        n = len(nodes)
+        parent = np.full(n, -1, dtype=np.int64)
         kids: list[list[int]] = [[] for _ in range(n)]
-        for i in range(n):
-            node = get_obj(nodes, i, "/nodes")
-            for k, c in enumerate(get_list(node, "children", f"/nodes/{i}")):
+        for i, node in enumerate(nodes):
+            if not isinstance(node, dict):
+                diags.append(diagnostic("SK102", f"/nodes/{i}", expected="an object", got=_show(node)))
+                continue
+            children = node.get("children", [])
+            if not isinstance(children, list):
+                diags.append(diagnostic("SK102", f"/nodes/{i}/children", expected="an array", got=_show(children)))
+                continue
+            for k, v in enumerate(children):
                 ptr = f"/nodes/{i}/children/{k}"
-                c = index(c, ptr, n, "nodes")
-                if c == i:
-                    raise AssetError(f"node {i} lists itself as a child (node loop)", ptr)
-                if parent[c] != -1:
-                    raise AssetError(f"node {c} has two parents (nodes {parent[c]} and {i})", ptr)
+                c, d = reference(v, ptr, n, "nodes")
+                if d:
+                    diags.append(d)
+                    continue
+                old = int(parent[c])
+                if old != -1:  # also a node listed twice by one parent
+                    diags.append(diagnostic("SK104", ptr, node=_label(self.names, c), old=old, new=i))
+                    kids[old].remove(c)
                 parent[c] = i
                 kids[i].append(c)
-        self.parent = np.array(parent, dtype=np.int64)
-        self.children = kids
-        self.names = [_name(nodes[i]) for i in range(n)]
-        self.depth = self._depths(n)
-
-    def _depths(self, n: int) -> np.ndarray:
-        depth = np.full(n, -1, dtype=np.int64)
-        queue = deque(i for i in range(n) if self.parent[i] < 0)
-        for r in queue:
-            depth[r] = 0
-        while queue:
-            i = queue.popleft()
-            for c in self.children[i]:
-                depth[c] = depth[i] + 1
-                queue.append(c)
-        if (depth < 0).any():
-            bad = int(np.flatnonzero(depth < 0)[0])
-            raise AssetError(f"node loop: node {bad} is its own ancestor", f"/nodes/{bad}")
-        return depth
+        return parent, kids
 
     def __len__(self) -> int:
         return len(self.parent)
@@ -138,17 +156,49 @@ class NodeGraph:
                          nodes, parents, depth, levels, joint, anchors)
 
 
-def _name(node: dict) -> str:
-    v = node.get("name")
+def _name(node) -> str:
+    v = node.get("name") if isinstance(node, dict) else None
     return v if isinstance(v, str) else ""
 
 
-def skin_joints(doc: Document, s: int, nnodes: int) -> list[int]:
-    skin = get_obj(doc.array("skins"), s, "/skins")
-    joints = get_list(skin, "joints", f"/skins/{s}")
-    if not joints:
-        raise AssetError("skin has no joints", f"/skins/{s}/joints")
-    return [index(j, f"/skins/{s}/joints/{k}", nnodes, "nodes") for k, j in enumerate(joints)]
+def _label(names: list[str], i: int) -> str:
+    return f"node {i} {names[i]!r}" if names[i] else f"node {i}"
+
+
+def _loops(parent: np.ndarray) -> np.ndarray:
+    """Nodes that lie on a cycle of the parent function (iterative colouring)."""
+    n = len(parent)
+    state = np.zeros(n, dtype=np.int8)  # 0 new, 1 on the current path, 2 done
+    loop = np.zeros(n, dtype=bool)
+    plist = parent.tolist()
+    for s in range(n):
+        path = []
+        i = s
+        while i >= 0 and state[i] == 0:
+            state[i] = 1
+            path.append(i)
+            i = plist[i]
+        if i >= 0 and state[i] == 1:  # closed a cycle at i
+            loop[path[path.index(i):]] = True
+        state[path] = 2
+    return loop
+
+
+def _cut_points(parent: np.ndarray, loop: np.ndarray) -> np.ndarray:
+    """One node per cycle (its smallest index) becomes a root."""
+    cut = np.zeros(len(parent), dtype=bool)
+    seen = np.zeros(len(parent), dtype=bool)
+    plist = parent.tolist()
+    for s in np.flatnonzero(loop).tolist():
+        if seen[s]:
+            continue
+        cyc, i = [], s
+        while not seen[i]:
+            seen[i] = True
+            cyc.append(i)
+            i = plist[i]
+        cut[min(cyc)] = True
+    return cut
 
 
 def skin_members(graph: NodeGraph, joints: list[int]) -> np.ndarray:
@@ -187,46 +237,61 @@ def _top(graph: NodeGraph, j: int) -> int:
     return j
 
 
-def skin_hierarchy(doc: Document, graph: NodeGraph, s: int) -> Hierarchy:
-    joints = skin_joints(doc, s, len(graph))
-    name = get_str(get_obj(doc.array("skins"), s, "/skins"), "name", f"/skins/{s}")
+def skin_hierarchy(reader: "Reader", graph: NodeGraph, s: int, joints: list[int]) -> Hierarchy:
+    name = reader.item("skins", s).get("name")
+    name = name if isinstance(name, str) else None
     return graph.subset(skin_members(graph, joints), "skin", s, name, set(joints))
 
 
-def scene_roots(doc: Document, graph: NodeGraph) -> tuple[int | None, list[int]]:
+def scene_roots(reader: "Reader", diags: list) -> tuple[int | None, list[int]]:
     """(scene index, root nodes) of the default scene; all graph roots if there is none."""
-    scenes = doc.array("scenes")
+    graph = reader.graph
+    scenes = reader.array("scenes")
     if not scenes:
         return None, [i for i in range(len(graph)) if graph.parent[i] < 0]
-    s = doc.json.get("scene", 0)
-    s = index(s, "/scene", len(scenes), "scenes") if "scene" in doc.json else 0
-    scene = get_obj(scenes, s, "/scenes")
-    roots = get_list(scene, "nodes", f"/scenes/{s}")
-    return s, [index(r, f"/scenes/{s}/nodes/{k}", len(graph), "nodes") for k, r in enumerate(roots)]
+    s = 0
+    if "scene" in reader.json:
+        s, d = reference(reader.json["scene"], "/scene", len(scenes), "scenes")
+        if d:
+            diags.append(d)
+            return None, []
+    roots = []
+    scene = reader.array("scenes")[s] if s < len(scenes) else None
+    if not isinstance(scene, dict):
+        diags.append(diagnostic("SK102", f"/scenes/{s}", expected="an object", got=_show(scene)))
+        return None, []
+    for key, want, what in (("name", str, "a string"), ("nodes", list, "an array")):
+        if key in scene and not isinstance(scene[key], want):
+            diags.append(diagnostic("SK102", f"/scenes/{s}/{key}", expected=what, got=_show(scene[key])))
+    for k, r in enumerate(reader.array("nodes", scene)):
+        i, d = reference(r, f"/scenes/{s}/nodes/{k}", len(graph), "nodes")
+        if d:
+            diags.append(d)
+        else:
+            roots.append(i)
+    return s, roots
 
 
-def scene_hierarchy(doc: Document, graph: NodeGraph, joints: set[int]) -> Hierarchy:
-    s, roots = scene_roots(doc, graph)
-    members = bulk.reachable(graph.parent, roots)  # every node at or below the scene's nodes
-    name = None
-    if s is not None:
-        name = get_str(get_obj(doc.array("scenes"), s, "/scenes"), "name", f"/scenes/{s}")
-    return graph.subset(members, "scene", None, name, joints)
+def scene_hierarchy(reader: "Reader", roots: tuple[int | None, list[int]], joints: set[int]) -> Hierarchy:
+    s, nodes = roots
+    graph = reader.graph
+    members = bulk.reachable(graph.parent, nodes)  # every node at or below the scene's nodes
+    name = reader.item("scenes", s).get("name") if s is not None else None
+    return graph.subset(members, "scene", None, name if isinstance(name, str) else None, joints)
 
 
-def ancestor_hierarchy(graph: NodeGraph, anchors: np.ndarray) -> Hierarchy:
+def ancestor_hierarchy(graph: NodeGraph, anchors: np.ndarray, joints: set[int] | None = None) -> Hierarchy:
     """Every node above the given anchors (inclusive), to compute their global transforms."""
     members = np.zeros(len(graph), dtype=bool)
-    for a in set(int(x) for x in anchors.tolist() if x >= 0):
+    parent = graph.parent.tolist()
+    for a in set(int(x) for x in np.asarray(anchors).tolist() if x >= 0):
         while a >= 0 and not members[a]:
             members[a] = True
-            a = int(graph.parent[a])
-    return graph.subset(members, "ancestors", None, None)
+            a = parent[a]
+    return graph.subset(members, "ancestors", None, None, joints)
 
 
 def depth_sorted(parents: np.ndarray) -> bool:
     p = np.asarray(parents)
     return bool(p.ndim == 1 and (p < np.arange(len(p))).all() and (p >= -1).all())
 
-
-__all__ = ["Hierarchy", "NodeGraph", "skin_hierarchy", "scene_hierarchy", "is_int", "depth_sorted"]

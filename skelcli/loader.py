@@ -12,18 +12,17 @@ from typing import TYPE_CHECKING, Iterable, Sequence
 
 import numpy as np
 
-from . import bulk, transforms
-from .document import Document, get_numbers, get_obj
-from .errors import AssetError, UsageError, closest
+from . import transforms
+from .document import Document, _show
+from .errors import AssetError, UsageError, closest, plural
 from .fk import solve_fk
-from .hierarchy import (Hierarchy, NodeGraph, ancestor_hierarchy, scene_hierarchy,
-                        skin_hierarchy, skin_joints)
+from .hierarchy import Hierarchy, ancestor_hierarchy, scene_hierarchy, scene_roots, skin_hierarchy
+from .limits import MAX_MATRICES
+from .reader import Reader, reference
 
 if TYPE_CHECKING:  # imported on use below, so `skelcli tree` does not pay for them
     from .animation import Clip
     from .state import HierarchyState
-
-MAX_MATRICES = 20_000_000  # frames × nodes; ~2.5 GB of float64 4×4 matrices
 
 
 def _with_file(fn):
@@ -35,46 +34,6 @@ def _with_file(fn):
             e.file = e.file or self.doc.file
             raise
     return wrapper
-
-
-class RestPose:
-    """Rest TRS of every node (matrix nodes decomposed) and the rest local matrices."""
-
-    def __init__(self, doc: Document, n: int):
-        nodes = doc.array("nodes")
-        self.t = np.zeros((n, 3))
-        self.r = np.tile([0.0, 0.0, 0.0, 1.0], (n, 1))
-        self.s = np.ones((n, 3))
-        self.has_matrix = np.zeros(n, dtype=bool)
-        mats = {}
-        fast = None
-        if len(nodes) == n and bulk.all_dicts(nodes):  # one C-level pass per key (bulk.py)
-            fast = [bulk.numbers(nodes, k, w) for k, w in
-                    (("matrix", 16), ("translation", 3), ("rotation", 4), ("scale", 3))]
-        slow = fast is None or any(v is None for v in fast)  # the per-node loop gives the error
-        if not slow:
-            (mi, mv), *trs = fast
-            for (idx, vals), arr in zip(trs, (self.t, self.r, self.s)):
-                arr[idx] = vals
-            mats = dict(zip(mi.tolist(), mv.reshape(-1, 4, 4).transpose(0, 2, 1)))
-        for i in range(n) if slow else ():
-            node, ptr = get_obj(nodes, i, "/nodes"), f"/nodes/{i}"
-            m = get_numbers(node, "matrix", ptr, 16)
-            if m is not None:
-                mats[i] = np.array(m).reshape(4, 4).T  # glTF stores column-major
-            for key, arr, width in (("translation", self.t, 3), ("rotation", self.r, 4), ("scale", self.s, 3)):
-                v = get_numbers(node, key, ptr, width)
-                if v is not None:
-                    arr[i] = v
-        with np.errstate(all="ignore"):  # huge (finite) values overflow: fk reports the node
-            self.local = transforms.compose(self.t, self.r, self.s)
-        if mats:
-            idx = np.fromiter(mats, dtype=np.int64)
-            m = np.stack(list(mats.values()))
-            self.local[idx] = m
-            self.has_matrix[idx] = True
-            with np.errstate(all="ignore"):
-                self.t[idx], self.r[idx], self.s[idx] = transforms.decompose(m)
 
 
 class Skeleton:
@@ -125,52 +84,58 @@ class Skeleton:
 
 
 class Asset:
-    """A loaded glTF asset."""
+    """A loaded glTF asset: the document's reader, raising the first fatal diagnostic
+    of every part a request uses (the node graph and rest pose at once, the rest on use)."""
 
     def __init__(self, doc: Document):
         self.doc = doc
+        self.reader = reader = Reader(doc)
         try:
             self.input_files = doc.check_uris()  # refuses remote/escaping URIs; reads nothing
-            self.graph = NodeGraph(doc)
-            self.rest = RestPose(doc, len(self.graph))
-            self.nskins = len(doc.array("skins"))
         except AssetError as e:
             e.file = e.file or doc.file
             raise
-        self._clips: list[Clip] | None = None
-        self._joint_sets: dict[int, list[int]] = {}
+        self.graph = reader.graph
+        reader.raise_first("graph")
+        self.rest = reader.rest
+        reader.raise_first("rest")
+        for key in ("skins", "scenes"):
+            if key in doc.json and not isinstance(doc.json[key], list):
+                raise AssetError(f"expected an array, got {_show(doc.json[key])}", f"/{key}", doc.file)
+        reader.require_header()  # after the structure: its errors are the more precise
+        self.nskins = reader.count("skins")
 
     @property
     def path(self) -> str:
         return self.doc.file
 
     # ------------------------------------------------------------ hierarchies
-    @_with_file
     def skin_joints(self, s: int) -> list[int]:
-        if s not in self._joint_sets:
-            self._joint_sets[s] = skin_joints(self.doc, s, len(self.graph))
-        return self._joint_sets[s]
+        joints = self.reader.skin_joints(s)
+        self.reader.raise_first(("skin", s))
+        return joints  # type: ignore[return-value]  # no None once nothing was raised
 
     def skin_index(self, which: int | str) -> int:
         names = [self._skin_name(i) for i in range(self.nskins)]
-        return _pick("skin", which, names)
+        return _pick("skin", which, names, self.path)
 
     def _skin_name(self, i: int) -> str:
-        v = get_obj(self.doc.array("skins"), i, "/skins").get("name")
+        v = self.reader.item("skins", i).get("name")
         return v if isinstance(v, str) else ""
 
-    @_with_file
     def skeleton(self, which: int | str = 0) -> Skeleton:
         """The hierarchy of one skin (by index or name)."""
-        return Skeleton(self, skin_hierarchy(self.doc, self.graph, self.skin_index(which)))
+        s = self.skin_index(which)
+        return Skeleton(self, skin_hierarchy(self.reader, self.graph, s, self.skin_joints(s)))
 
-    @_with_file
     def scene_hierarchy(self) -> Skeleton:
-        """Every node of the default scene (all root nodes if there is no scene)."""
+        """Every node of the default scene (all root nodes if there is none)."""
         joints: set[int] = set()
         for s in range(self.nskins):
             joints.update(self.skin_joints(s))
-        return Skeleton(self, scene_hierarchy(self.doc, self.graph, joints))
+        roots = self.reader.part("scene", lambda d: scene_roots(self.reader, d))
+        self.reader.raise_first("scene")
+        return Skeleton(self, scene_hierarchy(self.reader, roots, joints))
 
     def skeletons(self) -> list[Skeleton]:
         return [self.skeleton(s) for s in range(self.nskins)]
@@ -178,36 +143,51 @@ class Asset:
     # ------------------------------------------------------------ animations
     @property
     def clips(self) -> list[Clip]:
-        if self._clips is None:
-            try:
-                from .animation import parse_clips  # imported on use: `tree` rarely needs it
-
-                self._clips = parse_clips(self.doc)
-            except AssetError as e:
-                e.file = e.file or self.doc.file
-                raise
-        return self._clips
+        clips = self.reader.clips
+        self.reader.raise_first("clips")
+        return clips
 
     def animation(self, which: int | str) -> Clip:
-        return self.clips[_pick("animation", which, [c.name or "" for c in self.clips])]
+        return self.clips[_pick("animation", which, [c.name or "" for c in self.clips], self.path)]
+
+    def node_world(self, node: int, times=None, animation=None, pose=None,
+                   within: Hierarchy | None = None) -> np.ndarray:
+        """Global transform of any glTF node, (F, 4, 4), under the same animation and pose
+        (``pose`` keyed by the nodes of ``within``, default the scene hierarchy)."""
+        within = within if within is not None else self.scene_hierarchy().hierarchy
+        t, clip, frames = self._request(times, animation, pose, within)
+        anc = ancestor_hierarchy(self.graph, np.array([node]))
+        w = solve_fk(anc.parents, self._pose_locals(anc, t, clip, frames))
+        return w[:, anc.flat_index(node)]
 
     # ------------------------------------------------------------ states
     @_with_file
     def local_pose(self, h: Hierarchy, times=None, animation: Clip | int | str | None = None,
-                   pose: Sequence[dict] | None = None) -> np.ndarray:
+                   pose: Sequence[dict] | dict | None = None) -> np.ndarray:
         """(F, N, 4, 4) locals of ``h``: rest, animated at ``times``, then ``pose`` applied.
 
-        ``pose`` is a list of frames, each {node: {"translation"|"rotation"|"scale"|"matrix": ...}}.
+        ``pose`` is a list of frames (or one frame), each {joint: entry} keyed by joint name or
+        glTF node index, entries as in pose files ("translation", "rotation", "scale", "euler",
+        "matrix"); validated like a pose file. One time with N frames gives N frames at that
+        time, N times with one frame N frames; otherwise their counts must match.
         """
+        t, clip, frames = self._request(times, animation, pose, h)
+        return self._pose_locals(h, t, clip, frames)
+
+    def _request(self, times, animation, pose, h: Hierarchy):
+        from .pose import resolve, validate_frames
+
         clip = self.animation(animation) if isinstance(animation, (int, str)) else animation
         t = None if times is None else np.atleast_1d(np.asarray(times, dtype=np.float64))
         if clip is not None and t is None:
             t = np.array([clip.time_range[0]])
-        frames = max(1 if t is None else len(t), len(pose) if pose else 1)
-        if pose and len(pose) not in (1, frames) or (t is not None and len(t) not in (1, frames)):
-            raise UsageError(f"{len(pose)} pose frames do not match {len(t)} times")
+        frames = None if pose is None else resolve(validate_frames(pose), h)
+        return t, clip, frames
+
+    def _pose_locals(self, h: Hierarchy, t, clip: Clip | None, pose: list[dict] | None) -> np.ndarray:
+        frames = frame_count(None if t is None else len(t), None if pose is None else len(pose))
         if frames * max(len(h), 1) > MAX_MATRICES:
-            raise UsageError(f"{frames} frames × {len(h)} nodes is more than {MAX_MATRICES:,} matrices")
+            raise UsageError(f"{frames:,} frames × {len(h):,} nodes is more than {MAX_MATRICES:,} matrices")
         out = self._locals(h.nodes, frames, clip, t, pose)
         if (h.anchors >= 0).any():
             anc = ancestor_hierarchy(self.graph, h.anchors)
@@ -270,29 +250,41 @@ class Asset:
     @_with_file
     def inverse_bind_matrices(self, s: int) -> np.ndarray:
         from .accessors import read_accessor
-        from .document import opt_index
 
-        skin = get_obj(self.doc.array("skins"), s, "/skins")
         joints = self.skin_joints(s)
-        ptr = f"/skins/{s}"
-        acc = opt_index(skin, "inverseBindMatrices", ptr, len(self.doc.array("accessors")), "accessors")
-        if acc is None:
+        ptr = f"/skins/{s}/inverseBindMatrices"
+        skin = self.reader.item("skins", s)
+        if "inverseBindMatrices" not in skin:
             return np.broadcast_to(np.eye(4), (len(joints), 4, 4)).copy()
+        acc, d = reference(skin["inverseBindMatrices"], ptr, self.reader.count("accessors"), "accessors")
+        if d:
+            raise d.error(self.path)
         m = read_accessor(self.doc, acc)
         if m.shape[1:] != (4, 4):
-            raise AssetError("inverseBindMatrices must be a MAT4 accessor", f"{ptr}/inverseBindMatrices")
+            raise AssetError("inverseBindMatrices must be a MAT4 accessor", ptr)
         if len(m) < len(joints):
-            raise AssetError(f"{len(m)} inverse bind matrices for {len(joints)} joints",
-                             f"{ptr}/inverseBindMatrices")
+            raise AssetError(f"{len(m)} inverse bind matrices for {len(joints)} joints", ptr)
         m = m[: len(joints)]
         bad = np.flatnonzero(~np.isfinite(m).all(axis=(1, 2)))
         if bad.size:
-            raise AssetError(f"inverse bind matrix {int(bad[0])} holds NaN or infinity",
-                             f"/accessors/{acc}")
+            raise AssetError(f"inverse bind matrix {int(bad[0])} holds NaN or infinity", f"/accessors/{acc}")
         return m
 
 
 _FRAME_CHUNK = 2048
+
+
+def frame_count(times: int | None, poses: int | None) -> int:
+    """Frames of a request: one time with N poses is N frames at that time, N times with
+    one pose N frames; other counts must match."""
+    counts = [c for c in (times, poses) if c is not None]
+    if not counts:
+        return 1
+    frames = max(counts)
+    if any(c not in (1, frames) for c in counts):
+        raise UsageError(f"{poses} pose frames do not match {times} times "
+                         "(give one time, one pose frame, or as many of each)")
+    return frames
 
 
 def _cycle(pose, frames: int) -> Iterable[dict]:
@@ -301,19 +293,20 @@ def _cycle(pose, frames: int) -> Iterable[dict]:
     return pose if len(pose) == frames else [pose[0]] * frames
 
 
-def _pick(kind: str, which: int | str, names: list[str]) -> int:
+def _pick(kind: str, which: int | str, names: list[str], file: str) -> int:
     """Resolve an index or a name (exact) among ``names``."""
     if isinstance(which, (int, np.integer)) and not isinstance(which, bool):
         if 0 <= which < len(names):
             return int(which)
-        raise UsageError(f"no {kind} {which} (the file has {len(names)} {kind}s)")
+        raise UsageError(f"{file}: no {kind} {which} (the file has {plural(len(names), kind)})")
     if which in names:
         return names.index(which)
     if isinstance(which, str) and which.lstrip("-").isascii() and which.lstrip("-").isdigit():
-        return _pick(kind, int(which), names)
+        return _pick(kind, int(which), names, file)
     avail = ", ".join(repr(n) for n in names[:10] if n)
-    raise UsageError(f"no {kind} named {which!r}{closest(str(which), names)}"
-                     + (f"; {kind}s: {avail}" if avail and not closest(str(which), names) else ""))
+    hint = closest(str(which), names)
+    raise UsageError(f"{file}: no {kind} named {which!r}{hint}"
+                     + (f"; {kind}s: {avail}" if avail and not hint else ""))
 
 
 def load(path: str | os.PathLike, *, allow_outside: bool = False) -> Asset:

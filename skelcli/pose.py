@@ -10,15 +10,19 @@ A file may also hold a list of such objects: one frame each.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .document import is_int, is_number
+from .document import is_int
+from .reader import finite_float
 from .errors import SkelcliError, closest
 from .transforms import euler_to_quat
+
+if TYPE_CHECKING:
+    from .hierarchy import Hierarchy
 
 MAX_POSE_BYTES = 64 << 20
 KEYS = {"translation", "rotation", "scale", "euler", "order", "degrees", "matrix"}
@@ -29,38 +33,91 @@ class PoseError(SkelcliError):
         super().__init__(f"{file}: {ptr}: {message}" if ptr else f"{file}: {message}")
 
 
+Frame = dict  # {joint key (name, or node index): entry}
+
+
 @dataclass
 class PoseFile:
     path: str
     model: str | None  # resolved against the pose file's folder
     skin: int | str | None
-    frames: list[dict]  # [{joint key: entry}], keys still unresolved
-
-    def resolve(self, names: list[str], nodes: list[int]) -> list[dict[int, dict]]:
-        """Map joint keys (names, else glTF node indices) to node indices."""
-        by_name = {}
-        for n, name in zip(nodes, names):
-            by_name.setdefault(name, n)
-        out = []
-        for f, frame in enumerate(self.frames):
-            res = {}
-            for key, entry in frame.items():
-                if key in by_name:
-                    node = by_name[key]
-                elif key.isascii() and key.isdigit() and int(key) in nodes:
-                    node = int(key)
-                else:
-                    raise PoseError(self.path, self._ptr(f, key),
-                                    f"no joint named {key!r} in the hierarchy{closest(key, names)}")
-                res[node] = entry
-            out.append(res)
-        return out
-
-    def _ptr(self, f: int, key: str) -> str:
-        k = key.replace("~", "~0").replace("/", "~1")
-        return f"/{f}/joints/{k}" if self.is_list else f"/joints/{k}"
-
+    frames: list[Frame]  # validated entries, joint keys still unresolved
     is_list: bool = False
+
+    def resolve(self, h: "Hierarchy") -> list[dict[int, dict]]:
+        """Map joint keys to the glTF nodes of ``h`` they name."""
+        return resolve(self.frames, h, self.path, "/{f}/joints/{k}" if self.is_list else "/joints/{k}")
+
+
+def resolve(frames: list[Frame], h: "Hierarchy", source: str = "pose",
+            where: str = "/{f}/{k}") -> list[dict[int, dict]]:
+    """Joint keys -> glTF node indices of hierarchy ``h``: a name means the node of ``h``
+    with that name; an integer (or a string of digits that is no name) a node index.
+    Only nodes of ``h`` are accepted."""
+    by_name: dict[str, list[int]] = {}
+    for n, name in zip(h.nodes.tolist(), h.names):
+        if name:
+            by_name.setdefault(name, []).append(n)
+    members = set(h.nodes.tolist())
+    out = []
+    for f, frame in enumerate(frames):
+        res = {}
+        for key, entry in frame.items():
+            ptr = where.format(f=f, k=_esc(key))
+            node = _node_for(key, by_name, members, h, source, ptr)
+            res[node] = entry
+        out.append(res)
+    return out
+
+
+def _node_for(key, by_name: dict[str, list[int]], members: set[int], h, source: str, ptr: str) -> int:
+    if isinstance(key, str) and key in by_name:
+        hits = by_name[key]
+        if len(hits) > 1:
+            raise PoseError(source, ptr, f"{key!r} names {len(hits)} nodes of the hierarchy "
+                                         f"(nodes {', '.join(map(str, hits[:4]))}): key the joint by node index")
+        return hits[0]
+    idx = key if is_int(key) else int(key) if isinstance(key, str) and key.isascii() and key.isdigit() else None
+    if idx is not None and idx in members:
+        return idx
+    what = _hierarchy_label(h)
+    if idx is not None:
+        raise PoseError(source, ptr, f"node {idx} is not in {what}")
+    raise PoseError(source, ptr, f"no joint named {key!r} in {what}{closest(str(key), list(by_name))}")
+
+
+def _hierarchy_label(h) -> str:
+    if h.kind == "skin":
+        return f"skin {h.skin}" + (f" {h.name!r}" if h.name else "")
+    return "the scene"
+
+
+def _esc(key) -> str:
+    return str(key).replace("~", "~0").replace("/", "~1")
+
+
+def validate_frames(frames, source: str = "pose") -> list[Frame]:
+    """A Python-API pose (a list of {node index or name: entry}, or one such dict) through
+    the same validation as pose files; raises :class:`PoseError` (a SkelcliError)."""
+    items = [frames] if isinstance(frames, dict) else frames
+    if not isinstance(items, (list, tuple)) or not items:
+        raise PoseError(source, "", "a pose is a non-empty list of {joint: entry} frames")
+    out = []
+    for f, frame in enumerate(items):
+        if not isinstance(frame, dict):
+            raise PoseError(source, f"/{f}", "a pose frame must be a dict keyed by joint name or node index")
+        out.append({k: _entry(source, f"/{f}/{_esc(k)}", _plain(v)) for k, v in frame.items()})
+    return out
+
+
+def _plain(v):
+    """numpy arrays and tuples in an API pose, as the JSON values a file would hold."""
+    if isinstance(v, dict):
+        return {k: _plain(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)) or hasattr(v, "tolist"):
+        v = v.tolist() if hasattr(v, "tolist") else v
+        return [_plain(x) for x in v] if isinstance(v, (list, tuple)) else v
+    return v
 
 
 def read_pose(path: str) -> PoseFile:
@@ -105,16 +162,12 @@ def read_pose(path: str) -> PoseFile:
         joints = obj.get("joints", {})
         if not isinstance(joints, dict):
             raise PoseError(path, f"{base}/joints", "must be an object keyed by joint name or node index")
-        frames.append({k: _entry(path, f"{base}/joints/{k}", v) for k, v in joints.items()})
+        frames.append({k: _entry(path, f"{base}/joints/{_esc(k)}", v) for k, v in joints.items()})
     return PoseFile(path, model, skin, frames, is_list)
 
 
-def _finite(x) -> bool:
-    return math.isfinite(x) if isinstance(x, float) else abs(x) < 1 << 1000
-
-
 def _vec(path: str, ptr: str, v, n: int) -> np.ndarray:
-    if not isinstance(v, list) or len(v) != n or not all(is_number(x) and _finite(x) for x in v):
+    if not isinstance(v, list) or len(v) != n or not all(finite_float(x) is not None for x in v):
         raise PoseError(path, ptr, f"expected {n} finite numbers")
     return np.array(v, dtype=np.float64)
 

@@ -8,6 +8,19 @@ from __future__ import annotations
 import numpy as np
 
 
+# Unit-length leeway for quaternions written with few digits (as the glTF-Validator allows).
+UNIT_TOL = 5e-4
+
+
+def unit_quaternions(q: np.ndarray) -> np.ndarray:
+    """(..., 4) quaternions scaled to unit length (zero ones stay zero): the one
+    normalisation skelcli applies, where the spec asks for it (Appendix C) or a rule measures."""
+    q = np.asarray(q, dtype=np.float64)
+    with np.errstate(all="ignore"):
+        n = np.linalg.norm(q, axis=-1, keepdims=True)
+        return np.where(n > 0, q / np.where(n > 0, n, 1.0), q)
+
+
 def quat_to_matrix(q: np.ndarray) -> np.ndarray:
     """(..., 4) quaternions -> (..., 3, 3) rotation matrices (as written, not renormalised)."""
     q = np.asarray(q, dtype=np.float64)

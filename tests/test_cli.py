@@ -152,9 +152,9 @@ def test_pose_model_is_relative_to_pose_file(tmp_path):
 
 @pytest.mark.parametrize("args,message", [
     (["tree", "missing.gltf"], "skelcli: error: missing.gltf: no such file\n"),
-    (["tree", SHUF, "--skin", "Bdy"], "skelcli: error: no skin named 'Bdy' (did you mean 'Body'?)\n"),
-    (["fk", CHAIN, "-a", "Wav"], "skelcli: error: no animation named 'Wav' (did you mean 'Wave'?)\n"),
-    (["fk", CHAIN, "--relative-to", "Mdi"], "skelcli: error: --relative-to: no node named 'Mdi' (did you mean 'Mid'?)\n"),
+    (["tree", SHUF, "--skin", "Bdy"], f"skelcli: error: {SHUF}: no skin named 'Bdy' (did you mean 'Body'?)\n"),
+    (["fk", CHAIN, "-a", "Wav"], f"skelcli: error: {CHAIN}: no animation named 'Wav' (did you mean 'Wave'?)\n"),
+    (["fk", CHAIN, "--relative-to", "Mdi"], f"skelcli: error: {CHAIN}: --relative-to: no node named 'Mdi' (did you mean 'Mid'?)\n"),
 ])
 def test_errors_are_one_line_exit_2(args, message):
     r = CliRunner().invoke(cli, args)
@@ -169,7 +169,7 @@ def test_bad_pose_names_the_pointer(tmp_path):
     assert r.stderr == f"skelcli: error: {p}: /joints/Root/rotation: expected 4 finite numbers\n"
     p.write_text(json.dumps({"joints": {"Rot": {}}}))
     r = CliRunner().invoke(cli, ["fk", CHAIN, "--pose", str(p)])
-    assert r.stderr == f"skelcli: error: {p}: /joints/Rot: no joint named 'Rot' in the hierarchy (did you mean 'Root'?)\n"
+    assert r.stderr == f"skelcli: error: {p}: /joints/Rot: no joint named 'Rot' in skin 0 'Chain' (did you mean 'Root'?)\n"
 
 
 def test_usage_errors_exit_2():
@@ -222,7 +222,7 @@ def test_every_model_through_the_cli(path):
 @pytest.mark.parametrize("extra", [[], ["--skinning"], ["--relative-to", "Mid"], ["--relative-to", "Mesh"]])
 def test_npy_streamed_in_chunks_equals_json(tmp_path, monkeypatch, extra):
     """npy output is computed chunk by chunk; every chunking gives the same matrices."""
-    import skelcli.commands as commands
+    import skelcli.report as commands
 
     args = ["fk", CHAIN, "-a", "Wave", "--fps", "7"] + extra
     doc = json.loads(run(*args, "--format", "json").output)
@@ -235,7 +235,7 @@ def test_npy_streamed_in_chunks_equals_json(tmp_path, monkeypatch, extra):
 
 
 def test_npy_pose_frames_chunked(tmp_path, monkeypatch):
-    import skelcli.commands as commands
+    import skelcli.report as commands
 
     poses = [{"joints": {"Root": {"euler": [0, 0, 10 * k]}}} for k in range(5)]
     p = tmp_path / "poses.json"

@@ -14,7 +14,6 @@ import pytest
 
 import skelcli
 from conftest import GEN, all_models
-from skelcli.commands import asset_node_world
 
 HERE = Path(__file__).resolve().parent / "crosscheck"
 
@@ -39,7 +38,7 @@ def test_world_matrices_match_gltf_transform(path):
     ref = engine_worlds(path)
     asset = skelcli.load(path)
     for i, m in enumerate(ref):
-        w = asset_node_world(asset, i, None, None, None)[0]
+        w = asset.node_world(i)[0]
         assert np.allclose(w, m, rtol=1e-9, atol=1e-9 * max(1.0, np.abs(m).max())), i
     for sk in asset.skeletons() + [asset.scene_hierarchy()]:
         w = sk.world()[0]
@@ -60,7 +59,7 @@ def test_animated_world_matrices_match_three_js(path):
         ts = [lo + (hi - lo) * u for u in (0.13, 0.37, 0.5, 0.81, 0.99)]
         frames = node_json("anim.mjs", "three", str(path), str(clip.index), ",".join(map(repr, ts)))
         for i in range(len(asset.graph)):
-            w = asset_node_world(asset, i, np.array(ts), clip, None)
+            w = asset.node_world(i, np.array(ts), clip)
             for k in range(len(ts)):
                 m = np.array(frames[k][i]).reshape(4, 4).T
                 assert np.allclose(w[k], m, rtol=0, atol=1e-5 * max(1.0, np.abs(m).max())), (clip.index, ts[k], i)

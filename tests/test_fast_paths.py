@@ -190,6 +190,7 @@ import json  # noqa: E402
 from conftest import FIXTURES, all_models  # noqa: E402
 
 from skelcli import bulk, hierarchy, loader  # noqa: E402
+from skelcli.reader import Reader  # noqa: E402
 from skelcli.document import Document  # noqa: E402
 from skelcli.errors import AssetError  # noqa: E402
 
@@ -206,8 +207,13 @@ def _slow(monkeypatch):
 
 
 def _graph_and_rest(doc):
-    g = hierarchy.NodeGraph(doc)
-    return g, loader.RestPose(doc, len(g))
+    """The node graph and rest pose through a new reader, raising as the loader does."""
+    r = Reader(doc)
+    g = r.graph
+    r.raise_first("graph")
+    rest = r.rest
+    r.raise_first("rest")
+    return g, rest
 
 
 def _same_graph(a, b):
@@ -253,7 +259,7 @@ def test_loading_fast_path_equals_per_node_loop(path, monkeypatch):
         slow = _graph_and_rest(doc)
     _same_graph(fast, slow)
     g = fast[0]
-    _, roots = hierarchy.scene_roots(doc, g)
+    _, roots = hierarchy.scene_roots(Reader(doc), [])
     assert bulk.reachable(g.parent, roots).tolist() == _reference_scene_members(g, roots).tolist()
     for h in hs:
         members = np.zeros(len(g), dtype=bool)
@@ -333,10 +339,10 @@ def test_node_loop_same_error(tmp_path, monkeypatch):
     obj = {"asset": {"version": "2.0"}, "nodes": [{}, {"children": [2]}, {"children": [1]}]}
     doc = _doc(tmp_path, obj)
     with pytest.raises(AssetError) as fast:
-        hierarchy.NodeGraph(doc)
+        _graph_and_rest(doc)
     _slow(monkeypatch)
     with pytest.raises(AssetError) as slow:
-        hierarchy.NodeGraph(doc)
+        _graph_and_rest(doc)
     assert str(fast.value) == str(slow.value) and "loop" in str(fast.value)
     assert bulk.depths(np.array([-1, 2, 1])) is None
 
@@ -411,7 +417,8 @@ def test_clip_sampling_kernel_equals_numpy(path, monkeypatch):
 
 
 # ---------------------------------------------------------------- tree --json text
-from skelcli import output  # noqa: E402
+from skelcli import tree_render as output  # noqa: E402
+from skelcli.report import TreeReport  # noqa: E402
 
 
 @pytest.mark.parametrize("path", MODELS, ids=lambda p: p.stem)
@@ -419,8 +426,8 @@ def test_tree_json_text_is_json_dumps(path):
     asset = loader.load(path)
     hs = [h.hierarchy for h in [asset.scene_hierarchy()] + asset.skeletons()]
     model = f"{path.name} \u00e9\"\\/"  # escapes in the model path too
-    want = json.dumps({"model": model, "hierarchies": [output.hierarchy_json(h) for h in hs]})
-    assert output.tree_json_text(model, hs) == want
+    r = TreeReport(model, hs, None, ["KHR_x\u00e9"], [])
+    assert output.tree_json_text(r) == json.dumps(output.tree_json(r))
 
 
 def test_tree_json_text_escapes_names(tmp_path):

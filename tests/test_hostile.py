@@ -458,8 +458,8 @@ def test_fps_with_huge_clip_or_huge_fps_is_refused_before_allocating(model):
     p = model(long_clip)
     t0 = time.perf_counter()
     r = invoke("fk", p, "-a", "0", "--fps", "30", "-f", "npy", "-o", p.parent / "o.npy")
-    from skelcli.commands import MAX_TEXT_MATRICES
-    from skelcli.loader import MAX_MATRICES
+    from skelcli.limits import MAX_TEXT_MATRICES
+    from skelcli.limits import MAX_MATRICES
 
     assert r.exit_code == 2 and r.stderr == (
         "skelcli: error: --fps 30 over the clip's 1e+09 s is 3e+10 frames, more than the limit of "
@@ -531,7 +531,7 @@ def test_100k_chain_in_a_real_process(big):
 
 def test_deep_tree_text_keeps_its_shape():
     """Below the guide limit lines keep the last MAX_GUIDES guide columns."""
-    from skelcli.output import MAX_GUIDES
+    from skelcli.tree_render import MAX_GUIDES
 
     import tempfile
 
@@ -610,7 +610,7 @@ WRONG = [  # (where, value, pointer, message)
     ("skins", None, "/skins", "expected an array, got null"),
     ("skin", 7, "/skins/0", "expected an object, got 7"),
     ("skinjoints", "all", "/skins/0/joints", 'expected an array, got "all"'),
-    ("skinjoints", [], "/skins/0/joints", "skin has no joints"),
+    ("skinjoints", [], "/skins/0/joints", "expected at least one joint, got an empty array"),
     ("translation", "abc", "/nodes/1/translation", 'expected an array of 3 numbers, got "abc"'),
     ("translation", [1, 2], "/nodes/1/translation", "expected an array of 3 numbers, got an array of 2"),
     ("translation", [1, "2", 3], "/nodes/1/translation", "expected an array of 3 numbers, got an array of 3"),
@@ -622,10 +622,10 @@ WRONG = [  # (where, value, pointer, message)
     ("scale", {}, "/nodes/1/scale", "expected an array of 3 numbers, got an object"),
     ("matrix", [1] * 15, "/nodes/1/matrix", "expected an array of 16 numbers, got an array of 15"),
     ("skinname", 5, "/skins/0/name", "expected a string, got 5"),
-    ("scene", -1, "/scene", "scenes index -1 out of range (1 scenes)"),
+    ("scene", -1, "/scene", "scenes index -1 out of range (1 scene)"),
     ("scene", "0", "/scene", 'expected an index into scenes, got "0"'),
     ("scene", 0.5, "/scene", "expected an index into scenes, got 0.5"),
-    ("scene", 1.0, "/scene", "scenes index 1 out of range (1 scenes)"),
+    ("scene", 1.0, "/scene", "scenes index 1 out of range (1 scene)"),
     ("scenenodes", [99], "/scenes/0/nodes/0", "nodes index 99 out of range (6 nodes)"),
     ("scenenodes", None, "/scenes/0/nodes", "expected an array, got null"),
 ]
@@ -662,7 +662,7 @@ def test_wrong_json_types(model, where, value, ptr, msg):
 
 ANIM_WRONG = [
     (lambda d: d["animations"][0]["channels"][0].update(target=None),
-     "/animations/0/channels/0/target", "channel needs a 'target' object"),
+     "/animations/0/channels/0/target", "expected an object, got null"),
     (lambda d: d["animations"][0]["channels"][0]["target"].update(node="x"),
      "/animations/0/channels/0/target/node", 'expected an index into nodes, got "x"'),
     (lambda d: d["animations"][0]["channels"][0]["target"].update(path=5),
@@ -672,9 +672,10 @@ ANIM_WRONG = [
     (lambda d: d["animations"][0]["samplers"][0].update(input=99),
      "/animations/0/samplers/0/input", "accessors index 99 out of range (4 accessors)"),
     (lambda d: d["animations"][0]["samplers"][0].update(interpolation="SMOOTH"),
-     "/animations/0/samplers/0/interpolation", "unknown interpolation 'SMOOTH'"),
+     "/animations/0/samplers/0/interpolation", 'expected LINEAR, STEP or CUBICSPLINE, got "SMOOTH"'),
     (lambda d: d["animations"][0]["samplers"][0].update(interpolation="CUBICSPLINE"),
-     "/animations/0/samplers/0/output", "CUBICSPLINE sampler needs 9 output values for 3 keys, has 3"),
+     "/animations/0/channels/0/sampler",
+     "channel 0 (rotation of node 2 'joint1'): CUBICSPLINE sampler with 3 keys needs 9 output values, has 3"),
     (lambda d: d["animations"][0]["samplers"][0].update(input=2),
      "/animations/0/samplers/0/input", "sampler input must be a SCALAR accessor"),
     (lambda d: d["animations"][0]["samplers"][0].update(output=3),
@@ -787,23 +788,23 @@ def test_relative_to_a_singular_node(model):
 # ------------------------------------------------------------------ graph defects
 def test_node_loop(model):
     p = model(lambda d: d["nodes"][4].update(children=[1]))  # joint3 -> joint0: a cycle below Armature
-    fails(["tree", p], p, "/nodes/4/children/0", "node 1 has two parents (nodes 0 and 4)")
+    fails(["tree", p], p, "/nodes/4/children/0", "node 1 'joint0' already has parent 0; node 4 lists it too")
     q = model(lambda d: (d["nodes"][0].pop("children"), d["nodes"][4].update(children=[1])), name="loop.gltf")
-    fails(["tree", q], q, "/nodes/1", "node loop: node 1 is its own ancestor")
-    fails(["fk", q], q, "/nodes/1", "node loop: node 1 is its own ancestor")
-    load_fails(q, "/nodes/1", "node loop: node 1 is its own ancestor")
+    fails(["tree", q], q, "/nodes/1", "node 1 'joint0' is part of a node loop")
+    fails(["fk", q], q, "/nodes/1", "node 1 'joint0' is part of a node loop")
+    load_fails(q, "/nodes/1", "node 1 'joint0' is part of a node loop")
     s = model(lambda d: d["nodes"][2].update(children=[3, 2]), name="self.gltf")
-    fails(["tree", s], s, "/nodes/2/children/1", "node 2 lists itself as a child (node loop)")
+    fails(["tree", s], s, "/nodes/2/children/1", "node 2 'joint1' already has parent 1; node 2 lists it too")
     check_reports(p), check_reports(q), check_reports(s)
 
 
 def test_two_parents(model):
     p = model(lambda d: d["nodes"][5].update(children=[2]))
-    fails(["tree", p], p, "/nodes/5/children/0", "node 2 has two parents (nodes 1 and 5)")
-    fails(["fk", p, "--scene"], p, "/nodes/5/children/0", "node 2 has two parents (nodes 1 and 5)")
-    load_fails(p, "/nodes/5/children/0", "node 2 has two parents (nodes 1 and 5)")
+    fails(["tree", p], p, "/nodes/5/children/0", "node 2 'joint1' already has parent 1; node 5 lists it too")
+    fails(["fk", p, "--scene"], p, "/nodes/5/children/0", "node 2 'joint1' already has parent 1; node 5 lists it too")
+    load_fails(p, "/nodes/5/children/0", "node 2 'joint1' already has parent 1; node 5 lists it too")
     d = model(lambda d: d["nodes"][1].update(children=[2, 2]), name="dup.gltf")
-    fails(["tree", d], d, "/nodes/1/children/1", "node 2 has two parents (nodes 1 and 1)")
+    fails(["tree", d], d, "/nodes/1/children/1", "node 2 'joint1' already has parent 1; node 1 lists it too")
     check_reports(p)
 
 
@@ -826,7 +827,7 @@ def test_skin_joints_not_a_tree_still_work(model):
 
 # ------------------------------------------------------------------ -o atomicity
 def test_output_failure_mid_write_leaves_the_old_file(model, monkeypatch):
-    import skelcli.output as output
+    import skelcli.fk_render as output
 
     p = model()
     out = p.parent / "w.txt"
@@ -945,7 +946,7 @@ def test_output_to_a_directory_or_missing_folder(model, tmp_path):
      "a zero quaternion is not a rotation"),
     (b'{"joints": {"joint1": {"translation": [NaN, 0, 0]}}}', "/joints/joint1/translation",
      "expected 3 finite numbers"),
-    (b'{"joints": {"\xc2\xb2": {}}}', "/joints/\u00b2", "no joint named '\u00b2' in the hierarchy"),
+    (b'{"joints": {"\xc2\xb2": {}}}', "/joints/\u00b2", "no joint named '\u00b2' in skin 0 'rig'"),
     (b'{"joints": []}', "/joints", "must be an object keyed by joint name or node index"),
     (b"[]", "", "an empty list of poses"),
 ])
@@ -988,7 +989,7 @@ def test_write_errors_on_stdout_in_a_real_process(model):
 
 def test_internal_errors_are_one_line(model, monkeypatch):
     """The last resort: a bug shows as one line, exit 2, naming --debug."""
-    import skelcli.output as output
+    import skelcli.tree_render as output
 
     monkeypatch.setattr(output, "tree_lines", lambda *a: 1 / 0)
     p = model()

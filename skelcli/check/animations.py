@@ -1,58 +1,22 @@
 """Animation rules: keyframe times, rotation keys, output counts, targets."""
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
-from ..animation import sample
-from .context import Ctx, as_index
+from ..accessors import quantum
+from ..transforms import UNIT_TOL
+from .context import Ctx
 
 PATHS = ("translation", "rotation", "scale")
-UNIT_TOL = 5e-4  # unit-length leeway for quaternions written with few digits (as the validator)
-WIDTH = {"translation": 3, "rotation": 4, "scale": 3}
-
-
-@dataclass
-class Track:
-    """A decodable channel: (node, path) driven by valid keys."""
-
-    anim: int
-    channel: int
-    node: int
-    path: str
-    times: np.ndarray
-    values: np.ndarray  # (K, C), or (3K, C) for CUBICSPLINE
-    interp: str
-
-    def sample(self, t: np.ndarray) -> np.ndarray | None:
-        return sample(self.times, self.values, self.interp, t, rotation=self.path == "rotation")
-
-
-def _samplers(ctx: Ctx, anim: dict) -> list[tuple[int | None, int | None, str]]:
-    out = []
-    for smp in ctx.arr("samplers", anim):
-        smp = smp if isinstance(smp, dict) else {}
-        interp = smp.get("interpolation", "LINEAR")
-        out.append((ctx.ref(smp.get("input"), "accessors"), ctx.ref(smp.get("output"), "accessors"),
-                    interp if isinstance(interp, str) else "LINEAR"))
-    return out
 
 
 def channels(ctx: Ctx):
-    """Yield (anim, channel, node, path, sampler, (input, output, interp)) of resolvable channels."""
-    for a, anim in enumerate(ctx.arr("animations")):
-        if not isinstance(anim, dict):
-            continue
-        smps = _samplers(ctx, anim)
-        for c, ch in enumerate(ctx.arr("channels", anim)):
-            if not isinstance(ch, dict):
-                continue
-            t = ch.get("target")
-            t = t if isinstance(t, dict) else {}
-            s = as_index(ch.get("sampler"))
-            s = s if s is not None and s < len(smps) else None
-            yield a, c, ctx.ref(t.get("node"), "nodes"), t.get("path"), s, smps[s] if s is not None else None
+    """Yield (anim, channel, node, path, sampler, (input, output, interp)) of every channel,
+    as the reader resolved them (None where a reference is invalid)."""
+    for clip in ctx.reader.clips:
+        for t in clip.targets:
+            smp = clip.sampler_refs[t.sampler] if t.sampler is not None else None
+            yield clip.index, t.index, t.node, t.path, t.sampler, smp
 
 
 def _times(ctx: Ctx, acc: int | None) -> np.ndarray | None:
@@ -60,34 +24,6 @@ def _times(ctx: Ctx, acc: int | None) -> np.ndarray | None:
     if info is None or info.type != "SCALAR" or info.ctype != 5126:
         return None
     return ctx.read(acc)
-
-
-def tracks(ctx: Ctx) -> list[Track]:
-    """Channels that can be sampled (valid keys only), cached."""
-    cached = getattr(ctx, "_tracks", None)
-    if cached is not None:
-        return cached
-    out = []
-    for a, c, node, path, s, smp in channels(ctx):
-        if node is None or path not in PATHS or smp is None:
-            continue
-        inp, outp, interp = smp
-        times = _times(ctx, inp)
-        info = ctx.accessor(outp)
-        if times is None or info is None or len(times) == 0 or interp not in ("LINEAR", "STEP", "CUBICSPLINE"):
-            continue
-        if not np.isfinite(times).all() or (np.diff(times) <= 0).any():
-            continue
-        values = ctx.read(outp)
-        if values is None:
-            continue
-        values = values.reshape(len(values), -1)
-        need = len(times) * (3 if interp == "CUBICSPLINE" else 1)
-        if values.shape != (need, WIDTH[path]):
-            continue
-        out.append(Track(a, c, node, path, times, values, interp))
-    ctx._tracks = out
-    return out
 
 
 def _label(ctx: Ctx, node: int | None) -> str:
@@ -99,10 +35,9 @@ def _more(n: int) -> str:
 
 
 def check_inputs(ctx: Ctx) -> None:
-    for a, anim in enumerate(ctx.arr("animations")):
-        if not isinstance(anim, dict):
-            continue
-        for s, (inp, _, interp) in enumerate(_samplers(ctx, anim)):
+    for clip in ctx.reader.clips:
+        a = clip.index
+        for s, (inp, _, interp) in enumerate(clip.sampler_refs):
             ptr = f"/animations/{a}/samplers/{s}/input"
             info = ctx.accessor(inp)
             if info is None:
@@ -151,10 +86,10 @@ def check_channels(ctx: Ctx) -> None:
                 ctx.add("SK406", f"{cp}/target/path", anim=a, channel=c, path=path, node=ctx.label(node))
         if smp is None:
             continue
-        _check_output(ctx, a, c, node, path, smp)
+        _check_output(ctx, a, c, s, node, path, smp)
 
 
-def _check_output(ctx: Ctx, a: int, c: int, node, path, smp) -> None:
+def _check_output(ctx: Ctx, a: int, c: int, s: int, node, path, smp) -> None:
     inp, outp, interp = smp
     iinfo, oinfo = ctx.accessor(inp), ctx.accessor(outp)
     if iinfo is None or oinfo is None:
@@ -168,15 +103,15 @@ def _check_output(ctx: Ctx, a: int, c: int, node, path, smp) -> None:
         return
     need = iinfo.count * per_key * width
     ptr = f"/animations/{a}/channels/{c}/sampler"
-    if oinfo.count != need:
+    if oinfo.count != need:  # the reader gives the same finding for skeletal channels (merged)
         ctx.add("SK606", ptr, channel=c, path=path, node=_label(ctx, node), interp=interp, keys=iinfo.count,
                 need=need, count=oinfo.count)
         return
     if path == "rotation":
-        _check_rotations(ctx, a, c, node, outp, oinfo, interp, ptr)
+        _check_rotations(ctx, a, c, s, node, outp, oinfo, interp, ptr)
 
 
-def _check_rotations(ctx: Ctx, a, c, node, outp, oinfo, interp, ptr) -> None:
+def _check_rotations(ctx: Ctx, a, c, s, node, outp, oinfo, interp, ptr) -> None:
     if oinfo.type != "VEC4":
         return
     q = ctx.read(outp)
@@ -185,7 +120,7 @@ def _check_rotations(ctx: Ctx, a, c, node, outp, oinfo, interp, ptr) -> None:
     keys = q[1::3] if interp == "CUBICSPLINE" else q
     tol = max(ctx.opts.tolerance, UNIT_TOL)
     if oinfo.ctype != 5126 and oinfo.normalized:  # quantised: allow the rounding of 4 components
-        tol = max(tol, 2.0 / {5120: 127.0, 5121: 255.0, 5122: 32767.0, 5123: 65535.0}.get(oinfo.ctype, 1.0))
+        tol = max(tol, 2.0 * quantum(oinfo.ctype))
     with np.errstate(all="ignore"):
         length = np.linalg.norm(keys, axis=-1)
     bad = np.flatnonzero(~(np.abs(length - 1.0) <= tol))
@@ -197,13 +132,8 @@ def _check_rotations(ctx: Ctx, a, c, node, outp, oinfo, interp, ptr) -> None:
         flip = np.flatnonzero(dots < -ctx.opts.tolerance)
         if flip.size:
             k = int(flip[0])
-            ctx.add("SK608", f"/animations/{a}/samplers/{_sampler_of(ctx, a, c)}/output", key=k, next=k + 1,
+            ctx.add("SK608", f"/animations/{a}/samplers/{s}/output", key=k, next=k + 1,
                     node=ctx.label(node), dot=float(dots[k]), more=_more(flip.size - 1))
-
-
-def _sampler_of(ctx: Ctx, a: int, c: int) -> int:
-    ch = ctx.arr("channels", ctx.item("animations", a))[c]
-    return ch.get("sampler")
 
 
 FAMILIES = (("animation-inputs", check_inputs), ("animation-channels", check_channels))

@@ -2,57 +2,13 @@
 FK at rest and at each animation's keyframe times (batched through ``solve_fk``)."""
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from .. import transforms
 from ..fk import solve_fk
-from .context import Ctx
-
-UNIT_TOL = 5e-4  # quaternion unit-length leeway (values written with few digits)
-MAX_MATRICES = 200_000  # frames x nodes per animation batch (bounded memory)
-
-
-@dataclass
-class Rest:
-    t: np.ndarray
-    r: np.ndarray  # as written
-    s: np.ndarray
-    local: np.ndarray  # (N, 4, 4); rotations normalised, matrices as written
-    has_matrix: np.ndarray
-    has_rotation: np.ndarray
-
-
-def rest_locals(ctx: Ctx) -> Rest:
-    n = ctx.count("nodes")
-    t, r, s = np.zeros((n, 3)), np.tile([0.0, 0.0, 0.0, 1.0], (n, 1)), np.ones((n, 3))
-    has_m, has_r = np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
-    mats = {}
-    for i, node in enumerate(ctx.arr("nodes")):
-        if not isinstance(node, dict):
-            continue
-        m = ctx.numbers(node, "matrix")
-        if m is not None:
-            mats[i] = np.array(m).reshape(4, 4).T
-        for key, arr in (("translation", t), ("rotation", r), ("scale", s)):
-            v = ctx.numbers(node, key)
-            if v is not None:
-                arr[i] = v
-                has_r[i] |= key == "rotation"
-    with np.errstate(all="ignore"):
-        local = transforms.compose(t, _unit(r), s)
-    if mats:
-        idx = np.fromiter(mats, dtype=np.int64)
-        local[idx] = np.stack(list(mats.values()))
-        has_m[idx] = True
-    return Rest(t, r, s, local, has_m, has_r)
-
-
-def _unit(q: np.ndarray) -> np.ndarray:
-    n = np.linalg.norm(q, axis=-1, keepdims=True)
-    return np.where(n > 0, q / np.where(n > 0, n, 1.0), q)
-
+from ..limits import CHECK_BATCH_MATRICES
+from ..transforms import UNIT_TOL, unit_quaternions
+from .context import Ctx, Subset
 
 # ------------------------------------------------------------------ frame measures
 def measures(m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -79,11 +35,11 @@ def check_local(ctx: Ctx) -> None:
     n = len(rest.local)
     if not n:
         return
-    finite, shear, det, norms = measures(rest.local)
-    finite &= np.isfinite(rest.r).all(axis=-1)
+    # measured with rotations normalised: a non-unit quaternion is SK206's alone
+    finite, shear, det, norms = measures(rest.local_unit)
     qlen = np.linalg.norm(rest.r, axis=-1)
     m = rest.has_matrix & finite
-    bad_row = m & (np.abs(rest.local[:, 3] - [0, 0, 0, 1]).max(axis=-1) > tol)
+    bad_row = m & (np.abs(rest.local_unit[:, 3] - [0, 0, 0, 1]).max(axis=-1) > tol)
     sheared = m & (shear > tol)
     bad_q = finite & rest.has_rotation & ~(np.abs(qlen - 1.0) <= max(tol, UNIT_TOL))
     scaled = finite & (np.abs(norms - 1.0).max(axis=-1) > tol)
@@ -94,15 +50,11 @@ def check_local(ctx: Ctx) -> None:
     nonuni = finite & joint & (lo > 0) & (hi / np.where(lo > 0, lo, 1.0) - 1.0 > tol)
     if nonuni.any():
         nonuni &= _rotating_below(ctx, _rotating(ctx, rest, tol))
-    flagged = ~finite | bad_row | sheared | bad_q | scaled | mirrored | nonuni
+    flagged = bad_row | sheared | bad_q | scaled | mirrored | nonuni  # non-finite values: the reader's SK201
     for i in np.flatnonzero(flagged).tolist():
         label, p = ctx.label(i), f"/nodes/{i}"
-        if not finite[i]:
-            key = _bad_key(ctx, i)
-            ctx.add("SK201", f"{p}/{key}", node=label, key=key)
-            continue
         if bad_row[i]:
-            ctx.add("SK207", f"{p}/matrix", node=label, row=_fmt(rest.local[i, 3]))
+            ctx.add("SK207", f"{p}/matrix", node=label, row=_fmt(rest.local_unit[i, 3]))
         if sheared[i]:
             ctx.add("SK202", f"{p}/matrix", node=label, value=float(shear[i]))
         if bad_q[i]:
@@ -120,7 +72,7 @@ def _rotating_below(ctx: Ctx, rot: np.ndarray) -> np.ndarray:
     """Nodes with a rotating strict descendant (one bottom-up pass)."""
     g = ctx.graph
     below = np.zeros(len(rot), dtype=bool)
-    par = g.tree.tolist()
+    par = g.parent.tolist()
     rl, bl = rot.tolist(), below.tolist()
     for i in reversed(g.order.tolist()):
         p = par[i]
@@ -129,72 +81,31 @@ def _rotating_below(ctx: Ctx, rot: np.ndarray) -> np.ndarray:
     return np.array(bl, dtype=bool)
 
 
-def _bad_key(ctx: Ctx, i: int) -> str:
-    node = ctx.item("nodes", i)
-    for key in ("matrix", "translation", "rotation", "scale"):
-        v = ctx.numbers(node, key)
-        if v is not None and not np.isfinite(v).all():
-            return key
-    return "matrix"
-
-
 def _fmt(v) -> str:
     return "[" + ", ".join(f"{float(x):.6g}" for x in v) + "]"
 
 
-def _rotating(ctx: Ctx, rest: Rest, tol: float) -> np.ndarray:
+def _rotating(ctx: Ctx, rest, tol: float) -> np.ndarray:
     """Nodes with a non-identity rest rotation or an animated rotation."""
     with np.errstate(all="ignore"):
-        rq = _unit(rest.r)
+        rq = unit_quaternions(rest.r)
         rot = (1.0 - np.abs(rq[:, 3])) > tol
         if rest.has_matrix.any():
-            b = rest.local[:, :3, :3]
+            b = rest.local_unit[:, :3, :3]
             nb = b / np.where(np.linalg.norm(b, axis=-2) > 0, np.linalg.norm(b, axis=-2), 1.0)[:, None, :]
             mrot = np.abs(nb - np.eye(3)).max(axis=(-2, -1)) > tol
             rot = np.where(rest.has_matrix, mrot, rot)
-    from .animations import tracks
-
-    for tr in tracks(ctx):
+    for tr in ctx.tracks:
         if tr.path == "rotation":
             rot[tr.node] = True
     return rot
 
 
 # ------------------------------------------------------------------ world frames
-class Subset:
-    """Joints and all their ancestors, depth-sorted, with flat parents for ``solve_fk``."""
-
-    def __init__(self, ctx: Ctx):
-        g = ctx.graph
-        member = np.zeros(len(g.tree), dtype=bool)
-        for j in ctx.joint_nodes:
-            while j >= 0 and not member[j]:
-                member[j] = True
-                j = int(g.tree[j])
-        self.nodes = g.order[member[g.order]]
-        flat = np.full(len(g.tree), -1, dtype=np.int64)
-        flat[self.nodes] = np.arange(len(self.nodes))
-        par = g.tree[self.nodes]
-        self.parents = np.where(par >= 0, flat[np.maximum(par, 0)], -1)
-        self.flat = flat
-        self.joint = np.array([int(x) in ctx.joint_nodes for x in self.nodes.tolist()], dtype=bool)
-
-
-def rest_world(ctx: Ctx) -> tuple[Subset, np.ndarray]:
-    """(subset, rest world transforms) of joints and their ancestors; cached."""
-    cached = getattr(ctx, "_rest_world", None)
-    if cached is None:
-        sub = Subset(ctx)
-        with np.errstate(all="ignore"):
-            world = solve_fk(sub.parents, ctx.rest.local[sub.nodes])
-        cached = ctx._rest_world = (sub, world)
-    return cached
-
-
 def check_world(ctx: Ctx) -> None:
     if not ctx.joint_nodes:
         return
-    sub, world = rest_world(ctx)
+    sub, world = ctx.rest_world
     finite, shear, det, _ = measures(world)
     bad_rest = _report(ctx, sub, finite, shear, det, "at rest", ("SK210", "SK211", "SK212"), None)
     _check_animations(ctx, sub, bad_rest)
@@ -238,15 +149,13 @@ def _onsets(sub: Subset, bad: np.ndarray) -> list[tuple[int, int]]:
 
 
 def _check_animations(ctx: Ctx, sub: Subset, bad_rest: np.ndarray) -> None:
-    from .animations import tracks
-
     by_anim: dict[int, list] = {}
-    for tr in tracks(ctx):
+    for tr in ctx.tracks:
         if sub.flat[tr.node] >= 0 and not ctx.rest.has_matrix[tr.node]:
             by_anim.setdefault(tr.anim, []).append(tr)
     for a, trs in sorted(by_anim.items()):
         times = np.unique(np.concatenate([tr.times for tr in trs]))
-        cap = max(1, MAX_MATRICES // max(1, len(sub.nodes)))
+        cap = max(1, CHECK_BATCH_MATRICES // max(1, len(sub.nodes)))
         if len(times) > cap:
             times = times[np.linspace(0, len(times) - 1, cap).round().astype(np.int64)]
         finite, shear, det = _animated_measures(ctx, sub, trs, times)
@@ -271,7 +180,7 @@ def _animated_measures(ctx: Ctx, sub: Subset, trs, times: np.ndarray):
     rest = ctx.rest
     f, m = len(times), len(sub.nodes)
     t = np.broadcast_to(rest.t[sub.nodes], (f, m, 3)).copy()
-    r = np.broadcast_to(_unit(rest.r[sub.nodes]), (f, m, 4)).copy()
+    r = np.broadcast_to(unit_quaternions(rest.r[sub.nodes]), (f, m, 4)).copy()
     s = np.broadcast_to(rest.s[sub.nodes], (f, m, 3)).copy()
     dest = {"translation": t, "rotation": r, "scale": s}
     with np.errstate(all="ignore"):
@@ -279,11 +188,11 @@ def _animated_measures(ctx: Ctx, sub: Subset, trs, times: np.ndarray):
             v = tr.sample(times)
             if v is None:
                 continue
-            dest[tr.path][:, sub.flat[tr.node]] = _unit(v) if tr.path == "rotation" else v
+            dest[tr.path][:, sub.flat[tr.node]] = unit_quaternions(v) if tr.path == "rotation" else v
         local = transforms.compose(t, r, s)
         mat = rest.has_matrix[sub.nodes]
         if mat.any():
-            local[:, mat] = rest.local[sub.nodes[mat]]
+            local[:, mat] = rest.local_unit[sub.nodes[mat]]
         world = solve_fk(sub.parents, local)
     finite, shear, det, _ = measures(world)
     return finite, shear, det

@@ -27,7 +27,7 @@ def lint_file(path: str, opts: Options | None = None) -> list[Finding]:
     except Exception as e:  # pragma: no cover - last resort, never a traceback
         return [_finding("SK000", "", detail=f"cannot read: {type(e).__name__}: {e}")]
     ctx = Ctx(doc, opts)
-    for name, fn in FAMILIES:
+    for name, fn in (("reader", _read),) + FAMILIES:
         try:
             with np.errstate(all="ignore"):
                 fn(ctx)
@@ -37,7 +37,14 @@ def lint_file(path: str, opts: Options | None = None) -> list[Finding]:
             ctx.add("SK001", "", family=name, detail=type(e).__name__)
         except Exception as e:  # one broken family must not hide the others
             ctx.add("SK001", "", family=name, detail=f"{type(e).__name__}: {e}")
+    for d in ctx.reader.diagnostics:  # every part the families read, accessors included
+        ctx.report(d)
     return _dedupe(ctx.findings)
+
+
+def _read(ctx: Ctx) -> None:
+    """The reader's own diagnostics (version, extensions, graph, transforms, skins, channels)."""
+    ctx.reader.read_all()
 
 
 def _finding(code: str, ptr: str, **fields) -> Finding:

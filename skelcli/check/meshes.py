@@ -1,13 +1,10 @@
 """Skinned mesh nodes and vertex skin data (JOINTS_n / WEIGHTS_n)."""
 from __future__ import annotations
 
-import re
-
 import numpy as np
 
+from ..accessors import quantum
 from .context import Ctx
-
-SET = re.compile(r"^(JOINTS|WEIGHTS)_(\d+)$")
 
 
 def _prims(ctx: Ctx, m: int):
@@ -26,7 +23,7 @@ def _skinned_mesh(ctx: Ctx, m: int, both: bool = True) -> bool:
 
 def _identity(ctx: Ctx, i: int) -> bool:
     rest = ctx.rest
-    return bool(np.abs(rest.local[i] - np.eye(4)).max() <= ctx.opts.tolerance)
+    return bool(np.abs(rest.local_unit[i] - np.eye(4)).max() <= ctx.opts.tolerance)
 
 
 def check_nodes(ctx: Ctx) -> None:
@@ -49,11 +46,11 @@ def check_nodes(ctx: Ctx) -> None:
             continue
         if not _identity(ctx, n):
             ctx.add("SK401", p, node=label)
-        parent = int(g.tree[n])
+        parent = int(g.parent[n])
         if parent >= 0:
             a = parent
             while a >= 0 and _identity(ctx, a):
-                a = int(g.tree[a])
+                a = int(g.parent[a])
             if a >= 0:
                 ctx.add("SK402", p, node=label, parent=ctx.label(a))
             ctx.add("SK403", p, node=label, parent=ctx.label(parent))
@@ -149,7 +146,7 @@ def _weight_tolerance(ctx: Ctx, sets, ncomp: int) -> float:
     for _, _, w in sets:
         info = ctx.accessor(w)
         if info is not None and info.normalized and info.ctype in (5121, 5123):
-            tol = max(tol, 0.5 * ncomp / (255.0 if info.ctype == 5121 else 65535.0))
+            tol = max(tol, 0.5 * ncomp * quantum(info.ctype))
     return tol
 
 

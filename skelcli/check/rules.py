@@ -31,7 +31,7 @@ RULES: tuple[Rule, ...] = (
     _r("SK002", "invalid-data", "error", "{detail}", None,
        "An accessor, bufferView or buffer a rule needs cannot be decoded (out of bounds, missing file...)."),
     # -- structure
-    _r("SK101", "unresolved-reference", "error", "{what} index {value} does not exist ({count} {what})",
+    _r("SK101", "unresolved-reference", "error", "{what} index {value} out of range ({count})",
        "UNRESOLVED_REFERENCE", "An index points past the end of its array (node, mesh, skin, accessor...)."),
     _r("SK102", "type-mismatch", "error", "expected {expected}, got {got}", "TYPE_MISMATCH",
        "A property has the wrong JSON type (string for an index, object for an array...)."),
@@ -48,9 +48,15 @@ RULES: tuple[Rule, ...] = (
     _r("SK108", "image-uri-not-local", "warning", "image URI is never read: {detail}", None,
        "An image URI is remote, uses a scheme other than data:, or leaves the asset's folder: portable "
        "engines will not load it (skelcli never reads images; such buffer URIs are SK002)."),
+    _r("SK109", "unsupported-required-extension", "error",
+       "required extension {ext} is not supported: its numbers could be read wrong", None,
+       "`extensionsRequired` names an extension skelcli does not implement and that can change a skeleton "
+       "(extensions that cannot, such as texture and material ones, pass)."),
+    _r("SK110", "unsupported-version", "error", "asset.version is {version}, expected 2.x", None,
+       "The file is not glTF 2.x (`asset.version` missing, or glTF 1.0)."),
     # -- local frames
-    _r("SK201", "local-non-finite", "error", "{node} local transform has NaN/Inf in {key}", None,
-       "A node's matrix/translation/rotation/scale holds NaN or infinity."),
+    _r("SK201", "local-non-finite", "error", "expected finite numbers, element {k} is {value}", None,
+       "A node's matrix/translation/rotation/scale holds NaN, infinity or a number no float holds."),
     _r("SK202", "local-shear", "error", "{node} matrix basis is not orthogonal (shear {value:.3g})",
        "NODE_MATRIX_NON_TRS", "A node `matrix` has non-orthogonal basis columns: it cannot be written as TRS."),
     _r("SK203", "local-scale", "info", "{node} local frame is scaled ({scale})", None,

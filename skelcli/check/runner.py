@@ -119,8 +119,7 @@ def check_files(files: list[str], s: Settings, jobs: int | None = None, allow_ou
     else:
         import multiprocessing as mp
 
-        method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
-        with mp.get_context(method).Pool(jobs) as pool:
+        with mp.get_context().Pool(jobs) as pool:  # the platform's default (fork is unsafe on macOS)
             for r in pool.imap(_work, work, chunksize=max(1, min(16, len(work) // (jobs * 8) or 1))):
                 raw.append(r)
                 bar and bar.step()

@@ -3,9 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..document import is_int
 from .context import Ctx
-from .frames import measures, rest_world
+from .frames import measures
 
 CTYPE_NAMES = {5120: "BYTE", 5121: "UNSIGNED_BYTE", 5122: "SHORT", 5123: "UNSIGNED_SHORT",
                5125: "UNSIGNED_INT", 5126: "FLOAT"}
@@ -20,8 +19,8 @@ def _skins(ctx: Ctx):
 def _tops(ctx: Ctx) -> np.ndarray:
     """The root of every node's tree (one pass in depth order)."""
     g = ctx.graph
-    top = np.arange(len(g.tree))
-    tl, par = top.tolist(), g.tree.tolist()
+    top = np.arange(len(g.parent))
+    tl, par = top.tolist(), g.parent.tolist()
     for i in g.order.tolist():
         if par[i] >= 0:
             tl[i] = tl[par[i]]
@@ -29,7 +28,7 @@ def _tops(ctx: Ctx) -> np.ndarray:
 
 
 def _subtree(ctx: Ctx, root: int) -> np.ndarray:
-    mask = np.zeros(len(ctx.graph.tree), dtype=bool)
+    mask = np.zeros(len(ctx.graph.parent), dtype=bool)
     stack = [root]
     while stack:
         i = stack.pop()
@@ -85,7 +84,7 @@ def check_scenes(ctx: Ctx) -> None:
     for sc, scene in enumerate(ctx.arr("scenes")):
         if not isinstance(scene, dict):
             continue
-        member = np.zeros(len(g.tree), dtype=bool)
+        member = np.zeros(len(g.parent), dtype=bool)
         stack = [n for n in (ctx.ref(v, "nodes") for v in ctx.arr("nodes", scene)) if n is not None]
         while stack:
             i = stack.pop()
@@ -153,7 +152,7 @@ def _check_bind_pose(ctx: Ctx, s, ptr, ibm, usable, joints) -> None:
     """world(j) · IBM(j) should be the identity at rest (the mesh stays where it was bound),
     or the global transform of the skinned mesh node (with or without its own local, which
     skinning ignores) for exporters that bind in that space."""
-    sub, world = rest_world(ctx)
+    sub, world = ctx.rest_world
     ks = [k for k in range(min(len(ibm), len(joints)))
           if joints[k] is not None and usable[k] and np.isfinite(world[sub.flat[joints[k]]]).all()]
     if not ks:
@@ -200,12 +199,12 @@ def _references(ctx: Ctx, s: int) -> list[np.ndarray]:
     refs = [np.eye(4)]
     for n, node in enumerate(ctx.arr("nodes")):
         if isinstance(node, dict) and ctx.ref(node.get("skin"), "skins") == s:
-            m, a = np.eye(4), int(g.tree[n])
+            m, a = np.eye(4), int(g.parent[n])
             while a >= 0:
-                m = rest.local[a] @ m
-                a = int(g.tree[a])
-            for ref in (m, m @ rest.local[n]):
-                if np.isfinite(ref).all() and abs(np.linalg.det(ref[:3, :3])) > 1e-12:
+                m = rest.local_unit[a] @ m
+                a = int(g.parent[a])
+            for ref in (m, m @ rest.local_unit[n]):  # the 4x4 determinant: a matrix node may be projective
+                if np.isfinite(ref).all() and abs(np.linalg.det(ref)) > 1e-12:
                     refs.append(ref)
             break
     return refs
@@ -220,7 +219,7 @@ def check_bones(ctx: Ctx) -> None:
     """Zero-length bones: a joint at the same rest position as its nearest joint ancestor."""
     if not ctx.joint_nodes:
         return
-    sub, world = rest_world(ctx)
+    sub, world = ctx.rest_world
     pos = world[:, :3, 3]
     par = sub.parents.tolist()
     tol = ctx.opts.tolerance
@@ -251,5 +250,3 @@ def check_bones(ctx: Ctx) -> None:
 
 FAMILIES = (("skin-joints", check_joints), ("skin-scenes", check_scenes), ("skin-ibm", check_ibm),
             ("skin-bones", check_bones))
-
-__all__ = ["FAMILIES", "is_int"]

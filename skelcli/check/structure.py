@@ -3,9 +3,10 @@ from __future__ import annotations
 
 from typing import Any, Iterator
 
-from ..document import _show, is_int, is_number, resolve_uri
+from ..document import _show, resolve_uri
 from ..errors import AssetError
-from .context import TRS_WIDTH, Ctx, as_index
+from ..reader import reference
+from .context import Ctx
 
 TOP_ARRAYS = ("accessors", "animations", "bufferViews", "buffers", "cameras", "images", "materials",
               "meshes", "nodes", "samplers", "scenes", "skins", "textures")
@@ -39,18 +40,9 @@ def check_types(ctx: Ctx) -> None:
             if isinstance(ch, dict) and "target" in ch and not isinstance(ch["target"], dict):
                 ctx.add("SK102", f"/animations/{a}/channels/{c}/target", expected="an object",
                         got=_show(ch["target"]))
-    for i, node in enumerate(ctx.arr("nodes")):
-        if not isinstance(node, dict):
-            continue
-        for key, width in TRS_WIDTH.items():
-            if key in node and ctx.numbers(node, key) is None:
-                ctx.add("SK102", f"/nodes/{i}/{key}", expected=f"an array of {width} numbers",
-                        got=_show(node[key]))
-        for key in ("children", "name"):
-            want = list if key == "children" else str
-            if key in node and not isinstance(node[key], want):
-                ctx.add("SK102", f"/nodes/{i}/{key}", expected="an array" if want is list else "a string",
-                        got=_show(node[key]))
+    for i, node in _objs(ctx, "nodes"):  # transforms and children: the reader's diagnostics
+        if "name" in node and not isinstance(node["name"], str):
+            ctx.add("SK102", f"/nodes/{i}/name", expected="a string", got=_show(node["name"]))
 
 
 NESTED = (("scenes", "nodes", list), ("skins", "joints", list), ("meshes", "primitives", list),
@@ -164,27 +156,21 @@ def _esc(s: str) -> str:
 
 
 def check_references(ctx: Ctx) -> None:
+    """Every reference, with the reader's one index validation (its own findings merge)."""
     for ptr, value, target in references(ctx):
         what, count = target if isinstance(target, tuple) else (target, ctx.count(target))
-        idx = as_index(value)
-        if idx is None and not (is_int(value) or is_number(value) and float(value).is_integer()):
-            ctx.add("SK102", ptr, expected=f"an index into {what}", got=_show(value))
-        elif idx is None or idx >= count:
-            ctx.add("SK101", ptr, what=what, value=_show(value), count=count)
+        _, d = reference(value, ptr, count, what)
+        if d:
+            ctx.report(d)
 
 
 def check_graph(ctx: Ctx) -> None:
-    g = ctx.graph
-    for ptr, child, old, new in g.overrides:
-        ctx.add("SK104", ptr, node=ctx.label(child), old=old, new=new)
-    for i in range(len(g.loop)):
-        if g.loop[i]:
-            ctx.add("SK103", f"/nodes/{i}", node=ctx.label(i))
+    g = ctx.graph  # loops (SK103) and double parents (SK104): the reader's diagnostics
     for s, scene in _objs(ctx, "scenes"):
         for k, v in enumerate(ctx.arr("nodes", scene)):
             n = ctx.ref(v, "nodes")
-            if n is not None and g.parent[n] >= 0:
-                ctx.add("SK105", f"/scenes/{s}/nodes/{k}", node=ctx.label(n), parent=int(g.parent[n]))
+            if n is not None and g.listed[n] >= 0:
+                ctx.add("SK105", f"/scenes/{s}/nodes/{k}", node=ctx.label(n), parent=int(g.listed[n]))
     for i, node in _objs(ctx, "nodes"):
         trs = [k for k in ("translation", "rotation", "scale") if k in node]
         if "matrix" in node and trs:

@@ -1,0 +1,79 @@
+"""The rest pose: TRS of every node (matrix nodes decomposed) and the rest local matrices.
+
+Rotations are used as written (as three.js and glTF-Transform compose them); ``local_unit``
+is the same pose with rotations normalised (transforms.unit_quaternions), which the frame
+rules measure so that a non-unit quaternion is reported once, by its own rule.
+"""
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from . import bulk, transforms
+from .reader import numbers
+
+if TYPE_CHECKING:
+    from .reader import Reader
+
+TRS_WIDTH = {"matrix": 16, "translation": 3, "rotation": 4, "scale": 3}
+
+
+class RestPose:
+    """``t`` (N, 3), ``r`` (N, 4) as written, ``s`` (N, 3), ``local`` (N, 4, 4);
+    an invalid property is a diagnostic and reads as its default."""
+
+    def __init__(self, reader: "Reader", diags: list):
+        nodes = reader.array("nodes")
+        n = len(nodes)
+        self.t = np.zeros((n, 3))
+        self.r = np.tile([0.0, 0.0, 0.0, 1.0], (n, 1))
+        self.s = np.ones((n, 3))
+        self.has_matrix = np.zeros(n, dtype=bool)
+        self.has_rotation = np.zeros(n, dtype=bool)
+        fast = None
+        if bulk.all_dicts(nodes):  # one C-level pass per key (bulk.py)
+            fast = [bulk.numbers(nodes, k, w) for k, w in TRS_WIDTH.items()]
+        mats: dict[int, np.ndarray] = {}
+        if fast is not None and all(v is not None for v in fast):
+            (mi, mv), *trs = fast
+            for (idx, vals), arr in zip(trs, (self.t, self.r, self.s)):
+                arr[idx] = vals
+            self.has_rotation[trs[1][0]] = True
+            mats = dict(zip(mi.tolist(), mv.reshape(-1, 4, 4).transpose(0, 2, 1)))
+        else:
+            mats = self._read(reader, nodes, diags)
+        with np.errstate(all="ignore"):  # huge (finite) values overflow: fk reports the node
+            self.local = transforms.compose(self.t, self.r, self.s)
+            self.local_unit = transforms.compose(self.t, transforms.unit_quaternions(self.r), self.s)
+        if mats:
+            idx = np.fromiter(mats, dtype=np.int64)
+            m = np.stack(list(mats.values()))
+            self.local[idx] = m
+            self.local_unit[idx] = m
+            self.has_matrix[idx] = True
+            with np.errstate(all="ignore"):
+                self.t[idx], self.r[idx], self.s[idx] = transforms.decompose(m)
+
+    def _read(self, reader: "Reader", nodes: list, diags: list) -> dict[int, np.ndarray]:
+        mats = {}
+        names = reader.graph.names
+        for i, node in enumerate(nodes):
+            if not isinstance(node, dict):
+                continue  # the graph reports it
+            ptr = f"/nodes/{i}"
+            label = f"node {i} {names[i]!r}" if names[i] else f"node {i}"
+            for key, width in TRS_WIDTH.items():
+                if key not in node:
+                    continue
+                v, d = numbers(node, key, ptr, width, label)
+                if d:
+                    diags.append(d)
+                    continue
+                if key == "matrix":
+                    mats[i] = np.array(v).reshape(4, 4).T  # glTF stores column-major
+                else:
+                    {"translation": self.t, "rotation": self.r, "scale": self.s}[key][i] = v
+                    self.has_rotation[i] |= key == "rotation"
+        return mats
+
