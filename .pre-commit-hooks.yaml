@@ -9,6 +9,6 @@
   description: Lint glTF 2.0 skeletons, frames, skins and animations with skelcli check.
   entry: skelcli check
   language: python
-  files: \.(gltf|glb)$
+  files: (?i)\.(gltf|glb)$
   types: [file]
   require_serial: false

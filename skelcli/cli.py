@@ -35,16 +35,67 @@ class _Context(click.Context):
         return self.formatter_class(width=width, max_width=self.max_content_width)
 
 
+class _OneLine(click.ClickException):
+    """A click error shown as one line, ``skelcli: error: <message> (see 'skelcli CMD --help')``,
+    with click's exit code (2 for usage errors) instead of click's Usage:/Try:/Error: block."""
+
+    def __init__(self, e: click.ClickException, command: list[str]):
+        super().__init__(e.format_message())
+        self.exit_code = e.exit_code
+        self.line = _one_line(e, command)
+
+    def show(self, file=None) -> None:
+        click.echo(self.line, err=True)
+
+
+def _one_line(e: click.ClickException, command: list[str]) -> str:
+    from .errors import printable
+
+    msg = " ".join(e.format_message().split()).rstrip(".")  # click's "Did you mean" is on a new line
+    msg = msg.replace(". Did you mean", " (did you mean", 1) + ")" if ". Did you mean" in msg else msg
+    if msg[:1].isupper() and msg[1:2].islower():  # "Missing argument" -> "missing argument", not "MODEL"
+        msg = msg[0].lower() + msg[1:]
+    if isinstance(e, click.UsageError):
+        msg += f" (see '{' '.join(['skelcli', *command, '--help'])}')"
+    return f"skelcli: error: {printable(msg)}"
+
+
+def _command(e: click.ClickException, ctx: click.Context | None) -> list[str]:
+    """The subcommand names of the failing command ([] for skelcli itself). Some parser errors
+    carry no context: then the subcommand being parsed, which the group's context names."""
+    c = getattr(e, "ctx", None)
+    if c is None:
+        return [ctx.invoked_subcommand] if ctx is not None and ctx.invoked_subcommand else []
+    names = []
+    while c.parent is not None:
+        names.append(c.info_name)
+        c = c.parent
+    return names[::-1]
+
+
 class Group(click.Group):
-    """Turns every failure into one line on stderr (exit 2); tracebacks only with --debug."""
+    """Turns every failure into one line on stderr (exit 2); tracebacks only with --debug.
+
+    click's own errors become one line here, for every subcommand: those of the top-level options
+    (make_context) and those of resolving, parsing and running a subcommand (invoke)."""
 
     context_class = _Context
+
+    def make_context(self, *a, **k) -> click.Context:
+        try:
+            return super().make_context(*a, **k)
+        except click.exceptions.NoArgsIsHelpError:  # bare `skelcli`: the help, as click shows it
+            raise
+        except click.ClickException as e:
+            raise _OneLine(e, _command(e, None)) from None
 
     def invoke(self, ctx: click.Context):
         try:
             return super().invoke(ctx)
-        except (click.exceptions.Exit, click.exceptions.Abort, click.ClickException):
+        except (click.exceptions.Exit, click.exceptions.Abort, _OneLine):
             raise
+        except click.ClickException as e:
+            raise _OneLine(e, _command(e, ctx)) from None
         except SkelcliError as e:
             _fail(ctx, str(e))
         except BrokenPipeError:
@@ -229,8 +280,9 @@ def fk(model, pose_path, skin, scene, animation, times, fps, relative_to, skinni
 
 @cli.command(context_settings=CONTEXT)
 @click.argument("paths", nargs=-1, required=True, metavar="PATH...")
-@click.option("--format", "-f", "fmt", type=click.Choice(["text", "json", "github", "junit", "sarif"]),
-              default="text", show_default=True)
+@click.option("--format", "-f", "fmt", default="text", show_default=True,
+              type=click.Choice(["text", "json", "github", "junit", "sarif", "gitlab"]))
+@click.option("--statistics", is_flag=True, help="Counts per rule instead of the findings (text or json).")
 @click.option("--select", multiple=True, metavar="CODES", help="Only these rules (codes, prefixes: SK1,SK305).")
 @click.option("--ignore", multiple=True, metavar="CODES", help="Skip these rules.")
 @click.option("--fail-on", type=click.Choice(["error", "warning", "info"]), default=None,
@@ -243,7 +295,8 @@ def fk(model, pose_path, skin, scene, animation, times, fps, relative_to, skinni
               help="Config file  [default: nearest pyproject.toml with [tool.skelcli]]")
 @click.option("-o", "--output", default="-", metavar="OUT", help="Output file ('-': stdout).")
 @outside_option
-def check(paths, fmt, select, ignore, fail_on, tolerance, jobs, shard_spec, config, output, allow_outside):
+def check(paths, fmt, statistics, select, ignore, fail_on, tolerance, jobs, shard_spec, config, output,
+          allow_outside):
     """Lint glTF assets: frames, skins, animations, skin weights (asset CI).
 
     PATH: files, directories (searched for *.gltf / *.glb) or glob patterns.
@@ -254,12 +307,13 @@ def check(paths, fmt, select, ignore, fail_on, tolerance, jobs, shard_spec, conf
       skelcli check assets/
       skelcli check "assets/**/*.glb" --format sarif -o skelcli.sarif
       skelcli check assets/ --select SK2 --fail-on warning --jobs 4 --shard 1/4
+      skelcli check assets/ --statistics
     """
     from .check.command import run_check
 
     code = run_check(paths=paths, fmt=fmt, select=select, ignore=ignore, fail_on=fail_on,
                      tolerance=tolerance, jobs=jobs, shard_spec=shard_spec, config=config,
-                     output=output, allow_outside=allow_outside)
+                     output=output, allow_outside=allow_outside, statistics=statistics)
     click.get_current_context().exit(code)
 
 

@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 from urllib.parse import unquote
 
-from .errors import AssetError, printable
+from .errors import AssetError, plural, printable
 
 GLB_MAGIC = 0x46546C67  # "glTF"
 CHUNK_JSON = 0x4E4F534A
@@ -159,7 +159,7 @@ class Document:
                 data += f.read() if regular else read_bounded(f, MAX_JSON_BYTES + 1)
                 if self.path.suffix.lower() == ".glb":
                     if len(data) < 4:
-                        raise AssetError(f"not a GLB file: only {len(data)} bytes, shorter than the 12-byte header")
+                        raise AssetError(f"not a GLB file: only {plural(len(data), 'byte')}, shorter than the 12-byte header")
                     raise AssetError(f"not a GLB file: magic {bytes(data[:4])!r}, expected b'glTF'")
         except FileNotFoundError:
             raise AssetError("no such file") from None
@@ -191,7 +191,7 @@ class Document:
             clen, ctype = struct.unpack_from("<II", data, offset)
             start = offset + 8
             if clen > length - start:
-                raise AssetError(f"GLB chunk at byte {offset} claims {clen} bytes, only {length - start} left")
+                raise AssetError(f"GLB chunk at byte {offset} claims {plural(clen, 'byte')}, only {length - start} left")
             if clen % 4:
                 raise AssetError(f"GLB chunk at byte {offset} length {clen} is not a multiple of 4")
             chunks.append((ctype, view[start:start + clen], offset))
@@ -243,7 +243,7 @@ class Document:
         else:
             data = memoryview(self.read_uri(uri, f"{ptr}/uri", length))
         if len(data) < length:
-            raise AssetError(f"buffer holds {len(data)} bytes, byteLength says {length}", ptr)
+            raise AssetError(f"buffer holds {plural(len(data), 'byte')}, byteLength says {length}", ptr)
         return data[:length]
 
     def check_uris(self) -> list[Path]:
@@ -280,15 +280,15 @@ class Document:
             with open(fd, "rb") as f:
                 st = os.fstat(fd)
                 if not stat.S_ISREG(st.st_mode):
-                    raise AssetError(f"'{_cut(uri)}' is not a regular file", ptr)
+                    raise AssetError(f"'{_cut(unquote(uri))}' is not a regular file", ptr)
                 size = st.st_size
                 if size < max_bytes:
-                    raise AssetError(f"file '{_cut(uri)}' holds {size} bytes, byteLength says {max_bytes}", ptr)
+                    raise AssetError(f"file '{_cut(unquote(uri))}' holds {plural(size, 'byte')}, byteLength says {max_bytes}", ptr)
                 return f.read(max_bytes)
         except FileNotFoundError:
-            raise AssetError(f"referenced file '{_cut(uri)}' not found", ptr) from None
+            raise AssetError(f"referenced file '{_cut(unquote(uri))}' not found", ptr) from None
         except OSError as e:
-            raise AssetError(f"cannot read '{_cut(uri)}': {e.strerror or e}", ptr) from None
+            raise AssetError(f"cannot read '{_cut(unquote(uri))}': {e.strerror or e}", ptr) from None
 
 
 def read_bounded(f, limit: int, chunk: int = 1 << 20) -> bytes:

@@ -46,6 +46,11 @@ def printable(s: str) -> str:
     return s.translate(_UNSAFE)
 
 
+def plural(n: int, word: str, words: str | None = None) -> str:
+    """``n`` and the noun agreeing with it: "1 skin", "0 skins", "2 matrices" (with ``words``)."""
+    return f"{n} {word if n == 1 else words or word + 's'}"
+
+
 def closest(name: str, candidates: list[str], n: int = 3) -> str:
     """A ' (did you mean ...?)' hint, or ''."""
     import difflib

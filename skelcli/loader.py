@@ -14,7 +14,7 @@ import numpy as np
 
 from . import bulk, transforms
 from .document import Document, get_numbers, get_obj
-from .errors import AssetError, UsageError, closest
+from .errors import AssetError, UsageError, closest, plural
 from .fk import solve_fk
 from .hierarchy import (Hierarchy, NodeGraph, ancestor_hierarchy, scene_hierarchy,
                         skin_hierarchy, skin_joints)
@@ -153,7 +153,7 @@ class Asset:
 
     def skin_index(self, which: int | str) -> int:
         names = [self._skin_name(i) for i in range(self.nskins)]
-        return _pick("skin", which, names)
+        return _pick("skin", which, names, self.path)
 
     def _skin_name(self, i: int) -> str:
         v = get_obj(self.doc.array("skins"), i, "/skins").get("name")
@@ -189,7 +189,7 @@ class Asset:
         return self._clips
 
     def animation(self, which: int | str) -> Clip:
-        return self.clips[_pick("animation", which, [c.name or "" for c in self.clips])]
+        return self.clips[_pick("animation", which, [c.name or "" for c in self.clips], self.path)]
 
     # ------------------------------------------------------------ states
     @_with_file
@@ -301,19 +301,22 @@ def _cycle(pose, frames: int) -> Iterable[dict]:
     return pose if len(pose) == frames else [pose[0]] * frames
 
 
-def _pick(kind: str, which: int | str, names: list[str]) -> int:
-    """Resolve an index or a name (exact) among ``names``."""
+def _pick(kind: str, which: int | str, names: list[str], file: str = "") -> int:
+    """Resolve an index or a name (exact) among ``names``; errors name ``file`` first."""
+    at = f"{file}: " if file else ""
     if isinstance(which, (int, np.integer)) and not isinstance(which, bool):
         if 0 <= which < len(names):
             return int(which)
-        raise UsageError(f"no {kind} {which} (the file has {len(names)} {kind}s)")
+        raise UsageError(f"{at}no {kind} {which} (the file has {plural(len(names), kind)})")
     if which in names:
         return names.index(which)
     if isinstance(which, str) and which.lstrip("-").isascii() and which.lstrip("-").isdigit():
-        return _pick(kind, int(which), names)
-    avail = ", ".join(repr(n) for n in names[:10] if n)
-    raise UsageError(f"no {kind} named {which!r}{closest(str(which), names)}"
-                     + (f"; {kind}s: {avail}" if avail and not closest(str(which), names) else ""))
+        return _pick(kind, int(which), names, file)
+    listed = [repr(n) for n in names[:10] if n]
+    hint = closest(str(which), names)
+    raise UsageError(f"{at}no {kind} named {which!r}{hint}"
+                     + (f"; {kind if len(listed) == 1 else kind + 's'}: {', '.join(listed)}"
+                        if listed and not hint else ""))
 
 
 def load(path: str | os.PathLike, *, allow_outside: bool = False) -> Asset:

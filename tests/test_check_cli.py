@@ -65,7 +65,7 @@ def test_text_format_and_paths(assets):
     assert files == sorted(files)
     assert any(ln.endswith(".glb:: SK000 error " + ln.split(" error ", 1)[-1]) for ln in lines if "SK000" in ln)
     assert f"{assets / 'legacy' / 'c_error.gltf'}:/skins/0/joints: SK306 error" in out
-    assert lines[-1].startswith("Checked 4 files: 2 error(s), 1 warning(s)")
+    assert lines[-1] == "Checked 4 files: 2 errors, 1 warning, 0 infos."
     assert "\x1b[" not in out  # no colour off a terminal
     assert run(assets / "a_clean.gltf")[1] == "All checks passed (1 file).\n"
 
@@ -274,7 +274,7 @@ def test_rules_command():
 def test_pre_commit_hook_definition():
     text = (REPO / ".pre-commit-hooks.yaml").read_text()
     assert "id: skelcli-check" in text and "entry: skelcli check" in text
-    assert r"\.(gltf|glb)$" in text
+    assert r"(?i)\.(gltf|glb)$" in text  # tests/test_ci_formats.py matches it against names
 
 
 def test_config_file_option_and_output_protection(assets, tmp_path):

@@ -152,8 +152,8 @@ def test_pose_model_is_relative_to_pose_file(tmp_path):
 
 @pytest.mark.parametrize("args,message", [
     (["tree", "missing.gltf"], "skelcli: error: missing.gltf: no such file\n"),
-    (["tree", SHUF, "--skin", "Bdy"], "skelcli: error: no skin named 'Bdy' (did you mean 'Body'?)\n"),
-    (["fk", CHAIN, "-a", "Wav"], "skelcli: error: no animation named 'Wav' (did you mean 'Wave'?)\n"),
+    (["tree", SHUF, "--skin", "Bdy"], f"skelcli: error: {SHUF}: no skin named 'Bdy' (did you mean 'Body'?)\n"),
+    (["fk", CHAIN, "-a", "Wav"], f"skelcli: error: {CHAIN}: no animation named 'Wav' (did you mean 'Wave'?)\n"),
     (["fk", CHAIN, "--relative-to", "Mdi"], "skelcli: error: --relative-to: no node named 'Mdi' (did you mean 'Mid'?)\n"),
 ])
 def test_errors_are_one_line_exit_2(args, message):

@@ -6,16 +6,20 @@ import sys
 
 from ..errors import UsageError
 from .config import load_settings, severity
-from .formats import failing, render
+from .formats import STATISTICS_FORMATS, failing, render, render_statistics
 from .rules import RULES, markdown_table, resolve_selectors, text_table
 from .runner import check_files, collect, parse_shard, shard
 
 
 def run_check(*, paths, fmt, select, ignore, fail_on, tolerance, jobs, shard_spec, config, output,
-              allow_outside) -> int:
-    """Check the files; returns the exit code (0 clean, 1 findings at or above fail-on)."""
+              allow_outside, statistics: bool = False) -> int:
+    """Check the files; returns the exit code (0 clean, 1 findings at or above fail-on).
+
+    With ``statistics`` the counts per rule are printed instead of the findings (same exit code)."""
     from ..output import atomic_output
 
+    if statistics and fmt not in STATISTICS_FORMATS:
+        raise UsageError(f"--statistics prints text or json, not --format {fmt}")
     s = load_settings(config)
     try:
         if select:
@@ -34,7 +38,10 @@ def run_check(*, paths, fmt, select, ignore, fail_on, tolerance, jobs, shard_spe
     results = check_files(files, s, jobs=jobs, allow_outside=allow_outside)
     colour = fmt == "text" and output == "-" and sys.stdout.isatty()
     with atomic_output(output, protect=tuple(files)) as out:
-        render(fmt, results, out, s.fail_on, colour)
+        if statistics:
+            render_statistics(fmt, results, out)
+        else:
+            render(fmt, results, out, s.fail_on, colour)
     return 1 if any(failing(f, s.fail_on) for r in results for f in r.findings) else 0
 
 
