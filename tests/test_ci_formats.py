@@ -276,6 +276,17 @@ def test_statistics_count_the_json_findings(tmp_path):
         assert len(starts) == 1
 
 
+def test_statistics_rows_per_rule_and_severity():
+    from skelcli.check.formats import statistics
+
+    f = [Finding("SK213", "warning", f"/nodes/{k}", "m", None) for k in range(3)]
+    f += [Finding("SK213", "info", "/nodes/9", "m", None), Finding("SK101", "error", "/nodes/1", "m", None),
+          Finding("SK608", "info", "/animations/0", "m", None)]
+    rows = statistics([FileResult("a.gltf", f[:2]), FileResult("b.gltf", f[2:])])
+    assert [(r["count"], r["code"], r["severity"]) for r in rows] == [
+        (3, "SK213", "warning"), (1, "SK101", "error"), (1, "SK213", "info"), (1, "SK608", "info")]
+
+
 def test_statistics_exit_codes_as_without(tmp_path):
     warn = LINT / "SK205.gltf"
     for args in ([LINT / "clean.gltf"], [warn], [warn, "--fail-on", "warning"], [LINT / "SK306.gltf"]):

@@ -7,7 +7,6 @@ from typing import IO
 from xml.sax.saxutils import escape, quoteattr
 
 from ..errors import plural
-
 from .context import Finding
 from .rules import BY_CODE, RANK, RULES
 

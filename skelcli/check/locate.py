@@ -56,11 +56,18 @@ def offsets(text: str, wanted: set[str]) -> dict[str, tuple[int, int]]:
     return found
 
 
-def _locate(path: str, pointers: set[str]) -> tuple[str, int, dict[str, tuple[int, int]]] | None:
-    """(JSON text, GLB size or 0 for a .gltf, {pointer: (start, end)}) of one file; None if unreadable."""
+Located = tuple[str, int, dict[str, tuple[int, int]]]
+
+
+def _locate(path: str, pointers: set[str], glb_ok: bool = True) -> Located | None:
+    """(JSON text, GLB size or 0 for a .gltf, {pointer: (start, end)}) of one file; None if
+    unreadable, too large, or a GLB when not ``glb_ok`` (then only its magic is read)."""
     try:
         with open(path, "rb") as f:
-            data = f.read(MAX_BYTES + 1)
+            data = f.read(4)
+            if data == b"glTF" and not glb_ok:
+                return None
+            data += f.read(MAX_BYTES + 1 - len(data))
     except OSError:
         return None
     if len(data) > MAX_BYTES:
@@ -107,7 +114,7 @@ def lines(path: str, pointers: set[str]) -> dict[str, tuple[int, int]]:
 
     Only pointers found in a text glTF are present: a GLB's JSON chunk has no lines an editor
     shows, and the whole-file pointer "" has no single place."""
-    located = _locate(path, pointers)
+    located = _locate(path, pointers, glb_ok=False)
     if located is None or located[1]:
         return {}
     text, _, found = located
