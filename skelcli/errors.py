@@ -46,14 +46,14 @@ def printable(s: str) -> str:
     return s.translate(_UNSAFE)
 
 
+def plural(n: int, word: str, words: str | None = None) -> str:
+    """``n`` and the noun agreeing with it: "1 skin", "0 skins", "2 matrices" (with ``words``)."""
+    return f"{n} {word if n == 1 else words or word + 's'}"
+
+
 def closest(name: str, candidates: list[str], n: int = 3) -> str:
     """A ' (did you mean ...?)' hint, or ''."""
     import difflib
 
     hits = difflib.get_close_matches(name, [c for c in candidates if c], n=n, cutoff=0.5)
     return f" (did you mean {', '.join(repr(h) for h in hits)}?)" if hits else ""
-
-
-def plural(k: int, word: str) -> str:
-    """``1 skin``, ``2 skins``."""
-    return f"{k} {word}" + ("" if k == 1 else "s")

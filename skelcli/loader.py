@@ -293,20 +293,22 @@ def _cycle(pose, frames: int) -> Iterable[dict]:
     return pose if len(pose) == frames else [pose[0]] * frames
 
 
-def _pick(kind: str, which: int | str, names: list[str], file: str) -> int:
-    """Resolve an index or a name (exact) among ``names``."""
+def _pick(kind: str, which: int | str, names: list[str], file: str = "") -> int:
+    """Resolve an index or a name (exact) among ``names``; errors name ``file`` first."""
+    at = f"{file}: " if file else ""
     if isinstance(which, (int, np.integer)) and not isinstance(which, bool):
         if 0 <= which < len(names):
             return int(which)
-        raise UsageError(f"{file}: no {kind} {which} (the file has {plural(len(names), kind)})")
+        raise UsageError(f"{at}no {kind} {which} (the file has {plural(len(names), kind)})")
     if which in names:
         return names.index(which)
     if isinstance(which, str) and which.lstrip("-").isascii() and which.lstrip("-").isdigit():
         return _pick(kind, int(which), names, file)
-    avail = ", ".join(repr(n) for n in names[:10] if n)
+    listed = [repr(n) for n in names[:10] if n]
     hint = closest(str(which), names)
-    raise UsageError(f"{file}: no {kind} named {which!r}{hint}"
-                     + (f"; {kind}s: {avail}" if avail and not hint else ""))
+    raise UsageError(f"{at}no {kind} named {which!r}{hint}"
+                     + (f"; {kind if len(listed) == 1 else kind + 's'}: {', '.join(listed)}"
+                        if listed and not hint else ""))
 
 
 def load(path: str | os.PathLike, *, allow_outside: bool = False) -> Asset:
