@@ -19,7 +19,6 @@ from urllib.parse import unquote
 
 from .errors import AssetError, plural, printable
 
-GLB_MAGIC = 0x46546C67  # "glTF"
 CHUNK_JSON = 0x4E4F534A
 CHUNK_BIN = 0x004E4942
 DATA_MIME = ("application/octet-stream", "application/gltf-buffer")

@@ -14,10 +14,6 @@ def display_name(name: str) -> str:
     return printable(name) if name else "<unnamed>"
 
 
-def display_name(name: str) -> str:
-    return printable(name) if name else "<unnamed>"
-
-
 def hierarchy_title(h) -> str:
     n, joints = len(h), int(h.joint.sum())
     depth = int(h.depth.max(initial=-1)) + 1

@@ -7,7 +7,7 @@ import sys
 from ..errors import UsageError
 from .config import load_settings, severity
 from .formats import STATISTICS_FORMATS, failing, render, render_statistics
-from .rules import RULES, markdown_table, resolve_selectors, text_table
+from .rules import RULES, markdown_table, resolve_ignores, resolve_selectors, text_table
 from .runner import check_files, collect, parse_shard, shard
 
 
@@ -25,7 +25,7 @@ def run_check(*, paths, fmt, select, ignore, fail_on, tolerance, jobs, shard_spe
         if select:
             s.select = resolve_selectors(_split(select), "--select")
         if ignore:
-            s.ignore = s.ignore | resolve_selectors(_split(ignore), "--ignore")
+            s.ignore = s.ignore | resolve_ignores(_split(ignore), "--ignore")
         if fail_on:
             s.fail_on = severity(fail_on)
     except ValueError as e:

@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import UsageError
-from .rules import BY_CODE, SEVERITIES, resolve_selectors
+from .rules import BY_CODE, SEVERITIES, resolve_ignores, resolve_selectors
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -85,7 +85,7 @@ def _codes(v, key: str) -> set[str]:
         v = [v]
     if not isinstance(v, list) or not all(isinstance(x, str) for x in v):
         raise ValueError(f"expected a list of rule codes, got {v!r}")
-    return resolve_selectors(v, key)
+    return resolve_ignores(v, key) if "ignore" in key else resolve_selectors(v, key)
 
 
 def _set(s: Settings, key: str, v) -> None:

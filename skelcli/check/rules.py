@@ -191,6 +191,17 @@ def resolve_selectors(items, what: str) -> set[str]:
     return out
 
 
+# A file that cannot be read or checked is always reported: --select never drops these, and
+# only an ignore naming the exact code does (a prefix like SK0 or ALL does not).
+UNREADABLE = frozenset({"SK000", "SK001", "SK002"})
+
+
+def resolve_ignores(items, what: str) -> set[str]:
+    """Codes an ignore list switches off: its selectors, the unreadable codes only by exact code."""
+    exact = {str(i).strip().upper() for i in items}
+    return {c for c in resolve_selectors(items, what) if c not in UNREADABLE or c in exact}
+
+
 def markdown_table() -> str:
     """The README rule table."""
     lines = ["| Code | Name | Severity | glTF-Validator | Description |", "|---|---|---|---|---|"]

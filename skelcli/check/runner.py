@@ -5,12 +5,12 @@ import glob
 import os
 import sys
 from dataclasses import replace
-from pathlib import Path
 
 from ..errors import UsageError
 from .config import Settings, ignored_for
 from .context import Finding, Options
 from .formats import FileResult
+from .rules import UNREADABLE
 
 EXTENSIONS = (".gltf", ".glb")
 MANY_FILES = 16  # from here on: one process per CPU by default, and a progress bar on a terminal
@@ -132,7 +132,7 @@ def filter_findings(findings: list[Finding], s: Settings, file: str) -> list[Fin
     off = s.ignore | ignored_for(s, file)
     out = []
     for f in findings:
-        if f.code not in s.select or f.code in off:
+        if f.code in off or (f.code not in s.select and f.code not in UNREADABLE):
             continue
         sev = s.severity.get(f.code)
         out.append(replace(f, severity=sev) if sev and sev != f.severity else f)
@@ -153,5 +153,3 @@ class _Progress:
         sys.stderr.write("\r" + " " * (self.width + 30) + "\r")
         sys.stderr.flush()
 
-
-__all__ = ["collect", "shard", "parse_shard", "check_files", "filter_findings", "Path"]
