@@ -198,7 +198,7 @@ def test_output_file(assets, tmp_path):
 def test_select_and_ignore(assets):
     code, out = run(assets, "--select", "SK3", "-f", "json")
     codes = {x["code"] for f in json.loads(out)["files"] for x in f["findings"]}
-    assert codes == {"SK306"}
+    assert codes == {"SK306", "SK000"}  # an unreadable file is reported whatever --select says
     code, out = run(assets, "--ignore", "skin-no-common-root", "-f", "json")
     codes = {x["code"] for f in json.loads(out)["files"] for x in f["findings"]}
     assert "SK306" not in codes and "SK205" in codes
