@@ -12,6 +12,7 @@ import pytest
 from click.testing import CliRunner
 
 from conftest import REPO
+from crash import assert_no_crash
 from skelcli.check.rules import BY_CODE, RULES, markdown_table
 from skelcli.cli import cli
 
@@ -258,7 +259,7 @@ def test_subprocess_no_traceback_and_no_progress_off_tty(assets):
     r = subprocess.run([sys.executable, "-m", "skelcli", "check", str(assets), str(LINT), "--jobs", "2"],
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 1 and r.stderr == ""
-    assert "Traceback" not in r.stdout
+    assert_no_crash(r)
 
 
 # ------------------------------------------------------------------ rules command

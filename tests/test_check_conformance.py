@@ -7,6 +7,7 @@ import json
 import pytest
 
 from conftest import VALIDATOR
+from crash import finding_crashes
 from skelcli.check.lint import lint_file
 from skelcli.check.rules import RULES
 
@@ -73,4 +74,4 @@ def test_whole_corpus_without_a_crash():
     assert len(files) > 200
     for p in files:
         found = lint_file(str(p))
-        assert not [f for f in found if f.code == "SK001"], (p, found)
+        assert not finding_crashes(found), (p, finding_crashes(found))

@@ -5,9 +5,9 @@ import base64
 import io
 import json
 import struct
-import time
 
 from conftest import REPO
+from crash import finding_crashes
 from skelcli.check.config import Settings
 from skelcli.check.lint import lint_file
 from skelcli.check.locate import regions
@@ -28,8 +28,15 @@ def to_glb(gltf_path, out):
     return out
 
 
+def lint(path):
+    """lint_file, failing the test on any crash finding (SK001, SK000 'check failed:')."""
+    found = lint_file(str(path))
+    assert not finding_crashes(found), finding_crashes(found)
+    return found
+
+
 def codes(path):
-    return {f.code for f in lint_file(str(path))}
+    return {f.code for f in lint(path)}
 
 
 def test_glb_clean_and_defective(tmp_path):
@@ -46,7 +53,7 @@ def test_external_buffer_missing_is_one_finding(tmp_path):
     doc["buffers"][0]["uri"] = "missing.bin"
     p = tmp_path / "ext.gltf"
     p.write_text(json.dumps(doc))
-    found = lint_file(str(p))
+    found = lint(p)
     assert [(f.code, f.pointer) for f in found] == [("SK002", "/buffers/0/uri")]
 
 
@@ -56,7 +63,7 @@ def test_remote_and_escaping_uris_are_findings_not_fetches(tmp_path):
         doc["buffers"][0]["uri"] = uri
         p = tmp_path / "u.gltf"
         p.write_text(json.dumps(doc))
-        found = lint_file(str(p))
+        found = lint(p)
         assert {f.code for f in found} == {"SK002"} and found[0].pointer == "/buffers/0/uri", (uri, found)
 
 
@@ -68,7 +75,7 @@ def test_hostile_structure_reports_each_defect(tmp_path):
     doc["animations"][0]["channels"][0]["sampler"] = 9
     p = tmp_path / "h.gltf"
     p.write_text(json.dumps(doc))
-    got = {(f.code, f.pointer) for f in lint_file(str(p))}
+    got = {(f.code, f.pointer) for f in lint(p)}
     assert {("SK103", "/nodes/1"), ("SK103", "/nodes/2"), ("SK103", "/nodes/3"),
             ("SK101", "/skins/0/joints/3"), ("SK306", "/skins/0/joints"),
             ("SK102", "/nodes/2/rotation"), ("SK101", "/animations/0/channels/0/sampler")} <= got
@@ -81,20 +88,19 @@ def test_garbage_files(tmp_path):
     for name, data in cases.items():
         p = tmp_path / name
         p.write_bytes(data)
-        found = lint_file(str(p))
+        found = lint(p)
         assert [f.code for f in found] == ["SK000"], (name, found)
 
 
-def test_big_flat_scene_is_linear_and_quick(tmp_path):
+def test_big_flat_scene(tmp_path):
+    """20k nodes, every 7th a joint: the findings only (the time is benchmarks/run.py's target 8)."""
     n = 20000
     doc = {"asset": {"version": "2.0"}, "scenes": [{"nodes": list(range(n))}],
            "nodes": [{"name": f"n{i}", "translation": [i, 0, 0]} for i in range(n)],
            "skins": [{"joints": list(range(0, n, 7))}]}
     p = tmp_path / "big.gltf"
     p.write_text(json.dumps(doc))
-    t = time.perf_counter()
-    found = lint_file(str(p))
-    assert time.perf_counter() - t < 10
+    found = lint(p)
     assert {f.code for f in found} == {"SK306", "SK316"}
 
 

@@ -3,11 +3,12 @@
 A seeded mutation harness (byte flips, truncations, splices, JSON value swaps and
 type changes, index changes, buffer-byte edits, GLB header/chunk edits, hostile
 URIs, graph rewiring) plus a hypothesis test, and the whole glTF-Validator corpus.
-Every run must end with exit 0/2 (tree, fk) or 0/1 (check), no traceback, no
-"internal error", no numpy warning, one line on stderr for an error, and within
-a wall limit.
+Every run must end with exit 0/2 (tree, fk) or 0/1 (check), no crash sign (tests/crash.py:
+traceback, "internal error", an SK001 finding, SK000 "check failed:"), no numpy warning,
+and one line on stderr for an error. Case counts are fixed (never a time budget), so a
+run tests the same inputs on every machine; how long cases take is benchmarks/run.py's.
 
-    SKELCLI_FUZZ=5000 pytest tests/test_fuzz.py      # a longer run (default: 3000 cases, at most 45 s)
+    SKELCLI_FUZZ=5000 pytest tests/test_fuzz.py      # a longer run (default: DEFAULT_CASES cases)
     SKELCLI_FUZZ_SEED=7 ...                          # another deterministic sequence
     SKELCLI_FUZZ_SAVE=/tmp/crashes ...               # keep every failing input there
 
@@ -24,7 +25,6 @@ import os
 import random
 import shutil
 import struct
-import time
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -34,13 +34,14 @@ from click.testing import CliRunner
 
 import gltfgen
 from conftest import CORPUS, FIXTURES, VALIDATOR
+from crash import result_crashes
 from skelcli.cli import cli
 
-CASES = int(os.environ.get("SKELCLI_FUZZ", "3000"))
+DEFAULT_CASES = 3000  # the old default count (it finished inside the old 45 s budget)
+CASES = int(os.environ.get("SKELCLI_FUZZ", str(DEFAULT_CASES)))
 SEED = os.environ.get("SKELCLI_FUZZ_SEED", "skelcli")
 ONLY = os.environ.get("SKELCLI_FUZZ_CASE")
 SAVE = os.environ.get("SKELCLI_FUZZ_SAVE")
-WALL = float(os.environ.get("SKELCLI_FUZZ_WALL", "5"))  # seconds per command run
 
 INTERESTING = [None, True, False, 0, 1, -1, 2, 3, 255, 256, 65535, 2 ** 31 - 1, 2 ** 31, 2 ** 32, 2 ** 53 + 1,
                2 ** 63, 2 ** 64, 10 ** 30, -(2 ** 31), 0.5, -0.0, 1.0, 1e-300, 1e300, 1e308, -1e308, "", "0", "x",
@@ -361,25 +362,22 @@ def run_one(path: Path, args: list[str], out: Path) -> str | None:
     argv = [a.format(f=path, out=out) for a in args]
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        t0 = time.perf_counter()
         r = CliRunner().invoke(cli, argv)
-        dt = time.perf_counter() - t0
     allowed = {0, 1} if args[0] == "check" else {0, 2}
     err = r.stderr
     if r.exception is not None and not isinstance(r.exception, SystemExit):
         return f"uncaught {type(r.exception).__name__}: {r.exception}"[:300]
     if r.exit_code not in allowed:
         return f"exit {r.exit_code}: {err.strip()[-300:]}"
-    if "Traceback" in r.output or "internal error" in r.output:
-        return f"traceback/internal error: {err.strip()[-300:]}"
+    crashed = result_crashes(r)
+    if crashed:
+        return "crash: " + "; ".join(crashed)
     if [w for w in caught if not issubclass(w.category, (DeprecationWarning, PendingDeprecationWarning))]:
         return f"warning: {caught[0].category.__name__}: {caught[0].message}"[:300]
     if args[0] != "check" and r.exit_code == 2 and (err.count("\n") != 1 or not err.startswith("skelcli: error: ")):
         return f"not one clean line: {err[:300]!r}"
     if args[0] != "check" and r.exit_code == 0 and err:
         return f"stderr on success: {err[:200]!r}"
-    if dt > WALL:
-        return f"took {dt:.1f} s (limit {WALL} s)"
     return None
 
 
@@ -399,14 +397,12 @@ def _save(case: int, seed: Seed, raw: bytes) -> None:
         (d / f"case{case}{seed.path.suffix}").write_bytes(raw)
 
 
-def _fuzz(tmp_path: Path, cases, budget: float | None = None) -> tuple[int, list[str]]:
-    failures, done, t_start = [], 0, time.perf_counter()
+def _fuzz(tmp_path: Path, cases) -> tuple[int, list[str]]:
+    failures, done = [], 0
     folder = tmp_path / "asset"
     folder.mkdir()
     out = tmp_path / "out.npy"
     for case in cases:
-        if budget is not None and time.perf_counter() - t_start > budget:
-            break
         seed, raw, desc = mutate(case)
         p = _prepare(folder, seed, raw, case)
         # every case runs tree + fk + check; the other commands rotate to keep the default run short
@@ -437,10 +433,9 @@ def test_seeds_are_clean(tmp_path):
 
 def test_fuzz_mutations(tmp_path):
     cases = [int(ONLY)] if ONLY else range(CASES)
-    budget = None if ONLY or "SKELCLI_FUZZ" in os.environ else 45.0  # the default run stays under a minute
-    done, failures = _fuzz(tmp_path, cases, budget)
+    done, failures = _fuzz(tmp_path, cases)
     assert not failures, f"{len(failures)} of {done} cases failed:\n" + "\n".join(failures[:20])
-    assert ONLY or done >= min(CASES, 100)
+    assert done == len(cases)
 
 
 def test_every_mutator_applies():
@@ -526,7 +521,7 @@ def test_validator_corpus_check_in_one_run():
     _validator_files()
     r = CliRunner().invoke(cli, ["check", str(VALIDATOR), "-f", "json", "--jobs", "1"])
     assert r.exit_code == 1, r.output[-2000:]
-    assert "Traceback" not in r.output and "internal error" not in r.output
+    assert not result_crashes(r), result_crashes(r)
     doc = json.loads(r.stdout)
     assert doc  # a report came out
 
@@ -541,11 +536,8 @@ def test_fuzz_python_api(tmp_path):
     folder = tmp_path / "asset"
     folder.mkdir()
     failures = []
-    n = max(300, CASES // 10)
-    t0 = time.perf_counter()
+    n = max(300, CASES // 10)  # a fixed count, never a time budget
     for case in range(n):
-        if "SKELCLI_FUZZ" not in os.environ and time.perf_counter() - t0 > 15:
-            break
         seed, raw, desc = mutate(case)
         p = _prepare(folder, seed, raw, case)
         try:

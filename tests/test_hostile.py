@@ -1,6 +1,7 @@
 """One test per hostile case of the robustness issue: the exact clean error line
 (``skelcli: error: FILE: /pointer: message``, exit 2) through the CLI, the same
-AssetError through ``skelcli.load``, bounded time and memory, nothing read outside
+AssetError through ``skelcli.load``, bounded memory (by traced sizes; times are
+benchmarks/run.py's), no crash sign (tests/crash.py), nothing read outside
 the asset's folder, nothing fetched, and atomic ``-o`` outputs.
 
 Every hostile file is built here, in a temporary folder, from ``gltfgen.rig()``.
@@ -15,7 +16,6 @@ import socket
 import struct
 import subprocess
 import sys
-import time
 import tracemalloc
 from pathlib import Path
 
@@ -24,6 +24,7 @@ import pytest
 from click.testing import CliRunner
 
 import skelcli
+from crash import assert_no_crash
 from gltfgen import chain, flat, glb, rig
 from skelcli.cli import cli
 from skelcli.errors import AssetError
@@ -33,7 +34,10 @@ OUTSIDE = "points outside the asset's folder (refused; --allow-outside lifts thi
 
 # ------------------------------------------------------------------ helpers
 def invoke(*args: str, env: dict | None = None):
-    return CliRunner().invoke(cli, [str(a) for a in args], env=env)
+    """Run the CLI in-process; any crash sign (traceback, internal error, SK001...) fails."""
+    r = CliRunner().invoke(cli, [str(a) for a in args], env=env)
+    assert_no_crash(r)
+    return r
 
 
 def fails(args, file, pointer: str, message: str) -> None:
@@ -56,9 +60,9 @@ def load_fails(path, pointer: str, message: str, then=None) -> AssetError:
 
 def check_reports(path) -> None:
     """`skelcli check` turns any unreadable file into a finding (exit 1), never a traceback."""
-    r = invoke("check", path)
-    assert r.exit_code in (0, 1), r.output
-    assert "Traceback" not in r.output and "internal error" not in r.output
+    for fmt in ("text", "json"):
+        r = invoke("check", path, "-f", fmt)  # invoke() fails on any crash sign
+        assert r.exit_code in (0, 1), r.output
 
 
 def ibm(asset):
@@ -374,29 +378,28 @@ def test_glb_chunk_header_truncated_and_json_chunk_order(model, good_glb):
 
 
 # ------------------------------------------------------------------ allocation bombs
-def _timed_peak(fn):
+def _peak(fn) -> int:
+    """Peak traced Python/numpy allocation (bytes) while ``fn`` runs: the refusal happens
+    before allocating when this stays far below what the claimed sizes would need."""
     tracemalloc.start()
-    t0 = time.perf_counter()
     try:
         fn()
     finally:
-        dt = time.perf_counter() - t0
         peak = tracemalloc.get_traced_memory()[1]
         tracemalloc.stop()
-    return dt, peak
+    return peak
 
 
 @pytest.mark.parametrize("count", [1 << 31, (1 << 53) + 1, 10 ** 30])
-def test_accessor_count_bomb_refused_in_milliseconds(model, count):
+def test_accessor_count_bomb_refused_before_allocating(model, count):
     """An accessor claiming 2^31 (and more) elements over a 256-byte bufferView of a 1 KB buffer."""
     p = model(lambda d: d["accessors"][0].update(count=count))
     need = 64 * (count - 1) + 64
     msg = f"{count} elements need {need} bytes, bufferView has 256"
-    dt, peak = _timed_peak(lambda: load_fails(p, "/accessors/0", msg, ibm))
-    assert dt < 0.25 and peak < 8 << 20, (dt, peak)
-    t0 = time.perf_counter()
-    fails(["fk", p, "--skinning"], p, "/accessors/0", msg)
-    assert time.perf_counter() - t0 < 1.0
+    peak = _peak(lambda: load_fails(p, "/accessors/0", msg, ibm))
+    assert peak < 8 << 20, peak  # 2^31 matrices would be 128 GiB
+    peak = _peak(lambda: fails(["fk", p, "--skinning"], p, "/accessors/0", msg))
+    assert peak < 8 << 20, peak
     check_reports(p)
 
 
@@ -406,8 +409,8 @@ def test_accessor_without_buffer_view_bomb(model):
         d["accessors"][0]["count"] = 1 << 31
     p = model(mutate)
     msg = "accessor without a bufferView claims 2147483648 elements, more than 256 MiB of zeros (refused)"
-    dt, peak = _timed_peak(lambda: load_fails(p, "/accessors/0/count", msg, ibm))
-    assert dt < 0.25 and peak < 8 << 20
+    peak = _peak(lambda: load_fails(p, "/accessors/0/count", msg, ibm))
+    assert peak < 8 << 20, peak
     fails(["fk", p, "--skinning"], p, "/accessors/0/count", msg)
     check_reports(p)
 
@@ -456,8 +459,11 @@ def test_fps_with_huge_clip_or_huge_fps_is_refused_before_allocating(model):
         d["accessors"][t]["max"] = [1e9]
         d["buffers"][0]["uri"] = _patch_floats(d, t, [0.0, 0.5, 1e9])
     p = model(long_clip)
-    t0 = time.perf_counter()
-    r = invoke("fk", p, "-a", "0", "--fps", "30", "-f", "npy", "-o", p.parent / "o.npy")
+    got = []
+    peak = _peak(lambda: got.append(invoke("fk", p, "-a", "0", "--fps", "30", "-f", "npy", "-o",
+                                           p.parent / "o.npy")))
+    assert peak < 8 << 20, peak  # 3e10 frames x 4 matrices were never allocated
+    r = got[0]
     from skelcli.commands import MAX_TEXT_MATRICES
     from skelcli.loader import MAX_MATRICES
 
@@ -467,9 +473,10 @@ def test_fps_with_huge_clip_or_huge_fps_is_refused_before_allocating(model):
     r = invoke("fk", p, "-a", "0", "--fps", "1000000")  # 1e15 frames as text
     assert r.exit_code == 2 and f"frames, more than the limit of {MAX_TEXT_MATRICES // 4:,}" in r.stderr
     q = model(name="short.gltf")
-    r = invoke("fk", q, "-a", "0", "--fps", "1000000")  # a 1 s clip: 1e6 frames × 4 nodes as text
+    peak = _peak(lambda: got.append(invoke("fk", q, "-a", "0", "--fps", "1000000")))  # 1e6 frames × 4 as text
+    r = got[-1]
     assert r.exit_code == 2 and r.stderr.startswith("skelcli: error: --fps 1e+06 over the clip's 1 s")
-    assert time.perf_counter() - t0 < 2.0
+    assert peak < 8 << 20, peak
     assert not (p.parent / "o.npy").exists()
 
 
@@ -496,17 +503,16 @@ def big(tmp_path_factory):
 
 
 @pytest.mark.parametrize("kind", ["chain", "flat"])
-def test_100k_nodes_tree_and_fk_in_seconds(big, kind):
+def test_100k_nodes_tree_and_fk(big, kind):
+    """Depth 99,999 and width 99,999: every command completes with output linear in the node
+    count (bounded line width). Their times are benchmarks/run.py's target 8."""
     p = big / f"{kind}.gltf"
     for args in (["tree", p], ["tree", p, "--json"], ["fk", p, "-f", "npy", "-o", big / "w.npy"],
                  ["fk", p, "-f", "csv", "-o", big / "w.csv"], ["fk", p, "--scene", "--relative-to", "n5",
                                                                "-f", "npy", "-o", big / "r.npy"],
                  ["check", p, "-f", "json"]):
-        t0 = time.perf_counter()
         r = invoke(*args)
-        dt = time.perf_counter() - t0
         assert r.exit_code in ((0, 1) if args[0] == "check" else (0,)), r.output[-500:]
-        assert dt < 20, (args, dt)
         if args[0] == "tree" and "--json" not in args:
             lines = r.stdout.splitlines()
             assert len(lines) == 100_001  # title + one line per node
@@ -520,11 +526,10 @@ def test_100k_nodes_tree_and_fk_in_seconds(big, kind):
 
 
 def test_100k_chain_in_a_real_process(big):
-    t0 = time.perf_counter()
+    """No recursion limit in a real interpreter (the timeout only catches a hang)."""
     r = subprocess.run([sys.executable, "-m", "skelcli", "tree", str(big / "chain.gltf"), "--scene"],
-                       capture_output=True, text=True, timeout=120)
+                       capture_output=True, text=True, timeout=300)
     assert r.returncode == 0 and r.stderr == "", r.stderr
-    assert time.perf_counter() - t0 < 20
     lines = r.stdout.splitlines()
     assert lines[-1].startswith("┆+") and lines[-1].endswith("n99999  #99999 node 99999")
 
@@ -726,7 +731,7 @@ def test_missing_file_and_directory(tmp_path):
     d = tmp_path / "dir.gltf"
     d.mkdir()
     r = invoke("tree", d)  # click refuses a directory (dir_okay=False): a usage error, exit 2
-    assert r.exit_code == 2 and "Traceback" not in r.output
+    assert r.exit_code == 2
     load_fails(d, "", "is a directory, not a glTF file")
 
 
@@ -992,7 +997,7 @@ def test_internal_errors_are_one_line(model, monkeypatch):
 
     monkeypatch.setattr(output, "tree_lines", lambda *a: 1 / 0)
     p = model()
-    r = invoke("tree", p)
+    r = CliRunner().invoke(cli, ["tree", str(p)])  # not invoke(): this crash is on purpose
     assert (r.exit_code, r.stderr) == (2, "skelcli: error: internal error: ZeroDivisionError: division by "
                                           "zero (rerun with --debug for a traceback)\n")
 
@@ -1007,10 +1012,12 @@ def test_check_walk_skips_fifos_and_survives_links(model, tmp_path):
     (folder / "dangling.gltf").symlink_to(tmp_path / "nowhere.gltf")
     (folder / "sub").mkdir()
     (folder / "sub" / "loop").symlink_to(folder)
-    t0 = time.perf_counter()
-    r = invoke("check", folder, "-f", "json")
-    assert time.perf_counter() - t0 < 20
-    assert r.exit_code == 1 and "Traceback" not in r.output, r.output
+    # a real process, so that opening the FIFO would hang the child, not the test run: the
+    # timeout only catches that hang (no speed is asserted)
+    r = subprocess.run([sys.executable, "-m", "skelcli", "check", str(folder), "-f", "json"],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 1 and r.stderr == "", r.stderr
+    assert_no_crash(r)
     assert "pipe.gltf" not in r.stdout and "dangling.gltf" in r.stdout
     before = p.read_bytes()
     fails(["check", folder, "-o", p], p, "", "refusing to overwrite an input file")
@@ -1037,11 +1044,9 @@ def test_pose_file_with_many_frames_is_bounded(model):
     p = model()
     pose = p.parent / "pose.json"
     pose.write_text(json.dumps([{"joints": {}}] * 300_000))
-    t0 = time.perf_counter()
-    r = invoke("fk", p, "--pose", pose)
+    r = invoke("fk", p, "--pose", pose)  # refused by counting: 1.2M matrices are never computed
     assert (r.exit_code, r.stderr) == (2, "skelcli: error: 300,000 frames × 4 nodes is more than 1,000,000 "
                                           "matrices for text output (--format npy allows more)\n")
-    assert time.perf_counter() - t0 < 5
 
 
 def test_integral_floats_are_indices_as_in_json_schema(model):

@@ -6,6 +6,7 @@ become findings. Rule families only ask; the ``structure`` family reports.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -60,6 +61,11 @@ def as_index(v: Any) -> int | None:
     if type(v) is float and v.is_integer() and 0 <= v < 2**53:
         return int(v)
     return None
+
+
+def _float_holds(x: int | float) -> bool:
+    """A finite number a float64 holds (a 401-digit JSON integer does not: OverflowError)."""
+    return math.isfinite(x) if type(x) is float else -(2 ** 1000) < x < 2 ** 1000
 
 
 def node_label(ctx: "Ctx", i: int) -> str:
@@ -123,10 +129,9 @@ class Ctx:
     def numbers(self, obj: dict, key: str) -> list[float] | None:
         v = obj.get(key)
         if type(v) is list and len(v) == TRS_WIDTH.get(key, len(v)):
-            for x in v:
-                if type(x) is not float and type(x) is not int:
-                    return None if not all(is_number(y) for y in v) else [float(y) for y in v]
-            return v
+            if not all(is_number(y) and _float_holds(y) for y in v):
+                return None
+            return v if all(type(x) is float or type(x) is int for x in v) else [float(y) for y in v]
         return None
 
     # ------------------------------------------------------------ skins

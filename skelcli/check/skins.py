@@ -205,7 +205,9 @@ def _references(ctx: Ctx, s: int) -> list[np.ndarray]:
                 m = rest.local[a] @ m
                 a = int(g.tree[a])
             for ref in (m, m @ rest.local[n]):
-                if np.isfinite(ref).all() and abs(np.linalg.det(ref[:3, :3])) > 1e-12:
+                # the 4x4 is inverted: a 3x3 test misses a singular last row (LinAlgError)
+                if np.isfinite(ref).all() and abs(np.linalg.det(ref[:3, :3])) > 1e-12 \
+                        and abs(np.linalg.det(ref)) > 1e-12:
                     refs.append(ref)
             break
     return refs
