@@ -5,6 +5,7 @@ import csv
 import io
 import json
 import math
+import shutil
 import subprocess
 import sys
 
@@ -140,14 +141,15 @@ def test_pose_file(tmp_path):
     assert np.allclose(np.array(doc["frames"][1]["joints"][0]["matrix"]), m)
 
 
-def test_pose_model_is_relative_to_pose_file(tmp_path):
-    p = GEN / "pose_rel.json"
-    try:
-        p.write_text(json.dumps({"model": "chain.gltf", "joints": {}}))
-        r = run("fk", "--pose", str(p), "--format", "csv")
-        assert len(r.output.splitlines()) == 4
-    finally:
-        p.unlink()
+def test_pose_model_is_relative_to_pose_file(tmp_path, monkeypatch):
+    (tmp_path / "poses").mkdir()
+    shutil.copy(GEN / "chain.gltf", tmp_path / "poses" / "chain.gltf")
+    p = tmp_path / "poses" / "pose_rel.json"
+    p.write_text(json.dumps({"model": "chain.gltf", "joints": {}}))
+    monkeypatch.chdir(tmp_path)  # not beside the model: the pose file's folder is what counts
+    r = run("fk", "--pose", str(p), "--format", "csv")
+    assert len(r.output.splitlines()) == 4
+    assert r.output == run("fk", CHAIN, "--format", "csv").output  # the same model, the same rows
 
 
 @pytest.mark.parametrize("args,message", [

@@ -6,7 +6,6 @@ become findings. Rule families only ask; the ``structure`` family reports.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -64,8 +63,9 @@ def as_index(v: Any) -> int | None:
 
 
 def _float_holds(x: int | float) -> bool:
-    """A finite number a float64 holds (a 401-digit JSON integer does not: OverflowError)."""
-    return math.isfinite(x) if type(x) is float else -(2 ** 1000) < x < 2 ** 1000
+    """A float64 holds ``x`` (a 401-digit JSON integer overflows it; NaN/inf floats stay
+    numbers: SK201 reports them)."""
+    return type(x) is float or -(2 ** 1000) < x < 2 ** 1000
 
 
 def node_label(ctx: "Ctx", i: int) -> str:
