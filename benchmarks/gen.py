@@ -13,13 +13,15 @@ Deterministic (seeded): the same files every time.
 from __future__ import annotations
 
 import json
-import struct
 import sys
 from pathlib import Path
 
 import numpy as np
 
 HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent / "tests"))
+from gltfgen import Buffer, glb  # noqa: E402  (the one glTF writer of tests, fixtures and benchmarks)
+
 DEFAULT = HERE / "_data"
 SCENES = {"1k": 1_000, "10k": 10_000, "20k": 20_000, "100k": 100_000}
 
@@ -60,27 +62,9 @@ def scene_doc(n: int, seed: int = 1) -> dict:
             "scenes": [{"nodes": roots}], "nodes": nodes}
 
 
-class Bin:
-    def __init__(self):
-        self.data = bytearray()
-        self.views, self.accessors = [], []
-
+class Bin(Buffer):
     def add(self, arr: np.ndarray, atype: str, ctype: int, target: int | None = None, minmax=False) -> int:
-        while len(self.data) % 4:
-            self.data.append(0)
-        raw = np.ascontiguousarray(arr).tobytes()
-        view = {"buffer": 0, "byteOffset": len(self.data), "byteLength": len(raw)}
-        if target:
-            view["target"] = target
-        self.views.append(view)
-        self.data += raw
-        acc = {"bufferView": len(self.views) - 1, "componentType": ctype, "count": int(arr.shape[0]),
-               "type": atype}
-        if minmax:
-            acc["min"] = np.atleast_1d(arr.min(axis=0)).tolist()
-            acc["max"] = np.atleast_1d(arr.max(axis=0)).tolist()
-        self.accessors.append(acc)
-        return len(self.accessors) - 1
+        return self.accessor(arr, atype, ctype, bounds=minmax, view_props={"target": target} if target else None)
 
 
 def rig(nj: int, rng, b: Bin, name: str) -> tuple[list[dict], dict]:
@@ -142,14 +126,6 @@ def clip_files(folder: Path, nj: int = 100, seconds: float = 2.0, key_fps: int =
     (folder / "clip_100.gltf").write_text(json.dumps(doc))
 
 
-def glb_bytes(doc: dict, binary: bytes) -> bytes:
-    js = json.dumps(doc, separators=(",", ":")).encode()
-    js += b" " * (-len(js) % 4)
-    binary = bytes(binary) + b"\0" * (-len(binary) % 4)
-    body = struct.pack("<II", len(js), 0x4E4F534A) + js + struct.pack("<II", len(binary), 0x004E4942) + binary
-    return struct.pack("<III", 0x46546C67, 2, 12 + len(body)) + body
-
-
 def rig_files(folder: Path, nj: int = 200, nverts: int = 50_000):
     for with_mesh in (True, False):
         rng = np.random.default_rng(3)
@@ -178,7 +154,7 @@ def rig_files(folder: Path, nj: int = 200, nverts: int = 50_000):
         doc["buffers"] = [{"byteLength": len(b.data)}]
         doc["bufferViews"], doc["accessors"] = b.views, b.accessors
         name = f"rig_{nj}_mesh_{nverts // 1000}k.glb" if with_mesh else f"rig_{nj}.glb"
-        (folder / name).write_bytes(glb_bytes(doc, b.data))
+        (folder / name).write_bytes(glb(doc, bytes(b.data)))
 
 
 def main(folder: Path = DEFAULT) -> Path:

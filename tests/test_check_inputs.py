@@ -4,10 +4,10 @@ from __future__ import annotations
 import base64
 import io
 import json
-import struct
 
 from conftest import REPO
 from crash import finding_crashes
+from gltfgen import glb
 from skelcli.check.config import Settings
 from skelcli.check.lint import lint_file
 from skelcli.check.locate import regions
@@ -19,12 +19,7 @@ LINT = REPO / "fixtures" / "lint"
 def to_glb(gltf_path, out):
     doc = json.loads(gltf_path.read_text())
     uri = doc["buffers"][0].pop("uri")
-    data = base64.b64decode(uri.split(",", 1)[1])
-    data += b"\0" * (-len(data) % 4)
-    js = json.dumps(doc).encode()
-    js += b" " * (-len(js) % 4)
-    body = struct.pack("<II", len(js), 0x4E4F534A) + js + struct.pack("<II", len(data), 0x004E4942) + data
-    out.write_bytes(struct.pack("<III", 0x46546C67, 2, 12 + len(body)) + body)
+    out.write_bytes(glb(doc, base64.b64decode(uri.split(",", 1)[1])))
     return out
 
 
