@@ -484,7 +484,79 @@ def target7(rep: Report, repeat: int):
                "linear (≈ 1)", worst < 1.5)
 
 
-TARGETS = {1: target1, 2: target2, 3: target3, 4: target4, 5: target5, 6: target6, 7: target7}
+def _hostile_inputs(folder: Path) -> dict[str, Path]:
+    """The hostile shapes whose times tests/test_hostile.py and test_check_inputs.py used to
+    assert (the tests now check the answers and bound memory; the times are here)."""
+    import copy
+    import json
+
+    from gltfgen import chain, flat, rig
+
+    folder.mkdir(parents=True, exist_ok=True)
+    out = {"chain": folder / "chain_100k.gltf", "flat": folder / "flat_100k.gltf",
+           "rig": folder / "rig.gltf", "bomb": folder / "count_bomb.gltf", "long": folder / "long_clip.gltf",
+           "pose": folder / "pose_300k.json", "flat20k": folder / "flat_20k_skin.gltf"}
+    out["chain"].write_text(json.dumps(chain(100_000)))
+    out["flat"].write_text(json.dumps(flat(100_000)))
+    doc, _ = rig()
+    out["rig"].write_text(json.dumps(doc))
+    bomb = copy.deepcopy(doc)
+    bomb["accessors"][0]["count"] = 1 << 31
+    out["bomb"].write_text(json.dumps(bomb))
+    out["pose"].write_text(json.dumps([{"joints": {}}] * 300_000))
+    n = 20_000
+    out["flat20k"].write_text(json.dumps({
+        "asset": {"version": "2.0"}, "scenes": [{"nodes": list(range(n))}],
+        "nodes": [{"name": f"n{i}", "translation": [i, 0, 0]} for i in range(n)],
+        "skins": [{"joints": list(range(0, n, 7))}]}))
+    return out
+
+
+def _median_run(argv: list, repeat: int, codes=(0, 1, 2)) -> float:
+    """Median wall seconds of ``argv`` (a refusal, exit 2, is a result here, not a failure)."""
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        r = subprocess.run(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        times.append(time.perf_counter() - t0)
+        if r.returncode not in codes:
+            raise RuntimeError(f"{' '.join(map(str, argv))} exited {r.returncode}: {r.stderr.decode()[-500:]}")
+    return statistics.median(times)
+
+
+def target8(rep: Report, repeat: int):
+    rep.h("8. Hostile shapes: 100k-deep and 100k-wide trees, refusals before allocating")
+    f = _hostile_inputs(DATA / "hostile")
+    npy = str(DATA / "hostile" / "w.npy")
+    base = _median_run([SKELCLI, "tree", f["rig"]], repeat)  # a tiny file: start-up and one small run
+    cases = [  # (label, argv, expected exit codes, bound the test used to assert in seconds)
+        ("tree, 100k chain", [SKELCLI, "tree", f["chain"]], (0,), 20),
+        ("tree --json, 100k chain", [SKELCLI, "tree", f["chain"], "--json"], (0,), 20),
+        ("fk npy, 100k chain", [SKELCLI, "fk", f["chain"], "-f", "npy", "-o", npy], (0,), 20),
+        ("check, 100k chain", [SKELCLI, "check", f["chain"], "--jobs", "1"], (0, 1), 20),
+        ("tree, 100k flat", [SKELCLI, "tree", f["flat"]], (0,), 20),
+        ("fk csv, 100k flat", [SKELCLI, "fk", f["flat"], "-f", "csv", "-o", os.devnull], (0,), 20),
+        ("check, 100k flat", [SKELCLI, "check", f["flat"], "--jobs", "1"], (0, 1), 20),
+        ("check, 20k flat scene, 1 skin", [SKELCLI, "check", f["flat20k"], "--jobs", "1"], (1,), 10),
+        ("fk --skinning, 2^31-count accessor (refused)", [SKELCLI, "fk", f["bomb"], "--skinning"], (2,), 1),
+        ("fk --fps 1e6 as text (refused)", [SKELCLI, "fk", f["rig"], "-a", "0", "--fps", "1000000"], (2,), 2),
+        ("fk --pose with 300k frames (refused)", [SKELCLI, "fk", f["rig"], "--pose", f["pose"]], (2,), 5),
+    ]
+    rows, ok = [], True
+    for label, argv, codes, bound in cases:
+        t = _median_run(argv, repeat, codes)
+        ok &= t < bound
+        rows.append([label, ms(t), f"{t / base:.1f}×", f"< {bound} s", "yes" if t < bound else "**no**"])
+    Path(npy).unlink(missing_ok=True)
+    rep.table(["command", "wall", "ratio to `tree` of a 6-node rig", "former test bound", "met"], rows)
+    rep.note(f"Baseline: `skelcli tree` of a 6-node rig, {ms(base)} (mostly interpreter start-up).")
+    worst = max(float(r[2][:-1]) for r in rows)
+    rep.target("8 hostile shapes", f"worst {worst:.1f}× a tiny run; all within the former test bounds"
+               if ok else f"worst {worst:.1f}× a tiny run; some over the former test bounds",
+               "the former test bounds (1–20 s)", ok)
+
+
+TARGETS = {1: target1, 2: target2, 3: target3, 4: target4, 5: target5, 6: target6, 7: target7, 8: target8}
 
 
 def machine() -> str:
@@ -517,7 +589,7 @@ def bytecode() -> None:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--only", help="comma list of targets (1-7)")
+    ap.add_argument("--only", help="comma list of targets (1-8)")
     ap.add_argument("--repeat", type=int, default=7, help="runs per figure (median)")
     ap.add_argument("--no-write", action="store_true", help="do not rewrite BENCHMARKS.md")
     args = ap.parse_args(argv)

@@ -8,7 +8,7 @@ traceback, "internal error", an SK001 finding, SK000 "check failed:"), no numpy 
 and one line on stderr for an error. Case counts are fixed (never a time budget), so a
 run tests the same inputs on every machine; how long cases take is benchmarks/run.py's.
 
-    SKELCLI_FUZZ=5000 pytest tests/test_fuzz.py      # a longer run (default: DEFAULT_CASES cases)
+    SKELCLI_FUZZ=5000 pytest tests/test_fuzz.py      # a longer run (default: 3000 cases)
     SKELCLI_FUZZ_SEED=7 ...                          # another deterministic sequence
     SKELCLI_FUZZ_SAVE=/tmp/crashes ...               # keep every failing input there
 
