@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from conftest import CORPUS, REPO, need_shared
+from crash import finding_crashes
 from skelcli.check import lint as lint_mod
 from skelcli.check.lint import lint_file
 from skelcli.check.rules import BY_CODE, RULES, SEVERITIES, markdown_table, resolve_selectors
@@ -21,7 +22,10 @@ NO_FIXTURE = {"SK001"}  # internal-error: tested by breaking a family on purpose
 
 
 def codes(path) -> set[str]:
-    return {f.code for f in lint_file(str(path))}
+    """The codes found; a crash finding (SK001, SK000 'check failed:') fails the test."""
+    found = lint_file(str(path))
+    assert not finding_crashes(found), finding_crashes(found)
+    return {f.code for f in found}
 
 
 # ------------------------------------------------------------------ catalogue
@@ -201,7 +205,9 @@ def test_planted_ibm_offset_is_a_bind_pose_mismatch(tmp_path):
     doc["nodes"][j]["translation"] = [t[0] + 0.3, t[1], t[2]]
     out = tmp_path / "RiggedFigure.gltf"
     out.write_text(json.dumps(doc))
-    f = [x for x in lf(str(out)) if x.code == "SK305"]
+    found = lf(str(out))
+    assert not finding_crashes(found), finding_crashes(found)
+    f = [x for x in found if x.code == "SK305"]
     assert f and "deforms" in f[0].message
 
 
