@@ -238,6 +238,7 @@ def _channel(ch, cp: str, c: int, nsamplers: int, nnodes: int, diags: list,
     path = target.get("path")
     if not isinstance(path, str):
         diags.append(diagnostic("SK102", f"{cp}/target/path", expected="a string", got=_show(path)))
+        path = None
     node = None
     if "node" in target:
         node, d = reference(target["node"], f"{cp}/target/node", nnodes, "nodes")
