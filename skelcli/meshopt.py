@@ -19,6 +19,7 @@ an empty pointer (the caller names the bufferView).
 """
 from __future__ import annotations
 
+import os
 from array import array
 
 import numpy as np
@@ -33,6 +34,8 @@ HEADERS = {"ATTRIBUTES": 0xA0, "TRIANGLES": 0xE1, "INDICES": 0xD1}
 try:  # the optional compiled decoder (skelcli/_meshopt.c); the pure path below is the reference
     from . import _meshopt as _fast  # type: ignore[attr-defined]
 except ImportError:  # pragma: no cover - depends on the build
+    _fast = None
+if os.environ.get("SKELCLI_NO_EXT") == "1":  # as for the FK kernel: what a machine without a compiler gets
     _fast = None
 
 

@@ -24,6 +24,7 @@ from skelcli.meshopt import decode_view
 HERE = Path(__file__).resolve().parent
 FIX = HERE.parent / "fixtures" / "compressed"
 VECTORS = json.loads((FIX / "vectors" / "index.json").read_text())["vectors"]
+PATHS = (True, False) if meshopt._fast is not None else (True,)  # pure, and compiled when built
 MODELS = sorted(p for p in (FIX / "models").glob("*.glb") if not p.name.endswith(".twin.glb"))
 
 
@@ -291,12 +292,13 @@ SMALL = ["attr_s12_n100_mixed", "oct_s4_b8", "tri_grid_s2", "tri_random_s4", "se
 @pytest.mark.parametrize("name", SMALL)
 def test_every_truncation_and_extension_is_refused(name):
     enc, _, v = vector(name)
-    for n in range(len(enc)):
-        with pytest.raises(AssetError):
-            decode(enc[:n], v)
-    for extra in (b"\0", b"\0" * 7):
-        with pytest.raises(AssetError):
-            decode(enc + extra, v)
+    for pure in PATHS:
+        for n in range(len(enc)):
+            with pytest.raises(AssetError):
+                decode(enc[:n], v, pure)
+        for extra in (b"\0", b"\0" * 7):
+            with pytest.raises(AssetError):
+                decode(enc + extra, v, pure)
 
 
 @pytest.mark.parametrize("name", ["attr_s4_n17_smooth", "tri_grid_s4", "seq_strip_s2"])
