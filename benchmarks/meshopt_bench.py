@@ -5,7 +5,7 @@ on the same ~50k-vertex streams encoded by meshoptimizer.
     python benchmarks/meshopt_bench.py            # needs node; TOOLS as for fixtures/compressed/build.sh
 
 MB/s = decoded bytes / best of N runs (in-process timers on both sides). Also checks that every
-path gives meshoptimizer's bytes (QUATERNION: to 1 unit in w, see skelcli/meshopt.py).
+path gives meshoptimizer's bytes.
 """
 from __future__ import annotations
 
@@ -15,8 +15,6 @@ import subprocess
 import sys
 import time
 from pathlib import Path
-
-import numpy as np
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
@@ -47,7 +45,7 @@ def main() -> None:
         pure = meshopt.decode_view(*args, pure=True)
         t_pure = best(lambda: meshopt.decode_view(*args, pure=True), 5)
         row = [f"{name:15}", f"{size / 1e6:7.2f}MB", f"{size / t_pure / 1e6:10.1f}"]
-        same = [pure == ref or _quat_close(pure, ref, m)]
+        same = [pure == ref]
         if meshopt._fast is not None:
             fast = meshopt.decode_view(*args)
             same.append(fast == pure)
@@ -56,13 +54,6 @@ def main() -> None:
             row.append(f"{'-':>8}")
         row.append(f"{size / m['npm_seconds'] / 1e6:9.1f}")
         print(" ".join(row), " ", all(same))
-
-
-def _quat_close(a: bytes, b: bytes, m: dict) -> bool:
-    if m["filter"] != "QUATERNION":
-        return False
-    d = np.abs(np.frombuffer(a, "<i2").astype(int) - np.frombuffer(b, "<i2").astype(int))
-    return bool(d.max() <= 1)
 
 
 if __name__ == "__main__":

@@ -123,19 +123,16 @@ static void filter_oct(uint8_t *rows, size_t count, size_t stride) {
 }
 
 static void filter_quat(uint8_t *rows, size_t count) {
-    const float scale = 1.0f / sqrtf(2.0f);
-    const float k = 32767.0f;
-    const float scale_k = scale * k;
+    const float scale_k = (1.0f / sqrtf(2.0f)) * 32767.0f;
     for (size_t i = 0; i < count; i++) {
         int16_t c[4];
         memcpy(c, rows + 8 * i, 8);
         float one = (float)((int32_t)c[3] | 3);
-        float ss = scale / one, sk = scale_k / one;
+        float sk = scale_k / one;
         float cx = (float)c[0], cy = (float)c[1], cz = (float)c[2];
-        float x = cx * ss, y = cy * ss, z = cz * ss;
-        float ww = 1.0f - ((x * x + y * y) + z * z);
-        float w = sqrtf(ww > 0.0f ? ww : 0.0f);
-        uint16_t v[4] = {(uint16_t)snap(w * k, 0xFFFF), (uint16_t)snap(cx * sk, 0xFFFF),
+        float ww = one * one * 2.0f - (cx * cx + (cy * cy + cz * cz));
+        float w = sqrtf(ww > 0.0f ? ww : 0.0f) * sk;
+        uint16_t v[4] = {(uint16_t)snap(w, 0xFFFF), (uint16_t)snap(cx * sk, 0xFFFF),
                          (uint16_t)snap(cy * sk, 0xFFFF), (uint16_t)snap(cz * sk, 0xFFFF)};
         int qc = c[3] & 3;
         uint16_t o[4];

@@ -8,8 +8,9 @@ edge/vertex FIFOs) and INDICES (0xd1, two-baseline deltas); then an optional fil
 Acceptance and output follow meshoptimizer's decoders exactly: a stream meshoptimizer refuses is
 refused here (every length is checked before it is read, and the stream must end exactly at its
 tail), and filters use the rounding of its SIMD decoders (round half to even, its float32
-operation order): byte-equal to its npm/WebAssembly build (QUATERNION's w to the 1 unit the
-specification allows; meshoptimizer's own native builds differ by as much). The compiled
+operation order): byte-equal to its npm/WebAssembly build 1.x. (The specification fixes filter
+results to 1 unit only; meshoptimizer's own native builds differ among themselves by as much.)
+The compiled
 ``skelcli._meshopt`` (optional, ``setup.py``) gives identical bytes, faster; the pure path is
 numpy for the attribute codec and filters and plain Python for the sequential index codecs.
 
@@ -275,21 +276,21 @@ def _filter_oct(rows: np.ndarray) -> np.ndarray:
 def _filter_quat(rows: np.ndarray) -> np.ndarray:
     """Max-component-dropped quaternions: 3 x int16 + (1.0 | index of the dropped component).
 
-    x, y, z are rounded from ``c * ((32767 / sqrt 2) / one)``, which reproduces meshoptimizer 1.x
-    (npm) bit for bit; w = sqrt(1 - x² - y² - z²) agrees with it to the 1 unit the specification
-    allows (its exact float sequence for w is not published; native builds differ among themselves).
+    Worked in units of the encoded 1.0 (``one``): x = c * ((32767 / sqrt 2) / one) and
+    w = sqrt(2 one² - (cx² + cy² + cz²)) * the same factor. This float32 sequence reproduces
+    meshoptimizer 1.x (npm) bit for bit (found by testing candidates against 400,000 of its
+    decodes); the specification's own formula differs from it by at most 1 unit, as it allows.
     """
     comp = rows.view("<i2")
-    scale = _F32(1) / np.sqrt(_F32(2))
-    k = _F32(32767)
+    scale_k = (_F32(1) / np.sqrt(_F32(2))) * _F32(32767)
     with np.errstate(all="ignore"):
         one = (comp[:, 3].astype(np.int32) | 3).astype(_F32)
-        ss, sk = scale / one, (scale * k) / one
-        c = [comp[:, j].astype(_F32) for j in range(3)]
-        x, y, z = (v * ss for v in c)
-        ww = _F32(1) - ((x * x + y * y) + z * z)
-        w = np.sqrt(np.where(ww > 0, ww, _F32(0)))
-        vals = np.stack([_snap(w * k, 0xFFFF)] + [_snap(v * sk, 0xFFFF) for v in c], axis=1).astype(np.uint16)
+        sk = scale_k / one
+        cx, cy, cz = (comp[:, j].astype(_F32) for j in range(3))
+        ww = one * one * _F32(2) - (cx * cx + (cy * cy + cz * cz))
+        w = np.sqrt(np.where(ww > 0, ww, _F32(0))) * sk
+        vals = np.stack([_snap(w, 0xFFFF)] + [_snap(v * sk, 0xFFFF) for v in (cx, cy, cz)],
+                        axis=1).astype(np.uint16)
     qc = (comp[:, 3] & 3).astype(np.intp)
     out = np.empty_like(vals)
     n = np.arange(len(rows))

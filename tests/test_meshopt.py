@@ -160,6 +160,23 @@ def test_exponential_filter_by_hand():
     assert out.view("<f4").ravel().tolist() == [r for _, _, r in vals]
 
 
+def test_quaternion_filter_agrees_with_the_spec_formula_to_one_unit():
+    """The specification's pseudo-code (float64 here) and the decoder differ by at most 1 unit."""
+    enc, raw, v = vector("quat_all_bits")
+    rows = meshopt._decode_attributes(enc, v["count"], 8).view("<i2").astype(np.int64)
+    one = (rows[:, 3] | 3).astype(float)
+    x, y, z = (rows[:, j] / one / np.sqrt(2) for j in range(3))
+    w = np.sqrt(np.maximum(0, 1 - x * x - y * y - z * z))
+    qc = rows[:, 3] & 3
+    spec = np.zeros((len(rows), 4))
+    n = np.arange(len(rows))
+    for j, val in enumerate((w, x, y, z)):
+        spec[n, (qc + j) & 3] = np.round(val * 32767)
+    got = np.frombuffer(raw, "<i2").reshape(-1, 4)
+    assert np.abs(got - spec).max() <= 1
+    assert (got == spec).mean() > 0.99
+
+
 def test_quaternion_filter_by_hand():
     # x = y = z = 0, 1.0 at K = 16 with the dropped component index qc: w = 1 lands in slot qc
     for qc in range(4):
@@ -259,7 +276,7 @@ def test_fixture_set_is_complete():
             assert f"{base}.{kind}.glb" in names
     assert len(MESHOPT_MODELS) == 10
     total = sum(p.stat().st_size for p in FIX.rglob("*") if p.is_file())
-    assert total < 1_500_000
+    assert total < 1_300_000
 
 
 @pytest.mark.parametrize("path", MESHOPT_MODELS, ids=lambda p: p.name)
@@ -269,19 +286,14 @@ def test_meshopt_views_decode_to_the_twins_accessors(path):
     assert "EXT_meshopt_compression" not in twin.get("extensionsUsed", [])
     ours, theirs = dict((k, a) for k, a, _ in _paths(doc)), dict((k, a) for k, a, _ in _paths(twin))
     assert ours.keys() == theirs.keys()
-    compared = 0
+    compared, filters = 0, set()
     for key, acc in ours.items():
         (meta, rows), (tmeta, trows) = _accessor(doc, binary, acc), _accessor(twin, twin_bin, theirs[key])
         assert meta == tmeta, key
-        if _meshopt_filters(doc, acc) == "QUATERNION":  # w: to the 1 unit the spec allows
-            diff = np.abs(rows.view("<i2").astype(int) - trows.view("<i2").astype(int)).reshape(-1, 4)
-            assert diff.max() <= 1, key
-            assert ((diff > 0).sum(axis=1) <= 1).all(), key  # only the reconstructed component
-            assert (diff > 0).any(axis=1).mean() < 0.05, key
-        else:
-            assert rows.tobytes() == trows.tobytes(), key
+        assert rows.tobytes() == trows.tobytes(), key
         compared += 1
-    assert compared >= 3
+        filters.add(_meshopt_filters(doc, acc))
+    assert compared >= 3 and "QUATERNION" in filters  # every tool output has filtered rotations
 
 
 # ---------------------------------------------------------------- hostile streams
