@@ -146,7 +146,7 @@ _SENT2, _SENT4 = _count_table(2), _count_table(4)
 _FIELD_SHIFTS = {1: np.array([6, 4, 2, 0], np.uint8), 2: np.array([4, 0], np.uint8)}
 
 
-def _group_offsets(buf: bytes, count: int, stride: int) -> tuple[list[int], list[int]]:
+def _group_offsets(buf: bytes, count: int, stride: int) -> tuple[array, bytearray]:
     """Walk the block/byte/group structure: the start and mode of every 16-element group.
 
     Inherently sequential (a group's length depends on its sentinels); every length is checked
@@ -154,8 +154,8 @@ def _group_offsets(buf: bytes, count: int, stride: int) -> tuple[list[int], list
     """
     limit = len(buf) - max(32, stride)
     s2, s4 = buf.translate(_SENT2), buf.translate(_SENT4)
-    starts: list[int] = []
-    modes: list[int] = []
+    starts = array("q")  # 8 bytes a group, not a Python int: the walk's memory stays small
+    modes = bytearray()
     push_s, push_m = starts.append, modes.append
     bs = block_elements(stride)
     pos = 1
@@ -184,9 +184,19 @@ def _group_offsets(buf: bytes, count: int, stride: int) -> tuple[list[int], list
     return starts, modes
 
 
+_CHUNK = 1 << 15  # groups expanded at once: bounds the index temporaries (about 4 MiB)
+
+
 def _expand_groups(arr: np.ndarray, starts: np.ndarray, modes: np.ndarray) -> np.ndarray:
-    """(groups, 16) zigzagged byte deltas, vectorised per group mode."""
-    out = np.zeros((len(starts), 16), np.uint8)
+    """(groups, 16) zigzagged byte deltas, vectorised per group mode, in bounded chunks."""
+    out = np.empty((len(starts), 16), np.uint8)
+    for i in range(0, len(starts), _CHUNK):
+        _expand_chunk(arr, starts[i:i + _CHUNK], modes[i:i + _CHUNK], out[i:i + _CHUNK])
+    return out
+
+
+def _expand_chunk(arr: np.ndarray, starts: np.ndarray, modes: np.ndarray, out: np.ndarray) -> None:
+    out[modes == 0] = 0
     sel = modes == 3
     if sel.any():
         out[sel] = arr[starts[sel, None] + np.arange(16)]
@@ -201,7 +211,6 @@ def _expand_groups(arr: np.ndarray, starts: np.ndarray, modes: np.ndarray) -> np
         sentinel = vals == (1 << bits) - 1
         extra = st[:, None] + (16 // nfield - 1) + np.cumsum(sentinel, axis=1)
         out[sel] = np.where(sentinel, arr[np.where(sentinel, extra, 0)], vals)
-    return out
 
 
 def _decode_attributes(buf: bytes, count: int, stride: int) -> np.ndarray:
@@ -212,7 +221,7 @@ def _decode_attributes(buf: bytes, count: int, stride: int) -> np.ndarray:
     baseline = arr[len(buf) - stride:]
     if count == 0:
         return np.zeros((0, stride), np.uint8)
-    groups = _expand_groups(arr, np.array(starts, np.intp), np.array(modes, np.uint8))
+    groups = _expand_groups(arr, np.frombuffer(starts, np.int64), np.frombuffer(modes, np.uint8))
     deltas = (groups >> 1) ^ (np.uint8(0) - (groups & 1))  # unzigzag in 8-bit wrap-around
     bs = block_elements(stride)
     full, rem = divmod(count, bs)
