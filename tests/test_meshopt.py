@@ -406,6 +406,17 @@ def test_fuzzed_streams_decode_or_raise_asset_error():
     assert outcomes["ok"] > 50 and outcomes["error"] > 50
 
 
+def test_memoryview_slices_and_empty_streams():
+    enc, raw, v = vector("tri_random_s4")
+    glb_like = bytearray(b"x" * 13 + enc + b"y" * 5)  # the caller passes a view into a GLB chunk
+    view = memoryview(glb_like)[13:13 + len(enc)]
+    for pure in PATHS:
+        assert decode_view(view, v["count"], 4, "TRIANGLES", pure=pure) == raw
+        assert decode_view(bytes([0xE1]) + bytes(16), 0, 2, "TRIANGLES", pure=pure) == b""
+        assert decode_view(bytes([0xD1]) + bytes(4), 0, 4, "INDICES", pure=pure) == b""
+        assert decode_view(bytes([0xA0]) + bytes(32), 0, 8, "ATTRIBUTES", "QUATERNION", pure=pure) == b""
+
+
 def test_error_is_one_line_without_pointer():
     enc, _, v = vector("tri_grid_s2")
     with pytest.raises(AssetError) as e:
