@@ -5,6 +5,7 @@ animated node and path, the values at every requested time.
 """
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
@@ -94,7 +95,15 @@ class Clip:
             diags.append(detail(cp, f"a {ch.path} channel needs {width} components per output "
                                 f"value, sampler {ch.sampler} has {s.values.shape[1]}"))
             return None
+        if ch.path == "rotation" and self._quantized(ch.sampler):
+            s = _unit_keys(s)
         return s
+
+    def _quantized(self, i: int) -> bool:
+        """The output of sampler ``i`` is stored as normalized integers."""
+        out = self.sampler_refs[i][1]
+        acc = self._reader.item("accessors", out) if out is not None else {}
+        return acc.get("normalized") is True and acc.get("componentType") != 5126
 
     def _decode(self, i: int, diags: list) -> Sampler | None:
         from .accessors import read_accessor
@@ -151,6 +160,16 @@ class Clip:
         return k
 
 
+def _unit_keys(s: Sampler) -> Sampler:
+    """Dequantized rotation keys scaled to unit length (their tangents, for CUBICSPLINE, as
+    stored): 8- and 16-bit storage rounds each component, and the spec's rotations are unit
+    quaternions that slerp and T·R·S assume."""
+    values = s.values.copy()
+    keys = slice(1, None, 3) if s.interpolation == "CUBICSPLINE" else slice(None)
+    values[keys] = unit_quaternions(values[keys])
+    return Sampler(s.times, values, s.interpolation)
+
+
 MOVE_TOL = 1e-6  # relative: above float32 rounding of a baked rest value
 
 
@@ -197,6 +216,20 @@ def parse_clips(reader: "Reader", diags: list) -> list[Clip]:
     return clips
 
 
+POINTER = "KHR_animation_pointer"
+NODE_POINTER = re.compile(r"/nodes/(0|[1-9][0-9]*)/(translation|rotation|scale|weights)")
+
+
+def _pointer_target(target: dict) -> tuple[int, str] | None:
+    """(node, path) of a KHR_animation_pointer target naming a node's TRS or weights; None for
+    any other pointer (materials, cameras...: nothing a skeleton has)."""
+    ext = target.get("extensions")
+    ext = ext.get(POINTER) if isinstance(ext, dict) else None
+    ptr = ext.get("pointer") if isinstance(ext, dict) else None
+    m = NODE_POINTER.fullmatch(ptr) if isinstance(ptr, str) else None
+    return (int(m.group(1)), m.group(2)) if m else None
+
+
 def _list(obj: dict, key: str, ptr: str, diags: list) -> list:
     v = obj.get(key, [])
     if not isinstance(v, list):
@@ -239,9 +272,17 @@ def _channel(ch, cp: str, c: int, nsamplers: int, nnodes: int, diags: list,
     if not isinstance(path, str):
         diags.append(diagnostic("SK102", f"{cp}/target/path", expected="a string", got=_show(path)))
         path = None
+    node_ref, node_ptr = target.get("node"), f"{cp}/target/node"
+    if path == "pointer":  # KHR_animation_pointer: node TRS pointers are node channels
+        pointed = _pointer_target(target)
+        if pointed is None:
+            targets.append(Target(c, None, "pointer", smp))
+            return None
+        node_ref, path = pointed
+        node_ptr = f"{cp}/target/extensions/{POINTER}/pointer"
     node = None
-    if "node" in target:
-        node, d = reference(target["node"], f"{cp}/target/node", nnodes, "nodes")
+    if node_ref is not None:
+        node, d = reference(node_ref, node_ptr, nnodes, "nodes")
         if d:  # only a skeletal channel's broken node can make FK wrong
             diags.append(d if path in PATH_WIDTH else replace(d, fatal=False))
     targets.append(Target(c, node, path, smp))

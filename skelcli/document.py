@@ -135,6 +135,7 @@ class Document:
         self.allow_outside = allow_outside
         self.bin: memoryview | None = None
         self._buffers: dict[int, memoryview] = {}
+        self._cache: dict = {}
         try:
             self.json = self._read()
         except AssetError as e:
@@ -224,6 +225,16 @@ class Document:
                 raise
         return self._buffers[i]
 
+    def cached(self, key, build):
+        """``build()`` once per key (decoded bufferViews); errors get the file name."""
+        if key not in self._cache:
+            try:
+                self._cache[key] = build()
+            except AssetError as e:
+                e.file = e.file or self.file
+                raise
+        return self._cache[key]
+
     def buffer_length(self, i: int) -> int:
         buf = self.item("buffers", i)
         return get_int(buf, "byteLength", f"/buffers/{i}", lo=1)
@@ -234,6 +245,10 @@ class Document:
         length = get_int(buf, "byteLength", ptr, lo=1)
         uri = get_str(buf, "uri", ptr)
         if uri is None:
+            ext = buf.get("extensions")
+            if isinstance(ext, dict) and isinstance(ext.get("EXT_meshopt_compression"), dict):
+                raise AssetError("EXT_meshopt_compression fallback buffer: it holds no data, and a bufferView "
+                                 "reads it without the extension", ptr)
             if i != 0 or self.bin is None:
                 raise AssetError("buffer has no uri and there is no GLB BIN chunk", ptr)
             data = self.bin

@@ -35,7 +35,7 @@ HARMLESS_EXTENSIONS = frozenset({
     "EXT_mesh_gpu_instancing",
 })
 # What skelcli itself decodes (reported by `tree --json` / check JSON).
-DECODED_EXTENSIONS = frozenset({"KHR_mesh_quantization"})
+DECODED_EXTENSIONS = frozenset({"KHR_mesh_quantization", "EXT_meshopt_compression", "KHR_animation_pointer"})
 
 
 @dataclass(frozen=True)
@@ -202,8 +202,13 @@ class Reader:
 
     def extensions(self) -> tuple[list[str], list[str]]:
         """(extensionsUsed, those of them skelcli decodes)."""
+        import importlib.util
+
         used = [e for e in self.array("extensionsUsed") if isinstance(e, str)]
-        return used, [e for e in used if e in DECODED_EXTENSIONS]
+        decoded = set(DECODED_EXTENSIONS)
+        if "KHR_draco_mesh_compression" in used and importlib.util.find_spec("DracoPy") is not None:
+            decoded.add("KHR_draco_mesh_compression")  # the optional extra is installed
+        return used, [e for e in used if e in decoded]
 
     def require_header(self) -> None:
         self.strict("header", self._header)
@@ -279,15 +284,27 @@ class Reader:
     def read(self, i: int | None, as_float: bool = True) -> "np.ndarray | None":
         """Decoded data of accessor ``i``; None when it has no data to check or fails."""
         info = self.accessor(i)
-        if info is None or (info.view is None and info.sparse is None):
+        if info is None or (info.view is None and info.sparse is None and not self._compressed(i)):
             return None
         return self.part(("data", i, as_float), lambda d: self._read(i, as_float, d))
 
+    def _compressed(self, i: int) -> bool:
+        """Accessor ``i`` holds KHR_draco_mesh_compression data (no bufferView of its own)."""
+        if "KHR_draco_mesh_compression" not in self.array("extensionsUsed"):
+            return False
+        from .draco import sources
+
+        return i in sources(self.doc)
+
     def _read(self, i: int, as_float: bool, diags: list[Diagnostic]):
         from .accessors import read_accessor
+        from .draco import DecoderMissing
 
         try:
             return read_accessor(self.doc, i, as_float=as_float)
+        except DecoderMissing as e:  # one info per file: what was not decoded, and how to get it
+            diags.append(diagnostic("SK003", "/extensionsUsed", fatal=False, detail=e.message))
+            return None
         except AssetError as e:
             diags.append(self._data_error(e, i))
             return None

@@ -88,6 +88,12 @@ class Reference:
             s = a.samplers[ch.sampler]
             times = [x[0] for x in self.accessor(s.input)]
             vals = self.accessor(s.output)
+            if ch.target.path == "rotation" and self.g.accessors[s.output].normalized:
+                # skelcli's decision (README): dequantized rotation keys are unit quaternions
+                keys = range(1, len(vals), 3) if s.interpolation == "CUBICSPLINE" else range(len(vals))
+                for k in keys:
+                    n = math.sqrt(sum(x * x for x in vals[k]))
+                    vals[k] = [x / n for x in vals[k]]
             v = sample_one(times, vals, s.interpolation or "LINEAR", t, ch.target.path == "rotation")
             over.setdefault(ch.target.node, {})[ch.target.path] = v
         return over

@@ -18,7 +18,8 @@ from skelcli.check.rules import BY_CODE, RULES, SEVERITIES, markdown_table, reso
 
 LINT = REPO / "fixtures" / "lint"
 EXPECTED = json.loads((LINT / "expected.json").read_text())
-NO_FIXTURE = {"SK001"}  # internal-error: tested by breaking a family on purpose
+NO_FIXTURE = {"SK001",  # internal-error: tested by breaking a family on purpose
+              "SK003"}  # data-not-decoded: needs DracoPy blocked (tests/test_compressed.py)
 
 
 def codes(path) -> set[str]:

@@ -49,10 +49,28 @@ def test_world_matrices_match_gltf_transform(path):
 ANIMATED = [p for p in all_models() + [GEN / "chain.gltf"] if p.suffix == ".gltf" and skelcli.load(p).clips]
 
 
+def quantized_rotation_step(asset) -> float:
+    """The largest quantum of normalized-integer rotation keys in the file (0 if none): skelcli
+    renormalises such keys (README), three.js uses them as dequantized, so they differ by up
+    to about two quanta per key."""
+    from skelcli.accessors import quantum
+
+    step = 0.0
+    for clip in asset.clips:
+        for ch in clip.channels:
+            out = clip.sampler_refs[ch.sampler][1]
+            acc = asset.reader.item("accessors", out)
+            if ch.path == "rotation" and acc.get("normalized") and acc.get("componentType") != 5126:
+                step = max(step, quantum(acc["componentType"]))
+    return step
+
+
 @pytest.mark.parametrize("path", ANIMATED, ids=lambda p: p.stem)
 def test_animated_world_matrices_match_three_js(path):
-    """three.js samples in float32, hence the 1e-5 relative tolerance."""
+    """three.js samples in float32, hence the 1e-5 relative tolerance (widened to the
+    quantization step for files with normalized-integer rotation keys)."""
     asset = skelcli.load(path)
+    tol = max(1e-5, 4 * quantized_rotation_step(asset))
     for clip in asset.clips:
         lo, hi = clip.time_range
         # interior times: three's looping action wraps at the clip's end
@@ -62,4 +80,4 @@ def test_animated_world_matrices_match_three_js(path):
             w = asset.node_world(i, np.array(ts), clip)
             for k in range(len(ts)):
                 m = np.array(frames[k][i]).reshape(4, 4).T
-                assert np.allclose(w[k], m, rtol=0, atol=1e-5 * max(1.0, np.abs(m).max())), (clip.index, ts[k], i)
+                assert np.allclose(w[k], m, rtol=0, atol=tol * max(1.0, np.abs(m).max())), (clip.index, ts[k], i)

@@ -66,6 +66,15 @@ def _morph_targets(ctx: Ctx, node: int) -> int | None:
     return len(ctx.arr("targets", prims[0])) if prims else None
 
 
+def check_pointers(ctx: Ctx) -> None:
+    """One note per animation on the KHR_animation_pointer channels skelcli ignores."""
+    for clip in ctx.reader.clips:
+        n = sum(1 for t in clip.targets if t.path == "pointer" and t.node is None)
+        if n:
+            ctx.add("SK609", f"/animations/{clip.index}", anim=clip.index, n=n, s="" if n == 1 else "s",
+                    v="s" if n == 1 else "")
+
+
 def check_channels(ctx: Ctx) -> None:
     seen: dict[tuple[int, int, str], int] = {}
     first_ptr: dict[tuple[int, int, str], str] = {}
@@ -136,4 +145,5 @@ def _check_rotations(ctx: Ctx, a, c, s, node, outp, oinfo, interp, ptr) -> None:
                     node=ctx.label(node), dot=float(dots[k]), more=_more(flip.size - 1))
 
 
-FAMILIES = (("animation-inputs", check_inputs), ("animation-channels", check_channels))
+FAMILIES = (("animation-inputs", check_inputs), ("animation-channels", check_channels),
+            ("animation-pointers", check_pointers))

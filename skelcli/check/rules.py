@@ -30,6 +30,9 @@ RULES: tuple[Rule, ...] = (
        "A rule family hit an unexpected condition; the other families still ran."),
     _r("SK002", "invalid-data", "error", "{detail}", None,
        "An accessor, bufferView or buffer a rule needs cannot be decoded (out of bounds, missing file...)."),
+    _r("SK003", "data-not-decoded", "info", "{detail}; the skin-weight rules (SK5xx) did not run on it", None,
+       "Compressed data skelcli decodes only with an optional package (KHR_draco_mesh_compression: "
+       "`pip install 'skelcli[draco]'`): the rules that need it did not run, and say so."),
     # -- structure
     _r("SK101", "unresolved-reference", "error", "{what} index {value} out of range ({count})",
        "UNRESOLVED_REFERENCE", "An index points past the end of its array (node, mesh, skin, accessor...)."),
@@ -165,6 +168,11 @@ RULES: tuple[Rule, ...] = (
     _r("SK608", "rotation-hemisphere-flip", "warning", "rotation keys {key} and {next} of {node} are in opposite "
        "hemispheres (dot {dot:.3g}){more}", None,
        "Consecutive rotation keys with a negative dot product: engines that nlerp spin the long way."),
+    _r("SK609", "animation-pointer-ignored", "info",
+       "animation {anim}: {n} KHR_animation_pointer channel{s} target{v} something other than node "
+       "transforms (ignored)", None,
+       "KHR_animation_pointer channels that animate materials, cameras, lights...: nothing a skeleton has, "
+       "so skelcli ignores them (node translation/rotation/scale pointers are node channels)."),
 )
 
 BY_CODE: dict[str, Rule] = {r.code: r for r in RULES}
