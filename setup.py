@@ -1,12 +1,15 @@
 """Build hook for the optional compiled FK kernel (everything else is in pyproject.toml).
 
 ``optional=True``: without a C compiler or Python headers the build is skipped and
-skelcli uses its numpy implementation (same results, slower).
+skelcli uses its numpy implementation (the same numbers to rounding, slower).
 """
 import sys
 
 from setuptools import Extension, setup
 
-args = [] if sys.platform == "win32" else ["-O3", "-std=c99", "-ffp-contract=off"]  # no FMA: numpy-equal sums
+# -ffp-contract=off: no fused multiply-add contraction, so the kernel's sums are the same whichever
+# compiler builds it. (They are not bit-equal to numpy, whose matmul goes through BLAS: the two
+# agree to rounding, about 1e-14 relative.)
+args = [] if sys.platform == "win32" else ["-O3", "-std=c99", "-ffp-contract=off"]
 setup(ext_modules=[Extension("skelcli._fkc", ["skelcli/_fkc.c"], optional=True,
                              extra_compile_args=args)])

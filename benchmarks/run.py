@@ -123,7 +123,7 @@ def fk_inputs(rng, parents, frames):
 
 
 def target1(rep: Report, repeat: int):
-    from skelcli import fk, load
+    from skelcli import fk, kernels, load
 
     rep.h("1. FK core: solve_fk vs the per-joint loop and the memory-copy floor")
     rng = np.random.default_rng(0)
@@ -139,7 +139,7 @@ def target1(rep: Report, repeat: int):
     t = inproc(fns, max(3, repeat // 2))
     ok = np.allclose(fk.solve_fk(parents, local), fk_variants.loop(parents, local), rtol=1e-12, atol=1e-12)
     jf = local.shape[0] * local.shape[1]
-    kernel = "compiled kernel" if fk._fkc is not None else "numpy (kernel not built)"
+    kernel = "compiled kernel" if kernels.active else f"numpy (kernel {kernels.status})"
     rows = [[k, ms(v), f"{v / jf * 1e9:.1f} ns", f"{t['loop'] / v:.2f}×", f"{v / t['copy']:.2f}×"]
             for k, v in t.items()]
     rep.note(f"100 joints (the clip_100 rig, depth {int(rig.depth.max()) + 1}) × 10,000 frames, float64, "
@@ -496,11 +496,11 @@ def machine() -> str:
                 break
     except OSError:
         pass
-    from skelcli import fk
+    from skelcli import kernels
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     return (f"{cpu}, {os.cpu_count()} CPUs, {platform.system()} {platform.release()}; Python "
             f"{platform.python_version()}, numpy {np.__version__}; FK kernel: "
-            f"{'compiled' if fk._fkc is not None else 'not built (numpy fallback)'}; load average at start "
+            f"{'compiled' if kernels.active else kernels.status + ' (numpy fallback)'}; load average at start "
             f"{load:.2f}")
 
 

@@ -1,22 +1,164 @@
-/* Optional compiled forward-kinematics kernel for skelcli.fk.solve_fk.
+/* Optional compiled kernel for skelcli: forward kinematics, T·R·S composition and glTF sampling.
+ * Python reaches it only through skelcli/kernels.py.
  *
- * world[b, i] = world[b, parents[i]] @ local[b, i]   (parents[i] < i, validated by the caller)
- * world[b, r] = root[b] @ local[b, r]  for roots (parents[r] == -1), or local[b, r] without root.
+ * solve:   world[b, i] = world[b, parents[i]] @ local[b, i]   (-1 <= parents[i] < i)
+ *          world[b, r] = root[b] @ local[b, r] for roots (parents[r] == -1), or local[b, r] without root.
  *
- * Every product is the full 4x4 product, summed in the same order as numpy's own matmul
- * loop (k = 0..3, left to right, no fused multiply-add unless the compiler is told to),
- * so results equal the numpy reference to rounding, non-affine and non-finite inputs
- * included. Frames are the outer loop: one frame of N joints (N * 128 bytes) stays in
- * L1/L2 while its chain is walked, and local/world are each streamed exactly once.
+ * Every product is the full 4x4 product, each entry summed left to right (k = 0..3). setup.py
+ * builds with -ffp-contract=off: no fused multiply-add contraction, so the results are the same
+ * whichever compiler builds the file. They are not bit-equal to numpy (its matmul goes through
+ * BLAS, with its own order and FMA use): the two agree to rounding, about 1e-14 relative,
+ * non-affine and non-finite inputs included. Frames are the outer loop: one frame of N joints
+ * (N * 128 bytes) stays in L1/L2 while its chain is walked, and local/world are each streamed once.
  *
- * Buffers are C-contiguous float64 (world, local: B*N*16; root: B*16) and int64 parents (N);
- * the Python wrapper checks shapes, dtypes and contiguity. The GIL is released.
+ * Nothing here trusts its caller, although the caller is skelcli's own Python: every size is a
+ * non-negative int whose products (in bytes) fit in Py_ssize_t, every buffer is checked for its
+ * format (float64 'd' / int64), C-contiguity, writability (outputs), exact length against the sizes
+ * given, and outputs must not overlap inputs. Index arrays (parents, cols) are range-checked before
+ * anything is computed. Failures raise TypeError (not a buffer, not an int) or ValueError (the
+ * rest); the GIL is released only for the arithmetic.
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 #include <stdint.h>
 #include <string.h>
 #include <math.h>
+
+enum { F64, I64 };
+#define MAXBUF 5
+
+/* The buffers one call holds; released together (in reverse) on every exit path. */
+typedef struct {
+    Py_buffer v[MAXBUF];
+    int n;
+} Bufs;
+
+static void release(Bufs *b)
+{
+    while (b->n > 0)
+        PyBuffer_Release(&b->v[--b->n]);
+}
+
+/* A size argument: a Python int (or __index__), 0 <= value <= PY_SSIZE_T_MAX. */
+static int get_size(const char *fn, PyObject *o, const char *what, Py_ssize_t *out)
+{
+    if (PyLong_CheckExact(o)) {  /* the usual case, without the general conversion below */
+        const Py_ssize_t v = PyLong_AsSsize_t(o);
+        if (v >= 0) {
+            *out = v;
+            return 0;
+        }
+        PyErr_Clear();  /* negative or too large: the general path says which */
+    }
+    if (!PyIndex_Check(o) || PyFloat_Check(o)) {
+        PyErr_Format(PyExc_TypeError, "_fkc.%s: %s must be an int, not %.100s", fn, what, Py_TYPE(o)->tp_name);
+        return -1;
+    }
+    PyObject *i = PyNumber_Index(o);
+    if (i == NULL)
+        return -1;
+    int overflow = 0;
+    const long long v = PyLong_AsLongLongAndOverflow(i, &overflow);
+    Py_DECREF(i);
+    if (v == -1 && PyErr_Occurred())
+        return -1;
+    if (overflow < 0 || (!overflow && v < 0)) {
+        PyErr_Format(PyExc_ValueError, "_fkc.%s: %s must not be negative", fn, what);
+        return -1;
+    }
+    if (overflow > 0 || v > (long long)PY_SSIZE_T_MAX) {
+        PyErr_Format(PyExc_ValueError, "_fkc.%s: %s is too large", fn, what);
+        return -1;
+    }
+    *out = (Py_ssize_t)v;
+    return 0;
+}
+
+/* *out = a * b * c items; fails (ValueError) unless the product times 8 bytes fits in Py_ssize_t,
+ * so every later byte count and pointer offset is in range. */
+static int items(const char *fn, const char *what, Py_ssize_t a, Py_ssize_t b, Py_ssize_t c, Py_ssize_t *out)
+{
+    const Py_ssize_t lim = PY_SSIZE_T_MAX / 8;
+    Py_ssize_t p = a;
+    if ((b != 0 && p > lim / b) || (p *= b, c != 0 && p > lim / c)) {
+        PyErr_Format(PyExc_ValueError, "_fkc.%s: the sizes of %s overflow", fn, what);
+        return -1;
+    }
+    *out = p * c;
+    return 0;
+}
+
+/* Whether a buffer format string is one native-or-explicit-byte-order item of the kind asked. */
+static int format_ok(const char *f, int kind, Py_ssize_t itemsize)
+{
+    if (f == NULL || itemsize != 8)
+        return 0;
+#if PY_LITTLE_ENDIAN
+    if (*f == '@' || *f == '=' || *f == '<')
+#else
+    if (*f == '@' || *f == '=' || *f == '>' || *f == '!')
+#endif
+        f++;
+    if (f[0] == '\0' || f[1] != '\0')
+        return 0;
+    return kind == F64 ? f[0] == 'd' : (f[0] == 'q' || f[0] == 'l' || f[0] == 'n');
+}
+
+/* Why obj cannot be taken as asked (the slow path, after a contiguous/writable request failed):
+ * sets the exception. */
+static void refuse(const char *fn, PyObject *obj, const char *what, int kind, int writable)
+{
+    Py_buffer v;
+    PyErr_Clear();
+    if (PyObject_GetBuffer(obj, &v, PyBUF_RECORDS_RO) < 0) {
+        PyErr_Clear();
+        PyErr_Format(PyExc_TypeError, "_fkc.%s: %s must be a buffer of %s, not %.100s", fn, what,
+                     kind == F64 ? "float64" : "int64", Py_TYPE(obj)->tp_name);
+        return;
+    }
+    const char *err = !PyBuffer_IsContiguous(&v, 'C') ? "must be C-contiguous"
+                      : writable && v.readonly ? "must be writable" : "cannot be read";
+    PyErr_Format(PyExc_ValueError, "_fkc.%s: %s %s", fn, what, err);
+    PyBuffer_Release(&v);
+}
+
+/* Acquire obj's buffer into b->v[b->n]: nitems float64/int64 values, C-contiguous, writable
+ * when asked. On failure nothing new is held and an exception is set. */
+static int take(Bufs *b, const char *fn, PyObject *obj, const char *what, int kind, int writable,
+                Py_ssize_t nitems)
+{
+    Py_buffer *v = &b->v[b->n];
+    /* the exporter checks contiguity and writability itself (numpy: a flag test) */
+    if (PyObject_GetBuffer(obj, v, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | (writable ? PyBUF_WRITABLE : 0)) < 0) {
+        refuse(fn, obj, what, kind, writable);
+        return -1;
+    }
+    if (!format_ok(v->format, kind, v->itemsize)) {
+        PyErr_Format(PyExc_TypeError, "_fkc.%s: %s must hold %s (format '%.20s', item size %zd)", fn, what,
+                     kind == F64 ? "float64" : "int64", v->format ? v->format : "B", v->itemsize);
+        PyBuffer_Release(v);
+        return -1;
+    }
+    if (v->len != nitems * 8) {
+        PyErr_Format(PyExc_ValueError, "_fkc.%s: %s holds %zd values, the sizes given need %zd", fn, what,
+                     v->len / 8, nitems);
+        PyBuffer_Release(v);
+        return -1;
+    }
+    b->n++;
+    return 0;
+}
+
+/* An output must not share memory with an input (the loops read inputs after writing outputs). */
+static int disjoint(const char *fn, const Py_buffer *out, const Py_buffer *in, const char *what)
+{
+    const char *o = (const char *)out->buf, *i = (const char *)in->buf;
+    if (out->len > 0 && in->len > 0 && o < i + in->len && i < o + out->len) {
+        PyErr_Format(PyExc_ValueError, "_fkc.%s: the output overlaps %s", fn, what);
+        return -1;
+    }
+    return 0;
+}
 
 static inline void mul44(const double *restrict a, const double *restrict b, double *restrict c)
 {
@@ -27,63 +169,46 @@ static inline void mul44(const double *restrict a, const double *restrict b, dou
     }
 }
 
-static int get_buf(PyObject *obj, Py_buffer *view, int writable, Py_ssize_t itemsize,
-                   Py_ssize_t nitems, const char *what)
-{
-    int flags = PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | (writable ? PyBUF_WRITABLE : 0);
-    if (PyObject_GetBuffer(obj, view, flags) < 0)
-        return -1;
-    if (view->itemsize != itemsize || view->len != itemsize * nitems) {
-        PyErr_Format(PyExc_ValueError, "_fkc: %s has the wrong size or item size", what);
-        PyBuffer_Release(view);
-        return -1;
-    }
-    return 0;
-}
-
+/* solve(world, local, parents, root_or_None, batch, n): world, local (batch, n, 4, 4) float64,
+ * parents (n,) int64 with -1 <= parents[i] < i, root (batch, 4, 4) float64 or None. */
 static PyObject *solve(PyObject *self, PyObject *args)
 {
-    PyObject *wo, *lo, *po, *ro;
-    Py_ssize_t nb, n;
-    if (!PyArg_ParseTuple(args, "OOOOnn", &wo, &lo, &po, &ro, &nb, &n))
+    static const char *fn = "solve";
+    PyObject *wo, *lo, *po, *ro, *bo, *no;
+    Py_ssize_t nb, n, nm, nr = 0;
+    if (!PyArg_ParseTuple(args, "OOOOOO:solve", &wo, &lo, &po, &ro, &bo, &no))
         return NULL;
-    if (nb < 0 || n < 0) {
-        PyErr_SetString(PyExc_ValueError, "_fkc: negative size");
+    const int has_root = ro != Py_None;
+    if (get_size(fn, bo, "batch", &nb) < 0 || get_size(fn, no, "n", &n) < 0
+            || items(fn, "world/local", nb, n, 16, &nm) < 0
+            || (has_root && items(fn, "root", nb, 16, 1, &nr) < 0))
         return NULL;
-    }
-    Py_buffer wv, lv, pv, rv;
-    int has_root = ro != Py_None;
-    if (get_buf(wo, &wv, 1, 8, nb * n * 16, "world") < 0)
-        return NULL;
-    if (get_buf(lo, &lv, 0, 8, nb * n * 16, "local") < 0) {
-        PyBuffer_Release(&wv);
-        return NULL;
-    }
-    if (get_buf(po, &pv, 0, 8, n, "parents") < 0) {
-        PyBuffer_Release(&wv);
-        PyBuffer_Release(&lv);
+    Bufs b = {.n = 0};
+    if (take(&b, fn, wo, "world", F64, 1, nm) < 0 || take(&b, fn, lo, "local", F64, 0, nm) < 0
+            || take(&b, fn, po, "parents", I64, 0, n) < 0
+            || (has_root && take(&b, fn, ro, "root", F64, 0, nr) < 0)
+            || disjoint(fn, &b.v[0], &b.v[1], "local") < 0 || disjoint(fn, &b.v[0], &b.v[2], "parents") < 0
+            || (has_root && disjoint(fn, &b.v[0], &b.v[3], "root") < 0)) {
+        release(&b);
         return NULL;
     }
-    if (has_root && get_buf(ro, &rv, 0, 8, nb * 16, "root") < 0) {
-        PyBuffer_Release(&wv);
-        PyBuffer_Release(&lv);
-        PyBuffer_Release(&pv);
-        return NULL;
+    double *world = (double *)b.v[0].buf;
+    const double *local = (const double *)b.v[1].buf;
+    const int64_t *parents = (const int64_t *)b.v[2].buf;
+    const double *root = has_root ? (const double *)b.v[3].buf : NULL;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        if (parents[i] < -1 || parents[i] >= i) {
+            release(&b);
+            PyErr_SetString(PyExc_ValueError, "_fkc.solve: parents must satisfy -1 <= parents[i] < i");
+            return NULL;
+        }
     }
-    double *world = (double *)wv.buf;
-    const double *local = (const double *)lv.buf;
-    const int64_t *parents = (const int64_t *)pv.buf;
-    const double *root = has_root ? (const double *)rv.buf : NULL;
-    int bad = 0;
-    for (Py_ssize_t i = 0; i < n; i++)  /* the wrapper checked this; never trust it in C */
-        if (parents[i] < -1 || parents[i] >= i)
-            bad = 1;
-    if (!bad) {
+    if (n > 0) {  /* n == 0: nothing to do, however large batch is */
         Py_BEGIN_ALLOW_THREADS
-        for (Py_ssize_t b = 0; b < nb; b++) {
-            double *w = world + b * n * 16;
-            const double *l = local + b * n * 16;
-            const double *rt = has_root ? root + b * 16 : NULL;
+        for (Py_ssize_t f = 0; f < nb; f++) {
+            double *w = world + f * n * 16;
+            const double *l = local + f * n * 16;
+            const double *rt = root ? root + f * 16 : NULL;
             for (Py_ssize_t i = 0; i < n; i++) {
                 const int64_t p = parents[i];
                 if (p >= 0)
@@ -96,50 +221,45 @@ static PyObject *solve(PyObject *self, PyObject *args)
         }
         Py_END_ALLOW_THREADS
     }
-    PyBuffer_Release(&wv);
-    PyBuffer_Release(&lv);
-    PyBuffer_Release(&pv);
-    if (has_root)
-        PyBuffer_Release(&rv);
-    if (bad) {
-        PyErr_SetString(PyExc_ValueError, "_fkc: parents must satisfy -1 <= parents[i] < i");
-        return NULL;
-    }
+    release(&b);
     Py_RETURN_NONE;
 }
 
 /* compose(out, t, r, s, cols, F, N, K): out[f, cols[j]] = T(t[f,j]) R(r[f,j]) S(s[f,j]) for the
- * (F, K) rows of t (3), r (4, quaternion x y z w, used as written) and s (3); out is (F, N, 4, 4).
- * The same expressions as transforms.quat_to_matrix / compose, so the numbers are the same. */
+ * (F, K) rows of t (3), r (4, quaternion x y z w, used as written) and s (3); out is (F, N, 4, 4)
+ * float64, cols (K,) int64 in [0, N). The same expressions as transforms.quat_to_matrix / compose. */
 static PyObject *compose(PyObject *self, PyObject *args)
 {
-    PyObject *oo, *to, *ro, *so, *co;
-    Py_ssize_t nf, n, nk;
-    if (!PyArg_ParseTuple(args, "OOOOOnnn", &oo, &to, &ro, &so, &co, &nf, &n, &nk))
+    static const char *fn = "compose";
+    PyObject *oo, *to, *ro, *so, *co, *fo, *no, *ko;
+    Py_ssize_t nf, n, nk, no_, n3, n4;
+    if (!PyArg_ParseTuple(args, "OOOOOOOO:compose", &oo, &to, &ro, &so, &co, &fo, &no, &ko))
         return NULL;
-    if (nf < 0 || n < 0 || nk < 0) {
-        PyErr_SetString(PyExc_ValueError, "_fkc: negative size");
+    if (get_size(fn, fo, "F", &nf) < 0 || get_size(fn, no, "N", &n) < 0 || get_size(fn, ko, "K", &nk) < 0
+            || items(fn, "out", nf, n, 16, &no_) < 0 || items(fn, "t/s", nf, nk, 3, &n3) < 0
+            || items(fn, "r", nf, nk, 4, &n4) < 0)
+        return NULL;
+    Bufs b = {.n = 0};
+    if (take(&b, fn, oo, "out", F64, 1, no_) < 0 || take(&b, fn, to, "t", F64, 0, n3) < 0
+            || take(&b, fn, ro, "r", F64, 0, n4) < 0 || take(&b, fn, so, "s", F64, 0, n3) < 0
+            || take(&b, fn, co, "cols", I64, 0, nk) < 0
+            || disjoint(fn, &b.v[0], &b.v[1], "t") < 0 || disjoint(fn, &b.v[0], &b.v[2], "r") < 0
+            || disjoint(fn, &b.v[0], &b.v[3], "s") < 0 || disjoint(fn, &b.v[0], &b.v[4], "cols") < 0) {
+        release(&b);
         return NULL;
     }
-    Py_buffer ov, tv, rv, sv, cv;
-    if (get_buf(oo, &ov, 1, 8, nf * n * 16, "out") < 0)
-        return NULL;
-    if (get_buf(to, &tv, 0, 8, nf * nk * 3, "t") < 0)
-        goto e1;
-    if (get_buf(ro, &rv, 0, 8, nf * nk * 4, "r") < 0)
-        goto e2;
-    if (get_buf(so, &sv, 0, 8, nf * nk * 3, "s") < 0)
-        goto e3;
-    if (get_buf(co, &cv, 0, 8, nk, "cols") < 0)
-        goto e4;
-    const int64_t *cols = (const int64_t *)cv.buf;
-    int bad = 0;
-    for (Py_ssize_t j = 0; j < nk; j++)
-        if (cols[j] < 0 || cols[j] >= n)
-            bad = 1;
-    if (!bad) {
-        double *out = (double *)ov.buf;
-        const double *T = (const double *)tv.buf, *R = (const double *)rv.buf, *S = (const double *)sv.buf;
+    double *out = (double *)b.v[0].buf;
+    const double *T = (const double *)b.v[1].buf, *R = (const double *)b.v[2].buf;
+    const double *S = (const double *)b.v[3].buf;
+    const int64_t *cols = (const int64_t *)b.v[4].buf;
+    for (Py_ssize_t j = 0; j < nk; j++) {
+        if (cols[j] < 0 || cols[j] >= n) {
+            release(&b);
+            PyErr_SetString(PyExc_ValueError, "_fkc.compose: cols must satisfy 0 <= cols[j] < N");
+            return NULL;
+        }
+    }
+    if (nk > 0) {  /* nk == 0: nothing to write, however large F is */
         Py_BEGIN_ALLOW_THREADS
         for (Py_ssize_t f = 0; f < nf; f++) {
             for (Py_ssize_t j = 0; j < nk; j++) {
@@ -167,25 +287,8 @@ static PyObject *compose(PyObject *self, PyObject *args)
         }
         Py_END_ALLOW_THREADS
     }
-    PyBuffer_Release(&cv);
-    PyBuffer_Release(&sv);
-    PyBuffer_Release(&rv);
-    PyBuffer_Release(&tv);
-    PyBuffer_Release(&ov);
-    if (bad) {
-        PyErr_SetString(PyExc_ValueError, "_fkc: column index out of range");
-        return NULL;
-    }
+    release(&b);
     Py_RETURN_NONE;
-e4:
-    PyBuffer_Release(&sv);
-e3:
-    PyBuffer_Release(&rv);
-e2:
-    PyBuffer_Release(&tv);
-e1:
-    PyBuffer_Release(&ov);
-    return NULL;
 }
 
 /* sample(times, values, t, out, interp, rotation, n, c, nt): glTF Appendix C sampling of one
@@ -193,30 +296,38 @@ e1:
  * searchsorted(side="right") - 1 clipped to [0, n-2], u clipped to [0, 1], STEP / LINEAR (slerp
  * along the shortest arc for rotations) / CUBICSPLINE (Hermite, rotations normalised), then
  * the first key before the clip and the last key from its end on. interp: 0 LINEAR, 1 STEP,
- * 2 CUBICSPLINE; values (n or 3n, c); out (nt, c). */
+ * 2 CUBICSPLINE; rotation 0/1 (then c == 4); times (n,), values (n or 3n, c), t (nt,), out (nt, c),
+ * all float64. Key times out of order are memory-safe (every key index is clipped to [0, n-1]);
+ * only strictly increasing ones give the glTF result, which the Python side checks. */
 static PyObject *sample(PyObject *self, PyObject *args)
 {
-    PyObject *ko, *vo, *to, *oo;
-    int interp, rotation;
-    Py_ssize_t n, c, nt;
-    if (!PyArg_ParseTuple(args, "OOOOiinnn", &ko, &vo, &to, &oo, &interp, &rotation, &n, &c, &nt))
+    static const char *fn = "sample";
+    PyObject *ko, *vo, *to, *oo, *io, *rto, *nobj, *cobj, *nto;
+    Py_ssize_t interp, rotation, n, c, nt, nv, nout;
+    if (!PyArg_ParseTuple(args, "OOOOOOOOO:sample", &ko, &vo, &to, &oo, &io, &rto, &nobj, &cobj, &nto))
         return NULL;
-    if (n < 1 || c < 1 || nt < 0 || interp < 0 || interp > 2 || (rotation && c != 4)) {
-        PyErr_SetString(PyExc_ValueError, "_fkc: bad sampler arguments");
+    if (get_size(fn, io, "interp", &interp) < 0 || get_size(fn, rto, "rotation", &rotation) < 0
+            || get_size(fn, nobj, "n", &n) < 0 || get_size(fn, cobj, "c", &c) < 0
+            || get_size(fn, nto, "nt", &nt) < 0)
+        return NULL;
+    if (interp > 2 || rotation > 1 || n < 1 || c < 1 || (rotation && c != 4)) {
+        PyErr_SetString(PyExc_ValueError, "_fkc.sample: needs interp 0-2, rotation 0/1, n >= 1, c >= 1 "
+                                          "(c == 4 for rotations)");
         return NULL;
     }
-    const Py_ssize_t m = interp == 2 ? 3 * n : n;
-    Py_buffer kv, vv, tv, ov;
-    if (get_buf(ko, &kv, 0, 8, n, "times") < 0)
+    if (items(fn, "values", interp == 2 ? 3 : 1, n, c, &nv) < 0 || items(fn, "out", nt, c, 1, &nout) < 0)
         return NULL;
-    if (get_buf(vo, &vv, 0, 8, m * c, "values") < 0)
-        goto s1;
-    if (get_buf(to, &tv, 0, 8, nt, "t") < 0)
-        goto s2;
-    if (get_buf(oo, &ov, 1, 8, nt * c, "out") < 0)
-        goto s3;
-    const double *K = (const double *)kv.buf, *V = (const double *)vv.buf, *T = (const double *)tv.buf;
-    double *O = (double *)ov.buf;
+    Bufs b = {.n = 0};
+    if (take(&b, fn, ko, "times", F64, 0, n) < 0 || take(&b, fn, vo, "values", F64, 0, nv) < 0
+            || take(&b, fn, to, "t", F64, 0, nt) < 0 || take(&b, fn, oo, "out", F64, 1, nout) < 0
+            || disjoint(fn, &b.v[3], &b.v[0], "times") < 0 || disjoint(fn, &b.v[3], &b.v[1], "values") < 0
+            || disjoint(fn, &b.v[3], &b.v[2], "t") < 0) {
+        release(&b);
+        return NULL;
+    }
+    const double *K = (const double *)b.v[0].buf, *V = (const double *)b.v[1].buf;
+    const double *T = (const double *)b.v[2].buf;
+    double *O = (double *)b.v[3].buf;
     const int cubic = interp == 2;
     const Py_ssize_t ks = cubic ? 3 * c : c;          /* stride between keys */
     const double *keys = cubic ? V + c : V;          /* values[1::3] for CUBICSPLINE */
@@ -315,18 +426,8 @@ static PyObject *sample(PyObject *self, PyObject *args)
             o[i] = src[i];
     }
     Py_END_ALLOW_THREADS
-    PyBuffer_Release(&ov);
-    PyBuffer_Release(&tv);
-    PyBuffer_Release(&vv);
-    PyBuffer_Release(&kv);
+    release(&b);
     Py_RETURN_NONE;
-s3:
-    PyBuffer_Release(&tv);
-s2:
-    PyBuffer_Release(&vv);
-s1:
-    PyBuffer_Release(&kv);
-    return NULL;
 }
 
 static PyMethodDef methods[] = {
@@ -335,10 +436,11 @@ static PyMethodDef methods[] = {
     {"compose", compose, METH_VARARGS,
      "compose(out, t, r, s, cols, F, N, K): T*R*S local matrices written into out[:, cols]."},
     {"solve", solve, METH_VARARGS,
-     "solve(world, local, parents, root_or_None, batch, n): in-place FK over C-contiguous buffers."},
+     "solve(world, local, parents, root_or_None, batch, n): FK into world over C-contiguous buffers."},
     {NULL, NULL, 0, NULL},
 };
 
-static struct PyModuleDef module = {PyModuleDef_HEAD_INIT, "_fkc", "Compiled FK kernel.", -1, methods};
+static struct PyModuleDef module = {PyModuleDef_HEAD_INIT, "_fkc", "Compiled FK kernel (use skelcli.kernels).",
+                                    -1, methods};
 
 PyMODINIT_FUNC PyInit__fkc(void) { return PyModule_Create(&module); }

@@ -155,14 +155,12 @@ def sample(times: np.ndarray, values: np.ndarray, interpolation: str, t: np.ndar
         return _sample(times, values, interpolation, t, rotation)
 
 
-_INTERP_CODE = {"LINEAR": 0, "STEP": 1, "CUBICSPLINE": 2}
-
-
 def _sample_kernel(times, values, interpolation, t, rotation) -> np.ndarray | None:
-    from .fk import _fkc
+    """The compiled sampler's result, or None where it does not apply (then numpy samples)."""
+    from . import kernels
 
     values = np.asarray(values)
-    if (_fkc is None or values.ndim != 2 or interpolation not in _INTERP_CODE
+    if (not kernels.active or values.ndim != 2 or interpolation not in kernels.INTERPOLATIONS
             or (rotation and values.shape[1] != 4)):
         return None
     n, c = len(times), values.shape[1]
@@ -170,11 +168,7 @@ def _sample_kernel(times, values, interpolation, t, rotation) -> np.ndarray | No
         return None
     if n > 1 and not (np.diff(times) > 0).all():  # key search on unsorted times: numpy decides
         return None
-    t = np.ascontiguousarray(np.asarray(t, dtype=np.float64).reshape(-1))
-    out = np.empty((len(t), c))
-    _fkc.sample(np.ascontiguousarray(times, dtype=np.float64), np.ascontiguousarray(values, dtype=np.float64),
-                t, out, _INTERP_CODE[interpolation], int(bool(rotation)), n, c, len(t))
-    return out
+    return kernels.sample(times, values, interpolation, t, rotation)
 
 
 def _sample(times: np.ndarray, values: np.ndarray, interpolation: str, t: np.ndarray,

@@ -6,7 +6,7 @@ import sys
 
 import click
 
-from . import __version__
+from . import __version__, kernels
 from .errors import SkelcliError
 
 CONTEXT = {"help_option_names": ["-h", "--help"], "max_content_width": 100}
@@ -85,7 +85,8 @@ def _quiet_pipe() -> None:
 
 
 @click.group(cls=Group, context_settings=CONTEXT)
-@click.version_option(__version__, "-V", "--version", prog_name="skelcli")
+@click.version_option(__version__, "-V", "--version", prog_name="skelcli",
+                      message=f"%(prog)s %(version)s ({kernels.description})")
 @click.option("--debug", is_flag=True, envvar="SKELCLI_DEBUG", help="Show Python tracebacks on errors.")
 def cli(debug: bool) -> None:
     """Inspect the skeletons inside glTF 2.0 assets.

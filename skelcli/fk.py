@@ -6,19 +6,12 @@ level per step, so the Python loop runs ``depth`` times, never once per frame.
 from __future__ import annotations
 
 import math
-import os
 
 import numpy as np
 
-from . import bulk
+from . import bulk, kernels
 from .errors import SkelcliError
-
-try:  # the optional compiled kernel (setup.py builds it when a C compiler is there)
-    from . import _fkc
-except ImportError:  # pragma: no cover - depends on the build
-    _fkc = None
-if os.environ.get("SKELCLI_NO_EXT") == "1":
-    _fkc = None
+from .kernels import c_solve as _c_solve
 
 
 def levels_of(parents: np.ndarray) -> list[np.ndarray | slice]:
@@ -50,32 +43,32 @@ def solve_fk(parents, local: np.ndarray, root: np.ndarray | None = None) -> np.n
     ``parents[i] < i`` (root = -1). ``root`` (..., 4, 4), if given, is the transform of
     the space the roots live in: world(r) = root · local(r).
 
-    Uses the compiled kernel when it was built (one pass over nodes per frame, full 4x4
-    products, about 10x faster than numpy), else :func:`solve_fk_numpy`; both give the
-    same numbers up to rounding (see tests/test_fast_paths.py and BENCHMARKS.md).
+    Uses the compiled kernel when it is active (one pass over nodes per frame, full 4x4
+    products, about 10x faster than numpy), else :func:`solve_fk_numpy`; the two agree to
+    rounding, about 1e-14 relative (numpy's matmul goes through BLAS; see
+    tests/test_kernel.py and BENCHMARKS.md).
     """
-    if (_fkc is not None and root is None and type(local) is np.ndarray and type(parents) is np.ndarray
+    if (_c_solve is not None and root is None and type(local) is np.ndarray and type(parents) is np.ndarray
             and local.dtype == np.float64 and parents.dtype == np.int64 and local.ndim >= 3
             and local.shape[-2:] == (4, 4) and parents.ndim == 1 and len(parents) == local.shape[-3]
             and local.flags.c_contiguous and parents.flags.c_contiguous):
-        # the common case (float64 locals, int64 parents, no root), without the numpy checks:
-        # the kernel validates parents itself before computing anything
+        # the common case (float64 locals, int64 parents, no root), straight into the C function
+        # without numpy checks: the shapes above fit, and the C side checks its buffers and
+        # validates parents before computing anything (a ValueError here is the parents)
         world = np.empty(local.shape)
         try:
-            _fkc.solve(world, local, parents, None, math.prod(local.shape[:-3]), len(parents))
+            _c_solve(world, local, parents, None, math.prod(local.shape[:-3]), len(parents))
         except ValueError:
             raise SkelcliError("parents must be depth-sorted: -1 <= parents[i] < i") from None
         return world
     local, root, p = _prepare(parents, local, root)
-    if _fkc is None:
+    if not kernels.active:
         return _solve_numpy(p, local, root)
     n = local.shape[-3]
     batch = local.shape[:-3] if root is None else np.broadcast_shapes(local.shape[:-3], root.shape[:-2])
     lc = np.ascontiguousarray(np.broadcast_to(local, batch + (n, 4, 4)))
     rc = None if root is None else np.ascontiguousarray(np.broadcast_to(root, batch + (4, 4)))
-    world = np.empty(batch + (n, 4, 4))
-    _fkc.solve(world, lc, np.ascontiguousarray(p), rc, int(np.prod(batch, dtype=np.int64)), n)
-    return world
+    return kernels.solve(lc, np.ascontiguousarray(p), rc)
 
 
 def _prepare(parents, local, root):

@@ -97,13 +97,9 @@ def euler_to_quat(angles, order: str = "XYZ", degrees: bool = True) -> np.ndarra
 
 def compose_into(out: np.ndarray, cols: np.ndarray, t: np.ndarray, r: np.ndarray, s: np.ndarray) -> None:
     """``out[:, cols] = compose(t, r, s)`` for ``out`` (F, N, 4, 4) and t/r/s (F, K, 3|4|3),
-    written in place (with the compiled kernel when it is built: one pass, no temporaries)."""
-    from .fk import _fkc
+    written in place (with the compiled kernel when it is active: one pass, no temporaries)."""
+    from . import kernels
 
-    f, n, k = out.shape[0], out.shape[1], len(cols)
-    if _fkc is not None and out.dtype == np.float64 and out.flags.c_contiguous:
-        args = [np.ascontiguousarray(a, dtype=np.float64) for a in (t, r, s)]
-        if all(a.shape == (f, k, w) for a, w in zip(args, (3, 4, 3))):
-            _fkc.compose(out, *args, np.ascontiguousarray(cols, dtype=np.int64), f, n, k)
-            return
+    if kernels.active and kernels.compose(out, cols, t, r, s):
+        return
     out[:, cols] = compose(t, r, s)

@@ -178,7 +178,7 @@ def test_usage_errors_exit_2():
 
 
 def test_version_and_help():
-    assert run("--version").output == f"skelcli, version {skelcli.__version__}\n"
+    assert run("--version").output.startswith(f"skelcli {skelcli.__version__} (compiled FK kernel: ")  # see test_kernel
     assert "Examples:" in run("--help").output
     for cmd in ("tree", "fk"):
         assert "Examples:" in run(cmd, "--help").output

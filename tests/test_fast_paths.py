@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from skelcli import fk
+from skelcli import fk, kernels
 
 RTOL = 1e-12
 pytestmark = pytest.mark.filterwarnings("ignore::RuntimeWarning")  # inf/nan inputs on purpose
@@ -78,9 +78,12 @@ def random_local(rng, shape, affine=True):
 SOLVERS = {"solve_fk": fk.solve_fk, "numpy": fk.solve_fk_numpy}
 
 
+needs_kernel = pytest.mark.skipif(not kernels.active, reason=f"the {kernels.description}")
+
+
 def kernel_solver(parents, local, root=None):
-    if fk._fkc is None:
-        pytest.skip("compiled kernel not built")
+    if not kernels.active:
+        pytest.skip(f"the {kernels.description}")
     return fk.solve_fk(parents, local, root)
 
 
@@ -169,18 +172,6 @@ def test_fk_errors_on_int64_arrays(solver):
     with pytest.raises(fk.SkelcliError):
         solver(np.array([-1, 0], dtype=np.int64), np.zeros((3, 3, 4, 4)))
     assert solver(np.zeros(0, dtype=np.int64), np.zeros((0, 4, 4))).shape == (0, 4, 4)
-
-
-def test_kernel_refuses_bad_buffers():
-    if fk._fkc is None:
-        pytest.skip("compiled kernel not built")
-    w, l = np.empty((1, 2, 4, 4)), np.zeros((1, 2, 4, 4))
-    with pytest.raises(ValueError):
-        fk._fkc.solve(w, l, np.array([-1, 1]), None, 1, 2)  # parents[i] >= i
-    with pytest.raises(ValueError):
-        fk._fkc.solve(w, l, np.array([-1, 0]), None, 2, 2)  # sizes that do not match
-    with pytest.raises((ValueError, BufferError, TypeError)):
-        fk._fkc.solve(w[:, ::-1], l, np.array([-1, 0]), None, 1, 2)  # not contiguous
 
 
 # ---------------------------------------------------------------- loading fast paths
@@ -368,9 +359,8 @@ def _keys(rng, n, c, interp, rotation, dup=False):
 @pytest.mark.parametrize("interp", ["LINEAR", "STEP", "CUBICSPLINE"])
 @pytest.mark.parametrize("rotation", [False, True])
 @pytest.mark.parametrize("n", [1, 2, 5, 40])
+@needs_kernel
 def test_sampler_kernel_matches_numpy(interp, rotation, n):
-    if fk._fkc is None:
-        pytest.skip("compiled kernel not built")
     rng = np.random.default_rng(n * 7 + rotation)
     for dup in (False, True):
         c = 4 if rotation else int(rng.integers(1, 5))
@@ -386,12 +376,13 @@ def test_sampler_kernel_matches_numpy(interp, rotation, n):
         close(got, want)
 
 
-def test_sampler_kernel_leaves_unsorted_times_to_numpy():
+def test_sampler_kernel_leaves_unsorted_times_to_numpy():  # with the kernel off: None anyway
     times, values = np.array([0.0, 2.0, 1.0, 3.0]), np.arange(8.0).reshape(4, 2)
     assert animation._sample_kernel(times, values, "LINEAR", np.array([0.5]), False) is None
     assert animation._sample_kernel(times[[0, 1, 1, 3]], values, "LINEAR", np.array([0.5]), False) is None
 
 
+@needs_kernel
 @pytest.mark.parametrize("path", MODELS, ids=lambda p: p.stem)
 def test_clip_sampling_kernel_equals_numpy(path, monkeypatch):
     asset = loader.load(path)
