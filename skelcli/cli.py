@@ -274,6 +274,141 @@ def rules(fmt):
 
     run_rules(fmt, sys.stdout)
 
+# ------------------------------------------------------------------ render, info, pose
+# (issue 11: pictures, summaries and posed meshes; bodies in render.py, info.py, meshio.py)
+time_option = click.option("--time", "-t", "times", multiple=True, metavar="T",
+                           help="Time in seconds; repeatable or a comma list.")
+
+
+def _posed(model, pose_path, skin, scene, animation, times, fps, allow_outside, *, max_frames=None):
+    """(asset, skeleton, clip, times, pose frames, protected paths) for render/pose."""
+    from .pose import read_pose
+
+    if skin is not None and scene:
+        raise click.UsageError("--skin and --scene exclude each other")
+    if times and fps:
+        raise click.UsageError("--time and --fps exclude each other")
+    if (times or fps) and animation is None:
+        raise click.UsageError("--time/--fps need --animation")
+    pose_file = read_pose(pose_path) if pose_path else None
+    if model is None:
+        if pose_file is None or pose_file.model is None:
+            raise click.UsageError("give a MODEL, or a --pose file with a \"model\" entry")
+        model = pose_file.model
+    skin = _skin_arg(skin)
+    if skin is None and not scene and pose_file is not None:
+        skin = pose_file.skin
+    asset = _open(model, allow_outside)
+    sk = _hierarchies(asset, skin, scene)[0]
+    clip = asset.animation(_skin_arg(animation)) if animation is not None else None
+    t = _times(times) if times else None
+    if fps:
+        from .animation import clip_times
+
+        t = clip_times(clip, fps, max_frames).tolist()
+    pose = pose_file.resolve(list(sk.names), [int(n) for n in sk.nodes]) if pose_file else None
+    protect = (model, pose_path or "", *map(str, getattr(asset, "input_files", ())))
+    return asset, sk, clip, t, pose, protect
+
+
+@cli.command(context_settings=CONTEXT)
+@click.argument("model", required=False, type=click.Path(dir_okay=False))
+@skin_option
+@scene_option
+@click.option("--pose", "pose_path", metavar="POSE", type=click.Path(dir_okay=False), help="Pose JSON file.")
+@click.option("--animation", "-a", metavar="A", help="Animation index or name.")
+@time_option
+@click.option("--fps", type=click.FloatRange(min=0, min_open=True, max=1e6), metavar="F",
+              help="A contact sheet: every 1/F s of the clip, both ends included.")
+@click.option("--view", type=click.Choice(["front", "back", "left", "right", "top", "iso"]), default="front",
+              show_default=True, help="Orthographic view (+Y up, +Z front; iso: a fixed oblique view).")
+@click.option("--axes/--no-axes", default=True, show_default=True, help="Local x/y/z axes (red/green/blue).")
+@click.option("--labels/--no-labels", default=True, show_default=True, help="Joint names.")
+@click.option("--bind", is_flag=True, help="Overlay the bind pose (each joint at inverse(IBM)).")
+@click.option("--lint/--no-lint", default=True, show_default=True,
+              help="Highlight joints flagged by `skelcli check`, with a legend of rule codes.")
+@click.option("-o", "--output", default="-", metavar="OUT.svg", help="Output file ('-': stdout).")
+@outside_option
+def render(model, skin, scene, pose_path, animation, times, fps, view, axes, labels, bind, lint, output,
+           allow_outside):
+    """Draw the skeleton as an SVG picture: bones, joints, local axes, names.
+
+    Several times (--time a,b,c or --fps) give a contact sheet, one small frame per time.
+
+    \b
+    Examples:
+      skelcli render Fox.gltf -o fox.svg
+      skelcli render Fox.gltf --bind --view iso -o fox-bind.svg
+      skelcli render Fox.gltf -a Walk --fps 4 --no-labels -o walk.svg
+      skelcli render --pose pose.json -o - | rsvg-convert > pose.png
+    """
+    from .output import atomic_output
+    from .render import MAX_FRAMES, run_render
+
+    asset, sk, clip, t, pose, protect = _posed(model, pose_path, skin, scene, animation, times, fps,
+                                               allow_outside, max_frames=MAX_FRAMES)
+    text = run_render(asset, sk, clip=clip, times=t, pose=pose, view=view, axes=axes, labels=labels,
+                      bind=bind, lint=lint)
+    with atomic_output(output, protect=protect) as out:
+        out.write(text)
+
+
+@cli.command(context_settings=CONTEXT)
+@click.argument("model", type=click.Path(dir_okay=False))
+@click.option("--json", "as_json", is_flag=True, help="Machine-readable JSON.")
+@click.option("-o", "--output", default="-", metavar="OUT", help="Output file ('-': stdout).")
+@outside_option
+def info(model, as_json, output, allow_outside):
+    """Summarise a file: skins, animations, meshes, extensions.
+
+    \b
+    Examples:
+      skelcli info Fox.gltf
+      skelcli info Fox.gltf --json | jq '.skins[0].joints'
+    """
+    from .info import info_json, info_table, summarize
+    from .output import atomic_output
+
+    asset = _open(model, allow_outside)
+    report = summarize(asset, model)
+    protect = (model, *map(str, getattr(asset, "input_files", ())))
+    with atomic_output(output, protect=protect) as out:
+        out.write(info_json(report) if as_json else info_table(report))
+
+
+@cli.command(context_settings=CONTEXT)
+@click.argument("model", required=False, type=click.Path(dir_okay=False))
+@skin_option
+@click.option("--pose", "pose_path", metavar="POSE", type=click.Path(dir_okay=False), help="Pose JSON file.")
+@click.option("--animation", "-a", metavar="A", help="Animation index or name.")
+@click.option("--time", "-t", "time", type=float, metavar="T", help="Time in seconds (default: the first key).")
+@click.option("--skeleton", is_flag=True, help="Add the bones as thin boxes.")
+@click.option("-o", "--output", required=True, metavar="OUT",
+              help="OUT.glb, .gltf, .obj, .ply or .stl (the format follows the extension).")
+@outside_option
+def pose(model, skin, pose_path, animation, time, skeleton, output, allow_outside):
+    """Pose the meshes (linear blend skinning) and export them with trimesh.
+
+    Needs the optional extra: pip install 'skelcli[mesh]'. The skinned mesh node's own
+    transform is ignored (as the glTF spec says); other meshes follow their node.
+
+    \b
+    Examples:
+      skelcli pose Fox.gltf -a Run --time 0.5 -o fox-run.glb
+      skelcli pose --pose pose.json --skeleton -o posed.obj
+    """
+    from .meshio import run_pose
+
+    if time is not None and animation is None:
+        raise click.UsageError("--time needs --animation")
+    asset, sk, clip, t, pose_frames, protect = _posed(
+        model, pose_path, skin, False, animation, (repr(time),) if time is not None else (), None,
+        allow_outside)
+    if pose_frames and len(pose_frames) > 1:
+        raise click.UsageError("pose exports one pose: the pose file holds a list")
+    run_pose(asset, clip=clip, time=t[0] if t else None, pose=pose_frames, skeleton=skeleton,
+             output=output, protect=protect, skin=sk.skin)
+
 
 def main() -> None:
     cli(prog_name="skelcli")
