@@ -193,10 +193,14 @@ def _times(values: tuple[str, ...]) -> list[float]:
 @click.option("--skinning", is_flag=True, help="Output world(j)·IBM(j) in skin joint order.")
 @click.option("--format", "-f", "fmt", type=click.Choice(["table", "json", "csv", "npy"]),
               default="table", show_default=True)
+@click.option("--decompose", is_flag=True,
+              help="Translation, quaternion, Euler angles and scale instead of matrices.")
+@click.option("--euler-order", type=click.Choice(["XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX"]), default="XYZ",
+              show_default=True, help="With --decompose: R = R[0]·R[1]·R[2] (as in pose files).")
 @click.option("-o", "--output", default="-", metavar="OUT", help="Output file ('-': stdout).")
 @outside_option
-def fk(model, pose_path, skin, scene, animation, times, fps, relative_to, skinning, fmt, output,
-       allow_outside):
+def fk(model, pose_path, skin, scene, animation, times, fps, relative_to, skinning, fmt, decompose,
+       euler_order, output, allow_outside):
     """Forward kinematics: the world matrix of every node of one hierarchy.
 
     Default hierarchy: skin 0 (the scene for a file without skins). Without
@@ -210,6 +214,7 @@ def fk(model, pose_path, skin, scene, animation, times, fps, relative_to, skinni
       skelcli fk Fox.gltf -a Run --fps 30 --format npy -o run.npy
       skelcli fk Fox.gltf --relative-to b_Hip_01 --format csv
       skelcli fk --pose pose.json --skinning
+      skelcli fk Fox.gltf --decompose --euler-order ZYX
     """
     from .commands import run_fk
 
@@ -221,15 +226,17 @@ def fk(model, pose_path, skin, scene, animation, times, fps, relative_to, skinni
         raise click.UsageError("--time/--fps need --animation")
     if skinning and (scene or relative_to):
         raise click.UsageError("--skinning works on a skin, without --relative-to")
+    if decompose and fmt == "npy":
+        raise click.UsageError("--decompose writes table, json or csv (npy holds matrices)")
     run_fk(model=model, pose_path=pose_path, skin=_skin_arg(skin), scene=scene,
            animation=_skin_arg(animation), times=_times(times) if times else None, fps=fps,
            relative_to=relative_to, skinning=skinning, fmt=fmt, output=output,
-           allow_outside=allow_outside)
+           allow_outside=allow_outside, **({"decompose": euler_order} if decompose else {}))
 
 
 @cli.command(context_settings=CONTEXT)
 @click.argument("paths", nargs=-1, required=True, metavar="PATH...")
-@click.option("--format", "-f", "fmt", type=click.Choice(["text", "json", "github", "junit", "sarif"]),
+@click.option("--format", "-f", "fmt", type=click.Choice(["text", "json", "github", "junit", "sarif", "html"]),
               default="text", show_default=True)
 @click.option("--select", multiple=True, metavar="CODES", help="Only these rules (codes, prefixes: SK1,SK305).")
 @click.option("--ignore", multiple=True, metavar="CODES", help="Skip these rules.")
@@ -254,6 +261,7 @@ def check(paths, fmt, select, ignore, fail_on, tolerance, jobs, shard_spec, conf
       skelcli check assets/
       skelcli check "assets/**/*.glb" --format sarif -o skelcli.sarif
       skelcli check assets/ --select SK2 --fail-on warning --jobs 4 --shard 1/4
+      skelcli check assets/ --format html -o report.html
     """
     from .check.command import run_check
 

@@ -9,7 +9,7 @@ MAX_TEXT_MATRICES = 1_000_000  # table/json/csv print ~10-25 µs per matrix; npy
 
 
 def run_fk(*, model, pose_path, skin, scene, animation, times, fps, relative_to, skinning, fmt,
-           output, allow_outside) -> None:
+           output, allow_outside, decompose=None) -> None:
     from .animation import clip_times
     from .loader import load
     from .output import atomic_output, fk_csv, fk_json, fk_table
@@ -79,7 +79,11 @@ def run_fk(*, model, pose_path, skin, scene, animation, times, fps, relative_to,
         return
     mats = matrices(slice(0, frames))  # text: everything is checked before anything is printed
     with atomic_output(output, protect=protect) as out:
-        if fmt == "json":
+        if decompose:  # `fk --decompose ORDER` (issue 11): TRS columns instead of matrices
+            from .decompose import write as write_decomposed
+
+            write_decomposed(out, fmt, model, h, space, rel, t, mats, rows, decompose)
+        elif fmt == "json":
             fk_json(out, model, h, space, rel, t, mats, rows)
         elif fmt == "csv":
             fk_csv(out, t, mats, rows)

@@ -369,7 +369,7 @@ def flags_from_findings(findings, doc_json: dict, nodes: Sequence[int], skin: in
     legend: dict[str, list] = {}
     for f in findings:
         parts = f.pointer.split("/")[1:]
-        targets = _targets(parts, doc_json, skin, skin_joints)
+        targets = finding_nodes(parts, doc_json, skin, skin_joints)
         hit = [flat[n] for n in targets if n in flat]
         whole = len(parts) >= 2 and parts[0] == "skins" and parts[1] == str(skin) and not targets
         if not hit and not whole:
@@ -386,7 +386,7 @@ def flags_from_findings(findings, doc_json: dict, nodes: Sequence[int], skin: in
     return flags, [(c, n, s, len(idx)) for c, n, s, idx in (legend[k] for k in sorted(legend))]
 
 
-def _targets(parts: list[str], doc: dict, skin, skin_joints) -> list[int]:
+def finding_nodes(parts: list[str], doc: dict, skin, skin_joints) -> list[int]:
     def num(k):
         return int(parts[k]) if len(parts) > k and parts[k].isdigit() else None
 

@@ -1,4 +1,4 @@
-"""Renderers over the findings of many files: text, json, github, junit, sarif."""
+"""Renderers over the findings of many files: text, json, github, junit, sarif (html: html.py)."""
 from __future__ import annotations
 
 import json
@@ -9,7 +9,7 @@ from xml.sax.saxutils import escape, quoteattr
 from .context import Finding
 from .rules import BY_CODE, RANK, RULES
 
-FORMATS = ("text", "json", "github", "junit", "sarif")
+FORMATS = ("text", "json", "github", "junit", "sarif", "html")
 SARIF_LEVEL = {"error": "error", "warning": "warning", "info": "note"}
 GITHUB_LEVEL = {"error": "error", "warning": "warning", "info": "notice"}
 COLOURS = {"error": "\x1b[31m", "warning": "\x1b[33m", "info": "\x1b[36m"}
@@ -36,6 +36,10 @@ def failing(f: Finding, fail_on: str) -> bool:
 
 def render(fmt: str, results: list[FileResult], out: IO[str], fail_on: str = "error",
            colour: bool = False) -> None:
+    if fmt == "html":  # skelcli/check/html.py: pictures and tables, imported only when asked for
+        from .html import render_html
+
+        return render_html(results, out, fail_on, colour)
     {"text": _text, "json": _json, "github": _github, "junit": _junit, "sarif": _sarif}[fmt](
         results, out, fail_on, colour)
 
