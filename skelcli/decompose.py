@@ -21,10 +21,11 @@ def euler_from_matrix(r: np.ndarray, order: str = "XYZ") -> np.ndarray:
     i, j, k = (AXIS[a] for a in order)
     s = 1.0 if (j - i) % 3 == 1 else -1.0  # even permutations (XYZ, YZX, ZXY) have s = +1
     sin_b = np.clip(s * r[..., i, k], -1.0, 1.0)
-    b = np.arcsin(sin_b)
+    cos_b = np.hypot(r[..., i, i], r[..., i, j])
+    b = np.arctan2(sin_b, cos_b)  # not arcsin: that loses half the digits near ±90°
     a = np.arctan2(-s * r[..., j, k], r[..., k, k])
     c = np.arctan2(-s * r[..., i, j], r[..., i, i])
-    lock = np.abs(sin_b) > 1 - 1e-12  # gimbal lock: put the whole turn into the first angle
+    lock = cos_b < 1e-9  # gimbal lock: put the whole turn into the first angle
     a = np.where(lock, np.arctan2(s * r[..., k, j], r[..., j, j]), a)
     c = np.where(lock, 0.0, c)
     out = np.empty(r.shape[:-2] + (3,))
