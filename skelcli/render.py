@@ -44,6 +44,16 @@ class Flag:
     severity: str = "info"
 
 
+@dataclass(frozen=True)
+class Mark:
+    """A finding moved onto one node (what flags_from_findings reads of a finding)."""
+
+    code: str
+    pointer: str
+    severity: str
+    name: str = ""
+
+
 @dataclass
 class Picture:
     """Everything one SVG shows. ``worlds`` (F, N, 4, 4); ``bind`` (N, 3) or None, NaN rows for
@@ -408,11 +418,11 @@ def finding_nodes(parts: list[str], doc: dict, skin, skin_joints) -> list[int]:
     return []
 
 
-def bind_positions(asset, sk, rest_world: np.ndarray) -> np.ndarray:
-    """(N, 3) bind-pose positions: the translation of inverse(IBM(j)), which lives in the skinned
-    mesh's space, taken to the scene by the space the rig was bound in — the identity or the
-    skinned mesh node's global transform (with or without its own local), whichever matches the
-    rest pose best (the spaces SK305 accepts). NaN for nodes that are not joints of the skin."""
+def bind_frames(asset, sk, rest_world: np.ndarray) -> np.ndarray:
+    """(N, 4, 4) bind-pose frames: inverse(IBM(j)), which lives in the skinned mesh's space,
+    taken to the scene by the space the rig was bound in — the identity or the skinned mesh
+    node's global transform (or its parent's: skinning ignores the node's own local), whichever
+    matches the rest pose best (the spaces SK305 accepts). NaN for nodes that are not joints."""
     joints = sk.skin_joints()
     with np.errstate(all="ignore"):
         inv = np.linalg.inv(sk.inverse_bind_matrices())
@@ -421,13 +431,29 @@ def bind_positions(asset, sk, rest_world: np.ndarray) -> np.ndarray:
     rest = rest_world[idx, :3, 3]
     best, out = None, None
     for ref in _bind_spaces(asset, sk.skin):
-        p = (ref @ inv)[:, :3, 3]
-        err = float(np.nansum(np.linalg.norm(p - rest, axis=-1)))
+        m = ref @ inv
+        err = float(np.nansum(np.linalg.norm(m[:, :3, 3] - rest, axis=-1)))
         if best is None or err < best - 1e-9:
-            best, out = err, p
-    res = np.full((len(flat), 3), np.nan)
+            best, out = err, m
+    res = np.full((len(flat), 4, 4), np.nan)
     res[idx] = out
     return res
+
+
+def bind_positions(asset, sk, rest_world: np.ndarray) -> np.ndarray:
+    """(N, 3) bind-pose positions (see bind_frames)."""
+    return bind_frames(asset, sk, rest_world)[:, :3, 3]
+
+
+def bind_mismatch(bind: np.ndarray, rest: np.ndarray, tol: float = 1e-4) -> np.ndarray:
+    """Flat indices of joints whose bind frame differs from the rest frame (position relative
+    to the rig's size, basis entries absolutely): where SK305 is, drawn on the picture."""
+    ok = np.isfinite(bind).all(axis=(-2, -1))
+    size = max(_extent(rest[:, :3, 3]), 1e-12)
+    with np.errstate(all="ignore"):
+        dt = np.linalg.norm(bind[:, :3, 3] - rest[:, :3, 3], axis=-1) / size
+        db = np.abs(bind[:, :3, :3] - rest[:, :3, :3]).max(axis=(-2, -1))
+    return np.flatnonzero(ok & ((dt > tol) | (db > 10 * tol)))
 
 
 def _bind_spaces(asset, skin: int) -> list[np.ndarray]:
@@ -472,11 +498,19 @@ def picture(asset, sk, *, times=None, clip=None, pose=None, bind: bool = False,
         ts = ts if len(ts) == len(worlds) else ts * len(worlds)
     pic = Picture(list(sk.names), np.asarray(sk.nodes).tolist(), np.asarray(sk.parents),
                   np.asarray(sk.joint, dtype=bool), worlds, ts, label)
-    if bind and sk.kind == "skin":  # a scene hierarchy has no bind pose: nothing to overlay
+    frames = None
+    sk305 = [f for f in findings or () if f.code == "SK305" and f.pointer.startswith(f"/skins/{sk.skin}/")]
+    if sk.kind == "skin" and (bind or sk305):  # a scene hierarchy has no bind pose
         rest = worlds[0] if clip is None and pose is None else sk.world()[0]
-        pic.bind = bind_positions(asset, sk, rest)
+        frames = bind_frames(asset, sk, rest)
+        if bind:
+            pic.bind = frames[:, :3, 3]
     if findings:
         joints = sk.skin_joints() if sk.kind == "skin" else []
+        if frames is not None and sk305:  # SK305 names the skin: circle the joints it is about
+            extra = [f"/nodes/{pic.nodes[i]}" for i in bind_mismatch(frames, rest).tolist()]
+            f = sk305[0]
+            findings = list(findings) + [Mark(f.code, p, f.severity, getattr(f, "name", "")) for p in extra]
         pic.flags, pic.legend = flags_from_findings(findings, asset.doc.json, pic.nodes, sk.skin, joints)
     return pic
 

@@ -199,7 +199,10 @@ def test_bind_overlay_is_drawn_at_inverse_ibm(tmp_path):
     for k in range(4):
         assert abs(m[k][0] - (ox - s * k)) < 0.02 and abs(m[k][1] - oy) < 0.02
     legend = " ".join(t.text for t in root.iter(SVG + "text") if t.text)
-    assert "SK305" in legend and "bind pose" in legend
+    assert "SK305 bind-pose-mismatch (info, 4 nodes)" in legend and "bind pose" in legend
+    circled = sorted(int(g.get("data-index")) for g in fr.iter(SVG + "g")
+                     if g.get("class") == "joint" and g.find(SVG + "circle[@class='flag']") is not None)
+    assert circled == [0, 1, 2, 3]  # every joint: turned by the Armature's 90°, bound unturned
 
 
 def test_flagged_joints_are_circled_with_a_legend(tmp_path):
