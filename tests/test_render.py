@@ -321,3 +321,22 @@ def test_every_real_model_renders_its_fk(tmp_path):
                 continue
             scale, worst = fit_residual(xy, px)
             assert scale > 0 and worst < 0.05, (path.name, args, worst)
+
+
+def test_the_readme_pictures_are_current(tmp_path, monkeypatch):
+    """docs/*.svg are the commands the README names, byte for byte."""
+    from conftest import REPO
+
+    monkeypatch.chdir(REPO)
+    cases = [("docs/fox.svg", ["fixtures/models/Fox/Fox.gltf", "--view", "left"]),
+             ("docs/fox-walk.svg", ["fixtures/models/Fox/Fox.gltf", "-a", "Walk", "--fps", "6", "--no-labels",
+                                    "--view", "left"])]
+    cyl = "../shared/corpus/models/03_skinned_cylinder/03_skinned_cylinder.gltf"
+    if (REPO / cyl).exists():
+        cases.append(("docs/skinned-cylinder-bind.svg", [cyl, "--bind", "--view", "iso"]))
+    readme = (REPO / "README.md").read_text(encoding="utf-8")
+    for doc, args in cases:
+        out = tmp_path / "x.svg"
+        assert run("render", *args, "-o", out).exit_code == 0
+        assert out.read_bytes() == (REPO / doc).read_bytes(), doc
+        assert doc in readme
