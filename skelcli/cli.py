@@ -415,7 +415,7 @@ def pose(model, skin, pose_path, animation, time, skeleton, output, allow_outsid
     if pose_frames and len(pose_frames) > 1:
         raise click.UsageError("pose exports one pose: the pose file holds a list")
     run_pose(asset, clip=clip, time=t[0] if t else None, pose=pose_frames, skeleton=skeleton,
-             output=output, protect=protect, skin=sk.skin)
+             output=output, protect=protect, skin=_skin_arg(skin))
 
 
 def main() -> None:

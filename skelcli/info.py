@@ -19,6 +19,11 @@ def _arr(doc: dict, key: str) -> list:
     return v if isinstance(v, list) else []
 
 
+def _attrs(prim: dict) -> dict:
+    a = prim.get("attributes")
+    return a if isinstance(a, dict) else {}
+
+
 def _count(doc: dict, acc) -> int:
     accs = _arr(doc, "accessors")
     if isinstance(acc, int) and 0 <= acc < len(accs) and isinstance(accs[acc], dict):
@@ -98,32 +103,37 @@ def animation_info(asset, clip) -> dict[str, Any]:
 def mesh_info(asset, m: int) -> dict[str, Any]:
     doc = asset.doc.json
     mesh = _arr(doc, "meshes")[m]
-    prims = [p for p in (mesh.get("primitives") or []) if isinstance(p, dict)]
+    mesh = mesh if isinstance(mesh, dict) else {}
+    prims = [(k, p) for k, p in enumerate(mesh.get("primitives") if isinstance(mesh.get("primitives"), list)
+                                          else []) if isinstance(p, dict)]
     users = [(i, n.get("skin")) for i, n in enumerate(_arr(doc, "nodes"))
              if isinstance(n, dict) and n.get("mesh") == m]
     return {
         "index": m, "name": mesh.get("name") if isinstance(mesh.get("name"), str) else None,
         "primitives": len(prims),
-        "vertices": sum(_count(doc, (p.get("attributes") or {}).get("POSITION")) for p in prims),
+        "vertices": sum(_count(doc, _attrs(p).get("POSITION")) for _, p in prims),
         "nodes": [i for i, _ in users],
         "skins": sorted({s for _, s in users if isinstance(s, int)}),
-        "max_influences": max_influences(asset, prims),
+        "max_influences": max_influences(asset, m, prims),
     }
 
 
-def max_influences(asset, prims: list[dict]) -> int | None:
+def max_influences(asset, m: int, prims: list[tuple[int, dict]]) -> int | None:
     """The largest number of non-zero weights of any vertex (None: not skinned)."""
-    from .accessors import read_accessor
+    from .skinning import read
 
     best = None
-    for p in prims:
-        attrs = p.get("attributes") or {}
-        sets = sorted(k for k in attrs if k.startswith("WEIGHTS_") and isinstance(attrs[k], int))
+    for pi, p in prims:
+        attrs = _attrs(p)
+        sets = [k for k in sorted(attrs) if k.startswith("WEIGHTS_")]
         if not sets:
             continue
-        w = np.concatenate([read_accessor(asset.doc, attrs[k]).reshape(-1, 4)
-                            for k in sets], axis=1) if sets else None
-        n = int((w > 0).sum(axis=1).max(initial=0))
+        ws = [read(asset.doc, attrs[k], f"/meshes/{m}/primitives/{pi}/attributes/{k}") for k in sets]
+        ws = [w.reshape(len(w), -1) for w in ws]
+        if len({len(w) for w in ws}) != 1:  # sets of different lengths: count each on its own
+            n = max(int((w > 0).sum(axis=1).max(initial=0)) for w in ws)
+        else:
+            n = int((np.concatenate(ws, axis=1) > 0).sum(axis=1).max(initial=0))
         best = n if best is None else max(best, n)
     return best
 

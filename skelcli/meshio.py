@@ -78,7 +78,8 @@ def export_bytes(trimesh, scene, kind: str) -> bytes:
 
 def run_pose(asset, *, clip=None, time=None, pose=None, skeleton=False, output: str, protect=(),
              skin=None) -> None:
-    """Pose every mesh of the default scene and write ``output``."""
+    """Pose every mesh of the default scene and write ``output`` (``--skeleton``: the bones of
+    ``skin``, index or name, or of every skin)."""
     from .output import atomic_output
     from .skinning import posed_primitives
 
@@ -92,7 +93,8 @@ def run_pose(asset, *, clip=None, time=None, pose=None, skeleton=False, output: 
         raise UsageError(f"{asset.path}: no triangle mesh in the default scene to pose")
     segments, radius = [], 0.0
     if skeleton:
-        for s in ([skin] if skin is not None else range(len(asset.doc.json.get("skins") or []))):
+        skins = asset.doc.json.get("skins")
+        for s in [skin] if skin is not None else range(len(skins) if isinstance(skins, list) else 0):
             segments += bones(asset, s, times, clip, pose)
         if segments:
             lengths = [float(np.linalg.norm(b - a)) for a, b in segments]

@@ -70,15 +70,26 @@ def rigid(positions: np.ndarray, world: np.ndarray, normals: np.ndarray | None =
 
 
 # ------------------------------------------------------------------ reading primitives
+def read(doc, i, ptr: str, **kw) -> np.ndarray:
+    """Accessor ``i`` (named by ``ptr``) decoded, after checking the index exists."""
+    from .accessors import read_accessor
+
+    accs = doc.json.get("accessors")
+    n = len(accs) if isinstance(accs, list) else 0
+    if not (isinstance(i, int) and not isinstance(i, bool) and 0 <= i < n):
+        raise AssetError(f"accessor {i!r} does not exist ({n} accessors)", ptr)
+    return read_accessor(doc, i, **kw)
+
+
 def _faces(doc, prim: dict, count: int, ptr: str) -> np.ndarray | None:
     """Triangles of a primitive (lists, strips and fans); None for points and lines."""
     from .accessors import read_accessor
 
     mode = prim.get("mode", 4)
-    if mode not in (4, 5, 6):
+    if mode not in (4, 5, 6) or isinstance(mode, bool):
         return None
-    if isinstance(prim.get("indices"), int):
-        idx = read_accessor(doc, prim["indices"], as_float=False).reshape(-1).astype(np.int64)
+    if isinstance(prim.get("indices"), int) and not isinstance(prim.get("indices"), bool):
+        idx = read(doc, prim["indices"], f"{ptr}/indices", as_float=False).reshape(-1).astype(np.int64)
         if idx.size and (idx.min() < 0 or idx.max() >= count):
             raise AssetError(f"an index is beyond the {count} vertices", f"{ptr}/indices")
     else:
@@ -103,8 +114,12 @@ def _influences(doc, attrs: dict, ptr: str, count: int, njoints: int):
         return None
     js, ws = [], []
     for k in sets:
-        j = read_accessor(doc, attrs[k], as_float=False).reshape(count, -1).astype(np.int64)
-        w = read_accessor(doc, attrs["WEIGHTS_" + k[7:]]).reshape(count, -1)
+        j = read(doc, attrs[k], f"{ptr}/attributes/{k}", as_float=False)
+        w = read(doc, attrs["WEIGHTS_" + k[7:]], f"{ptr}/attributes/WEIGHTS_{k[7:]}")
+        for name, a in ((k, j), ("WEIGHTS_" + k[7:], w)):
+            if len(a) != count:
+                raise AssetError(f"{name} has {len(a)} elements for {count} vertices", f"{ptr}/attributes/{name}")
+        j, w = j.reshape(count, -1).astype(np.int64), w.reshape(count, -1)
         if j.shape != w.shape:
             raise AssetError(f"{k} and WEIGHTS_{k[7:]} differ in shape", f"{ptr}/attributes/{k}")
         bad = (w != 0) & ((j < 0) | (j >= njoints))
@@ -122,7 +137,8 @@ def posed_primitives(asset, times=None, clip=None, pose=None) -> list[Posed]:
     from .accessors import read_accessor
 
     doc, js = asset.doc, asset.doc.json
-    nodes, meshes = js.get("nodes") or [], js.get("meshes") or []
+    nodes = js.get("nodes") or []
+    meshes = js.get("meshes") if isinstance(js.get("meshes"), list) else []
     scene = asset.scene_hierarchy()
     t = None if times is None else np.atleast_1d(times)[:1]
     world = scene.world(t, clip, pose)[0]
@@ -131,18 +147,23 @@ def posed_primitives(asset, times=None, clip=None, pose=None) -> list[Posed]:
     for i, n in zip(range(len(scene.names)), np.asarray(scene.nodes).tolist()):
         node = nodes[n]
         m = node.get("mesh")
-        if not isinstance(m, int) or not 0 <= m < len(meshes):
+        if not isinstance(m, int) or isinstance(m, bool) or not 0 <= m < len(meshes):
             continue
         s = node.get("skin")
-        for p, prim in enumerate(meshes[m].get("primitives") or []):
+        mesh = meshes[m] if isinstance(meshes[m], dict) else {}
+        prims = mesh.get("primitives") if isinstance(mesh.get("primitives"), list) else []
+        for p, prim in enumerate(prims):
             ptr = f"/meshes/{m}/primitives/{p}"
-            attrs = prim.get("attributes") or {}
-            if not isinstance(attrs.get("POSITION"), int):
-                continue
-            pos = read_accessor(doc, attrs["POSITION"]).reshape(-1, 3)
-            nrm = read_accessor(doc, attrs["NORMAL"]).reshape(-1, 3) if isinstance(attrs.get("NORMAL"), int) else None
-            if nrm is not None and len(nrm) != len(pos):
-                raise AssetError("NORMAL and POSITION counts differ", f"{ptr}/attributes/NORMAL")
+            attrs = prim.get("attributes") if isinstance(prim, dict) else None
+            if not isinstance(attrs, dict) or not isinstance(attrs.get("POSITION"), int):
+                continue  # nothing to draw (check reports malformed meshes)
+            pos = read(doc, attrs["POSITION"], f"{ptr}/attributes/POSITION")
+            if pos.ndim != 2 or pos.shape[1] != 3:
+                raise AssetError("POSITION must be a VEC3 accessor", f"{ptr}/attributes/POSITION")
+            nrm = read(doc, attrs["NORMAL"], f"{ptr}/attributes/NORMAL") if "NORMAL" in attrs else None
+            if nrm is not None and nrm.shape != pos.shape:
+                raise AssetError("NORMAL must be VEC3 with as many elements as POSITION",
+                                 f"{ptr}/attributes/NORMAL")
             infl = None
             if isinstance(s, int):
                 if s not in mats_of:
@@ -153,7 +174,7 @@ def posed_primitives(asset, times=None, clip=None, pose=None) -> list[Posed]:
                 v, vn = skin(pos, infl[0], infl[1], mats_of[s], nrm)
             else:
                 v, vn = rigid(pos, world[i], nrm)
-            name = meshes[m].get("name") if isinstance(meshes[m].get("name"), str) else f"mesh{m}"
-            out.append(Posed(f"{name}.{p}" if len(meshes[m].get("primitives")) > 1 else name, m, p, n,
+            name = mesh.get("name") if isinstance(mesh.get("name"), str) else f"mesh{m}"
+            out.append(Posed(f"{name}.{p}" if len(prims) > 1 else name, m, p, n,
                              infl is not None, v, _faces(doc, prim, len(pos), ptr), vn))
     return out
