@@ -49,13 +49,14 @@ def main() -> None:
     rows += table(compare({k: list(map(str, v)) for k, v in cmds.items()}, args.repeat),
                   "fk rig_200_mesh_50k (table)")
     rows += library(rig, mesh, args.repeat)
-    print("| what | wall | CPU | ratio to fk (wall) |\n|---|---|---|---|")
+    print("| what | wall | ratio to fk (wall) | CPU | ratio to fk (CPU) |\n|---|---|---|---|---|")
     for r in rows:
         print("| " + " | ".join(r) + " |")
 
 
 def table(times: dict[str, float], base: str) -> list[list[str]]:
-    return [[k, ms(v), ms(CPU[k]), f"{v / times[base]:.2f}×"] for k, v in times.items()]
+    return [[k, ms(v), f"{v / times[base]:.2f}×", ms(CPU[k]), f"{CPU[k] / CPU[base]:.2f}×"]
+            for k, v in times.items()]
 
 
 def library(rig: Path, mesh: Path, repeat: int) -> list[list[str]]:
@@ -73,10 +74,10 @@ def library(rig: Path, mesh: Path, repeat: int) -> list[list[str]]:
 
     t = inproc({"fk": lambda: sk.world(), "draw": draw, "fk50": lambda: m.skeleton(0).world(),
                 "skin": posed}, repeat)
-    return [["library: sk.world() (200 joints)", ms(t["fk"]), "", "1.00×"],
-            ["library: render.svg(render.picture(...))", ms(t["draw"]), "", f"{t['draw'] / t['fk']:.1f}×"],
-            ["library: posed_primitives (50k vertices, decode + LBS)", ms(t["skin"]), "",
-             f"{t['skin'] / t['fk50']:.1f}× (FK of the same rig {ms(t['fk50'])})"]]
+    return [["library: sk.world() (200 joints)", ms(t["fk"]), "1.00×", "", ""],
+            ["library: render.svg(render.picture(...))", ms(t["draw"]), f"{t['draw'] / t['fk']:.0f}×", "", ""],
+            ["library: posed_primitives (50k vertices, decode + LBS)", ms(t["skin"]),
+             f"{t['skin'] / t['fk50']:.0f}× (FK of the same rig: {ms(t['fk50'])})", "", ""]]
 
 
 if __name__ == "__main__":

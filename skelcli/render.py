@@ -183,9 +183,12 @@ def _line(a, b, **kw) -> str:
     return f"<line x1=\"{_fmt(a[0])}\" y1=\"{_fmt(a[1])}\" x2=\"{_fmt(b[0])}\" y2=\"{_fmt(b[1])}\"{_attrs(**kw)}/>"
 
 
+_XML_BAD = dict.fromkeys([c for c in range(0x20) if c not in (9, 10, 13)] + [0xFFFE, 0xFFFF])
+
+
 def _x(s: str) -> str:
-    """Text XML can hold: control characters dropped."""
-    return escape("".join(c for c in s if c >= " " or c in "\t\n") .encode("utf-8", "replace").decode("utf-8"))
+    """Text XML 1.0 can hold: control characters dropped, lone surrogates replaced, escaped."""
+    return escape(s.translate(_XML_BAD).encode("utf-8", "replace").decode("utf-8"))
 
 
 def nearest_joint_parent(parents: np.ndarray, joint: np.ndarray) -> np.ndarray:

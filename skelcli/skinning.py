@@ -83,8 +83,6 @@ def read(doc, i, ptr: str, **kw) -> np.ndarray:
 
 def _faces(doc, prim: dict, count: int, ptr: str) -> np.ndarray | None:
     """Triangles of a primitive (lists, strips and fans); None for points and lines."""
-    from .accessors import read_accessor
-
     mode = prim.get("mode", 4)
     if mode not in (4, 5, 6) or isinstance(mode, bool):
         return None
@@ -106,8 +104,6 @@ def _faces(doc, prim: dict, count: int, ptr: str) -> np.ndarray | None:
 
 
 def _influences(doc, attrs: dict, ptr: str, count: int, njoints: int):
-    from .accessors import read_accessor
-
     sets = sorted((k for k in attrs if k.startswith("JOINTS_") and f"WEIGHTS_{k[7:]}" in attrs),
                   key=lambda k: int(k[7:]) if k[7:].isdigit() else 0)
     if not sets:
@@ -134,8 +130,6 @@ def _influences(doc, attrs: dict, ptr: str, count: int, njoints: int):
 
 def posed_primitives(asset, times=None, clip=None, pose=None) -> list[Posed]:
     """Every mesh primitive of the default scene in the pose (first frame of ``times``)."""
-    from .accessors import read_accessor
-
     doc, js = asset.doc, asset.doc.json
     nodes = js.get("nodes") or []
     meshes = js.get("meshes") if isinstance(js.get("meshes"), list) else []

@@ -112,7 +112,7 @@ def trimesh_or_skip():
 @pytest.mark.parametrize("ext", ["glb", "gltf", "ply", "obj"])
 def test_export_loads_back_in_trimesh(tmp_path, ext):
     trimesh = trimesh_or_skip()
-    path = two_bones(tmp_path)
+    two_bones(tmp_path)
     pose = tmp_path / "pose.json"
     pose.write_text(json.dumps({"model": "two.gltf", "joints": {"bone1": {"euler": [0, 0, 90]}}}))
     out = tmp_path / f"posed.{ext}"

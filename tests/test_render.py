@@ -340,3 +340,14 @@ def test_the_readme_pictures_are_current(tmp_path, monkeypatch):
         assert run("render", *args, "-o", out).exit_code == 0
         assert out.read_bytes() == (REPO / doc).read_bytes(), doc
         assert doc in readme
+
+
+def test_hostile_names_still_give_valid_xml(tmp_path):
+    b = Builder()
+    r = b.node("a<b>&\"c'\x01\x1f\ufffe\ud800 ]]>")
+    b.json["scenes"][0]["nodes"] = [r]
+    path = tmp_path / "names.gltf"
+    path.write_text(json.dumps(b.finish()), encoding="utf-8")  # json.dumps writes \\ud800 escaped
+    root = render(path, tmp_path)
+    title = next(g for g in root.iter(SVG + "g") if g.get("class") == "node").find(SVG + "title").text
+    assert title.startswith("a<b>&\"c'?") and "\x01" not in title and "]]>" in title
