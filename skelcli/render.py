@@ -69,6 +69,12 @@ class Picture:
     bind: np.ndarray | None = None
     flags: dict[int, Flag] = field(default_factory=dict)
     legend: list[tuple[str, str, str, int]] = field(default_factory=list)
+    posed: bool = False  # frames come from a list of poses (titled "pose k")
+
+    def frame_title(self, f: int) -> str:
+        t = self.times[f]
+        what = f"pose {f}" if self.posed else "rest"
+        return what if t is None else f"t = {float(t):g} s" + (f", pose {f}" if self.posed else "")
 
 
 def project(points: np.ndarray, view: str) -> np.ndarray:
@@ -267,12 +273,12 @@ def _description(pic: Picture, view: str) -> str:
 def _frame(pic, f, fr: Fit, xy, txy, bind_px, jparent, r, font, labels, box, sheet) -> list[str]:
     px = fr(xy)
     t = pic.times[f]
-    out = [f'<g class="frame"{_attrs(data_frame=f, data_time="rest" if t is None else repr(float(t)), data_scale=repr(fr.scale), data_ox=repr(fr.ox), data_oy=repr(fr.oy))}>']
+    out = [f'<g class="frame"{_attrs(data_frame=f, data_time="rest" if t is None else repr(float(t)), data_scale=repr(fr.scale), data_ox=repr(fr.ox), data_oy=repr(fr.oy))}>']  # noqa: E501
     if sheet:
         out.append(f'<rect x="{_fmt(box[0] + 1)}" y="{_fmt(box[1] + 1)}" width="{_fmt(box[2] - box[0] - 2)}" '
                    f'height="{_fmt(box[3] - box[1] - 2)}" fill="none" stroke="#dddddd"/>')
         out.append(f'<text class="frame-title" x="{_fmt(box[0] + 6)}" y="{_fmt(box[1] + 13)}" fill="#000000">'
-                   f'{"rest" if t is None else f"t = {float(t):g} s"}</text>')
+                   f"{_x(pic.frame_title(f))}</text>")
     ok = np.isfinite(px).all(-1)
     out.append('<g class="bones">')
     for i, p in enumerate(np.asarray(pic.parents).tolist()):
@@ -319,7 +325,8 @@ def _frame(pic, f, fr: Fit, xy, txy, bind_px, jparent, r, font, labels, box, she
 
 def _labels(pic, px, font, r, box, sheet) -> list[str]:
     # shallow joints first: they are the landmarks; dense leaves lose their labels first
-    order = sorted(range(len(px)), key=lambda i: (not pic.joint[i], int(_depth(pic)[i]), i))
+    depth = _depth(pic)
+    order = np.lexsort((np.arange(len(px)), depth, ~np.asarray(pic.joint, dtype=bool))).tolist()
     texts = [short(pic.names[i]) for i in order]
     top = box[1] + (16 if sheet else 0)
     placed = place_labels(px[order], texts, font, r, (box[0], top, box[2], box[3]))
@@ -500,7 +507,7 @@ def picture(asset, sk, *, times=None, clip=None, pose=None, bind: bool = False,
         ts = [float(t) for t in np.atleast_1d(times)]
         ts = ts if len(ts) == len(worlds) else ts * len(worlds)
     pic = Picture(list(sk.names), np.asarray(sk.nodes).tolist(), np.asarray(sk.parents),
-                  np.asarray(sk.joint, dtype=bool), worlds, ts, label)
+                  np.asarray(sk.joint, dtype=bool), worlds, ts, label, posed=bool(pose) and len(pose) > 1)
     frames = None
     sk305 = [f for f in findings or () if f.code == "SK305" and f.pointer.startswith(f"/skins/{sk.skin}/")]
     if sk.kind == "skin" and (bind or sk305):  # a scene hierarchy has no bind pose

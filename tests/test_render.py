@@ -351,3 +351,20 @@ def test_hostile_names_still_give_valid_xml(tmp_path):
     root = render(path, tmp_path)
     title = next(g for g in root.iter(SVG + "g") if g.get("class") == "node").find(SVG + "title").text
     assert title.startswith("a<b>&\"c'?") and "\x01" not in title and "]]>" in title
+
+
+def test_a_list_of_poses_is_a_contact_sheet(tmp_path):
+    path = frames_rig(tmp_path)
+    poses = tmp_path / "poses.json"
+    poses.write_text(json.dumps([{"model": "frames.gltf", "joints": {"A": {"euler": [0, 0, a]}}} for a in (0, 90)]))
+    out = tmp_path / "sheet.svg"
+    assert run("render", "--pose", poses, "-o", out).exit_code == 0
+    root = ET.parse(out).getroot()
+    titles = [t.text for t in root.iter(SVG + "text") if t.get("class") == "frame-title"]
+    assert titles == ["pose 0", "pose 1"]
+    # pose 1 turns A by 90° about z: B swings from straight up (world (0, 2)) to (-1, 1)
+    for f, b in ((0, (0.0, 2.0)), (1, (-1.0, 1.0))):
+        m = markers(root, f)
+        xy = np.array([[0.0, 0.0], [0.0, 1.0], b])
+        _, worst = fit_residual(xy, np.array([m[i] for i in range(3)]))
+        assert worst < 0.02

@@ -68,11 +68,13 @@ def _pictures(r) -> tuple[list[str], dict[str, str]]:
     """Inline SVG pictures of the file's skins (or scene), and a joint name per pointer."""
     import numpy as np
 
+    import skelcli
     from .. import render
-    from ..loader import load
 
-    asset = load(r.file)
-    sks = [asset.skeleton(s) for s in range(min(asset.nskins, MAX_PICTURES))] or [asset.scene_hierarchy()]
+    asset = skelcli.load(r.file)
+    skins = asset.doc.json.get("skins")
+    nskins = len(skins) if isinstance(skins, list) else 0
+    sks = [asset.skeleton(s) for s in range(min(nskins, MAX_PICTURES))] or [asset.scene_hierarchy()]
     pics, names = [], {}
     for sk in sks:
         label = f"{os.path.basename(r.file)}: {render.hierarchy_label(sk)}"
@@ -85,4 +87,7 @@ def _pictures(r) -> tuple[list[str], dict[str, str]]:
             for n in hit:
                 if n in nodes and f.pointer not in names:
                     names[f.pointer] = sk.names[nodes.index(n)] or f"node {n}"
+    if nskins > MAX_PICTURES:
+        pics.append(f'<p class="more">{nskins - MAX_PICTURES} more skins not drawn '
+                    f"(skelcli render {_e(os.path.basename(r.file))} --skin S)</p>\n")
     return pics, names
