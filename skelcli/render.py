@@ -33,6 +33,7 @@ SEVERITY_COLOURS = {"error": "#e00000", "warning": "#ff8c00", "info": "#00a0c0"}
 BONE, JOINT, NONJOINT, BIND = "#444444", "#222222", "#999999", "#9b30d0"
 MAX_FRAMES = 64  # a contact sheet larger than this is unreadable
 MAX_LABEL = 18  # characters; longer names are shortened with an ellipsis
+DENSE_LABELS = 40  # labels drawn at full strength; the deeper ones beyond are faded
 RANK = {"info": 0, "warning": 1, "error": 2}
 
 
@@ -331,8 +332,10 @@ def _labels(pic, px, font, r, box, sheet) -> list[str]:
     top = box[1] + (16 if sheet else 0)
     placed = place_labels(px[order], texts, font, r, (box[0], top, box[2], box[3]))
     out = ['<g class="labels" fill="#333333">']
-    for k, x, y, anchor in sorted(placed, key=lambda p: order[p[0]]):
-        out.append(f'<text x="{_fmt(x)}" y="{_fmt(y)}" text-anchor="{anchor}">{_x(texts[k])}</text>')
+    # a dense rig: the labels past the first DENSE_LABELS (the deeper joints) are faded
+    for rank, (k, x, y, anchor) in enumerate(placed):
+        fade = ' fill-opacity="0.55"' if rank >= DENSE_LABELS else ""
+        out.append(f'<text x="{_fmt(x)}" y="{_fmt(y)}" text-anchor="{anchor}"{fade}>{_x(texts[k])}</text>')
     out.append("</g>")
     return out
 

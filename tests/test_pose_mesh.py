@@ -1,6 +1,7 @@
 """Linear blend skinning (skelcli.skinning) and `skelcli pose` export through trimesh."""
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import sys
@@ -200,3 +201,31 @@ def test_every_real_model_poses_and_exports(tmp_path):
         scene = trimesh.load(out, process=False, force="scene")
         assert sum(len(g.vertices) for g in scene.geometry.values()) == want, path
         assert run("pose", path, "--skeleton", "-o", tmp_path / (path.stem + ".ply")).exit_code == 0
+
+
+def test_a_failed_export_leaves_the_previous_output(tmp_path, monkeypatch):
+    trimesh_or_skip()
+    from skelcli import output
+
+    path = two_bones(tmp_path)
+    out = tmp_path / "keep.glb"
+    out.write_bytes(b"previous")
+    real = output.atomic_output
+
+    class Full:  # the disk fills up half-way through the write
+        def __init__(self, f):
+            self.f = f
+
+        def write(self, data):
+            self.f.write(data[: len(data) // 2])
+            raise OSError(28, "No space left on device")
+
+    @contextlib.contextmanager
+    def failing(*a, **k):
+        with real(*a, **k) as f:
+            yield Full(f)
+
+    monkeypatch.setattr(output, "atomic_output", failing)
+    r = CliRunner().invoke(cli, ["pose", str(path), "-o", str(out)])
+    assert r.exit_code == 2 and out.read_bytes() == b"previous"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["keep.glb", "two.gltf"]

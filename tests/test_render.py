@@ -368,3 +368,14 @@ def test_a_list_of_poses_is_a_contact_sheet(tmp_path):
         xy = np.array([[0.0, 0.0], [0.0, 1.0], b])
         _, worst = fit_residual(xy, np.array([m[i] for i in range(3)]))
         assert worst < 0.02
+
+
+def test_a_failed_render_leaves_the_previous_output(tmp_path):
+    path = frames_rig(tmp_path)
+    out = tmp_path / "keep.svg"
+    out.write_text("previous")
+    r = run("render", path, "--skin", "7", "-o", out)
+    assert r.exit_code == 2 and r.output.startswith("skelcli: error: ") and r.output.count("\n") == 1
+    assert out.read_text() == "previous"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["frames.gltf", "keep.svg"]  # no temporary left
+    assert run("render", path, "-o", out).exit_code == 0 and out.read_text().startswith("<?xml")
