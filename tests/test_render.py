@@ -354,7 +354,7 @@ def test_hostile_names_still_give_valid_xml(tmp_path):
 
 
 def test_a_list_of_poses_is_a_contact_sheet(tmp_path):
-    path = frames_rig(tmp_path)
+    frames_rig(tmp_path)  # frames.gltf, which the pose file names
     poses = tmp_path / "poses.json"
     poses.write_text(json.dumps([{"model": "frames.gltf", "joints": {"A": {"euler": [0, 0, a]}}} for a in (0, 90)]))
     out = tmp_path / "sheet.svg"
