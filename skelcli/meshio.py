@@ -68,7 +68,7 @@ def export_bytes(trimesh, scene, kind: str) -> bytes:
 
         files = export_gltf(scene, embed_buffers=True)
         return files["model.gltf"]
-    if kind in ("ply", "stl", "obj") and kind != "obj":
+    if kind in ("ply", "stl"):  # one mesh per file: everything merged
         geoms = list(scene.geometry.values())
         mesh = trimesh.util.concatenate(geoms) if len(geoms) != 1 else geoms[0]
         return mesh.export(file_type=kind)
