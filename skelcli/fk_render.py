@@ -20,9 +20,15 @@ def fk_npy(out: BinaryIO, r: FKReport) -> None:
         out.write(np.ascontiguousarray(r.matrices(sl), dtype="<f8").data)
 
 
-def fk_text(out: IO[str], r: FKReport, fmt: str) -> None:
-    """table, json or csv; every matrix is computed (and checked) before anything is printed."""
+def fk_text(out: IO[str], r: FKReport, fmt: str, decompose: str | None = None) -> None:
+    """table, json or csv; every matrix is computed (and checked) before anything is printed.
+    ``decompose`` (an Euler order): TRS columns instead of matrices (skelcli/decompose.py)."""
     mats = r.matrices(slice(0, r.frames))
+    if decompose:
+        from .decompose import write
+
+        write(out, fmt, r.model, r.hierarchy, r.space, r.relative_to, r.times, mats, r.rows, decompose)
+        return
     {"json": fk_json, "csv": fk_csv, "table": fk_table}[fmt](out, r, mats)
 
 

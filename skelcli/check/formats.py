@@ -1,4 +1,5 @@
-"""Renderers over the findings of many files: text, json, github, junit, sarif, gitlab; statistics."""
+"""Renderers over the findings of many files: text, json, github, junit, sarif, gitlab, html
+(html.py); statistics."""
 from __future__ import annotations
 
 import json
@@ -10,7 +11,7 @@ from ..errors import plural
 from .context import Finding
 from .rules import BY_CODE, RANK, RULES
 
-FORMATS = ("text", "json", "github", "junit", "sarif", "gitlab")
+FORMATS = ("text", "json", "github", "junit", "sarif", "gitlab", "html")
 STATISTICS_FORMATS = ("text", "json")
 SARIF_LEVEL = {"error": "error", "warning": "warning", "info": "note"}
 GITHUB_LEVEL = {"error": "error", "warning": "warning", "info": "notice"}
@@ -41,6 +42,10 @@ def failing(f: Finding, fail_on: str) -> bool:
 
 def render(fmt: str, results: list[FileResult], out: IO[str], fail_on: str = "error",
            colour: bool = False) -> None:
+    if fmt == "html":  # skelcli/check/html.py: pictures and tables, imported only when asked for
+        from .html import render_html
+
+        return render_html(results, out, fail_on, colour)
     {"text": _text, "json": _json, "github": _github, "junit": _junit, "sarif": _sarif,
      "gitlab": _gitlab}[fmt](results, out, fail_on, colour)
 
