@@ -26,7 +26,6 @@ _ISO_FWD = -np.ones(3) / math.sqrt(3.0)  # seen from (1, 1, 1)
 _ISO_RIGHT = np.cross(_ISO_FWD, [0.0, 1.0, 0.0])
 _ISO_RIGHT /= np.linalg.norm(_ISO_RIGHT)
 VIEWS["iso"] = (tuple(_ISO_RIGHT), tuple(np.cross(_ISO_RIGHT, _ISO_FWD)))
-VIEW_NAMES = ("front", "back", "left", "right", "top", "iso")
 
 AXIS_COLOURS = ("#d62728", "#2ca02c", "#1f77b4")  # x red, y green, z blue
 SEVERITY_COLOURS = {"error": "#e00000", "warning": "#ff8c00", "info": "#00a0c0"}
