@@ -94,6 +94,8 @@ SINGULAR = {"meshes": "mesh"}
 
 def reference(v: Any, ptr: str, count: int, what: str) -> tuple[int | None, Diagnostic | None]:
     """An index into the ``what`` array (``count`` long): (index, None) or (None, why not)."""
+    if type(v) is int and 0 <= v < count:  # the common case, without the general checks
+        return v, None
     i = as_int(v)
     if i is None:
         return None, diagnostic("SK102", ptr, expected=f"an index into {what}", got=_show(v))
@@ -111,6 +113,7 @@ class Reader:
         self.doc = doc
         self.json: dict = doc.json
         self._parts: dict[Any, tuple[Any, list[Diagnostic]]] = {}
+        self._arrays: dict[str, list] = {}
 
     # ------------------------------------------------------------ parts
     def part(self, key: Any, build: Callable[[list[Diagnostic]], Any]) -> Any:
@@ -141,7 +144,7 @@ class Reader:
         """``node 3 'Arm'`` (how messages name a node)."""
         if i is None:
             return "an unresolved node"
-        names = self.graph.names
+        names = self._names
         return f"node {i} {names[i]!r}" if 0 <= i < len(names) and names[i] else f"node {i}"
 
     @property
@@ -167,9 +170,14 @@ class Reader:
 
     # ------------------------------------------------------------ JSON access (never raises)
     def array(self, key: str, obj: Any = None) -> list:
+        if obj is None and key in self._arrays:  # top-level arrays: looked up once
+            return self._arrays[key]
         src = self.json if obj is None else obj
         v = src.get(key, []) if isinstance(src, dict) else []
-        return v if isinstance(v, list) else []
+        v = v if isinstance(v, list) else []
+        if obj is None:
+            self._arrays[key] = v
+        return v
 
     def item(self, key: str, i: int) -> dict:
         a = self.array(key)
@@ -181,8 +189,8 @@ class Reader:
 
     def ref(self, v: Any, key: str) -> int | None:
         """``v`` as a valid index into the top-level array ``key``, else None."""
-        i = as_int(v)
-        return i if i is not None and 0 <= i < self.count(key) else None
+        i = v if type(v) is int else as_int(v)
+        return i if i is not None and 0 <= i < len(self.array(key)) else None
 
     # ------------------------------------------------------------ sections
     def header(self) -> None:
@@ -213,13 +221,17 @@ class Reader:
     def require_header(self) -> None:
         self.strict("header", self._header)
 
-    @property
+    @functools.cached_property
     def graph(self) -> "NodeGraph":
         from .hierarchy import NodeGraph
 
         return self.part("graph", lambda d: NodeGraph(self, d))
 
-    @property
+    @functools.cached_property
+    def _names(self) -> list[str]:
+        return self.graph.names
+
+    @functools.cached_property
     def rest(self) -> "RestPose":
         from .rest import RestPose
 
