@@ -83,6 +83,12 @@ def project(points: np.ndarray, view: str) -> np.ndarray:
     return np.stack([points @ np.asarray(right), points @ np.asarray(up)], -1)
 
 
+def _exact(x: float) -> str:
+    """9 significant digits: enough to re-project exactly, and the same bytes with or without
+    the compiled kernel (whose sums differ from numpy's in the 15th digit)."""
+    return f"{float(x):.9g}"
+
+
 def _fmt(x: float) -> str:
     s = f"{x:.2f}"
     return "0.00" if s == "-0.00" else s
@@ -273,7 +279,7 @@ def _description(pic: Picture, view: str) -> str:
 def _frame(pic, f, fr: Fit, xy, txy, bind_px, jparent, r, font, labels, box, sheet) -> list[str]:
     px = fr(xy)
     t = pic.times[f]
-    out = [f'<g class="frame"{_attrs(data_frame=f, data_time="rest" if t is None else repr(float(t)), data_scale=repr(fr.scale), data_ox=repr(fr.ox), data_oy=repr(fr.oy))}>']  # noqa: E501
+    out = [f'<g class="frame"{_attrs(data_frame=f, data_time="rest" if t is None else repr(float(t)), data_scale=_exact(fr.scale), data_ox=_exact(fr.ox), data_oy=_exact(fr.oy))}>']  # noqa: E501
     if sheet:
         out.append(f'<rect x="{_fmt(box[0] + 1)}" y="{_fmt(box[1] + 1)}" width="{_fmt(box[2] - box[0] - 2)}" '
                    f'height="{_fmt(box[3] - box[1] - 2)}" fill="none" stroke="#dddddd"/>')
