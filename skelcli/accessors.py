@@ -154,7 +154,8 @@ def read_accessor(doc: Document, i: int, *, as_float: bool = True) -> np.ndarray
     info = AccessorInfo(doc, i)
     cols, rows = TYPES[info.type]
     dtype, _, divisor, _ = COMPONENTS[info.ctype]
-    if info.view is None and "KHR_draco_mesh_compression" in doc.json.get("extensionsUsed", ()):
+    used = doc.json.get("extensionsUsed")
+    if info.view is None and isinstance(used, list) and "KHR_draco_mesh_compression" in used:
         from . import draco
 
         src = draco.sources(doc).get(i)
