@@ -301,7 +301,7 @@ def _format(fmt: str | None, output: str) -> str:
 @click.option("--ignore", multiple=True, metavar="CODES", help="Skip these rules.")
 @click.option("--fail-on", type=click.Choice(["error", "warning", "info"]), default=None,
               help="Exit 1 on findings at or above this severity  [default: error]")
-@click.option("--tolerance", type=float, default=None, metavar="EPS", help="Relative tolerance  [default: 1e-5]")
+@click.option("--tolerance", type=float, default=None, metavar="EPS", help="One threshold for every rule  [default: each rule its own, see skelcli rules]")
 @click.option("--jobs", "-j", type=click.IntRange(min=1), default=None, metavar="N",
               help="Parallel processes  [default: one per CPU for many files]")
 @click.option("--shard", "shard_spec", metavar="K/N", help="Check only the K-th of N slices of the files.")

@@ -5,6 +5,7 @@ import numpy as np
 
 from ..accessors import quantum
 from ..transforms import UNIT_TOL
+from ..errors import plural
 from .context import Ctx
 
 PATHS = ("translation", "rotation", "scale")
@@ -67,6 +68,7 @@ def _morph_targets(ctx: Ctx, node: int) -> int | None:
 
 
 def check_channels(ctx: Ctx) -> None:
+    flips: dict[tuple[str, int], list] = {}  # (code, node) -> [worst dot, anim, sampler, key, count, clips]
     seen: dict[tuple[int, int, str], int] = {}
     first_ptr: dict[tuple[int, int, str], str] = {}
     for a, c, node, path, s, smp in channels(ctx):
@@ -86,10 +88,21 @@ def check_channels(ctx: Ctx) -> None:
                 ctx.add("SK406", f"{cp}/target/path", anim=a, channel=c, path=path, node=ctx.label(node))
         if smp is None:
             continue
-        _check_output(ctx, a, c, s, node, path, smp)
+        _check_output(ctx, a, c, s, node, path, smp, flips)
+    _report_flips(ctx, flips)
 
 
-def _check_output(ctx: Ctx, a: int, c: int, s: int, node, path, smp) -> None:
+def _report_flips(ctx: Ctx, flips: dict) -> None:
+    """One hemisphere-flip finding per joint and interpolation, over all clips and keys."""
+    for (code, node), (dot, a, s, k, n, clips) in sorted(flips.items(), key=lambda kv: (kv[1][1], kv[1][2], kv[0])):
+        name = ctx.item("animations", a).get("name")
+        anim = f"animation {a}" + (f" {name!r}" if isinstance(name, str) and name else "")
+        more = f" ({n} flips in {plural(len(clips), 'clip')})" if n > 1 else ""
+        ctx.add(code, f"/animations/{a}/samplers/{s}/output", key=k, next=k + 1, node=ctx.label(node), dot=dot,
+                anim=anim, more=more)
+
+
+def _check_output(ctx: Ctx, a: int, c: int, s: int, node, path, smp, flips: dict) -> None:
     inp, outp, interp = smp
     iinfo, oinfo = ctx.accessor(inp), ctx.accessor(outp)
     if iinfo is None or oinfo is None:
@@ -108,17 +121,17 @@ def _check_output(ctx: Ctx, a: int, c: int, s: int, node, path, smp) -> None:
                 need=need, count=oinfo.count)
         return
     if path == "rotation":
-        _check_rotations(ctx, a, c, s, node, outp, oinfo, interp, ptr)
+        _check_rotations(ctx, a, c, s, node, outp, oinfo, interp, ptr, flips)
 
 
-def _check_rotations(ctx: Ctx, a, c, s, node, outp, oinfo, interp, ptr) -> None:
+def _check_rotations(ctx: Ctx, a, c, s, node, outp, oinfo, interp, ptr, flips: dict) -> None:
     if oinfo.type != "VEC4":
         return
     q = ctx.read(outp)
     if q is None:
         return
     keys = q[1::3] if interp == "CUBICSPLINE" else q
-    tol = max(ctx.opts.tolerance, UNIT_TOL)
+    tol = max(ctx.limit("SK601"), UNIT_TOL)
     if oinfo.ctype != 5126 and oinfo.normalized:  # quantised: allow the rounding of 4 components
         tol = max(tol, 2.0 * quantum(oinfo.ctype))
     with np.errstate(all="ignore"):
@@ -127,13 +140,19 @@ def _check_rotations(ctx: Ctx, a, c, s, node, outp, oinfo, interp, ptr) -> None:
     if bad.size:
         ctx.add("SK601", ptr, key=int(bad[0]), node=_label(ctx, node), length=float(length[bad[0]]),
                 more=_more(bad.size - 1))
-    if interp == "LINEAR" and len(keys) > 1 and node is not None:
+    # LINEAR: the spec's slerp takes the shortest arc (info); CUBICSPLINE: the Hermite curve
+    # between opposite hemispheres passes near zero (warning); STEP never interpolates.
+    code = {"LINEAR": "SK608", "CUBICSPLINE": "SK609"}.get(interp)
+    if code and len(keys) > 1 and node is not None:
         dots = np.sum(keys[:-1] * keys[1:], axis=-1)
-        flip = np.flatnonzero(dots < -ctx.opts.tolerance)
+        flip = np.flatnonzero(dots < -ctx.limit(code))
         if flip.size:
-            k = int(flip[0])
-            ctx.add("SK608", f"/animations/{a}/samplers/{s}/output", key=k, next=k + 1,
-                    node=ctx.label(node), dot=float(dots[k]), more=_more(flip.size - 1))
+            k = int(flip[np.argmin(dots[flip])])
+            e = flips.setdefault((code, node), [np.inf, a, s, k, 0, set()])
+            e[4] += flip.size
+            e[5].add(a)
+            if dots[k] < e[0]:
+                e[:4] = [float(dots[k]), a, s, k]
 
 
 FAMILIES = (("animation-inputs", check_inputs), ("animation-channels", check_channels))

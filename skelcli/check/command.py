@@ -53,7 +53,8 @@ def run_rules(fmt: str, out) -> None:
     if fmt == "markdown":
         out.write(markdown_table())
     elif fmt == "json":
-        json.dump([{"code": r.code, "name": r.name, "severity": r.severity, "message": r.message,
+        json.dump([{"code": r.code, "name": r.name, "severity": r.severity, "threshold": r.threshold or None,
+                    "limit": r.limit, "sized": r.sized, "message": r.message,
                     "gltf_validator": r.gltf_validator, "description": r.description} for r in RULES], out, indent=1)
         out.write("\n")
     else:

@@ -22,7 +22,7 @@ class Settings:
     select: set[str] = field(default_factory=lambda: set(BY_CODE))
     ignore: set[str] = field(default_factory=set)
     fail_on: str = "error"
-    tolerance: float = 1e-5
+    tolerance: float | None = None  # None: every rule its own threshold
     max_joints: int = 256
     max_depth: int = 64
     severity: dict[str, str] = field(default_factory=dict)

@@ -15,7 +15,7 @@ import numpy as np
 
 from ..document import Document
 from ..reader import Diagnostic, Reader
-from .rules import BY_CODE
+from .rules import BY_CODE, RANK, VISIBLE
 
 
 @dataclass(frozen=True)
@@ -25,6 +25,7 @@ class Finding:
     pointer: str
     message: str
     gltf_validator: str | None
+    magnitude: float | None = None  # sized rules: the largest displacement / the skeleton's extent
 
     @property
     def name(self) -> str:
@@ -33,7 +34,7 @@ class Finding:
 
 @dataclass
 class Options:
-    tolerance: float = 1e-5
+    tolerance: float | None = None  # replaces every rule's own threshold (``--tolerance``)
     max_joints: int = 256
     max_depth: int = 64
     allow_outside: bool = False
@@ -83,13 +84,27 @@ class Ctx:
         self.findings: list[Finding] = []
 
     # ------------------------------------------------------------ findings
-    def add(self, code: str, ptr: str, **fields) -> None:
+    def add(self, code: str, ptr: str, *, severity: str | None = None, magnitude: float | None = None,
+            **fields) -> None:
         rule = BY_CODE[code]
         try:
             msg = rule.message.format(**fields)
         except (KeyError, ValueError, IndexError):
             msg = rule.description
-        self.findings.append(Finding(code, rule.severity, ptr, msg, rule.gltf_validator))
+        self.findings.append(Finding(code, severity or rule.severity, ptr, msg, rule.gltf_validator, magnitude))
+
+    def limit(self, code: str) -> float:
+        """The noise threshold of a rule: ``--tolerance`` if given, else the rule's own."""
+        lim = BY_CODE[code].limit
+        return self.opts.tolerance if self.opts.tolerance is not None else float(lim)
+
+    def add_sized(self, code: str, ptr: str, disp: float, extent: float, **fields) -> None:
+        """A finding whose severity follows its size: info below VISIBLE x extent, else the rule's."""
+        frac = float(disp) / extent if extent > 0 else 0.0
+        sev = BY_CODE[code].severity
+        if frac < VISIBLE and RANK[sev] > RANK["info"]:
+            sev = "info"
+        self.add(code, ptr, severity=sev, magnitude=frac, disp=float(disp), frac=frac, **fields)
 
     def report(self, d: Diagnostic) -> None:
         rule = BY_CODE[d.code]
@@ -137,6 +152,13 @@ class Ctx:
         return self.reader.read(i, as_float)
 
     # ------------------------------------------------------------ shared caches
+    @functools.cached_property
+    def geometry(self):
+        """Skinned vertices, extents and point clouds for finding sizes (``magnitude.Geometry``)."""
+        from .magnitude import Geometry
+
+        return Geometry(self)
+
     @functools.cached_property
     def rest_world(self) -> tuple[Subset, np.ndarray]:
         """(subset, rest world transforms) of joints and their ancestors, rotations unit."""

@@ -67,7 +67,7 @@ def _text(results, out, fail_on, colour) -> None:
 
 def finding_json(f: Finding) -> dict:
     return {"code": f.code, "name": f.name, "severity": f.severity, "pointer": f.pointer,
-            "message": f.message, "gltf_validator": f.gltf_validator}
+            "message": f.message, "gltf_validator": f.gltf_validator, "magnitude": f.magnitude}
 
 
 def _json(results, out, fail_on, colour) -> None:
@@ -184,7 +184,8 @@ def _sarif(results, out, fail_on, colour) -> None:
                 loc["logicalLocations"] = [{"fullyQualifiedName": f.pointer, "kind": "member"}]
             res.append({"ruleId": f.code, "ruleIndex": index[f.code], "level": SARIF_LEVEL[f.severity],
                         "message": {"text": f.message}, "locations": [loc],
-                        "properties": {"pointer": f.pointer, "gltfValidator": f.gltf_validator}})
+                        "properties": {"pointer": f.pointer, "gltfValidator": f.gltf_validator,
+                                       **({"magnitude": f.magnitude} if f.magnitude is not None else {})}})
     run = {"tool": {"driver": {"name": "skelcli", "version": __version__, "semanticVersion": __version__,
                                "informationUri": "https://github.com/skelcli/skelcli", "rules": sarif_rules()}},
            "artifacts": [{"location": {"uri": _uri(r.file)}} for r in results],
@@ -230,10 +231,13 @@ def _gitlab(results, out, fail_on, colour) -> None:
             digest = hashlib.sha256("\0".join([*key, str(seen[key])]).encode("utf-8", "replace"))
             at = f" {f.pointer}:" if f.pointer else ""
             desc = f"{f.code}{at} {f.message} ({f.name})"
-            issues.append({"type": "issue", "check_name": f.code, "description": desc,
-                           "categories": ["Bug Risk"], "fingerprint": digest.hexdigest()[:32],
-                           "severity": GITLAB_SEVERITY[f.severity],
-                           "location": {"path": path, "lines": {"begin": where.get(f.pointer, (1, 1))[0]}}})
+            issue = {"type": "issue", "check_name": f.code, "description": desc,
+                     "categories": ["Bug Risk"], "fingerprint": digest.hexdigest()[:32],
+                     "severity": GITLAB_SEVERITY[f.severity],
+                     "location": {"path": path, "lines": {"begin": where.get(f.pointer, (1, 1))[0]}}}
+            if f.magnitude is not None:  # Code Climate readers ignore fields they do not know
+                issue["magnitude"] = f.magnitude
+            issues.append(issue)
     json.dump(issues, out, indent=1)
     out.write("\n")
 

@@ -9,6 +9,9 @@ from ..fk import solve_fk
 from ..limits import CHECK_BATCH_MATRICES
 from ..transforms import UNIT_TOL, unit_quaternions
 from .context import Ctx, Subset
+from .magnitude import similarity_error, spread
+
+ROTATING = 1e-5  # 1 − |w| of a rotation that counts as rotating (about 0.5 degrees)
 
 # ------------------------------------------------------------------ frame measures
 def measures(m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -31,7 +34,7 @@ def measures(m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndar
 
 # ------------------------------------------------------------------ local frames
 def check_local(ctx: Ctx) -> None:
-    rest, tol = ctx.rest, ctx.opts.tolerance
+    rest = ctx.rest
     n = len(rest.local)
     if not n:
         return
@@ -39,17 +42,17 @@ def check_local(ctx: Ctx) -> None:
     finite, shear, det, norms = measures(rest.local_unit)
     qlen = np.linalg.norm(rest.r, axis=-1)
     m = rest.has_matrix & finite
-    bad_row = m & (np.abs(rest.local_unit[:, 3] - [0, 0, 0, 1]).max(axis=-1) > tol)
-    sheared = m & (shear > tol)
-    bad_q = finite & rest.has_rotation & ~(np.abs(qlen - 1.0) <= max(tol, UNIT_TOL))
-    scaled = finite & (np.abs(norms - 1.0).max(axis=-1) > tol)
+    bad_row = m & (np.abs(rest.local_unit[:, 3] - [0, 0, 0, 1]).max(axis=-1) > ctx.limit("SK207"))
+    sheared = m & (shear > ctx.limit("SK202"))
+    bad_q = finite & rest.has_rotation & ~(np.abs(qlen - 1.0) <= max(ctx.limit("SK206"), UNIT_TOL))
+    scaled = finite & (np.abs(norms - 1.0).max(axis=-1) > ctx.limit("SK203"))
     mirrored = finite & (det < 0)
     lo, hi = norms.min(axis=-1), norms.max(axis=-1)
     joint = np.zeros(n, dtype=bool)
     joint[list(ctx.joint_nodes)] = True
-    nonuni = finite & joint & (lo > 0) & (hi / np.where(lo > 0, lo, 1.0) - 1.0 > tol)
+    nonuni = finite & joint & (lo > 0) & (hi / np.where(lo > 0, lo, 1.0) - 1.0 > ctx.limit("SK204"))
     if nonuni.any():
-        nonuni &= _rotating_below(ctx, _rotating(ctx, rest, tol))
+        nonuni &= _rotating_below(ctx, _rotating(ctx, rest, ctx.opts.tolerance or ROTATING))
     flagged = bad_row | sheared | bad_q | scaled | mirrored | nonuni  # non-finite values: the reader's SK201
     for i in np.flatnonzero(flagged).tolist():
         label, p = ctx.label(i), f"/nodes/{i}"
@@ -65,7 +68,20 @@ def check_local(ctx: Ctx) -> None:
         if mirrored[i]:
             ctx.add("SK205", f"{p}/{key}", node=label, det=float(det[i]))
         if nonuni[i]:
-            ctx.add("SK204", f"{p}/{key}", node=label, scale=_fmt(norms[i]))
+            disp, extent = _scale_size(ctx, i)
+            ctx.add_sized("SK204", f"{p}/{key}", disp, extent, node=label, scale=_fmt(norms[i]))
+
+
+def _scale_size(ctx: Ctx, i: int) -> tuple[float, float]:
+    """(displacement, extent) of joint ``i``'s non-uniform scale: its local basis against the
+    nearest similarity, in world units through its parent's basis, over its subtree's vertices."""
+    g = ctx.geometry
+    sub, world = g.sub, g.world
+    k = int(sub.flat[i])
+    par = int(sub.parents[k])
+    bp = world[par, :3, :3] if par >= 0 else np.eye(3)
+    e = bp @ similarity_error(ctx.rest.local_unit[i, :3, :3])
+    return g.displacement(i, e), g.extent_of(i)
 
 
 def _rotating_below(ctx: Ctx, rot: np.ndarray) -> np.ndarray:
@@ -107,24 +123,27 @@ def check_world(ctx: Ctx) -> None:
         return
     sub, world = ctx.rest_world
     finite, shear, det, _ = measures(world)
-    bad_rest = _report(ctx, sub, finite, shear, det, "at rest", ("SK210", "SK211", "SK212"), None)
+    bad_rest = _report_rest(ctx, sub, world, finite, shear, det)
     _check_animations(ctx, sub, bad_rest)
 
 
-def _report(ctx: Ctx, sub: Subset, finite, shear, det, when: str, codes, skip) -> np.ndarray:
-    """Report onsets (bad joints without a bad joint above) of each defect; returns bad mask."""
-    tol = ctx.opts.tolerance
-    nonfin, sheared, mirrored = ~finite, finite & (shear > tol), finite & (det < 0)
-    for code, bad, val in zip(codes, (nonfin, sheared, mirrored), (None, shear, None)):
-        if skip is not None:
-            bad = bad & ~skip
+def _more(n: int) -> str:
+    return f" (and {n} joint{'s' if n > 1 else ''} below)" if n else ""
+
+
+def _report_rest(ctx: Ctx, sub: Subset, world, finite, shear, det) -> np.ndarray:
+    """Report onsets (bad joints without a bad joint above) of each defect at rest; returns bad mask."""
+    nonfin, sheared, mirrored = ~finite, finite & (shear > ctx.limit("SK211")), finite & (det < 0)
+    for code, bad in (("SK210", nonfin), ("SK211", sheared), ("SK212", mirrored)):
         for k, more in _onsets(sub, bad):
             node = int(sub.nodes[k])
-            extra = f" (and {more} joint{'s' if more > 1 else ''} below)" if more else ""
-            fields = dict(node=ctx.label(node), when=when, more=extra)
-            if val is not None:
-                fields["value"] = float(val[k])
-            ctx.add(code, f"/nodes/{node}", **fields)
+            fields = dict(node=ctx.label(node), when="at rest", more=_more(more))
+            if code == "SK211":
+                e = similarity_error(world[k, :3, :3])
+                ctx.add_sized(code, f"/nodes/{node}", ctx.geometry.displacement(node, e),
+                              ctx.geometry.extent_of(node), value=float(shear[k]), **fields)
+            else:
+                ctx.add(code, f"/nodes/{node}", **fields)
     return nonfin | sheared | mirrored
 
 
@@ -149,34 +168,51 @@ def _onsets(sub: Subset, bad: np.ndarray) -> list[tuple[int, int]]:
 
 
 def _check_animations(ctx: Ctx, sub: Subset, bad_rest: np.ndarray) -> None:
+    """World frames at every keyframe time of every clip; one finding per joint and rule over
+    all clips (the worst clip and time, and how many clips)."""
     by_anim: dict[int, list] = {}
     for tr in ctx.tracks:
         if sub.flat[tr.node] >= 0 and not ctx.rest.has_matrix[tr.node]:
             by_anim.setdefault(tr.anim, []).append(tr)
+    worst: dict[tuple[str, int], list] = {}  # (code, node) -> [score, ptr, fields, clips]
+    lim = ctx.limit("SK213")
     for a, trs in sorted(by_anim.items()):
         times = np.unique(np.concatenate([tr.times for tr in trs]))
         cap = max(1, CHECK_BATCH_MATRICES // max(1, len(sub.nodes)))
         if len(times) > cap:
             times = times[np.linspace(0, len(times) - 1, cap).round().astype(np.int64)]
-        finite, shear, det = _animated_measures(ctx, sub, trs, times)
-        bad_any = (~finite | (shear > ctx.opts.tolerance) | (det < 0))
-        first = np.where(bad_any.any(axis=0), bad_any.argmax(axis=0), 0)
+        world = _animated_world(ctx, sub, trs, times)
+        finite, shear, det, _ = measures(world)
         name = ctx.item("animations", a).get("name")
         label = f"animation {a}" + (f" {name!r}" if isinstance(name, str) and name else "")
-        for code, bad, val in (("SK210", ~finite, None), ("SK213", finite & (shear > ctx.opts.tolerance), shear),
-                               ("SK214", finite & (det < 0), None)):
-            anyb = bad.any(axis=0) & ~bad_rest
-            for k, more in _onsets(sub, anyb):
-                f = int(first[k])
+        for code, bad in (("SK210", ~finite), ("SK213", finite & (shear > lim)), ("SK214", finite & (det < 0))):
+            for k, more in _onsets(sub, bad.any(axis=0) & ~bad_rest):
                 node = int(sub.nodes[k])
-                extra = f" (and {more} joint{'s' if more > 1 else ''} below)" if more else ""
-                fields = dict(node=ctx.label(node), when=f"in {label} at t={times[f]:g}s", more=extra)
-                if val is not None:
-                    fields["value"] = float(val[f, k])
-                ctx.add(code, f"/animations/{a}", **fields)
+                ts = np.flatnonzero(bad[:, k])
+                fields = dict(node=ctx.label(node), more=_more(more))
+                score = 0.0
+                if code == "SK213":  # the worst time: the largest deviation from a similarity
+                    f = int(ts[np.argmax(spread(world[ts, k, :3, :3]))])
+                    disp = ctx.geometry.displacement(node, similarity_error(world[f, k, :3, :3]))
+                    fields.update(value=float(shear[f, k]), disp=disp)
+                    score = disp + float(shear[f, k]) * 1e-12  # ties (no points): the larger shear
+                else:
+                    f = int(ts[0])
+                fields["when"] = f"in {label} at t={times[f]:g}s"
+                entry = worst.setdefault((code, node), [-1.0, None, None, 0])
+                entry[3] += 1
+                if score > entry[0]:
+                    entry[:3] = [score, f"/animations/{a}", fields]
+    for (code, node), (_, ptr, fields, clips) in sorted(worst.items(), key=lambda kv: (int(kv[1][1].split("/")[2]), kv[0])):
+        if clips > 1:
+            fields["when"] += f" (worst of {clips} clips)"
+        if code == "SK213":
+            ctx.add_sized(code, ptr, fields.pop("disp"), ctx.geometry.extent_of(node), **fields)
+        else:
+            ctx.add(code, ptr, **fields)
 
 
-def _animated_measures(ctx: Ctx, sub: Subset, trs, times: np.ndarray):
+def _animated_world(ctx: Ctx, sub: Subset, trs, times: np.ndarray) -> np.ndarray:
     rest = ctx.rest
     f, m = len(times), len(sub.nodes)
     t = np.broadcast_to(rest.t[sub.nodes], (f, m, 3)).copy()
@@ -193,9 +229,7 @@ def _animated_measures(ctx: Ctx, sub: Subset, trs, times: np.ndarray):
         mat = rest.has_matrix[sub.nodes]
         if mat.any():
             local[:, mat] = rest.local_unit[sub.nodes[mat]]
-        world = solve_fk(sub.parents, local)
-    finite, shear, det, _ = measures(world)
-    return finite, shear, det
+        return solve_fk(sub.parents, local)
 
 
 FAMILIES = (("local-frames", check_local), ("world-frames", check_world))

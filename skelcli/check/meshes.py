@@ -23,7 +23,7 @@ def _skinned_mesh(ctx: Ctx, m: int, both: bool = True) -> bool:
 
 def _identity(ctx: Ctx, i: int) -> bool:
     rest = ctx.rest
-    return bool(np.abs(rest.local_unit[i] - np.eye(4)).max() <= ctx.opts.tolerance)
+    return bool(np.abs(rest.local_unit[i] - np.eye(4)).max() <= ctx.limit("SK401"))
 
 
 def check_nodes(ctx: Ctx) -> None:
@@ -142,7 +142,7 @@ def _check_prim(ctx: Ctx, ap: str, attrs: dict, skin) -> None:
 def _weight_tolerance(ctx: Ctx, sets, ncomp: int) -> float:
     """Float weights: the tolerance (at least float32 rounding of the sum); normalized
     integers: half a quantum per component (exporters round each weight)."""
-    tol = max(ctx.opts.tolerance, 2e-7 * ncomp)
+    tol = max(ctx.limit("SK503"), 2e-7 * ncomp)
     for _, _, w in sets:
         info = ctx.accessor(w)
         if info is not None and info.normalized and info.ctype in (5121, 5123):

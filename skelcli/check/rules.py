@@ -16,10 +16,27 @@ class Rule:
     message: str  # str.format template
     gltf_validator: str | None
     description: str
+    threshold: str = ""  # the default noise threshold, in the rule's own unit ("" = none)
+    limit: float | None = None  # its number (``--tolerance`` replaces it); None: no threshold
+    sized: bool = False  # findings carry a displacement; below VISIBLE they are info
 
 
-def _r(code, name, severity, message, validator, description) -> Rule:
-    return Rule(code, name, severity, message, validator, description)
+def _r(code, name, severity, message, validator, description, threshold: str = "", limit: float | None = None,
+       sized: bool = False) -> Rule:
+    return Rule(code, name, severity, message, validator, description, threshold, limit, sized)
+
+
+# Default thresholds (see benchmarks/noise.py and the README, "How the thresholds were chosen"):
+# clean float32 exports reach 2e-5 (scale ratios, IBM shear, animated world shear); 1e-4 sits 5x
+# above that and, on a 2 m character, moves a vertex by at most 0.2 mm.
+FRAME = 1e-4
+BIND = 1e-4
+EXACT = 1e-5  # quantities float32 stores exactly (last rows, identity transforms)
+UNIT = 5e-4  # quaternion length (transforms.UNIT_TOL: written with few digits)
+# Severity of sized findings: a displacement below this fraction of the skeleton's extent is
+# info (about a pixel when the character fills a 1080-pixel-high view), from it the rule's own.
+VISIBLE = 1e-3
+SIZE = "; moves the mesh by up to {disp:.3g} units ({frac:.2g} of the skeleton's extent)"
 
 
 RULES: tuple[Rule, ...] = (
@@ -58,43 +75,53 @@ RULES: tuple[Rule, ...] = (
     _r("SK201", "local-non-finite", "error", "expected finite numbers, element {k} is {value}", None,
        "A node's matrix/translation/rotation/scale holds NaN, infinity or a number no float holds."),
     _r("SK202", "local-shear", "error", "{node} matrix basis is not orthogonal (shear {value:.3g})",
-       "NODE_MATRIX_NON_TRS", "A node `matrix` has non-orthogonal basis columns: it cannot be written as TRS."),
+       "NODE_MATRIX_NON_TRS", "A node `matrix` has non-orthogonal basis columns: it cannot be written as TRS.",
+       threshold="shear > 1e-4 (|cos| between basis columns)", limit=FRAME),
     _r("SK203", "local-scale", "info", "{node} local frame is scaled ({scale})", None,
-       "A node's basis columns are not unit length (its frame is scaled)."),
+       "A node's basis columns are not unit length (its frame is scaled).",
+       threshold="|scale − 1| > 1e-4", limit=FRAME),
     _r("SK204", "joint-non-uniform-scale", "warning",
-       "joint {node} has non-uniform scale {scale} and rotating descendants (their world frames shear)", None,
-       "Non-uniform scale on a joint whose descendants rotate: the world frames below it shear."),
+       "joint {node} has non-uniform scale {scale} and rotating descendants (their world frames shear)" + SIZE, None,
+       "Non-uniform scale on a joint whose descendants rotate: the world frames below it shear.",
+       threshold="|scale ratio − 1| > 1e-4 (largest / smallest axis)", limit=FRAME, sized=True),
     _r("SK205", "local-mirror", "warning", "{node} local frame is mirrored (determinant {det:.3g})", None,
        "A node's local frame is left-handed (negative determinant)."),
     _r("SK206", "rotation-non-unit", "error", "{node} rotation quaternion has length {length:.6g}",
-       "ROTATION_NON_UNIT", "A node `rotation` is not a unit quaternion."),
+       "ROTATION_NON_UNIT", "A node `rotation` is not a unit quaternion.",
+       threshold="|length − 1| > 5e-4", limit=UNIT),
     _r("SK207", "matrix-not-affine", "error", "{node} matrix last row is {row}, expected [0, 0, 0, 1]",
-       "NODE_MATRIX_NON_TRS", "A node `matrix` is projective (last row not 0 0 0 1)."),
+       "NODE_MATRIX_NON_TRS", "A node `matrix` is projective (last row not 0 0 0 1).",
+       threshold="|last row − (0, 0, 0, 1)| > 1e-5", limit=EXACT),
     # -- world frames
     _r("SK210", "world-non-finite", "error", "joint {node} world transform is NaN/Inf {when}", None,
        "Forward kinematics gives a non-finite world transform for a joint."),
-    _r("SK211", "world-shear", "warning", "joint {node} world frame is sheared (shear {value:.3g}) {when}{more}",
-       None, "A joint's world frame at rest is not orthogonal (non-uniform scale above a rotation)."),
+    _r("SK211", "world-shear", "warning", "joint {node} world frame is sheared (shear {value:.3g}) {when}{more}" + SIZE,
+       None, "A joint's world frame at rest is not orthogonal (non-uniform scale above a rotation).",
+       threshold="shear > 1e-4 (|cos| between world basis columns)", limit=FRAME, sized=True),
     _r("SK212", "world-mirror", "warning", "joint {node} world frame is mirrored {when}{more}", None,
        "A joint's world frame at rest is left-handed."),
     _r("SK213", "animated-world-shear", "warning",
-       "joint {node} world frame shears (shear {value:.3g}) {when}{more}", None,
-       "A joint's world frame shears at some keyframe of an animation (not at rest)."),
+       "joint {node} world frame shears (shear {value:.3g}) {when}{more}" + SIZE, None,
+       "A joint's world frame shears at some keyframe of an animation (not at rest).",
+       threshold="shear > 1e-4 (|cos| between world basis columns)", limit=FRAME, sized=True),
     _r("SK214", "animated-world-mirror", "warning", "joint {node} world frame is mirrored {when}{more}", None,
        "A joint's world frame becomes left-handed at some keyframe of an animation (not at rest)."),
     # -- skins
     _r("SK301", "ibm-invalid-last-row", "error", "inverse bind matrix {k} (joint {node}) last row is {row}",
-       "ACCESSOR_INVALID_IBM", "An inverse bind matrix's last row is not 0 0 0 1."),
+       "ACCESSOR_INVALID_IBM", "An inverse bind matrix's last row is not 0 0 0 1.",
+       threshold="|last row − (0, 0, 0, 1)| > 1e-5", limit=EXACT),
     _r("SK302", "ibm-non-finite", "error", "inverse bind matrix {k} (joint {node}) holds NaN/Inf", None,
        "An inverse bind matrix holds NaN or infinity."),
     _r("SK303", "ibm-singular", "error", "inverse bind matrix {k} (joint {node}) is not invertible (det {det:.3g})",
        None, "An inverse bind matrix is singular."),
     _r("SK304", "ibm-shear", "warning", "inverse bind matrix {k} (joint {node}) basis is not orthogonal "
-       "(shear {value:.3g})", None, "An inverse bind matrix has a sheared basis."),
+       "(shear {value:.3g}){more}" + SIZE, None, "An inverse bind matrix has a sheared basis.",
+       threshold="shear > 1e-4 (|cos| between basis columns)", limit=FRAME, sized=True),
     _r("SK305", "bind-pose-mismatch", "info",
        "bind pose differs from rest pose at {n} of {total} joints; largest at joint {node}: "
-       "{dt:.4g} units, {angle:.3g} deg ({kind})", None,
-       "IBM(j)^-1 differs from the rest world(j): the mesh moves when the rig is posed at rest."),
+       "{dt:.4g} units, {angle:.3g} deg ({kind})" + SIZE, None,
+       "IBM(j)^-1 differs from the rest world(j): the mesh moves when the rig is posed at rest.",
+       threshold="bind offset > 1e-4 × skeleton size, or basis difference > 1e-4", limit=BIND, sized=True),
     _r("SK306", "skin-no-common-root", "error", "joints of skin {skin} do not have a common root{detail}",
        "SKIN_NO_COMMON_ROOT", "The skin's joints are not all in one tree."),
     _r("SK307", "skin-skeleton-invalid", "error", "skeleton {node} is not a common root of skin {skin}'s joints",
@@ -109,21 +136,24 @@ RULES: tuple[Rule, ...] = (
        "expected {{MAT4, FLOAT}}", "SKIN_IBM_INVALID_FORMAT", "The IBM accessor is not MAT4 of FLOAT."),
     _r("SK312", "ibm-bytestride", "error", "inverse bind matrix bufferView {view} defines byteStride",
        "SKIN_IBM_ACCESSOR_WITH_BYTESTRIDE", "The IBM accessor's bufferView has a byteStride."),
-    _r("SK313", "joint-empty-name", "warning", "joint {node} of skin {skin} has no name", None,
+    _r("SK313", "joint-empty-name", "warning", "{n} joint{s} of skin {skin} {have} no name: {nodes}", None,
        "A joint without a name (name-based retargeting and animation binding break)."),
-    _r("SK314", "joint-duplicate-name", "warning", "joint {node} of skin {skin} has the same name as joint {other}",
+    _r("SK314", "joint-duplicate-name", "warning", "joint {node} of skin {skin} has the same name as joint {other}{more}",
        None, "Two joints of one skin share a name."),
-    _r("SK315", "zero-length-bone", "info", "joint {node} sits on its parent joint {parent} (zero-length bone)", None,
-       "A joint's rest position coincides with its parent joint's."),
+    _r("SK315", "zero-length-bone", "info", "joint {node} sits on its parent joint {parent} (zero-length bone){more}", None,
+       "A joint's rest position coincides with its parent joint's.",
+       threshold="distance ≤ 1e-5 × skeleton size", limit=EXACT),
     _r("SK316", "skin-too-many-joints", "warning", "skin {skin} has {count} joints (limit max-joints = {limit})",
        None, "A skin has more joints than `max-joints` (default 256; GPU budgets)."),
     # -- skinned mesh nodes
     _r("SK401", "skinned-mesh-local-transform", "warning",
        "skinned {node} has a local transform, which skinning ignores", "NODE_SKINNED_MESH_LOCAL_TRANSFORMS",
-       "A skinned mesh node has its own transform (the spec says it is ignored)."),
+       "A skinned mesh node has its own transform (the spec says it is ignored).",
+       threshold="|local − identity| > 1e-5 (matrix entries)", limit=EXACT),
     _r("SK402", "skinned-mesh-parent-transform", "warning",
        "skinned {node} has ancestor {parent} with a transform, which skinning ignores",
-       "NODE_SKINNED_MESH_PARENT_TRANSFORMS", "A skinned mesh node's ancestors have transforms (ignored)."),
+       "NODE_SKINNED_MESH_PARENT_TRANSFORMS", "A skinned mesh node's ancestors have transforms (ignored).",
+       threshold="|local − identity| > 1e-5 (matrix entries)", limit=EXACT),
     _r("SK403", "skinned-mesh-non-root", "info", "skinned {node} is not a root node (parent {parent})",
        "NODE_SKINNED_MESH_NON_ROOT", "A skinned mesh node has a parent."),
     _r("SK404", "skin-non-skinned-mesh", "error", "{node} has skin {skin} but mesh {mesh} has no JOINTS_0/WEIGHTS_0",
@@ -139,14 +169,16 @@ RULES: tuple[Rule, ...] = (
     _r("SK502", "joints-index-duplicate", "error", "vertex {vertex} uses joint {value} twice{more}",
        "ACCESSOR_JOINTS_INDEX_DUPLICATE", "The same joint appears twice (with weight) in one vertex."),
     _r("SK503", "weights-non-normalized", "error", "vertex {vertex} weights sum to {value:.6g}{more}",
-       "ACCESSOR_WEIGHTS_NON_NORMALIZED", "Valid influences of a vertex do not sum to 1."),
+       "ACCESSOR_WEIGHTS_NON_NORMALIZED", "Valid influences of a vertex do not sum to 1.",
+       threshold="|sum − 1| > 1e-5 (at least 2e-7 per component; normalized integers: half a quantum each)", limit=EXACT),
     _r("SK504", "weights-negative", "error", "vertex {vertex} has negative weight {value:.6g}{more}",
        "ACCESSOR_WEIGHTS_NEGATIVE", "A WEIGHTS_n value is negative."),
     _r("SK505", "more-than-four-influences", "info", "{n} vertices use more than 4 influences ({sets} sets)", None,
        "Vertices use JOINTS_1/WEIGHTS_1 (several engines keep only the first 4 influences)."),
     # -- animations
     _r("SK601", "animation-quaternion-non-unit", "error", "rotation key {key} of {node} has length {length:.6g}{more}",
-       "ACCESSOR_ANIMATION_SAMPLER_OUTPUT_NON_NORMALIZED_QUATERNION", "A rotation output key is not unit length."),
+       "ACCESSOR_ANIMATION_SAMPLER_OUTPUT_NON_NORMALIZED_QUATERNION", "A rotation output key is not unit length.",
+       threshold="|length − 1| > 5e-4 (normalized integers: 2 quanta)", limit=UNIT),
     _r("SK602", "animation-input-negative", "error", "animation {anim} sampler {sampler}: key time {key} is negative ({value:g}){more}",
        "ACCESSOR_ANIMATION_INPUT_NEGATIVE", "A sampler input time is negative."),
     _r("SK603", "animation-input-non-increasing", "error", "animation {anim} sampler {sampler}: key time {key} "
@@ -162,9 +194,16 @@ RULES: tuple[Rule, ...] = (
     _r("SK607", "animation-too-few-keys", "error", "animation {anim} sampler {sampler}: {interp} needs at least "
        "{need} keys, has {keys}",
        "ANIMATION_SAMPLER_INPUT_ACCESSOR_TOO_FEW_ELEMENTS", "Too few keyframes for the interpolation."),
-    _r("SK608", "rotation-hemisphere-flip", "warning", "rotation keys {key} and {next} of {node} are in opposite "
-       "hemispheres (dot {dot:.3g}){more}", None,
-       "Consecutive rotation keys with a negative dot product: engines that nlerp spin the long way."),
+    _r("SK608", "rotation-hemisphere-flip", "info", "rotation keys {key} and {next} of {node} are in opposite "
+       "hemispheres (dot {dot:.3g}) in {anim}{more}", None,
+       "LINEAR rotation keys with a negative dot product: the spec's slerp takes the shortest arc, so conforming "
+       "engines do not spin; engines that nlerp without the sign check do (STEP keys never interpolate).",
+       threshold="dot < −1e-4", limit=FRAME),
+    _r("SK609", "cubic-rotation-hemisphere-flip", "warning", "CUBICSPLINE rotation keys {key} and {next} of {node} "
+       "are in opposite hemispheres (dot {dot:.3g}) in {anim}{more}", None,
+       "CUBICSPLINE rotation keys with a negative dot product: the Hermite curve passes near the zero quaternion "
+       "and the normalised rotation sweeps a large arc between the keys, in every conforming engine.",
+       threshold="dot < −1e-4", limit=FRAME),
 )
 
 BY_CODE: dict[str, Rule] = {r.code: r for r in RULES}
@@ -202,16 +241,24 @@ def resolve_ignores(items, what: str) -> set[str]:
     return {c for c in resolve_selectors(items, what) if c not in UNREADABLE or c in exact}
 
 
+def severity_text(r: Rule) -> str:
+    """The severity column: sized rules are info below the visible displacement."""
+    return f"{r.severity} (info below {VISIBLE:g} × extent)" if r.sized and r.severity != "info" else r.severity
+
+
 def markdown_table() -> str:
     """The README rule table."""
-    lines = ["| Code | Name | Severity | glTF-Validator | Description |", "|---|---|---|---|---|"]
+    lines = ["| Code | Name | Severity | Threshold | glTF-Validator | Description |", "|---|---|---|---|---|---|"]
     for r in RULES:
         v = f"`{r.gltf_validator}`" if r.gltf_validator else "–"
         desc = r.description.replace("|", "\\|")
-        lines.append(f"| {r.code} | `{r.name}` | {r.severity} | {v} | {desc} |")
+        th = r.threshold.replace("|", "\\|") if r.threshold else "–"
+        lines.append(f"| {r.code} | `{r.name}` | {severity_text(r)} | {th} | {v} | {desc} |")
     return "\n".join(lines) + "\n"
 
 
 def text_table() -> str:
     w = max(len(r.name) for r in RULES)
-    return "".join(f"{r.code}  {r.name:<{w}}  {r.severity:<7}  {r.gltf_validator or '-'}\n" for r in RULES)
+    wv = max(len(r.gltf_validator or "-") for r in RULES)
+    return "".join(f"{r.code}  {r.name:<{w}}  {r.severity:<7}  {r.gltf_validator or '-':<{wv}}  {r.threshold}".rstrip()
+                   + "\n" for r in RULES)

@@ -5,6 +5,7 @@ import numpy as np
 
 from .context import Ctx
 from .frames import measures
+from .magnitude import similarity_error
 
 CTYPE_NAMES = {5120: "BYTE", 5121: "UNSIGNED_BYTE", 5122: "SHORT", 5123: "UNSIGNED_SHORT",
                5125: "UNSIGNED_INT", 5126: "FLOAT"}
@@ -63,20 +64,31 @@ def check_joints(ctx: Ctx) -> None:
 
 
 def _check_names(ctx: Ctx, s: int, p: str, joints: list[int | None]) -> None:
+    """One SK313 per skin (how many joints are unnamed), one SK314 per skin (the first clash)."""
     seen: dict[str, int] = {}
     done: set[int] = set()
+    unnamed, clashes = [], []
     for k, j in enumerate(joints):
         if j is None or j in done:
             continue
         done.add(j)
         name = ctx.node_name(j)
-        where = f"/nodes/{j}/name" if "name" in ctx.item("nodes", j) else f"/nodes/{j}"
         if not name:
-            ctx.add("SK313", where, node=ctx.label(j), skin=s)
+            unnamed.append(j)
         elif name in seen:
-            ctx.add("SK314", where, node=ctx.label(j), skin=s, other=ctx.label(seen[name]))
+            clashes.append((j, seen[name]))
         else:
             seen[name] = j
+    where = lambda j: f"/nodes/{j}/name" if "name" in ctx.item("nodes", j) else f"/nodes/{j}"  # noqa: E731
+    if unnamed:
+        n = len(unnamed)
+        nodes = ", ".join(ctx.label(j) for j in unnamed[:3]) + (f" and {n - 3} more" if n > 3 else "")
+        ctx.add("SK313", where(unnamed[0]), n=n, s="s" if n > 1 else "", have="have" if n > 1 else "has",
+                skin=s, nodes=nodes)
+    if clashes:
+        j, other = clashes[0]
+        ctx.add("SK314", where(j), node=ctx.label(j), skin=s, other=ctx.label(other),
+                more=f" (and {len(clashes) - 1} more)" if len(clashes) > 1 else "")
 
 
 def check_scenes(ctx: Ctx) -> None:
@@ -126,16 +138,16 @@ def _check_ibm_data(ctx: Ctx, s: int, ptr: str, acc: int, joints: list[int | Non
     m = ctx.read(acc)
     if m is None:
         return
-    tol = ctx.opts.tolerance
     finite, shear, det, norms = measures(m)
     usable = finite.copy()
+    sheared = []  # (displacement, k, label): one SK304 per skin, the largest
     for k in range(min(len(m), len(joints))):
         j = joints[k]
         label = ctx.label(j) if j is not None else f"index {k}"
         if not finite[k]:
             ctx.add("SK302", ptr, k=k, node=label)
             continue
-        if np.abs(m[k, 3] - [0, 0, 0, 1]).max() > tol:
+        if np.abs(m[k, 3] - [0, 0, 0, 1]).max() > ctx.limit("SK301"):
             ctx.add("SK301", ptr, k=k, node=label, row="[" + ", ".join(f"{x:g}" for x in m[k, 3]) + "]")
             usable[k] = False
             continue
@@ -143,9 +155,24 @@ def _check_ibm_data(ctx: Ctx, s: int, ptr: str, acc: int, joints: list[int | Non
         if not abs(det[k]) > 1e-9 * scale ** 3:
             ctx.add("SK303", ptr, k=k, node=label, det=float(det[k]))
             usable[k] = False
-        elif shear[k] > tol:
-            ctx.add("SK304", ptr, k=k, node=label, value=float(shear[k]))
+        elif shear[k] > ctx.limit("SK304"):
+            sheared.append((_ibm_size(ctx, m[k], j), k, label))
+    if sheared:
+        disp, k, label = max(sheared, key=lambda x: (x[0], shear[x[1]]))
+        n = len(sheared)
+        ctx.add_sized("SK304", ptr, disp, ctx.geometry.extent(s), k=k, node=label, value=float(shear[k]),
+                      more=f" (and {n - 1} more)" if n > 1 else "")
     _check_bind_pose(ctx, s, ptr, m, usable, joints)
+
+
+def _ibm_size(ctx: Ctx, ibm: np.ndarray, j: int | None) -> float:
+    """The displacement of the bind frame inv(IBM) against its nearest similarity, at the
+    vertices bound to the joint (its rest frame stands in for the bind frame)."""
+    if j is None:
+        return 0.0
+    with np.errstate(all="ignore"):
+        e = similarity_error(np.linalg.inv(ibm)[:3, :3])
+    return ctx.geometry.displacement(j, e, subtree=False)
 
 
 def _check_bind_pose(ctx: Ctx, s, ptr, ibm, usable, joints) -> None:
@@ -167,7 +194,7 @@ def _check_bind_pose(ctx: Ctx, s, ptr, ibm, usable, joints) -> None:
         if not res[0].any():
             return
     bad, dt, angle, lin, size, d = best
-    tol = ctx.opts.tolerance * 10
+    tol = ctx.limit("SK305")
     if bad.any():
         score = dt / size + np.radians(angle) + lin
         worst = int(np.argmax(np.where(bad, score, -1)))
@@ -175,8 +202,32 @@ def _check_bind_pose(ctx: Ctx, s, ptr, ibm, usable, joints) -> None:
                  and (np.abs(d[:, :3, 3] - d[:1, :3, 3]).max() <= tol * size))
         kind = "the same offset for every joint: the mesh moves as a whole" if rigid else \
             "differs between joints: the mesh deforms at rest"
-        ctx.add("SK305", ptr, n=int(bad.sum()), total=len(ks), node=ctx.label(joints[ks[worst]]),
-                dt=float(dt[worst]), angle=float(angle[worst]), kind=kind)
+        ctx.add_sized("SK305", ptr, _bind_size(ctx, s, ks, d, ibm), ctx.geometry.extent(s), n=int(bad.sum()),
+                      total=len(ks), node=ctx.label(joints[ks[worst]]), dt=float(dt[worst]),
+                      angle=float(angle[worst]), kind=kind)
+
+
+def _bind_size(ctx: Ctx, s: int, ks: list[int], d: np.ndarray, ibm: np.ndarray) -> float:
+    """The largest distance a vertex moves from its bind position when the rig is posed at rest
+    (``d`` = ref⁻¹·world·IBM per joint in ``ks``); without a mesh, at the joints' children."""
+    sm = ctx.geometry.mesh(s)
+    dev = np.zeros((len(ctx.skin_joints(s)), 4, 4))
+    dev[ks] = d - np.eye(4)
+    with np.errstate(all="ignore"):
+        if sm is not None:
+            moved = np.einsum("vc,vcij,vj->vi", sm.w, dev[sm.idx], np.c_[sm.p, np.ones(len(sm.p))])[:, :3]
+            dist = np.linalg.norm(moved, axis=-1)
+        else:
+            dist = []
+            joints = ctx.skin_joints(s)
+            for i, k in enumerate(ks):
+                x, _ = ctx.geometry.cloud(joints[k], subtree=False)
+                q = np.c_[x, np.ones(len(x))] @ np.linalg.inv(ibm[k]).T  # the children at bind
+                dist.append(np.linalg.norm((q @ (d[i] - np.eye(4)).T)[:, :3], axis=-1).max(initial=0.0))
+                dist.append(np.linalg.norm(d[i, :3, 3]))  # the joint itself
+            dist = np.array(dist)
+    dist = np.asarray(dist)[np.isfinite(dist)]
+    return float(dist.max()) if len(dist) else 0.0
 
 
 def _mismatch(ctx: Ctx, d, w, ibm):
@@ -187,7 +238,7 @@ def _mismatch(ctx: Ctx, d, w, ibm):
     cosang = np.clip((np.trace(_orth(d[:, :3, :3]), axis1=-2, axis2=-1) - 1.0) / 2.0, -1.0, 1.0)
     angle = np.degrees(np.arccos(cosang))
     lin = np.abs(d[:, :3, :3] - np.eye(3)).max(axis=(-2, -1))
-    tol = ctx.opts.tolerance * 10  # float32 data composed along a chain
+    tol = ctx.limit("SK305")  # float32 data composed along a chain
     bad = ~((dt <= tol * size) & (lin <= tol))
     return bad, dt, angle, lin, size, d
 
@@ -222,7 +273,7 @@ def check_bones(ctx: Ctx) -> None:
     sub, world = ctx.rest_world
     pos = world[:, :3, 3]
     par = sub.parents.tolist()
-    tol = ctx.opts.tolerance
+    tol = ctx.limit("SK315")
     for s, skin, p in _skins(ctx):
         jset = sorted({j for j in ctx.skin_joints(s) if j is not None})
         if len(jset) < 2:
@@ -241,11 +292,14 @@ def check_bones(ctx: Ctx) -> None:
         with np.errstate(all="ignore"):
             size = max(1e-12, float(np.ptp(pos[sub.flat[jset]], axis=0).max()))
             dist = np.linalg.norm(pos[ks] - pos[near[ks]], axis=-1)
-        for k in ks[np.isfinite(dist) & (dist <= tol * size)].tolist():
+        zero = ks[np.isfinite(dist) & (dist <= tol * size)].tolist()
+        if zero:  # one per skin: the first, and how many more
+            k = zero[0]
             j, a = int(sub.nodes[k]), int(sub.nodes[near[k]])
             node = ctx.item("nodes", j)
             key = next((f"/{name}" for name in ("matrix", "translation") if name in node), "")
-            ctx.add("SK315", f"/nodes/{j}{key}", node=ctx.label(j), parent=ctx.label(a))
+            ctx.add("SK315", f"/nodes/{j}{key}", node=ctx.label(j), parent=ctx.label(a),
+                    more=f" (and {len(zero) - 1} more joints)" if len(zero) > 1 else "")
 
 
 FAMILIES = (("skin-joints", check_joints), ("skin-scenes", check_scenes), ("skin-ibm", check_ibm),
