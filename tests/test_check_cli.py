@@ -94,7 +94,7 @@ def test_json_format(assets):
     for f in doc["files"]:
         assert set(f) == {"file", "findings"}
         for x in f["findings"]:
-            assert set(x) == {"code", "name", "severity", "pointer", "message", "gltf_validator"}
+            assert set(x) == {"code", "name", "severity", "pointer", "message", "gltf_validator", "magnitude"}
             assert x["name"] == BY_CODE[x["code"]].name
             assert x["severity"] in ("error", "warning", "info")
     err = next(x for f in doc["files"] for x in f["findings"] if x["code"] == "SK306")
