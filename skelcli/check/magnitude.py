@@ -8,7 +8,7 @@ the skinned mesh's vertices bound to the joint (or to its subtree, for defects i
 below), placed by the rest pose in the joint's rest frame, each weighted by its skin weight
 on those joints; a joint without such vertices uses its children's positions. The size is
 reported in model units and as a fraction of the skeleton's extent (the largest side of the
-bounding box of the skin's rest joint positions).
+bounding box of the skin's rest joint positions, or of its skinned mesh if larger).
 """
 from __future__ import annotations
 
@@ -17,7 +17,18 @@ import numpy as np
 from ..errors import AssetError
 from .context import Ctx
 
-MAX_VERTICES = 200_000  # per skin; larger meshes are sampled evenly (the maximum moves little)
+MAX_VERTICES = 65_536  # per skin; larger meshes are sampled evenly (the maximum moves little)
+
+
+def blend(mats: np.ndarray, p: np.ndarray, idx: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """Σ_c w_c · (mats[idx_c] · p) for (J, 4, 4) matrices and (V, 3) points (one influence at a
+    time: (V, 3, 4) temporaries, never (V, C, 4, 4))."""
+    out = np.zeros((len(p), 3))
+    with np.errstate(all="ignore"):
+        for c in range(idx.shape[1]):
+            m = mats[idx[:, c], :3, :]
+            out += w[:, c, None] * (np.einsum("vij,vj->vi", m[:, :, :3], p) + m[:, :, 3])
+    return out
 
 
 def similarity_error(b: np.ndarray) -> np.ndarray:
@@ -58,17 +69,16 @@ class Geometry:
 
     # ------------------------------------------------------------ extents
     def extent(self, s: int) -> float:
-        """The largest side of the bounding box of skin ``s``'s rest joint positions
-        (its skinned vertices' if the joints coincide; 1 if both are empty)."""
+        """The largest side of the bounding box of skin ``s``'s rest joint positions, or of its
+        skinned mesh at rest if that is larger (a two-joint rig in a big mesh); 1 if both are empty."""
         joints = [j for j in self.ctx.skin_joints(s) if j is not None]
         pos = self.world[self.sub.flat[joints], :3, 3] if joints else np.zeros((0, 3))
+        size = 0.0
         for pts in (pos, getattr(self.mesh(s), "rest", np.zeros((0, 3)))):
             pts = pts[np.isfinite(pts).all(axis=-1)]
             if len(pts):
-                size = float(np.ptp(pts, axis=0).max())
-                if size > 1e-12:
-                    return size
-        return 1.0
+                size = max(size, float(np.ptp(pts, axis=0).max()))
+        return size if size > 1e-12 else 1.0
 
     def extent_of(self, node: int) -> float:
         skins = self._skins_of.get(node, [])
@@ -119,9 +129,7 @@ class Geometry:
         ok = (idx >= 0) & (idx < len(joints)) & np.isfinite(w)
         w = np.where(ok, w, 0.0)
         idx = np.where(ok, idx, 0)
-        with np.errstate(all="ignore"):
-            rest = np.einsum("vc,vcij,vj->vi", w, self.skinning(s)[idx], np.c_[p, np.ones(len(p))])[:, :3]
-        return SkinMesh(p, rest, idx, w)
+        return SkinMesh(p, blend(self.skinning(s), p, idx, w), idx, w)
 
     def skinning(self, s: int) -> np.ndarray:
         """world(j)·IBM(j) at rest for every entry of ``skin.joints`` (identity where unusable)."""

@@ -5,7 +5,7 @@ import numpy as np
 
 from .context import Ctx
 from .frames import measures
-from .magnitude import similarity_error
+from .magnitude import blend, similarity_error
 
 CTYPE_NAMES = {5120: "BYTE", 5121: "UNSIGNED_BYTE", 5122: "SHORT", 5123: "UNSIGNED_SHORT",
                5125: "UNSIGNED_INT", 5126: "FLOAT"}
@@ -215,8 +215,7 @@ def _bind_size(ctx: Ctx, s: int, ks: list[int], d: np.ndarray, ibm: np.ndarray) 
     dev[ks] = d - np.eye(4)
     with np.errstate(all="ignore"):
         if sm is not None:
-            moved = np.einsum("vc,vcij,vj->vi", sm.w, dev[sm.idx], np.c_[sm.p, np.ones(len(sm.p))])[:, :3]
-            dist = np.linalg.norm(moved, axis=-1)
+            dist = np.linalg.norm(blend(dev, sm.p, sm.idx, sm.w), axis=-1)
         else:
             dist = []
             joints = ctx.skin_joints(s)
