@@ -335,3 +335,37 @@ def test_production_assets_give_only_their_real_defects():
         assert len(sk402) == len(set(sk402)), (p, sk402)  # once per node
         loud += [(p.name, f.code) for f in found if f.code not in ("SK401", "SK402")]
     assert loud == []
+
+
+# ------------------------------------------------------------------ the similarity measure
+def test_similarity_error_properties():
+    from skelcli.check.magnitude import similarity_error, spread
+
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        q = rng.normal(size=4)
+        rot = B.compose(np.zeros(3), q / np.linalg.norm(q), np.ones(3))[:3, :3]
+        s = rng.uniform(0.1, 10)
+        assert np.abs(similarity_error(s * rot)).max() < 1e-12 * s  # a similarity: no error
+        d = rng.uniform(0.5, 2.0, size=3)
+        e = similarity_error(rot @ np.diag(d))  # rotating a frame rotates its error
+        assert np.allclose(e, rot @ np.diag(d - d.mean()), atol=1e-12)
+        assert spread(rot @ np.diag(d)) == pytest.approx(np.abs(d - d.mean()).max(), rel=1e-12)
+    assert not similarity_error(np.full((3, 3), np.nan)).any()
+    assert similarity_error(np.diag([1e300, 2e300, 3e300]))[2, 2] == pytest.approx(1e300)
+
+
+def test_cli_tolerance_overrides(tmp_path):
+    from click.testing import CliRunner
+
+    from skelcli.cli import cli
+
+    r = B.Rig()
+    PINS["SK204"](r, 5e-5)
+    p = tmp_path / "rig.gltf"
+    p.write_text(json.dumps(r.finish()))
+    quiet = CliRunner().invoke(cli, ["check", str(p), "--select", "SK204", "--fail-on", "info"])
+    loud = CliRunner().invoke(cli, ["check", str(p), "--select", "SK204", "--fail-on", "info",
+                                    "--tolerance", "1e-5"])
+    assert quiet.exit_code == 0 and "SK204" not in quiet.output
+    assert loud.exit_code == 1 and "SK204 info" in loud.output

@@ -31,18 +31,33 @@ def blend(mats: np.ndarray, p: np.ndarray, idx: np.ndarray, w: np.ndarray) -> np
     return out
 
 
+def _scaled(b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(b / its largest |entry|, that scale): finite, unit-sized input for the SVD (zeros where
+    ``b`` is not finite), so huge or tiny frames neither overflow nor fail to converge."""
+    b = np.where(np.isfinite(b).all(axis=(-2, -1))[..., None, None], np.asarray(b, dtype=np.float64), 0.0)
+    big = np.abs(b).max(axis=(-2, -1), keepdims=True)
+    big = np.where(big > 0, big, 1.0)
+    return b / big, big
+
+
 def similarity_error(b: np.ndarray) -> np.ndarray:
     """``B`` minus its nearest similarity, for (..., 3, 3) bases (zeros where not finite)."""
-    b = np.where(np.isfinite(b).all(axis=(-2, -1))[..., None, None], b, 0.0)
-    u, sv, vt = np.linalg.svd(b)
-    return u @ ((sv - sv.mean(axis=-1, keepdims=True))[..., :, None] * vt)
+    b, big = _scaled(b)
+    try:
+        u, sv, vt = np.linalg.svd(b)
+    except np.linalg.LinAlgError:
+        return np.zeros_like(b)
+    return big * (u @ ((sv - sv.mean(axis=-1, keepdims=True))[..., :, None] * vt))
 
 
 def spread(b: np.ndarray) -> np.ndarray:
     """``|E|`` (operator norm of :func:`similarity_error`): max |σ − mean σ| of (..., 3, 3) bases."""
-    b = np.where(np.isfinite(b).all(axis=(-2, -1))[..., None, None], b, 0.0)
-    sv = np.linalg.svd(b, compute_uv=False)
-    return np.abs(sv - sv.mean(axis=-1, keepdims=True)).max(axis=-1)
+    b, big = _scaled(b)
+    try:
+        sv = np.linalg.svd(b, compute_uv=False)
+    except np.linalg.LinAlgError:
+        return np.zeros(b.shape[:-2])
+    return big[..., 0, 0] * np.abs(sv - sv.mean(axis=-1, keepdims=True)).max(axis=-1)
 
 
 class SkinMesh:
