@@ -151,6 +151,8 @@ def sarif_rules() -> list[dict]:
              "properties": {"kebabName": r.name}}
         if r.gltf_validator:
             d["properties"]["gltfValidator"] = r.gltf_validator
+        if r.threshold:
+            d["properties"]["threshold"] = r.threshold
         out.append(d)
     return out
 

@@ -243,7 +243,8 @@ def resolve_ignores(items, what: str) -> set[str]:
 
 def severity_text(r: Rule) -> str:
     """The severity column: sized rules are info below the visible displacement."""
-    return f"{r.severity} (info below {VISIBLE:g} × extent)" if r.sized and r.severity != "info" else r.severity
+    mant, exp = f"{VISIBLE:.0e}".split("e")
+    return f"{r.severity} (info below {mant}e{int(exp)} × extent)" if r.sized and r.severity != "info" else r.severity
 
 
 def markdown_table() -> str:
