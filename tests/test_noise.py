@@ -81,7 +81,7 @@ PINS = {
     "SK503": lambda r, v: r.weights.__setitem__(2, [0.5, 0.25, 0.25 + v, 0.0]),
     "SK601": lambda r, v: setattr(r, "anim_rot", [B.qz(0), [0.0, 0.0, 0.0, 1.0 + v], B.qz(40)]),
     "SK608": lambda r, v: setattr(r, "anim_rot", [B.qz(0), flip_quat(v), B.qz(40)]),
-    "SK609": lambda r, v: B.anim(r, [([0.0, 1.0], _cubic([B.qz(0), flip_quat(v)]), "VEC4", "CUBICSPLINE")],
+    "SK610": lambda r, v: B.anim(r, [([0.0, 1.0], _cubic([B.qz(0), flip_quat(v)]), "VEC4", "CUBICSPLINE")],
                                  [(0, 2, "rotation")]),
 }
 # SK315 reports at or below its threshold: a joint (size 1 + d) at distance d from its parent
@@ -243,16 +243,16 @@ def test_magnitude_in_json_sarif_gitlab():
 # ------------------------------------------------------------------ hemisphere flips
 def test_cubicspline_flip_is_a_warning_linear_info_step_nothing(tmp_path):
     lint_dir = REPO / "fixtures" / "lint"
-    (cubic,) = of(lint_file(str(lint_dir / "SK609.gltf")), "SK609")
+    (cubic,) = of(lint_file(str(lint_dir / "SK610.gltf")), "SK610")
     (linear,) = of(lint_file(str(lint_dir / "SK608.gltf")), "SK608")
     assert cubic.severity == "warning" and linear.severity == "info"
     step = lint(tmp_path, lambda r: B.anim(r, [([0.0, 1.0], [B.qz(0), flip_quat(0.9)], "VEC4", "STEP")],
                                              [(0, 2, "rotation")]))
-    assert not of(step, "SK608") and not of(step, "SK609")
+    assert not of(step, "SK608") and not of(step, "SK610")
 
 
 def test_cubicspline_flip_really_sweeps(tmp_path):
-    """Why SK609 warns: halfway between keys q and -q' the Hermite value is near zero and the
+    """Why SK610 warns: halfway between keys q and -q' the Hermite value is near zero and the
     normalised rotation is far from both keys' rotation (slerp would stay at the 20 degrees)."""
     from skelcli.animation import sample
 
@@ -369,3 +369,10 @@ def test_cli_tolerance_overrides(tmp_path):
                                     "--tolerance", "1e-5"])
     assert quiet.exit_code == 0 and "SK204" not in quiet.output
     assert loud.exit_code == 1 and "SK204 info" in loud.output
+
+
+def test_quaternion_threshold_is_the_readers():
+    from skelcli.check import rules
+    from skelcli.transforms import UNIT_TOL
+
+    assert rules.UNIT == UNIT_TOL == BY_CODE["SK206"].limit == BY_CODE["SK601"].limit

@@ -142,7 +142,7 @@ def _check_rotations(ctx: Ctx, a, c, s, node, outp, oinfo, interp, ptr, flips: d
                 more=_more(bad.size - 1))
     # LINEAR: the spec's slerp takes the shortest arc (info); CUBICSPLINE: the Hermite curve
     # between opposite hemispheres passes near zero (warning); STEP never interpolates.
-    code = {"LINEAR": "SK608", "CUBICSPLINE": "SK609"}.get(interp)
+    code = {"LINEAR": "SK608", "CUBICSPLINE": "SK610"}.get(interp)
     if code and len(keys) > 1 and node is not None:
         dots = np.sum(keys[:-1] * keys[1:], axis=-1)
         flip = np.flatnonzero(dots < -ctx.limit(code))

@@ -32,7 +32,7 @@ def _r(code, name, severity, message, validator, description, threshold: str = "
 FRAME = 1e-4
 BIND = 1e-4
 EXACT = 1e-5  # quantities float32 stores exactly (last rows, identity transforms)
-UNIT = 5e-4  # quaternion length (transforms.UNIT_TOL: written with few digits)
+UNIT = 5e-4  # quaternion length: transforms.UNIT_TOL (not imported: `skelcli rules` needs no numpy)
 # Severity of sized findings: a displacement below this fraction of the skeleton's extent is
 # info (about a pixel when the character fills a 1080-pixel-high view), from it the rule's own.
 VISIBLE = 1e-3
@@ -199,7 +199,7 @@ RULES: tuple[Rule, ...] = (
        "LINEAR rotation keys with a negative dot product: the spec's slerp takes the shortest arc, so conforming "
        "engines do not spin; engines that nlerp without the sign check do (STEP keys never interpolate).",
        threshold="dot < −1e-4", limit=FRAME),
-    _r("SK609", "cubic-rotation-hemisphere-flip", "warning", "CUBICSPLINE rotation keys {key} and {next} of {node} "
+    _r("SK610", "cubic-rotation-hemisphere-flip", "warning", "CUBICSPLINE rotation keys {key} and {next} of {node} "
        "are in opposite hemispheres (dot {dot:.3g}) in {anim}{more}", None,
        "CUBICSPLINE rotation keys with a negative dot product: the Hermite curve passes near the zero quaternion "
        "and the normalised rotation sweeps a large arc between the keys, in every conforming engine.",
