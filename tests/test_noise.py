@@ -284,7 +284,7 @@ def test_one_flip_finding_per_joint_over_clips_and_keys(tmp_path):
 
     (f,) = of(lint(tmp_path, fn), "SK608")
     assert f.pointer == "/animations/1/samplers/0/output"  # the worst dot (-0.9)
-    assert "(dot -0.9) in animation 1 'clip' (4 flips in 2 clips)" in f.message
+    assert "(dot -0.9) in animation 1 'clip' at t=0s (4 flips in 2 clips)" in f.message
 
 
 def test_one_animated_shear_finding_per_joint_over_clips(tmp_path):

@@ -68,7 +68,7 @@ def _morph_targets(ctx: Ctx, node: int) -> int | None:
 
 
 def check_channels(ctx: Ctx) -> None:
-    flips: dict[tuple[str, int], list] = {}  # (code, node) -> [worst dot, anim, sampler, key, count, clips]
+    flips: dict[tuple[str, int], list] = {}  # (code, node) -> [dot, anim, sampler, key, count, clips, time]
     seen: dict[tuple[int, int, str], int] = {}
     first_ptr: dict[tuple[int, int, str], str] = {}
     for a, c, node, path, s, smp in channels(ctx):
@@ -94,12 +94,13 @@ def check_channels(ctx: Ctx) -> None:
 
 def _report_flips(ctx: Ctx, flips: dict) -> None:
     """One hemisphere-flip finding per joint and interpolation, over all clips and keys."""
-    for (code, node), (dot, a, s, k, n, clips) in sorted(flips.items(), key=lambda kv: (kv[1][1], kv[1][2], kv[0])):
+    for (code, node), (dot, a, s, k, n, clips, t) in sorted(flips.items(), key=lambda kv: (kv[1][1], kv[1][2], kv[0])):
         name = ctx.item("animations", a).get("name")
         anim = f"animation {a}" + (f" {name!r}" if isinstance(name, str) and name else "")
         more = f" ({n} flips in {plural(len(clips), 'clip')})" if n > 1 else ""
+        when = f"{anim} at t={t:g}s" if t is not None else anim
         ctx.add(code, f"/animations/{a}/samplers/{s}/output", key=k, next=k + 1, node=ctx.label(node), dot=dot,
-                anim=anim, more=more)
+                anim=when, more=more)
 
 
 def _check_output(ctx: Ctx, a: int, c: int, s: int, node, path, smp, flips: dict) -> None:
@@ -121,10 +122,10 @@ def _check_output(ctx: Ctx, a: int, c: int, s: int, node, path, smp, flips: dict
                 need=need, count=oinfo.count)
         return
     if path == "rotation":
-        _check_rotations(ctx, a, c, s, node, outp, oinfo, interp, ptr, flips)
+        _check_rotations(ctx, a, c, s, node, outp, oinfo, interp, ptr, flips, inp)
 
 
-def _check_rotations(ctx: Ctx, a, c, s, node, outp, oinfo, interp, ptr, flips: dict) -> None:
+def _check_rotations(ctx: Ctx, a, c, s, node, outp, oinfo, interp, ptr, flips: dict, inp=None) -> None:
     if oinfo.type != "VEC4":
         return
     q = ctx.read(outp)
@@ -148,11 +149,13 @@ def _check_rotations(ctx: Ctx, a, c, s, node, outp, oinfo, interp, ptr, flips: d
         flip = np.flatnonzero(dots < -ctx.limit(code))
         if flip.size:
             k = int(flip[np.argmin(dots[flip])])
-            e = flips.setdefault((code, node), [np.inf, a, s, k, 0, set()])
+            e = flips.setdefault((code, node), [np.inf, a, s, k, 0, set(), None])
             e[4] += flip.size
             e[5].add(a)
             if dots[k] < e[0]:
-                e[:4] = [float(dots[k]), a, s, k]
+                times = _times(ctx, inp)
+                t = float(times[k]) if times is not None and k < len(times) else None
+                e[:4], e[6] = [float(dots[k]), a, s, k], t
 
 
 FAMILIES = (("animation-inputs", check_inputs), ("animation-channels", check_channels))
