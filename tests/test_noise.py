@@ -319,7 +319,7 @@ def test_one_zero_length_bone_finding_per_skin(tmp_path):
         r.json["skins"][0]["joints"].append(4)
 
     (f,) = of(lint(tmp_path, fn), "SK315")
-    assert f.message.endswith("(and 1 more joints)") and f.pointer == "/nodes/2/translation"
+    assert f.message.endswith("(and 1 more joint)") and f.pointer == "/nodes/2/translation"
 
 
 # ------------------------------------------------------------------ production assets

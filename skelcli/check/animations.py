@@ -4,8 +4,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..accessors import quantum
-from ..transforms import UNIT_TOL
 from ..errors import plural
+from ..transforms import UNIT_TOL
 from .context import Ctx
 
 PATHS = ("translation", "rotation", "scale")

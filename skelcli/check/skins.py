@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..errors import plural
 from .context import Ctx
 from .frames import measures
 from .magnitude import blend, similarity_error
@@ -298,7 +299,7 @@ def check_bones(ctx: Ctx) -> None:
             node = ctx.item("nodes", j)
             key = next((f"/{name}" for name in ("matrix", "translation") if name in node), "")
             ctx.add("SK315", f"/nodes/{j}{key}", node=ctx.label(j), parent=ctx.label(a),
-                    more=f" (and {len(zero) - 1} more joints)" if len(zero) > 1 else "")
+                    more=f" (and {plural(len(zero) - 1, 'more joint')})" if len(zero) > 1 else "")
 
 
 FAMILIES = (("skin-joints", check_joints), ("skin-scenes", check_scenes), ("skin-ibm", check_ibm),
