@@ -376,3 +376,37 @@ def test_quaternion_threshold_is_the_readers():
     from skelcli.transforms import UNIT_TOL
 
     assert rules.UNIT == UNIT_TOL == BY_CODE["SK206"].limit == BY_CODE["SK601"].limit
+
+
+# ------------------------------------------------------------------ the measurement behind the thresholds
+def _noise_module():
+    spec = importlib.util.spec_from_file_location("noise_bench", REPO / "benchmarks" / "noise.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_float32_chains_stay_far_below_the_thresholds():
+    """Generated chains of depth 8..64 composed in float32: at most ~1e-6, 1e-4 is ~100x above."""
+    noise = _noise_module()
+    worst: dict[str, float] = {}
+    for c in noise.generated_chains(count=60):
+        for k, v in noise.chain_deviation(c).items():
+            worst[k] = max(worst.get(k, 0.0), v)
+    assert set(worst) == {"world shear", "world |scale ratio - 1|", "IBM shear", "bind offset / size",
+                          "bind basis |d - I|"}
+    assert max(worst.values()) < BY_CODE["SK211"].limit / 20, worst
+
+
+def test_clean_production_noise_is_below_the_thresholds():
+    """What each rule measures on the production files (clean exports) is below its threshold."""
+    if not PRODUCTION.is_dir():
+        pytest.skip(f"{PRODUCTION} is absent")
+    from skelcli.check.context import Ctx
+    from skelcli.document import Document
+
+    noise = _noise_module()
+    for p in sorted(PRODUCTION.glob("*/*.glb")):
+        for name, values in noise.rule_measures(Ctx(Document(str(p)), Options())).items():
+            small = [v for v in values if v <= noise.INTENT]  # above 1e-2: the asset's intent (a 0.3 scale)
+            assert not small or max(small) < BY_CODE[name[:5]].limit / 4, (p.name, name, max(small))
