@@ -14,6 +14,8 @@ from xml.sax.saxutils import escape, quoteattr
 
 import numpy as np
 
+from .transforms import inverse
+
 # (right, up) screen vectors in world coordinates; right = forward × up
 VIEWS = {
     "front": ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0)),
@@ -443,7 +445,7 @@ def bind_frames(asset, sk, rest_world: np.ndarray) -> np.ndarray:
     matches the rest pose best (the spaces SK305 accepts). NaN for nodes that are not joints."""
     joints = sk.skin_joints()
     with np.errstate(all="ignore"):
-        inv = np.linalg.inv(sk.inverse_bind_matrices())
+        inv = inverse(sk.inverse_bind_matrices())
     flat = {int(n): i for i, n in enumerate(np.asarray(sk.nodes).tolist())}
     idx = [flat[int(j)] for j in joints]
     rest = rest_world[idx, :3, 3]

@@ -21,6 +21,25 @@ def unit_quaternions(q: np.ndarray) -> np.ndarray:
         return np.where(n > 0, q / np.where(n > 0, n, 1.0), q)
 
 
+def inverse(m: np.ndarray) -> np.ndarray:
+    """Inverses of (..., 4, 4) matrices; NaN where one is singular or not finite (instead of
+    numpy's LinAlgError for the whole batch): rules measure what they can and skip the rest."""
+    m = np.asarray(m, dtype=np.float64)
+    with np.errstate(all="ignore"):
+        try:
+            return np.linalg.inv(m)
+        except np.linalg.LinAlgError:
+            pass
+        flat = m.reshape(-1, *m.shape[-2:])
+        out = np.full(flat.shape, np.nan)
+        for i, a in enumerate(flat):
+            try:
+                out[i] = np.linalg.inv(a)
+            except np.linalg.LinAlgError:
+                pass
+        return out.reshape(m.shape)
+
+
 def quat_to_matrix(q: np.ndarray) -> np.ndarray:
     """(..., 4) quaternions -> (..., 3, 3) rotation matrices (as written, not renormalised)."""
     q = np.asarray(q, dtype=np.float64)
