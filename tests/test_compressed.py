@@ -187,3 +187,20 @@ def test_dequantized_rotation_keys_are_unit_quaternions():
     basis = np.linalg.norm(world[:, :3, :3], axis=-2)
     rest_scale = np.linalg.norm(asset.rest.local[ch.node][:3, :3], axis=-2)
     np.testing.assert_allclose(basis, np.broadcast_to(rest_scale, basis.shape), rtol=1e-9)
+
+
+@pytest.mark.parametrize("name", ["Fox", "RiggedSimple", "SimpleSkin", "03_all_animations"])
+def test_quantized_files_say_what_their_originals_say(name):
+    """glTF-Transform's quantize bakes a dequantization scale+offset into the IBMs (and mesh
+    nodes): not a bind-pose mismatch (SK305) nor a scaled frame (SK203)."""
+    orig = FIXTURES / "models" / name / f"{name}.gltf"
+    packed = MODELS / f"{name}.quantize.glb"
+    assert {f.code for f in lint_file(str(packed))} == {f.code for f in lint_file(str(orig))}
+    a, b = skelcli.load(orig), skelcli.load(packed)
+    for sa, sb in zip(a.skeletons(), b.skeletons()):  # the rig itself is untouched
+        np.testing.assert_allclose(sb.world(), sa.world(), rtol=1e-5, atol=1e-5 * max(1, np.abs(sa.world()).max()))
+
+
+def test_a_real_bind_mismatch_survives_quantization():
+    found = {f.code: f for f in lint_file(str(MODELS / "defects.quantize.glb"))}
+    assert "SK305" in found and "differs between joints" in found["SK305"].message

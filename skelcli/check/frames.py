@@ -46,6 +46,8 @@ def check_local(ctx: Ctx) -> None:
     sheared = m & (shear > ctx.limit("SK202"))
     bad_q = finite & rest.has_rotation & ~(np.abs(qlen - 1.0) <= max(ctx.limit("SK206"), UNIT_TOL))
     scaled = finite & (np.abs(norms - 1.0).max(axis=-1) > ctx.limit("SK203"))
+    if ctx.quantized_meshes:  # a quantizer's uniform dequantization scale on a mesh node is no defect
+        scaled &= ~_dequantizing(ctx, norms)
     mirrored = finite & (det < 0)
     lo, hi = norms.min(axis=-1), norms.max(axis=-1)
     joint = np.zeros(n, dtype=bool)
@@ -82,6 +84,15 @@ def _scale_size(ctx: Ctx, i: int) -> tuple[float, float]:
     bp = world[par, :3, :3] if par >= 0 else np.eye(3)
     e = bp @ similarity_error(ctx.rest.local_unit[i, :3, :3])
     return g.displacement(i, e), g.extent_of(i)
+
+
+def _dequantizing(ctx: Ctx, norms: np.ndarray) -> np.ndarray:
+    """Nodes holding a mesh with quantized positions whose local scale is uniform."""
+    out = np.zeros(len(norms), dtype=bool)
+    for i, node in enumerate(ctx.arr("nodes")):
+        if isinstance(node, dict) and ctx.ref(node.get("mesh"), "meshes") in ctx.quantized_meshes:
+            out[i] = np.ptp(norms[i]) <= ctx.limit("SK203") * max(1.0, float(norms[i].max()))
+    return out
 
 
 def _rotating_below(ctx: Ctx, rot: np.ndarray) -> np.ndarray:

@@ -188,6 +188,7 @@ def _check_bind_pose(ctx: Ctx, s, ptr, ibm, usable, joints) -> None:
         return
     w = world[[sub.flat[joints[k]] for k in ks]]
     best = None
+    quantized = ctx.quantized_skin(s)
     for ref in _references(ctx, s):
         d = inverse(ref) @ w @ ibm[ks]
         res = _mismatch(ctx, d, w, ibm[ks])
@@ -195,6 +196,8 @@ def _check_bind_pose(ctx: Ctx, s, ptr, ibm, usable, joints) -> None:
             best = res
         if not res[0].any():
             return
+        if quantized and not _dequantization(ctx, d, w, ibm[ks])[0].any():
+            return  # one scale+offset for every joint: the quantizer's dequantization, baked into the IBMs
     bad, dt, angle, lin, size, d = best
     tol = ctx.limit("SK305")
     if bad.any():
@@ -207,6 +210,19 @@ def _check_bind_pose(ctx: Ctx, s, ptr, ibm, usable, joints) -> None:
         ctx.add_sized("SK305", ptr, _bind_size(ctx, s, ks, d, ibm), ctx.geometry.extent(s), n=int(bad.sum()),
                       total=len(ks), node=ctx.label(joints[ks[worst]]), dt=float(dt[worst]),
                       angle=float(angle[worst]), kind=kind)
+
+
+def _dequantization(ctx: Ctx, d: np.ndarray, w: np.ndarray, ibm: np.ndarray):
+    """The mismatch left after taking out a dequantization transform D (a uniform scale and an
+    offset, the same for every joint; KHR_mesh_quantization puts it into the IBMs): D is the
+    joints' median d when that is scale+offset only, else nothing is taken out."""
+    dq = np.median(d, axis=0)
+    b = dq[:3, :3]
+    k = float(np.mean(np.diag(b)))
+    if not (k > 0 and np.abs(b - k * np.eye(3)).max() <= ctx.limit("SK305") * k
+            and np.abs(dq[3] - [0, 0, 0, 1]).max() <= ctx.limit("SK305")):
+        return _mismatch(ctx, d, w, ibm)
+    return _mismatch(ctx, inverse(dq) @ d, w, ibm)
 
 
 def _bind_size(ctx: Ctx, s: int, ks: list[int], d: np.ndarray, ibm: np.ndarray) -> float:
