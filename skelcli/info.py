@@ -11,6 +11,8 @@ from typing import Any
 
 import numpy as np
 
+from .errors import plural
+
 PATHS = ("translation", "rotation", "scale", "weights")
 
 
@@ -78,18 +80,16 @@ def animation_info(asset, clip) -> dict[str, Any]:
     doc = asset.doc.json
     anim = _arr(doc, "animations")[clip.index]
     samplers = anim.get("samplers") if isinstance(anim.get("samplers"), list) else []
-    channels = anim.get("channels") if isinstance(anim.get("channels"), list) else []
     by_path = {p: 0 for p in PATHS}
-    for ch in channels:
-        path = (ch.get("target") or {}).get("path") if isinstance(ch, dict) else None
-        if path in by_path:
-            by_path[path] += 1
+    for t in clip.targets:  # as the reader resolved them (KHR_animation_pointer included)
+        if isinstance(t.path, str) and t.path in by_path:
+            by_path[t.path] += 1
     interps = sorted({(s.get("interpolation") or "LINEAR") for s in samplers if isinstance(s, dict)})
     joints = set()
     for s in range(len(_arr(doc, "skins"))):
         joints.update(int(j) for j in asset.skeleton(s).skin_joints())
     names = [n.get("name", "") if isinstance(n, dict) else "" for n in _arr(doc, "nodes")]
-    moved = sorted({c.node for c in clip.channels} & joints)
+    moved = sorted(set(clip.kinds(asset.rest)) & joints)  # what the clip really moves (baked constants not)
     start, end = clip.time_range
     return {
         "index": clip.index, "name": clip.name, "start": start, "end": end, "duration": end - start,
@@ -178,7 +178,7 @@ def info_table(report: dict) -> str:
     a, ext = report["asset"], report["extensions"]
     out = [f"{os.path.basename(str(report['model']))}: glTF {a['version'] or '?'}"
            + (f", generator {a['generator']!r}" if a.get("generator") else "")
-           + f", {report['nodes']} nodes, {report['scenes']} scene(s)",
+           + f", {plural(report['nodes'], 'node')}, {plural(report['scenes'], 'scene')}",
            f"extensions used: {_names(ext['used'], 20)}; required: {_names(ext['required'], 20)}", ""]
     out.append(f"skins ({len(report['skins'])})")
     out += table(["#", "name", "joints", "nodes", "depth", "roots", "non-joint nodes", "skeleton", "IBMs",

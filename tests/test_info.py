@@ -78,7 +78,7 @@ def test_info_table_is_aligned_and_holds_the_numbers(tmp_path):
     r = run("info", weighted_rig(tmp_path))
     assert r.exit_code == 0
     lines = r.output.splitlines()
-    assert lines[0].startswith("weighted.gltf: glTF 2.0, 7 nodes, 1 scene(s)")
+    assert lines[0].startswith("weighted.gltf: glTF 2.0, 7 nodes, 1 scene")
     assert lines[1] == "extensions used: EXT_foo, KHR_materials_unlit; required: KHR_materials_unlit"
     k = lines.index("skins (1)")
     head, row = lines[k + 1], lines[k + 2]
