@@ -489,6 +489,79 @@ def pose(model, skin, pose_path, animation, time, skeleton, output, allow_outsid
              output=output, protect=protect, skin=_skin_arg(skin))
 
 
+# ------------------------------------------------------------------ fix, diff
+# (issue 12: repairs written back byte for byte; skeleton compatibility; bodies in fix_render.py, diff.py)
+@cli.command(context_settings=CONTEXT)
+@click.argument("model", type=click.Path(dir_okay=False))
+@click.option("--select", multiple=True, metavar="CODES", help="Only these repairs (rule codes, prefixes).")
+@click.option("--ignore", multiple=True, metavar="CODES", help="Skip these repairs.")
+@click.option("--dry-run", is_flag=True, help="Say what would be fixed; write nothing.")
+@click.option("--diff", "show_diff", is_flag=True, help="Print every change, per repair; write nothing.")
+@click.option("-o", "--output", metavar="OUT", help="Write the fixed file here (GLB stays GLB).")
+@click.option("--in-place", is_flag=True, help="Overwrite MODEL (the only way to).")
+@click.option("--recompute-ibm", is_flag=True,
+              help="SK305: inverse bind matrices = inverse(rest world) (written where the skin has none).")
+@click.option("--rest-from-bind", is_flag=True, help="SK305: joint rest TRS from the bind pose of the IBMs.")
+@outside_option
+def fix(model, select, ignore, dry_run, show_diff, output, in_place, recompute_ibm, rest_from_bind,
+        allow_outside):
+    """Repair what `skelcli check` flags as fixable, keeping every other byte.
+
+    Repairs: SK206 rest rotations and SK601 rotation keys normalised, SK608/SK610 rotation
+    keys made sign-continuous, SK503 skin weights normalised, SK308 unused repeated joints removed;
+    SK305 with --recompute-ibm or --rest-from-bind. Exit codes: 0 done (or nothing to fix),
+    1 some repair refused, 2 errors.
+
+    \b
+    Examples:
+      skelcli fix model.glb --diff
+      skelcli fix model.gltf -o fixed.gltf
+      skelcli fix model.glb --select SK601,SK608 --in-place
+      skelcli fix model.glb --recompute-ibm -o rebound.glb
+    """
+    import sys
+
+    from .fix_render import run_fix
+
+    if dry_run and show_diff:
+        raise click.UsageError("--dry-run and --diff exclude each other")
+    code = run_fix(model, select=select, ignore=ignore, dry_run=dry_run, diff=show_diff, output=output,
+                   in_place=in_place, recompute_ibm=recompute_ibm, rest_from_bind=rest_from_bind,
+                   allow_outside=allow_outside, out=sys.stdout)
+    click.get_current_context().exit(code)
+
+
+@cli.command(context_settings=CONTEXT)
+@click.argument("a", type=click.Path(dir_okay=False))
+@click.argument("b", type=click.Path(dir_okay=False))
+@skin_option
+@click.option("--json", "as_json", is_flag=True, help="Machine-readable JSON.")
+@click.option("--tolerance", type=click.FloatRange(min=0, min_open=True), default=None, metavar="EPS",
+              help="Relative tolerance of rest and bind deltas  [default: 1e-4]")
+@click.option("-o", "--output", default="-", metavar="OUT", help="Output file ('-': stdout).")
+@outside_option
+def diff(a, b, skin, as_json, tolerance, output, allow_outside):
+    """Compare two files' skeletons: can clips and skins of A drive B?
+
+    Joints are matched by name. Verdict: identical (exit 0), same topology with a
+    different rest or bind pose, or incompatible (exit 1); errors exit 2.
+
+    \b
+    Examples:
+      skelcli diff Fox.gltf Fox.gltfpack.glb
+      skelcli diff old.glb new.glb --json
+    """
+    from .diff import DEFAULT_TOLERANCE, diff_report, diff_json, diff_text
+    from .loader import load
+    from .output import atomic_output
+
+    report = diff_report(load(a, allow_outside=allow_outside), load(b, allow_outside=allow_outside),
+                         skin=_skin_arg(skin), tolerance=tolerance or DEFAULT_TOLERANCE)
+    with atomic_output(output, protect=(a, b)) as out:
+        out.write(diff_json(report) if as_json else diff_text(report))
+    click.get_current_context().exit(0 if report.verdict == "identical" else 1)
+
+
 def main() -> None:
     cli(prog_name="skelcli")
 

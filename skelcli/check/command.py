@@ -55,7 +55,7 @@ def run_rules(fmt: str, out) -> None:
     elif fmt == "json":
         json.dump([{"code": r.code, "name": r.name, "severity": r.severity, "threshold": r.threshold or None,
                     "limit": r.limit, "sized": r.sized, "message": r.message,
-                    "gltf_validator": r.gltf_validator, "description": r.description} for r in RULES], out, indent=1)
+                    "gltf_validator": r.gltf_validator, "description": r.description, "fix": r.fix} for r in RULES], out, indent=1)
         out.write("\n")
     else:
         out.write(text_table())

@@ -68,6 +68,11 @@ def _text(results, out, fail_on, colour) -> None:
     else:
         out.write(f"Checked {files}: {plural(s['errors'], 'error')}, {plural(s['warnings'], 'warning')}, "
                   f"{plural(s['infos'], 'info')}.\n")
+        from .rules import BY_CODE
+
+        fixable = sum(BY_CODE[f.code].auto_fixable for r in results for f in r.findings)
+        if fixable:
+            out.write(f"{fixable} fixable with `skelcli fix`.\n")
 
 
 def finding_json(f: Finding) -> dict:

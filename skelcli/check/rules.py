@@ -2,7 +2,7 @@
 messages (the README table and SARIF's ``tool.driver.rules`` are generated from it)."""
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 SEVERITIES = ("info", "warning", "error")  # ascending
 RANK = {s: i for i, s in enumerate(SEVERITIES)}
@@ -19,6 +19,16 @@ class Rule:
     threshold: str = ""  # the default noise threshold, in the rule's own unit ("" = none)
     limit: float | None = None  # its number (``--tolerance`` replaces it); None: no threshold
     sized: bool = False  # findings carry a displacement; below VISIBLE they are info
+    fix: str | None = None  # the `skelcli fix` repair ("--flag" where it must be asked for)
+
+    @property
+    def fixable(self) -> bool:
+        return self.fix is not None
+
+    @property
+    def auto_fixable(self) -> bool:
+        """Fixed by plain `skelcli fix` (no option needed)."""
+        return self.fix is not None and not self.fix.startswith("--")
 
 
 def _r(code, name, severity, message, validator, description, threshold: str = "", limit: float | None = None,
@@ -214,6 +224,13 @@ RULES: tuple[Rule, ...] = (
        threshold="dot < −1e-4", limit=FRAME),
 )
 
+# The rules `skelcli fix` repairs (skelcli/fix.py), and how.
+FIXES = {"SK206": "normalise-rotations", "SK305": "--recompute-ibm | --rest-from-bind",
+         "SK308": "remove-duplicate-joints",
+         "SK503": "normalise-weights", "SK601": "normalise-rotation-keys",
+         "SK608": "sign-continuous-rotation-keys", "SK610": "sign-continuous-cubic-keys"}
+RULES = tuple(replace(r, fix=FIXES.get(r.code)) for r in RULES)
+
 BY_CODE: dict[str, Rule] = {r.code: r for r in RULES}
 BY_NAME: dict[str, Rule] = {r.name: r for r in RULES}
 
@@ -257,17 +274,19 @@ def severity_text(r: Rule) -> str:
 
 def markdown_table() -> str:
     """The README rule table."""
-    lines = ["| Code | Name | Severity | Threshold | glTF-Validator | Description |", "|---|---|---|---|---|---|"]
+    lines = ["| Code | Name | Severity | Threshold | glTF-Validator | Fix | Description |",
+             "|---|---|---|---|---|---|---|"]
     for r in RULES:
         v = f"`{r.gltf_validator}`" if r.gltf_validator else "–"
+        fix = ("`" + r.fix.replace("|", "\\|") + "`") if r.fix else "–"
         desc = r.description.replace("|", "\\|")
         th = r.threshold.replace("|", "\\|") if r.threshold else "–"
-        lines.append(f"| {r.code} | `{r.name}` | {severity_text(r)} | {th} | {v} | {desc} |")
+        lines.append(f"| {r.code} | `{r.name}` | {severity_text(r)} | {th} | {v} | {fix} | {desc} |")
     return "\n".join(lines) + "\n"
 
 
 def text_table() -> str:
     w = max(len(r.name) for r in RULES)
     wv = max(len(r.gltf_validator or "-") for r in RULES)
-    return "".join(f"{r.code}  {r.name:<{w}}  {r.severity:<7}  {r.gltf_validator or '-':<{wv}}  {r.threshold}".rstrip()
-                   + "\n" for r in RULES)
+    return "".join(f"{r.code}  {r.name:<{w}}  {r.severity:<7}  {'fix' if r.fixable else '-  '}  "
+                   f"{r.gltf_validator or '-':<{wv}}  {r.threshold}".rstrip() + "\n" for r in RULES)
