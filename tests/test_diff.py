@@ -48,7 +48,7 @@ def test_a_file_with_itself_is_identical(model):
     assert text.endswith("verdict: identical\n")
 
 
-@pytest.mark.parametrize("name", ["Fox", "RiggedSimple", "SimpleSkin"])
+@pytest.mark.parametrize("name", ["Fox", "RiggedSimple", "SimpleSkin", "03_all_animations"])
 def test_gltfpack_output_differs_only_by_rounding(name):
     packed = PACKED / f"{name}.gltfpack.glb"
     if not packed.is_file():
@@ -59,8 +59,11 @@ def test_gltfpack_output_differs_only_by_rounding(name):
     assert not report.animations
     code, text = run("diff", original, packed)
     assert code == 0 and "verdict: identical" in text
-    # gltfpack quantizes the mesh and folds the dequantization into every IBM: one common space
-    assert report.bind_space is not None and "binds its meshes in another space" in text
+    if load(original).nskins:  # gltfpack quantizes the mesh and folds its dequantization into every IBM
+        assert report.bind_space is not None and "binds its meshes in another space" in text
+    else:  # a scene: gltfpack moves meshes onto new child nodes (plain leaves: no clip or skin changes)
+        extra = [j for j in report.joints if not j.in_a]
+        assert extra and all(j.leaf and not j.joint_b and not j.topology_changed for j in extra)
 
 
 def test_reparented_joint_is_the_only_one_reported(tmp_path):
