@@ -75,7 +75,7 @@ def finite_float(x: Any) -> float | None:
     return None
 
 
-def numbers(obj: dict, key: str, ptr: str, width: int, label: str) -> tuple[list[float] | None, Diagnostic | None]:
+def numbers(obj: dict, key: str, ptr: str, width: int) -> tuple[list[float] | None, Diagnostic | None]:
     """A fixed-length array of finite numbers (``translation``, ``matrix``...), or why not."""
     v = obj[key]
     if not isinstance(v, list) or len(v) != width or not all(is_number(x) for x in v):
@@ -84,7 +84,7 @@ def numbers(obj: dict, key: str, ptr: str, width: int, label: str) -> tuple[list
     for k, x in enumerate(v):
         f = finite_float(x)
         if f is None:
-            return None, diagnostic("SK201", f"{ptr}/{key}", node=label, key=key, k=k, value=_show(x))
+            return None, diagnostic("SK201", f"{ptr}/{key}", k=k, value=_show(x))
         out.append(f)
     return out, None
 

@@ -57,16 +57,14 @@ class RestPose:
 
     def _read(self, reader: "Reader", nodes: list, diags: list) -> dict[int, np.ndarray]:
         mats = {}
-        names = reader.graph.names
         for i, node in enumerate(nodes):
             if not isinstance(node, dict):
                 continue  # the graph reports it
             ptr = f"/nodes/{i}"
-            label = f"node {i} {names[i]!r}" if names[i] else f"node {i}"
             for key, width in TRS_WIDTH.items():
                 if key not in node:
                     continue
-                v, d = numbers(node, key, ptr, width, label)
+                v, d = numbers(node, key, ptr, width)
                 if d:
                     diags.append(d)
                     continue
