@@ -34,8 +34,14 @@ HARMLESS_EXTENSIONS = frozenset({
     "KHR_materials_variants", "KHR_lights_punctual", "KHR_xmp_json_ld", "EXT_lights_image_based",
     "EXT_mesh_gpu_instancing",
 })
+HARMLESS_PREFIXES = ("KHR_materials_", "KHR_texture_", "EXT_texture_")  # materials and textures only
 # What skelcli itself decodes (reported by `tree --json` / check JSON).
 DECODED_EXTENSIONS = frozenset({"KHR_mesh_quantization", "EXT_meshopt_compression", "KHR_animation_pointer"})
+
+
+def harmless(ext: str) -> bool:
+    """A required extension skelcli reads correctly without implementing it, or decodes."""
+    return ext in HARMLESS_EXTENSIONS or ext in DECODED_EXTENSIONS or ext.startswith(HARMLESS_PREFIXES)
 
 
 @dataclass(frozen=True)
@@ -205,7 +211,7 @@ class Reader:
             diags.append(diagnostic("SK110", "/asset/version" if isinstance(asset, dict) else "/asset",
                                     version=got))
         for k, ext in enumerate(self.array("extensionsRequired")):
-            if isinstance(ext, str) and ext not in HARMLESS_EXTENSIONS | DECODED_EXTENSIONS:
+            if isinstance(ext, str) and not harmless(ext):
                 diags.append(diagnostic("SK109", f"/extensionsRequired/{k}", ext=ext))
 
     def extensions(self) -> tuple[list[str], list[str]]:

@@ -223,7 +223,8 @@ def test_unsupported_required_extension_is_an_error(tmp_path):
                                               "wrong\n")
     base = {f.code for f in lint_file(str(write_gltf(tmp_path / "plain.gltf", rig()[0])))}
     assert {f.code for f in lint_file(str(p))} == base | {"SK109"}
-    doc["extensionsUsed"] = doc["extensionsRequired"] = ["KHR_texture_transform", "KHR_materials_unlit"]
+    doc["extensionsUsed"] = doc["extensionsRequired"] = ["KHR_texture_transform", "KHR_materials_unlit",
+                                                         "KHR_materials_future_thing", "EXT_meshopt_compression"]
     p = write_gltf(tmp_path / "harmless.gltf", doc)
     assert run("tree", p).exit_code == 0 and {f.code for f in lint_file(str(p))} == base
     with pytest.raises(SkelcliError):
