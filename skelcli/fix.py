@@ -224,8 +224,11 @@ def skin_weights(asset: "Asset", ed: Editor, r: Repair) -> None:
         raws = [asset.reader.read(w, as_float=False) for _, w in sets]
         raws = [None if x is None else ed.current(w, np.asarray(x)) for x, (_, w) in zip(raws, sets)]
         joints = [asset.reader.read(j, as_float=False) for j, _ in sets]
-        if any(x is None for x in infos + raws + joints) or len({i.count for i in infos}) != 1:
+        jinfos = [asset.reader.accessor(j) for j, _ in sets]
+        if any(x is None for x in infos + jinfos + raws + joints):
             continue
+        if {i.type for i in infos + jinfos} != {"VEC4"} or len({i.count for i in infos + jinfos}) != 1:
+            continue  # not VEC4 sets of one count: check reports the accessors, there is nothing to renormalise
         if len({(i.ctype, bool(i.normalized)) for i in infos}) != 1:
             r.refused.append(f"{prim}: weight sets of different component types")
             continue

@@ -432,8 +432,9 @@ def finding_nodes(parts: list[str], doc: dict, skin, skin_joints) -> list[int]:
                 return [int(anim["channels"][num(3)]["target"]["node"])]
             if parts[2] == "samplers" and num(3) is not None:
                 return sorted({int(c["target"]["node"]) for c in anim.get("channels", [])
-                               if c.get("sampler") == num(3) and "node" in c.get("target", {})})
-    except (KeyError, IndexError, TypeError, ValueError):
+                               if isinstance(c, dict) and c.get("sampler") == num(3)
+                               and isinstance(c.get("target"), dict) and "node" in c["target"]})
+    except (KeyError, IndexError, TypeError, ValueError, AttributeError):  # a broken file: no joint to circle
         pass
     return []
 
