@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import os
 import sys
+import warnings
 
 import click
 
@@ -91,7 +92,11 @@ class Group(click.Group):
 
     def invoke(self, ctx: click.Context):
         try:
-            return super().invoke(ctx)
+            with warnings.catch_warnings():
+                # numpy's floating-point warnings on absurd (finite) inputs are not for users: the
+                # commands check their results and name the node where one overflows
+                warnings.simplefilter("ignore", RuntimeWarning)
+                return super().invoke(ctx)
         except (click.exceptions.Exit, click.exceptions.Abort, _OneLine):
             raise
         except click.ClickException as e:

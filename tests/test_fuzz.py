@@ -355,6 +355,16 @@ COMMANDS = [
     ["fk", "{f}", "-a", "0", "--fps", "7", "-f", "npy", "-o", "{out}"],
     ["check", "{f}", "-f", "json"],
 ]
+# the other commands, one per case in turn (they read through the same reader)
+MORE = [
+    ["fix", "{f}", "--dry-run"],
+    ["render", "{f}", "-o", "{out}.svg"],
+    ["diff", "{f}", "{f}", "--json"],
+    ["info", "{f}", "--json"],
+    ["pose", "{f}", "-o", "{out}.ply"],
+    ["fk", "{f}", "-a", "0", "--decompose", "-f", "csv"],
+    ["fix", "{f}", "--recompute-ibm", "--diff"],
+]
 
 
 def run_one(path: Path, args: list[str], out: Path) -> str | None:
@@ -363,7 +373,7 @@ def run_one(path: Path, args: list[str], out: Path) -> str | None:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         r = CliRunner().invoke(cli, argv)
-    allowed = {0, 1} if args[0] == "check" else {0, 2}
+    allowed = {0, 1} if args[0] == "check" else {0, 1, 2} if args[0] in ("fix", "diff") else {0, 2}
     err = r.stderr
     if r.exception is not None and not isinstance(r.exception, SystemExit):
         return f"uncaught {type(r.exception).__name__}: {r.exception}"[:300]
@@ -407,7 +417,8 @@ def _fuzz(tmp_path: Path, cases) -> tuple[int, list[str]]:
         p = _prepare(folder, seed, raw, case)
         # every case runs tree + fk + check; the other commands rotate to keep the default run short
         check = ["check", "{f}", "-f", ("json", "text", "github", "junit", "sarif")[case % 5]]
-        picks = [COMMANDS[0], COMMANDS[2], check, COMMANDS[1 + 2 * (case % 2)], COMMANDS[4 + case % 2]]
+        picks = [COMMANDS[0], COMMANDS[2], check, COMMANDS[1 + 2 * (case % 2)], COMMANDS[4 + case % 2],
+                 MORE[case % len(MORE)]]
         for args in picks:
             bad = run_one(p, args, out)
             if bad:
