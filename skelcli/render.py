@@ -389,7 +389,7 @@ def _legend(items, y: float) -> list[str]:
 
 
 # ------------------------------------------------------------------ from an asset
-def flags_from_findings(findings, doc_json: dict, nodes: Sequence[int], skin: int | None,
+def flags_from_findings(findings, reader, nodes: Sequence[int], skin: int | None,
                         skin_joints: Sequence[int] = ()) -> tuple[dict[int, Flag], list]:
     """Map findings to flat indices through their pointers (``/nodes/N...``,
     ``/skins/S/joints/K``, ``/animations/A/channels/C``, ``/animations/A/samplers/S``);
@@ -399,7 +399,7 @@ def flags_from_findings(findings, doc_json: dict, nodes: Sequence[int], skin: in
     legend: dict[str, list] = {}
     for f in findings:
         parts = f.pointer.split("/")[1:]
-        targets = finding_nodes(parts, doc_json, skin, skin_joints)
+        targets = finding_nodes(parts, reader, skin, skin_joints)
         hit = [flat[n] for n in targets if n in flat]
         whole = len(parts) >= 2 and parts[0] == "skins" and parts[1] == str(skin) and not targets
         if not hit and not whole:
@@ -416,26 +416,26 @@ def flags_from_findings(findings, doc_json: dict, nodes: Sequence[int], skin: in
     return flags, [(c, n, s, len(idx)) for c, n, s, idx in (legend[k] for k in sorted(legend))]
 
 
-def finding_nodes(parts: list[str], doc: dict, skin, skin_joints) -> list[int]:
+def finding_nodes(parts: list[str], reader, skin, skin_joints) -> list[int]:
+    """The glTF nodes a finding's pointer names: the node itself, a skin's joint, or the nodes an
+    animation's channel or sampler drives (channels as the one reader resolved them)."""
     def num(k):
         return int(parts[k]) if len(parts) > k and parts[k].isdigit() else None
 
-    try:
-        if parts and parts[0] == "nodes" and num(1) is not None:
-            return [num(1)]
-        if parts[:1] == ["skins"] and num(1) == skin and len(parts) > 3 and parts[2] == "joints":
-            k = num(3)
-            return [int(skin_joints[k])] if k is not None and k < len(skin_joints) else []
-        if parts[:1] == ["animations"] and num(1) is not None and len(parts) > 3:
-            anim = doc["animations"][num(1)]
-            if parts[2] == "channels" and num(3) is not None:
-                return [int(anim["channels"][num(3)]["target"]["node"])]
-            if parts[2] == "samplers" and num(3) is not None:
-                return sorted({int(c["target"]["node"]) for c in anim.get("channels", [])
-                               if isinstance(c, dict) and c.get("sampler") == num(3)
-                               and isinstance(c.get("target"), dict) and "node" in c["target"]})
-    except (KeyError, IndexError, TypeError, ValueError, AttributeError):  # a broken file: no joint to circle
-        pass
+    if parts and parts[0] == "nodes" and num(1) is not None:
+        return [num(1)]
+    if parts[:1] == ["skins"] and num(1) == skin and len(parts) > 3 and parts[2] == "joints":
+        k = num(3)
+        return [int(skin_joints[k])] if k is not None and k < len(skin_joints) else []
+    if parts[:1] == ["animations"] and num(1) is not None and len(parts) > 3 and num(3) is not None:
+        clips = reader.clips
+        if num(1) >= len(clips):
+            return []
+        targets = clips[num(1)].targets
+        if parts[2] == "channels":
+            return [t.node for t in targets if t.index == num(3) and t.node is not None]
+        if parts[2] == "samplers":
+            return sorted({t.node for t in targets if t.sampler == num(3) and t.node is not None})
     return []
 
 
@@ -532,7 +532,7 @@ def picture(asset, sk, *, times=None, clip=None, pose=None, bind: bool = False,
             extra = [f"/nodes/{pic.nodes[i]}" for i in bind_mismatch(frames, rest).tolist()]
             f = sk305[0]
             findings = list(findings) + [Mark(f.code, p, f.severity, getattr(f, "name", "")) for p in extra]
-        pic.flags, pic.legend = flags_from_findings(findings, asset.doc.json, pic.nodes, sk.skin, joints)
+        pic.flags, pic.legend = flags_from_findings(findings, asset.reader, pic.nodes, sk.skin, joints)
     return pic
 
 

@@ -83,7 +83,7 @@ def _pictures(r) -> tuple[list[str], dict[str, str]]:
         nodes = np.asarray(sk.nodes).tolist()
         joints = sk.skin_joints() if sk.kind == "skin" else []
         for f in r.findings:
-            hit = render.finding_nodes(f.pointer.split("/")[1:], asset.doc.json, sk.skin, joints)
+            hit = render.finding_nodes(f.pointer.split("/")[1:], asset.reader, sk.skin, joints)
             for n in hit:
                 if n in nodes and f.pointer not in names:
                     names[f.pointer] = sk.names[nodes.index(n)] or f"node {n}"
