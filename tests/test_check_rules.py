@@ -268,3 +268,19 @@ def test_planted_binary_defect_in_fox(tmp_path, code):
     got = _patch(tmp_path, "Fox", acc_of, fn)
     assert code in got, got
     assert got - {code} <= {"SK315", "SK403", "SK503", "SK305"}, got
+
+
+def test_ignored_mesh_transforms_are_loud_only_when_the_mesh_is_off_its_skeleton(tmp_path):
+    """SK401/SK402 (transforms skinning ignores): info while the skin binds on its skeleton at
+    rest (Blender's armature-object transform, as on the Godot player), a warning when the bind
+    pose differs from the rest pose as well (SK305): then the ignored transform likely placed it."""
+    quiet = {f.code: f for f in lint_file(str(LINT / "SK402.gltf"))}
+    assert quiet["SK402"].severity == "info" and "SK305" not in quiet
+    doc = json.loads((LINT / "SK402.gltf").read_text())
+    root = next(n for n in doc["nodes"] if n.get("name") == "root")
+    root["translation"] = [t + d for t, d in zip(root.get("translation", [0.0, 0.0, 0.0]), (0.0, 0.5, 0.0))]
+    p = tmp_path / "loud.gltf"
+    p.write_text(json.dumps(doc))
+    loud = {f.code: f for f in lint_file(str(p))}
+    assert "SK305" in loud and loud["SK402"].severity == "warning"
+    assert loud["SK402"].message.endswith("the bind pose differs from the rest pose too (SK305)")

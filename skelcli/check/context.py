@@ -82,6 +82,7 @@ class Ctx:
         self.json: dict = doc.json
         self.opts = opts
         self.findings: list[Finding] = []
+        self.bind_mismatch: set[int] = set()  # skins SK305 found (the skin family runs before meshes)
 
     # ------------------------------------------------------------ findings
     def add(self, code: str, ptr: str, *, severity: str | None = None, magnitude: float | None = None,

@@ -44,15 +44,18 @@ def check_nodes(ctx: Ctx) -> None:
         if not skinned:
             ctx.add("SK404", p, node=label, skin=s, mesh=m)
             continue
+        # skinning ignores these transforms: they matter when the mesh does not sit on its skeleton
+        loud = {"severity": "warning", "why": "; the bind pose differs from the rest pose too (SK305)"} \
+            if s in ctx.bind_mismatch else {"why": ""}
         if not _identity(ctx, n):
-            ctx.add("SK401", p, node=label)
+            ctx.add("SK401", p, node=label, **loud)
         parent = int(g.parent[n])
         if parent >= 0:
             a = parent
             while a >= 0 and _identity(ctx, a):
                 a = int(g.parent[a])
             if a >= 0:
-                ctx.add("SK402", p, node=label, parent=ctx.label(a))
+                ctx.add("SK402", p, node=label, parent=ctx.label(a), **loud)
             ctx.add("SK403", p, node=label, parent=ctx.label(parent))
 
 

@@ -159,13 +159,17 @@ RULES: tuple[Rule, ...] = (
     _r("SK316", "skin-too-many-joints", "warning", "skin {skin} has {count} joints (limit max-joints = {limit})",
        None, "A skin has more joints than `max-joints` (default 256; GPU budgets)."),
     # -- skinned mesh nodes
-    _r("SK401", "skinned-mesh-local-transform", "warning",
-       "skinned {node} has a local transform, which skinning ignores", "NODE_SKINNED_MESH_LOCAL_TRANSFORMS",
-       "A skinned mesh node has its own transform (the spec says it is ignored).",
+    _r("SK401", "skinned-mesh-local-transform", "info",
+       "skinned {node} has a local transform, which skinning ignores{why}", "NODE_SKINNED_MESH_LOCAL_TRANSFORMS",
+       "A skinned mesh node has its own transform (the spec says it is ignored). Info while the skin binds "
+       "on its skeleton at rest (conforming engines show the mesh where its author did); a warning when "
+       "the bind pose also differs from the rest pose (SK305): the ignored transform may be what placed it.",
        threshold="|local − identity| > 1e-5 (matrix entries)", limit=EXACT),
-    _r("SK402", "skinned-mesh-parent-transform", "warning",
-       "skinned {node} has ancestor {parent} with a transform, which skinning ignores",
-       "NODE_SKINNED_MESH_PARENT_TRANSFORMS", "A skinned mesh node's ancestors have transforms (ignored).",
+    _r("SK402", "skinned-mesh-parent-transform", "info",
+       "skinned {node} has ancestor {parent} with a transform, which skinning ignores{why}",
+       "NODE_SKINNED_MESH_PARENT_TRANSFORMS", "A skinned mesh node's ancestors have transforms (ignored; "
+       "Blender exports the armature object's transform so). Info while the skin binds on its skeleton "
+       "at rest; a warning when the bind pose also differs from the rest pose (SK305).",
        threshold="|local − identity| > 1e-5 (matrix entries)", limit=EXACT),
     _r("SK403", "skinned-mesh-non-root", "info", "skinned {node} is not a root node (parent {parent})",
        "NODE_SKINNED_MESH_NON_ROOT", "A skinned mesh node has a parent."),

@@ -207,6 +207,7 @@ def _check_bind_pose(ctx: Ctx, s, ptr, ibm, usable, joints) -> None:
                  and (np.abs(d[:, :3, 3] - d[:1, :3, 3]).max() <= tol * size))
         kind = "the same offset for every joint: the mesh moves as a whole" if rigid else \
             "differs between joints: the mesh deforms at rest"
+        ctx.bind_mismatch.add(s)
         ctx.add_sized("SK305", ptr, _bind_size(ctx, s, ks, d, ibm), ctx.geometry.extent(s), n=int(bad.sum()),
                       total=len(ks), node=ctx.label(joints[ks[worst]]), dt=float(dt[worst]),
                       angle=float(angle[worst]), kind=kind)
