@@ -261,29 +261,16 @@ def fk(model, pose_path, skin, scene, animation, times, fps, relative_to, skinni
     """
     from .fk_render import fk_npy, fk_text
     from .output import atomic_output
-    from .pose import read_pose
     from .report import fk_report
 
-    if skin is not None and scene:
-        raise click.UsageError("--skin and --scene exclude each other")
-    if times and fps:
-        raise click.UsageError("--time and --fps exclude each other")
-    if (times or fps) and animation is None:
-        raise click.UsageError("--time/--fps need --animation")
     if skinning and (scene or relative_to):
         raise click.UsageError("--skinning works on a skin, without --relative-to")
     fmt = _format(fmt, output)
     if decompose and fmt == "npy":
         raise click.UsageError("--decompose writes table, json or csv (npy holds matrices)")
-    pose = read_pose(pose_path) if pose_path else None
-    if model is None:
-        if pose is None or pose.model is None:
-            raise UsageError('give a MODEL, or a --pose file with a "model" entry')
-        model = pose.model
-    if skin is None and not scene and pose is not None:
-        skin = pose.skin
+    model, pose, skin = _selection(model, pose_path, skin, scene, animation, times, fps)
     asset = _open(model, allow_outside)
-    report = fk_report(asset, skin=_skin_arg(skin) if isinstance(skin, str) else skin, scene=scene,
+    report = fk_report(asset, skin=skin, scene=scene,
                        animation=_skin_arg(animation), times=_times(times) if times else None, fps=fps,
                        pose=pose, relative_to=relative_to, skinning=skinning, binary=fmt == "npy")
     protect = (model, pose_path or "", *map(str, asset.input_files))
@@ -362,8 +349,9 @@ time_option = click.option("--time", "-t", "times", multiple=True, metavar="T",
                            help="Time in seconds; repeatable or a comma list.")
 
 
-def _posed(model, pose_path, skin, scene, animation, times, fps, allow_outside, *, max_frames=None):
-    """(asset, skeleton, clip, times, pose frames, protected paths) for render/pose."""
+def _selection(model, pose_path, skin, scene, animation, times, fps):
+    """The options fk, render and pose share, checked: (model, pose file or None, skin), the
+    model and skin taken from the pose file where the command line gives none."""
     from .pose import read_pose
 
     if skin is not None and scene:
@@ -375,13 +363,19 @@ def _posed(model, pose_path, skin, scene, animation, times, fps, allow_outside, 
     pose_file = read_pose(pose_path) if pose_path else None
     if model is None:
         if pose_file is None or pose_file.model is None:
-            raise click.UsageError("give a MODEL, or a --pose file with a \"model\" entry")
+            raise UsageError('give a MODEL, or a --pose file with a "model" entry')
         model = pose_file.model
     skin = _skin_arg(skin)
     if skin is None and not scene and pose_file is not None:
         skin = pose_file.skin
+    return model, pose_file, skin
+
+
+def _posed(model, pose_path, skin, scene, animation, times, fps, allow_outside, *, max_frames=None):
+    """(asset, skeleton, clip, times, pose frames, protected paths) for render/pose."""
     from .report import hierarchies
 
+    model, pose_file, skin = _selection(model, pose_path, skin, scene, animation, times, fps)
     asset = _open(model, allow_outside)
     sk = hierarchies(asset, skin, scene)[0]
     clip = asset.animation(_skin_arg(animation)) if animation is not None else None

@@ -19,9 +19,9 @@ from typing import Any
 import numpy as np
 
 from .accessors import COMPONENTS, TYPES, AccessorInfo, element_layout
-from .check.locate import TOKEN
 from .document import CHUNK_BIN, CHUNK_JSON, Document
-from .errors import AssetError, SkelcliError
+from .errors import SkelcliError
+from .jsonspans import spans
 
 
 class Refused(SkelcliError):
@@ -51,20 +51,6 @@ class Span:
     seq: int = 0
 
 
-def _container_end(text: str, start: int) -> int:
-    """End offset of the object/array opening at ``start``."""
-    depth = 0
-    for m in TOKEN.finditer(text, start):
-        t = m.group()
-        if t in "{[":
-            depth += 1
-        elif t in "}]":
-            depth -= 1
-            if depth == 0:
-                return m.end()
-    raise AssetError("unbalanced JSON text")
-
-
 class JsonText:
     """The original JSON text and where its values are."""
 
@@ -72,51 +58,9 @@ class JsonText:
         self.text = text
         self._index: dict[str, tuple[int, int, int | None]] | None = None
 
-    def _build(self) -> dict[str, tuple[int, int, int | None]]:
-        """{pointer: (value start, value end, key start or None)} for every value."""
-        out: dict[str, tuple[int, int, int | None]] = {}
-        stack: list[list] = []  # [kind, path, key-or-index, expecting_key, key_start]
-        opened: list[tuple[str, int]] = []  # (pointer, start) of open containers
-        text = self.text
-        for m in TOKEN.finditer(text):
-            tok = m.group()
-            if not stack:
-                if tok in "{[":
-                    stack.append([tok, "", 0 if tok == "[" else None, tok == "{", None])
-                    opened.append(("", m.start()))
-                continue
-            top = stack[-1]
-            if tok in "}]":
-                stack.pop()
-                ptr, s = opened.pop()
-                key_start = out[ptr][2] if ptr in out else None
-                out[ptr] = (s, m.end(), key_start)
-                continue
-            if tok == ",":
-                if top[0] == "[":
-                    top[2] += 1
-                else:
-                    top[3] = True
-                continue
-            if tok == ":":
-                continue
-            if top[0] == "{" and top[3]:
-                top[2] = json.loads(tok).replace("~", "~0").replace("/", "~1")
-                top[3], top[4] = False, m.start()
-                continue
-            path = f"{top[1]}/{top[2]}"
-            key_start = top[4] if top[0] == "{" else None
-            if tok in "{[":
-                stack.append([tok, path, 0 if tok == "[" else None, tok == "{", None])
-                opened.append((path, m.start()))
-                out[path] = (m.start(), m.start(), key_start)
-            else:
-                out[path] = (m.start(), m.end(), key_start)
-        return out
-
     def where(self, ptr: str) -> tuple[int, int, int | None]:
         if self._index is None:
-            self._index = self._build()
+            self._index = spans(self.text)
         if ptr not in self._index:
             raise Refused(f"{ptr}: not found in the JSON text")
         return self._index[ptr]
@@ -161,8 +105,6 @@ class Editor:
     def replace(self, ptr: str, value: Any) -> None:
         """Set the existing value at ``ptr``."""
         start, end, _ = self.text.where(ptr)
-        if self.text.text[start] in "{[":
-            end = _container_end(self.text.text, start)
         self._span(start, end, dumps(value))
 
     def set(self, ptr: str, value: Any) -> None:
@@ -177,8 +119,6 @@ class Editor:
     def replace_member(self, obj_ptr: str, key: str, members: dict[str, Any]) -> None:
         """Replace the member ``key`` of an object (key and value) by ``members``."""
         vstart, vend, kstart = self.text.where(f"{obj_ptr}/{key}")
-        if self.text.text[vstart] in "{[":
-            vend = _container_end(self.text.text, vstart)
         text = ", ".join(f"{json.dumps(k)}: {dumps(v)}" for k, v in members.items())
         self._span(kstart, vend, text)
 

@@ -1,58 +1,22 @@
 """Source positions of JSON pointers (SARIF regions, GitHub/GitLab lines): one regex token pass per file."""
 from __future__ import annotations
 
-import re
 import struct
 
-TOKEN = re.compile(r'"(?:[^"\\]|\\.)*"|[{}\[\],:]|[^\s{}\[\],:"]+', re.S)
+from ..jsonspans import walk
+
 MAX_BYTES = 64 << 20
 
 
-def _unescape(tok: str) -> str:
-    import json
-
-    try:
-        return json.loads(tok)
-    except ValueError:
-        return tok[1:-1]
-
-
 def offsets(text: str, wanted: set[str]) -> dict[str, tuple[int, int]]:
-    """{pointer: (start, end)} character offsets of the values the pointers name."""
-    found: dict[str, tuple[int, int]] = {}
-    if "" in wanted:
-        found[""] = (0, len(text))
-    stack: list[list] = []  # [kind, path, key-or-index, expecting_key]
-    path = ""
-    for m in TOKEN.finditer(text):
-        tok = m.group()
-        if not stack:
-            if tok in "{[":
-                stack.append(["{" if tok == "{" else "[", "", 0 if tok == "[" else None, tok == "{"])
-            continue
-        top = stack[-1]
-        if tok in "}]":
-            stack.pop()
-            continue
-        if tok == ",":
-            if top[0] == "[":
-                top[2] += 1
-            else:
-                top[3] = True
-            continue
-        if tok == ":":
-            continue
-        if top[0] == "{" and top[3]:
-            top[2] = _unescape(tok).replace("~", "~0").replace("/", "~1")
-            top[3] = False
-            continue
-        path = f"{top[1]}/{top[2]}"
-        if path in wanted and path not in found:
-            found[path] = (m.start(), m.end())
-        if tok in "{[":
-            stack.append(["{" if tok == "{" else "[", path, 0 if tok == "[" else None, tok == "{"])
+    """{pointer: (start, end)} character offsets of where the values the pointers name start
+    (a container: its opening bracket); stops once every pointer is found."""
+    found: dict[str, tuple[int, int]] = {"": (0, len(text))} if "" in wanted else {}
+    for ptr, start, end, _ in walk(text):
         if len(found) == len(wanted):
             break
+        if ptr in wanted and ptr not in found:
+            found[ptr] = (start, end)
     return found
 
 
