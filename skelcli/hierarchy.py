@@ -72,8 +72,9 @@ class NodeGraph:
         if "nodes" in reader.json and not isinstance(reader.json["nodes"], list):
             diags.append(diagnostic("SK102", "/nodes", expected="an array", got=_show(reader.json["nodes"])))
         n = len(nodes)
-        self.names = bulk.names(nodes) if bulk.all_dicts(nodes) else [_name(v) for v in nodes]
-        fast = bulk.child_lists(nodes) if bulk.all_dicts(nodes) else None
+        dicts = bulk.all_dicts(nodes)
+        self.names = bulk.names(nodes) if dicts else [_name(v) for v in nodes]
+        fast = bulk.child_lists(nodes) if dicts else None
         if fast is not None:  # every reference valid, one parent each: nothing to diagnose but loops
             parent, self.children = fast
         else:

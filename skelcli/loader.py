@@ -154,8 +154,13 @@ class Asset:
                    within: Hierarchy | None = None) -> np.ndarray:
         """Global transform of any glTF node, (F, 4, 4), under the same animation and pose
         (``pose`` keyed by the nodes of ``within``, default the scene hierarchy)."""
-        within = within if within is not None else self.scene_hierarchy().hierarchy
+        if pose is not None and within is None:
+            within = self.scene_hierarchy().hierarchy
         t, clip, frames = self._request(times, animation, pose, within)
+        return self._node_world(node, t, clip, frames)
+
+    def _node_world(self, node: int, t, clip: Clip | None, frames: list[dict] | None) -> np.ndarray:
+        """``node_world`` of already resolved pose frames."""
         anc = ancestor_hierarchy(self.graph, np.array([node]))
         w = solve_fk(anc.parents, self._pose_locals(anc, t, clip, frames))
         return w[:, anc.flat_index(node)]

@@ -132,9 +132,7 @@ class Reader:
     def strict(self, key: Any, build: Callable[[list[Diagnostic]], Any]) -> Any:
         """The part, raising its first fatal diagnostic (the loader's view)."""
         value = self.part(key, build)
-        for d in self._parts[key][1]:
-            if d.fatal:
-                raise d.error(self.doc.file)
+        self.raise_first(key)
         return value
 
     def raise_first(self, key: Any) -> None:

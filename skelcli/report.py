@@ -151,14 +151,7 @@ def _skinning(asset, sk, world: np.ndarray) -> np.ndarray:
 def _relative(asset, h, world: np.ndarray, node: int, t, clip, pose) -> np.ndarray:
     flat = h.flat_index(node)
     with np.errstate(all="ignore"):
-        if flat is not None:
-            ref = world[:, flat]
-        else:
-            from .fk import solve_fk
-            from .hierarchy import ancestor_hierarchy
-
-            anc = ancestor_hierarchy(asset.graph, np.array([node]))
-            ref = solve_fk(anc.parents, asset._pose_locals(anc, t, clip, pose))[:, anc.flat_index(node)]
+        ref = world[:, flat] if flat is not None else asset._node_world(node, t, clip, pose)
         if len(ref) != len(world):
             ref = np.broadcast_to(ref, (len(world), 4, 4))
         det = np.linalg.det(ref) if np.isfinite(ref).all() else np.zeros(1)
