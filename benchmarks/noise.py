@@ -30,6 +30,7 @@ sys.path.insert(0, str(ROOT))
 from skelcli.check import frames, skins  # noqa: E402
 from skelcli.check.context import Ctx, Options  # noqa: E402
 from skelcli.document import Document  # noqa: E402
+from skelcli.rest import bind_spaces  # noqa: E402
 from skelcli.transforms import compose  # noqa: E402
 
 INTENT = 1e-2  # above this a deviation is the asset's intent, not rounding
@@ -123,7 +124,7 @@ def rule_measures(ctx: Ctx) -> dict[str, list[float]]:
         ks = [k for k, jn in enumerate(joints) if jn is not None]
         w = world[[sub.flat[joints[k]] for k in ks]]
         best = None
-        for ref in skins._references(ctx, s):
+        for ref in bind_spaces(ctx.reader, s):
             d = np.linalg.inv(ref) @ w @ m[ks]
             _, dt, _, lin, size, _ = skins._mismatch(ctx, d, w, m[ks])
             cand = (float((dt / size).max()), float(lin.max()))

@@ -14,6 +14,7 @@ from xml.sax.saxutils import escape, quoteattr
 
 import numpy as np
 
+from .rest import bind_spaces
 from .transforms import inverse
 
 # (right, up) screen vectors in world coordinates; right = forward × up
@@ -451,7 +452,7 @@ def bind_frames(asset, sk, rest_world: np.ndarray) -> np.ndarray:
     idx = [flat[int(j)] for j in joints]
     rest = rest_world[idx, :3, 3]
     best, out = None, None
-    for ref in _bind_spaces(asset, sk.skin):
+    for ref in bind_spaces(asset.reader, sk.skin):
         m = ref @ inv
         err = float(np.nansum(np.linalg.norm(m[:, :3, 3] - rest, axis=-1)))
         if best is None or err < best - 1e-9:
@@ -475,25 +476,6 @@ def bind_mismatch(bind: np.ndarray, rest: np.ndarray, tol: float = 1e-4) -> np.n
         dt = np.linalg.norm(bind[:, :3, 3] - rest[:, :3, 3], axis=-1) / size
         db = np.abs(bind[:, :3, :3] - rest[:, :3, :3]).max(axis=(-2, -1))
     return np.flatnonzero(ok & ((dt > tol) | (db > 10 * tol)))
-
-
-def _bind_spaces(asset, skin: int) -> list[np.ndarray]:
-    spaces = [np.eye(4)]
-    nodes = asset.doc.json.get("nodes", [])
-    mesh_node = next((i for i, n in enumerate(nodes) if isinstance(n, dict) and n.get("skin") == skin), None)
-    if mesh_node is None:
-        return spaces
-    scene = asset.scene_hierarchy()
-    where = {int(n): i for i, n in enumerate(np.asarray(scene.nodes).tolist())}
-    if mesh_node not in where:
-        return spaces
-    w = scene.world()[0]
-    i = where[mesh_node]
-    p = int(np.asarray(scene.parents)[i])
-    for m in (w[i], w[p] if p >= 0 else np.eye(4)):
-        if np.isfinite(m).all() and abs(np.linalg.det(m[:3, :3])) > 1e-12:
-            spaces.append(m)
-    return spaces
 
 
 def hierarchy_label(sk) -> str:

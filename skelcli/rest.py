@@ -19,6 +19,25 @@ if TYPE_CHECKING:
 TRS_WIDTH = {"matrix": 16, "translation": 3, "rotation": 4, "scale": 3}
 
 
+def bind_spaces(reader: "Reader", s: int) -> list[np.ndarray]:
+    """Spaces skin ``s``'s bind pose may be expressed in: scene space, and the global rest
+    transform of the first node using the skin, without and with its own local (which skinning
+    ignores); rotations normalised, singular or projective spaces left out."""
+    graph, rest = reader.graph, reader.rest
+    spaces = [np.eye(4)]
+    for n, node in enumerate(reader.array("nodes")):
+        if isinstance(node, dict) and reader.ref(node.get("skin"), "skins") == s:
+            m, a = np.eye(4), int(graph.parent[n])
+            while a >= 0:
+                m = rest.local_unit[a] @ m
+                a = int(graph.parent[a])
+            for ref in (m, m @ rest.local_unit[n]):  # the 4x4 determinant: a matrix node may be projective
+                if np.isfinite(ref).all() and abs(np.linalg.det(ref)) > 1e-12:
+                    spaces.append(ref)
+            break
+    return spaces
+
+
 class RestPose:
     """``t`` (N, 3), ``r`` (N, 4) as written, ``s`` (N, 3), ``local`` (N, 4, 4);
     an invalid property is a diagnostic and reads as its default."""

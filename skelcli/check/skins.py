@@ -4,6 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import plural
+from ..rest import bind_spaces
 from ..transforms import inverse
 from .context import Ctx
 from .frames import measures
@@ -189,7 +190,7 @@ def _check_bind_pose(ctx: Ctx, s, ptr, ibm, usable, joints) -> None:
     w = world[[sub.flat[joints[k]] for k in ks]]
     best = None
     quantized = ctx.quantized_skin(s)
-    for ref in _references(ctx, s):
+    for ref in bind_spaces(ctx.reader, s):
         d = inverse(ref) @ w @ ibm[ks]
         res = _mismatch(ctx, d, w, ibm[ks])
         if best is None or res[0].sum() < best[0].sum():
@@ -259,24 +260,6 @@ def _mismatch(ctx: Ctx, d, w, ibm):
     tol = ctx.limit("SK305")  # float32 data composed along a chain
     bad = ~((dt <= tol * size) & (lin <= tol))
     return bad, dt, angle, lin, size, d
-
-
-def _references(ctx: Ctx, s: int) -> list[np.ndarray]:
-    """Spaces a bind pose may be expressed in: scene space, and the global transform of the
-    first node using skin ``s`` (with and without its own local transform)."""
-    g, rest = ctx.graph, ctx.rest
-    refs = [np.eye(4)]
-    for n, node in enumerate(ctx.arr("nodes")):
-        if isinstance(node, dict) and ctx.ref(node.get("skin"), "skins") == s:
-            m, a = np.eye(4), int(g.parent[n])
-            while a >= 0:
-                m = rest.local_unit[a] @ m
-                a = int(g.parent[a])
-            for ref in (m, m @ rest.local_unit[n]):  # the 4x4 determinant: a matrix node may be projective
-                if np.isfinite(ref).all() and abs(np.linalg.det(ref)) > 1e-12:
-                    refs.append(ref)
-            break
-    return refs
 
 
 def _orth(b: np.ndarray) -> np.ndarray:
