@@ -1,5 +1,5 @@
 """Build hook for the optional compiled kernels (everything else is in pyproject.toml):
-``skelcli._fkc`` (FK) and ``skelcli._meshopt`` (EXT_meshopt_compression decoding).
+``skelcli.model._fkc`` (FK) and ``skelcli.file._meshopt`` (EXT_meshopt_compression decoding).
 
 ``optional=True``: without a C compiler or Python headers the build is skipped and
 skelcli uses its numpy/Python implementations (the same numbers to rounding, slower).
@@ -12,7 +12,7 @@ from setuptools import Extension, setup
 # compiler builds it. (They are not bit-equal to numpy, whose matmul goes through BLAS: the two
 # agree to rounding, about 1e-14 relative.)
 args = [] if sys.platform == "win32" else ["-O3", "-std=c99", "-ffp-contract=off"]
-setup(ext_modules=[Extension("skelcli._fkc", ["skelcli/_fkc.c"], optional=True,
+setup(ext_modules=[Extension("skelcli.model._fkc", ["skelcli/model/_fkc.c"], optional=True,
                              extra_compile_args=args),
-                   Extension("skelcli._meshopt", ["skelcli/_meshopt.c"], optional=True,
+                   Extension("skelcli.file._meshopt", ["skelcli/file/_meshopt.c"], optional=True,
                              extra_compile_args=args)])

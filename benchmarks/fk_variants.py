@@ -55,5 +55,5 @@ def soa_affine(parents, local):
 
 def numpy_levels(parents, local):
     """skelcli's numpy path: one stacked matmul per depth level (the fallback)."""
-    from skelcli import fk
+    from skelcli.model import fk
     return fk.solve_fk_numpy(parents, local)

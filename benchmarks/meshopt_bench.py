@@ -1,5 +1,5 @@
 """EXT_meshopt_compression decoding throughput (issue 9): skelcli's pure numpy/Python decoder,
-its compiled path (skelcli._meshopt) and meshoptimizer's own decoder (npm, WebAssembly SIMD),
+its compiled path (skelcli.file._meshopt) and meshoptimizer's own decoder (npm, WebAssembly SIMD),
 on the same ~50k-vertex streams encoded by meshoptimizer.
 
     python benchmarks/meshopt_bench.py            # needs node; TOOLS as for fixtures/compressed/build.sh
@@ -18,7 +18,7 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
-from skelcli import meshopt  # noqa: E402
+from skelcli.file import meshopt  # noqa: E402
 
 DATA = HERE / "_data" / "meshopt"
 

@@ -27,11 +27,11 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from skelcli.check import frames, skins  # noqa: E402
-from skelcli.check.context import Ctx, Options  # noqa: E402
-from skelcli.document import Document  # noqa: E402
-from skelcli.rest import bind_spaces  # noqa: E402
-from skelcli.transforms import compose  # noqa: E402
+from skelcli.commands.check import frames, skins  # noqa: E402
+from skelcli.commands.check.context import Ctx, Options  # noqa: E402
+from skelcli.file.document import Document  # noqa: E402
+from skelcli.model.rest import bind_spaces  # noqa: E402
+from skelcli.model.transforms import compose  # noqa: E402
 
 INTENT = 1e-2  # above this a deviation is the asset's intent, not rounding
 

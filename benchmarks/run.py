@@ -118,12 +118,13 @@ def fk_inputs(rng, parents, frames):
     n = len(parents)
     q = rng.normal(size=(frames, n, 4))
     q /= np.linalg.norm(q, axis=-1, keepdims=True)
-    from skelcli.transforms import compose
+    from skelcli.model.transforms import compose
     return compose(rng.normal(size=(frames, n, 3)), q, rng.uniform(0.5, 2, size=(frames, n, 3)))
 
 
 def target1(rep: Report, repeat: int):
-    from skelcli import fk, kernels, load
+    from skelcli.model import fk, kernels
+    from skelcli import load
 
     rep.h("1. FK core: solve_fk vs the per-joint loop and the memory-copy floor")
     rng = np.random.default_rng(0)
@@ -237,8 +238,9 @@ def _foundation() -> str | None:
 
 
 def _decoded_accessors(path: str) -> list[str]:
-    from skelcli import accessors, load
-    from skelcli.fk import solve_fk
+    from skelcli.file import accessors
+    from skelcli import load
+    from skelcli.model.fk import solve_fk
 
     seen: list[int] = []
     orig = accessors.read_accessor
@@ -345,7 +347,7 @@ def target4(rep: Report, repeat: int):
     t0 = time.perf_counter()
     ref = loop()
     t_loop = time.perf_counter() - t0
-    from skelcli import animation
+    from skelcli.model import animation
 
     kernel = animation._sample_kernel
 
@@ -568,7 +570,7 @@ def machine() -> str:
                 break
     except OSError:
         pass
-    from skelcli import kernels
+    from skelcli.model import kernels
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     return (f"{cpu}, {os.cpu_count()} CPUs, {platform.system()} {platform.release()}; Python "
             f"{platform.python_version()}, numpy {np.__version__}; FK kernel: "

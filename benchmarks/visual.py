@@ -61,7 +61,8 @@ def table(times: dict[str, float], base: str) -> list[list[str]]:
 
 def library(rig: Path, mesh: Path, repeat: int) -> list[list[str]]:
     import skelcli
-    from skelcli import render, skinning
+    from skelcli.commands import render
+    from skelcli.model import skinning
 
     a, m = skelcli.load(rig), skelcli.load(mesh)
     sk = a.skeleton(0)

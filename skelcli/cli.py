@@ -7,7 +7,8 @@ import warnings
 
 import click
 
-from . import __version__, kernels
+from . import __version__
+from .model import kernels
 from .errors import SkelcliError, UsageError
 
 CONTEXT = {"help_option_names": ["-h", "--help"], "max_content_width": 100}
@@ -156,7 +157,7 @@ def cli(debug: bool) -> None:
 
 
 def _open(model: str, allow_outside: bool):
-    from .loader import load
+    from .model.loader import load
 
     return load(model, allow_outside=allow_outside)
 
@@ -192,9 +193,9 @@ def tree(model, skin, scene, animation, as_json, output, allow_outside):
       skelcli tree Fox.gltf --animation Walk
       skelcli tree scene.glb --scene --json
     """
-    from .output import atomic_output
-    from .report import tree_report
-    from .tree_render import tree_json_text, tree_text
+    from .output.atomic import atomic_output
+    from .commands.tree.report import tree_report
+    from .commands.tree.render import tree_json_text, tree_text
 
     if skin is not None and scene:
         raise click.UsageError("--skin and --scene exclude each other")
@@ -259,9 +260,9 @@ def fk(model, pose_path, skin, scene, animation, times, fps, relative_to, skinni
       skelcli fk --pose pose.json --skinning
       skelcli fk Fox.gltf --decompose --euler-order ZYX
     """
-    from .fk_render import fk_npy, fk_text
-    from .output import atomic_output
-    from .report import fk_report
+    from .commands.fk.render import fk_npy, fk_text
+    from .output.atomic import atomic_output
+    from .commands.fk.report import fk_report
 
     if skinning and (scene or relative_to):
         raise click.UsageError("--skinning works on a skin, without --relative-to")
@@ -324,7 +325,7 @@ def check(paths, fmt, statistics, select, ignore, fail_on, tolerance, jobs, shar
       skelcli check assets/ --statistics
       skelcli check assets/ --format html -o report.html
     """
-    from .check.command import run_check
+    from .commands.check.command import run_check
 
     code = run_check(paths=paths, fmt=fmt, select=select, ignore=ignore, fail_on=fail_on,
                      tolerance=tolerance, jobs=jobs, shard_spec=shard_spec, config=config,
@@ -339,7 +340,7 @@ def rules(fmt):
     """List the rules of `skelcli check` (markdown: the README table)."""
     import sys
 
-    from .check.command import run_rules
+    from .commands.check.command import run_rules
 
     run_rules(fmt, sys.stdout)
 
@@ -352,7 +353,7 @@ time_option = click.option("--time", "-t", "times", multiple=True, metavar="T",
 def _selection(model, pose_path, skin, scene, animation, times, fps):
     """The options fk, render and pose share, checked: (model, pose file or None, skin), the
     model and skin taken from the pose file where the command line gives none."""
-    from .pose import read_pose
+    from .model.pose import read_pose
 
     if skin is not None and scene:
         raise click.UsageError("--skin and --scene exclude each other")
@@ -373,7 +374,7 @@ def _selection(model, pose_path, skin, scene, animation, times, fps):
 
 def _posed(model, pose_path, skin, scene, animation, times, fps, allow_outside, *, max_frames=None):
     """(asset, skeleton, clip, times, pose frames, protected paths) for render/pose."""
-    from .report import hierarchies
+    from .model.loader import hierarchies
 
     model, pose_file, skin = _selection(model, pose_path, skin, scene, animation, times, fps)
     asset = _open(model, allow_outside)
@@ -381,7 +382,7 @@ def _posed(model, pose_path, skin, scene, animation, times, fps, allow_outside, 
     clip = asset.animation(_skin_arg(animation)) if animation is not None else None
     t = _times(times) if times else None
     if fps:
-        from .animation import clip_times
+        from .model.animation import clip_times
 
         t = clip_times(clip, fps, max_frames).tolist()
     pose = pose_file.resolve(sk.hierarchy) if pose_file else None
@@ -420,8 +421,8 @@ def render(model, skin, scene, pose_path, animation, times, fps, view, axes, lab
       skelcli render Fox.gltf -a Walk --fps 4 --no-labels -o walk.svg
       skelcli render --pose pose.json -o - | rsvg-convert > pose.png
     """
-    from .output import atomic_output
-    from .render import MAX_FRAMES, run_render
+    from .output.atomic import atomic_output
+    from .commands.render import MAX_FRAMES, run_render
 
     asset, sk, clip, t, pose, protect = _posed(model, pose_path, skin, scene, animation, times, fps,
                                                allow_outside, max_frames=MAX_FRAMES)
@@ -444,8 +445,8 @@ def info(model, as_json, output, allow_outside):
       skelcli info Fox.gltf
       skelcli info Fox.gltf --json | jq '.skins[0].joints'
     """
-    from .info import info_json, info_table, summarize
-    from .output import atomic_output
+    from .commands.info import info_json, info_table, summarize
+    from .output.atomic import atomic_output
 
     asset = _open(model, allow_outside)
     report = summarize(asset, model)
@@ -475,7 +476,7 @@ def pose(model, skin, pose_path, animation, time, skeleton, output, allow_outsid
       skelcli pose Fox.gltf -a Run --time 0.5 -o fox-run.glb
       skelcli pose --pose pose.json --skeleton -o posed.obj
     """
-    from .meshio import run_pose
+    from .commands.pose import run_pose
 
     if time is not None and animation is None:
         raise click.UsageError("--time needs --animation")
@@ -520,7 +521,7 @@ def fix(model, select, ignore, dry_run, show_diff, output, in_place, recompute_i
     """
     import sys
 
-    from .fix_render import run_fix
+    from .commands.fix.render import run_fix
 
     if dry_run and show_diff:
         raise click.UsageError("--dry-run and --diff exclude each other")
@@ -550,9 +551,9 @@ def diff(a, b, skin, as_json, tolerance, output, allow_outside):
       skelcli diff Fox.gltf Fox.gltfpack.glb
       skelcli diff old.glb new.glb --json
     """
-    from .diff import DEFAULT_TOLERANCE, diff_report, diff_json, diff_text
-    from .loader import load
-    from .output import atomic_output
+    from .commands.diff import DEFAULT_TOLERANCE, diff_report, diff_json, diff_text
+    from .model.loader import load
+    from .output.atomic import atomic_output
 
     report = diff_report(load(a, allow_outside=allow_outside), load(b, allow_outside=allow_outside),
                          skin=_skin_arg(skin), tolerance=tolerance or DEFAULT_TOLERANCE)

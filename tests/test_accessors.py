@@ -10,8 +10,8 @@ import pytest
 
 import skelcli
 from conftest import GEN
-from skelcli.accessors import read_accessor
-from skelcli.document import Document
+from skelcli.file.accessors import read_accessor
+from skelcli.file.document import Document
 
 
 def write(tmp_path, data: bytes, accessors, views, mime="application/octet-stream", name="a.gltf"):

@@ -9,7 +9,7 @@ import pytest
 import skelcli
 from conftest import GEN
 from reference import sample_one
-from skelcli.animation import clip_times, sample, slerp
+from skelcli.model.animation import clip_times, sample, slerp
 
 S = math.sqrt(0.5)
 

@@ -13,7 +13,7 @@ from click.testing import CliRunner
 
 from conftest import REPO
 from crash import assert_no_crash
-from skelcli.check.rules import BY_CODE, RULES, markdown_table
+from skelcli.rules import BY_CODE, RULES, markdown_table
 from skelcli.cli import cli
 
 LINT = REPO / "fixtures" / "lint"
@@ -178,8 +178,8 @@ def test_sarif_passes_multitool_validate(assets, tmp_path):
 def test_colour_only_when_asked(assets):
     import io
 
-    from skelcli.check.formats import FileResult, render
-    from skelcli.check.lint import lint_file
+    from skelcli.commands.check.formats import FileResult, render
+    from skelcli.commands.check.lint import lint_file
 
     res = [FileResult("x.gltf", lint_file(str(assets / "b_warn.gltf")))]
     plain, colour = io.StringIO(), io.StringIO()
@@ -290,7 +290,7 @@ def test_config_file_option_and_output_protection(assets, tmp_path):
 
 
 def test_python_api():
-    from skelcli.check import RULES as R, lint_file
+    from skelcli.commands.check import RULES as R, lint_file
 
     assert R and [f.code for f in lint_file(str(LINT / "SK103.gltf"))] == ["SK103", "SK103"]
 

@@ -8,8 +8,8 @@ import pytest
 
 from conftest import VALIDATOR
 from crash import finding_crashes
-from skelcli.check.lint import lint_file
-from skelcli.check.rules import RULES
+from skelcli.commands.check.lint import lint_file
+from skelcli.rules import RULES
 
 FOLDERS = ("skin", "skin_data", "node", "scene", "animation", "animation_data", "mesh_data")
 # the validator codes issue #3 names (DUPLICATE_ELEMENTS / TYPE_MISMATCH are extra carriers)

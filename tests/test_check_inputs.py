@@ -8,10 +8,10 @@ import json
 from conftest import REPO
 from crash import finding_crashes
 from gltfgen import glb
-from skelcli.check.config import Settings
-from skelcli.check.lint import lint_file
-from skelcli.check.locate import regions
-from skelcli.check.runner import check_files
+from skelcli.commands.check.config import Settings
+from skelcli.commands.check.lint import lint_file
+from skelcli.commands.check.locate import regions
+from skelcli.commands.check.runner import check_files
 
 LINT = REPO / "fixtures" / "lint"
 

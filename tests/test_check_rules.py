@@ -12,9 +12,9 @@ import pytest
 
 from conftest import CORPUS, REPO, need_shared
 from crash import finding_crashes
-from skelcli.check import lint as lint_mod
-from skelcli.check.lint import lint_file
-from skelcli.check.rules import BY_CODE, RULES, SEVERITIES, markdown_table, resolve_selectors
+from skelcli.commands.check import lint as lint_mod
+from skelcli.commands.check.lint import lint_file
+from skelcli.rules import BY_CODE, RULES, SEVERITIES, markdown_table, resolve_selectors
 
 LINT = REPO / "fixtures" / "lint"
 EXPECTED = json.loads((LINT / "expected.json").read_text())
@@ -196,7 +196,7 @@ def test_planted_defect_in_fox(tmp_path, code):
 
 def test_planted_ibm_offset_is_a_bind_pose_mismatch(tmp_path):
     need_shared()
-    from skelcli.check.lint import lint_file as lf
+    from skelcli.commands.check.lint import lint_file as lf
 
     src = CORPUS / "RiggedFigure" / "RiggedFigure.gltf"
     # shift one joint's rest translation: the IBMs no longer match the rest pose

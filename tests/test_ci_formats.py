@@ -16,9 +16,9 @@ from click.testing import CliRunner
 
 import gltfgen
 from conftest import REPO
-from skelcli.check.context import Finding
-from skelcli.check.formats import FileResult, render
-from skelcli.check.rules import BY_CODE
+from skelcli.commands.check.context import Finding
+from skelcli.commands.check.formats import FileResult, render
+from skelcli.rules import BY_CODE
 from skelcli.cli import cli
 
 LINT = REPO / "fixtures" / "lint"
@@ -133,7 +133,7 @@ def test_github_and_sarif_agree_on_lines(laid_out):
 
 
 def test_cli_offers_every_format():
-    from skelcli.check.formats import FORMATS
+    from skelcli.commands.check.formats import FORMATS
 
     opt = next(o for o in cli.commands["check"].params if o.name == "fmt")
     assert tuple(opt.type.choices) == FORMATS
@@ -277,7 +277,7 @@ def test_statistics_count_the_json_findings(tmp_path):
 
 
 def test_statistics_rows_per_rule_and_severity():
-    from skelcli.check.formats import statistics
+    from skelcli.commands.check.formats import statistics
 
     f = [Finding("SK213", "warning", f"/nodes/{k}", "m", None) for k in range(3)]
     f += [Finding("SK213", "info", "/nodes/9", "m", None), Finding("SK101", "error", "/nodes/1", "m", None),

@@ -224,7 +224,7 @@ def test_every_model_through_the_cli(path):
 @pytest.mark.parametrize("extra", [[], ["--skinning"], ["--relative-to", "Mid"], ["--relative-to", "Mesh"]])
 def test_npy_streamed_in_chunks_equals_json(tmp_path, monkeypatch, extra):
     """npy output is computed chunk by chunk; every chunking gives the same matrices."""
-    import skelcli.report as commands
+    import skelcli.commands.fk.report as commands
 
     args = ["fk", CHAIN, "-a", "Wave", "--fps", "7"] + extra
     doc = json.loads(run(*args, "--format", "json").output)
@@ -237,7 +237,7 @@ def test_npy_streamed_in_chunks_equals_json(tmp_path, monkeypatch, extra):
 
 
 def test_npy_pose_frames_chunked(tmp_path, monkeypatch):
-    import skelcli.report as commands
+    import skelcli.commands.fk.report as commands
 
     poses = [{"joints": {"Root": {"euler": [0, 0, 10 * k]}}} for k in range(5)]
     p = tmp_path / "poses.json"

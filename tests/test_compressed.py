@@ -15,7 +15,7 @@ import skelcli
 from conftest import FIXTURES
 from crash import assert_no_crash
 from gltfgen import rig, write_gltf
-from skelcli.check.lint import lint_file
+from skelcli.commands.check.lint import lint_file
 from skelcli.cli import cli
 
 MODELS = FIXTURES / "compressed" / "models"
@@ -93,7 +93,7 @@ def test_draco_without_dracopy_says_what_did_not_run(monkeypatch):
 # ------------------------------------------------------------------ meshopt: hostile views
 def _meshopt_file(tmp_path, edit):
     src = MODELS / "SimpleSkin.meshopt.glb"
-    from skelcli.document import Document
+    from skelcli.file.document import Document
 
     doc = Document(src)
     js = json.loads(json.dumps(doc.json))

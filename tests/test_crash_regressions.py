@@ -11,7 +11,7 @@ from click.testing import CliRunner
 
 from crash import assert_no_crash, crash_signs, finding_crashes, result_crashes
 from gltfgen import rig
-from skelcli.check.lint import lint_file
+from skelcli.commands.check.lint import lint_file
 from skelcli.cli import cli
 
 

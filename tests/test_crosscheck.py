@@ -53,7 +53,7 @@ def quantized_rotation_step(asset) -> float:
     """The largest quantum of normalized-integer rotation keys in the file (0 if none): skelcli
     renormalises such keys (README), three.js uses them as dequantized, so they differ by up
     to about two quanta per key."""
-    from skelcli.accessors import quantum
+    from skelcli.file.accessors import quantum
 
     step = 0.0
     for clip in asset.clips:

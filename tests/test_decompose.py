@@ -12,8 +12,8 @@ from click.testing import CliRunner
 
 from conftest import GEN
 from skelcli.cli import cli
-from skelcli.decompose import euler_from_matrix
-from skelcli.transforms import axis_rotation, compose, euler_to_quat, quat_to_matrix
+from skelcli.commands.fk.decompose import euler_from_matrix
+from skelcli.model.transforms import axis_rotation, compose, euler_to_quat, quat_to_matrix
 
 ORDERS = ["XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX"]
 

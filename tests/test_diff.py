@@ -11,9 +11,9 @@ from click.testing import CliRunner
 
 from conftest import FIXTURES, all_models
 from skelcli.cli import cli
-from skelcli.diff import delta, diff_report
-from skelcli.loader import load
-from skelcli.transforms import compose
+from skelcli.commands.diff import delta, diff_report
+from skelcli.model.loader import load
+from skelcli.model.transforms import compose
 
 FIGURE = FIXTURES / "models" / "RiggedFigure" / "RiggedFigure.gltf"
 PACKED = FIXTURES / "compressed" / "models"

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from skelcli import fk, kernels
+from skelcli.model import fk, kernels
 
 RTOL = 1e-12
 pytestmark = pytest.mark.filterwarnings("ignore::RuntimeWarning")  # inf/nan inputs on purpose
@@ -180,9 +180,9 @@ import json  # noqa: E402
 
 from conftest import FIXTURES, all_models  # noqa: E402
 
-from skelcli import bulk, hierarchy, loader  # noqa: E402
-from skelcli.reader import Reader  # noqa: E402
-from skelcli.document import Document  # noqa: E402
+from skelcli.model import bulk, hierarchy, loader  # noqa: E402
+from skelcli.model.reader import Reader  # noqa: E402
+from skelcli.file.document import Document  # noqa: E402
 from skelcli.errors import AssetError  # noqa: E402
 
 
@@ -346,7 +346,7 @@ def test_depths_and_reachable_deep_chain():
 
 
 # ---------------------------------------------------------------- sampling kernel
-from skelcli import animation  # noqa: E402
+from skelcli.model import animation  # noqa: E402
 
 
 def _keys(rng, n, c, interp, rotation, dup=False):
@@ -408,8 +408,8 @@ def test_clip_sampling_kernel_equals_numpy(path, monkeypatch):
 
 
 # ---------------------------------------------------------------- tree --json text
-from skelcli import tree_render as output  # noqa: E402
-from skelcli.report import TreeReport  # noqa: E402
+from skelcli.commands.tree import render as output  # noqa: E402
+from skelcli.commands.tree.report import TreeReport  # noqa: E402
 
 
 @pytest.mark.parametrize("path", MODELS, ids=lambda p: p.stem)

@@ -18,14 +18,14 @@ from click.testing import CliRunner
 
 from conftest import CORPUS, FIXTURES, REPO, SHARED
 from gltfgen import Builder, data_uri, glb, rig
-from skelcli.accessors import read_accessor
-from skelcli.check.context import Options
-from skelcli.check.lint import lint_file
+from skelcli.file.accessors import read_accessor
+from skelcli.commands.check.context import Options
+from skelcli.commands.check.lint import lint_file
 from skelcli.cli import cli
-from skelcli.document import Document
-from skelcli.fix import plan
-from skelcli.loader import load
-from skelcli.transforms import unit_quaternions
+from skelcli.file.document import Document
+from skelcli.commands.fix.plan import plan
+from skelcli.model.loader import load
+from skelcli.model.transforms import unit_quaternions
 
 LINT = FIXTURES / "lint"
 PRODUCTION = SHARED / "corpus" / "production"

@@ -10,8 +10,8 @@ from hypothesis import given, settings, strategies as st
 from reference import recursive_fk
 from skelcli import solve_fk
 from skelcli.errors import SkelcliError
-from skelcli.fk import relative
-from skelcli.transforms import compose, decompose, euler_to_quat, quat_to_matrix
+from skelcli.model.fk import relative
+from skelcli.model.transforms import compose, decompose, euler_to_quat, quat_to_matrix
 
 S = math.sqrt(0.5)
 
@@ -86,7 +86,7 @@ def random_locals(rng, n, frames=()):
 @settings(max_examples=60, deadline=None)
 @given(st.integers(1, 60), st.integers(0, 2**32 - 1))
 def test_ordered_equals_recursive_on_shuffled_random_trees(n, seed):
-    from skelcli.hierarchy import depth_sorted
+    from skelcli.model.hierarchy import depth_sorted
 
     rng = np.random.default_rng(seed)
     sp = random_tree(rng, n)  # arbitrary order: children may precede parents

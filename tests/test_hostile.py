@@ -175,7 +175,7 @@ def test_relative_escape_refused(tmp_path, external, opened, uri):
 ])
 def test_absolute_path_refused(tmp_path, external, opened, uri, msg):
     if uri == "ABS":
-        from skelcli.document import _cut
+        from skelcli.file.document import _cut
 
         uri = str(tmp_path / "secret.bin")
         msg = msg.replace("ABS", _cut(uri))  # long URIs are cut to 60 characters in messages
@@ -536,7 +536,7 @@ def test_100k_chain_in_a_real_process(big):
 
 def test_deep_tree_text_keeps_its_shape():
     """Below the guide limit lines keep the last MAX_GUIDES guide columns."""
-    from skelcli.tree_render import MAX_GUIDES
+    from skelcli.commands.tree.render import MAX_GUIDES
 
     import tempfile
 
@@ -551,7 +551,7 @@ def test_deep_tree_text_keeps_its_shape():
 
 # ------------------------------------------------------------------ data: URIs
 def test_data_uri_decoded_once(model, monkeypatch):
-    import skelcli.document as document
+    import skelcli.file.document as document
 
     calls = []
     real = document.decode_data_uri
@@ -832,7 +832,7 @@ def test_skin_joints_not_a_tree_still_work(model):
 
 # ------------------------------------------------------------------ -o atomicity
 def test_output_failure_mid_write_leaves_the_old_file(model, monkeypatch):
-    import skelcli.fk_render as output
+    import skelcli.commands.fk.render as output
 
     p = model()
     out = p.parent / "w.txt"
@@ -994,7 +994,7 @@ def test_write_errors_on_stdout_in_a_real_process(model):
 
 def test_internal_errors_are_one_line(model, monkeypatch):
     """The last resort: a bug shows as one line, exit 2, naming --debug."""
-    import skelcli.tree_render as output
+    import skelcli.commands.tree.render as output
 
     monkeypatch.setattr(output, "tree_lines", lambda *a: 1 / 0)
     p = model()
@@ -1027,7 +1027,7 @@ def test_check_walk_skips_fifos_and_survives_links(model, tmp_path):
 
 def test_json_too_dense_to_parse_is_refused_before_parsing(model, monkeypatch):
     """1 GiB of `{},` would need ~25 GB of Python dicts: refused by counting first."""
-    import skelcli.document as document
+    import skelcli.file.document as document
 
     monkeypatch.setattr(document, "DENSITY_CHECK_BYTES", 1000)
     monkeypatch.setattr(document, "MAX_JSON_CONTAINERS", 5000)

@@ -20,7 +20,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from skelcli import __version__, animation, fk, kernels, transforms
+from skelcli import __version__
+from skelcli.model import animation, fk, kernels, transforms
 
 needs_kernel = pytest.mark.skipif(not kernels.active, reason=f"the {kernels.description}")
 RTOL = 1e-12
@@ -31,7 +32,7 @@ RTOL = 1e-12
 PRELUDE = """
 import array
 import numpy as np
-from skelcli import kernels
+from skelcli.model import kernels
 K_ = kernels._fkc
 F, N, K, NK, NT, C = 2, 3, 2, 4, 5, 3
 def ro(a):
@@ -370,15 +371,15 @@ def test_version_says_disabled():
 
 
 def test_version_says_not_built():
-    # an interpreter where `import skelcli._fkc` fails, as on a machine without a C compiler
-    r = _run(VERSION.format(hide="sys.modules['skelcli._fkc'] = None; "))
+    # an interpreter where `import skelcli.model._fkc` fails, as on a machine without a C compiler
+    r = _run(VERSION.format(hide="sys.modules['skelcli.model._fkc'] = None; "))
     assert r.returncode == 0 and r.stdout == f"skelcli {__version__} (compiled FK kernel: not built)\n"
     assert r.stderr.strip() == "False"
 
 
-@pytest.mark.parametrize("hide,env", [("sys.modules['skelcli._fkc'] = None; ", {}), ("", {"SKELCLI_NO_EXT": "1"})])
+@pytest.mark.parametrize("hide,env", [("sys.modules['skelcli.model._fkc'] = None; ", {}), ("", {"SKELCLI_NO_EXT": "1"})])
 def test_without_the_kernel_numpy_gives_the_numbers(hide, env):
-    code = ("import sys; " + hide + "import numpy as np; from skelcli import fk, kernels, transforms; "
+    code = ("import sys; " + hide + "import numpy as np; from skelcli.model import fk, kernels, transforms; "
             "assert not kernels.active and fk._c_solve is None; "
             "rng = np.random.default_rng(3); loc = rng.normal(size=(2, 3, 4, 4)); "
             "w = fk.solve_fk(np.array([-1, 0, 1]), loc); "

@@ -41,7 +41,7 @@ def test_check_has_no_second_reader():
     """The readers check used to have of its own (issue 8): gone, not renamed."""
     forbidden = {"numbers", "rest_locals", "build_graph", "_unit", "_loops", "_cut_points", "_bfs",
                  "as_index", "_samplers", "Rest", "Graph"}
-    for path in sorted((PKG / "check").glob("*.py")):
+    for path in sorted((PKG / "commands" / "check").glob("*.py")):
         assert not defined(path) & forbidden, (path.name, defined(path) & forbidden)
         assert "TRS_DEFAULT" not in assigned(path) and "UNIT_TOL" not in assigned(path), path.name
 
@@ -60,18 +60,15 @@ def test_no_literal_limits_outside_their_module():
 
 def test_context_does_not_import_the_rule_families():
     """The cycle animations <-> context <-> frames is gone: families import the context only."""
-    assert not imports(PKG / "check" / "context.py") & {"frames", "animations", "skins", "meshes", "structure"}
+    assert not imports(PKG / "commands" / "check" / "context.py") & {"frames", "animations", "skins", "meshes", "structure"}
     for fam in ("frames", "skins", "animations", "meshes", "structure"):
-        assert "animations" not in imports(PKG / "check" / f"{fam}.py") or fam == "animations"
+        assert "animations" not in imports(PKG / "commands" / "check" / f"{fam}.py") or fam == "animations"
 
 
 def test_core_never_imports_the_command_layer():
-    """file -> document -> reader -> hierarchy -> locals -> worlds -> report -> renderers -> cli."""
-    core = ["document", "accessors", "reader", "hierarchy", "rest", "animation", "transforms", "fk",
-            "kernels", "loader", "pose", "state", "bulk", "limits", "errors"]
-    upper = {"cli", "report", "tree_render", "fk_render", "output", "render", "info", "decompose"}
-    for name in core:
-        assert not imports(PKG / f"{name}.py") & upper, name
+    """file -> model -> commands -> cli: the model and file layers import no command."""
+    for p in [*(PKG / "model").glob("*.py"), *(PKG / "file").glob("*.py")]:
+        assert not {i for i in imports(p) if "commands" in i or i.endswith("cli")}, p.name
 
 
 def test_only_kernels_imports_the_compiled_kernel():
@@ -82,7 +79,7 @@ def test_only_kernels_imports_the_compiled_kernel():
 
 
 def test_parallel_check_uses_the_platforms_start_method():
-    src = (PKG / "check" / "runner.py").read_text(encoding="utf-8")
+    src = (PKG / "commands" / "check" / "runner.py").read_text(encoding="utf-8")
     assert '"fork"' not in src and "get_context()" in src
 
 
@@ -100,7 +97,7 @@ def test_no_dead_module_level_names():
 def test_cli_view_choices_are_the_renderers_views():
     """cli.py spells the views out (importing numpy for --help would cost start-up)."""
     from skelcli.cli import cli
-    from skelcli.render import VIEWS
+    from skelcli.commands.render import VIEWS
 
     view = next(p for p in cli.commands["render"].params if p.name == "view")
     assert set(view.type.choices) == set(VIEWS)

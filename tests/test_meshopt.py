@@ -5,7 +5,7 @@
 - the meshopt bufferViews of real gltfpack / glTF-Transform outputs against their decoded twins;
 - hostile streams (every truncation, every wrong header byte, lying and huge counts, wrong
   strides, fuzzed bytes): AssetError, never another exception, nothing huge allocated;
-- the compiled path (skelcli._meshopt, when built) gives the pure path's bytes.
+- the compiled path (skelcli.file._meshopt, when built) gives the pure path's bytes.
 """
 from __future__ import annotations
 
@@ -17,9 +17,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from skelcli import meshopt
+from skelcli.file import meshopt
 from skelcli.errors import AssetError
-from skelcli.meshopt import decode_view
+from skelcli.file.meshopt import decode_view
 
 HERE = Path(__file__).resolve().parent
 FIX = HERE.parent / "fixtures" / "compressed"
@@ -426,7 +426,7 @@ def test_error_is_one_line_without_pointer():
 
 # ---------------------------------------------------------------- compiled path
 
-needs_c = pytest.mark.skipif(meshopt._fast is None, reason="skelcli._meshopt not built (no C compiler)")
+needs_c = pytest.mark.skipif(meshopt._fast is None, reason="skelcli.file._meshopt not built (no C compiler)")
 
 
 @needs_c

@@ -14,10 +14,10 @@ import numpy as np
 import pytest
 
 from conftest import REPO, SHARED
-from skelcli.check.context import Finding, Options
-from skelcli.check.formats import FileResult, render
-from skelcli.check.lint import lint_file
-from skelcli.check.rules import BY_CODE, RULES, VISIBLE
+from skelcli.commands.check.context import Finding, Options
+from skelcli.commands.check.formats import FileResult, render
+from skelcli.commands.check.lint import lint_file
+from skelcli.rules import BY_CODE, RULES, VISIBLE
 
 _spec = importlib.util.spec_from_file_location("lint_build", REPO / "fixtures" / "lint" / "build.py")
 B = importlib.util.module_from_spec(_spec)
@@ -254,7 +254,7 @@ def test_cubicspline_flip_is_a_warning_linear_info_step_nothing(tmp_path):
 def test_cubicspline_flip_really_sweeps(tmp_path):
     """Why SK610 warns: halfway between keys q and -q' the Hermite value is near zero and the
     normalised rotation is far from both keys' rotation (slerp would stay at the 20 degrees)."""
-    from skelcli.animation import sample
+    from skelcli.model.animation import sample
 
     keys = np.array(_cubic([B.qz(0), [-x for x in B.qz(20)]]), dtype=float)
     mid = sample(np.array([0.0, 1.0]), keys, "CUBICSPLINE", np.array([0.5]), rotation=True)[0]
@@ -339,7 +339,7 @@ def test_production_assets_give_only_their_real_defects():
 
 # ------------------------------------------------------------------ the similarity measure
 def test_similarity_error_properties():
-    from skelcli.check.magnitude import similarity_error, spread
+    from skelcli.commands.check.magnitude import similarity_error, spread
 
     rng = np.random.default_rng(3)
     for _ in range(50):
@@ -372,8 +372,8 @@ def test_cli_tolerance_overrides(tmp_path):
 
 
 def test_quaternion_threshold_is_the_readers():
-    from skelcli.check import rules
-    from skelcli.transforms import UNIT_TOL
+    from skelcli import rules
+    from skelcli.model.transforms import UNIT_TOL
 
     assert rules.UNIT == UNIT_TOL == BY_CODE["SK206"].limit == BY_CODE["SK601"].limit
 
@@ -402,8 +402,8 @@ def test_clean_production_noise_is_below_the_thresholds():
     """What each rule measures on the production files (clean exports) is below its threshold."""
     if not PRODUCTION.is_dir():
         pytest.skip(f"{PRODUCTION} is absent")
-    from skelcli.check.context import Ctx
-    from skelcli.document import Document
+    from skelcli.commands.check.context import Ctx
+    from skelcli.file.document import Document
 
     noise = _noise_module()
     for p in sorted(PRODUCTION.glob("*/*.glb")):

@@ -1,4 +1,4 @@
-"""Linear blend skinning (skelcli.skinning) and `skelcli pose` export through trimesh."""
+"""Linear blend skinning (skelcli.model.skinning) and `skelcli pose` export through trimesh."""
 from __future__ import annotations
 
 import contextlib
@@ -12,7 +12,7 @@ from click.testing import CliRunner
 
 from conftest import CORPUS, SHARED, need_shared
 from gltfgen import Builder, write_gltf
-from skelcli import skinning
+from skelcli.model import skinning
 from skelcli.cli import cli
 
 PRODUCTION = SHARED / "corpus" / "production"
@@ -205,7 +205,7 @@ def test_every_real_model_poses_and_exports(tmp_path):
 
 def test_a_failed_export_leaves_the_previous_output(tmp_path, monkeypatch):
     trimesh_or_skip()
-    from skelcli import output
+    from skelcli.output import atomic as output
 
     path = two_bones(tmp_path)
     out = tmp_path / "keep.glb"

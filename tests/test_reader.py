@@ -13,7 +13,7 @@ import skelcli
 from conftest import FIXTURES, GEN
 from gltfgen import rig, write_gltf
 from reference import Reference
-from skelcli.check.lint import lint_file
+from skelcli.commands.check.lint import lint_file
 from skelcli.cli import cli
 from skelcli.errors import SkelcliError
 
@@ -313,8 +313,8 @@ def test_riggedfigure_baked_channels_are_not_all_revolute_prismatic_scale():
 # ------------------------------------------------------------------ the one reader
 def test_check_and_loader_read_the_same_rest_pose():
     """No second decoder: check's context is the loader's reader."""
-    from skelcli.check.context import Ctx, Options
-    from skelcli.document import Document
+    from skelcli.commands.check.context import Ctx, Options
+    from skelcli.file.document import Document
 
     for path in (FOX, FIGURE, GEN / "shuffled.gltf"):
         asset = skelcli.load(path)

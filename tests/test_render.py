@@ -16,7 +16,7 @@ from conftest import CORPUS, SHARED, need_shared
 from gltfgen import Builder, rig, write_gltf
 from reference import Reference
 from skelcli.cli import cli
-from skelcli.render import VIEWS, place_labels
+from skelcli.commands.render import VIEWS, place_labels
 
 SVG = "{http://www.w3.org/2000/svg}"
 PRODUCTION = SHARED / "corpus" / "production"

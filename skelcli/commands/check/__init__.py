@@ -1,0 +1,25 @@
+"""``skelcli check``: the asset-CI linter.
+
+    from skelcli.check import lint_file
+    for f in lint_file("model.glb"):
+        print(f.code, f.severity, f.pointer, f.message, f.gltf_validator)
+
+The rule catalogue is ``skelcli.check.rules.RULES``; rule families live in ``structure``,
+``frames``, ``skins``, ``meshes`` and ``animations``; ``formats`` renders findings.
+"""
+from __future__ import annotations
+
+__all__ = ["lint_file", "Finding", "Options", "RULES"]
+
+
+def __getattr__(name: str):
+    if name == "lint_file":
+        from .lint import lint_file
+        return lint_file
+    if name in ("Finding", "Options"):
+        from . import context
+        return getattr(context, name)
+    if name == "RULES":
+        from ...rules import RULES
+        return RULES
+    raise AttributeError(f"module 'skelcli.check' has no attribute {name!r}")

@@ -1,0 +1,61 @@
+"""The bodies of ``skelcli check`` and ``skelcli rules`` (the CLI stays declarative)."""
+from __future__ import annotations
+
+import json
+import sys
+
+from ...errors import UsageError
+from .config import load_settings, severity
+from .formats import STATISTICS_FORMATS, failing, render, render_statistics
+from ...rules import RULES, markdown_table, resolve_ignores, resolve_selectors, text_table
+from .runner import check_files, collect, parse_shard, shard
+
+
+def run_check(*, paths, fmt, select, ignore, fail_on, tolerance, jobs, shard_spec, config, output,
+              allow_outside, statistics: bool = False) -> int:
+    """Check the files; returns the exit code (0 clean, 1 findings at or above fail-on).
+
+    With ``statistics`` the counts per rule are printed instead of the findings (same exit code)."""
+    from ...output.atomic import atomic_output
+
+    if statistics and fmt not in STATISTICS_FORMATS:
+        raise UsageError(f"--statistics prints text or json, not --format {fmt}")
+    s = load_settings(config)
+    try:
+        if select:
+            s.select = resolve_selectors(_split(select), "--select")
+        if ignore:
+            s.ignore = s.ignore | resolve_ignores(_split(ignore), "--ignore")
+        if fail_on:
+            s.fail_on = severity(fail_on)
+    except ValueError as e:
+        raise UsageError(str(e)) from None
+    if tolerance is not None:
+        if not 0 < tolerance < 1:
+            raise UsageError(f"--tolerance {tolerance}: expected a number in (0, 1)")
+        s.tolerance = tolerance
+    files = shard(collect(paths), parse_shard(shard_spec))
+    results = check_files(files, s, jobs=jobs, allow_outside=allow_outside)
+    colour = fmt == "text" and output == "-" and sys.stdout.isatty()
+    with atomic_output(output, protect=tuple(files)) as out:
+        if statistics:
+            render_statistics(fmt, results, out)
+        else:
+            render(fmt, results, out, s.fail_on, colour)
+    return 1 if any(failing(f, s.fail_on) for r in results for f in r.findings) else 0
+
+
+def _split(values) -> list[str]:
+    return [p.strip() for v in values for p in v.split(",") if p.strip()]
+
+
+def run_rules(fmt: str, out) -> None:
+    if fmt == "markdown":
+        out.write(markdown_table())
+    elif fmt == "json":
+        json.dump([{"code": r.code, "name": r.name, "severity": r.severity, "threshold": r.threshold or None,
+                    "limit": r.limit, "sized": r.sized, "message": r.message,
+                    "gltf_validator": r.gltf_validator, "description": r.description, "fix": r.fix} for r in RULES], out, indent=1)
+        out.write("\n")
+    else:
+        out.write(text_table())

@@ -1,0 +1,139 @@
+"""``[tool.skelcli]`` in the nearest pyproject.toml (or ``--config FILE``)."""
+from __future__ import annotations
+
+import os
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ...errors import UsageError
+from ...rules import BY_CODE, SEVERITIES, resolve_ignores, resolve_selectors
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+KEYS = ("select", "ignore", "fail-on", "tolerance", "max-joints", "max-depth", "severity", "per-path-ignores")
+
+
+@dataclass
+class Settings:
+    select: set[str] = field(default_factory=lambda: set(BY_CODE))
+    ignore: set[str] = field(default_factory=set)
+    fail_on: str = "error"
+    tolerance: float | None = None  # None: every rule its own threshold
+    max_joints: int = 256
+    max_depth: int = 64
+    severity: dict[str, str] = field(default_factory=dict)
+    per_path_ignores: dict[str, set[str]] = field(default_factory=dict)
+    root: Path = field(default_factory=Path.cwd)  # per-path patterns are relative to this
+    source: str | None = None
+
+
+def find_config(start: Path | None = None) -> Path | None:
+    """The nearest pyproject.toml with a [tool.skelcli] table, from ``start`` upward."""
+    d = (start or Path.cwd()).resolve()
+    for folder in (d, *d.parents):
+        p = folder / "pyproject.toml"
+        if p.is_file():
+            try:
+                data = tomllib.loads(p.read_text(encoding="utf-8"))
+            except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+                continue
+            if isinstance(data.get("tool"), dict) and "skelcli" in data["tool"]:
+                return p
+    return None
+
+
+def load_settings(path: str | None) -> Settings:
+    """Settings from ``path`` (an explicit --config) or the nearest pyproject.toml."""
+    p = Path(path) if path else find_config()
+    s = Settings()
+    if p is None:
+        return s
+    try:
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise UsageError(f"{p}: config file not found") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise UsageError(f"{p}: cannot read config: {e}") from None
+    except tomllib.TOMLDecodeError as e:
+        raise UsageError(f"{p}: invalid TOML: {e}") from None
+    table = data.get("tool", {}).get("skelcli") if isinstance(data.get("tool"), dict) else None
+    if table is None:
+        table = data if path and not str(p).endswith("pyproject.toml") else {}
+    if not isinstance(table, dict):
+        raise UsageError(f"{p}: [tool.skelcli] must be a table")
+    s.root, s.source = p.resolve().parent, str(p)
+    apply(s, table, str(p))
+    return s
+
+
+def apply(s: Settings, table: dict, where: str) -> None:
+    for key, v in table.items():
+        if key not in KEYS:
+            raise UsageError(f"{where}: unknown key '{key}' in [tool.skelcli] (known: {', '.join(KEYS)})")
+        try:
+            _set(s, key, v)
+        except ValueError as e:
+            raise UsageError(f"{where}: [tool.skelcli] {key}: {e}") from None
+
+
+def _codes(v, key: str) -> set[str]:
+    if isinstance(v, str):
+        v = [v]
+    if not isinstance(v, list) or not all(isinstance(x, str) for x in v):
+        raise ValueError(f"expected a list of rule codes, got {v!r}")
+    return resolve_ignores(v, key) if "ignore" in key else resolve_selectors(v, key)
+
+
+def _set(s: Settings, key: str, v) -> None:
+    if key == "select":
+        s.select = _codes(v, key)
+    elif key == "ignore":
+        s.ignore = _codes(v, key)
+    elif key == "fail-on":
+        s.fail_on = severity(v)
+    elif key == "tolerance":
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 < v < 1:
+            raise ValueError(f"expected a number in (0, 1), got {v!r}")
+        s.tolerance = float(v)
+    elif key in ("max-joints", "max-depth"):
+        if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+            raise ValueError(f"expected a positive integer, got {v!r}")
+        setattr(s, key.replace("-", "_"), v)
+    elif key == "severity":
+        if not isinstance(v, dict):
+            raise ValueError(f"expected a table {{CODE = \"warning\"}}, got {v!r}")
+        for code, sev in v.items():
+            for c in _codes([code], key):
+                s.severity[c] = severity(sev)
+    elif key == "per-path-ignores":
+        if not isinstance(v, dict):
+            raise ValueError(f"expected a table {{\"glob\" = [CODES]}}, got {v!r}")
+        s.per_path_ignores = {str(pat): _codes(codes, key) for pat, codes in v.items()}
+
+
+def severity(v) -> str:
+    if v not in SEVERITIES:
+        raise ValueError(f"expected one of {', '.join(SEVERITIES)}, got {v!r}")
+    return v
+
+
+def ignored_for(s: Settings, file: str) -> set[str]:
+    """Codes that per-path-ignores switch off for ``file``."""
+    if not s.per_path_ignores:
+        return set()
+    from fnmatch import fnmatch
+
+    cands = {Path(file).as_posix()}
+    try:
+        cands.add(Path(os.path.relpath(Path(file).resolve(), s.root)).as_posix())
+    except ValueError:
+        pass
+    out: set[str] = set()
+    for pat, codes in s.per_path_ignores.items():
+        if any(fnmatch(c, pat) or fnmatch(c, pat.rstrip("/") + "/*") for c in cands):
+            out |= codes
+    return out

@@ -1,0 +1,201 @@
+"""What every rule family reads: the document's one reader, plus the caches the
+families share (rest worlds, sampled tracks) as cached properties.
+
+Nothing here raises on bad input: the reader resolves references or gives None, cuts
+loops and double parents so a tree remains, and keeps its diagnostics, which
+``lint_file`` reports as findings with the rules' own.
+"""
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ...file.document import Document
+from ...model.reader import Diagnostic, Reader
+from ...rules import BY_CODE, RANK, VISIBLE
+
+
+@dataclass(frozen=True)
+class Finding:
+    code: str
+    severity: str
+    pointer: str
+    message: str
+    gltf_validator: str | None
+    magnitude: float | None = None  # sized rules: the largest displacement / the skeleton's extent
+
+    @property
+    def name(self) -> str:
+        return BY_CODE[self.code].name
+
+
+@dataclass
+class Options:
+    tolerance: float | None = None  # replaces every rule's own threshold (``--tolerance``)
+    max_joints: int = 256
+    max_depth: int = 64
+    allow_outside: bool = False
+
+
+@dataclass
+class Track:
+    """A decodable channel: (node, path) driven by valid keys."""
+
+    anim: int
+    channel: int
+    node: int
+    path: str
+    times: np.ndarray
+    values: np.ndarray  # (K, C), or (3K, C) for CUBICSPLINE
+    interp: str
+
+    def sample(self, t: np.ndarray) -> np.ndarray:
+        from ...model.animation import sample
+
+        return sample(self.times, self.values, self.interp, t, rotation=self.path == "rotation")
+
+
+class Subset:
+    """Every joint and all its ancestors as one depth-sorted hierarchy (for ``solve_fk``),
+    with ``flat`` mapping glTF nodes to flat indices (-1: not in it)."""
+
+    def __init__(self, reader: Reader):
+        from ...model.hierarchy import ancestor_hierarchy
+
+        joints = np.array(sorted(reader.joint_nodes), dtype=np.int64)
+        h = ancestor_hierarchy(reader.graph, joints, joints=set(joints.tolist()))
+        self.hierarchy = h
+        self.nodes, self.parents, self.joint = h.nodes, h.parents, h.joint
+        self.flat = np.full(len(reader.graph), -1, dtype=np.int64)
+        self.flat[h.nodes] = np.arange(len(h.nodes))
+
+
+class Ctx:
+    """One file under check."""
+
+    def __init__(self, doc: Document, opts: Options):
+        self.doc = doc
+        self.reader = Reader(doc)
+        self.json: dict = doc.json
+        self.opts = opts
+        self.findings: list[Finding] = []
+        self.bind_mismatch: set[int] = set()  # skins SK305 found (the skin family runs before meshes)
+
+    # ------------------------------------------------------------ findings
+    def add(self, code: str, ptr: str, *, severity: str | None = None, magnitude: float | None = None,
+            **fields) -> None:
+        rule = BY_CODE[code]
+        try:
+            msg = rule.message.format(**fields)
+        except (KeyError, ValueError, IndexError):
+            msg = rule.description
+        self.findings.append(Finding(code, severity or rule.severity, ptr, msg, rule.gltf_validator, magnitude))
+
+    def limit(self, code: str) -> float:
+        """The noise threshold of a rule: ``--tolerance`` if given, else the rule's own."""
+        lim = BY_CODE[code].limit
+        return self.opts.tolerance if self.opts.tolerance is not None else float(lim)
+
+    def add_sized(self, code: str, ptr: str, disp: float, extent: float, **fields) -> None:
+        """A finding whose severity follows its size: info below VISIBLE x extent, else the rule's."""
+        frac = float(disp) / extent if extent > 0 else 0.0
+        sev = BY_CODE[code].severity
+        if frac < VISIBLE and RANK[sev] > RANK["info"]:
+            sev = "info"
+        self.add(code, ptr, severity=sev, magnitude=frac, disp=float(disp), frac=frac, **fields)
+
+    def report(self, d: Diagnostic) -> None:
+        rule = BY_CODE[d.code]
+        self.findings.append(Finding(d.code, rule.severity, d.pointer, d.message, rule.gltf_validator))
+
+    def label(self, i: int | None) -> str:
+        return self.reader.label(i)
+
+    # ------------------------------------------------------------ the reader's view
+    def arr(self, key: str, obj: Any = None) -> list:
+        return self.reader.array(key, obj)
+
+    def item(self, key: str, i: int) -> dict:
+        return self.reader.item(key, i)
+
+    def count(self, key: str) -> int:
+        return self.reader.count(key)
+
+    def ref(self, v: Any, key: str) -> int | None:
+        return self.reader.ref(v, key)
+
+    def node_name(self, i: int) -> str:
+        names = self.reader.graph.names
+        return names[i] if 0 <= i < len(names) else ""
+
+    def skin_joints(self, s: int) -> list[int | None]:
+        return self.reader.skin_joints(s)
+
+    @property
+    def joint_nodes(self) -> set[int]:
+        return self.reader.joint_nodes
+
+    @property
+    def graph(self):
+        return self.reader.graph
+
+    @property
+    def rest(self):
+        return self.reader.rest
+
+    def accessor(self, i: int | None):
+        return self.reader.accessor(i)
+
+    def read(self, i: int | None, as_float: bool = True) -> np.ndarray | None:
+        return self.reader.read(i, as_float)
+
+    # ------------------------------------------------------------ shared caches
+    @functools.cached_property
+    def quantized_meshes(self) -> set[int]:
+        """Meshes whose POSITION is stored as integers (KHR_mesh_quantization): their
+        dequantization transform lives in the mesh node or in the skin's IBMs."""
+        out = set()
+        for m, mesh in enumerate(self.arr("meshes")):
+            for prim in self.arr("primitives", mesh):
+                attrs = prim.get("attributes") if isinstance(prim, dict) else None
+                acc = self.ref(attrs.get("POSITION"), "accessors") if isinstance(attrs, dict) else None
+                if acc is not None and self.item("accessors", acc).get("componentType") != 5126:
+                    out.add(m)
+        return out
+
+    def quantized_skin(self, s: int) -> bool:
+        """Skin ``s`` skins a mesh with quantized positions."""
+        return any(isinstance(n, dict) and self.ref(n.get("skin"), "skins") == s
+                   and self.ref(n.get("mesh"), "meshes") in self.quantized_meshes for n in self.arr("nodes"))
+
+    @functools.cached_property
+    def geometry(self):
+        """Skinned vertices, extents and point clouds for finding sizes (``magnitude.Geometry``)."""
+        from .magnitude import Geometry
+
+        return Geometry(self)
+
+    @functools.cached_property
+    def rest_world(self) -> tuple[Subset, np.ndarray]:
+        """(subset, rest world transforms) of joints and their ancestors, rotations unit."""
+        from ...model.fk import solve_fk
+
+        sub = Subset(self.reader)
+        with np.errstate(all="ignore"):
+            world = solve_fk(sub.parents, self.rest.local_unit[sub.nodes])
+        return sub, world
+
+    @functools.cached_property
+    def tracks(self) -> list[Track]:
+        """Channels that can be sampled (valid, strictly increasing keys)."""
+        out = []
+        for clip in self.reader.clips:
+            for ch in clip.channels:
+                s = clip.track(ch, strict=False)
+                if s is None or len(s.times) == 0 or (np.diff(s.times) <= 0).any():
+                    continue
+                out.append(Track(clip.index, ch.index, ch.node, ch.path, s.times, s.values, s.interpolation))
+        return out

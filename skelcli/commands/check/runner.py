@@ -1,0 +1,155 @@
+"""File discovery, sharding, parallel checking and filtering for ``skelcli check``."""
+from __future__ import annotations
+
+import glob
+import os
+import sys
+from dataclasses import replace
+
+from ...errors import UsageError
+from .config import Settings, ignored_for
+from .context import Finding, Options
+from .formats import FileResult
+from ...rules import UNREADABLE
+
+EXTENSIONS = (".gltf", ".glb")
+MANY_FILES = 16  # from here on: one process per CPU by default, and a progress bar on a terminal
+
+
+def collect(paths: tuple[str, ...] | list[str]) -> list[str]:
+    """Files named, found under directories (``*.gltf``/``*.glb``) or matched by globs; sorted."""
+    found: dict[str, str] = {}
+    for p in paths:
+        hits = _expand(p)
+        if not hits:
+            raise UsageError(f"{p}: no such file, or no .gltf/.glb file matches")
+        for h in hits:
+            found.setdefault(os.path.normpath(os.path.abspath(h)), h)
+    return sorted(set(found.values()))
+
+
+def _expand(p: str) -> list[str]:
+    if os.path.isfile(p):
+        return [p]
+    if os.path.isdir(p):
+        return _walk(p)
+    if glob.has_magic(p):
+        out = []
+        for h in glob.glob(p, recursive=True):
+            out.extend(_walk(h) if os.path.isdir(h) else [h] if h.lower().endswith(EXTENSIONS)
+                       and not _special(h) else [])
+        return out
+    return []
+
+
+def _walk(d: str) -> list[str]:
+    out = []
+    for root, dirs, files in os.walk(d):
+        dirs.sort()
+        out.extend(os.path.join(root, f) for f in files
+                   if f.lower().endswith(EXTENSIONS) and not _special(os.path.join(root, f)))
+    return out
+
+
+def _special(path: str) -> bool:
+    """A FIFO, device or socket found by a walk: opening it could block forever."""
+    import stat
+
+    try:
+        return not stat.S_ISREG(os.stat(path).st_mode)
+    except OSError:  # a dangling link: reported as unreadable
+        return False
+
+
+def parse_shard(s: str | None) -> tuple[int, int] | None:
+    if s is None:
+        return None
+    k, sep, n = s.partition("/")
+    try:
+        k_, n_ = int(k), int(n)
+    except ValueError:
+        raise UsageError(f"--shard {s!r}: expected K/N, e.g. 1/4") from None
+    if not sep or not 1 <= k_ <= n_:
+        raise UsageError(f"--shard {s!r}: need 1 <= K <= N")
+    return k_, n_
+
+
+def shard(files: list[str], spec: tuple[int, int] | None) -> list[str]:
+    """The K-th of N round-robin slices of the sorted file list."""
+    if spec is None:
+        return files
+    k, n = spec
+    return files[k - 1::n]
+
+
+def options(s: Settings, allow_outside: bool = False) -> Options:
+    return Options(tolerance=s.tolerance, max_joints=s.max_joints, max_depth=s.max_depth,
+                   allow_outside=allow_outside)
+
+
+def _work(args: tuple[str, Options]) -> list[Finding]:
+    from .lint import lint_file
+
+    try:
+        return lint_file(*args)
+    except BaseException as e:  # a worker must always answer (KeyboardInterrupt aside)
+        if isinstance(e, KeyboardInterrupt):
+            raise
+        from .lint import _finding
+
+        return [_finding("SK000", "", detail=f"check failed: {type(e).__name__}: {e}")]
+
+
+def check_files(files: list[str], s: Settings, jobs: int | None = None, allow_outside: bool = False,
+                progress: bool | None = None) -> list[FileResult]:
+    """Check ``files`` (in order) and apply the settings' filters and severities."""
+    opts = options(s, allow_outside)
+    if jobs is None:
+        jobs = (os.cpu_count() or 1) if len(files) >= MANY_FILES else 1
+    jobs = max(1, min(jobs, len(files) or 1))
+    if progress is None:
+        progress = len(files) >= MANY_FILES and sys.stderr.isatty()
+    bar = _Progress(len(files)) if progress else None
+    raw: list[list[Finding]] = []
+    work = [(f, opts) for f in files]
+    if jobs == 1:
+        for w in work:
+            raw.append(_work(w))
+            bar and bar.step()
+    else:
+        import multiprocessing as mp
+
+        with mp.get_context().Pool(jobs) as pool:  # the platform's default (fork is unsafe on macOS)
+            for r in pool.imap(_work, work, chunksize=max(1, min(16, len(work) // (jobs * 8) or 1))):
+                raw.append(r)
+                bar and bar.step()
+    if bar:
+        bar.done()
+    return [FileResult(f, filter_findings(fs, s, f)) for f, fs in zip(files, raw)]
+
+
+def filter_findings(findings: list[Finding], s: Settings, file: str) -> list[Finding]:
+    off = s.ignore | ignored_for(s, file)
+    out = []
+    for f in findings:
+        if f.code in off or (f.code not in s.select and f.code not in UNREADABLE):
+            continue
+        sev = s.severity.get(f.code)
+        out.append(replace(f, severity=sev) if sev and sev != f.severity else f)
+    return out
+
+
+class _Progress:
+    def __init__(self, total: int):
+        self.total, self.n, self.width = total, 0, 30
+
+    def step(self) -> None:
+        self.n += 1
+        fill = self.width * self.n // max(1, self.total)
+        sys.stderr.write(f"\r[{'#' * fill}{'.' * (self.width - fill)}] {self.n}/{self.total} files")
+        sys.stderr.flush()
+
+    def done(self) -> None:
+        sys.stderr.write("\r" + " " * (self.width + 30) + "\r")
+        sys.stderr.flush()
+

@@ -1,0 +1,15 @@
+"""`skelcli fix`: ``plan.plan(asset, codes, options)`` → the editor's changes and the
+``Repair`` list; ``render`` prints and writes them.
+
+    from skelcli.fix import plan
+"""
+from __future__ import annotations
+
+__all__ = ["plan", "Repair", "FIXES"]
+
+
+def __getattr__(name: str):
+    if name in __all__:
+        from . import plan as _plan
+        return getattr(_plan, name)
+    raise AttributeError(f"module 'skelcli.fix' has no attribute {name!r}")

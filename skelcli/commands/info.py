@@ -1,0 +1,199 @@
+"""`skelcli info`: what a file holds, as one report object, rendered as aligned tables or JSON.
+
+Counts come from the accessors' JSON ``count`` (nothing decoded); only the skin weights
+(for the max influences per vertex) and the animation inputs (for durations) are read.
+"""
+from __future__ import annotations
+
+import json
+import os
+from typing import Any
+
+import numpy as np
+
+from ..errors import plural
+
+PATHS = ("translation", "rotation", "scale", "weights")
+
+
+def _arr(doc: dict, key: str) -> list:
+    v = doc.get(key)
+    return v if isinstance(v, list) else []
+
+
+def _attrs(prim: dict) -> dict:
+    a = prim.get("attributes")
+    return a if isinstance(a, dict) else {}
+
+
+def _count(doc: dict, acc) -> int:
+    accs = _arr(doc, "accessors")
+    if isinstance(acc, int) and 0 <= acc < len(accs) and isinstance(accs[acc], dict):
+        c = accs[acc].get("count")
+        return c if isinstance(c, int) else 0
+    return 0
+
+
+def summarize(asset, model: str | None = None) -> dict[str, Any]:
+    """The info report of a loaded asset (plain JSON-able data)."""
+    doc = asset.doc.json
+    meta = doc.get("asset") if isinstance(doc.get("asset"), dict) else {}
+    return {
+        "model": model if model is not None else asset.path,
+        "asset": {"version": meta.get("version"), "generator": meta.get("generator")},
+        "nodes": len(_arr(doc, "nodes")),
+        "scenes": len(_arr(doc, "scenes")),
+        "extensions": {"used": sorted(x for x in _arr(doc, "extensionsUsed") if isinstance(x, str)),
+                       "required": sorted(x for x in _arr(doc, "extensionsRequired") if isinstance(x, str))},
+        "skins": [skin_info(asset, s) for s in range(len(_arr(doc, "skins")))],
+        "animations": [animation_info(asset, c) for c in asset.clips] if _arr(doc, "animations") else [],
+        "meshes": [mesh_info(asset, m) for m in range(len(_arr(doc, "meshes")))],
+    }
+
+
+def skin_info(asset, s: int) -> dict[str, Any]:
+    from .render import nearest_joint_parent
+
+    sk = asset.skeleton(s)
+    skin = _arr(asset.doc.json, "skins")[s]
+    joint = np.asarray(sk.joint, dtype=bool)
+    parents = np.asarray(sk.parents)
+    names = list(sk.names)
+    pos = sk.world()[0][:, :3, 3]
+    jp = nearest_joint_parent(parents, joint)
+    bones = [(i, int(jp[i])) for i in range(len(names)) if joint[i] and jp[i] >= 0]
+    lengths = np.array([np.linalg.norm(pos[i] - pos[p]) for i, p in bones])
+    skel = skin.get("skeleton")
+    return {
+        "index": s, "name": skin.get("name") if isinstance(skin.get("name"), str) else None,
+        "joints": int(joint.sum()), "nodes": len(names),
+        "depth": int(np.asarray(sk.depth).max(initial=-1)) + 1,
+        "roots": [names[i] for i in np.flatnonzero(parents < 0).tolist()],
+        "non_joint_nodes": [names[i] for i in np.flatnonzero(~joint).tolist()],
+        "skeleton": skel if isinstance(skel, int) else None,
+        "inverse_bind_matrices": isinstance(skin.get("inverseBindMatrices"), int),
+        "bone_length": [float(lengths.min()), float(lengths.max())] if len(lengths) else None,
+    }
+
+
+def animation_info(asset, clip) -> dict[str, Any]:
+    doc = asset.doc.json
+    anim = _arr(doc, "animations")[clip.index]
+    samplers = anim.get("samplers") if isinstance(anim.get("samplers"), list) else []
+    by_path = {p: 0 for p in PATHS}
+    for t in clip.targets:  # as the reader resolved them (KHR_animation_pointer included)
+        if isinstance(t.path, str) and t.path in by_path:
+            by_path[t.path] += 1
+    interps = sorted({(s.get("interpolation") or "LINEAR") for s in samplers if isinstance(s, dict)})
+    joints = set()
+    for s in range(len(_arr(doc, "skins"))):
+        joints.update(int(j) for j in asset.skeleton(s).skin_joints())
+    names = [n.get("name", "") if isinstance(n, dict) else "" for n in _arr(doc, "nodes")]
+    moved = sorted(set(clip.kinds(asset.rest)) & joints)  # what the clip really moves (baked constants not)
+    start, end = clip.time_range
+    return {
+        "index": clip.index, "name": clip.name, "start": start, "end": end, "duration": end - start,
+        "channels": by_path,
+        "interpolations": interps,
+        "keys": sum(_count(doc, s.get("input")) for s in samplers if isinstance(s, dict)),
+        "joints_moved": [names[n] or str(n) for n in moved],
+    }
+
+
+def mesh_info(asset, m: int) -> dict[str, Any]:
+    doc = asset.doc.json
+    mesh = _arr(doc, "meshes")[m]
+    mesh = mesh if isinstance(mesh, dict) else {}
+    prims = [(k, p) for k, p in enumerate(mesh.get("primitives") if isinstance(mesh.get("primitives"), list)
+                                          else []) if isinstance(p, dict)]
+    users = [(i, n.get("skin")) for i, n in enumerate(_arr(doc, "nodes"))
+             if isinstance(n, dict) and n.get("mesh") == m]
+    return {
+        "index": m, "name": mesh.get("name") if isinstance(mesh.get("name"), str) else None,
+        "primitives": len(prims),
+        "vertices": sum(_count(doc, _attrs(p).get("POSITION")) for _, p in prims),
+        "nodes": [i for i, _ in users],
+        "skins": sorted({s for _, s in users if isinstance(s, int)}),
+        "max_influences": max_influences(asset, m, prims),
+    }
+
+
+def max_influences(asset, m: int, prims: list[tuple[int, dict]]) -> int | None:
+    """The largest number of non-zero weights of any vertex (None: not skinned)."""
+    from ..model.skinning import read
+
+    best = None
+    for pi, p in prims:
+        attrs = _attrs(p)
+        sets = [k for k in sorted(attrs) if k.startswith("WEIGHTS_")]
+        if not sets:
+            continue
+        ws = [read(asset.doc, attrs[k], f"/meshes/{m}/primitives/{pi}/attributes/{k}") for k in sets]
+        ws = [w.reshape(len(w), -1) for w in ws]
+        if len({len(w) for w in ws}) != 1:  # sets of different lengths: count each on its own
+            n = max(int((w > 0).sum(axis=1).max(initial=0)) for w in ws)
+        else:
+            n = int((np.concatenate(ws, axis=1) > 0).sum(axis=1).max(initial=0))
+        best = n if best is None else max(best, n)
+    return best
+
+
+# ------------------------------------------------------------------ renderers
+def info_json(report: dict) -> str:
+    return json.dumps(report, indent=1) + "\n"
+
+
+def table(head: list[str], rows: list[list[Any]], indent: str = "  ") -> list[str]:
+    """Aligned columns: numbers right-aligned, text left-aligned."""
+    cells = [[_cell(v) for v in r] for r in rows]
+    widths = [max(len(h), *(len(r[k]) for r in cells)) if cells else len(h) for k, h in enumerate(head)]
+    right = [bool(rows) and all(isinstance(r[k], (int, float)) and not isinstance(r[k], bool)
+                                for r in rows) for k in range(len(head))]
+
+    def line(vals):
+        return (indent + "  ".join(v.rjust(w) if r else v.ljust(w)
+                                   for v, w, r in zip(vals, widths, right))).rstrip()
+
+    return [line(head)] + [line(r) for r in cells]
+
+
+def _cell(v) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    if isinstance(v, (list, tuple)):
+        return ", ".join(_cell(x) for x in v) if v else "-"
+    return str(v)
+
+
+def _names(v: list[str], limit: int = 3) -> str:
+    shown = [n or "<unnamed>" for n in v[:limit]]
+    return ", ".join(shown) + (f" +{len(v) - limit}" if len(v) > limit else "") if v else "-"
+
+
+def info_table(report: dict) -> str:
+    a, ext = report["asset"], report["extensions"]
+    out = [f"{os.path.basename(str(report['model']))}: glTF {a['version'] or '?'}"
+           + (f", generator {a['generator']!r}" if a.get("generator") else "")
+           + f", {plural(report['nodes'], 'node')}, {plural(report['scenes'], 'scene')}",
+           f"extensions used: {_names(ext['used'], 20)}; required: {_names(ext['required'], 20)}", ""]
+    out.append(f"skins ({len(report['skins'])})")
+    out += table(["#", "name", "joints", "nodes", "depth", "roots", "non-joint nodes", "skeleton", "IBMs",
+                  "bone length"],
+                 [[s["index"], s["name"] or "-", s["joints"], s["nodes"], s["depth"], _names(s["roots"]),
+                   _names(s["non_joint_nodes"]), s["skeleton"], s["inverse_bind_matrices"],
+                   "-" if s["bone_length"] is None else
+                   f"{s['bone_length'][0]:.4g} .. {s['bone_length'][1]:.4g}"] for s in report["skins"]])
+    out += ["", f"animations ({len(report['animations'])})"]
+    out += table(["#", "name", "duration", "T", "R", "S", "W", "interpolation", "keys", "joints moved"],
+                 [[c["index"], c["name"] or "-", round(c["duration"], 4), *(c["channels"][p] for p in PATHS),
+                   _names(c["interpolations"], 3), c["keys"], len(c["joints_moved"])]
+                  for c in report["animations"]])
+    out += ["", f"meshes ({len(report['meshes'])})"]
+    out += table(["#", "name", "primitives", "vertices", "skin", "max influences"],
+                 [[m["index"], m["name"] or "-", m["primitives"], m["vertices"],
+                   _names([str(s) for s in m["skins"]]), m["max_influences"]] for m in report["meshes"]])
+    return "\n".join(out) + "\n"

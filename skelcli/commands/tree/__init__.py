@@ -1,0 +1,1 @@
+"""`skelcli tree`: ``report.tree_report`` → ``TreeReport``; ``render`` prints it (text, JSON)."""

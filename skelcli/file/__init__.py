@@ -1,0 +1,9 @@
+"""The file layer: a glTF asset as bytes and JSON, and nothing about skeletons.
+
+``document`` (JSON and GLB containers, buffers, URIs; size-checked, never outside the asset's
+folder), ``jsonspans`` (source positions of JSON pointers), ``accessors`` (typed arrays of
+accessor data, sparse and normalized), ``meshopt`` / ``draco`` (compressed data),
+``edit`` (the byte-preserving editor `skelcli fix` writes with).
+
+May import: the standard library, numpy, ``skelcli.errors``, ``skelcli.limits``. Nothing above.
+"""

@@ -1,0 +1,221 @@
+"""Accessor decoding (glTF 2.0 §3.6): every component type, normalized integers,
+byteStride, matrix column padding and sparse substitution.
+
+Sizes are checked against the real buffer before any array is allocated.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .document import Document, get_int, get_str, index, opt_index
+from ..errors import AssetError
+
+COMPONENTS = {  # componentType: (numpy dtype, size, normalization divisor, signed)
+    5120: (np.dtype("i1"), 1, 127.0, True),
+    5121: (np.dtype("u1"), 1, 255.0, False),
+    5122: (np.dtype("<i2"), 2, 32767.0, True),
+    5123: (np.dtype("<u2"), 2, 65535.0, False),
+    5125: (np.dtype("<u4"), 4, None, False),
+    5126: (np.dtype("<f4"), 4, None, True),
+}
+TYPES = {"SCALAR": (1, 1), "VEC2": (1, 2), "VEC3": (1, 3), "VEC4": (1, 4),
+         "MAT2": (2, 2), "MAT3": (3, 3), "MAT4": (4, 4)}  # (columns, rows)
+INDEX_TYPES = (5121, 5123, 5125)
+MAX_IMPLICIT_BYTES = 1 << 28  # an accessor without a bufferView (zeros, maybe sparse), as float64
+
+
+def quantum(ctype: int) -> float:
+    """The step of a normalized integer component type (1/255, 1/32767...); 0 for floats."""
+    divisor = COMPONENTS[ctype][2]
+    return 1.0 / divisor if divisor else 0.0
+
+
+def element_layout(ctype: int, atype: str) -> tuple[int, int]:
+    """(column stride, element size) in bytes, with the spec's 4-byte column padding."""
+    cols, rows = TYPES[atype]
+    size = COMPONENTS[ctype][1]
+    col = rows * size
+    if cols > 1:
+        col = (col + 3) & ~3
+    return col, col * cols
+
+
+class AccessorInfo:
+    """The validated header of one accessor (no data read)."""
+
+    def __init__(self, doc: Document, i: int):
+        self.ptr = ptr = f"/accessors/{i}"
+        acc = doc.item("accessors", i)
+        self.json = acc
+        self.ctype = get_int(acc, "componentType", ptr)
+        if self.ctype not in COMPONENTS:
+            raise AssetError(f"unknown componentType {self.ctype}", f"{ptr}/componentType")
+        self.type = get_str(acc, "type", ptr)
+        if self.type not in TYPES:
+            raise AssetError(f"unknown accessor type {self.type!r}", f"{ptr}/type")
+        self.count = get_int(acc, "count", ptr, lo=1)
+        self.normalized = acc.get("normalized", False)
+        if not isinstance(self.normalized, bool):
+            raise AssetError("'normalized' must be a boolean", f"{ptr}/normalized")
+        self.byte_offset = get_int(acc, "byteOffset", ptr, default=0)
+        self.view = opt_index(acc, "bufferView", ptr, len(doc.array("bufferViews")), "bufferViews")
+        self.sparse = acc.get("sparse")
+        cols, rows = TYPES[self.type]
+        self.shape = () if rows == 1 else (rows,) if cols == 1 else (rows, cols)
+
+    @property
+    def ncomp(self) -> int:
+        cols, rows = TYPES[self.type]
+        return cols * rows
+
+
+def _view_bytes(doc: Document, v: int) -> tuple[memoryview, int | None, str]:
+    """The bytes of bufferView ``v`` (decoded when EXT_meshopt_compression compresses it)
+    and its byteStride."""
+    ptr = f"/bufferViews/{v}"
+    bv = doc.item("bufferViews", v)
+    buf = index(bv.get("buffer"), f"{ptr}/buffer", len(doc.array("buffers")), "buffers")
+    off = get_int(bv, "byteOffset", ptr, default=0)
+    length = get_int(bv, "byteLength", ptr, lo=1)
+    stride = bv.get("byteStride")
+    if stride is not None:
+        stride = get_int(bv, "byteStride", ptr, lo=4)
+        if stride > 252 or stride % 4:
+            raise AssetError(f"byteStride {stride} must be a multiple of 4 in 4..252", f"{ptr}/byteStride")
+    blen = doc.buffer_length(buf)
+    if off + length > blen:
+        raise AssetError(f"bufferView [{off}, {off + length}) exceeds buffer {buf} ({blen} bytes)", ptr)
+    ext = bv.get("extensions", {}).get(MESHOPT) if isinstance(bv.get("extensions"), dict) else None
+    if ext is not None:  # never read the fallback buffer: decode lazily, once per view
+        return doc.cached(("meshopt", v), lambda: _meshopt_view(doc, v, ext, length)), stride, ptr
+    data = doc.buffer(buf)
+    return data[off:off + length], stride, ptr
+
+
+MESHOPT = "EXT_meshopt_compression"
+
+
+def _meshopt_view(doc: Document, v: int, ext, length: int) -> memoryview:
+    """The decoded bytes of a compressed view: sizes checked against the view before decoding."""
+    from . import meshopt
+
+    ptr = f"/bufferViews/{v}/extensions/{MESHOPT}"
+    if not isinstance(ext, dict):
+        raise AssetError("expected an object", ptr)
+    buf = index(ext.get("buffer"), f"{ptr}/buffer", len(doc.array("buffers")), "buffers")
+    off = get_int(ext, "byteOffset", ptr, default=0)
+    size = get_int(ext, "byteLength", ptr, lo=1)
+    stride = get_int(ext, "byteStride", ptr, lo=1)
+    count = get_int(ext, "count", ptr, lo=1)
+    mode = get_str(ext, "mode", ptr)
+    filt = get_str(ext, "filter", ptr, "NONE")
+    if mode not in meshopt.MODES:
+        raise AssetError(f"unknown mode {mode!r} (expected {', '.join(meshopt.MODES)})", f"{ptr}/mode")
+    if filt not in meshopt.FILTERS:
+        raise AssetError(f"unknown filter {filt!r} (expected {', '.join(meshopt.FILTERS)})", f"{ptr}/filter")
+    if count * stride != length:
+        raise AssetError(f"count {count} × byteStride {stride} = {count * stride} bytes, but the bufferView's "
+                         f"byteLength is {length}", ptr)
+    blen = doc.buffer_length(buf)
+    if off + size > blen:
+        raise AssetError(f"compressed range [{off}, {off + size}) exceeds buffer {buf} ({blen} bytes)", ptr)
+    try:
+        out = meshopt.decode_view(doc.buffer(buf)[off:off + size], count, stride, mode, filt)
+    except AssetError as e:
+        raise AssetError(f"{MESHOPT}: cannot decode: {e.message}", ptr) from None
+    return memoryview(out)
+
+
+def _strided(data: memoryview, ctype: int, atype: str, count: int, offset: int,
+             stride: int | None, ptr: str) -> np.ndarray:
+    """A read-only view of ``count`` elements, after checking it fits ``data``."""
+    dtype, csize = COMPONENTS[ctype][0], COMPONENTS[ctype][1]
+    col, elem = element_layout(ctype, atype)
+    stride = stride or elem
+    if offset % csize:
+        raise AssetError(f"byteOffset {offset} is not a multiple of the component size {csize}", ptr)
+    if stride < elem:
+        raise AssetError(f"byteStride {stride} is smaller than the element size {elem}", ptr)
+    need = offset + stride * (count - 1) + elem
+    if need > len(data):
+        raise AssetError(f"{count} elements need {need} bytes, bufferView has {len(data)}", ptr)
+    cols, rows = TYPES[atype]
+    arr = np.ndarray((count, cols, rows), dtype=dtype, buffer=data, offset=offset,
+                     strides=(stride, col, csize))
+    return arr
+
+
+def read_accessor(doc: Document, i: int, *, as_float: bool = True) -> np.ndarray:
+    """Decode accessor ``i`` to ``(count,)+shape``; matrices as row-major ``(count, r, c)``.
+
+    With ``as_float`` the result is float64 (normalized integers mapped per the spec),
+    else the raw integer values (for JOINTS_n / indices).
+    """
+    info = AccessorInfo(doc, i)
+    cols, rows = TYPES[info.type]
+    dtype, _, divisor, _ = COMPONENTS[info.ctype]
+    used = doc.json.get("extensionsUsed")
+    if info.view is None and isinstance(used, list) and "KHR_draco_mesh_compression" in used:
+        from . import draco
+
+        src = draco.sources(doc).get(i)
+        if src is not None:
+            raw = draco.attribute(doc, *src, info.count, cols * rows).astype(dtype).reshape(info.count, cols, rows)
+            return np.swapaxes(_convert(raw, info, as_float), 1, 2).reshape((info.count,) + info.shape)
+    if info.view is None:  # all zeros by the spec: bounded, since no buffer bounds it
+        if info.count * cols * rows * 8 > MAX_IMPLICIT_BYTES:
+            raise AssetError(f"accessor without a bufferView claims {info.count} elements, more than "
+                             f"{MAX_IMPLICIT_BYTES >> 20} MiB of zeros (refused)", f"{info.ptr}/count")
+        raw = np.zeros((info.count, cols, rows), dtype=dtype)
+    else:
+        data, stride, _ = _view_bytes(doc, info.view)
+        raw = _strided(data, info.ctype, info.type, info.count, info.byte_offset, stride, info.ptr)
+    if info.sparse is not None:
+        raw = _apply_sparse(doc, info, raw)
+    out = _convert(raw, info, as_float)
+    out = np.swapaxes(out, 1, 2)  # stored column-major
+    return out.reshape((info.count,) + info.shape)
+
+
+def _convert(raw: np.ndarray, info: AccessorInfo, as_float: bool) -> np.ndarray:
+    dtype, _, divisor, signed = COMPONENTS[info.ctype]
+    if not as_float:
+        return np.array(raw, dtype=np.int64 if dtype.kind != "f" else np.float64)
+    with np.errstate(invalid="ignore"):  # a signalling NaN in the data: NaN, checked by the callers
+        out = np.array(raw, dtype=np.float64)
+    if info.normalized and divisor is not None:
+        out /= divisor
+        if signed:
+            np.maximum(out, -1.0, out=out)
+    return out
+
+
+def _apply_sparse(doc: Document, info: AccessorInfo, raw: np.ndarray) -> np.ndarray:
+    ptr = f"{info.ptr}/sparse"
+    sp = info.sparse
+    if not isinstance(sp, dict):
+        raise AssetError("sparse must be an object", ptr)
+    n = get_int(sp, "count", ptr, lo=1)
+    if n > info.count:
+        raise AssetError(f"sparse count {n} exceeds accessor count {info.count}", f"{ptr}/count")
+    ind, val = sp.get("indices"), sp.get("values")
+    if not isinstance(ind, dict) or not isinstance(val, dict):
+        raise AssetError("sparse needs 'indices' and 'values' objects", ptr)
+    nviews = len(doc.array("bufferViews"))
+    iptr, vptr = f"{ptr}/indices", f"{ptr}/values"
+    ictype = get_int(ind, "componentType", iptr)
+    if ictype not in INDEX_TYPES:
+        raise AssetError(f"sparse indices componentType {ictype} must be 5121, 5123 or 5125", f"{iptr}/componentType")
+    idata, _, _ = _view_bytes(doc, index(ind.get("bufferView"), f"{iptr}/bufferView", nviews, "bufferViews"))
+    idx = _strided(idata, ictype, "SCALAR", n, get_int(ind, "byteOffset", iptr, default=0), None, iptr)
+    idx = idx.reshape(n).astype(np.int64)
+    if idx.size and (idx.max() >= info.count or (np.diff(idx) <= 0).any()):
+        raise AssetError("sparse indices must be strictly increasing and below the accessor count", iptr)
+    vdata, _, _ = _view_bytes(doc, index(val.get("bufferView"), f"{vptr}/bufferView", nviews, "bufferViews"))
+    vals = _strided(vdata, info.ctype, info.type, n, get_int(val, "byteOffset", vptr, default=0), None, vptr)
+    out = np.array(raw)
+    out[idx] = vals
+    return out
+
+
+__all__ = ["AccessorInfo", "read_accessor", "COMPONENTS", "TYPES"]

@@ -1,0 +1,380 @@
+"""Reading a glTF file: the JSON document, the GLB container and buffers.
+
+Everything here treats the input as untrusted: sizes are checked before memory is
+allocated, and buffer URIs never leave the asset's folder (unless allowed) and are
+never fetched from a network.
+"""
+from __future__ import annotations
+
+import base64
+import binascii
+import json
+import math
+import os
+import stat
+import struct
+from pathlib import Path
+from typing import Any
+from urllib.parse import unquote
+
+from ..errors import AssetError, plural, printable
+
+CHUNK_JSON = 0x4E4F534A
+CHUNK_BIN = 0x004E4942
+DATA_MIME = ("application/octet-stream", "application/gltf-buffer")
+MAX_JSON_BYTES = 1 << 30
+MAX_GLB_BYTES = 1 << 32  # the GLB header's length is a u32
+DENSITY_CHECK_BYTES = 1 << 26
+MAX_JSON_CONTAINERS = 10_000_000  # ~1 GB of Python dicts/lists (a 2-million-node file has ~5M)
+MAX_JSON_VALUES = 60_000_000  # commas: ~2 GB of Python floats at most
+
+
+# ---------------------------------------------------------------- typed access
+def is_int(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def is_number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def as_int(v: Any) -> int | None:
+    """``v`` as an integer: a JSON integer, or a float with no fraction (``2.0``, an integer
+    in JSON Schema's sense, as the glTF-Validator accepts); else None (bools never)."""
+    if is_int(v):
+        return v
+    if type(v) is float and v.is_integer() and abs(v) < 2 ** 53:
+        return int(v)
+    return None
+
+
+def index(v: Any, ptr: str, count: int, what: str) -> int:
+    """Validate a reference to the ``what`` array (of length ``count``)."""
+    if as_int(v) is None:
+        raise AssetError(f"expected an index into {what}, got {_show(v)}", ptr)
+    v = as_int(v)
+    if not 0 <= v < count:
+        raise AssetError(f"{what} index {v if abs(v) < 10 ** 30 else _show(v)} out of range "
+                         f"({count} {what})", ptr)
+    return v
+
+
+def opt_index(obj: dict, key: str, ptr: str, count: int, what: str) -> int | None:
+    if key not in obj:
+        return None
+    return index(obj[key], f"{ptr}/{key}", count, what)
+
+
+def get_list(obj: dict, key: str, ptr: str) -> list:
+    v = obj.get(key, [])
+    if not isinstance(v, list):
+        raise AssetError(f"expected an array, got {_show(v)}", f"{ptr}/{key}")
+    return v
+
+
+def get_obj(container: list, i: int, ptr: str) -> dict:
+    v = container[i]
+    if not isinstance(v, dict):
+        raise AssetError(f"expected an object, got {_show(v)}", f"{ptr}/{i}")
+    return v
+
+
+def get_int(obj: dict, key: str, ptr: str, default: int | None = None, lo: int = 0) -> int:
+    if key not in obj:
+        if default is None:
+            raise AssetError(f"missing required property '{key}'", ptr)
+        return default
+    v = as_int(obj[key])
+    if v is None or v < lo:
+        raise AssetError(f"expected an integer >= {lo}, got {_show(obj[key])}", f"{ptr}/{key}")
+    return v
+
+
+def get_str(obj: dict, key: str, ptr: str, default: str | None = None) -> str | None:
+    v = obj.get(key, default)
+    if v is not None and not isinstance(v, str):
+        raise AssetError(f"expected a string, got {_show(v)}", f"{ptr}/{key}")
+    return v
+
+
+def get_numbers(obj: dict, key: str, ptr: str, length: int) -> list[float] | None:
+    """A fixed-length number array (``translation``, ``matrix``...), or None if absent."""
+    if key not in obj:
+        return None
+    v = obj[key]
+    if not isinstance(v, list) or len(v) != length or not all(is_number(x) for x in v):
+        raise AssetError(f"expected an array of {length} numbers, got {_show(v)}", f"{ptr}/{key}")
+    out = []
+    for k, x in enumerate(v):
+        f = float(x) if isinstance(x, float) or abs(x) < 1 << 1000 else math.inf
+        if not math.isfinite(f):
+            raise AssetError(f"expected finite numbers, element {k} is {_show(x)}", f"{ptr}/{key}")
+        out.append(f)
+    return out
+
+
+def _show(v: Any) -> str:
+    if is_int(v) and abs(v) >= 10 ** 30:
+        return f"an integer of {len(str(abs(v)))} digits"
+    s = json.dumps(v, allow_nan=True) if not isinstance(v, (dict, list)) else type(v).__name__
+    if isinstance(v, dict):
+        s = "an object"
+    elif isinstance(v, list):
+        s = f"an array of {len(v)}"
+    return s if len(s) <= 40 else s[:37] + "..."
+
+
+# ---------------------------------------------------------------- the document
+class Document:
+    """The glTF JSON plus lazily loaded, size-checked buffers."""
+
+    def __init__(self, path: str | os.PathLike, allow_outside: bool = False):
+        self.path = Path(path)
+        self.file = str(path)
+        self.folder = self.path.resolve().parent
+        self.allow_outside = allow_outside
+        self.bin: memoryview | None = None
+        self._buffers: dict[int, memoryview] = {}
+        self._cache: dict = {}
+        try:
+            self.json = self._read()
+        except AssetError as e:
+            e.file = e.file or self.file
+            raise
+        if not isinstance(self.json, dict):
+            raise AssetError("the glTF JSON must be an object", "", self.file)
+
+    # ------------------------------------------------------------ container
+    def _read(self) -> Any:
+        try:
+            with open(self.path, "rb") as f:
+                regular = stat.S_ISREG(os.fstat(f.fileno()).st_mode)
+                data = read_bounded(f, 4)
+                if data == b"glTF":  # a GLB is at most 4 GiB (u32 length); read what it holds
+                    data += f.read() if regular else read_bounded(f, MAX_GLB_BYTES)
+                    return self._read_glb(data)
+                size = os.fstat(f.fileno()).st_size
+                if regular and size > MAX_JSON_BYTES:
+                    raise AssetError(f"file of {size} bytes is larger than the 1 GiB limit for glTF JSON")
+                data += f.read() if regular else read_bounded(f, MAX_JSON_BYTES + 1)
+                if self.path.suffix.lower() == ".glb":
+                    if len(data) < 4:
+                        raise AssetError(f"not a GLB file: only {plural(len(data), 'byte')}, shorter than the 12-byte header")
+                    raise AssetError(f"not a GLB file: magic {bytes(data[:4])!r}, expected b'glTF'")
+        except FileNotFoundError:
+            raise AssetError("no such file") from None
+        except IsADirectoryError:
+            raise AssetError("is a directory, not a glTF file") from None
+        except OSError as e:
+            raise AssetError(f"cannot read: {e.strerror or e}") from None
+        if len(data) > MAX_JSON_BYTES:
+            raise AssetError("larger than the 1 GiB limit for glTF JSON")
+        return parse_json(data)
+
+    def _read_glb(self, data: bytes) -> Any:
+        if len(data) < 12:
+            raise AssetError("GLB header truncated (file shorter than 12 bytes)")
+        _, version, length = struct.unpack_from("<III", data, 0)
+        if version != 2:
+            raise AssetError(f"unsupported GLB version {version} (expected 2)")
+        if length > len(data):
+            raise AssetError(f"GLB header length {length} exceeds the file size {len(data)}")
+        if length % 4:
+            raise AssetError(f"GLB length {length} is not a multiple of 4")
+        if length < 20:
+            raise AssetError(f"GLB header length {length} leaves no room for a JSON chunk")
+        view = memoryview(data)[:length]
+        offset, chunks = 12, []
+        while offset < length:
+            if offset + 8 > length:
+                raise AssetError(f"GLB chunk header at byte {offset} truncated")
+            clen, ctype = struct.unpack_from("<II", data, offset)
+            start = offset + 8
+            if clen > length - start:
+                raise AssetError(f"GLB chunk at byte {offset} claims {plural(clen, 'byte')}, only {length - start} left")
+            if clen % 4:
+                raise AssetError(f"GLB chunk at byte {offset} length {clen} is not a multiple of 4")
+            chunks.append((ctype, view[start:start + clen], offset))
+            offset = start + clen
+        if not chunks or chunks[0][0] != CHUNK_JSON:
+            raise AssetError("GLB first chunk is not a JSON chunk")
+        for ctype, body, off in chunks[1:]:
+            if ctype == CHUNK_JSON:
+                raise AssetError(f"GLB has a second JSON chunk at byte {off}")
+            if ctype == CHUNK_BIN:
+                if self.bin is not None:
+                    raise AssetError(f"GLB has a second BIN chunk at byte {off}")
+                self.bin = body
+        return parse_json(bytes(chunks[0][1]))
+
+    # ------------------------------------------------------------ arrays
+    def array(self, key: str) -> list:
+        return get_list(self.json, key, "")
+
+    def item(self, key: str, i: int) -> dict:
+        return get_obj(self.array(key), i, f"/{key}")
+
+    # ------------------------------------------------------------ buffers
+    def buffer(self, i: int) -> memoryview:
+        """Bytes of buffer ``i``, exactly ``byteLength`` long."""
+        if i not in self._buffers:
+            try:
+                self._buffers[i] = self._load_buffer(i)
+            except AssetError as e:
+                e.file = e.file or self.file
+                raise
+        return self._buffers[i]
+
+    def cached(self, key, build):
+        """``build()`` once per key (decoded bufferViews); errors get the file name."""
+        if key not in self._cache:
+            try:
+                self._cache[key] = build()
+            except AssetError as e:
+                e.file = e.file or self.file
+                raise
+        return self._cache[key]
+
+    def buffer_length(self, i: int) -> int:
+        buf = self.item("buffers", i)
+        return get_int(buf, "byteLength", f"/buffers/{i}", lo=1)
+
+    def _load_buffer(self, i: int) -> memoryview:
+        ptr = f"/buffers/{i}"
+        buf = self.item("buffers", i)
+        length = get_int(buf, "byteLength", ptr, lo=1)
+        uri = get_str(buf, "uri", ptr)
+        if uri is None:
+            ext = buf.get("extensions")
+            if isinstance(ext, dict) and isinstance(ext.get("EXT_meshopt_compression"), dict):
+                raise AssetError("EXT_meshopt_compression fallback buffer: it holds no data, and a bufferView "
+                                 "reads it without the extension", ptr)
+            if i != 0 or self.bin is None:
+                raise AssetError("buffer has no uri and there is no GLB BIN chunk", ptr)
+            data = self.bin
+        elif uri.startswith("data:"):
+            data = memoryview(decode_data_uri(uri, f"{ptr}/uri", length))
+        else:
+            data = memoryview(self.read_uri(uri, f"{ptr}/uri", length))
+        if len(data) < length:
+            raise AssetError(f"buffer holds {plural(len(data), 'byte')}, byteLength says {length}", ptr)
+        return data[:length]
+
+    def check_uris(self) -> list[Path]:
+        """Validate every buffer URI without reading anything (remote, escaping and
+        unsupported URIs are refused here); returns the local files they name."""
+        files = []
+        try:
+            for i in range(len(self.array("buffers"))):
+                ptr = f"/buffers/{i}"
+                uri = get_str(self.item("buffers", i), "uri", ptr)
+                if uri is None:
+                    continue
+                if uri.startswith("data:"):
+                    head = uri[:200].partition(",")[0]
+                    if not head.endswith(";base64") or head[5:-7] not in DATA_MIME:
+                        decode_data_uri(head + ",", f"{ptr}/uri")  # raises the precise error
+                    continue
+                files.append(self.resolve_uri(uri, f"{ptr}/uri"))
+        except AssetError as e:
+            e.file = e.file or self.file
+            raise
+        return files
+
+    def resolve_uri(self, uri: str, ptr: str) -> Path:
+        """The local file a relative URI names, refusing anything outside the asset folder."""
+        return resolve_uri(uri, ptr, self.folder, self.allow_outside)
+
+    def read_uri(self, uri: str, ptr: str, max_bytes: int) -> bytes:
+        path = self.resolve_uri(uri, ptr)
+        try:
+            # the resolved path, opened without following a link swapped in since and without
+            # blocking on a FIFO; fstat then decides on the file actually opened
+            fd = os.open(path, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_NONBLOCK", 0))
+            with open(fd, "rb") as f:
+                st = os.fstat(fd)
+                if not stat.S_ISREG(st.st_mode):
+                    raise AssetError(f"'{_cut(unquote(uri))}' is not a regular file", ptr)
+                size = st.st_size
+                if size < max_bytes:
+                    raise AssetError(f"file '{_cut(unquote(uri))}' holds {plural(size, 'byte')}, byteLength says {max_bytes}", ptr)
+                return f.read(max_bytes)
+        except FileNotFoundError:
+            raise AssetError(f"referenced file '{_cut(unquote(uri))}' not found", ptr) from None
+        except OSError as e:
+            raise AssetError(f"cannot read '{_cut(unquote(uri))}': {e.strerror or e}", ptr) from None
+
+
+def read_bounded(f, limit: int, chunk: int = 1 << 20) -> bytes:
+    """At most ``limit`` bytes of a stream (FIFO, device) without allocating ``limit`` up front."""
+    parts, n = [], 0
+    while n < limit:
+        b = f.read(min(chunk, limit - n))
+        if not b:
+            break
+        parts.append(b)
+        n += len(b)
+    return b"".join(parts)
+
+
+def parse_json(data: bytes) -> Any:
+    if data[:3] == b"\xef\xbb\xbf":
+        raise AssetError("JSON must not start with a byte order mark")
+    if len(data) > DENSITY_CHECK_BYTES:  # Python objects cost 10-25x their JSON text: bound them first
+        containers, values = data.count(b"{") + data.count(b"["), data.count(b",")
+        if containers > MAX_JSON_CONTAINERS or values > MAX_JSON_VALUES:
+            raise AssetError(f"JSON too dense to parse safely ({containers:,} objects/arrays, {values:,} "
+                             f"values; limits {MAX_JSON_CONTAINERS:,} and {MAX_JSON_VALUES:,})")
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise AssetError(f"invalid UTF-8 at byte {e.start}") from None
+    try:
+        return json.loads(text)  # NaN/Infinity tokens parse; get_numbers refuses them with a pointer
+    except json.JSONDecodeError as e:
+        raise AssetError(f"invalid JSON: {e.msg} (line {e.lineno}, column {e.colno})") from None
+    except RecursionError:
+        raise AssetError("invalid JSON: nested too deeply") from None
+    except ValueError as e:  # e.g. an integer of more than 4300 digits
+        raise AssetError(f"invalid JSON: {str(e).split(';')[0]}") from None
+
+
+def decode_data_uri(uri: str, ptr: str, max_bytes: int | None = None) -> bytes:
+    head, sep, payload = uri.partition(",")
+    if not sep or not head.endswith(";base64"):
+        raise AssetError("data: URI is not base64-encoded", ptr)
+    mime = head[5:-7]
+    if mime not in DATA_MIME:
+        raise AssetError(f"data: URI has MIME type '{mime}', expected one of {', '.join(DATA_MIME)}", ptr)
+    if max_bytes is not None and len(payload) > 4 * (max_bytes // 3 + 2) + 64:
+        payload = payload[: 4 * (max_bytes // 3 + 2)]  # decode only what byteLength can use
+    try:
+        return base64.b64decode(payload + "=" * (-len(payload) % 4), validate=True)
+    except (binascii.Error, ValueError):
+        raise AssetError("data: URI holds invalid base64", ptr) from None
+
+
+def resolve_uri(uri: str, ptr: str, folder: Path, allow_outside: bool = False) -> Path:
+    scheme = uri.split(":", 1)[0] if ":" in uri else ""
+    if scheme and scheme.replace("+", "").replace("-", "").replace(".", "").isalnum() and len(scheme) > 1:
+        if scheme.lower() in ("http", "https", "ftp", "ws", "wss"):
+            raise AssetError(f"remote URI '{_cut(uri)}' is never fetched", ptr)
+        raise AssetError(f"URI scheme '{scheme}:' is not supported (only relative paths and data:)", ptr)
+    rel = unquote(uri)
+    if "\x00" in rel:
+        raise AssetError("URI contains a NUL byte", ptr)
+    if not rel:
+        raise AssetError("empty URI", ptr)
+    if rel.startswith(("/", "\\")) or (len(rel) > 1 and rel[1] == ":"):
+        if not allow_outside:
+            raise AssetError(f"absolute path '{_cut(uri)}' refused (outside the asset's folder)", ptr)
+    target = (folder / rel).resolve()
+    if not allow_outside and not (target == folder or folder in target.parents):
+        raise AssetError(f"'{_cut(uri)}' points outside the asset's folder (refused; --allow-outside lifts this)", ptr)
+    return target
+
+
+def _cut(s: str, n: int = 60) -> str:
+    s = printable(s)
+    return s if len(s) <= n else s[: n - 3] + "..."
+

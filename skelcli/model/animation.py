@@ -1,0 +1,400 @@
+"""Animation sampling, exactly as glTF 2.0 Appendix C states; vectorised over times.
+
+A clip is a list of channels (node, path, sampler). Sampling returns, for every
+animated node and path, the values at every requested time.
+"""
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ..file.document import _show
+from ..errors import AssetError
+from .reader import detail, diagnostic, reference
+from .transforms import unit_quaternions
+
+if TYPE_CHECKING:
+    from .reader import Reader
+    from .rest import RestPose
+
+PATH_WIDTH = {"translation": 3, "rotation": 4, "scale": 3}
+INTERPOLATIONS = ("LINEAR", "STEP", "CUBICSPLINE")
+
+
+@dataclass
+class Sampler:
+    """Keyframes of one sampler: ``times`` (K,), ``values`` (K, C) or (3K, C) for CUBICSPLINE."""
+
+    times: np.ndarray
+    values: np.ndarray
+    interpolation: str = "LINEAR"
+
+    def sample(self, t: np.ndarray, rotation: bool = False) -> np.ndarray:
+        return sample(self.times, self.values, self.interpolation, t, rotation)
+
+
+@dataclass
+class Channel:
+    node: int
+    path: str
+    sampler: int
+    index: int = -1  # position in the glTF ``channels`` array (for error pointers)
+
+
+@dataclass
+class Target:
+    """Any channel as written: its target node and path, and sampler (None where invalid)."""
+
+    index: int
+    node: int | None
+    path: Any
+    sampler: int | None
+
+
+@dataclass
+class Clip:
+    """One glTF animation: channels over samplers (keyframes decoded on first use).
+    ``channels`` are the node TRS channels FK uses; ``targets`` every channel."""
+
+    index: int
+    name: str | None
+    channels: list[Channel]
+    sampler_refs: list[tuple[int | None, int | None, str]]  # (input accessor, output accessor, interpolation)
+    _reader: "Reader" = field(repr=False)
+    targets: list[Target] = field(default_factory=list)
+
+    def track(self, ch: Channel, strict: bool = True) -> Sampler | None:
+        """The keys driving channel ``ch``, validated against its path. ``strict`` raises the
+        first problem (the loader); else None with the diagnostics kept (check)."""
+        key, build = ("channel", self.index, ch.index), (lambda d: self._track(ch, d))
+        return self._reader.strict(key, build) if strict else self._reader.part(key, build)
+
+    def sampler(self, i: int) -> Sampler:
+        """Sampler ``i`` decoded (strict)."""
+        return self._reader.strict(("sampler", self.index, i), lambda d: self._decode(i, d))
+
+    def _track(self, ch: Channel, diags: list) -> Sampler | None:
+        key = ("sampler", self.index, ch.sampler)
+        s = self._reader.part(key, lambda d: self._decode(ch.sampler, d))
+        diags.extend(self._reader.diagnostics_of(key))  # the loader raises them with the channel
+        if s is None:
+            return None
+        cp = f"/animations/{self.index}/channels/{ch.index}"
+        width = PATH_WIDTH[ch.path]
+        keys = len(s.times)
+        need = keys * (3 if s.interpolation == "CUBICSPLINE" else 1)
+        if len(s.values) != need:
+            diags.append(diagnostic("SK606", f"{cp}/sampler", channel=ch.index, path=ch.path,
+                                    node=self._reader.label(ch.node), interp=s.interpolation, keys=keys,
+                                    need=need, count=len(s.values)))
+            return None
+        if s.values.shape[1] != width:
+            diags.append(detail(cp, f"a {ch.path} channel needs {width} components per output "
+                                f"value, sampler {ch.sampler} has {s.values.shape[1]}"))
+            return None
+        if ch.path == "rotation" and self._quantized(ch.sampler):
+            s = _unit_keys(s)
+        return s
+
+    def _quantized(self, i: int) -> bool:
+        """The output of sampler ``i`` is stored as normalized integers."""
+        out = self.sampler_refs[i][1]
+        acc = self._reader.item("accessors", out) if out is not None else {}
+        return acc.get("normalized") is True and acc.get("componentType") != 5126
+
+    def _decode(self, i: int, diags: list) -> Sampler | None:
+        from ..file.accessors import read_accessor
+
+        inp, out, interp = self.sampler_refs[i]
+        if inp is None or out is None:
+            return None  # the clip's own diagnostics name the reference
+        doc = self._reader.doc
+        try:
+            times = read_accessor(doc, inp)
+            values = read_accessor(doc, out)
+        except AssetError as e:
+            diags.append(detail(e.pointer, e.message))
+            return None
+        ptr = f"/animations/{self.index}/samplers/{i}"
+        if times.ndim != 1:
+            diags.append(detail(f"{ptr}/input", "sampler input must be a SCALAR accessor"))
+            return None
+        if not np.isfinite(times).all():
+            diags.append(detail(f"/accessors/{inp}", "sampler input times hold NaN or infinity"))
+            return None
+        values = values.reshape(len(values), -1)
+        if not np.isfinite(values).all():
+            diags.append(detail(f"/accessors/{out}", "sampler output values hold NaN or infinity"))
+            return None
+        return Sampler(times, values, interp)
+
+    @property
+    def time_range(self) -> tuple[float, float]:
+        """(first key, last key) over every skeletal channel of the clip."""
+        lo, hi = np.inf, -np.inf
+        for ch in self.channels:
+            t = self.track(ch).times
+            lo, hi = min(lo, float(t[0])), max(hi, float(t[-1]))
+        return (0.0, 0.0) if lo > hi else (lo, hi)
+
+    def sample(self, times: np.ndarray, nodes=None) -> dict[tuple[int, str], np.ndarray]:
+        """{(node, path): (T, C) values} for every channel (on ``nodes``, if given)."""
+        times = np.asarray(times, dtype=np.float64).reshape(-1)
+        out = {}
+        for ch in self.channels:
+            if nodes is not None and ch.node not in nodes:
+                continue
+            out[(ch.node, ch.path)] = self.track(ch).sample(times, rotation=ch.path == "rotation")
+        return out
+
+    def kinds(self, rest: "RestPose | None" = None) -> dict[int, set[str]]:
+        """The paths each node's channels really move: a path counts when its value changes
+        over the clip or differs from the rest value (exporters bake constant channels)."""
+        k: dict[int, set[str]] = {}
+        for ch in self.channels:
+            if rest is None or _moves(self.track(ch), ch, rest):
+                k.setdefault(ch.node, set()).add(ch.path)
+        return k
+
+
+def _unit_keys(s: Sampler) -> Sampler:
+    """Dequantized rotation keys scaled to unit length (their tangents, for CUBICSPLINE, as
+    stored): 8- and 16-bit storage rounds each component, and the spec's rotations are unit
+    quaternions that slerp and T·R·S assume."""
+    values = s.values.copy()
+    keys = slice(1, None, 3) if s.interpolation == "CUBICSPLINE" else slice(None)
+    values[keys] = unit_quaternions(values[keys])
+    return Sampler(s.times, values, s.interpolation)
+
+
+MOVE_TOL = 1e-6  # relative: above float32 rounding of a baked rest value
+
+
+def _moves(s: Sampler, ch: Channel, rest: "RestPose") -> bool:
+    keys = s.values[1::3] if s.interpolation == "CUBICSPLINE" else s.values
+    ref = {"translation": rest.t, "rotation": rest.r, "scale": rest.s}[ch.path][ch.node]
+    scale = max(1.0, float(np.abs(keys).max(initial=0.0)), float(np.abs(ref).max()))
+    tol = MOVE_TOL * scale
+    if ch.path == "rotation":  # q and -q are one rotation
+        d = np.minimum(np.abs(keys - ref).max(axis=-1), np.abs(keys + ref).max(axis=-1))
+        changes = np.minimum(np.abs(keys - keys[:1]).max(axis=-1), np.abs(keys + keys[:1]).max(axis=-1))
+    else:
+        d = np.abs(keys - ref).max(axis=-1)
+        changes = np.abs(keys - keys[:1]).max(axis=-1)
+    if s.interpolation == "CUBICSPLINE" and np.abs(np.delete(s.values, np.s_[1::3], axis=0)).max(initial=0) > tol:
+        return True  # non-zero tangents move the value between keys
+    return bool((d > tol).any() or (changes > tol).any())
+
+
+def parse_clips(reader: "Reader", diags: list) -> list[Clip]:
+    """The animations' JSON, tolerant: invalid samplers and channels are diagnostics."""
+    nacc, nnodes = reader.count("accessors"), reader.count("nodes")
+    clips = []
+    if "animations" in reader.json and not isinstance(reader.json["animations"], list):
+        diags.append(diagnostic("SK102", "/animations", expected="an array", got=_show(reader.json["animations"])))
+    for a, anim in enumerate(reader.array("animations")):
+        ptr = f"/animations/{a}"
+        if not isinstance(anim, dict):
+            diags.append(diagnostic("SK102", ptr, expected="an object", got=_show(anim)))
+            clips.append(Clip(a, None, [], [], reader))
+            continue
+        targets: list[Target] = []
+        refs = [_sampler_ref(smp, f"{ptr}/samplers/{s}", nacc, diags)
+                for s, smp in enumerate(_list(anim, "samplers", ptr, diags))]
+        channels = []
+        for c, ch in enumerate(_list(anim, "channels", ptr, diags)):
+            channel = _channel(ch, f"{ptr}/channels/{c}", c, len(refs), nnodes, diags, targets)
+            if channel is not None:
+                channels.append(channel)
+        name = anim.get("name")
+        if name is not None and not isinstance(name, str):
+            diags.append(diagnostic("SK102", f"{ptr}/name", expected="a string", got=_show(name)))
+        clips.append(Clip(a, name if isinstance(name, str) else None, channels, refs, reader, targets))
+    return clips
+
+
+POINTER = "KHR_animation_pointer"
+NODE_POINTER = re.compile(r"/nodes/(0|[1-9][0-9]*)/(translation|rotation|scale|weights)")
+
+
+def _pointer_target(target: dict) -> tuple[int, str] | None:
+    """(node, path) of a KHR_animation_pointer target naming a node's TRS or weights; None for
+    any other pointer (materials, cameras...: nothing a skeleton has)."""
+    ext = target.get("extensions")
+    ext = ext.get(POINTER) if isinstance(ext, dict) else None
+    ptr = ext.get("pointer") if isinstance(ext, dict) else None
+    m = NODE_POINTER.fullmatch(ptr) if isinstance(ptr, str) else None
+    return (int(m.group(1)), m.group(2)) if m else None
+
+
+def _list(obj: dict, key: str, ptr: str, diags: list) -> list:
+    v = obj.get(key, [])
+    if not isinstance(v, list):
+        diags.append(diagnostic("SK102", f"{ptr}/{key}", expected="an array", got=_show(v)))
+        return []
+    return v
+
+
+def _sampler_ref(smp, sp: str, nacc: int, diags: list) -> tuple[int | None, int | None, str]:
+    if not isinstance(smp, dict):
+        diags.append(diagnostic("SK102", sp, expected="an object", got=_show(smp)))
+        return None, None, "LINEAR"
+    interp = smp.get("interpolation", "LINEAR")
+    if interp not in INTERPOLATIONS:
+        diags.append(diagnostic("SK102", f"{sp}/interpolation", expected="LINEAR, STEP or CUBICSPLINE",
+                                got=_show(interp)))
+        interp = None
+    out = []
+    for key in ("input", "output"):
+        i, d = reference(smp.get(key), f"{sp}/{key}", nacc, "accessors")
+        if d:
+            diags.append(d)
+        out.append(i if interp is not None else None)
+    return out[0], out[1], interp or "LINEAR"
+
+
+def _channel(ch, cp: str, c: int, nsamplers: int, nnodes: int, diags: list,
+             targets: list[Target]) -> Channel | None:
+    if not isinstance(ch, dict):
+        diags.append(diagnostic("SK102", cp, expected="an object", got=_show(ch)))
+        return None
+    target = ch.get("target")
+    if not isinstance(target, dict):
+        diags.append(diagnostic("SK102", f"{cp}/target", expected="an object", got=_show(target)))
+        return None
+    smp, d = reference(ch.get("sampler"), f"{cp}/sampler", nsamplers, "samplers")
+    if d:
+        diags.append(d)
+    path = target.get("path")
+    if not isinstance(path, str):
+        diags.append(diagnostic("SK102", f"{cp}/target/path", expected="a string", got=_show(path)))
+        path = None
+    node_ref, node_ptr = target.get("node"), f"{cp}/target/node"
+    if path == "pointer":  # KHR_animation_pointer: node TRS pointers are node channels
+        pointed = _pointer_target(target)
+        if pointed is None:
+            targets.append(Target(c, None, "pointer", smp))
+            return None
+        node_ref, path = pointed
+        node_ptr = f"{cp}/target/extensions/{POINTER}/pointer"
+    node = None
+    if node_ref is not None:
+        node, d = reference(node_ref, node_ptr, nnodes, "nodes")
+        if d:  # only a skeletal channel's broken node can make FK wrong
+            diags.append(d if path in PATH_WIDTH else replace(d, fatal=False))
+    targets.append(Target(c, node, path, smp))
+    if path not in PATH_WIDTH or node is None or smp is None:  # morph weights, or nothing FK animates
+        return None
+    return Channel(node, path, smp, c)
+
+
+# ------------------------------------------------------------------ interpolation
+def sample(times: np.ndarray, values: np.ndarray, interpolation: str, t: np.ndarray,
+           rotation: bool = False) -> np.ndarray:
+    """Values at times ``t`` (T,) -> (T, C). Clamped to the first/last key outside the clip."""
+    fast = _sample_kernel(times, values, interpolation, t, rotation)
+    if fast is not None:  # the compiled loop (skelcli/_fkc.c): same steps, no temporaries
+        return fast
+    with np.errstate(all="ignore"):  # extreme (finite) times and values: clamped, no warnings
+        return _sample(times, values, interpolation, t, rotation)
+
+
+def _sample_kernel(times, values, interpolation, t, rotation) -> np.ndarray | None:
+    """The compiled sampler's result, or None where it does not apply (then numpy samples)."""
+    from . import kernels
+
+    values = np.asarray(values)
+    if (not kernels.active or values.ndim != 2 or interpolation not in kernels.INTERPOLATIONS
+            or (rotation and values.shape[1] != 4)):
+        return None
+    n, c = len(times), values.shape[1]
+    if n < 1 or c < 1 or len(values) != (3 * n if interpolation == "CUBICSPLINE" else n):
+        return None
+    if n > 1 and not (np.diff(times) > 0).all():  # key search on unsorted times: numpy decides
+        return None
+    return kernels.sample(times, values, interpolation, t, rotation)
+
+
+def _sample(times: np.ndarray, values: np.ndarray, interpolation: str, t: np.ndarray,
+            rotation: bool = False) -> np.ndarray:
+    t = np.asarray(t, dtype=np.float64).reshape(-1)
+    n = len(times)
+    cubic = interpolation == "CUBICSPLINE"
+    keys = values[1::3] if cubic else values
+    if n == 1:
+        return np.repeat(keys[:1], len(t), axis=0).astype(np.float64)
+    k = np.clip(np.searchsorted(times, t, side="right") - 1, 0, n - 2)
+    t0, t1 = times[k], times[k + 1]
+    td = t1 - t0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = np.where(td > 0, (t - t0) / np.where(td > 0, td, 1.0), 0.0)
+    u = np.clip(u, 0.0, 1.0)[:, None]
+    if interpolation == "STEP":
+        out = np.where(u >= 1.0, keys[k + 1], keys[k])
+    elif cubic:
+        out = _hermite(values, k, u, td[:, None])
+        if rotation:
+            out = unit_quaternions(out)
+    elif rotation:
+        out = slerp(keys[k], keys[k + 1], u)
+    else:
+        out = keys[k] * (1.0 - u) + keys[k + 1] * u
+    before, after = t < times[0], t >= times[-1]
+    out[before] = keys[0]
+    out[after] = keys[-1]
+    return out
+
+
+def _hermite(values: np.ndarray, k: np.ndarray, u: np.ndarray, td: np.ndarray) -> np.ndarray:
+    """Appendix C cubic spline: in-tangent a, value v, out-tangent b per key."""
+    v0, b0 = values[3 * k + 1], values[3 * k + 2]
+    a1, v1 = values[3 * (k + 1)], values[3 * (k + 1) + 1]
+    u2, u3 = u * u, u * u * u
+    return ((2 * u3 - 3 * u2 + 1) * v0 + td * (u3 - 2 * u2 + u) * b0
+            + (-2 * u3 + 3 * u2) * v1 + td * (u3 - u2) * a1)
+
+
+def slerp(q0: np.ndarray, q1: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """Appendix C slerp along the shortest arc.
+
+    Where the angle is ~0 it turns into linear interpolation (renormalised), and equal
+    keys give the key itself, even slightly off unit length (as three.js does), so a
+    held pose of hand-written keys does not shrink between its keys."""
+    d = np.sum(q0 * q1, axis=-1, keepdims=True)
+    s = np.where(d < 0, -1.0, 1.0)
+    ad = np.minimum(np.abs(d), 1.0)
+    a = np.arccos(ad)
+    sa = np.sin(a)
+    small = sa * sa <= SMALL_SIN2
+    safe = np.where(small, 1.0, sa)
+    w0 = np.where(small, 1.0 - u, np.sin(a * (1.0 - u)) / safe)
+    w1 = np.where(small, u, np.sin(a * u) / safe)
+    out = w0 * q0 + (s * w1) * q1
+    out = np.where(small, unit_quaternions(out), out)
+    return np.where((q0 == q1).all(axis=-1, keepdims=True), q0, out)
+
+
+SMALL_SIN2 = 2.220446049250313e-16  # sin² of the angle below which slerp is a lerp
+
+
+def clip_times(clip: Clip, fps: float, max_frames: int | None = None) -> np.ndarray:
+    """Every 1/fps seconds over the clip's key range, both ends included.
+
+    Raises UsageError, before allocating, when that is more than ``max_frames`` frames."""
+    from ..errors import UsageError
+    from ..limits import MAX_MATRICES
+
+    lo, hi = clip.time_range
+    frames = (hi - lo) * fps + 1
+    limit = max_frames if max_frames is not None else MAX_MATRICES
+    if not np.isfinite(frames) or frames > limit:
+        raise UsageError(f"--fps {fps:g} over the clip's {hi - lo:g} s is {frames:.4g} frames, "
+                         f"more than the limit of {limit:,} frames for this request")
+    n = int(np.floor((hi - lo) * fps + 1e-9)) + 1
+    t = lo + np.arange(n) / fps
+    if hi - t[-1] > 1e-9:
+        t = np.append(t, hi)
+    return t

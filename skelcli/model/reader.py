@@ -1,0 +1,332 @@
+"""The one reader of a glTF document: tolerant, it returns arrays plus diagnostics.
+
+Every command reads through it. ``skelcli check`` reports every diagnostic as a
+finding; the loader (``tree``, ``fk``, the Python API) raises the first fatal
+diagnostic of the part it uses, as a one-line :class:`AssetError` with the same
+JSON pointer. Parts are read on first use and cached (ozz's ``RawSkeleton::Validate``
+beside its runtime skeleton; trimesh's one reader with ``ignore_broken``).
+"""
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, Callable
+
+from ..file.document import Document, _show, as_int, is_int, is_number
+from ..errors import AssetError, plural
+
+if TYPE_CHECKING:
+    import numpy as np
+
+    from ..file.accessors import AccessorInfo
+    from .animation import Clip
+    from .hierarchy import NodeGraph
+    from .rest import RestPose
+
+# Required extensions that cannot change a skeleton's numbers: they pass (README lists them).
+HARMLESS_EXTENSIONS = frozenset({
+    "KHR_draco_mesh_compression", "KHR_mesh_quantization", "KHR_texture_transform", "KHR_texture_basisu",
+    "EXT_texture_webp", "EXT_texture_avif", "KHR_materials_pbrSpecularGlossiness", "KHR_materials_unlit",
+    "KHR_materials_clearcoat", "KHR_materials_transmission", "KHR_materials_volume", "KHR_materials_ior",
+    "KHR_materials_specular", "KHR_materials_sheen", "KHR_materials_emissive_strength",
+    "KHR_materials_iridescence", "KHR_materials_anisotropy", "KHR_materials_dispersion",
+    "KHR_materials_variants", "KHR_lights_punctual", "KHR_xmp_json_ld", "EXT_lights_image_based",
+    "EXT_mesh_gpu_instancing",
+})
+HARMLESS_PREFIXES = ("KHR_materials_", "KHR_texture_", "EXT_texture_")  # materials and textures only
+# What skelcli itself decodes (reported by `tree --json` / check JSON).
+DECODED_EXTENSIONS = frozenset({"KHR_mesh_quantization", "EXT_meshopt_compression", "KHR_animation_pointer"})
+
+
+def harmless(ext: str) -> bool:
+    """A required extension skelcli reads correctly without implementing it, or decodes."""
+    return ext in HARMLESS_EXTENSIONS or ext in DECODED_EXTENSIONS or ext.startswith(HARMLESS_PREFIXES)
+
+
+@dataclass(frozen=True)
+class Diagnostic:
+    """One problem of the document: a rule code, where (JSON pointer), and what."""
+
+    code: str
+    pointer: str
+    message: str
+    fatal: bool = True  # the numbers cannot be computed as the file means them
+
+    def error(self, file: str | None = None) -> AssetError:
+        return AssetError(self.message, self.pointer, file)
+
+
+def diagnostic(code: str, pointer: str, fatal: bool = True, **fields: Any) -> Diagnostic:
+    """A diagnostic whose message is the rule registry's template (one text everywhere)."""
+    from ..rules import BY_CODE  # imported only when a file is broken
+
+    return Diagnostic(code, pointer, BY_CODE[code].message.format(**fields), fatal)
+
+
+def detail(pointer: str, message: str, code: str = "SK002") -> Diagnostic:
+    return diagnostic(code, pointer, detail=message)
+
+
+# ------------------------------------------------------------------ one number validation
+def finite_float(x: Any) -> float | None:
+    """A JSON number as a finite float, else None (bools, NaN, ±inf, 400-digit integers)."""
+    if type(x) is float:
+        return x if math.isfinite(x) else None
+    if is_int(x):
+        try:
+            return float(x)
+        except OverflowError:  # a 400-digit integer: no float holds it
+            return None
+    return None
+
+
+def numbers(obj: dict, key: str, ptr: str, width: int) -> tuple[list[float] | None, Diagnostic | None]:
+    """A fixed-length array of finite numbers (``translation``, ``matrix``...), or why not."""
+    v = obj[key]
+    if not isinstance(v, list) or len(v) != width or not all(is_number(x) for x in v):
+        return None, diagnostic("SK102", f"{ptr}/{key}", expected=f"an array of {width} numbers", got=_show(v))
+    out = []
+    for k, x in enumerate(v):
+        f = finite_float(x)
+        if f is None:
+            return None, diagnostic("SK201", f"{ptr}/{key}", k=k, value=_show(x))
+        out.append(f)
+    return out, None
+
+
+SINGULAR = {"meshes": "mesh"}
+
+
+def reference(v: Any, ptr: str, count: int, what: str) -> tuple[int | None, Diagnostic | None]:
+    """An index into the ``what`` array (``count`` long): (index, None) or (None, why not)."""
+    if type(v) is int and 0 <= v < count:  # the common case, without the general checks
+        return v, None
+    i = as_int(v)
+    if i is None:
+        return None, diagnostic("SK102", ptr, expected=f"an index into {what}", got=_show(v))
+    if not 0 <= i < count:
+        shown = i if abs(i) < 10 ** 30 else _show(v)
+        return None, diagnostic("SK101", ptr, what=what, value=shown, count=plural(count, SINGULAR.get(what, what[:-1])))
+    return i, None
+
+
+# ------------------------------------------------------------------ the reader
+class Reader:
+    """A tolerant view of one document; every part is read once, with its diagnostics."""
+
+    def __init__(self, doc: Document):
+        self.doc = doc
+        self.json: dict = doc.json
+        self._parts: dict[Any, tuple[Any, list[Diagnostic]]] = {}
+        self._arrays: dict[str, list] = {}
+
+    # ------------------------------------------------------------ parts
+    def part(self, key: Any, build: Callable[[list[Diagnostic]], Any]) -> Any:
+        """``build(diags)`` once per key; its diagnostics stay with the part."""
+        if key not in self._parts:
+            diags: list[Diagnostic] = []
+            self._parts[key] = (build(diags), diags)
+        return self._parts[key][0]
+
+    def strict(self, key: Any, build: Callable[[list[Diagnostic]], Any]) -> Any:
+        """The part, raising its first fatal diagnostic (the loader's view)."""
+        value = self.part(key, build)
+        self.raise_first(key)
+        return value
+
+    def raise_first(self, key: Any) -> None:
+        """Raise the first fatal diagnostic of part ``key`` (read already)."""
+        for d in self.diagnostics_of(key):
+            if d.fatal:
+                raise d.error(self.doc.file)
+
+    def diagnostics_of(self, key: Any) -> list[Diagnostic]:
+        return self._parts[key][1] if key in self._parts else []
+
+    def label(self, i: int | None) -> str:
+        """``node 3 'Arm'`` (how messages name a node)."""
+        if i is None:
+            return "an unresolved node"
+        names = self._names
+        return f"node {i} {names[i]!r}" if 0 <= i < len(names) and names[i] else f"node {i}"
+
+    @property
+    def diagnostics(self) -> list[Diagnostic]:
+        """Every diagnostic of the parts read so far, without repeats."""
+        seen, out = set(), []
+        for _, diags in self._parts.values():
+            for d in diags:
+                if d not in seen:
+                    seen.add(d)
+                    out.append(d)
+        return out
+
+    def read_all(self) -> list[Diagnostic]:
+        """Read every part check needs and return all diagnostics."""
+        self.header()
+        self.graph
+        self.rest
+        for s in range(len(self.array("skins"))):
+            self.skin_joints(s)
+        self.clips
+        return self.diagnostics
+
+    # ------------------------------------------------------------ JSON access (never raises)
+    def array(self, key: str, obj: Any = None) -> list:
+        if obj is None and key in self._arrays:  # top-level arrays: looked up once
+            return self._arrays[key]
+        src = self.json if obj is None else obj
+        v = src.get(key, []) if isinstance(src, dict) else []
+        v = v if isinstance(v, list) else []
+        if obj is None:
+            self._arrays[key] = v
+        return v
+
+    def item(self, key: str, i: int) -> dict:
+        a = self.array(key)
+        v = a[i] if 0 <= i < len(a) else None
+        return v if isinstance(v, dict) else {}
+
+    def count(self, key: str) -> int:
+        return len(self.array(key))
+
+    def ref(self, v: Any, key: str) -> int | None:
+        """``v`` as a valid index into the top-level array ``key``, else None."""
+        i = v if type(v) is int else as_int(v)
+        return i if i is not None and 0 <= i < len(self.array(key)) else None
+
+    # ------------------------------------------------------------ sections
+    def header(self) -> None:
+        """asset.version and extensionsRequired (fatal: the numbers could be wrong)."""
+        self.part("header", self._header)
+
+    def _header(self, diags: list[Diagnostic]) -> None:
+        asset = self.json.get("asset")
+        version = asset.get("version") if isinstance(asset, dict) else None
+        if not isinstance(version, str) or version.split(".")[0] != "2" or not version[2:3]:
+            got = "missing" if version is None else _show(version)
+            diags.append(diagnostic("SK110", "/asset/version" if isinstance(asset, dict) else "/asset",
+                                    version=got))
+        for k, ext in enumerate(self.array("extensionsRequired")):
+            if isinstance(ext, str) and not harmless(ext):
+                diags.append(diagnostic("SK109", f"/extensionsRequired/{k}", ext=ext))
+
+    def extensions(self) -> tuple[list[str], list[str]]:
+        """(extensionsUsed, those of them skelcli decodes)."""
+        import importlib.util
+
+        used = [e for e in self.array("extensionsUsed") if isinstance(e, str)]
+        decoded = set(DECODED_EXTENSIONS)
+        if "KHR_draco_mesh_compression" in used and importlib.util.find_spec("DracoPy") is not None:
+            decoded.add("KHR_draco_mesh_compression")  # the optional extra is installed
+        return used, [e for e in used if e in decoded]
+
+    def require_header(self) -> None:
+        self.strict("header", self._header)
+
+    @functools.cached_property
+    def graph(self) -> "NodeGraph":
+        from .hierarchy import NodeGraph
+
+        return self.part("graph", lambda d: NodeGraph(self, d))
+
+    @functools.cached_property
+    def _names(self) -> list[str]:
+        return self.graph.names
+
+    @functools.cached_property
+    def rest(self) -> "RestPose":
+        from .rest import RestPose
+
+        return self.part("rest", lambda d: RestPose(self, d))
+
+    def skin_joints(self, s: int) -> list[int | None]:
+        """Joint nodes of skin ``s`` (None where a reference is invalid)."""
+        return self.part(("skin", s), lambda d: self._skin_joints(s, d))
+
+    def _skin_joints(self, s: int, diags: list[Diagnostic]) -> list[int | None]:
+        p = f"/skins/{s}"
+        raw = self.array("skins")[s] if 0 <= s < self.count("skins") else None
+        if not isinstance(raw, dict):
+            diags.append(diagnostic("SK102", p, expected="an object", got=_show(raw)))
+            return []
+        if "name" in raw and not isinstance(raw["name"], str):
+            diags.append(diagnostic("SK102", f"{p}/name", expected="a string", got=_show(raw["name"])))
+        joints = raw.get("joints")
+        if not isinstance(joints, list) or not joints:
+            expected, got = ("an array", _show(joints)) if not isinstance(joints, list) else \
+                ("at least one joint", "an empty array")
+            diags.append(diagnostic("SK102", f"{p}/joints", expected=expected, got=got))
+            return []
+        n = self.count("nodes")
+        out: list[int | None] = []
+        for k, j in enumerate(joints):
+            if type(j) is int and 0 <= j < n:
+                out.append(j)
+                continue
+            i, d = reference(j, f"{p}/joints/{k}", n, "nodes")
+            if d:
+                diags.append(d)
+            out.append(i)
+        return out
+
+    @functools.cached_property
+    def joint_nodes(self) -> set[int]:
+        return {j for s in range(self.count("skins")) for j in self.skin_joints(s) if j is not None}
+
+    @property
+    def clips(self) -> list["Clip"]:
+        from .animation import parse_clips
+
+        return self.part("clips", lambda d: parse_clips(self, d))
+
+    # ------------------------------------------------------------ accessors
+    def accessor(self, i: int | None) -> "AccessorInfo | None":
+        """The validated header of accessor ``i``, or None (an SK002 diagnostic)."""
+        if i is None:
+            return None
+        return self.part(("accessor", i), lambda d: self._accessor(i, d))
+
+    def _accessor(self, i: int, diags: list[Diagnostic]):
+        from ..file.accessors import AccessorInfo
+
+        try:
+            return AccessorInfo(self.doc, i)
+        except AssetError as e:
+            diags.append(self._data_error(e, i))
+            return None
+
+    def read(self, i: int | None, as_float: bool = True) -> "np.ndarray | None":
+        """Decoded data of accessor ``i``; None when it has no data to check or fails."""
+        info = self.accessor(i)
+        if info is None or (info.view is None and info.sparse is None and not self._compressed(i)):
+            return None
+        return self.part(("data", i, as_float), lambda d: self._read(i, as_float, d))
+
+    def _compressed(self, i: int) -> bool:
+        """Accessor ``i`` holds KHR_draco_mesh_compression data (no bufferView of its own)."""
+        if "KHR_draco_mesh_compression" not in self.array("extensionsUsed"):
+            return False
+        from ..file.draco import sources
+
+        return i in sources(self.doc)
+
+    def _read(self, i: int, as_float: bool, diags: list[Diagnostic]):
+        from ..file.accessors import read_accessor
+        from ..file.draco import DecoderMissing
+
+        try:
+            return read_accessor(self.doc, i, as_float=as_float)
+        except DecoderMissing as e:  # one info per file: what was not decoded, and how to get it
+            diags.append(diagnostic("SK003", "/extensionsUsed", fatal=False, detail=e.message))
+            return None
+        except AssetError as e:
+            diags.append(self._data_error(e, i))
+            return None
+
+    @staticmethod
+    def _data_error(e: AssetError, i: int) -> Diagnostic:
+        ptr = e.pointer or f"/accessors/{i}"
+        msg = e.message if not ptr.startswith("/accessors/") else f"accessor {i}: {e.message}"
+        return detail(ptr, msg)
