@@ -28,7 +28,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from skelcli.commands.check import frames, skins  # noqa: E402
-from skelcli.commands.check.context import Ctx, Options  # noqa: E402
+from skelcli.commands.check.context import Ctx  # noqa: E402
+from skelcli.commands.check.findings import Options  # noqa: E402
 from skelcli.file.document import Document  # noqa: E402
 from skelcli.model.rest import bind_spaces  # noqa: E402
 from skelcli.model.transforms import compose  # noqa: E402

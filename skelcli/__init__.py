@@ -7,6 +7,10 @@
 """
 from __future__ import annotations
 
+import importlib
+import importlib.util
+import sys
+
 __version__ = "0.1.0"
 
 __all__ = ["load", "solve_fk", "AssetError", "UsageError", "Asset", "Skeleton", "Hierarchy",
@@ -23,8 +27,6 @@ class _AliasFinder:
 
     @staticmethod
     def find_spec(name: str, path=None, target=None):
-        import importlib.util
-
         for old, new in _ALIASES.items():
             if name == old or name.startswith(old + "."):
                 real = importlib.import_module(new + name[len(old):])
@@ -44,10 +46,8 @@ class _AliasLoader:
         module.__spec__ = self.spec
 
 
-import importlib  # noqa: E402  (after the docstring and names above: the finder needs it)
-import sys  # noqa: E402
-
-sys.meta_path.append(_AliasFinder())
+# first: a stale skelcli/check/ folder (bytecode of an older install) must not shadow the alias
+sys.meta_path.insert(0, _AliasFinder())
 
 
 def __getattr__(name: str):

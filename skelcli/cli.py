@@ -426,8 +426,13 @@ def render(model, skin, scene, pose_path, animation, times, fps, view, axes, lab
 
     asset, sk, clip, t, pose, protect = _posed(model, pose_path, skin, scene, animation, times, fps,
                                                allow_outside, max_frames=MAX_FRAMES)
+    findings = None
+    if lint:
+        from .commands.check import lint_file
+
+        findings = lint_file(asset.path)
     text = run_render(asset, sk, clip=clip, times=t, pose=pose, view=view, axes=axes, labels=labels,
-                      bind=bind, lint=lint)
+                      bind=bind, findings=findings)
     with atomic_output(output, protect=protect) as out:
         out.write(text)
 

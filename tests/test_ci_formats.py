@@ -16,7 +16,7 @@ from click.testing import CliRunner
 
 import gltfgen
 from conftest import REPO
-from skelcli.commands.check.context import Finding
+from skelcli.commands.check.findings import Finding
 from skelcli.commands.check.formats import FileResult, render
 from skelcli.rules import BY_CODE
 from skelcli.cli import cli

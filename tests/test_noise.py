@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from conftest import REPO, SHARED
-from skelcli.commands.check.context import Finding, Options
+from skelcli.commands.check.findings import Finding, Options
 from skelcli.commands.check.formats import FileResult, render
 from skelcli.commands.check.lint import lint_file
 from skelcli.rules import BY_CODE, RULES, VISIBLE

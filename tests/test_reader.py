@@ -313,7 +313,8 @@ def test_riggedfigure_baked_channels_are_not_all_revolute_prismatic_scale():
 # ------------------------------------------------------------------ the one reader
 def test_check_and_loader_read_the_same_rest_pose():
     """No second decoder: check's context is the loader's reader."""
-    from skelcli.commands.check.context import Ctx, Options
+    from skelcli.commands.check.context import Ctx
+    from skelcli.commands.check.findings import Options
     from skelcli.file.document import Document
 
     for path in (FOX, FIGURE, GEN / "shuffled.gltf"):

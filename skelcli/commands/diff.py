@@ -134,7 +134,7 @@ def _pick(asset: "Asset", skin) -> "Skeleton":
 
 
 def _title(asset: "Asset", sk: "Skeleton") -> str:
-    from .tree.render import hierarchy_title
+    from ..output.names import hierarchy_title
 
     return f"{asset.path}: {hierarchy_title(sk.hierarchy)}"
 
@@ -322,7 +322,7 @@ def _animations(a: "Asset", ska: "Skeleton", keys_a: list, keys_b: set) -> list[
 # ------------------------------------------------------------------ renderers
 def diff_text(r: DiffReport) -> str:
     """The A tree with changed joints marked (`~` delta, `!` topology), then B-only nodes and the verdict."""
-    from .tree.render import display_name
+    from ..output.names import display_name
 
     lines = [f"A {r.title_a}", f"B {r.title_b}"]
     lines += _tree_lines([j for j in r.joints if j.in_a], display_name)

@@ -52,7 +52,7 @@ def summarize(asset, model: str | None = None) -> dict[str, Any]:
 
 
 def skin_info(asset, s: int) -> dict[str, Any]:
-    from .render import nearest_joint_parent
+    from ..model.hierarchy import nearest_joint_parent
 
     sk = asset.skeleton(s)
     skin = _arr(asset.doc.json, "skins")[s]

@@ -33,7 +33,7 @@ def file_type(output: str) -> str:
 
 def bones(asset, skin: int, times=None, clip=None, pose=None) -> list[tuple[np.ndarray, np.ndarray]]:
     """(parent position, child position) of every bone of skin ``skin`` in the pose."""
-    from .render import nearest_joint_parent
+    from ..model.hierarchy import nearest_joint_parent
 
     sk = asset.skeleton(skin)
     world = sk.world(None if times is None else np.atleast_1d(times)[:1], clip, pose)[0]

@@ -14,6 +14,7 @@ from xml.sax.saxutils import escape, quoteattr
 
 import numpy as np
 
+from ..model.hierarchy import nearest_joint_parent
 from ..model.rest import bind_spaces
 from ..model.transforms import inverse
 
@@ -204,15 +205,6 @@ _XML_BAD = dict.fromkeys([c for c in range(0x20) if c not in (9, 10, 13)] + [0xF
 def _x(s: str) -> str:
     """Text XML 1.0 can hold: control characters dropped, lone surrogates replaced, escaped."""
     return escape(s.translate(_XML_BAD).encode("utf-8", "replace").decode("utf-8"))
-
-
-def nearest_joint_parent(parents: np.ndarray, joint: np.ndarray) -> np.ndarray:
-    """For each node, its nearest ancestor that is a joint (-1 if none); parents[i] < i."""
-    out = np.full(len(parents), -1, dtype=np.int64)
-    for i, p in enumerate(parents.tolist()):
-        if p >= 0:
-            out[i] = p if joint[p] else out[p]
-    return out
 
 
 def svg(pic: Picture, *, view: str = "front", axes: bool = True, labels: bool = True,
@@ -519,15 +511,10 @@ def picture(asset, sk, *, times=None, clip=None, pose=None, bind: bool = False,
 
 
 def run_render(asset, sk, *, clip=None, times=None, pose=None, view="front", axes=True, labels=True,
-               bind=False, lint=True) -> str:
-    """The SVG text of ``skelcli render``."""
+               bind=False, findings=None) -> str:
+    """The SVG text of ``skelcli render``; ``findings`` (of `skelcli check`) are circled."""
     import os
 
-    findings = None
-    if lint:
-        from .check import lint_file
-
-        findings = lint_file(asset.path)
     what = "rest pose" if clip is None else f"animation {clip.name or clip.index!r}"
     if pose:
         what += " + pose file"

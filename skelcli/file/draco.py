@@ -67,9 +67,9 @@ def _decode(doc: "Document", view: int, ptr: str):
     except ImportError:
         raise DecoderMissing(f"{EXT}: mesh data not decoded (DracoPy is not installed: {INSTALL})",
                              ptr) from None
-    from .accessors import _view_bytes
+    from .views import view_bytes
 
-    data, _, _ = _view_bytes(doc, view)
+    data, _, _ = view_bytes(doc, view)
     try:
         return DracoPy.decode(bytes(data))
     except Exception as e:  # the library's own error types vary between versions

@@ -13,7 +13,7 @@ import numpy as np
 
 from ..file.document import _show
 from ..errors import AssetError
-from .reader import detail, diagnostic, reference
+from .diagnostics import detail, diagnostic, reference
 from .transforms import unit_quaternions
 
 if TYPE_CHECKING:

@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 
 from . import bulk
 from ..file.document import _show
-from .reader import diagnostic, reference
+from .diagnostics import diagnostic, reference
 
 if TYPE_CHECKING:
     from .reader import Reader
@@ -296,3 +296,11 @@ def depth_sorted(parents: np.ndarray) -> bool:
     p = np.asarray(parents)
     return bool(p.ndim == 1 and (p < np.arange(len(p))).all() and (p >= -1).all())
 
+
+def nearest_joint_parent(parents: np.ndarray, joint: np.ndarray) -> np.ndarray:
+    """For each node, its nearest ancestor that is a joint (-1 if none); parents[i] < i."""
+    out = np.full(len(parents), -1, dtype=np.int64)
+    for i, p in enumerate(parents.tolist()):
+        if p >= 0:
+            out[i] = p if joint[p] else out[p]
+    return out

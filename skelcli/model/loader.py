@@ -18,7 +18,8 @@ from ..errors import AssetError, UsageError, closest, plural
 from .fk import solve_fk
 from .hierarchy import Hierarchy, ancestor_hierarchy, scene_hierarchy, scene_roots, skin_hierarchy
 from ..limits import MAX_MATRICES
-from .reader import Reader, reference
+from .reader import Reader
+from .diagnostics import reference
 
 if TYPE_CHECKING:  # imported on use below, so `skelcli tree` does not pay for them
     from .animation import Clip

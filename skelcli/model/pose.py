@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..file.document import is_int
-from .reader import finite_float
+from .diagnostics import finite_float
 from ..errors import SkelcliError, closest
 from .transforms import euler_to_quat
 

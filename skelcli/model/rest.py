@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from . import bulk, transforms
-from .reader import numbers
+from .diagnostics import numbers
 
 if TYPE_CHECKING:
     from .reader import Reader

@@ -17,8 +17,8 @@ def __getattr__(name: str):
         from .lint import lint_file
         return lint_file
     if name in ("Finding", "Options"):
-        from . import context
-        return getattr(context, name)
+        from . import findings
+        return getattr(findings, name)
     if name == "RULES":
         from ...rules import RULES
         return RULES

@@ -14,30 +14,10 @@ from typing import Any
 import numpy as np
 
 from ...file.document import Document
-from ...model.reader import Diagnostic, Reader
+from ...model.reader import Reader
+from ...model.diagnostics import Diagnostic
 from ...rules import BY_CODE, RANK, VISIBLE
-
-
-@dataclass(frozen=True)
-class Finding:
-    code: str
-    severity: str
-    pointer: str
-    message: str
-    gltf_validator: str | None
-    magnitude: float | None = None  # sized rules: the largest displacement / the skeleton's extent
-
-    @property
-    def name(self) -> str:
-        return BY_CODE[self.code].name
-
-
-@dataclass
-class Options:
-    tolerance: float | None = None  # replaces every rule's own threshold (``--tolerance``)
-    max_joints: int = 256
-    max_depth: int = 64
-    allow_outside: bool = False
+from .findings import Finding, Options
 
 
 @dataclass
@@ -82,6 +62,7 @@ class Ctx:
         self.json: dict = doc.json
         self.opts = opts
         self.findings: list[Finding] = []
+        self.geometry = None  # magnitude.geometry(ctx): finding sizes, made when a sized rule fires
         self.bind_mismatch: set[int] = set()  # skins SK305 found (the skin family runs before meshes)
 
     # ------------------------------------------------------------ findings
@@ -170,13 +151,6 @@ class Ctx:
         """Skin ``s`` skins a mesh with quantized positions."""
         return any(isinstance(n, dict) and self.ref(n.get("skin"), "skins") == s
                    and self.ref(n.get("mesh"), "meshes") in self.quantized_meshes for n in self.arr("nodes"))
-
-    @functools.cached_property
-    def geometry(self):
-        """Skinned vertices, extents and point clouds for finding sizes (``magnitude.Geometry``)."""
-        from .magnitude import Geometry
-
-        return Geometry(self)
 
     @functools.cached_property
     def rest_world(self) -> tuple[Subset, np.ndarray]:

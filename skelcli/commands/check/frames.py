@@ -9,7 +9,7 @@ from ...model.fk import solve_fk
 from ...limits import CHECK_BATCH_MATRICES
 from ...model.transforms import UNIT_TOL, unit_quaternions
 from .context import Ctx, Subset
-from .magnitude import similarity_error, spread
+from .magnitude import geometry, similarity_error, spread
 
 ROTATING = 1e-5  # 1 − |w| of a rotation that counts as rotating (about 0.5 degrees)
 
@@ -77,7 +77,7 @@ def check_local(ctx: Ctx) -> None:
 def _scale_size(ctx: Ctx, i: int) -> tuple[float, float]:
     """(displacement, extent) of joint ``i``'s non-uniform scale: its local basis against the
     nearest similarity, in world units through its parent's basis, over its subtree's vertices."""
-    g = ctx.geometry
+    g = geometry(ctx)
     sub, world = g.sub, g.world
     k = int(sub.flat[i])
     par = int(sub.parents[k])
@@ -151,8 +151,8 @@ def _report_rest(ctx: Ctx, sub: Subset, world, finite, shear, det) -> np.ndarray
             fields = dict(node=ctx.label(node), when="at rest", more=_more(more))
             if code == "SK211":
                 e = similarity_error(world[k, :3, :3])
-                ctx.add_sized(code, f"/nodes/{node}", ctx.geometry.displacement(node, e),
-                              ctx.geometry.extent_of(node), value=float(shear[k]), **fields)
+                ctx.add_sized(code, f"/nodes/{node}", geometry(ctx).displacement(node, e),
+                              geometry(ctx).extent_of(node), value=float(shear[k]), **fields)
             else:
                 ctx.add(code, f"/nodes/{node}", **fields)
     return nonfin | sheared | mirrored
@@ -204,7 +204,7 @@ def _check_animations(ctx: Ctx, sub: Subset, bad_rest: np.ndarray) -> None:
                 score = 0.0
                 if code == "SK213":  # the worst time: the largest deviation from a similarity
                     f = int(ts[np.argmax(spread(world[ts, k, :3, :3]))])
-                    disp = ctx.geometry.displacement(node, similarity_error(world[f, k, :3, :3]))
+                    disp = geometry(ctx).displacement(node, similarity_error(world[f, k, :3, :3]))
                     fields.update(value=float(shear[f, k]), disp=disp)
                     score = disp + float(shear[f, k]) * 1e-12  # ties (no points): the larger shear
                 else:
@@ -218,7 +218,7 @@ def _check_animations(ctx: Ctx, sub: Subset, bad_rest: np.ndarray) -> None:
         if clips > 1:
             fields["when"] += f" (worst of {clips} clips)"
         if code == "SK213":
-            ctx.add_sized(code, ptr, fields.pop("disp"), ctx.geometry.extent_of(node), **fields)
+            ctx.add_sized(code, ptr, fields.pop("disp"), geometry(ctx).extent_of(node), **fields)
         else:
             ctx.add(code, ptr, **fields)
 

@@ -8,7 +8,8 @@ import numpy as np
 from ...file.document import Document
 from ...errors import AssetError
 from . import animations, frames, meshes, skins, structure
-from .context import Ctx, Finding, Options
+from .context import Ctx
+from .findings import Finding, Options
 
 Family = tuple[str, Callable[[Ctx], None]]
 FAMILIES: tuple[Family, ...] = (structure.FAMILIES + frames.FAMILIES + skins.FAMILIES + meshes.FAMILIES

@@ -17,6 +17,7 @@ import numpy as np
 from ...errors import AssetError
 from ...model.transforms import inverse
 from .context import Ctx
+from .primitives import joint_sets, primitives
 
 MAX_VERTICES = 65_536  # per skin; larger meshes are sampled evenly (the maximum moves little)
 
@@ -69,8 +70,15 @@ class SkinMesh:
         self.p, self.rest, self.idx, self.w = p, rest, idx, w
 
 
+def geometry(ctx: Ctx) -> "Geometry":
+    """The file's ``Geometry``, made on first use and kept on the context."""
+    if ctx.geometry is None:
+        ctx.geometry = Geometry(ctx)
+    return ctx.geometry
+
+
 class Geometry:
-    """Per-file caches for finding sizes (``Ctx.geometry``)."""
+    """Per-file caches for finding sizes (``geometry(ctx)``)."""
 
     def __init__(self, ctx: Ctx):
         self.ctx = ctx
@@ -110,17 +118,15 @@ class Geometry:
         return self._meshes[s]
 
     def _read_mesh(self, s: int) -> SkinMesh | None:
-        from .meshes import _prims, _sets
-
         ctx = self.ctx
         meshes = sorted({m for node in ctx.arr("nodes") if isinstance(node, dict)
                          and ctx.ref(node.get("skin"), "skins") == s
                          and (m := ctx.ref(node.get("mesh"), "meshes")) is not None})
         ps, idxs, ws = [], [], []
         for m in meshes:
-            for _, _, attrs in _prims(ctx, m):
+            for _, _, attrs in primitives(ctx, m):
                 pa = ctx.ref(attrs.get("POSITION"), "accessors")
-                info, sets = ctx.accessor(pa), _sets(ctx, attrs)
+                info, sets = ctx.accessor(pa), joint_sets(ctx, attrs)
                 if info is None or info.type != "VEC3" or not sets:
                     continue
                 p = ctx.read(pa)

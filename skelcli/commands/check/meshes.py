@@ -5,13 +5,7 @@ import numpy as np
 
 from ...file.accessors import quantum
 from .context import Ctx
-
-
-def _prims(ctx: Ctx, m: int):
-    for k, prim in enumerate(ctx.arr("primitives", ctx.item("meshes", m))):
-        if isinstance(prim, dict):
-            attrs = prim.get("attributes")
-            yield k, prim, attrs if isinstance(attrs, dict) else {}
+from .primitives import joint_sets as _sets, primitives as _prims
 
 
 def _skinned_mesh(ctx: Ctx, m: int, both: bool = True) -> bool:
@@ -83,20 +77,6 @@ def check_vertices(ctx: Ctx) -> None:
     for m in range(ctx.count("meshes")):
         for k, prim, attrs in _prims(ctx, m):
             _check_prim(ctx, f"/meshes/{m}/primitives/{k}/attributes", attrs, skins.get(m))
-
-
-def _sets(ctx: Ctx, attrs: dict) -> list[tuple[int, int, int]]:
-    """(set n, JOINTS_n accessor, WEIGHTS_n accessor) for complete, matching pairs."""
-    out = []
-    n = 0
-    while f"JOINTS_{n}" in attrs and f"WEIGHTS_{n}" in attrs:
-        j, w = ctx.ref(attrs[f"JOINTS_{n}"], "accessors"), ctx.ref(attrs[f"WEIGHTS_{n}"], "accessors")
-        ji, wi = ctx.accessor(j), ctx.accessor(w)
-        if ji is None or wi is None or ji.type != "VEC4" or wi.type != "VEC4" or ji.count != wi.count:
-            break
-        out.append((n, j, w))
-        n += 1
-    return out
 
 
 def _check_prim(ctx: Ctx, ap: str, attrs: dict, skin) -> None:

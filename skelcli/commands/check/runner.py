@@ -8,7 +8,7 @@ from dataclasses import replace
 
 from ...errors import UsageError
 from .config import Settings, ignored_for
-from .context import Finding, Options
+from .findings import Finding, Options
 from .formats import FileResult
 from ...rules import UNREADABLE
 

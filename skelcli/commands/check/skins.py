@@ -8,7 +8,7 @@ from ...model.rest import bind_spaces
 from ...model.transforms import inverse
 from .context import Ctx
 from .frames import measures
-from .magnitude import blend, similarity_error
+from .magnitude import blend, geometry, similarity_error
 
 CTYPE_NAMES = {5120: "BYTE", 5121: "UNSIGNED_BYTE", 5122: "SHORT", 5123: "UNSIGNED_SHORT",
                5125: "UNSIGNED_INT", 5126: "FLOAT"}
@@ -163,7 +163,7 @@ def _check_ibm_data(ctx: Ctx, s: int, ptr: str, acc: int, joints: list[int | Non
     if sheared:
         disp, k, label = max(sheared, key=lambda x: (x[0], shear[x[1]]))
         n = len(sheared)
-        ctx.add_sized("SK304", ptr, disp, ctx.geometry.extent(s), k=k, node=label, value=float(shear[k]),
+        ctx.add_sized("SK304", ptr, disp, geometry(ctx).extent(s), k=k, node=label, value=float(shear[k]),
                       more=f" (and {n - 1} more)" if n > 1 else "")
     _check_bind_pose(ctx, s, ptr, m, usable, joints)
 
@@ -175,7 +175,7 @@ def _ibm_size(ctx: Ctx, ibm: np.ndarray, j: int | None) -> float:
         return 0.0
     with np.errstate(all="ignore"):
         e = similarity_error(inverse(ibm)[:3, :3])
-    return ctx.geometry.displacement(j, e, subtree=False)
+    return geometry(ctx).displacement(j, e, subtree=False)
 
 
 def _check_bind_pose(ctx: Ctx, s, ptr, ibm, usable, joints) -> None:
@@ -209,7 +209,7 @@ def _check_bind_pose(ctx: Ctx, s, ptr, ibm, usable, joints) -> None:
         kind = "the same offset for every joint: the mesh moves as a whole" if rigid else \
             "differs between joints: the mesh deforms at rest"
         ctx.bind_mismatch.add(s)
-        ctx.add_sized("SK305", ptr, _bind_size(ctx, s, ks, d, ibm), ctx.geometry.extent(s), n=int(bad.sum()),
+        ctx.add_sized("SK305", ptr, _bind_size(ctx, s, ks, d, ibm), geometry(ctx).extent(s), n=int(bad.sum()),
                       total=len(ks), node=ctx.label(joints[ks[worst]]), dt=float(dt[worst]),
                       angle=float(angle[worst]), kind=kind)
 
@@ -230,7 +230,7 @@ def _dequantization(ctx: Ctx, d: np.ndarray, w: np.ndarray, ibm: np.ndarray):
 def _bind_size(ctx: Ctx, s: int, ks: list[int], d: np.ndarray, ibm: np.ndarray) -> float:
     """The largest distance a vertex moves from its bind position when the rig is posed at rest
     (``d`` = ref⁻¹·world·IBM per joint in ``ks``); without a mesh, at the joints' children."""
-    sm = ctx.geometry.mesh(s)
+    sm = geometry(ctx).mesh(s)
     dev = np.zeros((len(ctx.skin_joints(s)), 4, 4))
     dev[ks] = d - np.eye(4)
     with np.errstate(all="ignore"):
@@ -240,7 +240,7 @@ def _bind_size(ctx: Ctx, s: int, ks: list[int], d: np.ndarray, ibm: np.ndarray) 
             dist = []
             joints = ctx.skin_joints(s)
             for i, k in enumerate(ks):
-                x, _ = ctx.geometry.cloud(joints[k], subtree=False)
+                x, _ = geometry(ctx).cloud(joints[k], subtree=False)
                 q = np.c_[x, np.ones(len(x))] @ inverse(ibm[k]).T  # the children at bind
                 dist.append(np.linalg.norm((q @ (d[i] - np.eye(4)).T)[:, :3], axis=-1).max(initial=0.0))
                 dist.append(np.linalg.norm(d[i, :3, 3]))  # the joint itself

@@ -5,7 +5,7 @@ from typing import Any, Iterator
 
 from ...file.document import _show, resolve_uri
 from ...errors import AssetError
-from ...model.reader import reference
+from ...model.diagnostics import reference
 from .context import Ctx
 
 TOP_ARRAYS = ("accessors", "animations", "bufferViews", "buffers", "cameras", "images", "materials",

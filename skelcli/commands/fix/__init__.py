@@ -1,4 +1,4 @@
-"""`skelcli fix`: ``plan.plan(asset, codes, options)`` → the editor's changes and the
+"""`skelcli fix`: ``repairs.plan(asset, codes, options)`` → the editor's changes and the
 ``Repair`` list; ``render`` prints and writes them.
 
     from skelcli.fix import plan
@@ -10,6 +10,6 @@ __all__ = ["plan", "Repair", "FIXES"]
 
 def __getattr__(name: str):
     if name in __all__:
-        from . import plan as _plan
-        return getattr(_plan, name)
+        from . import repairs
+        return getattr(repairs, name)
     raise AttributeError(f"module 'skelcli.fix' has no attribute {name!r}")

@@ -5,7 +5,7 @@ import os
 from typing import IO
 
 from ...errors import UsageError
-from .plan import FIXES, Repair
+from .repairs import FIXES, Repair
 
 
 def select_codes(select: tuple[str, ...], ignore: tuple[str, ...]) -> set[str]:
@@ -46,7 +46,7 @@ def report_text(model: str, repairs: list[Repair], out: IO[str], diff: bool, wri
 def run_fix(model: str, *, select, ignore, dry_run: bool, diff: bool, output: str | None, in_place: bool,
             recompute_ibm: bool, rest_from_bind: bool, allow_outside: bool, out: IO[str]) -> int:
     """Returns 0 when every selected repair was made (or nothing needed one), 1 when some were refused."""
-    from .plan import plan
+    from .repairs import plan
     from ...model.loader import load
     from ...output.atomic import atomic_output, same_file
 

@@ -86,7 +86,7 @@ def _csv(out, model, h, space, rel, times, rows, trs, order) -> None:
 
 
 def _table(out, model, h, space, rel, times, rows, trs, order) -> None:
-    from ..tree.render import display_name
+    from ...output.names import display_name
 
     t, q, e, s = trs
     names = [display_name(r[2]) for r in rows]

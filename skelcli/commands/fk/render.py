@@ -7,7 +7,7 @@ from typing import IO, BinaryIO
 import numpy as np
 
 from .report import FKReport, frame_chunks
-from ..tree.render import display_name
+from ...output.names import display_name
 
 
 def fk_npy(out: BinaryIO, r: FKReport) -> None:

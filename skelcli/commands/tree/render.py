@@ -4,26 +4,10 @@ from __future__ import annotations
 import json
 from typing import IO, Iterator
 
-from ...errors import plural, printable
+from ...output.names import display_name, hierarchy_title
 from .report import TreeReport, joint_kind
 
 MAX_GUIDES = 40  # deeper levels are summarised so a 100k-node chain prints in linear size
-
-
-def display_name(name: str) -> str:
-    return printable(name) if name else "<unnamed>"
-
-
-def hierarchy_title(h) -> str:
-    n, joints = len(h), int(h.joint.sum())
-    depth = int(h.depth.max(initial=-1)) + 1
-    if h.kind == "skin":
-        name = f" {h.name!r}" if h.name else ""
-        roots = len(h.roots)
-        extra = f", {roots} roots (no common root)" if roots > 1 else ""
-        return f"skin {h.skin}{name}: {plural(joints, 'joint')}, {plural(n, 'node')}, depth {depth}{extra}"
-    name = f" {h.name!r}" if h.name else ""
-    return f"scene{name}: {plural(n, 'node')}, depth {depth}"
 
 
 def tree_lines(h, kinds: dict[int, set[str]] | None = None) -> Iterator[str]:

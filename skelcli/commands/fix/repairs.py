@@ -305,7 +305,7 @@ def _skin_ibm(asset: "Asset", s: int) -> tuple[int | None, np.ndarray]:
 def _mismatched_skins(asset: "Asset") -> set[int]:
     """Skins whose bind pose differs from the rest pose as `check` measures it (SK305: in scene
     space or in the skinned mesh node's), so a skin bound in its mesh node's space stays as it is."""
-    from ..check.context import Options
+    from ..check.findings import Options
     from ..check.lint import lint_file
 
     opts = Options(allow_outside=getattr(asset.doc, "allow_outside", False))

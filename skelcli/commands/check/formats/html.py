@@ -9,7 +9,7 @@ import html
 import os
 from typing import IO
 
-from .formats import summary
+from .results import summary
 
 MAX_PICTURES = 4  # skins drawn per file
 STYLE = """body{font-family:sans-serif;margin:1.5em;color:#222}
@@ -69,7 +69,7 @@ def _pictures(r) -> tuple[list[str], dict[str, str]]:
     import numpy as np
 
     import skelcli
-    from .. import render
+    from ... import render
 
     asset = skelcli.load(r.file)
     skins = asset.doc.json.get("skins")

@@ -1,0 +1,29 @@
+"""What `skelcli check` reports (``Finding``) and the options it runs with (``Options``):
+plain data, so the formats and the result cache need nothing of the reader."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ...rules import BY_CODE
+
+
+@dataclass(frozen=True)
+class Finding:
+    code: str
+    severity: str
+    pointer: str
+    message: str
+    gltf_validator: str | None
+    magnitude: float | None = None  # sized rules: the largest displacement / the skeleton's extent
+
+    @property
+    def name(self) -> str:
+        return BY_CODE[self.code].name
+
+
+@dataclass
+class Options:
+    tolerance: float | None = None  # replaces every rule's own threshold (``--tolerance``)
+    max_joints: int = 256
+    max_depth: int = 64
+    allow_outside: bool = False

@@ -1,0 +1,31 @@
+"""The results every format renders: findings per file, the summary counts, --fail-on."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ....rules import RANK
+from ..findings import Finding
+
+
+@dataclass
+class FileResult:
+    file: str
+    findings: list[Finding]
+
+
+def summary(results: list[FileResult]) -> dict:
+    counts = {s: 0 for s in ("error", "warning", "info")}
+    for r in results:
+        for f in r.findings:
+            counts[f.severity] += 1
+    return {"files": len(results), "errors": counts["error"], "warnings": counts["warning"],
+            "infos": counts["info"]}
+
+
+def failing(f: Finding, fail_on: str) -> bool:
+    return RANK[f.severity] >= RANK[fail_on]
+
+
+def finding_json(f: Finding) -> dict:
+    return {"code": f.code, "name": f.name, "severity": f.severity, "pointer": f.pointer,
+            "message": f.message, "gltf_validator": f.gltf_validator, "magnitude": f.magnitude}
