@@ -192,3 +192,48 @@ def test_vrm_style_names_not_hijacked_by_rigify():
     assert am.missing_required == []
     assert {b: m.joint for b, m in am.matches.items() if b in REQUIRED} == \
         {b: index[b] for b in REQUIRED}
+
+
+def _with_pelvis(names, parents, world, index):
+    """Insert a non-humanoid ``pelvis`` joint between the hips and both thighs (CC/MMD style)."""
+    hips = index["hips"]
+    new_parent = [int(p) for p in parents] + [hips]
+    for leg in ("leftUpperLeg", "rightUpperLeg"):
+        new_parent[index[leg]] = len(names)
+    names = list(names) + ["pelvis"]
+    world = np.concatenate([world, world[hips:hips + 1]])
+    world[-1, 1, 3] -= 0.05
+    # parents must precede children: reorder depth-first
+    kids = {}
+    for j, p in enumerate(new_parent):
+        kids.setdefault(p, []).append(j)
+    order, stack = [], list(reversed(kids[-1]))
+    while stack:
+        j = stack.pop()
+        order.append(j)
+        stack.extend(reversed(kids.get(j, [])))
+    pos = {j: k for k, j in enumerate(order)}
+    parents = np.array([pos[new_parent[j]] if new_parent[j] >= 0 else -1 for j in order])
+    return [names[j] for j in order], parents, world[order], {b: pos[j] for b, j in index.items()}
+
+
+@pytest.mark.parametrize("conv", ["cc", "mmd", None])
+def test_pelvis_node_between_hips_and_legs(conv):
+    names, parents, world, index = _with_pelvis(*build_rig())
+    pelvis = names.index("pelvis")
+    if conv:
+        rev = reverse_table(conventions()[conv])
+        names = [rev.get(n, f"x{k}") for k, n in enumerate(names)]
+    else:
+        names = [f"n{k}" for k in range(len(names))]
+    am = auto_map(names, parents, world, list(range(len(names))))
+    assert {b: m.joint for b, m in am.matches.items()} == {b: index[b] for b in BODY}
+    assert am.unmapped_joints == [0, pelvis]
+
+
+@pytest.mark.parametrize("turn", [0, 180])
+def test_skeleton_on_an_a_pose(turn):
+    from test_humanoid_rig import rest_positions
+    names, parents, world, index = build_rig(rest_positions(arm_angle=40), turn=turn)
+    got = {b: j for b, (j, _c) in skeleton_map(parents, world).items()}
+    assert got == {b: index[b] for b in BODY}
