@@ -157,8 +157,9 @@ def test_rig_facing_minus_z_is_180_degrees():
     _n, _p, world, index = build_rig(turn=180)
     ms = measure_all(index, world)
     assert by_name(ms, "facing")["hips"] == pytest.approx(180, abs=1e-6)
-    assert by_name(measure_all(index, world, version="0.x"), "facing")["hips"] == \
-        pytest.approx(0, abs=1e-6)
+    for version in ("0.x", "0.0", "VRM"):
+        assert by_name(measure_all(index, world, version), "facing")["hips"] == \
+            pytest.approx(0, abs=1e-6)
     # turned, not mirrored: the toes turned too, so every left bone is still on the left
     assert min(by_name(ms, "mirror-side").values()) > 0
 

@@ -5,7 +5,10 @@ rest pose: +Y is up; the legs are the two chains that reach furthest down
 from the hips; the arms branch sideways from the upper spine; the body faces
 where the toes point (else where the eyes sit, else +Z, VRM 1.0's facing);
 the character's left is up x forward (+X when facing +Z); palms are roughly
-down so the thumb is the finger chain furthest forward.
+down so the thumb is the finger chain furthest forward (judged at its second
+joint, as the metacarpal may start at the wrist) and index..little follow by
+how far forward their first joints sit. The torso is only read where the arms
+branch off it; hands get fingers only with exactly five finger chains.
 """
 from __future__ import annotations
 
@@ -200,7 +203,7 @@ def _torso(rig: _Rig, start: int, side: np.ndarray) -> dict | None:
         cur = max(kids, key=lambda c: (rig.ymax[c], -c))
     bones: dict[str, tuple[int, float]] = {"spine": (chain[0], CONFIDENCE["spine"])}
     if len(chain) >= 2:
-        ci = max(1, (len(chain) - 1) // 2) if len(chain) != 3 else 1
+        ci = max(1, (len(chain) - 1) // 2)   # the middle of a long (UE5) spine
         bones["chest"] = (chain[ci], CONFIDENCE["chest"])
     if len(chain) >= 3:
         bones["upperChest"] = (chain[-1], CONFIDENCE["upperChest"])

@@ -96,7 +96,10 @@ def body_height(bones: dict[str, int], rest_world: np.ndarray) -> float:
 
 def measure_all(bones: dict[str, int], rest_world: np.ndarray,
                 version: str = "1.0") -> list[Measure]:
-    """Every T-pose measure that the mapped bones allow (see module doc)."""
+    """Every T-pose measure that the mapped bones allow (see module doc).
+
+    ``version`` picks the expected facing: "1.0" (also VRMA) +Z, "0.x"/"VRM" -Z.
+    """
     pose = _Pose(bones, rest_world)
     height = body_height(bones, rest_world)
     out = [Measure("hips", "height", height, "m")]
@@ -126,6 +129,11 @@ def measure_all(bones: dict[str, int], rest_world: np.ndarray,
     return out
 
 
+def _expected_forward(version: str) -> np.ndarray:
+    """+Z for VRM 1.0 (and VRMA), -Z for 0.x (``"0.x"``, ``"0.0"`` or the source ``"VRM"``)."""
+    return np.array([0.0, 0.0, -1.0 if version.startswith("0") or version == "VRM" else 1.0])
+
+
 def _facing(pose: _Pose, version: str) -> list[Measure]:
     """Forward = (hips->head) x (left->right upper leg), against +Z (1.0) / -Z (0.x)."""
     up = pose.seg("hips", "head")
@@ -135,8 +143,7 @@ def _facing(pose: _Pose, version: str) -> list[Measure]:
     fwd = np.cross(up, across)
     if np.linalg.norm(fwd) <= POSITION_EPS ** 2:
         return []
-    expected = np.array([0.0, 0.0, 1.0 if not version.startswith("0") else -1.0])
-    return [Measure("hips", "facing", _angle(fwd, expected), "deg")]
+    return [Measure("hips", "facing", _angle(fwd, _expected_forward(version)), "deg")]
 
 
 def _grounding(pose: _Pose, height: float) -> list[Measure]:
@@ -181,7 +188,7 @@ def _mirror(pose: _Pose, height: float, version: str) -> list[Measure]:
         if d is not None:
             fwd += np.array([d[0], 0.0, d[2]])
     if np.linalg.norm(fwd) <= POSITION_EPS:
-        fwd = np.array([0.0, 0.0, 1.0 if not version.startswith("0") else -1.0])
+        fwd = _expected_forward(version)
     left = np.cross(_UP, fwd)
     left /= np.linalg.norm(left)
     out = []

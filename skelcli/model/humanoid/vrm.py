@@ -72,12 +72,12 @@ def _type_name(v: Any) -> str:
 
 
 def _node_problem(v: Any, count: int, ptr: str) -> Problem | None:
+    """A bad-node problem for ``v`` unless it is a node index below ``count``."""
+    shown = v if v is None or isinstance(v, (bool, int, float, str)) else _type_name(v)
     # bool is an int subclass in Python but never a JSON integer.
     if isinstance(v, bool) or not isinstance(v, int):
         reason = "missing" if v is None else "not-integer"
-        return Problem(BAD_NODE, ptr, {"node": v if v is None or isinstance(
-            v, (int, float, str, bool)) else _type_name(v), "reason": reason,
-            "count": count})
+        return Problem(BAD_NODE, ptr, {"node": shown, "reason": reason, "count": count})
     if not 0 <= v < count:
         return Problem(BAD_NODE, ptr, {"node": v, "reason": "out-of-range", "count": count})
     return None
