@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import numpy as np
+from hypothesis import given, settings, strategies as st
 import pytest
 
 from skelcli.model.humanoid import auto_map
@@ -237,3 +238,20 @@ def test_skeleton_on_an_a_pose(turn):
     names, parents, world, index = build_rig(rest_positions(arm_angle=40), turn=turn)
     got = {b: j for b, (j, _c) in skeleton_map(parents, world).items()}
     assert got == {b: index[b] for b in BODY}
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.tuples(st.floats(0, 1), st.floats(-1, 1), st.floats(-1, 2), st.floats(-1, 1),
+                          st.sampled_from(["Hips", "spine_01", "thigh_l", "LeftHand", "x", ""])),
+                min_size=0, max_size=40))
+def test_auto_map_never_raises_on_random_trees(rows):
+    n = len(rows)
+    parents = np.array([int(r[0] * k) if k else -1 for k, r in enumerate(rows)])
+    world = np.tile(np.eye(4), (n, 1, 1))
+    for k, r in enumerate(rows):
+        world[k, :3, 3] = r[1:4]
+    am = auto_map([r[4] for r in rows], parents, world, list(range(n)))
+    joints = [m.joint for m in am.matches.values()]
+    assert len(joints) == len(set(joints))
+    assert sorted(joints + am.unmapped_joints) == list(range(n))
+    assert all(0 <= m.confidence <= 1 for m in am.matches.values())
