@@ -1,0 +1,219 @@
+"""Quaternion and Euler helpers on plain numpy arrays.
+
+Quaternions are glTF order ``(x, y, z, w)``, Hamilton product, acting on column
+vectors: ``quat_mul(a, b)`` rotates by ``b`` first, then by ``a`` (same as the
+matrix product ``A @ B``).  Every function broadcasts over leading axes.
+
+Euler orders are strings such as ``"ZXY"``: the angles compose as *intrinsic*
+rotations in the listed order, ``R = R_first @ R_second @ R_third`` (BVH channel
+semantics).  Only the six Tait-Bryan orders are supported.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = [
+    "EULER_ORDERS", "quat_identity", "quat_mul", "quat_conj", "quat_normalize", "quat_rotate",
+    "quat_to_matrix", "matrix_to_quat", "quat_from_axis_angle", "quat_canonical", "quat_angle",
+    "slerp", "euler_to_quat", "euler_to_matrix", "matrix_to_euler", "quat_to_euler",
+    "rigid_rotation",
+]
+
+EULER_ORDERS = ("XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX")
+_AXIS = {"X": 0, "Y": 1, "Z": 2}
+
+
+def quat_identity(shape: tuple[int, ...] = ()) -> np.ndarray:
+    """Identity quaternions of the given leading shape."""
+    q = np.zeros(tuple(shape) + (4,))
+    q[..., 3] = 1.0
+    return q
+
+
+def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product ``a * b`` (apply ``b`` first)."""
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    ax, ay, az, aw = np.moveaxis(a, -1, 0)
+    bx, by, bz, bw = np.moveaxis(b, -1, 0)
+    return np.stack([
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+        aw * bw - ax * bx - ay * by - az * bz,
+    ], axis=-1)
+
+
+def quat_conj(q: np.ndarray) -> np.ndarray:
+    """Conjugate, the inverse of a unit quaternion."""
+    q = np.array(q, dtype=float)
+    q[..., :3] *= -1.0
+    return q
+
+
+def quat_normalize(q: np.ndarray) -> np.ndarray:
+    """Unit quaternions; raises ValueError on zero or non-finite input."""
+    q = np.asarray(q, dtype=float)
+    n = np.linalg.norm(q, axis=-1, keepdims=True)
+    if not np.all(np.isfinite(n)) or np.any(n < 1e-12):
+        raise ValueError("quaternion with zero or non-finite norm")
+    return q / n
+
+
+def quat_canonical(q: np.ndarray) -> np.ndarray:
+    """Same rotations with ``w >= 0`` (sign-free comparison in tests and output)."""
+    q = np.asarray(q, dtype=float)
+    return np.where(q[..., 3:4] < 0.0, -q, q)
+
+
+def quat_angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Angle in radians of the rotation taking ``b`` to ``a`` (sign-insensitive)."""
+    d = quat_mul(quat_conj(b), a)
+    v = np.linalg.norm(d[..., :3], axis=-1)
+    # atan2 keeps precision for tiny angles, where acos(w) would lose half the digits
+    return 2.0 * np.arctan2(v, np.abs(d[..., 3]))
+
+
+def quat_rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Rotate vectors ``v (..., 3)`` by unit quaternions ``q (..., 4)``."""
+    q = np.asarray(q, dtype=float)
+    v = np.asarray(v, dtype=float)
+    u, w = q[..., :3], q[..., 3:4]
+    t = 2.0 * np.cross(u, v)
+    return v + w * t + np.cross(u, t)
+
+
+def quat_to_matrix(q: np.ndarray) -> np.ndarray:
+    """Rotation matrices ``(..., 3, 3)`` of unit quaternions."""
+    x, y, z, w = np.moveaxis(np.asarray(q, dtype=float), -1, 0)
+    return np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
+        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
+        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
+    ], -2)
+
+
+def matrix_to_quat(m: np.ndarray) -> np.ndarray:
+    """Unit quaternions of rotation matrices ``(..., 3, 3)`` (Shepperd's method)."""
+    m = np.asarray(m, dtype=float)
+    m00, m11, m22 = m[..., 0, 0], m[..., 1, 1], m[..., 2, 2]
+    # four candidate forms; pick per matrix the one with the largest pivot (no cancellation)
+    cand = np.stack([
+        np.stack([1 + m00 - m11 - m22, m[..., 0, 1] + m[..., 1, 0], m[..., 0, 2] + m[..., 2, 0],
+                  m[..., 2, 1] - m[..., 1, 2]], -1),
+        np.stack([m[..., 0, 1] + m[..., 1, 0], 1 - m00 + m11 - m22, m[..., 1, 2] + m[..., 2, 1],
+                  m[..., 0, 2] - m[..., 2, 0]], -1),
+        np.stack([m[..., 0, 2] + m[..., 2, 0], m[..., 1, 2] + m[..., 2, 1], 1 - m00 - m11 + m22,
+                  m[..., 1, 0] - m[..., 0, 1]], -1),
+        np.stack([m[..., 2, 1] - m[..., 1, 2], m[..., 0, 2] - m[..., 2, 0], m[..., 1, 0] - m[..., 0, 1],
+                  1 + m00 + m11 + m22], -1),
+    ], -2)
+    pivot = np.stack([1 + m00 - m11 - m22, 1 - m00 + m11 - m22, 1 - m00 - m11 + m22,
+                      1 + m00 + m11 + m22], -1)
+    k = np.argmax(pivot, axis=-1)
+    q = np.take_along_axis(cand, k[..., None, None], axis=-2)[..., 0, :]
+    return quat_canonical(q / np.linalg.norm(q, axis=-1, keepdims=True))
+
+
+def quat_from_axis_angle(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """Quaternions rotating by ``angle`` radians about ``axis`` (normalised here)."""
+    axis = np.asarray(axis, dtype=float)
+    axis = axis / np.linalg.norm(axis, axis=-1, keepdims=True)
+    half = 0.5 * np.asarray(angle, dtype=float)[..., None]
+    return np.concatenate([axis * np.sin(half), np.cos(half)], axis=-1)
+
+
+def slerp(q0: np.ndarray, q1: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Shortest-path spherical interpolation, ``t`` broadcast against ``q0[..., 0]``."""
+    q0 = np.asarray(q0, dtype=float)
+    q1 = np.asarray(q1, dtype=float)
+    t = np.asarray(t, dtype=float)[..., None]
+    d = np.sum(q0 * q1, axis=-1, keepdims=True)
+    q1 = np.where(d < 0.0, -q1, q1)  # shortest arc, as glTF viewers (three.js) interpolate
+    d = np.abs(d)
+    theta = np.arccos(np.clip(d, -1.0, 1.0))
+    s = np.sin(theta)
+    small = s < 1e-9
+    safe = np.where(small, 1.0, s)
+    w0 = np.where(small, 1.0 - t, np.sin((1.0 - t) * theta) / safe)
+    w1 = np.where(small, t, np.sin(t * theta) / safe)
+    out = w0 * q0 + w1 * q1
+    return out / np.linalg.norm(out, axis=-1, keepdims=True)
+
+
+def _order(order: str) -> tuple[int, int, int, float]:
+    o = order.upper()
+    if o not in EULER_ORDERS:
+        raise ValueError(f"unsupported euler order {order!r} (one of {', '.join(EULER_ORDERS)})")
+    i, j, k = (_AXIS[c] for c in o)
+    # +1 when (i, j, k) is a cyclic permutation of (x, y, z), i.e. k = i x j
+    sign = 1.0 if (j - i) % 3 == 1 else -1.0
+    return i, j, k, sign
+
+
+def _axis_matrix(axis: int, angle: np.ndarray) -> np.ndarray:
+    c, s = np.cos(angle), np.sin(angle)
+    m = np.zeros(np.shape(angle) + (3, 3))
+    a, b = (axis + 1) % 3, (axis + 2) % 3
+    m[..., axis, axis] = 1.0
+    m[..., a, a] = c
+    m[..., b, b] = c
+    m[..., a, b] = -s
+    m[..., b, a] = s
+    return m
+
+
+def euler_to_matrix(angles: np.ndarray, order: str) -> np.ndarray:
+    """Matrices of intrinsic Euler angles (radians, ``(..., 3)`` in ``order``'s order)."""
+    i, j, k, _ = _order(order)
+    a = np.asarray(angles, dtype=float)
+    return _axis_matrix(i, a[..., 0]) @ _axis_matrix(j, a[..., 1]) @ _axis_matrix(k, a[..., 2])
+
+
+def euler_to_quat(angles: np.ndarray, order: str) -> np.ndarray:
+    """Quaternions of intrinsic Euler angles: ``q_first * q_second * q_third``."""
+    _order(order)
+    a = np.asarray(angles, dtype=float)
+    axes = np.eye(3)
+    q = quat_identity(a.shape[:-1])
+    for n, c in enumerate(order.upper()):
+        q = quat_mul(q, quat_from_axis_angle(axes[_AXIS[c]], a[..., n]))
+    return q
+
+
+def matrix_to_euler(m: np.ndarray, order: str) -> np.ndarray:
+    """Intrinsic Euler angles (radians, ``(..., 3)``) of rotation matrices.
+
+    The middle angle lies in [-pi/2, pi/2].  At and near gimbal lock the first angle
+    is ill-conditioned, so the third is solved from the residual
+    ``R_first(a)^T @ R``: whatever error the first angle has, the third absorbs it and
+    the angles still reproduce ``m`` to rounding.
+    """
+    i, j, k, s = _order(order)
+    m = np.asarray(m, dtype=float)
+    # R[i,k] = s*sin(b); |cos b| from the two other entries of row i keeps atan2 accurate at +-90
+    b = np.arctan2(s * m[..., i, k], np.hypot(m[..., i, i], m[..., i, j]))
+    # at exact lock both entries vanish and atan2 gives 0 (any first angle is valid there)
+    a = np.arctan2(-s * m[..., j, k], m[..., k, k])
+    r = np.swapaxes(_axis_matrix(i, a), -1, -2) @ m  # = R_j(b) @ R_k(c); its row j is R_k(c)'s
+    c = np.arctan2(s * r[..., j, i], r[..., j, j])
+    return np.stack([a, b, c], axis=-1)
+
+
+def quat_to_euler(q: np.ndarray, order: str) -> np.ndarray:
+    """Intrinsic Euler angles (radians) of unit quaternions; see matrix_to_euler."""
+    return matrix_to_euler(quat_to_matrix(q), order)
+
+
+def rigid_rotation(m: np.ndarray) -> np.ndarray:
+    """Nearest rotation (polar factor) of ``(..., 3, 3)`` matrices that may carry scale/shear.
+
+    A negative determinant (mirroring) keeps the rotation closest to the mirrored
+    frame; the reflection itself cannot be represented and is dropped.
+    """
+    u, _, vt = np.linalg.svd(np.asarray(m, dtype=float))
+    d = np.sign(np.linalg.det(u @ vt))
+    d = np.where(d == 0, 1.0, d)
+    u = u.copy()
+    u[..., :, 2] *= d[..., None]
+    return u @ vt
