@@ -1,0 +1,392 @@
+"""BVH (Biovision hierarchy) motion files: write, strict read, local transforms.
+
+Semantics follow three.js ``BVHLoader``:
+
+* a joint's local translation is ``OFFSET + (Xposition, Yposition, Zposition)``, absent
+  position channels counting as 0; so the all-zero frame is the rest pose;
+* rotation channels compose in the order listed, each post-multiplied:
+  ``R = R_first * R_second * R_third`` (intrinsic rotations), in degrees;
+* End Sites carry an OFFSET only and are not joints.
+
+Quaternions are glTF ``(x, y, z, w)``.  BVH has joints with rigid transforms only:
+callers exporting a glTF hierarchy fold non-joint nodes into their child joints (their
+transforms composed into the child's offset and rotation) and turn scale into
+position channels on the children; ``skelcli.model.fold.fold_nonjoint()`` does both
+from per-frame local matrices.
+"""
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+from typing import Mapping, Sequence
+
+import numpy as np
+
+from skelcli.model.rotations import (EULER_ORDERS, matrix_to_euler, quat_from_axis_angle, quat_identity,
+                                     quat_mul, quat_to_matrix)
+
+__all__ = ["Bvh", "BvhError", "CHANNELS", "write_bvh", "bvh_from_local", "read_bvh", "bvh_local",
+           "safe_names"]
+
+CHANNELS = ("Xposition", "Yposition", "Zposition", "Xrotation", "Yrotation", "Zrotation")
+_CANON = {c.lower(): c for c in CHANNELS}
+_POSITIONS = ["Xposition", "Yposition", "Zposition"]
+
+
+class BvhError(ValueError):
+    """Malformed BVH text; ``line`` is 1-based (0 when not tied to a line)."""
+
+    def __init__(self, message: str, line: int = 0) -> None:
+        super().__init__(f"line {line}: {message}" if line else message)
+        self.line = line
+
+
+@dataclass
+class Bvh:
+    """A parsed BVH file; joints in file (depth-first) order, ``parents[root] == -1``."""
+
+    names: list[str]
+    parents: np.ndarray                    # (N,) int
+    offsets: np.ndarray                    # (N, 3)
+    channels: list[tuple[str, ...]]        # per joint, canonical spelling, file order
+    frame_time: float
+    frames: np.ndarray                     # (F, C), columns in file order
+    end_sites: list[tuple[int, np.ndarray]] = field(default_factory=list)  # (joint, OFFSET)
+
+    def channel_starts(self) -> np.ndarray:
+        """First frame column of each joint."""
+        n = np.array([len(c) for c in self.channels], dtype=int)
+        return np.concatenate([[0], np.cumsum(n)[:-1]]).astype(int)
+
+
+# ---- writing ----------------------------------------------------------------------------
+
+def _fmt(x: float, precision: int | None) -> str:
+    if precision is not None:
+        return f"{round(x, precision) + 0.0:.{precision}f}"  # + 0.0 turns -0.0 into 0.0
+    s = repr(x + 0.0)  # shortest text that reads back to the same double
+    return s if "e" not in s else np.format_float_positional(x, unique=True, trim="-")
+
+
+def _dfs(parents: Sequence[int]) -> list[int]:
+    n = len(parents)
+    roots = [i for i, p in enumerate(parents) if p < 0]
+    if len(roots) != 1:
+        raise ValueError(f"BVH needs exactly one root joint, got {len(roots)}")
+    kids: list[list[int]] = [[] for _ in range(n)]
+    for i, p in enumerate(parents):
+        if p >= n:
+            raise ValueError(f"joint {i}: parent {p} out of range")
+        if p >= 0:
+            kids[p].append(i)
+    order, stack = [], [roots[0]]
+    while stack:
+        j = stack.pop()
+        order.append(j)
+        stack.extend(reversed(kids[j]))
+    if len(order) != n:
+        raise ValueError("joint parents contain a cycle")
+    return order
+
+
+def safe_names(names: Sequence[str]) -> list[str]:
+    """BVH-safe unique names: whitespace and braces become '_', empties and repeats get a suffix."""
+    out, seen = [], set()
+    for i, n in enumerate(names):
+        base = re.sub(r"[\s{}]", "_", n) or f"joint{i}"
+        s, k = base, 1
+        while s in seen:
+            k += 1
+            s = f"{base}_{k}"
+        seen.add(s)
+        out.append(s)
+    return out
+
+
+def write_bvh(names: Sequence[str], parents: Sequence[int], offsets: np.ndarray,
+              channels: Sequence[Sequence[str]], frames: np.ndarray, frame_time: float, *,
+              end_sites: Mapping[int, Sequence[float]] | None = None,
+              precision: int | None = None) -> str:
+    """BVH text.  ``frames (F, C)`` columns are joint 0's channels, then joint 1's, ...
+
+    Joints are written depth-first (children in index order) and the columns reordered
+    to match.  Leaf joints get an End Site with the offset from ``end_sites`` (zero when
+    absent).  ``precision=None`` writes the shortest exact decimal of every number.
+    """
+    n = len(names)
+    offsets = np.asarray(offsets, dtype=float)
+    frames = np.asarray(frames, dtype=float)
+    end_sites = dict(end_sites or {})
+    if len(parents) != n or len(channels) != n or offsets.shape != (n, 3):
+        raise ValueError("names, parents, offsets (N, 3) and channels must describe the same joints")
+    if list(safe_names(names)) != list(names):
+        raise ValueError("joint names must be unique, non-empty, without whitespace or braces "
+                         "(see safe_names)")
+    chans = []
+    for j, cs in enumerate(channels):
+        canon = [_CANON.get(c.lower(), "") for c in cs]
+        if "" in canon or len(set(canon)) != len(canon):
+            raise ValueError(f"joint {names[j]!r}: bad channels {list(cs)}")
+        chans.append(canon)
+    width = sum(len(c) for c in chans)
+    if frames.ndim != 2 or frames.shape[1] != width:
+        raise ValueError(f"frames must have shape (F, {width}), got {frames.shape}")
+    if not (np.all(np.isfinite(frames)) and np.all(np.isfinite(offsets))):
+        raise ValueError("frames and offsets must be finite")
+    if not (np.isfinite(frame_time) and frame_time > 0):
+        raise ValueError(f"frame time must be positive, got {frame_time!r}")
+    order = _dfs([int(p) for p in parents])
+    starts = np.concatenate([[0], np.cumsum([len(c) for c in chans])]).astype(int)
+    cols = np.concatenate([np.arange(starts[j], starts[j + 1]) for j in order] + [np.zeros(0, int)])
+    has_kids = {int(p) for p in parents if p >= 0}
+
+    f = lambda x: _fmt(float(x), precision)  # noqa: E731
+    out = ["HIERARCHY"]
+    depth = {}
+    close: list[int] = []  # depths of joints still open, innermost last
+    for j in order:
+        d = 0 if parents[j] < 0 else depth[int(parents[j])] + 1
+        depth[j] = d
+        while close and close[-1] >= d:
+            out.append("\t" * close.pop() + "}")
+        tab = "\t" * d
+        out.append(f"{tab}{'ROOT' if d == 0 else 'JOINT'} {names[j]}")
+        out.append(tab + "{")
+        out.append(f"{tab}\tOFFSET {' '.join(f(v) for v in offsets[j])}")
+        out.append(f"{tab}\tCHANNELS {len(chans[j])}" + "".join(" " + c for c in chans[j]))
+        if j in end_sites or j not in has_kids:
+            e = np.asarray(end_sites.get(j, (0.0, 0.0, 0.0)), dtype=float)
+            if e.shape != (3,) or not np.all(np.isfinite(e)):
+                raise ValueError(f"joint {names[j]!r}: End Site offset must be 3 finite numbers")
+            out += [f"{tab}\tEnd Site", f"{tab}\t{{", f"{tab}\t\tOFFSET {' '.join(f(v) for v in e)}",
+                    f"{tab}\t}}"]
+        close.append(d)
+    while close:
+        out.append("\t" * close.pop() + "}")
+    out += ["MOTION", f"Frames: {frames.shape[0]}", f"Frame Time: {_fmt(float(frame_time), None)}"]
+    data = frames[:, cols]
+    out += [" ".join(f(v) for v in row) for row in data]
+    return "\n".join(out) + "\n"
+
+
+def bvh_from_local(names: Sequence[str], parents: Sequence[int], rest_translations: np.ndarray,
+                   rotations: np.ndarray, translations: np.ndarray | None = None, *,
+                   order: str = "ZXY", moved: Sequence[bool] | None = None,
+                   frame_time: float = 1.0 / 30.0, end_sites: Mapping[int, Sequence[float]] | None = None,
+                   precision: int | None = None) -> str:
+    """BVH text from per-frame local rotations ``(F, N, 4)`` quats or ``(F, N, 3, 3)`` matrices.
+
+    OFFSET is each joint's rest translation (the root's: its rest position), so the
+    zero pose is the rest pose.  The root gets ``X/Y/Zposition`` + three rotations in
+    ``order``; other joints three rotations, plus position channels where ``moved``
+    (default: where ``translations`` departs from rest), valued ``translation - OFFSET``.
+    Euler angles are unwrapped along the frames so channels do not jump by 360.
+    """
+    if order.upper() not in EULER_ORDERS:
+        raise ValueError(f"unsupported euler order {order!r}")
+    rest = np.asarray(rest_translations, dtype=float)
+    rot = np.asarray(rotations, dtype=float)
+    n = len(names)
+    mats = rot if rot.shape[-2:] == (3, 3) else quat_to_matrix(rot)
+    if mats.ndim != 4 or mats.shape[1] != n:
+        raise ValueError(f"rotations must be (F, {n}, 4) or (F, {n}, 3, 3), got {rot.shape}")
+    nf = mats.shape[0]
+    trans = np.broadcast_to(rest, (nf, n, 3)) if translations is None else np.asarray(translations, float)
+    if rest.shape != (n, 3) or trans.shape != (nf, n, 3):
+        raise ValueError("rest_translations must be (N, 3) and translations (F, N, 3)")
+    if moved is None:
+        tol = 1e-9 * max(1.0, float(np.abs(rest).max(initial=0.0)))
+        mask = np.any(np.abs(trans - rest) > tol, axis=(0, 2))
+    else:
+        mask = np.asarray(moved, dtype=bool)
+    rot_names = [f"{c}rotation" for c in order.upper()]
+    # unwrap keeps each channel continuous across frames (same rotations, no 360 jumps)
+    angles = np.degrees(np.unwrap(matrix_to_euler(mats, order), axis=0)) if nf else np.zeros((0, n, 3))
+    channels, cols = [], []
+    for j in range(n):
+        if parents[j] < 0 or mask[j]:
+            channels.append(_POSITIONS + rot_names)
+            cols += [trans[:, j] - rest[j], angles[:, j]]
+        else:
+            channels.append(rot_names)
+            cols.append(angles[:, j])
+    frames = np.concatenate(cols, axis=1) if cols else np.zeros((nf, 0))
+    return write_bvh(names, parents, rest, channels, frames, frame_time, end_sites=end_sites,
+                     precision=precision)
+
+
+# ---- reading ----------------------------------------------------------------------------
+
+_TOKEN = re.compile(r"[{}]|[^\s{}]+")
+
+
+def _number(tok: str, line: int, what: str) -> float:
+    try:
+        v = float(tok)
+    except ValueError:
+        raise BvhError(f"{what}: {tok!r} is not a number", line) from None
+    if not np.isfinite(v):
+        raise BvhError(f"{what}: {tok!r} is not finite", line)
+    return v
+
+
+def read_bvh(text: str, *, max_values: int = 50_000_000, max_joints: int = 10_000) -> Bvh:
+    """Parse BVH text strictly; BvhError (a ValueError) names the line of any problem.
+
+    One ROOT only.  Keywords are case-insensitive, channels accepted in any order.
+    ``frames x channels`` is bounded by ``max_values`` before anything is allocated.
+    """
+    lines = text.lstrip("\ufeff").splitlines()
+    motion = next((i for i, s in enumerate(lines) if s.strip().upper() == "MOTION"), None)
+    toks = [(m.group(), i + 1) for i, s in enumerate(lines[:motion]) for m in _TOKEN.finditer(s)]
+    pos = 0
+    last = toks[-1][1] if toks else len(lines)
+
+    def take(what: str) -> tuple[str, int]:
+        nonlocal pos
+        if pos >= len(toks):
+            raise BvhError(f"unexpected end of hierarchy, expected {what}", last)
+        pos += 1
+        return toks[pos - 1]
+
+    def expect(word: str) -> int:
+        tok, ln = take(word)
+        if tok.upper() != word.upper():
+            raise BvhError(f"expected {word!r}, got {tok!r}", ln)
+        return ln
+
+    expect("HIERARCHY")
+    names: list[str] = []
+    parents: list[int] = []
+    offsets: list[list[float]] = []
+    channels: list[tuple[str, ...]] = []
+    end_sites: list[tuple[int, np.ndarray]] = []
+    stack: list[int] = []  # open nodes: joint index, or -1 for an End Site
+
+    def node(kind: str) -> None:
+        if kind == "END":
+            word, ln = take("'Site'")
+            if word.upper() != "SITE":
+                raise BvhError(f"expected 'End Site', got 'End {word}'", ln)
+            name = "End Site"
+        else:
+            name, ln = take("a joint name")
+            if name in ("{", "}"):
+                raise BvhError(f"{kind} without a name", ln)
+        name_line = ln
+        expect("{")
+        ln = expect("OFFSET")
+        off = [_number(take("OFFSET value")[0], ln, "OFFSET") for _ in range(3)]
+        if pos < len(toks) and _is_float(toks[pos][0]):
+            raise BvhError("OFFSET has more than 3 values", toks[pos][1])
+        if kind == "END":
+            if stack[-1] < 0:
+                raise BvhError("End Site inside an End Site", ln)
+            end_sites.append((stack[-1], np.array(off)))
+            stack.append(-1)
+            return
+        if name in names:
+            raise BvhError(f"duplicate joint name {name!r}", name_line)
+        if len(names) >= max_joints:
+            raise BvhError(f"more than {max_joints} joints", name_line)
+        ln = expect("CHANNELS")
+        tok, _ = take("channel count")
+        if not tok.isdigit() or int(tok) > 6:
+            raise BvhError(f"channel count must be 0..6, got {tok!r}", ln)
+        cs = []
+        for _ in range(int(tok)):
+            c, lc = take("a channel name")
+            if c.lower() not in _CANON or _CANON[c.lower()] in cs:
+                raise BvhError(f"bad or repeated channel {c!r}", lc)
+            cs.append(_CANON[c.lower()])
+        names.append(name)
+        parents.append(stack[-1] if stack else -1)
+        offsets.append(off)
+        channels.append(tuple(cs))
+        stack.append(len(names) - 1)
+
+    expect("ROOT")
+    node("ROOT")
+    while stack:
+        tok, ln = take("'}'")
+        up = tok.upper()
+        if tok == "}":
+            stack.pop()
+        elif up in ("JOINT", "END"):
+            if stack[-1] < 0:
+                raise BvhError("an End Site cannot have children", ln)
+            node(up)
+        elif up == "ROOT":
+            raise BvhError("more than one ROOT is not supported", ln)
+        else:
+            raise BvhError(f"expected JOINT, End Site or '}}', got {tok!r}", ln)
+    if pos < len(toks):
+        tok, ln = toks[pos]
+        raise BvhError("more than one ROOT is not supported" if tok.upper() == "ROOT"
+                       else f"unexpected {tok!r} after the hierarchy", ln)
+    if motion is None:
+        raise BvhError("missing MOTION section", len(lines))
+
+    rest = [(i + 1, s.strip()) for i, s in enumerate(lines[motion + 1:], start=motion + 1) if s.strip()]
+    if len(rest) < 2:
+        raise BvhError("MOTION needs 'Frames:' and 'Frame Time:' lines", len(lines))
+    m = re.fullmatch(r"frames\s*:\s*(\S+)", rest[0][1], re.IGNORECASE)
+    if not m or not m.group(1).isdigit():
+        raise BvhError(f"expected 'Frames: <count>', got {rest[0][1][:40]!r}", rest[0][0])
+    nframes = int(m.group(1))
+    m = re.fullmatch(r"frame\s+time\s*:\s*(\S+)", rest[1][1], re.IGNORECASE)
+    if not m:
+        raise BvhError(f"expected 'Frame Time: <seconds>', got {rest[1][1][:40]!r}", rest[1][0])
+    frame_time = _number(m.group(1), rest[1][0], "Frame Time")
+    if frame_time <= 0:
+        raise BvhError(f"Frame Time must be positive, got {frame_time!r}", rest[1][0])
+    width = sum(len(c) for c in channels)
+    data = rest[2:] if width else []
+    # checked before allocating anything frame-sized; joints count too, bvh_local fills (F, N, 7)
+    if nframes * max(width, len(names), 1) > max_values:
+        raise BvhError(f"{nframes} frames x {width} channels ({len(names)} joints) exceeds the limit "
+                       f"of {max_values} values", rest[0][0])
+    if width and len(data) != nframes:
+        ln = data[nframes][0] if len(data) > nframes else (data[-1][0] if data else rest[1][0])
+        raise BvhError(f"Frames: {nframes} but {len(data)} frame lines", ln)
+    if not width and len(rest) > 2:
+        raise BvhError("frame data present but the hierarchy has no channels", rest[2][0])
+    frames = np.zeros((nframes, width))
+    for f, (ln, s) in enumerate(data):
+        vals = s.split()
+        if len(vals) != width:
+            raise BvhError(f"frame {f} has {len(vals)} values, expected {width}", ln)
+        try:
+            frames[f] = np.array(vals, dtype=float)
+        except ValueError:
+            bad = next(v for v in vals if not _is_float(v))
+            raise BvhError(f"frame {f}: {bad!r} is not a number", ln) from None
+        if not np.all(np.isfinite(frames[f])):
+            raise BvhError(f"frame {f} has a non-finite value", ln)
+    return Bvh(names, np.array(parents, dtype=int), np.array(offsets, dtype=float).reshape(-1, 3),
+               channels, frame_time, frames, end_sites)
+
+
+def _is_float(s: str) -> bool:
+    try:
+        float(s)
+        return True
+    except ValueError:
+        return False
+
+
+def bvh_local(bvh: Bvh) -> tuple[np.ndarray, np.ndarray]:
+    """Local rotations ``(F, N, 4)`` and translations ``(F, N, 3)`` per frame, as BVHLoader."""
+    nf, n = bvh.frames.shape[0], len(bvh.names)
+    rot = quat_identity((nf, n))
+    trans = np.repeat(bvh.offsets[None], nf, axis=0)
+    axes = np.eye(3)
+    for j, (cs, start) in enumerate(zip(bvh.channels, bvh.channel_starts())):
+        for k, c in enumerate(cs):
+            v = bvh.frames[:, start + k]
+            a = "XYZ".index(c[0])
+            if c.endswith("position"):
+                trans[:, j, a] += v
+            else:  # post-multiply: channels compose in the order listed
+                rot[:, j] = quat_mul(rot[:, j], quat_from_axis_angle(axes[a], np.radians(v)))
+    return rot, trans
