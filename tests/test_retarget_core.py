@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from skelcli.model.retarget import (HumanoidRest, denormalize, fold_plan, fps_times, hips_scale,
-                                    normalize, resample_tracks, retarget_hips_translation,
+                                    humanoid_rest, normalize, resample_tracks, retarget_hips_translation,
                                     retarget_rotations, retarget_tracks, sample_quat, union_times)
 from skelcli.model.rotations import quat_angle, quat_canonical, quat_mul, quat_normalize
 
@@ -373,3 +373,21 @@ def test_bad_shapes_raise():
         retarget_rotations(rs, rs, {"hips": None}, np.zeros((3, 2, 4)))
     with pytest.raises(ValueError):
         HumanoidRest(("hips", "hips"), np.zeros((2, 4)) + [0, 0, 0, 1], np.zeros((2, 4)) + [0, 0, 0, 1])
+
+
+def test_humanoid_rest_from_world_matrices_ignores_scale():
+    rng = np.random.default_rng(12)
+    rig = make_rig(rng)
+    names = [n for n, _, _ in rig["nodes"]]
+    parents = [names.index(p) if p else -1 for _, p, _ in rig["nodes"]]
+    w = world_rest(rig)
+    world = np.array([w[n] for n in names])
+    bones = {b: i for i, (_, _, b) in enumerate(rig["nodes"]) if b}
+    ref = rest_data(rig)
+    got = humanoid_rest(bones, parents, world)
+    assert got.bones == ref.bones
+    assert quat_angle(got.world_rot, ref.world_rot).max() < 1e-14
+    assert quat_angle(got.parent_world_rot, ref.parent_world_rot).max() < 1e-14
+    scaled = world.copy()
+    scaled[:, :3, :3] *= 3.0  # a uniformly scaled scene: same rotations
+    assert quat_angle(humanoid_rest(bones, parents, scaled).world_rot, ref.world_rot).max() < 1e-14

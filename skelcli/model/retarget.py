@@ -25,10 +25,11 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from skelcli.model.rotations import quat_conj, quat_identity, quat_mul, quat_normalize, slerp
+from skelcli.model.rotations import (matrix_to_quat, quat_conj, quat_identity, quat_mul, quat_normalize,
+                                     rigid_rotation, slerp)
 
 __all__ = [
-    "HumanoidRest", "normalize", "denormalize", "fold_plan", "retarget_rotations",
+    "HumanoidRest", "humanoid_rest", "normalize", "denormalize", "fold_plan", "retarget_rotations",
     "hips_scale", "retarget_hips_translation", "union_times", "fps_times", "sample_linear",
     "sample_quat", "resample_tracks", "retarget_tracks",
 ]
@@ -68,6 +69,23 @@ class HumanoidRest:
     def local_rot(self) -> np.ndarray:
         """Rest local rotations ``L = P^-1 * W``."""
         return quat_mul(quat_conj(self.parent_world_rot), self.world_rot)
+
+
+def humanoid_rest(bones: Mapping[str, int], parents: Sequence[int], rest_world: np.ndarray) -> HumanoidRest:
+    """HumanoidRest from node rest world matrices ``(M, 4, 4)`` and node parents (-1: scene root).
+
+    ``bones`` maps humanoid bone name -> node index.  Rotations are the polar (rigid)
+    part of the world matrices, so scaled ancestors do not skew them.
+    """
+    w = np.asarray(rest_world, dtype=float)
+    names = tuple(bones)
+    nodes = [int(bones[b]) for b in names]
+    if w.ndim != 3 or w.shape[1:] != (4, 4) or any(not 0 <= i < len(w) for i in nodes):
+        raise ValueError("rest_world must be (M, 4, 4) and bone nodes index it")
+    rot = matrix_to_quat(rigid_rotation(w[:, :3, :3]))
+    ident = np.array([0.0, 0.0, 0.0, 1.0])
+    par = [rot[parents[i]] if parents[i] >= 0 else ident for i in nodes]
+    return HumanoidRest(names, rot[nodes].reshape(-1, 4), np.array(par).reshape(-1, 4))
 
 
 def normalize(rest_world_rot: np.ndarray, rest_parent_world_rot: np.ndarray,
