@@ -9,7 +9,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from skelcli.file.bvh import BvhError, bvh_from_local, bvh_local, read_bvh, safe_names, write_bvh
+from skelcli.file.bvh import BvhError, read_bvh, safe_names, write_bvh
+from skelcli.model.bvh_motion import bvh_from_local, bvh_local
 from skelcli.model.fold import fold_nonjoint
 from skelcli.model.rotations import (EULER_ORDERS, euler_to_quat, quat_angle, quat_canonical,
                                      quat_normalize, quat_to_euler)

@@ -29,7 +29,6 @@ BONE_NAMES: tuple[str, ...] = (
     "rightShoulder", "rightUpperArm", "rightLowerArm", "rightHand",
     *_finger_names("left"), *_finger_names("right"),
 )
-BONE_INDEX: dict[str, int] = {b: i for i, b in enumerate(BONE_NAMES)}
 
 REQUIRED: frozenset[str] = frozenset({
     "hips", "spine", "head",
