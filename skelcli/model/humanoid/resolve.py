@@ -1,0 +1,133 @@
+"""The humanoid map of an asset, as every command uses it: the file's own (``VRMC_vrm``,
+``VRM``, ``VRMC_vrm_animation``), a map file (``--map``: the JSON `skelcli humanoid -o` writes),
+or an automatic map of the rig (names, else the skeleton's shape).
+
+    from skelcli import load
+    from skelcli.model.humanoid.resolve import humanoid
+    h = humanoid(load("avatar.vrm"))          # None: the file has no map (auto=True makes one)
+    h.nodes["leftUpperArm"]                   # glTF node index
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ...errors import AssetError
+from .automap import auto_map
+from .bones import BONE_NAMES, REQUIRED
+from .vrm import Problem, escape, read_map
+
+if TYPE_CHECKING:
+    from ..loader import Asset, Skeleton
+
+MAX_MAP_BYTES = 1 << 20  # a map file names at most 55 bones: anything larger is not one
+
+
+@dataclass
+class Bone:
+    """Where a humanoid bone is: its glTF node, that node's name, how sure and how found."""
+
+    node: int
+    name: str
+    confidence: float
+    method: str  # VRMC_vrm | VRM | VRMC_vrm_animation | map | name:<convention> | skeleton
+
+
+@dataclass
+class Humanoid:
+    """A resolved map: bones in VRM 1.0 names (spec order), what is missing, what is left over."""
+
+    source: str  # VRMC_vrm | VRM | VRMC_vrm_animation | auto | map
+    bones: dict[str, Bone]
+    missing_required: list[str]
+    unmapped_joints: list[int]  # glTF nodes of the rig's joints that no bone names
+    pointers: dict[str, str] = field(default_factory=dict)  # bone -> JSON pointer of its entry
+    problems: list[Problem] = field(default_factory=list)  # of the file's own map
+
+    @property
+    def nodes(self) -> dict[str, int]:
+        return {b: v.node for b, v in self.bones.items()}
+
+
+def rig(asset: Asset, skin: int | str | None = None) -> Skeleton:
+    """The hierarchy a map is made on: the chosen skin, else the skin with the most joints,
+    else the scene (a VRM without skins, a VRMA)."""
+    if skin is not None:
+        return asset.skeleton(skin)
+    skins = asset.skeletons()
+    if skins:
+        return max(skins, key=lambda sk: (int(np.asarray(sk.joint).sum()), -sk.skin))
+    return asset.scene_hierarchy()
+
+
+def humanoid(asset: Asset, *, skin: int | str | None = None, map_file: str | None = None,
+             auto: bool = False) -> Humanoid | None:
+    """The asset's humanoid map: the file's own unless ``auto`` (then an automatic one), with
+    ``map_file``'s bones replacing or completing it. None when there is nothing to map by."""
+    own = read_map(asset.doc.json)
+    if own is None and not auto and map_file is None:
+        return None
+    sk = rig(asset, skin)
+    names = list(asset.graph.names)
+    bones: dict[str, Bone] = {}
+    pointers: dict[str, str] = {}
+    source = "auto"
+    if own is not None and not auto:
+        source, pointers = own.source, dict(own.pointers)
+        bones = {b: Bone(n, names[n], 1.0, own.source) for b, n in own.bones.items()}
+    elif auto or own is None:
+        world = sk.world()[0]
+        found = auto_map(list(sk.names), np.asarray(sk.parents), world, [int(n) for n in sk.nodes])
+        bones = {b: Bone(m.node, names[m.node], float(m.confidence), m.method) for b, m in found.matches.items()}
+    if map_file is not None:
+        source = "map"
+        for b, n in read_map_file(map_file, names).items():
+            bones[b] = Bone(n, names[n], 1.0, "map")
+    bones = {b: bones[b] for b in BONE_NAMES if b in bones}
+    mapped = {v.node for v in bones.values()}
+    joints = [int(n) for n, j in zip(sk.nodes, sk.joint) if j and int(n) not in mapped]
+    missing = [b for b in BONE_NAMES if b in REQUIRED and b not in bones]
+    return Humanoid(source, bones, missing, joints, pointers, list(own.problems) if own and not auto else [])
+
+
+def read_map_file(path: str, names: list[str]) -> dict[str, int]:
+    """bone -> node of a map file: ``{"bones": {"hips": {"node": 3}, ...}}`` (what `skelcli humanoid
+    --json` prints), a bone's node given by index or by ``"name"``; bad entries are one-line errors."""
+    p = Path(path)
+    try:
+        if p.stat().st_size > MAX_MAP_BYTES:
+            raise AssetError(f"{p.stat().st_size:,} bytes: not a humanoid map (at most {MAX_MAP_BYTES:,})", "", path)
+        doc = json.loads(p.read_bytes())
+    except OSError as e:
+        raise AssetError(f"cannot read: {e.strerror or e}", "", path) from None
+    except ValueError as e:
+        raise AssetError(f"invalid JSON: {e}", "", path) from None
+    bones = doc.get("bones") if isinstance(doc, dict) else None
+    if not isinstance(bones, dict):
+        raise AssetError("expected an object with a \"bones\" object", "/bones" if isinstance(doc, dict) else "", path)
+    out = {}
+    for bone, entry in bones.items():
+        ptr = f"/bones/{escape(bone)}"
+        if bone not in BONE_NAMES:
+            raise AssetError(f"{bone!r} is not a VRM 1.0 humanoid bone", ptr, path)
+        out[bone] = _map_node(entry, ptr, names, path)
+    return out
+
+
+def _map_node(entry: Any, ptr: str, names: list[str], path: str) -> int:
+    if type(entry) is int or (isinstance(entry, dict) and "node" in entry):
+        n = entry if type(entry) is int else entry["node"]
+        if type(n) is not int or not 0 <= n < len(names):
+            raise AssetError(f"node {json.dumps(n)} is not a node index of the model (0..{len(names) - 1})",
+                             ptr if type(entry) is int else f"{ptr}/node", path)
+        return n
+    name = entry if isinstance(entry, str) else entry.get("name") if isinstance(entry, dict) else None
+    if not isinstance(name, str):
+        raise AssetError("expected a node index, a node name, or an object with \"node\" or \"name\"", ptr, path)
+    if name not in names:
+        raise AssetError(f"no node named {name!r} in the model", ptr, path)
+    return names.index(name)
