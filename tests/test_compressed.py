@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import sys
+from importlib.util import find_spec
 
 import numpy as np
 import pytest
@@ -22,6 +23,13 @@ MODELS = FIXTURES / "compressed" / "models"
 PAIRS = [(p, p.with_name(p.name.replace(".glb", ".twin.glb"))) for p in sorted(MODELS.glob("*.glb"))
          if not p.name.endswith(".twin.glb") and p.with_name(p.name.replace(".glb", ".twin.glb")).exists()]
 ALL = sorted(p for p in MODELS.glob("*.glb") if not p.name.endswith(".twin.glb"))
+# Draco files decode only with the [draco] extra: without it their tests skip (their SK003
+# behaviour is tested below with DracoPy blocked)
+NEEDS_DRACO = pytest.mark.skipif(find_spec("DracoPy") is None, reason="the [draco] extra (DracoPy) is not installed")
+
+
+def _draco(values, name=lambda v: v.name):
+    return [pytest.param(v, marks=NEEDS_DRACO) if ".draco." in name(v) else v for v in values]
 
 
 def run(*args):
@@ -39,7 +47,8 @@ def test_there_are_pairs_of_every_kind():
     assert {"gltfpack", "meshopt", "draco"} <= kinds, kinds
 
 
-@pytest.mark.parametrize("packed,twin", PAIRS, ids=lambda p: p.name)
+@pytest.mark.parametrize("packed,twin", [pytest.param(a, b, marks=NEEDS_DRACO) if ".draco." in a.name
+                                         else (a, b) for a, b in PAIRS], ids=lambda p: p.name)
 def test_compressed_reads_as_its_decoded_twin(packed, twin):
     a, b = skelcli.load(packed), skelcli.load(twin)
     assert len(a.clips) == len(b.clips) and a.nskins == b.nskins
@@ -57,7 +66,7 @@ def test_compressed_reads_as_its_decoded_twin(packed, twin):
     assert findings(packed) == findings(twin)
 
 
-@pytest.mark.parametrize("path", ALL, ids=lambda p: p.name)
+@pytest.mark.parametrize("path", _draco(ALL), ids=lambda p: p.name)
 def test_no_data_errors_on_valid_compressed_files(path):
     codes = {f[0] for f in findings(path)}
     assert not codes & {"SK000", "SK001", "SK002", "SK109"}, codes
@@ -70,14 +79,15 @@ def test_no_data_errors_on_valid_compressed_files(path):
     assert set(tree["extensions"]["decoded"]) == used & decodable
 
 
-def test_planted_defects_survive_compression():
+@pytest.mark.parametrize("kind", _draco(["gltfpack", "meshopt", "draco"], name=lambda k: f".{k}."))
+def test_planted_defects_survive_compression(kind):
     """The rig with planted defects (fixtures/compressed/defect_rig.py): the out-of-range joint
     index and the wrong IBM survive every tool; non-normalised weights survive Draco (the
     quantizers renormalise weights)."""
-    for kind in ("gltfpack", "meshopt", "draco"):
-        codes = {f[0] for f in findings(MODELS / f"defects.{kind}.glb")}
-        assert {"SK501", "SK305"} <= codes, (kind, codes)
-    assert "SK503" in {f[0] for f in findings(MODELS / "defects.draco.glb")}
+    codes = {f[0] for f in findings(MODELS / f"defects.{kind}.glb")}
+    assert {"SK501", "SK305"} <= codes, (kind, codes)
+    if kind == "draco":
+        assert "SK503" in codes
 
 
 def test_draco_without_dracopy_says_what_did_not_run(monkeypatch):

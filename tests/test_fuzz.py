@@ -8,7 +8,7 @@ traceback, "internal error", an SK001 finding, SK000 "check failed:"), no numpy 
 and one line on stderr for an error. Case counts are fixed (never a time budget), so a
 run tests the same inputs on every machine; how long cases take is benchmarks/run.py's.
 
-    SKELCLI_FUZZ=5000 pytest tests/test_fuzz.py      # a longer run (default: 3000 cases)
+    SKELCLI_FUZZ=3000 pytest tests/test_fuzz.py      # .ci/run's count (default: one case per seed × mutator)
     SKELCLI_FUZZ_SEED=7 ...                          # another deterministic sequence
     SKELCLI_FUZZ_SAVE=/tmp/crashes ...               # keep every failing input there
 
@@ -37,8 +37,6 @@ from conftest import CORPUS, FIXTURES, VALIDATOR
 from crash import result_crashes
 from skelcli.cli import cli
 
-DEFAULT_CASES = 3000  # the old default count (it finished inside the old 45 s budget)
-CASES = int(os.environ.get("SKELCLI_FUZZ", str(DEFAULT_CASES)))
 SEED = os.environ.get("SKELCLI_FUZZ_SEED", "skelcli")
 ONLY = os.environ.get("SKELCLI_FUZZ_CASE")
 SAVE = os.environ.get("SKELCLI_FUZZ_SAVE")
@@ -332,10 +330,17 @@ JSON_MUTATORS = {m_json_value, m_json_swap, m_json_delete, m_index, m_type_chang
                  m_graph}
 
 
+# Case k mutates seed k // len(MUTATORS) (mod the seeds) with mutator k % len(MUTATORS): the
+# default run, one case per (seed, mutator) pair, has every kind of case; longer runs repeat
+# each pair with other random details.
+DEFAULT_CASES = len(SEEDS) * len(MUTATORS)  # .ci/run sets SKELCLI_FUZZ=3000
+CASES = int(os.environ.get("SKELCLI_FUZZ", str(DEFAULT_CASES)))
+
+
 def mutate(case: int) -> tuple[Seed, bytes, str]:
     rng = random.Random(f"{SEED}-{case}")
-    seed = SEEDS[rng.randrange(len(SEEDS))]
-    fn = MUTATORS[rng.randrange(len(MUTATORS))]
+    seed = SEEDS[(case // len(MUTATORS)) % len(SEEDS)]
+    fn = MUTATORS[case % len(MUTATORS)]
     if fn in JSON_MUTATORS and seed.doc is None:
         fn = m_byte_flip
     try:
@@ -442,11 +447,24 @@ def test_seeds_are_clean(tmp_path):
     assert not failures, "\n".join(failures)
 
 
-def test_fuzz_mutations(tmp_path):
-    cases = [int(ONLY)] if ONLY else range(CASES)
+CHUNKS = 8  # the cases in interleaved slices, so pytest-xdist's workers share them
+
+
+@pytest.mark.parametrize("chunk", range(CHUNKS))
+def test_fuzz_mutations(tmp_path, chunk):
+    if ONLY and int(ONLY) % CHUNKS != chunk:
+        pytest.skip(f"SKELCLI_FUZZ_CASE={ONLY} runs in chunk {int(ONLY) % CHUNKS}")
+    cases = [int(ONLY)] if ONLY else range(chunk, CASES, CHUNKS)
     done, failures = _fuzz(tmp_path, cases)
     assert not failures, f"{len(failures)} of {done} cases failed:\n" + "\n".join(failures[:20])
     assert done == len(cases)
+
+
+def test_the_default_run_has_every_kind_of_case():
+    """Every seed meets every mutator, and every rotating command and check format runs."""
+    pairs = {(SEEDS.index(mutate(k)[0]), k % len(MUTATORS)) for k in range(DEFAULT_CASES)}
+    assert pairs == {(s, m) for s in range(len(SEEDS)) for m in range(len(MUTATORS))}
+    assert DEFAULT_CASES >= len(MORE) * 5 * 2  # MORE[k % 7], check -f [k % 5], fk variants [k % 2]
 
 
 def test_every_mutator_applies():
