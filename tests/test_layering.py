@@ -140,9 +140,7 @@ def test_package_layout():
         if init.parent == PKG:
             continue
         doc = ast.get_docstring(tree(init)) or ""
-        assert doc, f"{init.relative_to(ROOT)} has no docstring"
-    for layer in ("file", "model", "commands", "output"):
-        assert "May import" in ast.get_docstring(tree(PKG / layer / "__init__.py")), layer
+        assert "May import" in doc, f"{init.relative_to(ROOT)}: the docstring says what it may import"
     for p in MODULES:
         n = len(p.read_text(encoding="utf-8").splitlines())
         assert n <= 600, f"{p.relative_to(ROOT)}: {n} lines"

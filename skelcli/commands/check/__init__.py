@@ -4,8 +4,12 @@
     for f in lint_file("model.glb"):
         print(f.code, f.severity, f.pointer, f.message, f.gltf_validator)
 
-The rule catalogue is ``skelcli.check.rules.RULES``; rule families live in ``structure``,
-``frames``, ``skins``, ``meshes`` and ``animations``; ``formats`` renders findings.
+The rule catalogue is ``skelcli.rules.RULES`` (the one registry, below the reader); rule
+families live in ``structure``, ``frames``, ``skins``, ``meshes`` and ``animations``, over the
+shared ``context``; ``lint`` runs them on one file, ``runner`` on many; ``formats`` renders findings.
+
+May import: the model, file and output layers, ``skelcli.rules``, and ``commands.render`` (the
+HTML report's pictures). The context imports no rule family.
 """
 from __future__ import annotations
 

@@ -2,6 +2,9 @@
 ``Repair`` list; ``render`` prints and writes them.
 
     from skelcli.fix import plan
+
+May import: ``commands.check`` (what to repair), the model and file layers (``file.edit``
+writes), ``skelcli.output``.
 """
 from __future__ import annotations
 

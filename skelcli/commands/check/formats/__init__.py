@@ -3,6 +3,9 @@ when it is asked for, so `skelcli check` of one file pays for no format it does 
 
 ``text`` (text, json, --statistics), ``ci`` (github, junit, gitlab), ``sarif``, ``html``
 (pictures and tables); ``results`` holds what they all render.
+
+May import: ``check.findings`` and ``check.locate``, ``skelcli.rules``; ``html`` also
+``commands.render``. Never the reader or a rule family.
 """
 from __future__ import annotations
 
