@@ -17,7 +17,7 @@ from conftest import REPO, SHARED
 from skelcli.commands.check.findings import Finding, Options
 from skelcli.commands.check.formats import FileResult, render
 from skelcli.commands.check.lint import lint_file
-from skelcli.rules import BY_CODE, RULES, VISIBLE
+from skelcli.rules import BY_CODE, FLOOR, RULES, VISIBLE
 
 _spec = importlib.util.spec_from_file_location("lint_build", REPO / "fixtures" / "lint" / "build.py")
 B = importlib.util.module_from_spec(_spec)
@@ -115,9 +115,12 @@ def test_thresholds_are_stated_in_the_registry():
 
 @pytest.mark.parametrize("code", sorted(PINS))
 def test_just_below_the_threshold_is_silent_just_above_reported(tmp_path, code):
+    """Sized rules: the threshold set to its own default (which turns the visibility floor off:
+    just above the threshold, these pins move the mesh by ~2e-5 of the extent)."""
     limit = BY_CODE[code].limit
-    below = lint(tmp_path, lambda r: PINS[code](r, 0.9 * limit), "below")
-    above = lint(tmp_path, lambda r: PINS[code](r, 1.1 * limit), "above")
+    opts = Options(thresholds={code: limit}) if BY_CODE[code].sized else None
+    below = lint(tmp_path, lambda r: PINS[code](r, 0.9 * limit), "below", opts)
+    above = lint(tmp_path, lambda r: PINS[code](r, 1.1 * limit), "above", opts)
     assert not of(below, code), below
     assert of(above, code), above
 
@@ -199,12 +202,12 @@ def test_ibm_shear_size_by_hand(tmp_path):
 
 
 def test_severity_follows_size(tmp_path):
-    """|scale ratio - 1| = 5e-4 is above the noise threshold but moves the mesh by
-    0.5 · |(2x/3, x/3, 0)| ≈ 1.9e-4 units (the vertex (1, 0, 0) at (1/s, -1, 0) in mid's frame) of an
+    """|scale ratio - 1| = 1e-3 is above the noise threshold but moves the mesh by
+    0.5 · |(2x/3, x/3, 0)| ≈ 3.7e-4 units (the vertex (1, 0, 0) at (1/s, -1, 0) in mid's frame) of an
     extent of 2: info. 2 % moves it visibly: warning."""
-    (small,) = of(lint(tmp_path, lambda r: PINS["SK204"](r, 5e-4), "small"), "SK204")
-    assert small.severity == "info" and small.magnitude < VISIBLE
-    x = 5e-4
+    (small,) = of(lint(tmp_path, lambda r: PINS["SK204"](r, 1e-3), "small"), "SK204")
+    assert small.severity == "info" and FLOOR <= small.magnitude < VISIBLE
+    x = 1e-3
     s = 1 + x
     e = np.diag([s - (s + 2) / 3, 1 - (s + 2) / 3, 1 - (s + 2) / 3])
     assert small.magnitude == pytest.approx(0.5 * np.linalg.norm(e @ [1 / s, -1.0, 0.0]) / 2, rel=1e-5)

@@ -89,7 +89,7 @@ def animation_info(asset, clip) -> dict[str, Any]:
     for s in range(len(_arr(doc, "skins"))):
         joints.update(int(j) for j in asset.skeleton(s).skin_joints())
     names = [n.get("name", "") if isinstance(n, dict) else "" for n in _arr(doc, "nodes")]
-    moved = sorted(set(clip.kinds(asset.rest)) & joints)  # what the clip really moves (baked constants not)
+    moved = sorted(set(asset.moved(clip)) & joints)  # what the clip really moves (baked constants not)
     start, end = clip.time_range
     return {
         "index": clip.index, "name": clip.name, "start": start, "end": end, "duration": end - start,

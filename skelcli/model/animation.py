@@ -150,12 +150,18 @@ class Clip:
             out[(ch.node, ch.path)] = self.track(ch).sample(times, rotation=ch.path == "rotation")
         return out
 
-    def kinds(self, rest: "RestPose | None" = None) -> dict[int, set[str]]:
-        """The paths each node's channels really move: a path counts when its value changes
-        over the clip or differs from the rest value (exporters bake constant channels)."""
+    def kinds(self, rest: "RestPose | None" = None, extent: float | None = None,
+              nodes=None) -> dict[int, set[str]]:
+        """The paths each node's channels really move (on ``nodes``, if given): a path counts
+        when the clip moves it by more than float32 noise explains, against the rest value and
+        between its keys (exporters bake constant channels, and their keys wobble around the
+        rest value; see ``moved``). ``extent``: the size of the skeleton the translations are
+        measured against (``Skeleton.extent``). Without ``rest``: every channel's path."""
         k: dict[int, set[str]] = {}
         for ch in self.channels:
-            if rest is None or _moves(self.track(ch), ch, rest):
+            if nodes is not None and ch.node not in nodes:
+                continue
+            if rest is None or moved(self.track(ch), ch.path, _rest_value(rest, ch), extent):
                 k.setdefault(ch.node, set()).add(ch.path)
         return k
 
@@ -170,23 +176,70 @@ def _unit_keys(s: Sampler) -> Sampler:
     return Sampler(s.times, values, s.interpolation)
 
 
-MOVE_TOL = 1e-6  # relative: above float32 rounding of a baked rest value
+# What counts as motion (`tree --animation`, `info`'s "joints moved"). Exporters bake every
+# bone's rest translation, rotation and scale into each clip, computed in float32 from posed
+# matrices, so the baked keys wobble around the rest value. float32 has a 24-bit mantissa
+# (relative error 6e-8 per stored value); matrix products and decompositions down a chain
+# add a few ulps per step, and BENCHMARKS.md measures up to 2e-5 for derived quantities
+# (world shear at keyframes, Blender's joint scales). On the production corpus the baked
+# constant keys deviate from their rest values (and from each other) by at most 3.0e-6 of
+# the skeleton's extent (translation), 7.8e-6 rad (rotation) and 6.5e-6 (scale), while the
+# smallest real motion is 5e-3 of the extent, 3.8e-3 rad and 0.3 (benchmarks/noise.py
+# prints both). 1e-4 sits 5x above the derived-quantity noise, 13x above the largest baked
+# wobble seen and 38x below the smallest real motion: a 1e-4 rad turn moves the tip of a
+# 1 m bone by 0.1 mm.
+MOVE_TRANSLATION = 1e-4  # × the skeleton's extent: max |key − rest| (and |key − first key|)
+MOVE_ROTATION = 1e-4  # radians: the angle between a key's rotation and the rest rotation
+MOVE_SCALE = 1e-4  # max |key / rest − 1| per axis (scale is a ratio already)
+# A translation far from the origin (a root at 10 km) carries float32 rounding of its own
+# size: 16 ulps of the value itself, whatever the skeleton's extent.
+MOVE_ULPS = 1e-6
 
 
-def _moves(s: Sampler, ch: Channel, rest: "RestPose") -> bool:
-    keys = s.values[1::3] if s.interpolation == "CUBICSPLINE" else s.values
-    ref = {"translation": rest.t, "rotation": rest.r, "scale": rest.s}[ch.path][ch.node]
-    scale = max(1.0, float(np.abs(keys).max(initial=0.0)), float(np.abs(ref).max()))
-    tol = MOVE_TOL * scale
-    if ch.path == "rotation":  # q and -q are one rotation
-        d = np.minimum(np.abs(keys - ref).max(axis=-1), np.abs(keys + ref).max(axis=-1))
-        changes = np.minimum(np.abs(keys - keys[:1]).max(axis=-1), np.abs(keys + keys[:1]).max(axis=-1))
-    else:
-        d = np.abs(keys - ref).max(axis=-1)
-        changes = np.abs(keys - keys[:1]).max(axis=-1)
-    if s.interpolation == "CUBICSPLINE" and np.abs(np.delete(s.values, np.s_[1::3], axis=0)).max(initial=0) > tol:
-        return True  # non-zero tangents move the value between keys
-    return bool((d > tol).any() or (changes > tol).any())
+def _rest_value(rest: "RestPose", ch: Channel) -> np.ndarray:
+    return {"translation": rest.t, "rotation": rest.r, "scale": rest.s}[ch.path][ch.node]
+
+
+def moved(s: Sampler, path: str, ref: np.ndarray, extent: float | None = None) -> bool:
+    """Does a channel's curve move ``path`` away from the rest value ``ref`` (or between its
+    keys) by more than float32 noise explains? Translations against MOVE_TRANSLATION x
+    ``extent`` (one model unit when the extent is unknown or zero: a single joint),
+    rotations by angle, scales by ratio. CUBICSPLINE curves are also measured at a third and
+    two thirds of every key interval, where the tangents move them most."""
+    values = s.values[1::3] if s.interpolation == "CUBICSPLINE" else s.values
+    if s.interpolation == "CUBICSPLINE" and len(s.times) > 1:
+        t, dt = s.times[:-1], np.diff(s.times)
+        values = np.concatenate([values, s.sample(np.concatenate([t + dt / 3, t + 2 * dt / 3]),
+                                                  rotation=path == "rotation")])
+    keys = np.asarray(values, dtype=np.float64)
+    ref = np.asarray(ref, dtype=np.float64)
+    if not len(keys):
+        return False
+    with np.errstate(all="ignore"):
+        if path == "rotation":  # q and -q are one rotation
+            k, r = unit_quaternions(keys), unit_quaternions(ref)
+            d = np.maximum(_angle(k, r), _angle(k, k[:1]))
+            return bool((d > MOVE_ROTATION).any())
+        if path == "scale":
+            d = np.maximum(_ratio(keys, ref), _ratio(keys, keys[:1]))
+            return bool((d > MOVE_SCALE).any())
+        size = float(extent) if extent is not None and np.isfinite(extent) and extent > 0 else 1.0
+        tol = max(MOVE_TRANSLATION * size, MOVE_ULPS * max(float(np.abs(keys).max()), float(np.abs(ref).max())))
+        d = np.maximum(np.linalg.norm(keys - ref, axis=-1), np.linalg.norm(keys - keys[:1], axis=-1))
+        return bool((d > tol).any())
+
+
+def _angle(q: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """Rotation angles between unit quaternions (either sign), stable near zero: the chord c
+    between the 4-vectors is 2 sin(θ/4)."""
+    c = np.minimum(np.linalg.norm(q - r, axis=-1), np.linalg.norm(q + r, axis=-1))
+    return 4.0 * np.arcsin(np.minimum(c / 2.0, 1.0))
+
+
+def _ratio(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """max |a / b − 1| per row, against the larger magnitude (a zero scale against any other)."""
+    den = np.maximum(np.abs(a), np.abs(b))
+    return np.where(den > 0, np.abs(a - b) / np.where(den > 0, den, 1.0), 0.0).max(axis=-1)
 
 
 def parse_clips(reader: "Reader", diags: list) -> list[Clip]:

@@ -70,6 +70,16 @@ class Skeleton:
         """(F, N, 4, 4) scene-global world transforms."""
         return self.state(times, animation, pose).solve()
 
+    def extent(self) -> float:
+        """The skeleton's size: the largest side of the bounding box of its joints' rest world
+        positions (of all its nodes when none is a joint: a scene without skins); 0 for a single
+        point. What `check` sizes its findings by, and what motion is measured against."""
+        pos = self.world()[0][:, :3, 3]
+        joint = np.asarray(self.joint, dtype=bool)
+        pos = pos[joint] if joint.any() else pos
+        pos = pos[np.isfinite(pos).all(axis=-1)]
+        return float(np.ptp(pos, axis=0).max()) if len(pos) else 0.0
+
     def skin_joints(self) -> list[int]:
         if self.skin is None:
             raise UsageError("the scene hierarchy has no skin joints")
@@ -150,6 +160,16 @@ class Asset:
 
     def animation(self, which: int | str) -> Clip:
         return self.clips[_pick("animation", which, [c.name or "" for c in self.clips], self.path)]
+
+    def moved(self, clip: Clip, skeletons: "list[Skeleton] | None" = None) -> dict[int, set[str]]:
+        """{node: paths} the clip really moves, in each of ``skeletons`` (default: every skin's)
+        measured against that skeleton's extent (``Clip.kinds``): what `tree --animation`
+        and `info`'s "joints moved" list."""
+        out: dict[int, set[str]] = {}
+        for sk in self.skeletons() if skeletons is None else skeletons:
+            for n, paths in clip.kinds(self.rest, sk.extent(), set(sk.nodes.tolist())).items():
+                out.setdefault(n, set()).update(paths)
+        return out
 
     def node_world(self, node: int, times=None, animation=None, pose=None,
                    within: Hierarchy | None = None) -> np.ndarray:

@@ -14,7 +14,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-KEYS = ("select", "ignore", "fail-on", "tolerance", "max-joints", "max-depth", "severity", "per-path-ignores")
+KEYS = ("select", "ignore", "fail-on", "tolerance", "thresholds", "max-joints", "max-depth", "severity", "per-path-ignores")
 
 
 @dataclass
@@ -23,6 +23,7 @@ class Settings:
     ignore: set[str] = field(default_factory=set)
     fail_on: str = "error"
     tolerance: float | None = None  # None: every rule its own threshold
+    thresholds: dict[str, float] = field(default_factory=dict)  # per rule, over tolerance
     max_joints: int = 256
     max_depth: int = 64
     severity: dict[str, str] = field(default_factory=dict)
@@ -99,6 +100,16 @@ def _set(s: Settings, key: str, v) -> None:
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 < v < 1:
             raise ValueError(f"expected a number in (0, 1), got {v!r}")
         s.tolerance = float(v)
+    elif key == "thresholds":
+        if not isinstance(v, dict):
+            raise ValueError(f"expected a table {{CODE = 1e-5}}, got {v!r}")
+        for code, x in v.items():
+            if isinstance(x, bool) or not isinstance(x, (int, float)) or not 0 < x < 1:
+                raise ValueError(f"{code}: expected a number in (0, 1), got {x!r}")
+            codes = {c for c in _codes([code], key) if BY_CODE[c].limit is not None}
+            if not codes:
+                raise ValueError(f"{code}: no rule there has a threshold (see skelcli rules)")
+            s.thresholds.update(dict.fromkeys(codes, float(x)))
     elif key in ("max-joints", "max-depth"):
         if isinstance(v, bool) or not isinstance(v, int) or v < 1:
             raise ValueError(f"expected a positive integer, got {v!r}")

@@ -16,7 +16,7 @@ import numpy as np
 from ...file.document import Document
 from ...model.reader import Reader
 from ...model.diagnostics import Diagnostic
-from ...rules import BY_CODE, RANK, VISIBLE
+from ...rules import BY_CODE, FLOOR, RANK, VISIBLE
 from .findings import Finding, Options
 
 
@@ -76,13 +76,19 @@ class Ctx:
         self.findings.append(Finding(code, severity or rule.severity, ptr, msg, rule.gltf_validator, magnitude))
 
     def limit(self, code: str) -> float:
-        """The noise threshold of a rule: ``--tolerance`` if given, else the rule's own."""
+        """The noise threshold of a rule: its own from ``thresholds`` if set, else ``--tolerance``
+        if given, else the rule's default."""
+        if code in self.opts.thresholds:
+            return self.opts.thresholds[code]
         lim = BY_CODE[code].limit
         return self.opts.tolerance if self.opts.tolerance is not None else float(lim)
 
     def add_sized(self, code: str, ptr: str, disp: float, extent: float, **fields) -> None:
-        """A finding whose severity follows its size: info below VISIBLE x extent, else the rule's."""
+        """A finding whose severity follows its size: not reported below FLOOR x extent (unless
+        the user set the rule's threshold), info below VISIBLE x extent, else the rule's."""
         frac = float(disp) / extent if extent > 0 else 0.0
+        if frac < FLOOR and self.opts.tolerance is None and code not in self.opts.thresholds:
+            return  # nothing can see it: float32 noise of a clean export
         sev = BY_CODE[code].severity
         if frac < VISIBLE and RANK[sev] > RANK["info"]:
             sev = "info"

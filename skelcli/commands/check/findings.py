@@ -2,7 +2,7 @@
 plain data, so the formats and the result cache need nothing of the reader."""
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from ...rules import BY_CODE
 
@@ -24,6 +24,7 @@ class Finding:
 @dataclass
 class Options:
     tolerance: float | None = None  # replaces every rule's own threshold (``--tolerance``)
+    thresholds: dict[str, float] = field(default_factory=dict)  # per rule (config ``thresholds``)
     max_joints: int = 256
     max_depth: int = 64
     allow_outside: bool = False

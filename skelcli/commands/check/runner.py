@@ -83,7 +83,7 @@ def shard(files: list[str], spec: tuple[int, int] | None) -> list[str]:
 
 
 def options(s: Settings, allow_outside: bool = False) -> Options:
-    return Options(tolerance=s.tolerance, max_joints=s.max_joints, max_depth=s.max_depth,
+    return Options(tolerance=s.tolerance, thresholds=dict(s.thresholds), max_joints=s.max_joints, max_depth=s.max_depth,
                    allow_outside=allow_outside)
 
 

@@ -32,8 +32,9 @@ def joint_kind(paths: set[str]) -> str | None:
 
 
 def tree_report(asset: "Asset", skin=None, scene: bool = False, animation=None) -> TreeReport:
-    hs = [sk.hierarchy for sk in hierarchies(asset, skin, scene)]
-    kinds = asset.animation(animation).kinds(asset.rest) if animation is not None else None
+    sks = hierarchies(asset, skin, scene)
+    hs = [sk.hierarchy for sk in sks]
+    kinds = asset.moved(asset.animation(animation), sks) if animation is not None else None
     used, decoded = asset.reader.extensions()
     return TreeReport(asset.path, hs, kinds, used, decoded)
 
