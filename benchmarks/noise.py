@@ -13,6 +13,11 @@ Two measurements, printed as distributions (count, median, 99th percentile, max)
    SK213 (world shear at every keyframe), SK304 (IBM shear) and SK305 (bind offset / size and
    basis difference) measure on the files given, which are clean assets. Values above 1e-2
    are the assets' own intent (a scale of 0.3, a posed rest pose), not noise: counted apart.
+3. **Motion** — how far every channel's keys move their path from the rest value, as
+   ``tree --animation`` measures it (translation / the skeleton's extent, rotation angle in
+   radians, |scale ratio − 1|): exporters bake the rest value of paths a clip does not animate,
+   so the values fall in two groups, float32 wobble and real motion; printed are the largest
+   value below the motion threshold (1e-4) and the smallest above it, with counts per decade.
 
 The default thresholds (skelcli/check/rules.py) sit above the largest noise this prints and
 well below a visible displacement; the README explains the choice.
@@ -135,6 +140,53 @@ def rule_measures(ctx: Ctx) -> dict[str, list[float]]:
     return out
 
 
+# ------------------------------------------------------------------ 3. motion
+def motion_measures(path: Path) -> dict[str, list[float]]:
+    """Per channel: the largest deviation of its keys from the rest value, in ``moved``'s units."""
+    from skelcli.model.animation import _angle, _ratio
+    from skelcli.model.loader import Asset
+    from skelcli.model.transforms import unit_quaternions
+
+    out: dict[str, list[float]] = {"translation / extent": [], "rotation (rad)": [], "|scale ratio - 1|": []}
+    try:
+        asset = Asset(Document(str(path)))
+        clips = asset.clips
+        sks = asset.skeletons() or [asset.scene_hierarchy()]
+    except Exception:  # noqa: BLE001  (a file the loader refuses has nothing to measure)
+        return out
+    extent = {}
+    for sk in sks:
+        e = sk.extent()
+        for n in sk.nodes.tolist():
+            extent[n] = min(extent.get(n, np.inf), e if e > 0 else 1.0)
+    rest = asset.rest
+    for clip in clips:
+        for ch in clip.channels:
+            s = clip.track(ch, strict=False)
+            if s is None or ch.node not in extent:
+                continue
+            keys = s.values[1::3] if s.interpolation == "CUBICSPLINE" else s.values
+            if ch.path == "translation":
+                out["translation / extent"].append(float(np.linalg.norm(keys - rest.t[ch.node], axis=-1).max())
+                                                   / extent[ch.node])
+            elif ch.path == "rotation":
+                out["rotation (rad)"].append(float(_angle(unit_quaternions(keys), unit_quaternions(rest.r[ch.node])).max()))
+            else:
+                out["|scale ratio - 1|"].append(float(_ratio(keys, rest.s[ch.node]).max()))
+    return out
+
+
+def show_motion(values: dict[str, list[float]], threshold: float = 1e-4) -> None:
+    print("\n3. how far the clips' keys move each path from its rest value")
+    edges = [0, 1e-7, 1e-6, 1e-5, 1e-4, 1e-3, 1e-2, np.inf]
+    print(f"  {'measure':<22} {'n':>5} {'noise max':>10} {'motion min':>10}   per decade from 0, 1e-7 .. 1e-2")
+    for k, v in values.items():
+        a = np.asarray(v)
+        lo, hi = a[a <= threshold], a[a > threshold]
+        hist = " ".join(f"{c:>4}" for c in np.histogram(a, edges)[0])
+        print(f"  {k:<22} {len(a):>5} {lo.max() if len(lo) else 0:>10.2e} {hi.min() if len(hi) else np.inf:>10.2e}   {hist}")
+
+
 def show(title: str, values: dict[str, list[float]]) -> None:
     print(f"\n{title}")
     print(f"  {'measure':<30} {'n':>6} {'median':>9} {'p99':>9} {'max':>9}  {'intent (>1e-2)':>14}")
@@ -162,7 +214,10 @@ def main(argv: list[str]) -> None:
     paths = files([d for d in dirs if Path(d).exists()])
     chains: dict[str, list[float]] = {}
     measures: dict[str, list[float]] = {}
+    motion: dict[str, list[float]] = {}
     for p in paths:
+        for k, v in motion_measures(p).items():
+            motion.setdefault(k, []).extend(v)
         ctx = Ctx(Document(str(p)), Options())
         for c in deepest_chains(ctx):
             for k, v in chain_deviation(c).items():
@@ -177,6 +232,7 @@ def main(argv: list[str]) -> None:
     show("1a. float32 composition down the deepest chains of the files (vs float64)", chains)
     show("1b. float32 composition down 200 generated chains, depth 8..64", gen)
     show("2. what the rules measure on the clean files", measures)
+    show_motion(motion)
 
 
 if __name__ == "__main__":

@@ -153,9 +153,9 @@ class Clip:
     def kinds(self, rest: "RestPose | None" = None, extent: float | None = None,
               nodes=None) -> dict[int, set[str]]:
         """The paths each node's channels really move (on ``nodes``, if given): a path counts
-        when the clip moves it by more than float32 noise explains, against the rest value and
-        between its keys (exporters bake constant channels, and their keys wobble around the
-        rest value; see ``moved``). ``extent``: the size of the skeleton the translations are
+        when the clip moves it away from the rest value by more than float32 noise explains
+        (exporters bake constant channels, and their keys wobble around the rest value; see
+        ``moved``). ``extent``: the size of the skeleton the translations are
         measured against (``Skeleton.extent``). Without ``rest``: every channel's path."""
         k: dict[int, set[str]] = {}
         for ch in self.channels:
@@ -181,14 +181,14 @@ def _unit_keys(s: Sampler) -> Sampler:
 # matrices, so the baked keys wobble around the rest value. float32 has a 24-bit mantissa
 # (relative error 6e-8 per stored value); matrix products and decompositions down a chain
 # add a few ulps per step, and BENCHMARKS.md measures up to 2e-5 for derived quantities
-# (world shear at keyframes, Blender's joint scales). On the production corpus the baked
-# constant keys deviate from their rest values (and from each other) by at most 3.0e-6 of
-# the skeleton's extent (translation), 7.8e-6 rad (rotation) and 6.5e-6 (scale), while the
-# smallest real motion is 5e-3 of the extent, 3.8e-3 rad and 0.3 (benchmarks/noise.py
-# prints both). 1e-4 sits 5x above the derived-quantity noise, 13x above the largest baked
-# wobble seen and 38x below the smallest real motion: a 1e-4 rad turn moves the tip of a
-# 1 m bone by 0.1 mm.
-MOVE_TRANSLATION = 1e-4  # × the skeleton's extent: max |key − rest| (and |key − first key|)
+# (world shear at keyframes, Blender's joint scales). On ../shared/corpus/production and
+# ../shared/corpus/models the keys of paths a clip does not animate deviate from their rest
+# values by at most 3.5e-6 of the skeleton's extent (translation), 7.9e-6 rad (rotation) and
+# 6.5e-6 (scale), while the smallest real motion is 5e-3 of the extent, 3.8e-3 rad and 0.23
+# (benchmarks/noise.py prints both). 1e-4 sits 5x above the derived-quantity noise, at least
+# 13x above the largest baked wobble seen and at least 38x below the smallest real motion:
+# a 1e-4 rad turn moves the tip of a 1 m bone by 0.1 mm.
+MOVE_TRANSLATION = 1e-4  # × the skeleton's extent: max |key − rest|
 MOVE_ROTATION = 1e-4  # radians: the angle between a key's rotation and the rest rotation
 MOVE_SCALE = 1e-4  # max |key / rest − 1| per axis (scale is a ratio already)
 # A translation far from the origin (a root at 10 km) carries float32 rounding of its own
@@ -201,11 +201,14 @@ def _rest_value(rest: "RestPose", ch: Channel) -> np.ndarray:
 
 
 def moved(s: Sampler, path: str, ref: np.ndarray, extent: float | None = None) -> bool:
-    """Does a channel's curve move ``path`` away from the rest value ``ref`` (or between its
-    keys) by more than float32 noise explains? Translations against MOVE_TRANSLATION x
-    ``extent`` (one model unit when the extent is unknown or zero: a single joint),
-    rotations by angle, scales by ratio. CUBICSPLINE curves are also measured at a third and
-    two thirds of every key interval, where the tangents move them most."""
+    """Does a channel's curve move ``path`` away from the rest value ``ref`` by more than
+    float32 noise explains? Translations by distance against MOVE_TRANSLATION x ``extent``
+    (one model unit when the extent is unknown or zero: a single joint), rotations by angle,
+    scales by ratio. Keys that all equal some other value than the rest moved; keys that all
+    stay within the threshold of the rest value differ from each other by at most twice it
+    (the measures are metrics), which noise around the rest value explains. CUBICSPLINE
+    curves are also measured at a third and two thirds of every key interval, where their
+    tangents move them most."""
     values = s.values[1::3] if s.interpolation == "CUBICSPLINE" else s.values
     if s.interpolation == "CUBICSPLINE" and len(s.times) > 1:
         t, dt = s.times[:-1], np.diff(s.times)
@@ -218,15 +221,12 @@ def moved(s: Sampler, path: str, ref: np.ndarray, extent: float | None = None) -
     with np.errstate(all="ignore"):
         if path == "rotation":  # q and -q are one rotation
             k, r = unit_quaternions(keys), unit_quaternions(ref)
-            d = np.maximum(_angle(k, r), _angle(k, k[:1]))
-            return bool((d > MOVE_ROTATION).any())
+            return bool((_angle(k, r) > MOVE_ROTATION).any())
         if path == "scale":
-            d = np.maximum(_ratio(keys, ref), _ratio(keys, keys[:1]))
-            return bool((d > MOVE_SCALE).any())
+            return bool((_ratio(keys, ref) > MOVE_SCALE).any())
         size = float(extent) if extent is not None and np.isfinite(extent) and extent > 0 else 1.0
         tol = max(MOVE_TRANSLATION * size, MOVE_ULPS * max(float(np.abs(keys).max()), float(np.abs(ref).max())))
-        d = np.maximum(np.linalg.norm(keys - ref, axis=-1), np.linalg.norm(keys - keys[:1], axis=-1))
-        return bool((d > tol).any())
+        return bool((np.linalg.norm(keys - ref, axis=-1) > tol).any())
 
 
 def _angle(q: np.ndarray, r: np.ndarray) -> np.ndarray:
@@ -237,7 +237,8 @@ def _angle(q: np.ndarray, r: np.ndarray) -> np.ndarray:
 
 
 def _ratio(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """max |a / b − 1| per row, against the larger magnitude (a zero scale against any other)."""
+    """max |a − b| / max(|a|, |b|) per row: |a / b − 1| to first order, and a zero scale
+    against any other is 1."""
     den = np.maximum(np.abs(a), np.abs(b))
     return np.where(den > 0, np.abs(a - b) / np.where(den > 0, den, 1.0), 0.0).max(axis=-1)
 
