@@ -8,6 +8,7 @@ import importlib.util
 import io
 import json
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -213,6 +214,73 @@ def test_severity_follows_size(tmp_path):
     assert small.magnitude == pytest.approx(0.5 * np.linalg.norm(e @ [1 / s, -1.0, 0.0]) / 2, rel=1e-5)
     (big,) = of(lint(tmp_path, lambda r: PINS["SK204"](r, 0.02), "big"), "SK204")
     assert big.severity == "warning" and big.magnitude >= VISIBLE
+
+
+SIZED = sorted(r.code for r in RULES if r.sized)
+
+
+@pytest.mark.parametrize("code", SIZED)
+def test_below_the_visibility_floor_nothing_unless_a_threshold_is_set(tmp_path, code):
+    """Just above its threshold every sized pin moves the mesh by ~2e-5 of the extent (below the
+    floor): not reported by default; reported when the user sets the threshold (per rule, even at
+    its default, or --tolerance). Ten times the threshold moves it by 1.3e-4 to 2.5e-4: reported."""
+    limit = BY_CODE[code].limit
+    faint = lambda r: PINS[code](r, 1.1 * limit)  # noqa: E731
+    assert not of(lint(tmp_path, faint, "faint"), code)
+    (asked,) = of(lint(tmp_path, faint, "asked", Options(thresholds={code: limit})), code)
+    assert asked.magnitude < FLOOR and asked.severity == "info"
+    assert of(lint(tmp_path, faint, "tol", Options(tolerance=limit)), code)
+    other = next(c for c in SIZED if c != code)  # another rule's threshold changes nothing here
+    assert not of(lint(tmp_path, faint, "other", Options(thresholds={other: limit})), code)
+    (seen,) = of(lint(tmp_path, lambda r: PINS[code](r, 10 * limit), "seen"), code)
+    assert FLOOR <= seen.magnitude < VISIBLE and seen.severity == "info"
+
+
+def test_floor_applies_to_every_format_and_statistics(tmp_path):
+    """SK213 at 1.1e-4 shear (2e-5 of the extent): no format reports it, --statistics does not
+    count it; a per-rule threshold in the configuration brings it back in all of them."""
+    from click.testing import CliRunner
+
+    from skelcli.cli import cli
+
+    r = B.Rig()
+    PINS["SK213"](r, 1.1e-4)
+    p = tmp_path / "rig.gltf"
+    p.write_text(json.dumps(r.finish()))
+    cfg = tmp_path / "skelcli.toml"
+    cfg.write_text("thresholds = {SK213 = 1e-4}\n")
+    empty = tmp_path / "empty.toml"
+    empty.write_text("")
+    for extra, want in (([], False), (["--config", str(cfg)], True), (["--tolerance", "1e-4"], True)):
+        for fmt in ("text", "json", "github", "junit", "sarif", "gitlab", "html"):
+            args = ["check", str(p), "--select", "SK213", "--fail-on", "info", "--format", fmt,
+                    "--config", str(empty), *extra]
+            res = CliRunner().invoke(cli, args)
+            assert ("(shear 0.00011)" in res.output) == want, (extra, fmt, res.output[:300])
+            assert res.exit_code == int(want), (extra, fmt)
+        stats = CliRunner().invoke(cli, ["check", str(p), "--statistics", "--select", "SK213",
+                                         "--config", str(empty), *extra])
+        assert ("SK213" in stats.output) == want, (extra, stats.output)
+
+
+def test_thresholds_in_the_configuration(tmp_path):
+    """`thresholds` takes codes or prefixes (rules without a threshold under a prefix are left
+    alone), numbers in (0, 1), and wins over `tolerance` for its rules."""
+    from skelcli.commands.check.config import Settings, apply
+    from skelcli.commands.check.runner import options
+    from skelcli.errors import UsageError
+
+    s = Settings()
+    apply(s, {"tolerance": 1e-3, "thresholds": {"SK21": 1e-5, "SK304": 2e-4}}, "cfg")
+    assert s.thresholds == {"SK211": 1e-5, "SK213": 1e-5, "SK304": 2e-4}
+    assert options(s).thresholds == s.thresholds
+    fn = lambda r: PINS["SK204"](r, 5e-5)  # noqa: E731  (below SK204's default, above 1e-5)
+    assert of(lint(tmp_path, fn, "a", Options(thresholds={"SK204": 1e-5})), "SK204")
+    assert not of(lint(tmp_path, fn, "b", Options(tolerance=1e-5, thresholds={"SK204": 1e-4})), "SK204")
+    for bad, needle in (({"SK101": 1e-4}, "no rule there has a threshold"), ({"SK213": 2}, "(0, 1)"),
+                        ({"SK213": True}, "(0, 1)"), ({"SK9": 1e-4}, "SK9"), ([1e-4], "table")):
+        with pytest.raises(UsageError, match=re.escape(needle)):
+            apply(Settings(), {"thresholds": bad}, "cfg")
 
 
 def test_a_clip_that_scales_a_leg_by_percents_is_a_warning(tmp_path):
