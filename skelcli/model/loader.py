@@ -73,7 +73,8 @@ class Skeleton:
     def extent(self) -> float:
         """The skeleton's size: the largest side of the bounding box of its joints' rest world
         positions (of all its nodes when none is a joint: a scene without skins); 0 for a single
-        point. What `check` sizes its findings by, and what motion is measured against."""
+        point. What motion is measured against (``Asset.moved``); `check` sizes its findings
+        by the same box, or by the skinned mesh's if larger."""
         pos = self.world()[0][:, :3, 3]
         joint = np.asarray(self.joint, dtype=bool)
         pos = pos[joint] if joint.any() else pos
