@@ -50,11 +50,12 @@ VISIBLE = 1e-3
 # extent is not reported at all (with the default thresholds). float32 noise in the frames of
 # clean exports (up to 2e-5 in shear and scale ratio, BENCHMARKS.md; animated shears of 1e-4 at
 # worst) moves vertices by 1e-6 to 1.5e-5 of the extent (Godot's Mannequiny: eight SK213 shears of
-# ~1e-4, 2 to 25 micrometres on a 1.8 m character); 1e-4 is 0.18 mm there, a tenth of a pixel
-# when the character fills a 1080-pixel-high view, and 500 times below the smallest real defect the project knows of
-# (5.5e-2: Mannequiny's sheared calves; the planted fixtures/lint ones are 6e-2 to 9e-2). A
-# threshold the user sets (--tolerance, `tolerance` or `thresholds` in the configuration) turns
-# the floor off for the rules it covers: everything above that threshold is reported.
+# ~1e-4, 2 to 25 micrometres on a 1.8 m character); 1e-4 is 0.18 mm there, a tenth of a pixel when
+# the character fills a 1080-pixel-high view, and 500 times below the smallest real defect the
+# project knows of (5.5e-2: Mannequiny's sheared calves; the planted fixtures/lint ones are 6e-2
+# to 9e-2). A threshold the user sets (--tolerance, `tolerance` or `thresholds` in the
+# configuration) turns the floor off for the rules it covers: everything above that threshold is
+# reported.
 FLOOR = 1e-4
 SIZE = "; moves the mesh by up to {disp:.3g} units ({frac:.2g} of the skeleton's extent)"
 
