@@ -14,6 +14,7 @@ import numpy as np
 from .bones import BONE_NAMES, REQUIRED, ancestor_bone
 from .names import EXACT, LOOSE, conventions, match_names
 from .skeleton import skeleton_map
+from .tokens import token_candidates
 
 # Confidence of a name hit that agrees with the hierarchy, by tier: an exact
 # table name is certain; a case/separator-insensitive or de-suffixed one is
@@ -22,6 +23,11 @@ NAME_CONFIDENCE = {EXACT: 1.0, LOOSE: 0.95}
 SUFFIX_CONFIDENCE = 0.9
 # A name hit contradicting the hierarchy, used only when shape finds nothing.
 INCONSISTENT_CONFIDENCE = 0.4
+# A bone read from the generic words of a name (tokens.json) that agrees with the hierarchy:
+# below a convention's own names, above any shape guess (<= 0.8).
+TOKEN_CONFIDENCE = 0.85
+# The hips placed above named thighs when the joint named hips is not (a structural guess).
+SHAPE_HIPS_CONFIDENCE = 0.75
 
 
 @dataclass
@@ -108,22 +114,38 @@ def auto_map(names: list[str], parents: np.ndarray, rest_world: np.ndarray,
         depth[j] = depth[p] + 1 if p >= 0 else 0
     conv, hits = best_convention(list(names))
     label = f"name:{conv}"
-    by_name: dict[str, list[tuple[float, int]]] = {}
-    fallback: dict[str, list[tuple[float, int]]] = {}
+    by_name: dict[str, list[tuple[float, int, str]]] = {}
+    fallback: dict[str, list[tuple[float, int, str]]] = {}
     for bone, cands in hits.items():
         ordered = sorted(cands, key=lambda t: (t[0], depth[t[1]], t[1]))
-        by_name[bone] = [(NAME_CONFIDENCE.get(t, SUFFIX_CONFIDENCE), j) for t, j in ordered]
-        fallback[bone] = [(INCONSISTENT_CONFIDENCE, ordered[0][1])]
-    shape = {b: [(c, j)] for b, (j, c) in (skeleton_map(np.array(plist), world) if n else {}).items()}
-    steps = [(by_name, label), (shape, "skeleton"), (fallback, label)]
-    placer, methods = _assemble(plist, steps)
-    # Names normally win, but a table that merely shares a few words with the
-    # rig (VRM's own "spine" is Rigify's hips) can wreck the required bones;
-    # then the shape goes first and names only fill in.
-    if any(b not in placer.placed for b in REQUIRED):
-        alt = _assemble(plist, [steps[1], steps[0], steps[2]])
-        if sum(b in alt[0].placed for b in REQUIRED) > sum(b in placer.placed for b in REQUIRED):
-            placer, methods = alt
+        by_name[bone] = [(NAME_CONFIDENCE.get(t, SUFFIX_CONFIDENCE), j, label) for t, j in ordered]
+        fallback[bone] = [(INCONSISTENT_CONFIDENCE, ordered[0][1], label)]
+    words = {b: [(TOKEN_CONFIDENCE, j, "name:tokens") for j in js]
+             for b, js in token_candidates(list(names), plist).items()}
+    said = {j: b for b, c in words.items() for _, j, _ in c}  # what each joint's words say
+    _hips_above_legs(plist, by_name, words)
+    shape = {b: [(c, j, "skeleton")] for b, (j, c) in
+             (skeleton_map(np.array(plist), world) if n else {}).items()}
+    named = {j: b for b, c in by_name.items() for _, j, _ in c}
+    # names first: a joint the convention names is not read by its words as another bone
+    names_first = {b: by_name.get(b, []) + [c for c in words.get(b, []) if named.get(c[1], b) == b]
+                   for b in BONE_NAMES}
+    words_first = {b: words.get(b, []) + [c for c in by_name.get(b, []) if said.get(c[1], b) == b]
+                   for b in BONE_NAMES}
+    # Names normally win, but a table that merely shares a few words with the rig (VRM's
+    # own "spine" is Rigify's hips) can wreck the required bones; the words of the names,
+    # or the shape, may place more. The best of the three orders wins, a bone placed on a
+    # joint whose words name another limb bone counting against it.
+    best = None
+    for steps in ([names_first, shape, fallback], [words_first, shape, fallback],
+                  [shape, by_name, words, fallback]):
+        placer, methods = _assemble(plist, steps)
+        _drop_fingers_without_hand(placer, methods)
+        against = sum(1 for b, j in placer.placed.items() if _contradicts(said.get(j), b))
+        score = (sum(b in placer.placed for b in REQUIRED) - against, len(placer.placed) - against)
+        if best is None or score > best[0]:
+            best = (score, placer, methods)
+    _, placer, methods = best
     result = AutoMap(convention=conv)
     for bone in BONE_NAMES:
         if bone in placer.placed:
@@ -135,13 +157,63 @@ def auto_map(names: list[str], parents: np.ndarray, rest_world: np.ndarray,
     return result
 
 
+def _chain(plist: list[int], j: int) -> list[int]:
+    """``j`` and its ancestors, nearest first."""
+    out = []
+    while 0 <= j < len(plist) and j not in out:
+        out.append(j)
+        j = plist[j]
+    return out
+
+
+def _hips_above_legs(plist: list[int], *sources: dict) -> None:
+    """The hips are where the legs branch off: when the joint named hips is not above both
+    named thighs (a Quaternius ``Body`` carrying ``Hips`` and the legs), the lowest joint
+    above the hips and both thighs is proposed first, as the skeleton would place it."""
+    def first(bone: str) -> int | None:
+        return next((c[1] for src in sources for c in src.get(bone, ())), None)
+
+    hips, legs = first("hips"), [first("leftUpperLeg"), first("rightUpperLeg")]
+    if hips is None or None in legs:
+        return
+    above = [set(_chain(plist, j)) for j in legs]
+    if all(hips in a for a in above):
+        return
+    lca = next((a for a in _chain(plist, hips) if all(a in s and a not in legs for s in above)), None)
+    if lca is not None:
+        src = sources[-1]
+        src["hips"] = [(SHAPE_HIPS_CONFIDENCE, lca, "skeleton")] + list(src.get("hips", []))
+        for other in sources[:-1]:
+            other["hips"] = [c for c in other.get("hips", []) if c[1] != hips]
+
+
+_TRUNK = frozenset({"hips", "spine", "chest", "upperChest"})
+
+
+def _contradicts(said: str | None, bone: str) -> bool:
+    """A joint whose words name a limb, neck or head bone, placed as another bone (the trunk
+    words are conventions' own: Rigify's "spine" is the hips)."""
+    return said is not None and said != bone and said not in _TRUNK
+
+
+def _drop_fingers_without_hand(placer: _Placer, methods: dict) -> None:
+    """A finger is a humanoid bone of its hand: without the hand (a rig whose fingers hang
+    off the forearm) the fingers are left out."""
+    for bone in list(placer.placed):
+        if any(f in bone for f in ("Thumb", "Index", "Middle", "Ring", "Little")):
+            hand = ("left" if bone.startswith("left") else "right") + "Hand"
+            if hand not in placer.placed:
+                placer.used.discard(placer.placed.pop(bone))
+                methods.pop(bone, None)
+
+
 def _assemble(plist: list[int], steps: list) -> tuple[_Placer, dict[str, tuple[float, str]]]:
     """Place bones from each source in turn, parents first, keeping what fits."""
     placer = _Placer(plist)
     methods: dict[str, tuple[float, str]] = {}
-    for cands_by_bone, how in steps:
+    for cands_by_bone in steps:
         for bone in BONE_NAMES:
-            for conf, j in cands_by_bone.get(bone, ()):
+            for conf, j, how in cands_by_bone.get(bone, ()):
                 if placer.fits(bone, j):
                     placer.place(bone, j)
                     methods[bone] = (conf, how)

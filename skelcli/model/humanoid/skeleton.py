@@ -220,7 +220,9 @@ def _torso(rig: _Rig, start: int, side: np.ndarray) -> dict | None:
         bones["neck"] = (neck[0], CONFIDENCE["neck"])
     head = neck[head_i]
     bones["head"] = (head, CONFIDENCE["head"])
-    kids = [c for c in rig.children[head] if rig.dist(c, head) > CHILD_EPS * h]
+    # eyes are leaves (or carry only markers): a pair of chains (ears, antennae) is not
+    kids = [c for c in rig.children[head] if rig.dist(c, head) > CHILD_EPS * h
+            and rig.reach(c, c) <= CHILD_EPS * h]
     pairs = [(a, b) for a in kids for b in kids if a < b
              and (sidep[a] - sidep[head]) * (sidep[b] - sidep[head]) < 0
              and abs(rig.pos[a, 1] - rig.pos[b, 1]) < 0.02 * h
