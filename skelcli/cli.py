@@ -168,6 +168,8 @@ def _skin_arg(value: str | None):
 
 skin_option = click.option("--skin", "skin", metavar="S", help="Skin index or name.")
 scene_option = click.option("--scene", is_flag=True, help="The whole scene graph instead of a skin.")
+map_option = click.option("--map", "map_file", type=click.Path(dir_okay=False), metavar="MAP.json",
+                          help="Humanoid map (as `skelcli humanoid -o` writes it) replacing or completing the file's.")
 outside_option = click.option("--allow-outside", is_flag=True,
                               help="Allow buffer files outside the asset's folder (never network).")
 
@@ -308,13 +310,15 @@ def _format(fmt: str | None, output: str) -> str:
 @click.option("--shard", "shard_spec", metavar="K/N", help="Check only the K-th of N slices of the files.")
 @click.option("--config", type=click.Path(dir_okay=False), metavar="FILE",
               help="Config file  [default: nearest pyproject.toml with [tool.skelcli]]")
+@click.option("--humanoid", is_flag=True, help="Humanoid rules (SK7xx) on rigs without a map too (automatic map).")
+@map_option
 @click.option("-o", "--output", default="-", metavar="OUT", help="Output file ('-': stdout).")
 @outside_option
-def check(paths, fmt, statistics, select, ignore, fail_on, tolerance, jobs, shard_spec, config, output,
-          allow_outside):
+def check(paths, fmt, statistics, select, ignore, fail_on, tolerance, jobs, shard_spec, config, humanoid, map_file,
+          output, allow_outside):
     """Lint glTF assets: frames, skins, animations, skin weights (asset CI).
 
-    PATH: files, directories (searched for *.gltf / *.glb) or glob patterns.
+    PATH: files, directories (searched for *.gltf / *.glb / *.vrm / *.vrma) or glob patterns.
     Exit codes: 0 clean, 1 findings at or above --fail-on, 2 usage errors.
 
     \b
@@ -324,12 +328,14 @@ def check(paths, fmt, statistics, select, ignore, fail_on, tolerance, jobs, shar
       skelcli check assets/ --select SK2 --fail-on warning --jobs 4 --shard 1/4
       skelcli check assets/ --statistics
       skelcli check assets/ --format html -o report.html
+      skelcli check rig.glb --humanoid --map rig-map.json
     """
     from .commands.check.command import run_check
 
     code = run_check(paths=paths, fmt=fmt, select=select, ignore=ignore, fail_on=fail_on,
                      tolerance=tolerance, jobs=jobs, shard_spec=shard_spec, config=config,
-                     output=output, allow_outside=allow_outside, statistics=statistics)
+                     output=output, allow_outside=allow_outside, statistics=statistics, humanoid=humanoid,
+                     map_file=map_file)
     click.get_current_context().exit(code)
 
 
@@ -338,14 +344,10 @@ def check(paths, fmt, statistics, select, ignore, fail_on, tolerance, jobs, shar
               show_default=True)
 def rules(fmt):
     """List the rules of `skelcli check` (markdown: the README table)."""
-    import sys
-
     from .commands.check.command import run_rules
 
     run_rules(fmt, sys.stdout)
 
-# ------------------------------------------------------------------ render, info, pose
-# (issue 11: pictures, summaries and posed meshes; bodies in render.py, info.py, meshio.py)
 time_option = click.option("--time", "-t", "times", multiple=True, metavar="T",
                            help="Time in seconds; repeatable or a comma list.")
 
@@ -494,8 +496,6 @@ def pose(model, skin, pose_path, animation, time, skeleton, output, allow_outsid
              output=output, protect=protect, skin=_skin_arg(skin))
 
 
-# ------------------------------------------------------------------ fix, diff
-# (issue 12: repairs written back byte for byte; skeleton compatibility; bodies in fix_render.py, diff.py)
 @cli.command(context_settings=CONTEXT)
 @click.argument("model", type=click.Path(dir_okay=False))
 @click.option("--select", multiple=True, metavar="CODES", help="Only these repairs (rule codes, prefixes).")
@@ -524,8 +524,6 @@ def fix(model, select, ignore, dry_run, show_diff, output, in_place, recompute_i
       skelcli fix model.glb --select SK601,SK608 --in-place
       skelcli fix model.glb --recompute-ibm -o rebound.glb
     """
-    import sys
-
     from .commands.fix.render import run_fix
 
     if dry_run and show_diff:
@@ -543,12 +541,13 @@ def fix(model, select, ignore, dry_run, show_diff, output, in_place, recompute_i
 @click.option("--json", "as_json", is_flag=True, help="Machine-readable JSON.")
 @click.option("--tolerance", type=click.FloatRange(min=0, min_open=True), default=None, metavar="EPS",
               help="Relative tolerance of rest and bind deltas  [default: 1e-4]")
+@click.option("--humanoid", is_flag=True, help="Match joints through humanoid maps (automatic where a file has none).")
 @click.option("-o", "--output", default="-", metavar="OUT", help="Output file ('-': stdout).")
 @outside_option
-def diff(a, b, skin, as_json, tolerance, output, allow_outside):
+def diff(a, b, skin, as_json, tolerance, humanoid, output, allow_outside):
     """Compare two files' skeletons: can clips and skins of A drive B?
 
-    Joints are matched by name. Verdict: identical (exit 0), same topology with a
+    Joints are matched by name (by humanoid bone when both files have a map, or with --humanoid). Verdict: identical (exit 0), same topology with a
     different rest or bind pose, or incompatible (exit 1); errors exit 2.
 
     \b
@@ -561,10 +560,36 @@ def diff(a, b, skin, as_json, tolerance, output, allow_outside):
     from .output.atomic import atomic_output
 
     report = diff_report(load(a, allow_outside=allow_outside), load(b, allow_outside=allow_outside),
-                         skin=_skin_arg(skin), tolerance=tolerance or DEFAULT_TOLERANCE)
+                         skin=_skin_arg(skin), tolerance=tolerance or DEFAULT_TOLERANCE, humanoid=humanoid)
     with atomic_output(output, protect=(a, b)) as out:
         out.write(diff_json(report) if as_json else diff_text(report))
     click.get_current_context().exit(0 if report.verdict == "identical" else 1)
+
+
+@cli.command(context_settings=CONTEXT)
+@click.argument("model", type=click.Path(dir_okay=False))
+@skin_option
+@map_option
+@click.option("--auto", is_flag=True, help="An automatic map even where the file has its own.")
+@click.option("--json", "as_json", is_flag=True, help="Machine-readable JSON (what --map reads).")
+@click.option("-o", "--output", default="-", metavar="OUT", help="Output file ('-': stdout); JSON.")
+@outside_option
+def humanoid(model, skin, map_file, auto, as_json, output, allow_outside):
+    """Which node is each VRM humanoid bone: the file's map (VRM 1.0, VRM 0.x, VRMA), else automatic.
+
+    \b
+    Examples:
+      skelcli humanoid avatar.vrm
+      skelcli humanoid rig.glb --json -o rig-map.json
+      skelcli humanoid rig.glb --map fixed-map.json
+    """
+    from .commands.humanoid import humanoid_json, humanoid_report, humanoid_table
+    from .output.atomic import atomic_output
+
+    asset = _open(model, allow_outside)
+    report = humanoid_report(asset, model, skin=_skin_arg(skin), map_file=map_file, auto=auto)
+    with atomic_output(output, protect=(model, *(p for p in (map_file,) if p))) as out:
+        out.write(humanoid_json(report) if as_json or output != "-" else humanoid_table(report))
 
 
 def main() -> None:

@@ -46,6 +46,8 @@ UNIT = 5e-4  # quaternion length: transforms.UNIT_TOL (not imported: `skelcli ru
 # Severity of sized findings: a displacement below this fraction of the skeleton's extent is
 # info (about a pixel when the character fills a 1080-pixel-high view), from it the rule's own.
 VISIBLE = 1e-3
+TILT = "; moves its end by {disp:.3g} units ({frac:.2g} of the body height)"
+ASYM = "; {disp:.3g} units further ({frac:.2g} of the body height)"
 SIZE = "; moves the mesh by up to {disp:.3g} units ({frac:.2g} of the skeleton's extent)"
 
 
@@ -226,6 +228,66 @@ RULES: tuple[Rule, ...] = (
        "CUBICSPLINE rotation keys with a negative dot product: the Hermite curve passes near the zero quaternion "
        "and the normalised rotation sweeps a large arc between the keys, in every conforming engine.",
        threshold="dot < −1e-4", limit=FRAME),
+    # -- humanoid (VRM 1.0 humanoid.md / tpose.md; run on files with a VRMC_vrm, VRM or VRMC_vrm_animation
+    #    map, and on any rig with `check --humanoid` or `--map`)
+    _r("SK701", "humanoid-unknown-bone", "error", "{bone!r} is not a VRM {version} humanoid bone{hint}", None,
+       "The humanoid map names a bone the VRM version does not have (three-vrm ignores it)."),
+    _r("SK702", "humanoid-bad-node", "error", "bone {bone}: node {node} is not a node index (0..{last})", None,
+       "A humanoid bone's `node` is missing, not an integer or out of range."),
+    _r("SK703", "humanoid-duplicate-bone", "error", "bone {bone} is listed again (first at {first}; the first wins)", None,
+       "VRM 0.x: the same humanoid bone appears twice in `humanBones`."),
+    _r("SK704", "humanoid-shared-node", "error", "bone {bone} is on node {node}, which is already bone {other}", None,
+       "Two humanoid bones on one node: each bone needs its own node."),
+    _r("SK705", "humanoid-bad-type", "error", "expected {expected}, got {found}", None,
+       "A humanoid map value has the wrong JSON type (or the map is missing from its extension)."),
+    _r("SK706", "humanoid-missing-required", "error", "required humanoid {bones} not mapped{why}", None,
+       "A bone the VRM spec requires (hips, spine, head, upper/lower legs, feet, upper/lower arms, hands) is "
+       "absent. For an automatic map (a rig that is not an avatar) this is one info naming every missing bone."),
+    _r("SK707", "humanoid-not-descendant", "error",
+       "bone {bone} (node {node}) is not below its parent bone {parent} (node {parent_node})", None,
+       "A humanoid bone's node is not a descendant of its parent bone's node as humanoid.md's parent table "
+       "says (non-humanoid nodes in between are allowed; a missing optional parent is skipped)."),
+    _r("SK708", "humanoid-missing-parent", "error", "bone {bone} needs its parent bone {parent}, which is not mapped", None,
+       "A bone humanoid.md marks \"needs parent\" (upperChest, finger intermediates and distals, thumb proximal) "
+       "without its parent bone."),
+    _r("SK709", "humanoid-non-positive-scale", "error", "bone {bone} ({node}) has scale {scale}", None,
+       "A humanoid bone's node has a zero or negative scale component (humanoid.md forbids them)."),
+    _r("SK710", "humanoid-extension-undeclared", "warning", "{extension} is used but not listed in extensionsUsed", None,
+       "The humanoid extension is present but `extensionsUsed` does not name it."),
+    _r("SK711", "humanoid-map-ignored", "info", "{ignored} humanoid map is ignored: {used} wins (as three-vrm reads it)", None,
+       "The file carries two humanoid maps; the VRMC_vrm one is used, then VRM, then VRMC_vrm_animation."),
+    _r("SK720", "humanoid-not-facing-forward", "warning",
+       "the avatar faces {angle:.3g}° away from {axis}" + TILT, None,
+       "tpose.md: a VRM 1.0 avatar faces +Z (VRM 0.x: −Z); the facing is (hips→head) × (left→right thigh).",
+       threshold="angle > 10°", sized=True),
+    _r("SK721", "humanoid-not-grounded", "warning",
+       "the lowest foot joint ({bone}) is at Y = {y:.3g} ({frac:.2g} of the body height)", None,
+       "tpose.md: the avatar stands on Y = 0; the lowest foot/toe joint (above the sole) is judged at 10 % of the "
+       "body height (hips→head chain plus the mean leg length).",
+       threshold="|Y| > 0.1 × body height", sized=True),
+    _r("SK722", "humanoid-leg-not-upright", "warning", "bone {bone} points {angle:.3g}° away from straight down" + TILT, None,
+       "tpose.md: legs straight down (upper and lower leg measured from their bone to the next).",
+       threshold="angle > 10°", sized=True),
+    _r("SK723", "humanoid-torso-not-upright", "warning", "bone {bone} points {angle:.3g}° away from straight up" + TILT, None,
+       "tpose.md: hips, spine, chest, neck and head stacked upright.",
+       threshold="angle > 10°", sized=True),
+    _r("SK724", "humanoid-arm-not-horizontal", "warning",
+       "bone {bone} points {angle:.3g}° away from the horizontal ±X axis (T-pose)" + TILT, None,
+       "tpose.md: arms straight out along ±X (upper and lower arm); an A-pose is 30–45° off.",
+       threshold="angle > 5°", sized=True),
+    _r("SK725", "humanoid-palm-not-down", "warning", "the {bone} palm faces {angle:.3g}° away from −Y" + TILT, None,
+       "tpose.md: palms face down (normal from the hand and the index and little finger bases).",
+       threshold="angle > 10°", sized=True),
+    _r("SK730", "humanoid-asymmetric-limb", "warning",
+       "the limb from {bone} reaches {ratio:.4g}× as far from {root} (to {end}) as its twin {twin}" + ASYM, None,
+       "Left/right symmetry of the rest pose: the distance from the trunk bone a limb hangs from to the limb's "
+       "last bone mapped on both sides (foot, hand, else the lower leg or arm) differs from its twin's.",
+       threshold="|reach ratio − 1| > 5 %", sized=True),
+    _r("SK731", "humanoid-mirrored-side", "warning",
+       "left bone {bone} lies {disp:.3g} units on the body's right of its twin ({frac:.2g} of the body height)", None,
+       "A left bone on the right side of the body (the body's left from where the toes point, else the facing "
+       "the VRM version prescribes): the limbs are mirrored wrongly.",
+       threshold="offset > 1e-5 × body height", sized=True),
 )
 
 # The rules `skelcli fix` repairs (skelcli/fix.py), and how.

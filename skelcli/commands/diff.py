@@ -89,6 +89,7 @@ class DiffReport:
     names: list[str] = field(default_factory=list)  # unnamed / duplicated names (either file)
     animations: list[dict] = field(default_factory=list)  # A's clips with channels B cannot take
     bind_space: Delta | None = None  # B binds meshes in another space (the same for every joint)
+    humanoid: dict | None = None  # matched through humanoid maps: {"a", "b" (sources), "only_a", "only_b"}
 
     @property
     def verdict(self) -> str:
@@ -184,10 +185,72 @@ def _binds(sk: "Skeleton") -> dict[int, np.ndarray]:
     return out
 
 
-def diff_report(a: "Asset", b: "Asset", skin=None, tolerance: float = DEFAULT_TOLERANCE) -> DiffReport:
-    """Compare the skeleton of ``skin`` (default skin 0, or the scene) in two assets."""
+def diff_report(a: "Asset", b: "Asset", skin=None, tolerance: float = DEFAULT_TOLERANCE,
+                humanoid: bool = False) -> DiffReport:
+    """Compare the skeleton of ``skin`` (default skin 0, or the scene) in two assets; through their
+    humanoid maps when both carry one, or with ``humanoid`` (automatic maps where they have none)."""
+    from ..model.humanoid.resolve import humanoid as resolve
+
     with np.errstate(all="ignore"):  # huge or NaN transforms compare as they are (never beyond)
+        maps = [resolve(x, skin=skin) for x in (a, b)]
+        if humanoid or None not in maps:
+            maps = [m or resolve(x, skin=skin, auto=True) for m, x in zip(maps, (a, b))]
+            return _humanoid_report(a, b, maps[0], maps[1], tolerance)
         return _diff_report(a, b, skin, tolerance)
+
+
+def _humanoid_report(a: "Asset", b: "Asset", ha, hb, tolerance: float) -> DiffReport:
+    """Bone by bone: each bone's rest transform relative to its parent bone (the hips: world),
+    so rigs with other names, other non-humanoid nodes in between, compare as humanoids."""
+    from ..model.humanoid.bones import BONE_NAMES, ancestor_bone
+    from ..model.humanoid.resolve import bone_worlds
+    from ..model.transforms import inverse
+
+    wa, wb = bone_worlds(a, ha), bone_worlds(b, hb)
+    report = DiffReport(a.path, b.path, f"humanoid map ({ha.source}, {len(wa)} bones)",
+                        f"humanoid map ({hb.source}, {len(wb)} bones)", tolerance)
+    report.humanoid = {"a": ha.source, "b": hb.source, "only_a": [x for x in BONE_NAMES if x in wa and x not in wb],
+                       "only_b": [x for x in BONE_NAMES if x in wb and x not in wa]}
+    allw = [w[:3, 3] for w in (*wa.values(), *wb.values())]
+    size = max(1.0, float(np.abs(np.array(allw)).max(initial=0))) if allw else 1.0
+
+    def depth(bone, present):
+        d, p = 0, ancestor_bone(bone, present)
+        while p is not None:
+            d, p = d + 1, ancestor_bone(p, present)
+        return d
+
+    def rel(w, bone):
+        p = ancestor_bone(bone, w)
+        return w[bone] if p is None else inverse(w[p]) @ w[bone]
+
+    order = _bone_tree(list(wa), ancestor_bone) + _bone_tree([x for x in wb if x not in wa], ancestor_bone)
+    for bone in order:
+        ina, inb = bone in wa, bone in wb
+        jd = JointDiff(bone, depth(bone, wa if ina else wb), in_a=ina, in_b=inb, joint_a=ina, joint_b=inb,
+                       leaf=not any(ancestor_bone(x, wa if ina else wb) == bone for x in (wa if ina else wb)))
+        jd.parent_a = ancestor_bone(bone, wa) if ina else None
+        jd.parent_b = ancestor_bone(bone, wb) if inb else None
+        if ina and inb:
+            d = delta(rel(wa, bone), rel(wb, bone))
+            if _beyond(d, tolerance, size):
+                jd.rest = d
+        report.joints.append(jd)
+    return report
+
+
+def _bone_tree(bones: list[str], ancestor_bone) -> list[str]:
+    """Bones depth first (each after its parent bone), in spec order among siblings."""
+    present = set(bones)
+    kids: dict = {}
+    for x in bones:
+        kids.setdefault(ancestor_bone(x, present), []).append(x)
+    out, stack = [], list(reversed(kids.get(None, [])))
+    while stack:
+        x = stack.pop()
+        out.append(x)
+        stack.extend(reversed(kids.get(x, [])))
+    return out
 
 
 def _diff_report(a: "Asset", b: "Asset", skin, tolerance: float) -> DiffReport:
@@ -325,10 +388,12 @@ def diff_text(r: DiffReport) -> str:
     from ..output.names import display_name
 
     lines = [f"A {r.title_a}", f"B {r.title_b}"]
+    if r.humanoid is not None:
+        lines.append("joints matched through the humanoid maps (bone by bone, each relative to its parent bone)")
     lines += _tree_lines([j for j in r.joints if j.in_a], display_name)
     extra = [j for j in r.joints if not j.in_a]
     if extra:
-        lines.append("only in B:")
+        lines.append("humanoid bones only in B:" if r.humanoid is not None else "only in B:")
         lines += [f"  {'!' if j.topology_changed else '+'} {display_name(j.name)}  (parent {_q(j.parent_b)})"
                   for j in extra]
     lines += [f"note: {p}" for p in r.names]
@@ -372,4 +437,6 @@ def diff_json(r: DiffReport) -> str:
                       for j in r.joints],
            "names": r.names, "animations": r.animations,
            "bind_space": r.bind_space.json() if r.bind_space else None}
+    if r.humanoid is not None:
+        doc["humanoid"] = r.humanoid
     return json.dumps(doc, indent=1) + "\n"

@@ -48,7 +48,21 @@ def summarize(asset, model: str | None = None) -> dict[str, Any]:
         "skins": [skin_info(asset, s) for s in range(len(_arr(doc, "skins")))],
         "animations": [animation_info(asset, c) for c in asset.clips] if _arr(doc, "animations") else [],
         "meshes": [mesh_info(asset, m) for m in range(len(_arr(doc, "meshes")))],
+        "humanoid": humanoid_info(doc),
     }
+
+
+def humanoid_info(doc: dict) -> dict[str, Any] | None:
+    """The file's own humanoid map: its source and coverage (None: the file carries none)."""
+    from ..model.humanoid import BONE_NAMES, REQUIRED, read_map
+
+    h = read_map(doc)
+    if h is None:
+        return None
+    return {"source": h.source, "bones": len(h.bones), "of": len(BONE_NAMES),
+            "required": sum(b in REQUIRED for b in h.bones), "required_of": len(REQUIRED),
+            "missing_required": [b for b in BONE_NAMES if b in REQUIRED and b not in h.bones],
+            "problems": len(h.problems)}
 
 
 def skin_info(asset, s: int) -> dict[str, Any]:
@@ -180,6 +194,12 @@ def info_table(report: dict) -> str:
            + (f", generator {a['generator']!r}" if a.get("generator") else "")
            + f", {plural(report['nodes'], 'node')}, {plural(report['scenes'], 'scene')}",
            f"extensions used: {_names(ext['used'], 20)}; required: {_names(ext['required'], 20)}", ""]
+    h = report.get("humanoid")
+    if h:
+        out[-1:] = [f"humanoid map: {h['source']}, {h['required']}/{h['required_of']} required bones, "
+                    f"{h['bones']}/{h['of']} in all" + (f"; missing {_names(h['missing_required'], 15)}"
+                                                        if h["missing_required"] else "")
+                    + (f"; {plural(h['problems'], 'problem')} (skelcli check)" if h["problems"] else ""), ""]
     out.append(f"skins ({len(report['skins'])})")
     out += table(["#", "name", "joints", "nodes", "depth", "roots", "non-joint nodes", "skeleton", "IBMs",
                   "bone length"],

@@ -12,7 +12,7 @@ from .runner import check_files, collect, parse_shard, shard
 
 
 def run_check(*, paths, fmt, select, ignore, fail_on, tolerance, jobs, shard_spec, config, output,
-              allow_outside, statistics: bool = False) -> int:
+              allow_outside, statistics: bool = False, humanoid: bool = False, map_file: str | None = None) -> int:
     """Check the files; returns the exit code (0 clean, 1 findings at or above fail-on).
 
     With ``statistics`` the counts per rule are printed instead of the findings (same exit code)."""
@@ -34,6 +34,10 @@ def run_check(*, paths, fmt, select, ignore, fail_on, tolerance, jobs, shard_spe
         if not 0 < tolerance < 1:
             raise UsageError(f"--tolerance {tolerance}: expected a number in (0, 1)")
         s.tolerance = tolerance
+    if humanoid:
+        s.humanoid = True
+    if map_file is not None:
+        s.map_file = map_file
     files = shard(collect(paths), parse_shard(shard_spec))
     results = check_files(files, s, jobs=jobs, allow_outside=allow_outside)
     colour = fmt == "text" and output == "-" and sys.stdout.isatty()

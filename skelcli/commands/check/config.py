@@ -14,7 +14,8 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-KEYS = ("select", "ignore", "fail-on", "tolerance", "max-joints", "max-depth", "severity", "per-path-ignores")
+KEYS = ("select", "ignore", "fail-on", "tolerance", "max-joints", "max-depth", "severity", "per-path-ignores",
+        "humanoid")
 
 
 @dataclass
@@ -29,6 +30,8 @@ class Settings:
     per_path_ignores: dict[str, set[str]] = field(default_factory=dict)
     root: Path = field(default_factory=Path.cwd)  # per-path patterns are relative to this
     source: str | None = None
+    humanoid: bool = False  # humanoid rules on every rig (automatic map)
+    map_file: str | None = None  # --map (command line only)
 
 
 def find_config(start: Path | None = None) -> Path | None:
@@ -103,6 +106,10 @@ def _set(s: Settings, key: str, v) -> None:
         if isinstance(v, bool) or not isinstance(v, int) or v < 1:
             raise ValueError(f"expected a positive integer, got {v!r}")
         setattr(s, key.replace("-", "_"), v)
+    elif key == "humanoid":
+        if not isinstance(v, bool):
+            raise ValueError(f"expected true or false, got {v!r}")
+        s.humanoid = v
     elif key == "severity":
         if not isinstance(v, dict):
             raise ValueError(f"expected a table {{CODE = \"warning\"}}, got {v!r}")

@@ -27,3 +27,5 @@ class Options:
     max_joints: int = 256
     max_depth: int = 64
     allow_outside: bool = False
+    humanoid: bool = False  # humanoid rules on rigs without a map too (automatic map)
+    map_file: str | None = None  # a `skelcli humanoid -o` map completing / replacing the file's

@@ -7,13 +7,13 @@ import numpy as np
 
 from ...file.document import Document
 from ...errors import AssetError
-from . import animations, frames, meshes, skins, structure
+from . import animations, frames, humanoid, meshes, skins, structure
 from .context import Ctx
 from .findings import Finding, Options
 
 Family = tuple[str, Callable[[Ctx], None]]
 FAMILIES: tuple[Family, ...] = (structure.FAMILIES + frames.FAMILIES + skins.FAMILIES + meshes.FAMILIES
-                                + animations.FAMILIES)
+                                + animations.FAMILIES + humanoid.FAMILIES)
 
 
 def lint_file(path: str, opts: Options | None = None) -> list[Finding]:

@@ -12,7 +12,7 @@ from .findings import Finding, Options
 from .formats import FileResult
 from ...rules import UNREADABLE
 
-EXTENSIONS = (".gltf", ".glb")
+EXTENSIONS = (".gltf", ".glb", ".vrm", ".vrma")  # VRM avatars and clips are GLB
 MANY_FILES = 16  # from here on: one process per CPU by default, and a progress bar on a terminal
 
 
@@ -84,7 +84,7 @@ def shard(files: list[str], spec: tuple[int, int] | None) -> list[str]:
 
 def options(s: Settings, allow_outside: bool = False) -> Options:
     return Options(tolerance=s.tolerance, max_joints=s.max_joints, max_depth=s.max_depth,
-                   allow_outside=allow_outside)
+                   allow_outside=allow_outside, humanoid=s.humanoid, map_file=s.map_file)
 
 
 def _work(args: tuple[str, Options]) -> list[Finding]:

@@ -131,3 +131,18 @@ def _map_node(entry: Any, ptr: str, names: list[str], path: str) -> int:
     if name not in names:
         raise AssetError(f"no node named {name!r} in the model", ptr, path)
     return names.index(name)
+
+
+def bone_worlds(asset: Asset, h: Humanoid) -> dict[str, np.ndarray]:
+    """bone -> rest world matrix (4x4) of its node (rotations normalised, as check measures)."""
+    from ..fk import solve_fk
+    from ..hierarchy import ancestor_hierarchy
+
+    nodes = np.array(sorted({v.node for v in h.bones.values()}), dtype=np.int64)
+    if not len(nodes):
+        return {}
+    sub = ancestor_hierarchy(asset.graph, nodes, joints=set())
+    with np.errstate(all="ignore"):
+        world = solve_fk(sub.parents, asset.rest.local_unit[sub.nodes])
+    flat = {int(n): k for k, n in enumerate(sub.nodes)}
+    return {b: world[flat[v.node]] for b, v in h.bones.items()}
