@@ -191,7 +191,8 @@ def _length(pos: dict[str, np.ndarray], m: tpose.Measure, limb: bool = False) ->
                 break
             chain.append(nxt)
         if m.name == "palm-tilt":
-            chain = [x for x in (b, side + "MiddleProximal") if x in pos]
+            bases = [side + f + "Proximal" for f in ("Index", "Middle", "Ring", "Little")]
+            chain = [b] + [x for x in bases if x in pos][:1]
     return sum(float(np.linalg.norm(pos[y] - pos[x])) for x, y in zip(chain, chain[1:]))
 
 
