@@ -364,6 +364,8 @@ MORE = [
     ["pose", "{f}", "-o", "{out}.ply"],
     ["fk", "{f}", "-a", "0", "--decompose", "-f", "csv"],
     ["fix", "{f}", "--recompute-ibm", "--diff"],
+    ["humanoid", "{f}", "--json"],
+    ["check", "{f}", "--humanoid"],
 ]
 
 
