@@ -102,12 +102,15 @@ def _cubic(values: list) -> list:
     return [x for v in values for x in (zero, v, zero)]
 
 
+NOISE_RULES = [r for r in RULES if r.limit is not None and not r.code.startswith("SK7")]  # SK7xx: poses
+
+
 def test_every_threshold_rule_is_pinned():
-    assert {r.code for r in RULES if r.limit is not None} == set(PINS) | set(BELOW_REPORTS)
+    assert {r.code for r in NOISE_RULES} == set(PINS) | set(BELOW_REPORTS)
 
 
 def test_thresholds_are_stated_in_the_registry():
-    for r in RULES:
+    for r in NOISE_RULES:
         if r.limit is not None:
             assert r.threshold, r.code
             mant, exp = f"{r.limit:.0e}".split("e")
@@ -216,7 +219,9 @@ def test_severity_follows_size(tmp_path):
     assert big.severity == "warning" and big.magnitude >= VISIBLE
 
 
-SIZED = sorted(r.code for r in RULES if r.sized)
+# the noise-sized rules; the humanoid ones (SK72x, SK73x) measure a pose, not noise: their
+# thresholds are tested in tests/test_humanoid_cli.py
+SIZED = sorted(r.code for r in RULES if r.sized and not r.code.startswith("SK7"))
 
 
 @pytest.mark.parametrize("code", SIZED)
