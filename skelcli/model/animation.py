@@ -106,15 +106,12 @@ class Clip:
         return acc.get("normalized") is True and acc.get("componentType") != 5126
 
     def _decode(self, i: int, diags: list) -> Sampler | None:
-        from ..file.accessors import read_accessor
-
         inp, out, interp = self.sampler_refs[i]
         if inp is None or out is None:
             return None  # the clip's own diagnostics name the reference
-        doc = self._reader.doc
         try:
-            times = read_accessor(doc, inp)
-            values = read_accessor(doc, out)
+            times = self._reader.decode(inp)
+            values = self._reader.decode(out)
         except AssetError as e:
             diags.append(detail(e.pointer, e.message))
             return None

@@ -52,6 +52,7 @@ class Reader:
         self.json: dict = doc.json
         self._parts: dict[Any, tuple[Any, list[Diagnostic]]] = {}
         self._arrays: dict[str, list] = {}
+        self._decoded: dict[tuple[int, bool], tuple[Any, AssetError | None]] = {}
 
     # ------------------------------------------------------------ parts
     def part(self, key: Any, build: Callable[[list[Diagnostic]], Any]) -> Any:
@@ -244,12 +245,29 @@ class Reader:
 
         return i in sources(self.doc)
 
+    def decode(self, i: int, as_float: bool = True) -> "np.ndarray":
+        """``read_accessor(doc, i)``, decoded once per file: every part that reads accessor ``i``
+        (a sampler's keys, a family's check of them) shares the array, or the AssetError again.
+        The array is shared: callers copy before changing it."""
+        key = (i, as_float)
+        hit = self._decoded.get(key)
+        if hit is None:
+            from ..file.accessors import read_accessor
+
+            try:
+                hit = (read_accessor(self.doc, i, as_float=as_float), None)
+            except AssetError as e:
+                hit = (None, e)
+            self._decoded[key] = hit
+        if hit[1] is not None:
+            raise hit[1]
+        return hit[0]
+
     def _read(self, i: int, as_float: bool, diags: list[Diagnostic]):
-        from ..file.accessors import read_accessor
         from ..file.draco import DecoderMissing
 
         try:
-            return read_accessor(self.doc, i, as_float=as_float)
+            return self.decode(i, as_float)
         except DecoderMissing as e:  # one info per file: what was not decoded, and how to get it
             diags.append(diagnostic("SK003", "/extensionsUsed", fatal=False, detail=e.message))
             return None
