@@ -158,21 +158,32 @@ def _report_rest(ctx: Ctx, sub: Subset, world, finite, shear, det) -> np.ndarray
     return nonfin | sheared | mirrored
 
 
+def _sorted_unique(t: np.ndarray) -> np.ndarray:
+    """``np.unique`` of finite key times (what it computes, without importing numpy.ma)."""
+    t = np.sort(t)
+    keep = np.empty(len(t), dtype=bool)
+    keep[:1] = True
+    np.not_equal(t[1:], t[:-1], out=keep[1:])
+    return t[keep]
+
+
 def _onsets(sub: Subset, bad: np.ndarray) -> list[tuple[int, int]]:
+    badj = bad & sub.joint
+    if not badj.any():  # the common case: nothing to walk
+        return []
     n = len(sub.nodes)
-    top = np.full(n, -1, dtype=np.int64)  # the reported bad joint that covers each node
+    top = [-1] * n  # the reported bad joint that covers each node
     counts: dict[int, int] = {}
     par = sub.parents.tolist()
-    badj = bad & sub.joint
-    for k in range(n):
+    for k, b in enumerate(badj.tolist()):
         above = top[par[k]] if par[k] >= 0 else -1
-        if badj[k]:
+        if b:
             if above < 0:
                 top[k] = k
                 counts[k] = 0
             else:
                 top[k] = above
-                counts[int(above)] += 1
+                counts[above] += 1
         else:
             top[k] = above
     return sorted(counts.items())
@@ -188,7 +199,7 @@ def _check_animations(ctx: Ctx, sub: Subset, bad_rest: np.ndarray) -> None:
     worst: dict[tuple[str, int], list] = {}  # (code, node) -> [score, ptr, fields, clips]
     lim = ctx.limit("SK213")
     for a, trs in sorted(by_anim.items()):
-        times = np.unique(np.concatenate([tr.times for tr in trs]))
+        times = _sorted_unique(np.concatenate([tr.times for tr in trs]))
         cap = max(1, CHECK_BATCH_MATRICES // max(1, len(sub.nodes)))
         if len(times) > cap:
             times = times[np.linspace(0, len(times) - 1, cap).round().astype(np.int64)]

@@ -144,21 +144,30 @@ def _check_ibm_data(ctx: Ctx, s: int, ptr: str, acc: int, joints: list[int | Non
     finite, shear, det, norms = measures(m)
     usable = finite.copy()
     sheared = []  # (displacement, k, label): one SK304 per skin, the largest
-    for k in range(min(len(m), len(joints))):
+    n = min(len(m), len(joints))
+    with np.errstate(all="ignore"):  # the per-joint tests, as arrays (the loop visits the flagged only)
+        fin = finite[:n]
+        bad_row = fin & (np.abs(m[:n, 3] - [0, 0, 0, 1]).max(axis=-1) > ctx.limit("SK301"))
+        over = fin & ~bad_row & (shear[:n] > ctx.limit("SK304"))
+    dets, big = det[:n].tolist(), norms[:n].max(axis=-1).tolist()
+    singular = [False] * n
+    for k in np.flatnonzero(fin & ~bad_row).tolist():
+        scale = max(big[k], 1e-300)
+        singular[k] = not abs(dets[k]) > 1e-9 * scale ** 3
+    for k in np.flatnonzero(~fin | bad_row | over | np.array(singular, dtype=bool)).tolist():
         j = joints[k]
         label = ctx.label(j) if j is not None else f"index {k}"
         if not finite[k]:
             ctx.add("SK302", ptr, k=k, node=label)
             continue
-        if np.abs(m[k, 3] - [0, 0, 0, 1]).max() > ctx.limit("SK301"):
+        if bad_row[k]:
             ctx.add("SK301", ptr, k=k, node=label, row="[" + ", ".join(f"{x:g}" for x in m[k, 3]) + "]")
             usable[k] = False
             continue
-        scale = max(float(norms[k].max()), 1e-300)
-        if not abs(det[k]) > 1e-9 * scale ** 3:
+        if singular[k]:
             ctx.add("SK303", ptr, k=k, node=label, det=float(det[k]))
             usable[k] = False
-        elif shear[k] > ctx.limit("SK304"):
+        elif over[k]:
             sheared.append((_ibm_size(ctx, m[k], j), k, label))
     if sheared:
         disp, k, label = max(sheared, key=lambda x: (x[0], shear[x[1]]))
@@ -183,8 +192,9 @@ def _check_bind_pose(ctx: Ctx, s, ptr, ibm, usable, joints) -> None:
     or the global transform of the skinned mesh node (with or without its own local, which
     skinning ignores) for exporters that bind in that space."""
     sub, world = ctx.rest_world
+    wfin, flat, ok = np.isfinite(world).all(axis=(1, 2)).tolist(), sub.flat.tolist(), usable.tolist()
     ks = [k for k in range(min(len(ibm), len(joints)))
-          if joints[k] is not None and usable[k] and np.isfinite(world[sub.flat[joints[k]]]).all()]
+          if joints[k] is not None and ok[k] and wfin[flat[joints[k]]]]
     if not ks:
         return
     w = world[[sub.flat[joints[k]] for k in ks]]
