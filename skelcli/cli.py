@@ -309,9 +309,12 @@ def _format(fmt: str | None, output: str) -> str:
 @click.option("--config", type=click.Path(dir_okay=False), metavar="FILE",
               help="Config file  [default: nearest pyproject.toml with [tool.skelcli]]")
 @click.option("-o", "--output", default="-", metavar="OUT", help="Output file ('-': stdout).")
+@click.option("--cache-dir", metavar="DIR", help="Result cache folder  [default: $SKELCLI_CACHE_DIR, else "
+              "./.skelcli_cache]")
+@click.option("--no-cache", is_flag=True, help="Neither read nor write the result cache.")
 @outside_option
 def check(paths, fmt, statistics, select, ignore, fail_on, tolerance, jobs, shard_spec, config, output,
-          allow_outside):
+          cache_dir, no_cache, allow_outside):
     """Lint glTF assets: frames, skins, animations, skin weights (asset CI).
 
     PATH: files, directories (searched for *.gltf / *.glb) or glob patterns.
@@ -329,7 +332,8 @@ def check(paths, fmt, statistics, select, ignore, fail_on, tolerance, jobs, shar
 
     code = run_check(paths=paths, fmt=fmt, select=select, ignore=ignore, fail_on=fail_on,
                      tolerance=tolerance, jobs=jobs, shard_spec=shard_spec, config=config,
-                     output=output, allow_outside=allow_outside, statistics=statistics)
+                     output=output, allow_outside=allow_outside, statistics=statistics,
+                     cache_dir=cache_dir, no_cache=no_cache)
     click.get_current_context().exit(code)
 
 

@@ -128,11 +128,12 @@ def _show(v: Any) -> str:
 class Document:
     """The glTF JSON plus lazily loaded, size-checked buffers."""
 
-    def __init__(self, path: str | os.PathLike, allow_outside: bool = False):
+    def __init__(self, path: str | os.PathLike, allow_outside: bool = False, record: "Recorder | None" = None):
         self.path = Path(path)
         self.file = str(path)
         self.folder = self.path.resolve().parent
         self.allow_outside = allow_outside
+        self.record = record  # the check result cache: the hashes of what this document reads
         self.bin: memoryview | None = None
         self._buffers: dict[int, memoryview] = {}
         self._cache: dict = {}
@@ -152,11 +153,15 @@ class Document:
                 data = read_bounded(f, 4)
                 if data == b"glTF":  # a GLB is at most 4 GiB (u32 length); read what it holds
                     data += f.read() if regular else read_bounded(f, MAX_GLB_BYTES)
+                    if self.record is not None and regular:
+                        self.record.digest = digest(data)
                     return self._read_glb(data)
                 size = os.fstat(f.fileno()).st_size
                 if regular and size > MAX_JSON_BYTES:
                     raise AssetError(f"file of {size} bytes is larger than the 1 GiB limit for glTF JSON")
                 data += f.read() if regular else read_bounded(f, MAX_JSON_BYTES + 1)
+                if self.record is not None and regular:
+                    self.record.digest = digest(data)
                 if self.path.suffix.lower() == ".glb":
                     if len(data) < 4:
                         raise AssetError(f"not a GLB file: only {plural(len(data), 'byte')}, shorter than the 12-byte header")
@@ -286,23 +291,51 @@ class Document:
         return resolve_uri(uri, ptr, self.folder, self.allow_outside)
 
     def read_uri(self, uri: str, ptr: str, max_bytes: int) -> bytes:
-        path = self.resolve_uri(uri, ptr)
+        if self.record is None:
+            return read_uri_bytes(uri, ptr, self.folder, self.allow_outside, max_bytes)
         try:
-            # the resolved path, opened without following a link swapped in since and without
-            # blocking on a FIFO; fstat then decides on the file actually opened
-            fd = os.open(path, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_NONBLOCK", 0))
-            with open(fd, "rb") as f:
-                st = os.fstat(fd)
-                if not stat.S_ISREG(st.st_mode):
-                    raise AssetError(f"'{_cut(unquote(uri))}' is not a regular file", ptr)
-                size = st.st_size
-                if size < max_bytes:
-                    raise AssetError(f"file '{_cut(unquote(uri))}' holds {plural(size, 'byte')}, byteLength says {max_bytes}", ptr)
-                return f.read(max_bytes)
-        except FileNotFoundError:
-            raise AssetError(f"referenced file '{_cut(unquote(uri))}' not found", ptr) from None
-        except OSError as e:
-            raise AssetError(f"cannot read '{_cut(unquote(uri))}': {e.strerror or e}", ptr) from None
+            data = read_uri_bytes(uri, ptr, self.folder, self.allow_outside, max_bytes)
+        except AssetError as e:
+            self.record.reads.append((uri, max_bytes, "error:" + e.message))
+            raise
+        self.record.reads.append((uri, max_bytes, digest(data)))
+        return data
+
+
+class Recorder:
+    """What one Document read, for the check result cache: the hash of the file's bytes and
+    (URI, byte count, hash of the bytes or the error) of every external buffer."""
+
+    def __init__(self):
+        self.digest: str | None = None
+        self.reads: list[tuple[str, int, str]] = []
+
+
+def digest(data) -> str:
+    import hashlib
+
+    return hashlib.blake2b(data, digest_size=20).hexdigest()
+
+
+def read_uri_bytes(uri: str, ptr: str, folder: Path, allow_outside: bool, max_bytes: int) -> bytes:
+    """The first ``max_bytes`` bytes of the local file a buffer URI names (refusals as AssetError)."""
+    path = resolve_uri(uri, ptr, folder, allow_outside)
+    try:
+        # the resolved path, opened without following a link swapped in since and without
+        # blocking on a FIFO; fstat then decides on the file actually opened
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_NONBLOCK", 0))
+        with open(fd, "rb") as f:
+            st = os.fstat(fd)
+            if not stat.S_ISREG(st.st_mode):
+                raise AssetError(f"'{_cut(unquote(uri))}' is not a regular file", ptr)
+            size = st.st_size
+            if size < max_bytes:
+                raise AssetError(f"file '{_cut(unquote(uri))}' holds {plural(size, 'byte')}, byteLength says {max_bytes}", ptr)
+            return f.read(max_bytes)
+    except FileNotFoundError:
+        raise AssetError(f"referenced file '{_cut(unquote(uri))}' not found", ptr) from None
+    except OSError as e:
+        raise AssetError(f"cannot read '{_cut(unquote(uri))}': {e.strerror or e}", ptr) from None
 
 
 def read_bounded(f, limit: int, chunk: int = 1 << 20) -> bytes:

@@ -12,10 +12,12 @@ from .runner import check_files, collect, parse_shard, shard
 
 
 def run_check(*, paths, fmt, select, ignore, fail_on, tolerance, jobs, shard_spec, config, output,
-              allow_outside, statistics: bool = False) -> int:
+              allow_outside, statistics: bool = False, cache_dir: str | None = None, no_cache: bool = False) -> int:
     """Check the files; returns the exit code (0 clean, 1 findings at or above fail-on).
 
-    With ``statistics`` the counts per rule are printed instead of the findings (same exit code)."""
+    With ``statistics`` the counts per rule are printed instead of the findings (same exit code).
+    Results are cached (``cache_dir``, else $SKELCLI_CACHE_DIR, else ./.skelcli_cache) unless
+    ``no_cache``."""
     from ...output.atomic import atomic_output
 
     if statistics and fmt not in STATISTICS_FORMATS:
@@ -35,7 +37,13 @@ def run_check(*, paths, fmt, select, ignore, fail_on, tolerance, jobs, shard_spe
             raise UsageError(f"--tolerance {tolerance}: expected a number in (0, 1)")
         s.tolerance = tolerance
     files = shard(collect(paths), parse_shard(shard_spec))
-    results = check_files(files, s, jobs=jobs, allow_outside=allow_outside)
+    cache = None
+    if not no_cache and files:
+        from .cache import Cache, folder_for
+        from .runner import options
+
+        cache = Cache(folder_for(cache_dir), options(s, allow_outside), s)
+    results = check_files(files, s, jobs=jobs, allow_outside=allow_outside, cache=cache)
     colour = fmt == "text" and output == "-" and sys.stdout.isatty()
     with atomic_output(output, protect=tuple(files)) as out:
         if statistics:

@@ -18,29 +18,43 @@ FAMILIES: tuple[Family, ...] = (structure.FAMILIES + frames.FAMILIES + skins.FAM
 
 def lint_file(path: str, opts: Options | None = None) -> list[Finding]:
     """All findings for one glTF/GLB file (unfiltered, default severities)."""
-    opts = opts or Options()
+    return _lint(path, opts or Options(), None)[0]
+
+
+def lint_recorded(path: str, opts: Options) -> tuple[list[Finding], str | None, list | None]:
+    """(findings, hash of the bytes linted, what else was read) for the result cache; the
+    hash is None when the file could not be read whole (then nothing is cached)."""
+    from ...file.document import Recorder
+    from .cache import dependencies
+
+    rec = Recorder()
+    findings, doc = _lint(path, opts, rec)
+    return findings, rec.digest, dependencies(doc, rec)
+
+
+def _lint(path: str, opts: Options, record) -> tuple[list[Finding], Document | None]:
     try:
-        doc = Document(path, allow_outside=opts.allow_outside)
+        doc = Document(path, allow_outside=opts.allow_outside, record=record)
     except AssetError as e:
-        return [_finding("SK000", e.pointer, detail=e.message)]
+        return [_finding("SK000", e.pointer, detail=e.message)], None
     except (RecursionError, MemoryError) as e:
-        return [_finding("SK000", "", detail=f"cannot parse: {type(e).__name__}")]
+        return [_finding("SK000", "", detail=f"cannot parse: {type(e).__name__}")], None
     except Exception as e:  # pragma: no cover - last resort, never a traceback
-        return [_finding("SK000", "", detail=f"cannot read: {type(e).__name__}: {e}")]
+        return [_finding("SK000", "", detail=f"cannot read: {type(e).__name__}: {e}")], None
     ctx = Ctx(doc, opts)
-    for name, fn in (("reader", _read),) + FAMILIES:
-        try:
-            with np.errstate(all="ignore"):
+    with np.errstate(all="ignore"):
+        for name, fn in (("reader", _read),) + FAMILIES:
+            try:
                 fn(ctx)
-        except AssetError as e:
-            ctx.add("SK002", e.pointer, detail=e.message)
-        except (RecursionError, MemoryError) as e:
-            ctx.add("SK001", "", family=name, detail=type(e).__name__)
-        except Exception as e:  # one broken family must not hide the others
-            ctx.add("SK001", "", family=name, detail=f"{type(e).__name__}: {e}")
+            except AssetError as e:
+                ctx.add("SK002", e.pointer, detail=e.message)
+            except (RecursionError, MemoryError) as e:
+                ctx.add("SK001", "", family=name, detail=type(e).__name__)
+            except Exception as e:  # one broken family must not hide the others
+                ctx.add("SK001", "", family=name, detail=f"{type(e).__name__}: {e}")
     for d in ctx.reader.diagnostics:  # every part the families read, accessors included
         ctx.report(d)
-    return _dedupe(ctx.findings)
+    return _dedupe(ctx.findings), doc
 
 
 def _read(ctx: Ctx) -> None:

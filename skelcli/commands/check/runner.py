@@ -5,10 +5,14 @@ import glob
 import os
 import sys
 from dataclasses import replace
+from typing import TYPE_CHECKING
 
 from ...errors import UsageError
 from .config import Settings, ignored_for
 from .findings import Finding, Options
+
+if TYPE_CHECKING:
+    from .cache import Cache
 from .formats import FileResult
 from ...rules import UNREADABLE
 
@@ -87,42 +91,69 @@ def options(s: Settings, allow_outside: bool = False) -> Options:
                    allow_outside=allow_outside)
 
 
-def _work(args: tuple[str, Options]) -> list[Finding]:
-    from .lint import lint_file
-
+def _work(args: tuple[str, Options, bool]) -> tuple[list[Finding], str | None, list | None]:
+    """Lint one file: (findings, and for the cache: the hash of the bytes linted, their inputs)."""
+    path, opts, record = args
     try:
-        return lint_file(*args)
+        if record:
+            from .lint import lint_recorded
+
+            return lint_recorded(path, opts)
+        from .lint import lint_file
+
+        return lint_file(path, opts), None, None
     except BaseException as e:  # a worker must always answer (KeyboardInterrupt aside)
         if isinstance(e, KeyboardInterrupt):
             raise
         from .lint import _finding
 
-        return [_finding("SK000", "", detail=f"check failed: {type(e).__name__}: {e}")]
+        return [_finding("SK000", "", detail=f"check failed: {type(e).__name__}: {e}")], None, None
 
 
 def check_files(files: list[str], s: Settings, jobs: int | None = None, allow_outside: bool = False,
-                progress: bool | None = None) -> list[FileResult]:
-    """Check ``files`` (in order) and apply the settings' filters and severities."""
+                progress: bool | None = None, cache: "Cache | None" = None) -> list[FileResult]:
+    """Check ``files`` (in order) and apply the settings' filters and severities. With a
+    ``cache`` (see cache.py), files whose entry holds are not linted again, and the others'
+    findings are stored."""
     opts = options(s, allow_outside)
-    if jobs is None:
-        jobs = (os.cpu_count() or 1) if len(files) >= MANY_FILES else 1
-    jobs = max(1, min(jobs, len(files) or 1))
     if progress is None:
         progress = len(files) >= MANY_FILES and sys.stderr.isatty()
     bar = _Progress(len(files)) if progress else None
-    raw: list[list[Finding]] = []
-    work = [(f, opts) for f in files]
-    if jobs == 1:
-        for w in work:
-            raw.append(_work(w))
+    raw: list[list[Finding] | None] = [None] * len(files)
+    todo = []
+    for i, f in enumerate(files):
+        found = cache.lookup(f)[1] if cache is not None else None
+        if found is None:
+            todo.append(i)
+        else:
+            raw[i] = found
             bar and bar.step()
+    if jobs is None:
+        jobs = (os.cpu_count() or 1) if len(todo) >= MANY_FILES else 1
+    jobs = max(1, min(jobs, len(todo) or 1))
+    record = cache is not None and cache.enabled
+    work = [(files[i], opts, record) for i in todo]
+    if jobs == 1:
+        answers = map(_work, work)
     else:
         import multiprocessing as mp
 
-        with mp.get_context().Pool(jobs) as pool:  # the platform's default (fork is unsafe on macOS)
-            for r in pool.imap(_work, work, chunksize=max(1, min(16, len(work) // (jobs * 8) or 1))):
-                raw.append(r)
-                bar and bar.step()
+        mpc = mp.get_context()  # the platform's default (fork is unsafe on macOS)
+        if mpc.get_start_method() == "fork":
+            from . import lint  # noqa: F401  imported once here, shared by every forked worker
+        pool = mpc.Pool(jobs)
+        answers = pool.imap(_work, work, chunksize=max(1, min(16, len(work) // (jobs * 8) or 1)))
+    try:
+        for i, (found, digest, deps) in zip(todo, answers):
+            raw[i] = found
+            if record and digest is not None:
+                cache.store(files[i], digest, deps, found)
+            bar and bar.step()
+    finally:
+        if jobs > 1:
+            pool.terminate()
+    if cache is not None and cache.written:
+        cache.prune()
     if bar:
         bar.done()
     return [FileResult(f, filter_findings(fs, s, f)) for f, fs in zip(files, raw)]
