@@ -35,6 +35,7 @@ SARIF and JUnit reports carry none).
 """
 from __future__ import annotations
 
+import atexit
 import difflib
 import json
 import os
@@ -51,6 +52,10 @@ sys.dont_write_bytecode = True  # nothing written into the checkout (no __pycach
 for _var in ("SKELCLI_NO_EXT", "SKELCLI_DEBUG"):
     os.environ.pop(_var, None)  # before skelcli is imported: the kernels are chosen at import
 os.environ["COLUMNS"] = "80"    # the help width, whatever the terminal
+# check's result cache in a temp folder, never ./.skelcli_cache of the checkout: the cases run with
+# the cache on (the default), so a file checked under several formats is read back from it
+os.environ["SKELCLI_CACHE_DIR"] = tempfile.mkdtemp(prefix="skelcli-golden-cache-")
+atexit.register(shutil.rmtree, os.environ["SKELCLI_CACHE_DIR"], True)
 
 ROOT = Path(__file__).resolve().parent.parent
 FIXTURE_DIRS = ["fixtures/models", "fixtures/gen", "fixtures/lint", "fixtures/hostile", "fixtures/compressed"]

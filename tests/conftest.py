@@ -73,7 +73,11 @@ def checkout_untouched():
 
 
 def pytest_configure(config):
-    """Hypothesis keeps a cache in ``./.hypothesis`` by default: send it to a temp folder."""
+    """Hypothesis keeps a cache in ``./.hypothesis`` by default: send it to a temp folder. So
+    does `skelcli check` (``./.skelcli_cache``): every test, and every process a test starts,
+    gets one temp folder through SKELCLI_CACHE_DIR (test_check_cache.py tests the default)."""
+    config._skelcli_cache = tempfile.mkdtemp(prefix="skelcli-check-cache-")
+    os.environ["SKELCLI_CACHE_DIR"] = config._skelcli_cache
     try:
         from hypothesis.configuration import set_hypothesis_home_dir
     except ImportError:
@@ -83,6 +87,7 @@ def pytest_configure(config):
 
 
 def pytest_unconfigure(config):
-    folder = getattr(config, "_skelcli_hypothesis", None)
-    if folder:
-        shutil.rmtree(folder, ignore_errors=True)
+    for name in ("_skelcli_hypothesis", "_skelcli_cache"):
+        folder = getattr(config, name, None)
+        if folder:
+            shutil.rmtree(folder, ignore_errors=True)
