@@ -8,6 +8,9 @@
   translation keys per joint (30 fps keys; sampled at 5000 fps it is 10,001 frames).
 - rig_200_mesh_50k.glb  a 200-joint skin + a 50,000-vertex skinned mesh (POSITION, NORMAL,
   JOINTS_0, WEIGHTS_0, indices); rig_200.glb is the same rig without the mesh.
+- lib_{1000,10000}/ (``library(folder, n)``, made on demand by run.py target 9)  an asset
+  library of n small files: the lint fixtures (fixtures/lint/*.gltf, self-contained, most
+  with a finding) copied round-robin into folders of 100.
 Deterministic (seeded): the same files every time.
 """
 from __future__ import annotations
@@ -155,6 +158,22 @@ def rig_files(folder: Path, nj: int = 200, nverts: int = 50_000):
         doc["bufferViews"], doc["accessors"] = b.views, b.accessors
         name = f"rig_{nj}_mesh_{nverts // 1000}k.glb" if with_mesh else f"rig_{nj}.glb"
         (folder / name).write_bytes(glb(doc, bytes(b.data)))
+
+
+def library(folder: Path, n: int) -> Path:
+    """``folder/lib_<n>``: n small glTF files, the lint fixtures copied round-robin."""
+    out = folder / f"lib_{n}"
+    stamp = out / ".complete"
+    if stamp.exists():
+        return out
+    src = sorted((HERE.parent / "fixtures" / "lint").glob("*.gltf"))
+    texts = [p.read_bytes() for p in src]
+    for k in range(n):
+        d = out / f"d{k // 100:04d}"
+        d.mkdir(parents=True, exist_ok=True)
+        (d / f"f{k:05d}_{src[k % len(src)].name}").write_bytes(texts[k % len(texts)])
+    stamp.write_text(str(n))
+    return out
 
 
 def main(folder: Path = DEFAULT) -> Path:

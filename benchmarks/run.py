@@ -266,16 +266,22 @@ def target3(rep: Report, repeat: int):
     small = _small_model()
     t = compare({"python -c 'import numpy, click'": [PY, "-c", "import numpy, click"],
                  "skelcli tree SMALL": [SKELCLI, "tree", small],
+                 "skelcli check --no-cache SMALL": [SKELCLI, "check", "--no-cache", small],
+                 "skelcli check SMALL (cache hit)": [SKELCLI, "check", "--cache-dir", str(DATA / "cache3"), small],
                  "python -c 'import click'": [PY, "-c", "import click"],
                  "skelcli --help": [SKELCLI, "--help"],
                  "skelcli --version": [SKELCLI, "--version"]}, repeat * 2)
     nc, c = t["python -c 'import numpy, click'"], t["python -c 'import click'"]
     rep.note(f"SMALL = {Path(small).name}.")
     rep.table(["command", "wall", "ratio to its baseline"],
-              [[k, ms(v), "" if k.startswith("python") else f"{v / (nc if 'tree' in k else c):.2f}×"]
-               for k, v in t.items()])
+              [[k, ms(v), "" if k.startswith("python") else
+                f"{v / t['skelcli tree SMALL']:.2f}× tree" if "check" in k else
+                f"{v / (nc if 'tree' in k else c):.2f}×"] for k, v in t.items()])
     r1, r2, r3 = t["skelcli tree SMALL"] / nc, t["skelcli --help"] / c, t["skelcli --version"] / c
+    r4 = t["skelcli check --no-cache SMALL"] / t["skelcli tree SMALL"]
+    r5 = t["skelcli check SMALL (cache hit)"] / t["skelcli tree SMALL"]
     rep.target("3 tree on a small model", f"{r1:.2f}× import numpy, click", "≤ 1.5×", r1 <= 1.5)
+    rep.target("3 check on a small model", f"{r4:.2f}× tree of it (cache hit: {r5:.2f}×)", "≤ 1.25×", r4 <= 1.25)
     rep.target("3 --help", f"{r2:.2f}× import click", "≤ 1.2×", r2 <= 1.2)
     rep.target("3 --version", f"{r3:.2f}× import click", "≤ 1.2×", r3 <= 1.2)
 
@@ -416,16 +422,23 @@ def target5(rep: Report, repeat: int):
         listing = DATA / f"list-{abs(hash(label))}.txt"
         listing.write_text("\n".join(map(str, files)) + "\n")
         root = lint if "200" in label else CORPUS / "gltf-validator"
+        warm = str(DATA / f"cache5-{abs(hash(label))}")
         cmds = {"validator": val + [f"@{listing}"],
-                "check --jobs 1": [SKELCLI, "check", str(root), "--jobs", "1"],
-                "check --jobs 2": [SKELCLI, "check", str(root), "--jobs", "2"]}
+                "check --jobs 1": [SKELCLI, "check", str(root), "-f", "json", "--jobs", "1", "--no-cache"],
+                "check --jobs 2": [SKELCLI, "check", str(root), "-f", "json", "--jobs", "2", "--no-cache"],
+                "check --jobs 2, warm cache": [SKELCLI, "check", str(root), "-f", "json", "--jobs", "2",
+                                               "--cache-dir", warm]}
         t = compare(cmds, max(3, repeat // 2), env=env)
         for k, v in t.items():
-            rows.append([label, k, len(files), ms(v), f"{len(files) / v:.0f}", f"{t['validator'] / v:.2f}×"])
-        r = t["validator"] / t["check --jobs 2"]
-        rep.target(f"5 lint {label}", f"check --jobs 2 at {r:.2f}× the validator's speed", "≥ 1×", r >= 1)
-    rep.table(["files", "tool", "n", "wall", "files/s", "speed vs validator"], rows)
-    rep.note("Both sides are whole processes (node start-up and module load included for the validator; "
+            rows.append([label, k, len(files), ms(v), f"{len(files) / v:.0f}", f"{v / t['validator']:.2f}×"])
+        r = t["check --jobs 2"] / t["validator"]
+        rate = len(files) / t["check --jobs 2"]
+        rep.target(f"5 lint {label}", f"check --jobs 2 in {r:.2f}× the validator's time, {rate:.0f} files/s "
+                   f"(warm cache {t['check --jobs 2, warm cache'] / t['validator']:.2f}×)", "≤ 0.5×, ≥ 250 files/s",
+                   r <= 0.5 and rate >= 250 if "200" in label else r <= 0.5)
+    rep.table(["files", "tool", "n", "wall", "files/s", "time / validator's"], rows)
+    rep.note("`check -f json`; the cold rows run with `--no-cache`, the warm row reads the entries its warm-up "
+             "round wrote. Both sides are whole processes (node start-up and module load included for the validator; "
              "Python start-up, imports and worker processes for skelcli).")
 
 
@@ -558,7 +571,50 @@ def target8(rep: Report, repeat: int):
                "the former test bounds (1–20 s)", ok)
 
 
-TARGETS = {1: target1, 2: target2, 3: target3, 4: target4, 5: target5, 6: target6, 7: target7, 8: target8}
+def _peak(argv: list) -> tuple[float, float]:
+    """(wall seconds, peak RSS in MiB) of one run of ``argv`` in a fresh wrapper process (the
+    largest resident set of the command and its workers, ru_maxrss of the wrapper's children)."""
+    probe = ("import resource, subprocess, sys, time; t = time.perf_counter(); "
+             "subprocess.run(sys.argv[1:], stdout=subprocess.DEVNULL); "
+             "print(time.perf_counter() - t, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)")
+    out = subprocess.run([PY, "-c", probe, *argv], capture_output=True, text=True, check=True).stdout.split()
+    return float(out[0]), float(out[1]) / 1024
+
+
+def target9(rep: Report, repeat: int):
+    rep.h("9. Asset library: the result cache (cold, warm) and peak memory over 1,000 and 10,000 files")
+    rows, mem = [], {}
+    for n in (1_000, 10_000):
+        lib = gen.library(DATA, n)
+        c = DATA / f"cache9-{n}"
+        argv = [SKELCLI, "check", str(lib), "-f", "json", "--jobs", "2", "--cache-dir", str(c)]
+        cold, warm, rss_cold, rss_warm = [], [], [], []
+        for _ in range(max(1, repeat // 3) if n == 1_000 else 1):
+            shutil.rmtree(c, ignore_errors=True)
+            w, r = _peak(argv)
+            cold.append(w)
+            rss_cold.append(r)
+            for _ in range(3):
+                w, r = _peak(argv)
+                warm.append(w)
+                rss_warm.append(r)
+        tc, tw = statistics.median(cold), statistics.median(warm)
+        mem[n] = (max(rss_cold), max(rss_warm))
+        rows.append([f"{n:,}", ms(tc), f"{n / tc:.0f}", ms(tw), f"{tw / tc:.3f}×", f"{mem[n][0]:.0f} MiB",
+                     f"{mem[n][1]:.0f} MiB"])
+        if n == 1_000:
+            r = tw / tc
+            rep.target("9 cache: second run over 1,000 unchanged files", f"{r:.3f}× the first", "≤ 0.15×", r <= 0.15)
+    rep.table(["files", "first run (cold cache)", "files/s", "second run (warm)", "warm / cold",
+               "peak RSS cold", "peak RSS warm"], rows)
+    g = mem[10_000][0] / mem[1_000][0]
+    rep.note("`check LIB -f json --jobs 2 --cache-dir DIR`; the lint fixtures copied round-robin (most files have "
+             "a finding). Peak RSS: the largest process (the parent or a worker), ru_maxrss.")
+    rep.target("9 peak memory 1,000 → 10,000 files", f"{mem[1_000][0]:.0f} → {mem[10_000][0]:.0f} MiB ({g:.2f}×)",
+               "flat", g < 1.5)
+
+
+TARGETS = {1: target1, 2: target2, 3: target3, 4: target4, 5: target5, 6: target6, 7: target7, 8: target8, 9: target9}
 
 
 def machine() -> str:
@@ -591,7 +647,7 @@ def bytecode() -> None:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--only", help="comma list of targets (1-8)")
+    ap.add_argument("--only", help="comma list of targets (1-9)")
     ap.add_argument("--repeat", type=int, default=7, help="runs per figure (median)")
     ap.add_argument("--no-write", action="store_true", help="do not rewrite BENCHMARKS.md")
     args = ap.parse_args(argv)

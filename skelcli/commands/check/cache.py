@@ -2,7 +2,8 @@
 a key made of its content and of everything else they depend on, so a run over unchanged files
 reads them back instead of linting again.
 
-Key. ``blake2b`` of (the cache's schema, skelcli's version, a canonical JSON of the effective
+Key. ``blake2b`` of (the cache's schema, skelcli's version and its modules' sizes and modification
+times, the kernels in use, numpy's version, a canonical JSON of the effective
 options and configuration: ``Options`` plus the rule selection, ignores, severities and per-path
 ignores, the file's absolute path) and of the file's bytes. An entry also lists what the lint
 read or resolved besides the file: every external buffer (its URI, the byte count read and the
@@ -73,7 +74,7 @@ def environment() -> dict:
     without importing numpy."""
     import importlib.util
 
-    out: dict[str, Any] = {"no_ext": os.environ.get("SKELCLI_NO_EXT", "")}
+    out: dict[str, Any] = {"no_ext": os.environ.get("SKELCLI_NO_EXT", ""), "code": _code()}
     for name, probe in (("numpy", "version.py"), ("DracoPy", None)):
         try:
             spec = importlib.util.find_spec(name)
@@ -87,6 +88,23 @@ def environment() -> dict:
             except OSError:
                 pass
     return out
+
+
+def _code() -> str:
+    """skelcli's own modules (names, sizes, modification times): a checkout whose code changed
+    under the same version number does not reuse findings of the old code."""
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    h = hashlib.blake2b(digest_size=16)
+    for d, dirs, files in os.walk(root):
+        dirs[:] = sorted(x for x in dirs if x != "__pycache__")
+        for f in sorted(files):
+            if f.endswith((".py", ".so", ".pyd", ".json")):
+                try:
+                    st = os.stat(os.path.join(d, f))
+                except OSError:
+                    continue
+                h.update(f"{os.path.relpath(os.path.join(d, f), root)}:{st.st_size}:{st.st_mtime_ns}\n".encode())
+    return h.hexdigest()
 
 
 # ------------------------------------------------------------------ what a lint read besides the file

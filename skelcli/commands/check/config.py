@@ -9,10 +9,15 @@ from pathlib import Path
 from ...errors import UsageError
 from ...rules import BY_CODE, SEVERITIES, resolve_ignores, resolve_selectors
 
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
+
+def _toml():
+    """tomllib, imported only when a pyproject.toml may hold [tool.skelcli] (start-up)."""
+    if sys.version_info >= (3, 11):
+        import tomllib
+    else:  # pragma: no cover
+        import tomli as tomllib
+    return tomllib
+
 
 KEYS = ("select", "ignore", "fail-on", "tolerance", "max-joints", "max-depth", "severity", "per-path-ignores")
 
@@ -38,8 +43,12 @@ def find_config(start: Path | None = None) -> Path | None:
         p = folder / "pyproject.toml"
         if p.is_file():
             try:
-                data = tomllib.loads(p.read_text(encoding="utf-8"))
-            except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+                text = p.read_text(encoding="utf-8")
+                if "skelcli" not in text:  # no [tool.skelcli] table can be in it: no TOML parse
+                    continue
+                tomllib = _toml()
+                data = tomllib.loads(text)
+            except (OSError, ValueError):  # unreadable, not UTF-8, or tomllib.TOMLDecodeError
                 continue
             if isinstance(data.get("tool"), dict) and "skelcli" in data["tool"]:
                 return p
@@ -52,6 +61,7 @@ def load_settings(path: str | None) -> Settings:
     s = Settings()
     if p is None:
         return s
+    tomllib = _toml()
     try:
         data = tomllib.loads(p.read_text(encoding="utf-8"))
     except FileNotFoundError:

@@ -139,8 +139,8 @@ def check_files(files: list[str], s: Settings, jobs: int | None = None, allow_ou
         import multiprocessing as mp
 
         mpc = mp.get_context()  # the platform's default (fork is unsafe on macOS)
-        if mpc.get_start_method() == "fork":
-            from . import lint  # noqa: F401  imported once here, shared by every forked worker
+        if mpc.get_start_method() not in ("spawn", "forkserver"):
+            from . import lint  # noqa: F401  imported once here, inherited by every worker
         pool = mpc.Pool(jobs)
         answers = pool.imap(_work, work, chunksize=max(1, min(16, len(work) // (jobs * 8) or 1)))
     try:
