@@ -1,144 +1,14 @@
 """The command line: thin click wrappers over the library."""
 from __future__ import annotations
 
-import os
 import sys
-import warnings
 
 import click
 
 from . import __version__
+from .clikit import (CONTEXT, Group, map_option, open_asset, outside_option, output_format, parse_times, posed,
+                     scene_option, selection, skin_arg, skin_option, time_option)
 from .model import kernels
-from .errors import SkelcliError, UsageError
-
-CONTEXT = {"help_option_names": ["-h", "--help"], "max_content_width": 100}
-
-
-class _Context(click.Context):
-    """click's help width without importing shutil (which pulls in bz2/lzma/zlib and costs more
-    than rendering `skelcli --help`): the same columns as shutil.get_terminal_size."""
-
-    def make_formatter(self) -> click.HelpFormatter:
-        from click import formatting
-
-        width = self.terminal_width or formatting.FORCED_WIDTH
-        if width is None:
-            max_width = self.max_content_width or 80
-            try:
-                cols = int(os.environ.get("COLUMNS", "0"))
-            except ValueError:
-                cols = 0
-            if cols <= 0:
-                try:
-                    cols = os.get_terminal_size(sys.__stdout__.fileno()).columns
-                except (AttributeError, ValueError, OSError):
-                    cols = 0
-            width = max(min(cols or 80, max_width) - 2, 50)
-        return self.formatter_class(width=width, max_width=self.max_content_width)
-
-
-class _OneLine(click.ClickException):
-    """A click error shown as one line, ``skelcli: error: <message> (see 'skelcli CMD --help')``,
-    with click's exit code (2 for usage errors) instead of click's Usage:/Try:/Error: block."""
-
-    def __init__(self, e: click.ClickException, command: list[str]):
-        super().__init__(e.format_message())
-        self.exit_code = e.exit_code
-        self.line = _one_line(e, command)
-
-    def show(self, file=None) -> None:
-        click.echo(self.line, err=True)
-
-
-def _one_line(e: click.ClickException, command: list[str]) -> str:
-    from .errors import printable
-
-    msg = " ".join(e.format_message().split()).rstrip(".")  # click's "Did you mean" is on a new line
-    msg = msg.replace(". Did you mean", " (did you mean", 1) + ")" if ". Did you mean" in msg else msg
-    if msg[:1].isupper() and msg[1:2].islower():  # "Missing argument" -> "missing argument", not "MODEL"
-        msg = msg[0].lower() + msg[1:]
-    if isinstance(e, click.UsageError):
-        msg += f" (see '{' '.join(['skelcli', *command, '--help'])}')"
-    return f"skelcli: error: {printable(msg)}"
-
-
-def _command(e: click.ClickException, ctx: click.Context | None) -> list[str]:
-    """The subcommand names of the failing command ([] for skelcli itself). Some parser errors
-    carry no context: then the subcommand being parsed, which the group's context names."""
-    c = getattr(e, "ctx", None)
-    if c is None:
-        return [ctx.invoked_subcommand] if ctx is not None and ctx.invoked_subcommand else []
-    names = []
-    while c.parent is not None:
-        names.append(c.info_name)
-        c = c.parent
-    return names[::-1]
-
-
-class Group(click.Group):
-    """Turns every failure into one line on stderr (exit 2); tracebacks only with --debug.
-
-    click's own errors become one line here, for every subcommand: those of the top-level options
-    (make_context) and those of resolving, parsing and running a subcommand (invoke)."""
-
-    context_class = _Context
-
-    def make_context(self, *a, **k) -> click.Context:
-        try:
-            return super().make_context(*a, **k)
-        except click.exceptions.NoArgsIsHelpError:  # bare `skelcli`: the help, as click shows it
-            raise
-        except click.ClickException as e:
-            raise _OneLine(e, _command(e, None)) from None
-
-    def invoke(self, ctx: click.Context):
-        try:
-            with warnings.catch_warnings():
-                # numpy's floating-point warnings on absurd (finite) inputs are not for users: the
-                # commands check their results and name the node where one overflows
-                warnings.simplefilter("ignore", RuntimeWarning)
-                return super().invoke(ctx)
-        except (click.exceptions.Exit, click.exceptions.Abort, _OneLine):
-            raise
-        except click.ClickException as e:
-            raise _OneLine(e, _command(e, ctx)) from None
-        except SkelcliError as e:
-            _fail(ctx, str(e))
-        except BrokenPipeError:
-            _quiet_pipe()
-        except RecursionError:
-            _fail(ctx, "input nested too deeply")
-        except MemoryError:
-            _fail(ctx, "out of memory (the request is too large for this machine)")
-        except KeyboardInterrupt:
-            sys.exit(130)
-        except Exception as e:  # last resort: a bug in skelcli, never a traceback for users
-            if _debug(ctx):
-                raise
-            _fail(ctx, f"internal error: {type(e).__name__}: {e} (rerun with --debug for a traceback)")
-
-
-def _debug(ctx: click.Context) -> bool:
-    root = ctx.find_root()
-    return bool((root.params or {}).get("debug")) or os.environ.get("SKELCLI_DEBUG") == "1"
-
-
-def _fail(ctx: click.Context, msg: str) -> None:
-    if _debug(ctx):
-        raise
-    from .errors import printable
-
-    click.echo(f"skelcli: error: {printable(msg)}", err=True)  # always one line
-    ctx.exit(2)
-
-
-def _quiet_pipe() -> None:
-    try:
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stdout.fileno())
-    except OSError:
-        pass
-    sys.exit(0)
 
 
 @click.group(cls=Group, context_settings=CONTEXT)
@@ -154,24 +24,6 @@ def cli(debug: bool) -> None:
       skelcli fk model.glb --format json      world matrices of skin 0
       skelcli fk --pose pose.json             FK of a pose file
     """
-
-
-def _open(model: str, allow_outside: bool):
-    from .model.loader import load
-
-    return load(model, allow_outside=allow_outside)
-
-
-def _skin_arg(value: str | None):
-    return None if value is None else (int(value) if value.lstrip("-").isascii() and value.lstrip("-").isdigit() else value)
-
-
-skin_option = click.option("--skin", "skin", metavar="S", help="Skin index or name.")
-scene_option = click.option("--scene", is_flag=True, help="The whole scene graph instead of a skin.")
-map_option = click.option("--map", "map_file", type=click.Path(dir_okay=False), metavar="MAP.json",
-                          help="Humanoid map (as `skelcli humanoid -o` writes it) replacing or completing the file's.")
-outside_option = click.option("--allow-outside", is_flag=True,
-                              help="Allow buffer files outside the asset's folder (never network).")
 
 
 @cli.command(context_settings=CONTEXT)
@@ -201,27 +53,12 @@ def tree(model, skin, scene, animation, as_json, output, allow_outside):
 
     if skin is not None and scene:
         raise click.UsageError("--skin and --scene exclude each other")
-    report = tree_report(_open(model, allow_outside), _skin_arg(skin), scene, _skin_arg(animation))
+    report = tree_report(open_asset(model, allow_outside), skin_arg(skin), scene, skin_arg(animation))
     with atomic_output(output, protect=(model,)) as out:
         if as_json:
             out.write(tree_json_text(report) + "\n")
         else:
             tree_text(report, out)
-
-
-def _times(values: tuple[str, ...]) -> list[float]:
-    out = []
-    for v in values:
-        for part in v.split(","):
-            part = part.strip()
-            try:
-                t = float(part)
-            except ValueError:
-                raise click.BadParameter(f"{part!r} is not a number", param_hint="--time") from None
-            if t != t or t in (float("inf"), float("-inf")):
-                raise click.BadParameter(f"{part!r} is not a finite time", param_hint="--time")
-            out.append(t)
-    return out
 
 
 @cli.command(context_settings=CONTEXT)
@@ -268,31 +105,17 @@ def fk(model, pose_path, skin, scene, animation, times, fps, relative_to, skinni
 
     if skinning and (scene or relative_to):
         raise click.UsageError("--skinning works on a skin, without --relative-to")
-    fmt = _format(fmt, output)
+    fmt = output_format(fmt, output)
     if decompose and fmt == "npy":
         raise click.UsageError("--decompose writes table, json or csv (npy holds matrices)")
-    model, pose, skin = _selection(model, pose_path, skin, scene, animation, times, fps)
-    asset = _open(model, allow_outside)
+    model, pose, skin = selection(model, pose_path, skin, scene, animation, times, fps)
+    asset = open_asset(model, allow_outside)
     report = fk_report(asset, skin=skin, scene=scene,
-                       animation=_skin_arg(animation), times=_times(times) if times else None, fps=fps,
+                       animation=skin_arg(animation), times=parse_times(times) if times else None, fps=fps,
                        pose=pose, relative_to=relative_to, skinning=skinning, binary=fmt == "npy")
     protect = (model, pose_path or "", *map(str, asset.input_files))
     with atomic_output(output, binary=fmt == "npy", protect=protect) as out:
         fk_npy(out, report) if fmt == "npy" else fk_text(out, report, fmt, euler_order if decompose else None)
-
-
-FORMAT_OF_SUFFIX = {".npy": "npy", ".json": "json", ".csv": "csv"}
-
-
-def _format(fmt: str | None, output: str) -> str:
-    """--format, else the -o file's extension (.npy, .json, .csv), else table."""
-    suffix = os.path.splitext(output)[1].lower() if output != "-" else ""
-    implied = FORMAT_OF_SUFFIX.get(suffix)
-    if fmt is None:
-        return implied or "table"
-    if implied and implied != fmt:
-        raise click.UsageError(f"--format {fmt} conflicts with -o {output} (a {suffix} file)")
-    return fmt
 
 
 @cli.command(context_settings=CONTEXT)
@@ -313,9 +136,12 @@ def _format(fmt: str | None, output: str) -> str:
 @click.option("--humanoid", is_flag=True, help="Humanoid rules (SK7xx) on rigs without a map too (automatic map).")
 @map_option
 @click.option("-o", "--output", default="-", metavar="OUT", help="Output file ('-': stdout).")
+@click.option("--cache-dir", metavar="DIR", help="Result cache folder  [default: $SKELCLI_CACHE_DIR, else "
+              "./.skelcli_cache]")
+@click.option("--no-cache", is_flag=True, help="Neither read nor write the result cache.")
 @outside_option
 def check(paths, fmt, statistics, select, ignore, fail_on, tolerance, jobs, shard_spec, config, humanoid, map_file,
-          output, allow_outside):
+          output, cache_dir, no_cache, allow_outside):
     """Lint glTF assets: frames, skins, animations, skin weights (asset CI).
 
     PATH: files, directories (searched for *.gltf / *.glb / *.vrm / *.vrma) or glob patterns.
@@ -335,7 +161,7 @@ def check(paths, fmt, statistics, select, ignore, fail_on, tolerance, jobs, shar
     code = run_check(paths=paths, fmt=fmt, select=select, ignore=ignore, fail_on=fail_on,
                      tolerance=tolerance, jobs=jobs, shard_spec=shard_spec, config=config,
                      output=output, allow_outside=allow_outside, statistics=statistics, humanoid=humanoid,
-                     map_file=map_file)
+                     map_file=map_file, cache_dir=cache_dir, no_cache=no_cache)
     click.get_current_context().exit(code)
 
 
@@ -347,50 +173,6 @@ def rules(fmt):
     from .commands.check.command import run_rules
 
     run_rules(fmt, sys.stdout)
-
-time_option = click.option("--time", "-t", "times", multiple=True, metavar="T",
-                           help="Time in seconds; repeatable or a comma list.")
-
-
-def _selection(model, pose_path, skin, scene, animation, times, fps):
-    """The options fk, render and pose share, checked: (model, pose file or None, skin), the
-    model and skin taken from the pose file where the command line gives none."""
-    from .model.pose import read_pose
-
-    if skin is not None and scene:
-        raise click.UsageError("--skin and --scene exclude each other")
-    if times and fps:
-        raise click.UsageError("--time and --fps exclude each other")
-    if (times or fps) and animation is None:
-        raise click.UsageError("--time/--fps need --animation")
-    pose_file = read_pose(pose_path) if pose_path else None
-    if model is None:
-        if pose_file is None or pose_file.model is None:
-            raise UsageError('give a MODEL, or a --pose file with a "model" entry')
-        model = pose_file.model
-    skin = _skin_arg(skin)
-    if skin is None and not scene and pose_file is not None:
-        skin = pose_file.skin
-    return model, pose_file, skin
-
-
-def _posed(model, pose_path, skin, scene, animation, times, fps, allow_outside, *, max_frames=None):
-    """(asset, skeleton, clip, times, pose frames, protected paths) for render/pose."""
-    from .model.loader import hierarchies
-
-    model, pose_file, skin = _selection(model, pose_path, skin, scene, animation, times, fps)
-    asset = _open(model, allow_outside)
-    sk = hierarchies(asset, skin, scene)[0]
-    clip = asset.animation(_skin_arg(animation)) if animation is not None else None
-    t = _times(times) if times else None
-    if fps:
-        from .model.animation import clip_times
-
-        t = clip_times(clip, fps, max_frames).tolist()
-    pose = pose_file.resolve(sk.hierarchy) if pose_file else None
-    protect = (model, pose_path or "", *map(str, getattr(asset, "input_files", ())))
-    return asset, sk, clip, t, pose, protect
-
 
 @cli.command(context_settings=CONTEXT)
 @click.argument("model", required=False, type=click.Path(dir_okay=False))
@@ -426,7 +208,7 @@ def render(model, skin, scene, pose_path, animation, times, fps, view, axes, lab
     from .output.atomic import atomic_output
     from .commands.render import MAX_FRAMES, run_render
 
-    asset, sk, clip, t, pose, protect = _posed(model, pose_path, skin, scene, animation, times, fps,
+    asset, sk, clip, t, pose, protect = posed(model, pose_path, skin, scene, animation, times, fps,
                                                allow_outside, max_frames=MAX_FRAMES)
     findings = None
     if lint:
@@ -455,7 +237,7 @@ def info(model, as_json, output, allow_outside):
     from .commands.info import info_json, info_table, summarize
     from .output.atomic import atomic_output
 
-    asset = _open(model, allow_outside)
+    asset = open_asset(model, allow_outside)
     report = summarize(asset, model)
     protect = (model, *map(str, getattr(asset, "input_files", ())))
     with atomic_output(output, protect=protect) as out:
@@ -487,13 +269,13 @@ def pose(model, skin, pose_path, animation, time, skeleton, output, allow_outsid
 
     if time is not None and animation is None:
         raise click.UsageError("--time needs --animation")
-    asset, sk, clip, t, pose_frames, protect = _posed(
+    asset, sk, clip, t, pose_frames, protect = posed(
         model, pose_path, skin, False, animation, (repr(time),) if time is not None else (), None,
         allow_outside)
     if pose_frames and len(pose_frames) > 1:
         raise click.UsageError("pose exports one pose: the pose file holds a list")
     run_pose(asset, clip=clip, time=t[0] if t else None, pose=pose_frames, skeleton=skeleton,
-             output=output, protect=protect, skin=_skin_arg(skin))
+             output=output, protect=protect, skin=skin_arg(skin))
 
 
 @cli.command(context_settings=CONTEXT)
@@ -560,7 +342,7 @@ def diff(a, b, skin, as_json, tolerance, humanoid, output, allow_outside):
     from .output.atomic import atomic_output
 
     report = diff_report(load(a, allow_outside=allow_outside), load(b, allow_outside=allow_outside),
-                         skin=_skin_arg(skin), tolerance=tolerance or DEFAULT_TOLERANCE, humanoid=humanoid)
+                         skin=skin_arg(skin), tolerance=tolerance or DEFAULT_TOLERANCE, humanoid=humanoid)
     with atomic_output(output, protect=(a, b)) as out:
         out.write(diff_json(report) if as_json else diff_text(report))
     click.get_current_context().exit(0 if report.verdict == "identical" else 1)
@@ -586,8 +368,8 @@ def humanoid(model, skin, map_file, auto, as_json, output, allow_outside):
     from .commands.humanoid import humanoid_json, humanoid_report, humanoid_table
     from .output.atomic import atomic_output
 
-    asset = _open(model, allow_outside)
-    report = humanoid_report(asset, model, skin=_skin_arg(skin), map_file=map_file, auto=auto)
+    asset = open_asset(model, allow_outside)
+    report = humanoid_report(asset, model, skin=skin_arg(skin), map_file=map_file, auto=auto)
     with atomic_output(output, protect=(model, *(p for p in (map_file,) if p))) as out:
         out.write(humanoid_json(report) if as_json or output != "-" else humanoid_table(report))
 

@@ -84,7 +84,7 @@ def by_name(bvh, names, rot, trans):
 # ---- round trips ------------------------------------------------------------------------
 
 @pytest.mark.parametrize("order", EULER_ORDERS)
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=40, deadline=None, derandomize=True, database=None)
 @given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 9), frames=st.integers(1, 5))
 def test_round_trip_every_order(order, seed, n, frames):
     rng = np.random.default_rng(seed)

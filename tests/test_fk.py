@@ -83,7 +83,7 @@ def random_locals(rng, n, frames=()):
     return compose(rng.normal(size=frames + (n, 3)), q, rng.uniform(0.5, 1.5, size=frames + (n, 3)))
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=60, deadline=None, derandomize=True, database=None)
 @given(st.integers(1, 60), st.integers(0, 2**32 - 1))
 def test_ordered_equals_recursive_on_shuffled_random_trees(n, seed):
     from skelcli.model.hierarchy import depth_sorted

@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import numpy as np
-from hypothesis import given, settings, strategies as st
+from hypothesis import example, given, settings, strategies as st
 import pytest
 
 from skelcli.model.humanoid import auto_map
@@ -240,10 +240,13 @@ def test_skeleton_on_an_a_pose(turn):
     assert got == {b: index[b] for b in BODY}
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=60, deadline=None, derandomize=True, database=None)
 @given(st.lists(st.tuples(st.floats(0, 1), st.floats(-1, 1), st.floats(-1, 2), st.floats(-1, 1),
                           st.sampled_from(["Hips", "spine_01", "thigh_l", "LeftHand", "x", ""])),
                 min_size=0, max_size=40))
+# found by a random run: two legs from the hips whose first joints sit on one vertical line
+@example(rows=[(0.0, 0.0, 1.0, 0.0, "Hips"), (0.0, 0.0, 0.0, 0.0, "Hips"), (0.0, 0.0, 0.0, 0.0, "Hips"),
+               (0.0, 0.0, 2.0, 0.0, "Hips")])
 def test_auto_map_never_raises_on_random_trees(rows):
     n = len(rows)
     parents = np.array([int(r[0] * k) if k else -1 for k, r in enumerate(rows)])

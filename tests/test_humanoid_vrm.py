@@ -163,7 +163,7 @@ _doc_st = st.fixed_dictionaries({
                                   max_size=3) | _json})
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=300, deadline=None, derandomize=True, database=None)
 @given(st.one_of(_doc_st, _json))
 def test_read_map_never_raises(doc):
     m = read_map(doc)

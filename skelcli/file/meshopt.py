@@ -11,7 +11,7 @@ tail), and filters use the rounding of its SIMD decoders (round half to even, it
 operation order): byte-equal to its npm/WebAssembly build 1.x. (The specification fixes filter
 results to 1 unit only; meshoptimizer's own native builds differ among themselves by as much.)
 The compiled
-``skelcli._meshopt`` (optional, ``setup.py``) gives identical bytes, faster; the pure path is
+``skelcli.file._meshopt`` (optional, ``setup.py``) gives identical bytes, faster; the pure path is
 numpy for the attribute codec and filters and plain Python for the sequential index codecs.
 
 Sizes are checked before anything is allocated: the decoded size against ``MAX_DECODED_BYTES``

@@ -95,7 +95,7 @@ def skeleton_map(parents: np.ndarray, rest_world: np.ndarray) -> dict[str, tuple
     chains = [_leg_chain(rig, s) for s in legs]
     side = _unit(_horizontal(rig.pos[legs[1]] - rig.pos[legs[0]]))
     if side is None:
-        side = _unit(_horizontal(rig.pos[chains[1][-1]] - rig.pos[chains[0][-1]]))
+        side = _unit(_horizontal(rig.pos[chains[1][0][-1]] - rig.pos[chains[0][0][-1]]))  # the chains' ends
     if side is None:
         side = np.array([1.0, 0.0, 0.0])
     torso = _torso(rig, up_child, side)
