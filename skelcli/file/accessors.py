@@ -70,6 +70,12 @@ class AccessorInfo:
         return cols * rows
 
 
+def accessor_info(doc: Document, i: int) -> AccessorInfo:
+    """``AccessorInfo(doc, i)``, validated once per document: the reader's header checks and
+    every decode of the accessor share it (a file lints dozens of accessors, each read twice)."""
+    return doc.memo(("accessor", i), lambda: AccessorInfo(doc, i))
+
+
 def _strided(data: memoryview, ctype: int, atype: str, count: int, offset: int,
              stride: int | None, ptr: str) -> np.ndarray:
     """A read-only view of ``count`` elements, after checking it fits ``data``."""
@@ -95,7 +101,7 @@ def read_accessor(doc: Document, i: int, *, as_float: bool = True) -> np.ndarray
     With ``as_float`` the result is float64 (normalized integers mapped per the spec),
     else the raw integer values (for JOINTS_n / indices).
     """
-    info = AccessorInfo(doc, i)
+    info = accessor_info(doc, i)
     cols, rows = TYPES[info.type]
     dtype, _, divisor, _ = COMPONENTS[info.ctype]
     used = doc.json.get("extensionsUsed")
@@ -112,7 +118,7 @@ def read_accessor(doc: Document, i: int, *, as_float: bool = True) -> np.ndarray
                              f"{MAX_IMPLICIT_BYTES >> 20} MiB of zeros (refused)", f"{info.ptr}/count")
         raw = np.zeros((info.count, cols, rows), dtype=dtype)
     else:
-        data, stride, _ = view_bytes(doc, info.view)
+        data, stride, _ = doc.memo(("view", info.view), lambda: view_bytes(doc, info.view))
         raw = _strided(data, info.ctype, info.type, info.count, info.byte_offset, stride, info.ptr)
     if info.sparse is not None:
         raw = _apply_sparse(doc, info, raw)
@@ -162,4 +168,4 @@ def _apply_sparse(doc: Document, info: AccessorInfo, raw: np.ndarray) -> np.ndar
     return out
 
 
-__all__ = ["AccessorInfo", "read_accessor", "COMPONENTS", "TYPES"]
+__all__ = ["AccessorInfo", "accessor_info", "read_accessor", "COMPONENTS", "TYPES"]

@@ -137,6 +137,7 @@ class Document:
         self.bin: memoryview | None = None
         self._buffers: dict[int, memoryview] = {}
         self._cache: dict = {}
+        self._memo: dict = {}
         try:
             self.json = self._read()
         except AssetError as e:
@@ -239,6 +240,15 @@ class Document:
                 e.file = e.file or self.file
                 raise
         return self._cache[key]
+
+    def memo(self, key, build):
+        """``build()`` once per key, for what follows from the JSON alone (accessor headers,
+        bufferView ranges): the JSON never changes once read. Errors are raised as they are
+        and not kept (a broken header is built and refused again)."""
+        hit = self._memo.get(key)
+        if hit is None:
+            hit = self._memo[key] = build()
+        return hit
 
     def buffer_length(self, i: int) -> int:
         buf = self.item("buffers", i)

@@ -364,7 +364,9 @@ def _sample_kernel(times, values, interpolation, t, rotation) -> np.ndarray | No
     n, c = len(times), values.shape[1]
     if n < 1 or c < 1 or len(values) != (3 * n if interpolation == "CUBICSPLINE" else n):
         return None
-    if n > 1 and not (np.diff(times) > 0).all():  # key search on unsorted times: numpy decides
+    # key search on unsorted times: numpy decides (t[1:] > t[:-1] is np.diff(t) > 0 without its
+    # temporary: distinct floats never subtract to zero, and NaN compares false either way)
+    if n > 1 and not (times[1:] > times[:-1]).all():
         return None
     return kernels.sample(times, values, interpolation, t, rotation)
 

@@ -222,10 +222,10 @@ class Reader:
         return self.part(("accessor", i), lambda d: self._accessor(i, d))
 
     def _accessor(self, i: int, diags: list[Diagnostic]):
-        from ..file.accessors import AccessorInfo
+        from ..file.accessors import accessor_info
 
         try:
-            return AccessorInfo(self.doc, i)
+            return accessor_info(self.doc, i)
         except AssetError as e:
             diags.append(self._data_error(e, i))
             return None

@@ -175,7 +175,7 @@ class Ctx:
         for clip in self.reader.clips:
             for ch in clip.channels:
                 s = clip.track(ch, strict=False)
-                if s is None or len(s.times) == 0 or (np.diff(s.times) <= 0).any():
+                if s is None or len(s.times) == 0 or not (s.times[1:] > s.times[:-1]).all():
                     continue
                 out.append(Track(clip.index, ch.index, ch.node, ch.path, s.times, s.values, s.interpolation))
         return out
