@@ -219,6 +219,9 @@ class Reader:
         """The validated header of accessor ``i``, or None (an SK002 diagnostic)."""
         if i is None:
             return None
+        hit = self._parts.get(("accessor", i))  # looked up per channel and rule: no closure when read
+        if hit is not None:
+            return hit[0]
         return self.part(("accessor", i), lambda d: self._accessor(i, d))
 
     def _accessor(self, i: int, diags: list[Diagnostic]):

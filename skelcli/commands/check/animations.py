@@ -80,6 +80,7 @@ def check_channels(ctx: Ctx) -> None:
     flips: dict[tuple[str, int], list] = {}  # (code, node) -> [dot, anim, sampler, key, count, clips, time]
     seen: dict[tuple[int, int, str], int] = {}
     first_ptr: dict[tuple[int, int, str], str] = {}
+    tests = RotationKeys(ctx)
     for a, c, node, path, s, smp in channels(ctx):
         cp = f"/animations/{a}/channels/{c}"
         if node is not None and path in PATHS + ("weights",):
@@ -97,7 +98,7 @@ def check_channels(ctx: Ctx) -> None:
                 ctx.add("SK406", f"{cp}/target/path", anim=a, channel=c, path=path, node=ctx.label(node))
         if smp is None:
             continue
-        _check_output(ctx, a, c, s, node, path, smp, flips)
+        _check_output(ctx, a, c, s, node, path, smp, flips, tests)
     _report_flips(ctx, flips)
 
 
@@ -112,50 +113,132 @@ def _report_flips(ctx: Ctx, flips: dict) -> None:
                 anim=when, more=more)
 
 
-def _check_output(ctx: Ctx, a: int, c: int, s: int, node, path, smp, flips: dict) -> None:
+def _output_size(ctx: Ctx, node, path, smp):
+    """(input header, output header, the output count the keys call for) of a channel's
+    sampler; None where no output rule applies (an unresolved accessor, a path other than
+    TRS or the weights of a morphed mesh)."""
     inp, outp, interp = smp
     iinfo, oinfo = ctx.accessor(inp), ctx.accessor(outp)
     if iinfo is None or oinfo is None:
-        return
+        return None
     per_key = 3 if interp == "CUBICSPLINE" else 1
     if path in PATHS:
         width = 1
     elif path == "weights" and node is not None and _morph_targets(ctx, node):
         width = _morph_targets(ctx, node)
     else:
+        return None
+    return iinfo, oinfo, iinfo.count * per_key * width
+
+
+def _check_output(ctx: Ctx, a: int, c: int, s: int, node, path, smp, flips: dict, tests: RotationKeys) -> None:
+    size = _output_size(ctx, node, path, smp)
+    if size is None:
         return
-    need = iinfo.count * per_key * width
+    iinfo, oinfo, need = size
+    inp, outp, interp = smp
     ptr = f"/animations/{a}/channels/{c}/sampler"
     if oinfo.count != need:  # the reader gives the same finding for skeletal channels (merged)
         ctx.add("SK606", ptr, channel=c, path=path, node=_label(ctx, node), interp=interp, keys=iinfo.count,
                 need=need, count=oinfo.count)
         return
     if path == "rotation":
-        _check_rotations(ctx, a, c, s, node, outp, oinfo, interp, ptr, flips, inp)
+        _check_rotations(ctx, a, c, s, node, outp, interp, ptr, flips, inp, tests)
 
 
-def _check_rotations(ctx: Ctx, a, c, s, node, outp, oinfo, interp, ptr, flips: dict, inp=None) -> None:
-    if oinfo.type != "VEC4":
-        return
-    q = ctx.read(outp)
-    if q is None:
-        return
-    keys = q[1::3] if interp == "CUBICSPLINE" else q
+class RotationKeys:
+    """The unit-length (SK601) and hemisphere (SK608/SK610) tests of every rotation output of
+    the file, computed in one pass over all their keys: a clip has dozens of channels of a few
+    keys each, and per-channel numpy calls cost far more than the arithmetic. Each row's
+    length and each pair's dot product are the same numbers the per-channel arrays give (the
+    same row-wise operations on the same values); ``bad`` and ``flips`` map the offending rows
+    back to one output, so the rules report exactly what a per-channel pass would."""
+
+    def __init__(self, ctx: Ctx):
+        self.seg: dict[tuple[int, str], tuple[int, int]] = {}  # (output, interp) -> (first row, rows)
+        keys, tols, lims, total = [], [], [], 0
+        for outp, interp in _tested_rotations(ctx):
+            q = _rotation_output(ctx, outp)
+            if q is None or (outp, interp) in self.seg:
+                continue
+            k = q[1::3] if interp == "CUBICSPLINE" else q
+            self.seg[(outp, interp)] = (total, len(k))
+            total += len(k)
+            keys.append(k)
+            tols.append(_unit_tol(ctx, ctx.accessor(outp)))
+            code = FLIP_CODES.get(interp)  # no flip test: a NaN limit, which no dot is below
+            lims.append(-ctx.limit(code) if code else np.nan)
+        first = np.array([f for f, _ in self.seg.values()], dtype=np.int64)
+        rows = np.array([n for _, n in self.seg.values()], dtype=np.int64)
+        allk = np.concatenate(keys) if keys else np.zeros((0, 4))
+        self.length = np.linalg.norm(allk, axis=-1)
+        bad = np.flatnonzero(~(np.abs(self.length - 1.0) <= np.repeat(tols, rows)))
+        self.dots = np.sum(allk[:-1] * allk[1:], axis=-1)  # pairs across two outputs are masked below
+        flip = self.dots < np.repeat(lims, rows)[:-1]
+        ends = first + rows - 1
+        flip[ends[(ends >= 0) & (ends < len(flip))]] = False
+        self._bad = self._per_output(bad, first, rows)
+        self._flips = self._per_output(np.flatnonzero(flip), first, rows)
+
+    def _per_output(self, found: np.ndarray, first: np.ndarray, rows: np.ndarray) -> dict:
+        """{output key: its offending rows, counted from its first key} for the outputs that have any."""
+        if not found.size:  # the common case: a clean file
+            return {}
+        lo, hi = np.searchsorted(found, first).tolist(), np.searchsorted(found, first + rows).tolist()
+        return {key: found[lo[i]:hi[i]] - f for i, (key, (f, _)) in enumerate(self.seg.items()) if hi[i] > lo[i]}
+
+    def bad(self, key) -> tuple[np.ndarray, np.ndarray]:
+        """(keys of output ``key`` whose length is off unit, the lengths of its keys)."""
+        first, n = self.seg[key]
+        return self._bad.get(key, NONE), self.length[first:first + n]
+
+    def flips(self, key) -> tuple[np.ndarray, np.ndarray]:
+        """(keys k of output ``key`` whose dot with key k+1 is below the flip limit, its dots)."""
+        first, n = self.seg[key]
+        return self._flips.get(key, NONE), self.dots[first:first + max(0, n - 1)]
+
+
+NONE = np.zeros(0, dtype=np.int64)
+# LINEAR: the spec's slerp takes the shortest arc (info); CUBICSPLINE: the Hermite curve
+# between opposite hemispheres passes near zero (warning); STEP never interpolates.
+FLIP_CODES = {"LINEAR": "SK608", "CUBICSPLINE": "SK610"}
+
+
+def _tested_rotations(ctx: Ctx):
+    """(output, interpolation) of each rotation channel whose keys ``_check_rotations`` tests
+    (its output count fits its keys), in channel order. The headers are looked up for every
+    channel, as ``check_channels`` looks them up, and each output read where that loop would
+    read it: the reader's diagnostics of a broken accessor keep their place among the findings."""
+    for _, _, node, path, _, smp in channels(ctx):
+        size = _output_size(ctx, node, path, smp) if smp is not None else None
+        if size is not None and path == "rotation" and size[1].count == size[2]:
+            yield smp[1], smp[2]
+
+
+def _rotation_output(ctx: Ctx, outp: int) -> np.ndarray | None:
+    """The keys of a rotation output the rotation rules test (VEC4 and readable), else None."""
+    oinfo = ctx.accessor(outp)
+    return ctx.read(outp) if oinfo is not None and oinfo.type == "VEC4" else None
+
+
+def _unit_tol(ctx: Ctx, oinfo) -> float:
     tol = max(ctx.limit("SK601"), UNIT_TOL)
     if oinfo.ctype != 5126 and oinfo.normalized:  # quantised: allow the rounding of 4 components
         tol = max(tol, 2.0 * quantum(oinfo.ctype))
-    with np.errstate(all="ignore"):
-        length = np.linalg.norm(keys, axis=-1)
-    bad = np.flatnonzero(~(np.abs(length - 1.0) <= tol))
+    return tol
+
+
+def _check_rotations(ctx: Ctx, a, c, s, node, outp, interp, ptr, flips: dict, inp, tests: RotationKeys) -> None:
+    key = (outp, interp)
+    if key not in tests.seg:
+        return
+    bad, length = tests.bad(key)
     if bad.size:
         ctx.add("SK601", ptr, key=int(bad[0]), node=_label(ctx, node), length=float(length[bad[0]]),
                 more=_more(bad.size - 1))
-    # LINEAR: the spec's slerp takes the shortest arc (info); CUBICSPLINE: the Hermite curve
-    # between opposite hemispheres passes near zero (warning); STEP never interpolates.
-    code = {"LINEAR": "SK608", "CUBICSPLINE": "SK610"}.get(interp)
-    if code and len(keys) > 1 and node is not None:
-        dots = np.sum(keys[:-1] * keys[1:], axis=-1)
-        flip = np.flatnonzero(dots < -ctx.limit(code))
+    code = FLIP_CODES.get(interp)
+    if code and tests.seg[key][1] > 1 and node is not None:
+        flip, dots = tests.flips(key)
         if flip.size:
             k = int(flip[np.argmin(dots[flip])])
             e = flips.setdefault((code, node), [np.inf, a, s, k, 0, set(), None])
