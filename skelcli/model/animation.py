@@ -13,6 +13,7 @@ import numpy as np
 
 from ..file.document import _show
 from ..errors import AssetError
+from . import kernels
 from .diagnostics import detail, diagnostic, reference
 from .transforms import unit_quaternions
 
@@ -355,8 +356,6 @@ def sample(times: np.ndarray, values: np.ndarray, interpolation: str, t: np.ndar
 
 def _sample_kernel(times, values, interpolation, t, rotation) -> np.ndarray | None:
     """The compiled sampler's result, or None where it does not apply (then numpy samples)."""
-    from . import kernels
-
     values = np.asarray(values)
     if (not kernels.active or values.ndim != 2 or interpolation not in kernels.INTERPOLATIONS
             or (rotation and values.shape[1] != 4)):

@@ -48,12 +48,16 @@ def check_inputs(ctx: Ctx) -> None:
             times = _times(ctx, inp)
             if times is None:
                 continue
-            neg = np.flatnonzero(times < 0)
-            if neg.size:
+            neg = times < 0
+            if neg.any():  # the indices only for a file that has such keys
+                neg = np.flatnonzero(neg)
                 ctx.add("SK602", ptr, anim=a, sampler=s, key=int(neg[0]), value=float(times[neg[0]]),
                         more=_more(neg.size - 1))
-            bad = np.flatnonzero(~(np.diff(times) > 0)) + 1
-            if bad.size:
+            # t[1:] > t[:-1] is np.diff(t) > 0 without the temporary (distinct floats never
+            # subtract to zero; NaN and inf - inf compare false either way)
+            rising = times[1:] > times[:-1]
+            if not rising.all():
+                bad = np.flatnonzero(~rising) + 1
                 k = int(bad[0])
                 ctx.add("SK603", ptr, anim=a, sampler=s, key=k, value=float(times[k]), prev=float(times[k - 1]),
                         more=_more(bad.size - 1))

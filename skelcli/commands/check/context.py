@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from ...file.document import Document
+from ...model.animation import sample as sample_keys
 from ...model.reader import Reader
 from ...model.diagnostics import Diagnostic
 from ...rules import BY_CODE, FLOOR, RANK, VISIBLE
@@ -33,9 +34,7 @@ class Track:
     interp: str
 
     def sample(self, t: np.ndarray) -> np.ndarray:
-        from ...model.animation import sample
-
-        return sample(self.times, self.values, self.interp, t, rotation=self.path == "rotation")
+        return sample_keys(self.times, self.values, self.interp, t, rotation=self.path == "rotation")
 
 
 class Subset:

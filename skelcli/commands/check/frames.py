@@ -240,13 +240,19 @@ def _animated_world(ctx: Ctx, sub: Subset, trs, times: np.ndarray) -> np.ndarray
     t = np.broadcast_to(rest.t[sub.nodes], (f, m, 3)).copy()
     r = np.broadcast_to(unit_quaternions(rest.r[sub.nodes]), (f, m, 4)).copy()
     s = np.broadcast_to(rest.s[sub.nodes], (f, m, 3)).copy()
-    dest = {"translation": t, "rotation": r, "scale": s}
+    dest = {"translation": t, "scale": s}
+    rotations = {}  # flat joint -> its sampled rotations (the last channel on a joint wins, as for t and s)
     with np.errstate(all="ignore"):
         for tr in trs:
             v = tr.sample(times)
             if v is None:
                 continue
-            dest[tr.path][:, sub.flat[tr.node]] = unit_quaternions(v) if tr.path == "rotation" else v
+            if tr.path == "rotation":
+                rotations[int(sub.flat[tr.node])] = v
+            else:
+                dest[tr.path][:, sub.flat[tr.node]] = v
+        if rotations:  # made unit in one call (row by row, the same numbers as one call per channel)
+            r[:, list(rotations)] = unit_quaternions(np.stack(list(rotations.values()), axis=1))
         local = transforms.compose(t, r, s)
         mat = rest.has_matrix[sub.nodes]
         if mat.any():
