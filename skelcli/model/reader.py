@@ -210,6 +210,9 @@ class Reader:
 
     @property
     def clips(self) -> list["Clip"]:
+        hit = self._parts.get("clips")  # every animation rule asks: parsed once, no import when read
+        if hit is not None:
+            return hit[0]
         from .animation import parse_clips
 
         return self.part("clips", lambda d: parse_clips(self, d))
@@ -267,15 +270,15 @@ class Reader:
         return hit[0]
 
     def _read(self, i: int, as_float: bool, diags: list[Diagnostic]):
-        from ..file.draco import DecoderMissing
-
         try:
             return self.decode(i, as_float)
-        except DecoderMissing as e:  # one info per file: what was not decoded, and how to get it
-            diags.append(diagnostic("SK003", "/extensionsUsed", fatal=False, detail=e.message))
-            return None
         except AssetError as e:
-            diags.append(self._data_error(e, i))
+            from ..file.draco import DecoderMissing  # imported on this path only: most reads succeed
+
+            if isinstance(e, DecoderMissing):  # one info per file: what was not decoded, and how to get it
+                diags.append(diagnostic("SK003", "/extensionsUsed", fatal=False, detail=e.message))
+            else:
+                diags.append(self._data_error(e, i))
             return None
 
     @staticmethod

@@ -7,6 +7,12 @@ import numpy as np
 
 from ...file.document import Document
 from ...errors import AssetError
+# What every check reads on its first file (a node graph, accessor data), imported here rather
+# than lazily: the parent imports this module before forking the --jobs workers
+# (runner.check_files), so they inherit both modules instead of each importing them (≈ 12 ms
+# of CPU per worker).
+from ...file import draco  # noqa: F401
+from ...model import hierarchy  # noqa: F401
 from . import animations, frames, humanoid, meshes, skins, structure
 from .context import Ctx
 from .findings import Finding, Options
