@@ -50,6 +50,8 @@ def as_int(v: Any) -> int | None:
 
 def index(v: Any, ptr: str, count: int, what: str) -> int:
     """Validate a reference to the ``what`` array (of length ``count``)."""
+    if type(v) is int and 0 <= v < count:  # the common case, without the general checks
+        return v
     if as_int(v) is None:
         raise AssetError(f"expected an index into {what}, got {_show(v)}", ptr)
     v = as_int(v)
@@ -84,7 +86,10 @@ def get_int(obj: dict, key: str, ptr: str, default: int | None = None, lo: int =
         if default is None:
             raise AssetError(f"missing required property '{key}'", ptr)
         return default
-    v = as_int(obj[key])
+    v = obj[key]
+    if type(v) is int and v >= lo:  # the common case (a JSON integer), without as_int's general checks
+        return v
+    v = as_int(v)
     if v is None or v < lo:
         raise AssetError(f"expected an integer >= {lo}, got {_show(obj[key])}", f"{ptr}/{key}")
     return v
