@@ -130,9 +130,10 @@ def rule_measures(ctx: Ctx) -> dict[str, list[float]]:
         ks = [k for k, jn in enumerate(joints) if jn is not None]
         w = world[[sub.flat[joints[k]] for k in ks]]
         best = None
+        scale = skins._bind_scale(w, m[ks])
         for ref in bind_spaces(ctx.reader, s):
             d = np.linalg.inv(ref) @ w @ m[ks]
-            _, dt, _, lin, size, _ = skins._mismatch(ctx, d, w, m[ks])
+            _, dt, _, lin, size, _ = skins._mismatch(ctx, d, scale)
             cand = (float((dt / size).max()), float(lin.max()))
             best = cand if best is None or sum(cand) < sum(best) else best
         out["SK305 bind offset / size"].append(best[0])

@@ -62,6 +62,12 @@ def spread(b: np.ndarray) -> np.ndarray:
     return big[..., 0, 0] * np.abs(sv - sv.mean(axis=-1, keepdims=True)).max(axis=-1)
 
 
+def _widen(a: np.ndarray, width: int, fill) -> np.ndarray:
+    """(V, C) influences padded with ``fill`` to ``width`` columns (np.pad, which is slow for
+    small arrays, only where a primitive has fewer joint sets than the widest)."""
+    return a if a.shape[1] == width else np.pad(a, ((0, 0), (0, width - a.shape[1])), constant_values=fill)
+
+
 class SkinMesh:
     """The vertices a skin deforms: bind-space positions ``p`` (V, 3), their rest-pose skinned
     positions ``rest`` (V, 3), influences ``idx`` (V, C) into ``skin.joints`` and ``w`` (V, C)."""
@@ -140,10 +146,9 @@ class Geometry:
         if not ps:
             return None
         width = max(i.shape[1] for i in idxs)
-        pad = lambda a, v: np.pad(a, ((0, 0), (0, width - a.shape[1])), constant_values=v)  # noqa: E731
         p = np.concatenate(ps)
-        idx = np.concatenate([pad(i, 0) for i in idxs])
-        w = np.concatenate([pad(x, 0.0) for x in ws])
+        idx = np.concatenate([_widen(i, width, 0) for i in idxs])
+        w = np.concatenate([_widen(x, width, 0.0) for x in ws])
         if len(p) > MAX_VERTICES:
             keep = np.linspace(0, len(p) - 1, MAX_VERTICES).round().astype(np.int64)
             p, idx, w = p[keep], idx[keep], w[keep]

@@ -198,16 +198,18 @@ def _check_bind_pose(ctx: Ctx, s, ptr, ibm, usable, joints) -> None:
     if not ks:
         return
     w = world[[sub.flat[joints[k]] for k in ks]]
+    ibk = ibm[ks]
+    size = _bind_scale(w, ibk)  # the same for every candidate space: computed once
     best = None
     quantized = ctx.quantized_skin(s)
     for ref in bind_spaces(ctx.reader, s):
-        d = inverse(ref) @ w @ ibm[ks]
-        res = _mismatch(ctx, d, w, ibm[ks])
+        d = inverse(ref) @ w @ ibk
+        res = _mismatch(ctx, d, size)
         if best is None or res[0].sum() < best[0].sum():
             best = res
         if not res[0].any():
             return
-        if quantized and not _dequantization(ctx, d, w, ibm[ks])[0].any():
+        if quantized and not _dequantization(ctx, d, size)[0].any():
             return  # one scale+offset for every joint: the quantizer's dequantization, baked into the IBMs
     bad, dt, angle, lin, size, d = best
     tol = ctx.limit("SK305")
@@ -224,7 +226,7 @@ def _check_bind_pose(ctx: Ctx, s, ptr, ibm, usable, joints) -> None:
                       angle=float(angle[worst]), kind=kind)
 
 
-def _dequantization(ctx: Ctx, d: np.ndarray, w: np.ndarray, ibm: np.ndarray):
+def _dequantization(ctx: Ctx, d: np.ndarray, size: float):
     """The mismatch left after taking out a dequantization transform D (a uniform scale and an
     offset, the same for every joint; KHR_mesh_quantization puts it into the IBMs): D is the
     joints' median d when that is scale+offset only, else nothing is taken out."""
@@ -233,8 +235,8 @@ def _dequantization(ctx: Ctx, d: np.ndarray, w: np.ndarray, ibm: np.ndarray):
     k = float(np.mean(np.diag(b)))
     if not (k > 0 and np.abs(b - k * np.eye(3)).max() <= ctx.limit("SK305") * k
             and np.abs(dq[3] - [0, 0, 0, 1]).max() <= ctx.limit("SK305")):
-        return _mismatch(ctx, d, w, ibm)
-    return _mismatch(ctx, inverse(dq) @ d, w, ibm)
+        return _mismatch(ctx, d, size)
+    return _mismatch(ctx, inverse(dq) @ d, size)
 
 
 def _bind_size(ctx: Ctx, s: int, ks: list[int], d: np.ndarray, ibm: np.ndarray) -> float:
@@ -259,10 +261,15 @@ def _bind_size(ctx: Ctx, s: int, ks: list[int], d: np.ndarray, ibm: np.ndarray) 
     return float(dist.max()) if len(dist) else 0.0
 
 
-def _mismatch(ctx: Ctx, d, w, ibm):
-    """(bad mask, translation error, angle in degrees, linear error, size, d) of d vs identity."""
+def _bind_scale(w: np.ndarray, ibm: np.ndarray) -> float:
+    """The size translation errors are measured against: the largest bind or rest joint
+    position coordinate, at least 1."""
     inv = inverse(ibm)
-    size = max(1.0, float(np.abs(inv[:, :3, 3]).max()), float(np.abs(w[:, :3, 3]).max()))
+    return max(1.0, float(np.abs(inv[:, :3, 3]).max()), float(np.abs(w[:, :3, 3]).max()))
+
+
+def _mismatch(ctx: Ctx, d, size: float):
+    """(bad mask, translation error, angle in degrees, linear error, size, d) of d vs identity."""
     dt = np.linalg.norm(d[:, :3, 3], axis=-1)
     cosang = np.clip((np.trace(_orth(d[:, :3, :3]), axis1=-2, axis2=-1) - 1.0) / 2.0, -1.0, 1.0)
     angle = np.degrees(np.arccos(cosang))
