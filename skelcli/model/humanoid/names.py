@@ -6,7 +6,6 @@ import re
 import unicodedata
 from dataclasses import dataclass
 from functools import lru_cache
-from importlib import resources
 from typing import Iterable
 
 from .bones import BONE_NAMES
@@ -80,6 +79,8 @@ def _parse(doc: dict) -> Convention:
 @lru_cache(maxsize=1)
 def conventions() -> dict[str, Convention]:
     """All bundled conventions by name (read once from the package data)."""
+    from importlib import resources  # here, not at import: ≈ 9 ms that only an automatic map needs
+
     out: dict[str, Convention] = {}
     folder = resources.files(__package__).joinpath("conventions")
     for entry in sorted(folder.iterdir(), key=lambda e: e.name):

@@ -14,7 +14,6 @@ import re
 import unicodedata
 from dataclasses import dataclass
 from functools import lru_cache
-from importlib import resources
 
 from .bones import BONE_NAMES
 
@@ -35,6 +34,8 @@ class Table:
 
 @lru_cache(maxsize=1)
 def table() -> Table:
+    from importlib import resources  # here, not at import: ≈ 9 ms that only an automatic map needs
+
     doc = json.loads(resources.files(__package__).joinpath("tokens.json").read_text(encoding="utf-8"))
     sides = {w: s for s, words in doc["sides"].items() for w in words}
     phrases = tuple(sorted(((tuple(p), part) for p, part in doc["parts"]), key=lambda t: -len(t[0])))
