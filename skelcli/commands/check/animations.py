@@ -9,6 +9,7 @@ from ...model.transforms import UNIT_TOL
 from .context import Ctx
 
 PATHS = ("translation", "rotation", "scale")
+NONE = np.zeros(0, dtype=np.int64)  # no offending key
 
 
 def channels(ctx: Ctx):
@@ -36,6 +37,7 @@ def _more(n: int) -> str:
 
 
 def check_inputs(ctx: Ctx) -> None:
+    keys: dict[int, tuple] = {}  # input accessor -> its key tests: samplers of a clip share their input
     for clip in ctx.reader.clips:
         a = clip.index
         for s, (inp, _, interp) in enumerate(clip.sampler_refs):
@@ -48,19 +50,26 @@ def check_inputs(ctx: Ctx) -> None:
             times = _times(ctx, inp)
             if times is None:
                 continue
-            neg = times < 0
-            if neg.any():  # the indices only for a file that has such keys
-                neg = np.flatnonzero(neg)
+            if inp not in keys:
+                keys[inp] = _key_faults(times)
+            neg, bad = keys[inp]
+            if neg.size:
                 ctx.add("SK602", ptr, anim=a, sampler=s, key=int(neg[0]), value=float(times[neg[0]]),
                         more=_more(neg.size - 1))
-            # t[1:] > t[:-1] is np.diff(t) > 0 without the temporary (distinct floats never
-            # subtract to zero; NaN and inf - inf compare false either way)
-            rising = times[1:] > times[:-1]
-            if not rising.all():
-                bad = np.flatnonzero(~rising) + 1
+            if bad.size:
                 k = int(bad[0])
                 ctx.add("SK603", ptr, anim=a, sampler=s, key=k, value=float(times[k]), prev=float(times[k - 1]),
                         more=_more(bad.size - 1))
+
+
+def _key_faults(times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(negative keys, keys not above the one before) of an input's key times."""
+    neg = times < 0
+    neg = np.flatnonzero(neg) if neg.any() else NONE  # the indices only for a file that has such keys
+    # t[1:] > t[:-1] is np.diff(t) > 0 without the temporary (distinct floats never subtract
+    # to zero; NaN and inf - inf compare false either way)
+    rising = times[1:] > times[:-1]
+    return neg, (np.flatnonzero(~rising) + 1 if not rising.all() else NONE)
 
 
 def _morph_targets(ctx: Ctx, node: int) -> int | None:
@@ -201,8 +210,6 @@ class RotationKeys:
         first, n = self.seg[key]
         return self._flips.get(key, NONE), self.dots[first:first + max(0, n - 1)]
 
-
-NONE = np.zeros(0, dtype=np.int64)
 # LINEAR: the spec's slerp takes the shortest arc (info); CUBICSPLINE: the Hermite curve
 # between opposite hemispheres passes near zero (warning); STEP never interpolates.
 FLIP_CODES = {"LINEAR": "SK608", "CUBICSPLINE": "SK610"}
