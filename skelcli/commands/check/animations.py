@@ -181,22 +181,30 @@ class RotationKeys:
             tols.append(_unit_tol(ctx, ctx.accessor(outp)))
             code = FLIP_CODES.get(interp)  # no flip test: a NaN limit, which no dot is below
             lims.append(-ctx.limit(code) if code else np.nan)
+        self._bad: dict = {}
+        self._flips: dict = {}
+        if not keys:
+            return
+        allk = np.concatenate(keys) if len(keys) > 1 else keys[0]
+        self.length = np.linalg.norm(allk, axis=-1)
+        bad = ~(np.abs(self.length - 1.0) <= self._per_row(tols))
+        self.dots = np.sum(allk[:-1] * allk[1:], axis=-1)  # pairs across two outputs are masked below
+        flip = self.dots < self._per_row(lims)[:-1]
+        if bad.any():
+            self._bad = self._per_output(np.flatnonzero(bad))
+        if flip.any():
+            ends = [f + n - 1 for f, n in self.seg.values() if 0 <= f + n - 1 < len(flip)]
+            flip[ends] = False
+            self._flips = self._per_output(np.flatnonzero(flip))
+
+    def _per_row(self, values: list) -> np.ndarray:
+        """Each output's value repeated over its rows."""
+        return np.repeat(values, [n for _, n in self.seg.values()])
+
+    def _per_output(self, found: np.ndarray) -> dict:
+        """{output key: its rows in ``found``, counted from its first key} for the outputs that have any."""
         first = np.array([f for f, _ in self.seg.values()], dtype=np.int64)
         rows = np.array([n for _, n in self.seg.values()], dtype=np.int64)
-        allk = np.concatenate(keys) if keys else np.zeros((0, 4))
-        self.length = np.linalg.norm(allk, axis=-1)
-        bad = np.flatnonzero(~(np.abs(self.length - 1.0) <= np.repeat(tols, rows)))
-        self.dots = np.sum(allk[:-1] * allk[1:], axis=-1)  # pairs across two outputs are masked below
-        flip = self.dots < np.repeat(lims, rows)[:-1]
-        ends = first + rows - 1
-        flip[ends[(ends >= 0) & (ends < len(flip))]] = False
-        self._bad = self._per_output(bad, first, rows)
-        self._flips = self._per_output(np.flatnonzero(flip), first, rows)
-
-    def _per_output(self, found: np.ndarray, first: np.ndarray, rows: np.ndarray) -> dict:
-        """{output key: its offending rows, counted from its first key} for the outputs that have any."""
-        if not found.size:  # the common case: a clean file
-            return {}
         lo, hi = np.searchsorted(found, first).tolist(), np.searchsorted(found, first + rows).tolist()
         return {key: found[lo[i]:hi[i]] - f for i, (key, (f, _)) in enumerate(self.seg.items()) if hi[i] > lo[i]}
 
