@@ -50,6 +50,8 @@ def as_int(v: Any) -> int | None:
 
 def index(v: Any, ptr: str, count: int, what: str) -> int:
     """Validate a reference to the ``what`` array (of length ``count``)."""
+    if type(v) is int and 0 <= v < count:  # the common case, without the general checks
+        return v
     if as_int(v) is None:
         raise AssetError(f"expected an index into {what}, got {_show(v)}", ptr)
     v = as_int(v)
@@ -84,7 +86,10 @@ def get_int(obj: dict, key: str, ptr: str, default: int | None = None, lo: int =
         if default is None:
             raise AssetError(f"missing required property '{key}'", ptr)
         return default
-    v = as_int(obj[key])
+    v = obj[key]
+    if type(v) is int and v >= lo:  # the common case (a JSON integer), without as_int's general checks
+        return v
+    v = as_int(v)
     if v is None or v < lo:
         raise AssetError(f"expected an integer >= {lo}, got {_show(obj[key])}", f"{ptr}/{key}")
     return v
@@ -137,6 +142,7 @@ class Document:
         self.bin: memoryview | None = None
         self._buffers: dict[int, memoryview] = {}
         self._cache: dict = {}
+        self._memo: dict = {}
         try:
             self.json = self._read()
         except AssetError as e:
@@ -239,6 +245,15 @@ class Document:
                 e.file = e.file or self.file
                 raise
         return self._cache[key]
+
+    def memo(self, key, build):
+        """``build()`` once per key, for what follows from the JSON alone (accessor headers,
+        bufferView ranges): the JSON never changes once read. Errors are raised as they are
+        and not kept (a broken header is built and refused again)."""
+        hit = self._memo.get(key)
+        if hit is None:
+            hit = self._memo[key] = build()
+        return hit
 
     def buffer_length(self, i: int) -> int:
         buf = self.item("buffers", i)

@@ -13,6 +13,7 @@ import numpy as np
 
 from ..file.document import _show
 from ..errors import AssetError
+from . import kernels
 from .diagnostics import detail, diagnostic, reference
 from .transforms import unit_quaternions
 
@@ -355,8 +356,6 @@ def sample(times: np.ndarray, values: np.ndarray, interpolation: str, t: np.ndar
 
 def _sample_kernel(times, values, interpolation, t, rotation) -> np.ndarray | None:
     """The compiled sampler's result, or None where it does not apply (then numpy samples)."""
-    from . import kernels
-
     values = np.asarray(values)
     if (not kernels.active or values.ndim != 2 or interpolation not in kernels.INTERPOLATIONS
             or (rotation and values.shape[1] != 4)):
@@ -364,7 +363,9 @@ def _sample_kernel(times, values, interpolation, t, rotation) -> np.ndarray | No
     n, c = len(times), values.shape[1]
     if n < 1 or c < 1 or len(values) != (3 * n if interpolation == "CUBICSPLINE" else n):
         return None
-    if n > 1 and not (np.diff(times) > 0).all():  # key search on unsorted times: numpy decides
+    # key search on unsorted times: numpy decides (t[1:] > t[:-1] is np.diff(t) > 0 without its
+    # temporary: distinct floats never subtract to zero, and NaN compares false either way)
+    if n > 1 and not (times[1:] > times[:-1]).all():
         return None
     return kernels.sample(times, values, interpolation, t, rotation)
 

@@ -210,6 +210,9 @@ class Reader:
 
     @property
     def clips(self) -> list["Clip"]:
+        hit = self._parts.get("clips")  # every animation rule asks: parsed once, no import when read
+        if hit is not None:
+            return hit[0]
         from .animation import parse_clips
 
         return self.part("clips", lambda d: parse_clips(self, d))
@@ -219,13 +222,16 @@ class Reader:
         """The validated header of accessor ``i``, or None (an SK002 diagnostic)."""
         if i is None:
             return None
+        hit = self._parts.get(("accessor", i))  # looked up per channel and rule: no closure when read
+        if hit is not None:
+            return hit[0]
         return self.part(("accessor", i), lambda d: self._accessor(i, d))
 
     def _accessor(self, i: int, diags: list[Diagnostic]):
-        from ..file.accessors import AccessorInfo
+        from ..file.accessors import accessor_info
 
         try:
-            return AccessorInfo(self.doc, i)
+            return accessor_info(self.doc, i)
         except AssetError as e:
             diags.append(self._data_error(e, i))
             return None
@@ -264,15 +270,15 @@ class Reader:
         return hit[0]
 
     def _read(self, i: int, as_float: bool, diags: list[Diagnostic]):
-        from ..file.draco import DecoderMissing
-
         try:
             return self.decode(i, as_float)
-        except DecoderMissing as e:  # one info per file: what was not decoded, and how to get it
-            diags.append(diagnostic("SK003", "/extensionsUsed", fatal=False, detail=e.message))
-            return None
         except AssetError as e:
-            diags.append(self._data_error(e, i))
+            from ..file.draco import DecoderMissing  # imported on this path only: most reads succeed
+
+            if isinstance(e, DecoderMissing):  # one info per file: what was not decoded, and how to get it
+                diags.append(diagnostic("SK003", "/extensionsUsed", fatal=False, detail=e.message))
+            else:
+                diags.append(self._data_error(e, i))
             return None
 
     @staticmethod

@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from ...file.document import Document
+from ...model.animation import sample as sample_keys
 from ...model.reader import Reader
 from ...model.diagnostics import Diagnostic
 from ...rules import BY_CODE, FLOOR, RANK, VISIBLE
@@ -33,9 +34,7 @@ class Track:
     interp: str
 
     def sample(self, t: np.ndarray) -> np.ndarray:
-        from ...model.animation import sample
-
-        return sample(self.times, self.values, self.interp, t, rotation=self.path == "rotation")
+        return sample_keys(self.times, self.values, self.interp, t, rotation=self.path == "rotation")
 
 
 class Subset:
@@ -175,7 +174,7 @@ class Ctx:
         for clip in self.reader.clips:
             for ch in clip.channels:
                 s = clip.track(ch, strict=False)
-                if s is None or len(s.times) == 0 or (np.diff(s.times) <= 0).any():
+                if s is None or len(s.times) == 0 or not (s.times[1:] > s.times[:-1]).all():
                     continue
                 out.append(Track(clip.index, ch.index, ch.node, ch.path, s.times, s.values, s.interpolation))
         return out
