@@ -1,0 +1,294 @@
+"""Sources and targets of a retarget: rest worlds, a bone map and the clips' tracks.
+
+A rig is a node hierarchy (glTF nodes, or BVH joints) with rest world matrices and a map
+``key -> node``: VRM 1.0 humanoid bone names (the file's own map, an automatic one, or
+``--source-map``/``--target-map``), or free keys from a map file pairing any joints by name.
+"""
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ...errors import AssetError, UsageError
+from ...model.animation import Sampler
+from ...model.humanoid.bones import BONE_NAMES, PARENT, REQUIRED
+from ...model.rotations import matrix_to_quat, quat_identity, rigid_rotation
+
+MAX_MAP_BYTES = 1 << 20
+
+
+@dataclass
+class SourceClip:
+    """One clip of a source: rotation keys per bone key, and the root key's translation keys."""
+
+    name: str
+    index: int
+    rotation: dict[str, Sampler]
+    translation: Sampler | None
+    animated: list[str] = field(default_factory=list)  # names of every node the clip drives
+
+
+@dataclass
+class Rig:
+    path: str
+    kind: str  # vrma | vrm0 | vrm1 | gltf | bvh
+    names: list[str]  # per node
+    parents: np.ndarray  # per node, -1 for a root
+    rest_world: np.ndarray  # (M, 4, 4) per node
+    bones: dict[str, int]  # key -> node
+    parent_of: dict[str, str | None]  # key -> parent key
+    humanoid: bool = True
+    asset: object = None
+    bvh: object = None
+    missing: list[str] = field(default_factory=list)
+
+    @property
+    def root(self) -> str:
+        """The key that carries translation: hips, or the topmost free key."""
+        if self.humanoid:
+            return "hips"
+        return next((k for k, p in self.parent_of.items() if p is None and k in self.bones), "")
+
+    def world_rot(self, node: int) -> np.ndarray:
+        return matrix_to_quat(rigid_rotation(self.rest_world[node, :3, :3]))
+
+    def parent_world(self, node: int) -> np.ndarray:
+        p = int(self.parents[node])
+        return self.rest_world[p] if p >= 0 else np.eye(4)
+
+    def parent_world_rot(self, key: str) -> np.ndarray:
+        """The rotation the key's local rotation is relative to: its node's parent at rest
+        (the spec's ``W * L^-1``); in a VRMA the nearest humanoid parent bone's, as three-vrm
+        reads VRMA files (the same where no other node lies between them)."""
+        if self.kind == "vrma" and key != "hips":
+            p = self.parent_of.get(key)
+            while p is not None and p not in self.bones:
+                p = PARENT[p]
+            if p is not None:
+                return self.world_rot(self.bones[p])
+        node = self.bones[key]
+        p = int(self.parents[node])
+        return self.world_rot(p) if p >= 0 else quat_identity()
+
+    @property
+    def extent(self) -> float:
+        pos = self.rest_world[:, :3, 3]
+        return float(np.ptp(pos, axis=0).max()) if len(pos) else 0.0
+
+
+def world_of(parents: np.ndarray, local: np.ndarray) -> np.ndarray:
+    """World matrices ``(..., M, 4, 4)`` of a forest given parents (any order) and locals."""
+    par = [int(p) for p in parents]
+    depth = np.zeros(len(par), dtype=int)
+    for i in range(len(par)):
+        k, d = par[i], 0
+        while k >= 0 and d <= len(par):
+            k, d = par[k], d + 1
+        depth[i] = d
+    world = np.array(local, dtype=float, copy=True)
+    for i in np.argsort(depth, kind="stable"):
+        if par[i] >= 0:
+            world[..., i, :, :] = world[..., par[i], :, :] @ world[..., i, :, :]
+    return world
+
+
+# ------------------------------------------------------------------ reading
+def open_rig(path: str, *, map_file: str | None, allow_outside: bool, role: str) -> Rig:
+    """A source or target rig; ``role`` ("source"/"target") names it in errors."""
+    if Path(path).suffix.lower() == ".bvh":
+        if role == "target":
+            raise UsageError(f"{path}: a BVH file cannot be a target (retarget onto a glTF, then "
+                             "`skelcli export` it to BVH)")
+        rig = _bvh_rig(path)
+    else:
+        rig = _gltf_rig(path, allow_outside)
+    _apply_map(rig, map_file)
+    if not rig.bones:
+        raise AssetError(f"no humanoid map: no joint could be mapped to a humanoid bone (give --{role}-map)",
+                         "", path)
+    if rig.humanoid:
+        rig.missing = [b for b in BONE_NAMES if b in REQUIRED and b not in rig.bones]
+        if rig.missing:
+            raise AssetError(f"the {role}'s humanoid map lacks required bones: {', '.join(rig.missing)} "
+                             f"(map them with --{role}-map)", "", path)
+    return rig
+
+
+def _gltf_rig(path: str, allow_outside: bool) -> Rig:
+    from ...model.humanoid.resolve import humanoid
+    from ...model.humanoid.vrm import read_map
+    from ...model.loader import load
+
+    asset = load(path, allow_outside=allow_outside)
+    n = len(asset.graph.names)
+    parents = np.asarray(asset.graph.parent, dtype=int).reshape(n)
+    world = world_of(parents, asset.rest.local) if n else np.zeros((0, 4, 4))
+    own = read_map(asset.doc.json)
+    kind = {"VRMC_vrm": "vrm1", "VRM": "vrm0", "VRMC_vrm_animation": "vrma"}.get(own.source if own else "", "gltf")
+    h = humanoid(asset, auto=own is None)
+    bones = {b: v.node for b, v in h.bones.items()} if h is not None else {}
+    names = [str(x) for x in asset.graph.names]
+    return Rig(path, kind, names, parents, world, bones, dict(PARENT), asset=asset)
+
+
+def _bvh_rig(path: str) -> Rig:
+    from ...file.bvh import BvhError, read_bvh
+    from ...model.humanoid.automap import auto_map
+
+    try:
+        size = os.path.getsize(path)
+        if size > 1 << 30:
+            raise AssetError(f"{size:,} bytes: too large for a BVH file", "", path)
+        with open(path, encoding="utf-8", errors="replace") as f:
+            bvh = read_bvh(f.read())
+    except OSError as e:
+        raise AssetError(f"cannot read: {e.strerror or e}", "", path) from None
+    except BvhError as e:
+        raise AssetError(f"not a BVH file: {e}", "", path) from None
+    n = len(bvh.names)
+    local = np.tile(np.eye(4), (n, 1, 1))
+    local[:, :3, 3] = bvh.offsets
+    world = world_of(bvh.parents, local)
+    found = auto_map(list(bvh.names), np.asarray(bvh.parents), world, list(range(n)))
+    bones = {b: m.node for b, m in found.matches.items()}
+    return Rig(path, "bvh", list(bvh.names), np.asarray(bvh.parents, int), world, bones, dict(PARENT), bvh=bvh)
+
+
+def _apply_map(rig: Rig, map_file: str | None) -> None:
+    """--source-map/--target-map: VRM bone names replace or complete the map; other keys pair
+    joints freely (the rig then is no humanoid: keys match keys of the other side's map, or
+    its joint names)."""
+    if map_file is None:
+        return
+    entries = read_pairs(map_file, rig.names)
+    if all(k in BONE_NAMES for k in entries):
+        rig.bones.update(entries)
+        rig.bones = {b: rig.bones[b] for b in BONE_NAMES if b in rig.bones}
+        return
+    rig.humanoid = False
+    rig.bones = entries
+    rig.parent_of = free_parents(rig.bones, rig.parents)
+
+
+def free_parents(bones: dict[str, int], parents: np.ndarray) -> dict[str, str | None]:
+    """key -> the key of the nearest mapped ancestor node (None at the top)."""
+    key_of = {n: k for k, n in bones.items()}
+    out: dict[str, str | None] = {}
+    for k, n in bones.items():
+        p = int(parents[n])
+        while p >= 0 and p not in key_of:
+            p = int(parents[p])
+        out[k] = key_of[p] if p >= 0 else None
+    tops = [k for k, p in out.items() if p is None]
+    if len(tops) > 1:  # one root carries translation: the others hang below it for folding
+        for k in tops[1:]:
+            out[k] = None
+    return out
+
+
+def read_pairs(path: str, names: list[str]) -> dict[str, int]:
+    """``{"bones": {KEY: node index | node name | {"node": i} | {"name": s}}}`` -> key -> node."""
+    p = Path(path)
+    try:
+        if p.stat().st_size > MAX_MAP_BYTES:
+            raise AssetError(f"{p.stat().st_size:,} bytes: not a map file (at most {MAX_MAP_BYTES:,})", "", path)
+        doc = json.loads(p.read_bytes())
+    except OSError as e:
+        raise AssetError(f"cannot read: {e.strerror or e}", "", path) from None
+    except ValueError as e:
+        raise AssetError(f"invalid JSON: {e}", "", path) from None
+    bones = doc.get("bones") if isinstance(doc, dict) else None
+    if not isinstance(bones, dict) or not bones:
+        raise AssetError('expected an object with a non-empty "bones" object', "/bones" if isinstance(doc, dict) else "", path)
+    out: dict[str, int] = {}
+    for key, entry in bones.items():
+        ptr = "/bones/" + key.replace("~", "~0").replace("/", "~1")
+        v = entry.get("node", entry.get("name")) if isinstance(entry, dict) else entry
+        if type(v) is int:
+            if not 0 <= v < len(names):
+                raise AssetError(f"node {v} is not a joint index of the rig (0..{len(names) - 1})", ptr, path)
+            out[key] = v
+        elif isinstance(v, str):
+            if v not in names:
+                raise AssetError(f"no joint named {v!r} in the rig", ptr, path)
+            out[key] = names.index(v)
+        else:
+            raise AssetError('expected a node index, a node name, or an object with "node" or "name"', ptr, path)
+    if len(set(out.values())) != len(out):
+        raise AssetError("two keys name the same joint", "/bones", path)
+    return out
+
+
+def pair_free(source: Rig, target: Rig) -> None:
+    """Free keys on one side only: the other side's joints are keyed by their own names."""
+    for a, b in ((source, target), (target, source)):
+        if not a.humanoid and b.humanoid:
+            byname = {n: i for i, n in reversed(list(enumerate(b.names)))}
+            b.bones = {k: byname[k] for k in a.bones if k in byname}
+            b.humanoid = False
+            b.parent_of = free_parents(b.bones, b.parents)
+    if not source.humanoid:  # fold along the target's tree; source-only keys have none to join
+        parent_of = dict(target.parent_of)
+        parent_of.update({k: None for k in source.bones if k not in parent_of})
+        source.parent_of = target.parent_of = parent_of
+    if not set(source.bones) & set(target.bones):
+        raise UsageError(f"{source.path} and {target.path}: no key of one map names a joint of the other")
+
+
+# ------------------------------------------------------------------ clips
+def clips(rig: Rig, which: tuple[str, ...] = ()) -> list[SourceClip]:
+    """The source clips asked for (every clip without ``which``)."""
+    if rig.bvh is not None:
+        return [_bvh_clip(rig)]
+    asset = rig.asset
+    all_clips = asset.clips
+    if not all_clips:
+        raise AssetError("the source has no animations", "/animations", rig.path)
+    chosen = [asset.animation(int(w) if w.isdigit() else w) for w in which] if which else all_clips
+    out = []
+    node_key = {n: k for k, n in rig.bones.items()}
+    root = rig.bones.get(rig.root)
+    stem = Path(rig.path).stem
+    for c in chosen:
+        rot: dict[str, Sampler] = {}
+        trans = None
+        for ch in c.channels:
+            key = node_key.get(ch.node)
+            if key is not None and ch.path == "rotation":
+                rot[key] = c.track(ch)
+            elif ch.node == root and ch.path == "translation":
+                trans = c.track(ch)
+        name = c.name if c.name else (stem if len(all_clips) == 1 else f"{stem}-{c.index}")
+        driven = sorted({rig.names[ch.node] for ch in c.channels})
+        out.append(SourceClip(name, c.index, rot, trans, driven))
+    return out
+
+
+def _bvh_clip(rig: Rig) -> SourceClip:
+    from ...model.bvh_motion import bvh_local
+
+    bvh = rig.bvh
+    rot, trans = bvh_local(bvh)
+    nf = rot.shape[0]
+    if nf == 0:
+        raise AssetError("the BVH file has no frames", "", rig.path)
+    times = np.arange(nf) * float(bvh.frame_time)
+    moving = {j for j, cs in enumerate(bvh.channels) if cs}
+    samplers = {k: Sampler(times, rot[:, n], "LINEAR") for k, n in rig.bones.items() if n in moving}
+    root = rig.bones.get(rig.root)
+    t = Sampler(times, trans[:, root], "LINEAR") if root is not None and any(
+        c.endswith("position") for c in bvh.channels[root]) else None
+    return SourceClip(Path(rig.path).stem, 0, samplers, t, [bvh.names[j] for j in sorted(moving)])
+
+
+def rest_trs(rig: Rig, node: int) -> tuple[np.ndarray, np.ndarray]:
+    """(translation, rotation) of a node's rest local transform (rigid part)."""
+    local = np.linalg.inv(rig.parent_world(node)) @ rig.rest_world[node]
+    return local[:3, 3].copy(), matrix_to_quat(rigid_rotation(local[:3, :3]))
+
+
+__all__ = ["Rig", "SourceClip", "open_rig", "clips", "pair_free", "world_of"]

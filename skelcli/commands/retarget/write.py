@@ -1,0 +1,173 @@
+"""Writing a retarget: the target with the new animations appended (the editor `fix` writes
+with: every other byte kept, GLB stays GLB), or a VRMA of the target's humanoid bones."""
+from __future__ import annotations
+
+import json
+import struct
+from typing import Sequence
+
+import numpy as np
+
+from ... import __version__
+from ...model.retarget import denormalize, normalize
+from ...model.rotations import matrix_to_quat, quat_identity, rigid_rotation
+from .rigs import Rig
+from .solve import Result, Retarget, Track
+
+FLOAT = 5126
+
+
+def _names(existing: Sequence[str], wanted: Sequence[str]) -> list[str]:
+    """The clips' names, made unique against the target's animations and each other."""
+    taken, out = set(existing), []
+    for w in wanted:
+        name, k = w, 1
+        while name in taken:
+            k += 1
+            name = f"{w} {k}"
+        taken.add(name)
+        out.append(name)
+    return out
+
+
+def _samplers(tracks: list[Track], accessor) -> tuple[list[dict], list[dict]]:
+    """glTF samplers and channels; tracks with the same key times share one input accessor."""
+    inputs: dict[bytes, int] = {}
+    samplers, channels = [], []
+    for tr in tracks:
+        t = np.asarray(tr.times, dtype=np.float32)
+        key = t.tobytes()
+        if key not in inputs:
+            inputs[key] = accessor(t, "SCALAR", {"min": [float(t.min())], "max": [float(t.max())]})
+        out = accessor(np.asarray(tr.values, dtype=np.float32), "VEC4" if tr.path == "rotation" else "VEC3", None)
+        channels.append({"sampler": len(samplers), "target": {"node": int(tr.node), "path": tr.path}})
+        samplers.append({"input": inputs[key], "interpolation": tr.interpolation, "output": out})
+    return samplers, channels
+
+
+def append_animations(job: Retarget, output: str) -> tuple[bytes, dict[str, bytes], list[str]]:
+    """(bytes of OUT, new external buffer files, the new animations' names)."""
+    from ...file.edit import Editor
+
+    asset = job.target.asset
+    ed = Editor(asset.doc)
+    existing = [a.get("name", "") for a in asset.reader.array("animations") if isinstance(a, dict)]
+    names = _names([n for n in existing if isinstance(n, str)], [r.name for r in job.results])
+
+    def accessor(raw, atype, extra):
+        return ed.add_accessor(raw, FLOAT, atype, extra)
+
+    for r, name in zip(job.results, names):
+        samplers, channels = _samplers(r.tracks, accessor)
+        ed.append("animations", {"name": name, "channels": channels, "samplers": samplers})
+    data, extra = ed.render(output)
+    return data, extra, names
+
+
+def vrma_bytes(job: Retarget) -> bytes:
+    """A VRMA (GLB) of the target's humanoid bones in its rest pose, with the clips.
+
+    Each bone's node hangs under its nearest mapped humanoid ancestor, with the rigid local
+    transform between their rest worlds (other nodes folded in); its keys are the same
+    normalized rotations denormalized on that hierarchy (three-vrm's VRMA reading:
+    ``N = P_bone · q · W⁻¹`` with ``P`` the humanoid parent's world), the hips translation in
+    world space (the VRMA's rest hips height is the target's: three-vrm's ratio 1)."""
+    tgt = job.target
+    bones = list(tgt.bones)
+    idx = {b: i for i, b in enumerate(bones)}
+    world = [tgt.rest_world[tgt.bones[b]] for b in bones]
+    rot = [matrix_to_quat(rigid_rotation(w[:3, :3])) for w in world]
+    par: list[int] = []
+    for b in bones:
+        p = tgt.parent_of.get(b)
+        while p is not None and p not in idx:
+            p = tgt.parent_of.get(p)
+        par.append(idx[p] if p is not None else -1)
+    nodes = []
+    for i, b in enumerate(bones):
+        rw = np.eye(4)
+        rw[:3, :3] = rigid_rotation(world[i][:3, :3])
+        rw[:3, 3] = world[i][:3, 3]
+        if par[i] >= 0:
+            pw = np.eye(4)
+            pw[:3, :3] = rigid_rotation(world[par[i]][:3, :3])
+            pw[:3, 3] = world[par[i]][:3, 3]
+            rw = np.linalg.inv(pw) @ rw
+        node = {"name": b, "translation": [float(v) for v in rw[:3, 3]],
+                "rotation": [float(v) for v in matrix_to_quat(rw[:3, :3])]}
+        nodes.append(node)
+    for i, p in enumerate(par):
+        if p >= 0:
+            nodes[p].setdefault("children", []).append(i)
+    buf = bytearray()
+    accessors: list[dict] = []
+    views: list[dict] = []
+
+    def accessor(raw, atype, extra):
+        data = np.ascontiguousarray(raw, dtype=np.float32).tobytes()
+        buf.extend(b"\0" * (-len(buf) % 4))
+        views.append({"buffer": 0, "byteOffset": len(buf), "byteLength": len(data)})
+        buf.extend(data)
+        acc = {"bufferView": len(views) - 1, "componentType": FLOAT, "count": len(raw), "type": atype}
+        acc.update(extra or {})
+        accessors.append(acc)
+        return len(accessors) - 1
+
+    animations = []
+    for r in job.results:
+        tracks = []
+        for tr in r.tracks:
+            key = next(b for b in bones if tgt.bones[b] == tr.node)
+            i = idx[key]
+            if tr.path == "rotation":
+                w_t, p_t = tgt.world_rot(tr.node), tgt.parent_world_rot(key)
+                n = normalize(w_t, p_t, tr.values)  # back to the normalized rotations
+                p_v = rot[par[i]] if par[i] >= 0 else quat_identity()
+                values = denormalize(rot[i], p_v, n)
+            else:
+                m = tgt.parent_world(tr.node)
+                values = tr.values @ m[:3, :3].T + m[:3, 3]
+            tracks.append(Track(i, tr.path, tr.times, values, tr.interpolation))
+        samplers, channels = _samplers(tracks, accessor)
+        animations.append({"name": r.name, "channels": channels, "samplers": samplers})
+    roots = [i for i, p in enumerate(par) if p < 0]
+    doc = {
+        "asset": {"version": "2.0", "generator": f"skelcli {__version__} retarget"},
+        "scene": 0, "scenes": [{"nodes": roots}], "nodes": nodes,
+        "animations": animations, "accessors": accessors, "bufferViews": views,
+        "buffers": [{"byteLength": len(buf)}],
+        "extensionsUsed": ["VRMC_vrm_animation"],
+        "extensions": {"VRMC_vrm_animation": {"specVersion": "1.0", "humanoid": {
+            "humanBones": {b: {"node": idx[b]} for b in bones}}}},
+    }
+    return glb(doc, bytes(buf))
+
+
+def glb(doc: dict, binary: bytes) -> bytes:
+    js = json.dumps(doc, separators=(",", ":")).encode("utf-8")
+    js += b" " * (-len(js) % 4)
+    binary = binary + b"\0" * (-len(binary) % 4)
+    body = struct.pack("<II", len(js), 0x4E4F534A) + js + struct.pack("<II", len(binary), 0x004E4942) + binary
+    return struct.pack("<III", 0x46546C67, 2, 12 + len(body)) + body
+
+
+def summary(job: Retarget, written: str, names: list[str]) -> str:
+    """What was written: one line per clip, then the map and the hips ratio."""
+    lines = []
+    for r, name in zip(job.results, names):
+        n = len(r.bones)
+        keys = max((len(t.times) for t in r.tracks), default=0)
+        line = (f"{name}: {n} bone{'s' * (n != 1)}"
+                f"{' + hips translation' if any(t.path == 'translation' for t in r.tracks) else ''}"
+                f", {keys} key{'s' * (keys != 1)}")
+        if r.folded:
+            line += "; folded " + ", ".join(f"{'+'.join(v)}→{k}" for k, v in r.folded.items())
+        lines.append(line)
+    src, tgt = job.source, job.target
+    lost = sorted(set(src.bones) - set(tgt.bones))
+    lines.append(f"map: {len(src.bones)} source bones ({src.kind}), {len(tgt.bones)} target bones ({tgt.kind})"
+                 f"; hips height ratio {job.scale:.6g}")
+    if lost:
+        lines.append(f"source bones the target lacks: {', '.join(lost)}")
+    lines.append(f"Wrote {written} ({len(names)} animation{'s' * (len(names) != 1)}).")
+    return "\n".join(lines) + "\n"
