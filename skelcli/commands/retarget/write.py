@@ -12,7 +12,7 @@ from ... import __version__
 from ...model.retarget import denormalize, normalize
 from ...model.rotations import matrix_to_quat, quat_identity, rigid_rotation
 from .rigs import Rig
-from .solve import Result, Retarget, Track
+from .solve import Retarget, Track
 
 FLOAT = 5126
 
@@ -171,3 +171,46 @@ def summary(job: Retarget, written: str, names: list[str]) -> str:
         lines.append(f"source bones the target lacks: {', '.join(lost)}")
     lines.append(f"Wrote {written} ({len(names)} animation{'s' * (len(names) != 1)}).")
     return "\n".join(lines) + "\n"
+
+
+def write_retarget(source: str, target: str, output: str, *, animations=(), source_map=None, target_map=None,
+                   hips_scale: bool = True, fps: float | None = None, fmt: str | None = None,
+                   allow_outside: bool = False, out=None) -> Retarget:
+    """The body of ``skelcli retarget``: retarget, write OUT atomically, print the summary."""
+    import os
+
+    from ...errors import UsageError
+    from ...output.atomic import atomic_output, same_file
+    from .solve import run_retarget
+
+    for p in (source, target):
+        if output != "-" and same_file(p, output):
+            raise UsageError(f"{output}: -o names an input file")
+    job = run_retarget(source, target, animations=tuple(animations), source_map=source_map,
+                       target_map=target_map, hips_scale=hips_scale, fps=fps, allow_outside=allow_outside)
+    inputs = (source, target, *(str(p) for p in getattr(job.target.asset, "input_files", ())),
+              *(str(p) for p in getattr(job.source.asset, "input_files", ()) if job.source.asset is not None))
+    if fmt == "vrma":
+        data, extra, names = vrma_bytes(job), {}, [r.name for r in job.results]
+    else:
+        glb_target = job.target.asset.doc.bin is not None or open(target, "rb").read(4) == b"glTF"
+        if fmt is not None and (fmt == "glb") != glb_target:
+            raise UsageError(f"--format {fmt}: {target} is a {'GLB' if glb_target else '.gltf'} file, and OUT "
+                             "keeps the target's container (every other byte as it was)")
+        if output != "-" and not glb_target and _external(job.target.asset) and \
+                os.path.dirname(os.path.abspath(target)) != os.path.dirname(os.path.abspath(output)):
+            raise UsageError(f"{target} references external files by relative URI: write OUT into the same folder")
+        data, extra, names = append_animations(job, output)
+    for path, blob in extra.items():  # new buffers first: the main file points at them
+        with atomic_output(path, binary=True, protect=inputs) as f:
+            f.write(blob)
+    with atomic_output(output, binary=True, protect=inputs) as f:
+        f.write(data)
+    if out is not None:
+        out.write(summary(job, "standard output" if output == "-" else output, names))
+    return job
+
+
+def _external(asset) -> bool:
+    uris = [b.get("uri") for key in ("buffers", "images") for b in asset.reader.array(key) if isinstance(b, dict)]
+    return any(isinstance(u, str) and not u.startswith("data:") for u in uris)

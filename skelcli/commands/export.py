@@ -1,0 +1,79 @@
+"""`skelcli export`: a skeleton and one clip as BVH (mocap and DCC pipelines).
+
+Joints are the skin's joints (every node of the scene hierarchy when there is no skin); non-joint
+nodes between them fold into their children (``model.fold.fold_nonjoint``: world positions
+exact, world rotations' rigid part). OFFSETs are the rest translations, the root's its rest
+position, so the zero pose is the rest pose; the root has 6 channels, every other joint 3
+rotations, plus position channels where the clip moves it (scale, which BVH lacks, reaches the
+children through theirs). Frame ``k`` is the clip at ``start + k / fps``."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import UsageError
+from ..limits import MAX_MATRICES
+
+DEFAULT_FPS = 30.0
+
+
+@dataclass
+class Export:
+    text: str
+    joints: int
+    frames: int
+    fps: float
+    clip: str | None
+    start: float
+    times: np.ndarray  # the clip time of each frame
+
+
+def frame_times(lo: float, hi: float, fps: float, joints: int) -> np.ndarray:
+    """``lo + k/fps`` for k = 0.. until ``hi`` is reached (the last frame at or past it)."""
+    n = int(np.ceil((hi - lo) * fps - 1e-6)) + 1 if hi > lo else 1
+    if not np.isfinite(n) or n * max(joints, 1) > MAX_MATRICES:
+        raise UsageError(f"--fps {fps:g} over {hi - lo:g} s is {n:,} frames of {joints} joints: more than "
+                         f"the limit of {MAX_MATRICES:,} joint transforms")
+    return lo + np.arange(n) / fps
+
+
+def export_bvh(asset, *, animation=None, skin=None, fps: float | None = None, euler: str = "ZXY") -> Export:
+    from ..file.bvh import safe_names
+    from ..model.bvh_motion import bvh_from_local
+    from ..model.fold import fold_nonjoint
+    from ..model.loader import hierarchies
+
+    sk = hierarchies(asset, skin)[0]
+    if len(sk) == 0:
+        raise UsageError(f"{asset.path}: no nodes to export")
+    clip = asset.animation(animation) if animation is not None else (asset.clips[0] if asset.clips else None)
+    fps = float(fps or DEFAULT_FPS)
+    lo, hi = clip.time_range if clip is not None else (0.0, 0.0)
+    times = frame_times(lo, hi, fps, len(sk))
+    mask = np.asarray(sk.joint, dtype=bool) if sk.skin is not None else np.ones(len(sk), dtype=bool)
+    parents = np.asarray(sk.parents, dtype=int)
+    rest = sk.local()  # (1, N, 4, 4)
+    local = sk.local(times, clip) if clip is not None else rest
+    joints, jpar, rot, trans = fold_nonjoint(parents, local, mask)
+    _, _, _, rest_t = fold_nonjoint(parents, rest, mask)
+    names = [sk.names[i] or f"node{int(sk.nodes[i])}" for i in joints]
+    jpar = list(jpar)
+    offsets = rest_t[0]
+    roots = [j for j, p in enumerate(jpar) if p < 0]
+    if len(roots) > 1:  # BVH has one root: a still one at the origin above them
+        names.insert(0, "Root")
+        jpar = [-1] + [p + 1 if p >= 0 else 0 for p in jpar]
+        offsets = np.vstack([np.zeros(3), offsets])
+        rot = np.concatenate([np.tile([0.0, 0.0, 0.0, 1.0], rot.shape[:-2] + (1, 1)), rot], axis=-2)
+        trans = np.concatenate([np.zeros(trans.shape[:-2] + (1, 3)), trans], axis=-2)
+    ends = {}
+    kids = {p for p in jpar if p >= 0}
+    for j in range(len(names)):
+        if j not in kids:
+            o = offsets[j]
+            ends[j] = (o * 0.25).tolist() if np.linalg.norm(o) > 0 else [0.0, 0.0, 0.0]
+    moved = np.any(np.abs(trans - offsets) > 1e-7 * max(1.0, float(np.abs(offsets).max(initial=0))), axis=(0, 2))
+    text = bvh_from_local(safe_names(names), jpar, offsets, rot, trans, order=euler, moved=moved,
+                          frame_time=1.0 / fps, end_sites=ends)
+    return Export(text, len(names), len(times), fps, clip.name if clip is not None else None, lo, times)
