@@ -21,7 +21,8 @@ from click.testing import CliRunner
 import skelcli
 from skelcli.cli import cli
 from skelcli.commands.retarget.write import glb
-from skelcli.model.humanoid.bones import BONE_NAMES, PARENT, REQUIRED
+from skelcli.model.humanoid.bones import BONE_NAMES, PARENT
+from skelcli.model.humanoid.resolve import humanoid
 from skelcli.model.rotations import matrix_to_quat, quat_angle, quat_from_axis_angle, quat_mul, quat_to_matrix
 
 HERE = Path(__file__).parent / "retarget"
@@ -81,7 +82,7 @@ def make_vrma(path: Path, seed: int, bones=None, keys: int = 6, duration: float 
     shifted non-humanoid parent above the hips."""
     rng = np.random.default_rng(seed)
     asset = skelcli.load(need(VRM))
-    h = skelcli.model.humanoid.resolve.humanoid(asset)
+    h = humanoid(asset)
     world = {b: asset.node_world(n)[0] for b, n in h.nodes.items()}
     bones = [b for b in BONE_NAMES if b in h.nodes and (bones is None or b in bones)]
     idx = {b: i for i, b in enumerate(bones)}
@@ -175,7 +176,7 @@ def skel_world(path: Path, anim: int, ts, nodes: dict[str, int]):
 
 
 def target_nodes(path: Path) -> dict[str, int]:
-    return skelcli.model.humanoid.resolve.humanoid(skelcli.load(path)).nodes
+    return humanoid(skelcli.load(path)).nodes
 
 
 # ------------------------------------------------------------------ VRMA -> VRM vs three-vrm
@@ -203,6 +204,9 @@ def test_vrma_to_vrm_equals_three_vrm(tmp_path, seed):
 
 
 def test_test_vrma_to_vrm_equals_three_vrm(tmp_path):
+    """three-vrm's own example. Its keys are written to 4 digits (|q| = 0.99998): skelcli
+    interpolates them as unit quaternions (Appendix C), three.js slerps them as written, which
+    moves the result between keys by up to ~2e-5 rad; at the keys the two agree to float32."""
     out = tmp_path / "out.vrm"
     run("retarget", str(need(VRMA)), str(need(VRM)), "-o", str(out))
     ts = [0.0, 0.4, 1.1, 2.5, 2.9]
@@ -210,7 +214,8 @@ def test_test_vrma_to_vrm_equals_three_vrm(tmp_path):
     ours = skel_world(out, 0, ts, target_nodes(VRM))
     for b, w in ours.items():
         q_ref = np.array([f[0] for f in ref[b]])
-        assert quat_angle(matrix_to_quat(w[:, :3, :3]), q_ref).max() < F32, b
+        err = quat_angle(matrix_to_quat(w[:, :3, :3]), q_ref)
+        assert err[[0, 3, 4]].max() < F32 and err.max() < 5e-5, b
 
 
 def test_target_without_optional_bones_equals_three_vrm_on_its_bones(tmp_path):
@@ -230,7 +235,7 @@ def test_target_without_optional_bones_equals_three_vrm_on_its_bones(tmp_path):
 
 def world_identity_error(src: Path, src_clip: int, tgt: Path, out: Path, ts) -> float:
     """max angle between world_t(b) and world_s(b)·W_s(b)⁻¹·W_t(b) over the shared bones."""
-    hs = skelcli.model.humanoid.resolve.humanoid(skelcli.load(src))
+    hs = humanoid(skelcli.load(src))
     ht = target_nodes(tgt)
     s = skel_world(src, src_clip, ts, hs.nodes)
     asset_s, asset_t = skelcli.load(src), skelcli.load(tgt)
@@ -246,17 +251,15 @@ def world_identity_error(src: Path, src_clip: int, tgt: Path, out: Path, ts) -> 
 
 
 def test_target_without_optional_bones_folds_them(tmp_path):
-    """Every bone animated, the target lacking optional ones: at the keys each target bone's
-    world rotation is the source's world change (the folded bones' rotations carried by
-    their children, the document's rule)."""
+    """Every bone animated, the target lacking optional ones: at the keys (an --fps grid, so
+    every track is keyed at once) each target bone's world rotation is the source's world
+    change: the folded bones' rotations are carried by their children, the document's rule."""
     target = without_bones(need(VRM), tmp_path / "reduced.vrm", OPTIONAL)
     vrma = make_vrma(tmp_path / "a.vrma", 7, keys=5)
     out = tmp_path / "out.vrm"
-    text = run("retarget", str(vrma), str(target), "-o", str(out))
-    assert "folded" in text
-    src = skelcli.load(vrma)
-    keys = sorted({float(t) for ch in src.clips[0].channels for t in src.clips[0].track(ch).times})
-    assert world_identity_error(vrma, 0, target, out, keys) < F32
+    text = run("retarget", str(vrma), str(target), "-o", str(out), "--fps", "10")
+    assert "folded chest+neck+head→head" in text
+    assert world_identity_error(vrma, 0, target, out, list(np.arange(21) / 10)) < F32
 
 
 # ------------------------------------------------------------------ rig -> rig
@@ -324,7 +327,7 @@ def test_rotated_local_frames_give_the_same_world_positions(tmp_path):
 
 
 def map_of(tmp_path: Path, model: Path) -> Path:
-    h = skelcli.model.humanoid.resolve.humanoid(skelcli.load(model), auto=True)
+    h = humanoid(skelcli.load(model), auto=True)
     p = tmp_path / "map.json"
     p.write_text(json.dumps({"bones": {b: {"node": v.node} for b, v in h.bones.items()}}))
     return p
@@ -350,7 +353,7 @@ def test_output_keeps_the_target_and_checks_as_clean(tmp_path):
     r = CliRunner().invoke(cli, ["check", str(out), "--format", "json"])
     r0 = CliRunner().invoke(cli, ["check", str(VRM), "--format", "json"])
     assert r.exit_code == r0.exit_code == 0
-    codes = lambda text: sorted((f["code"], f.get("pointer", "")) for f in json.loads(text)["findings"])  # noqa: E731
+    codes = lambda text: sorted((f["code"], f.get("pointer", "")) for f in json.loads(text)["files"][0]["findings"])  # noqa: E731
     assert [c for c in codes(r.output) if "/animations/" not in c[1]] == codes(r0.output)
 
 
@@ -367,7 +370,7 @@ def test_vrma_output_round_trips(tmp_path):
     ts = np.array(times_of())
     for n in range(53):
         assert np.allclose(a.node_world(n, ts, a.clips[-1]), b.node_world(n, ts, b.clips[-1]), atol=2e-6), n
-    ref = engine("vrm", str(VRM), str(out), ",".join(map(repr, list(ts))))
+    ref = engine("vrm", str(VRM), str(out), ",".join(map(repr, times_of())))
     for b_, w in skel_world(first, 0, list(ts), target_nodes(VRM)).items():
         q_ref = np.array([f[0] for f in ref[b_]])
         assert quat_angle(matrix_to_quat(w[:, :3, :3]), q_ref).max() < F32, b_

@@ -168,7 +168,8 @@ def summary(job: Retarget, written: str, names: list[str]) -> str:
     lines.append(f"map: {len(src.bones)} source bones ({src.kind}), {len(tgt.bones)} target bones ({tgt.kind})"
                  f"; hips height ratio {job.scale:.6g}")
     if lost:
-        lines.append(f"source bones the target lacks: {', '.join(lost)}")
+        more = f", … ({len(lost)})" if len(lost) > 6 else ""
+        lines.append(f"source bones the target lacks: {', '.join(lost[:6])}{more}")
     lines.append(f"Wrote {written} ({len(names)} animation{'s' * (len(names) != 1)}).")
     return "\n".join(lines) + "\n"
 
