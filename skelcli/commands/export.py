@@ -38,6 +38,20 @@ def frame_times(lo: float, hi: float, fps: float, joints: int) -> np.ndarray:
     return lo + np.arange(n) / fps
 
 
+def world_aligned(jpar: list[int], rot: np.ndarray, trans: np.ndarray, rest_r: np.ndarray,
+                  rest_t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Joint frames turned to the world axes at rest, BVH's convention (rest rotations all
+    identity): with ``R0`` the rest world rotations, ``q' = R0(parent) · q · R0(joint)⁻¹`` and
+    ``t' = R0(parent) · t``. World positions are unchanged; the zero pose is the rest pose."""
+    from ..model.rotations import quat_conj, quat_identity, quat_mul, quat_rotate
+
+    r0 = np.empty_like(rest_r)
+    for j, p in enumerate(jpar):  # parents first (depth-sorted hierarchy)
+        r0[j] = rest_r[j] if p < 0 else quat_mul(r0[p], rest_r[j])
+    rp = np.array([r0[p] if p >= 0 else quat_identity() for p in jpar])
+    return (quat_mul(quat_mul(rp, rot), quat_conj(r0)), quat_rotate(rp, trans), quat_rotate(rp, rest_t))
+
+
 def export_bvh(asset, *, animation=None, skin=None, fps: float | None = None, euler: str = "ZXY") -> Export:
     from ..file.bvh import safe_names
     from ..model.bvh_motion import bvh_from_local
@@ -56,10 +70,10 @@ def export_bvh(asset, *, animation=None, skin=None, fps: float | None = None, eu
     rest = sk.local()  # (1, N, 4, 4)
     local = sk.local(times, clip) if clip is not None else rest
     joints, jpar, rot, trans = fold_nonjoint(parents, local, mask)
-    _, _, _, rest_t = fold_nonjoint(parents, rest, mask)
+    _, _, rest_r, rest_t = fold_nonjoint(parents, rest, mask)
     names = [sk.names[i] or f"node{int(sk.nodes[i])}" for i in joints]
     jpar = list(jpar)
-    offsets = rest_t[0]
+    rot, trans, offsets = world_aligned(jpar, rot, trans, rest_r[0], rest_t[0])
     roots = [j for j, p in enumerate(jpar) if p < 0]
     if len(roots) > 1:  # BVH has one root: a still one at the origin above them
         names.insert(0, "Root")

@@ -63,6 +63,11 @@ function load(file, plugins = []) {
   return new Promise((res, rej) => loader.parse(toGlb(readGltf(file)), '', res, rej));
 }
 
+function play(mixer, clip) {  // no wrap at the clip's end: the last key is the last frame
+  const action = mixer.clipAction(clip);
+  action.setLoop(THREE.LoopOnce); action.clampWhenFinished = true; action.play();
+}
+
 const pose = (o) => {
   const q = new THREE.Quaternion(), p = new THREE.Vector3();
   o.getWorldQuaternion(q); o.getWorldPosition(p);
@@ -79,7 +84,7 @@ if (mode === 'vrm') {
   const vrm = g.userData.vrm;
   const clip = createVRMAnimationClip(a.userData.vrmAnimations[0], vrm);
   const mixer = new THREE.AnimationMixer(vrm.scene);
-  mixer.clipAction(clip).play();
+  play(mixer, clip);
   const out = {};
   for (const t of times.split(',').map(Number)) {
     mixer.setTime(t);
@@ -96,7 +101,7 @@ if (mode === 'vrm') {
   const g = await load(file);
   const nodes = await g.parser.getDependencies('node');
   const mixer = new THREE.AnimationMixer(g.scene);
-  mixer.clipAction(g.animations[Number(anim)]).play();
+  play(mixer, g.animations[Number(anim)]);
   const out = nodes.map(() => []);
   for (const t of times.split(',').map(Number)) {
     mixer.setTime(t);
@@ -109,7 +114,7 @@ if (mode === 'vrm') {
   const bones = result.skeleton.bones;
   const root = bones[0];
   const mixer = new THREE.AnimationMixer(root);
-  mixer.clipAction(result.clip).play();
+  play(mixer, result.clip);
   const frames = result.clip.tracks[0].times;
   const out = { names: bones.map((b) => b.name), frames: [] };
   for (const t of frames) {
