@@ -364,6 +364,9 @@ MORE = [
     ["pose", "{f}", "-o", "{out}.ply"],
     ["fk", "{f}", "-a", "0", "--decompose", "-f", "csv"],
     ["fix", "{f}", "--recompute-ibm", "--diff"],
+    ["export", "{f}", "-o", "{out}.bvh"],
+    ["retarget", "{f}", "{f}", "-o", "{out}.rt"],
+    ["export", "{f}", "-a", "0", "--fps", "12", "--euler", "XYZ", "-o", "{out}.bvh"],
 ]
 
 
