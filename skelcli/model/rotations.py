@@ -12,6 +12,10 @@ from __future__ import annotations
 
 import numpy as np
 
+# one implementation of the matrix <-> quaternion conversions and the axis rotations:
+# transforms' (the reader's and FK's), re-exported here
+from .transforms import axis_rotation, matrix_to_quat, quat_to_matrix
+
 __all__ = [
     "EULER_ORDERS", "quat_identity", "quat_mul", "quat_conj", "quat_normalize", "quat_rotate",
     "quat_to_matrix", "matrix_to_quat", "quat_from_axis_angle", "quat_canonical", "quat_angle",
@@ -83,38 +87,6 @@ def quat_rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     return v + w * t + np.cross(u, t)
 
 
-def quat_to_matrix(q: np.ndarray) -> np.ndarray:
-    """Rotation matrices ``(..., 3, 3)`` of unit quaternions."""
-    x, y, z, w = np.moveaxis(np.asarray(q, dtype=float), -1, 0)
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
-        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
-        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
-    ], -2)
-
-
-def matrix_to_quat(m: np.ndarray) -> np.ndarray:
-    """Unit quaternions of rotation matrices ``(..., 3, 3)`` (Shepperd's method)."""
-    m = np.asarray(m, dtype=float)
-    m00, m11, m22 = m[..., 0, 0], m[..., 1, 1], m[..., 2, 2]
-    # four candidate forms; pick per matrix the one with the largest pivot (no cancellation)
-    cand = np.stack([
-        np.stack([1 + m00 - m11 - m22, m[..., 0, 1] + m[..., 1, 0], m[..., 0, 2] + m[..., 2, 0],
-                  m[..., 2, 1] - m[..., 1, 2]], -1),
-        np.stack([m[..., 0, 1] + m[..., 1, 0], 1 - m00 + m11 - m22, m[..., 1, 2] + m[..., 2, 1],
-                  m[..., 0, 2] - m[..., 2, 0]], -1),
-        np.stack([m[..., 0, 2] + m[..., 2, 0], m[..., 1, 2] + m[..., 2, 1], 1 - m00 - m11 + m22,
-                  m[..., 1, 0] - m[..., 0, 1]], -1),
-        np.stack([m[..., 2, 1] - m[..., 1, 2], m[..., 0, 2] - m[..., 2, 0], m[..., 1, 0] - m[..., 0, 1],
-                  1 + m00 + m11 + m22], -1),
-    ], -2)
-    pivot = np.stack([1 + m00 - m11 - m22, 1 - m00 + m11 - m22, 1 - m00 - m11 + m22,
-                      1 + m00 + m11 + m22], -1)
-    k = np.argmax(pivot, axis=-1)
-    q = np.take_along_axis(cand, k[..., None, None], axis=-2)[..., 0, :]
-    return quat_canonical(q / np.linalg.norm(q, axis=-1, keepdims=True))
-
-
 def quat_from_axis_angle(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
     """Quaternions rotating by ``angle`` radians about ``axis`` (normalised here)."""
     axis = np.asarray(axis, dtype=float)
@@ -152,15 +124,7 @@ def _order(order: str) -> tuple[int, int, int, float]:
 
 
 def _axis_matrix(axis: int, angle: np.ndarray) -> np.ndarray:
-    c, s = np.cos(angle), np.sin(angle)
-    m = np.zeros(np.shape(angle) + (3, 3))
-    a, b = (axis + 1) % 3, (axis + 2) % 3
-    m[..., axis, axis] = 1.0
-    m[..., a, a] = c
-    m[..., b, b] = c
-    m[..., a, b] = -s
-    m[..., b, a] = s
-    return m
+    return axis_rotation("XYZ"[axis], np.asarray(angle, dtype=float))
 
 
 def euler_to_matrix(angles: np.ndarray, order: str) -> np.ndarray:
