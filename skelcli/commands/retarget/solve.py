@@ -20,12 +20,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ...errors import AssetError, UsageError
+from ...limits import MAX_MATRICES as MAX_KEYS
 from ...model.retarget import denormalize, fold_plan, fps_times, normalize
 from ...model.rotations import quat_identity, quat_mul
 from .rigs import Rig, SourceClip, clips, open_rig, pair_free
 
 FLIP = np.array([0.0, 1.0, 0.0, 0.0])  # 180° about +Y: VRM 0.x faces -Z, VRM 1.0 +Z
-MAX_KEYS = 20_000_000
 
 
 @dataclass
