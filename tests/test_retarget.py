@@ -397,3 +397,14 @@ def test_a_clip_driving_no_mapped_bone_says_so(tmp_path):
 def test_output_naming_an_input_is_refused(tmp_path):
     r = CliRunner().invoke(cli, ["retarget", str(need(VRMA)), str(VRM), "-o", str(VRM)])
     assert r.exit_code == 2 and "input" in r.output
+
+
+def test_glTF_validator_reports_nothing_new(tmp_path):
+    from test_fix import validator_issues
+
+    vrma = make_vrma(tmp_path / "a.vrma", 10)
+    out, clip = tmp_path / "out.vrm", tmp_path / "clip.vrma"
+    run("retarget", str(vrma), str(need(VRM)), "-o", str(out), "--fps", "30")
+    run("retarget", str(vrma), str(VRM), "-o", str(clip), "--format", "vrma")
+    assert validator_issues(out) - validator_issues(VRM) == set()
+    assert {m for m in validator_issues(clip) if m[1] in (0, 1, "Error", "Warning")} == set()
