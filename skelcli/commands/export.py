@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import UsageError
-from ..limits import MAX_MATRICES
+from ..limits import MAX_TEXT_MATRICES
 
 DEFAULT_FPS = 30.0
 
@@ -31,10 +31,11 @@ class Export:
 
 def frame_times(lo: float, hi: float, fps: float, joints: int) -> np.ndarray:
     """``lo + k/fps`` for k = 0.. until ``hi`` is reached (the last frame at or past it)."""
+    frames = (hi - lo) * fps + 2
+    if not np.isfinite(frames) or frames * max(joints, 1) > MAX_TEXT_MATRICES:
+        raise UsageError(f"--fps {fps:g} over the clip's {hi - lo:g} s is {frames:.4g} frames of {joints} joints: "
+                         f"more than the limit of {MAX_TEXT_MATRICES:,} joint transforms of a BVH text")
     n = int(np.ceil((hi - lo) * fps - 1e-6)) + 1 if hi > lo else 1
-    if not np.isfinite(n) or n * max(joints, 1) > MAX_MATRICES:
-        raise UsageError(f"--fps {fps:g} over {hi - lo:g} s is {n:,} frames of {joints} joints: more than "
-                         f"the limit of {MAX_MATRICES:,} joint transforms")
     return lo + np.arange(n) / fps
 
 
@@ -69,8 +70,11 @@ def export_bvh(asset, *, animation=None, skin=None, fps: float | None = None, eu
     parents = np.asarray(sk.parents, dtype=int)
     rest = sk.local()  # (1, N, 4, 4)
     local = sk.local(times, clip) if clip is not None else rest
-    joints, jpar, rot, trans = fold_nonjoint(parents, local, mask)
-    _, _, rest_r, rest_t = fold_nonjoint(parents, rest, mask)
+    try:
+        joints, jpar, rot, trans = fold_nonjoint(parents, local, mask)
+        _, _, rest_r, rest_t = fold_nonjoint(parents, rest, mask)
+    except ValueError as e:
+        raise UsageError(f"{asset.path}: cannot export: {e}") from None
     names = [sk.names[i] or f"node{int(sk.nodes[i])}" for i in joints]
     jpar = list(jpar)
     rot, trans, offsets = world_aligned(jpar, rot, trans, rest_r[0], rest_t[0])

@@ -45,6 +45,8 @@ def fold_nonjoint(parents: Sequence[int], local: np.ndarray, joint_mask: Sequenc
             p = par[k]
             world[..., k, :, :] = mats[..., k, :, :] if p < 0 else world[..., p, :, :] @ mats[..., k, :, :]
             done[k] = True
+    if not np.all(np.isfinite(world)):  # (LAPACK's SVD may never return on NaN)
+        raise ValueError("a world transform overflows or is not finite")
     joints = np.flatnonzero(mask)
     slot = {int(j): s for s, j in enumerate(joints)}
     jpar = []

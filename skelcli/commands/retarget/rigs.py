@@ -83,14 +83,18 @@ class Rig:
 def world_of(parents: np.ndarray, local: np.ndarray) -> np.ndarray:
     """World matrices ``(..., M, 4, 4)`` of a forest given parents (any order) and locals."""
     par = [int(p) for p in parents]
-    depth = np.zeros(len(par), dtype=int)
-    for i in range(len(par)):
-        k, d = par[i], 0
-        while k >= 0 and d <= len(par):
-            k, d = par[k], d + 1
-        depth[i] = d
+    depth = [-1] * len(par)
+    for i in range(len(par)):  # memoized depths: linear in the node count, any tree shape
+        path, k = [], i
+        while k >= 0 and depth[k] < 0 and len(path) <= len(par):
+            path.append(k)
+            k = par[k]
+        d = depth[k] if k >= 0 else -1
+        for k in reversed(path):
+            d += 1
+            depth[k] = d
     world = np.array(local, dtype=float, copy=True)
-    for i in np.argsort(depth, kind="stable"):
+    for i in np.argsort(np.asarray(depth), kind="stable").tolist():
         if par[i] >= 0:
             world[..., i, :, :] = world[..., par[i], :, :] @ world[..., i, :, :]
     return world
@@ -106,6 +110,8 @@ def open_rig(path: str, *, map_file: str | None, allow_outside: bool, role: str)
         rig = _bvh_rig(path)
     else:
         rig = _gltf_rig(path, allow_outside)
+    if not np.all(np.isfinite(rig.rest_world)):  # (LAPACK's SVD may never return on NaN)
+        raise AssetError("a rest world transform overflows or is not finite", "", path)
     _apply_map(rig, map_file)
     if not rig.bones:
         raise AssetError(f"no humanoid map: no joint could be mapped to a humanoid bone (give --{role}-map)",
