@@ -194,7 +194,8 @@ def write_retarget(source: str, target: str, output: str, *, animations=(), sour
     if fmt == "vrma":
         data, extra, names = vrma_bytes(job), {}, [r.name for r in job.results]
     else:
-        glb_target = job.target.asset.doc.bin is not None or open(target, "rb").read(4) == b"glTF"
+        with open(target, "rb") as f:
+            glb_target = job.target.asset.doc.bin is not None or f.read(4) == b"glTF"
         if fmt is not None and (fmt == "glb") != glb_target:
             raise UsageError(f"--format {fmt}: {target} is a {'GLB' if glb_target else '.gltf'} file, and OUT "
                              "keeps the target's container (every other byte as it was)")
