@@ -371,6 +371,9 @@ MORE = [
     ["fix", "{f}", "--recompute-ibm", "--diff"],
     ["humanoid", "{f}", "--json"],
     ["check", "{f}", "--humanoid"],
+    ["export", "{f}", "-o", "{out}.bvh"],
+    ["retarget", "{f}", "{f}", "-o", "{out}.rt"],
+    ["export", "{f}", "-a", "0", "--fps", "12", "--euler", "XYZ", "-o", "{out}.bvh"],
 ]
 
 
@@ -414,6 +417,12 @@ def _save(case: int, seed: Seed, raw: bytes) -> None:
         (d / f"case{case}{seed.path.suffix}").write_bytes(raw)
 
 
+def turn(case: int) -> int:
+    """Which rotating command a case runs: shifted by one per seed, so that every mutator meets
+    every rotating command (a plain case % len(MORE) would pair each with one mutator)."""
+    return case + case // len(MUTATORS)
+
+
 def _fuzz(tmp_path: Path, cases) -> tuple[int, list[str]]:
     failures, done = [], 0
     folder = tmp_path / "asset"
@@ -423,9 +432,9 @@ def _fuzz(tmp_path: Path, cases) -> tuple[int, list[str]]:
         seed, raw, desc = mutate(case)
         p = _prepare(folder, seed, raw, case)
         # every case runs tree + fk + check; the other commands rotate to keep the default run short
-        check = ["check", "{f}", "-f", ("json", "text", "github", "junit", "sarif")[case % 5]]
-        picks = [COMMANDS[0], COMMANDS[2], check, COMMANDS[1 + 2 * (case % 2)], COMMANDS[4 + case % 2],
-                 MORE[case % len(MORE)]]
+        check = ["check", "{f}", "-f", ("json", "text", "github", "junit", "sarif")[turn(case) % 5]]
+        picks = [COMMANDS[0], COMMANDS[2], check, COMMANDS[1 + 2 * (turn(case) % 2)], COMMANDS[4 + turn(case) % 2],
+                 MORE[turn(case) % len(MORE)]]
         for args in picks:
             bad = run_one(p, args, out)
             if bad:
@@ -466,7 +475,9 @@ def test_the_default_run_has_every_kind_of_case():
     """Every seed meets every mutator, and every rotating command and check format runs."""
     pairs = {(SEEDS.index(mutate(k)[0]), k % len(MUTATORS)) for k in range(DEFAULT_CASES)}
     assert pairs == {(s, m) for s in range(len(SEEDS)) for m in range(len(MUTATORS))}
-    assert DEFAULT_CASES >= len(MORE) * 5 * 2  # MORE[k % 7], check -f [k % 5], fk variants [k % 2]
+    for rot in (len(MORE), 5, 2):  # MORE[turn % n], check -f [turn % 5], fk variants [turn % 2]
+        met = {(k % len(MUTATORS), turn(k) % rot) for k in range(DEFAULT_CASES)}
+        assert met == {(m, r) for m in range(len(MUTATORS)) for r in range(rot)}, rot
 
 
 def test_every_mutator_applies():
