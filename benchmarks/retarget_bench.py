@@ -19,11 +19,14 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "tests"))
+
+from gltfgen import Buffer, glb  # noqa: E402  (the one glTF writer of tests, fixtures and benchmarks)
 
 import skelcli  # noqa: E402
 from skelcli.commands.retarget.solve import run_retarget  # noqa: E402
-from skelcli.commands.retarget.write import append_animations, glb  # noqa: E402
-from skelcli.model.humanoid.bones import BONE_NAMES, PARENT  # noqa: E402
+from skelcli.commands.retarget.write import append_animations  # noqa: E402
+from skelcli.model.humanoid.bones import BONE_NAMES, ancestor_bone  # noqa: E402
 from skelcli.model.humanoid.resolve import humanoid  # noqa: E402
 
 VRM = ROOT / "fixtures" / "vrm" / "VRMC_materials_mtoon_UV_Animation_Test.vrm"
@@ -36,26 +39,13 @@ def make_vrma(path: Path, frames: int) -> int:
     bones = [b for b in BONE_NAMES if b in nodes_of]
     idx = {b: i for i, b in enumerate(bones)}
     pos = {b: asset.node_world(nodes_of[b])[0, :3, 3] for b in bones}
-    nodes, acc, views, buf = [], [], [], bytearray()
+    nodes, buf = [], Buffer()
 
     def accessor(a, atype, bounds=False):
-        a = np.ascontiguousarray(a, np.float32)
-        views.append({"buffer": 0, "byteOffset": len(buf), "byteLength": a.nbytes})
-        buf.extend(a.tobytes())
-        d = {"bufferView": len(views) - 1, "componentType": 5126, "count": len(a), "type": atype}
-        if bounds:
-            d.update(min=[float(a.min())], max=[float(a.max())])
-        acc.append(d)
-        return len(acc) - 1
-
-    def up(b):
-        p = PARENT[b]
-        while p is not None and p not in idx:
-            p = PARENT[p]
-        return p
+        return buf.accessor(np.asarray(a, np.float32), atype, bounds=bounds)
 
     for b in bones:
-        p = up(b)
+        p = ancestor_bone(b, idx)
         nodes.append({"name": b, "translation": (pos[b] - (pos[p] if p else 0)).tolist()})
         if p:
             nodes[idx[p]].setdefault("children", []).append(idx[b])
@@ -68,11 +58,11 @@ def make_vrma(path: Path, frames: int) -> int:
         channels.append({"sampler": len(samplers) - 1, "target": {"node": idx[b], "path": "rotation"}})
     doc = {"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [idx["hips"]]}], "nodes": nodes,
            "animations": [{"name": "bench", "channels": channels, "samplers": samplers}],
-           "accessors": acc, "bufferViews": views, "buffers": [{"byteLength": len(buf)}],
+           "accessors": buf.accessors, "bufferViews": buf.views, "buffers": [buf.buffer(None)],
            "extensionsUsed": ["VRMC_vrm_animation"],
            "extensions": {"VRMC_vrm_animation": {"specVersion": "1.0",
                                                  "humanoid": {"humanBones": {b: {"node": i} for b, i in idx.items()}}}}}
-    path.write_bytes(glb(doc, bytes(buf)))
+    path.write_bytes(glb(doc, bytes(buf.data)))
     return len(bones)
 
 

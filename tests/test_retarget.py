@@ -20,8 +20,8 @@ from click.testing import CliRunner
 
 import skelcli
 from skelcli.cli import cli
-from skelcli.commands.retarget.write import glb
-from skelcli.model.humanoid.bones import BONE_NAMES, PARENT
+from gltfgen import Buffer, glb
+from skelcli.model.humanoid.bones import BONE_NAMES, ancestor_bone
 from skelcli.model.humanoid.resolve import humanoid
 from skelcli.model.rotations import matrix_to_quat, quat_angle, quat_from_axis_angle, quat_mul, quat_to_matrix
 
@@ -95,24 +95,13 @@ def make_vrma(path: Path, seed: int, bones=None, keys: int = 6, duration: float 
     root = np.eye(4)
     root[:3, :3] = quat_to_matrix(quat_from_axis_angle(np.array([0.3, 1.0, 0.2]), 0.7))
     root[:3, 3] = [0.1, 0.05, -0.2]
-    nodes, acc, views, buf = [], [], [], bytearray()
+    nodes, buf = [], Buffer()
 
     def accessor(a, atype, bounds=False):
-        a = np.ascontiguousarray(a, np.float32)
-        buf.extend(b"\0" * (-len(buf) % 4))
-        views.append({"buffer": 0, "byteOffset": len(buf), "byteLength": a.nbytes})
-        buf.extend(a.tobytes())
-        d = {"bufferView": len(views) - 1, "componentType": 5126, "count": len(a), "type": atype}
-        if bounds:
-            d.update(min=[float(a.min())], max=[float(a.max())])
-        acc.append(d)
-        return len(acc) - 1
+        return buf.accessor(np.asarray(a, np.float32), atype, bounds=bounds)
 
     def parent_bone(b):
-        p = PARENT[b]
-        while p is not None and p not in idx:
-            p = PARENT[p]
-        return p
+        return ancestor_bone(b, idx)
 
     for b in bones:
         p = parent_bone(b)
@@ -145,11 +134,11 @@ def make_vrma(path: Path, seed: int, bones=None, keys: int = 6, duration: float 
         scene_roots = [len(nodes) - 1]
     doc = {"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": scene_roots}], "nodes": nodes,
            "animations": [{"name": f"clip{seed}", "channels": channels, "samplers": samplers}],
-           "accessors": acc, "bufferViews": views, "buffers": [{"byteLength": len(buf)}],
+           "accessors": buf.accessors, "bufferViews": buf.views, "buffers": [buf.buffer(None)],
            "extensionsUsed": ["VRMC_vrm_animation"],
            "extensions": {"VRMC_vrm_animation": {"specVersion": "1.0", "humanoid": {
                "humanBones": {b: {"node": idx[b]} for b in bones}}}}}
-    path.write_bytes(glb(doc, bytes(buf)))
+    path.write_bytes(glb(doc, bytes(buf.data)))
     return path
 
 

@@ -353,6 +353,16 @@ def read_uri_bytes(uri: str, ptr: str, folder: Path, allow_outside: bool, max_by
         raise AssetError(f"cannot read '{_cut(unquote(uri))}': {e.strerror or e}", ptr) from None
 
 
+def pack_glb(doc: dict, binary: bytes) -> bytes:
+    """A new GLB: the JSON chunk (space padded) and the BIN chunk (zero padded). ``file.edit``
+    re-packs an existing GLB instead, keeping its other chunks."""
+    js = json.dumps(doc, separators=(",", ":")).encode("utf-8")
+    js += b" " * (-len(js) % 4)
+    binary = binary + b"\0" * (-len(binary) % 4)
+    body = struct.pack("<II", len(js), CHUNK_JSON) + js + struct.pack("<II", len(binary), CHUNK_BIN) + binary
+    return struct.pack("<III", 0x46546C67, 2, 12 + len(body)) + body
+
+
 def read_bounded(f, limit: int, chunk: int = 1 << 20) -> bytes:
     """At most ``limit`` bytes of a stream (FIFO, device) without allocating ``limit`` up front."""
     parts, n = [], 0

@@ -6,7 +6,6 @@ A rig is a node hierarchy (glTF nodes, or BVH joints) with rest world matrices a
 """
 from __future__ import annotations
 
-import json
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,7 +17,6 @@ from ...model.animation import Sampler
 from ...model.humanoid.bones import BONE_NAMES, PARENT, REQUIRED
 from ...model.rotations import matrix_to_quat, quat_identity, rigid_rotation
 
-MAX_MAP_BYTES = 1 << 20
 
 
 @dataclass
@@ -198,18 +196,9 @@ def free_parents(bones: dict[str, int], parents: np.ndarray) -> dict[str, str | 
 
 def read_pairs(path: str, names: list[str]) -> dict[str, int]:
     """``{"bones": {KEY: node index | node name | {"node": i} | {"name": s}}}`` -> key -> node."""
-    p = Path(path)
-    try:
-        if p.stat().st_size > MAX_MAP_BYTES:
-            raise AssetError(f"{p.stat().st_size:,} bytes: not a map file (at most {MAX_MAP_BYTES:,})", "", path)
-        doc = json.loads(p.read_bytes())
-    except OSError as e:
-        raise AssetError(f"cannot read: {e.strerror or e}", "", path) from None
-    except ValueError as e:
-        raise AssetError(f"invalid JSON: {e}", "", path) from None
-    bones = doc.get("bones") if isinstance(doc, dict) else None
-    if not isinstance(bones, dict) or not bones:
-        raise AssetError('expected an object with a non-empty "bones" object', "/bones" if isinstance(doc, dict) else "", path)
+    from ...model.humanoid.resolve import map_entries
+
+    bones = map_entries(path, "a map file", nonempty=True)
     out: dict[str, int] = {}
     for key, entry in bones.items():
         ptr = "/bones/" + key.replace("~", "~0").replace("/", "~1")

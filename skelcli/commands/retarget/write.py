@@ -2,13 +2,12 @@
 with: every other byte kept, GLB stays GLB), or a VRMA of the target's humanoid bones."""
 from __future__ import annotations
 
-import json
-import struct
 from typing import Sequence
 
 import numpy as np
 
 from ... import __version__
+from ...file.document import pack_glb
 from ...model.retarget import denormalize, normalize
 from ...model.rotations import matrix_to_quat, quat_identity, rigid_rotation
 from .solve import Retarget, Track
@@ -139,15 +138,7 @@ def vrma_bytes(job: Retarget) -> bytes:
         "extensions": {"VRMC_vrm_animation": {"specVersion": "1.0", "humanoid": {
             "humanBones": {b: {"node": idx[b]} for b in bones}}}},
     }
-    return glb(doc, bytes(buf))
-
-
-def glb(doc: dict, binary: bytes) -> bytes:
-    js = json.dumps(doc, separators=(",", ":")).encode("utf-8")
-    js += b" " * (-len(js) % 4)
-    binary = binary + b"\0" * (-len(binary) % 4)
-    body = struct.pack("<II", len(js), 0x4E4F534A) + js + struct.pack("<II", len(binary), 0x004E4942) + binary
-    return struct.pack("<III", 0x46546C67, 2, 12 + len(body)) + body
+    return pack_glb(doc, bytes(buf))
 
 
 def summary(job: Retarget, written: str, names: list[str]) -> str:

@@ -94,21 +94,29 @@ def humanoid(asset: Asset, *, skin: int | str | None = None, map_file: str | Non
     return Humanoid(source, bones, missing, joints, pointers, list(own.problems) if own and not auto else [])
 
 
-def read_map_file(path: str, names: list[str]) -> dict[str, int]:
-    """bone -> node of a map file: ``{"bones": {"hips": {"node": 3}, ...}}`` (what `skelcli humanoid
-    --json` prints), a bone's node given by index or by ``"name"``; bad entries are one-line errors."""
+def map_entries(path: str, what: str, nonempty: bool = False) -> dict:
+    """The ``"bones"`` object of a map file (`skelcli humanoid -o`, retarget's maps), size-checked
+    before it is read; a file that is not one is a one-line error."""
     p = Path(path)
     try:
         if p.stat().st_size > MAX_MAP_BYTES:
-            raise AssetError(f"{p.stat().st_size:,} bytes: not a humanoid map (at most {MAX_MAP_BYTES:,})", "", path)
+            raise AssetError(f"{p.stat().st_size:,} bytes: not {what} (at most {MAX_MAP_BYTES:,})", "", path)
         doc = json.loads(p.read_bytes())
     except OSError as e:
         raise AssetError(f"cannot read: {e.strerror or e}", "", path) from None
     except ValueError as e:
         raise AssetError(f"invalid JSON: {e}", "", path) from None
     bones = doc.get("bones") if isinstance(doc, dict) else None
-    if not isinstance(bones, dict):
-        raise AssetError("expected an object with a \"bones\" object", "/bones" if isinstance(doc, dict) else "", path)
+    if not isinstance(bones, dict) or (nonempty and not bones):
+        kind = 'a non-empty "bones" object' if nonempty else 'a "bones" object'
+        raise AssetError(f"expected an object with {kind}", "/bones" if isinstance(doc, dict) else "", path)
+    return bones
+
+
+def read_map_file(path: str, names: list[str]) -> dict[str, int]:
+    """bone -> node of a map file: ``{"bones": {"hips": {"node": 3}, ...}}`` (what `skelcli humanoid
+    --json` prints), a bone's node given by index or by ``"name"``; bad entries are one-line errors."""
+    bones = map_entries(path, "a humanoid map")
     out = {}
     for bone, entry in bones.items():
         ptr = f"/bones/{escape(bone)}"
