@@ -40,6 +40,16 @@ def inverse(m: np.ndarray) -> np.ndarray:
         return out.reshape(m.shape)
 
 
+def det3(b: np.ndarray) -> np.ndarray:
+    """Determinants of (..., 3, 3) matrices by cofactors along the first row: exact zeros
+    stay zero, and one elementwise pass replaces LAPACK's per-matrix LU (``linalg.det``)."""
+    b = np.asarray(b, dtype=np.float64)
+    r0, r1, r2 = b[..., 0, :], b[..., 1, :], b[..., 2, :]
+    return (r0[..., 0] * (r1[..., 1] * r2[..., 2] - r1[..., 2] * r2[..., 1])
+            - r0[..., 1] * (r1[..., 0] * r2[..., 2] - r1[..., 2] * r2[..., 0])
+            + r0[..., 2] * (r1[..., 0] * r2[..., 1] - r1[..., 1] * r2[..., 0]))
+
+
 def quat_to_matrix(q: np.ndarray) -> np.ndarray:
     """(..., 4) quaternions -> (..., 3, 3) rotation matrices (as written, not renormalised)."""
     q = np.asarray(q, dtype=np.float64)

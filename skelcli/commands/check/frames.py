@@ -17,18 +17,26 @@ ROTATING = 1e-5  # 1 − |w| of a rotation that counts as rotating (about 0.5 de
 def measures(m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(finite, shear, det, column norms) of (..., 4, 4) transforms.
 
-    shear = the largest |cos| between two basis columns (0 for an orthogonal basis)."""
+    shear = the largest |cos| between two basis columns (0 for an orthogonal basis). Written
+    per component: one elementwise pass per term over every matrix of a clip at once (numpy's
+    batched ``det`` and ``einsum`` cost microseconds per 3×3); the sums run in the order of
+    ``linalg.norm`` and of the Gram matrix, so norms and shears are the same numbers."""
     with np.errstate(all="ignore"):
         finite = np.isfinite(m).all(axis=(-2, -1))
-        b = np.where(finite[..., None, None], m, 0.0)[..., :3, :3]
-        norms = np.linalg.norm(b, axis=-2)
+        b = m[..., :3, :3]
+        if not finite.all():
+            b = np.where(finite[..., None, None], b, 0.0)
+        sq = b * b
+        norms = np.sqrt(sq[..., 0, :] + sq[..., 1, :] + sq[..., 2, :])
         big = norms.max(axis=-1, keepdims=True)
         ok = norms > 1e-12 * np.maximum(big, 1e-300)
         bn = b / np.where(ok, norms, 1.0)[..., None, :]
-        g = np.abs(np.einsum("...ki,...kj->...ij", bn, bn))
-        mask = ok[..., :, None] & ok[..., None, :] & ~np.eye(3, dtype=bool)
-        shear = np.where(mask, g, 0.0).max(axis=(-2, -1))
-        det = np.linalg.det(b)
+        c = [bn[..., :, j] for j in range(3)]
+        shear = np.zeros(finite.shape)
+        for i, j in ((0, 1), (0, 2), (1, 2)):
+            g = np.abs(c[i][..., 0] * c[j][..., 0] + c[i][..., 1] * c[j][..., 1] + c[i][..., 2] * c[j][..., 2])
+            np.maximum(shear, np.where(ok[..., i] & ok[..., j], g, 0.0), out=shear)
+        det = transforms.det3(b)
     return finite, shear, det, norms
 
 
@@ -253,7 +261,8 @@ def _animated_world(ctx: Ctx, sub: Subset, trs, times: np.ndarray) -> np.ndarray
                 dest[tr.path][:, sub.flat[tr.node]] = v
         if rotations:  # made unit in one call (row by row, the same numbers as one call per channel)
             r[:, list(rotations)] = unit_quaternions(np.stack(list(rotations.values()), axis=1))
-        local = transforms.compose(t, r, s)
+        local = np.empty((f, m, 4, 4))
+        transforms.compose_into(local, np.arange(m), t, r, s)
         mat = rest.has_matrix[sub.nodes]
         if mat.any():
             local[:, mat] = rest.local_unit[sub.nodes[mat]]
