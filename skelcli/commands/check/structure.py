@@ -50,94 +50,96 @@ NESTED = (("scenes", "nodes", list), ("skins", "joints", list), ("meshes", "prim
 _WANT = {list: "an array", dict: "an object"}
 
 
-def references(ctx: Ctx) -> Iterator[tuple[str, Any, str]]:
-    """Every (pointer, value, target array) index reference this tool relies on."""
+def _pointer(parts: tuple) -> str:
+    return "".join(f"/{_esc(x) if isinstance(x, str) else x}" for x in parts)
+
+
+def references(ctx: Ctx) -> Iterator[tuple[tuple, Any, Any]]:
+    """Every (pointer tokens, value, target array) index reference this tool relies on. The
+    pointer is a tuple (``_pointer`` joins it): a file holds hundreds of references and
+    nearly all are valid, so the string is made only for the few that are not."""
     j = ctx.json
     if "scene" in j:
-        yield "/scene", j["scene"], "scenes"
+        yield ("scene",), j["scene"], "scenes"
     for s, scene in _objs(ctx, "scenes"):
-        yield from _list_refs(ctx, scene, "nodes", f"/scenes/{s}", "nodes")
+        yield from _list_refs(ctx, scene, "nodes", ("scenes", s), "nodes")
     for i, node in _objs(ctx, "nodes"):
-        p = f"/nodes/{i}"
-        yield from _list_refs(ctx, node, "children", p, "nodes")
+        yield from _list_refs(ctx, node, "children", ("nodes", i), "nodes")
         for key, target in (("mesh", "meshes"), ("skin", "skins"), ("camera", "cameras")):
             if key in node:
-                yield f"{p}/{key}", node[key], target
+                yield ("nodes", i, key), node[key], target
     for s, skin in _objs(ctx, "skins"):
-        p = f"/skins/{s}"
-        yield from _list_refs(ctx, skin, "joints", p, "nodes")
+        yield from _list_refs(ctx, skin, "joints", ("skins", s), "nodes")
         if "skeleton" in skin:
-            yield f"{p}/skeleton", skin["skeleton"], "nodes"
+            yield ("skins", s, "skeleton"), skin["skeleton"], "nodes"
         if "inverseBindMatrices" in skin:
-            yield f"{p}/inverseBindMatrices", skin["inverseBindMatrices"], "accessors"
+            yield ("skins", s, "inverseBindMatrices"), skin["inverseBindMatrices"], "accessors"
     for m, mesh in _objs(ctx, "meshes"):
         for k, prim in enumerate(ctx.arr("primitives", mesh)):
             if not isinstance(prim, dict):
                 continue
-            p = f"/meshes/{m}/primitives/{k}"
             attrs = prim.get("attributes")
             if isinstance(attrs, dict):
                 for name, v in attrs.items():
-                    yield f"{p}/attributes/{_esc(name)}", v, "accessors"
+                    yield ("meshes", m, "primitives", k, "attributes", str(name)), v, "accessors"
             if "indices" in prim:
-                yield f"{p}/indices", prim["indices"], "accessors"
+                yield ("meshes", m, "primitives", k, "indices"), prim["indices"], "accessors"
             for t, target in enumerate(ctx.arr("targets", prim)):
                 if isinstance(target, dict):
                     for name, v in target.items():
-                        yield f"{p}/targets/{t}/{_esc(name)}", v, "accessors"
+                        yield ("meshes", m, "primitives", k, "targets", t, str(name)), v, "accessors"
             if "material" in prim:
-                yield f"{p}/material", prim["material"], "materials"
+                yield ("meshes", m, "primitives", k, "material"), prim["material"], "materials"
     for a, anim in _objs(ctx, "animations"):
-        p = f"/animations/{a}"
         for s, smp in enumerate(ctx.arr("samplers", anim)):
             if isinstance(smp, dict):
                 for key in ("input", "output"):
                     if key in smp:
-                        yield f"{p}/samplers/{s}/{key}", smp[key], "accessors"
+                        yield ("animations", a, "samplers", s, key), smp[key], "accessors"
         nsamp = len(ctx.arr("samplers", anim))
         for c, ch in enumerate(ctx.arr("channels", anim)):
             if not isinstance(ch, dict):
                 continue
             if "sampler" in ch:
-                yield f"{p}/channels/{c}/sampler", ch["sampler"], ("samplers", nsamp)
+                yield ("animations", a, "channels", c, "sampler"), ch["sampler"], ("samplers", nsamp)
             t = ch.get("target")
             if isinstance(t, dict) and "node" in t:
-                yield f"{p}/channels/{c}/target/node", t["node"], "nodes"
+                yield ("animations", a, "channels", c, "target", "node"), t["node"], "nodes"
     for i, acc in _objs(ctx, "accessors"):
         if "bufferView" in acc:
-            yield f"/accessors/{i}/bufferView", acc["bufferView"], "bufferViews"
+            yield ("accessors", i, "bufferView"), acc["bufferView"], "bufferViews"
         sparse = acc.get("sparse")
         if isinstance(sparse, dict):
             for part in ("indices", "values"):
                 sp = sparse.get(part)
                 if isinstance(sp, dict) and "bufferView" in sp:
-                    yield f"/accessors/{i}/sparse/{part}/bufferView", sp["bufferView"], "bufferViews"
+                    yield ("accessors", i, "sparse", part, "bufferView"), sp["bufferView"], "bufferViews"
     for i, tex in _objs(ctx, "textures"):
         for key, target in (("source", "images"), ("sampler", "samplers")):
             if key in tex:
-                yield f"/textures/{i}/{key}", tex[key], target
+                yield ("textures", i, key), tex[key], target
     for i, img in _objs(ctx, "images"):
         if "bufferView" in img:
-            yield f"/images/{i}/bufferView", img["bufferView"], "bufferViews"
+            yield ("images", i, "bufferView"), img["bufferView"], "bufferViews"
     for i, mat in _objs(ctx, "materials"):
-        yield from _texture_refs(f"/materials/{i}", mat)
+        yield from _texture_refs(("materials", i), mat)
     for i, bv in _objs(ctx, "bufferViews"):
         if "buffer" in bv:
-            yield f"/bufferViews/{i}/buffer", bv["buffer"], "buffers"
+            yield ("bufferViews", i, "buffer"), bv["buffer"], "buffers"
 
 
 TEXTURE_INFOS = ("normalTexture", "occlusionTexture", "emissiveTexture")
 PBR_INFOS = ("baseColorTexture", "metallicRoughnessTexture")
 
 
-def _texture_refs(p: str, mat: dict):
-    infos = [(f"{p}/{k}", mat.get(k)) for k in TEXTURE_INFOS]
+def _texture_refs(p: tuple, mat: dict):
+    infos = [(p + (k,), mat.get(k)) for k in TEXTURE_INFOS]
     pbr = mat.get("pbrMetallicRoughness")
     if isinstance(pbr, dict):
-        infos += [(f"{p}/pbrMetallicRoughness/{k}", pbr.get(k)) for k in PBR_INFOS]
+        infos += [(p + ("pbrMetallicRoughness", k), pbr.get(k)) for k in PBR_INFOS]
     for ptr, info in infos:
         if isinstance(info, dict) and "index" in info:
-            yield f"{ptr}/index", info["index"], "textures"
+            yield ptr + ("index",), info["index"], "textures"
 
 
 def _objs(ctx: Ctx, key: str) -> Iterator[tuple[int, dict]]:
@@ -146,9 +148,9 @@ def _objs(ctx: Ctx, key: str) -> Iterator[tuple[int, dict]]:
             yield i, v
 
 
-def _list_refs(ctx: Ctx, obj: dict, key: str, ptr: str, target: str):
+def _list_refs(ctx: Ctx, obj: dict, key: str, ptr: tuple, target: str):
     for k, v in enumerate(ctx.arr(key, obj)):
-        yield f"{ptr}/{key}/{k}", v, target
+        yield ptr + (key, k), v, target
 
 
 def _esc(s: str) -> str:
@@ -157,9 +159,17 @@ def _esc(s: str) -> str:
 
 def check_references(ctx: Ctx) -> None:
     """Every reference, with the reader's one index validation (its own findings merge)."""
-    for ptr, value, target in references(ctx):
-        what, count = target if isinstance(target, tuple) else (target, ctx.count(target))
-        _, d = reference(value, ptr, count, what)
+    counts: dict[str, int] = {}
+    for parts, value, target in references(ctx):
+        if isinstance(target, tuple):
+            what, count = target
+        else:
+            what, count = target, counts.get(target)
+            if count is None:
+                count = counts[target] = ctx.count(target)
+        if type(value) is int and 0 <= value < count:  # valid: no pointer needed
+            continue
+        _, d = reference(value, _pointer(parts), count, what)
         if d:
             ctx.report(d)
 
