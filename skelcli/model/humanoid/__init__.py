@@ -7,9 +7,26 @@
 May import: the standard library and numpy; ``resolve`` also ``model.loader`` and
 ``skelcli.errors``. The others work on plain data (the glTF JSON dict, joint arrays).
 """
-from .automap import AutoMap, BoneMatch, auto_map
-from .bones import BONE_NAMES, PARENT, REQUIRED, V0_TO_V1, V1_TO_V0
-from .vrm import HumanoidMap, Problem, read_map
+from __future__ import annotations
 
-__all__ = ["AutoMap", "BoneMatch", "auto_map", "BONE_NAMES", "PARENT", "REQUIRED",
-           "V0_TO_V1", "V1_TO_V0", "HumanoidMap", "Problem", "read_map"]
+from importlib import import_module
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from .automap import AutoMap, BoneMatch, auto_map
+    from .bones import BONE_NAMES, PARENT, REQUIRED, V0_TO_V1, V1_TO_V0
+    from .vrm import HumanoidMap, Problem, read_map
+
+# Imported on first use: `check` reads every file's map through ``vrm`` but builds an
+# automatic map (``automap``, ≈ 10 ms of imports: name tables, tokens) only with --humanoid.
+_HOME = {"AutoMap": "automap", "BoneMatch": "automap", "auto_map": "automap",
+         "BONE_NAMES": "bones", "PARENT": "bones", "REQUIRED": "bones", "V0_TO_V1": "bones",
+         "V1_TO_V0": "bones", "HumanoidMap": "vrm", "Problem": "vrm", "read_map": "vrm"}
+__all__ = list(_HOME)
+
+
+def __getattr__(name: str):
+    home = _HOME.get(name)
+    if home is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return getattr(import_module(f".{home}", __name__), name)
