@@ -38,6 +38,20 @@ HARMLESS_PREFIXES = ("KHR_materials_", "KHR_texture_", "EXT_texture_")  # materi
 DECODED_EXTENSIONS = frozenset({"KHR_mesh_quantization", "EXT_meshopt_compression", "KHR_animation_pointer"})
 
 
+_ACCESSORS = None
+
+
+def _accessors():
+    """``file.accessors`` (it imports numpy), imported on first use: a relative import in a
+    function costs microseconds per call, and a file decodes dozens of accessors."""
+    global _ACCESSORS
+    if _ACCESSORS is None:
+        from ..file import accessors
+
+        _ACCESSORS = accessors
+    return _ACCESSORS
+
+
 def harmless(ext: str) -> bool:
     """A required extension skelcli reads correctly without implementing it, or decodes."""
     return ext in HARMLESS_EXTENSIONS or ext in DECODED_EXTENSIONS or ext.startswith(HARMLESS_PREFIXES)
@@ -228,10 +242,8 @@ class Reader:
         return self.part(("accessor", i), lambda d: self._accessor(i, d))
 
     def _accessor(self, i: int, diags: list[Diagnostic]):
-        from ..file.accessors import accessor_info
-
         try:
-            return accessor_info(self.doc, i)
+            return _accessors().accessor_info(self.doc, i)
         except AssetError as e:
             diags.append(self._data_error(e, i))
             return None
@@ -258,10 +270,8 @@ class Reader:
         key = (i, as_float)
         hit = self._decoded.get(key)
         if hit is None:
-            from ..file.accessors import read_accessor
-
             try:
-                hit = (read_accessor(self.doc, i, as_float=as_float), None)
+                hit = (_accessors().read_accessor(self.doc, i, as_float=as_float), None)
             except AssetError as e:
                 hit = (None, e)
             self._decoded[key] = hit
