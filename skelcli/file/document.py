@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import base64
 import binascii
+import functools
 import json
 import math
 import os
@@ -136,7 +137,6 @@ class Document:
     def __init__(self, path: str | os.PathLike, allow_outside: bool = False, record: "Recorder | None" = None):
         self.path = Path(path)
         self.file = str(path)
-        self.folder = self.path.resolve().parent
         self.allow_outside = allow_outside
         self.record = record  # the check result cache: the hashes of what this document reads
         self.bin: memoryview | None = None
@@ -150,6 +150,13 @@ class Document:
             raise
         if not isinstance(self.json, dict):
             raise AssetError("the glTF JSON must be an object", "", self.file)
+
+    @functools.cached_property
+    def folder(self) -> Path:
+        """The asset's folder, symlinks resolved (what a URI may not leave). Resolved when a
+        URI is first read: a self-contained file never needs it, and resolving costs an
+        lstat per path component."""
+        return self.path.resolve().parent
 
     # ------------------------------------------------------------ container
     def _read(self) -> Any:
