@@ -120,7 +120,7 @@ class Clip:
         if times.ndim != 1:
             diags.append(detail(f"{ptr}/input", "sampler input must be a SCALAR accessor"))
             return None
-        if not np.isfinite(times).all():
+        if not self._reader.finite(inp):  # samplers share their inputs: tested once per accessor
             diags.append(detail(f"/accessors/{inp}", "sampler input times hold NaN or infinity"))
             return None
         values = values.reshape(len(values), -1)
@@ -352,6 +352,17 @@ def sample(times: np.ndarray, values: np.ndarray, interpolation: str, t: np.ndar
         return fast
     with np.errstate(all="ignore"):  # extreme (finite) times and values: clamped, no warnings
         return _sample(times, values, interpolation, t, rotation)
+
+
+def sample_valid(times: np.ndarray, values: np.ndarray, interpolation: str, t: np.ndarray,
+                 rotation: bool = False) -> np.ndarray:
+    """``sample`` for keys the caller has validated (strictly increasing finite times, one value
+    per key or three for CUBICSPLINE, four components for a rotation): the compiled sampler
+    without testing them again on every call (a clip's checks sample each channel per clip)."""
+    if kernels.active and interpolation in kernels.INTERPOLATIONS and values.ndim == 2 and len(times) \
+            and values.shape[1]:
+        return kernels.sample(times, values, interpolation, t, rotation)
+    return sample(times, values, interpolation, t, rotation)
 
 
 def _sample_kernel(times, values, interpolation, t, rotation) -> np.ndarray | None:

@@ -52,6 +52,12 @@ def _accessors():
     return _ACCESSORS
 
 
+def _np():
+    import numpy
+
+    return numpy
+
+
 def harmless(ext: str) -> bool:
     """A required extension skelcli reads correctly without implementing it, or decodes."""
     return ext in HARMLESS_EXTENSIONS or ext in DECODED_EXTENSIONS or ext.startswith(HARMLESS_PREFIXES)
@@ -277,6 +283,14 @@ class Reader:
             self._decoded[key] = hit
         if hit[1] is not None:
             raise hit[1]
+        return hit[0]
+
+    def finite(self, i: int) -> bool:
+        """Every value of accessor ``i`` (decoded already, as floats) is finite; tested once."""
+        key = ("finite", i)
+        hit = self._decoded.get(key)
+        if hit is None:
+            hit = self._decoded[key] = (bool(_np().isfinite(self.decode(i)).all()), None)
         return hit[0]
 
     def _read(self, i: int, as_float: bool, diags: list[Diagnostic]):

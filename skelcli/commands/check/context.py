@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from ...file.document import Document
-from ...model.animation import sample as sample_keys
+from ...model.animation import sample_valid
 from ...model.reader import Reader
 from ...model.diagnostics import Diagnostic
 from ...rules import BY_CODE, FLOOR, RANK, VISIBLE
@@ -34,7 +34,7 @@ class Track:
     interp: str
 
     def sample(self, t: np.ndarray) -> np.ndarray:
-        return sample_keys(self.times, self.values, self.interp, t, rotation=self.path == "rotation")
+        return sample_valid(self.times, self.values, self.interp, t, rotation=self.path == "rotation")
 
 
 class Subset:
@@ -171,10 +171,16 @@ class Ctx:
     def tracks(self) -> list[Track]:
         """Channels that can be sampled (valid, strictly increasing keys)."""
         out = []
+        increasing: dict[int, bool] = {}  # per key-time array: channels share their sampler's input
         for clip in self.reader.clips:
             for ch in clip.channels:
                 s = clip.track(ch, strict=False)
-                if s is None or len(s.times) == 0 or not (s.times[1:] > s.times[:-1]).all():
+                if s is None or len(s.times) == 0:
+                    continue
+                ok = increasing.get(id(s.times))
+                if ok is None:
+                    ok = increasing[id(s.times)] = bool((s.times[1:] > s.times[:-1]).all())
+                if not ok:
                     continue
                 out.append(Track(clip.index, ch.index, ch.node, ch.path, s.times, s.values, s.interpolation))
         return out
