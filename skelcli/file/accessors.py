@@ -123,7 +123,8 @@ def read_accessor(doc: Document, i: int, *, as_float: bool = True) -> np.ndarray
     if info.sparse is not None:
         raw = _apply_sparse(doc, info, raw)
     out = _convert(raw, info, as_float)
-    out = np.swapaxes(out, 1, 2)  # stored column-major
+    if cols > 1:
+        out = np.swapaxes(out, 1, 2)  # stored column-major
     return out.reshape((info.count,) + info.shape)
 
 

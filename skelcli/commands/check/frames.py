@@ -211,6 +211,8 @@ def _check_animations(ctx: Ctx, sub: Subset, bad_rest: np.ndarray) -> None:
         cap = max(1, CHECK_BATCH_MATRICES // max(1, len(sub.nodes)))
         if len(times) > cap:
             times = times[np.linspace(0, len(times) - 1, cap).round().astype(np.int64)]
+        if _similarities(ctx, sub, trs, lim):
+            continue  # every world frame is a similarity: nothing for SK210/SK213/SK214 to find
         world = _animated_world(ctx, sub, trs, times)
         finite, shear, det, _ = measures(world)
         name = ctx.item("animations", a).get("name")
@@ -240,6 +242,52 @@ def _check_animations(ctx: Ctx, sub: Subset, bad_rest: np.ndarray) -> None:
             ctx.add_sized(code, ptr, fields.pop("disp"), geometry(ctx).extent_of(node), **fields)
         else:
             ctx.add(code, ptr, **fields)
+
+
+SCALE_RANGE = 400.0  # 2^±400: what a product of scales along a chain may reach
+TRANSLATION_RANGE = 1e150
+ROUNDING = 1e-14  # per level: what float64 FK adds to a similarity's shear (a few ulps)
+
+
+def _similarities(ctx: Ctx, sub: Subset, trs, lim: float) -> bool:
+    """True when no world frame of the clip can shear past ``lim`` (SK213), mirror (SK214) or
+    overflow (SK210), proved from the clip's scales rather than measured at every keyframe.
+
+    Every scale the clip can produce (rest scales of unkeyed nodes, LINEAR or STEP keys: their
+    interpolations stay within the keys' bounds) is S = k·(I + E) with k > 0 and |E| ≤ δ (δ: half
+    the spread of its components over their middle). A world basis is then K·Q·(I + F) with Q a
+    rotation and |F| ≤ ε = (1 + δ)^L − 1 over L levels, whose columns' cosines are at most
+    (2ε + ε²)/(1 − ε)², and whose determinant is positive. Also required: no matrix node (one
+    may shear), the scale products within 2^±400, translations (CUBICSPLINE tangents over the
+    span included) within 1e150. Anything else takes the measured path."""
+    rest, nodes = ctx.rest, sub.nodes
+    if rest.has_matrix[nodes].any():
+        return False
+    keyed = {tr.node for tr in trs if tr.path == "scale"}
+    still = nodes if not keyed else nodes[~np.isin(nodes, list(keyed))]
+    scales, moves = [rest.s[still]], [rest.t[nodes]]
+    for tr in trs:
+        if tr.path == "scale":
+            if tr.interp not in ("LINEAR", "STEP"):
+                return False  # a Hermite curve can overshoot through zero
+            scales.append(tr.values)
+        elif tr.path == "translation":
+            span = float(tr.times[-1] - tr.times[0]) if tr.interp == "CUBICSPLINE" else 0.0
+            moves.append(tr.values * (2.0 + 2.0 * span))  # |Hermite| <= 2·max|p| + 2·dt·max|m|
+    sc = np.concatenate(scales)
+    levels = len(sub.hierarchy.levels) - 1
+    with np.errstate(all="ignore"):
+        lo, hi = sc.min(axis=1), sc.max(axis=1)
+        if not (lo > 0).all():
+            return False
+        delta = float(((hi - lo) / (hi + lo)).max(initial=0.0))
+        eps = (1.0 + delta) ** levels - 1.0
+        if not eps < 0.5 or (2 * eps + eps * eps) / (1 - eps) ** 2 + levels * ROUNDING > 0.5 * lim:
+            return False
+        if levels * max(float(np.abs(np.log2(lo)).max(initial=0.0)), float(np.abs(np.log2(hi)).max(initial=0.0))) \
+                > SCALE_RANGE:
+            return False
+        return bool(np.abs(np.concatenate(moves)).max(initial=0.0) <= TRANSLATION_RANGE)
 
 
 def _animated_world(ctx: Ctx, sub: Subset, trs, times: np.ndarray) -> np.ndarray:
