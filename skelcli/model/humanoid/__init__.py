@@ -22,7 +22,8 @@ if TYPE_CHECKING:
 _HOME = {"AutoMap": "automap", "BoneMatch": "automap", "auto_map": "automap",
          "BONE_NAMES": "bones", "PARENT": "bones", "REQUIRED": "bones", "V0_TO_V1": "bones",
          "V1_TO_V0": "bones", "HumanoidMap": "vrm", "Problem": "vrm", "read_map": "vrm"}
-__all__ = list(_HOME)
+__all__ = ["BONE_NAMES", "PARENT", "REQUIRED", "V0_TO_V1", "V1_TO_V0", "AutoMap", "BoneMatch", "HumanoidMap",
+           "Problem", "auto_map", "read_map"]
 
 
 def __getattr__(name: str):
