@@ -47,6 +47,7 @@ COLS = np.array([0, 2])
 KT = np.arange(NK, dtype=np.float64); V = np.zeros((NK, C)); TT = np.linspace(-1, 5, NT); OUT = np.empty((NT, C))
 E = np.empty(0)
 W1, L1, P1 = np.empty((1, 1, 4, 4)), np.zeros((1, 1, 4, 4)), np.array([-1])  # the issue's one-matrix case
+NF = 3; FM = np.zeros((NF, 4, 4)); FO = np.empty((NF, 6))
 """
 
 SIGNATURES = {  # name: [(argument expression, kind)]; kinds: f (float64 in), o (float64 out), i (int64), n (size)
@@ -54,6 +55,7 @@ SIGNATURES = {  # name: [(argument expression, kind)]; kinds: f (float64 in), o 
     "compose": [("O", "o"), ("T", "f"), ("Q", "f"), ("S", "f"), ("COLS", "i"), ("F", "n"), ("N", "n"), ("K", "n")],
     "sample": [("KT", "f"), ("V", "f"), ("TT", "f"), ("OUT", "o"), ("0", "n"), ("0", "n"), ("NK", "n"),
                ("C", "n"), ("NT", "n")],
+    "frames": [("FM", "f"), ("FO", "o"), ("NF", "n")],
 }
 
 SIZE_SUBS = {  # replacement: what it probes
@@ -121,6 +123,8 @@ def _hostile_cases() -> list[tuple[str, str, str]]:
         ("sample", "K_.sample(KT, V, TT, OUT, 0, 0, NK, C, 2**61)", "nt overflows"),
         ("sample", "K_.sample(KT, V, TT, TT.reshape(NT, 1), 0, 0, NK, 1, NT)", "out is t"),
         ("sample", "K_.sample(KT, V, TT[:NK], V, 0, 0, NK, C, NK)", "out is values"),
+        ("frames", "K_.frames(FM, FM.reshape(-1)[:NF * 6], NF)", "out overlaps m"),
+        ("frames", "K_.frames(FM, FO, 2**61)", "n overflows"),
     ]]
     return cases
 
@@ -243,6 +247,7 @@ NOTHING = [  # valid calls with no work, however large the other size (no 2**62-
     ("solve-batch 0, root", "K_.solve(E, E, E.view(np.int64), E[:0], 0, 0)"),
     ("compose-K 0, F 2**62", "K_.compose(E, E.copy(), E.copy(), E.copy(), E.view(np.int64), 2**62, 0, 0)"),
     ("sample-nt 0", "K_.sample(KT, V, E, E.copy(), 0, 0, NK, C, 0)"),
+    ("frames-n 0", "K_.frames(E, E.copy(), 0)"),
 ]
 
 
@@ -331,6 +336,52 @@ def test_sample_agrees_with_numpy(interp, rotation):
         with np.errstate(all="ignore"):
             want = animation._sample(times, values, interp, t, rotation)
         _rel_close(kernels.sample(times, values, interp, t, rotation), want)
+
+
+def _special_frames(rng, shape) -> np.ndarray:
+    """Random (…, 4, 4) matrices, the first ones made hard: NaN, a zero column, ±inf, a tiny and
+    a huge basis (its squares overflow), an infinite bottom row, a mirror."""
+    m = rng.normal(size=shape + (4, 4)) * rng.uniform(0.01, 100)
+    f = m.reshape(-1, 4, 4)
+    cases = [(0, (0, 0), np.nan), (1, (slice(0, 3), 1), 0.0), (2, (slice(None), slice(None)), np.inf),
+             (3, (slice(0, 3), slice(0, 3)), np.eye(3) * 1e-300), (4, (slice(0, 3), slice(0, 3)), np.eye(3) * 1e200),
+             (5, (3, 3), -np.inf), (6, (slice(0, 3), 0), -f[6 % len(f), :3, 0] if len(f) > 6 else 0.0)]
+    for k, idx, v in cases:
+        if k < len(f):
+            f[k][idx] = v
+    return m
+
+
+@needs_kernel
+@pytest.mark.parametrize("seed", range(8))
+def test_frames_gives_the_numbers_of_the_numpy_measures(seed):
+    """Bit for bit (NaN where numpy has NaN): the same steps in the same order."""
+    from skelcli.commands.check.frames import measures_numpy
+
+    rng = np.random.default_rng(300 + seed)
+    shape = [(int(rng.integers(1, 60)),), (int(rng.integers(1, 9)), int(rng.integers(1, 30))), (0,)][seed % 3]
+    m = _special_frames(rng, shape)
+    for got, want in zip(kernels.frames(m), measures_numpy(m)):
+        assert got.shape == want.shape and got.dtype == want.dtype
+        assert np.array_equal(got, want, equal_nan=True)
+
+
+def test_numpy_measures_are_the_textbook_measures():
+    """measures_numpy (kernel or not, what check measures) against the definitions: column
+    norms, the largest |cos| between two columns, LAPACK's determinant."""
+    from skelcli.commands.check.frames import measures, measures_numpy
+
+    rng = np.random.default_rng(9)
+    m = rng.normal(size=(200, 4, 4))
+    b = m[:, :3, :3]
+    norms = np.linalg.norm(b, axis=-2)
+    u = b / norms[:, None, :]
+    g = np.abs(np.einsum("nki,nkj->nij", u, u)) - np.eye(3)
+    for finite, shear, det, n in (measures_numpy(m), measures(m)):
+        assert finite.all()
+        _rel_close(n, norms)
+        np.testing.assert_allclose(shear, np.abs(g).max(axis=(-2, -1)), rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(det, np.linalg.det(b), rtol=1e-10, atol=1e-14)
 
 
 def test_wrappers_refuse_to_run_without_the_kernel(monkeypatch):

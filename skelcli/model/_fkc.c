@@ -1,4 +1,5 @@
-/* Optional compiled kernel for skelcli: forward kinematics, T·R·S composition and glTF sampling.
+/* Optional compiled kernel for skelcli: forward kinematics, T·R·S composition, glTF sampling and
+ * the frame measures of skelcli check.
  * Python reaches it only through skelcli/kernels.py.
  *
  * solve:   world[b, i] = world[b, parents[i]] @ local[b, i]   (-1 <= parents[i] < i)
@@ -430,7 +431,77 @@ static PyObject *sample(PyObject *self, PyObject *args)
     Py_RETURN_NONE;
 }
 
+/* frames(m, out, n): per (4, 4) matrix of m (n, 4, 4), out[i] = (finite, shear, det, |col0|, |col1|,
+ * |col2|) of its 3x3 basis: check/frames.measures' steps in its order (column norms as
+ * sqrt((x0^2 + x1^2) + x2^2), the cosines' sums left to right, the determinant by cofactors of
+ * the first row), so the two give the same numbers. finite is 1.0 when all 16 entries are finite
+ * (else 0.0, and the basis reads as zeros). m, out float64; out (n, 6). */
+static PyObject *frames(PyObject *self, PyObject *args)
+{
+    static const char *fn = "frames";
+    PyObject *mo, *oo, *no;
+    Py_ssize_t n, nm, nout;
+    if (!PyArg_ParseTuple(args, "OOO:frames", &mo, &oo, &no))
+        return NULL;
+    if (get_size(fn, no, "n", &n) < 0 || items(fn, "m", n, 16, 1, &nm) < 0 || items(fn, "out", n, 6, 1, &nout) < 0)
+        return NULL;
+    Bufs b = {.n = 0};
+    if (take(&b, fn, mo, "m", F64, 0, nm) < 0 || take(&b, fn, oo, "out", F64, 1, nout) < 0
+            || disjoint(fn, &b.v[1], &b.v[0], "m") < 0) {
+        release(&b);
+        return NULL;
+    }
+    const double *M = (const double *)b.v[0].buf;
+    double *out = (double *)b.v[1].buf;
+    Py_BEGIN_ALLOW_THREADS
+    for (Py_ssize_t i = 0; i < n; i++) {
+        const double *m = M + 16 * i;
+        double *o = out + 6 * i;
+        int fin = 1;
+        for (int k = 0; k < 16; k++)
+            fin &= isfinite(m[k]) != 0;
+        double a[3][3];  /* a[row][col] */
+        for (int r = 0; r < 3; r++)
+            for (int c = 0; c < 3; c++)
+                a[r][c] = fin ? m[4 * r + c] : 0.0;
+        double nrm[3], big;
+        for (int c = 0; c < 3; c++)
+            nrm[c] = sqrt((a[0][c] * a[0][c] + a[1][c] * a[1][c]) + a[2][c] * a[2][c]);
+        big = nrm[0] >= nrm[1] ? nrm[0] : nrm[1];
+        big = big >= nrm[2] ? big : nrm[2];
+        const double floor_ = 1e-12 * (big >= 1e-300 ? big : 1e-300);
+        int ok[3];
+        double u[3][3];  /* u[col][row]: the normalised columns */
+        for (int c = 0; c < 3; c++) {
+            ok[c] = nrm[c] > floor_;
+            const double d = ok[c] ? nrm[c] : 1.0;
+            for (int r = 0; r < 3; r++)
+                u[c][r] = a[r][c] / d;
+        }
+        static const int pairs[3][2] = {{0, 1}, {0, 2}, {1, 2}};
+        double shear = 0.0;
+        for (int p = 0; p < 3; p++) {
+            const int x = pairs[p][0], y = pairs[p][1];
+            const double g = fabs((u[x][0] * u[y][0] + u[x][1] * u[y][1]) + u[x][2] * u[y][2]);
+            const double v = ok[x] && ok[y] ? g : 0.0;
+            shear = shear >= v ? shear : v;
+        }
+        o[0] = fin ? 1.0 : 0.0;
+        o[1] = shear;
+        o[2] = (a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1]) - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0]))
+               + a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0]);
+        o[3] = nrm[0];
+        o[4] = nrm[1];
+        o[5] = nrm[2];
+    }
+    Py_END_ALLOW_THREADS
+    release(&b);
+    Py_RETURN_NONE;
+}
+
 static PyMethodDef methods[] = {
+    {"frames", frames, METH_VARARGS,
+     "frames(m, out, n): (finite, shear, det, column norms) of n 4x4 matrices' bases into out (n, 6)."},
     {"sample", sample, METH_VARARGS,
      "sample(times, values, t, out, interp, rotation, n, c, nt): one glTF sampler at times t."},
     {"compose", compose, METH_VARARGS,

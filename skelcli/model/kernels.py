@@ -83,3 +83,16 @@ def compose(out: np.ndarray, cols: np.ndarray, t: np.ndarray, r: np.ndarray, s: 
         return False
     kernel.compose(out, *args, np.ascontiguousarray(cols, dtype=np.int64), f, n, k)
     return True
+
+
+def frames(m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(finite, shear, det, column norms) of (..., 4, 4) matrices' 3x3 bases: the steps of
+    check/frames.measures in the same order (the same numbers), one pass in C."""
+    import numpy as np
+
+    lead = m.shape[:-2]
+    n = math.prod(lead)
+    out = np.empty((n, 6))
+    _kernel().frames(np.ascontiguousarray(m, dtype=np.float64), out, n)
+    return out[:, 0].astype(bool).reshape(lead), out[:, 1].reshape(lead), out[:, 2].reshape(lead), \
+        out[:, 3:].reshape(lead + (3,))

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...model import transforms
+from ...model import kernels, transforms
 from ...model.fk import solve_fk
 from ...limits import CHECK_BATCH_MATRICES
 from ...model.transforms import UNIT_TOL, unit_quaternions
@@ -17,10 +17,18 @@ ROTATING = 1e-5  # 1 − |w| of a rotation that counts as rotating (about 0.5 de
 def measures(m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(finite, shear, det, column norms) of (..., 4, 4) transforms.
 
-    shear = the largest |cos| between two basis columns (0 for an orthogonal basis). Written
-    per component: one elementwise pass per term over every matrix of a clip at once (numpy's
-    batched ``det`` and ``einsum`` cost microseconds per 3×3); the sums run in the order of
-    ``linalg.norm`` and of the Gram matrix, so norms and shears are the same numbers."""
+    shear = the largest |cos| between two basis columns (0 for an orthogonal basis). The
+    compiled kernel runs ``measures_numpy``'s steps in its order (the same numbers, tested),
+    without its forty array calls per batch: a file measures a few small batches."""
+    if kernels.active:
+        return kernels.frames(m)
+    return measures_numpy(m)
+
+
+def measures_numpy(m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``measures`` in numpy, per component: one elementwise pass per term over every matrix
+    of a clip at once (numpy's batched ``det`` and ``einsum`` cost microseconds per 3×3); the
+    sums run in the order of ``linalg.norm`` and of the Gram matrix."""
     with np.errstate(all="ignore"):
         finite = np.isfinite(m).all(axis=(-2, -1))
         b = m[..., :3, :3]
