@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import kernels
 
 # Unit-length leeway for quaternions written with few digits (as the glTF-Validator allows).
 UNIT_TOL = 5e-4
@@ -69,9 +70,13 @@ def quat_to_matrix(q: np.ndarray) -> np.ndarray:
 
 def compose(t: np.ndarray, r: np.ndarray, s: np.ndarray) -> np.ndarray:
     """Local matrix T·R·S from translation (...,3), rotation (...,4), scale (...,3)."""
-    rot = quat_to_matrix(r)
     t = np.asarray(t, dtype=np.float64)
     s = np.asarray(s, dtype=np.float64)
+    if kernels.active and t.ndim == 2 and np.shape(r) == (len(t), 4) and s.shape == t.shape and t.shape[1] == 3:
+        out = np.empty((1, len(t), 4, 4))  # one rest pose: the kernel's expressions, the same numbers
+        if kernels.compose(out, np.arange(len(t)), t[None], np.asarray(r, dtype=np.float64)[None], s[None]):
+            return out[0]
+    rot = quat_to_matrix(r)
     shape = np.broadcast_shapes(rot.shape[:-2], t.shape[:-1], s.shape[:-1])
     out = np.zeros(shape + (4, 4))
     out[..., :3, :3] = rot * s[..., None, :]  # scales the basis columns
@@ -140,8 +145,6 @@ def euler_to_quat(angles, order: str = "XYZ", degrees: bool = True) -> np.ndarra
 def compose_into(out: np.ndarray, cols: np.ndarray, t: np.ndarray, r: np.ndarray, s: np.ndarray) -> None:
     """``out[:, cols] = compose(t, r, s)`` for ``out`` (F, N, 4, 4) and t/r/s (F, K, 3|4|3),
     written in place (with the compiled kernel when it is active: one pass, no temporaries)."""
-    from . import kernels
-
     if kernels.active and kernels.compose(out, cols, t, r, s):
         return
     out[:, cols] = compose(t, r, s)
