@@ -1,6 +1,7 @@
 """The command line: thin click wrappers over the library."""
 from __future__ import annotations
 
+import os
 import sys
 
 import click
@@ -438,7 +439,16 @@ def export(model, animation, skin, fps, euler, output, allow_outside):
         out.write(result.text)
 
 
+# numpy's OpenBLAS starts a thread per core when it loads, and they spin: on 2 cores that is
+# ≈ 50 ms of start-up and 100 ms of CPU taken from the --jobs workers, for a tool whose
+# matrices are 3×3 and 4×4 (LAPACK per matrix, FK in C): BLAS threads never pay. A setting
+# of the user's own wins.
+BLAS_THREADS = ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "OMP_NUM_THREADS")
+
+
 def main() -> None:
+    for var in BLAS_THREADS:
+        os.environ.setdefault(var, "1")
     cli(prog_name="skelcli")
 
 

@@ -5,6 +5,7 @@ import csv
 import io
 import json
 import math
+import os
 import shutil
 import subprocess
 import sys
@@ -250,3 +251,31 @@ def test_npy_pose_frames_chunked(tmp_path, monkeypatch):
     for k in range(5):  # the root's rotation is the pose's: 10·k degrees about Z
         c, s = math.cos(math.radians(10 * k)), math.sin(math.radians(10 * k))
         assert np.allclose(arr[k, 0, :2, :2], [[c, -s], [s, c]], atol=1e-12)
+
+
+@pytest.mark.parametrize("preset", [None, "3"])
+def test_main_keeps_blas_single_threaded_unless_told(monkeypatch, preset):
+    """The console entry asks numpy's BLAS for one thread (its spinning threads cost the --jobs
+    workers CPU); a value the user set is kept."""
+    from skelcli import cli as cli_module
+
+    for var in cli_module.BLAS_THREADS:
+        monkeypatch.delenv(var, raising=False)
+        if preset is not None:
+            monkeypatch.setenv(var, preset)
+    seen = {}
+    monkeypatch.setattr(cli_module, "cli", lambda **kw: seen.update({v: os.environ.get(v) for v in cli_module.BLAS_THREADS}))
+    cli_module.main()
+    assert seen == {v: preset or "1" for v in cli_module.BLAS_THREADS}
+
+
+def test_the_blas_setting_reaches_numpy_in_a_real_run(tmp_path):
+    """`skelcli` sets it before numpy loads: OpenBLAS then starts no thread pool (what a process
+    shows in /proc on Linux; without the setting it starts one per core)."""
+    if not os.path.isdir("/proc/self/task"):
+        pytest.skip("no /proc: thread counts are read from it")
+    probe = ("import os, sys; from skelcli import cli; cli.cli = lambda **k: None; cli.main(); import numpy; "
+             "print(len(os.listdir('/proc/self/task')))")
+    env = {k: v for k, v in os.environ.items() if k not in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "OMP_NUM_THREADS")}
+    got = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, env=env, check=True)
+    assert int(got.stdout) == 1

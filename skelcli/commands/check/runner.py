@@ -142,7 +142,9 @@ def check_files(files: list[str], s: Settings, jobs: int | None = None, allow_ou
         if mpc.get_start_method() not in ("spawn", "forkserver"):
             from . import lint  # noqa: F401  imported once here, inherited by every worker
         pool = mpc.Pool(jobs)
-        answers = pool.imap(_work, work, chunksize=max(1, min(16, len(work) // (jobs * 8) or 1)))
+        # a task's round trip wakes the parent, a third process on the workers' cores: a few
+        # large chunks (four per worker) cost less than many small ones balance
+        answers = pool.imap(_work, work, chunksize=max(1, min(64, len(work) // (jobs * 4))))
     try:
         for i, (found, digest, deps) in zip(todo, answers):
             raw[i] = found
