@@ -202,8 +202,8 @@ def _check_bind_pose(ctx: Ctx, s, ptr, ibm, usable, joints) -> None:
     size = _bind_scale(w, ibk)  # the same for every candidate space: computed once
     best = None
     quantized = ctx.quantized_skin(s)
-    for ref in bind_spaces(ctx.reader, s):
-        d = inverse(ref) @ w @ ibk
+    for k, ref in enumerate(bind_spaces(ctx.reader, s)):
+        d = w @ ibk if k == 0 else inverse(ref) @ w @ ibk  # the first space is the scene's (identity)
         res = _mismatch(ctx, d, size)
         if best is None or res[0].sum() < best[0].sum():
             best = res
@@ -268,20 +268,23 @@ def _bind_scale(w: np.ndarray, ibm: np.ndarray) -> float:
     return max(1.0, float(np.abs(inv[:, :3, 3]).max()), float(np.abs(w[:, :3, 3]).max()))
 
 
+EYE3 = np.eye(3)
+
+
 def _mismatch(ctx: Ctx, d, size: float):
-    """(bad mask, translation error, angle in degrees, linear error, size, d) of d vs identity."""
+    """(bad mask, translation error, angle in degrees, linear error, size, d) of d vs identity.
+    The angle is that of the basis with unit columns: only the trace of that basis is needed,
+    so only its diagonal is divided out (the same numbers as the whole division's trace)."""
     dt = np.linalg.norm(d[:, :3, 3], axis=-1)
-    cosang = np.clip((np.trace(_orth(d[:, :3, :3]), axis1=-2, axis2=-1) - 1.0) / 2.0, -1.0, 1.0)
+    b = d[:, :3, :3]
+    n = np.sqrt((b[:, 0] * b[:, 0] + b[:, 1] * b[:, 1]) + b[:, 2] * b[:, 2])  # column norms, linalg.norm's sums
+    diag = np.diagonal(b, axis1=-2, axis2=-1) / np.where(n > 0, n, 1.0)
+    cosang = np.minimum(np.maximum(((diag[:, 0] + diag[:, 1]) + diag[:, 2] - 1.0) / 2.0, -1.0), 1.0)
     angle = np.degrees(np.arccos(cosang))
-    lin = np.abs(d[:, :3, :3] - np.eye(3)).max(axis=(-2, -1))
+    lin = np.abs(b - EYE3).max(axis=(-2, -1))
     tol = ctx.limit("SK305")  # float32 data composed along a chain
     bad = ~((dt <= tol * size) & (lin <= tol))
     return bad, dt, angle, lin, size, d
-
-
-def _orth(b: np.ndarray) -> np.ndarray:
-    n = np.linalg.norm(b, axis=-2, keepdims=True)
-    return b / np.where(n > 0, n, 1.0)
 
 
 def check_bones(ctx: Ctx) -> None:
