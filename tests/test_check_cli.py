@@ -247,6 +247,62 @@ def test_jobs_keep_sorted_order(assets):
     assert files == sorted(files) and len(files) == len(list(LINT.glob("*.gltf")))
 
 
+@pytest.mark.parametrize("jobs", [2, 3])
+def test_parallel_runner_gives_the_serial_answers_in_order(jobs):
+    """check_files with forked children (the shared counter, the parent linting too) against
+    one process, file by file."""
+    from skelcli.commands.check.config import Settings
+    from skelcli.commands.check.runner import check_files, collect
+
+    files = collect([str(LINT)]) * 3  # repeats: more files than children, answers out of order
+    serial = check_files(files, Settings(), jobs=1)
+    assert check_files(files, Settings(), jobs=jobs) == serial
+    assert sum(len(r.findings) for r in serial) > len(files)  # something to compare
+
+
+def _forking():
+    if __import__("multiprocessing").get_start_method() != "fork":
+        pytest.skip("the shared runner forks (Linux); other platforms use the pool")
+
+
+def test_parallel_runner_relints_what_a_dead_child_took(monkeypatch):
+    """A child that dies holding a file (here: os._exit on the first one it takes) leaves
+    that file to the parent."""
+    from skelcli.commands.check import runner
+    from skelcli.commands.check.findings import Finding
+
+    _forking()
+    parent = os.getpid()
+
+    def work(args):
+        if os.getpid() != parent:
+            os._exit(3)
+        return [Finding("SK101", "error", "/p", args[0], None)], None, None
+
+    monkeypatch.setattr(runner, "_work", work)
+    files = [(f"file{k}.gltf", None, False) for k in range(30)]
+    assert list(runner._shared(files, 3)) == [work(f) for f in files]
+
+
+def test_parallel_runner_answers_larger_than_a_pipe(monkeypatch):
+    """Answers over a pipe's 64 KiB arrive whole and in order while the parent lints its own
+    files, and the children did answer some of them."""
+    from skelcli.commands.check import runner
+    from skelcli.commands.check.findings import Finding
+
+    _forking()
+
+    def work(args):
+        big = [Finding("SK213", "warning", f"/nodes/{k}", args[0] * 40, None) for k in range(600)]
+        return big, str(os.getpid()), None
+
+    monkeypatch.setattr(runner, "_work", work)
+    files = [(f"file{k}.gltf", None, False) for k in range(40)]
+    got = list(runner._shared(files, 2))
+    assert [g[0] for g in got] == [work(f)[0] for f in files]
+    assert len({g[1] for g in got}) == 2  # both processes linted
+
+
 def test_shards_partition_the_files():
     everything = [f["file"] for f in json.loads(run(LINT, "-f", "json")[1])["files"]]
     parts = [[f["file"] for f in json.loads(run(LINT, "-f", "json", "--shard", f"{k}/3")[1])["files"]]
