@@ -162,6 +162,9 @@ def _take(counter) -> int:
 
 
 def _child(work: list, counter, send) -> None:
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's: it stops the children
     try:
         while (i := _take(counter)) < len(work):
             send.send((i, _work(work[i])))
