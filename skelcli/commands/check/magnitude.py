@@ -166,14 +166,16 @@ class Geometry:
         acc = ctx.ref(ctx.item("skins", s).get("inverseBindMatrices"), "accessors")
         info = ctx.accessor(acc)
         ibm = ctx.read(acc) if info is not None and info.type == "MAT4" and info.ctype == 5126 else None
-        for k, j in enumerate(joints):
-            if j is None:
-                continue
-            m = self.world[self.sub.flat[j]]
-            if ibm is not None and k < len(ibm):
-                m = m @ ibm[k]
-            if np.isfinite(m).all():
-                out[k] = m
+        ks = [k for k, j in enumerate(joints) if j is not None]
+        if not ks:
+            return out
+        m = self.world[self.sub.flat[[joints[k] for k in ks]]]
+        if ibm is not None:  # one batched product: the same 4x4 products, joint by joint
+            with_ibm = [i for i, k in enumerate(ks) if k < len(ibm)]
+            if with_ibm:
+                m[with_ibm] = m[with_ibm] @ ibm[[ks[i] for i in with_ibm]]
+        fin = np.isfinite(m).all(axis=(1, 2))
+        out[np.array(ks)[fin]] = m[fin]
         return out
 
     # ------------------------------------------------------------ points per joint
