@@ -47,7 +47,7 @@ COLS = np.array([0, 2])
 KT = np.arange(NK, dtype=np.float64); V = np.zeros((NK, C)); TT = np.linspace(-1, 5, NT); OUT = np.empty((NT, C))
 E = np.empty(0)
 W1, L1, P1 = np.empty((1, 1, 4, 4)), np.zeros((1, 1, 4, 4)), np.array([-1])  # the issue's one-matrix case
-NF = 3; FM = np.zeros((NF, 4, 4)); FO = np.empty((NF, 6))
+NF = 3; FM = np.zeros((NF, 4, 4)); FO = np.empty((NF, 6)); MO = np.empty((NF, 3))
 """
 
 SIGNATURES = {  # name: [(argument expression, kind)]; kinds: f (float64 in), o (float64 out), i (int64), n (size)
@@ -56,6 +56,7 @@ SIGNATURES = {  # name: [(argument expression, kind)]; kinds: f (float64 in), o 
     "sample": [("KT", "f"), ("V", "f"), ("TT", "f"), ("OUT", "o"), ("0", "n"), ("0", "n"), ("NK", "n"),
                ("C", "n"), ("NT", "n")],
     "frames": [("FM", "f"), ("FO", "o"), ("NF", "n")],
+    "mismatch": [("FM", "f"), ("MO", "o"), ("NF", "n")],
 }
 
 SIZE_SUBS = {  # replacement: what it probes
@@ -125,6 +126,8 @@ def _hostile_cases() -> list[tuple[str, str, str]]:
         ("sample", "K_.sample(KT, V, TT[:NK], V, 0, 0, NK, C, NK)", "out is values"),
         ("frames", "K_.frames(FM, FM.reshape(-1)[:NF * 6], NF)", "out overlaps m"),
         ("frames", "K_.frames(FM, FO, 2**61)", "n overflows"),
+        ("mismatch", "K_.mismatch(FM, FM.reshape(-1)[:NF * 3], NF)", "out overlaps d"),
+        ("mismatch", "K_.mismatch(FM, MO, 2**61)", "n overflows"),
     ]]
     return cases
 
@@ -248,6 +251,7 @@ NOTHING = [  # valid calls with no work, however large the other size (no 2**62-
     ("compose-K 0, F 2**62", "K_.compose(E, E.copy(), E.copy(), E.copy(), E.view(np.int64), 2**62, 0, 0)"),
     ("sample-nt 0", "K_.sample(KT, V, E, E.copy(), 0, 0, NK, C, 0)"),
     ("frames-n 0", "K_.frames(E, E.copy(), 0)"),
+    ("mismatch-n 0", "K_.mismatch(E, E.copy(), 0)"),
 ]
 
 
@@ -364,6 +368,35 @@ def test_frames_gives_the_numbers_of_the_numpy_measures(seed):
     for got, want in zip(kernels.frames(m), measures_numpy(m)):
         assert got.shape == want.shape and got.dtype == want.dtype
         assert np.array_equal(got, want, equal_nan=True)
+
+
+@needs_kernel
+@pytest.mark.parametrize("seed", range(6))
+def test_mismatch_gives_the_numbers_of_numpy(seed):
+    """The bind-pose test's (|t|, cos, linear error), bit for bit with NaN kept."""
+    from skelcli.commands.check.skins import _mismatch_numpy
+
+    rng = np.random.default_rng(400 + seed)
+    d = _special_frames(rng, (int(rng.integers(0, 50)),))
+    if len(d) > 8:
+        d[7, :3, :3] = np.eye(3)  # the identity: cos exactly 1
+        d[8, :3, :3] = -np.eye(3)  # cos below -1 before the clamp
+    for got, want in zip(kernels.mismatch(d), _mismatch_numpy(d)):
+        assert np.array_equal(got, want, equal_nan=True)
+
+
+def test_numpy_mismatch_is_the_textbook_one():
+    """|t|, the rotation angle's cosine (trace of the unit-column basis) and max |B - I|."""
+    from skelcli.commands.check.skins import _mismatch_numpy
+
+    rng = np.random.default_rng(5)
+    d = rng.normal(size=(100, 4, 4))
+    b = d[:, :3, :3]
+    u = b / np.linalg.norm(b, axis=-2, keepdims=True)
+    dt, cos, lin = _mismatch_numpy(d)
+    _rel_close(dt, np.linalg.norm(d[:, :3, 3], axis=-1))
+    np.testing.assert_allclose(cos, np.clip((np.trace(u, axis1=1, axis2=2) - 1) / 2, -1, 1), rtol=1e-12, atol=1e-15)
+    assert (lin == np.abs(b - np.eye(3)).max(axis=(1, 2))).all()
 
 
 def test_numpy_measures_are_the_textbook_measures():

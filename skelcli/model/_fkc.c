@@ -499,7 +499,67 @@ static PyObject *frames(PyObject *self, PyObject *args)
     Py_RETURN_NONE;
 }
 
+/* mismatch(d, out, n): per (4, 4) matrix of d (n, 4, 4), out[i] = (|translation|, cos, linear error)
+ * of check/skins._mismatch's bind-pose test, in its order: |t| as sqrt((x^2 + y^2) + z^2), cos as
+ * ((u00 + u11) + u22 - 1) / 2 clamped to [-1, 1] (u: the basis with unit columns, NaN kept), the
+ * linear error as max |b - I| over the 3x3 basis (NaN if any entry is). d, out float64. */
+static inline double clamp_nan(double x, double lo, double hi)
+{
+    if (x < lo)
+        return lo;
+    return x > hi ? hi : x;  /* NaN compares false both ways: it stays NaN, as np.clip keeps it */
+}
+
+static PyObject *mismatch(PyObject *self, PyObject *args)
+{
+    static const char *fn = "mismatch";
+    PyObject *dob, *oo, *no;
+    Py_ssize_t n, nd, nout;
+    if (!PyArg_ParseTuple(args, "OOO:mismatch", &dob, &oo, &no))
+        return NULL;
+    if (get_size(fn, no, "n", &n) < 0 || items(fn, "d", n, 16, 1, &nd) < 0 || items(fn, "out", n, 3, 1, &nout) < 0)
+        return NULL;
+    Bufs b = {.n = 0};
+    if (take(&b, fn, dob, "d", F64, 0, nd) < 0 || take(&b, fn, oo, "out", F64, 1, nout) < 0
+            || disjoint(fn, &b.v[1], &b.v[0], "d") < 0) {
+        release(&b);
+        return NULL;
+    }
+    const double *D = (const double *)b.v[0].buf;
+    double *out = (double *)b.v[1].buf;
+    Py_BEGIN_ALLOW_THREADS
+    for (Py_ssize_t i = 0; i < n; i++) {
+        const double *m = D + 16 * i;
+        double *o = out + 3 * i;
+        o[0] = sqrt((m[3] * m[3] + m[7] * m[7]) + m[11] * m[11]);
+        double diag[3];
+        for (int c = 0; c < 3; c++) {
+            const double nc = sqrt((m[c] * m[c] + m[4 + c] * m[4 + c]) + m[8 + c] * m[8 + c]);
+            diag[c] = m[5 * c] / (nc > 0 ? nc : 1.0);
+        }
+        o[1] = clamp_nan(((diag[0] + diag[1]) + diag[2] - 1.0) / 2.0, -1.0, 1.0);
+        double lin = 0.0;
+        int first = 1;
+        for (int r = 0; r < 3 && !isnan(lin); r++)
+            for (int c = 0; c < 3; c++) {
+                const double v = fabs(m[4 * r + c] - (r == c ? 1.0 : 0.0));
+                if (first || isnan(v) || v > lin) {
+                    lin = v;
+                    first = 0;
+                    if (isnan(v))
+                        break;
+                }
+            }
+        o[2] = lin;
+    }
+    Py_END_ALLOW_THREADS
+    release(&b);
+    Py_RETURN_NONE;
+}
+
 static PyMethodDef methods[] = {
+    {"mismatch", mismatch, METH_VARARGS,
+     "mismatch(d, out, n): (|translation|, cos angle, linear error) of n 4x4 matrices against identity."},
     {"frames", frames, METH_VARARGS,
      "frames(m, out, n): (finite, shear, det, column norms) of n 4x4 matrices' bases into out (n, 6)."},
     {"sample", sample, METH_VARARGS,

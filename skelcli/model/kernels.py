@@ -96,3 +96,14 @@ def frames(m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarra
     _kernel().frames(np.ascontiguousarray(m, dtype=np.float64), out, n)
     return out[:, 0].astype(bool).reshape(lead), out[:, 1].reshape(lead), out[:, 2].reshape(lead), \
         out[:, 3:].reshape(lead + (3,))
+
+
+def mismatch(d: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(|translation|, cosine of the rotation angle, max |basis - I|) of (n, 4, 4) matrices:
+    check/skins._mismatch's steps in its order, one pass in C."""
+    import numpy as np
+
+    n = len(d)
+    out = np.empty((n, 3))
+    _kernel().mismatch(np.ascontiguousarray(d, dtype=np.float64), out, n)
+    return out[:, 0], out[:, 1], out[:, 2]

@@ -4,6 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from ...errors import plural
+from ...model import kernels
 from ...model.rest import bind_spaces
 from ...model.transforms import inverse
 from .context import Ctx
@@ -275,16 +276,22 @@ def _mismatch(ctx: Ctx, d, size: float):
     """(bad mask, translation error, angle in degrees, linear error, size, d) of d vs identity.
     The angle is that of the basis with unit columns: only the trace of that basis is needed,
     so only its diagonal is divided out (the same numbers as the whole division's trace)."""
-    dt = np.linalg.norm(d[:, :3, 3], axis=-1)
-    b = d[:, :3, :3]
-    n = np.sqrt((b[:, 0] * b[:, 0] + b[:, 1] * b[:, 1]) + b[:, 2] * b[:, 2])  # column norms, linalg.norm's sums
-    diag = np.diagonal(b, axis1=-2, axis2=-1) / np.where(n > 0, n, 1.0)
-    cosang = np.minimum(np.maximum(((diag[:, 0] + diag[:, 1]) + diag[:, 2] - 1.0) / 2.0, -1.0), 1.0)
+    dt, cosang, lin = kernels.mismatch(d) if kernels.active else _mismatch_numpy(d)
     angle = np.degrees(np.arccos(cosang))
-    lin = np.abs(b - EYE3).max(axis=(-2, -1))
     tol = ctx.limit("SK305")  # float32 data composed along a chain
     bad = ~((dt <= tol * size) & (lin <= tol))
     return bad, dt, angle, lin, size, d
+
+
+def _mismatch_numpy(d: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(|translation|, cos angle, max |basis - I|): what the kernel computes, in numpy."""
+    with np.errstate(all="ignore"):
+        dt = np.linalg.norm(d[:, :3, 3], axis=-1)
+        b = d[:, :3, :3]
+        n = np.sqrt((b[:, 0] * b[:, 0] + b[:, 1] * b[:, 1]) + b[:, 2] * b[:, 2])  # column norms, linalg.norm's sums
+        diag = np.diagonal(b, axis1=-2, axis2=-1) / np.where(n > 0, n, 1.0)
+        cosang = np.minimum(np.maximum(((diag[:, 0] + diag[:, 1]) + diag[:, 2] - 1.0) / 2.0, -1.0), 1.0)
+        return dt, cosang, np.abs(b - EYE3).max(axis=(-2, -1))
 
 
 def check_bones(ctx: Ctx) -> None:
