@@ -424,9 +424,9 @@ def target5(rep: Report, repeat: int):
         root = lint if "200" in label else CORPUS / "gltf-validator"
         warm = str(DATA / f"cache5-{abs(hash(label))}")
         cmds = {"validator": val + [f"@{listing}"],
-                "check --jobs 1": [SKELCLI, "check", str(root), "-f", "json", "--jobs", "1", "--no-cache"],
-                "check --jobs 2": [SKELCLI, "check", str(root), "-f", "json", "--jobs", "2", "--no-cache"],
-                "check --jobs 2, warm cache": [SKELCLI, "check", str(root), "-f", "json", "--jobs", "2",
+                "check --jobs 1": [SKELCLI, "check", str(root), "--format", "json", "--jobs", "1", "--no-cache"],
+                "check --jobs 2": [SKELCLI, "check", str(root), "--format", "json", "--jobs", "2", "--no-cache"],
+                "check --jobs 2, warm cache": [SKELCLI, "check", str(root), "--format", "json", "--jobs", "2",
                                                "--cache-dir", warm]}
         t = compare(cmds, max(3, repeat // 2), env=env)
         for k, v in t.items():
@@ -437,7 +437,7 @@ def target5(rep: Report, repeat: int):
                    f"(warm cache {t['check --jobs 2, warm cache'] / t['validator']:.2f}×)", "≤ 0.5×, ≥ 250 files/s",
                    r <= 0.5 and rate >= 250 if "200" in label else r <= 0.5)
     rep.table(["files", "tool", "n", "wall", "files/s", "time / validator's"], rows)
-    rep.note("`check -f json`; the cold rows run with `--no-cache`, the warm row reads the entries its warm-up "
+    rep.note("`check --format json` (the command line of issue 17); the cold rows run with `--no-cache`, the warm row reads the entries its warm-up "
              "round wrote. Both sides are whole processes (node start-up and module load included for the validator; "
              "Python start-up, imports and worker processes for skelcli).")
 

@@ -261,14 +261,16 @@ def test_parallel_runner_gives_the_serial_answers_in_order(jobs):
 
 
 def _forking():
-    if __import__("multiprocessing").get_start_method() != "fork":
-        pytest.skip("the shared runner forks (Linux); other platforms use the pool")
+    from skelcli.commands.check import runner
+
+    if not runner.FORKS:
+        pytest.skip("the shared runner forks (Linux, BSD); other platforms use a pool")
 
 
-def test_parallel_runner_relints_what_a_dead_child_took(monkeypatch):
+def test_parallel_runner_relints_what_a_dead_child_took():
     """A child that dies holding a file (here: os._exit on the first one it takes) leaves
     that file to the parent."""
-    from skelcli.commands.check import runner
+    from skelcli.commands.check import parallel
     from skelcli.commands.check.findings import Finding
 
     _forking()
@@ -279,15 +281,14 @@ def test_parallel_runner_relints_what_a_dead_child_took(monkeypatch):
             os._exit(3)
         return [Finding("SK101", "error", "/p", args[0], None)], None, None
 
-    monkeypatch.setattr(runner, "_work", work)
     files = [(f"file{k}.gltf", None, False) for k in range(30)]
-    assert list(runner._shared(files, 3)) == [work(f) for f in files]
+    assert list(parallel.answers(files, 3, work)) == [work(f) for f in files]
 
 
-def test_parallel_runner_answers_larger_than_a_pipe(monkeypatch):
+def test_parallel_runner_answers_larger_than_a_pipe():
     """Answers over a pipe's 64 KiB arrive whole and in order while the parent lints its own
     files, and the children did answer some of them."""
-    from skelcli.commands.check import runner
+    from skelcli.commands.check import parallel
     from skelcli.commands.check.findings import Finding
 
     _forking()
@@ -296,11 +297,40 @@ def test_parallel_runner_answers_larger_than_a_pipe(monkeypatch):
         big = [Finding("SK213", "warning", f"/nodes/{k}", args[0] * 40, None) for k in range(600)]
         return big, str(os.getpid()), None
 
-    monkeypatch.setattr(runner, "_work", work)
     files = [(f"file{k}.gltf", None, False) for k in range(40)]
-    got = list(runner._shared(files, 2))
+    got = list(parallel.answers(files, 2, work))
     assert [g[0] for g in got] == [work(f)[0] for f in files]
     assert len({g[1] for g in got}) == 2  # both processes linted
+
+
+def test_parallel_runner_stopped_early_leaves_no_child():
+    """A consumer that stops (an error while storing, Ctrl-C) ends and reaps the children."""
+    import time
+
+    from skelcli.commands.check import parallel
+
+    _forking()
+
+    def work(args):
+        time.sleep(0.01)
+        return args[0]
+
+    g = parallel.answers([(k,) for k in range(200)], 3, work)
+    assert next(g) == 0
+    g.close()
+    with pytest.raises(ChildProcessError):
+        os.waitpid(-1, os.WNOHANG)
+
+
+def test_parallel_check_imports_no_multiprocessing():
+    """The forked runner is built on os.fork and pipes: multiprocessing's import is start-up."""
+    _forking()
+    probe = ("import sys; from skelcli.commands.check.runner import check_files, collect; "
+             "from skelcli.commands.check.config import Settings; "
+             f"r = check_files(collect([{str(LINT)!r}]), Settings(), jobs=2); "
+             "print(len(r), 'multiprocessing' in sys.modules)")
+    got = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
+    assert got.stdout.split() == [str(len(list(LINT.glob("*.gltf")))), "False"]
 
 
 def test_shards_partition_the_files():

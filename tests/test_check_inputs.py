@@ -111,3 +111,35 @@ def test_progress_bar_only_when_asked(capsys, monkeypatch):
     monkeypatch.setattr(sys, "stderr", err2)
     check_files(files, Settings(), jobs=1)  # not a terminal: nothing
     assert err2.getvalue() == ""
+
+
+def test_walk_finds_what_os_walk_finds(tmp_path):
+    """The scandir walk against os.walk with a stat per file: links to files are followed,
+    links to folders are not, FIFOs are left out, dangling links are kept (reported unreadable),
+    folders named like assets are not files."""
+    import os
+
+    from skelcli.commands.check import runner
+
+    def reference(d):
+        out = []
+        for root, _, files in os.walk(d):
+            for f in files:
+                p = os.path.join(root, f)
+                if f.lower().endswith(runner.EXTENSIONS) and not runner._special(p):
+                    out.append(p)
+        return sorted(out)
+
+    d = tmp_path
+    (d / "a" / "b").mkdir(parents=True)
+    (d / "dir.gltf").mkdir()
+    for f in ("a/x.gltf", "a/b/y.GLB", "z.txt", "a/b/c.vrma"):
+        (d / f).write_text("{}")
+    os.mkfifo(d / "a" / "fifo.gltf")
+    os.symlink(d / "a" / "x.gltf", d / "link.gltf")
+    os.symlink(d / "nowhere.gltf", d / "dangling.gltf")
+    os.symlink(d / "a", d / "dirlink")
+    os.symlink(d / "a" / "fifo.gltf", d / "fifolink.gltf")
+    got = sorted(runner._walk(str(d)))
+    assert got == reference(str(d))
+    assert [os.path.relpath(p, d) for p in got] == ["a/b/c.vrma", "a/b/y.GLB", "a/x.gltf", "dangling.gltf", "link.gltf"]

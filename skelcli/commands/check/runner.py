@@ -18,6 +18,7 @@ from ...rules import UNREADABLE
 
 EXTENSIONS = (".gltf", ".glb", ".vrm", ".vrma")  # VRM avatars and clips are GLB
 MANY_FILES = 16  # from here on: one process per CPU by default, and a progress bar on a terminal
+FORKS = hasattr(os, "fork") and sys.platform != "darwin"  # --jobs forks children (parallel.py)
 
 
 def collect(paths: tuple[str, ...] | list[str]) -> list[str]:
@@ -47,11 +48,28 @@ def _expand(p: str) -> list[str]:
 
 
 def _walk(d: str) -> list[str]:
-    out = []
-    for root, dirs, files in os.walk(d):
-        dirs.sort()
-        out.extend(os.path.join(root, f) for f in files
-                   if f.lower().endswith(EXTENSIONS) and not _special(os.path.join(root, f)))
+    """The asset files under ``d``, as ``os.walk`` finds them (links to folders not followed,
+    unreadable folders skipped), with the entry types the directory listing already holds:
+    a stat only for links."""
+    out, todo = [], [d]
+    while todo:
+        top = todo.pop()
+        try:
+            entries = list(os.scandir(top))
+        except OSError:
+            continue
+        for e in entries:
+            try:
+                is_dir = e.is_dir()
+            except OSError:  # pragma: no cover - vanished meanwhile
+                continue
+            if is_dir:
+                if not e.is_symlink():
+                    todo.append(e.path)
+            elif e.name.lower().endswith(EXTENSIONS):
+                special = _special(e.path) if e.is_symlink() else not e.is_file(follow_symlinks=False)
+                if not special:
+                    out.append(e.path)
     return out
 
 
@@ -110,85 +128,6 @@ def _work(args: tuple[str, Options, bool]) -> tuple[list[Finding], str | None, l
         return [_finding("SK000", "", detail=f"check failed: {type(e).__name__}: {e}")], None, None
 
 
-def _shared(work: list, jobs: int):
-    """``_work``'s answers for ``work``, in order, from this process and ``jobs - 1`` forked
-    children. Each process takes the next file from a shared counter, so a few large files
-    cannot leave a process idle, and this process lints too instead of waiting on a pool (a
-    third process on two cores). The children inherit ``work`` and the imported rules; they
-    send each answer through a pipe, which this process drains between its own files. A file a
-    dead child took and never answered is linted here."""
-    import multiprocessing as mp
-
-    from . import lint  # noqa: F401  imported once, before forking: inherited by every child
-
-    ctx = mp.get_context("fork")
-    counter = ctx.Value("q", 0)
-    conns, procs = [], []
-    try:
-        for _ in range(jobs - 1):
-            recv, send = ctx.Pipe(duplex=False)
-            proc = ctx.Process(target=_child, args=(work, counter, send), daemon=True)
-            proc.start()
-            send.close()
-            conns.append(recv)
-            procs.append(proc)
-        done: dict[int, tuple] = {}
-        nxt = 0
-        while True:
-            i = _take(counter)
-            if i >= len(work):
-                break
-            done[i] = _work(work[i])
-            _drain(conns, done, block=False)
-            while nxt in done:
-                yield done.pop(nxt)
-                nxt += 1
-        while conns:  # the children's last answers
-            _drain(conns, done, block=True)
-        for i in range(nxt, len(work)):
-            yield done.pop(i) if i in done else _work(work[i])
-    finally:
-        for proc in procs:
-            if proc.is_alive():
-                proc.terminate()
-            proc.join()
-
-
-def _take(counter) -> int:
-    with counter.get_lock():
-        i = counter.value
-        counter.value = i + 1
-    return i
-
-
-def _child(work: list, counter, send) -> None:
-    import signal
-
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's: it stops the children
-    try:
-        while (i := _take(counter)) < len(work):
-            send.send((i, _work(work[i])))
-    finally:
-        send.close()
-
-
-def _drain(conns: list, done: dict, block: bool) -> None:
-    """Receive what the children have sent (with ``block``: wait for one of them first); a
-    child that closed its pipe is removed from ``conns``."""
-    from multiprocessing.connection import wait
-
-    ready = wait(conns) if block else [c for c in conns if c.poll()]
-    for c in ready:
-        try:
-            while True:
-                i, answer = c.recv()
-                done[i] = answer
-                if not c.poll():
-                    break
-        except (EOFError, OSError):
-            conns.remove(c)
-
-
 def check_files(files: list[str], s: Settings, jobs: int | None = None, allow_outside: bool = False,
                 progress: bool | None = None, cache: "Cache | None" = None) -> list[FileResult]:
     """Check ``files`` (in order) and apply the settings' filters and severities. With a
@@ -215,15 +154,16 @@ def check_files(files: list[str], s: Settings, jobs: int | None = None, allow_ou
     pool = None
     if jobs == 1:
         answers = map(_work, work)
-    else:
+    elif FORKS:
+        from . import lint  # noqa: F401  imported once, before forking: inherited by every child
+        from .parallel import answers as shared
+
+        answers = shared(work, jobs, _work)
+    else:  # macOS (fork is unsafe beside its system libraries), Windows: a pool of spawned workers
         import multiprocessing as mp
 
-        mpc = mp.get_context()  # the platform's default (fork is unsafe on macOS)
-        if mpc.get_start_method() == "fork":
-            answers = _shared(work, jobs)
-        else:
-            pool = mpc.Pool(jobs)
-            answers = pool.imap(_work, work, chunksize=max(1, min(64, len(work) // (jobs * 4))))
+        pool = mp.get_context("spawn").Pool(jobs)
+        answers = pool.imap(_work, work, chunksize=max(1, min(64, len(work) // (jobs * 4))))
     try:
         for i, (found, digest, deps) in zip(todo, answers):
             raw[i] = found

@@ -37,8 +37,7 @@ def render_text(results, out, fail_on, colour) -> None:
 def render_json(results, out, fail_on, colour) -> None:
     doc = {"files": [{"file": r.file, "findings": [finding_json(f) for f in r.findings]} for r in results],
            "summary": summary(results)}
-    json.dump(doc, out, indent=1)
-    out.write("\n")
+    out.write(json.dumps(doc, indent=1) + "\n")  # one write, not one per token
 
 
 def statistics(results: list[FileResult]) -> list[dict]:
