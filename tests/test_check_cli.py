@@ -394,3 +394,52 @@ def test_hostile_names_stay_well_formed(tmp_path):
     code, out = run(p, "-f", "github")
     assert "file=" + str(p).replace("%", "%25").replace(",", "%2C").replace(":", "%3A") in out
     json.loads(run(p, "-f", "sarif")[1])
+
+
+# ------------------------------------------------------------------ config pre-filter
+DEFINES = ['[tool.skelcli]\nselect = ["SK1"]', '[ tool . skelcli ]\n', '[tool."skelcli"]', "['tool'.skelcli.thresholds]",
+           '[[tool.skelcli.x]]', 'tool.skelcli.select = ["a"]', 'tool . "skelcli" = {select = []}',
+           'tool = { skelcli = { select = [] } }', '[tool]\nskelcli = { select = [] }', '[tool]\nskelcli.select = []',
+           "[ 'tool' ]\n'skelcli'.select = []", '  [tool.skelcli]  # a comment']
+NAMES = ['[project]\nname = "skelcli"', '[project.scripts]\nskelcli = "skelcli.cli:main"',
+         '[project]\ndependencies = ["skelcli>=1"]', '[tool.ruff]\nline-length = 120', '# skelcli', '']
+
+
+@pytest.mark.parametrize("text", DEFINES)
+def test_config_prefilter_never_misses_a_table(text):
+    import tomllib
+
+    from skelcli.commands.check.config import may_configure
+
+    assert "skelcli" in tomllib.loads(text)["tool"] and may_configure(text)
+
+
+@pytest.mark.parametrize("text", NAMES)
+def test_config_prefilter_skips_a_project_that_only_names_skelcli(text):
+    import tomllib
+
+    from skelcli.commands.check.config import may_configure
+
+    assert "skelcli" not in (tomllib.loads(text).get("tool") or {}) and not may_configure(text)
+
+
+def test_config_prefilter_on_mixed_documents():
+    """Random documents of those pieces: whenever TOML holds tool.skelcli, the filter says so."""
+    import random
+    import tomllib
+
+    from skelcli.commands.check.config import may_configure
+
+    rng = random.Random(17)
+    pieces = [t for t in DEFINES + NAMES if t]
+    seen = 0
+    for _ in range(300):
+        text = "\n".join(rng.sample(pieces, rng.randint(1, 3)))
+        try:
+            doc = tomllib.loads(text)
+        except tomllib.TOMLDecodeError:
+            continue  # a table defined twice
+        if "skelcli" in (doc.get("tool") or {}):
+            seen += 1
+            assert may_configure(text), text
+    assert seen > 50

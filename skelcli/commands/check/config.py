@@ -19,6 +19,26 @@ def _toml():
     return tomllib
 
 
+_TOOL, _SKELCLI = r"""(?:tool|"tool"|'tool')""", r"""(?:skelcli|"skelcli"|'skelcli')"""
+_DEFINES = (  # every TOML spelling that can define the key tool.skelcli
+    rf"^\s*\[\[?\s*{_TOOL}\s*\.\s*{_SKELCLI}\s*[\].]",  # [tool.skelcli], [tool . "skelcli".x], [[tool.skelcli.y]]
+    rf"^\s*{_TOOL}\s*\.\s*{_SKELCLI}\s*[.=]",  # tool.skelcli.select = ... (a dotted key)
+    rf"^\s*{_TOOL}\s*=",  # tool = {{ skelcli = ... }} (an inline table)
+)
+_IN_TOOL = (rf"^\s*\[\s*{_TOOL}\s*\]", rf"^\s*{_SKELCLI}\s*[.=]")  # [tool] ... skelcli = {{...}}
+
+
+def may_configure(text: str) -> bool:
+    """Whether a pyproject.toml's text can hold a [tool.skelcli] table: a test that never says
+    no to one, so that the TOML parser (≈ 9 ms with its import) runs only where it may find one
+    (a project naming skelcli as a dependency or script has none)."""
+    if "skelcli" not in text:
+        return False
+    import re
+
+    return any(re.search(p, text, re.M) for p in _DEFINES) or all(re.search(p, text, re.M) for p in _IN_TOOL)
+
+
 KEYS = ("select", "ignore", "fail-on", "tolerance", "thresholds", "max-joints", "max-depth", "severity",
         "per-path-ignores", "humanoid")
 
@@ -48,7 +68,7 @@ def find_config(start: Path | None = None) -> Path | None:
         if p.is_file():
             try:
                 text = p.read_text(encoding="utf-8")
-                if "skelcli" not in text:  # no [tool.skelcli] table can be in it: no TOML parse
+                if not may_configure(text):  # no [tool.skelcli] table can be in it: no TOML parse
                     continue
                 tomllib = _toml()
                 data = tomllib.loads(text)
