@@ -429,3 +429,29 @@ def test_tree_json_text_escapes_names(tmp_path):
     h = doc.scene_hierarchy().hierarchy
     assert output.hierarchy_json_text(h) == json.dumps(output.hierarchy_json(h))
     assert json.loads(output.hierarchy_json_text(h))["nodes"][5]["name"] == names[5]
+
+
+def test_quiet_is_errstate_ignore_and_cheap_when_nested():
+    """fp.quiet: numpy's warnings off inside (nested or not), the caller's state back after,
+    and a thread keeps its own state (the flag is a context variable, as numpy's state is)."""
+    import threading
+    import warnings
+
+    from skelcli.file.fp import quiet
+
+    before = np.geterr()
+    with quiet():
+        assert set(np.geterr().values()) == {"ignore"}
+        with quiet():
+            with warnings.catch_warnings():
+                warnings.simplefilter("error")
+                assert np.isnan(np.zeros(1) / np.zeros(1))[0]
+        assert set(np.geterr().values()) == {"ignore"}
+        seen = {}
+        t = threading.Thread(target=lambda: seen.update(np.geterr()))
+        t.start()
+        t.join()
+        assert seen == before  # a new thread starts from the defaults
+        with quiet():
+            pass
+    assert np.geterr() == before

@@ -3,7 +3,8 @@
 ``document`` (JSON and GLB containers, buffers, URIs; size-checked, never outside the asset's
 folder), ``jsonspans`` (source positions of JSON pointers), ``accessors`` (typed arrays of
 accessor data, sparse and normalized), ``meshopt`` / ``draco`` (compressed data),
-``edit`` (the byte-preserving editor `skelcli fix` writes with).
+``edit`` (the byte-preserving editor `skelcli fix` writes with), ``fp`` (numpy's floating-point
+warnings off, cheaply when nested).
 
 May import: the standard library, numpy, ``skelcli.errors``, ``skelcli.limits``. Nothing above.
 """

@@ -7,9 +7,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .document import Document, get_int, get_str, index, opt_index
-from .views import view_bytes
 from ..errors import AssetError
+from .document import Document, get_int, get_str, index, opt_index
+from .fp import quiet
+from .views import view_bytes
 
 COMPONENTS = {  # componentType: (numpy dtype, size, normalization divisor, signed)
     5120: (np.dtype("i1"), 1, 127.0, True),
@@ -132,7 +133,7 @@ def _convert(raw: np.ndarray, info: AccessorInfo, as_float: bool) -> np.ndarray:
     dtype, _, divisor, signed = COMPONENTS[info.ctype]
     if not as_float:
         return np.array(raw, dtype=np.int64 if dtype.kind != "f" else np.float64)
-    with np.errstate(invalid="ignore"):  # a signalling NaN in the data: NaN, checked by the callers
+    with quiet():  # a signalling NaN in the data: NaN, checked by the callers
         out = np.array(raw, dtype=np.float64)
     if info.normalized and divisor is not None:
         out /= divisor

@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..file.fp import quiet
 from . import bulk, transforms
 from .diagnostics import numbers
 
@@ -62,7 +63,7 @@ class RestPose:
             mats = dict(zip(mi.tolist(), mv.reshape(-1, 4, 4).transpose(0, 2, 1)))
         else:
             mats = self._read(reader, nodes, diags)
-        with np.errstate(all="ignore"):  # huge (finite) values overflow: fk reports the node
+        with quiet():  # huge (finite) values overflow: fk reports the node
             self.local = transforms.compose(self.t, self.r, self.s)
             self.local_unit = transforms.compose(self.t, transforms.unit_quaternions(self.r), self.s)
         if mats:
@@ -71,7 +72,7 @@ class RestPose:
             self.local[idx] = m
             self.local_unit[idx] = m
             self.has_matrix[idx] = True
-            with np.errstate(all="ignore"):
+            with quiet():
                 self.t[idx], self.r[idx], self.s[idx] = transforms.decompose(m)
 
     def _read(self, reader: "Reader", nodes: list, diags: list) -> dict[int, np.ndarray]:

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..file.fp import quiet
 from . import kernels
 
 # Unit-length leeway for quaternions written with few digits (as the glTF-Validator allows).
@@ -17,7 +18,7 @@ def unit_quaternions(q: np.ndarray) -> np.ndarray:
     """(..., 4) quaternions scaled to unit length (zero ones stay zero): the one
     normalisation skelcli applies, where the spec asks for it (Appendix C) or a rule measures."""
     q = np.asarray(q, dtype=np.float64)
-    with np.errstate(all="ignore"):
+    with quiet():
         n = np.linalg.norm(q, axis=-1, keepdims=True)
         return np.where(n > 0, q / np.where(n > 0, n, 1.0), q)
 
@@ -26,7 +27,7 @@ def inverse(m: np.ndarray) -> np.ndarray:
     """Inverses of (..., 4, 4) matrices; NaN where one is singular or not finite (instead of
     numpy's LinAlgError for the whole batch): rules measure what they can and skip the rest."""
     m = np.asarray(m, dtype=np.float64)
-    with np.errstate(all="ignore"):
+    with quiet():
         try:
             return np.linalg.inv(m)
         except np.linalg.LinAlgError:

@@ -14,9 +14,10 @@ from typing import Any
 import numpy as np
 
 from ...file.document import Document
+from ...file.fp import quiet
 from ...model.animation import sample_valid
-from ...model.reader import Reader
 from ...model.diagnostics import Diagnostic
+from ...model.reader import Reader
 from ...rules import BY_CODE, FLOOR, RANK, VISIBLE
 from .findings import Finding, Options
 
@@ -163,7 +164,7 @@ class Ctx:
         from ...model.fk import solve_fk
 
         sub = Subset(self.reader)
-        with np.errstate(all="ignore"):
+        with quiet():
             world = solve_fk(sub.parents, self.rest.local_unit[sub.nodes])
         return sub, world
 

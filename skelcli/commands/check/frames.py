@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ...file.fp import quiet
 from ...model import kernels, transforms
 from ...model.fk import solve_fk
 from ...limits import CHECK_BATCH_MATRICES
@@ -29,7 +30,7 @@ def measures_numpy(m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, n
     """``measures`` in numpy, per component: one elementwise pass per term over every matrix
     of a clip at once (numpy's batched ``det`` and ``einsum`` cost microseconds per 3×3); the
     sums run in the order of ``linalg.norm`` and of the Gram matrix."""
-    with np.errstate(all="ignore"):
+    with quiet():
         finite = np.isfinite(m).all(axis=(-2, -1))
         b = m[..., :3, :3]
         if not finite.all():
@@ -130,7 +131,7 @@ def _fmt(v) -> str:
 
 def _rotating(ctx: Ctx, rest, tol: float) -> np.ndarray:
     """Nodes with a non-identity rest rotation or an animated rotation."""
-    with np.errstate(all="ignore"):
+    with quiet():
         rq = unit_quaternions(rest.r)
         rot = (1.0 - np.abs(rq[:, 3])) > tol
         if rest.has_matrix.any():
@@ -284,7 +285,7 @@ def _similarities(ctx: Ctx, sub: Subset, trs, lim: float) -> bool:
             moves.append(tr.values * (2.0 + 2.0 * span))  # |Hermite| <= 2·max|p| + 2·dt·max|m|
     sc = np.concatenate(scales)
     levels = len(sub.hierarchy.levels) - 1
-    with np.errstate(all="ignore"):
+    with quiet():
         lo, hi = sc.min(axis=1), sc.max(axis=1)
         if not (lo > 0).all():
             return False
@@ -306,7 +307,7 @@ def _animated_world(ctx: Ctx, sub: Subset, trs, times: np.ndarray) -> np.ndarray
     s = np.broadcast_to(rest.s[sub.nodes], (f, m, 3)).copy()
     dest = {"translation": t, "scale": s}
     rotations = {}  # flat joint -> its sampled rotations (the last channel on a joint wins, as for t and s)
-    with np.errstate(all="ignore"):
+    with quiet():
         for tr in trs:
             v = tr.sample(times)
             if v is None:

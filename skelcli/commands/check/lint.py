@@ -3,9 +3,9 @@ from __future__ import annotations
 
 from typing import Callable
 
-import numpy as np
 
 from ...file.document import Document
+from ...file.fp import quiet
 from ...errors import AssetError
 # What every check reads on its first file (a node graph, accessor data), imported here rather
 # than lazily: the parent imports this module before forking the --jobs workers
@@ -48,7 +48,7 @@ def _lint(path: str, opts: Options, record) -> tuple[list[Finding], Document | N
     except Exception as e:  # pragma: no cover - last resort, never a traceback
         return [_finding("SK000", "", detail=f"cannot read: {type(e).__name__}: {e}")], None
     ctx = Ctx(doc, opts)
-    with np.errstate(all="ignore"):
+    with quiet():  # the families' own numpy regions then cost nothing to enter
         for name, fn in (("reader", _read),) + FAMILIES:
             try:
                 fn(ctx)

@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from ...errors import AssetError
+from ...file.fp import quiet
 from ...model.transforms import inverse
 from .context import Ctx
 from .primitives import joint_sets, primitives
@@ -26,7 +27,7 @@ def blend(mats: np.ndarray, p: np.ndarray, idx: np.ndarray, w: np.ndarray) -> np
     """Σ_c w_c · (mats[idx_c] · p) for (J, 4, 4) matrices and (V, 3) points (one influence at a
     time: (V, 3, 4) temporaries, never (V, C, 4, 4))."""
     out = np.zeros((len(p), 3))
-    with np.errstate(all="ignore"):
+    with quiet():
         for c in range(idx.shape[1]):
             m = mats[idx[:, c], :3, :]
             out += w[:, c, None] * (np.einsum("vij,vj->vi", m[:, :, :3], p) + m[:, :, 3])
@@ -196,7 +197,7 @@ class Geometry:
         if key in self._clouds:
             return self._clouds[key]
         ctx, k = self.ctx, int(self.sub.flat[node])
-        with np.errstate(all="ignore"):
+        with quiet():
             inv = inverse(self.world[k]) if np.isfinite(self.world[k]).all() else None
         xs, ws = [], []
         if inv is not None and np.isfinite(inv).all():
@@ -227,7 +228,7 @@ class Geometry:
         x, w = self.cloud(node, subtree)
         if not len(x):
             return 0.0
-        with np.errstate(all="ignore"):
+        with quiet():
             d = w * np.linalg.norm(x @ np.asarray(e).T, axis=-1)
         d = d[np.isfinite(d)]
         return float(d.max()) if len(d) else 0.0

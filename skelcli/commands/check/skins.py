@@ -4,6 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from ...errors import plural
+from ...file.fp import quiet
 from ...model import kernels
 from ...model.rest import bind_spaces
 from ...model.transforms import inverse
@@ -146,7 +147,7 @@ def _check_ibm_data(ctx: Ctx, s: int, ptr: str, acc: int, joints: list[int | Non
     usable = finite.copy()
     sheared = []  # (displacement, k, label): one SK304 per skin, the largest
     n = min(len(m), len(joints))
-    with np.errstate(all="ignore"):  # the per-joint tests, as arrays (the loop visits the flagged only)
+    with quiet():  # the per-joint tests, as arrays (the loop visits the flagged only)
         fin = finite[:n]
         bad_row = fin & (np.abs(m[:n, 3] - [0, 0, 0, 1]).max(axis=-1) > ctx.limit("SK301"))
         over = fin & ~bad_row & (shear[:n] > ctx.limit("SK304"))
@@ -183,7 +184,7 @@ def _ibm_size(ctx: Ctx, ibm: np.ndarray, j: int | None) -> float:
     vertices bound to the joint (its rest frame stands in for the bind frame)."""
     if j is None:
         return 0.0
-    with np.errstate(all="ignore"):
+    with quiet():
         e = similarity_error(inverse(ibm)[:3, :3])
     return geometry(ctx).displacement(j, e, subtree=False)
 
@@ -246,7 +247,7 @@ def _bind_size(ctx: Ctx, s: int, ks: list[int], d: np.ndarray, ibm: np.ndarray) 
     sm = geometry(ctx).mesh(s)
     dev = np.zeros((len(ctx.skin_joints(s)), 4, 4))
     dev[ks] = d - np.eye(4)
-    with np.errstate(all="ignore"):
+    with quiet():
         if sm is not None:
             dist = np.linalg.norm(blend(dev, sm.p, sm.idx, sm.w), axis=-1)
         else:
@@ -285,7 +286,7 @@ def _mismatch(ctx: Ctx, d, size: float):
 
 def _mismatch_numpy(d: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(|translation|, cos angle, max |basis - I|): what the kernel computes, in numpy."""
-    with np.errstate(all="ignore"):
+    with quiet():
         dt = np.linalg.norm(d[:, :3, 3], axis=-1)
         b = d[:, :3, :3]
         n = np.sqrt((b[:, 0] * b[:, 0] + b[:, 1] * b[:, 1]) + b[:, 2] * b[:, 2])  # column norms, linalg.norm's sums
@@ -317,7 +318,7 @@ def check_bones(ctx: Ctx) -> None:
         ks = ks[near[ks] >= 0]
         if not len(ks):
             continue
-        with np.errstate(all="ignore"):
+        with quiet():
             size = max(1e-12, float(np.ptp(pos[sub.flat[jset]], axis=0).max()))
             dist = np.linalg.norm(pos[ks] - pos[near[ks]], axis=-1)
         zero = ks[np.isfinite(dist) & (dist <= tol * size)].tolist()
