@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
@@ -64,6 +63,10 @@ class Ctx:
         self.findings: list[Finding] = []
         self.geometry = None  # magnitude.geometry(ctx): finding sizes, made when a sized rule fires
         self.bind_mismatch: set[int] = set()  # skins SK305 found (the skin family runs before meshes)
+        # The reader's view, bound once: the families call these hundreds of times per file.
+        r = self.reader
+        self.arr, self.item, self.count, self.ref = r.array, r.item, r.count, r.ref
+        self.accessor, self.read, self.label, self.skin_joints = r.accessor, r.read, r.label, r.skin_joints
 
     # ------------------------------------------------------------ findings
     def add(self, code: str, ptr: str, *, severity: str | None = None, magnitude: float | None = None,
@@ -98,28 +101,11 @@ class Ctx:
         rule = BY_CODE[d.code]
         self.findings.append(Finding(d.code, rule.severity, d.pointer, d.message, rule.gltf_validator))
 
-    def label(self, i: int | None) -> str:
-        return self.reader.label(i)
-
     # ------------------------------------------------------------ the reader's view
-    def arr(self, key: str, obj: Any = None) -> list:
-        return self.reader.array(key, obj)
-
-    def item(self, key: str, i: int) -> dict:
-        return self.reader.item(key, i)
-
-    def count(self, key: str) -> int:
-        return self.reader.count(key)
-
-    def ref(self, v: Any, key: str) -> int | None:
-        return self.reader.ref(v, key)
-
+    # arr, item, count, ref, accessor, read, label, skin_joints: the reader's methods (__init__)
     def node_name(self, i: int) -> str:
         names = self.reader.graph.names
         return names[i] if 0 <= i < len(names) else ""
-
-    def skin_joints(self, s: int) -> list[int | None]:
-        return self.reader.skin_joints(s)
 
     @property
     def joint_nodes(self) -> set[int]:
@@ -132,12 +118,6 @@ class Ctx:
     @property
     def rest(self):
         return self.reader.rest
-
-    def accessor(self, i: int | None):
-        return self.reader.accessor(i)
-
-    def read(self, i: int | None, as_float: bool = True) -> np.ndarray | None:
-        return self.reader.read(i, as_float)
 
     # ------------------------------------------------------------ shared caches
     @functools.cached_property
