@@ -322,6 +322,18 @@ def test_parallel_runner_stopped_early_leaves_no_child():
         os.waitpid(-1, os.WNOHANG)
 
 
+def test_parallel_runner_leaves_the_collector_as_it_was():
+    """The objects frozen for the children's sake (gc.freeze) are given back to the collector."""
+    import gc
+
+    from skelcli.commands.check import parallel
+
+    _forking()
+    before = gc.get_freeze_count()
+    assert list(parallel.answers([(k,) for k in range(9)], 2, lambda a: a[0] * 2)) == [2 * k for k in range(9)]
+    assert gc.get_freeze_count() == before and gc.isenabled()
+
+
 def test_parallel_check_imports_no_multiprocessing():
     """The forked runner is built on os.fork and pipes: multiprocessing's import is start-up."""
     _forking()

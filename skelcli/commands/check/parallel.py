@@ -13,6 +13,7 @@ it took and never answered is linted here.
 from __future__ import annotations
 
 import fcntl
+import gc
 import os
 import pickle
 import select
@@ -63,6 +64,9 @@ def answers(work: list, jobs: int, run: Callable) -> Iterator:
     done: dict[int, object] = {}
     sys.stdout.flush()
     sys.stderr.flush()
+    # Out of the collector's sight while the children run: a collection touches every object it
+    # tracks, and each touched page shared with a child is then copied (≈ 4 % of a run).
+    gc.freeze()
     try:
         for _ in range(jobs - 1):
             r, w = os.pipe()
@@ -90,6 +94,7 @@ def answers(work: list, jobs: int, run: Callable) -> Iterator:
             os.close(r)
             _stop(pid)
         counter.close()
+        gc.unfreeze()
 
 
 def _child(work: list, run: Callable, counter: Counter, w: int) -> None:
