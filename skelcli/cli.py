@@ -446,10 +446,38 @@ def export(model, animation, skin, fps, euler, output, allow_outside):
 BLAS_THREADS = ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "OMP_NUM_THREADS")
 
 
-def main() -> None:
+def run() -> int | str | None:
+    """The command line of this process (``sys.argv``); the exit code, as SystemExit carries it."""
     for var in BLAS_THREADS:
         os.environ.setdefault(var, "1")
-    cli(prog_name="skelcli")
+    try:
+        cli(prog_name="skelcli")
+    except SystemExit as e:
+        return e.code
+    return 0
+
+
+def main() -> None:
+    """The console script: ``run``, then exit as Python would, without its teardown. Freeing
+    numpy's and the rules' objects one by one costs ≈ 15 ms, a tenth of a small command, and
+    nothing of skelcli needs it: every file it writes is closed and renamed by then. The atexit
+    handlers still run; output is flushed first (a reader that went away reads as success, as
+    for the commands)."""
+    import atexit
+
+    code = run()
+    if code is not None and not isinstance(code, int):
+        print(code, file=sys.stderr)
+        code = 1
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (BrokenPipeError, ValueError):  # closed or gone: nothing is left to say
+            pass
+        except OSError:
+            code = code or 1
+    os._exit(code or 0)
 
 
 if __name__ == "__main__":

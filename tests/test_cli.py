@@ -265,7 +265,7 @@ def test_main_keeps_blas_single_threaded_unless_told(monkeypatch, preset):
             monkeypatch.setenv(var, preset)
     seen = {}
     monkeypatch.setattr(cli_module, "cli", lambda **kw: seen.update({v: os.environ.get(v) for v in cli_module.BLAS_THREADS}))
-    cli_module.main()
+    assert cli_module.run() == 0
     assert seen == {v: preset or "1" for v in cli_module.BLAS_THREADS}
 
 
@@ -274,8 +274,35 @@ def test_the_blas_setting_reaches_numpy_in_a_real_run(tmp_path):
     shows in /proc on Linux; without the setting it starts one per core)."""
     if not os.path.isdir("/proc/self/task"):
         pytest.skip("no /proc: thread counts are read from it")
-    probe = ("import os, sys; from skelcli import cli; cli.cli = lambda **k: None; cli.main(); import numpy; "
+    probe = ("import os, sys; from skelcli import cli; cli.cli = lambda **k: None; cli.run(); import numpy; "
              "print(len(os.listdir('/proc/self/task')))")
     env = {k: v for k, v in os.environ.items() if k not in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "OMP_NUM_THREADS")}
     got = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, env=env, check=True)
     assert int(got.stdout) == 1
+
+
+@pytest.mark.parametrize("argv, code, out, err", [
+    (["--version"], 0, "skelcli", ""),
+    (["tree", "no-such-file.gltf"], 2, "", "skelcli: error: "),
+    (["--help"], 0, "Usage:", ""),
+    (["fk"], 2, "", "skelcli: error: give a MODEL"),
+])
+def test_the_console_entry_exits_as_python_would(tmp_path, argv, code, out, err):
+    """main() leaves without Python's teardown: the exit code, the output (flushed) and the
+    atexit handlers are those of an ordinary exit."""
+    probe = ("import atexit, sys; atexit.register(lambda: print('atexit ran', file=sys.stderr)); "
+             f"sys.argv = ['skelcli'] + {argv!r}; from skelcli.cli import main; main()")
+    r = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, cwd=tmp_path)
+    assert r.returncode == code
+    assert out in r.stdout and err in r.stderr and r.stderr.rstrip().endswith("atexit ran")
+
+
+def test_the_console_entry_is_quiet_when_the_reader_goes_away():
+    """`skelcli tree big | head -1`: the pipe closes early; no traceback, success."""
+    fox = str(FIXTURES / "models" / "Fox" / "Fox.gltf")
+    p = subprocess.Popen([sys.executable, "-m", "skelcli", "tree", fox, "--json"], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE)
+    p.stdout.read(10)
+    p.stdout.close()
+    err = p.stderr.read().decode()
+    assert p.wait(timeout=60) == 0 and err == ""
