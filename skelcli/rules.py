@@ -2,7 +2,7 @@
 messages (the README table and SARIF's ``tool.driver.rules`` are generated from it)."""
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 SEVERITIES = ("info", "warning", "error")  # ascending
 RANK = {s: i for i, s in enumerate(SEVERITIES)}
@@ -31,9 +31,16 @@ class Rule:
         return self.fix is not None and not self.fix.startswith("--")
 
 
+# The rules `skelcli fix` repairs (commands/fix), and how.
+FIXES = {"SK206": "normalise-rotations", "SK305": "--recompute-ibm | --rest-from-bind",
+         "SK308": "remove-duplicate-joints",
+         "SK503": "normalise-weights", "SK601": "normalise-rotation-keys",
+         "SK608": "sign-continuous-rotation-keys", "SK610": "sign-continuous-cubic-keys"}
+
+
 def _r(code, name, severity, message, validator, description, threshold: str = "", limit: float | None = None,
        sized: bool = False) -> Rule:
-    return Rule(code, name, severity, message, validator, description, threshold, limit, sized)
+    return Rule(code, name, severity, message, validator, description, threshold, limit, sized, FIXES.get(code))
 
 
 # Default thresholds (see benchmarks/noise.py and the README, "How the thresholds were chosen"):
@@ -301,12 +308,6 @@ RULES: tuple[Rule, ...] = (
        threshold="offset > 1e-5 × body height", limit=1e-5, sized=True),
 )
 
-# The rules `skelcli fix` repairs (skelcli/fix.py), and how.
-FIXES = {"SK206": "normalise-rotations", "SK305": "--recompute-ibm | --rest-from-bind",
-         "SK308": "remove-duplicate-joints",
-         "SK503": "normalise-weights", "SK601": "normalise-rotation-keys",
-         "SK608": "sign-continuous-rotation-keys", "SK610": "sign-continuous-cubic-keys"}
-RULES = tuple(replace(r, fix=FIXES.get(r.code)) for r in RULES)
 
 BY_CODE: dict[str, Rule] = {r.code: r for r in RULES}
 BY_NAME: dict[str, Rule] = {r.name: r for r in RULES}
