@@ -322,6 +322,48 @@ def test_parallel_runner_stopped_early_leaves_no_child():
         os.waitpid(-1, os.WNOHANG)
 
 
+def test_parallel_counter_gives_every_ticket_once_across_processes():
+    """The record-locked counter under contention: three processes, 3,000 tickets, none twice."""
+    from skelcli.commands.check import parallel
+
+    _forking()
+    counter = parallel.Counter()
+    pipes = []
+    for _ in range(2):
+        r, w = os.pipe()
+        if os.fork() == 0:
+            os.close(r)
+            mine = []
+            while (i := counter.take()) < 3000:
+                mine.append(i)
+            os.write(w, ",".join(map(str, mine)).encode() + b"\n")
+            os._exit(0)
+        os.close(w)
+        pipes.append(r)
+    taken = []
+    while (i := counter.take()) < 3000:
+        taken.append(i)
+    for r in pipes:
+        with os.fdopen(r) as f:
+            taken += [int(x) for x in f.read().strip().split(",") if x]
+    os.waitpid(-1, 0), os.waitpid(-1, 0)
+    counter.close()
+    assert sorted(taken) == list(range(3000))
+
+
+def test_parallel_runner_goes_on_when_fork_fails(monkeypatch):
+    """No process left to fork: this process checks every file itself."""
+    from skelcli.commands.check import parallel
+
+    _forking()
+
+    def no_fork():
+        raise BlockingIOError(11, "Resource temporarily unavailable")
+
+    monkeypatch.setattr(parallel.os, "fork", no_fork)
+    assert list(parallel.answers([(k,) for k in range(5)], 3, lambda a: a[0] + 1)) == [1, 2, 3, 4, 5]
+
+
 def test_parallel_runner_leaves_the_collector_as_it_was():
     """The objects frozen for the children's sake (gc.freeze) are given back to the collector."""
     import gc

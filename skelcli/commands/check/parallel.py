@@ -70,7 +70,12 @@ def answers(work: list, jobs: int, run: Callable) -> Iterator:
     try:
         for _ in range(jobs - 1):
             r, w = os.pipe()
-            pid = os.fork()
+            try:
+                pid = os.fork()
+            except OSError:  # no more processes (a limit, memory): go on with those there are
+                os.close(r)
+                os.close(w)
+                break
             if pid == 0:  # the child: never returns
                 os.close(r)
                 for other in children:
