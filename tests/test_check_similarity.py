@@ -101,17 +101,41 @@ def test_proof_by_scales_agrees_with_the_measured_frames(tmp_path, monkeypatch):
     assert found >= 8    # ...and the anisotropic ones really shear (the comparison is not vacuous)
 
 
-@pytest.mark.parametrize("lim, expect", [(1e-4, True), (1e-12, False)])
-def test_no_proof_below_rounding(tmp_path, lim, expect):
-    """A limit near rounding (``--tolerance 1e-12``) is measured, not proved."""
+def _chain(levels: int) -> dict:
+    """A chain of joints with uniform scales, rotating, with a LINEAR uniform scale key."""
+    rng = np.random.default_rng(levels)
+    b = Builder()
+    prev = None
+    for i in range(levels):
+        j = b.node(f"j{i}", translation=[0.0, 1.0, 0.0], rotation=_quat(rng, 1)[0].tolist(), scale=[1.5, 1.5, 1.5])
+        if prev is None:
+            b.json["scenes"][0]["nodes"].append(j)
+        else:
+            b.child(prev, j)
+        prev = j
+    b.json["skins"] = [{"joints": list(range(levels))}]
+    t = b.accessor(np.array([0.0, 1.0]))
+    out = b.accessor(np.array([[1.0, 1.0, 1.0], [2.0, 2.0, 2.0]]))
+    b.json["animations"] = [{"samplers": [{"input": t, "output": out}],
+                             "channels": [{"sampler": 0, "target": {"node": 0, "path": "scale"}}]}]
+    return b.finish()
+
+
+@pytest.mark.parametrize("levels, lim, expect", [(3, 1e-4, True), (60, 1e-4, True), (3, 1e-12, True),
+                                                  (60, 1e-12, False)])
+def test_rounding_along_the_chain_counts(tmp_path, levels, lim, expect):
+    """The bound adds 1e-14 of shear per level for float64 rounding (about ten times what FK
+    leaves): a limit near that is measured, not proved, on a long chain; what is proved is
+    under the limit when measured."""
     from skelcli.commands.check.context import Ctx
     from skelcli.commands.check.findings import Options
     from skelcli.file.document import Document
 
-    rng = np.random.default_rng(7)
-    doc = Document(write_gltf(tmp_path / "rig.gltf", _rig(rng, 0.0, matrix=False)))
+    doc = Document(write_gltf(tmp_path / "chain.gltf", _chain(levels)))
     ctx = Ctx(doc, Options())
     sub, _ = ctx.rest_world
-    trs = [tr for tr in ctx.tracks if tr.anim == 0]
-    uniform = all(tr.interp != "CUBICSPLINE" for tr in trs if tr.path == "scale")
-    assert frames._similarities(ctx, sub, trs, lim) is (expect and uniform)
+    assert len(sub.hierarchy.levels) - 1 == levels
+    assert frames._similarities(ctx, sub, ctx.tracks, lim) is expect
+    times = frames._sorted_unique(np.concatenate([tr.times for tr in ctx.tracks]))
+    fin, shear, det, _ = frames.measures(frames._animated_world(ctx, sub, ctx.tracks, times))
+    assert fin.all() and (det > 0).all() and shear.max() < levels * 1e-15

@@ -37,7 +37,8 @@ def render_text(results, out, fail_on, colour) -> None:
 def render_json(results, out, fail_on, colour) -> None:
     doc = {"files": [{"file": r.file, "findings": [finding_json(f) for f in r.findings]} for r in results],
            "summary": summary(results)}
-    out.write(json.dumps(doc, indent=1) + "\n")  # one write, not one per token
+    json.dump(doc, out, indent=1)  # streamed: a library's report need not be one string in memory
+    out.write("\n")
 
 
 def statistics(results: list[FileResult]) -> list[dict]:
