@@ -466,6 +466,8 @@ def main() -> None:
     import atexit
 
     code = run()
+    if sys.getprofile() is not None or sys.gettrace() is not None:
+        sys.exit(code)  # a profiler or debugger reports when the interpreter ends: let it
     if code is not None and not isinstance(code, int):
         print(code, file=sys.stderr)
         code = 1

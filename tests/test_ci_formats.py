@@ -436,3 +436,28 @@ def test_short_buffer_file_plural(tmp_path):
     assert r.exit_code == 2
     assert r.stderr == (f"skelcli: error: {p}: /buffers/0/uri: file 'b+its.bin' holds 1 byte, "
                         f"byteLength says {len(binary)}\n")
+
+
+@pytest.mark.parametrize("chunk", [1, 7, 1 << 16])
+def test_write_json_writes_json_dumps_text_in_pieces(chunk):
+    """The reports' writer: json.dump's text (indent 1), in pieces of about ``chunk`` characters."""
+    import io
+    import random
+
+    from skelcli.commands.check.formats.results import write_json
+
+    rng = random.Random(chunk)
+    doc = {"files": [{"file": f"a/é{k}.glb", "findings": [{"code": "SK101", "magnitude": rng.random(), "n": k,
+                                                          "ok": None, "t": True, "s": "x\"\n"}] * (k % 3)}
+                     for k in range(200)], "summary": {"files": 200}, "empty": [], "nested": {}}
+    writes = []
+
+    class Out(io.StringIO):
+        def write(self, s):
+            writes.append(s)
+            return super().write(s)
+
+    out = Out()
+    write_json(doc, out, chunk=chunk)
+    assert out.getvalue() == json.dumps(doc, indent=1)
+    assert len(writes) <= len(out.getvalue()) // chunk + 2

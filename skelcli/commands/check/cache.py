@@ -198,9 +198,11 @@ class Cache:
                 data = json.loads(f.read())
             if data.get("digest") != digest:
                 return digest, None
-            folder = Path(path).resolve().parent
-            if not all(_dep_holds(d, folder, self.opts.allow_outside) for d in data["deps"]):
-                return digest, None
+            deps = data["deps"]
+            if deps:  # the folder resolved only for a file that reads others (an lstat per component)
+                folder = Path(path).resolve().parent
+                if not all(_dep_holds(d, folder, self.opts.allow_outside) for d in deps):
+                    return digest, None
             found = [Finding(c, s, ptr, msg, gv, mag) for c, s, ptr, msg, gv, mag in data["findings"]]
         except (OSError, ValueError, KeyError, TypeError, AttributeError):
             return digest, None  # absent, corrupt, truncated or foreign: a miss

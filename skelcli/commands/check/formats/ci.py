@@ -1,12 +1,11 @@
 """For CI systems: GitHub workflow commands, JUnit XML, GitLab Code Quality."""
 from __future__ import annotations
 
-import json
 from xml.sax.saxutils import escape, quoteattr
 
 from ....errors import plural
 from ..findings import Finding
-from .results import failing
+from .results import failing, write_json
 
 GITHUB_LEVEL = {"error": "error", "warning": "warning", "info": "notice"}
 # GitLab ranks info < minor < major < critical < blocker; critical/blocker are left to security
@@ -120,5 +119,5 @@ def render_gitlab(results, out, fail_on, colour) -> None:
             if f.magnitude is not None:  # Code Climate readers ignore fields they do not know
                 issue["magnitude"] = f.magnitude
             issues.append(issue)
-    json.dump(issues, out, indent=1)
+    write_json(issues, out)
     out.write("\n")

@@ -22,6 +22,23 @@ def summary(results: list[FileResult]) -> dict:
             "infos": counts["info"]}
 
 
+def write_json(doc, out, chunk: int = 1 << 16) -> None:
+    """``json.dump(doc, out, indent=1)``, the same text, written in pieces of about ``chunk``
+    characters: json.dump writes every token apart (50,000 writes for a thousand files'
+    findings), one string would hold a whole library's report in memory."""
+    import json
+
+    parts: list[str] = []
+    size = 0
+    for piece in json.JSONEncoder(indent=1).iterencode(doc):
+        parts.append(piece)
+        size += len(piece)
+        if size >= chunk:
+            out.write("".join(parts))
+            parts, size = [], 0
+    out.write("".join(parts))
+
+
 def failing(f: Finding, fail_on: str) -> bool:
     return RANK[f.severity] >= RANK[fail_on]
 

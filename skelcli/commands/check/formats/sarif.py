@@ -1,9 +1,9 @@
 """SARIF 2.1.0 (GitHub code scanning, Azure DevOps): the rule catalogue and one result per finding."""
 from __future__ import annotations
 
-import json
 
 from ....rules import RULES
+from .results import write_json
 
 SARIF_LEVEL = {"error": "error", "warning": "warning", "info": "note"}
 
@@ -60,5 +60,5 @@ def render_sarif(results, out, fail_on, colour) -> None:
            "artifacts": [{"location": {"uri": _uri(r.file)}} for r in results],
            "results": res, "columnKind": "unicodeCodePoints"}
     doc = {"$schema": "https://json.schemastore.org/sarif-2.1.0.json", "version": "2.1.0", "runs": [run]}
-    json.dump(doc, out, indent=1)
+    write_json(doc, out)
     out.write("\n")

@@ -1,12 +1,11 @@
 """For people and scripts: the text lines, the JSON document, the --statistics table."""
 from __future__ import annotations
 
-import json
 from typing import IO
 
 from ....errors import plural
 from ....rules import BY_CODE, RANK
-from .results import FileResult, finding_json, summary
+from .results import FileResult, finding_json, summary, write_json
 
 COLOURS = {"error": "\x1b[31m", "warning": "\x1b[33m", "info": "\x1b[36m"}
 
@@ -37,7 +36,7 @@ def render_text(results, out, fail_on, colour) -> None:
 def render_json(results, out, fail_on, colour) -> None:
     doc = {"files": [{"file": r.file, "findings": [finding_json(f) for f in r.findings]} for r in results],
            "summary": summary(results)}
-    json.dump(doc, out, indent=1)  # streamed: a library's report need not be one string in memory
+    write_json(doc, out)
     out.write("\n")
 
 
@@ -55,7 +54,7 @@ def statistics(results: list[FileResult]) -> list[dict]:
 def render_statistics(fmt: str, results: list[FileResult], out: IO[str]) -> None:
     rows = statistics(results)
     if fmt == "json":
-        json.dump(rows, out, indent=1)
+        write_json(rows, out)
         out.write("\n")
         return
     if not rows:
