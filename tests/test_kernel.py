@@ -470,3 +470,27 @@ def test_without_the_kernel_numpy_gives_the_numbers(hide, env):
             "print(abs(w[:, 2] - loc[:, 0] @ loc[:, 1] @ loc[:, 2]).max() < 1e-12)")
     r = _run(code, **env)
     assert r.returncode == 0 and r.stdout == "True\n", r.stderr
+
+
+@needs_kernel
+@pytest.mark.parametrize("interp", ["LINEAR", "STEP", "CUBICSPLINE"])
+def test_sample_walks_sorted_times_to_the_binary_search_answer(interp):
+    """Sorted query times walk the key index on from the previous one: the same samples as one
+    binary search per time (each time sampled alone), with unsorted keys, unsorted or repeated
+    times and NaN among them."""
+    rng = np.random.default_rng(len(interp))
+    for trial in range(60):
+        n = int(rng.integers(1, 40))
+        rotation = trial % 2 == 1
+        c = 4 if rotation else int(rng.integers(1, 5))
+        keys = np.cumsum(rng.uniform(0.01, 1, n)) if trial % 7 else rng.uniform(0, 3, n)
+        values = rng.normal(size=(3 * n if interp == "CUBICSPLINE" else n, c))
+        t = rng.uniform(keys.min() - 1, keys.max() + 1, 200)
+        if trial % 3:
+            t = np.sort(t)
+        if trial % 11 == 0:
+            t[50] = np.nan
+        if trial % 13 == 0:
+            t[10:20] = keys[min(3, n - 1)]
+        one_by_one = np.concatenate([kernels.sample(keys, values, interp, t[i:i + 1], rotation) for i in range(len(t))])
+        assert np.array_equal(kernels.sample(keys, values, interp, t, rotation), one_by_one, equal_nan=True)

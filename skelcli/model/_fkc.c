@@ -333,6 +333,14 @@ static PyObject *sample(PyObject *self, PyObject *args)
     const Py_ssize_t ks = cubic ? 3 * c : c;          /* stride between keys */
     const double *keys = cubic ? V + c : V;          /* values[1::3] for CUBICSPLINE */
     Py_BEGIN_ALLOW_THREADS
+    /* Strictly increasing keys and times that do not decrease (a clip sampled at a frame rate):
+     * searchsorted's answer is found by walking on from the previous time's (the same index). */
+    int increasing = 1;
+    for (Py_ssize_t m = 1; m < n && increasing; m++)
+        increasing = K[m] > K[m - 1];
+    Py_ssize_t last = 0;
+    double last_t = 0.0;
+    int have_last = 0;
     for (Py_ssize_t j = 0; j < nt; j++) {
         const double ti = T[j];
         double *o = O + j * c;
@@ -343,6 +351,10 @@ static PyObject *sample(PyObject *self, PyObject *args)
             Py_ssize_t lo = 0, hi = n;               /* searchsorted(side="right"); NaN sorts last */
             if (ti != ti) {
                 lo = n;
+            } else if (increasing && have_last && ti >= last_t) {
+                lo = last;
+                while (lo < n && K[lo] <= ti)
+                    lo++;
             } else {
                 while (lo < hi) {
                     Py_ssize_t mid = lo + (hi - lo) / 2;
@@ -351,6 +363,11 @@ static PyObject *sample(PyObject *self, PyObject *args)
                     else
                         hi = mid;
                 }
+            }
+            if (ti == ti) {
+                last = lo;
+                last_t = ti;
+                have_last = 1;
             }
             Py_ssize_t k = lo - 1;
             if (k < 0)

@@ -131,9 +131,9 @@ def _relative(asset, h, world: np.ndarray, node: int, t, clip, pose) -> np.ndarr
 
 def _check_finite(asset, h, world: np.ndarray) -> None:
     """Finite inputs can still overflow (1e300 translations): name the first such node."""
-    ok = np.isfinite(world).all(axis=(-2, -1))
-    if ok.all():
+    if np.isfinite(world).all():  # one flat pass (the per-matrix reduction is 3× slower)
         return
+    ok = np.isfinite(world).all(axis=(-2, -1))
     bad = int(np.flatnonzero(~ok.all(axis=tuple(range(ok.ndim - 1))))[0])  # depth order: the first
     node = int(h.nodes[bad])
     name = f" {h.names[bad]!r}" if h.names[bad] else ""
