@@ -303,6 +303,44 @@ def test_parallel_runner_answers_larger_than_a_pipe():
     assert len({g[1] for g in got}) == 2  # both processes linted
 
 
+def test_parallel_children_never_wait_on_the_parent(monkeypatch):
+    """While this process lints one slow file, a child answers all the others (each over a
+    pipe's 64 KiB): a thread reads its pipe, so it never blocks on a full one. The parent's
+    file waits until the counter shows every file taken (no clock involved; 60 s is a hang)."""
+    import time
+
+    from skelcli.commands.check import parallel
+    from skelcli.commands.check.findings import Finding
+
+    _forking()
+    made = []
+
+    class Seen(parallel.Counter):
+        def __init__(self):
+            super().__init__()
+            made.append(self)
+
+    monkeypatch.setattr(parallel, "Counter", Seen)
+    parent = os.getpid()
+    n = 30
+
+    def work(args):
+        if os.getpid() == parent and not hasattr(work, "waited"):
+            work.waited = True
+            fd = made[0].fd
+            for _ in range(6000):  # the child takes the rest, then one more to learn it is done
+                if int.from_bytes(os.pread(fd, 8, 0), "little") > n:
+                    break
+                time.sleep(0.01)
+            else:
+                raise AssertionError("the child stopped: it waits on a full pipe")
+        return [Finding("SK213", "warning", f"/nodes/{k}", args[0] * 50, None) for k in range(400)], os.getpid()
+
+    got = list(parallel.answers([(f"f{k}",) for k in range(n)], 2, work))
+    assert [g[0][0].message for g in got] == [f"f{k}" * 50 for k in range(n)]
+    assert sum(g[1] != parent for g in got) >= n - 1  # the child answered all but (at most) the parent's one
+
+
 def test_parallel_runner_stopped_early_leaves_no_child():
     """A consumer that stops (an error while storing, Ctrl-C) ends and reaps the children."""
     import time

@@ -1,8 +1,8 @@
 """``check --jobs N`` where processes fork (Linux, BSD): this process and ``N - 1`` forked
 children take the next file from one shared counter, so a few large files cannot leave a
 process idle, and this process lints instead of waiting on a pool (a third process on two
-cores). Answers come back through one pipe per child, pickled and length-prefixed, drained
-between this process's own files.
+cores). Answers come back through one pipe per child, pickled and length-prefixed, read by a
+thread per child while this process lints its own files.
 
 Built on ``os.fork``, a POSIX record lock and pipes rather than ``multiprocessing``: importing
 that package (its contexts, shared ctypes, heap and connections) costs ≈ 17 ms, a tenth of
@@ -16,10 +16,10 @@ import fcntl
 import gc
 import os
 import pickle
-import select
 import signal
 import struct
 import sys
+import threading
 from typing import Callable, Iterator
 
 HEADER = struct.Struct("<Q")
@@ -60,7 +60,7 @@ def answers(work: list, jobs: int, run: Callable) -> Iterator:
     ``jobs - 1`` forked children."""
     counter = Counter()
     children: dict[int, int] = {}  # read end -> pid
-    buffers: dict[int, bytearray] = {}
+    readers: list[threading.Thread] = []
     done: dict[int, object] = {}
     sys.stdout.flush()
     sys.stderr.flush()
@@ -82,24 +82,46 @@ def answers(work: list, jobs: int, run: Callable) -> Iterator:
                     os.close(other)
                 _child(work, run, counter, w)
             os.close(w)
-            children[r], buffers[r] = pid, bytearray()
+            children[r] = pid
+        # one reader thread per child (after the last fork: a child has no threads), so that a
+        # child never waits on a full pipe while this process lints a big file of its own
+        for r in children:
+            readers.append(threading.Thread(target=_receive, args=(r, done), daemon=True))
+            readers[-1].start()
         nxt = 0
         while (i := counter.take()) < len(work):
             done[i] = run(work[i])
-            _drain(children, buffers, done, timeout=0)
             while nxt in done:
                 yield done.pop(nxt)
                 nxt += 1
-        while children:  # the children's last answers
-            _drain(children, buffers, done, timeout=None)
+        for t in readers:  # each ends when its child has exited
+            t.join()
         for i in range(nxt, len(work)):
-            yield done.pop(i) if i in done else run(work[i])
+            yield done.pop(i) if i in done else run(work[i])  # a dead child's file: again, here
     finally:
-        for r, pid in children.items():
-            os.close(r)
+        for pid in children.values():
             _stop(pid)
+        for t in readers:
+            t.join()
         counter.close()
         gc.unfreeze()
+
+
+def _receive(r: int, done: dict) -> None:
+    """Read one child's answers into ``done`` until its pipe closes (it exited or died)."""
+    buf = bytearray()
+    try:
+        while data := os.read(r, 1 << 16):
+            buf += data
+            while len(buf) >= HEADER.size:
+                size = HEADER.unpack_from(buf)[0]
+                if len(buf) < HEADER.size + size:
+                    break
+                i, answer = pickle.loads(buf[HEADER.size:HEADER.size + size])
+                done[i] = answer  # one dict store: atomic under the interpreter lock
+                del buf[:HEADER.size + size]
+    finally:
+        os.close(r)
 
 
 def _child(work: list, run: Callable, counter: Counter, w: int) -> None:
@@ -123,39 +145,11 @@ def _write_all(fd: int, data: bytes) -> None:
         view = view[os.write(fd, view):]
 
 
-def _drain(children: dict, buffers: dict, done: dict, timeout: float | None) -> None:
-    """Read what the children have sent (waiting up to ``timeout`` for the first of them);
-    a child whose pipe is closed is reaped and removed."""
-    ready, _, _ = select.select(list(children), [], [], timeout)
-    for r in ready:
-        data = os.read(r, 1 << 16)
-        if not data:  # the child exited (its pipe closes only then): reap it
-            os.close(r)
-            _reap(children.pop(r))
-            buffers.pop(r)
-            continue
-        buf = buffers[r]
-        buf += data
-        while len(buf) >= HEADER.size:
-            size = HEADER.unpack_from(buf)[0]
-            if len(buf) < HEADER.size + size:
-                break
-            i, answer = pickle.loads(buf[HEADER.size:HEADER.size + size])
-            done[i] = answer
-            del buf[:HEADER.size + size]
-
-
-def _reap(pid: int) -> None:
-    try:
-        os.waitpid(pid, 0)
-    except ChildProcessError:  # pragma: no cover - reaped already
-        pass
-
-
 def _stop(pid: int) -> None:
-    """End and reap child ``pid`` (this process stops before the children are done)."""
+    """Reap child ``pid``, ending it first if it still runs (this process stopped early)."""
     try:
-        os.kill(pid, signal.SIGTERM)
-    except ProcessLookupError:  # pragma: no cover
+        if os.waitpid(pid, os.WNOHANG) == (0, 0):
+            os.kill(pid, signal.SIGTERM)
+            os.waitpid(pid, 0)
+    except (ChildProcessError, ProcessLookupError):  # pragma: no cover - reaped already
         pass
-    _reap(pid)
