@@ -453,21 +453,33 @@ static PyObject *sample(PyObject *self, PyObject *args)
  * sqrt((x0^2 + x1^2) + x2^2), the cosines' sums left to right, the determinant by cofactors of
  * the first row), so the two give the same numbers. finite is 1.0 when all 16 entries are finite
  * (else 0.0, and the basis reads as zeros). m, out float64; out (n, 6). */
+/* The arguments (in, out, n) of a function per 4x4 matrix: n float64 matrices in (named `what`
+ * in messages), n rows of `width` float64 out, not overlapping. On success b holds them (v[0]
+ * in, v[1] out); on failure nothing is held and an exception is set. */
+static int per_matrix(const char *fn, PyObject *args, const char *format, const char *what,
+                      Py_ssize_t width, Bufs *b, Py_ssize_t *n)
+{
+    PyObject *io, *oo, *no;
+    Py_ssize_t nin, nout;
+    if (!PyArg_ParseTuple(args, format, &io, &oo, &no))
+        return -1;
+    if (get_size(fn, no, "n", n) < 0 || items(fn, what, *n, 16, 1, &nin) < 0
+            || items(fn, "out", *n, width, 1, &nout) < 0)
+        return -1;
+    if (take(b, fn, io, what, F64, 0, nin) < 0 || take(b, fn, oo, "out", F64, 1, nout) < 0
+            || disjoint(fn, &b->v[1], &b->v[0], what) < 0) {
+        release(b);
+        return -1;
+    }
+    return 0;
+}
+
 static PyObject *frames(PyObject *self, PyObject *args)
 {
-    static const char *fn = "frames";
-    PyObject *mo, *oo, *no;
-    Py_ssize_t n, nm, nout;
-    if (!PyArg_ParseTuple(args, "OOO:frames", &mo, &oo, &no))
-        return NULL;
-    if (get_size(fn, no, "n", &n) < 0 || items(fn, "m", n, 16, 1, &nm) < 0 || items(fn, "out", n, 6, 1, &nout) < 0)
-        return NULL;
+    Py_ssize_t n;
     Bufs b = {.n = 0};
-    if (take(&b, fn, mo, "m", F64, 0, nm) < 0 || take(&b, fn, oo, "out", F64, 1, nout) < 0
-            || disjoint(fn, &b.v[1], &b.v[0], "m") < 0) {
-        release(&b);
+    if (per_matrix("frames", args, "OOO:frames", "m", 6, &b, &n) < 0)
         return NULL;
-    }
     const double *M = (const double *)b.v[0].buf;
     double *out = (double *)b.v[1].buf;
     Py_BEGIN_ALLOW_THREADS
@@ -529,19 +541,10 @@ static inline double clamp_nan(double x, double lo, double hi)
 
 static PyObject *mismatch(PyObject *self, PyObject *args)
 {
-    static const char *fn = "mismatch";
-    PyObject *dob, *oo, *no;
-    Py_ssize_t n, nd, nout;
-    if (!PyArg_ParseTuple(args, "OOO:mismatch", &dob, &oo, &no))
-        return NULL;
-    if (get_size(fn, no, "n", &n) < 0 || items(fn, "d", n, 16, 1, &nd) < 0 || items(fn, "out", n, 3, 1, &nout) < 0)
-        return NULL;
+    Py_ssize_t n;
     Bufs b = {.n = 0};
-    if (take(&b, fn, dob, "d", F64, 0, nd) < 0 || take(&b, fn, oo, "out", F64, 1, nout) < 0
-            || disjoint(fn, &b.v[1], &b.v[0], "d") < 0) {
-        release(&b);
+    if (per_matrix("mismatch", args, "OOO:mismatch", "d", 3, &b, &n) < 0)
         return NULL;
-    }
     const double *D = (const double *)b.v[0].buf;
     double *out = (double *)b.v[1].buf;
     Py_BEGIN_ALLOW_THREADS

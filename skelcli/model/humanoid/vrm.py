@@ -133,14 +133,18 @@ def read_map(gltf: Any) -> HumanoidMap | None:
     return hmap
 
 
+def _shaped(bones: Any, kind: type, expected: str, ptr: str, hmap: HumanoidMap) -> bool:
+    """Whether the humanBones value is a ``kind``; else its problem (missing, or the wrong type)."""
+    if isinstance(bones, kind):
+        return True
+    found = "missing" if bones is None else _type_name(bones)
+    hmap.problems.append(Problem(BAD_TYPE, ptr, {"expected": expected, "found": found}))
+    return False
+
+
 def _read_v1(bones: Any, ptr: str, count: int, hmap: HumanoidMap) -> None:
     """1.0 / VRMA shape: ``{boneName: {"node": i}}``."""
-    if bones is None:
-        hmap.problems.append(Problem(BAD_TYPE, ptr, {"expected": "object", "found": "missing"}))
-        return
-    if not isinstance(bones, dict):
-        hmap.problems.append(Problem(BAD_TYPE, ptr, {"expected": "object",
-                                                     "found": _type_name(bones)}))
+    if not _shaped(bones, dict, "object", ptr, hmap):
         return
     known = set(BONE_NAMES)
     for name, entry in bones.items():
@@ -163,12 +167,7 @@ def _read_v1(bones: Any, ptr: str, count: int, hmap: HumanoidMap) -> None:
 
 def _read_v0(bones: Any, ptr: str, count: int, hmap: HumanoidMap) -> None:
     """0.x shape: ``[{"bone": name, "node": i}, ...]``, names converted to 1.0."""
-    if bones is None:
-        hmap.problems.append(Problem(BAD_TYPE, ptr, {"expected": "array", "found": "missing"}))
-        return
-    if not isinstance(bones, list):
-        hmap.problems.append(Problem(BAD_TYPE, ptr, {"expected": "array",
-                                                     "found": _type_name(bones)}))
+    if not _shaped(bones, list, "array", ptr, hmap):
         return
     for i, entry in enumerate(bones):
         p = f"{ptr}/{i}"
