@@ -3,6 +3,7 @@
 Only ``loop`` (the reference baseline) and what skelcli.solve_fk does are used by the
 library; the others are the approaches that were measured and not chosen.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -12,7 +13,9 @@ def loop(parents, local):
     """The straightforward ordered loop: one batched 4x4 matmul per joint over all frames."""
     world = np.empty_like(local)
     for i, p in enumerate(np.asarray(parents).tolist()):
-        world[..., i, :, :] = local[..., i, :, :] if p < 0 else world[..., p, :, :] @ local[..., i, :, :]
+        world[..., i, :, :] = (
+            local[..., i, :, :] if p < 0 else world[..., p, :, :] @ local[..., i, :, :]
+        )
     return world
 
 
@@ -56,4 +59,5 @@ def soa_affine(parents, local):
 def numpy_levels(parents, local):
     """skelcli's numpy path: one stacked matmul per depth level (the fallback)."""
     from skelcli.model import fk
+
     return fk.solve_fk_numpy(parents, local)

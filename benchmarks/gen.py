@@ -13,6 +13,7 @@
   with a finding) copied round-robin into folders of 100.
 Deterministic (seeded): the same files every time.
 """
+
 from __future__ import annotations
 
 import json
@@ -61,13 +62,21 @@ def scene_doc(n: int, seed: int = 1) -> dict:
             node["children"] = kids[f]
         nodes[f] = node
     roots = [int(perm[i]) for i in np.flatnonzero(p < 0)]
-    return {"asset": {"version": "2.0", "generator": "skelcli benchmarks/gen.py"}, "scene": 0,
-            "scenes": [{"nodes": roots}], "nodes": nodes}
+    return {
+        "asset": {"version": "2.0", "generator": "skelcli benchmarks/gen.py"},
+        "scene": 0,
+        "scenes": [{"nodes": roots}],
+        "nodes": nodes,
+    }
 
 
 class Bin(Buffer):
-    def add(self, arr: np.ndarray, atype: str, ctype: int, target: int | None = None, minmax=False) -> int:
-        return self.accessor(arr, atype, ctype, bounds=minmax, view_props={"target": target} if target else None)
+    def add(
+        self, arr: np.ndarray, atype: str, ctype: int, target: int | None = None, minmax=False
+    ) -> int:
+        return self.accessor(
+            arr, atype, ctype, bounds=minmax, view_props={"target": target} if target else None
+        )
 
 
 def rig(nj: int, rng, b: Bin, name: str) -> tuple[list[dict], dict]:
@@ -102,7 +111,12 @@ def rig(nj: int, rng, b: Bin, name: str) -> tuple[list[dict], dict]:
             world[j] = loc
     ibm = np.linalg.inv(world)  # bind pose = translation-only rest (rest != bind: realistic)
     ibm_acc = b.add(np.swapaxes(ibm, 1, 2).astype("<f4").reshape(nj, 16), "MAT4", 5126)
-    return nodes, {"joints": list(range(nj)), "inverseBindMatrices": ibm_acc, "skeleton": 0, "name": name}
+    return nodes, {
+        "joints": list(range(nj)),
+        "inverseBindMatrices": ibm_acc,
+        "skeleton": 0,
+        "name": name,
+    }
 
 
 def clip_files(folder: Path, nj: int = 100, seconds: float = 2.0, key_fps: int = 30):
@@ -118,13 +132,23 @@ def clip_files(folder: Path, nj: int = 100, seconds: float = 2.0, key_fps: int =
         samplers.append({"input": tin, "output": b.add(q, "VEC4", 5126), "interpolation": "LINEAR"})
         channels.append({"sampler": len(samplers) - 1, "target": {"node": j, "path": "rotation"}})
         tr = (np.array(nodes[j]["translation"]) + 0.01 * rng.normal(size=(nk, 3))).astype("<f4")
-        samplers.append({"input": tin, "output": b.add(tr, "VEC3", 5126), "interpolation": "LINEAR"})
-        channels.append({"sampler": len(samplers) - 1, "target": {"node": j, "path": "translation"}})
-    doc = {"asset": {"version": "2.0", "generator": "skelcli benchmarks/gen.py"}, "scene": 0,
-           "scenes": [{"nodes": [0]}], "nodes": nodes, "skins": [skin],
-           "animations": [{"name": "clip", "samplers": samplers, "channels": channels}],
-           "buffers": [{"uri": "clip_100.bin", "byteLength": len(b.data)}],
-           "bufferViews": b.views, "accessors": b.accessors}
+        samplers.append(
+            {"input": tin, "output": b.add(tr, "VEC3", 5126), "interpolation": "LINEAR"}
+        )
+        channels.append(
+            {"sampler": len(samplers) - 1, "target": {"node": j, "path": "translation"}}
+        )
+    doc = {
+        "asset": {"version": "2.0", "generator": "skelcli benchmarks/gen.py"},
+        "scene": 0,
+        "scenes": [{"nodes": [0]}],
+        "nodes": nodes,
+        "skins": [skin],
+        "animations": [{"name": "clip", "samplers": samplers, "channels": channels}],
+        "buffers": [{"uri": "clip_100.bin", "byteLength": len(b.data)}],
+        "bufferViews": b.views,
+        "accessors": b.accessors,
+    }
     (folder / "clip_100.bin").write_bytes(bytes(b.data))
     (folder / "clip_100.gltf").write_text(json.dumps(doc))
 
@@ -134,23 +158,37 @@ def rig_files(folder: Path, nj: int = 200, nverts: int = 50_000):
         rng = np.random.default_rng(3)
         b = Bin()
         nodes, skin = rig(nj, rng, b, "bone")
-        doc = {"asset": {"version": "2.0", "generator": "skelcli benchmarks/gen.py"}, "scene": 0,
-               "skins": [skin], "nodes": nodes}
+        doc = {
+            "asset": {"version": "2.0", "generator": "skelcli benchmarks/gen.py"},
+            "scene": 0,
+            "skins": [skin],
+            "nodes": nodes,
+        }
         roots = [0]
         if with_mesh:
             pos = rng.normal(size=(nverts, 3)).astype("<f4")
             nrm = pos / np.linalg.norm(pos, axis=1, keepdims=True)
-            jts = np.sort(rng.choice(nj, size=(nverts, 4)), axis=1).astype("<u1" if nj < 256 else "<u2")
+            jts = np.sort(rng.choice(nj, size=(nverts, 4)), axis=1).astype(
+                "<u1" if nj < 256 else "<u2"
+            )
             jts[:, 1:][jts[:, 1:] == jts[:, :-1]] = 0  # duplicates get weight 0 below
             w = rng.random((nverts, 4)).astype("<f4")
             w[:, 1:][np.sort(jts, 1)[:, 1:] == np.sort(jts, 1)[:, :-1]] = 0
             w /= w.sum(1, keepdims=True)
             idx = rng.integers(0, nverts, size=(nverts * 2 // 3) * 3).astype("<u4")
-            attrs = {"POSITION": b.add(pos, "VEC3", 5126, 34962, minmax=True),
-                     "NORMAL": b.add(nrm, "VEC3", 5126, 34962),
-                     "JOINTS_0": b.add(jts, "VEC4", 5121 if nj < 256 else 5123, 34962),
-                     "WEIGHTS_0": b.add(w, "VEC4", 5126, 34962)}
-            doc["meshes"] = [{"primitives": [{"attributes": attrs, "indices": b.add(idx, "SCALAR", 5125, 34963)}]}]
+            attrs = {
+                "POSITION": b.add(pos, "VEC3", 5126, 34962, minmax=True),
+                "NORMAL": b.add(nrm, "VEC3", 5126, 34962),
+                "JOINTS_0": b.add(jts, "VEC4", 5121 if nj < 256 else 5123, 34962),
+                "WEIGHTS_0": b.add(w, "VEC4", 5126, 34962),
+            }
+            doc["meshes"] = [
+                {
+                    "primitives": [
+                        {"attributes": attrs, "indices": b.add(idx, "SCALAR", 5125, 34963)}
+                    ]
+                }
+            ]
             nodes.append({"name": "body", "mesh": 0, "skin": 0})
             roots.append(len(nodes) - 1)
         doc["scenes"] = [{"nodes": roots}]

@@ -33,6 +33,7 @@ replaced by ``<TMP>`` and the checkout's absolute path by ``<ROOT>``, wherever t
 other nondeterminism was found: two recordings are otherwise identical (no timestamps; the HTML,
 SARIF and JUnit reports carry none).
 """
+
 from __future__ import annotations
 
 import atexit
@@ -48,17 +49,25 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-sys.dont_write_bytecode = True  # nothing written into the checkout (no __pycache__ for moved modules)
+sys.dont_write_bytecode = (
+    True  # nothing written into the checkout (no __pycache__ for moved modules)
+)
 for _var in ("SKELCLI_NO_EXT", "SKELCLI_DEBUG"):
     os.environ.pop(_var, None)  # before skelcli is imported: the kernels are chosen at import
-os.environ["COLUMNS"] = "80"    # the help width, whatever the terminal
+os.environ["COLUMNS"] = "80"  # the help width, whatever the terminal
 # check's result cache in a temp folder, never ./.skelcli_cache of the checkout: the cases run with
 # the cache on (the default), so a file checked under several formats is read back from it
 os.environ["SKELCLI_CACHE_DIR"] = tempfile.mkdtemp(prefix="skelcli-golden-cache-")
 atexit.register(shutil.rmtree, os.environ["SKELCLI_CACHE_DIR"], True)
 
 ROOT = Path(__file__).resolve().parent.parent
-FIXTURE_DIRS = ["fixtures/models", "fixtures/gen", "fixtures/lint", "fixtures/hostile", "fixtures/compressed"]
+FIXTURE_DIRS = [
+    "fixtures/models",
+    "fixtures/gen",
+    "fixtures/lint",
+    "fixtures/hostile",
+    "fixtures/compressed",
+]
 VIEW_DIRS = ("fixtures/models/", "fixtures/gen/")  # render's views, pose's formats: these only
 CHECK_FORMATS = ["text", "json", "github", "junit", "sarif", "gitlab", "html"]
 COMMANDS = ["tree", "fk", "check", "render", "fix", "pose", "info", "diff", "rules"]
@@ -70,8 +79,8 @@ OUT, POSES = "{OUT}", "{POSES}"
 
 @dataclass
 class Case:
-    name: str             # deterministic, the stem of its files in OUTDIR
-    args: list[str]       # skelcli arguments ({OUT}/..., {POSES}/... substituted when run)
+    name: str  # deterministic, the stem of its files in OUTDIR
+    args: list[str]  # skelcli arguments ({OUT}/..., {POSES}/... substituted when run)
     subprocess: bool = False
 
 
@@ -80,13 +89,24 @@ class Plan:
     cases: list[Case] = field(default_factory=list)
     names: set[str] = field(default_factory=set)
 
-    def add(self, stem: str, args: list[str], variant_args: list[str] | None = None, *,
-            sub: bool = False) -> None:
+    def add(
+        self,
+        stem: str,
+        args: list[str],
+        variant_args: list[str] | None = None,
+        *,
+        sub: bool = False,
+    ) -> None:
         """A case named ``<stem>__<command>__<options>``; the options slug comes from
         ``variant_args`` (default: ``args`` after the command, minus fixture paths)."""
         cmd = args[0] if args and not args[0].startswith("-") else "cli"
-        rest = variant_args if variant_args is not None else [
-            a for a in args[1:] if not (a == "fixtures" or a.startswith("fixtures/"))] if cmd != "cli" else args
+        rest = (
+            variant_args
+            if variant_args is not None
+            else [a for a in args[1:] if not (a == "fixtures" or a.startswith("fixtures/"))]
+            if cmd != "cli"
+            else args
+        )
         name = f"{stem}__{cmd}__{slug(rest)}"
         if sub:
             name += "__subprocess"
@@ -117,6 +137,7 @@ def fixtures() -> list[str]:
 
 
 # ------------------------------------------------------------------ running the CLI
+
 
 class Runner:
     """Runs skelcli command lines with the CWD at the checkout root and every written file in
@@ -159,8 +180,13 @@ class Runner:
         args = [a.replace(OUT, str(out_dir)).replace(POSES, str(self.poses)) for a in case.args]
         if case.subprocess:
             env = dict(os.environ, PYTHONDONTWRITEBYTECODE="1")
-            p = subprocess.run([sys.executable, "-m", "skelcli", *args], cwd=ROOT, env=env,
-                               stdin=subprocess.DEVNULL, capture_output=True)
+            p = subprocess.run(
+                [sys.executable, "-m", "skelcli", *args],
+                cwd=ROOT,
+                env=env,
+                stdin=subprocess.DEVNULL,
+                capture_output=True,
+            )
             stdout, stderr, exit_text = p.stdout, p.stderr, f"{p.returncode}\n"
         else:
             r = self.runner.invoke(self.cli, args, prog_name="skelcli")
@@ -172,12 +198,15 @@ class Runner:
         files = {}
         for p in sorted(out_dir.rglob("*")):
             if p.is_file():
-                files[p.relative_to(out_dir).as_posix().replace("/", "+")] = self.norm(p.read_bytes())
+                files[p.relative_to(out_dir).as_posix().replace("/", "+")] = self.norm(
+                    p.read_bytes()
+                )
         shutil.rmtree(out_dir)
         return self.norm(stdout), self.norm(stderr), self.norm(exit_text.encode()), files
 
 
 # ------------------------------------------------------------------ the cases
+
 
 def joint_choice(tree):
     """(a joint name unique in the default hierarchy or None, its glTF node index, another node's
@@ -200,10 +229,16 @@ def write_poses(runner: Runner, stem: str, choice) -> None:
     name, node, other = choice if choice else ("Hips", 0, 1)
     key = name if name is not None else str(node)
     by_name = {"joints": {key: {"rotation": [0, 0, 0.7071068, 0.7071068]}}}
-    by_index = {"joints": {str(other): {"euler": [10, 0, 45], "order": "XYZ", "degrees": True},
-                           str(node): {"translation": [0, 1, 0], "scale": [1, 1, 1]}}}
-    frames = [by_name, {"joints": {key: {"matrix": [[1, 0, 0, 0], [0, 1, 0, 0.2], [0, 0, 1, 0],
-                                                    [0, 0, 0, 1]]}}}]
+    by_index = {
+        "joints": {
+            str(other): {"euler": [10, 0, 45], "order": "XYZ", "degrees": True},
+            str(node): {"translation": [0, 1, 0], "scale": [1, 1, 1]},
+        }
+    }
+    frames = [
+        by_name,
+        {"joints": {key: {"matrix": [[1, 0, 0, 0], [0, 1, 0, 0.2], [0, 0, 1, 0], [0, 0, 0, 1]]}}},
+    ]
     for suffix, data in (("name", by_name), ("index", by_index), ("list", frames)):
         (runner.poses / f"{stem}.{suffix}.json").write_text(json.dumps(data), encoding="utf-8")
 
@@ -228,7 +263,9 @@ def build_plan(runner: Runner) -> Plan:
     plan.add("_cli", ["tree", "fixtures/gen"], ["directory-as-model"])
     plan.add("_cli", ["check", "fixtures/nosuchdir"], ["missing-path"])
     plan.add("_cli", ["fix", "fixtures/lint/SK206.gltf", "--dry-run", "--diff"])
-    plan.add("_cli", ["fix", "fixtures/lint/SK305.gltf", "--recompute-ibm", "--rest-from-bind", "--diff"])
+    plan.add(
+        "_cli", ["fix", "fixtures/lint/SK305.gltf", "--recompute-ibm", "--rest-from-bind", "--diff"]
+    )
     plan.add("_cli", ["pose", "fixtures/gen/chain.gltf"], ["no-output"])
     for fmt in ("text", "markdown", "json"):
         plan.add("_cli", ["rules", "--format", fmt])
@@ -236,25 +273,41 @@ def build_plan(runner: Runner) -> Plan:
     # the __main__ entry and real pipes
     plan.add("_cli", ["--version"], sub=True)
     plan.add("_cli", ["tree", "fixtures/gen/chain.gltf"], sub=True)
-    plan.add("_cli", ["fk", "fixtures/gen/chain.gltf", "-a", "0", "--fps", "4", "-f", "npy", "-o", "-"], sub=True)
+    plan.add(
+        "_cli",
+        ["fk", "fixtures/gen/chain.gltf", "-a", "0", "--fps", "4", "-f", "npy", "-o", "-"],
+        sub=True,
+    )
     plan.add("_cli", ["check", "fixtures/lint", "-f", "json"], sub=True)
 
     # whole folders (check's default --jobs: processes from 16 files on)
     for d in [*FIXTURE_DIRS, "fixtures"]:
-        stem = "dir+" + d.removeprefix("fixtures").strip("/").replace("/", "+") if d != "fixtures" else "dir+fixtures"
+        stem = (
+            "dir+" + d.removeprefix("fixtures").strip("/").replace("/", "+")
+            if d != "fixtures"
+            else "dir+fixtures"
+        )
         for fmt in CHECK_FORMATS:
             plan.add(stem, ["check", d, "--format", fmt])
         plan.add(stem, ["check", d, "--statistics"])
         plan.add(stem, ["check", d, "--statistics", "--format", "json"])
     plan.add("dir+lint", ["check", "fixtures/lint", "-j", "1", "--format", "json"])
     plan.add("dir+lint", ["check", "fixtures/lint", "--shard", "2/3"])
-    plan.add("dir+lint", ["check", "fixtures/lint", "--select", "SK3", "--ignore", "SK305", "--fail-on", "warning"])
+    plan.add(
+        "dir+lint",
+        ["check", "fixtures/lint", "--select", "SK3", "--ignore", "SK305", "--fail-on", "warning"],
+    )
     plan.add("dir+lint", ["check", "fixtures/lint", "--tolerance", "1e-3", "--format", "json"])
     plan.add("dir+lint", ["check", "fixtures/lint", "--format", "html", "-o", f"{OUT}/report.html"])
-    plan.add("dir+lint", ["check", "fixtures/lint", "--format", "sarif", "-o", f"{OUT}/report.sarif"])
+    plan.add(
+        "dir+lint", ["check", "fixtures/lint", "--format", "sarif", "-o", f"{OUT}/report.sarif"]
+    )
     plan.add("dir+fixtures", ["check", "fixtures/**/*.glb"], ["glob=**+*.glb"])
-    plan.add("dir+fixtures", ["check", "fixtures/gen", "fixtures/hostile", "--format", "junit"],
-             ["gen+hostile", "--format", "junit"])
+    plan.add(
+        "dir+fixtures",
+        ["check", "fixtures/gen", "fixtures/hostile", "--format", "junit"],
+        ["gen+hostile", "--format", "junit"],
+    )
 
     for f in files:
         stem = stem_of(f)
@@ -266,7 +319,9 @@ def build_plan(runner: Runner) -> Plan:
         write_poses(runner, stem, choice)
         visual = f.startswith(VIEW_DIRS)
         ext = Path(f).suffix.lower()
-        pose_name, pose_index, pose_list = (f"{POSES}/{stem}.{s}.json" for s in ("name", "index", "list"))
+        pose_name, pose_index, pose_list = (
+            f"{POSES}/{stem}.{s}.json" for s in ("name", "index", "list")
+        )
 
         # info
         plan.add(stem, ["info", f])
@@ -287,7 +342,9 @@ def build_plan(runner: Runner) -> Plan:
         if n_anims:
             anim_name = info["animations"][0].get("name") if info else None
             if anim_name:
-                plan.add(stem, ["tree", f, "--animation", anim_name], ["--animation", "<name-of-0>"])
+                plan.add(
+                    stem, ["tree", f, "--animation", anim_name], ["--animation", "<name-of-0>"]
+                )
 
         # fk
         plan.add(stem, ["fk", f])
@@ -302,7 +359,20 @@ def build_plan(runner: Runner) -> Plan:
         plan.add(stem, ["fk", f, "--skinning", "--format", "json", "-o", f"{OUT}/skinning.json"])
         plan.add(stem, ["fk", f, "--decompose"])
         plan.add(stem, ["fk", f, "--decompose", "--format", "json", "-o", f"{OUT}/decomposed.json"])
-        plan.add(stem, ["fk", f, "--decompose", "--euler-order", "ZYX", "--format", "csv", "-o", f"{OUT}/decomposed.csv"])
+        plan.add(
+            stem,
+            [
+                "fk",
+                f,
+                "--decompose",
+                "--euler-order",
+                "ZYX",
+                "--format",
+                "csv",
+                "-o",
+                f"{OUT}/decomposed.csv",
+            ],
+        )
         plan.add(stem, ["fk", f, "--scene"])
         plan.add(stem, ["fk", f, "--scene", "--format", "npy", "-o", f"{OUT}/scene.npy"])
         for s in range(1, n_skins):
@@ -310,21 +380,83 @@ def build_plan(runner: Runner) -> Plan:
         for a in range(min(n_anims, MAX_ANIMS_FK)):
             plan.add(stem, ["fk", f, "--animation", str(a)])
             plan.add(stem, ["fk", f, "--animation", str(a), "--time", "0", "--time", "0.5"])
-            plan.add(stem, ["fk", f, "--animation", str(a), "--time", "0,0.5", "--format", "json", "-o", f"{OUT}/anim.json"])
-            plan.add(stem, ["fk", f, "--animation", str(a), "--time", "0.5", "--skinning", "--format", "csv", "-o", f"{OUT}/anim.csv"])
+            plan.add(
+                stem,
+                [
+                    "fk",
+                    f,
+                    "--animation",
+                    str(a),
+                    "--time",
+                    "0,0.5",
+                    "--format",
+                    "json",
+                    "-o",
+                    f"{OUT}/anim.json",
+                ],
+            )
+            plan.add(
+                stem,
+                [
+                    "fk",
+                    f,
+                    "--animation",
+                    str(a),
+                    "--time",
+                    "0.5",
+                    "--skinning",
+                    "--format",
+                    "csv",
+                    "-o",
+                    f"{OUT}/anim.csv",
+                ],
+            )
         if n_anims:
-            plan.add(stem, ["fk", f, "--animation", "0", "--fps", "4", "--format", "npy", "-o", f"{OUT}/anim.npy"])
+            plan.add(
+                stem,
+                [
+                    "fk",
+                    f,
+                    "--animation",
+                    "0",
+                    "--fps",
+                    "4",
+                    "--format",
+                    "npy",
+                    "-o",
+                    f"{OUT}/anim.npy",
+                ],
+            )
             plan.add(stem, ["fk", f, "--scene", "--animation", "0", "--time", "0.5", "--decompose"])
         if choice and choice[0] is not None:
             plan.add(stem, ["fk", f, "--relative-to", choice[0]], ["--relative-to", "<joint-name>"])
         if choice:
-            plan.add(stem, ["fk", f, "--relative-to", str(choice[1]), "--format", "json"],
-                     ["--relative-to", "<joint-node>", "--format", "json"])
+            plan.add(
+                stem,
+                ["fk", f, "--relative-to", str(choice[1]), "--format", "json"],
+                ["--relative-to", "<joint-node>", "--format", "json"],
+            )
         plan.add(stem, ["fk", f, "--pose", pose_name])
-        plan.add(stem, ["fk", f, "--pose", pose_index, "--format", "json", "-o", f"{OUT}/pose.json"])
+        plan.add(
+            stem, ["fk", f, "--pose", pose_index, "--format", "json", "-o", f"{OUT}/pose.json"]
+        )
         plan.add(stem, ["fk", f, "--pose", pose_name, "--skinning", "--decompose"])
         if n_anims:
-            plan.add(stem, ["fk", f, "--pose", pose_name, "--animation", "0", "--time", "0.5", "--format", "json"])
+            plan.add(
+                stem,
+                [
+                    "fk",
+                    f,
+                    "--pose",
+                    pose_name,
+                    "--animation",
+                    "0",
+                    "--time",
+                    "0.5",
+                    "--format",
+                    "json",
+                ],
+            )
             plan.add(stem, ["fk", f, "--pose", pose_list, "--animation", "0", "--time", "0.5"])
         else:
             plan.add(stem, ["fk", f, "--pose", pose_list])
@@ -334,9 +466,14 @@ def build_plan(runner: Runner) -> Plan:
             plan.add(stem, ["check", f, "--format", fmt])
         plan.add(stem, ["check", f, "--statistics"])
         plan.add(stem, ["check", f, "--statistics", "--format", "json"])
-        plan.add(stem, ["check", f, "--fail-on", "info", "--format", "sarif", "-o", f"{OUT}/check.sarif"])
+        plan.add(
+            stem, ["check", f, "--fail-on", "info", "--format", "sarif", "-o", f"{OUT}/check.sarif"]
+        )
         if f.startswith(("fixtures/lint/", "fixtures/models/")):
-            plan.add(stem, ["check", f, "--select", "SK2,SK3", "--ignore", "SK305", "--fail-on", "warning"])
+            plan.add(
+                stem,
+                ["check", f, "--select", "SK2,SK3", "--ignore", "SK305", "--fail-on", "warning"],
+            )
             plan.add(stem, ["check", f, "--tolerance", "1e-3", "--format", "json"])
 
         # render
@@ -348,17 +485,71 @@ def build_plan(runner: Runner) -> Plan:
             plan.add(stem, ["render", f, "--no-labels", "-o", f"{OUT}/render.svg"])
             plan.add(stem, ["render", f, "--no-axes", "--labels", "-o", f"{OUT}/render.svg"])
             plan.add(stem, ["render", f, "--bind", "-o", f"{OUT}/render.svg"])
-            plan.add(stem, ["render", f, "--bind", "--view", "iso", "--no-axes", "-o", f"{OUT}/render.svg"])
+            plan.add(
+                stem,
+                ["render", f, "--bind", "--view", "iso", "--no-axes", "-o", f"{OUT}/render.svg"],
+            )
             plan.add(stem, ["render", f, "--no-lint", "--axes", "-o", f"{OUT}/render.svg"])
-            plan.add(stem, ["render", f, "--lint", "--bind", "--no-labels", "--view", "left", "-o", f"{OUT}/render.svg"])
+            plan.add(
+                stem,
+                [
+                    "render",
+                    f,
+                    "--lint",
+                    "--bind",
+                    "--no-labels",
+                    "--view",
+                    "left",
+                    "-o",
+                    f"{OUT}/render.svg",
+                ],
+            )
             plan.add(stem, ["render", f, "--scene", "-o", f"{OUT}/render.svg"])
             plan.add(stem, ["render", f, "--pose", pose_name, "-o", f"{OUT}/render.svg"])
             for a in range(min(n_anims, MAX_ANIMS_FK)):
-                plan.add(stem, ["render", f, "--animation", str(a), "--time", "0.5", "-o", f"{OUT}/render.svg"])
+                plan.add(
+                    stem,
+                    [
+                        "render",
+                        f,
+                        "--animation",
+                        str(a),
+                        "--time",
+                        "0.5",
+                        "-o",
+                        f"{OUT}/render.svg",
+                    ],
+                )
             if n_anims:
-                plan.add(stem, ["render", f, "--animation", "0", "--time", "0,0.5,1", "-o", f"{OUT}/render.svg"])
-                plan.add(stem, ["render", f, "--animation", "0", "--fps", "4", "--no-labels", "--view", "left",
-                                "-o", f"{OUT}/render.svg"])
+                plan.add(
+                    stem,
+                    [
+                        "render",
+                        f,
+                        "--animation",
+                        "0",
+                        "--time",
+                        "0,0.5,1",
+                        "-o",
+                        f"{OUT}/render.svg",
+                    ],
+                )
+                plan.add(
+                    stem,
+                    [
+                        "render",
+                        f,
+                        "--animation",
+                        "0",
+                        "--fps",
+                        "4",
+                        "--no-labels",
+                        "--view",
+                        "left",
+                        "-o",
+                        f"{OUT}/render.svg",
+                    ],
+                )
         else:
             plan.add(stem, ["render", f, "--bind", "--view", "iso", "-o", f"{OUT}/render.svg"])
 
@@ -384,7 +575,10 @@ def build_plan(runner: Runner) -> Plan:
             plan.add(stem, ["pose", f, "-o", f"{OUT}/posed.stl"])
             plan.add(stem, ["pose", f, "--pose", pose_name, "-o", f"{OUT}/posed.obj"])
             for a in range(min(n_anims, MAX_ANIMS_FK)):
-                plan.add(stem, ["pose", f, "--animation", str(a), "--time", "0.5", "-o", f"{OUT}/posed.glb"])
+                plan.add(
+                    stem,
+                    ["pose", f, "--animation", str(a), "--time", "0.5", "-o", f"{OUT}/posed.glb"],
+                )
 
         # diff against itself (the other pairs below)
         plan.add(stem, ["diff", f, f], ["self"])
@@ -398,11 +592,14 @@ def build_plan(runner: Runner) -> Plan:
         for b in models:
             if a != b:
                 plan.add(stem_of(a), ["diff", a, b], ["vs", stem_of(b)])
-    compressed = [f for f in files if f.startswith("fixtures/compressed/models/") and f.endswith(".glb")]
+    compressed = [
+        f for f in files if f.startswith("fixtures/compressed/models/") and f.endswith(".glb")
+    ]
     for c in compressed:
         base = Path(c).name.split(".")[0]
         orig = next((m for m in models if Path(m).stem == base), None) or (
-            "fixtures/compressed/models/defects.gltf" if base == "defects" else None)
+            "fixtures/compressed/models/defects.gltf" if base == "defects" else None
+        )
         if orig:
             plan.add(stem_of(orig), ["diff", orig, c], ["vs", stem_of(c)])
             plan.add(stem_of(orig), ["diff", orig, c, "--json"], ["vs", stem_of(c), "--json"])
@@ -412,16 +609,31 @@ def build_plan(runner: Runner) -> Plan:
     lint = [f for f in files if f.startswith("fixtures/lint/") and not f.endswith("/clean.gltf")]
     for f in lint:
         plan.add("lint+clean.gltf", ["diff", "fixtures/lint/clean.gltf", f], ["vs", stem_of(f)])
-        plan.add("lint+clean.gltf", ["diff", "fixtures/lint/clean.gltf", f, "--json"], ["vs", stem_of(f), "--json"])
-    plan.add("lint+clean.gltf", ["diff", "fixtures/lint/clean.gltf", "fixtures/lint/SK305.gltf", "--tolerance", "0.5"],
-             ["vs", "lint+SK305.gltf", "--tolerance", "0.5"])
-    plan.add("lint+clean.gltf", ["diff", "fixtures/lint/clean.gltf", "fixtures/lint/SK305.gltf", "-o", f"{OUT}/diff.txt"],
-             ["vs", "lint+SK305.gltf", "-o", "diff.txt"])
-    plan.add("gen+chain.gltf", ["diff", "fixtures/gen/chain.gltf", "fixtures/gen/shuffled.gltf"], ["vs", "gen+shuffled.gltf"])
+        plan.add(
+            "lint+clean.gltf",
+            ["diff", "fixtures/lint/clean.gltf", f, "--json"],
+            ["vs", stem_of(f), "--json"],
+        )
+    plan.add(
+        "lint+clean.gltf",
+        ["diff", "fixtures/lint/clean.gltf", "fixtures/lint/SK305.gltf", "--tolerance", "0.5"],
+        ["vs", "lint+SK305.gltf", "--tolerance", "0.5"],
+    )
+    plan.add(
+        "lint+clean.gltf",
+        ["diff", "fixtures/lint/clean.gltf", "fixtures/lint/SK305.gltf", "-o", f"{OUT}/diff.txt"],
+        ["vs", "lint+SK305.gltf", "-o", "diff.txt"],
+    )
+    plan.add(
+        "gen+chain.gltf",
+        ["diff", "fixtures/gen/chain.gltf", "fixtures/gen/shuffled.gltf"],
+        ["vs", "gen+shuffled.gltf"],
+    )
     return plan
 
 
 # ------------------------------------------------------------------ record / compare
+
 
 def record(outdir: Path) -> int:
     """Run every case, writing its outputs into ``outdir``; returns the number of files."""
@@ -441,14 +653,18 @@ def record(outdir: Path) -> int:
             for suffix, data in entries.items():
                 (outdir / (case.name + suffix)).write_bytes(data)
                 count += 1
-            manifest.append(f"{case.name}\t{'python -m ' if case.subprocess else ''}skelcli "
-                            f"{' '.join(case.args)}\n")
+            manifest.append(
+                f"{case.name}\t{'python -m ' if case.subprocess else ''}skelcli "
+                f"{' '.join(case.args)}\n"
+            )
         (outdir / "manifest.txt").write_text("".join(manifest), encoding="utf-8")
         count += 1
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-    print(f"{len(plan.cases)} command lines, {count} outputs in {time.perf_counter() - start:.1f} s",
-          file=sys.stderr)
+    print(
+        f"{len(plan.cases)} command lines, {count} outputs in {time.perf_counter() - start:.1f} s",
+        file=sys.stderr,
+    )
     return count
 
 
@@ -465,7 +681,9 @@ def _short_diff(a: bytes, b: bytes, limit: int = 12) -> str:
         return f"    (binary: {len(a)} bytes recorded, {len(b)} bytes now)"
     lines = list(difflib.unified_diff(la, lb, "recorded", "now", n=1, lineterm=""))
     more = len(lines) - limit
-    return "\n".join("    " + line[:200] for line in lines[:limit]) + (f"\n    ... {more} more lines" if more > 0 else "")
+    return "\n".join("    " + line[:200] for line in lines[:limit]) + (
+        f"\n    ... {more} more lines" if more > 0 else ""
+    )
 
 
 def compare(outdir: Path) -> int:
@@ -490,8 +708,10 @@ def compare(outdir: Path) -> int:
                 print(_short_diff(a, b))
                 bad += 1
     if bad:
-        print(f"{bad} of {len(old_files | new_files)} outputs differ or are missing; "
-              f"the new outputs are in {new}")
+        print(
+            f"{bad} of {len(old_files | new_files)} outputs differ or are missing; "
+            f"the new outputs are in {new}"
+        )
         return 1
     shutil.rmtree(new, ignore_errors=True)
     print(f"{len(old_files)} outputs identical")

@@ -8,6 +8,7 @@ figure is the smallest ``time.process_time`` of one ``lint_file`` call (the run 
 disturbed by other work). To compare two checkouts, run it under each with
 ``PYTHONPATH=<checkout>`` from outside both, interleaved.
 """
+
 from __future__ import annotations
 
 import sys

@@ -7,6 +7,7 @@ on the same ~50k-vertex streams encoded by meshoptimizer.
 MB/s = decoded bytes / best of N runs (in-process timers on both sides). Also checks that every
 path gives meshoptimizer's bytes.
 """
+
 from __future__ import annotations
 
 import json
@@ -36,7 +37,9 @@ def main() -> None:
     tools = os.environ.get("TOOLS", "/tmp/tools")
     subprocess.run(["node", str(HERE / "meshopt_bench.mjs"), str(DATA), tools], check=True)
     meta = json.loads((DATA / "streams.json").read_text())
-    print(f"{'stream':15} {'decoded':>9} {'pure MB/s':>10} {'C MB/s':>8} {'npm MB/s':>9}  same bytes")
+    print(
+        f"{'stream':15} {'decoded':>9} {'pure MB/s':>10} {'C MB/s':>8} {'npm MB/s':>9}  same bytes"
+    )
     for name, m in meta.items():
         enc = (DATA / f"{name}.bin").read_bytes()
         ref = (DATA / f"{name}.npm.raw").read_bytes()

@@ -22,6 +22,7 @@ Two measurements, printed as distributions (count, median, 99th percentile, max)
 The default thresholds (skelcli/check/rules.py) sit above the largest noise this prints and
 well below a visible displacement; the README explains the choice.
 """
+
 from __future__ import annotations
 
 import sys
@@ -61,10 +62,13 @@ def chain_deviation(locals32: np.ndarray) -> dict[str, float]:
     ibm32 = np.linalg.inv(w32).astype(np.float32)
     d = w64 @ ibm32.astype(np.float64)
     size = max(1.0, float(np.abs(w64[:3, 3]).max()))
-    return {"world shear": float(shear_of(w32)), "world |scale ratio - 1|": float(ratio_of(w32)),
-            "IBM shear": float(shear_of(ibm32)),
-            "bind offset / size": float(np.linalg.norm(d[:3, 3])) / size,
-            "bind basis |d - I|": float(np.abs(d[:3, :3] - np.eye(3)).max())}
+    return {
+        "world shear": float(shear_of(w32)),
+        "world |scale ratio - 1|": float(ratio_of(w32)),
+        "IBM shear": float(shear_of(ibm32)),
+        "bind offset / size": float(np.linalg.norm(d[:3, 3])) / size,
+        "bind basis |d - I|": float(np.abs(d[:3, :3] - np.eye(3)).max()),
+    }
 
 
 def deepest_chains(ctx: Ctx, limit: int = 8) -> list[np.ndarray]:
@@ -93,16 +97,27 @@ def generated_chains(count: int = 200, seed: int = 7) -> list[np.ndarray]:
         q /= np.linalg.norm(q, axis=1, keepdims=True)
         t = rng.uniform(0.05, 0.5, size=(depth, 3)) * rng.choice([-1, 1], size=(depth, 3))
         s = np.ones((depth, 3))
-        m = compose(t.astype(np.float32).astype(np.float64), q.astype(np.float32).astype(np.float64), s)
+        m = compose(
+            t.astype(np.float32).astype(np.float64), q.astype(np.float32).astype(np.float64), s
+        )
         out.append(m.astype(np.float32))
     return out
 
 
 # ------------------------------------------------------------------ 2. rule measures
 def rule_measures(ctx: Ctx) -> dict[str, list[float]]:
-    out: dict[str, list[float]] = {k: [] for k in (
-        "SK203 |scale - 1|", "SK204 |scale ratio - 1|", "SK211 world shear at rest", "SK213 world shear (keys)",
-        "SK304 IBM shear", "SK305 bind offset / size", "SK305 basis difference")}
+    out: dict[str, list[float]] = {
+        k: []
+        for k in (
+            "SK203 |scale - 1|",
+            "SK204 |scale ratio - 1|",
+            "SK211 world shear at rest",
+            "SK213 world shear (keys)",
+            "SK304 IBM shear",
+            "SK305 bind offset / size",
+            "SK305 basis difference",
+        )
+    }
     if not ctx.joint_nodes:
         return out
     rest = ctx.rest
@@ -148,7 +163,11 @@ def motion_measures(path: Path) -> dict[str, list[float]]:
     from skelcli.model.loader import Asset
     from skelcli.model.transforms import unit_quaternions
 
-    out: dict[str, list[float]] = {"translation / extent": [], "rotation (rad)": [], "|scale ratio - 1|": []}
+    out: dict[str, list[float]] = {
+        "translation / extent": [],
+        "rotation (rad)": [],
+        "|scale ratio - 1|": [],
+    }
     try:
         asset = Asset(Document(str(path)))
         clips = asset.clips
@@ -168,10 +187,13 @@ def motion_measures(path: Path) -> dict[str, list[float]]:
                 continue
             keys = s.values[1::3] if s.interpolation == "CUBICSPLINE" else s.values
             if ch.path == "translation":
-                out["translation / extent"].append(float(np.linalg.norm(keys - rest.t[ch.node], axis=-1).max())
-                                                   / extent[ch.node])
+                out["translation / extent"].append(
+                    float(np.linalg.norm(keys - rest.t[ch.node], axis=-1).max()) / extent[ch.node]
+                )
             elif ch.path == "rotation":
-                out["rotation (rad)"].append(float(_angle(unit_quaternions(keys), unit_quaternions(rest.r[ch.node])).max()))
+                out["rotation (rad)"].append(
+                    float(_angle(unit_quaternions(keys), unit_quaternions(rest.r[ch.node])).max())
+                )
             else:
                 out["|scale ratio - 1|"].append(float(_ratio(keys, rest.s[ch.node]).max()))
     return out
@@ -180,12 +202,16 @@ def motion_measures(path: Path) -> dict[str, list[float]]:
 def show_motion(values: dict[str, list[float]], threshold: float = 1e-4) -> None:
     print("\n3. how far the clips' keys move each path from its rest value")
     edges = [0, 1e-7, 1e-6, 1e-5, 1e-4, 1e-3, 1e-2, np.inf]
-    print(f"  {'measure':<22} {'n':>5} {'noise max':>10} {'motion min':>10}   per decade from 0, 1e-7 .. 1e-2")
+    print(
+        f"  {'measure':<22} {'n':>5} {'noise max':>10} {'motion min':>10}   per decade from 0, 1e-7 .. 1e-2"
+    )
     for k, v in values.items():
         a = np.asarray(v)
         lo, hi = a[a <= threshold], a[a > threshold]
         hist = " ".join(f"{c:>4}" for c in np.histogram(a, edges)[0])
-        print(f"  {k:<22} {len(a):>5} {lo.max() if len(lo) else 0:>10.2e} {hi.min() if len(hi) else np.inf:>10.2e}   {hist}")
+        print(
+            f"  {k:<22} {len(a):>5} {lo.max() if len(lo) else 0:>10.2e} {hi.min() if len(hi) else np.inf:>10.2e}   {hist}"
+        )
 
 
 def show(title: str, values: dict[str, list[float]]) -> None:
@@ -197,8 +223,10 @@ def show(title: str, values: dict[str, list[float]]) -> None:
         if not len(noise):
             print(f"  {k:<30} {0:>6} {'-':>9} {'-':>9} {'-':>9}  {int((a > INTENT).sum()):>14}")
             continue
-        print(f"  {k:<30} {len(noise):>6} {np.median(noise):>9.2e} {np.percentile(noise, 99):>9.2e} "
-              f"{noise.max():>9.2e}  {int((a > INTENT).sum()):>14}")
+        print(
+            f"  {k:<30} {len(noise):>6} {np.median(noise):>9.2e} {np.percentile(noise, 99):>9.2e} "
+            f"{noise.max():>9.2e}  {int((a > INTENT).sum()):>14}"
+        )
 
 
 def files(dirs: list[str]) -> list[Path]:
@@ -210,8 +238,10 @@ def files(dirs: list[str]) -> list[Path]:
 
 
 def main(argv: list[str]) -> None:
-    dirs = argv or [str(ROOT.parent / "shared" / "corpus" / "models"),
-                    str(ROOT.parent / "shared" / "corpus" / "production")]
+    dirs = argv or [
+        str(ROOT.parent / "shared" / "corpus" / "models"),
+        str(ROOT.parent / "shared" / "corpus" / "production"),
+    ]
     paths = files([d for d in dirs if Path(d).exists()])
     chains: dict[str, list[float]] = {}
     measures: dict[str, list[float]] = {}

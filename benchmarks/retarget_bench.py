@@ -6,6 +6,7 @@ Both timed in-process, interleaved, median of --repeat runs: ``run_retarget`` (r
 sample every source track, normalize, fold, denormalize) plus writing OUT with the editor, vs
 ``Skeleton.world`` of OUT's new clip at its 10,000 key times (sampling + FK of 58 nodes). The
 input VRMA is generated here (every bone animated, random rotations) into a temporary folder."""
+
 from __future__ import annotations
 
 import argparse
@@ -55,13 +56,26 @@ def make_vrma(path: Path, frames: int) -> int:
         q = rng.normal(size=(frames, 4)) * [0.3, 0.3, 0.3, 1.0]
         q /= np.linalg.norm(q, axis=1, keepdims=True)
         samplers.append({"input": t, "output": accessor(q, "VEC4")})
-        channels.append({"sampler": len(samplers) - 1, "target": {"node": idx[b], "path": "rotation"}})
-    doc = {"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [idx["hips"]]}], "nodes": nodes,
-           "animations": [{"name": "bench", "channels": channels, "samplers": samplers}],
-           "accessors": buf.accessors, "bufferViews": buf.views, "buffers": [buf.buffer(None)],
-           "extensionsUsed": ["VRMC_vrm_animation"],
-           "extensions": {"VRMC_vrm_animation": {"specVersion": "1.0",
-                                                 "humanoid": {"humanBones": {b: {"node": i} for b, i in idx.items()}}}}}
+        channels.append(
+            {"sampler": len(samplers) - 1, "target": {"node": idx[b], "path": "rotation"}}
+        )
+    doc = {
+        "asset": {"version": "2.0"},
+        "scene": 0,
+        "scenes": [{"nodes": [idx["hips"]]}],
+        "nodes": nodes,
+        "animations": [{"name": "bench", "channels": channels, "samplers": samplers}],
+        "accessors": buf.accessors,
+        "bufferViews": buf.views,
+        "buffers": [buf.buffer(None)],
+        "extensionsUsed": ["VRMC_vrm_animation"],
+        "extensions": {
+            "VRMC_vrm_animation": {
+                "specVersion": "1.0",
+                "humanoid": {"humanBones": {b: {"node": i} for b, i in idx.items()}},
+            }
+        },
+    }
     path.write_bytes(glb(doc, bytes(buf.data)))
     return len(bones)
 
@@ -92,11 +106,17 @@ def main() -> None:
         rt, ft = [], []
         fk()
         for _ in range(a.repeat):
-            s = time.perf_counter(); retarget(); rt.append(time.perf_counter() - s)
-            s = time.perf_counter(); fk(); ft.append(time.perf_counter() - s)
+            s = time.perf_counter()
+            retarget()
+            rt.append(time.perf_counter() - s)
+            s = time.perf_counter()
+            fk()
+            ft.append(time.perf_counter() - s)
         r, f = statistics.median(rt), statistics.median(ft)
         print(f"retarget {nb} bones x {a.frames:,} frames (VRMA -> VRM, written): {r * 1e3:.0f} ms")
-        print(f"FK of the result ({len(sk)} nodes x {len(times):,} times, sampling included): {f * 1e3:.0f} ms")
+        print(
+            f"FK of the result ({len(sk)} nodes x {len(times):,} times, sampling included): {f * 1e3:.0f} ms"
+        )
         print(f"ratio retarget / FK: {r / f:.2f}")
 
 

@@ -10,6 +10,7 @@ installs the npm package gltf-validator into benchmarks/_data/node on first use.
 Commands are timed as whole processes (wall time, median of --repeat runs, baseline and
 subject interleaved); library calls in-process with time.perf_counter.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -52,7 +53,9 @@ def wall(argv, cwd=None, env=None) -> tuple[float, float]:
     dt = time.perf_counter() - t0
     r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
     if r.returncode not in (0, 1):
-        raise RuntimeError(f"{' '.join(map(str, argv))} exited {r.returncode}: {r.stderr.decode()[-500:]}")
+        raise RuntimeError(
+            f"{' '.join(map(str, argv))} exited {r.returncode}: {r.stderr.decode()[-500:]}"
+        )
     return dt, (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
 
 
@@ -119,6 +122,7 @@ def fk_inputs(rng, parents, frames):
     q = rng.normal(size=(frames, n, 4))
     q /= np.linalg.norm(q, axis=-1, keepdims=True)
     from skelcli.model.transforms import compose
+
     return compose(rng.normal(size=(frames, n, 3)), q, rng.uniform(0.5, 2, size=(frames, n, 3)))
 
 
@@ -132,19 +136,27 @@ def target1(rep: Report, repeat: int):
     parents = rig.parents
     local = fk_inputs(rng, parents, 10_000)
     out = np.empty_like(local)
-    fns = {"loop": lambda: fk_variants.loop(parents, local),
-           "copy": lambda: np.copyto(out, local),
-           "solve_fk": lambda: fk.solve_fk(parents, local),
-           "numpy levels": lambda: fk.solve_fk_numpy(parents, local),
-           "soa affine": lambda: fk_variants.soa_affine(parents, local)}
+    fns = {
+        "loop": lambda: fk_variants.loop(parents, local),
+        "copy": lambda: np.copyto(out, local),
+        "solve_fk": lambda: fk.solve_fk(parents, local),
+        "numpy levels": lambda: fk.solve_fk_numpy(parents, local),
+        "soa affine": lambda: fk_variants.soa_affine(parents, local),
+    }
     t = inproc(fns, max(3, repeat // 2))
-    ok = np.allclose(fk.solve_fk(parents, local), fk_variants.loop(parents, local), rtol=1e-12, atol=1e-12)
+    ok = np.allclose(
+        fk.solve_fk(parents, local), fk_variants.loop(parents, local), rtol=1e-12, atol=1e-12
+    )
     jf = local.shape[0] * local.shape[1]
     kernel = "compiled kernel" if kernels.active else f"numpy (kernel {kernels.status})"
-    rows = [[k, ms(v), f"{v / jf * 1e9:.1f} ns", f"{t['loop'] / v:.2f}×", f"{v / t['copy']:.2f}×"]
-            for k, v in t.items()]
-    rep.note(f"100 joints (the clip_100 rig, depth {int(rig.depth.max()) + 1}) × 10,000 frames, float64, "
-             f"random T·R·S locals; solve_fk uses the {kernel}. Same numbers as the loop (1e-12): {ok}.")
+    rows = [
+        [k, ms(v), f"{v / jf * 1e9:.1f} ns", f"{t['loop'] / v:.2f}×", f"{v / t['copy']:.2f}×"]
+        for k, v in t.items()
+    ]
+    rep.note(
+        f"100 joints (the clip_100 rig, depth {int(rig.depth.max()) + 1}) × 10,000 frames, float64, "
+        f"random T·R·S locals; solve_fk uses the {kernel}. Same numbers as the loop (1e-12): {ok}."
+    )
     rep.table(["approach", "time", "per joint-frame", "speed-up vs loop", "× copy floor"], rows)
     s1, s2 = t["loop"] / t["solve_fk"], t["solve_fk"] / t["copy"]
     rep.target("1 FK 100×10k vs loop", f"{s1:.1f}× faster", "≥ 3×", s1 >= 3)
@@ -154,70 +166,143 @@ def target1(rep: Report, repeat: int):
     sc = load(DATA / "scene_20k.gltf").scene_hierarchy()
     dl = fk_inputs(rng, sc.parents, 10)
     dout = np.empty_like(dl)
-    t = inproc({"loop": lambda: fk_variants.loop(sc.parents, dl), "copy": lambda: np.copyto(dout, dl),
-                "solve_fk": lambda: fk.solve_fk(sc.parents, dl),
-                "numpy levels": lambda: fk.solve_fk_numpy(sc.parents, dl)}, max(3, repeat // 2))
+    t = inproc(
+        {
+            "loop": lambda: fk_variants.loop(sc.parents, dl),
+            "copy": lambda: np.copyto(dout, dl),
+            "solve_fk": lambda: fk.solve_fk(sc.parents, dl),
+            "numpy levels": lambda: fk.solve_fk_numpy(sc.parents, dl),
+        },
+        max(3, repeat // 2),
+    )
     rep.note(f"Deep case: the 20,000-node scene (depth {int(sc.depth.max()) + 1}) × 10 frames.")
-    rep.table(["approach", "time", "speed-up vs loop", "× copy floor"],
-              [[k, ms(v), f"{t['loop'] / v:.2f}×", f"{v / t['copy']:.2f}×"] for k, v in t.items()])
-    rep.target("1 FK deep 20k×10 vs loop", f"{t['loop'] / t['solve_fk']:.0f}× faster", "(report)", None)
+    rep.table(
+        ["approach", "time", "speed-up vs loop", "× copy floor"],
+        [[k, ms(v), f"{t['loop'] / v:.2f}×", f"{v / t['copy']:.2f}×"] for k, v in t.items()],
+    )
+    rep.target(
+        "1 FK deep 20k×10 vs loop", f"{t['loop'] / t['solve_fk']:.0f}× faster", "(report)", None
+    )
 
     # latency: one pose of a 60-joint rig
     p60 = rig.parents[:60]
     l60 = fk_inputs(rng, p60, 1)[0]
     o60 = np.empty_like(l60)
-    t = inproc({"loop": lambda: fk_variants.loop(p60, l60), "copy": lambda: np.copyto(o60, l60),
-                "solve_fk": lambda: fk.solve_fk(p60, l60),
-                "numpy levels": lambda: fk.solve_fk_numpy(p60, l60)}, repeat, inner=200)
+    t = inproc(
+        {
+            "loop": lambda: fk_variants.loop(p60, l60),
+            "copy": lambda: np.copyto(o60, l60),
+            "solve_fk": lambda: fk.solve_fk(p60, l60),
+            "numpy levels": lambda: fk.solve_fk_numpy(p60, l60),
+        },
+        repeat,
+        inner=200,
+    )
     rep.note("Latency: a single pose of a 60-joint rig, (60, 4, 4) → (60, 4, 4).")
-    rep.table(["approach", "time per call", "speed-up vs loop"],
-              [[k, ms(v), f"{t['loop'] / v:.1f}×"] for k, v in t.items()])
-    rep.target("1 FK one 60-joint pose", f"{ms(t['solve_fk'])} ({t['loop'] / t['solve_fk']:.0f}× the loop)",
-               "(report)", None)
+    rep.table(
+        ["approach", "time per call", "speed-up vs loop"],
+        [[k, ms(v), f"{t['loop'] / v:.1f}×"] for k, v in t.items()],
+    )
+    rep.target(
+        "1 FK one 60-joint pose",
+        f"{ms(t['solve_fk'])} ({t['loop'] / t['solve_fk']:.0f}× the loop)",
+        "(report)",
+        None,
+    )
 
 
 def target2(rep: Report, repeat: int):
     rep.h("2. Loading: tree --scene --json on 20,000 nodes vs json.load")
     f = str(DATA / "scene_20k.gltf")
-    cmds = {"json.load": [PY, "-c", f"import json; json.load(open({f!r}))"],
-            "skelcli tree --scene --json": [SKELCLI, "tree", "--scene", "--json", f],
-            "floor: import numpy, click + json.load": [PY, "-c", f"import numpy, click, json; json.load(open({f!r}))"],
-            "skelcli tree --scene --json, SKELCLI_NO_EXT=1": ["env", "SKELCLI_NO_EXT=1", SKELCLI, "tree",
-                                                             "--scene", "--json", f]}
+    cmds = {
+        "json.load": [PY, "-c", f"import json; json.load(open({f!r}))"],
+        "skelcli tree --scene --json": [SKELCLI, "tree", "--scene", "--json", f],
+        "floor: import numpy, click + json.load": [
+            PY,
+            "-c",
+            f"import numpy, click, json; json.load(open({f!r}))",
+        ],
+        "skelcli tree --scene --json, SKELCLI_NO_EXT=1": [
+            "env",
+            "SKELCLI_NO_EXT=1",
+            SKELCLI,
+            "tree",
+            "--scene",
+            "--json",
+            f,
+        ],
+    }
     old = _foundation()
     if old:
         cmds["the foundation's tree (per-node loops, json.dump)"] = [
-            PY, "-c", f"import sys; sys.path.insert(0, {old!r}); from skelcli.cli import main; main()",
-            "tree", "--scene", "--json", f]
+            PY,
+            "-c",
+            f"import sys; sys.path.insert(0, {old!r}); from skelcli.cli import main; main()",
+            "tree",
+            "--scene",
+            "--json",
+            f,
+        ]
     t = compare(cmds, repeat)
     pyg = [PY, "-c", f"import pygltflib; pygltflib.GLTF2().load({f!r})"]  # ~10 s: one run
-    t["pygltflib object model: GLTF2().load (1 run)"], CPU["pygltflib object model: GLTF2().load (1 run)"] = wall(pyg)
+    (
+        t["pygltflib object model: GLTF2().load (1 run)"],
+        CPU["pygltflib object model: GLTF2().load (1 run)"],
+    ) = wall(pyg)
     base, cbase = t["json.load"], CPU["json.load"]
-    rep.table(["command (whole process)", "wall", "ratio (wall)", "CPU", "ratio (CPU)"],
-              [[k, ms(v), f"{v / base:.2f}×", ms(CPU[k]), f"{CPU[k] / cbase:.2f}×"] for k, v in t.items()])
+    rep.table(
+        ["command (whole process)", "wall", "ratio (wall)", "CPU", "ratio (CPU)"],
+        [
+            [k, ms(v), f"{v / base:.2f}×", ms(CPU[k]), f"{CPU[k] / cbase:.2f}×"]
+            for k, v in t.items()
+        ],
+    )
     r = t["skelcli tree --scene --json"] / base
     floor = t["floor: import numpy, click + json.load"] / base
-    rep.note(f"The floor line is what any numpy + click program pays before its first node: {floor:.2f}× "
-             f"json.load here, so skelcli's own work (graph, rest pose, hierarchy, output) is the "
-             f"remaining {ms(t['skelcli tree --scene --json'] - t['floor: import numpy, click + json.load'])}.")
-    rep.target("2 tree --scene --json 20k", f"{r:.2f}× json.load (CPU {CPU['skelcli tree --scene --json'] / cbase:.2f}×; "
-               f"numpy+click+json floor {floor:.2f}×)", "≤ 3×", r <= 3)
+    rep.note(
+        f"The floor line is what any numpy + click program pays before its first node: {floor:.2f}× "
+        f"json.load here, so skelcli's own work (graph, rest pose, hierarchy, output) is the "
+        f"remaining {ms(t['skelcli tree --scene --json'] - t['floor: import numpy, click + json.load'])}."
+    )
+    rep.target(
+        "2 tree --scene --json 20k",
+        f"{r:.2f}× json.load (CPU {CPU['skelcli tree --scene --json'] / cbase:.2f}×; "
+        f"numpy+click+json floor {floor:.2f}×)",
+        "≤ 3×",
+        r <= 3,
+    )
 
-    rep.note("A 200-joint rig with and without a 50,000-vertex skinned mesh (GLB): the mesh must cost "
-             "nothing, because no mesh accessor is decoded.")
+    rep.note(
+        "A 200-joint rig with and without a 50,000-vertex skinned mesh (GLB): the mesh must cost "
+        "nothing, because no mesh accessor is decoded."
+    )
     a, b = str(DATA / "rig_200.glb"), str(DATA / "rig_200_mesh_50k.glb")
-    cmds = {"tree rig": [SKELCLI, "tree", a], "tree rig+mesh": [SKELCLI, "tree", b],
-            "fk rig": [SKELCLI, "fk", a, "--format", "npy", "-o", os.devnull],
-            "fk rig+mesh": [SKELCLI, "fk", b, "--format", "npy", "-o", os.devnull]}
+    cmds = {
+        "tree rig": [SKELCLI, "tree", a],
+        "tree rig+mesh": [SKELCLI, "tree", b],
+        "fk rig": [SKELCLI, "fk", a, "--format", "npy", "-o", os.devnull],
+        "fk rig+mesh": [SKELCLI, "fk", b, "--format", "npy", "-o", os.devnull],
+    }
     t = compare(cmds, repeat)
     decoded = _decoded_accessors(b)
-    rep.table(["command", "wall", "mesh / no mesh"],
-              [[k, ms(v), f"{v / t[k.replace('+mesh', '')]:.2f}×" if "+mesh" in k else ""] for k, v in t.items()])
-    rep.note(f"Accessors decoded by load + tree + fk --skinning on the rig with the mesh: {decoded} "
-             "(the inverse bind matrices only; POSITION/NORMAL/JOINTS_0/WEIGHTS_0/indices untouched).")
+    rep.table(
+        ["command", "wall", "mesh / no mesh"],
+        [
+            [k, ms(v), f"{v / t[k.replace('+mesh', '')]:.2f}×" if "+mesh" in k else ""]
+            for k, v in t.items()
+        ],
+    )
+    rep.note(
+        f"Accessors decoded by load + tree + fk --skinning on the rig with the mesh: {decoded} "
+        "(the inverse bind matrices only; POSITION/NORMAL/JOINTS_0/WEIGHTS_0/indices untouched)."
+    )
     worst = max(t["tree rig+mesh"] / t["tree rig"], t["fk rig+mesh"] / t["fk rig"])
-    rep.target("2 rig 200 joints + 50k-vertex mesh", f"{worst:.2f}× the rig alone; decoded {decoded}",
-               "no mesh decoding", decoded == ["inverseBindMatrices"])
+    rep.target(
+        "2 rig 200 joints + 50k-vertex mesh",
+        f"{worst:.2f}× the rig alone; decoded {decoded}",
+        "no mesh decoding",
+        decoded == ["inverseBindMatrices"],
+    )
 
 
 FOUNDATION = "cb7f3e1"  # the commit before issue 5: per-node Python loops in the loader
@@ -229,8 +314,11 @@ def _foundation() -> str | None:
     if not (dst / "skelcli" / "cli.py").exists():
         dst.mkdir(parents=True, exist_ok=True)
         try:
-            arc = subprocess.run(["git", "-C", str(REPO), "archive", FOUNDATION, "skelcli"],
-                                 capture_output=True, check=True).stdout
+            arc = subprocess.run(
+                ["git", "-C", str(REPO), "archive", FOUNDATION, "skelcli"],
+                capture_output=True,
+                check=True,
+            ).stdout
             subprocess.run(["tar", "-x", "-C", str(dst)], input=arc, check=True)
         except (OSError, subprocess.CalledProcessError):
             return None
@@ -264,36 +352,68 @@ def _decoded_accessors(path: str) -> list[str]:
 def target3(rep: Report, repeat: int):
     rep.h("3. Startup")
     small = _small_model()
-    t = compare({"python -c 'import numpy, click'": [PY, "-c", "import numpy, click"],
-                 "skelcli tree SMALL": [SKELCLI, "tree", small],
-                 "skelcli check --no-cache SMALL": [SKELCLI, "check", "--no-cache", small],
-                 "skelcli check SMALL (cache hit)": [SKELCLI, "check", "--cache-dir", str(DATA / "cache3"), small],
-                 "python -c 'import click'": [PY, "-c", "import click"],
-                 "skelcli --help": [SKELCLI, "--help"],
-                 "skelcli --version": [SKELCLI, "--version"]}, repeat * 2)
+    t = compare(
+        {
+            "python -c 'import numpy, click'": [PY, "-c", "import numpy, click"],
+            "skelcli tree SMALL": [SKELCLI, "tree", small],
+            "skelcli check --no-cache SMALL": [SKELCLI, "check", "--no-cache", small],
+            "skelcli check SMALL (cache hit)": [
+                SKELCLI,
+                "check",
+                "--cache-dir",
+                str(DATA / "cache3"),
+                small,
+            ],
+            "python -c 'import click'": [PY, "-c", "import click"],
+            "skelcli --help": [SKELCLI, "--help"],
+            "skelcli --version": [SKELCLI, "--version"],
+        },
+        repeat * 2,
+    )
     nc, c = t["python -c 'import numpy, click'"], t["python -c 'import click'"]
     rep.note(f"SMALL = {Path(small).name}.")
-    rep.table(["command", "wall", "ratio to its baseline"],
-              [[k, ms(v), "" if k.startswith("python") else
-                f"{v / t['skelcli tree SMALL']:.2f}× tree" if "check" in k else
-                f"{v / (nc if 'tree' in k else c):.2f}×"] for k, v in t.items()])
+    rep.table(
+        ["command", "wall", "ratio to its baseline"],
+        [
+            [
+                k,
+                ms(v),
+                ""
+                if k.startswith("python")
+                else f"{v / t['skelcli tree SMALL']:.2f}× tree"
+                if "check" in k
+                else f"{v / (nc if 'tree' in k else c):.2f}×",
+            ]
+            for k, v in t.items()
+        ],
+    )
     r1, r2, r3 = t["skelcli tree SMALL"] / nc, t["skelcli --help"] / c, t["skelcli --version"] / c
     r4 = t["skelcli check --no-cache SMALL"] / t["skelcli tree SMALL"]
     r5 = t["skelcli check SMALL (cache hit)"] / t["skelcli tree SMALL"]
     rep.target("3 tree on a small model", f"{r1:.2f}× import numpy, click", "≤ 1.5×", r1 <= 1.5)
-    rep.target("3 check on a small model", f"{r4:.2f}× tree of it (cache hit: {r5:.2f}×)", "≤ 1.25×", r4 <= 1.25)
+    rep.target(
+        "3 check on a small model",
+        f"{r4:.2f}× tree of it (cache hit: {r5:.2f}×)",
+        "≤ 1.25×",
+        r4 <= 1.25,
+    )
     rep.target("3 --help", f"{r2:.2f}× import click", "≤ 1.2×", r2 <= 1.2)
     rep.target("3 --version", f"{r3:.2f}× import click", "≤ 1.2×", r3 <= 1.2)
 
 
 def _small_model() -> str:
-    for p in (CORPUS / "models" / "Fox" / "Fox.gltf", REPO / "fixtures" / "models" / "Fox" / "Fox.gltf"):
+    for p in (
+        CORPUS / "models" / "Fox" / "Fox.gltf",
+        REPO / "fixtures" / "models" / "Fox" / "Fox.gltf",
+    ):
         if p.exists():
             return str(p)
     return str(DATA / "rig_200.glb")
 
 
-def loop_sample(times: list[float], values: list[list[float]], interp: str, t: float, rotation: bool):
+def loop_sample(
+    times: list[float], values: list[list[float]], interp: str, t: float, rotation: bool
+):
     """The per-time reference: one key search and one interpolation in plain Python."""
     import bisect
     import math
@@ -314,8 +434,13 @@ def loop_sample(times: list[float], values: list[list[float]], interp: str, t: f
     if cubic:
         v0, b0, a1, v1 = values[3 * k + 1], values[3 * k + 2], values[3 * k + 3], values[3 * k + 4]
         u2, u3 = u * u, u * u * u
-        out = [(2 * u3 - 3 * u2 + 1) * p0 + td * (u3 - 2 * u2 + u) * m0 + (-2 * u3 + 3 * u2) * p1
-               + td * (u3 - u2) * m1 for p0, m0, p1, m1 in zip(v0, b0, v1, a1)]
+        out = [
+            (2 * u3 - 3 * u2 + 1) * p0
+            + td * (u3 - 2 * u2 + u) * m0
+            + (-2 * u3 + 3 * u2) * p1
+            + td * (u3 - u2) * m1
+            for p0, m0, p1, m1 in zip(v0, b0, v1, a1)
+        ]
         if rotation:
             norm = math.sqrt(sum(x * x for x in out)) or 1.0
             out = [x / norm for x in out]
@@ -344,11 +469,19 @@ def target4(rep: Report, repeat: int):
     keys = {}
     for ch in clip.channels:
         s = clip.sampler(ch.sampler)
-        keys[(ch.node, ch.path)] = (s.times.tolist(), s.values.tolist(), s.interpolation, ch.path == "rotation")
+        keys[(ch.node, ch.path)] = (
+            s.times.tolist(),
+            s.values.tolist(),
+            s.interpolation,
+            ch.path == "rotation",
+        )
     tl = times.tolist()
 
     def loop():
-        return {key: [loop_sample(kt, kv, it, t, rot) for t in tl] for key, (kt, kv, it, rot) in keys.items()}
+        return {
+            key: [loop_sample(kt, kv, it, t, rot) for t in tl]
+            for key, (kt, kv, it, rot) in keys.items()
+        }
 
     t0 = time.perf_counter()
     ref = loop()
@@ -367,16 +500,34 @@ def target4(rep: Report, repeat: int):
     tt = inproc({"vectorised": lambda: clip.sample(times), "numpy": numpy_only}, repeat)
     t = tt["vectorised"]
     got, got_np = clip.sample(times), numpy_only()
-    same = all(np.allclose(got[k], np.array(v), rtol=1e-12, atol=1e-12) and
-               np.allclose(got_np[k], np.array(v), rtol=1e-12, atol=1e-12) for k, v in ref.items())
+    same = all(
+        np.allclose(got[k], np.array(v), rtol=1e-12, atol=1e-12)
+        and np.allclose(got_np[k], np.array(v), rtol=1e-12, atol=1e-12)
+        for k, v in ref.items()
+    )
     r = t_loop / t
-    rep.table(["approach", "time", "speed-up"], [
-        ["per-time Python loop (1 run)", ms(t_loop), "1×"],
-        ["Clip.sample, numpy over all times (the fallback)", ms(tt["numpy"]), f"{t_loop / tt['numpy']:.0f}×"],
-        ["Clip.sample, compiled sampler (default)", ms(t), f"{r:.0f}×"]])
-    rep.note(f"{len(clip.channels)} channels (LINEAR rotation + translation), 10,000 times; "
-             f"same results to 1e-12: {same}.")
-    rep.target("4 sampling 100 joints × 10k times", f"{r:.0f}× the per-time loop", "≥ 20×", r >= 20 and same)
+    rep.table(
+        ["approach", "time", "speed-up"],
+        [
+            ["per-time Python loop (1 run)", ms(t_loop), "1×"],
+            [
+                "Clip.sample, numpy over all times (the fallback)",
+                ms(tt["numpy"]),
+                f"{t_loop / tt['numpy']:.0f}×",
+            ],
+            ["Clip.sample, compiled sampler (default)", ms(t), f"{r:.0f}×"],
+        ],
+    )
+    rep.note(
+        f"{len(clip.channels)} channels (LINEAR rotation + translation), 10,000 times; "
+        f"same results to 1e-12: {same}."
+    )
+    rep.target(
+        "4 sampling 100 joints × 10k times",
+        f"{r:.0f}× the per-time loop",
+        "≥ 20×",
+        r >= 20 and same,
+    )
 
 
 def _has_check() -> bool:
@@ -390,8 +541,18 @@ def _validator() -> list[str] | None:
     if node is None:
         return None
     if not mod.exists() and shutil.which("npm"):
-        subprocess.run(["npm", "install", "--prefix", str(DATA / "node"), "gltf-validator",
-                        "--no-audit", "--no-fund"], capture_output=True)
+        subprocess.run(
+            [
+                "npm",
+                "install",
+                "--prefix",
+                str(DATA / "node"),
+                "gltf-validator",
+                "--no-audit",
+                "--no-fund",
+            ],
+            capture_output=True,
+        )
     return [node, str(HERE / "validator.js")] if mod.exists() else None
 
 
@@ -414,53 +575,137 @@ def target5(rep: Report, repeat: int):
             for m in models:
                 dst = lint / f"copy{k}" / m.parent.name
                 shutil.copytree(m.parent, dst, dirs_exist_ok=True)
-    sets = {"200 real models (10 × corpus/models)": sorted(lint.glob("*/*/*.gltf")),
-            "corpus/gltf-validator": sorted(p for p in (CORPUS / "gltf-validator").rglob("*")
-                                            if p.suffix in (".gltf", ".glb"))}
+    sets = {
+        "200 real models (10 × corpus/models)": sorted(lint.glob("*/*/*.gltf")),
+        "corpus/gltf-validator": sorted(
+            p for p in (CORPUS / "gltf-validator").rglob("*") if p.suffix in (".gltf", ".glb")
+        ),
+    }
     rows = []
     for label, files in sets.items():
         listing = DATA / f"list-{abs(hash(label))}.txt"
         listing.write_text("\n".join(map(str, files)) + "\n")
         root = lint if "200" in label else CORPUS / "gltf-validator"
         warm = str(DATA / f"cache5-{abs(hash(label))}")
-        cmds = {"validator": val + [f"@{listing}"],
-                "check --jobs 1": [SKELCLI, "check", str(root), "--format", "json", "--jobs", "1", "--no-cache"],
-                "check --jobs 2": [SKELCLI, "check", str(root), "--format", "json", "--jobs", "2", "--no-cache"],
-                "check --jobs 2, warm cache": [SKELCLI, "check", str(root), "--format", "json", "--jobs", "2",
-                                               "--cache-dir", warm]}
+        cmds = {
+            "validator": val + [f"@{listing}"],
+            "check --jobs 1": [
+                SKELCLI,
+                "check",
+                str(root),
+                "--format",
+                "json",
+                "--jobs",
+                "1",
+                "--no-cache",
+            ],
+            "check --jobs 2": [
+                SKELCLI,
+                "check",
+                str(root),
+                "--format",
+                "json",
+                "--jobs",
+                "2",
+                "--no-cache",
+            ],
+            "check --jobs 2, warm cache": [
+                SKELCLI,
+                "check",
+                str(root),
+                "--format",
+                "json",
+                "--jobs",
+                "2",
+                "--cache-dir",
+                warm,
+            ],
+        }
         t = compare(cmds, max(3, repeat // 2), env=env)
         for k, v in t.items():
-            rows.append([label, k, len(files), ms(v), f"{len(files) / v:.0f}", f"{v / t['validator']:.2f}×"])
+            rows.append(
+                [label, k, len(files), ms(v), f"{len(files) / v:.0f}", f"{v / t['validator']:.2f}×"]
+            )
         r = t["check --jobs 2"] / t["validator"]
         rate = len(files) / t["check --jobs 2"]
-        rep.target(f"5 lint {label}", f"check --jobs 2 in {r:.2f}× the validator's time, {rate:.0f} files/s "
-                   f"(warm cache {t['check --jobs 2, warm cache'] / t['validator']:.2f}×)", "≤ 0.5×, ≥ 250 files/s",
-                   r <= 0.5 and rate >= 250 if "200" in label else r <= 0.5)
+        rep.target(
+            f"5 lint {label}",
+            f"check --jobs 2 in {r:.2f}× the validator's time, {rate:.0f} files/s "
+            f"(warm cache {t['check --jobs 2, warm cache'] / t['validator']:.2f}×)",
+            "≤ 0.5×, ≥ 250 files/s",
+            r <= 0.5 and rate >= 250 if "200" in label else r <= 0.5,
+        )
     rep.table(["files", "tool", "n", "wall", "files/s", "time / validator's"], rows)
-    rep.note("`check --format json` (the command line of issue 17); the cold rows run with `--no-cache`, the warm row reads the entries its warm-up "
-             "round wrote. Both sides are whole processes (node start-up and module load included for the validator; "
-             "Python start-up, imports and worker processes for skelcli).")
+    rep.note(
+        "`check --format json` (the command line of issue 17); the cold rows run with `--no-cache`, the warm row reads the entries its warm-up "
+        "round wrote. Both sides are whole processes (node start-up and module load included for the validator; "
+        "Python start-up, imports and worker processes for skelcli)."
+    )
 
 
 def target6(rep: Report, repeat: int):
-    rep.h("6. End to end: fk --animation 0 --fps 5000 --format npy (10,001 frames) vs the rest pose")
+    rep.h(
+        "6. End to end: fk --animation 0 --fps 5000 --format npy (10,001 frames) vs the rest pose"
+    )
     f = str(DATA / "clip_100.gltf")
     out = DATA / "out.npy"
-    t = compare({"rest pose": [SKELCLI, "fk", f, "--format", "npy", "-o", str(out)],
-                 "10,001 frames": [SKELCLI, "fk", f, "--animation", "0", "--fps", "5000", "--format", "npy",
-                                   "-o", str(out)],
-                 "10,001 frames, SKELCLI_NO_EXT=1 (numpy only)": [
-                     "env", "SKELCLI_NO_EXT=1", SKELCLI, "fk", f, "--animation", "0", "--fps", "5000",
-                     "--format", "npy", "-o", str(out)]}, repeat)
+    t = compare(
+        {
+            "rest pose": [SKELCLI, "fk", f, "--format", "npy", "-o", str(out)],
+            "10,001 frames": [
+                SKELCLI,
+                "fk",
+                f,
+                "--animation",
+                "0",
+                "--fps",
+                "5000",
+                "--format",
+                "npy",
+                "-o",
+                str(out),
+            ],
+            "10,001 frames, SKELCLI_NO_EXT=1 (numpy only)": [
+                "env",
+                "SKELCLI_NO_EXT=1",
+                SKELCLI,
+                "fk",
+                f,
+                "--animation",
+                "0",
+                "--fps",
+                "5000",
+                "--format",
+                "npy",
+                "-o",
+                str(out),
+            ],
+        },
+        repeat,
+    )
     size = out.stat().st_size
     out.unlink()
     r = t["10,001 frames"] / t["rest pose"]
-    rep.table(["command", "wall", "ratio (wall)", "CPU", "ratio (CPU)"],
-              [[k, ms(v), f"{v / t['rest pose']:.2f}×", ms(CPU[k]), f"{CPU[k] / CPU['rest pose']:.2f}×"]
-               for k, v in t.items()])
+    rep.table(
+        ["command", "wall", "ratio (wall)", "CPU", "ratio (CPU)"],
+        [
+            [
+                k,
+                ms(v),
+                f"{v / t['rest pose']:.2f}×",
+                ms(CPU[k]),
+                f"{CPU[k] / CPU['rest pose']:.2f}×",
+            ]
+            for k, v in t.items()
+        ],
+    )
     rep.note(f"The 10,001-frame output is {size / 2**20:.0f} MiB of float64 matrices.")
-    rep.target("6 fk 10,001 frames → npy", f"{r:.2f}× the rest-pose command (CPU "
-               f"{CPU['10,001 frames'] / CPU['rest pose']:.2f}×)", "≤ 3×", r <= 3)
+    rep.target(
+        "6 fk 10,001 frames → npy",
+        f"{r:.2f}× the rest-pose command (CPU {CPU['10,001 frames'] / CPU['rest pose']:.2f}×)",
+        "≤ 3×",
+        r <= 3,
+    )
 
 
 def target7(rep: Report, repeat: int):
@@ -470,9 +715,20 @@ def target7(rep: Report, repeat: int):
     for key in ("1k", "10k", "100k"):
         f = str(DATA / f"scene_{key}.gltf")
         n = gen.SCENES[key]
-        cmds = {"json.load": [PY, "-c", f"import json; json.load(open({f!r}))"],
-                "tree --scene --json": [SKELCLI, "tree", "--scene", "--json", f],
-                "fk --scene --format npy": [SKELCLI, "fk", "--scene", f, "--format", "npy", "-o", os.devnull]}
+        cmds = {
+            "json.load": [PY, "-c", f"import json; json.load(open({f!r}))"],
+            "tree --scene --json": [SKELCLI, "tree", "--scene", "--json", f],
+            "fk --scene --format npy": [
+                SKELCLI,
+                "fk",
+                "--scene",
+                f,
+                "--format",
+                "npy",
+                "-o",
+                os.devnull,
+            ],
+        }
         if has_check:
             cmds["check"] = [SKELCLI, "check", f, "--jobs", "1"]
         t = compare(cmds, repeat)
@@ -486,17 +742,27 @@ def target7(rep: Report, repeat: int):
         slope = (v["100k"] - v["10k"]) / 90_000
         slope0 = (v["10k"] - v["1k"]) / 9_000
         inc.append([k, f"{slope0 * 1e6:.2f} µs", f"{slope * 1e6:.2f} µs", f"{slope / slope0:.2f}"])
-    ref = float(inc[0][3])  # json.load: linear by construction; its ratio is the machine's own drift
+    ref = float(
+        inc[0][3]
+    )  # json.load: linear by construction; its ratio is the machine's own drift
     for r in inc:
         r.append(f"{float(r[3]) / ref:.2f}")
-    rep.note("Marginal cost per node (the start-up constant removed): linear growth means the two "
-             "slopes agree (ratio ≈ 1). json.load is the linear reference of the same run: its own ratio "
-             "shows what the machine does to a 10× larger input (memory, allocator, cache), so the last "
-             "column divides each ratio by it.")
-    rep.table(["command", "per node, 1k→10k", "per node, 10k→100k", "ratio", "ratio / json.load's"], inc)
+    rep.note(
+        "Marginal cost per node (the start-up constant removed): linear growth means the two "
+        "slopes agree (ratio ≈ 1). json.load is the linear reference of the same run: its own ratio "
+        "shows what the machine does to a 10× larger input (memory, allocator, cache), so the last "
+        "column divides each ratio by it."
+    )
+    rep.table(
+        ["command", "per node, 1k→10k", "per node, 10k→100k", "ratio", "ratio / json.load's"], inc
+    )
     worst = max(float(r[4]) for r in inc[1:])
-    rep.target("7 scaling 1k/10k/100k", f"per-node slope ratio ≤ {worst:.2f}× json.load's ({ref:.2f})",
-               "linear (≈ 1)", worst < 1.5)
+    rep.target(
+        "7 scaling 1k/10k/100k",
+        f"per-node slope ratio ≤ {worst:.2f}× json.load's ({ref:.2f})",
+        "linear (≈ 1)",
+        worst < 1.5,
+    )
 
 
 def _hostile_inputs(folder: Path) -> dict[str, Path]:
@@ -508,9 +774,15 @@ def _hostile_inputs(folder: Path) -> dict[str, Path]:
     from gltfgen import chain, flat, rig
 
     folder.mkdir(parents=True, exist_ok=True)
-    out = {"chain": folder / "chain_100k.gltf", "flat": folder / "flat_100k.gltf",
-           "rig": folder / "rig.gltf", "bomb": folder / "count_bomb.gltf", "long": folder / "long_clip.gltf",
-           "pose": folder / "pose_300k.json", "flat20k": folder / "flat_20k_skin.gltf"}
+    out = {
+        "chain": folder / "chain_100k.gltf",
+        "flat": folder / "flat_100k.gltf",
+        "rig": folder / "rig.gltf",
+        "bomb": folder / "count_bomb.gltf",
+        "long": folder / "long_clip.gltf",
+        "pose": folder / "pose_300k.json",
+        "flat20k": folder / "flat_20k_skin.gltf",
+    }
     out["chain"].write_text(json.dumps(chain(100_000)))
     out["flat"].write_text(json.dumps(flat(100_000)))
     doc, _ = rig()
@@ -520,10 +792,16 @@ def _hostile_inputs(folder: Path) -> dict[str, Path]:
     out["bomb"].write_text(json.dumps(bomb))
     out["pose"].write_text(json.dumps([{"joints": {}}] * 300_000))
     n = 20_000
-    out["flat20k"].write_text(json.dumps({
-        "asset": {"version": "2.0"}, "scenes": [{"nodes": list(range(n))}],
-        "nodes": [{"name": f"n{i}", "translation": [i, 0, 0]} for i in range(n)],
-        "skins": [{"joints": list(range(0, n, 7))}]}))
+    out["flat20k"].write_text(
+        json.dumps(
+            {
+                "asset": {"version": "2.0"},
+                "scenes": [{"nodes": list(range(n))}],
+                "nodes": [{"name": f"n{i}", "translation": [i, 0, 0]} for i in range(n)],
+                "skins": [{"joints": list(range(0, n, 7))}],
+            }
+        )
+    )
     return out
 
 
@@ -535,7 +813,9 @@ def _median_run(argv: list, repeat: int, codes=(0, 1, 2)) -> float:
         r = subprocess.run(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
         times.append(time.perf_counter() - t0)
         if r.returncode not in codes:
-            raise RuntimeError(f"{' '.join(map(str, argv))} exited {r.returncode}: {r.stderr.decode()[-500:]}")
+            raise RuntimeError(
+                f"{' '.join(map(str, argv))} exited {r.returncode}: {r.stderr.decode()[-500:]}"
+            )
     return statistics.median(times)
 
 
@@ -543,7 +823,9 @@ def target8(rep: Report, repeat: int):
     rep.h("8. Hostile shapes: 100k-deep and 100k-wide trees, refusals before allocating")
     f = _hostile_inputs(DATA / "hostile")
     npy = str(DATA / "hostile" / "w.npy")
-    base = _median_run([SKELCLI, "tree", f["rig"]], repeat)  # a tiny file: start-up and one small run
+    base = _median_run(
+        [SKELCLI, "tree", f["rig"]], repeat
+    )  # a tiny file: start-up and one small run
     cases = [  # (label, argv, expected exit codes, bound the test used to assert in seconds)
         ("tree, 100k chain", [SKELCLI, "tree", f["chain"]], (0,), 20),
         ("tree --json, 100k chain", [SKELCLI, "tree", f["chain"], "--json"], (0,), 20),
@@ -552,37 +834,72 @@ def target8(rep: Report, repeat: int):
         ("tree, 100k flat", [SKELCLI, "tree", f["flat"]], (0,), 20),
         ("fk csv, 100k flat", [SKELCLI, "fk", f["flat"], "-f", "csv", "-o", os.devnull], (0,), 20),
         ("check, 100k flat", [SKELCLI, "check", f["flat"], "--jobs", "1"], (0, 1), 20),
-        ("check, 20k flat scene, 1 skin", [SKELCLI, "check", f["flat20k"], "--jobs", "1"], (1,), 10),
-        ("fk --skinning, 2^31-count accessor (refused)", [SKELCLI, "fk", f["bomb"], "--skinning"], (2,), 1),
-        ("fk --fps 1e6 as text (refused)", [SKELCLI, "fk", f["rig"], "-a", "0", "--fps", "1000000"], (2,), 2),
-        ("fk --pose with 300k frames (refused)", [SKELCLI, "fk", f["rig"], "--pose", f["pose"]], (2,), 5),
+        (
+            "check, 20k flat scene, 1 skin",
+            [SKELCLI, "check", f["flat20k"], "--jobs", "1"],
+            (1,),
+            10,
+        ),
+        (
+            "fk --skinning, 2^31-count accessor (refused)",
+            [SKELCLI, "fk", f["bomb"], "--skinning"],
+            (2,),
+            1,
+        ),
+        (
+            "fk --fps 1e6 as text (refused)",
+            [SKELCLI, "fk", f["rig"], "-a", "0", "--fps", "1000000"],
+            (2,),
+            2,
+        ),
+        (
+            "fk --pose with 300k frames (refused)",
+            [SKELCLI, "fk", f["rig"], "--pose", f["pose"]],
+            (2,),
+            5,
+        ),
     ]
     rows, ok = [], True
     for label, argv, codes, bound in cases:
         t = _median_run(argv, repeat, codes)
         ok &= t < bound
-        rows.append([label, ms(t), f"{t / base:.1f}×", f"< {bound} s", "yes" if t < bound else "**no**"])
+        rows.append(
+            [label, ms(t), f"{t / base:.1f}×", f"< {bound} s", "yes" if t < bound else "**no**"]
+        )
     Path(npy).unlink(missing_ok=True)
-    rep.table(["command", "wall", "ratio to `tree` of a 6-node rig", "former test bound", "met"], rows)
+    rep.table(
+        ["command", "wall", "ratio to `tree` of a 6-node rig", "former test bound", "met"], rows
+    )
     rep.note(f"Baseline: `skelcli tree` of a 6-node rig, {ms(base)} (mostly interpreter start-up).")
     worst = max(float(r[2][:-1]) for r in rows)
-    rep.target("8 hostile shapes", f"worst {worst:.1f}× a tiny run; all within the former test bounds"
-               if ok else f"worst {worst:.1f}× a tiny run; some over the former test bounds",
-               "the former test bounds (1–20 s)", ok)
+    rep.target(
+        "8 hostile shapes",
+        f"worst {worst:.1f}× a tiny run; all within the former test bounds"
+        if ok
+        else f"worst {worst:.1f}× a tiny run; some over the former test bounds",
+        "the former test bounds (1–20 s)",
+        ok,
+    )
 
 
 def _peak(argv: list) -> tuple[float, float]:
     """(wall seconds, peak RSS in MiB) of one run of ``argv`` in a fresh wrapper process (the
     largest resident set of the command and its workers, ru_maxrss of the wrapper's children)."""
-    probe = ("import resource, subprocess, sys, time; t = time.perf_counter(); "
-             "subprocess.run(sys.argv[1:], stdout=subprocess.DEVNULL); "
-             "print(time.perf_counter() - t, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)")
-    out = subprocess.run([PY, "-c", probe, *argv], capture_output=True, text=True, check=True).stdout.split()
+    probe = (
+        "import resource, subprocess, sys, time; t = time.perf_counter(); "
+        "subprocess.run(sys.argv[1:], stdout=subprocess.DEVNULL); "
+        "print(time.perf_counter() - t, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)"
+    )
+    out = subprocess.run(
+        [PY, "-c", probe, *argv], capture_output=True, text=True, check=True
+    ).stdout.split()
     return float(out[0]), float(out[1]) / 1024
 
 
 def target9(rep: Report, repeat: int):
-    rep.h("9. Asset library: the result cache (cold, warm) and peak memory over 1,000 and 10,000 files")
+    rep.h(
+        "9. Asset library: the result cache (cold, warm) and peak memory over 1,000 and 10,000 files"
+    )
     rows, mem = [], {}
     for n in (1_000, 10_000):
         lib = gen.library(DATA, n)
@@ -600,21 +917,61 @@ def target9(rep: Report, repeat: int):
                 rss_warm.append(r)
         tc, tw = statistics.median(cold), statistics.median(warm)
         mem[n] = (max(rss_cold), max(rss_warm))
-        rows.append([f"{n:,}", ms(tc), f"{n / tc:.0f}", ms(tw), f"{tw / tc:.3f}×", f"{mem[n][0]:.0f} MiB",
-                     f"{mem[n][1]:.0f} MiB"])
+        rows.append(
+            [
+                f"{n:,}",
+                ms(tc),
+                f"{n / tc:.0f}",
+                ms(tw),
+                f"{tw / tc:.3f}×",
+                f"{mem[n][0]:.0f} MiB",
+                f"{mem[n][1]:.0f} MiB",
+            ]
+        )
         if n == 1_000:
             r = tw / tc
-            rep.target("9 cache: second run over 1,000 unchanged files", f"{r:.3f}× the first", "≤ 0.15×", r <= 0.15)
-    rep.table(["files", "first run (cold cache)", "files/s", "second run (warm)", "warm / cold",
-               "peak RSS cold", "peak RSS warm"], rows)
+            rep.target(
+                "9 cache: second run over 1,000 unchanged files",
+                f"{r:.3f}× the first",
+                "≤ 0.15×",
+                r <= 0.15,
+            )
+    rep.table(
+        [
+            "files",
+            "first run (cold cache)",
+            "files/s",
+            "second run (warm)",
+            "warm / cold",
+            "peak RSS cold",
+            "peak RSS warm",
+        ],
+        rows,
+    )
     g = mem[10_000][0] / mem[1_000][0]
-    rep.note("`check LIB -f json --jobs 2 --cache-dir DIR`; the lint fixtures copied round-robin (most files have "
-             "a finding). Peak RSS: the largest process (the parent or a worker), ru_maxrss.")
-    rep.target("9 peak memory 1,000 → 10,000 files", f"{mem[1_000][0]:.0f} → {mem[10_000][0]:.0f} MiB ({g:.2f}×)",
-               "flat", g < 1.5)
+    rep.note(
+        "`check LIB -f json --jobs 2 --cache-dir DIR`; the lint fixtures copied round-robin (most files have "
+        "a finding). Peak RSS: the largest process (the parent or a worker), ru_maxrss."
+    )
+    rep.target(
+        "9 peak memory 1,000 → 10,000 files",
+        f"{mem[1_000][0]:.0f} → {mem[10_000][0]:.0f} MiB ({g:.2f}×)",
+        "flat",
+        g < 1.5,
+    )
 
 
-TARGETS = {1: target1, 2: target2, 3: target3, 4: target4, 5: target5, 6: target6, 7: target7, 8: target8, 9: target9}
+TARGETS = {
+    1: target1,
+    2: target2,
+    3: target3,
+    4: target4,
+    5: target5,
+    6: target6,
+    7: target7,
+    8: target8,
+    9: target9,
+}
 
 
 def machine() -> str:
@@ -627,11 +984,14 @@ def machine() -> str:
     except OSError:
         pass
     from skelcli.model import kernels
+
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    return (f"{cpu}, {os.cpu_count()} CPUs, {platform.system()} {platform.release()}; Python "
-            f"{platform.python_version()}, numpy {np.__version__}; FK kernel: "
-            f"{'compiled' if kernels.active else kernels.status + ' (numpy fallback)'}; load average at start "
-            f"{load:.2f}")
+    return (
+        f"{cpu}, {os.cpu_count()} CPUs, {platform.system()} {platform.release()}; Python "
+        f"{platform.python_version()}, numpy {np.__version__}; FK kernel: "
+        f"{'compiled' if kernels.active else kernels.status + ' (numpy fallback)'}; load average at start "
+        f"{load:.2f}"
+    )
 
 
 def bytecode() -> None:
@@ -646,7 +1006,9 @@ def bytecode() -> None:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("--only", help="comma list of targets (1-9)")
     ap.add_argument("--repeat", type=int, default=7, help="runs per figure (median)")
     ap.add_argument("--no-write", action="store_true", help="do not rewrite BENCHMARKS.md")
@@ -662,10 +1024,25 @@ def main(argv=None) -> int:
         TARGETS[k](rep, args.repeat)
     summary = ["| target | figure (ratio in this run) | goal | met |", "|---|---|---|---|"]
     for name, fig, goal, ok in rep.summary:
-        summary.append(f"| {name} | {fig} | {goal} | {'—' if ok is None else 'yes' if ok else '**no**'} |")
+        summary.append(
+            f"| {name} | {fig} | {goal} | {'—' if ok is None else 'yes' if ok else '**no**'} |"
+        )
     print("\n" + "\n".join(summary))
-    block = "\n".join([START, "", f"Run {stamp}, `python benchmarks/run.py --repeat {args.repeat}`.",
-                       "", f"Machine: {desc}.", "", "#### Summary", ""] + summary + rep.lines + ["", END])
+    block = "\n".join(
+        [
+            START,
+            "",
+            f"Run {stamp}, `python benchmarks/run.py --repeat {args.repeat}`.",
+            "",
+            f"Machine: {desc}.",
+            "",
+            "#### Summary",
+            "",
+        ]
+        + summary
+        + rep.lines
+        + ["", END]
+    )
     (DATA / "results.md").write_text(block + "\n")
     if not args.no_write and not args.only and MD.exists():
         text = MD.read_text()

@@ -7,6 +7,7 @@ as ratios to `fk` of the same pose (rest) of the same file, measured in the same
 Whole processes (wall and CPU, median, interleaved, one warm-up round; see run.py), plus the
 library calls in-process (FK alone vs drawing the SVG vs skinning the vertices).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -36,18 +37,38 @@ def main() -> None:
         "fk rig_200 (table)": [SKELCLI, "fk", rig, "-o", out / "fk.txt"],
         "render rig_200 --no-lint": [SKELCLI, "render", rig, "--no-lint", "-o", out / "a.svg"],
         "render rig_200 (with lint)": [SKELCLI, "render", rig, "-o", out / "b.svg"],
-        "render rig_200 --bind --view iso --no-lint": [SKELCLI, "render", rig, "--bind", "--view", "iso",
-                                                       "--no-lint", "-o", out / "c.svg"],
+        "render rig_200 --bind --view iso --no-lint": [
+            SKELCLI,
+            "render",
+            rig,
+            "--bind",
+            "--view",
+            "iso",
+            "--no-lint",
+            "-o",
+            out / "c.svg",
+        ],
     }
-    rows += table(compare({k: list(map(str, v)) for k, v in cmds.items()}, args.repeat), "fk rig_200 (table)")
+    rows += table(
+        compare({k: list(map(str, v)) for k, v in cmds.items()}, args.repeat), "fk rig_200 (table)"
+    )
     cmds = {
         "fk rig_200_mesh_50k (table)": [SKELCLI, "fk", mesh, "-o", out / "fk2.txt"],
         "pose rig_200_mesh_50k -o .glb": [SKELCLI, "pose", mesh, "-o", out / "p.glb"],
         "pose rig_200_mesh_50k -o .ply": [SKELCLI, "pose", mesh, "-o", out / "p.ply"],
-        "pose rig_200_mesh_50k --skeleton -o .glb": [SKELCLI, "pose", mesh, "--skeleton", "-o", out / "q.glb"],
+        "pose rig_200_mesh_50k --skeleton -o .glb": [
+            SKELCLI,
+            "pose",
+            mesh,
+            "--skeleton",
+            "-o",
+            out / "q.glb",
+        ],
     }
-    rows += table(compare({k: list(map(str, v)) for k, v in cmds.items()}, args.repeat),
-                  "fk rig_200_mesh_50k (table)")
+    rows += table(
+        compare({k: list(map(str, v)) for k, v in cmds.items()}, args.repeat),
+        "fk rig_200_mesh_50k (table)",
+    )
     rows += library(rig, mesh, args.repeat)
     print("| what | wall | ratio to fk (wall) | CPU | ratio to fk (CPU) |\n|---|---|---|---|---|")
     for r in rows:
@@ -55,8 +76,10 @@ def main() -> None:
 
 
 def table(times: dict[str, float], base: str) -> list[list[str]]:
-    return [[k, ms(v), f"{v / times[base]:.2f}×", ms(CPU[k]), f"{CPU[k] / CPU[base]:.2f}×"]
-            for k, v in times.items()]
+    return [
+        [k, ms(v), f"{v / times[base]:.2f}×", ms(CPU[k]), f"{CPU[k] / CPU[base]:.2f}×"]
+        for k, v in times.items()
+    ]
 
 
 def library(rig: Path, mesh: Path, repeat: int) -> list[list[str]]:
@@ -73,12 +96,32 @@ def library(rig: Path, mesh: Path, repeat: int) -> list[list[str]]:
     def posed():
         skinning.posed_primitives(m)
 
-    t = inproc({"fk": lambda: sk.world(), "draw": draw, "fk50": lambda: m.skeleton(0).world(),
-                "skin": posed}, repeat)
-    return [["library: sk.world() (200 joints)", ms(t["fk"]), "1.00×", "", ""],
-            ["library: render.svg(render.picture(...))", ms(t["draw"]), f"{t['draw'] / t['fk']:.0f}×", "", ""],
-            ["library: posed_primitives (50k vertices, decode + LBS)", ms(t["skin"]),
-             f"{t['skin'] / t['fk50']:.0f}× (FK of the same rig: {ms(t['fk50'])})", "", ""]]
+    t = inproc(
+        {
+            "fk": lambda: sk.world(),
+            "draw": draw,
+            "fk50": lambda: m.skeleton(0).world(),
+            "skin": posed,
+        },
+        repeat,
+    )
+    return [
+        ["library: sk.world() (200 joints)", ms(t["fk"]), "1.00×", "", ""],
+        [
+            "library: render.svg(render.picture(...))",
+            ms(t["draw"]),
+            f"{t['draw'] / t['fk']:.0f}×",
+            "",
+            "",
+        ],
+        [
+            "library: posed_primitives (50k vertices, decode + LBS)",
+            ms(t["skin"]),
+            f"{t['skin'] / t['fk50']:.0f}× (FK of the same rig: {ms(t['fk50'])})",
+            "",
+            "",
+        ],
+    ]
 
 
 if __name__ == "__main__":

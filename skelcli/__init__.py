@@ -1,10 +1,11 @@
 """skelcli: inspect the skeletons inside glTF 2.0 assets.
 
-    import skelcli
-    asset = skelcli.load("model.glb")
-    sk = asset.skeleton(0)
-    world = skelcli.solve_fk(sk.parents, sk.rest_local())
+import skelcli
+asset = skelcli.load("model.glb")
+sk = asset.skeleton(0)
+world = skelcli.solve_fk(sk.parents, sk.rest_local())
 """
+
 from __future__ import annotations
 
 import importlib
@@ -13,13 +14,25 @@ import sys
 
 __version__ = "0.1.0"
 
-__all__ = ["load", "solve_fk", "AssetError", "UsageError", "Asset", "Skeleton", "Hierarchy",
-           "__version__"]
+__all__ = [
+    "load",
+    "solve_fk",
+    "AssetError",
+    "UsageError",
+    "Asset",
+    "Skeleton",
+    "Hierarchy",
+    "__version__",
+]
 
 # Module paths of the Python API from before the layered layout (issue 15), kept stable: each is
 # the module it names, imported on first use (``from skelcli.check import lint_file`` works).
-_ALIASES = {"skelcli.check": "skelcli.commands.check", "skelcli.fix": "skelcli.commands.fix",
-            "skelcli.diff": "skelcli.commands.diff", "skelcli.fk": "skelcli.model.fk"}
+_ALIASES = {
+    "skelcli.check": "skelcli.commands.check",
+    "skelcli.fix": "skelcli.commands.fix",
+    "skelcli.diff": "skelcli.commands.diff",
+    "skelcli.fk": "skelcli.model.fk",
+}
 
 
 class _AliasFinder:
@@ -29,7 +42,7 @@ class _AliasFinder:
     def find_spec(name: str, path=None, target=None):
         for old, new in _ALIASES.items():
             if name == old or name.startswith(old + "."):
-                real = importlib.import_module(new + name[len(old):])
+                real = importlib.import_module(new + name[len(old) :])
                 return importlib.util.spec_from_loader(name, _AliasLoader(real))
         return None
 
@@ -54,15 +67,19 @@ def __getattr__(name: str):
     # numpy and the loader are imported on first use so `skelcli --version` stays instant
     if name in ("load", "Asset", "Skeleton"):
         from .model import loader
+
         return getattr(loader, name)
     if name == "solve_fk":
         from .model.fk import solve_fk
+
         return solve_fk
     if name == "Hierarchy":
         from .model.hierarchy import Hierarchy
+
         return Hierarchy
     if name in ("AssetError", "UsageError"):
         from . import errors
+
         return getattr(errors, name)
     if "skelcli." + name in _ALIASES:  # skelcli.fk.relative, skelcli.fix.plan, ...
         return importlib.import_module(_ALIASES["skelcli." + name])

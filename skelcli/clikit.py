@@ -1,5 +1,6 @@
 """The click machinery every command shares: one-line errors (``Group``), the help width, and the
 options and selections several commands parse the same way. ``cli`` declares the commands."""
+
 from __future__ import annotations
 
 import os
@@ -53,9 +54,15 @@ class OneLine(click.ClickException):
 def _one_line(e: click.ClickException, command: list[str]) -> str:
     from .errors import printable
 
-    msg = " ".join(e.format_message().split()).rstrip(".")  # click's "Did you mean" is on a new line
-    msg = msg.replace(". Did you mean", " (did you mean", 1) + ")" if ". Did you mean" in msg else msg
-    if msg[:1].isupper() and msg[1:2].islower():  # "Missing argument" -> "missing argument", not "MODEL"
+    msg = " ".join(e.format_message().split()).rstrip(
+        "."
+    )  # click's "Did you mean" is on a new line
+    msg = (
+        msg.replace(". Did you mean", " (did you mean", 1) + ")" if ". Did you mean" in msg else msg
+    )
+    if (
+        msg[:1].isupper() and msg[1:2].islower()
+    ):  # "Missing argument" -> "missing argument", not "MODEL"
         msg = msg[0].lower() + msg[1:]
     if isinstance(e, click.UsageError):
         msg += f" (see '{' '.join(['skelcli', *command, '--help'])}')"
@@ -115,7 +122,9 @@ class Group(click.Group):
         except Exception as e:  # last resort: a bug in skelcli, never a traceback for users
             if _debug(ctx):
                 raise
-            _fail(ctx, f"internal error: {type(e).__name__}: {e} (rerun with --debug for a traceback)")
+            _fail(
+                ctx, f"internal error: {type(e).__name__}: {e} (rerun with --debug for a traceback)"
+            )
 
 
 def _debug(ctx: click.Context) -> bool:
@@ -148,15 +157,29 @@ def open_asset(model: str, allow_outside: bool):
 
 
 def skin_arg(value: str | None):
-    return None if value is None else (int(value) if value.lstrip("-").isascii() and value.lstrip("-").isdigit() else value)
+    return (
+        None
+        if value is None
+        else (int(value) if value.lstrip("-").isascii() and value.lstrip("-").isdigit() else value)
+    )
 
 
 skin_option = click.option("--skin", "skin", metavar="S", help="Skin index or name.")
-scene_option = click.option("--scene", is_flag=True, help="The whole scene graph instead of a skin.")
-map_option = click.option("--map", "map_file", type=click.Path(dir_okay=False), metavar="MAP.json",
-                          help="Humanoid map (as `skelcli humanoid -o` writes it) replacing or completing the file's.")
-outside_option = click.option("--allow-outside", is_flag=True,
-                              help="Allow buffer files outside the asset's folder (never network).")
+scene_option = click.option(
+    "--scene", is_flag=True, help="The whole scene graph instead of a skin."
+)
+map_option = click.option(
+    "--map",
+    "map_file",
+    type=click.Path(dir_okay=False),
+    metavar="MAP.json",
+    help="Humanoid map (as `skelcli humanoid -o` writes it) replacing or completing the file's.",
+)
+outside_option = click.option(
+    "--allow-outside",
+    is_flag=True,
+    help="Allow buffer files outside the asset's folder (never network).",
+)
 
 
 def parse_times(values: tuple[str, ...]) -> list[float]:
@@ -188,8 +211,14 @@ def output_format(fmt: str | None, output: str) -> str:
     return fmt
 
 
-time_option = click.option("--time", "-t", "times", multiple=True, metavar="T",
-                           help="Time in seconds; repeatable or a comma list.")
+time_option = click.option(
+    "--time",
+    "-t",
+    "times",
+    multiple=True,
+    metavar="T",
+    help="Time in seconds; repeatable or a comma list.",
+)
 
 
 def selection(model, pose_path, skin, scene, animation, times, fps):

@@ -1,4 +1,5 @@
 """Error types. Every failure a user can cause ends up as one of these."""
+
 from __future__ import annotations
 
 

@@ -35,7 +35,16 @@ def need_shared() -> None:
 # ------------------------------------------------------------------ nothing written into the checkout
 # What installing and running Python leaves in a checkout (not the tests' doing), plus the npm
 # tools .ci/run installs and the benchmarks' git-ignored inputs.
-UNTRACKED_OK = {".git", ".venv", ".pytest_cache", "__pycache__", "build", "dist", "node_modules", "_data"}
+UNTRACKED_OK = {
+    ".git",
+    ".venv",
+    ".pytest_cache",
+    "__pycache__",
+    "build",
+    "dist",
+    "node_modules",
+    "_data",
+}
 
 
 def _tree_state(root: Path) -> dict[str, tuple[int, int]]:

@@ -5,6 +5,7 @@ A crash is not only a traceback: `tree`/`fk` turn an unexpected exception into
 into an ``SK001`` finding (``check '<family>' failed: <Exception>``) or a whole file
 that raised into ``SK000 check failed: <Exception>``. Any of these fails the test.
 """
+
 from __future__ import annotations
 
 import json
@@ -17,7 +18,10 @@ SIGNS = (
     (re.compile(r"internal error"), "an internal error"),
     (re.compile(r"\bSK001\b"), "an SK001 (a check rule family crashed)"),
     (re.compile(r"check failed: "), "SK000 'check failed:' (check crashed on the file)"),
-    (re.compile(r"cannot read: \w*(Error|Exception)\b"), "SK000 'cannot read: <Exception>' (last resort)"),
+    (
+        re.compile(r"cannot read: \w*(Error|Exception)\b"),
+        "SK000 'cannot read: <Exception>' (last resort)",
+    ),
 )
 
 
@@ -29,7 +33,7 @@ def crash_signs(text: str) -> list[str]:
         if m:
             start = text.rfind("\n", 0, m.start()) + 1
             end = text.find("\n", m.end())
-            out.append(f"{what}: {text[start:end if end >= 0 else None].strip()[:300]}")
+            out.append(f"{what}: {text[start : end if end >= 0 else None].strip()[:300]}")
     return out
 
 
@@ -44,8 +48,11 @@ def _sarif_results(text: str) -> str | None:
         return None
     if not isinstance(log, dict) or not isinstance(log.get("runs"), list):
         return None
-    return "\n".join(f"{res.get('ruleId')} {res.get('message', {}).get('text', '')}"
-                     for run in log["runs"] for res in run.get("results", []))
+    return "\n".join(
+        f"{res.get('ruleId')} {res.get('message', {}).get('text', '')}"
+        for run in log["runs"]
+        for res in run.get("results", [])
+    )
 
 
 def finding_crashes(findings: Iterable[Any]) -> list[str]:
@@ -60,12 +67,18 @@ def finding_crashes(findings: Iterable[Any]) -> list[str]:
 def result_crashes(r: Any) -> list[str]:
     """Crash signs in a click ``Result`` (stdout and stderr) or a ``CompletedProcess``."""
     if hasattr(r, "returncode"):  # subprocess.CompletedProcess
-        out, err = (x.decode(errors="replace") if isinstance(x, bytes) else x or ""
-                    for x in (r.stdout, r.stderr))
+        out, err = (
+            x.decode(errors="replace") if isinstance(x, bytes) else x or ""
+            for x in (r.stdout, r.stderr)
+        )
         sarif = _sarif_results(out)
         return crash_signs(out if sarif is None else sarif) + crash_signs(err)
     exc = getattr(r, "exception", None)
-    bad = [] if exc is None or isinstance(exc, SystemExit) else [f"uncaught {type(exc).__name__}: {exc}"[:300]]
+    bad = (
+        []
+        if exc is None or isinstance(exc, SystemExit)
+        else [f"uncaught {type(exc).__name__}: {exc}"[:300]]
+    )
     sarif = _sarif_results(r.stdout)
     return bad + crash_signs(r.stdout if sarif is None else sarif) + crash_signs(r.stderr)
 

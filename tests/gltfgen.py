@@ -9,6 +9,7 @@ Used by the hostile-input and fuzz tests, ``fixtures/build.py``, ``fixtures/lint
 ``fixtures/hostile/build.py`` and ``benchmarks/gen.py`` (which import it via ``sys.path``).
 Nothing here validates; it writes exactly what it is told (hostile files included).
 """
+
 from __future__ import annotations
 
 import base64
@@ -18,8 +19,14 @@ from pathlib import Path
 
 import numpy as np
 
-CTYPE = {np.dtype("i1"): 5120, np.dtype("u1"): 5121, np.dtype("<i2"): 5122,
-         np.dtype("<u2"): 5123, np.dtype("<u4"): 5125, np.dtype("<f4"): 5126}
+CTYPE = {
+    np.dtype("i1"): 5120,
+    np.dtype("u1"): 5121,
+    np.dtype("<i2"): 5122,
+    np.dtype("<u2"): 5123,
+    np.dtype("<u4"): 5125,
+    np.dtype("<f4"): 5126,
+}
 DTYPE = {v: k for k, v in CTYPE.items()}
 ATYPE = {1: "SCALAR", 2: "VEC2", 3: "VEC3", 4: "VEC4", 16: "MAT4"}
 DATA_URI = "data:application/octet-stream;base64,"
@@ -44,12 +51,21 @@ class Buffer:
     def view(self, raw: bytes, **props) -> int:
         """Append ``raw`` (4-byte aligned) as a bufferView with extra ``props`` (byteStride, target)."""
         self.pad()
-        self.views.append({"buffer": 0, "byteOffset": len(self.data), "byteLength": len(raw), **props})
+        self.views.append(
+            {"buffer": 0, "byteOffset": len(self.data), "byteLength": len(raw), **props}
+        )
         self.data += raw
         return len(self.views) - 1
 
-    def accessor(self, data, atype: str | None = None, ctype: int | str | None = None,
-                 bounds: bool = False, view_props: dict | None = None, **props) -> int:
+    def accessor(
+        self,
+        data,
+        atype: str | None = None,
+        ctype: int | str | None = None,
+        bounds: bool = False,
+        view_props: dict | None = None,
+        **props,
+    ) -> int:
         """Append ``data`` as a bufferView + accessor; returns the accessor index.
 
         ``ctype``: a componentType or dtype; by default float32 for floats, the array's own
@@ -58,7 +74,9 @@ class Buffer:
         ``props`` are set on the accessor last (they may replace min/max)."""
         a = np.asarray(data)
         if ctype is not None:
-            a = a.astype(DTYPE[ctype] if isinstance(ctype, int) else np.dtype(ctype).newbyteorder("<"))
+            a = a.astype(
+                DTYPE[ctype] if isinstance(ctype, int) else np.dtype(ctype).newbyteorder("<")
+            )
         elif a.dtype.kind == "f":
             a = a.astype("<f4")
         elif a.dtype not in CTYPE:
@@ -68,8 +86,12 @@ class Buffer:
             a = np.swapaxes(a, 1, 2)
         a = np.ascontiguousarray(a)
         v = self.view(a.tobytes(), **(view_props or {}))
-        acc = {"bufferView": v, "componentType": CTYPE[a.dtype], "count": int(a.shape[0]),
-               "type": atype or ATYPE[width]}
+        acc = {
+            "bufferView": v,
+            "componentType": CTYPE[a.dtype],
+            "count": int(a.shape[0]),
+            "type": atype or ATYPE[width],
+        }
         if bounds:
             acc["min"] = np.atleast_1d(a.min(axis=0)).tolist()
             acc["max"] = np.atleast_1d(a.max(axis=0)).tolist()
@@ -93,8 +115,12 @@ class Builder:
     """Accumulates a small glTF document; buffer 0 is ``buf`` (its bytes: ``bin``)."""
 
     def __init__(self) -> None:
-        self.json: dict = {"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": []}],
-                           "nodes": []}
+        self.json: dict = {
+            "asset": {"version": "2.0"},
+            "scene": 0,
+            "scenes": [{"nodes": []}],
+            "nodes": [],
+        }
         self.buf = Buffer()
 
     @property
@@ -114,7 +140,9 @@ class Builder:
         self.json.setdefault("accessors", self.buf.accessors)
         a = np.asarray(data)
         width = int(np.prod(a.shape[1:])) if a.ndim > 1 else 1
-        return self.buf.accessor(a, atype, bounds=a.dtype.kind == "f" and (atype or ATYPE[width]) == "SCALAR")
+        return self.buf.accessor(
+            a, atype, bounds=a.dtype.kind == "f" and (atype or ATYPE[width]) == "SCALAR"
+        )
 
     def finish(self, uri: str | None = "data") -> dict:
         """A copy of the JSON with buffer 0 as a data: URI (``uri='data'``), a file name, or none (GLB)."""
@@ -161,10 +189,19 @@ def rig(joints: int = 4, animated: bool = True, uri: str | None = "data") -> tup
         rot = np.stack([np.zeros(3), np.zeros(3), np.sin(ang / 2), np.cos(ang / 2)], -1)
         r = b.accessor(rot)
         tr = b.accessor(np.array([[0.0, 1.0, 0.0], [0.0, 1.5, 0.0], [0.0, 1.0, 0.0]]))
-        b.json["animations"] = [{"name": "bend", "samplers": [
-            {"input": t, "output": r}, {"input": t, "output": tr, "interpolation": "STEP"}],
-            "channels": [{"sampler": 0, "target": {"node": js[1 % joints], "path": "rotation"}},
-                         {"sampler": 1, "target": {"node": js[-1], "path": "translation"}}]}]
+        b.json["animations"] = [
+            {
+                "name": "bend",
+                "samplers": [
+                    {"input": t, "output": r},
+                    {"input": t, "output": tr, "interpolation": "STEP"},
+                ],
+                "channels": [
+                    {"sampler": 0, "target": {"node": js[1 % joints], "path": "rotation"}},
+                    {"sampler": 1, "target": {"node": js[-1], "path": "translation"}},
+                ],
+            }
+        ]
     return b.finish(uri), bytes(b.bin)
 
 
@@ -183,5 +220,7 @@ def chain(n: int) -> dict:
 
 def flat(n: int) -> dict:
     """One root with ``n - 1`` children."""
-    nodes = [{"name": "root", "children": list(range(1, n))}] + [{"name": f"n{i}"} for i in range(1, n)]
+    nodes = [{"name": "root", "children": list(range(1, n))}] + [
+        {"name": f"n{i}"} for i in range(1, n)
+    ]
     return {"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0]}], "nodes": nodes}

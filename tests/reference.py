@@ -4,6 +4,7 @@ Parses with pygltflib's object model (not skelcli's loader), decodes float/norma
 accessors with struct, samples animations one time at a time straight from the spec
 formulas, and computes global transforms recursively. Slow and obvious on purpose.
 """
+
 from __future__ import annotations
 
 import base64
@@ -13,7 +14,14 @@ import struct
 import numpy as np
 import pygltflib
 
-FMT = {5120: ("b", 1), 5121: ("B", 1), 5122: ("h", 2), 5123: ("H", 2), 5125: ("I", 4), 5126: ("f", 4)}
+FMT = {
+    5120: ("b", 1),
+    5121: ("B", 1),
+    5122: ("h", 2),
+    5123: ("H", 2),
+    5125: ("I", 4),
+    5126: ("f", 4),
+}
 NORM = {5120: 127.0, 5121: 255.0, 5122: 32767.0, 5123: 65535.0}
 NCOMP = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT4": 16}
 
@@ -51,7 +59,11 @@ class Reference:
     # ---------------------------------------------------------- transforms
     def trs(self, i: int):
         n = self.g.nodes[i]
-        return (list(n.translation or [0, 0, 0]), list(n.rotation or [0, 0, 0, 1]), list(n.scale or [1, 1, 1]))
+        return (
+            list(n.translation or [0, 0, 0]),
+            list(n.rotation or [0, 0, 0, 1]),
+            list(n.scale or [1, 1, 1]),
+        )
 
     def local(self, i: int, over: dict | None = None) -> np.ndarray:
         n = self.g.nodes[i]
@@ -63,10 +75,13 @@ class Reference:
             t, r, s = decompose(np.array(n.matrix, dtype=float).reshape(4, 4).T)
         t, r, s = over.get("translation", t), over.get("rotation", r), over.get("scale", s)
         x, y, z, w = r
-        rot = np.array([
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+        rot = np.array(
+            [
+                [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+            ]
+        )
         m = np.eye(4)
         m[:3, :3] = rot @ np.diag(s)
         m[:3, 3] = t
@@ -90,11 +105,15 @@ class Reference:
             vals = self.accessor(s.output)
             if ch.target.path == "rotation" and self.g.accessors[s.output].normalized:
                 # skelcli's decision (README): dequantized rotation keys are unit quaternions
-                keys = range(1, len(vals), 3) if s.interpolation == "CUBICSPLINE" else range(len(vals))
+                keys = (
+                    range(1, len(vals), 3) if s.interpolation == "CUBICSPLINE" else range(len(vals))
+                )
                 for k in keys:
                     n = math.sqrt(sum(x * x for x in vals[k]))
                     vals[k] = [x / n for x in vals[k]]
-            v = sample_one(times, vals, s.interpolation or "LINEAR", t, ch.target.path == "rotation")
+            v = sample_one(
+                times, vals, s.interpolation or "LINEAR", t, ch.target.path == "rotation"
+            )
             over.setdefault(ch.target.node, {})[ch.target.path] = v
         return over
 
@@ -114,8 +133,13 @@ def sample_one(times, vals, interp, t, rot):
         return key(k)
     if cubic:
         v0, b0, a1, v1 = vals[3 * k + 1], vals[3 * k + 2], vals[3 * k + 3], vals[3 * k + 4]
-        out = [(2 * u**3 - 3 * u**2 + 1) * v0[c] + td * (u**3 - 2 * u**2 + u) * b0[c]
-               + (-2 * u**3 + 3 * u**2) * v1[c] + td * (u**3 - u**2) * a1[c] for c in range(len(v0))]
+        out = [
+            (2 * u**3 - 3 * u**2 + 1) * v0[c]
+            + td * (u**3 - 2 * u**2 + u) * b0[c]
+            + (-2 * u**3 + 3 * u**2) * v1[c]
+            + td * (u**3 - u**2) * a1[c]
+            for c in range(len(v0))
+        ]
         if rot:
             nrm = math.sqrt(sum(x * x for x in out))
             out = [x / nrm for x in out]
@@ -132,8 +156,10 @@ def sample_one(times, vals, interp, t, rot):
         out = [(1 - u) * x + u * sgn * y for x, y in zip(a, b)]
         nrm = math.sqrt(sum(x * x for x in out))
         return [x / nrm for x in out]
-    return [math.sin(ang * (1 - u)) / math.sin(ang) * x + sgn * math.sin(ang * u) / math.sin(ang) * y
-            for x, y in zip(a, b)]
+    return [
+        math.sin(ang * (1 - u)) / math.sin(ang) * x + sgn * math.sin(ang * u) / math.sin(ang) * y
+        for x, y in zip(a, b)
+    ]
 
 
 def decompose(m: np.ndarray):

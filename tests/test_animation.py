@@ -1,4 +1,5 @@
 """Animation sampling against values computed by hand from glTF 2.0 Appendix C."""
+
 from __future__ import annotations
 
 import math
@@ -30,14 +31,22 @@ def test_linear_and_clamping():
 
 def test_slerp_halfway_90_degrees():
     # identity to 90° about Z: halfway is 45° about Z
-    q = sample(np.array([0.0, 1.0]), np.array([[0, 0, 0, 1], [0, 0, S, S]]), "LINEAR", [0.5], rotation=True)
+    q = sample(
+        np.array([0.0, 1.0]), np.array([[0, 0, 0, 1], [0, 0, S, S]]), "LINEAR", [0.5], rotation=True
+    )
     c, s = math.cos(math.pi / 8), math.sin(math.pi / 8)
     assert np.allclose(q[0], [0, 0, s, c], atol=1e-12)
 
 
 def test_slerp_takes_shortest_arc():
     # q1 = -(90° about Z) is the same rotation; the spec flips it: halfway is +45°, not -135°
-    q = sample(np.array([0.0, 1.0]), np.array([[0, 0, 0, 1], [0, 0, -S, -S]]), "LINEAR", [0.5], rotation=True)
+    q = sample(
+        np.array([0.0, 1.0]),
+        np.array([[0, 0, 0, 1], [0, 0, -S, -S]]),
+        "LINEAR",
+        [0.5],
+        rotation=True,
+    )
     c, s = math.cos(math.pi / 8), math.sin(math.pi / 8)
     assert np.allclose(q[0], [0, 0, s, c], atol=1e-12)
 

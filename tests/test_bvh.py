@@ -1,5 +1,6 @@
 """skelcli.file.bvh: round trips in every Euler order, gimbal lock, a hand-made file,
 malformed input, and skelcli.model.fold's joints-only folding of a scaled glTF hierarchy."""
+
 from __future__ import annotations
 
 import math
@@ -12,8 +13,14 @@ from hypothesis import strategies as st
 from skelcli.file.bvh import BvhError, read_bvh, safe_names, write_bvh
 from skelcli.model.bvh_motion import bvh_from_local, bvh_local
 from skelcli.model.fold import fold_nonjoint
-from skelcli.model.rotations import (EULER_ORDERS, euler_to_quat, quat_angle, quat_canonical,
-                                     quat_normalize, quat_to_euler)
+from skelcli.model.rotations import (
+    EULER_ORDERS,
+    euler_to_quat,
+    quat_angle,
+    quat_canonical,
+    quat_normalize,
+    quat_to_euler,
+)
 
 S = math.sqrt(0.5)
 
@@ -56,9 +63,13 @@ def random_tree(rng, n):
 
 def rotation_matrix(q):
     x, y, z, w = q
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
 
 
 def rigid_fk(parents, rot, trans):
@@ -83,6 +94,7 @@ def by_name(bvh, names, rot, trans):
 
 # ---- round trips ------------------------------------------------------------------------
 
+
 @pytest.mark.parametrize("order", EULER_ORDERS)
 @settings(max_examples=40, deadline=None, derandomize=True, database=None)
 @given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 9), frames=st.integers(1, 5))
@@ -98,8 +110,9 @@ def test_round_trip_every_order(order, seed, n, frames):
     text = bvh_from_local(names, parents, rest, rot, trans, order=order, frame_time=1 / 24)
     bvh = read_bvh(text)
     assert sorted(bvh.names) == sorted(names)
-    assert [bvh.names[p] if p >= 0 else None for p in bvh.parents] == \
-        [names[parents[names.index(m)]] if parents[names.index(m)] >= 0 else None for m in bvh.names]
+    assert [bvh.names[p] if p >= 0 else None for p in bvh.parents] == [
+        names[parents[names.index(m)]] if parents[names.index(m)] >= 0 else None for m in bvh.names
+    ]
     r, t = by_name(bvh, names, *bvh_local(bvh))
     assert quat_angle(r, rot).max() < 1e-9
     assert np.abs(t - trans).max() < 1e-9
@@ -157,11 +170,18 @@ def test_unwrap_keeps_channels_continuous():
 
 # ---- reading ----------------------------------------------------------------------------
 
+
 def test_small_file_known_numbers():
     bvh = read_bvh(SMALL)
     assert bvh.names == ["Hips", "Chest", "Leg"] and bvh.parents.tolist() == [-1, 0, 0]
-    assert bvh.channels[2] == ("Xrotation", "Zposition", "Yrotation", "Xposition", "Zrotation",
-                               "Yposition")
+    assert bvh.channels[2] == (
+        "Xrotation",
+        "Zposition",
+        "Yrotation",
+        "Xposition",
+        "Zrotation",
+        "Yposition",
+    )
     assert bvh.frames.shape == (2, 15) and bvh.frame_time == 0.0333333
     assert [(j, o.tolist()) for j, o in bvh.end_sites] == [(1, [0, 0.25, 0]), (2, [0, -0.9, 0.05])]
     rot, trans = bvh_local(bvh)
@@ -180,16 +200,25 @@ def test_small_file_known_numbers():
 
 
 def test_reader_leniency_is_limited_to_whitespace_and_case():
-    text = SMALL.replace("\n", "\r\n").replace("HIERARCHY", "hierarchy").replace("End Site", "end site")
+    text = (
+        SMALL.replace("\n", "\r\n")
+        .replace("HIERARCHY", "hierarchy")
+        .replace("End Site", "end site")
+    )
     b = read_bvh("\ufeff" + text + "\r\n\r\n")
     assert b.names == ["Hips", "Chest", "Leg"] and len(b.end_sites) == 2
 
 
 def test_write_reorders_to_depth_first():
     # parents [-1, 0, 0, 1]: file order is 0, 1, 3, 2; columns follow the joints
-    text = write_bvh(["a", "b", "c", "d"], [-1, 0, 0, 1], np.zeros((4, 3)),
-                     [["Xrotation"], ["Yrotation"], ["Zrotation"], ["Xposition"]],
-                     np.array([[1.0, 2.0, 3.0, 4.0]]), 0.1)
+    text = write_bvh(
+        ["a", "b", "c", "d"],
+        [-1, 0, 0, 1],
+        np.zeros((4, 3)),
+        [["Xrotation"], ["Yrotation"], ["Zrotation"], ["Xposition"]],
+        np.array([[1.0, 2.0, 3.0, 4.0]]),
+        0.1,
+    )
     bvh = read_bvh(text)
     assert bvh.names == ["a", "b", "d", "c"] and bvh.frames.tolist() == [[1.0, 2.0, 4.0, 3.0]]
     assert bvh.parents.tolist() == [-1, 0, 1, 0]
@@ -201,7 +230,11 @@ BAD = [
     (SMALL.replace("OFFSET 0 1 0", "OFFSET 0 1 0 7"), "more than 3", 4),
     (SMALL.replace("OFFSET 0 0.5 0", "OFFSET 0 x 0"), "not a number", 8),
     (SMALL.replace("CHANNELS 3 Yrotation", "CHANNELS 3 Wrotation"), "channel", 9),
-    (SMALL.replace("CHANNELS 3 Yrotation Xrotation", "CHANNELS 3 Xrotation Xrotation"), "repeated", 9),
+    (
+        SMALL.replace("CHANNELS 3 Yrotation Xrotation", "CHANNELS 3 Xrotation Xrotation"),
+        "repeated",
+        9,
+    ),
     (SMALL.replace("CHANNELS 3", "CHANNELS 9"), "0..6", 9),
     (SMALL.replace("Frames: 2", "Frames: 3"), "3 but 2 frame lines", 29),
     (SMALL.replace("Frames: 2", "Frames: 1"), "frame lines", 29),
@@ -212,8 +245,14 @@ BAD = [
     (SMALL.replace("Frame Time: 0.0333333", "FrameTime 0.03"), "Frame Time", 27),
     (SMALL.replace("JOINT Leg", "JOINT Chest"), "duplicate", 15),
     (SMALL.replace("MOTION", "ROOT Other\n{\nOFFSET 0 0 0\nCHANNELS 0\n}\nMOTION"), "ROOT", 25),
-    (SMALL.replace("\t\tOFFSET 0 0.25 0", "\t\tOFFSET 0 0.25 0\n\t\tCHANNELS 3 Xrotation Yrotation Zrotation"),
-     "got 'CHANNELS'", 13),
+    (
+        SMALL.replace(
+            "\t\tOFFSET 0 0.25 0",
+            "\t\tOFFSET 0 0.25 0\n\t\tCHANNELS 3 Xrotation Yrotation Zrotation",
+        ),
+        "got 'CHANNELS'",
+        13,
+    ),
     (SMALL.replace("}\nMOTION", "MOTION"), "end of hierarchy", 23),
     (SMALL.split("MOTION")[0], "MOTION", 24),
     (SMALL.replace("End Site", "End Sight", 1), "End Site", 10),
@@ -253,6 +292,7 @@ def test_writer_rejects_bad_input():
 
 
 # ---- folding a glTF hierarchy -----------------------------------------------------------
+
 
 def trs(t, q, s):
     m = np.eye(4)

@@ -1,6 +1,7 @@
 """The result cache of `skelcli check` (issue 17): keyed by content and options, atomic, bounded,
 never an error. Correctness only: whether a file was linted again is seen by counting calls of
 the linter, never by timing."""
+
 from __future__ import annotations
 
 import json
@@ -38,7 +39,9 @@ def linted(monkeypatch):
 
 def check(*args, cache=None):
     extra = ["--cache-dir", str(cache)] if cache is not None else []
-    r = CliRunner().invoke(cli, ["check", "--jobs", "1", *map(str, args), *extra], catch_exceptions=False)
+    r = CliRunner().invoke(
+        cli, ["check", "--jobs", "1", *map(str, args), *extra], catch_exceptions=False
+    )
     return r.exit_code, r.output
 
 
@@ -105,8 +108,16 @@ def test_a_changed_buffer_is_checked_again(assets, tmp_path, linted):
     assert linted == ["rig.gltf"] and "not found" in gone[1]
 
 
-@pytest.mark.parametrize("opts", [["--tolerance", "0.5"], ["--select", "SK2"], ["--ignore", "SK205"],
-                                  ["--allow-outside"], ["--humanoid"]])
+@pytest.mark.parametrize(
+    "opts",
+    [
+        ["--tolerance", "0.5"],
+        ["--select", "SK2"],
+        ["--ignore", "SK205"],
+        ["--allow-outside"],
+        ["--humanoid"],
+    ],
+)
 def test_other_options_never_reuse_results(assets, tmp_path, linted, opts):
     c = tmp_path / "cache"
     f = assets / "a.gltf"
@@ -147,7 +158,13 @@ def test_a_corrupt_entry_is_ignored_and_rewritten(assets, tmp_path, linted):
     f = assets / "a.gltf"
     good = check(f, cache=c)
     (entry,) = entries(c)
-    for junk in (b"", b"{\"digest\": ", b"[1, 2]", b"\xff\xfe", b'{"digest": "x", "deps": [], "findings": []}'):
+    for junk in (
+        b"",
+        b'{"digest": ',
+        b"[1, 2]",
+        b"\xff\xfe",
+        b'{"digest": "x", "deps": [], "findings": []}',
+    ):
         entry.write_bytes(junk)
         linted.clear()
         assert check(f, cache=c) == good
@@ -169,7 +186,9 @@ def test_default_location_and_the_environment(assets, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     monkeypatch.delenv("SKELCLI_CACHE_DIR", raising=False)
     check(assets)
-    assert (tmp_path / ".skelcli_cache" / ".gitignore").is_file() and len(entries(tmp_path / ".skelcli_cache")) == 2
+    assert (tmp_path / ".skelcli_cache" / ".gitignore").is_file() and len(
+        entries(tmp_path / ".skelcli_cache")
+    ) == 2
     monkeypatch.setenv("SKELCLI_CACHE_DIR", str(tmp_path / "env"))
     check(assets)
     assert len(entries(tmp_path / "env")) == 2
@@ -206,8 +225,19 @@ def test_concurrent_runs_share_one_cache(assets, tmp_path):
     for k in range(6):
         shutil.copy(assets / "a.gltf", assets / f"c{k}.gltf")
     c = tmp_path / "cache"
-    argv = [sys.executable, "-m", "skelcli", "check", str(assets), "-f", "json", "--jobs", "2",
-            "--cache-dir", str(c)]
+    argv = [
+        sys.executable,
+        "-m",
+        "skelcli",
+        "check",
+        str(assets),
+        "-f",
+        "json",
+        "--jobs",
+        "2",
+        "--cache-dir",
+        str(c),
+    ]
     expect = subprocess.run(argv[:-2] + ["--no-cache"], capture_output=True, text=True).stdout
     procs = [subprocess.Popen(argv, stdout=subprocess.PIPE, text=True) for _ in range(2)]
     outs = [p.communicate()[0] for p in procs]

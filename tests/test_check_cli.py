@@ -1,4 +1,5 @@
 """skelcli check / rules on the command line: exit codes, formats (parsed), config, jobs, shards."""
+
 from __future__ import annotations
 
 import json
@@ -64,7 +65,11 @@ def test_text_format_and_paths(assets):
     lines = out.splitlines()
     files = [ln.split(":", 1)[0] for ln in lines[:-1]]
     assert files == sorted(files)
-    assert any(ln.endswith(".glb:: SK000 error " + ln.split(" error ", 1)[-1]) for ln in lines if "SK000" in ln)
+    assert any(
+        ln.endswith(".glb:: SK000 error " + ln.split(" error ", 1)[-1])
+        for ln in lines
+        if "SK000" in ln
+    )
     assert f"{assets / 'legacy' / 'c_error.gltf'}:/skins/0/joints: SK306 error" in out
     assert lines[-1] == "Checked 4 files: 2 errors, 1 warning, 0 infos."
     assert "\x1b[" not in out  # no colour off a terminal
@@ -95,7 +100,15 @@ def test_json_format(assets):
     for f in doc["files"]:
         assert set(f) == {"file", "findings"}
         for x in f["findings"]:
-            assert set(x) == {"code", "name", "severity", "pointer", "message", "gltf_validator", "magnitude"}
+            assert set(x) == {
+                "code",
+                "name",
+                "severity",
+                "pointer",
+                "message",
+                "gltf_validator",
+                "magnitude",
+            }
             assert x["name"] == BY_CODE[x["code"]].name
             assert x["severity"] in ("error", "warning", "info")
     err = next(x for f in doc["files"] for x in f["findings"] if x["code"] == "SK306")
@@ -106,7 +119,9 @@ def test_github_format(assets):
     code, out = run(assets, "--format", "github")
     lines = out.splitlines()
     assert len(lines) == 3
-    assert all(ln.startswith(("::error file=", "::warning file=", "::notice file=")) for ln in lines)
+    assert all(
+        ln.startswith(("::error file=", "::warning file=", "::notice file=")) for ln in lines
+    )
     err = next(ln for ln in lines if "SK306" in ln)
     assert ",title=SK306::/skins/0/joints: " in err and err.endswith("(skin-no-common-root)")
 
@@ -117,12 +132,23 @@ def test_junit_format(assets):
     assert root.tag == "testsuites"
     cases = root.findall("./testsuite/testcase")
     assert len(cases) == 4
-    failed = {c.get("name").rsplit("/", 1)[-1]: [f.get("type") for f in c.findall("failure")] for c in cases}
-    assert failed == {"a_clean.gltf": [], "b_warn.gltf": ["SK205"], "c_error.gltf": ["SK306"],
-                      "d_broken.glb": ["SK000"]}
+    failed = {
+        c.get("name").rsplit("/", 1)[-1]: [f.get("type") for f in c.findall("failure")]
+        for c in cases
+    }
+    assert failed == {
+        "a_clean.gltf": [],
+        "b_warn.gltf": ["SK205"],
+        "c_error.gltf": ["SK306"],
+        "d_broken.glb": ["SK000"],
+    }
     assert root.find("testsuite").get("failures") == "3"
-    code, out = run(assets, "--format", "junit")  # warning below --fail-on: system-out, not a failure
-    case = next(c for c in ET.fromstring(out).iter("testcase") if c.get("name").endswith("b_warn.gltf"))
+    code, out = run(
+        assets, "--format", "junit"
+    )  # warning below --fail-on: system-out, not a failure
+    case = next(
+        c for c in ET.fromstring(out).iter("testcase") if c.get("name").endswith("b_warn.gltf")
+    )
     assert not case.findall("failure") and "SK205" in case.find("system-out").text
 
 
@@ -158,19 +184,31 @@ def test_sarif_format(assets):
 def _multitool():
     """SARIF_MULTITOOL=path/to/sarif-multitool, or one on PATH
     (`npm install @microsoft/sarif-multitool` puts it in node_modules/.bin)."""
-    local = REPO / "tests" / "sarif" / "node_modules" / ".bin" / "sarif-multitool"  # .ci/run installs it
-    return os.environ.get("SARIF_MULTITOOL") or shutil.which("sarif-multitool") or (
-        str(local) if local.exists() else None)
+    local = (
+        REPO / "tests" / "sarif" / "node_modules" / ".bin" / "sarif-multitool"
+    )  # .ci/run installs it
+    return (
+        os.environ.get("SARIF_MULTITOOL")
+        or shutil.which("sarif-multitool")
+        or (str(local) if local.exists() else None)
+    )
 
 
-@pytest.mark.skipif(not _multitool(), reason="SARIF Multitool not found (set SARIF_MULTITOOL or "
-                    "`npm install @microsoft/sarif-multitool`)")
+@pytest.mark.skipif(
+    not _multitool(),
+    reason="SARIF Multitool not found (set SARIF_MULTITOOL or "
+    "`npm install @microsoft/sarif-multitool`)",
+)
 def test_sarif_passes_multitool_validate(assets, tmp_path):
     sarif = tmp_path / "out.sarif"
     code, _ = run(assets, LINT, "--format", "sarif", "-o", sarif)
     log = tmp_path / "validation.sarif"
-    subprocess.run([_multitool(), "validate", str(sarif), "--output", str(log), "--log", "ForceOverwrite"],
-                   check=True, capture_output=True, timeout=300)
+    subprocess.run(
+        [_multitool(), "validate", str(sarif), "--output", str(log), "--log", "ForceOverwrite"],
+        check=True,
+        capture_output=True,
+        timeout=300,
+    )
     results = json.loads(log.read_text())["runs"][0]["results"]
     assert not [r for r in results if r.get("level", "warning") == "error"], results
 
@@ -208,22 +246,37 @@ def test_select_and_ignore(assets):
 def test_config_pyproject(assets, tmp_path):
     (tmp_path / "pyproject.toml").write_text(
         '[tool.skelcli]\nfail-on = "warning"\nseverity = {SK205 = "error"}\n'
-        'per-path-ignores = {"assets/legacy/**" = ["SK306"]}\nignore = ["SK000"]\n')
+        'per-path-ignores = {"assets/legacy/**" = ["SK306"]}\nignore = ["SK000"]\n'
+    )
     sub = assets / "legacy"
     code, out = run(assets, "-f", "json", cwd=sub)  # found by searching upward
     doc = json.loads(out)
     found = {f["file"].rsplit("/", 1)[-1]: [x["code"] for x in f["findings"]] for f in doc["files"]}
-    assert found == {"a_clean.gltf": [], "b_warn.gltf": ["SK205"], "c_error.gltf": [], "d_broken.glb": []}
+    assert found == {
+        "a_clean.gltf": [],
+        "b_warn.gltf": ["SK205"],
+        "c_error.gltf": [],
+        "d_broken.glb": [],
+    }
     sev = next(x["severity"] for f in doc["files"] for x in f["findings"])
     assert sev == "error" and code == 1
-    code, out = run(assets, "--select", "SK306", "--fail-on", "error", cwd=sub)  # flags override config
+    code, out = run(
+        assets, "--select", "SK306", "--fail-on", "error", cwd=sub
+    )  # flags override config
     assert code == 0
 
 
-@pytest.mark.parametrize("body,needle", [
-    ("colour = true", "'colour'"), ('fail-on = "fatal"', "fail-on"), ('select = ["SK9"]', "SK9"),
-    ("tolerance = -1", "tolerance"), ('max-joints = "many"', "max-joints"), ('severity = {SK101 = "loud"}', "loud"),
-])
+@pytest.mark.parametrize(
+    "body,needle",
+    [
+        ("colour = true", "'colour'"),
+        ('fail-on = "fatal"', "fail-on"),
+        ('select = ["SK9"]', "SK9"),
+        ("tolerance = -1", "tolerance"),
+        ('max-joints = "many"', "max-joints"),
+        ('severity = {SK101 = "loud"}', "loud"),
+    ],
+)
 def test_config_errors_are_usage_errors(assets, tmp_path, body, needle):
     cfg = tmp_path / "pyproject.toml"
     cfg.write_text(f"[tool.skelcli]\n{body}\n")
@@ -334,11 +387,15 @@ def test_parallel_children_never_wait_on_the_parent(monkeypatch):
                 time.sleep(0.01)
             else:
                 raise AssertionError("the child stopped: it waits on a full pipe")
-        return [Finding("SK213", "warning", f"/nodes/{k}", args[0] * 50, None) for k in range(400)], os.getpid()
+        return [
+            Finding("SK213", "warning", f"/nodes/{k}", args[0] * 50, None) for k in range(400)
+        ], os.getpid()
 
     got = list(parallel.answers([(f"f{k}",) for k in range(n)], 2, work))
     assert [g[0][0].message for g in got] == [f"f{k}" * 50 for k in range(n)]
-    assert sum(g[1] != parent for g in got) >= n - 1  # the child answered all but (at most) the parent's one
+    assert (
+        sum(g[1] != parent for g in got) >= n - 1
+    )  # the child answered all but (at most) the parent's one
 
 
 def test_parallel_runner_stopped_early_leaves_no_child():
@@ -399,7 +456,13 @@ def test_parallel_runner_goes_on_when_fork_fails(monkeypatch):
         raise BlockingIOError(11, "Resource temporarily unavailable")
 
     monkeypatch.setattr(parallel.os, "fork", no_fork)
-    assert list(parallel.answers([(k,) for k in range(5)], 3, lambda a: a[0] + 1)) == [1, 2, 3, 4, 5]
+    assert list(parallel.answers([(k,) for k in range(5)], 3, lambda a: a[0] + 1)) == [
+        1,
+        2,
+        3,
+        4,
+        5,
+    ]
 
 
 def test_parallel_runner_leaves_the_collector_as_it_was():
@@ -410,32 +473,42 @@ def test_parallel_runner_leaves_the_collector_as_it_was():
 
     _forking()
     before = gc.get_freeze_count()
-    assert list(parallel.answers([(k,) for k in range(9)], 2, lambda a: a[0] * 2)) == [2 * k for k in range(9)]
+    assert list(parallel.answers([(k,) for k in range(9)], 2, lambda a: a[0] * 2)) == [
+        2 * k for k in range(9)
+    ]
     assert gc.get_freeze_count() == before and gc.isenabled()
 
 
 def test_parallel_check_imports_no_multiprocessing():
     """The forked runner is built on os.fork and pipes: multiprocessing's import is start-up."""
     _forking()
-    probe = ("import sys; from skelcli.commands.check.runner import check_files, collect; "
-             "from skelcli.commands.check.config import Settings; "
-             f"r = check_files(collect([{str(LINT)!r}]), Settings(), jobs=2); "
-             "print(len(r), 'multiprocessing' in sys.modules)")
+    probe = (
+        "import sys; from skelcli.commands.check.runner import check_files, collect; "
+        "from skelcli.commands.check.config import Settings; "
+        f"r = check_files(collect([{str(LINT)!r}]), Settings(), jobs=2); "
+        "print(len(r), 'multiprocessing' in sys.modules)"
+    )
     got = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
     assert got.stdout.split() == [str(len(list(LINT.glob("*.gltf")))), "False"]
 
 
 def test_shards_partition_the_files():
     everything = [f["file"] for f in json.loads(run(LINT, "-f", "json")[1])["files"]]
-    parts = [[f["file"] for f in json.loads(run(LINT, "-f", "json", "--shard", f"{k}/3")[1])["files"]]
-             for k in (1, 2, 3)]
+    parts = [
+        [f["file"] for f in json.loads(run(LINT, "-f", "json", "--shard", f"{k}/3")[1])["files"]]
+        for k in (1, 2, 3)
+    ]
     assert sorted(sum(parts, [])) == everything
     assert all(parts) and not set(parts[0]) & set(parts[1])
 
 
 def test_subprocess_no_traceback_and_no_progress_off_tty(assets):
-    r = subprocess.run([sys.executable, "-m", "skelcli", "check", str(assets), str(LINT), "--jobs", "2"],
-                       capture_output=True, text=True, timeout=120)
+    r = subprocess.run(
+        [sys.executable, "-m", "skelcli", "check", str(assets), str(LINT), "--jobs", "2"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert r.returncode == 1 and r.stderr == ""
     assert_no_crash(r)
 
@@ -489,12 +562,28 @@ def test_hostile_names_stay_well_formed(tmp_path):
 
 
 # ------------------------------------------------------------------ config pre-filter
-DEFINES = ['[tool.skelcli]\nselect = ["SK1"]', '[ tool . skelcli ]\n', '[tool."skelcli"]', "['tool'.skelcli.thresholds]",
-           '[[tool.skelcli.x]]', 'tool.skelcli.select = ["a"]', 'tool . "skelcli" = {select = []}',
-           'tool = { skelcli = { select = [] } }', '[tool]\nskelcli = { select = [] }', '[tool]\nskelcli.select = []',
-           "[ 'tool' ]\n'skelcli'.select = []", '  [tool.skelcli]  # a comment']
-NAMES = ['[project]\nname = "skelcli"', '[project.scripts]\nskelcli = "skelcli.cli:main"',
-         '[project]\ndependencies = ["skelcli>=1"]', '[tool.ruff]\nline-length = 120', '# skelcli', '']
+DEFINES = [
+    '[tool.skelcli]\nselect = ["SK1"]',
+    "[ tool . skelcli ]\n",
+    '[tool."skelcli"]',
+    "['tool'.skelcli.thresholds]",
+    "[[tool.skelcli.x]]",
+    'tool.skelcli.select = ["a"]',
+    'tool . "skelcli" = {select = []}',
+    "tool = { skelcli = { select = [] } }",
+    "[tool]\nskelcli = { select = [] }",
+    "[tool]\nskelcli.select = []",
+    "[ 'tool' ]\n'skelcli'.select = []",
+    "  [tool.skelcli]  # a comment",
+]
+NAMES = [
+    '[project]\nname = "skelcli"',
+    '[project.scripts]\nskelcli = "skelcli.cli:main"',
+    '[project]\ndependencies = ["skelcli>=1"]',
+    "[tool.ruff]\nline-length = 120",
+    "# skelcli",
+    "",
+]
 
 
 @pytest.mark.parametrize("text", DEFINES)

@@ -1,5 +1,6 @@
 """skelcli check against the Khronos glTF-Validator's own test files and expected reports
 (``../shared/corpus/gltf-validator``; skipped when that folder is absent)."""
+
 from __future__ import annotations
 
 import json
@@ -13,12 +14,17 @@ from skelcli.rules import RULES
 
 FOLDERS = ("skin", "skin_data", "node", "scene", "animation", "animation_data", "mesh_data")
 # the validator codes issue #3 names (DUPLICATE_ELEMENTS / TYPE_MISMATCH are extra carriers)
-NAMED = {r.gltf_validator for r in RULES if r.gltf_validator} - {"DUPLICATE_ELEMENTS", "TYPE_MISMATCH"}
+NAMED = {r.gltf_validator for r in RULES if r.gltf_validator} - {
+    "DUPLICATE_ELEMENTS",
+    "TYPE_MISMATCH",
+}
 
 
 def need_validator() -> None:
     if not VALIDATOR.is_dir():
-        pytest.skip(f"{VALIDATOR} is absent (the glTF-Validator corpus is not beside this checkout)")
+        pytest.skip(
+            f"{VALIDATOR} is absent (the glTF-Validator corpus is not beside this checkout)"
+        )
 
 
 def reports() -> list:
@@ -31,7 +37,9 @@ def _asset(report):
     return report.with_name(report.name[: -len(".report.json")])
 
 
-@pytest.mark.parametrize("report", reports(), ids=lambda p: f"{p.parent.name}/{p.name[:-12]}" if p else "absent")
+@pytest.mark.parametrize(
+    "report", reports(), ids=lambda p: f"{p.parent.name}/{p.name[:-12]}" if p else "absent"
+)
 def test_validator_file(report):
     need_validator()
     expected = json.loads(report.read_text())
@@ -39,7 +47,9 @@ def test_validator_file(report):
     got = {(f.gltf_validator, f.pointer) for f in found}
     for m in expected["issues"]["messages"]:
         if m["code"] in NAMED:
-            assert (m["code"], m.get("pointer")) in got, f"missing {m['code']} at {m.get('pointer')}: {found}"
+            assert (m["code"], m.get("pointer")) in got, (
+                f"missing {m['code']} at {m.get('pointer')}: {found}"
+            )
     if expected["issues"]["numErrors"] == 0:
         errors = [f for f in found if f.severity == "error"]
         assert not errors, f"error on a file the validator finds free of errors: {errors}"

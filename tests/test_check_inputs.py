@@ -1,4 +1,5 @@
 """skelcli check on GLB containers, external and broken buffers, hostile structure, big scenes."""
+
 from __future__ import annotations
 
 import base64
@@ -40,7 +41,10 @@ def test_glb_clean_and_defective(tmp_path):
     assert codes(glb) == {"SK305"}
     reg = regions(str(glb), {"/skins/0/inverseBindMatrices"})["/skins/0/inverseBindMatrices"]
     raw = glb.read_bytes()
-    assert reg["byteOffset"] > 20 and raw[reg["byteOffset"]:reg["byteOffset"] + reg["byteLength"]].isdigit()
+    assert (
+        reg["byteOffset"] > 20
+        and raw[reg["byteOffset"] : reg["byteOffset"] + reg["byteLength"]].isdigit()
+    )
 
 
 def test_external_buffer_missing_is_one_finding(tmp_path):
@@ -59,7 +63,10 @@ def test_remote_and_escaping_uris_are_findings_not_fetches(tmp_path):
         p = tmp_path / "u.gltf"
         p.write_text(json.dumps(doc))
         found = lint(p)
-        assert {f.code for f in found} == {"SK002"} and found[0].pointer == "/buffers/0/uri", (uri, found)
+        assert {f.code for f in found} == {"SK002"} and found[0].pointer == "/buffers/0/uri", (
+            uri,
+            found,
+        )
 
 
 def test_hostile_structure_reports_each_defect(tmp_path):
@@ -71,15 +78,26 @@ def test_hostile_structure_reports_each_defect(tmp_path):
     p = tmp_path / "h.gltf"
     p.write_text(json.dumps(doc))
     got = {(f.code, f.pointer) for f in lint(p)}
-    assert {("SK103", "/nodes/1"), ("SK103", "/nodes/2"), ("SK103", "/nodes/3"),
-            ("SK101", "/skins/0/joints/3"), ("SK306", "/skins/0/joints"),
-            ("SK102", "/nodes/2/rotation"), ("SK101", "/animations/0/channels/0/sampler")} <= got
+    assert {
+        ("SK103", "/nodes/1"),
+        ("SK103", "/nodes/2"),
+        ("SK103", "/nodes/3"),
+        ("SK101", "/skins/0/joints/3"),
+        ("SK306", "/skins/0/joints"),
+        ("SK102", "/nodes/2/rotation"),
+        ("SK101", "/animations/0/channels/0/sampler"),
+    } <= got
     assert "SK001" not in {c for c, _ in got}
 
 
 def test_garbage_files(tmp_path):
-    cases = {"empty.gltf": b"", "bin.glb": b"glTF\x02\x00\x00\x00\xff\xff\xff\xff", "arr.gltf": b"[1, 2]",
-             "deep.gltf": b"[" * 100000, "utf.gltf": b'{"asset": "\xff"}'}
+    cases = {
+        "empty.gltf": b"",
+        "bin.glb": b"glTF\x02\x00\x00\x00\xff\xff\xff\xff",
+        "arr.gltf": b"[1, 2]",
+        "deep.gltf": b"[" * 100000,
+        "utf.gltf": b'{"asset": "\xff"}',
+    }
     for name, data in cases.items():
         p = tmp_path / name
         p.write_bytes(data)
@@ -90,9 +108,12 @@ def test_garbage_files(tmp_path):
 def test_big_flat_scene(tmp_path):
     """20k nodes, every 7th a joint: the findings only (the time is benchmarks/run.py's target 8)."""
     n = 20000
-    doc = {"asset": {"version": "2.0"}, "scenes": [{"nodes": list(range(n))}],
-           "nodes": [{"name": f"n{i}", "translation": [i, 0, 0]} for i in range(n)],
-           "skins": [{"joints": list(range(0, n, 7))}]}
+    doc = {
+        "asset": {"version": "2.0"},
+        "scenes": [{"nodes": list(range(n))}],
+        "nodes": [{"name": f"n{i}", "translation": [i, 0, 0]} for i in range(n)],
+        "skins": [{"joints": list(range(0, n, 7))}],
+    }
     p = tmp_path / "big.gltf"
     p.write_text(json.dumps(doc))
     found = lint(p)
@@ -142,4 +163,10 @@ def test_walk_finds_what_os_walk_finds(tmp_path):
     os.symlink(d / "a" / "fifo.gltf", d / "fifolink.gltf")
     got = sorted(runner._walk(str(d)))
     assert got == reference(str(d))
-    assert [os.path.relpath(p, d) for p in got] == ["a/b/c.vrma", "a/b/y.GLB", "a/x.gltf", "dangling.gltf", "link.gltf"]
+    assert [os.path.relpath(p, d) for p in got] == [
+        "a/b/c.vrma",
+        "a/b/y.GLB",
+        "a/x.gltf",
+        "dangling.gltf",
+        "link.gltf",
+    ]

@@ -1,5 +1,6 @@
 """skelcli check: the rule catalogue, one fixture per rule, silence on clean real models,
 and defects planted into real models."""
+
 from __future__ import annotations
 
 import copy
@@ -18,8 +19,10 @@ from skelcli.rules import BY_CODE, RULES, SEVERITIES, markdown_table, resolve_se
 
 LINT = REPO / "fixtures" / "lint"
 EXPECTED = json.loads((LINT / "expected.json").read_text())
-NO_FIXTURE = {"SK001",  # internal-error: tested by breaking a family on purpose
-              "SK003"}  # data-not-decoded: needs DracoPy blocked (tests/test_compressed.py)
+NO_FIXTURE = {
+    "SK001",  # internal-error: tested by breaking a family on purpose
+    "SK003",
+}  # data-not-decoded: needs DracoPy blocked (tests/test_compressed.py)
 
 
 def codes(path) -> set[str]:
@@ -65,7 +68,9 @@ def test_selectors():
 
 def test_readme_rule_table_is_generated():
     readme = (REPO / "README.md").read_text(encoding="utf-8")
-    assert markdown_table() in readme, "README rule table is stale: paste `skelcli rules --format markdown`"
+    assert markdown_table() in readme, (
+        "README rule table is stale: paste `skelcli rules --format markdown`"
+    )
 
 
 # ------------------------------------------------------------------ fixtures
@@ -100,7 +105,9 @@ def test_fixture_builder_is_reproducible(tmp_path, monkeypatch):
     monkeypatch.setattr(mod, "HERE", tmp_path)
     mod.build()
     for p in sorted(tmp_path.iterdir()):
-        assert p.read_text() == (LINT / p.name).read_text(), f"{p.name} differs: rerun fixtures/lint/build.py"
+        assert p.read_text() == (LINT / p.name).read_text(), (
+            f"{p.name} differs: rerun fixtures/lint/build.py"
+        )
 
 
 def test_broken_family_is_reported_and_others_still_run(monkeypatch):
@@ -123,17 +130,25 @@ def test_messages_name_node_index_and_name():
 
 # ------------------------------------------------------------------ real models
 REAL = {  # the findings each clean-or-known real model gives, and why
-    "03_all_animations": "", "Animation_Node_03": "", "Animation_Node_05": "",
-    "Animation_SamplerType_01": "", "Animation_Skin_03": "", "BoxAnimated": "",
+    "03_all_animations": "",
+    "Animation_Node_03": "",
+    "Animation_Node_05": "",
+    "Animation_SamplerType_01": "",
+    "Animation_Skin_03": "",
+    "BoxAnimated": "",
     "03_skinned_cylinder": "SK305",  # README: rest pose != bind pose
     "Animation_Skin_08": "SK305",  # README: rest pose != bind pose
-    "Animation_SkinType_01": "SK305", "Animation_Skin_07": "SK305", "Animation_Skin_09": "SK305",
+    "Animation_SkinType_01": "SK305",
+    "Animation_Skin_07": "SK305",
+    "Animation_Skin_09": "SK305",
     "Animation_Skin_11": "SK305",  # Asset Generator rigs are posed away from their bind pose at rest
     "Animation_Skin_02": "SK305 SK401 SK402 SK403",  # README: ignored mesh-node + parent rotations
     "Animation_Skin_06": "SK305 SK306",  # README: joints are two separate roots
     "Fox": "SK315 SK403",  # b_Root_00 sits on _rootJoint; skinned node under 'root'
-    "RiggedFigure": "SK402 SK403", "RiggedSimple": "SK313 SK402 SK403",  # mesh under a matrix root
-    "SimpleSkin": "SK313 SK315", "assimp_simple_skin": "SK305 SK313 SK315",  # unnamed, coincident joints
+    "RiggedFigure": "SK402 SK403",
+    "RiggedSimple": "SK313 SK402 SK403",  # mesh under a matrix root
+    "SimpleSkin": "SK313 SK315",
+    "assimp_simple_skin": "SK305 SK313 SK315",  # unnamed, coincident joints
     "assimp_quad_skin": "SK203 SK401 SK403 SK505",  # scale 100 Armature, 12 influences
 }
 
@@ -149,7 +164,9 @@ def test_real_models_have_no_errors_but_the_known_one():
     need_shared()
     for p in sorted(CORPUS.glob("*/*.gltf")):
         errs = [f for f in lint_file(str(p)) if f.severity == "error"]
-        assert not errs or (p.stem == "Animation_Skin_06" and {f.code for f in errs} == {"SK306"}), (p, errs)
+        assert not errs or (
+            p.stem == "Animation_Skin_06" and {f.code for f in errs} == {"SK306"}
+        ), (p, errs)
 
 
 # ------------------------------------------------------------------ planted defects
@@ -168,11 +185,19 @@ def _fox_joint(doc, name):
 
 
 PLANTS = {
-    "SK103": lambda d: d["nodes"][_fox_joint(d, "b_Tail03_014")].setdefault("children", []).append(
-        _fox_joint(d, "b_Tail01_012")),
-    "SK104": lambda d: d["nodes"][_fox_joint(d, "b_Neck_04")].setdefault("children", []).append(
-        _fox_joint(d, "b_Tail01_012")),
-    "SK206": lambda d: d["nodes"][_fox_joint(d, "b_Spine01_02")].__setitem__("rotation", [0, 0, 0.5, 0.5]),
+    "SK103": lambda d: (
+        d["nodes"][_fox_joint(d, "b_Tail03_014")]
+        .setdefault("children", [])
+        .append(_fox_joint(d, "b_Tail01_012"))
+    ),
+    "SK104": lambda d: (
+        d["nodes"][_fox_joint(d, "b_Neck_04")]
+        .setdefault("children", [])
+        .append(_fox_joint(d, "b_Tail01_012"))
+    ),
+    "SK206": lambda d: d["nodes"][_fox_joint(d, "b_Spine01_02")].__setitem__(
+        "rotation", [0, 0, 0.5, 0.5]
+    ),
     "SK204": lambda d: d["nodes"][_fox_joint(d, "b_Spine01_02")].__setitem__("scale", [1, 1.5, 1]),
     "SK212": lambda d: d["nodes"][_fox_joint(d, "b_Hip_01")].__setitem__("scale", [1, 1, -1]),
     "SK101": lambda d: d["skins"][0]["joints"].__setitem__(3, 999),
@@ -180,11 +205,16 @@ PLANTS = {
     "SK307": lambda d: d["skins"][0].__setitem__("skeleton", _fox_joint(d, "b_Tail03_014")),
     "SK308": lambda d: d["skins"][0]["joints"].__setitem__(3, d["skins"][0]["joints"][5]),
     "SK314": lambda d: d["nodes"][_fox_joint(d, "b_Neck_04")].__setitem__("name", "b_Head_05"),
-    "SK605": lambda d: d["animations"][0]["channels"].append(copy.deepcopy(d["animations"][0]["channels"][0])),
+    "SK605": lambda d: d["animations"][0]["channels"].append(
+        copy.deepcopy(d["animations"][0]["channels"][0])
+    ),
     "SK604": lambda d: d["nodes"][d["animations"][0]["channels"][0]["target"]["node"]].__setitem__(
-        "matrix", np.eye(4).reshape(-1).tolist()),
-    "SK309": lambda d: d.__setitem__("scenes", [{"nodes": [0]}, {"nodes": [1]}]) or
-        d["nodes"][0].__setitem__("children", [c for c in d["nodes"][0]["children"] if c != 1]),
+        "matrix", np.eye(4).reshape(-1).tolist()
+    ),
+    "SK309": lambda d: (
+        d.__setitem__("scenes", [{"nodes": [0]}, {"nodes": [1]}])
+        or d["nodes"][0].__setitem__("children", [c for c in d["nodes"][0]["children"] if c != 1])
+    ),
 }
 
 
@@ -232,7 +262,7 @@ def _patch(tmp_path: Path, name: str, acc_of, fn) -> set[str]:
     assert view.get("byteStride") in (None, np.dtype(dtype).itemsize * width)
     arr = np.frombuffer(raw, dtype=dtype, count=n, offset=start).reshape(acc["count"], width).copy()
     fn(arr)
-    raw[start:start + arr.nbytes] = arr.tobytes()
+    raw[start : start + arr.nbytes] = arr.tobytes()
     buf["uri"] = head + "," + base64.b64encode(bytes(raw)).decode()
     out = tmp_path / f"{name}.gltf"
     out.write_text(json.dumps(doc))
@@ -255,9 +285,15 @@ BINARY = {
     "SK602": (lambda d: _rot_sampler(d, "input"), lambda a: a.__setitem__(0, -0.5)),
     "SK603": (lambda d: _rot_sampler(d, "input"), lambda a: a.__setitem__(2, a[1])),
     "SK301": (lambda d: d["skins"][0]["inverseBindMatrices"], lambda a: a.__setitem__((4, 3), 0.5)),
-    "SK305": (lambda d: d["skins"][0]["inverseBindMatrices"], lambda a: a.__setitem__((4, 12), a[4, 12] + 3)),
+    "SK305": (
+        lambda d: d["skins"][0]["inverseBindMatrices"],
+        lambda a: a.__setitem__((4, 12), a[4, 12] + 3),
+    ),
     "SK503": (lambda d: _first_prim_attr(d, "WEIGHTS_0"), lambda a: a.__setitem__(10, a[10] * 0.5)),
-    "SK504": (lambda d: _first_prim_attr(d, "WEIGHTS_0"), lambda a: a.__setitem__((10, 0), -a[10, 0])),
+    "SK504": (
+        lambda d: _first_prim_attr(d, "WEIGHTS_0"),
+        lambda a: a.__setitem__((10, 0), -a[10, 0]),
+    ),
     "SK501": (lambda d: _first_prim_attr(d, "JOINTS_0"), lambda a: a.__setitem__((10, 0), 200)),
 }
 
@@ -278,7 +314,9 @@ def test_ignored_mesh_transforms_are_loud_only_when_the_mesh_is_off_its_skeleton
     assert quiet["SK402"].severity == "info" and "SK305" not in quiet
     doc = json.loads((LINT / "SK402.gltf").read_text())
     root = next(n for n in doc["nodes"] if n.get("name") == "root")
-    root["translation"] = [t + d for t, d in zip(root.get("translation", [0.0, 0.0, 0.0]), (0.0, 0.5, 0.0))]
+    root["translation"] = [
+        t + d for t, d in zip(root.get("translation", [0.0, 0.0, 0.0]), (0.0, 0.5, 0.0))
+    ]
     p = tmp_path / "loud.gltf"
     p.write_text(json.dumps(doc))
     loud = {f.code: f for f in lint_file(str(p))}

@@ -3,6 +3,7 @@
 skipped. These tests measure what it skips: on random rigs with scales from exactly uniform
 to visibly anisotropic, wherever the proof holds the measured frames are within its bound,
 and the findings with the proof equal the findings measured without it."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -32,8 +33,11 @@ def _rig(rng, noise: float, matrix: bool, rest_noise: float = 0.0) -> dict:
     n = int(rng.integers(2, 12))
     joints = []
     for i in range(n):
-        props = dict(translation=rng.normal(size=3).tolist(), rotation=_quat(rng, 1)[0].tolist(),
-                     scale=_scale(rng, 1, rest_noise)[0].tolist())
+        props = dict(
+            translation=rng.normal(size=3).tolist(),
+            rotation=_quat(rng, 1)[0].tolist(),
+            scale=_scale(rng, 1, rest_noise)[0].tolist(),
+        )
         if matrix and i == n // 2:
             m = np.eye(4)
             m[:3, :3] = np.diag(_scale(rng, 1, noise)[0])
@@ -56,8 +60,11 @@ def _rig(rng, noise: float, matrix: bool, rest_noise: float = 0.0) -> dict:
                 j = j // 2  # nearer the root: joints below it rotate, so a spread scale shears
             interp = str(rng.choice(["LINEAR", "STEP", "CUBICSPLINE"]))
             rows = keys * (3 if interp == "CUBICSPLINE" else 1)
-            v = {"rotation": lambda: _quat(rng, rows), "translation": lambda: rng.normal(size=(rows, 3)),
-                 "scale": lambda: _scale(rng, rows, noise)}[path]()
+            v = {
+                "rotation": lambda: _quat(rng, rows),
+                "translation": lambda: rng.normal(size=(rows, 3)),
+                "scale": lambda: _scale(rng, rows, noise),
+            }[path]()
             samplers.append({"input": t, "output": b.accessor(v), "interpolation": interp})
             channels.append({"sampler": len(samplers) - 1, "target": {"node": j, "path": path}})
         anims.append({"samplers": samplers, "channels": channels})
@@ -66,7 +73,11 @@ def _rig(rng, noise: float, matrix: bool, rest_noise: float = 0.0) -> dict:
 
 
 def _world_codes(findings) -> list:
-    return [(f.code, f.pointer, f.message, f.magnitude) for f in findings if f.code in ("SK210", "SK213", "SK214")]
+    return [
+        (f.code, f.pointer, f.message, f.magnitude)
+        for f in findings
+        if f.code in ("SK210", "SK213", "SK214")
+    ]
 
 
 def test_proof_by_scales_agrees_with_the_measured_frames(tmp_path, monkeypatch):
@@ -98,7 +109,7 @@ def test_proof_by_scales_agrees_with_the_measured_frames(tmp_path, monkeypatch):
         proved += sum(verdicts)
         found += any(c in ("SK213", "SK214") for c, *_ in measured)
     assert proved >= 40  # the proof holds for the near-uniform rigs...
-    assert found >= 8    # ...and the anisotropic ones really shear (the comparison is not vacuous)
+    assert found >= 8  # ...and the anisotropic ones really shear (the comparison is not vacuous)
 
 
 def _chain(levels: int) -> dict:
@@ -107,7 +118,12 @@ def _chain(levels: int) -> dict:
     b = Builder()
     prev = None
     for i in range(levels):
-        j = b.node(f"j{i}", translation=[0.0, 1.0, 0.0], rotation=_quat(rng, 1)[0].tolist(), scale=[1.5, 1.5, 1.5])
+        j = b.node(
+            f"j{i}",
+            translation=[0.0, 1.0, 0.0],
+            rotation=_quat(rng, 1)[0].tolist(),
+            scale=[1.5, 1.5, 1.5],
+        )
         if prev is None:
             b.json["scenes"][0]["nodes"].append(j)
         else:
@@ -116,13 +132,18 @@ def _chain(levels: int) -> dict:
     b.json["skins"] = [{"joints": list(range(levels))}]
     t = b.accessor(np.array([0.0, 1.0]))
     out = b.accessor(np.array([[1.0, 1.0, 1.0], [2.0, 2.0, 2.0]]))
-    b.json["animations"] = [{"samplers": [{"input": t, "output": out}],
-                             "channels": [{"sampler": 0, "target": {"node": 0, "path": "scale"}}]}]
+    b.json["animations"] = [
+        {
+            "samplers": [{"input": t, "output": out}],
+            "channels": [{"sampler": 0, "target": {"node": 0, "path": "scale"}}],
+        }
+    ]
     return b.finish()
 
 
-@pytest.mark.parametrize("levels, lim, expect", [(3, 1e-4, True), (60, 1e-4, True), (3, 1e-12, True),
-                                                  (60, 1e-12, False)])
+@pytest.mark.parametrize(
+    "levels, lim, expect", [(3, 1e-4, True), (60, 1e-4, True), (3, 1e-12, True), (60, 1e-12, False)]
+)
 def test_rounding_along_the_chain_counts(tmp_path, levels, lim, expect):
     """The bound adds 1e-14 of shear per level for float64 rounding (about ten times what FK
     leaves): a limit near that is measured, not proved, on a long chain; what is proved is

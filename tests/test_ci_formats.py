@@ -1,5 +1,6 @@
 """CI output of `skelcli check` (github lines, junit, gitlab, --statistics), the pre-commit hook's
 file pattern, one-line usage errors and the wording of lookup and buffer errors."""
+
 from __future__ import annotations
 
 import json
@@ -57,8 +58,11 @@ def value_position(doc: dict, pointer: str, dump) -> tuple[int, int]:
     return text.count("\n", 0, a) + 1, a - (text.rfind("\n", 0, a) + 1) + 1
 
 
-LAYOUTS = {"indent2": lambda d: json.dumps(d, indent=2), "compact": lambda d: json.dumps(d),
-           "tabs": lambda d: json.dumps(d, indent="\t", separators=(",", " : "))}
+LAYOUTS = {
+    "indent2": lambda d: json.dumps(d, indent=2),
+    "compact": lambda d: json.dumps(d),
+    "tabs": lambda d: json.dumps(d, indent="\t", separators=(",", " : ")),
+}
 CASES = ["SK101", "SK102", "SK103", "SK206", "SK306", "SK503"]
 
 
@@ -76,7 +80,9 @@ def laid_out(tmp_path):
 
 
 # ------------------------------------------------------------------ github
-GH = re.compile(r"^::(error|warning|notice) file=([^,:]*)(?:,line=(\d+),col=(\d+))?,title=(SK\d+)::(.*)$")
+GH = re.compile(
+    r"^::(error|warning|notice) file=([^,:]*)(?:,line=(\d+),col=(\d+))?,title=(SK\d+)::(.*)$"
+)
 
 
 def test_github_line_and_col_are_where_the_value_sits(laid_out):
@@ -91,7 +97,10 @@ def test_github_line_and_col_are_where_the_value_sits(laid_out):
             pointer = m.group(6).split(": ", 1)[0]
             assert pointer.startswith("/"), ln  # all these findings have a pointer
             assert m.group(3), f"no line= for {pointer} in {p.name}"
-            assert (int(m.group(3)), int(m.group(4))) == value_position(doc, pointer, dump), (p.name, ln)
+            assert (int(m.group(3)), int(m.group(4))) == value_position(doc, pointer, dump), (
+                p.name,
+                ln,
+            )
             checked += 1
     assert checked >= 3 * len(CASES)
 
@@ -128,8 +137,12 @@ def test_github_and_sarif_agree_on_lines(laid_out):
         gh = [GH.match(ln) for ln in check(p, "-f", "github", "--fail-on", "info")[1].splitlines()]
         sarif = json.loads(check(p, "-f", "sarif", "--fail-on", "info")[1])["runs"][0]["results"]
         assert [(int(m.group(3)), int(m.group(4))) for m in gh] == [
-            (r["locations"][0]["physicalLocation"]["region"]["startLine"],
-             r["locations"][0]["physicalLocation"]["region"]["startColumn"]) for r in sarif]
+            (
+                r["locations"][0]["physicalLocation"]["region"]["startLine"],
+                r["locations"][0]["physicalLocation"]["region"]["startColumn"],
+            )
+            for r in sarif
+        ]
 
 
 def test_cli_offers_every_format():
@@ -147,8 +160,10 @@ def test_junit_one_testcase_per_file_one_failure_listing_findings(tmp_path):
         shutil.copy(LINT / f"{code}.gltf", d / f"{code}.gltf")
     shutil.copy(LINT / "clean.gltf", d / "clean.gltf")
     for fail_on in ("error", "warning", "info"):
-        findings = {Path(f["file"]).name: f["findings"]
-                    for f in json.loads(check("assets", "-f", "json", cwd=tmp_path)[1])["files"]}
+        findings = {
+            Path(f["file"]).name: f["findings"]
+            for f in json.loads(check("assets", "-f", "json", cwd=tmp_path)[1])["files"]
+        }
         code, out = check("assets", "-f", "junit", "--fail-on", fail_on, cwd=tmp_path)
         root = ET.fromstring(out)
         cases = root.findall("./testsuite/testcase")
@@ -166,10 +181,17 @@ def test_junit_one_testcase_per_file_one_failure_listing_findings(tmp_path):
                 nfailed += 1
                 body = failures[0].text.splitlines()
                 assert len(body) == len(fails)  # one line per finding
-                assert body == [f"{f['pointer']}: {f['code']} {f['severity']} {f['message']}" for f in fails]
+                assert body == [
+                    f"{f['pointer']}: {f['code']} {f['severity']} {f['message']}" for f in fails
+                ]
                 assert failures[0].get("type") == ", ".join(dict.fromkeys(f["code"] for f in fails))
-                assert failures[0].get("message").startswith(
-                    f"{len(fails)} finding{'s' if len(fails) != 1 else ''} at or above {fail_on}: ")
+                assert (
+                    failures[0]
+                    .get("message")
+                    .startswith(
+                        f"{len(fails)} finding{'s' if len(fails) != 1 else ''} at or above {fail_on}: "
+                    )
+                )
             out_el = c.find("system-out")
             assert (len(out_el.text.splitlines()) if out_el is not None else 0) == len(rest)
         suite = root.find("testsuite")
@@ -270,7 +292,9 @@ def test_statistics_count_the_json_findings(tmp_path):
     tcode, text = check(LINT, "--statistics", "--fail-on", "info")
     table = text.splitlines()
     assert tcode == 1 and len(table) == len(rows)
-    assert [ln.split() for ln in table] == [[str(r["count"]), r["code"], r["name"], r["severity"]] for r in rows]
+    assert [ln.split() for ln in table] == [
+        [str(r["count"]), r["code"], r["name"], r["severity"]] for r in rows
+    ]
     for col in (0, 1, 2):  # aligned: each column starts at the same offset on every line
         starts = {m.start() for ln in table for m in [list(re.finditer(r"\S+", ln))[col + 1]]}
         assert len(starts) == 1
@@ -280,16 +304,28 @@ def test_statistics_rows_per_rule_and_severity():
     from skelcli.commands.check.formats import statistics
 
     f = [Finding("SK213", "warning", f"/nodes/{k}", "m", None) for k in range(3)]
-    f += [Finding("SK213", "info", "/nodes/9", "m", None), Finding("SK101", "error", "/nodes/1", "m", None),
-          Finding("SK608", "info", "/animations/0", "m", None)]
+    f += [
+        Finding("SK213", "info", "/nodes/9", "m", None),
+        Finding("SK101", "error", "/nodes/1", "m", None),
+        Finding("SK608", "info", "/animations/0", "m", None),
+    ]
     rows = statistics([FileResult("a.gltf", f[:2]), FileResult("b.gltf", f[2:])])
     assert [(r["count"], r["code"], r["severity"]) for r in rows] == [
-        (3, "SK213", "warning"), (1, "SK101", "error"), (1, "SK213", "info"), (1, "SK608", "info")]
+        (3, "SK213", "warning"),
+        (1, "SK101", "error"),
+        (1, "SK213", "info"),
+        (1, "SK608", "info"),
+    ]
 
 
 def test_statistics_exit_codes_as_without(tmp_path):
     warn = LINT / "SK205.gltf"
-    for args in ([LINT / "clean.gltf"], [warn], [warn, "--fail-on", "warning"], [LINT / "SK306.gltf"]):
+    for args in (
+        [LINT / "clean.gltf"],
+        [warn],
+        [warn, "--fail-on", "warning"],
+        [LINT / "SK306.gltf"],
+    ):
         assert check(*args, "--statistics")[0] == check(*args)[0]
     assert check(LINT / "clean.gltf", "--statistics") == (0, "All checks passed (1 file).\n")
     assert check(LINT / "clean.gltf", "--statistics", "-f", "json") == (0, "[]\n")
@@ -306,11 +342,21 @@ def _hook_files_pattern() -> str:
     return value
 
 
-@pytest.mark.parametrize("name,hit", [
-    ("model.gltf", True), ("model.glb", True), ("A/B/HERO.GLB", True), ("Hero.GlTf", True),
-    ("x.Glb", True), ("model.gltf.bak", False), ("model.glbx", False), ("model.bin", False),
-    ("gltf", False), ("notes_glb.txt", False),
-])
+@pytest.mark.parametrize(
+    "name,hit",
+    [
+        ("model.gltf", True),
+        ("model.glb", True),
+        ("A/B/HERO.GLB", True),
+        ("Hero.GlTf", True),
+        ("x.Glb", True),
+        ("model.gltf.bak", False),
+        ("model.glbx", False),
+        ("model.bin", False),
+        ("gltf", False),
+        ("notes_glb.txt", False),
+    ],
+)
 def test_pre_commit_files_pattern_any_case(name, hit):
     # pre-commit matches `files` with Python's re.search
     assert bool(re.search(_hook_files_pattern(), name)) is hit
@@ -321,13 +367,25 @@ def _usage_cases(tmp_path):
     m = str(LINT / "clean.gltf")
     d = str(tmp_path)
     return [
-        (["tree", d], "tree"), (["fk", d], "fk"), (["fk", m, "--time", "0.5"], "fk"),
-        (["fk", m, "--fps", "30"], "fk"), (["fk", m, "--bogus"], "fk"), (["tree", m, "--bogus"], "tree"),
-        (["check", m, "--bogus"], "check"), (["rules", "--bogus"], "rules"), (["--bogus"], None),
-        (["tree"], "tree"), (["check"], "check"), (["nosuch"], None), (["fk", m, "-f", "yaml"], "fk"),
-        (["fk", m, "--fps", "-1", "-a", "0"], "fk"), (["fk", m, "--skin", "0", "--scene"], "fk"),
-        (["fk", m, "-a", "0", "--time", "abc"], "fk"), (["check", m, "--jobs", "0"], "check"),
-        (["fk", m, "-a", "0", "--time", "1", "--fps", "2"], "fk"), (["tree", m, "--skin"], "tree"),
+        (["tree", d], "tree"),
+        (["fk", d], "fk"),
+        (["fk", m, "--time", "0.5"], "fk"),
+        (["fk", m, "--fps", "30"], "fk"),
+        (["fk", m, "--bogus"], "fk"),
+        (["tree", m, "--bogus"], "tree"),
+        (["check", m, "--bogus"], "check"),
+        (["rules", "--bogus"], "rules"),
+        (["--bogus"], None),
+        (["tree"], "tree"),
+        (["check"], "check"),
+        (["nosuch"], None),
+        (["fk", m, "-f", "yaml"], "fk"),
+        (["fk", m, "--fps", "-1", "-a", "0"], "fk"),
+        (["fk", m, "--skin", "0", "--scene"], "fk"),
+        (["fk", m, "-a", "0", "--time", "abc"], "fk"),
+        (["check", m, "--jobs", "0"], "check"),
+        (["fk", m, "-a", "0", "--time", "1", "--fps", "2"], "fk"),
+        (["tree", m, "--skin"], "tree"),
     ]
 
 
@@ -347,18 +405,29 @@ def test_usage_error_messages(tmp_path):
     r = CliRunner().invoke(cli, ["fk", m, "--time", "0.5"])
     assert r.stderr == "skelcli: error: --time/--fps need --animation (see 'skelcli fk --help')\n"
     r = CliRunner().invoke(cli, ["tree", str(tmp_path)])
-    assert r.stderr == (f"skelcli: error: invalid value for 'MODEL': File '{tmp_path}' is a directory "
-                        "(see 'skelcli tree --help')\n")
+    assert r.stderr == (
+        f"skelcli: error: invalid value for 'MODEL': File '{tmp_path}' is a directory "
+        "(see 'skelcli tree --help')\n"
+    )
     r = CliRunner().invoke(cli, ["fk", m, "--formt", "json"])
-    assert r.stderr == ("skelcli: error: no such option '--formt' (did you mean '--format'?) "
-                        "(see 'skelcli fk --help')\n")
+    assert r.stderr == (
+        "skelcli: error: no such option '--formt' (did you mean '--format'?) "
+        "(see 'skelcli fk --help')\n"
+    )
     r = CliRunner().invoke(cli, ["check", m, "--statistics", "-f", "sarif"])
-    assert (r.exit_code, r.stderr) == (2, "skelcli: error: --statistics prints text or json, not --format sarif\n")
+    assert (r.exit_code, r.stderr) == (
+        2,
+        "skelcli: error: --statistics prints text or json, not --format sarif\n",
+    )
 
 
 def test_usage_error_one_line_from_the_installed_entry_point(tmp_path):
-    r = subprocess.run([sys.executable, "-m", "skelcli", "fk", str(LINT / "clean.gltf"), "-t", "1"],
-                       capture_output=True, text=True, timeout=60)
+    r = subprocess.run(
+        [sys.executable, "-m", "skelcli", "fk", str(LINT / "clean.gltf"), "-t", "1"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert (r.returncode, r.stdout) == (2, "")
     assert r.stderr == "skelcli: error: --time/--fps need --animation (see 'skelcli fk --help')\n"
 
@@ -401,14 +470,21 @@ def test_lookup_plurals_from_python(tmp_path):
     doc2, _ = gltfgen.rig(2)
     doc2["animations"].append(json.loads(json.dumps(doc2["animations"][0])) | {"name": "b2"})
     p2 = gltfgen.write_gltf(tmp_path / "r.gltf", doc2)
-    with pytest.raises(skelcli.UsageError, match=r"^.*r\.gltf: no animation 5 \(the file has 2 animations\)$"):
+    with pytest.raises(
+        skelcli.UsageError, match=r"^.*r\.gltf: no animation 5 \(the file has 2 animations\)$"
+    ):
         skelcli.load(p2).animation(5)
-    with pytest.raises(skelcli.UsageError, match=r"no animation named 'x'; animations: 'bend', 'b2'$"):
+    with pytest.raises(
+        skelcli.UsageError, match=r"no animation named 'x'; animations: 'bend', 'b2'$"
+    ):
         skelcli.load(p2).animation("x")
 
 
 def test_check_summary_plurals(tmp_path):
-    assert check(LINT / "SK306.gltf")[1].splitlines()[-1] == "Checked 1 file: 1 error, 0 warnings, 0 infos."
+    assert (
+        check(LINT / "SK306.gltf")[1].splitlines()[-1]
+        == "Checked 1 file: 1 error, 0 warnings, 0 infos."
+    )
     two = check(LINT / "SK103.gltf", LINT / "SK205.gltf")[1].splitlines()[-1]
     assert two == "Checked 2 files: 2 errors, 1 warning, 0 infos."
 
@@ -417,7 +493,10 @@ def test_plural_helper():
     from skelcli.errors import plural
 
     assert [plural(n, "skin") for n in (0, 1, 2)] == ["0 skins", "1 skin", "2 skins"]
-    assert plural(1, "matrix", "matrices") == "1 matrix" and plural(3, "matrix", "matrices") == "3 matrices"
+    assert (
+        plural(1, "matrix", "matrices") == "1 matrix"
+        and plural(3, "matrix", "matrices") == "3 matrices"
+    )
 
 
 def test_missing_buffer_names_the_decoded_file(tmp_path):
@@ -425,7 +504,10 @@ def test_missing_buffer_names_the_decoded_file(tmp_path):
     p = gltfgen.write_gltf(tmp_path / "m.gltf", doc)
     r = CliRunner().invoke(cli, ["fk", str(p), "--skinning"])
     assert r.exit_code == 2
-    assert r.stderr == f"skelcli: error: {p}: /buffers/0/uri: referenced file 'external data.bin' not found\n"
+    assert (
+        r.stderr
+        == f"skelcli: error: {p}: /buffers/0/uri: referenced file 'external data.bin' not found\n"
+    )
 
 
 def test_short_buffer_file_plural(tmp_path):
@@ -434,8 +516,10 @@ def test_short_buffer_file_plural(tmp_path):
     p = gltfgen.write_gltf(tmp_path / "m.gltf", doc)
     r = CliRunner().invoke(cli, ["fk", str(p), "--skinning"])
     assert r.exit_code == 2
-    assert r.stderr == (f"skelcli: error: {p}: /buffers/0/uri: file 'b+its.bin' holds 1 byte, "
-                        f"byteLength says {len(binary)}\n")
+    assert r.stderr == (
+        f"skelcli: error: {p}: /buffers/0/uri: file 'b+its.bin' holds 1 byte, "
+        f"byteLength says {len(binary)}\n"
+    )
 
 
 @pytest.mark.parametrize("chunk", [1, 7, 1 << 16])
@@ -447,9 +531,28 @@ def test_write_json_writes_json_dumps_text_in_pieces(chunk):
     from skelcli.commands.check.formats.results import write_json
 
     rng = random.Random(chunk)
-    doc = {"files": [{"file": f"a/é{k}.glb", "findings": [{"code": "SK101", "magnitude": rng.random(), "n": k,
-                                                          "ok": None, "t": True, "s": "x\"\n"}] * (k % 3)}
-                     for k in range(200)], "summary": {"files": 200}, "empty": [], "nested": {}}
+    doc = {
+        "files": [
+            {
+                "file": f"a/é{k}.glb",
+                "findings": [
+                    {
+                        "code": "SK101",
+                        "magnitude": rng.random(),
+                        "n": k,
+                        "ok": None,
+                        "t": True,
+                        "s": 'x"\n',
+                    }
+                ]
+                * (k % 3),
+            }
+            for k in range(200)
+        ],
+        "summary": {"files": 200},
+        "empty": [],
+        "nested": {},
+    }
     writes = []
 
     class Out(io.StringIO):

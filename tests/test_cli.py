@@ -1,4 +1,5 @@
 """The command line, through click's CliRunner and once through real subprocesses."""
+
 from __future__ import annotations
 
 import csv
@@ -39,7 +40,8 @@ def test_tree_text_exact():
         "    ├── Twist  #2 node 2  (not a joint)\n"
         "    │   └── Arm  #4 node 1\n"
         "    │       └── Hand  #5 node 0\n"
-        "    └── Head  #3 node 5\n")
+        "    └── Head  #3 node 5\n"
+    )
 
 
 def test_tree_json_shape():
@@ -47,7 +49,14 @@ def test_tree_json_shape():
     assert doc["model"] == SHUF
     (h,) = doc["hierarchies"]
     assert (h["kind"], h["skin"], h["name"]) == ("skin", 0, "Body")
-    assert h["nodes"][2] == {"index": 2, "node": 2, "name": "Twist", "parent": 1, "depth": 2, "joint": False}
+    assert h["nodes"][2] == {
+        "index": 2,
+        "node": 2,
+        "name": "Twist",
+        "parent": 1,
+        "depth": 2,
+        "joint": False,
+    }
     assert [n["parent"] for n in h["nodes"]] == [-1, 0, 1, 1, 2, 4]
 
 
@@ -66,13 +75,20 @@ def test_fk_json_matches_library_and_times():
     doc = json.loads(r.output)
     assert doc["space"] == "world" and doc["relative_to"] is None
     assert doc["hierarchy"] == {"kind": "skin", "skin": 0, "name": "Chain"}
-    assert [f["time"] for f in doc["frames"]] == [0.5, 1.0, 3.0]  # 3.0 clamps, but is reported as asked
+    assert [f["time"] for f in doc["frames"]] == [
+        0.5,
+        1.0,
+        3.0,
+    ]  # 3.0 clamps, but is reported as asked
     sk = skelcli.load(CHAIN).skeleton(0)
     w = sk.world([0.5, 1.0, 3.0], "Wave")
     for f, frame in enumerate(doc["frames"]):
         for j in frame["joints"]:
             assert np.array(j["matrix"]).tolist() == w[f, j["index"]].tolist()
-    assert doc["frames"][0]["joints"][1]["name"] == "Mid" and doc["frames"][0]["joints"][1]["parent"] == 0
+    assert (
+        doc["frames"][0]["joints"][1]["name"] == "Mid"
+        and doc["frames"][0]["joints"][1]["parent"] == 0
+    )
 
 
 def test_fk_rest_by_hand():
@@ -94,7 +110,9 @@ def test_fk_fps_frames(tmp_path):
 
 def test_fk_csv_and_table():
     rows = list(csv.reader(io.StringIO(run("fk", CHAIN, "--format", "csv").output)))
-    assert rows[0][:6] == ["frame", "time", "index", "node", "name", "parent"] and len(rows[0]) == 22
+    assert (
+        rows[0][:6] == ["frame", "time", "index", "node", "name", "parent"] and len(rows[0]) == 22
+    )
     assert len(rows) == 4
     tip = np.array([float(x) for x in rows[3][6:]]).reshape(4, 4)
     assert np.allclose(tip[:3, 3], [-3, 0, 0], atol=1e-6)
@@ -122,10 +140,15 @@ def test_fk_skinning_in_skin_joint_order():
 
 
 def test_pose_file(tmp_path):
-    pose = {"model": str(GEN / "chain.gltf"), "skin": 0, "joints": {
-        "Root": {"rotation": [0, 0, 0, 1]},
-        "Mid": {"euler": [0, 0, 90], "order": "XYZ", "degrees": True},
-        "2": {"translation": [0, 5, 0]}}}
+    pose = {
+        "model": str(GEN / "chain.gltf"),
+        "skin": 0,
+        "joints": {
+            "Root": {"rotation": [0, 0, 0, 1]},
+            "Mid": {"euler": [0, 0, 90], "order": "XYZ", "degrees": True},
+            "2": {"translation": [0, 5, 0]},
+        },
+    }
     p = tmp_path / "pose.json"
     p.write_text(json.dumps(pose))
     doc = json.loads(run("fk", "--pose", str(p), "--format", "json").output)
@@ -136,7 +159,11 @@ def test_pose_file(tmp_path):
     # a list of poses is one frame each; a matrix replaces the whole local
     m = np.eye(4)
     m[:3, 3] = [7, 0, 0]
-    p.write_text(json.dumps([pose, {"model": str(GEN / "chain.gltf"), "joints": {"Root": {"matrix": m.tolist()}}}]))
+    p.write_text(
+        json.dumps(
+            [pose, {"model": str(GEN / "chain.gltf"), "joints": {"Root": {"matrix": m.tolist()}}}]
+        )
+    )
     doc = json.loads(run("fk", "--pose", str(p), "--format", "json").output)
     assert len(doc["frames"]) == 2
     assert np.allclose(np.array(doc["frames"][1]["joints"][0]["matrix"]), m)
@@ -153,12 +180,24 @@ def test_pose_model_is_relative_to_pose_file(tmp_path, monkeypatch):
     assert r.output == run("fk", CHAIN, "--format", "csv").output  # the same model, the same rows
 
 
-@pytest.mark.parametrize("args,message", [
-    (["tree", "missing.gltf"], "skelcli: error: missing.gltf: no such file\n"),
-    (["tree", SHUF, "--skin", "Bdy"], f"skelcli: error: {SHUF}: no skin named 'Bdy' (did you mean 'Body'?)\n"),
-    (["fk", CHAIN, "-a", "Wav"], f"skelcli: error: {CHAIN}: no animation named 'Wav' (did you mean 'Wave'?)\n"),
-    (["fk", CHAIN, "--relative-to", "Mdi"], f"skelcli: error: {CHAIN}: --relative-to: no node named 'Mdi' (did you mean 'Mid'?)\n"),
-])
+@pytest.mark.parametrize(
+    "args,message",
+    [
+        (["tree", "missing.gltf"], "skelcli: error: missing.gltf: no such file\n"),
+        (
+            ["tree", SHUF, "--skin", "Bdy"],
+            f"skelcli: error: {SHUF}: no skin named 'Bdy' (did you mean 'Body'?)\n",
+        ),
+        (
+            ["fk", CHAIN, "-a", "Wav"],
+            f"skelcli: error: {CHAIN}: no animation named 'Wav' (did you mean 'Wave'?)\n",
+        ),
+        (
+            ["fk", CHAIN, "--relative-to", "Mdi"],
+            f"skelcli: error: {CHAIN}: --relative-to: no node named 'Mdi' (did you mean 'Mid'?)\n",
+        ),
+    ],
+)
 def test_errors_are_one_line_exit_2(args, message):
     r = CliRunner().invoke(cli, args)
     assert r.exit_code == 2 and r.stderr == message and r.stdout == ""
@@ -172,7 +211,10 @@ def test_bad_pose_names_the_pointer(tmp_path):
     assert r.stderr == f"skelcli: error: {p}: /joints/Root/rotation: expected 4 finite numbers\n"
     p.write_text(json.dumps({"joints": {"Rot": {}}}))
     r = CliRunner().invoke(cli, ["fk", CHAIN, "--pose", str(p)])
-    assert r.stderr == f"skelcli: error: {p}: /joints/Rot: no joint named 'Rot' in skin 0 'Chain' (did you mean 'Root'?)\n"
+    assert (
+        r.stderr
+        == f"skelcli: error: {p}: /joints/Rot: no joint named 'Rot' in skin 0 'Chain' (did you mean 'Root'?)\n"
+    )
 
 
 def test_usage_errors_exit_2():
@@ -181,7 +223,9 @@ def test_usage_errors_exit_2():
 
 
 def test_version_and_help():
-    assert run("--version").output.startswith(f"skelcli {skelcli.__version__} (compiled FK kernel: ")  # see test_kernel
+    assert run("--version").output.startswith(
+        f"skelcli {skelcli.__version__} (compiled FK kernel: "
+    )  # see test_kernel
     assert "Examples:" in run("--help").output
     for cmd in ("tree", "fk"):
         assert "Examples:" in run(cmd, "--help").output
@@ -197,11 +241,15 @@ def test_output_file_written_atomically(tmp_path):
 
 
 def test_real_subprocess():
-    r = subprocess.run([sys.executable, "-m", "skelcli", "tree", FOX, "--json"], capture_output=True, text=True)
+    r = subprocess.run(
+        [sys.executable, "-m", "skelcli", "tree", FOX, "--json"], capture_output=True, text=True
+    )
     assert r.returncode == 0 and r.stderr == ""
     doc = json.loads(r.stdout)
     assert len(doc["hierarchies"][0]["nodes"]) == 24
-    r = subprocess.run([sys.executable, "-m", "skelcli", "fk", "nope.glb"], capture_output=True, text=True)
+    r = subprocess.run(
+        [sys.executable, "-m", "skelcli", "fk", "nope.glb"], capture_output=True, text=True
+    )
     assert r.returncode == 2 and r.stderr == "skelcli: error: nope.glb: no such file\n"
 
 
@@ -216,13 +264,17 @@ def test_every_model_through_the_cli(path):
     for clip in asset.clips:
         lo, hi = clip.time_range
         times = ",".join(repr(t) for t in (lo, (lo + hi) / 3, hi, hi + 1))
-        doc = json.loads(run("fk", str(path), "-a", str(clip.index), "-t", times, "--format", "json").output)
+        doc = json.loads(
+            run("fk", str(path), "-a", str(clip.index), "-t", times, "--format", "json").output
+        )
         w = sk.world([lo, (lo + hi) / 3, hi, hi + 1], clip)
         got = np.array([[j["matrix"] for j in f["joints"]] for f in doc["frames"]])
         assert np.array_equal(got, w)
 
 
-@pytest.mark.parametrize("extra", [[], ["--skinning"], ["--relative-to", "Mid"], ["--relative-to", "Mesh"]])
+@pytest.mark.parametrize(
+    "extra", [[], ["--skinning"], ["--relative-to", "Mid"], ["--relative-to", "Mesh"]]
+)
 def test_npy_streamed_in_chunks_equals_json(tmp_path, monkeypatch, extra):
     """npy output is computed chunk by chunk; every chunking gives the same matrices."""
     import skelcli.commands.fk.report as commands
@@ -264,7 +316,11 @@ def test_main_keeps_blas_single_threaded_unless_told(monkeypatch, preset):
         if preset is not None:
             monkeypatch.setenv(var, preset)
     seen = {}
-    monkeypatch.setattr(cli_module, "cli", lambda **kw: seen.update({v: os.environ.get(v) for v in cli_module.BLAS_THREADS}))
+    monkeypatch.setattr(
+        cli_module,
+        "cli",
+        lambda **kw: seen.update({v: os.environ.get(v) for v in cli_module.BLAS_THREADS}),
+    )
     assert cli_module.run() == 0
     assert seen == {v: preset or "1" for v in cli_module.BLAS_THREADS}
 
@@ -274,24 +330,37 @@ def test_the_blas_setting_reaches_numpy_in_a_real_run(tmp_path):
     shows in /proc on Linux; without the setting it starts one per core)."""
     if not os.path.isdir("/proc/self/task"):
         pytest.skip("no /proc: thread counts are read from it")
-    probe = ("import os, sys; from skelcli import cli; cli.cli = lambda **k: None; cli.run(); import numpy; "
-             "print(len(os.listdir('/proc/self/task')))")
-    env = {k: v for k, v in os.environ.items() if k not in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "OMP_NUM_THREADS")}
-    got = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, env=env, check=True)
+    probe = (
+        "import os, sys; from skelcli import cli; cli.cli = lambda **k: None; cli.run(); import numpy; "
+        "print(len(os.listdir('/proc/self/task')))"
+    )
+    env = {
+        k: v
+        for k, v in os.environ.items()
+        if k not in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "OMP_NUM_THREADS")
+    }
+    got = subprocess.run(
+        [sys.executable, "-c", probe], capture_output=True, text=True, env=env, check=True
+    )
     assert int(got.stdout) == 1
 
 
-@pytest.mark.parametrize("argv, code, out, err", [
-    (["--version"], 0, "skelcli", ""),
-    (["tree", "no-such-file.gltf"], 2, "", "skelcli: error: "),
-    (["--help"], 0, "Usage:", ""),
-    (["fk"], 2, "", "skelcli: error: give a MODEL"),
-])
+@pytest.mark.parametrize(
+    "argv, code, out, err",
+    [
+        (["--version"], 0, "skelcli", ""),
+        (["tree", "no-such-file.gltf"], 2, "", "skelcli: error: "),
+        (["--help"], 0, "Usage:", ""),
+        (["fk"], 2, "", "skelcli: error: give a MODEL"),
+    ],
+)
 def test_the_console_entry_exits_as_python_would(tmp_path, argv, code, out, err):
     """main() leaves without Python's teardown: the exit code, the output (flushed) and the
     atexit handlers are those of an ordinary exit."""
-    probe = ("import atexit, sys; atexit.register(lambda: print('atexit ran', file=sys.stderr)); "
-             f"sys.argv = ['skelcli'] + {argv!r}; from skelcli.cli import main; main()")
+    probe = (
+        "import atexit, sys; atexit.register(lambda: print('atexit ran', file=sys.stderr)); "
+        f"sys.argv = ['skelcli'] + {argv!r}; from skelcli.cli import main; main()"
+    )
     r = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, cwd=tmp_path)
     assert r.returncode == code
     assert out in r.stdout and err in r.stderr and r.stderr.rstrip().endswith("atexit ran")
@@ -300,8 +369,11 @@ def test_the_console_entry_exits_as_python_would(tmp_path, argv, code, out, err)
 def test_the_console_entry_is_quiet_when_the_reader_goes_away():
     """`skelcli tree big | head -1`: the pipe closes early; no traceback, success."""
     fox = str(FIXTURES / "models" / "Fox" / "Fox.gltf")
-    p = subprocess.Popen([sys.executable, "-m", "skelcli", "tree", fox, "--json"], stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE)
+    p = subprocess.Popen(
+        [sys.executable, "-m", "skelcli", "tree", fox, "--json"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
     p.stdout.read(10)
     p.stdout.close()
     err = p.stderr.read().decode()

@@ -2,6 +2,7 @@
 as it reads its decoded twin (written by glTF-Transform with meshoptimizer's and Draco's own
 decoders, fixtures/compressed/), KHR_animation_pointer channels animate like node channels,
 and dequantized rotation keys are unit quaternions."""
+
 from __future__ import annotations
 
 import json
@@ -20,12 +21,18 @@ from skelcli.commands.check.lint import lint_file
 from skelcli.cli import cli
 
 MODELS = FIXTURES / "compressed" / "models"
-PAIRS = [(p, p.with_name(p.name.replace(".glb", ".twin.glb"))) for p in sorted(MODELS.glob("*.glb"))
-         if not p.name.endswith(".twin.glb") and p.with_name(p.name.replace(".glb", ".twin.glb")).exists()]
+PAIRS = [
+    (p, p.with_name(p.name.replace(".glb", ".twin.glb")))
+    for p in sorted(MODELS.glob("*.glb"))
+    if not p.name.endswith(".twin.glb")
+    and p.with_name(p.name.replace(".glb", ".twin.glb")).exists()
+]
 ALL = sorted(p for p in MODELS.glob("*.glb") if not p.name.endswith(".twin.glb"))
 # Draco files decode only with the [draco] extra: without it their tests skip (their SK003
 # behaviour is tested below with DracoPy blocked)
-NEEDS_DRACO = pytest.mark.skipif(find_spec("DracoPy") is None, reason="the [draco] extra (DracoPy) is not installed")
+NEEDS_DRACO = pytest.mark.skipif(
+    find_spec("DracoPy") is None, reason="the [draco] extra (DracoPy) is not installed"
+)
 
 
 def _draco(values, name=lambda v: v.name):
@@ -47,12 +54,17 @@ def test_there_are_pairs_of_every_kind():
     assert {"gltfpack", "meshopt", "draco"} <= kinds, kinds
 
 
-@pytest.mark.parametrize("packed,twin", [pytest.param(a, b, marks=NEEDS_DRACO) if ".draco." in a.name
-                                         else (a, b) for a, b in PAIRS], ids=lambda p: p.name)
+@pytest.mark.parametrize(
+    "packed,twin",
+    [pytest.param(a, b, marks=NEEDS_DRACO) if ".draco." in a.name else (a, b) for a, b in PAIRS],
+    ids=lambda p: p.name,
+)
 def test_compressed_reads_as_its_decoded_twin(packed, twin):
     a, b = skelcli.load(packed), skelcli.load(twin)
     assert len(a.clips) == len(b.clips) and a.nskins == b.nskins
-    for sa, sb in zip(a.skeletons() or [a.scene_hierarchy()], b.skeletons() or [b.scene_hierarchy()]):
+    for sa, sb in zip(
+        a.skeletons() or [a.scene_hierarchy()], b.skeletons() or [b.scene_hierarchy()]
+    ):
         assert sa.nodes.tolist() == sb.nodes.tolist() and sa.parents.tolist() == sb.parents.tolist()
         np.testing.assert_allclose(sa.world(), sb.world(), rtol=1e-9, atol=1e-9)
         for ca, cb in zip(a.clips, b.clips):
@@ -61,8 +73,12 @@ def test_compressed_reads_as_its_decoded_twin(packed, twin):
             wa, wb = sa.world(ts, ca), sb.world(ts, cb)
             np.testing.assert_allclose(wa, wb, rtol=1e-9, atol=1e-9 * max(1.0, np.abs(wb).max()))
             if sa.kind == "skin":
-                np.testing.assert_allclose(sa.skinning(wa), sb.skinning(wb), rtol=1e-9,
-                                           atol=1e-9 * max(1.0, np.abs(wb).max()))
+                np.testing.assert_allclose(
+                    sa.skinning(wa),
+                    sb.skinning(wb),
+                    rtol=1e-9,
+                    atol=1e-9 * max(1.0, np.abs(wb).max()),
+                )
     assert findings(packed) == findings(twin)
 
 
@@ -116,19 +132,27 @@ def _meshopt_file(tmp_path, edit):
 
 
 def _compressed_views(js):
-    return [i for i, v in enumerate(js["bufferViews"]) if "EXT_meshopt_compression" in v.get("extensions", {})]
+    return [
+        i
+        for i, v in enumerate(js["bufferViews"])
+        if "EXT_meshopt_compression" in v.get("extensions", {})
+    ]
 
 
-@pytest.mark.parametrize("edit,message", [
-    (lambda e: e.update(count=e["count"] + 1), "byteLength is"),
-    (lambda e: e.update(mode="WAVELET"), "unknown mode"),
-    (lambda e: e.update(byteLength=e["byteLength"] - 3), "cannot decode"),
-    (lambda e: e.update(byteOffset=10 ** 9), "exceeds buffer"),
-])
+@pytest.mark.parametrize(
+    "edit,message",
+    [
+        (lambda e: e.update(count=e["count"] + 1), "byteLength is"),
+        (lambda e: e.update(mode="WAVELET"), "unknown mode"),
+        (lambda e: e.update(byteLength=e["byteLength"] - 3), "cannot decode"),
+        (lambda e: e.update(byteOffset=10**9), "exceeds buffer"),
+    ],
+)
 def test_corrupt_meshopt_view_is_one_line_and_a_finding(tmp_path, edit, message):
     def apply(js):
         for v in _compressed_views(js):
             edit(js["bufferViews"][v]["extensions"]["EXT_meshopt_compression"])
+
     p = _meshopt_file(tmp_path, apply)
     r = run("fk", p, "-a", "0", "--skinning")
     assert r.exit_code == 2 and r.stderr.count("\n") == 1 and message in r.stderr
@@ -144,8 +168,12 @@ def _as_pointers(doc: dict) -> dict:
     for a in out["animations"]:
         for ch in a["channels"]:
             t = ch["target"]
-            ch["target"] = {"path": "pointer", "extensions": {"KHR_animation_pointer": {
-                "pointer": f"/nodes/{t['node']}/{t['path']}"}}}
+            ch["target"] = {
+                "path": "pointer",
+                "extensions": {
+                    "KHR_animation_pointer": {"pointer": f"/nodes/{t['node']}/{t['path']}"}
+                },
+            }
     return out
 
 
@@ -154,8 +182,19 @@ def test_animation_pointer_channels_animate_like_node_channels(tmp_path):
     plain = write_gltf(tmp_path / "plain.gltf", doc)
     ptr = _as_pointers(doc)
     ptr["animations"][0]["samplers"].append(dict(ptr["animations"][0]["samplers"][0]))
-    ptr["animations"][0]["channels"].append({"sampler": 2, "target": {"path": "pointer", "extensions": {
-        "KHR_animation_pointer": {"pointer": "/materials/0/pbrMetallicRoughness/roughnessFactor"}}}})
+    ptr["animations"][0]["channels"].append(
+        {
+            "sampler": 2,
+            "target": {
+                "path": "pointer",
+                "extensions": {
+                    "KHR_animation_pointer": {
+                        "pointer": "/materials/0/pbrMetallicRoughness/roughnessFactor"
+                    }
+                },
+            },
+        }
+    )
     pointed = write_gltf(tmp_path / "pointer.gltf", ptr)
     ts = np.linspace(0, 1, 9)
     a, b = skelcli.load(plain).skeleton(0), skelcli.load(pointed).skeleton(0)
@@ -163,21 +202,32 @@ def test_animation_pointer_channels_animate_like_node_channels(tmp_path):
     assert not np.allclose(b.world(ts, 0)[0], b.world(ts, 0)[-1])  # it does move
     ka = json.loads(run("tree", plain, "-a", "0", "--json").stdout)["hierarchies"][0]["nodes"]
     kb = json.loads(run("tree", pointed, "-a", "0", "--json").stdout)["hierarchies"][0]["nodes"]
-    assert [n["kind"] for n in ka] == [n["kind"] for n in kb] and "revolute" in [n["kind"] for n in kb]
+    assert [n["kind"] for n in ka] == [n["kind"] for n in kb] and "revolute" in [
+        n["kind"] for n in kb
+    ]
     notes = [f for f in lint_file(str(pointed)) if f.code == "SK609"]
     assert [(f.pointer, f.message) for f in notes] == [
-        ("/animations/0", "animation 0: 1 KHR_animation_pointer channel targets something other than node "
-                          "transforms (ignored)")]
+        (
+            "/animations/0",
+            "animation 0: 1 KHR_animation_pointer channel targets something other than node "
+            "transforms (ignored)",
+        )
+    ]
 
 
 def test_animation_pointer_to_a_missing_node_is_an_error(tmp_path):
     doc = _as_pointers(rig()[0])
-    doc["animations"][0]["channels"][0]["target"]["extensions"]["KHR_animation_pointer"]["pointer"] = \
-        "/nodes/99/rotation"
+    doc["animations"][0]["channels"][0]["target"]["extensions"]["KHR_animation_pointer"][
+        "pointer"
+    ] = "/nodes/99/rotation"
     p = write_gltf(tmp_path / "p.gltf", doc)
     r = run("fk", p, "-a", "0")
-    assert r.exit_code == 2 and "/animations/0/channels/0/target/extensions/KHR_animation_pointer/pointer: " \
-                                "nodes index 99 out of range" in r.stderr
+    assert (
+        r.exit_code == 2
+        and "/animations/0/channels/0/target/extensions/KHR_animation_pointer/pointer: "
+        "nodes index 99 out of range"
+        in r.stderr
+    )
 
 
 # ------------------------------------------------------------------ quantized rotation keys
@@ -208,7 +258,9 @@ def test_quantized_files_say_what_their_originals_say(name):
     assert {f.code for f in lint_file(str(packed))} == {f.code for f in lint_file(str(orig))}
     a, b = skelcli.load(orig), skelcli.load(packed)
     for sa, sb in zip(a.skeletons(), b.skeletons()):  # the rig itself is untouched
-        np.testing.assert_allclose(sb.world(), sa.world(), rtol=1e-5, atol=1e-5 * max(1, np.abs(sa.world()).max()))
+        np.testing.assert_allclose(
+            sb.world(), sa.world(), rtol=1e-5, atol=1e-5 * max(1, np.abs(sa.world()).max())
+        )
 
 
 def test_a_real_bind_mismatch_survives_quantization():

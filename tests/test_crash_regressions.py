@@ -3,6 +3,7 @@
 Each one reported an ``SK001 check '<family>' failed: <Exception>`` finding instead of
 saying what is wrong with the file.
 """
+
 from __future__ import annotations
 
 import json
@@ -38,32 +39,44 @@ def test_detector_reads_sarif_results_not_its_rule_catalog(tmp_path):
     import sys
 
     p = _write(tmp_path, rig()[0])
-    for r in (CliRunner().invoke(cli, ["check", str(p), "-f", "sarif"]),
-              subprocess.run([sys.executable, "-m", "skelcli", "check", str(p), "-f", "sarif"],
-                             capture_output=True, text=True, timeout=120)):
+    for r in (
+        CliRunner().invoke(cli, ["check", str(p), "-f", "sarif"]),
+        subprocess.run(
+            [sys.executable, "-m", "skelcli", "check", str(p), "-f", "sarif"],
+            capture_output=True,
+            text=True,
+            timeout=120,
+        ),
+    ):
         assert '"SK001"' in r.stdout and result_crashes(r) == []
     log = json.loads(CliRunner().invoke(cli, ["check", str(p), "-f", "sarif"]).stdout)
-    log["runs"][0]["results"].append({"ruleId": "SK001", "message": {"text": "check 'x' failed: KeyError: 1"}})
+    log["runs"][0]["results"].append(
+        {"ruleId": "SK001", "message": {"text": "check 'x' failed: KeyError: 1"}}
+    )
     fake = type("R", (), {"stdout": json.dumps(log), "stderr": "", "exception": None})()
-    assert [x.split(":")[0] for x in result_crashes(fake)] == ["an SK001 (a check rule family crashed)"]
+    assert [x.split(":")[0] for x in result_crashes(fake)] == [
+        "an SK001 (a check rule family crashed)"
+    ]
 
 
 def test_401_digit_integer_in_translation(tmp_path):
     """10**400 is a JSON number no float holds: the reader's SK201 (not a finite number), not
     OverflowError; the same text tree/fk print."""
     doc, _ = rig()
-    doc["nodes"][1]["translation"] = [10 ** 400, 0, 0]
+    doc["nodes"][1]["translation"] = [10**400, 0, 0]
     p = _write(tmp_path, doc)
     found = lint_file(str(p))
     assert not finding_crashes(found), found
-    assert [(f.code, f.pointer) for f in found if f.code == "SK201"] == [("SK201", "/nodes/1/translation")]
+    assert [(f.code, f.pointer) for f in found if f.code == "SK201"] == [
+        ("SK201", "/nodes/1/translation")
+    ]
     r = CliRunner().invoke(cli, ["check", str(p), "-f", "json"])
     assert r.exit_code == 1
     assert_no_crash(r)
     # the limit is the float's: 2**1023 is a number, 2**1024 (and its negative) is not
-    doc["nodes"][1]["translation"] = [2 ** 1023, 0, 0]
+    doc["nodes"][1]["translation"] = [2**1023, 0, 0]
     assert "SK201" not in {f.code for f in lint_file(str(_write(tmp_path, doc, "ok.gltf")))}
-    doc["nodes"][1]["translation"] = [-(2 ** 1024), 0, 0]
+    doc["nodes"][1]["translation"] = [-(2**1024), 0, 0]
     found = lint_file(str(_write(tmp_path, doc, "neg.gltf")))
     assert not finding_crashes(found) and "SK201" in {f.code for f in found}
 
@@ -81,7 +94,9 @@ def test_singular_4x4_with_invertible_3x3_in_a_bind_pose_reference(tmp_path):
     # SK305 in every reference space) plus the bad last row; the singular space is skipped
     clean = lint_file(str(_write(tmp_path, rig()[0], "clean.gltf")))
     assert [f.code for f in clean] == ["SK305"]
-    assert [(f.code, f.pointer) for f in found] == [("SK207", f"/nodes/{body}/matrix"),
-                                                    ("SK305", "/skins/0/inverseBindMatrices")]
+    assert [(f.code, f.pointer) for f in found] == [
+        ("SK207", f"/nodes/{body}/matrix"),
+        ("SK305", "/skins/0/inverseBindMatrices"),
+    ]
     assert found[1].message == clean[0].message
     assert_no_crash(CliRunner().invoke(cli, ["check", str(p)]))

@@ -2,6 +2,7 @@
 (`Node.getWorldMatrix()`, rest pose) and three.js (GLTFLoader + AnimationMixer, every clip).
 Skips when node or the packages are missing (`npm install --prefix tests/crosscheck`;
 .ci/run tries to)."""
+
 from __future__ import annotations
 
 import json
@@ -23,7 +24,9 @@ def node_json(script: str, package: str, *args: str):
         pytest.skip("node is not installed")
     if not (HERE / "node_modules" / package).is_dir():
         pytest.skip(f"{package} not installed (npm install --prefix tests/crosscheck)")
-    r = subprocess.run(["node", str(HERE / script), *args], capture_output=True, text=True, timeout=60)
+    r = subprocess.run(
+        ["node", str(HERE / script), *args], capture_output=True, text=True, timeout=60
+    )
     assert r.returncode == 0, r.stderr
     return json.loads(r.stdout)
 
@@ -46,7 +49,9 @@ def test_world_matrices_match_gltf_transform(path):
             assert np.allclose(w[k], ref[n], rtol=1e-9, atol=1e-9 * max(1.0, np.abs(ref[n]).max()))
 
 
-ANIMATED = [p for p in all_models() + [GEN / "chain.gltf"] if p.suffix == ".gltf" and skelcli.load(p).clips]
+ANIMATED = [
+    p for p in all_models() + [GEN / "chain.gltf"] if p.suffix == ".gltf" and skelcli.load(p).clips
+]
 
 
 def quantized_rotation_step(asset) -> float:
@@ -80,4 +85,8 @@ def test_animated_world_matrices_match_three_js(path):
             w = asset.node_world(i, np.array(ts), clip)
             for k in range(len(ts)):
                 m = np.array(frames[k][i]).reshape(4, 4).T
-                assert np.allclose(w[k], m, rtol=0, atol=tol * max(1.0, np.abs(m).max())), (clip.index, ts[k], i)
+                assert np.allclose(w[k], m, rtol=0, atol=tol * max(1.0, np.abs(m).max())), (
+                    clip.index,
+                    ts[k],
+                    i,
+                )

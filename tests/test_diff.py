@@ -1,5 +1,6 @@
 """`skelcli diff`: a file against itself, against its gltfpack output, and against rigs with one
 planted change (reparented, renamed, moved, rotated, scaled, an inserted intermediate)."""
+
 from __future__ import annotations
 
 import json
@@ -59,7 +60,9 @@ def test_gltfpack_output_differs_only_by_rounding(name):
     assert not report.animations
     code, text = run("diff", original, packed)
     assert code == 0 and "verdict: identical" in text
-    if load(original).nskins:  # gltfpack quantizes the mesh and folds its dequantization into every IBM
+    if load(
+        original
+    ).nskins:  # gltfpack quantizes the mesh and folds its dequantization into every IBM
         assert report.bind_space is not None and "binds its meshes in another space" in text
     else:  # a scene: gltfpack moves meshes onto new child nodes (plain leaves: no clip or skin changes)
         extra = [j for j in report.joints if not j.in_a]
@@ -68,9 +71,14 @@ def test_gltfpack_output_differs_only_by_rounding(name):
 
 def test_reparented_joint_is_the_only_one_reported(tmp_path):
     def move(doc):
-        r3, l1, r2 = node(doc, "leg_joint_R_3"), node(doc, "leg_joint_L_1"), node(doc, "leg_joint_R_2")
+        r3, l1, r2 = (
+            node(doc, "leg_joint_R_3"),
+            node(doc, "leg_joint_L_1"),
+            node(doc, "leg_joint_R_2"),
+        )
         doc["nodes"][r2]["children"].remove(r3)
         doc["nodes"][l1]["children"].append(r3)
+
     report = diff_report(load(FIGURE), load(edited(tmp_path, move)))
     assert marked(report) == ["leg_joint_R_3"]
     j = next(j for j in report.joints if j.name == "leg_joint_R_3")
@@ -79,12 +87,14 @@ def test_reparented_joint_is_the_only_one_reported(tmp_path):
     code, text = run("diff", FIGURE, tmp_path / "B.gltf")
     assert code == 1
     assert [line for line in text.splitlines() if line.startswith("!")] == [
-        "! │       └── leg_joint_R_3  [parent 'leg_joint_R_2' in A, 'leg_joint_L_1' in B]"]
+        "! │       └── leg_joint_R_3  [parent 'leg_joint_R_2' in A, 'leg_joint_L_1' in B]"
+    ]
 
 
 def test_renamed_joint_is_the_only_one_reported(tmp_path):
     def rename(doc):
         doc["nodes"][node(doc, "leg_joint_R_2")]["name"] = "knee_R"
+
     report = diff_report(load(FIGURE), load(edited(tmp_path, rename)))
     assert marked(report) == ["leg_joint_R_2"]
     assert report.joints[[j.name for j in report.joints].index("leg_joint_R_2")].renamed == "knee_R"
@@ -107,9 +117,14 @@ def test_rest_deltas_are_measured(tmp_path):
         turn = np.array([0.0, 0.0, np.sin(half), np.cos(half)])  # r · turn: 90° about the local z
         x1, y1, z1, w1 = r
         x2, y2, z2, w2 = turn
-        n["rotation"] = [w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2, w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-                         w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2, w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2]
+        n["rotation"] = [
+            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+        ]
         n["scale"] = [2.0 * s for s in n.get("scale", [1, 1, 1])]
+
     report = diff_report(load(FIGURE), load(edited(tmp_path, move)))
     assert marked(report) == ["torso_joint_3"]
     d = report.joints[[j.name for j in report.joints].index("torso_joint_3")].rest
@@ -122,7 +137,11 @@ def test_rest_deltas_are_measured(tmp_path):
 
 def test_delta_hand_computed():
     a = compose(np.zeros(3), np.array([0.0, 0, 0, 1]), np.ones(3))
-    b = compose(np.array([1.0, 2, 2]), np.array([np.sin(np.pi / 6), 0, 0, np.cos(np.pi / 6)]), np.array([1, 1, 0.5]))
+    b = compose(
+        np.array([1.0, 2, 2]),
+        np.array([np.sin(np.pi / 6), 0, 0, np.cos(np.pi / 6)]),
+        np.array([1, 1, 0.5]),
+    )
     d = delta(a, b)
     assert (d.translation, d.angle, d.scale) == pytest.approx((3.0, 60.0, 0.5))
 
@@ -131,7 +150,10 @@ def test_inserted_intermediate(tmp_path):
     def insert(doc):
         r2, r3 = node(doc, "leg_joint_R_2"), node(doc, "leg_joint_R_3")
         doc["nodes"].append({"name": "twist", "children": [r3]})
-        doc["nodes"][r2]["children"] = [c if c != r3 else len(doc["nodes"]) - 1 for c in doc["nodes"][r2]["children"]]
+        doc["nodes"][r2]["children"] = [
+            c if c != r3 else len(doc["nodes"]) - 1 for c in doc["nodes"][r2]["children"]
+        ]
+
     report = diff_report(load(FIGURE), load(edited(tmp_path, insert)))
     assert sorted(marked(report)) == ["leg_joint_R_3", "twist"]
     twist = next(j for j in report.joints if j.name == "twist")
@@ -156,6 +178,7 @@ def test_bind_pose_delta(tmp_path):
         doc["bufferViews"].append(view)
         doc["accessors"].append(buf.accessors[acc] | {"bufferView": len(doc["bufferViews"]) - 1})
         doc["skins"][0]["inverseBindMatrices"] = len(doc["accessors"]) - 1
+
     report = diff_report(load(FIGURE), load(edited(tmp_path, rebind)))
     assert marked(report) == ["leg_joint_R_5"]
     j = next(j for j in report.joints if j.name == "leg_joint_R_5")
@@ -166,6 +189,7 @@ def test_bind_pose_delta(tmp_path):
 def test_json_output(tmp_path):
     def rename(doc):
         doc["nodes"][node(doc, "leg_joint_L_5")]["name"] = "foot_L"
+
     code, text = run("diff", FIGURE, edited(tmp_path, rename), "--json")
     assert code == 1
     doc = json.loads(text)
@@ -184,17 +208,24 @@ def test_missing_joint(tmp_path):
         r5, r3 = node(doc, "leg_joint_R_5"), node(doc, "leg_joint_R_3")
         doc["nodes"][r3].pop("children")
         doc["skins"][0]["joints"].remove(r5)
+
     b = edited(tmp_path, drop)
     report = diff_report(load(FIGURE), load(b))
     assert marked(report) == ["leg_joint_R_5"]
     assert not next(j for j in report.joints if j.name == "leg_joint_R_5").in_b
 
 
-@pytest.mark.parametrize("model", sorted((FIXTURES / "lint").glob("SK*.gltf")), ids=lambda p: p.stem)
+@pytest.mark.parametrize(
+    "model", sorted((FIXTURES / "lint").glob("SK*.gltf")), ids=lambda p: p.stem
+)
 def test_defective_files_with_themselves(model):
     """Every planted defect (singular IBMs, loops, NaNs...): identical with itself, or a one-line error."""
     code, text = run("diff", model, model)
     if code == 2:
-        assert text.startswith("skelcli: error: ") and len(text.splitlines()) == 1 and "internal" not in text
+        assert (
+            text.startswith("skelcli: error: ")
+            and len(text.splitlines()) == 1
+            and "internal" not in text
+        )
     else:
         assert code == 0 and text.endswith("verdict: identical\n"), text

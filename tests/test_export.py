@@ -1,6 +1,7 @@
 """`skelcli export`: BVH whose joint world positions, read back by skelcli's reader and by
 three.js' BVHLoader (Node.js), equal skelcli's FK at every frame; and back through
 `skelcli retarget`, the clip itself."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -62,8 +63,6 @@ def test_bvh_positions_equal_fk(tmp_path, animated, order):
     keep = [i for i, n in enumerate(three["names"]) if n != "ENDSITE"]  # BVHLoader's End Site bones
     assert [three["names"][i] for i in keep] == names and len(three["frames"]) == 49
     assert np.abs(np.array(three["frames"])[:, keep] - fk).max() < 1e-5  # three.js: float32
-
-
 
 
 def test_bvh_round_trip_through_retarget(tmp_path, animated):

@@ -5,6 +5,7 @@ recursive reference, to 1e-12 relative in float64: arbitrary batch dims, ``root=
 non-affine bottom rows, non-finite values, parents that are valid (parents[i] < i)
 but not level-sorted. Loading: the bulk-validated node paths against the per-node loop.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -20,9 +21,17 @@ def reference_fk(parents, local, root=None):
     """The recursive form of the course notes, one matrix at a time."""
     parents = [int(p) for p in parents]
     local = np.asarray(local, dtype=np.float64)
-    batch = local.shape[:-3] if root is None else np.broadcast_shapes(local.shape[:-3], np.shape(root)[:-2])
+    batch = (
+        local.shape[:-3]
+        if root is None
+        else np.broadcast_shapes(local.shape[:-3], np.shape(root)[:-2])
+    )
     lb = np.broadcast_to(local, batch + local.shape[-3:])
-    rb = None if root is None else np.broadcast_to(np.asarray(root, dtype=np.float64), batch + (4, 4))
+    rb = (
+        None
+        if root is None
+        else np.broadcast_to(np.asarray(root, dtype=np.float64), batch + (4, 4))
+    )
     out = np.empty(lb.shape)
     for b in np.ndindex(*batch):
         memo = {}
@@ -55,8 +64,14 @@ def close(a, b):
 
 
 def random_parents(rng, n, sorted_levels):
-    p = np.array([-1] + [int(rng.integers(-1, i)) if rng.random() < 0.1 else int(rng.integers(0, i))
-                         for i in range(1, n)], dtype=np.int64)
+    p = np.array(
+        [-1]
+        + [
+            int(rng.integers(-1, i)) if rng.random() < 0.1 else int(rng.integers(0, i))
+            for i in range(1, n)
+        ],
+        dtype=np.int64,
+    )
     if sorted_levels:  # renumber level by level (the loader's order)
         depth = np.zeros(n, dtype=np.int64)
         for i in range(n):
@@ -106,8 +121,10 @@ def test_fk_matches_reference(solver, sorted_levels, affine, batch):
         close(solver(parents, local), reference_fk(parents, local))
 
 
-@pytest.mark.parametrize("root_shape,local_batch", [((4, 4), (3,)), ((3, 4, 4), (3,)), ((3, 4, 4), ()),
-                                                     ((2, 1, 4, 4), (3,)), ((4, 4), ())])
+@pytest.mark.parametrize(
+    "root_shape,local_batch",
+    [((4, 4), (3,)), ((3, 4, 4), (3,)), ((3, 4, 4), ()), ((2, 1, 4, 4), (3,)), ((4, 4), ())],
+)
 @pytest.mark.parametrize("affine", [True, False])
 def test_fk_root_broadcasts(solver, root_shape, local_batch, affine):
     rng = np.random.default_rng(7)
@@ -135,10 +152,13 @@ def test_fk_nonfinite_same_as_reference(solver):
 def test_fk_inputs_other_layouts(solver):
     rng = np.random.default_rng(5)
     parents = random_parents(rng, 9, sorted_levels=True).astype(np.int32)
-    base = random_local(rng, (9, 6))           # (N, F, 4, 4): frames are not the leading dim
-    local = np.swapaxes(base, 0, 1)             # a non-contiguous view
+    base = random_local(rng, (9, 6))  # (N, F, 4, 4): frames are not the leading dim
+    local = np.swapaxes(base, 0, 1)  # a non-contiguous view
     close(solver(parents, local), reference_fk(parents, local))
-    close(solver(parents.tolist(), local.astype(np.float32)), reference_fk(parents, local.astype(np.float32)))
+    close(
+        solver(parents.tolist(), local.astype(np.float32)),
+        reference_fk(parents, local.astype(np.float32)),
+    )
     t = np.swapaxes(random_local(rng, (6, 9)), -1, -2)  # transposed matrices: general 4x4
     close(solver(parents, t), reference_fk(parents, t))
 
@@ -258,8 +278,11 @@ def test_loading_fast_path_equals_per_node_loop(path, monkeypatch):
         order = np.lexsort((np.flatnonzero(members), _reference_subset_depth(g, members)))
         assert h.nodes.tolist() == np.flatnonzero(members)[order].tolist()
         assert h.depth.tolist() == _reference_subset_depth(g, members)[order].tolist()
-        assert all(bool(h.joint[i]) == (int(n) in set(asset.skin_joints(h.skin)) if h.skin is not None
-                                        else h.joint[i]) for i, n in enumerate(h.nodes.tolist()))
+        assert all(
+            bool(h.joint[i])
+            == (int(n) in set(asset.skin_joints(h.skin)) if h.skin is not None else h.joint[i])
+            for i, n in enumerate(h.nodes.tolist())
+        )
 
 
 def _random_scene(rng, n):
@@ -278,8 +301,11 @@ def _random_scene(rng, n):
             nd["rotation"] = [0.0, 0.0, 0.6, 0.8]
         elif kind == 2:
             nd["scale"] = [2, 2, 2]
-    return {"asset": {"version": "2.0"}, "nodes": nodes,
-            "scenes": [{"nodes": [int(perm[i]) for i in np.flatnonzero(parents < 0)]}]}
+    return {
+        "asset": {"version": "2.0"},
+        "nodes": nodes,
+        "scenes": [{"nodes": [int(perm[i]) for i in np.flatnonzero(parents < 0)]}],
+    }
 
 
 def test_random_scenes_fast_equals_slow(tmp_path, monkeypatch):
@@ -295,18 +321,34 @@ def test_random_scenes_fast_equals_slow(tmp_path, monkeypatch):
 
 
 BAD_NODES = [
-    ("children", "x"), ("children", None), ("children", [True]), ("children", [1.0]),
-    ("children", [-1]), ("children", [99]), ("children", [0]), ("children", [2, 2]),
-    ("children", [10 ** 30]), ("translation", [1, 2]), ("translation", [1, 2, True]),
-    ("translation", [1, 2, "3"]), ("translation", None), ("translation", [1, 2, 10 ** 400]),
-    ("rotation", [0, 0, 0]), ("scale", {"x": 1}), ("matrix", [1] * 15), ("matrix", [None] * 16),
+    ("children", "x"),
+    ("children", None),
+    ("children", [True]),
+    ("children", [1.0]),
+    ("children", [-1]),
+    ("children", [99]),
+    ("children", [0]),
+    ("children", [2, 2]),
+    ("children", [10**30]),
+    ("translation", [1, 2]),
+    ("translation", [1, 2, True]),
+    ("translation", [1, 2, "3"]),
+    ("translation", None),
+    ("translation", [1, 2, 10**400]),
+    ("rotation", [0, 0, 0]),
+    ("scale", {"x": 1}),
+    ("matrix", [1] * 15),
+    ("matrix", [None] * 16),
     ("name", 5),
 ]
 
 
 @pytest.mark.parametrize("key,value", BAD_NODES, ids=[f"{k}={v!r}"[:30] for k, v in BAD_NODES])
 def test_bad_nodes_same_error_fast_and_slow(tmp_path, monkeypatch, key, value):
-    base = {"asset": {"version": "2.0"}, "nodes": [{"children": [1]}, {"children": [2]}, {}, {"children": [1]}]}
+    base = {
+        "asset": {"version": "2.0"},
+        "nodes": [{"children": [1]}, {"children": [2]}, {}, {"children": [1]}],
+    }
     base["nodes"][3] = {}
     obj = copy.deepcopy(base)
     obj["nodes"][1][key] = value
@@ -371,7 +413,9 @@ def test_sampler_kernel_matches_numpy(interp, rotation, n):
     for dup in (False, True):
         c = 4 if rotation else int(rng.integers(1, 5))
         times, values = _keys(rng, n, c, interp, rotation, dup)
-        t = np.concatenate([rng.uniform(-1, 4, size=300), times, [times[0], times[-1], -np.inf, np.inf, np.nan]])
+        t = np.concatenate(
+            [rng.uniform(-1, 4, size=300), times, [times[0], times[-1], -np.inf, np.inf, np.nan]]
+        )
         got = animation._sample_kernel(times, values, interp, t, rotation)
         if dup and n > 2:  # repeated key times: not strictly increasing, left to numpy
             assert got is None
@@ -385,7 +429,10 @@ def test_sampler_kernel_matches_numpy(interp, rotation, n):
 def test_sampler_kernel_leaves_unsorted_times_to_numpy():  # with the kernel off: None anyway
     times, values = np.array([0.0, 2.0, 1.0, 3.0]), np.arange(8.0).reshape(4, 2)
     assert animation._sample_kernel(times, values, "LINEAR", np.array([0.5]), False) is None
-    assert animation._sample_kernel(times[[0, 1, 1, 3]], values, "LINEAR", np.array([0.5]), False) is None
+    assert (
+        animation._sample_kernel(times[[0, 1, 1, 3]], values, "LINEAR", np.array([0.5]), False)
+        is None
+    )
 
 
 @needs_kernel
@@ -416,13 +463,22 @@ from skelcli.commands.tree.report import TreeReport  # noqa: E402
 def test_tree_json_text_is_json_dumps(path):
     asset = loader.load(path)
     hs = [h.hierarchy for h in [asset.scene_hierarchy()] + asset.skeletons()]
-    model = f"{path.name} \u00e9\"\\/"  # escapes in the model path too
+    model = f'{path.name} \u00e9"\\/'  # escapes in the model path too
     r = TreeReport(model, hs, None, ["KHR_x\u00e9"], [])
     assert output.tree_json_text(r) == json.dumps(output.tree_json(r))
 
 
 def test_tree_json_text_escapes_names(tmp_path):
-    names = ["", "plain", 'q"uote', "back\\slash", "tab\there", "\u00e9\u4e2d\U0001f600", "\x00\x1f", "</script>"]
+    names = [
+        "",
+        "plain",
+        'q"uote',
+        "back\\slash",
+        "tab\there",
+        "\u00e9\u4e2d\U0001f600",
+        "\x00\x1f",
+        "</script>",
+    ]
     nodes = [{"name": n} for n in names]
     nodes[0]["children"] = list(range(1, len(names)))
     doc = loader.Asset(_doc(tmp_path, {"asset": {"version": "2.0"}, "nodes": nodes}))

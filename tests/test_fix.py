@@ -3,6 +3,7 @@
 clean for the rule after, the glTF-Validator reports nothing new, `fk` at rest and at every key
 time unchanged (except where the repair's purpose is to change it), and the bytes no edit claims
 are identical (JSON text between the edited spans; buffers outside the edited elements)."""
+
 from __future__ import annotations
 
 import base64
@@ -103,11 +104,13 @@ def json_text(path: Path) -> str:
     raw = path.read_bytes()
     if raw[:4] == b"glTF":
         n = struct.unpack_from("<I", raw, 12)[0]
-        return raw[20:20 + n].decode("latin-1").rstrip(" ")
+        return raw[20 : 20 + n].decode("latin-1").rstrip(" ")
     return raw.decode("latin-1")
 
 
-def assert_untouched(src: Path, out: Path, codes_: set[str], options: tuple = (), changed: set[str] = frozenset()):
+def assert_untouched(
+    src: Path, out: Path, codes_: set[str], options: tuple = (), changed: set[str] = frozenset()
+):
     """Every byte outside the edits' spans is the input's: JSON text between spans, buffers outside
     the edited elements; the parsed JSON differs only at ``changed`` pointers (and buffers/N/uri|byteLength)."""
     ed, _ = plan(load(src), codes_, options)
@@ -117,8 +120,8 @@ def assert_untouched(src: Path, out: Path, codes_: set[str], options: tuple = ()
     old, new = json_text(src), json_text(out)
     pos, at = 0, 0
     for s in spans:  # the text between spans is the input's, in order; the spans hold the edits
-        seg = old[pos:s.start]
-        assert new[at:at + len(seg)] == seg
+        seg = old[pos : s.start]
+        assert new[at : at + len(seg)] == seg
         at += len(seg)
         assert new.startswith(s.text, at)
         at += len(s.text)
@@ -126,8 +129,12 @@ def assert_untouched(src: Path, out: Path, codes_: set[str], options: tuple = ()
     assert new[at:] == old[pos:]
     diffs = _json_diff(json.loads(old), json.loads(new))
     allowed = set(changed)
-    stray = {d for d in diffs if not _is_buffer_bookkeeping(d)
-             and not any(d == a or d.startswith(a + "/") for a in allowed)}
+    stray = {
+        d
+        for d in diffs
+        if not _is_buffer_bookkeeping(d)
+        and not any(d == a or d.startswith(a + "/") for a in allowed)
+    }
     assert not stray, stray
     # buffers: bytes outside the edited elements are the input's
     a, b = Document(str(src)), Document(str(out))
@@ -139,7 +146,9 @@ def assert_untouched(src: Path, out: Path, codes_: set[str], options: tuple = ()
         common = min(len(old_b), len(new_b))
         assert len(new_b) >= len(old_b)
         ob, nb = np.frombuffer(old_b, np.uint8), np.frombuffer(new_b[:common], np.uint8)
-        assert (ob[mask[:common]] == nb[mask[:common]]).all(), f"buffer {i}: untouched bytes changed"
+        assert (ob[mask[:common]] == nb[mask[:common]]).all(), (
+            f"buffer {i}: untouched bytes changed"
+        )
 
 
 def _is_buffer_bookkeeping(ptr: str) -> bool:
@@ -154,8 +163,12 @@ def _json_diff(a, b, ptr: str = "") -> set[str]:
             out |= _json_diff(a.get(k, _MISSING), b.get(k, _MISSING), f"{ptr}/{k}")
         return out
     if isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
-        return set().union(*(_json_diff(x, y, f"{ptr}/{i}") for i, (x, y) in enumerate(zip(a, b)))) if a else set()
-    if isinstance(a, list) and isinstance(b, list) and len(b) > len(a) and b[:len(a)] == a:
+        return (
+            set().union(*(_json_diff(x, y, f"{ptr}/{i}") for i, (x, y) in enumerate(zip(a, b))))
+            if a
+            else set()
+        )
+    if isinstance(a, list) and isinstance(b, list) and len(b) > len(a) and b[: len(a)] == a:
         return {f"{ptr}/-"}  # appended
     return set() if a == b else {ptr}
 
@@ -169,8 +182,12 @@ def validator_issues(path: Path) -> set[tuple]:
         pytest.skip("node is not installed (the glTF-Validator runs on Node.js)")
     if not (VALIDATOR / "node_modules" / "gltf-validator").is_dir():
         pytest.skip("gltf-validator is not installed (cd tests/validator && npm install)")
-    r = subprocess.run(["node", str(VALIDATOR / "validate.mjs"), str(path)], capture_output=True, text=True,
-                       timeout=120)
+    r = subprocess.run(
+        ["node", str(VALIDATOR / "validate.mjs"), str(path)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert r.returncode == 0, r.stderr
     return {(m["code"], m["severity"], m.get("pointer")) for m in json.loads(r.stdout)["messages"]}
 
@@ -206,8 +223,9 @@ def test_repair_on_planted_defect(tmp_path, code, container):
     # rotations as written differ only by the non-unit quaternion's scale
     assert_fk_equal(fk_all(out), fk_all(src, unit=code in ("SK206", "SK601")))
     if container == "bin":  # the input's buffer file is untouched; a changed one is a new file
-        assert sorted((p.name, p.read_bytes()) for p in tmp_path.glob("*.bin") if p.name == f"{code}.bin") \
-            == [b for b in before_bin if b[0] == f"{code}.bin"]
+        assert sorted(
+            (p.name, p.read_bytes()) for p in tmp_path.glob("*.bin") if p.name == f"{code}.bin"
+        ) == [b for b in before_bin if b[0] == f"{code}.bin"]
         uri = json.loads(out.read_text())["buffers"][0]["uri"]
         changed_data = code in ("SK601", "SK608", "SK503")
         assert (uri != f"{code}.bin") == changed_data
@@ -227,7 +245,9 @@ def test_dry_run_and_diff_write_nothing(tmp_path):
     src = convert(LINT / "SK601.gltf", tmp_path, "glb")
     before = sorted(p.name for p in tmp_path.iterdir())
     code, text = run("fix", src, "--diff")
-    assert code == 0 and "SK601 normalise-rotation-keys: 1 change" in text and "+ [0, 0, 0, 1]" in text
+    assert (
+        code == 0 and "SK601 normalise-rotation-keys: 1 change" in text and "+ [0, 0, 0, 1]" in text
+    )
     code, text = run("fix", src, "--dry-run")
     assert code == 0 and "(nothing written)" in text and "+ [" not in text
     assert sorted(p.name for p in tmp_path.iterdir()) == before
@@ -265,7 +285,9 @@ def test_in_place_with_external_buffer_keeps_the_input_bin(tmp_path):
 
 def test_select_and_ignore(tmp_path):
     doc = json.loads((LINT / "SK206.gltf").read_text())
-    assert run("fix", LINT / "SK206.gltf", "--ignore", "SK206", "--dry-run")[1].endswith("nothing to fix.\n")
+    assert run("fix", LINT / "SK206.gltf", "--ignore", "SK206", "--dry-run")[1].endswith(
+        "nothing to fix.\n"
+    )
     assert "SK206" in run("fix", LINT / "SK206.gltf", "--select", "SK2", "--dry-run")[1]
     code, text = run("fix", LINT / "SK206.gltf", "--select", "SK999", "--dry-run")
     assert code == 2 and "unknown rule code" in text
@@ -285,8 +307,12 @@ def _anim_doc(values: np.ndarray, interp: str, ctype: str | None = None) -> tupl
         out = b.accessor(values)
     else:
         out = b.buf.accessor(np.round(values * 32767).astype("<i2"), "VEC4", normalized=True)
-    b.json["animations"] = [{"samplers": [{"input": t, "output": out, "interpolation": interp}],
-                             "channels": [{"sampler": 0, "target": {"node": 1, "path": "rotation"}}]}]
+    b.json["animations"] = [
+        {
+            "samplers": [{"input": t, "output": out, "interpolation": interp}],
+            "channels": [{"sampler": 0, "target": {"node": 1, "path": "rotation"}}],
+        }
+    ]
     return b.finish(), bytes(b.bin)
 
 
@@ -334,9 +360,18 @@ def test_ubyte_weights_sum_to_255(tmp_path):
     b.json["scenes"][0]["nodes"] += [j0]
     pos = b.accessor(np.array([[0.0, 0, 0], [0, 1, 0], [0, 2, 0]]), "VEC3")
     joints = b.buf.accessor(np.array([[0, 1, 0, 0]] * 3, dtype="u1"), "VEC4")
-    weights = b.buf.accessor(np.array([[255, 0, 0, 0], [100, 100, 0, 0], [1, 2, 0, 0]], dtype="u1"), "VEC4",
-                             normalized=True)
-    b.json["meshes"] = [{"primitives": [{"attributes": {"POSITION": pos, "JOINTS_0": joints, "WEIGHTS_0": weights}}]}]
+    weights = b.buf.accessor(
+        np.array([[255, 0, 0, 0], [100, 100, 0, 0], [1, 2, 0, 0]], dtype="u1"),
+        "VEC4",
+        normalized=True,
+    )
+    b.json["meshes"] = [
+        {
+            "primitives": [
+                {"attributes": {"POSITION": pos, "JOINTS_0": joints, "WEIGHTS_0": weights}}
+            ]
+        }
+    ]
     b.json["skins"] = [{"joints": [0, 1]}]
     b.node("mesh", mesh=0, skin=0)
     b.json["scenes"][0]["nodes"].append(2)
@@ -359,7 +394,7 @@ def _rig(tmp_path: Path, container: str, ibm: bool = True, offset: float = 0.25)
     info = doc["accessors"][acc]
     off = doc["bufferViews"][info["bufferView"]]["byteOffset"]
     data = bytearray(data)
-    ibm_now = np.frombuffer(bytes(data[off:off + 64 * 4]), "<f4").reshape(4, 4, 4).copy()
+    ibm_now = np.frombuffer(bytes(data[off : off + 64 * 4]), "<f4").reshape(4, 4, 4).copy()
     # the rig's IBMs are the inverse of the joints' worlds without the Armature rotation: make them exact
     asset_doc = json.loads(json.dumps(doc))
     asset_doc["buffers"][0]["uri"] = data_uri(data)
@@ -370,7 +405,7 @@ def _rig(tmp_path: Path, container: str, ibm: bool = True, offset: float = 0.25)
     flat = [asset.skeleton(0).flat_index(j) for j in asset.skin_joints(0)]
     exact = np.linalg.inv(world[flat])
     exact[2, 0, 3] += offset
-    data[off:off + 256] = np.swapaxes(exact, 1, 2).astype("<f4").tobytes()
+    data[off : off + 256] = np.swapaxes(exact, 1, 2).astype("<f4").tobytes()
     assert ibm_now.shape == (4, 4, 4)
     if not ibm:
         del doc["skins"][0]["inverseBindMatrices"]
@@ -390,8 +425,11 @@ def test_recompute_ibm_in_place(tmp_path, container):
     asset = load(out)
     sk = asset.skeleton(0)
     flat = [sk.flat_index(j) for j in asset.skin_joints(0)]
-    np.testing.assert_allclose(sk.world()[0][flat] @ asset.inverse_bind_matrices(0), np.tile(np.eye(4), (4, 1, 1)),
-                               atol=1e-6)
+    np.testing.assert_allclose(
+        sk.world()[0][flat] @ asset.inverse_bind_matrices(0),
+        np.tile(np.eye(4), (4, 1, 1)),
+        atol=1e-6,
+    )
     assert_fk_equal(fk_all(out), fk_all(src))
     assert_untouched(src, out, set(), ("recompute-ibm",))
     ed, _ = plan(load(src), set(), ("recompute-ibm",))
@@ -409,10 +447,17 @@ def test_recompute_ibm_writes_them_where_the_skin_has_none(tmp_path, container):
     asset = load(out)
     sk = asset.skeleton(0)
     flat = [sk.flat_index(j) for j in asset.skin_joints(0)]
-    np.testing.assert_allclose(np.linalg.inv(asset.inverse_bind_matrices(0)), sk.world()[0][flat], atol=1e-6)
+    np.testing.assert_allclose(
+        np.linalg.inv(asset.inverse_bind_matrices(0)), sk.world()[0][flat], atol=1e-6
+    )
     assert_fk_equal(fk_all(out), fk_all(src))
-    assert_untouched(src, out, set(), ("recompute-ibm",),
-                     changed={"/skins/0/inverseBindMatrices", "/accessors/-", "/bufferViews/-"})
+    assert_untouched(
+        src,
+        out,
+        set(),
+        ("recompute-ibm",),
+        changed={"/skins/0/inverseBindMatrices", "/accessors/-", "/bufferViews/-"},
+    )
     assert_validator_nothing_new(src, out)
 
 
@@ -425,15 +470,22 @@ def test_rest_from_bind(tmp_path, container):
     sk = asset.skeleton(0)
     flat = [sk.flat_index(j) for j in asset.skin_joints(0)]
     # the purpose: the rest pose is now the bind pose the IBMs encode
-    np.testing.assert_allclose(sk.world()[0][flat], np.linalg.inv(asset.inverse_bind_matrices(0)), atol=1e-6)
+    np.testing.assert_allclose(
+        sk.world()[0][flat], np.linalg.inv(asset.inverse_bind_matrices(0)), atol=1e-6
+    )
     np.testing.assert_allclose(asset.inverse_bind_matrices(0), load(src).inverse_bind_matrices(0))
     # joint 2 moves by the offset; joint 3, bound where it was, moves back in its parent's frame
     doc = json.loads(json_text(out))
     j2, j3 = asset.skin_joints(0)[2:4]
     np.testing.assert_allclose(doc["nodes"][j2]["translation"], [-0.25, 1.0, 0.0], atol=1e-6)
     np.testing.assert_allclose(doc["nodes"][j3]["translation"], [0.25, 1.0, 0.0], atol=1e-6)
-    assert_untouched(src, out, set(), ("rest-from-bind",),
-                     changed={f"/nodes/{j2}/translation", f"/nodes/{j3}/translation"})
+    assert_untouched(
+        src,
+        out,
+        set(),
+        ("rest-from-bind",),
+        changed={f"/nodes/{j2}/translation", f"/nodes/{j3}/translation"},
+    )
     assert_validator_nothing_new(src, out)
 
 
@@ -456,7 +508,12 @@ def test_sign_flips_on_production_glbs(tmp_path, name):
     assert_validator_nothing_new(src, out)
 
 
-SK305_MODELS = ["03_skinned_cylinder", "Animation_Skin_08", "Animation_Skin_11", "assimp_simple_skin"]
+SK305_MODELS = [
+    "03_skinned_cylinder",
+    "Animation_Skin_08",
+    "Animation_Skin_11",
+    "assimp_simple_skin",
+]
 
 
 @pytest.mark.parametrize("option", ["recompute-ibm", "rest-from-bind"])
@@ -471,15 +528,22 @@ def test_bind_repairs_on_corpus_models(tmp_path, name, option):
     assert not codes(out, "SK305")
     if option == "recompute-ibm":
         assert_fk_equal(fk_all(out), fk_all(src))
-    bounds = {f"/accessors/{load(src).reader.ref(s.get('inverseBindMatrices'), 'accessors')}/{k}"
-              for s in json.loads(json_text(src))["skins"] for k in ("min", "max")}
+    bounds = {
+        f"/accessors/{load(src).reader.ref(s.get('inverseBindMatrices'), 'accessors')}/{k}"
+        for s in json.loads(json_text(src))["skins"]
+        for k in ("min", "max")
+    }
     assert_untouched(src, out, set(), (option,), changed=_node_ptrs(out) | bounds)
     assert_validator_nothing_new(src, out)
 
 
 def _node_ptrs(out: Path) -> set[str]:
     doc = json.loads(json_text(out))
-    return {f"/nodes/{i}/{k}" for i in range(len(doc["nodes"])) for k in ("translation", "rotation", "scale", "matrix")}
+    return {
+        f"/nodes/{i}/{k}"
+        for i in range(len(doc["nodes"]))
+        for k in ("translation", "rotation", "scale", "matrix")
+    }
 
 
 # ------------------------------------------------------------------ the rule registry
@@ -490,7 +554,15 @@ def test_rules_mark_fixable():
         assert "  fix  " in lines[c]
     assert "  fix  " not in lines["SK304"]
     code, text = run("rules", "--format", "json")
-    assert {r["code"] for r in json.loads(text) if r["fix"]} == {"SK206", "SK305", "SK308", "SK503", "SK601", "SK608", "SK610"}
+    assert {r["code"] for r in json.loads(text) if r["fix"]} == {
+        "SK206",
+        "SK305",
+        "SK308",
+        "SK503",
+        "SK601",
+        "SK608",
+        "SK610",
+    }
 
 
 def test_check_counts_fixable():
@@ -508,13 +580,17 @@ def test_unit_quaternions_reference():
 
 def test_two_repairs_on_one_accessor_compose(tmp_path):
     """SK601 then SK608 on the same keys: the second works on the first's result."""
-    vals = np.array([_q(0.0), -2.0 * _q(0.4), _q(0.8)])  # key 1: length 2 and in the other hemisphere
+    vals = np.array(
+        [_q(0.0), -2.0 * _q(0.4), _q(0.8)]
+    )  # key 1: length 2 and in the other hemisphere
     doc, _ = _anim_doc(vals, "LINEAR")
     src = tmp_path / "both.gltf"
     src.write_text(json.dumps(doc))
     assert codes(src, "SK601") and codes(src, "SK608")
     out = fix(src)
-    np.testing.assert_allclose(read_accessor(Document(str(out)), 1), [_q(0.0), _q(0.4), _q(0.8)], atol=1e-7)
+    np.testing.assert_allclose(
+        read_accessor(Document(str(out)), 1), [_q(0.0), _q(0.4), _q(0.8)], atol=1e-7
+    )
     assert not codes(out, "SK601") and not codes(out, "SK608")
     assert_fk_equal(fk_all(out), fk_all(src, unit=True))
 
@@ -526,7 +602,11 @@ def _dup_rig(tmp_path: Path, joint_list: list[int], jdata, wdata, container: str
     b.node("body", mesh=0, skin=0)
     b.node("root", children=[2])
     b.node("mid", translation=[0.0, 1.0, 0.0], children=[3])
-    b.node("tip", translation=[0.0, 1.0, 0.0], rotation=[0.0, 0.0, 0.3826834323650898, 0.9238795325112867])
+    b.node(
+        "tip",
+        translation=[0.0, 1.0, 0.0],
+        rotation=[0.0, 0.0, 0.3826834323650898, 0.9238795325112867],
+    )
     b.json["scenes"][0]["nodes"] = [0, 1]
     pos = b.accessor(np.array([[0.0, 0, 0], [0, 1, 0], [0, 2, 0]]), "VEC3")
     j = b.buf.accessor(np.asarray(jdata, dtype="u1"), "VEC4")
@@ -535,7 +615,9 @@ def _dup_rig(tmp_path: Path, joint_list: list[int], jdata, wdata, container: str
     ibm = np.tile(np.eye(4), (len(joint_list), 1, 1))
     ibm[:, 1, 3] = [-depth[n] for n in joint_list]
     b.json["skins"] = [{"joints": joint_list, "inverseBindMatrices": b.accessor(ibm, "MAT4")}]
-    b.json["meshes"] = [{"primitives": [{"attributes": {"POSITION": pos, "JOINTS_0": j, "WEIGHTS_0": w}}]}]
+    b.json["meshes"] = [
+        {"primitives": [{"attributes": {"POSITION": pos, "JOINTS_0": j, "WEIGHTS_0": w}}]}
+    ]
     src = tmp_path / "dup.gltf"
     src.write_text(json.dumps(b.finish(), indent=1))
     return convert(src, tmp_path, container) if container != "data" else src
@@ -565,18 +647,27 @@ def test_duplicate_joint_removed_and_indices_renumbered(tmp_path, container):
     out = fix(src, "--select", "SK308")
     assert not codes(out, "SK308")
     others = lambda p: sorted(f.code for f in lint_file(str(p)) if f.code != "SK308")  # noqa: E731
-    assert others(out) == others(src) == ["SK305"]  # the rig's tip is bound unrotated: each joint skins apart
+    assert (
+        others(out) == others(src) == ["SK305"]
+    )  # the rig's tip is bound unrotated: each joint skins apart
     doc = json.loads(json_text(out))
     assert doc["skins"][0]["joints"] == [1, 2, 3]
     ibm_acc = doc["skins"][0]["inverseBindMatrices"]
     assert doc["accessors"][ibm_acc]["count"] == 3
-    raw = read_accessor(Document(str(out)), doc["meshes"][0]["primitives"][0]["attributes"]["JOINTS_0"],
-                        as_float=False)
-    np.testing.assert_array_equal(raw, [[0, 1, 2, 1], [1, 2, 0, 0], [2, 0, 0, 0]])  # weightless 2 -> mid
+    raw = read_accessor(
+        Document(str(out)),
+        doc["meshes"][0]["primitives"][0]["attributes"]["JOINTS_0"],
+        as_float=False,
+    )
+    np.testing.assert_array_equal(
+        raw, [[0, 1, 2, 1], [1, 2, 0, 0], [2, 0, 0, 0]]
+    )  # weightless 2 -> mid
     np.testing.assert_allclose(load(out).inverse_bind_matrices(0)[:, 1, 3], [0.0, -1.0, -2.0])
     np.testing.assert_allclose(_skinned(out), _skinned(src), atol=1e-6)  # the mesh does not move
     assert_fk_equal(fk_all(out), fk_all(src))
-    assert_untouched(src, out, {"SK308"}, changed={"/skins/0/joints", f"/accessors/{ibm_acc}/count"})
+    assert_untouched(
+        src, out, {"SK308"}, changed={"/skins/0/joints", f"/accessors/{ibm_acc}/count"}
+    )
     assert_validator_nothing_new(src, out)
 
 
@@ -585,8 +676,10 @@ def test_duplicate_joint_in_use_is_refused(tmp_path):
     raw = src.read_bytes()
     code, text = run("fix", src, "-o", tmp_path / "out.gltf")
     assert code == 1
-    assert "not fixed: /skins/0/joints: the repeat is used (/meshes/0/primitives/0: vertex 0 is weighted " \
-           "to joint index 3)" in text
+    assert (
+        "not fixed: /skins/0/joints: the repeat is used (/meshes/0/primitives/0: vertex 0 is weighted "
+        "to joint index 3)" in text
+    )
     assert src.read_bytes() == raw and not (tmp_path / "out.gltf").exists()
 
 
@@ -608,7 +701,9 @@ def test_new_buffer_file_name_is_a_valid_uri(tmp_path):
 
 def test_nothing_to_fix_still_writes_the_output(tmp_path):
     code, text = run("fix", LINT / "clean.gltf", "-o", tmp_path / "out.gltf")
-    assert code == 0 and text.endswith("nothing to fix; wrote " + str(tmp_path / "out.gltf") + " unchanged.\n")
+    assert code == 0 and text.endswith(
+        "nothing to fix; wrote " + str(tmp_path / "out.gltf") + " unchanged.\n"
+    )
     assert (tmp_path / "out.gltf").read_bytes() == (LINT / "clean.gltf").read_bytes()
 
 
@@ -616,24 +711,45 @@ def test_nothing_to_fix_still_writes_the_output(tmp_path):
 def test_recompute_ibm_creates_the_first_buffer(tmp_path, suffix):
     """A file with no buffers at all: the IBMs get a new buffer (a .bin file, or the GLB's BIN chunk),
     bufferView and accessor arrays, inserted into the JSON text; nothing else is re-spelled."""
-    doc = {"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0]}],
-           "nodes": [{"name": "a", "children": [1], "translation": [1.0, 0.0, 0.0]}, {"name": "b", "scale": [2, 2, 2]}],
-           "skins": [{"joints": [0, 1]}]}
+    doc = {
+        "asset": {"version": "2.0"},
+        "scene": 0,
+        "scenes": [{"nodes": [0]}],
+        "nodes": [
+            {"name": "a", "children": [1], "translation": [1.0, 0.0, 0.0]},
+            {"name": "b", "scale": [2, 2, 2]},
+        ],
+        "skins": [{"joints": [0, 1]}],
+    }
     src = tmp_path / f"bare{suffix}"
     src.write_bytes(glb(doc) if suffix == ".glb" else json.dumps(doc, indent=2).encode())
     out = fix(src, "--recompute-ibm")
     new = json.loads(json_text(out))
     assert new["skins"][0]["inverseBindMatrices"] == 0
-    assert new["accessors"] == [{"bufferView": 0, "componentType": 5126, "count": 2, "type": "MAT4",
-                                 "name": "skin 0 inverse bind matrices"}]
+    assert new["accessors"] == [
+        {
+            "bufferView": 0,
+            "componentType": 5126,
+            "count": 2,
+            "type": "MAT4",
+            "name": "skin 0 inverse bind matrices",
+        }
+    ]
     assert new["bufferViews"] == [{"buffer": 0, "byteOffset": 0, "byteLength": 128}]
-    assert new["buffers"][0]["byteLength"] == 128 and ("uri" in new["buffers"][0]) == (suffix == ".gltf")
+    assert new["buffers"][0]["byteLength"] == 128 and ("uri" in new["buffers"][0]) == (
+        suffix == ".gltf"
+    )
     asset = load(out)
     ibm = asset.inverse_bind_matrices(0)
     np.testing.assert_allclose(ibm[0][:3, 3], [-1, 0, 0])
     np.testing.assert_allclose(ibm[1][:3, :3], np.eye(3) / 2)
-    assert_untouched(src, out, set(), ("recompute-ibm",),
-                     changed={"/skins/0/inverseBindMatrices", "/accessors", "/bufferViews", "/buffers"})
+    assert_untouched(
+        src,
+        out,
+        set(),
+        ("recompute-ibm",),
+        changed={"/skins/0/inverseBindMatrices", "/accessors", "/bufferViews", "/buffers"},
+    )
     assert_validator_nothing_new(src, out)
 
 
@@ -644,6 +760,9 @@ def test_compressed_keys_are_refused_not_rewritten(tmp_path):
     code, text = run("fix", src, "--select", "SK608", "-o", tmp_path / "out.glb")
     assert code == 1
     lines = text.splitlines()
-    assert lines and all("not fixed: /bufferViews/" in line and "compressed bufferView" in line for line in lines[:-1])
+    assert lines and all(
+        "not fixed: /bufferViews/" in line and "compressed bufferView" in line
+        for line in lines[:-1]
+    )
     assert lines[-1].endswith("nothing fixed.")
     assert not (tmp_path / "out.glb").exists()

@@ -1,4 +1,5 @@
 """The FK core: hand-computed chains, properties on random trees, batching, root, ᵐTₙ."""
+
 from __future__ import annotations
 
 import math

@@ -15,6 +15,7 @@ run tests the same inputs on every machine; how long cases take is benchmarks/ru
 A failure lists the case number and mutation; rerun one case with
 ``SKELCLI_FUZZ_CASE=<n>`` to reproduce it alone.
 """
+
 from __future__ import annotations
 
 import base64
@@ -41,16 +42,79 @@ SEED = os.environ.get("SKELCLI_FUZZ_SEED", "skelcli")
 ONLY = os.environ.get("SKELCLI_FUZZ_CASE")
 SAVE = os.environ.get("SKELCLI_FUZZ_SAVE")
 
-INTERESTING = [None, True, False, 0, 1, -1, 2, 3, 255, 256, 65535, 2 ** 31 - 1, 2 ** 31, 2 ** 32, 2 ** 53 + 1,
-               2 ** 63, 2 ** 64, 10 ** 30, -(2 ** 31), 0.5, -0.0, 1.0, 1e-300, 1e300, 1e308, -1e308, "", "0", "x",
-               "../x.bin", "http://example.com/a.bin", "data:application/octet-stream;base64,AAAA",
-               "SCALAR", "MAT4", "VEC4", "CUBICSPLINE", "STEP", "rotation", "translation", "weights",
-               5120, 5121, 5122, 5123, 5124, 5125, 5126, [], {}, [0], [0, 1, 2], [1] * 16, [0.0] * 4,
-               {"bufferView": 0}, [[[]]]]
-HOSTILE_URIS = ["../secret.bin", "/etc/passwd", "file:///etc/passwd", "%2e%2e/x.bin", "http://127.0.0.1:9/a",
-                "https://example.com/a.bin", "", ".", "a%00b", "C:\\x.bin", "\\\\host\\share",
-                "data:text/plain;base64,AAAA", "data:application/octet-stream;base64,@@@@",
-                "data:application/gltf-buffer;base64," + "A" * 10]
+INTERESTING = [
+    None,
+    True,
+    False,
+    0,
+    1,
+    -1,
+    2,
+    3,
+    255,
+    256,
+    65535,
+    2**31 - 1,
+    2**31,
+    2**32,
+    2**53 + 1,
+    2**63,
+    2**64,
+    10**30,
+    -(2**31),
+    0.5,
+    -0.0,
+    1.0,
+    1e-300,
+    1e300,
+    1e308,
+    -1e308,
+    "",
+    "0",
+    "x",
+    "../x.bin",
+    "http://example.com/a.bin",
+    "data:application/octet-stream;base64,AAAA",
+    "SCALAR",
+    "MAT4",
+    "VEC4",
+    "CUBICSPLINE",
+    "STEP",
+    "rotation",
+    "translation",
+    "weights",
+    5120,
+    5121,
+    5122,
+    5123,
+    5124,
+    5125,
+    5126,
+    [],
+    {},
+    [0],
+    [0, 1, 2],
+    [1] * 16,
+    [0.0] * 4,
+    {"bufferView": 0},
+    [[[]]],
+]
+HOSTILE_URIS = [
+    "../secret.bin",
+    "/etc/passwd",
+    "file:///etc/passwd",
+    "%2e%2e/x.bin",
+    "http://127.0.0.1:9/a",
+    "https://example.com/a.bin",
+    "",
+    ".",
+    "a%00b",
+    "C:\\x.bin",
+    "\\\\host\\share",
+    "data:text/plain;base64,AAAA",
+    "data:application/octet-stream;base64,@@@@",
+    "data:application/gltf-buffer;base64," + "A" * 10,
+]
 
 
 # ------------------------------------------------------------------ seeds
@@ -64,10 +128,16 @@ class Seed:
 
 
 def _seeds() -> list[Seed]:
-    paths = sorted((FIXTURES / "hostile").glob("*.gl*")) + sorted((FIXTURES / "gen").glob("*.gl*")) \
-        + sorted((FIXTURES / "models").glob("*/*.gltf")) + sorted((FIXTURES / "lint").glob("*.gltf"))[:12]
+    paths = (
+        sorted((FIXTURES / "hostile").glob("*.gl*"))
+        + sorted((FIXTURES / "gen").glob("*.gl*"))
+        + sorted((FIXTURES / "models").glob("*/*.gltf"))
+        + sorted((FIXTURES / "lint").glob("*.gltf"))[:12]
+    )
     have = {p.name for p in paths}
-    paths += [p for p in sorted(CORPUS.glob("*/*.gltf")) if p.name not in have]  # ../shared, when present
+    paths += [
+        p for p in sorted(CORPUS.glob("*/*.gltf")) if p.name not in have
+    ]  # ../shared, when present
     out = []
     for p in paths:
         raw = p.read_bytes()
@@ -75,10 +145,10 @@ def _seeds() -> list[Seed]:
         if raw[:4] == b"glTF":
             try:
                 jlen = struct.unpack_from("<I", raw, 12)[0]
-                doc = json.loads(raw[20:20 + jlen])
+                doc = json.loads(raw[20 : 20 + jlen])
                 if len(raw) > 28 + jlen:
                     blen = struct.unpack_from("<I", raw, 20 + jlen)[0]
-                    binary = raw[28 + jlen:28 + jlen + blen]
+                    binary = raw[28 + jlen : 28 + jlen + blen]
             except (ValueError, struct.error):
                 pass
         else:
@@ -143,7 +213,7 @@ def m_byte_flip(rng, seed):
 
 def m_truncate(rng, seed):
     n = rng.choice([0, 1, 4, 11, 12, 19, 20, rng.randrange(len(seed.raw)), len(seed.raw) - 1])
-    return seed.raw[:max(0, n)], f"truncate at {n}"
+    return seed.raw[: max(0, n)], f"truncate at {n}"
 
 
 def m_splice(rng, seed):
@@ -153,7 +223,9 @@ def m_splice(rng, seed):
         j = min(len(b), i + rng.randint(1, 64))
         del b[i:j]
         return bytes(b), f"delete [{i}, {j})"
-    chunk = rng.choice([b"\0" * 8, b"\xff" * 8, b"[" * 50, b'"', b"{", b",", bytes([rng.randrange(256)])])
+    chunk = rng.choice(
+        [b"\0" * 8, b"\xff" * 8, b"[" * 50, b'"', b"{", b",", bytes([rng.randrange(256)])]
+    )
     b[i:i] = chunk
     return bytes(b), f"insert {chunk[:8]!r} at {i}"
 
@@ -194,8 +266,24 @@ def m_index(rng, seed):
     if not ints:
         return m_json_value(rng, seed)
     p, v = rng.choice(ints)
-    new = rng.choice([v + 1, v - 1, -1, 0, v * 2 + 7, 2 ** 31, 2 ** 64, 10 ** 20, float(v), str(v), None,
-                      True, [v], v + 0.5])
+    new = rng.choice(
+        [
+            v + 1,
+            v - 1,
+            -1,
+            0,
+            v * 2 + 7,
+            2**31,
+            2**64,
+            10**20,
+            float(v),
+            str(v),
+            None,
+            True,
+            [v],
+            v + 0.5,
+        ]
+    )
     return _emit(seed, _set(doc, p, new)), f"index {'/'.join(map(str, p))}: {v} -> {new!r:.30}"
 
 
@@ -204,14 +292,26 @@ def m_type_change(rng, seed):
     paths = [(p, v) for p, v in _paths(doc) if p]
     p, v = rng.choice(paths)
     if isinstance(v, list):
-        new = rng.choice([{str(i): x for i, x in enumerate(v)}, v[:1], v * 2, v[::-1], None, len(v)])
+        new = rng.choice(
+            [{str(i): x for i, x in enumerate(v)}, v[:1], v * 2, v[::-1], None, len(v)]
+        )
     elif isinstance(v, dict):
         new = rng.choice([list(v.values()), {}, None, "object"])
     elif isinstance(v, str):
-        new = rng.choice([0, None, v * 50, v.upper(), v + "\u0000", "\ud800" if False else "\u00e9" + v])
+        new = rng.choice(
+            [0, None, v * 50, v.upper(), v + "\u0000", "\ud800" if False else "\u00e9" + v]
+        )
     elif isinstance(v, (int, float)) and not isinstance(v, bool):
-        new = rng.choice([str(v), -v, v * 1e300, math.nan if False else 1e308 * 10 if False else -1e308,
-                          [v], bool(v)])
+        new = rng.choice(
+            [
+                str(v),
+                -v,
+                v * 1e300,
+                math.nan if False else 1e308 * 10 if False else -1e308,
+                [v],
+                bool(v),
+            ]
+        )
     else:
         new = rng.choice([0, "true", [], 1.0])
     return _emit(seed, _set(doc, p, new)), f"retype {'/'.join(map(str, p))} -> {new!r:.30}"
@@ -233,11 +333,21 @@ def m_buffer_bytes(rng, seed):
         return m_byte_flip(rng, seed)
     for _ in range(rng.randint(1, 16)):
         i = rng.randrange(0, max(1, len(data) - 4)) & ~3
-        val = rng.choice([struct.pack("<f", math.nan), struct.pack("<f", math.inf), struct.pack("<f", -math.inf),
-                          struct.pack("<f", 3.4e38), struct.pack("<f", -0.0), struct.pack("<f", 1e-45),
-                          struct.pack("<I", 0xFFFFFFFF), struct.pack("<I", 0x7FFFFFFF), b"\0\0\0\0",
-                          bytes(rng.randrange(256) for _ in range(4))])
-        data[i:i + 4] = val[:len(data) - i]
+        val = rng.choice(
+            [
+                struct.pack("<f", math.nan),
+                struct.pack("<f", math.inf),
+                struct.pack("<f", -math.inf),
+                struct.pack("<f", 3.4e38),
+                struct.pack("<f", -0.0),
+                struct.pack("<f", 1e-45),
+                struct.pack("<I", 0xFFFFFFFF),
+                struct.pack("<I", 0x7FFFFFFF),
+                b"\0\0\0\0",
+                bytes(rng.randrange(256) for _ in range(4)),
+            ]
+        )
+        data[i : i + 4] = val[: len(data) - i]
     if head is not None:
         bufs[0]["uri"] = head + "," + base64.b64encode(bytes(data)).decode()
         return _emit(seed, doc), "buffer bytes (data: URI)"
@@ -250,19 +360,25 @@ def m_glb(rng, seed):
     jlen = struct.unpack_from("<I", raw, 12)[0]
     what = rng.randrange(8)
     if what == 0:
-        struct.pack_into("<I", raw, 8, rng.choice([0, len(raw) + 4, len(raw) - 4, len(raw) + 1, 2 ** 32 - 1]))
+        struct.pack_into(
+            "<I", raw, 8, rng.choice([0, len(raw) + 4, len(raw) - 4, len(raw) + 1, 2**32 - 1])
+        )
     elif what == 1:
-        struct.pack_into("<I", raw, 4, rng.choice([0, 1, 3, 2 ** 31]))
+        struct.pack_into("<I", raw, 4, rng.choice([0, 1, 3, 2**31]))
     elif what == 2:
-        struct.pack_into("<I", raw, 12, rng.choice([0, jlen + 4, jlen - 4, jlen + 1, 2 ** 31, 2 ** 32 - 1]))
+        struct.pack_into(
+            "<I", raw, 12, rng.choice([0, jlen + 4, jlen - 4, jlen + 1, 2**31, 2**32 - 1])
+        )
     elif what == 3:
         struct.pack_into("<I", raw, 16, rng.choice([0, 0x004E4942, 0x12345678]))
     elif what == 4 and len(raw) > 28 + jlen:
-        struct.pack_into("<I", raw, 20 + jlen, rng.choice([0, 2 ** 31, 3, 1 << 20]))
+        struct.pack_into("<I", raw, 20 + jlen, rng.choice([0, 2**31, 3, 1 << 20]))
     elif what == 5 and len(raw) > 28 + jlen:
         struct.pack_into("<I", raw, 24 + jlen, rng.choice([0x4E4F534A, 0, 0x004E4943]))
     elif what == 6:
-        return _pack_glb(seed.doc, None) if seed.doc is not None else bytes(raw[:20 + jlen]), "drop BIN chunk"
+        return _pack_glb(seed.doc, None) if seed.doc is not None else bytes(
+            raw[: 20 + jlen]
+        ), "drop BIN chunk"
     else:
         junk = struct.pack("<II", 8, rng.choice([0x004E4942, 0x4E4F534A, 0x54534554])) + b"\x01" * 8
         raw += junk
@@ -281,7 +397,9 @@ def m_uri(rng, seed):
         bufs[k]["uri"] = rng.choice(HOSTILE_URIS)
     if rng.random() < 0.3:
         doc["images"] = [{"uri": rng.choice(HOSTILE_URIS)}]
-    return _emit(seed, doc), f"uri {k} = {bufs[k].get('uri') if isinstance(bufs[k], dict) else None!r:.40}"
+    return _emit(
+        seed, doc
+    ), f"uri {k} = {bufs[k].get('uri') if isinstance(bufs[k], dict) else None!r:.40}"
 
 
 def m_graph(rng, seed):
@@ -312,7 +430,11 @@ def m_graph(rng, seed):
             nodes[a]["children"] = [b]
         desc = "one shuffled chain"
     elif what == 3:
-        if isinstance(doc.get("scenes"), list) and doc["scenes"] and isinstance(doc["scenes"][0], dict):
+        if (
+            isinstance(doc.get("scenes"), list)
+            and doc["scenes"]
+            and isinstance(doc["scenes"][0], dict)
+        ):
             doc["scenes"][0]["nodes"] = [rng.randrange(n) for _ in range(rng.randint(0, 4))]
         desc = "random scene roots"
     else:
@@ -324,10 +446,30 @@ def m_graph(rng, seed):
     return _emit(seed, doc), desc
 
 
-MUTATORS = [m_byte_flip, m_truncate, m_splice, m_json_value, m_json_swap, m_json_delete, m_index,
-            m_type_change, m_buffer_bytes, m_glb, m_uri, m_graph]
-JSON_MUTATORS = {m_json_value, m_json_swap, m_json_delete, m_index, m_type_change, m_buffer_bytes, m_uri,
-                 m_graph}
+MUTATORS = [
+    m_byte_flip,
+    m_truncate,
+    m_splice,
+    m_json_value,
+    m_json_swap,
+    m_json_delete,
+    m_index,
+    m_type_change,
+    m_buffer_bytes,
+    m_glb,
+    m_uri,
+    m_graph,
+]
+JSON_MUTATORS = {
+    m_json_value,
+    m_json_swap,
+    m_json_delete,
+    m_index,
+    m_type_change,
+    m_buffer_bytes,
+    m_uri,
+    m_graph,
+}
 
 
 # Case k mutates seed k // len(MUTATORS) (mod the seeds) with mutator k % len(MUTATORS): the
@@ -392,9 +534,17 @@ def run_one(path: Path, args: list[str], out: Path) -> str | None:
     crashed = result_crashes(r)
     if crashed:
         return "crash: " + "; ".join(crashed)
-    if [w for w in caught if not issubclass(w.category, (DeprecationWarning, PendingDeprecationWarning))]:
+    if [
+        w
+        for w in caught
+        if not issubclass(w.category, (DeprecationWarning, PendingDeprecationWarning))
+    ]:
         return f"warning: {caught[0].category.__name__}: {caught[0].message}"[:300]
-    if args[0] != "check" and r.exit_code == 2 and (err.count("\n") != 1 or not err.startswith("skelcli: error: ")):
+    if (
+        args[0] != "check"
+        and r.exit_code == 2
+        and (err.count("\n") != 1 or not err.startswith("skelcli: error: "))
+    ):
         return f"not one clean line: {err[:300]!r}"
     if args[0] != "check" and r.exit_code == 0 and err:
         return f"stderr on success: {err[:200]!r}"
@@ -433,8 +583,14 @@ def _fuzz(tmp_path: Path, cases) -> tuple[int, list[str]]:
         p = _prepare(folder, seed, raw, case)
         # every case runs tree + fk + check; the other commands rotate to keep the default run short
         check = ["check", "{f}", "-f", ("json", "text", "github", "junit", "sarif")[turn(case) % 5]]
-        picks = [COMMANDS[0], COMMANDS[2], check, COMMANDS[1 + 2 * (turn(case) % 2)], COMMANDS[4 + turn(case) % 2],
-                 MORE[turn(case) % len(MORE)]]
+        picks = [
+            COMMANDS[0],
+            COMMANDS[2],
+            check,
+            COMMANDS[1 + 2 * (turn(case) % 2)],
+            COMMANDS[4 + turn(case) % 2],
+            MORE[turn(case) % len(MORE)],
+        ]
         for args in picks:
             bad = run_one(p, args, out)
             if bad:
@@ -497,16 +653,27 @@ def test_hypothesis_json_substitutions(tmp_path):
     seed = next(s for s in SEEDS if s.path.name == "rig.gltf")
     paths = [p for p, _ in _paths(seed.doc) if p]
     values = st.recursive(
-        st.none() | st.booleans() | st.integers(min_value=-(2 ** 70), max_value=2 ** 70)
-        | st.floats(allow_nan=False, allow_infinity=False) | st.text(max_size=8),
-        lambda kids: st.lists(kids, max_size=5) | st.dictionaries(st.text(max_size=5), kids, max_size=4),
-        max_leaves=12)
+        st.none()
+        | st.booleans()
+        | st.integers(min_value=-(2**70), max_value=2**70)
+        | st.floats(allow_nan=False, allow_infinity=False)
+        | st.text(max_size=8),
+        lambda kids: (
+            st.lists(kids, max_size=5) | st.dictionaries(st.text(max_size=5), kids, max_size=4)
+        ),
+        max_leaves=12,
+    )
     n = int(os.environ.get("SKELCLI_FUZZ", "0")) // 4 or 120
     folder = tmp_path / "h"
     folder.mkdir()
 
-    @settings(max_examples=n, derandomize=True, deadline=None, database=None,
-              suppress_health_check=list(HealthCheck))
+    @settings(
+        max_examples=n,
+        derandomize=True,
+        deadline=None,
+        database=None,
+        suppress_health_check=list(HealthCheck),
+    )
     @given(st.lists(st.tuples(st.sampled_from(paths), values), min_size=1, max_size=3))
     def run(edits):
         doc = copy.deepcopy(seed.doc)
@@ -527,7 +694,9 @@ def test_hypothesis_json_substitutions(tmp_path):
 # ------------------------------------------------------------------ the validator corpus
 def _validator_files() -> list[Path]:
     if not VALIDATOR.is_dir():
-        pytest.skip(f"{VALIDATOR} is absent (the shared glTF-Validator corpus is not beside this checkout)")
+        pytest.skip(
+            f"{VALIDATOR} is absent (the shared glTF-Validator corpus is not beside this checkout)"
+        )
     return sorted(p for p in VALIDATOR.rglob("*") if p.suffix in (".gltf", ".glb"))
 
 
@@ -539,9 +708,14 @@ def test_validator_corpus_through_every_command(tmp_path):
     failures, runs = [], 0
     out = tmp_path / "o.npy"
     for f in files:
-        cmds = [["tree", "{f}"], ["tree", "{f}", "--scene", "--json"], ["fk", "{f}", "-f", "json"],
-                ["fk", "{f}", "--scene", "-f", "csv"], ["fk", "{f}", "--skinning", "-f", "npy", "-o", "{out}"],
-                ["check", "{f}", "-f", "json"]]
+        cmds = [
+            ["tree", "{f}"],
+            ["tree", "{f}", "--scene", "--json"],
+            ["fk", "{f}", "-f", "json"],
+            ["fk", "{f}", "--scene", "-f", "csv"],
+            ["fk", "{f}", "--skinning", "-f", "npy", "-o", "{out}"],
+            ["check", "{f}", "-f", "json"],
+        ]
         try:
             nclips = len(skelcli.load(f).clips)
         except Exception:  # noqa: BLE001 (the CLI runs below report how it fails)
@@ -549,7 +723,9 @@ def test_validator_corpus_through_every_command(tmp_path):
         for a in range(nclips):
             cmds.append(["fk", "{f}", "-a", str(a), "-f", "csv"])  # the first key
             cmds.append(["fk", "{f}", "-a", str(a), "-t", "0.25,1,1e9", "-f", "json"])
-            cmds.append(["fk", "{f}", "-a", str(a), "--fps", "24", "--scene", "-f", "npy", "-o", "{out}"])
+            cmds.append(
+                ["fk", "{f}", "-a", str(a), "--fps", "24", "--scene", "-f", "npy", "-o", "{out}"]
+            )
         for args in cmds:
             runs += 1
             bad = run_one(f, args, out)
@@ -584,7 +760,9 @@ def test_fuzz_python_api(tmp_path):
         p = _prepare(folder, seed, raw, case)
         try:
             with warnings.catch_warnings():
-                warnings.simplefilter("ignore", RuntimeWarning)  # numpy's own overflow notes (API only)
+                warnings.simplefilter(
+                    "ignore", RuntimeWarning
+                )  # numpy's own overflow notes (API only)
                 a = skelcli.load(p)
                 for sk in a.skeletons() + [a.scene_hierarchy()]:
                     w = sk.world()
@@ -596,6 +774,8 @@ def test_fuzz_python_api(tmp_path):
         except SkelcliError:
             pass
         except Exception as e:  # noqa: BLE001
-            failures.append(f"case {case} ({seed.path.name}; {desc}): {type(e).__name__}: {e}"[:300])
+            failures.append(
+                f"case {case} ({seed.path.name}; {desc}): {type(e).__name__}: {e}"[:300]
+            )
         p.unlink()
     assert not failures, "\n".join(failures[:20])

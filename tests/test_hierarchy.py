@@ -1,4 +1,5 @@
 """Depth-sorted hierarchies from skins and scenes."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -13,13 +14,13 @@ def check_invariants(sk):
     assert (sk.parents < np.arange(n)).all() and (sk.parents >= -1).all()
     assert (np.diff(sk.depth) >= 0).all()  # level by level
     for d in range(len(sk.levels) - 1):  # each level one contiguous slice
-        assert (sk.depth[sk.levels[d]:sk.levels[d + 1]] == d).all()
+        assert (sk.depth[sk.levels[d] : sk.levels[d + 1]] == d).all()
     assert sk.levels[-1] == n
     has = sk.parents >= 0
     assert (sk.depth[has] == sk.depth[sk.parents[has]] + 1).all()
     assert (sk.depth[~has] == 0).all()
     for d in range(len(sk.levels) - 1):  # glTF order within a level
-        lvl = sk.nodes[sk.levels[d]:sk.levels[d + 1]]
+        lvl = sk.nodes[sk.levels[d] : sk.levels[d + 1]]
         assert (np.diff(lvl) > 0).all()
 
 

@@ -6,6 +6,7 @@ the asset's folder, nothing fetched, and atomic ``-o`` outputs.
 
 Every hostile file is built here, in a temporary folder, from ``gltfgen.rig()``.
 """
+
 from __future__ import annotations
 
 import copy
@@ -43,8 +44,11 @@ def invoke(*args: str, env: dict | None = None):
 def fails(args, file, pointer: str, message: str) -> None:
     """The command exits 2 with exactly one clean line on stderr and nothing on stdout."""
     r = invoke(*args)
-    want = f"skelcli: error: {file}: {pointer}: {message}\n" if pointer else \
-        f"skelcli: error: {file}: {message}\n"
+    want = (
+        f"skelcli: error: {file}: {pointer}: {message}\n"
+        if pointer
+        else f"skelcli: error: {file}: {message}\n"
+    )
     assert (r.exit_code, r.stderr) == (2, want), r.output
     assert r.stdout == ""
 
@@ -152,8 +156,16 @@ def _escape_case(tmp_path, external, uri: str):
     return p, secret
 
 
-@pytest.mark.parametrize("uri", ["../secret.bin", "%2e%2e/secret.bin", "%2E%2E%2Fsecret.bin",
-                                 "sub/../../secret.bin", "./../secret.bin"])
+@pytest.mark.parametrize(
+    "uri",
+    [
+        "../secret.bin",
+        "%2e%2e/secret.bin",
+        "%2E%2E%2Fsecret.bin",
+        "sub/../../secret.bin",
+        "./../secret.bin",
+    ],
+)
 def test_relative_escape_refused(tmp_path, external, opened, uri):
     p, secret = _escape_case(tmp_path, external, uri)
     (p.parent / "sub").mkdir()
@@ -166,13 +178,22 @@ def test_relative_escape_refused(tmp_path, external, opened, uri):
     assert str(secret) not in opened
 
 
-@pytest.mark.parametrize("uri,msg", [
-    ("ABS", "absolute path 'ABS' refused (outside the asset's folder)"),
-    ("/etc/passwd", "absolute path '/etc/passwd' refused (outside the asset's folder)"),
-    ("%2Fetc%2Fpasswd", "absolute path '%2Fetc%2Fpasswd' refused (outside the asset's folder)"),
-    ("C:\\Windows\\win.ini", "absolute path 'C:\\Windows\\win.ini' refused (outside the asset's folder)"),
-    ("\\\\server\\share\\a.bin", "absolute path '\\\\server\\share\\a.bin' refused (outside the asset's folder)"),
-])
+@pytest.mark.parametrize(
+    "uri,msg",
+    [
+        ("ABS", "absolute path 'ABS' refused (outside the asset's folder)"),
+        ("/etc/passwd", "absolute path '/etc/passwd' refused (outside the asset's folder)"),
+        ("%2Fetc%2Fpasswd", "absolute path '%2Fetc%2Fpasswd' refused (outside the asset's folder)"),
+        (
+            "C:\\Windows\\win.ini",
+            "absolute path 'C:\\Windows\\win.ini' refused (outside the asset's folder)",
+        ),
+        (
+            "\\\\server\\share\\a.bin",
+            "absolute path '\\\\server\\share\\a.bin' refused (outside the asset's folder)",
+        ),
+    ],
+)
 def test_absolute_path_refused(tmp_path, external, opened, uri, msg):
     if uri == "ABS":
         from skelcli.file.document import _cut
@@ -213,22 +234,39 @@ def test_symlink_inside_the_folder_is_fine(tmp_path, external):
     assert invoke("fk", p, "--skinning").exit_code == 0
 
 
-@pytest.mark.parametrize("uri,scheme", [("file:///etc/passwd", "file"), ("FILE:../secret.bin", "FILE"),
-                                        ("ftp://example.com/a.bin", None), ("smb://host/share", "smb"),
-                                        ("javascript:alert(1)", "javascript")])
+@pytest.mark.parametrize(
+    "uri,scheme",
+    [
+        ("file:///etc/passwd", "file"),
+        ("FILE:../secret.bin", "FILE"),
+        ("ftp://example.com/a.bin", None),
+        ("smb://host/share", "smb"),
+        ("javascript:alert(1)", "javascript"),
+    ],
+)
 def test_other_schemes_refused(tmp_path, external, no_network, uri, scheme):
     p, _ = _escape_case(tmp_path, external, uri)
-    msg = (f"URI scheme '{scheme}:' is not supported (only relative paths and data:)" if scheme
-           else f"remote URI '{uri}' is never fetched")
+    msg = (
+        f"URI scheme '{scheme}:' is not supported (only relative paths and data:)"
+        if scheme
+        else f"remote URI '{uri}' is never fetched"
+    )
     fails(["fk", p, "--skinning"], p, "/buffers/0/uri", msg)
     fails(["fk", p, "--skinning", "--allow-outside"], p, "/buffers/0/uri", msg)
     load_fails(p, "/buffers/0/uri", msg)
     assert not no_network
 
 
-@pytest.mark.parametrize("uri", ["http://example.com/rig.bin", "https://example.com/rig.bin",
-                                 "HTTPS://EXAMPLE.COM/rig.bin", "http://127.0.0.1:9/rig.bin",
-                                 "https://[::1]/rig.bin"])
+@pytest.mark.parametrize(
+    "uri",
+    [
+        "http://example.com/rig.bin",
+        "https://example.com/rig.bin",
+        "HTTPS://EXAMPLE.COM/rig.bin",
+        "http://127.0.0.1:9/rig.bin",
+        "https://[::1]/rig.bin",
+    ],
+)
 def test_remote_uri_never_fetched(tmp_path, external, no_network, uri):
     p, _ = _escape_case(tmp_path, external, uri)
     msg = f"remote URI '{uri}' is never fetched"
@@ -244,7 +282,11 @@ def test_allow_outside_lifts_the_folder_rule_only(tmp_path, external, no_network
     p, secret = _escape_case(tmp_path, external, "../secret.bin")
     r = invoke("fk", p, "--skinning", "--allow-outside", "-f", "json")
     assert r.exit_code == 0, r.output
-    assert skelcli.load(p, allow_outside=True).skeleton(0).inverse_bind_matrices().shape == (4, 4, 4)
+    assert skelcli.load(p, allow_outside=True).skeleton(0).inverse_bind_matrices().shape == (
+        4,
+        4,
+        4,
+    )
     p2, _ = _escape_case(tmp_path, external, str(secret))  # absolute: allowed too
     assert invoke("fk", p2, "--skinning", "--allow-outside").exit_code == 0
     assert not no_network
@@ -253,9 +295,12 @@ def test_allow_outside_lifts_the_folder_rule_only(tmp_path, external, no_network
 def test_uri_to_a_device_or_directory_refused(tmp_path, external):
     folder, doc, binary = external
     os.mkfifo(folder / "fifo.bin")  # would block forever if opened
-    for uri, msg in (("fifo.bin", "'fifo.bin' is not a regular file"),
-                     (".", "cannot read '.': Is a directory"), ("", "empty URI"),
-                     ("a%00b", "URI contains a NUL byte")):
+    for uri, msg in (
+        ("fifo.bin", "'fifo.bin' is not a regular file"),
+        (".", "cannot read '.': Is a directory"),
+        ("", "empty URI"),
+        ("a%00b", "URI contains a NUL byte"),
+    ):
         d = copy.deepcopy(doc)
         d["buffers"][0]["uri"] = uri
         p = folder / "m.gltf"
@@ -264,7 +309,12 @@ def test_uri_to_a_device_or_directory_refused(tmp_path, external):
     d = copy.deepcopy(doc)
     d["buffers"][0]["uri"] = "/dev/zero"
     p.write_text(json.dumps(d))
-    fails(["fk", p, "--skinning", "--allow-outside"], p, "/buffers/0/uri", "'/dev/zero' is not a regular file")
+    fails(
+        ["fk", p, "--skinning", "--allow-outside"],
+        p,
+        "/buffers/0/uri",
+        "'/dev/zero' is not a regular file",
+    )
 
 
 def test_missing_and_short_external_buffer(external):
@@ -273,8 +323,12 @@ def test_missing_and_short_external_buffer(external):
     p.write_text(json.dumps(doc))
     fails(["fk", p, "--skinning"], p, "/buffers/0/uri", "referenced file 'rig.bin' not found")
     (folder / "rig.bin").write_bytes(binary[:100])
-    fails(["fk", p, "--skinning"], p, "/buffers/0/uri",
-          f"file 'rig.bin' holds 100 bytes, byteLength says {len(binary)}")
+    fails(
+        ["fk", p, "--skinning"],
+        p,
+        "/buffers/0/uri",
+        f"file 'rig.bin' holds 100 bytes, byteLength says {len(binary)}",
+    )
     assert invoke("tree", p).exit_code == 0  # tree reads no buffer at all
 
 
@@ -330,7 +384,12 @@ def test_glb_bin_chunk_shorter_than_buffer(model, good_glb):
     d = copy.deepcopy(doc)
     d["buffers"][0]["byteLength"] = len(binary) + 4096
     p, args = _glb_case(model, "m.glb", glb(d, binary), ("fk", "--skinning"))
-    fails(args, p, "/buffers/0", f"buffer holds {len(binary)} bytes, byteLength says {len(binary) + 4096}")
+    fails(
+        args,
+        p,
+        "/buffers/0",
+        f"buffer holds {len(binary)} bytes, byteLength says {len(binary) + 4096}",
+    )
 
 
 def test_glb_wrong_magic(model, good_glb):
@@ -352,8 +411,11 @@ def test_glb_wrong_version(model, good_glb):
 def test_glb_truncated_header(model, good_glb, keep):
     _, _, g = good_glb
     p, args = _glb_case(model, "m.glb", g[:keep])
-    msg = (f"not a GLB file: only {keep} bytes, shorter than the 12-byte header" if keep < 4
-           else "GLB header truncated (file shorter than 12 bytes)")
+    msg = (
+        f"not a GLB file: only {keep} bytes, shorter than the 12-byte header"
+        if keep < 4
+        else "GLB header truncated (file shorter than 12 bytes)"
+    )
     fails(args, p, "", msg)
     check_reports(p)
 
@@ -373,7 +435,9 @@ def test_glb_chunk_header_truncated_and_json_chunk_order(model, good_glb):
     p, args = _glb_case(model, "m.glb", g[:8] + struct.pack("<I", len(g) + 4) + body)
     fails(args, p, "", f"GLB chunk header at byte {len(g)} truncated")
     only_bin = struct.pack("<II", 4, 0x004E4942) + b"\0" * 4
-    p, args = _glb_case(model, "n.glb", struct.pack("<III", 0x46546C67, 2, 12 + len(only_bin)) + only_bin)
+    p, args = _glb_case(
+        model, "n.glb", struct.pack("<III", 0x46546C67, 2, 12 + len(only_bin)) + only_bin
+    )
     fails(args, p, "", "GLB first chunk is not a JSON chunk")
 
 
@@ -390,7 +454,7 @@ def _peak(fn) -> int:
     return peak
 
 
-@pytest.mark.parametrize("count", [1 << 31, (1 << 53) + 1, 10 ** 30])
+@pytest.mark.parametrize("count", [1 << 31, (1 << 53) + 1, 10**30])
 def test_accessor_count_bomb_refused_before_allocating(model, count):
     """An accessor claiming 2^31 (and more) elements over a 256-byte bufferView of a 1 KB buffer."""
     p = model(lambda d: d["accessors"][0].update(count=count))
@@ -407,6 +471,7 @@ def test_accessor_without_buffer_view_bomb(model):
     def mutate(d):
         d["accessors"][0].pop("bufferView")
         d["accessors"][0]["count"] = 1 << 31
+
     p = model(mutate)
     msg = "accessor without a bufferView claims 2147483648 elements, more than 256 MiB of zeros (refused)"
     peak = _peak(lambda: load_fails(p, "/accessors/0/count", msg, ibm))
@@ -416,35 +481,80 @@ def test_accessor_without_buffer_view_bomb(model):
 
 
 def test_sparse_count_bomb(model):
-    p = model(lambda d: d["accessors"][0].update(sparse={
-        "count": 1 << 31, "indices": {"bufferView": 0, "componentType": 5125}, "values": {"bufferView": 0}}))
-    fails(["fk", p, "--skinning"], p, "/accessors/0/sparse/count",
-          "sparse count 2147483648 exceeds accessor count 4")
+    p = model(
+        lambda d: d["accessors"][0].update(
+            sparse={
+                "count": 1 << 31,
+                "indices": {"bufferView": 0, "componentType": 5125},
+                "values": {"bufferView": 0},
+            }
+        )
+    )
+    fails(
+        ["fk", p, "--skinning"],
+        p,
+        "/accessors/0/sparse/count",
+        "sparse count 2147483648 exceeds accessor count 4",
+    )
 
 
 def test_offsets_and_strides_outside_the_buffer(model):
     cases = [
-        (lambda d: d["accessors"][0].update(byteOffset=1 << 62), "/accessors/0",
-         f"4 elements need {(1 << 62) + 256} bytes, bufferView has 256"),
-        (lambda d: d["bufferViews"][0].update(byteOffset=1 << 62), "/bufferViews/0",
-         f"bufferView [{1 << 62}, {(1 << 62) + 256}) exceeds buffer 0 (352 bytes)"),
-        (lambda d: d["bufferViews"][0].update(byteLength=1 << 40), "/bufferViews/0",
-         f"bufferView [0, {1 << 40}) exceeds buffer 0 (352 bytes)"),
-        (lambda d: d["bufferViews"][0].update(byteStride=1 << 40), "/bufferViews/0/byteStride",
-         f"byteStride {1 << 40} must be a multiple of 4 in 4..252"),
-        (lambda d: d["bufferViews"][0].update(byteStride=32), "/accessors/0",
-         "byteStride 32 is smaller than the element size 64"),
-        (lambda d: d["accessors"][0].update(byteOffset=2), "/accessors/0",
-         "byteOffset 2 is not a multiple of the component size 4"),
-        (lambda d: d["buffers"][0].update(byteLength=1 << 62), "/buffers/0",
-         f"buffer holds 352 bytes, byteLength says {1 << 62}"),
-        (lambda d: d["accessors"][0].update(componentType=5124), "/accessors/0/componentType",
-         "unknown componentType 5124"),
-        (lambda d: d["accessors"][0].update(type="MAT5"), "/accessors/0/type", "unknown accessor type 'MAT5'"),
-        (lambda d: d["accessors"][0].update(type="VEC3"), "/skins/0/inverseBindMatrices",
-         "inverseBindMatrices must be a MAT4 accessor"),
-        (lambda d: d["accessors"][0].update(count=2), "/skins/0/inverseBindMatrices",
-         "2 inverse bind matrices for 4 joints"),
+        (
+            lambda d: d["accessors"][0].update(byteOffset=1 << 62),
+            "/accessors/0",
+            f"4 elements need {(1 << 62) + 256} bytes, bufferView has 256",
+        ),
+        (
+            lambda d: d["bufferViews"][0].update(byteOffset=1 << 62),
+            "/bufferViews/0",
+            f"bufferView [{1 << 62}, {(1 << 62) + 256}) exceeds buffer 0 (352 bytes)",
+        ),
+        (
+            lambda d: d["bufferViews"][0].update(byteLength=1 << 40),
+            "/bufferViews/0",
+            f"bufferView [0, {1 << 40}) exceeds buffer 0 (352 bytes)",
+        ),
+        (
+            lambda d: d["bufferViews"][0].update(byteStride=1 << 40),
+            "/bufferViews/0/byteStride",
+            f"byteStride {1 << 40} must be a multiple of 4 in 4..252",
+        ),
+        (
+            lambda d: d["bufferViews"][0].update(byteStride=32),
+            "/accessors/0",
+            "byteStride 32 is smaller than the element size 64",
+        ),
+        (
+            lambda d: d["accessors"][0].update(byteOffset=2),
+            "/accessors/0",
+            "byteOffset 2 is not a multiple of the component size 4",
+        ),
+        (
+            lambda d: d["buffers"][0].update(byteLength=1 << 62),
+            "/buffers/0",
+            f"buffer holds 352 bytes, byteLength says {1 << 62}",
+        ),
+        (
+            lambda d: d["accessors"][0].update(componentType=5124),
+            "/accessors/0/componentType",
+            "unknown componentType 5124",
+        ),
+        (
+            lambda d: d["accessors"][0].update(type="MAT5"),
+            "/accessors/0/type",
+            "unknown accessor type 'MAT5'",
+        ),
+        (
+            lambda d: d["accessors"][0].update(type="VEC3"),
+            "/skins/0/inverseBindMatrices",
+            "inverseBindMatrices must be a MAT4 accessor",
+        ),
+        (
+            lambda d: d["accessors"][0].update(count=2),
+            "/skins/0/inverseBindMatrices",
+            "2 inverse bind matrices for 4 joints",
+        ),
     ]
     for k, (mutate, ptr, msg) in enumerate(cases):
         p = model(mutate, name=f"m{k}.gltf")
@@ -458,10 +568,14 @@ def test_fps_with_huge_clip_or_huge_fps_is_refused_before_allocating(model):
         t = d["animations"][0]["samplers"][0]["input"]
         d["accessors"][t]["max"] = [1e9]
         d["buffers"][0]["uri"] = _patch_floats(d, t, [0.0, 0.5, 1e9])
+
     p = model(long_clip)
     got = []
-    peak = _peak(lambda: got.append(invoke("fk", p, "-a", "0", "--fps", "30", "-f", "npy", "-o",
-                                           p.parent / "o.npy")))
+    peak = _peak(
+        lambda: got.append(
+            invoke("fk", p, "-a", "0", "--fps", "30", "-f", "npy", "-o", p.parent / "o.npy")
+        )
+    )
     assert peak < 8 << 20, peak  # 3e10 frames x 4 matrices were never allocated
     r = got[0]
     from skelcli.limits import MAX_TEXT_MATRICES
@@ -469,13 +583,21 @@ def test_fps_with_huge_clip_or_huge_fps_is_refused_before_allocating(model):
 
     assert r.exit_code == 2 and r.stderr == (
         "skelcli: error: --fps 30 over the clip's 1e+09 s is 3e+10 frames, more than the limit of "
-        f"{MAX_MATRICES // 4:,} frames for this request\n"), r.output  # 4 nodes in the skin
+        f"{MAX_MATRICES // 4:,} frames for this request\n"
+    ), r.output  # 4 nodes in the skin
     r = invoke("fk", p, "-a", "0", "--fps", "1000000")  # 1e15 frames as text
-    assert r.exit_code == 2 and f"frames, more than the limit of {MAX_TEXT_MATRICES // 4:,}" in r.stderr
+    assert (
+        r.exit_code == 2
+        and f"frames, more than the limit of {MAX_TEXT_MATRICES // 4:,}" in r.stderr
+    )
     q = model(name="short.gltf")
-    peak = _peak(lambda: got.append(invoke("fk", q, "-a", "0", "--fps", "1000000")))  # 1e6 frames × 4 as text
+    peak = _peak(
+        lambda: got.append(invoke("fk", q, "-a", "0", "--fps", "1000000"))
+    )  # 1e6 frames × 4 as text
     r = got[-1]
-    assert r.exit_code == 2 and r.stderr.startswith("skelcli: error: --fps 1e+06 over the clip's 1 s")
+    assert r.exit_code == 2 and r.stderr.startswith(
+        "skelcli: error: --fps 1e+06 over the clip's 1 s"
+    )
     assert peak < 8 << 20, peak
     assert not (p.parent / "o.npy").exists()
 
@@ -489,7 +611,7 @@ def _patch_floats(d: dict, acc: int, values: list[float]) -> str:
     buf = bytearray(base64.b64decode(payload))
     view = d["bufferViews"][d["accessors"][acc]["bufferView"]]
     off = view.get("byteOffset", 0) + d["accessors"][acc].get("byteOffset", 0)
-    buf[off:off + 4 * len(values)] = np.array(values, dtype="<f4").tobytes()
+    buf[off : off + 4 * len(values)] = np.array(values, dtype="<f4").tobytes()
     return head + "," + base64.b64encode(bytes(buf)).decode()
 
 
@@ -507,10 +629,14 @@ def test_100k_nodes_tree_and_fk(big, kind):
     """Depth 99,999 and width 99,999: every command completes with output linear in the node
     count (bounded line width). Their times are benchmarks/run.py's target 8."""
     p = big / f"{kind}.gltf"
-    for args in (["tree", p], ["tree", p, "--json"], ["fk", p, "-f", "npy", "-o", big / "w.npy"],
-                 ["fk", p, "-f", "csv", "-o", big / "w.csv"], ["fk", p, "--scene", "--relative-to", "n5",
-                                                               "-f", "npy", "-o", big / "r.npy"],
-                 ["check", p, "-f", "json"]):
+    for args in (
+        ["tree", p],
+        ["tree", p, "--json"],
+        ["fk", p, "-f", "npy", "-o", big / "w.npy"],
+        ["fk", p, "-f", "csv", "-o", big / "w.csv"],
+        ["fk", p, "--scene", "--relative-to", "n5", "-f", "npy", "-o", big / "r.npy"],
+        ["check", p, "-f", "json"],
+    ):
         r = invoke(*args)
         assert r.exit_code in ((0, 1) if args[0] == "check" else (0,)), r.output[-500:]
         if args[0] == "tree" and "--json" not in args:
@@ -527,8 +653,12 @@ def test_100k_nodes_tree_and_fk(big, kind):
 
 def test_100k_chain_in_a_real_process(big):
     """No recursion limit in a real interpreter (the timeout only catches a hang)."""
-    r = subprocess.run([sys.executable, "-m", "skelcli", "tree", str(big / "chain.gltf"), "--scene"],
-                       capture_output=True, text=True, timeout=300)
+    r = subprocess.run(
+        [sys.executable, "-m", "skelcli", "tree", str(big / "chain.gltf"), "--scene"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert r.returncode == 0 and r.stderr == "", r.stderr
     lines = r.stdout.splitlines()
     assert lines[-1].startswith("┆+") and lines[-1].endswith("n99999  #99999 node 99999")
@@ -570,12 +700,18 @@ def test_data_uri_decoded_once(model, monkeypatch):
     assert len(calls) == 2
 
 
-@pytest.mark.parametrize("uri,msg", [
-    ("data:text/plain;base64,AAAA", "data: URI has MIME type 'text/plain', expected one of "
-                                    "application/octet-stream, application/gltf-buffer"),
-    ("data:application/octet-stream,AAAA", "data: URI is not base64-encoded"),
-    ("data:application/octet-stream;base64,!!!!", "data: URI holds invalid base64"),
-])
+@pytest.mark.parametrize(
+    "uri,msg",
+    [
+        (
+            "data:text/plain;base64,AAAA",
+            "data: URI has MIME type 'text/plain', expected one of "
+            "application/octet-stream, application/gltf-buffer",
+        ),
+        ("data:application/octet-stream,AAAA", "data: URI is not base64-encoded"),
+        ("data:application/octet-stream;base64,!!!!", "data: URI holds invalid base64"),
+    ],
+)
 def test_bad_data_uris(model, uri, msg):
     p = model(lambda d: d["buffers"][0].update(uri=uri))
     fails(["fk", p, "--skinning"], p, "/buffers/0/uri", msg)
@@ -584,8 +720,13 @@ def test_bad_data_uris(model, uri, msg):
 
 
 def test_data_uri_mime_gltf_buffer_accepted(model):
-    p = model(lambda d: d["buffers"][0].update(
-        uri=d["buffers"][0]["uri"].replace("application/octet-stream", "application/gltf-buffer")))
+    p = model(
+        lambda d: d["buffers"][0].update(
+            uri=d["buffers"][0]["uri"].replace(
+                "application/octet-stream", "application/gltf-buffer"
+            )
+        )
+    )
     assert invoke("fk", p, "--skinning").exit_code == 0
 
 
@@ -595,8 +736,13 @@ WRONG = [  # (where, value, pointer, message)
     ("joint", 1.5, "/skins/0/joints/0", "expected an index into nodes, got 1.5"),
     ("joint", -1, "/skins/0/joints/0", "nodes index -1 out of range (6 nodes)"),
     ("joint", 6, "/skins/0/joints/0", "nodes index 6 out of range (6 nodes)"),
-    ("joint", 2 ** 64, "/skins/0/joints/0", f"nodes index {2 ** 64} out of range (6 nodes)"),
-    ("joint", 10 ** 40, "/skins/0/joints/0", "nodes index an integer of 41 digits out of range (6 nodes)"),
+    ("joint", 2**64, "/skins/0/joints/0", f"nodes index {2**64} out of range (6 nodes)"),
+    (
+        "joint",
+        10**40,
+        "/skins/0/joints/0",
+        "nodes index an integer of 41 digits out of range (6 nodes)",
+    ),
     ("joint", None, "/skins/0/joints/0", "expected an index into nodes, got null"),
     ("joint", True, "/skins/0/joints/0", "expected an index into nodes, got true"),
     ("joint", [1], "/skins/0/joints/0", "expected an index into nodes, got an array of 1"),
@@ -617,12 +763,36 @@ WRONG = [  # (where, value, pointer, message)
     ("skinjoints", "all", "/skins/0/joints", 'expected an array, got "all"'),
     ("skinjoints", [], "/skins/0/joints", "expected at least one joint, got an empty array"),
     ("translation", "abc", "/nodes/1/translation", 'expected an array of 3 numbers, got "abc"'),
-    ("translation", [1, 2], "/nodes/1/translation", "expected an array of 3 numbers, got an array of 2"),
-    ("translation", [1, "2", 3], "/nodes/1/translation", "expected an array of 3 numbers, got an array of 3"),
-    ("translation", [1, None, 3], "/nodes/1/translation", "expected an array of 3 numbers, got an array of 3"),
-    ("translation", [1, True, 3], "/nodes/1/translation", "expected an array of 3 numbers, got an array of 3"),
-    ("translation", [10 ** 400, 0, 0], "/nodes/1/translation",
-     "expected finite numbers, element 0 is an integer of 401 digits"),
+    (
+        "translation",
+        [1, 2],
+        "/nodes/1/translation",
+        "expected an array of 3 numbers, got an array of 2",
+    ),
+    (
+        "translation",
+        [1, "2", 3],
+        "/nodes/1/translation",
+        "expected an array of 3 numbers, got an array of 3",
+    ),
+    (
+        "translation",
+        [1, None, 3],
+        "/nodes/1/translation",
+        "expected an array of 3 numbers, got an array of 3",
+    ),
+    (
+        "translation",
+        [1, True, 3],
+        "/nodes/1/translation",
+        "expected an array of 3 numbers, got an array of 3",
+    ),
+    (
+        "translation",
+        [10**400, 0, 0],
+        "/nodes/1/translation",
+        "expected finite numbers, element 0 is an integer of 401 digits",
+    ),
     ("rotation", None, "/nodes/1/rotation", "expected an array of 4 numbers, got null"),
     ("scale", {}, "/nodes/1/scale", "expected an array of 3 numbers, got an object"),
     ("matrix", [1] * 15, "/nodes/1/matrix", "expected an array of 16 numbers, got an array of 15"),
@@ -637,17 +807,19 @@ WRONG = [  # (where, value, pointer, message)
 
 
 def _apply(d: dict, where: str, v) -> None:
-    target = {"joint": lambda: d["skins"][0]["joints"].__setitem__(0, v),
-              "child": lambda: d["nodes"][1]["children"].__setitem__(0, v),
-              "children": lambda: d["nodes"][1].__setitem__("children", v),
-              "nodes": lambda: d.__setitem__("nodes", v),
-              "node": lambda: d["nodes"].__setitem__(2, v),
-              "skins": lambda: d.__setitem__("skins", v),
-              "skin": lambda: d["skins"].__setitem__(0, v),
-              "skinjoints": lambda: d["skins"][0].__setitem__("joints", v),
-              "skinname": lambda: d["skins"][0].__setitem__("name", v),
-              "scene": lambda: d.__setitem__("scene", v),
-              "scenenodes": lambda: d["scenes"][0].__setitem__("nodes", v)}
+    target = {
+        "joint": lambda: d["skins"][0]["joints"].__setitem__(0, v),
+        "child": lambda: d["nodes"][1]["children"].__setitem__(0, v),
+        "children": lambda: d["nodes"][1].__setitem__("children", v),
+        "nodes": lambda: d.__setitem__("nodes", v),
+        "node": lambda: d["nodes"].__setitem__(2, v),
+        "skins": lambda: d.__setitem__("skins", v),
+        "skin": lambda: d["skins"].__setitem__(0, v),
+        "skinjoints": lambda: d["skins"][0].__setitem__("joints", v),
+        "skinname": lambda: d["skins"][0].__setitem__("name", v),
+        "scene": lambda: d.__setitem__("scene", v),
+        "scenenodes": lambda: d["scenes"][0].__setitem__("nodes", v),
+    }
     if where in target:
         target[where]()
     else:
@@ -666,25 +838,51 @@ def test_wrong_json_types(model, where, value, ptr, msg):
 
 
 ANIM_WRONG = [
-    (lambda d: d["animations"][0]["channels"][0].update(target=None),
-     "/animations/0/channels/0/target", "expected an object, got null"),
-    (lambda d: d["animations"][0]["channels"][0]["target"].update(node="x"),
-     "/animations/0/channels/0/target/node", 'expected an index into nodes, got "x"'),
-    (lambda d: d["animations"][0]["channels"][0]["target"].update(path=5),
-     "/animations/0/channels/0/target/path", "expected a string, got 5"),
-    (lambda d: d["animations"][0]["channels"][0].update(sampler=-1),
-     "/animations/0/channels/0/sampler", "samplers index -1 out of range (2 samplers)"),
-    (lambda d: d["animations"][0]["samplers"][0].update(input=99),
-     "/animations/0/samplers/0/input", "accessors index 99 out of range (4 accessors)"),
-    (lambda d: d["animations"][0]["samplers"][0].update(interpolation="SMOOTH"),
-     "/animations/0/samplers/0/interpolation", 'expected LINEAR, STEP or CUBICSPLINE, got "SMOOTH"'),
-    (lambda d: d["animations"][0]["samplers"][0].update(interpolation="CUBICSPLINE"),
-     "/animations/0/channels/0/sampler",
-     "channel 0 (rotation of node 2 'joint1'): CUBICSPLINE sampler with 3 keys needs 9 output values, has 3"),
-    (lambda d: d["animations"][0]["samplers"][0].update(input=2),
-     "/animations/0/samplers/0/input", "sampler input must be a SCALAR accessor"),
-    (lambda d: d["animations"][0]["samplers"][0].update(output=3),
-     "/animations/0/channels/0", "a rotation channel needs 4 components per output value, sampler 0 has 3"),
+    (
+        lambda d: d["animations"][0]["channels"][0].update(target=None),
+        "/animations/0/channels/0/target",
+        "expected an object, got null",
+    ),
+    (
+        lambda d: d["animations"][0]["channels"][0]["target"].update(node="x"),
+        "/animations/0/channels/0/target/node",
+        'expected an index into nodes, got "x"',
+    ),
+    (
+        lambda d: d["animations"][0]["channels"][0]["target"].update(path=5),
+        "/animations/0/channels/0/target/path",
+        "expected a string, got 5",
+    ),
+    (
+        lambda d: d["animations"][0]["channels"][0].update(sampler=-1),
+        "/animations/0/channels/0/sampler",
+        "samplers index -1 out of range (2 samplers)",
+    ),
+    (
+        lambda d: d["animations"][0]["samplers"][0].update(input=99),
+        "/animations/0/samplers/0/input",
+        "accessors index 99 out of range (4 accessors)",
+    ),
+    (
+        lambda d: d["animations"][0]["samplers"][0].update(interpolation="SMOOTH"),
+        "/animations/0/samplers/0/interpolation",
+        'expected LINEAR, STEP or CUBICSPLINE, got "SMOOTH"',
+    ),
+    (
+        lambda d: d["animations"][0]["samplers"][0].update(interpolation="CUBICSPLINE"),
+        "/animations/0/channels/0/sampler",
+        "channel 0 (rotation of node 2 'joint1'): CUBICSPLINE sampler with 3 keys needs 9 output values, has 3",
+    ),
+    (
+        lambda d: d["animations"][0]["samplers"][0].update(input=2),
+        "/animations/0/samplers/0/input",
+        "sampler input must be a SCALAR accessor",
+    ),
+    (
+        lambda d: d["animations"][0]["samplers"][0].update(output=3),
+        "/animations/0/channels/0",
+        "a rotation channel needs 4 components per output value, sampler 0 has 3",
+    ),
     (lambda d: d["animations"][0].update(name=7), "/animations/0/name", "expected a string, got 7"),
     (lambda d: d.update(animations={}), "/animations", "expected an array, got an object"),
 ]
@@ -701,23 +899,34 @@ def test_wrong_animation_json(model, k):
 
 
 # ------------------------------------------------------------------ JSON syntax
-@pytest.mark.parametrize("raw,msg", [
-    (b'{"asset":' + b"[" * 10_000 + b"]" * 10_000 + b"}", "invalid JSON: nested too deeply"),
-    (b'{"asset":{"version":"2.0","extras":' + b'{"a":' * 10_000 + b"1" + b"}" * 10_000 + b"}}",
-     "invalid JSON: nested too deeply"),
-    (b"[" * 200_000, "invalid JSON: nested too deeply"),
-    (b'{"asset":{"version":"2.0\xff"}}', "invalid UTF-8 at byte 24"),
-    (b'{"asset":{"version":"\xed\xa0\x80"}}', "invalid UTF-8 at byte 21"),  # a UTF-16 surrogate
-    (b"\xef\xbb\xbf{}", "JSON must not start with a byte order mark"),
-    (b"", "invalid JSON: Expecting value (line 1, column 1)"),
-    (b'{"asset": }', "invalid JSON: Expecting value (line 1, column 11)"),
-    (b'{"nodes": [], "nodes": {}}', "/nodes: expected an array, got an object"),
-    (b"[]", "the glTF JSON must be an object"),
-    (b'"glTF"', "the glTF JSON must be an object"),
-    (b"\x00" * 64, "invalid JSON: Expecting value (line 1, column 1)"),
-    (b'{"scene": 1' + b"0" * 5000 + b"}",
-     "invalid JSON: Exceeds the limit (4300 digits) for integer string conversion: value has 5001 digits"),
-])
+@pytest.mark.parametrize(
+    "raw,msg",
+    [
+        (b'{"asset":' + b"[" * 10_000 + b"]" * 10_000 + b"}", "invalid JSON: nested too deeply"),
+        (
+            b'{"asset":{"version":"2.0","extras":'
+            + b'{"a":' * 10_000
+            + b"1"
+            + b"}" * 10_000
+            + b"}}",
+            "invalid JSON: nested too deeply",
+        ),
+        (b"[" * 200_000, "invalid JSON: nested too deeply"),
+        (b'{"asset":{"version":"2.0\xff"}}', "invalid UTF-8 at byte 24"),
+        (b'{"asset":{"version":"\xed\xa0\x80"}}', "invalid UTF-8 at byte 21"),  # a UTF-16 surrogate
+        (b"\xef\xbb\xbf{}", "JSON must not start with a byte order mark"),
+        (b"", "invalid JSON: Expecting value (line 1, column 1)"),
+        (b'{"asset": }', "invalid JSON: Expecting value (line 1, column 11)"),
+        (b'{"nodes": [], "nodes": {}}', "/nodes: expected an array, got an object"),
+        (b"[]", "the glTF JSON must be an object"),
+        (b'"glTF"', "the glTF JSON must be an object"),
+        (b"\x00" * 64, "invalid JSON: Expecting value (line 1, column 1)"),
+        (
+            b'{"scene": 1' + b"0" * 5000 + b"}",
+            "invalid JSON: Exceeds the limit (4300 digits) for integer string conversion: value has 5001 digits",
+        ),
+    ],
+)
 def test_bad_json_text(model, raw, msg):
     p = model(raw=raw)
     ptr, _, m = msg.partition(": ") if msg.startswith("/") else ("", "", msg)
@@ -737,14 +946,29 @@ def test_missing_file_and_directory(tmp_path):
 
 
 # ------------------------------------------------------------------ NaN / Inf
-@pytest.mark.parametrize("text,key,msg", [
-    ('[NaN,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1]', "matrix", "expected finite numbers, element 0 is NaN"),
-    ('[1,0,0,0, 0,1,0,0, 0,0,1,0, Infinity,0,0,1]', "matrix", "expected finite numbers, element 12 is Infinity"),
-    ('[1,0,0,0, 0,1,0,0, 0,0,1,0, 0,-1e999,0,1]', "matrix", "expected finite numbers, element 13 is -Infinity"),
-    ('[0, 1e400, 0]', "translation", "expected finite numbers, element 1 is Infinity"),
-    ('[0, 0, 0, NaN]', "rotation", "expected finite numbers, element 3 is NaN"),
-    ('[1, 1, -Infinity]', "scale", "expected finite numbers, element 2 is -Infinity"),
-])
+@pytest.mark.parametrize(
+    "text,key,msg",
+    [
+        (
+            "[NaN,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1]",
+            "matrix",
+            "expected finite numbers, element 0 is NaN",
+        ),
+        (
+            "[1,0,0,0, 0,1,0,0, 0,0,1,0, Infinity,0,0,1]",
+            "matrix",
+            "expected finite numbers, element 12 is Infinity",
+        ),
+        (
+            "[1,0,0,0, 0,1,0,0, 0,0,1,0, 0,-1e999,0,1]",
+            "matrix",
+            "expected finite numbers, element 13 is -Infinity",
+        ),
+        ("[0, 1e400, 0]", "translation", "expected finite numbers, element 1 is Infinity"),
+        ("[0, 0, 0, NaN]", "rotation", "expected finite numbers, element 3 is NaN"),
+        ("[1, 1, -Infinity]", "scale", "expected finite numbers, element 2 is -Infinity"),
+    ],
+)
 def test_nan_inf_in_node_transforms(model, text, key, msg):
     base, _ = rig()
     base["nodes"][1].pop(key, None)
@@ -759,6 +983,7 @@ def test_nan_inf_in_node_transforms(model, text, key, msg):
 def test_nan_in_inverse_bind_matrices_and_keys(model):
     def nan_ibm(d):
         d["buffers"][0]["uri"] = _patch_floats(d, 0, [float("nan")])
+
     p = model(nan_ibm)
     fails(["fk", p, "--skinning"], p, "/accessors/0", "inverse bind matrix 0 holds NaN or infinity")
     load_fails(p, "/accessors/0", "inverse bind matrix 0 holds NaN or infinity", ibm)
@@ -766,11 +991,18 @@ def test_nan_in_inverse_bind_matrices_and_keys(model):
 
     def nan_time(d):
         d["buffers"][0]["uri"] = _patch_floats(d, 1, [0.0, float("nan")])
+
     p = model(nan_time, name="t.gltf")
-    fails(["fk", p, "-a", "0", "--fps", "30"], p, "/accessors/1", "sampler input times hold NaN or infinity")
+    fails(
+        ["fk", p, "-a", "0", "--fps", "30"],
+        p,
+        "/accessors/1",
+        "sampler input times hold NaN or infinity",
+    )
 
     def inf_value(d):
         d["buffers"][0]["uri"] = _patch_floats(d, 2, [float("inf")])
+
     p = model(inf_value, name="v.gltf")
     fails(["fk", p, "-a", "0"], p, "/accessors/2", "sampler output values hold NaN or infinity")
     check_reports(p)
@@ -785,31 +1017,67 @@ def test_finite_values_that_overflow_in_fk(model):
 
 def test_relative_to_a_singular_node(model):
     p = model(lambda d: d["nodes"][1].update(scale=[0, 0, 0]))
-    fails(["fk", p, "--relative-to", "joint0"], p, "/nodes/1",
-          "--relative-to: the world matrix of node 1 is not invertible (zero scale?)")
+    fails(
+        ["fk", p, "--relative-to", "joint0"],
+        p,
+        "/nodes/1",
+        "--relative-to: the world matrix of node 1 is not invertible (zero scale?)",
+    )
     assert invoke("fk", p).exit_code == 0
 
 
 # ------------------------------------------------------------------ graph defects
 def test_node_loop(model):
-    p = model(lambda d: d["nodes"][4].update(children=[1]))  # joint3 -> joint0: a cycle below Armature
-    fails(["tree", p], p, "/nodes/4/children/0", "node 1 'joint0' already has parent 0; node 4 lists it too")
-    q = model(lambda d: (d["nodes"][0].pop("children"), d["nodes"][4].update(children=[1])), name="loop.gltf")
+    p = model(
+        lambda d: d["nodes"][4].update(children=[1])
+    )  # joint3 -> joint0: a cycle below Armature
+    fails(
+        ["tree", p],
+        p,
+        "/nodes/4/children/0",
+        "node 1 'joint0' already has parent 0; node 4 lists it too",
+    )
+    q = model(
+        lambda d: (d["nodes"][0].pop("children"), d["nodes"][4].update(children=[1])),
+        name="loop.gltf",
+    )
     fails(["tree", q], q, "/nodes/1", "node 1 'joint0' is part of a node loop")
     fails(["fk", q], q, "/nodes/1", "node 1 'joint0' is part of a node loop")
     load_fails(q, "/nodes/1", "node 1 'joint0' is part of a node loop")
     s = model(lambda d: d["nodes"][2].update(children=[3, 2]), name="self.gltf")
-    fails(["tree", s], s, "/nodes/2/children/1", "node 2 'joint1' already has parent 1; node 2 lists it too")
+    fails(
+        ["tree", s],
+        s,
+        "/nodes/2/children/1",
+        "node 2 'joint1' already has parent 1; node 2 lists it too",
+    )
     check_reports(p), check_reports(q), check_reports(s)
 
 
 def test_two_parents(model):
     p = model(lambda d: d["nodes"][5].update(children=[2]))
-    fails(["tree", p], p, "/nodes/5/children/0", "node 2 'joint1' already has parent 1; node 5 lists it too")
-    fails(["fk", p, "--scene"], p, "/nodes/5/children/0", "node 2 'joint1' already has parent 1; node 5 lists it too")
-    load_fails(p, "/nodes/5/children/0", "node 2 'joint1' already has parent 1; node 5 lists it too")
+    fails(
+        ["tree", p],
+        p,
+        "/nodes/5/children/0",
+        "node 2 'joint1' already has parent 1; node 5 lists it too",
+    )
+    fails(
+        ["fk", p, "--scene"],
+        p,
+        "/nodes/5/children/0",
+        "node 2 'joint1' already has parent 1; node 5 lists it too",
+    )
+    load_fails(
+        p, "/nodes/5/children/0", "node 2 'joint1' already has parent 1; node 5 lists it too"
+    )
     d = model(lambda d: d["nodes"][1].update(children=[2, 2]), name="dup.gltf")
-    fails(["tree", d], d, "/nodes/1/children/1", "node 2 'joint1' already has parent 1; node 1 lists it too")
+    fails(
+        ["tree", d],
+        d,
+        "/nodes/1/children/1",
+        "node 2 'joint1' already has parent 1; node 1 lists it too",
+    )
     check_reports(p)
 
 
@@ -817,7 +1085,10 @@ def test_skin_joints_not_a_tree_still_work(model):
     p = model(lambda d: d["skins"][0].update(joints=[2, 5, 4]))  # joint1, the mesh node, joint3
     r = invoke("tree", p)
     assert r.exit_code == 0, r.output
-    assert r.stdout.splitlines()[0] == "skin 0 'rig': 3 joints, 4 nodes, depth 3, 2 roots (no common root)"
+    assert (
+        r.stdout.splitlines()[0]
+        == "skin 0 'rig': 3 joints, 4 nodes, depth 3, 2 roots (no common root)"
+    )
     r = invoke("fk", p, "--skinning", "-f", "json")
     assert r.exit_code == 0, r.output
     frames = json.loads(r.stdout)["frames"]
@@ -844,7 +1115,10 @@ def test_output_failure_mid_write_leaves_the_old_file(model, monkeypatch):
 
     monkeypatch.setattr(output, "fk_table", half)
     r = invoke("fk", p, "-o", out)
-    assert (r.exit_code, r.stderr) == (2, f"skelcli: error: {out}: cannot write: No space left on device\n")
+    assert (r.exit_code, r.stderr) == (
+        2,
+        f"skelcli: error: {out}: cannot write: No space left on device\n",
+    )
     assert out.read_text() == "previous\n"
     assert sorted(x.name for x in p.parent.iterdir()) == ["m.gltf", "w.txt"]  # no temp file left
 
@@ -858,8 +1132,27 @@ def test_output_failure_in_a_real_process_file_size_limit(model):
     def limit():
         resource.setrlimit(resource.RLIMIT_FSIZE, (4096, 4096))
 
-    r = subprocess.run([sys.executable, "-m", "skelcli", "fk", str(p), "-a", "0", "--fps", "200", "-f", "csv",
-                        "-o", str(out)], capture_output=True, text=True, timeout=60, preexec_fn=limit)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "skelcli",
+            "fk",
+            str(p),
+            "-a",
+            "0",
+            "--fps",
+            "200",
+            "-f",
+            "csv",
+            "-o",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        preexec_fn=limit,
+    )
     assert (r.returncode, r.stderr) == (2, f"skelcli: error: {out}: cannot write: File too large\n")
     assert out.read_text() == "previous\n"
     assert sorted(x.name for x in p.parent.iterdir()) == ["m.gltf", "w.csv"]
@@ -928,7 +1221,12 @@ def test_output_refuses_to_overwrite_inputs(tmp_path, model, external):
     e = folder / "ext.gltf"
     e.write_text(json.dumps(doc))
     bin_before = (folder / "rig.bin").read_bytes()
-    fails(["fk", e, "-o", folder / "rig.bin"], folder / "rig.bin", "", "refusing to overwrite an input file")
+    fails(
+        ["fk", e, "-o", folder / "rig.bin"],
+        folder / "rig.bin",
+        "",
+        "refusing to overwrite an input file",
+    )
     assert (folder / "rig.bin").read_bytes() == bin_before
     assert not [x for x in folder.iterdir() if x.name.startswith(".skelcli-")]
 
@@ -936,25 +1234,45 @@ def test_output_refuses_to_overwrite_inputs(tmp_path, model, external):
 def test_output_to_a_directory_or_missing_folder(model, tmp_path):
     p = model()
     fails(["tree", p, "-o", tmp_path], tmp_path, "", "is a directory")
-    fails(["tree", p, "-o", tmp_path / "no" / "x.txt"], tmp_path / "no" / "x.txt", "",
-          f"folder {tmp_path / 'no'} does not exist")
+    fails(
+        ["tree", p, "-o", tmp_path / "no" / "x.txt"],
+        tmp_path / "no" / "x.txt",
+        "",
+        f"folder {tmp_path / 'no'} does not exist",
+    )
     assert not [x for x in tmp_path.iterdir() if x.name.startswith(".skelcli-")]
 
 
 # ------------------------------------------------------------------ pose files
-@pytest.mark.parametrize("raw,ptr,msg", [
-    (b"[" * 100_000, "", "invalid JSON: nested too deeply"),
-    (b"\xff{}", "", "invalid UTF-8 at byte 0"),
-    (b'{"joints": {"joint1": {"translation": [1e999, 0, 0]}}}', "/joints/joint1/translation",
-     "expected 3 finite numbers"),
-    (b'{"joints": {"joint1": {"rotation": [0, 0, 0, 0]}}}', "/joints/joint1/rotation",
-     "a zero quaternion is not a rotation"),
-    (b'{"joints": {"joint1": {"translation": [NaN, 0, 0]}}}', "/joints/joint1/translation",
-     "expected 3 finite numbers"),
-    (b'{"joints": {"\xc2\xb2": {}}}', "/joints/\u00b2", "no joint named '\u00b2' in skin 0 'rig'"),
-    (b'{"joints": []}', "/joints", "must be an object keyed by joint name or node index"),
-    (b"[]", "", "an empty list of poses"),
-])
+@pytest.mark.parametrize(
+    "raw,ptr,msg",
+    [
+        (b"[" * 100_000, "", "invalid JSON: nested too deeply"),
+        (b"\xff{}", "", "invalid UTF-8 at byte 0"),
+        (
+            b'{"joints": {"joint1": {"translation": [1e999, 0, 0]}}}',
+            "/joints/joint1/translation",
+            "expected 3 finite numbers",
+        ),
+        (
+            b'{"joints": {"joint1": {"rotation": [0, 0, 0, 0]}}}',
+            "/joints/joint1/rotation",
+            "a zero quaternion is not a rotation",
+        ),
+        (
+            b'{"joints": {"joint1": {"translation": [NaN, 0, 0]}}}',
+            "/joints/joint1/translation",
+            "expected 3 finite numbers",
+        ),
+        (
+            b'{"joints": {"\xc2\xb2": {}}}',
+            "/joints/\u00b2",
+            "no joint named '\u00b2' in skin 0 'rig'",
+        ),
+        (b'{"joints": []}', "/joints", "must be an object keyed by joint name or node index"),
+        (b"[]", "", "an empty list of poses"),
+    ],
+)
 def test_hostile_pose_files(model, raw, ptr, msg):
     p = model()
     pose = p.parent / "pose.json"
@@ -970,7 +1288,10 @@ def test_clean_error_in_a_real_process_and_traceback_only_with_debug(model):
     cmd = [sys.executable, "-m", "skelcli", "fk", str(p)]
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=60)
     assert (r.returncode, r.stdout) == (2, "")
-    assert r.stderr == f"skelcli: error: {p}: /skins/0/joints/0: expected an index into nodes, got \"1\"\n"
+    assert (
+        r.stderr
+        == f'skelcli: error: {p}: /skins/0/joints/0: expected an index into nodes, got "1"\n'
+    )
     r = subprocess.run(cmd[:3] + ["--debug"] + cmd[3:], capture_output=True, text=True, timeout=60)
     assert r.returncode != 0 and "Traceback" in r.stderr and "AssetError" in r.stderr
     env = dict(os.environ, SKELCLI_DEBUG="1")
@@ -983,12 +1304,24 @@ def test_write_errors_on_stdout_in_a_real_process(model):
     if not os.path.exists("/dev/full"):
         pytest.skip("no /dev/full")
     with open("/dev/full", "w") as full:
-        r = subprocess.run([sys.executable, "-m", "skelcli", "tree", str(p)], stdout=full,
-                           stderr=subprocess.PIPE, text=True, timeout=60)
-    assert (r.returncode, r.stderr) == (2, "skelcli: error: cannot write to standard output: "
-                                           "No space left on device\n")
-    r = subprocess.run(f"{sys.executable} -m skelcli fk {p} -f csv -a 0 --fps 1000 | head -c 10",
-                       shell=True, capture_output=True, text=True, timeout=60)
+        r = subprocess.run(
+            [sys.executable, "-m", "skelcli", "tree", str(p)],
+            stdout=full,
+            stderr=subprocess.PIPE,
+            text=True,
+            timeout=60,
+        )
+    assert (r.returncode, r.stderr) == (
+        2,
+        "skelcli: error: cannot write to standard output: No space left on device\n",
+    )
+    r = subprocess.run(
+        f"{sys.executable} -m skelcli fk {p} -f csv -a 0 --fps 1000 | head -c 10",
+        shell=True,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert r.returncode == 0 and r.stderr == ""  # a closed pipe is quiet
 
 
@@ -999,8 +1332,11 @@ def test_internal_errors_are_one_line(model, monkeypatch):
     monkeypatch.setattr(output, "tree_lines", lambda *a: 1 / 0)
     p = model()
     r = CliRunner().invoke(cli, ["tree", str(p)])  # not invoke(): this crash is on purpose
-    assert (r.exit_code, r.stderr) == (2, "skelcli: error: internal error: ZeroDivisionError: division by "
-                                          "zero (rerun with --debug for a traceback)\n")
+    assert (r.exit_code, r.stderr) == (
+        2,
+        "skelcli: error: internal error: ZeroDivisionError: division by "
+        "zero (rerun with --debug for a traceback)\n",
+    )
 
 
 # ------------------------------------------------------------------ check over hostile folders
@@ -1015,8 +1351,12 @@ def test_check_walk_skips_fifos_and_survives_links(model, tmp_path):
     (folder / "sub" / "loop").symlink_to(folder)
     # a real process, so that opening the FIFO would hang the child, not the test run: the
     # timeout only catches that hang (no speed is asserted)
-    r = subprocess.run([sys.executable, "-m", "skelcli", "check", str(folder), "-f", "json"],
-                       capture_output=True, text=True, timeout=300)
+    r = subprocess.run(
+        [sys.executable, "-m", "skelcli", "check", str(folder), "-f", "json"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert r.returncode == 1 and r.stderr == "", r.stderr
     assert_no_crash(r)
     assert "pipe.gltf" not in r.stdout and "dangling.gltf" in r.stdout
@@ -1033,11 +1373,20 @@ def test_json_too_dense_to_parse_is_refused_before_parsing(model, monkeypatch):
     monkeypatch.setattr(document, "MAX_JSON_CONTAINERS", 5000)
     monkeypatch.setattr(document, "MAX_JSON_VALUES", 20000)
     p = model(raw=b'{"extras": [' + b"{}," * 9999 + b"{}]}")
-    fails(["tree", p], p, "", "JSON too dense to parse safely (10,002 objects/arrays, 9,999 values; "
-                              "limits 5,000 and 20,000)")
+    fails(
+        ["tree", p],
+        p,
+        "",
+        "JSON too dense to parse safely (10,002 objects/arrays, 9,999 values; "
+        "limits 5,000 and 20,000)",
+    )
     q = model(raw=b'{"extras": [' + b"0," * 30000 + b"0]}", name="q.gltf")
-    fails(["tree", q], q, "", "JSON too dense to parse safely (2 objects/arrays, 30,000 values; "
-                              "limits 5,000 and 20,000)")
+    fails(
+        ["tree", q],
+        q,
+        "",
+        "JSON too dense to parse safely (2 objects/arrays, 30,000 values; limits 5,000 and 20,000)",
+    )
     assert invoke("tree", model(name="ok.gltf")).exit_code == 0  # a normal file passes
 
 
@@ -1046,17 +1395,22 @@ def test_pose_file_with_many_frames_is_bounded(model):
     pose = p.parent / "pose.json"
     pose.write_text(json.dumps([{"joints": {}}] * 300_000))
     r = invoke("fk", p, "--pose", pose)  # refused by counting: 1.2M matrices are never computed
-    assert (r.exit_code, r.stderr) == (2, "skelcli: error: 300,000 frames × 4 nodes is more than 1,000,000 "
-                                          "matrices for text output (--format npy allows more)\n")
+    assert (r.exit_code, r.stderr) == (
+        2,
+        "skelcli: error: 300,000 frames × 4 nodes is more than 1,000,000 "
+        "matrices for text output (--format npy allows more)\n",
+    )
 
 
 def test_integral_floats_are_indices_as_in_json_schema(model):
     """`2.0` is an integer in JSON Schema (the validator accepts it): same result as `2`."""
+
     def floats(d):
         d["skins"][0]["joints"] = [float(j) for j in d["skins"][0]["joints"]]
         d["nodes"][1]["children"] = [2.0]
         d["scene"] = 0.0
         d["accessors"][0]["count"] = 4.0
+
     p, q = model(), model(floats, name="f.gltf")
     for args in (["tree", "--json"], ["tree", "--scene"], ["fk", "--skinning", "-f", "json"]):
         a, b = invoke(args[0], p, *args[1:]), invoke(args[0], q, *args[1:])
@@ -1068,6 +1422,11 @@ def test_skinning_that_overflows(model):
     def huge(d):
         d["nodes"][1]["scale"] = [1e290] * 3  # world finite (1e290), IBM scale 1e38: 1e328
         d["buffers"][0]["uri"] = _patch_floats(d, 0, [1e38, 0, 0, 0, 0, 1e38, 0, 0, 0, 0, 1e38])
+
     p = model(huge)
-    fails(["fk", p, "--skinning"], p, "/skins/0/joints/0",
-          "the skinning matrix world·IBM of joint 0 (node 1) overflows (not finite)")
+    fails(
+        ["fk", p, "--skinning"],
+        p,
+        "/skins/0/joints/0",
+        "the skinning matrix world·IBM of joint 0 (node 1) overflows (not finite)",
+    )

@@ -1,4 +1,5 @@
 """check --format html: structure of the page, and a real headless browser drawing it."""
+
 from __future__ import annotations
 
 import json
@@ -55,13 +56,20 @@ class Page(HTMLParser):
 
     def handle_data(self, data):
         self.text.append(data)
-        if self.stack and self.stack[-1] in ("td", "code") and self.cells and "svg" not in self.stack:
+        if (
+            self.stack
+            and self.stack[-1] in ("td", "code")
+            and self.cells
+            and "svg" not in self.stack
+        ):
             self.cells[-1].append(data)
 
 
 def report(tmp_path, *paths, args=()) -> tuple[str, int]:
     out = tmp_path / "report.html"
-    r = CliRunner().invoke(cli, ["check", *map(str, paths), "--format", "html", "-o", str(out), *args])
+    r = CliRunner().invoke(
+        cli, ["check", *map(str, paths), "--format", "html", "-o", str(out), *args]
+    )
     assert r.exit_code in (0, 1), r.output
     return out.read_text(encoding="utf-8"), r.exit_code
 
@@ -99,7 +107,7 @@ def test_page_structure(tmp_path):
     # the SK205 row names the joint, and the picture circles it
     row = next(c for c in p.cells if c and c[0] == "SK205")
     assert "joint1" in "".join(row) and "/nodes/2/scale" in row
-    svg = text[text.index("<svg"):text.index("</svg>")]
+    svg = text[text.index("<svg") : text.index("</svg>")]
     assert 'class="flag"' in svg and "SK205 local-mirror" in svg
 
 
@@ -122,7 +130,12 @@ def test_every_real_model_in_one_report(tmp_path):
 
 # ------------------------------------------------------------------ a real browser
 def browser() -> str | None:
-    for name in (os.environ.get("SKELCLI_BROWSER"), "chromium", "chromium-browser", "google-chrome"):
+    for name in (
+        os.environ.get("SKELCLI_BROWSER"),
+        "chromium",
+        "chromium-browser",
+        "google-chrome",
+    ):
         if name and shutil.which(name):
             return shutil.which(name)
     return None
@@ -135,7 +148,7 @@ def read_png(path) -> np.ndarray:
     pos, idat, w = 8, b"", None
     while pos < len(raw):
         n, kind = struct.unpack_from(">I4s", raw, pos)
-        body = raw[pos + 8:pos + 8 + n]
+        body = raw[pos + 8 : pos + 8 + n]
         if kind == b"IHDR":
             w, h, depth, ctype, _, _, interlace = struct.unpack(">IIBBBBB", body)
             assert depth == 8 and ctype in (2, 6) and interlace == 0
@@ -172,15 +185,21 @@ def read_png(path) -> np.ndarray:
 def hue(img: np.ndarray, kind: str) -> np.ndarray:
     """Pixels of one hue; thin lines are anti-aliased against white, so no exact colours."""
     r, g, b = (img[..., k].astype(int) for k in range(3))
-    return {"green": (g - r > 40) & (g - b > 40), "red": (r - g > 60) & (r - b > 60) & (g < 200),
-            "purple": (r - g > 40) & (b - g > 40), "orange": (r > 200) & (g > 90) & (g < 200) & (b < 110),
-            "dark": (r < 100) & (g < 100) & (b < 100)}[kind]
+    return {
+        "green": (g - r > 40) & (g - b > 40),
+        "red": (r - g > 60) & (r - b > 60) & (g < 200),
+        "purple": (r - g > 40) & (b - g > 40),
+        "orange": (r > 200) & (g > 90) & (g < 200) & (b < 110),
+        "dark": (r < 100) & (g < 100) & (b < 100),
+    }[kind]
 
 
 def test_a_headless_browser_draws_the_pictures_and_the_table(tmp_path):
     exe = browser()
     if exe is None:
-        pytest.skip("no headless browser (Debian: apt-get install chromium; or set SKELCLI_BROWSER)")
+        pytest.skip(
+            "no headless browser (Debian: apt-get install chromium; or set SKELCLI_BROWSER)"
+        )
     doc, _ = rig(6, animated=False)
     for k in range(6):  # a zigzag, so the picture spans both axes
         doc["nodes"][1 + k]["translation"] = [0.6 if k % 2 else -0.6, 1.0, 0.0]
@@ -188,9 +207,18 @@ def test_a_headless_browser_draws_the_pictures_and_the_table(tmp_path):
     path = write_gltf(tmp_path / "zig.gltf", doc)
     page, _ = report(tmp_path, path)
     shot = tmp_path / "shot.png"
-    cmd = [exe, "--headless", "--no-sandbox", "--disable-gpu", "--hide-scrollbars", "--no-first-run",
-           f"--user-data-dir={tmp_path / 'profile'}", f"--screenshot={shot}", "--window-size=900,1400",
-           (tmp_path / "report.html").as_uri()]
+    cmd = [
+        exe,
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--hide-scrollbars",
+        "--no-first-run",
+        f"--user-data-dir={tmp_path / 'profile'}",
+        f"--screenshot={shot}",
+        "--window-size=900,1400",
+        (tmp_path / "report.html").as_uri(),
+    ]
     try:
         subprocess.run(cmd, capture_output=True, timeout=90, check=False)
     except subprocess.TimeoutExpired:
@@ -206,7 +234,7 @@ def test_a_headless_browser_draws_the_pictures_and_the_table(tmp_path):
     assert hue(img, "purple").sum() > 50, "no purple bind pose"
     assert hue(img, "orange").sum() > 10, "no flagged joint ring"
     ys, xs = np.nonzero(hue(img, "green"))
-    box = img[ys.min():ys.max() + 1, xs.min():xs.max() + 1]
+    box = img[ys.min() : ys.max() + 1, xs.min() : xs.max() + 1]
     assert hue(box, "dark").sum() > 100  # bones and joint dots inside the picture area
-    header = (np.abs(img.astype(int) - 240).max(-1) == 0)
+    header = np.abs(img.astype(int) - 240).max(-1) == 0
     assert header.sum() > 2000, "no table header cells"  # the findings/summary <th> background

@@ -1,4 +1,5 @@
 """auto_map on hand-built rigs: by every convention's names, and by shape alone."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -13,7 +14,7 @@ from skelcli.model.humanoid.skeleton import skeleton_map
 from test_humanoid_rig import build_rig
 
 CONVENTIONS = sorted(conventions())
-BODY = [b for b in BONE_NAMES if b != "jaw"]   # the hand-built rig has no jaw
+BODY = [b for b in BONE_NAMES if b != "jaw"]  # the hand-built rig has no jaw
 
 
 def test_all_seven_conventions_load():
@@ -63,8 +64,17 @@ def test_skeleton_with_twist_leaves_tips_and_props():
 
 
 def test_skeleton_without_optional_bones():
-    drop = ("chest", "upperChest", "neck", "leftShoulder", "rightShoulder", "leftToes",
-            "rightToes", "leftEye", "rightEye")
+    drop = (
+        "chest",
+        "upperChest",
+        "neck",
+        "leftShoulder",
+        "rightShoulder",
+        "leftToes",
+        "rightToes",
+        "leftEye",
+        "rightEye",
+    )
     names, parents, world, index = build_rig(exclude=drop)
     am = auto_map([""] * len(names), parents, world, list(range(len(names))))
     assert am.missing_required == []
@@ -73,12 +83,24 @@ def test_skeleton_without_optional_bones():
 
 
 def test_no_arms_reports_missing_required():
-    arms = tuple(b for b in BONE_NAMES if any(k in b for k in (
-        "Shoulder", "Arm", "Hand", "Thumb", "Index", "Middle", "Ring", "Little")))
+    arms = tuple(
+        b
+        for b in BONE_NAMES
+        if any(
+            k in b
+            for k in ("Shoulder", "Arm", "Hand", "Thumb", "Index", "Middle", "Ring", "Little")
+        )
+    )
     names, parents, world, index = build_rig(exclude=arms)
     am = auto_map(names, parents, world, list(range(len(names))))
-    assert am.missing_required == ["leftUpperArm", "leftLowerArm", "leftHand",
-                                   "rightUpperArm", "rightLowerArm", "rightHand"]
+    assert am.missing_required == [
+        "leftUpperArm",
+        "leftLowerArm",
+        "leftHand",
+        "rightUpperArm",
+        "rightLowerArm",
+        "rightHand",
+    ]
 
 
 def test_empty_and_degenerate_input():
@@ -114,13 +136,19 @@ def test_loose_names_case_and_separators():
     conv = conventions()["unreal"]
     hits = match_names(["Pelvis", "SPINE-01", "Thigh L", "upperarm.l", "neck_01"], conv)
     assert {b: v[0] for b, v in hits.items()} == {
-        "hips": (1, 0), "spine": (1, 1), "leftUpperLeg": (1, 2), "leftUpperArm": (1, 3),
-        "neck": (0, 4)}
+        "hips": (1, 0),
+        "spine": (1, 1),
+        "leftUpperLeg": (1, 2),
+        "leftUpperArm": (1, 3),
+        "neck": (0, 4),
+    }
     mmd = conventions()["mmd"]
     # full-width digits (NFKC) are the same name
     assert match_names(["左親指0", "左人指1", "右小指３"], mmd) == {
-        "leftThumbMetacarpal": [(0, 0)], "leftIndexProximal": [(0, 1)],
-        "rightLittleDistal": [(0, 2)]}
+        "leftThumbMetacarpal": [(0, 0)],
+        "leftIndexProximal": [(0, 1)],
+        "rightLittleDistal": [(0, 2)],
+    }
 
 
 def test_unity_thumb_variant():
@@ -128,9 +156,15 @@ def test_unity_thumb_variant():
     godot = match_names(["LeftThumbMetacarpal", "LeftThumbProximal", "LeftThumbDistal"], conv)
     unity = match_names(["LeftThumbProximal", "LeftThumbIntermediate", "LeftThumbDistal"], conv)
     assert {b: v[0][1] for b, v in godot.items()} == {
-        "leftThumbMetacarpal": 0, "leftThumbProximal": 1, "leftThumbDistal": 2}
+        "leftThumbMetacarpal": 0,
+        "leftThumbProximal": 1,
+        "leftThumbDistal": 2,
+    }
     assert {b: v[0][1] for b, v in unity.items()} == {
-        "leftThumbMetacarpal": 0, "leftThumbProximal": 1, "leftThumbDistal": 2}
+        "leftThumbMetacarpal": 0,
+        "leftThumbProximal": 1,
+        "leftThumbDistal": 2,
+    }
     # VRM 1.0 bone names are the Godot profile's, case aside
     assert {b for b in match_names(list(BONE_NAMES), conv)} == set(BONE_NAMES)
 
@@ -138,18 +172,28 @@ def test_unity_thumb_variant():
 def test_unreal_ue5_spine_variant():
     conv = conventions()["unreal"]
     ue5 = match_names(["pelvis", "spine_01", "spine_02", "spine_03", "spine_04", "spine_05"], conv)
-    assert {b: v[0][1] for b, v in ue5.items()} == {"hips": 0, "spine": 1, "chest": 3,
-                                                    "upperChest": 5}
+    assert {b: v[0][1] for b, v in ue5.items()} == {
+        "hips": 0,
+        "spine": 1,
+        "chest": 3,
+        "upperChest": 5,
+    }
     ue4 = match_names(["pelvis", "spine_01", "spine_02", "spine_03"], conv)
-    assert {b: v[0][1] for b, v in ue4.items()} == {"hips": 0, "spine": 1, "chest": 2,
-                                                    "upperChest": 3}
+    assert {b: v[0][1] for b, v in ue4.items()} == {
+        "hips": 0,
+        "spine": 1,
+        "chest": 2,
+        "upperChest": 3,
+    }
 
 
 def test_mmd_two_bone_thumb_variant():
     conv = conventions()["mmd"]
     hits = match_names(["左親指１", "左親指２"], conv)
-    assert {b: v[0][1] for b, v in hits.items()} == {"leftThumbMetacarpal": 0,
-                                                     "leftThumbProximal": 1}
+    assert {b: v[0][1] for b, v in hits.items()} == {
+        "leftThumbMetacarpal": 0,
+        "leftThumbProximal": 1,
+    }
 
 
 def test_rigify_deform_bones_and_twist_segments():
@@ -160,7 +204,7 @@ def test_rigify_deform_bones_and_twist_segments():
     k = index["leftUpperArm"]
     renamed.append("DEF-upper_arm.L.001")
     parents = np.append(parents, k)
-    world = np.concatenate([world, world[k:k + 1]])
+    world = np.concatenate([world, world[k : k + 1]])
     world[-1, 0, 3] += 0.1
     am = auto_map(renamed, parents, world, list(range(len(renamed))))
     assert am.convention == "rigify"
@@ -184,15 +228,24 @@ def test_inconsistent_name_loses_to_the_hierarchy():
 def test_vrm_style_names_not_hijacked_by_rigify():
     # VRM's own "spine" is Rigify's hips; the shape must win then
     names, parents, world, index = build_rig()
-    pretty = {"leftUpperArm": "upper_arm.L", "rightUpperArm": "upper_arm.R", "leftHand": "hand.L",
-              "rightHand": "hand.R", "leftShoulder": "shoulder.L", "rightShoulder": "shoulder.R",
-              "leftFoot": "foot.L", "rightFoot": "foot.R", "leftUpperLeg": "upper_leg.L",
-              "rightUpperLeg": "upper_leg.R"}
+    pretty = {
+        "leftUpperArm": "upper_arm.L",
+        "rightUpperArm": "upper_arm.R",
+        "leftHand": "hand.L",
+        "rightHand": "hand.R",
+        "leftShoulder": "shoulder.L",
+        "rightShoulder": "shoulder.R",
+        "leftFoot": "foot.L",
+        "rightFoot": "foot.R",
+        "leftUpperLeg": "upper_leg.L",
+        "rightUpperLeg": "upper_leg.R",
+    }
     renamed = [pretty.get(n, n) for n in names]
     am = auto_map(renamed, parents, world, list(range(len(names))))
     assert am.missing_required == []
-    assert {b: m.joint for b, m in am.matches.items() if b in REQUIRED} == \
-        {b: index[b] for b in REQUIRED}
+    assert {b: m.joint for b, m in am.matches.items() if b in REQUIRED} == {
+        b: index[b] for b in REQUIRED
+    }
 
 
 def _with_pelvis(names, parents, world, index):
@@ -202,7 +255,7 @@ def _with_pelvis(names, parents, world, index):
     for leg in ("leftUpperLeg", "rightUpperLeg"):
         new_parent[index[leg]] = len(names)
     names = list(names) + ["pelvis"]
-    world = np.concatenate([world, world[hips:hips + 1]])
+    world = np.concatenate([world, world[hips : hips + 1]])
     world[-1, 1, 3] -= 0.05
     # parents must precede children: reorder depth-first
     kids = {}
@@ -235,18 +288,35 @@ def test_pelvis_node_between_hips_and_legs(conv):
 @pytest.mark.parametrize("turn", [0, 180])
 def test_skeleton_on_an_a_pose(turn):
     from test_humanoid_rig import rest_positions
+
     names, parents, world, index = build_rig(rest_positions(arm_angle=40), turn=turn)
     got = {b: j for b, (j, _c) in skeleton_map(parents, world).items()}
     assert got == {b: index[b] for b in BODY}
 
 
 @settings(max_examples=60, deadline=None, derandomize=True, database=None)
-@given(st.lists(st.tuples(st.floats(0, 1), st.floats(-1, 1), st.floats(-1, 2), st.floats(-1, 1),
-                          st.sampled_from(["Hips", "spine_01", "thigh_l", "LeftHand", "x", ""])),
-                min_size=0, max_size=40))
+@given(
+    st.lists(
+        st.tuples(
+            st.floats(0, 1),
+            st.floats(-1, 1),
+            st.floats(-1, 2),
+            st.floats(-1, 1),
+            st.sampled_from(["Hips", "spine_01", "thigh_l", "LeftHand", "x", ""]),
+        ),
+        min_size=0,
+        max_size=40,
+    )
+)
 # found by a random run: two legs from the hips whose first joints sit on one vertical line
-@example(rows=[(0.0, 0.0, 1.0, 0.0, "Hips"), (0.0, 0.0, 0.0, 0.0, "Hips"), (0.0, 0.0, 0.0, 0.0, "Hips"),
-               (0.0, 0.0, 2.0, 0.0, "Hips")])
+@example(
+    rows=[
+        (0.0, 0.0, 1.0, 0.0, "Hips"),
+        (0.0, 0.0, 0.0, 0.0, "Hips"),
+        (0.0, 0.0, 0.0, 0.0, "Hips"),
+        (0.0, 0.0, 2.0, 0.0, "Hips"),
+    ]
+)
 def test_auto_map_never_raises_on_random_trees(rows):
     n = len(rows)
     parents = np.array([int(r[0] * k) if k else -1 for k, r in enumerate(rows)])

@@ -1,15 +1,34 @@
 """The VRM humanoid tables against humanoid.md."""
+
 from __future__ import annotations
 
 from skelcli.model.humanoid.bones import (
-    BONE_NAMES, NEEDS_PARENT, PARENT, REQUIRED, V0_BONE_NAMES, V0_TO_V1, V1_TO_V0,
-    ancestor_bone, mirror, side_of)
+    BONE_NAMES,
+    NEEDS_PARENT,
+    PARENT,
+    REQUIRED,
+    V0_BONE_NAMES,
+    V0_TO_V1,
+    V1_TO_V0,
+    ancestor_bone,
+    mirror,
+    side_of,
+)
 
 
 def test_counts_and_order():
     assert len(BONE_NAMES) == 55 == len(set(BONE_NAMES))
-    assert BONE_NAMES[:9] == ("hips", "spine", "chest", "upperChest", "neck", "head",
-                              "leftEye", "rightEye", "jaw")
+    assert BONE_NAMES[:9] == (
+        "hips",
+        "spine",
+        "chest",
+        "upperChest",
+        "neck",
+        "head",
+        "leftEye",
+        "rightEye",
+        "jaw",
+    )
     assert BONE_NAMES[25:28] == ("leftThumbMetacarpal", "leftThumbProximal", "leftThumbDistal")
     assert BONE_NAMES[-1] == "rightLittleDistal"
     assert len(REQUIRED) == 15 and REQUIRED <= set(BONE_NAMES)
@@ -28,10 +47,21 @@ def test_parents_precede_children_and_match_the_spec():
 
 def test_needs_parent_column():
     assert "upperChest" in NEEDS_PARENT
-    assert {"neck", "head", "leftUpperArm", "leftShoulder", "leftThumbMetacarpal",
-            "leftIndexProximal", "hips"}.isdisjoint(NEEDS_PARENT)
-    assert {"leftThumbProximal", "leftThumbDistal", "rightIndexIntermediate",
-            "rightLittleDistal"} <= NEEDS_PARENT
+    assert {
+        "neck",
+        "head",
+        "leftUpperArm",
+        "leftShoulder",
+        "leftThumbMetacarpal",
+        "leftIndexProximal",
+        "hips",
+    }.isdisjoint(NEEDS_PARENT)
+    assert {
+        "leftThumbProximal",
+        "leftThumbDistal",
+        "rightIndexIntermediate",
+        "rightLittleDistal",
+    } <= NEEDS_PARENT
     assert len(NEEDS_PARENT) == 1 + 2 * 5 * 2
 
 

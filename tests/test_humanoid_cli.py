@@ -1,6 +1,7 @@
 """`skelcli humanoid`, the SK7xx check rules, `diff` through humanoid maps and `info`'s coverage,
 on the real VRM 1.0 sample, a VRM 0.x file made from it, the VRMA clip and the production rigs;
 defects planted into the sample (its JSON chunk edited) are found at their bone."""
+
 from __future__ import annotations
 
 import json
@@ -30,19 +31,68 @@ PTR = "/extensions/VRMC_vrm/humanoid/humanBones/"
 # the first thumb joint (metacarpal in VRM 1.0), "fingers" is a mitten (no finger of its own).
 PRODUCTION = {
     "GodotPlatformerPlayer/player.glb": (
-        {"hips": 16, "spine": 9, "chest": 8, "neck": 3, "head": 1, "leftUpperLeg": 15, "leftLowerLeg": 14,
-         "leftFoot": 13, "rightUpperLeg": 12, "rightLowerLeg": 11, "rightFoot": 10, "leftUpperArm": 7,
-         "leftLowerArm": 6, "rightUpperArm": 5, "rightLowerArm": 4}, ["leftHand", "rightHand"]),
+        {
+            "hips": 16,
+            "spine": 9,
+            "chest": 8,
+            "neck": 3,
+            "head": 1,
+            "leftUpperLeg": 15,
+            "leftLowerLeg": 14,
+            "leftFoot": 13,
+            "rightUpperLeg": 12,
+            "rightLowerLeg": 11,
+            "rightFoot": 10,
+            "leftUpperArm": 7,
+            "leftLowerArm": 6,
+            "rightUpperArm": 5,
+            "rightLowerArm": 4,
+        },
+        ["leftHand", "rightHand"],
+    ),
     "RaylibRobot/robot.glb": (
-        {"hips": 38, "spine": 32, "chest": 31, "neck": 2, "head": 1, "leftUpperLeg": 35, "leftLowerLeg": 34,
-         "rightUpperLeg": 37, "rightLowerLeg": 36, "leftShoulder": 16, "leftUpperArm": 15, "leftLowerArm": 14,
-         "rightShoulder": 30, "rightUpperArm": 29, "rightLowerArm": 28},
-        ["leftFoot", "rightFoot", "leftHand", "rightHand"]),
+        {
+            "hips": 38,
+            "spine": 32,
+            "chest": 31,
+            "neck": 2,
+            "head": 1,
+            "leftUpperLeg": 35,
+            "leftLowerLeg": 34,
+            "rightUpperLeg": 37,
+            "rightLowerLeg": 36,
+            "leftShoulder": 16,
+            "leftUpperArm": 15,
+            "leftLowerArm": 14,
+            "rightShoulder": 30,
+            "rightUpperArm": 29,
+            "rightLowerArm": 28,
+        },
+        ["leftFoot", "rightFoot", "leftHand", "rightHand"],
+    ),
     "Buntective/buntective.glb": (
-        {"hips": 28, "spine": 20, "neck": 7, "head": 6, "leftUpperLeg": 23, "leftLowerLeg": 22, "leftFoot": 21,
-         "rightUpperLeg": 26, "rightLowerLeg": 25, "rightFoot": 24, "leftUpperArm": 12, "leftLowerArm": 11,
-         "leftHand": 10, "rightUpperArm": 17, "rightLowerArm": 16, "rightHand": 15, "leftThumbMetacarpal": 9,
-         "rightThumbMetacarpal": 14}, []),
+        {
+            "hips": 28,
+            "spine": 20,
+            "neck": 7,
+            "head": 6,
+            "leftUpperLeg": 23,
+            "leftLowerLeg": 22,
+            "leftFoot": 21,
+            "rightUpperLeg": 26,
+            "rightLowerLeg": 25,
+            "rightFoot": 24,
+            "leftUpperArm": 12,
+            "leftLowerArm": 11,
+            "leftHand": 10,
+            "rightUpperArm": 17,
+            "rightLowerArm": 16,
+            "rightHand": 15,
+            "leftThumbMetacarpal": 9,
+            "rightThumbMetacarpal": 14,
+        },
+        [],
+    ),
 }
 
 
@@ -61,9 +111,13 @@ def split(path: Path) -> tuple[dict, bytes]:
     """(JSON, BIN) of a GLB, read independently of skelcli."""
     data = path.read_bytes()
     n = struct.unpack_from("<I", data, 12)[0]
-    doc = json.loads(data[20:20 + n])
+    doc = json.loads(data[20 : 20 + n])
     off = 20 + n
-    binary = data[off + 8:off + 8 + struct.unpack_from("<I", data, off)[0]] if len(data) > off else None
+    binary = (
+        data[off + 8 : off + 8 + struct.unpack_from("<I", data, off)[0]]
+        if len(data) > off
+        else None
+    )
     return doc, binary
 
 
@@ -74,7 +128,9 @@ def write(tmp_path: Path, name: str, doc: dict, binary: bytes | None) -> Path:
 
 
 def real_map(doc: dict) -> dict[str, int]:
-    return {b: e["node"] for b, e in doc["extensions"]["VRMC_vrm"]["humanoid"]["humanBones"].items()}
+    return {
+        b: e["node"] for b, e in doc["extensions"]["VRMC_vrm"]["humanoid"]["humanBones"].items()
+    }
 
 
 def to_v0(doc: dict) -> dict:
@@ -83,10 +139,20 @@ def to_v0(doc: dict) -> dict:
     d = json.loads(json.dumps(doc))
     bones = real_map(d)
     d["extensions"] = {k: v for k, v in d["extensions"].items() if not k.startswith("VRMC_")}
-    d["extensions"]["VRM"] = {"specVersion": "0.0", "humanoid": {"humanBones": [
-        {"bone": V1_TO_V0[b], "node": n, "useDefaultValues": True} for b, n in bones.items()]}}
-    d["extensionsUsed"] = [e for e in d.get("extensionsUsed", []) if not e.startswith("VRMC_")] + ["VRM"]
-    d["nodes"].append({"name": "turn", "rotation": [0.0, 1.0, 0.0, 0.0], "children": d["scenes"][0]["nodes"]})
+    d["extensions"]["VRM"] = {
+        "specVersion": "0.0",
+        "humanoid": {
+            "humanBones": [
+                {"bone": V1_TO_V0[b], "node": n, "useDefaultValues": True} for b, n in bones.items()
+            ]
+        },
+    }
+    d["extensionsUsed"] = [e for e in d.get("extensionsUsed", []) if not e.startswith("VRMC_")] + [
+        "VRM"
+    ]
+    d["nodes"].append(
+        {"name": "turn", "rotation": [0.0, 1.0, 0.0, 0.0], "children": d["scenes"][0]["nodes"]}
+    )
     d["scenes"][0]["nodes"] = [len(d["nodes"]) - 1]
     return d
 
@@ -94,7 +160,9 @@ def to_v0(doc: dict) -> dict:
 def stripped(doc: dict, names: dict[int, str] | None = None) -> dict:
     """The file without any humanoid extension, nodes renamed (``names``: node -> name)."""
     d = json.loads(json.dumps(doc))
-    d["extensions"] = {k: v for k, v in d.get("extensions", {}).items() if k not in ("VRMC_vrm", "VRM")}
+    d["extensions"] = {
+        k: v for k, v in d.get("extensions", {}).items() if k not in ("VRMC_vrm", "VRM")
+    }
     d["extensionsUsed"] = [e for e in d.get("extensionsUsed", []) if e not in ("VRMC_vrm", "VRM")]
     for i, n in (names or {}).items():
         d["nodes"][i]["name"] = n
@@ -108,10 +176,15 @@ def humanoid_json(*args) -> dict:
 
 
 def sk7(path: Path, *extra: str) -> list[dict]:
-    code, out, err = run("check", str(path), "-f", "json", "--select", "SK7", "--fail-on", "info", *extra)
+    code, out, err = run(
+        "check", str(path), "-f", "json", "--select", "SK7", "--fail-on", "info", *extra
+    )
     assert code in (0, 1), err
-    return [f for r in json.loads(out)["files"] for f in r["findings"]] if out.strip().startswith("{") \
+    return (
+        [f for r in json.loads(out)["files"] for f in r["findings"]]
+        if out.strip().startswith("{")
         else json.loads(out)
+    )
 
 
 # ------------------------------------------------------------------ humanoid: reading maps
@@ -121,9 +194,14 @@ def test_vrm1_map_is_the_files_own():
     assert got["source"] == "VRMC_vrm"
     assert {b: v["node"] for b, v in got["bones"].items()} == real_map(doc)
     assert list(got["bones"]) == [b for b in BONE_NAMES if b in got["bones"]]  # spec order
-    assert all(v["name"] == doc["nodes"][v["node"]]["name"] and v["confidence"] == 1.0 for v in got["bones"].values())
+    assert all(
+        v["name"] == doc["nodes"][v["node"]]["name"] and v["confidence"] == 1.0
+        for v in got["bones"].values()
+    )
     assert got["missing_required"] == []
-    joints = {j for s in doc.get("skins", []) for j in s["joints"]}  # the sample has no skin: no joints
+    joints = {
+        j for s in doc.get("skins", []) for j in s["joints"]
+    }  # the sample has no skin: no joints
     assert set(got["unmapped_joints"]) == joints - set(real_map(doc).values())
 
 
@@ -143,7 +221,10 @@ def test_vrma_map():
     doc, _ = split(need(VRMA))
     got = humanoid_json(VRMA)
     assert got["source"] == "VRMC_vrm_animation"
-    want = {b: e["node"] for b, e in doc["extensions"]["VRMC_vrm_animation"]["humanoid"]["humanBones"].items()}
+    want = {
+        b: e["node"]
+        for b, e in doc["extensions"]["VRMC_vrm_animation"]["humanoid"]["humanBones"].items()
+    }
     assert {b: v["node"] for b, v in got["bones"].items()} == want
 
 
@@ -161,7 +242,9 @@ def test_table_output_and_o_writes_the_json(tmp_path):
 
 def test_map_file_completes_an_automatic_map(tmp_path):
     doc, binary = split(need(VRM1))
-    bare = write(tmp_path, "bare.glb", stripped(doc, {i: f"j{i}" for i in range(len(doc["nodes"]))}), binary)
+    bare = write(
+        tmp_path, "bare.glb", stripped(doc, {i: f"j{i}" for i in range(len(doc["nodes"]))}), binary
+    )
     auto = humanoid_json(bare)
     assert auto["source"] == "auto"
     # a map file for what the skeleton alone cannot know: put leftEye on the right eye's node, as a user might
@@ -171,25 +254,42 @@ def test_map_file_completes_an_automatic_map(tmp_path):
     assert got["source"] == "map"
     assert got["bones"]["leftEye"] == {"node": 1, "name": "j1", "confidence": 1.0, "method": "map"}
     assert got["bones"]["jaw"]["node"] == 2
-    assert {b: v["node"] for b, v in got["bones"].items() if b not in ("leftEye", "jaw")} == \
-        {b: v["node"] for b, v in auto["bones"].items() if b not in ("leftEye", "jaw")}
+    assert {b: v["node"] for b, v in got["bones"].items() if b not in ("leftEye", "jaw")} == {
+        b: v["node"] for b, v in auto["bones"].items() if b not in ("leftEye", "jaw")
+    }
     # what -o wrote, --map reads back unchanged
     o = tmp_path / "real.json"
     assert run("humanoid", str(VRM1), "-o", str(o))[0] == 0
-    assert {b: v["node"] for b, v in humanoid_json(bare, "--map", o)["bones"].items()} == real_map(doc)
+    assert {b: v["node"] for b, v in humanoid_json(bare, "--map", o)["bones"].items()} == real_map(
+        doc
+    )
 
 
-@pytest.mark.parametrize("content, message", [
-    ("{", "invalid JSON"), ('{"bones": {"wing": 1}}', "'wing' is not a VRM 1.0 humanoid bone"),
-    ('{"bones": {"hips": 9999}}', "node 9999 is not a node index"), ('{"bones": []}', "\"bones\" object"),
-    ('{"bones": {"hips": {"name": "nope"}}}', "no node named 'nope'")])
+@pytest.mark.parametrize(
+    "content, message",
+    [
+        ("{", "invalid JSON"),
+        ('{"bones": {"wing": 1}}', "'wing' is not a VRM 1.0 humanoid bone"),
+        ('{"bones": {"hips": 9999}}', "node 9999 is not a node index"),
+        ('{"bones": []}', '"bones" object'),
+        ('{"bones": {"hips": {"name": "nope"}}}', "no node named 'nope'"),
+    ],
+)
 def test_bad_map_files_are_one_line_errors(tmp_path, content, message):
     m = tmp_path / "m.json"
     m.write_text(content)
-    for cmd in (["humanoid", str(need(VRM1)), "--map", str(m)], ["check", str(VRM1), "--map", str(m)]):
+    for cmd in (
+        ["humanoid", str(need(VRM1)), "--map", str(m)],
+        ["check", str(VRM1), "--map", str(m)],
+    ):
         code, out, err = run(*cmd)
         if cmd[0] == "humanoid":
-            assert code == 2 and err.count("\n") == 1 and err.startswith("skelcli: error: ") and message in err, err
+            assert (
+                code == 2
+                and err.count("\n") == 1
+                and err.startswith("skelcli: error: ")
+                and message in err
+            ), err
             assert "Traceback" not in err
 
 
@@ -220,8 +320,14 @@ def test_renamed_in_each_convention_recovers_every_named_bone(tmp_path, conv):
 def test_skeleton_alone_places_every_required_bone_with_lower_confidence(tmp_path):
     doc, binary = split(need(VRM1))
     real = real_map(doc)
-    got = humanoid_json(write(tmp_path, "bare.glb", stripped(doc, {i: f"j{i}" for i in range(len(doc["nodes"]))}),
-                              binary))
+    got = humanoid_json(
+        write(
+            tmp_path,
+            "bare.glb",
+            stripped(doc, {i: f"j{i}" for i in range(len(doc["nodes"]))}),
+            binary,
+        )
+    )
     assert got["missing_required"] == []
     for b in REQUIRED:
         assert got["bones"][b]["node"] == real[b], b
@@ -251,8 +357,9 @@ def test_vrm0_made_from_the_sample_is_quiet(tmp_path):
     d = to_v0(doc)
     d["nodes"][-1]["rotation"] = [0.0, 0.0, 0.0, 1.0]
     found = sk7(write(tmp_path, "v0z.vrm", d, binary))
-    assert [(f["code"], f["pointer"]) for f in found] == [("SK720", "/extensions/VRM/humanoid/humanBones/"
-                                                           + str(list(real_map(doc)).index("hips")))]
+    assert [(f["code"], f["pointer"]) for f in found] == [
+        ("SK720", "/extensions/VRM/humanoid/humanBones/" + str(list(real_map(doc)).index("hips")))
+    ]
 
 
 @pytest.mark.parametrize("rel", sorted(PRODUCTION))
@@ -294,7 +401,9 @@ def _bones(doc):
 
 def _turn_round(doc):
     """The whole avatar turned 180° about +Y by a new root node: it faces −Z."""
-    doc["nodes"].append({"name": "turn", "rotation": _turn((0, 1, 0), 180), "children": doc["scenes"][0]["nodes"]})
+    doc["nodes"].append(
+        {"name": "turn", "rotation": _turn((0, 1, 0), 180), "children": doc["scenes"][0]["nodes"]}
+    )
     doc["scenes"][0]["nodes"] = [len(doc["nodes"]) - 1]
 
 
@@ -307,15 +416,24 @@ def _reparent(doc, child, new_parent):
 
 PLANTS = {
     "required-unmapped": (lambda d, m: _bones(d).pop("leftUpperLeg"), [("SK706", PTR[:-1])]),
-    "two-bones-one-node": (lambda d, m: _bones(d).update(rightEye={"node": m["leftEye"]}),
-                           [("SK704", PTR + "rightEye")]),
+    "two-bones-one-node": (
+        lambda d, m: _bones(d).update(rightEye={"node": m["leftEye"]}),
+        [("SK704", PTR + "rightEye")],
+    ),
     # the hand keeps its local transform under the chest: it moves, so its palm and reach are off too
-    "out-of-subtree": (lambda d, m: _reparent(d, m["leftHand"], m["chest"]), [("SK707", PTR + "leftHand")],
-                       {"SK725", "SK730"}),
-    "negative-scale": (lambda d, m: d["nodes"][m["rightLowerLeg"]].update(scale=[1.0, 1.0, -1.0]),
-                       [("SK709", PTR + "rightLowerLeg")]),
-    "a-pose": (lambda d, m: d["nodes"][m["leftUpperArm"]].update(rotation=_turn((0, 0, 1), -40)),
-               [("SK724", PTR + "leftUpperArm"), ("SK724", PTR + "leftLowerArm")]),
+    "out-of-subtree": (
+        lambda d, m: _reparent(d, m["leftHand"], m["chest"]),
+        [("SK707", PTR + "leftHand")],
+        {"SK725", "SK730"},
+    ),
+    "negative-scale": (
+        lambda d, m: d["nodes"][m["rightLowerLeg"]].update(scale=[1.0, 1.0, -1.0]),
+        [("SK709", PTR + "rightLowerLeg")],
+    ),
+    "a-pose": (
+        lambda d, m: d["nodes"][m["leftUpperArm"]].update(rotation=_turn((0, 0, 1), -40)),
+        [("SK724", PTR + "leftUpperArm"), ("SK724", PTR + "leftLowerArm")],
+    ),
     "facing-minus-z": (lambda d, m: _turn_round(d), [("SK720", PTR + "hips")]),
 }
 
@@ -336,12 +454,25 @@ def test_registry_limits_are_the_tpose_defaults():
     from skelcli.model.humanoid import tpose
     from skelcli.rules import BY_CODE
 
-    want = {"SK720": tpose.FACING_TOLERANCE_DEG, "SK721": tpose.GROUND_TOLERANCE, "SK722": tpose.LEG_TOLERANCE_DEG,
-            "SK723": tpose.TORSO_TOLERANCE_DEG, "SK724": tpose.ARM_TOLERANCE_DEG, "SK725": tpose.PALM_TOLERANCE_DEG,
-            "SK731": tpose.MIRROR_TOLERANCE, "SK730": 0.05}
+    want = {
+        "SK720": tpose.FACING_TOLERANCE_DEG,
+        "SK721": tpose.GROUND_TOLERANCE,
+        "SK722": tpose.LEG_TOLERANCE_DEG,
+        "SK723": tpose.TORSO_TOLERANCE_DEG,
+        "SK724": tpose.ARM_TOLERANCE_DEG,
+        "SK725": tpose.PALM_TOLERANCE_DEG,
+        "SK731": tpose.MIRROR_TOLERANCE,
+        "SK730": 0.05,
+    }
     assert {c: BY_CODE[c].limit for c in want} == want
     for c, v in want.items():  # and the registry's text states the same number
-        shown = f"{v * 100:g} %" if c == "SK730" else f"{v:.0e}".replace("e-0", "e-") if v < 1e-3 else f"{v:g}"
+        shown = (
+            f"{v * 100:g} %"
+            if c == "SK730"
+            else f"{v:.0e}".replace("e-0", "e-")
+            if v < 1e-3
+            else f"{v:g}"
+        )
         assert shown in BY_CODE[c].threshold, (c, shown, BY_CODE[c].threshold)
 
 
@@ -364,6 +495,7 @@ def test_one_leg_longer(tmp_path):
     def longer(d, m):
         n = d["nodes"][m["leftLowerLeg"]]
         n["translation"] = [x * 1.25 for x in n.get("translation", [0, 0, 0])]
+
     found = [f for f in _plant(tmp_path, "leg.vrm", longer) if f["severity"] != "info"]
     assert [(f["code"], f["pointer"]) for f in found] == [("SK730", PTR + "leftUpperLeg")]
     assert found[0]["magnitude"] > 0.01  # the left foot is centimetres further from the hips
@@ -372,11 +504,15 @@ def test_one_leg_longer(tmp_path):
 def test_bad_map_entries_are_findings_with_pointers(tmp_path):
     def bad(d, m):
         _bones(d)["tail"] = {"node": 0}
-        _bones(d)["jaw"] = {"node": 10 ** 6}
+        _bones(d)["jaw"] = {"node": 10**6}
         _bones(d)["rightToes"] = "x"
+
     found = _plant(tmp_path, "bad.vrm", bad)
     assert {(f["code"], f["pointer"]) for f in found} == {
-        ("SK701", PTR + "tail"), ("SK702", PTR + "jaw/node"), ("SK705", PTR + "rightToes")}
+        ("SK701", PTR + "tail"),
+        ("SK702", PTR + "jaw/node"),
+        ("SK705", PTR + "rightToes"),
+    }
 
 
 # ------------------------------------------------------------------ diff and info
@@ -384,14 +520,21 @@ def test_diff_through_humanoid_maps(tmp_path):
     doc, binary = split(need(VRM1))
     real = real_map(doc)
     rev = reverse_table(conventions()["mixamo"])
-    mixamo = write(tmp_path, "mixamo.glb", stripped(doc, {n: rev.get(b, f"x{n}") for b, n in real.items()}), binary)
+    mixamo = write(
+        tmp_path,
+        "mixamo.glb",
+        stripped(doc, {n: rev.get(b, f"x{n}") for b, n in real.items()}),
+        binary,
+    )
     code, out, _ = run("diff", str(VRM1), str(mixamo), "--json")
     assert code == 1 and json.loads(out)["verdict"] == "incompatible"  # by name: nothing matches
     code, out, _ = run("diff", str(VRM1), str(mixamo), "--humanoid", "--json")
     rep = json.loads(out)
     assert code == 0 and rep["verdict"] == "identical", out
     assert rep["humanoid"] == {"a": "VRMC_vrm", "b": "auto", "only_a": [], "only_b": []}
-    assert [j["name"] for j in rep["joints"]][:2] == ["hips", "spine"] and len(rep["joints"]) == len(real)
+    assert [j["name"] for j in rep["joints"]][:2] == ["hips", "spine"] and len(
+        rep["joints"]
+    ) == len(real)
     # both files with a map: matched bone by bone without asking; bones only one side has are named
     d = json.loads(json.dumps(doc))
     del _bones(d)["leftToes"]
@@ -401,7 +544,9 @@ def test_diff_through_humanoid_maps(tmp_path):
     assert rep["humanoid"]["only_a"] == ["leftToes"] and rep["verdict"] == "incompatible"
     code, out, _ = run("diff", str(VRM1), str(fewer))
     assert "joints matched through the humanoid maps" in out
-    assert next(line for line in out.splitlines() if "leftToes" in line).endswith("leftToes  [missing in B]")
+    assert next(line for line in out.splitlines() if "leftToes" in line).endswith(
+        "leftToes  [missing in B]"
+    )
 
 
 def test_diff_through_maps_sees_a_changed_bone(tmp_path):
@@ -420,8 +565,18 @@ def test_info_shows_source_and_coverage():
     code, out, _ = run("info", str(VRM1), "--json")
     h = json.loads(out)["humanoid"]
     real = real_map(doc)
-    assert h == {"source": "VRMC_vrm", "bones": len(real), "of": 55, "required": sum(b in REQUIRED for b in real),
-                 "required_of": 15, "missing_required": [], "problems": 0}
+    assert h == {
+        "source": "VRMC_vrm",
+        "bones": len(real),
+        "of": 55,
+        "required": sum(b in REQUIRED for b in real),
+        "required_of": 15,
+        "missing_required": [],
+        "problems": 0,
+    }
     code, out, _ = run("info", str(VRM1))
     assert "humanoid map: VRMC_vrm, 15/15 required bones, 53/55 in all" in out
-    assert json.loads(run("info", str(need(PROD / "RaylibRobot/robot.glb")), "--json")[1])["humanoid"] is None
+    assert (
+        json.loads(run("info", str(need(PROD / "RaylibRobot/robot.glb")), "--json")[1])["humanoid"]
+        is None
+    )

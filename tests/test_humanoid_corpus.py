@@ -1,4 +1,5 @@
 """Real files: the VRM 1.0 sample and the VRMA of the shared corpus."""
+
 from __future__ import annotations
 
 import json
@@ -25,7 +26,7 @@ def glb_json(path: Path) -> dict:
     assert magic == 0x46546C67
     length, kind = struct.unpack_from("<II", data, 12)
     assert kind == 0x4E4F534A
-    return json.loads(data[20:20 + length].decode("utf-8"))
+    return json.loads(data[20 : 20 + length].decode("utf-8"))
 
 
 def local_matrix(node: dict) -> np.ndarray:
@@ -33,9 +34,13 @@ def local_matrix(node: dict) -> np.ndarray:
     if "matrix" in node:
         return np.array(node["matrix"], dtype=np.float64).reshape(4, 4).T
     x, y, z, w = node.get("rotation", [0, 0, 0, 1])
-    r = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                  [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                  [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+    r = np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
     m = np.eye(4)
     m[:3, :3] = r * np.array(node.get("scale", [1, 1, 1]), dtype=np.float64)
     m[:3, 3] = node.get("translation", [0, 0, 0])
@@ -97,8 +102,11 @@ def test_vrm1_sample_is_a_clean_tpose():
     assert violations(measures) == []
     facing = [m.value for m in measures if m.name == "facing"]
     assert facing == [pytest.approx(0, abs=1e-3)]
-    assert [m.value for m in measure_all(hmap.bones, _by_node(order, world), "0.x")
-            if m.name == "facing"] == [pytest.approx(180, abs=1e-3)]
+    assert [
+        m.value
+        for m in measure_all(hmap.bones, _by_node(order, world), "0.x")
+        if m.name == "facing"
+    ] == [pytest.approx(180, abs=1e-3)]
 
 
 def test_vrma_reads_its_humanoid():
@@ -117,8 +125,16 @@ def test_vrm0_copy_of_the_sample_gives_the_same_map():
     real = read_map(gltf).bones
     v0 = {k: v for k, v in gltf.items() if k not in ("extensions", "extensionsUsed")}
     v0["extensionsUsed"] = ["VRM"]
-    v0["extensions"] = {"VRM": {"humanoid": {"humanBones": [
-        {"bone": V1_TO_V0[b], "node": n, "useDefaultValues": True} for b, n in real.items()]}}}
+    v0["extensions"] = {
+        "VRM": {
+            "humanoid": {
+                "humanBones": [
+                    {"bone": V1_TO_V0[b], "node": n, "useDefaultValues": True}
+                    for b, n in real.items()
+                ]
+            }
+        }
+    }
     hmap = read_map(v0)
     assert hmap.source == "VRM" and hmap.problems == [] and hmap.bones == real
     both = dict(gltf, extensions={**gltf["extensions"], **v0["extensions"]})

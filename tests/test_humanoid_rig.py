@@ -1,4 +1,5 @@
 """A hand-built humanoid rig (numpy) and the T-pose measures taken on it."""
+
 from __future__ import annotations
 
 import math
@@ -8,17 +9,41 @@ import pytest
 
 from skelcli.model.humanoid.bones import BONE_NAMES, PARENT
 from skelcli.model.humanoid.tpose import (
-    ARM_TOLERANCE_DEG, CYCLE, MISSING_PARENT, MISSING_REQUIRED, NOT_DESCENDANT, Measure,
-    body_height, check_hierarchy, measure_all, scale_measures, violations)
+    ARM_TOLERANCE_DEG,
+    CYCLE,
+    MISSING_PARENT,
+    MISSING_REQUIRED,
+    NOT_DESCENDANT,
+    Measure,
+    body_height,
+    check_hierarchy,
+    measure_all,
+    scale_measures,
+    violations,
+)
 from skelcli.model.humanoid.vrm import BAD_NODE, SHARED_NODE
 
 # Rest positions of a VRM 1.0 T-pose facing +Z (the character's left is +X),
 # hips at y = 1, toes on the ground.
-_CENTRE = {"hips": (0, 1.0, 0), "spine": (0, 1.1, 0), "chest": (0, 1.25, 0),
-           "upperChest": (0, 1.38, 0), "neck": (0, 1.5, 0), "head": (0, 1.6, 0)}
-_LEFT = {"Eye": (0.03, 1.68, 0.08), "UpperLeg": (0.09, 0.95, 0), "LowerLeg": (0.09, 0.5, 0),
-         "Foot": (0.09, 0.08, 0), "Toes": (0.09, 0.0, 0.12), "Shoulder": (0.03, 1.42, 0),
-         "UpperArm": (0.15, 1.42, 0), "LowerArm": (0.42, 1.42, 0), "Hand": (0.68, 1.42, 0)}
+_CENTRE = {
+    "hips": (0, 1.0, 0),
+    "spine": (0, 1.1, 0),
+    "chest": (0, 1.25, 0),
+    "upperChest": (0, 1.38, 0),
+    "neck": (0, 1.5, 0),
+    "head": (0, 1.6, 0),
+}
+_LEFT = {
+    "Eye": (0.03, 1.68, 0.08),
+    "UpperLeg": (0.09, 0.95, 0),
+    "LowerLeg": (0.09, 0.5, 0),
+    "Foot": (0.09, 0.08, 0),
+    "Toes": (0.09, 0.0, 0.12),
+    "Shoulder": (0.03, 1.42, 0),
+    "UpperArm": (0.15, 1.42, 0),
+    "LowerArm": (0.42, 1.42, 0),
+    "Hand": (0.68, 1.42, 0),
+}
 _FINGER_Z = {"Index": 0.03, "Middle": 0.01, "Ring": -0.01, "Little": -0.03}
 
 
@@ -47,7 +72,7 @@ def rest_positions(arm_angle: float = 0.0, left_leg_scale: float = 1.0) -> dict[
         pivot = pos[side + "UpperArm"].copy()
         rot = rot_z(-sx * a)
         for b in list(pos):
-            if b.startswith(side) and b[len(side):].startswith(ARM_BONES):
+            if b.startswith(side) and b[len(side) :].startswith(ARM_BONES):
                 pos[b] = pivot + rot @ (pos[b] - pivot)
     pivot = pos["leftUpperLeg"].copy()
     for b in list(pos):
@@ -71,8 +96,13 @@ def rot_z(a: float) -> np.ndarray:
     return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
 
 
-def build_rig(pos: dict[str, np.ndarray] | None = None, *, turn: float = 0.0,
-              extras: bool = False, exclude: tuple[str, ...] = ()):
+def build_rig(
+    pos: dict[str, np.ndarray] | None = None,
+    *,
+    turn: float = 0.0,
+    extras: bool = False,
+    exclude: tuple[str, ...] = (),
+):
     """Joint arrays for a rig: (names, parents, world (N,4,4), bone -> joint).
 
     The joints are the humanoid bones (named after them) under a ``root`` at
@@ -95,10 +125,12 @@ def build_rig(pos: dict[str, np.ndarray] | None = None, *, turn: float = 0.0,
         parents.append(index[up] if up else 0)
         points.append(pos[b])
     if extras:
+
         def leaf(name: str, parent: str, p) -> None:
             names.append(name)
             parents.append(index[parent])
             points.append(np.asarray(p, float))
+
         for s in ("left", "right"):
             for a, b in (("UpperArm", "LowerArm"), ("UpperLeg", "LowerLeg"), ("LowerArm", "Hand")):
                 if s + a in pos and s + b in pos:
@@ -128,8 +160,10 @@ def test_tpose_is_clean():
     assert by_name(ms, "ground-offset")["leftToes"] == pytest.approx(0, abs=1e-12)
     tilt = by_name(ms, "arm-tilt")
     assert len(tilt) == 4 and max(tilt.values()) == pytest.approx(0, abs=1e-9)
-    assert by_name(ms, "palm-tilt") == {"leftHand": pytest.approx(0, abs=1e-9),
-                                        "rightHand": pytest.approx(0, abs=1e-9)}
+    assert by_name(ms, "palm-tilt") == {
+        "leftHand": pytest.approx(0, abs=1e-9),
+        "rightHand": pytest.approx(0, abs=1e-9),
+    }
     # hips->head 0.6 plus the leg hip->knee->ankle 0.45 + 0.42
     assert body_height(index, world) == pytest.approx(0.6 + 0.87)
 
@@ -158,8 +192,9 @@ def test_rig_facing_minus_z_is_180_degrees():
     ms = measure_all(index, world)
     assert by_name(ms, "facing")["hips"] == pytest.approx(180, abs=1e-6)
     for version in ("0.x", "0.0", "VRM"):
-        assert by_name(measure_all(index, world, version), "facing")["hips"] == \
-            pytest.approx(0, abs=1e-6)
+        assert by_name(measure_all(index, world, version), "facing")["hips"] == pytest.approx(
+            0, abs=1e-6
+        )
     # turned, not mirrored: the toes turned too, so every left bone is still on the left
     assert min(by_name(ms, "mirror-side").values()) > 0
 
@@ -187,7 +222,9 @@ def test_mirrored_arms_are_found():
     pos = rest_positions()
     swapped = {}
     for b, p in pos.items():
-        if b[4 if b.startswith("left") else 5:].startswith(ARM_BONES) and b.startswith(("left", "right")):
+        if b[4 if b.startswith("left") else 5 :].startswith(ARM_BONES) and b.startswith(
+            ("left", "right")
+        ):
             other = ("right" + b[4:]) if b.startswith("left") else ("left" + b[5:])
             swapped[other] = p
         else:
@@ -208,7 +245,9 @@ def test_palms_forward_is_90_degrees():
     for side in ("left", "right"):
         pivot = pos[side + "Hand"].copy()
         for b in list(pos):
-            if b.startswith(side) and b[len(side):].startswith(("Thumb", "Index", "Middle", "Ring", "Little")):
+            if b.startswith(side) and b[len(side) :].startswith(
+                ("Thumb", "Index", "Middle", "Ring", "Little")
+            ):
                 pos[b] = pivot + rot_x(math.radians(90)) @ (pos[b] - pivot)
     _n, _p, world, index = build_rig(pos)
     palms = by_name(measure_all(index, world), "palm-tilt")
@@ -221,8 +260,12 @@ def test_leaning_torso_and_floating_rig():
     pivot = pos["hips"].copy()
     lean = rot_x(math.radians(20))
     for b in list(pos):
-        if not b[4 if b.startswith("left") else 5 if b.startswith("right") else 0:].startswith(
-                LEG_BONES) and b != "hips":
+        if (
+            not b[4 if b.startswith("left") else 5 if b.startswith("right") else 0 :].startswith(
+                LEG_BONES
+            )
+            and b != "hips"
+        ):
             pos[b] = pivot + lean @ (pos[b] - pivot)
     pos = {b: p + [0.0, 0.3, 0.0] for b, p in pos.items()}
     _n, _p, world, index = build_rig(pos)
@@ -230,7 +273,9 @@ def test_leaning_torso_and_floating_rig():
     tilt = by_name(ms, "torso-tilt")
     assert tilt["spine"] == pytest.approx(20, abs=1e-6)
     assert tilt["hips"] == pytest.approx(20, abs=1e-6)
-    assert by_name(ms, "ground-offset")["leftToes"] == pytest.approx(0.3 / body_height(index, world))
+    assert by_name(ms, "ground-offset")["leftToes"] == pytest.approx(
+        0.3 / body_height(index, world)
+    )
     names = {m.name for m in violations(ms)}
     assert {"torso-tilt", "ground-offset", "facing"} <= names
 
@@ -263,7 +308,7 @@ def test_check_hierarchy_clean():
 def test_check_hierarchy_problems():
     parent_of, index = _parent_of_node()
     bones = dict(index)
-    del bones["chest"]                    # upperChest needs its parent
+    del bones["chest"]  # upperChest needs its parent
     bones["leftHand"] = index["rightLowerArm"]  # now shares a node
     ptrs = {b: f"/p/{b}" for b in bones}
     probs = check_hierarchy(bones, parent_of, ptrs)
@@ -284,13 +329,15 @@ def test_check_hierarchy_skips_absent_parent_bones():
     parent_of[index["leftFoot"]] = index["rightLowerLeg"]
     probs = check_hierarchy(bones, parent_of)
     assert [(p.kind, p.params["bone"], p.params["parent"]) for p in probs] == [
-        (NOT_DESCENDANT, "leftFoot", "leftLowerLeg")]
+        (NOT_DESCENDANT, "leftFoot", "leftLowerLeg")
+    ]
 
 
 def test_check_hierarchy_bad_input():
     parent_of, index = _parent_of_node()
-    probs = check_hierarchy({"hips": 10_000, "spine": True, "head": index["head"]}, parent_of,
-                            root_pointer="/h")
+    probs = check_hierarchy(
+        {"hips": 10_000, "spine": True, "head": index["head"]}, parent_of, root_pointer="/h"
+    )
     kinds = [p.kind for p in probs]
     assert kinds.count(BAD_NODE) == 2 and MISSING_REQUIRED in kinds
     loop = list(parent_of)

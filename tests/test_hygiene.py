@@ -1,4 +1,5 @@
 """The test-suite's own guards: the checkout guard of conftest.py sees every kind of write."""
+
 from __future__ import annotations
 
 import os
@@ -19,8 +20,12 @@ def test_checkout_guard_sees_new_changed_and_deleted_files(tmp_path):
     os.utime(tmp_path / "a.txt", ns=(st.st_atime_ns, st.st_mtime_ns + 1))  # same bytes, rewritten
     (tmp_path / "__pycache__" / "x.pyc").write_bytes(b"ignored")
     (tmp_path / "_fkc.cpython-311-x86_64-linux-gnu.so").write_bytes(b"ignored")
-    assert _changes(before, _tree_state(tmp_path)) == ["new      c.txt", "new      empty/",
-                                                         "deleted  b.txt", "modified a.txt"]
+    assert _changes(before, _tree_state(tmp_path)) == [
+        "new      c.txt",
+        "new      empty/",
+        "deleted  b.txt",
+        "modified a.txt",
+    ]
 
 
 def _load_builder(path, name):
@@ -51,8 +56,9 @@ def test_generated_fixtures_rebuild_byte_identically(tmp_path, monkeypatch):
         committed = sorted(p.name for p in (FIXTURES / sub).iterdir() if p.name != "build.py")
         assert built == committed, sub
         for name in built:
-            assert (tmp_path / sub / name).read_bytes() == (FIXTURES / sub / name).read_bytes(), \
+            assert (tmp_path / sub / name).read_bytes() == (FIXTURES / sub / name).read_bytes(), (
                 f"fixtures/{sub}/{name} differs: rerun its build.py"
+            )
 
 
 def test_commands_run_without_pygltflib(tmp_path):
@@ -62,15 +68,24 @@ def test_commands_run_without_pygltflib(tmp_path):
 
     from conftest import GEN
 
-    code = ("import sys; sys.modules['pygltflib'] = None\n"  # `import pygltflib` now raises
-            "from skelcli.cli import main\n"
-            "sys.argv = ['skelcli'] + sys.argv[1:]\n"
-            "main()\n")
+    code = (
+        "import sys; sys.modules['pygltflib'] = None\n"  # `import pygltflib` now raises
+        "from skelcli.cli import main\n"
+        "sys.argv = ['skelcli'] + sys.argv[1:]\n"
+        "main()\n"
+    )
     out = tmp_path / "w.npy"
-    for args in (["tree", GEN / "chain.gltf", "--json"], ["fk", GEN / "accessors.glb", "-f", "npy", "-o", out],
-                 ["check", GEN / "shuffled.gltf", "-f", "json"]):
-        r = subprocess.run([sys.executable, "-c", code, *map(str, args)], capture_output=True, text=True,
-                           timeout=120)
+    for args in (
+        ["tree", GEN / "chain.gltf", "--json"],
+        ["fk", GEN / "accessors.glb", "-f", "npy", "-o", out],
+        ["check", GEN / "shuffled.gltf", "-f", "json"],
+    ):
+        r = subprocess.run(
+            [sys.executable, "-c", code, *map(str, args)],
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
         assert r.returncode in (0, 1) and r.stderr == "", (args, r.stderr)
     import numpy as np
 

@@ -1,4 +1,5 @@
 """skelcli info: numbers against values worked out by hand on small fixtures, and real models."""
+
 from __future__ import annotations
 
 import json
@@ -31,19 +32,51 @@ def weighted_rig(tmp_path):
     doc, binary = rig(4)
     b = Builder()
     b.json = doc
-    b.buf.data, b.buf.views, b.buf.accessors = bytearray(binary), doc["bufferViews"], doc["accessors"]
+    b.buf.data, b.buf.views, b.buf.accessors = (
+        bytearray(binary),
+        doc["bufferViews"],
+        doc["accessors"],
+    )
     del b.json["buffers"]
     pos = b.accessor(np.zeros((5, 3)))
-    j0 = b.accessor(np.array([[0, 0, 0, 0], [0, 1, 0, 0], [0, 1, 2, 0], [0, 1, 2, 3], [0, 1, 2, 3]], dtype="u1"))
-    w0 = b.accessor(np.array([[1, 0, 0, 0], [.5, .5, 0, 0], [.2, .3, .5, 0], [.25, .25, .25, .25],
-                              [.1, .1, .1, .1]], dtype=float))
+    j0 = b.accessor(
+        np.array([[0, 0, 0, 0], [0, 1, 0, 0], [0, 1, 2, 0], [0, 1, 2, 3], [0, 1, 2, 3]], dtype="u1")
+    )
+    w0 = b.accessor(
+        np.array(
+            [
+                [1, 0, 0, 0],
+                [0.5, 0.5, 0, 0],
+                [0.2, 0.3, 0.5, 0],
+                [0.25, 0.25, 0.25, 0.25],
+                [0.1, 0.1, 0.1, 0.1],
+            ],
+            dtype=float,
+        )
+    )
     j1 = b.accessor(np.array([[0, 0, 0, 0]] * 4 + [[1, 2, 3, 0]], dtype="u1"))
-    w1 = b.accessor(np.array([[0, 0, 0, 0]] * 4 + [[.3, .3, 0, 0]], dtype=float))
+    w1 = b.accessor(np.array([[0, 0, 0, 0]] * 4 + [[0.3, 0.3, 0, 0]], dtype=float))
     p2, p1 = b.accessor(np.zeros((2, 3))), b.accessor(np.zeros((1, 3)))
     b.json["meshes"] = [
-        {"name": "skinned", "primitives": [{"attributes": {"POSITION": pos, "JOINTS_0": j0, "WEIGHTS_0": w0,
-                                                           "JOINTS_1": j1, "WEIGHTS_1": w1}}]},
-        {"name": "prop", "primitives": [{"attributes": {"POSITION": p2}}, {"attributes": {"POSITION": p1}}]}]
+        {
+            "name": "skinned",
+            "primitives": [
+                {
+                    "attributes": {
+                        "POSITION": pos,
+                        "JOINTS_0": j0,
+                        "WEIGHTS_0": w0,
+                        "JOINTS_1": j1,
+                        "WEIGHTS_1": w1,
+                    }
+                }
+            ],
+        },
+        {
+            "name": "prop",
+            "primitives": [{"attributes": {"POSITION": p2}}, {"attributes": {"POSITION": p1}}],
+        },
+    ]
     body = next(i for i, n in enumerate(b.json["nodes"]) if n["name"] == "body")
     b.json["nodes"][body]["mesh"] = 0
     b.json["nodes"].append({"name": "propnode", "mesh": 1})
@@ -60,9 +93,15 @@ def test_info_numbers_by_hand(tmp_path):
     assert skin["joints"] == 4 and skin["nodes"] == 4 and skin["depth"] == 4
     assert skin["roots"] == ["joint0"] and skin["non_joint_nodes"] == []
     assert skin["skeleton"] is None and skin["inverse_bind_matrices"] is True
-    assert skin["bone_length"] == pytest.approx([1.0, 1.0])  # each joint one unit along its parent's y
+    assert skin["bone_length"] == pytest.approx(
+        [1.0, 1.0]
+    )  # each joint one unit along its parent's y
     (anim,) = rep["animations"]
-    assert anim["name"] == "bend" and anim["duration"] == 1.0 and (anim["start"], anim["end"]) == (0.0, 1.0)
+    assert (
+        anim["name"] == "bend"
+        and anim["duration"] == 1.0
+        and (anim["start"], anim["end"]) == (0.0, 1.0)
+    )
     assert anim["channels"] == {"translation": 1, "rotation": 1, "scale": 0, "weights": 0}
     assert anim["interpolations"] == ["LINEAR", "STEP"]
     assert anim["keys"] == 6  # two samplers of three keys
@@ -70,7 +109,10 @@ def test_info_numbers_by_hand(tmp_path):
     m0, m1 = rep["meshes"]
     assert (m0["vertices"], m0["skins"], m0["max_influences"], m0["primitives"]) == (5, [0], 6, 1)
     assert (m1["vertices"], m1["skins"], m1["max_influences"], m1["primitives"]) == (3, [], None, 2)
-    assert rep["extensions"] == {"used": ["EXT_foo", "KHR_materials_unlit"], "required": ["KHR_materials_unlit"]}
+    assert rep["extensions"] == {
+        "used": ["EXT_foo", "KHR_materials_unlit"],
+        "required": ["KHR_materials_unlit"],
+    }
     assert rep["nodes"] == 7 and rep["scenes"] == 1
 
 
@@ -79,18 +121,32 @@ def test_info_table_is_aligned_and_holds_the_numbers(tmp_path):
     assert r.exit_code == 0
     lines = r.output.splitlines()
     assert lines[0].startswith("weighted.gltf: glTF 2.0, 7 nodes, 1 scene")
-    assert lines[1] == "extensions used: EXT_foo, KHR_materials_unlit; required: KHR_materials_unlit"
+    assert (
+        lines[1] == "extensions used: EXT_foo, KHR_materials_unlit; required: KHR_materials_unlit"
+    )
     k = lines.index("skins (1)")
     head, row = lines[k + 1], lines[k + 2]
     assert head.split()[:5] == ["#", "name", "joints", "nodes", "depth"]
     assert row.split()[:5] == ["0", "rig", "4", "4", "4"] and row.endswith("1 .. 1")
     # right-aligned numbers end under their header
-    assert row[:head.index("joints") + len("joints")].endswith("4")
+    assert row[: head.index("joints") + len("joints")].endswith("4")
     m = lines.index("meshes (2)")
     assert lines[m + 2].split() == ["0", "skinned", "1", "5", "0", "6"]
     assert lines[m + 3].split() == ["1", "prop", "2", "3", "-", "-"]
     a = lines.index("animations (1)")
-    assert lines[a + 2].split() == ["0", "bend", "1", "1", "1", "0", "0", "LINEAR,", "STEP", "6", "2"]
+    assert lines[a + 2].split() == [
+        "0",
+        "bend",
+        "1",
+        "1",
+        "1",
+        "0",
+        "0",
+        "LINEAR,",
+        "STEP",
+        "6",
+        "2",
+    ]
 
 
 def test_info_output_is_atomic_and_never_over_the_input(tmp_path):
@@ -132,7 +188,11 @@ def test_fox_against_an_independent_reading():
     assert rep["meshes"][0]["vertices"] == g.accessors[prim.attributes.POSITION].count == 1728
     assert rep["meshes"][0]["max_influences"] == int((weights > 0).sum(1).max())
     for a, anim in zip(rep["animations"], g.animations):
-        times = [t for s in anim.samplers for t in (g.accessors[s.input].min[0], g.accessors[s.input].max[0])]
+        times = [
+            t
+            for s in anim.samplers
+            for t in (g.accessors[s.input].min[0], g.accessors[s.input].max[0])
+        ]
         assert a["duration"] == pytest.approx(max(times) - min(times), abs=1e-6)
         assert a["keys"] == sum(g.accessors[s.input].count for s in anim.samplers)
         assert sum(a["channels"].values()) == len(anim.channels)
@@ -149,8 +209,9 @@ def test_every_real_model(tmp_path):
         for s, skin in zip(rep["skins"], doc.get("skins", [])):
             assert s["joints"] == len(set(skin["joints"]))
         for m, mesh in zip(rep["meshes"], doc.get("meshes", [])):
-            assert m["vertices"] == sum(doc["accessors"][p["attributes"]["POSITION"]]["count"]
-                                        for p in mesh["primitives"])
+            assert m["vertices"] == sum(
+                doc["accessors"][p["attributes"]["POSITION"]]["count"] for p in mesh["primitives"]
+            )
         assert run("info", path).exit_code == 0
 
 
@@ -160,5 +221,5 @@ def gltf_doc(path) -> dict:
     raw = path.read_bytes()
     if raw[:4] == b"glTF":
         n = struct.unpack_from("<I", raw, 12)[0]
-        raw = raw[20:20 + n]
+        raw = raw[20 : 20 + n]
     return json.loads(raw)

@@ -8,6 +8,7 @@
 - ``skelcli --version`` names the kernel's state: active / not built / disabled by SKELCLI_NO_EXT=1.
 Kernel-only tests skip with a reason when the kernel is not built (or switched off).
 """
+
 from __future__ import annotations
 
 import json
@@ -52,32 +53,78 @@ NF = 3; FM = np.zeros((NF, 4, 4)); FO = np.empty((NF, 6)); MO = np.empty((NF, 3)
 
 SIGNATURES = {  # name: [(argument expression, kind)]; kinds: f (float64 in), o (float64 out), i (int64), n (size)
     "solve": [("W", "o"), ("L", "f"), ("P", "i"), ("R", "f"), ("F", "n"), ("N", "n")],
-    "compose": [("O", "o"), ("T", "f"), ("Q", "f"), ("S", "f"), ("COLS", "i"), ("F", "n"), ("N", "n"), ("K", "n")],
-    "sample": [("KT", "f"), ("V", "f"), ("TT", "f"), ("OUT", "o"), ("0", "n"), ("0", "n"), ("NK", "n"),
-               ("C", "n"), ("NT", "n")],
+    "compose": [
+        ("O", "o"),
+        ("T", "f"),
+        ("Q", "f"),
+        ("S", "f"),
+        ("COLS", "i"),
+        ("F", "n"),
+        ("N", "n"),
+        ("K", "n"),
+    ],
+    "sample": [
+        ("KT", "f"),
+        ("V", "f"),
+        ("TT", "f"),
+        ("OUT", "o"),
+        ("0", "n"),
+        ("0", "n"),
+        ("NK", "n"),
+        ("C", "n"),
+        ("NT", "n"),
+    ],
     "frames": [("FM", "f"), ("FO", "o"), ("NF", "n")],
     "mismatch": [("FM", "f"), ("MO", "o"), ("NF", "n")],
 }
 
 SIZE_SUBS = {  # replacement: what it probes
-    "-1": "negative", "-2**64": "negative, beyond int64", "2**63": "beyond Py_ssize_t", "2**64": "beyond uint64",
-    "2**62": "a product that overflows", "2**57 + 1": "the issue's segfault", "2**55": "a product that fits, too big",
-    "{v} + 1": "one too many", "1.0": "a float", "'2'": "a str", "None": "None", "True and 2**70": "a huge int",
+    "-1": "negative",
+    "-2**64": "negative, beyond int64",
+    "2**63": "beyond Py_ssize_t",
+    "2**64": "beyond uint64",
+    "2**62": "a product that overflows",
+    "2**57 + 1": "the issue's segfault",
+    "2**55": "a product that fits, too big",
+    "{v} + 1": "one too many",
+    "1.0": "a float",
+    "'2'": "a str",
+    "None": "None",
+    "True and 2**70": "a huge int",
 }
 BUFFER_SUBS = {  # kind -> replacements (what it probes)
-    "f": {"{v}.astype(np.float32)": "float32", "{v}.astype(np.int64)": "int64 for float64",
-          "{v}.astype('>f8')": "big-endian float64", "{v}.astype(np.complex128)": "complex",
-          "{v}.view(np.uint8)": "bytes view", "gap({v})": "not contiguous", "{v}.tolist()": "a list, no buffer",
-          "{v}.ravel()[:-1]": "one value short", "np.append({v}, 0.0)": "one value more",
-          "np.zeros({v}.size, dtype=[('a', '<f8')])": "a structured dtype", "None": "None",
-          "memoryview({v}.tobytes())": "raw bytes"},
-    "i": {"{v}.astype(np.int32)": "int32", "{v}.astype(np.float64)": "float64 for int64",
-          "{v}.astype(np.uint64)": "uint64", "{v}.astype('>i8')": "big-endian int64", "gap({v})": "not contiguous",
-          "{v}[:-1]": "one value short", "np.append({v}, 0)": "one value more", "{v}.tolist()": "a list",
-          "None": "None"},
+    "f": {
+        "{v}.astype(np.float32)": "float32",
+        "{v}.astype(np.int64)": "int64 for float64",
+        "{v}.astype('>f8')": "big-endian float64",
+        "{v}.astype(np.complex128)": "complex",
+        "{v}.view(np.uint8)": "bytes view",
+        "gap({v})": "not contiguous",
+        "{v}.tolist()": "a list, no buffer",
+        "{v}.ravel()[:-1]": "one value short",
+        "np.append({v}, 0.0)": "one value more",
+        "np.zeros({v}.size, dtype=[('a', '<f8')])": "a structured dtype",
+        "None": "None",
+        "memoryview({v}.tobytes())": "raw bytes",
+    },
+    "i": {
+        "{v}.astype(np.int32)": "int32",
+        "{v}.astype(np.float64)": "float64 for int64",
+        "{v}.astype(np.uint64)": "uint64",
+        "{v}.astype('>i8')": "big-endian int64",
+        "gap({v})": "not contiguous",
+        "{v}[:-1]": "one value short",
+        "np.append({v}, 0)": "one value more",
+        "{v}.tolist()": "a list",
+        "None": "None",
+    },
 }
-BUFFER_SUBS["o"] = {**BUFFER_SUBS["f"], "ro({v})": "read-only", "{v}.tobytes()": "bytes (read-only)",
-                    "bytearray({v}.tobytes())": "bytearray (format B)"}
+BUFFER_SUBS["o"] = {
+    **BUFFER_SUBS["f"],
+    "ro({v})": "read-only",
+    "{v}.tobytes()": "bytes (read-only)",
+    "bytearray({v}.tobytes())": "bytearray (format B)",
+}
 
 
 def _hostile_cases() -> list[tuple[str, str, str]]:
@@ -92,49 +139,74 @@ def _hostile_cases() -> list[tuple[str, str, str]]:
                 args = [v for v, _ in sig]
                 args[pos] = sub.format(v=value)
                 cases.append((f"{name}-arg{pos}-{probe}", f"K_.{name}({', '.join(args)})", probe))
-    cases += [(f"{name}-{probe}", call, probe) for name, call, probe in [
-        ("solve", "K_.solve(W1, L1, P1, None, 2**57 + 1, 1)", "issue 8"),  # 16 * 8 * (2**57 + 1) wraps to 128
-        ("solve", "K_.solve(W, L, P, None, 2**62, 2**62)", "both sizes huge"),
-        ("solve", "K_.solve(W, L, P, None, F * N, 1)", "same product, other shape"),
-        ("solve", "K_.solve(W, L, P, None, 2**50, N)", "sizes that fit but lie"),
-        ("solve", "K_.solve(W, L, P, R, 2**59, 0)", "root sizes overflow"),
-        ("solve", "K_.solve(W, L, np.array([-1, 0, 2]), None, F, N)", "parents[i] == i"),
-        ("solve", "K_.solve(W, L, np.array([-1, 0, 3]), None, F, N)", "parents[i] > i"),
-        ("solve", "K_.solve(W, L, np.array([-1, -2, 0]), None, F, N)", "parents below -1"),
-        ("solve", "K_.solve(W, L, np.array([-1, 0, -2**63]), None, F, N)", "parents int64 min"),
-        ("solve", "K_.solve(W, W, P, None, F, N)", "out is local"),
-        ("solve", "K_.solve(W, L, W.ravel()[:3].view(np.int64), None, F, N)", "out overlaps parents"),
-        ("solve", "K_.solve(W, L, P, W[0], F, N)", "out overlaps root"),
-        ("solve", "K_.solve(W, L, P)", "too few arguments"),
-        ("compose", "K_.compose(O, T, Q, S, np.array([0, 3]), F, N, K)", "cols[j] == N"),
-        ("compose", "K_.compose(O, T, Q, S, np.array([-1, 0]), F, N, K)", "cols below 0"),
-        ("compose", "K_.compose(O, T, Q, S, COLS, 2**62, N, 2**62)", "F and K huge"),
-        ("compose", "K_.compose(O, T, Q, S, COLS, F, 2**59, K)", "N huge"),
-        ("compose", "K_.compose(O, O[..., :3].copy(), Q, S, COLS, F, N, K)", "t of the wrong size"),
-        ("compose", "K_.compose(O, O.ravel()[:F * K * 3], Q, S, COLS, F, N, K)", "out overlaps t"),
-        ("compose", "K_.compose(O, T, Q, S, O.ravel()[:K].view(np.int64), F, N, K)", "out overlaps cols"),
-        ("sample", "K_.sample(KT, V, TT, OUT, 3, 0, NK, C, NT)", "interp 3"),
-        ("sample", "K_.sample(KT, V, TT, OUT, 0, 2, NK, C, NT)", "rotation 2"),
-        ("sample", "K_.sample(KT, V, TT, OUT, 0, 1, NK, C, NT)", "rotation with 3 channels"),
-        ("sample", "K_.sample(KT, V, TT, OUT, 2, 0, NK, C, NT)", "CUBICSPLINE needs 3n values"),
-        ("sample", "K_.sample(KT[:0], V[:0], TT, OUT, 0, 0, 0, C, NT)", "no keys"),
-        ("sample", "K_.sample(KT, V[:, :0], TT, OUT[:, :0], 0, 0, NK, 0, NT)", "no channels"),
-        ("sample", "K_.sample(KT, V, TT, OUT, 2, 0, 2**61, C, NT)", "3n overflows"),
-        ("sample", "K_.sample(KT, V, TT, OUT, 0, 0, NK, 2**61, NT)", "c overflows"),
-        ("sample", "K_.sample(KT, V, TT, OUT, 0, 0, NK, C, 2**61)", "nt overflows"),
-        ("sample", "K_.sample(KT, V, TT, TT.reshape(NT, 1), 0, 0, NK, 1, NT)", "out is t"),
-        ("sample", "K_.sample(KT, V, TT[:NK], V, 0, 0, NK, C, NK)", "out is values"),
-        ("frames", "K_.frames(FM, FM.reshape(-1)[:NF * 6], NF)", "out overlaps m"),
-        ("frames", "K_.frames(FM, FO, 2**61)", "n overflows"),
-        ("mismatch", "K_.mismatch(FM, FM.reshape(-1)[:NF * 3], NF)", "out overlaps d"),
-        ("mismatch", "K_.mismatch(FM, MO, 2**61)", "n overflows"),
-    ]]
+    cases += [
+        (f"{name}-{probe}", call, probe)
+        for name, call, probe in [
+            (
+                "solve",
+                "K_.solve(W1, L1, P1, None, 2**57 + 1, 1)",
+                "issue 8",
+            ),  # 16 * 8 * (2**57 + 1) wraps to 128
+            ("solve", "K_.solve(W, L, P, None, 2**62, 2**62)", "both sizes huge"),
+            ("solve", "K_.solve(W, L, P, None, F * N, 1)", "same product, other shape"),
+            ("solve", "K_.solve(W, L, P, None, 2**50, N)", "sizes that fit but lie"),
+            ("solve", "K_.solve(W, L, P, R, 2**59, 0)", "root sizes overflow"),
+            ("solve", "K_.solve(W, L, np.array([-1, 0, 2]), None, F, N)", "parents[i] == i"),
+            ("solve", "K_.solve(W, L, np.array([-1, 0, 3]), None, F, N)", "parents[i] > i"),
+            ("solve", "K_.solve(W, L, np.array([-1, -2, 0]), None, F, N)", "parents below -1"),
+            ("solve", "K_.solve(W, L, np.array([-1, 0, -2**63]), None, F, N)", "parents int64 min"),
+            ("solve", "K_.solve(W, W, P, None, F, N)", "out is local"),
+            (
+                "solve",
+                "K_.solve(W, L, W.ravel()[:3].view(np.int64), None, F, N)",
+                "out overlaps parents",
+            ),
+            ("solve", "K_.solve(W, L, P, W[0], F, N)", "out overlaps root"),
+            ("solve", "K_.solve(W, L, P)", "too few arguments"),
+            ("compose", "K_.compose(O, T, Q, S, np.array([0, 3]), F, N, K)", "cols[j] == N"),
+            ("compose", "K_.compose(O, T, Q, S, np.array([-1, 0]), F, N, K)", "cols below 0"),
+            ("compose", "K_.compose(O, T, Q, S, COLS, 2**62, N, 2**62)", "F and K huge"),
+            ("compose", "K_.compose(O, T, Q, S, COLS, F, 2**59, K)", "N huge"),
+            (
+                "compose",
+                "K_.compose(O, O[..., :3].copy(), Q, S, COLS, F, N, K)",
+                "t of the wrong size",
+            ),
+            (
+                "compose",
+                "K_.compose(O, O.ravel()[:F * K * 3], Q, S, COLS, F, N, K)",
+                "out overlaps t",
+            ),
+            (
+                "compose",
+                "K_.compose(O, T, Q, S, O.ravel()[:K].view(np.int64), F, N, K)",
+                "out overlaps cols",
+            ),
+            ("sample", "K_.sample(KT, V, TT, OUT, 3, 0, NK, C, NT)", "interp 3"),
+            ("sample", "K_.sample(KT, V, TT, OUT, 0, 2, NK, C, NT)", "rotation 2"),
+            ("sample", "K_.sample(KT, V, TT, OUT, 0, 1, NK, C, NT)", "rotation with 3 channels"),
+            ("sample", "K_.sample(KT, V, TT, OUT, 2, 0, NK, C, NT)", "CUBICSPLINE needs 3n values"),
+            ("sample", "K_.sample(KT[:0], V[:0], TT, OUT, 0, 0, 0, C, NT)", "no keys"),
+            ("sample", "K_.sample(KT, V[:, :0], TT, OUT[:, :0], 0, 0, NK, 0, NT)", "no channels"),
+            ("sample", "K_.sample(KT, V, TT, OUT, 2, 0, 2**61, C, NT)", "3n overflows"),
+            ("sample", "K_.sample(KT, V, TT, OUT, 0, 0, NK, 2**61, NT)", "c overflows"),
+            ("sample", "K_.sample(KT, V, TT, OUT, 0, 0, NK, C, 2**61)", "nt overflows"),
+            ("sample", "K_.sample(KT, V, TT, TT.reshape(NT, 1), 0, 0, NK, 1, NT)", "out is t"),
+            ("sample", "K_.sample(KT, V, TT[:NK], V, 0, 0, NK, C, NK)", "out is values"),
+            ("frames", "K_.frames(FM, FM.reshape(-1)[:NF * 6], NF)", "out overlaps m"),
+            ("frames", "K_.frames(FM, FO, 2**61)", "n overflows"),
+            ("mismatch", "K_.mismatch(FM, FM.reshape(-1)[:NF * 3], NF)", "out overlaps d"),
+            ("mismatch", "K_.mismatch(FM, MO, 2**61)", "n overflows"),
+        ]
+    ]
     return cases
 
 
 CASES = _hostile_cases()
 
-RUNNER = PRELUDE + """
+RUNNER = (
+    PRELUDE
+    + """
 import json, sys
 for cid, call in json.load(sys.stdin):
     print(json.dumps({"id": cid, "start": True}), flush=True)
@@ -151,6 +223,7 @@ K_.solve(w, loc, P, None, F, N)
 ok = np.allclose(w[:, 2], loc[:, 0] @ loc[:, 1] @ loc[:, 2], rtol=1e-12, atol=1e-12)
 print(json.dumps({"id": "final", "type": None, "msg": str(ok)}), flush=True)
 """
+)
 
 
 def _clean_env() -> dict:
@@ -163,8 +236,14 @@ def _clean_env() -> dict:
 def hostile_results() -> dict:
     """Every case's outcome from one subprocess; a crash or a hang names the case it died in."""
     calls = [[c, call] for c, call, _ in CASES] + [[c, call] for c, call in NOTHING]
-    proc = subprocess.Popen([sys.executable, "-c", RUNNER], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, env=_clean_env())
+    proc = subprocess.Popen(
+        [sys.executable, "-c", RUNNER],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=_clean_env(),
+    )
     try:  # the cases take well under a second; a minute means a loop that never ends
         out, err = proc.communicate(json.dumps(calls), timeout=60)
     except subprocess.TimeoutExpired:
@@ -183,7 +262,11 @@ def hostile_results() -> dict:
 
 
 def test_the_hostile_cases_cover_every_exported_function():
-    exported = {name for name in dir(kernels._fkc) if not name.startswith("_")} if kernels.active else set(SIGNATURES)
+    exported = (
+        {name for name in dir(kernels._fkc) if not name.startswith("_")}
+        if kernels.active
+        else set(SIGNATURES)
+    )
     assert exported == set(SIGNATURES)
     assert len(CASES) > 150 and len({c for c, _, _ in CASES}) == len(CASES)
 
@@ -193,12 +276,16 @@ def test_the_hostile_cases_cover_every_exported_function():
 def test_hostile_arguments_raise_cleanly(hostile_results, cid, call, probe):
     if cid not in hostile_results:
         code, started, err = hostile_results["_died"]
-        pytest.fail(f"the kernel process died (exit {code}) in case {started!r}, before {cid!r}:\n{err}")
+        pytest.fail(
+            f"the kernel process died (exit {code}) in case {started!r}, before {cid!r}:\n{err}"
+        )
     res = hostile_results[cid]
     assert res["type"] in ("ValueError", "TypeError"), f"{call} -> {res}"
     if call.count(",") >= 5:  # the right number of arguments: the kernel's own message
         name = cid.split("-")[0]
-        assert res["msg"].startswith(f"_fkc.{name}: ") or res["msg"].endswith(f"{name}() takes exactly"), res
+        assert res["msg"].startswith(f"_fkc.{name}: ") or res["msg"].endswith(
+            f"{name}() takes exactly"
+        ), res
 
 
 @needs_kernel
@@ -208,28 +295,34 @@ def test_the_kernel_survives_and_computes_after_refusals(hostile_results):
 
 
 @needs_kernel
-@pytest.mark.parametrize("cid,want", [
-    ("solve-issue 8", r"_fkc\.solve: the sizes of world/local overflow"),
-    ("solve-arg4-negative", r"batch must not be negative"),
-    ("solve-arg4-beyond Py_ssize_t", r"batch is too large"),
-    ("solve-arg5-a float", r"n must be an int, not float"),
-    ("solve-sizes that fit but lie", r"world holds 96 values, the sizes given need 54043195528445952"),
-    ("solve-arg0-read-only", r"world must be writable"),
-    ("solve-arg1-not contiguous", r"local must be C-contiguous"),
-    ("solve-arg2-int32", r"parents must hold int64 \(format 'i', item size 4\)"),
-    ("solve-arg1-big-endian float64", r"local must hold float64"),
-    ("solve-arg1-a list, no buffer", r"local must be a buffer of float64, not list"),
-    ("solve-parents[i] == i", r"parents must satisfy -1 <= parents\[i\] < i"),
-    ("solve-out is local", r"the output overlaps local"),
-    ("solve-root sizes overflow", r"the sizes of root overflow"),
-    ("compose-cols[j] == N", r"cols must satisfy 0 <= cols\[j\] < N"),
-    ("compose-F and K huge", r"the sizes of out overflow"),
-    ("compose-out overlaps cols", r"the output overlaps cols"),
-    ("sample-interp 3", r"needs interp 0-2"),
-    ("sample-3n overflows", r"the sizes of values overflow"),
-    ("sample-CUBICSPLINE needs 3n values", r"values holds 12 values, the sizes given need 36"),
-    ("sample-out is values", r"the output overlaps values"),
-])
+@pytest.mark.parametrize(
+    "cid,want",
+    [
+        ("solve-issue 8", r"_fkc\.solve: the sizes of world/local overflow"),
+        ("solve-arg4-negative", r"batch must not be negative"),
+        ("solve-arg4-beyond Py_ssize_t", r"batch is too large"),
+        ("solve-arg5-a float", r"n must be an int, not float"),
+        (
+            "solve-sizes that fit but lie",
+            r"world holds 96 values, the sizes given need 54043195528445952",
+        ),
+        ("solve-arg0-read-only", r"world must be writable"),
+        ("solve-arg1-not contiguous", r"local must be C-contiguous"),
+        ("solve-arg2-int32", r"parents must hold int64 \(format 'i', item size 4\)"),
+        ("solve-arg1-big-endian float64", r"local must hold float64"),
+        ("solve-arg1-a list, no buffer", r"local must be a buffer of float64, not list"),
+        ("solve-parents[i] == i", r"parents must satisfy -1 <= parents\[i\] < i"),
+        ("solve-out is local", r"the output overlaps local"),
+        ("solve-root sizes overflow", r"the sizes of root overflow"),
+        ("compose-cols[j] == N", r"cols must satisfy 0 <= cols\[j\] < N"),
+        ("compose-F and K huge", r"the sizes of out overflow"),
+        ("compose-out overlaps cols", r"the output overlaps cols"),
+        ("sample-interp 3", r"needs interp 0-2"),
+        ("sample-3n overflows", r"the sizes of values overflow"),
+        ("sample-CUBICSPLINE needs 3n values", r"values holds 12 values, the sizes given need 36"),
+        ("sample-out is values", r"the output overlaps values"),
+    ],
+)
 def test_hostile_messages(hostile_results, cid, want):
     assert re.search(want, hostile_results[cid]["msg"]), hostile_results[cid]
 
@@ -241,14 +334,21 @@ def test_accepted_buffers_other_than_numpy():
 
     loc = np.random.default_rng(1).normal(size=(1, 2, 4, 4))
     w = array.array("d", bytes(8 * 32))
-    kernels._fkc.solve(w, memoryview(loc).cast("B").cast("d"), array.array("q", [-1, 0]), None, 1, 2)
-    np.testing.assert_allclose(np.frombuffer(w).reshape(2, 4, 4)[1], loc[0, 0] @ loc[0, 1], rtol=RTOL)
+    kernels._fkc.solve(
+        w, memoryview(loc).cast("B").cast("d"), array.array("q", [-1, 0]), None, 1, 2
+    )
+    np.testing.assert_allclose(
+        np.frombuffer(w).reshape(2, 4, 4)[1], loc[0, 0] @ loc[0, 1], rtol=RTOL
+    )
 
 
 NOTHING = [  # valid calls with no work, however large the other size (no 2**62-long empty loop)
     ("solve-n 0, batch 2**62", "K_.solve(E, E, E.view(np.int64), None, 2**62, 0)"),
     ("solve-batch 0, root", "K_.solve(E, E, E.view(np.int64), E[:0], 0, 0)"),
-    ("compose-K 0, F 2**62", "K_.compose(E, E.copy(), E.copy(), E.copy(), E.view(np.int64), 2**62, 0, 0)"),
+    (
+        "compose-K 0, F 2**62",
+        "K_.compose(E, E.copy(), E.copy(), E.copy(), E.view(np.int64), 2**62, 0, 0)",
+    ),
     ("sample-nt 0", "K_.sample(KT, V, E, E.copy(), 0, 0, NK, C, 0)"),
     ("frames-n 0", "K_.frames(E, E.copy(), 0)"),
     ("mismatch-n 0", "K_.mismatch(E, E.copy(), 0)"),
@@ -297,8 +397,20 @@ def test_solve_is_the_left_to_right_sum_exactly():
         world = []
         for i, p in enumerate(parents):
             a, m = (world[p] if p >= 0 else None), local[b, i].tolist()
-            world.append(m if a is None else [[a[r][0] * m[0][k] + a[r][1] * m[1][k] + a[r][2] * m[2][k]
-                                              + a[r][3] * m[3][k] for k in range(4)] for r in range(4)])
+            world.append(
+                m
+                if a is None
+                else [
+                    [
+                        a[r][0] * m[0][k]
+                        + a[r][1] * m[1][k]
+                        + a[r][2] * m[2][k]
+                        + a[r][3] * m[3][k]
+                        for k in range(4)
+                    ]
+                    for r in range(4)
+                ]
+            )
         assert (got[b] == np.array(world)).all()
 
 
@@ -308,7 +420,11 @@ def test_compose_agrees_with_numpy(seed):
     rng = np.random.default_rng(100 + seed)
     f, n = int(rng.integers(1, 5)), int(rng.integers(1, 30))
     cols = rng.permutation(n)[: int(rng.integers(0, n + 1))]
-    t, r, s = rng.normal(size=(f, len(cols), 3)), rng.normal(size=(f, len(cols), 4)), rng.normal(size=(f, len(cols), 3))
+    t, r, s = (
+        rng.normal(size=(f, len(cols), 3)),
+        rng.normal(size=(f, len(cols), 4)),
+        rng.normal(size=(f, len(cols), 3)),
+    )
     out = np.full((f, n, 4, 4), 7.0)
     assert kernels.compose(out, cols, t, r, s)
     want = np.full((f, n, 4, 4), 7.0)  # columns not named stay as they were
@@ -319,10 +435,15 @@ def test_compose_agrees_with_numpy(seed):
 @needs_kernel
 def test_compose_declines_shapes_it_does_not_take():
     out = np.zeros((2, 3, 4, 4))
-    assert not kernels.compose(out[:, :, :, :3], [0], np.zeros((2, 1, 3)), np.zeros((2, 1, 4)), np.ones((2, 1, 3)))
-    assert not kernels.compose(out, [0], np.zeros((2, 2, 3)), np.zeros((2, 1, 4)), np.ones((2, 1, 3)))
-    assert not kernels.compose(out.astype(np.float32), [0], np.zeros((2, 1, 3)), np.zeros((2, 1, 4)),
-                               np.ones((2, 1, 3)))
+    assert not kernels.compose(
+        out[:, :, :, :3], [0], np.zeros((2, 1, 3)), np.zeros((2, 1, 4)), np.ones((2, 1, 3))
+    )
+    assert not kernels.compose(
+        out, [0], np.zeros((2, 2, 3)), np.zeros((2, 1, 4)), np.ones((2, 1, 3))
+    )
+    assert not kernels.compose(
+        out.astype(np.float32), [0], np.zeros((2, 1, 3)), np.zeros((2, 1, 4)), np.ones((2, 1, 3))
+    )
     assert (out == 0).all()
 
 
@@ -347,9 +468,15 @@ def _special_frames(rng, shape) -> np.ndarray:
     a huge basis (its squares overflow), an infinite bottom row, a mirror."""
     m = rng.normal(size=shape + (4, 4)) * rng.uniform(0.01, 100)
     f = m.reshape(-1, 4, 4)
-    cases = [(0, (0, 0), np.nan), (1, (slice(0, 3), 1), 0.0), (2, (slice(None), slice(None)), np.inf),
-             (3, (slice(0, 3), slice(0, 3)), np.eye(3) * 1e-300), (4, (slice(0, 3), slice(0, 3)), np.eye(3) * 1e200),
-             (5, (3, 3), -np.inf), (6, (slice(0, 3), 0), -f[6 % len(f), :3, 0] if len(f) > 6 else 0.0)]
+    cases = [
+        (0, (0, 0), np.nan),
+        (1, (slice(0, 3), 1), 0.0),
+        (2, (slice(None), slice(None)), np.inf),
+        (3, (slice(0, 3), slice(0, 3)), np.eye(3) * 1e-300),
+        (4, (slice(0, 3), slice(0, 3)), np.eye(3) * 1e200),
+        (5, (3, 3), -np.inf),
+        (6, (slice(0, 3), 0), -f[6 % len(f), :3, 0] if len(f) > 6 else 0.0),
+    ]
     for k, idx, v in cases:
         if k < len(f):
             f[k][idx] = v
@@ -363,7 +490,11 @@ def test_frames_gives_the_numbers_of_the_numpy_measures(seed):
     from skelcli.commands.check.frames import measures_numpy
 
     rng = np.random.default_rng(300 + seed)
-    shape = [(int(rng.integers(1, 60)),), (int(rng.integers(1, 9)), int(rng.integers(1, 30))), (0,)][seed % 3]
+    shape = [
+        (int(rng.integers(1, 60)),),
+        (int(rng.integers(1, 9)), int(rng.integers(1, 30))),
+        (0,),
+    ][seed % 3]
     m = _special_frames(rng, shape)
     for got, want in zip(kernels.frames(m), measures_numpy(m)):
         assert got.shape == want.shape and got.dtype == want.dtype
@@ -395,7 +526,9 @@ def test_numpy_mismatch_is_the_textbook_one():
     u = b / np.linalg.norm(b, axis=-2, keepdims=True)
     dt, cos, lin = _mismatch_numpy(d)
     _rel_close(dt, np.linalg.norm(d[:, :3, 3], axis=-1))
-    np.testing.assert_allclose(cos, np.clip((np.trace(u, axis1=1, axis2=2) - 1) / 2, -1, 1), rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(
+        cos, np.clip((np.trace(u, axis1=1, axis2=2) - 1) / 2, -1, 1), rtol=1e-12, atol=1e-15
+    )
     assert (lin == np.abs(b - np.eye(3)).max(axis=(1, 2))).all()
 
 
@@ -427,17 +560,24 @@ def test_wrappers_refuse_to_run_without_the_kernel(monkeypatch):
 def test_only_kernels_imports_the_extension():
     pkg = Path(kernels.__file__).parent
     use = re.compile(r"import\s+_fkc|\w\._fkc\b|\b_fkc\s*\.(?!c\b)")  # not the file name _fkc.c
-    users = sorted(p.relative_to(pkg).as_posix() for p in pkg.rglob("*.py")
-                   if p.name != "kernels.py" and use.search(p.read_text()))
+    users = sorted(
+        p.relative_to(pkg).as_posix()
+        for p in pkg.rglob("*.py")
+        if p.name != "kernels.py" and use.search(p.read_text())
+    )
     assert users == []
 
 
 def _run(code: str, **env) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env={**_clean_env(), **env})
+    return subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, env={**_clean_env(), **env}
+    )
 
 
-VERSION = ("import sys, atexit; atexit.register(lambda: print('numpy' in sys.modules, file=sys.stderr)); {hide}"
-           "sys.argv = ['skelcli', '--version']; from skelcli.cli import main; main()")
+VERSION = (
+    "import sys, atexit; atexit.register(lambda: print('numpy' in sys.modules, file=sys.stderr)); {hide}"
+    "sys.argv = ['skelcli', '--version']; from skelcli.cli import main; main()"
+)
 
 
 @needs_kernel
@@ -457,17 +597,25 @@ def test_version_says_disabled():
 def test_version_says_not_built():
     # an interpreter where `import skelcli.model._fkc` fails, as on a machine without a C compiler
     r = _run(VERSION.format(hide="sys.modules['skelcli.model._fkc'] = None; "))
-    assert r.returncode == 0 and r.stdout == f"skelcli {__version__} (compiled FK kernel: not built)\n"
+    assert (
+        r.returncode == 0 and r.stdout == f"skelcli {__version__} (compiled FK kernel: not built)\n"
+    )
     assert r.stderr.strip() == "False"
 
 
-@pytest.mark.parametrize("hide,env", [("sys.modules['skelcli.model._fkc'] = None; ", {}), ("", {"SKELCLI_NO_EXT": "1"})])
+@pytest.mark.parametrize(
+    "hide,env", [("sys.modules['skelcli.model._fkc'] = None; ", {}), ("", {"SKELCLI_NO_EXT": "1"})]
+)
 def test_without_the_kernel_numpy_gives_the_numbers(hide, env):
-    code = ("import sys; " + hide + "import numpy as np; from skelcli.model import fk, kernels, transforms; "
-            "assert not kernels.active and fk._c_solve is None; "
-            "rng = np.random.default_rng(3); loc = rng.normal(size=(2, 3, 4, 4)); "
-            "w = fk.solve_fk(np.array([-1, 0, 1]), loc); "
-            "print(abs(w[:, 2] - loc[:, 0] @ loc[:, 1] @ loc[:, 2]).max() < 1e-12)")
+    code = (
+        "import sys; "
+        + hide
+        + "import numpy as np; from skelcli.model import fk, kernels, transforms; "
+        "assert not kernels.active and fk._c_solve is None; "
+        "rng = np.random.default_rng(3); loc = rng.normal(size=(2, 3, 4, 4)); "
+        "w = fk.solve_fk(np.array([-1, 0, 1]), loc); "
+        "print(abs(w[:, 2] - loc[:, 0] @ loc[:, 1] @ loc[:, 2]).max() < 1e-12)"
+    )
     r = _run(code, **env)
     assert r.returncode == 0 and r.stdout == "True\n", r.stderr
 
@@ -492,5 +640,9 @@ def test_sample_walks_sorted_times_to_the_binary_search_answer(interp):
             t[50] = np.nan
         if trial % 13 == 0:
             t[10:20] = keys[min(3, n - 1)]
-        one_by_one = np.concatenate([kernels.sample(keys, values, interp, t[i:i + 1], rotation) for i in range(len(t))])
-        assert np.array_equal(kernels.sample(keys, values, interp, t, rotation), one_by_one, equal_nan=True)
+        one_by_one = np.concatenate(
+            [kernels.sample(keys, values, interp, t[i : i + 1], rotation) for i in range(len(t))]
+        )
+        assert np.array_equal(
+            kernels.sample(keys, values, interp, t, rotation), one_by_one, equal_nan=True
+        )

@@ -7,6 +7,7 @@
   strides, fuzzed bytes): AssetError, never another exception, nothing huge allocated;
 - the compiled path (skelcli.file._meshopt, when built) gives the pure path's bytes.
 """
+
 from __future__ import annotations
 
 import json
@@ -29,7 +30,11 @@ MODELS = sorted(p for p in (FIX / "models").glob("*.glb") if not p.name.endswith
 
 
 def vector(name: str) -> tuple[bytes, bytes, dict]:
-    return (FIX / "vectors" / f"{name}.bin").read_bytes(), (FIX / "vectors" / f"{name}.raw").read_bytes(), VECTORS[name]
+    return (
+        (FIX / "vectors" / f"{name}.bin").read_bytes(),
+        (FIX / "vectors" / f"{name}.raw").read_bytes(),
+        VECTORS[name],
+    )
 
 
 def decode(enc: bytes, v: dict, pure: bool = True) -> bytes:
@@ -38,14 +43,21 @@ def decode(enc: bytes, v: dict, pure: bool = True) -> bytes:
 
 # ---------------------------------------------------------------- meshoptimizer's vectors
 
+
 def test_vectors_cover_every_mode_and_filter():
     kinds = {(v["mode"], v["filter"]) for v in VECTORS.values()}
-    assert kinds == {("ATTRIBUTES", f) for f in meshopt.FILTERS} | {("TRIANGLES", "NONE"), ("INDICES", "NONE")}
+    assert kinds == {("ATTRIBUTES", f) for f in meshopt.FILTERS} | {
+        ("TRIANGLES", "NONE"),
+        ("INDICES", "NONE"),
+    }
     strides = {v["byteStride"] for v in VECTORS.values() if v["mode"] == "ATTRIBUTES"}
     assert {4, 8, 12, 16, 64, 256} <= strides
     # blocks: several attribute blocks (count > elements per block) and partial groups
-    assert any(v["count"] > meshopt.block_elements(v["byteStride"]) for v in VECTORS.values()
-               if v["mode"] == "ATTRIBUTES")
+    assert any(
+        v["count"] > meshopt.block_elements(v["byteStride"])
+        for v in VECTORS.values()
+        if v["mode"] == "ATTRIBUTES"
+    )
     assert any(v["count"] % 16 for v in VECTORS.values() if v["mode"] == "ATTRIBUTES")
 
 
@@ -66,6 +78,7 @@ def test_attribute_groups_use_all_four_delta_widths():
 
 
 # ---------------------------------------------------------------- hand-computed streams
+
 
 def _attr_stream(groups: list[bytes], modes: list[int], stride: int, baseline: bytes) -> bytes:
     """One block of <= 16 elements: per byte a header byte then its group."""
@@ -92,7 +105,7 @@ def _encode_literal(rows: np.ndarray) -> bytes:
     bs = meshopt.block_elements(stride)
     base = prev.copy()
     for first in range(0, count, bs):
-        block = rows[first:first + bs]
+        block = rows[first : first + bs]
         n = len(block)
         na = (n + 15) & ~15
         d = (block.astype(np.int16) - np.vstack([prev[None], block[:-1]]).astype(np.int16)) & 255
@@ -109,7 +122,10 @@ def test_literal_encoder_round_trips_random_rows():
     rng = np.random.default_rng(3)
     for count, stride in [(1, 4), (16, 8), (257, 12), (300, 64), (70, 256)]:
         rows = rng.integers(0, 256, (count, stride), dtype=np.uint8)
-        assert decode_view(_encode_literal(rows), count, stride, "ATTRIBUTES", pure=True) == rows.tobytes()
+        assert (
+            decode_view(_encode_literal(rows), count, stride, "ATTRIBUTES", pure=True)
+            == rows.tobytes()
+        )
 
 
 def test_2bit_and_literal_groups_by_hand():
@@ -137,7 +153,11 @@ def test_leb128_examples_from_the_spec():
 def test_index_sequence_by_hand():
     # deltas +5, -2, +97 on baseline 0: v = zigzag(d) << 1 | 0 = 20, 6, 388 (0x84 0x03)
     enc = bytes([0xD1, 20, 6, 0x84, 0x03, 0, 0, 0, 0])
-    assert np.frombuffer(decode_view(enc, 3, 4, "INDICES", pure=True), "<u4").tolist() == [5, 3, 100]
+    assert np.frombuffer(decode_view(enc, 3, 4, "INDICES", pure=True), "<u4").tolist() == [
+        5,
+        3,
+        100,
+    ]
     # baseline 1 runs independently: index 7 on baseline 1, then +1 on baseline 0
     enc = bytes([0xD1, (14 << 1) | 1, (2 << 1) | 0, 0, 0, 0, 0])
     assert np.frombuffer(decode_view(enc, 2, 2, "INDICES", pure=True), "<u2").tolist() == [7, 1]
@@ -147,10 +167,21 @@ def test_triangles_by_hand():
     # 0xfe + data 0x00: restart next; a, b, c = next -> (0, 1, 2); edges (1,0) (2,1) (0,2).
     # 0x00: edge 0 = (0, 2) and c = next -> (0, 2, 3)
     enc = bytes([0xE1, 0xFE, 0x00, 0x00]) + bytes(16)
-    assert np.frombuffer(decode_view(enc, 6, 4, "TRIANGLES", pure=True), "<u4").tolist() == [0, 1, 2, 0, 2, 3]
+    assert np.frombuffer(decode_view(enc, 6, 4, "TRIANGLES", pure=True), "<u4").tolist() == [
+        0,
+        1,
+        2,
+        0,
+        2,
+        3,
+    ]
     # 0xff + 0xf0 + explicit deltas: a = last + 10, b = last + 1 (=11), c = next (0)
     enc = bytes([0xE1, 0xFF, 0xF0, 20, 2]) + bytes(16)
-    assert np.frombuffer(decode_view(enc, 3, 2, "TRIANGLES", pure=True), "<u2").tolist() == [10, 11, 0]
+    assert np.frombuffer(decode_view(enc, 3, 2, "TRIANGLES", pure=True), "<u2").tolist() == [
+        10,
+        11,
+        0,
+    ]
 
 
 def test_exponential_filter_by_hand():
@@ -204,12 +235,13 @@ def test_octahedral_filter_by_hand_and_unit_length():
 
 # ---------------------------------------------------------------- real files vs their twins
 
+
 def _glb(path: Path) -> tuple[dict, bytes]:
     data = path.read_bytes()
     n = struct.unpack_from("<I", data, 12)[0]
-    doc = json.loads(data[20:20 + n])
-    rest = data[20 + n:]
-    return doc, (rest[8:8 + struct.unpack_from("<I", rest, 0)[0]] if rest else b"")
+    doc = json.loads(data[20 : 20 + n])
+    rest = data[20 + n :]
+    return doc, (rest[8 : 8 + struct.unpack_from("<I", rest, 0)[0]] if rest else b"")
 
 
 def _view_bytes(doc: dict, binary: bytes, i: int) -> bytes:
@@ -217,11 +249,17 @@ def _view_bytes(doc: dict, binary: bytes, i: int) -> bytes:
     ext = bv.get("extensions", {}).get("EXT_meshopt_compression")
     if ext is None:
         assert bv["buffer"] == 0
-        return binary[bv.get("byteOffset", 0):bv.get("byteOffset", 0) + bv["byteLength"]]
+        return binary[bv.get("byteOffset", 0) : bv.get("byteOffset", 0) + bv["byteLength"]]
     assert ext["buffer"] == 0  # the data-less fallback buffer is never read
     off = ext.get("byteOffset", 0)
-    out = decode_view(binary[off:off + ext["byteLength"]], ext["count"], ext["byteStride"], ext["mode"],
-                      ext.get("filter", "NONE"), pure=True)
+    out = decode_view(
+        binary[off : off + ext["byteLength"]],
+        ext["count"],
+        ext["byteStride"],
+        ext["mode"],
+        ext.get("filter", "NONE"),
+        pure=True,
+    )
     assert len(out) == bv["byteLength"]
     return out
 
@@ -266,7 +304,9 @@ def _meshopt_filters(doc: dict, acc: int) -> str:
     return bv.get("extensions", {}).get("EXT_meshopt_compression", {}).get("filter", "NONE")
 
 
-MESHOPT_MODELS = [p for p in MODELS if "EXT_meshopt_compression" in _glb(p)[0].get("extensionsUsed", [])]
+MESHOPT_MODELS = [
+    p for p in MODELS if "EXT_meshopt_compression" in _glb(p)[0].get("extensionsUsed", [])
+]
 
 
 def test_fixture_set_is_complete():
@@ -288,7 +328,10 @@ def test_meshopt_views_decode_to_the_twins_accessors(path):
     assert ours.keys() == theirs.keys()
     compared, filters = 0, set()
     for key, acc in ours.items():
-        (meta, rows), (tmeta, trows) = _accessor(doc, binary, acc), _accessor(twin, twin_bin, theirs[key])
+        (meta, rows), (tmeta, trows) = (
+            _accessor(doc, binary, acc),
+            _accessor(twin, twin_bin, theirs[key]),
+        )
         assert meta == tmeta, key
         assert rows.tobytes() == trows.tobytes(), key
         compared += 1
@@ -298,7 +341,14 @@ def test_meshopt_views_decode_to_the_twins_accessors(path):
 
 # ---------------------------------------------------------------- hostile streams
 
-SMALL = ["attr_s12_n100_mixed", "oct_s4_b8", "tri_grid_s2", "tri_random_s4", "seq_bimodal_s2", "seq_jumps_s4"]
+SMALL = [
+    "attr_s12_n100_mixed",
+    "oct_s4_b8",
+    "tri_grid_s2",
+    "tri_random_s4",
+    "seq_bimodal_s2",
+    "seq_jumps_s4",
+]
 
 
 @pytest.mark.parametrize("name", SMALL)
@@ -331,9 +381,19 @@ def test_newer_codec_versions_are_named():
         decode(b"\xa1" + enc[1:], v)
 
 
-@pytest.mark.parametrize("name,delta", [("attr_s16_n257_random", 16 * 256), ("attr_s4_n300_mixed", -60),
-                                        ("attr_s12_n100_random", 64), ("tri_random_s4", -3), ("tri_grid_s2", 3000),
-                                        ("seq_strip_s4", 1), ("seq_strip_s4", -1), ("seq_random_s2", 7)])
+@pytest.mark.parametrize(
+    "name,delta",
+    [
+        ("attr_s16_n257_random", 16 * 256),
+        ("attr_s4_n300_mixed", -60),
+        ("attr_s12_n100_random", 64),
+        ("tri_random_s4", -3),
+        ("tri_grid_s2", 3000),
+        ("seq_strip_s4", 1),
+        ("seq_strip_s4", -1),
+        ("seq_random_s2", 7),
+    ],
+)
 def test_lying_counts_are_refused(name, delta):
     """No bitstream stores its count, so a lie is caught only when the stream cannot be parsed
     with it (a TRIANGLES stream can parse under a nearby count, for meshoptimizer too)."""
@@ -342,7 +402,9 @@ def test_lying_counts_are_refused(name, delta):
         decode_view(enc, v["count"] + delta, v["byteStride"], v["mode"], v["filter"], pure=True)
 
 
-@pytest.mark.parametrize("mode,stride", [("ATTRIBUTES", 4), ("ATTRIBUTES", 256), ("TRIANGLES", 4), ("INDICES", 2)])
+@pytest.mark.parametrize(
+    "mode,stride", [("ATTRIBUTES", 4), ("ATTRIBUTES", 256), ("TRIANGLES", 4), ("INDICES", 2)]
+)
 def test_huge_counts_are_refused_before_allocating(mode, stride, monkeypatch):
     def no_alloc(*a, **k):
         raise AssertionError("allocated")
@@ -375,13 +437,28 @@ def test_min_encoded_size_is_exact_for_all_zero_groups():
                 decode_view(enc[:-1], count, stride, "ATTRIBUTES")
 
 
-@pytest.mark.parametrize("count,stride,mode,filter", [
-    (10, 6, "ATTRIBUTES", "NONE"), (10, 260, "ATTRIBUTES", "NONE"), (10, 0, "ATTRIBUTES", "NONE"),
-    (10, 12, "ATTRIBUTES", "OCTAHEDRAL"), (10, 4, "ATTRIBUTES", "QUATERNION"), (10, 6, "ATTRIBUTES", "EXPONENTIAL"),
-    (4, 2, "TRIANGLES", "NONE"), (3, 3, "TRIANGLES", "NONE"), (3, 1, "INDICES", "NONE"), (3, 8, "INDICES", "NONE"),
-    (3, 4, "INDICES", "OCTAHEDRAL"), (3, 4, "TRIANGLES", "EXPONENTIAL"), (3, 4, "STRIPS", "NONE"),
-    (3, 4, "ATTRIBUTES", "COLOR"), (-1, 4, "ATTRIBUTES", "NONE"), (1.5, 4, "ATTRIBUTES", "NONE"),
-    (True, 4, "ATTRIBUTES", "NONE")])
+@pytest.mark.parametrize(
+    "count,stride,mode,filter",
+    [
+        (10, 6, "ATTRIBUTES", "NONE"),
+        (10, 260, "ATTRIBUTES", "NONE"),
+        (10, 0, "ATTRIBUTES", "NONE"),
+        (10, 12, "ATTRIBUTES", "OCTAHEDRAL"),
+        (10, 4, "ATTRIBUTES", "QUATERNION"),
+        (10, 6, "ATTRIBUTES", "EXPONENTIAL"),
+        (4, 2, "TRIANGLES", "NONE"),
+        (3, 3, "TRIANGLES", "NONE"),
+        (3, 1, "INDICES", "NONE"),
+        (3, 8, "INDICES", "NONE"),
+        (3, 4, "INDICES", "OCTAHEDRAL"),
+        (3, 4, "TRIANGLES", "EXPONENTIAL"),
+        (3, 4, "STRIPS", "NONE"),
+        (3, 4, "ATTRIBUTES", "COLOR"),
+        (-1, 4, "ATTRIBUTES", "NONE"),
+        (1.5, 4, "ATTRIBUTES", "NONE"),
+        (True, 4, "ATTRIBUTES", "NONE"),
+    ],
+)
 def test_layouts_the_spec_forbids_are_refused(count, stride, mode, filter):
     with pytest.raises(AssetError, match="EXT_meshopt_compression"):
         decode_view(bytes(300), count, stride, mode, filter)
@@ -409,12 +486,15 @@ def test_fuzzed_streams_decode_or_raise_asset_error():
 def test_memoryview_slices_and_empty_streams():
     enc, raw, v = vector("tri_random_s4")
     glb_like = bytearray(b"x" * 13 + enc + b"y" * 5)  # the caller passes a view into a GLB chunk
-    view = memoryview(glb_like)[13:13 + len(enc)]
+    view = memoryview(glb_like)[13 : 13 + len(enc)]
     for pure in PATHS:
         assert decode_view(view, v["count"], 4, "TRIANGLES", pure=pure) == raw
         assert decode_view(bytes([0xE1]) + bytes(16), 0, 2, "TRIANGLES", pure=pure) == b""
         assert decode_view(bytes([0xD1]) + bytes(4), 0, 4, "INDICES", pure=pure) == b""
-        assert decode_view(bytes([0xA0]) + bytes(32), 0, 8, "ATTRIBUTES", "QUATERNION", pure=pure) == b""
+        assert (
+            decode_view(bytes([0xA0]) + bytes(32), 0, 8, "ATTRIBUTES", "QUATERNION", pure=pure)
+            == b""
+        )
 
 
 def test_error_is_one_line_without_pointer():
@@ -426,7 +506,9 @@ def test_error_is_one_line_without_pointer():
 
 # ---------------------------------------------------------------- compiled path
 
-needs_c = pytest.mark.skipif(meshopt._fast is None, reason="skelcli.file._meshopt not built (no C compiler)")
+needs_c = pytest.mark.skipif(
+    meshopt._fast is None, reason="skelcli.file._meshopt not built (no C compiler)"
+)
 
 
 @needs_c
@@ -456,14 +538,25 @@ def test_compiled_path_matches_pure_on_fuzz():
 
 
 @needs_c
-@pytest.mark.parametrize("filter,stride", [("OCTAHEDRAL", 4), ("OCTAHEDRAL", 8), ("QUATERNION", 8),
-                                           ("EXPONENTIAL", 4), ("EXPONENTIAL", 12)])
+@pytest.mark.parametrize(
+    "filter,stride",
+    [
+        ("OCTAHEDRAL", 4),
+        ("OCTAHEDRAL", 8),
+        ("QUATERNION", 8),
+        ("EXPONENTIAL", 4),
+        ("EXPONENTIAL", 12),
+    ],
+)
 def test_compiled_filters_match_pure_on_random_inputs(filter, stride):
     rng = np.random.default_rng(5)
     for count in (1, 3, 4, 17, 1000):
         rows = rng.integers(0, 256, (count, stride), dtype=np.uint8)
         if filter == "EXPONENTIAL":  # keep exponents in the valid range [-100, 100]
-            rows[:, 3::4] = rng.integers(-100, 101, (count, stride // 4)).astype(np.int8).view(np.uint8)
+            rows[:, 3::4] = (
+                rng.integers(-100, 101, (count, stride // 4)).astype(np.int8).view(np.uint8)
+            )
         enc = _encode_literal(rows)
-        assert decode_view(enc, count, stride, "ATTRIBUTES", filter) == \
-            decode_view(enc, count, stride, "ATTRIBUTES", filter, pure=True)
+        assert decode_view(enc, count, stride, "ATTRIBUTES", filter) == decode_view(
+            enc, count, stride, "ATTRIBUTES", filter, pure=True
+        )

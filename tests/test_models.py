@@ -1,4 +1,5 @@
 """Every real sample model: loads, trees, and world matrices equal to an independent reference."""
+
 from __future__ import annotations
 
 import warnings
@@ -32,11 +33,23 @@ def test_world_matrices_match_reference(path):
             for f, t in enumerate(ts):
                 over = ref.sample(clip.index, t)
                 for i, n in enumerate(sk.nodes.tolist()):
-                    assert np.allclose(wa[f, i], ref.world(n, over), rtol=1e-6, atol=1e-5), (clip.index, t, n)
+                    assert np.allclose(wa[f, i], ref.world(n, over), rtol=1e-6, atol=1e-5), (
+                        clip.index,
+                        t,
+                        n,
+                    )
 
 
-CONSISTENT = {"RiggedSimple", "RiggedFigure", "Fox", "SimpleSkin", "assimp_simple_skin",
-              "assimp_quad_skin", "Animation_Skin_07", "Animation_Skin_09"}
+CONSISTENT = {
+    "RiggedSimple",
+    "RiggedFigure",
+    "Fox",
+    "SimpleSkin",
+    "assimp_simple_skin",
+    "assimp_quad_skin",
+    "Animation_Skin_07",
+    "Animation_Skin_09",
+}
 
 
 @pytest.mark.parametrize("path", [p for p in MODELS if p.stem in CONSISTENT], ids=lambda p: p.stem)

@@ -1,6 +1,7 @@
 """What counts as motion (`tree --animation`, `tree --json`, `info`'s "joints moved"): float32
 wobble of baked rest values does not, motion above the thresholds does; hand-computed cases at
 the thresholds, and the production corpus computed independently (pygltflib)."""
+
 from __future__ import annotations
 
 import importlib.util
@@ -17,7 +18,9 @@ from conftest import REPO, SHARED
 from skelcli.cli import cli
 from skelcli.model.animation import MOVE_ROTATION, MOVE_SCALE, MOVE_TRANSLATION, Sampler, moved
 
-_spec = importlib.util.spec_from_file_location("lint_build", REPO / "fixtures" / "lint" / "build.py")
+_spec = importlib.util.spec_from_file_location(
+    "lint_build", REPO / "fixtures" / "lint" / "build.py"
+)
 B = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(B)
 PRODUCTION = SHARED / "corpus" / "production"
@@ -25,8 +28,10 @@ T = np.array([0.0, 1.0])
 
 
 def linear(*keys) -> Sampler:
-    return Sampler(T[: len(keys)] if len(keys) <= 2 else np.arange(len(keys), dtype=float),
-                   np.array(keys, dtype=np.float64))
+    return Sampler(
+        T[: len(keys)] if len(keys) <= 2 else np.arange(len(keys), dtype=float),
+        np.array(keys, dtype=np.float64),
+    )
 
 
 def quat(axis, angle: float) -> list[float]:
@@ -39,7 +44,9 @@ def test_translation_within_the_threshold_is_static_just_above_moved():
     rest, ext = np.array([0.0, 1.0, 0.0]), 2.0
     tol = MOVE_TRANSLATION * ext  # 2e-4 units
     d = np.array([0.6, 0.0, 0.8])  # a unit direction
-    assert not moved(linear(rest + 0.99 * tol * d, rest - 0.99 * tol * d, rest), "translation", rest, ext)
+    assert not moved(
+        linear(rest + 0.99 * tol * d, rest - 0.99 * tol * d, rest), "translation", rest, ext
+    )
     assert moved(linear(rest, rest + 1.01 * tol * d), "translation", rest, ext)
     # the same wobble on a skeleton ten times larger is noise, on one ten times smaller motion
     assert not moved(linear(rest, rest + 5 * tol * d), "translation", rest, 10 * ext)
@@ -57,13 +64,21 @@ def test_constant_keys_away_from_rest_moved():
 
 def test_rotation_by_angle_either_sign():
     rest = np.array(quat([0, 1, 0], 0.7))
+
     def at(angle, sign=1.0):
         # rest turned by ``angle`` about another axis (a quaternion product), either sign
         a = np.array(quat([1, 2, 3], angle))
         x1, y1, z1, w1 = a
         x2, y2, z2, w2 = rest
-        return sign * np.array([w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2, w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-                                w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2, w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2])
+        return sign * np.array(
+            [
+                w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+                w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+                w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+                w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+            ]
+        )
+
     assert not moved(linear(at(0.99 * MOVE_ROTATION), at(0.0, -1.0)), "rotation", rest)
     assert not moved(linear(at(0.99 * MOVE_ROTATION, -1.0)), "rotation", rest)
     assert moved(linear(rest, at(1.01 * MOVE_ROTATION, -1.0)), "rotation", rest)
@@ -72,7 +87,9 @@ def test_rotation_by_angle_either_sign():
 
 
 def test_scale_by_ratio():
-    rest = np.array([1.0000158, 1.0000158, 1.0000158])  # the issue's l-thigh, scale keys 1.0000147..57
+    rest = np.array(
+        [1.0000158, 1.0000158, 1.0000158]
+    )  # the issue's l-thigh, scale keys 1.0000147..57
     assert not moved(linear([1.0000147] * 3, [1.0000157] * 3), "scale", rest)
     assert not moved(linear(rest * (1 + 0.99 * MOVE_SCALE)), "scale", rest)
     assert moved(linear(rest, rest * [1, 1 + 1.01 * MOVE_SCALE, 1]), "scale", rest)
@@ -93,9 +110,11 @@ def test_cubicspline_tangents_move_between_equal_keys():
     """Equal keys, out-tangent b on the first: the Hermite curve at u = 1/3 is v + td·(u³ − 2u² + u)·b
     = v + (4/27)·b for td = 1."""
     rest = np.array([0.0, 1.0, 0.0])
+
     def cubic(b):
         z = np.zeros(3)
         return Sampler(T.copy(), np.array([z, rest, [0.0, b, 0.0], z, rest, z]), "CUBICSPLINE")
+
     tol = MOVE_TRANSLATION * 2.0
     assert not moved(cubic(0.99 * tol * 27 / 4), "translation", rest, 2.0)
     assert moved(cubic(1.01 * tol * 27 / 4), "translation", rest, 2.0)
@@ -108,12 +127,23 @@ def wobbly_rig(tmp_path: Path) -> str:
     else: mid's translation 5e-5 off rest, its scale 1 + 5e-5, root's rotation by 5e-5 rad."""
     r = B.Rig()
     ty = lambda d: [[0.0, 1.0 + d, 0.0]] * 1  # noqa: E731
-    B.anim(r, [([0.0, 1.0], [B.qz(0), B.qz(30)], "VEC4", "LINEAR"),
-               ([0.0, 1.0], ty(0.0) + ty(5e-5), "VEC3", "LINEAR"),
-               ([0.0, 1.0], [[1.0, 1.0, 1.0], [1.0, 1.0 + 5e-5, 1.0]], "VEC3", "LINEAR"),
-               ([0.0, 1.0], [quat([1, 0, 0], 5e-5), [0.0, 0.0, 0.0, 1.0]], "VEC4", "LINEAR"),
-               ([0.0, 1.0], ty(3e-4) + ty(3e-4), "VEC3", "STEP")],
-           [(0, 2, "rotation"), (1, 2, "translation"), (2, 2, "scale"), (3, 1, "rotation"), (4, 3, "translation")])
+    B.anim(
+        r,
+        [
+            ([0.0, 1.0], [B.qz(0), B.qz(30)], "VEC4", "LINEAR"),
+            ([0.0, 1.0], ty(0.0) + ty(5e-5), "VEC3", "LINEAR"),
+            ([0.0, 1.0], [[1.0, 1.0, 1.0], [1.0, 1.0 + 5e-5, 1.0]], "VEC3", "LINEAR"),
+            ([0.0, 1.0], [quat([1, 0, 0], 5e-5), [0.0, 0.0, 0.0, 1.0]], "VEC4", "LINEAR"),
+            ([0.0, 1.0], ty(3e-4) + ty(3e-4), "VEC3", "STEP"),
+        ],
+        [
+            (0, 2, "rotation"),
+            (1, 2, "translation"),
+            (2, 2, "scale"),
+            (3, 1, "rotation"),
+            (4, 3, "translation"),
+        ],
+    )
     p = tmp_path / "wobbly.gltf"
     p.write_text(json.dumps(r.finish()))
     return str(p)
@@ -124,7 +154,11 @@ def test_tree_text_json_and_info_agree(tmp_path):
     run = lambda *a: CliRunner().invoke(cli, list(a))  # noqa: E731
     doc = json.loads(run("tree", p, "--json", "--animation", "clip").output)
     nodes = {n["name"]: (n["animated"], n["kind"]) for n in doc["hierarchies"][0]["nodes"]}
-    assert nodes == {"root": ([], None), "mid": (["rotation"], "revolute"), "tip": (["translation"], "prismatic")}
+    assert nodes == {
+        "root": ([], None),
+        "mid": (["rotation"], "revolute"),
+        "tip": (["translation"], "prismatic"),
+    }
     text = run("tree", p, "--animation", "clip").output
     assert "mid  #1 node 2  <revolute>" in text and "tip  #2 node 3  <prismatic>" in text
     assert "root  #0 node 1\n" in text
@@ -134,7 +168,9 @@ def test_tree_text_json_and_info_agree(tmp_path):
 
 def test_scene_tree_measures_against_the_scene(tmp_path):
     p = wobbly_rig(tmp_path)
-    doc = json.loads(CliRunner().invoke(cli, ["tree", p, "--scene", "--json", "--animation", "0"]).output)
+    doc = json.loads(
+        CliRunner().invoke(cli, ["tree", p, "--scene", "--json", "--animation", "0"]).output
+    )
     kinds = {n["name"]: n["kind"] for n in doc["hierarchies"][0]["nodes"]}
     assert kinds == {"body": None, "root": None, "mid": "revolute", "tip": "prismatic"}
 
@@ -148,16 +184,19 @@ def _glb(path: Path) -> tuple[dict, bytes]:
     assert magic == b"glTF"
     n, kind = struct.unpack_from("<I4s", data, 12)
     assert kind == b"JSON"
-    doc = json.loads(data[20:20 + n])
+    doc = json.loads(data[20 : 20 + n])
     m, kind = struct.unpack_from("<I4s", data, 20 + n)
     assert kind == b"BIN\0"
-    return doc, data[28 + n:28 + n + m]
+    return doc, data[28 + n : 28 + n + m]
 
 
 def _rest(node: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     assert "matrix" not in node  # none in the production files
-    return (np.array(node.get("translation", [0.0, 0.0, 0.0])), np.array(node.get("rotation", [0.0, 0.0, 0.0, 1.0])),
-            np.array(node.get("scale", [1.0, 1.0, 1.0])))
+    return (
+        np.array(node.get("translation", [0.0, 0.0, 0.0])),
+        np.array(node.get("rotation", [0.0, 0.0, 0.0, 1.0])),
+        np.array(node.get("scale", [1.0, 1.0, 1.0])),
+    )
 
 
 def _accessor(doc: dict, blob: bytes, i: int) -> np.ndarray:
@@ -166,13 +205,19 @@ def _accessor(doc: dict, blob: bytes, i: int) -> np.ndarray:
     width = {"SCALAR": 1, "VEC3": 3, "VEC4": 4, "MAT4": 16}[acc["type"]]
     assert acc["componentType"] == 5126 and not view.get("byteStride")
     start = view.get("byteOffset", 0) + acc.get("byteOffset", 0)
-    return np.frombuffer(blob, "<f4", acc["count"] * width, start).reshape(acc["count"], width).astype(np.float64)
+    return (
+        np.frombuffer(blob, "<f4", acc["count"] * width, start)
+        .reshape(acc["count"], width)
+        .astype(np.float64)
+    )
 
 
 def _production() -> list[Path]:
     files = sorted(PRODUCTION.glob("*/*.glb")) if PRODUCTION.is_dir() else []
     if not files:
-        pytest.skip(f"{PRODUCTION} is absent (the shared production corpus is not beside this checkout)")
+        pytest.skip(
+            f"{PRODUCTION} is absent (the shared production corpus is not beside this checkout)"
+        )
     return files
 
 
@@ -214,7 +259,9 @@ def test_production_joints_a_clip_only_rotates_are_rotation_only(name):
             else:
                 dev = (np.abs(keys - s) / np.abs(s)).max()
             paths.setdefault(node, {})[what] = dev
-        doc = json.loads(CliRunner().invoke(cli, ["tree", str(path), "--json", "--animation", str(a)]).output)
+        doc = json.loads(
+            CliRunner().invoke(cli, ["tree", str(path), "--json", "--animation", str(a)]).output
+        )
         listed = {n["node"]: set(n["animated"]) for h in doc["hierarchies"] for n in h["nodes"]}
         moved_names = set(infos[a]["joints_moved"])
         for node, devs in paths.items():

@@ -2,6 +2,7 @@
 reported), sizes (displacement, magnitude) against hand-computed values, severity by size,
 hemisphere flips by interpolation, one finding per joint/skin for repeats, and the production
 corpus free of warnings except its real defects."""
+
 from __future__ import annotations
 
 import importlib.util
@@ -20,7 +21,9 @@ from skelcli.commands.check.formats import FileResult, render
 from skelcli.commands.check.lint import lint_file
 from skelcli.rules import BY_CODE, FLOOR, RULES, VISIBLE
 
-_spec = importlib.util.spec_from_file_location("lint_build", REPO / "fixtures" / "lint" / "build.py")
+_spec = importlib.util.spec_from_file_location(
+    "lint_build", REPO / "fixtures" / "lint" / "build.py"
+)
 B = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(B)
 PRODUCTION = SHARED / "corpus" / "production"
@@ -54,6 +57,7 @@ def _ibm(fn):
         m = m.copy()
         fn(m)
         return m, {}
+
     return override
 
 
@@ -65,28 +69,41 @@ def _set(obj, key, value):
 PINS = {
     "SK202": lambda r, v: B.add_node(r, name="m", matrix=_matrix(col1=[v, 1.0, 0.0])),
     "SK203": lambda r, v: B.add_node(r, name="scaled", scale=[1.0 + v, 1.0, 1.0]),
-    "SK204": lambda r, v: (_set(r.json["nodes"][2], "scale", [1.0 + v, 1.0, 1.0]),
-                           _set(r.json["nodes"][3], "rotation", B.qz(30))),
+    "SK204": lambda r, v: (
+        _set(r.json["nodes"][2], "scale", [1.0 + v, 1.0, 1.0]),
+        _set(r.json["nodes"][3], "rotation", B.qz(30)),
+    ),
     "SK206": lambda r, v: B.add_node(r, name="q", rotation=[0.0, 0.0, 0.0, 1.0 + v]),
     "SK207": lambda r, v: B.add_node(r, name="p", matrix=_matrix(row3=v)),
-    "SK211": lambda r, v: (B.insert_above(r, 3, name="stretch", scale=[1.0, shear_scale(v), 1.0]),
-                           _set(r.json["nodes"][3], "rotation", B.qz(45))),
-    "SK213": lambda r, v: (B.insert_above(r, 3, name="stretch", scale=[1.0, shear_scale(v), 1.0]),
-                           B.anim(r, [([0.0, 1.0], [B.qz(0), B.qz(45)], "VEC4", "LINEAR")], [(0, 3, "rotation")])),
+    "SK211": lambda r, v: (
+        B.insert_above(r, 3, name="stretch", scale=[1.0, shear_scale(v), 1.0]),
+        _set(r.json["nodes"][3], "rotation", B.qz(45)),
+    ),
+    "SK213": lambda r, v: (
+        B.insert_above(r, 3, name="stretch", scale=[1.0, shear_scale(v), 1.0]),
+        B.anim(r, [([0.0, 1.0], [B.qz(0), B.qz(45)], "VEC4", "LINEAR")], [(0, 3, "rotation")]),
+    ),
     "SK301": lambda r, v: setattr(r, "ibm_override", _ibm(lambda m: m[1].__setitem__((3, 0), v))),
     "SK304": lambda r, v: setattr(r, "ibm_override", _ibm(lambda m: m[2].__setitem__((0, 1), v))),
     # the rig's size is 2 (the tip joint at y = 2): an offset of v x 2
-    "SK305": lambda r, v: setattr(r, "ibm_override", _ibm(lambda m: m[2].__setitem__((0, 3), 2.0 * v))),
+    "SK305": lambda r, v: setattr(
+        r, "ibm_override", _ibm(lambda m: m[2].__setitem__((0, 3), 2.0 * v))
+    ),
     "SK401": lambda r, v: _set(r.json["nodes"][0], "translation", [v, 0.0, 0.0]),
     "SK402": lambda r, v: B.insert_above(r, 0, name="holder", translation=[0.0, 0.0, v]),
     "SK503": lambda r, v: r.weights.__setitem__(2, [0.5, 0.25, 0.25 + v, 0.0]),
     "SK601": lambda r, v: setattr(r, "anim_rot", [B.qz(0), [0.0, 0.0, 0.0, 1.0 + v], B.qz(40)]),
     "SK608": lambda r, v: setattr(r, "anim_rot", [B.qz(0), flip_quat(v), B.qz(40)]),
-    "SK610": lambda r, v: B.anim(r, [([0.0, 1.0], _cubic([B.qz(0), flip_quat(v)]), "VEC4", "CUBICSPLINE")],
-                                 [(0, 2, "rotation")]),
+    "SK610": lambda r, v: B.anim(
+        r,
+        [([0.0, 1.0], _cubic([B.qz(0), flip_quat(v)]), "VEC4", "CUBICSPLINE")],
+        [(0, 2, "rotation")],
+    ),
 }
 # SK315 reports at or below its threshold: a joint (size 1 + d) at distance d from its parent
-BELOW_REPORTS = {"SK315": lambda r, v: _set(r.json["nodes"][3], "translation", [0.0, v * (1.0 + v), 0.0])}
+BELOW_REPORTS = {
+    "SK315": lambda r, v: _set(r.json["nodes"][3], "translation", [0.0, v * (1.0 + v), 0.0])
+}
 
 
 def _matrix(col1=None, row3=0.0) -> list[float]:
@@ -102,7 +119,9 @@ def _cubic(values: list) -> list:
     return [x for v in values for x in (zero, v, zero)]
 
 
-NOISE_RULES = [r for r in RULES if r.limit is not None and not r.code.startswith("SK7")]  # SK7xx: poses
+NOISE_RULES = [
+    r for r in RULES if r.limit is not None and not r.code.startswith("SK7")
+]  # SK7xx: poses
 
 
 def test_every_threshold_rule_is_pinned():
@@ -139,7 +158,9 @@ def test_tolerance_overrides_every_threshold(tmp_path):
     fn = lambda r: PINS["SK204"](r, 5e-5)  # noqa: E731
     assert not of(lint(tmp_path, fn), "SK204")
     assert of(lint(tmp_path, fn, opts=Options(tolerance=1e-5)), "SK204")
-    assert not of(lint(tmp_path, lambda r: PINS["SK304"](r, 5e-4), opts=Options(tolerance=1e-3)), "SK304")
+    assert not of(
+        lint(tmp_path, lambda r: PINS["SK304"](r, 5e-4), opts=Options(tolerance=1e-3)), "SK304"
+    )
 
 
 def test_rules_command_shows_thresholds():
@@ -152,7 +173,9 @@ def test_rules_command_shows_thresholds():
     assert line.endswith(BY_CODE["SK211"].threshold)
     rows = json.loads(CliRunner().invoke(cli, ["rules", "--format", "json"]).output)
     sk304 = next(r for r in rows if r["code"] == "SK304")
-    assert sk304["limit"] == 1e-4 and sk304["threshold"].startswith("shear > 1e-4") and sk304["sized"]
+    assert (
+        sk304["limit"] == 1e-4 and sk304["threshold"].startswith("shear > 1e-4") and sk304["sized"]
+    )
     md = CliRunner().invoke(cli, ["rules", "--format", "markdown"]).output
     assert "| Threshold |" in md.splitlines()[0]
 
@@ -170,6 +193,7 @@ def test_scale_size_by_hand():
 
 def test_scale_size_without_a_mesh_uses_the_children(tmp_path):
     """No mesh: tip sits at (0, 1, 0) in mid's frame, |E (0, 1, 0)| = 2/3; extent 3."""
+
     def fn(r):
         r.json["nodes"][2]["scale"] = [1.0, 2.0, 1.0]
         r.json["nodes"][3]["rotation"] = B.qz(30)
@@ -214,7 +238,9 @@ def test_severity_follows_size(tmp_path):
     x = 1e-3
     s = 1 + x
     e = np.diag([s - (s + 2) / 3, 1 - (s + 2) / 3, 1 - (s + 2) / 3])
-    assert small.magnitude == pytest.approx(0.5 * np.linalg.norm(e @ [1 / s, -1.0, 0.0]) / 2, rel=1e-5)
+    assert small.magnitude == pytest.approx(
+        0.5 * np.linalg.norm(e @ [1 / s, -1.0, 0.0]) / 2, rel=1e-5
+    )
     (big,) = of(lint(tmp_path, lambda r: PINS["SK204"](r, 0.02), "big"), "SK204")
     assert big.severity == "warning" and big.magnitude >= VISIBLE
 
@@ -256,15 +282,32 @@ def test_floor_applies_to_every_format_and_statistics(tmp_path):
     cfg.write_text("thresholds = {SK213 = 1e-4}\n")
     empty = tmp_path / "empty.toml"
     empty.write_text("")
-    for extra, want in (([], False), (["--config", str(cfg)], True), (["--tolerance", "1e-4"], True)):
+    for extra, want in (
+        ([], False),
+        (["--config", str(cfg)], True),
+        (["--tolerance", "1e-4"], True),
+    ):
         for fmt in ("text", "json", "github", "junit", "sarif", "gitlab", "html"):
-            args = ["check", str(p), "--select", "SK213", "--fail-on", "info", "--format", fmt,
-                    "--config", str(empty), *extra]
+            args = [
+                "check",
+                str(p),
+                "--select",
+                "SK213",
+                "--fail-on",
+                "info",
+                "--format",
+                fmt,
+                "--config",
+                str(empty),
+                *extra,
+            ]
             res = CliRunner().invoke(cli, args)
             assert ("(shear 0.00011)" in res.output) == want, (extra, fmt, res.output[:300])
             assert res.exit_code == int(want), (extra, fmt)
-        stats = CliRunner().invoke(cli, ["check", str(p), "--statistics", "--select", "SK213",
-                                         "--config", str(empty), *extra])
+        stats = CliRunner().invoke(
+            cli,
+            ["check", str(p), "--statistics", "--select", "SK213", "--config", str(empty), *extra],
+        )
         assert ("SK213" in stats.output) == want, (extra, stats.output)
 
 
@@ -281,9 +324,16 @@ def test_thresholds_in_the_configuration(tmp_path):
     assert options(s).thresholds == s.thresholds
     fn = lambda r: PINS["SK204"](r, 5e-5)  # noqa: E731  (below SK204's default, above 1e-5)
     assert of(lint(tmp_path, fn, "a", Options(thresholds={"SK204": 1e-5})), "SK204")
-    assert not of(lint(tmp_path, fn, "b", Options(tolerance=1e-5, thresholds={"SK204": 1e-4})), "SK204")
-    for bad, needle in (({"SK101": 1e-4}, "no rule there has a threshold"), ({"SK213": 2}, "(0, 1)"),
-                        ({"SK213": True}, "(0, 1)"), ({"SK9": 1e-4}, "SK9"), ([1e-4], "table")):
+    assert not of(
+        lint(tmp_path, fn, "b", Options(tolerance=1e-5, thresholds={"SK204": 1e-4})), "SK204"
+    )
+    for bad, needle in (
+        ({"SK101": 1e-4}, "no rule there has a threshold"),
+        ({"SK213": 2}, "(0, 1)"),
+        ({"SK213": True}, "(0, 1)"),
+        ({"SK9": 1e-4}, "SK9"),
+        ([1e-4], "table"),
+    ):
         with pytest.raises(UsageError, match=re.escape(needle)):
             apply(Settings(), {"thresholds": bad}, "cfg")
 
@@ -291,9 +341,14 @@ def test_thresholds_in_the_configuration(tmp_path):
 def test_a_clip_that_scales_a_leg_by_percents_is_a_warning(tmp_path):
     """The old export: a clip scales the leg (mid) non-uniformly by 3 %; the foot (tip), turned by
     1.15 degrees, shears by about 1.2e-3 in world space and its mesh deforms visibly."""
+
     def fn(r):
         r.json["nodes"][3]["rotation"] = B.qz(1.15)
-        B.anim(r, [([0.0, 1.0], [[1.0, 1.0, 1.0], [1.03, 1.0, 1.0]], "VEC3", "LINEAR")], [(0, 2, "scale")])
+        B.anim(
+            r,
+            [([0.0, 1.0], [[1.0, 1.0, 1.0], [1.03, 1.0, 1.0]], "VEC3", "LINEAR")],
+            [(0, 2, "scale")],
+        )
 
     (f,) = of(lint(tmp_path, fn), "SK213")
     shear = float(f.message.split("shear ")[1].split(")")[0])
@@ -322,8 +377,12 @@ def test_cubicspline_flip_is_a_warning_linear_info_step_nothing(tmp_path):
     (cubic,) = of(lint_file(str(lint_dir / "SK610.gltf")), "SK610")
     (linear,) = of(lint_file(str(lint_dir / "SK608.gltf")), "SK608")
     assert cubic.severity == "warning" and linear.severity == "info"
-    step = lint(tmp_path, lambda r: B.anim(r, [([0.0, 1.0], [B.qz(0), flip_quat(0.9)], "VEC4", "STEP")],
-                                             [(0, 2, "rotation")]))
+    step = lint(
+        tmp_path,
+        lambda r: B.anim(
+            r, [([0.0, 1.0], [B.qz(0), flip_quat(0.9)], "VEC4", "STEP")], [(0, 2, "rotation")]
+        ),
+    )
     assert not of(step, "SK608") and not of(step, "SK610")
 
 
@@ -365,25 +424,39 @@ def test_one_flip_finding_per_joint_over_clips_and_keys(tmp_path):
 
 def test_one_animated_shear_finding_per_joint_over_clips(tmp_path):
     """Two clips stretch the node above the (turned) tip by 10 % and 50 %: one finding, the 50 %."""
+
     def fn(r):
         n = B.insert_above(r, 3, name="stretch")
         r.json["nodes"][3]["rotation"] = B.qz(45)
-        B.anim(r, [([0.0, 1.0], [[1.0, 1.0, 1.0], [1.0, 1.1, 1.0]], "VEC3", "LINEAR")], [(0, n, "scale")])
+        B.anim(
+            r,
+            [([0.0, 1.0], [[1.0, 1.0, 1.0], [1.0, 1.1, 1.0]], "VEC3", "LINEAR")],
+            [(0, n, "scale")],
+        )
         first = r.json["animations"][0]
-        B.anim(r, [([0.0, 1.0], [[1.0, 1.0, 1.0], [1.0, 1.5, 1.0]], "VEC3", "LINEAR")], [(0, n, "scale")])
+        B.anim(
+            r,
+            [([0.0, 1.0], [[1.0, 1.0, 1.0], [1.0, 1.5, 1.0]], "VEC3", "LINEAR")],
+            [(0, n, "scale")],
+        )
         r.json["animations"].insert(0, first)
 
     (f,) = of(lint(tmp_path, fn), "SK213")
     assert f.pointer == "/animations/1" and "at t=1s (worst of 2 clips)" in f.message
-    assert f"(shear {(1.5 ** 2 - 1) / (1.5 ** 2 + 1):.3g})" in f.message  # cos = (a² - 1) / (a² + 1)
+    assert f"(shear {(1.5**2 - 1) / (1.5**2 + 1):.3g})" in f.message  # cos = (a² - 1) / (a² + 1)
 
 
 def test_one_ibm_shear_finding_per_skin(tmp_path):
     def fn(r):
-        r.ibm_override = _ibm(lambda m: [m[k].__setitem__((0, 1), 0.01 * (k + 1)) for k in range(3)])
+        r.ibm_override = _ibm(
+            lambda m: [m[k].__setitem__((0, 1), 0.01 * (k + 1)) for k in range(3)]
+        )
 
     (f,) = of(lint(tmp_path, fn), "SK304")
-    assert f.message.startswith("inverse bind matrix 2 (joint node 3 'tip')") and "(and 2 more)" in f.message
+    assert (
+        f.message.startswith("inverse bind matrix 2 (joint node 3 'tip')")
+        and "(and 2 more)" in f.message
+    )
 
 
 def test_one_zero_length_bone_finding_per_skin(tmp_path):
@@ -441,8 +514,9 @@ def test_cli_tolerance_overrides(tmp_path):
     p = tmp_path / "rig.gltf"
     p.write_text(json.dumps(r.finish()))
     quiet = CliRunner().invoke(cli, ["check", str(p), "--select", "SK204", "--fail-on", "info"])
-    loud = CliRunner().invoke(cli, ["check", str(p), "--select", "SK204", "--fail-on", "info",
-                                    "--tolerance", "1e-5"])
+    loud = CliRunner().invoke(
+        cli, ["check", str(p), "--select", "SK204", "--fail-on", "info", "--tolerance", "1e-5"]
+    )
     assert quiet.exit_code == 0 and "SK204" not in quiet.output
     assert loud.exit_code == 1 and "SK204 info" in loud.output
 
@@ -469,8 +543,13 @@ def test_float32_chains_stay_far_below_the_thresholds():
     for c in noise.generated_chains(count=60):
         for k, v in noise.chain_deviation(c).items():
             worst[k] = max(worst.get(k, 0.0), v)
-    assert set(worst) == {"world shear", "world |scale ratio - 1|", "IBM shear", "bind offset / size",
-                          "bind basis |d - I|"}
+    assert set(worst) == {
+        "world shear",
+        "world |scale ratio - 1|",
+        "IBM shear",
+        "bind offset / size",
+        "bind basis |d - I|",
+    }
     assert max(worst.values()) < BY_CODE["SK211"].limit / 20, worst
 
 
@@ -484,5 +563,7 @@ def test_clean_production_noise_is_below_the_thresholds():
     noise = _noise_module()
     for p in sorted(PRODUCTION.glob("*/*.glb")):
         for name, values in noise.rule_measures(Ctx(Document(str(p)), Options())).items():
-            small = [v for v in values if v <= noise.INTENT]  # above 1e-2: the asset's intent (a 0.3 scale)
+            small = [
+                v for v in values if v <= noise.INTENT
+            ]  # above 1e-2: the asset's intent (a 0.3 scale)
             assert not small or max(small) < BY_CODE[name[:5]].limit / 4, (p.name, name, max(small))

@@ -1,4 +1,5 @@
 """Linear blend skinning (skelcli.model.skinning) and `skelcli pose` export through trimesh."""
+
 from __future__ import annotations
 
 import contextlib
@@ -37,12 +38,27 @@ def two_bones(tmp_path, mesh_node_translation=(5.0, 0.0, 0.0)):
     verts = np.array([[0, 2, 0], [1, 1, 0], [0, 0, 0], [0.5, 1, 0]], dtype=float)
     normals = np.array([[1, 0, 0], [1, 0, 0], [0, 0, 1], [0, 0, 1]], dtype=float)
     joints = np.array([[0, 1, 0, 0], [1, 0, 0, 0], [0, 0, 0, 0], [0, 1, 0, 0]], dtype="u1")
-    weights = np.array([[.5, .5, 0, 0], [1, 0, 0, 0], [1, 0, 0, 0], [.25, .75, 0, 0]], dtype=float)
-    prim = {"attributes": {"POSITION": b.accessor(verts), "NORMAL": b.accessor(normals),
-                           "JOINTS_0": b.accessor(joints), "WEIGHTS_0": b.accessor(weights)},
-            "indices": b.accessor(np.array([0, 1, 3, 1, 2, 3], dtype="<u2"))}
-    tri = {"attributes": {"POSITION": b.accessor(np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], dtype=float))}}
-    b.json["meshes"] = [{"name": "skin", "primitives": [prim]}, {"name": "tri", "primitives": [tri]}]
+    weights = np.array(
+        [[0.5, 0.5, 0, 0], [1, 0, 0, 0], [1, 0, 0, 0], [0.25, 0.75, 0, 0]], dtype=float
+    )
+    prim = {
+        "attributes": {
+            "POSITION": b.accessor(verts),
+            "NORMAL": b.accessor(normals),
+            "JOINTS_0": b.accessor(joints),
+            "WEIGHTS_0": b.accessor(weights),
+        },
+        "indices": b.accessor(np.array([0, 1, 3, 1, 2, 3], dtype="<u2")),
+    }
+    tri = {
+        "attributes": {
+            "POSITION": b.accessor(np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], dtype=float))
+        }
+    }
+    b.json["meshes"] = [
+        {"name": "skin", "primitives": [prim]},
+        {"name": "tri", "primitives": [tri]},
+    ]
     body = b.node("body", mesh=0, skin=0, translation=list(mesh_node_translation))
     prop = b.node("prop", mesh=1, translation=[0.0, 0.0, 10.0], rotation=[0.0, 0.0, H, H])
     b.json["scenes"][0]["nodes"] = [b0, body, prop]
@@ -56,12 +72,14 @@ def bone1(p):
     return np.array([1 - y, 1 + x, z])
 
 
-EXPECTED = np.array([
-    0.5 * np.array([0, 2, 0]) + 0.5 * bone1([0, 2, 0]),  # (-0.5, 1.5, 0)
-    bone1([1, 1, 0]),  # bone1 only: (0, 2, 0)
-    [0, 0, 0],
-    0.25 * np.array([0.5, 1, 0]) + 0.75 * bone1([0.5, 1, 0]),  # (0.125, 1.375, 0)
-])
+EXPECTED = np.array(
+    [
+        0.5 * np.array([0, 2, 0]) + 0.5 * bone1([0, 2, 0]),  # (-0.5, 1.5, 0)
+        bone1([1, 1, 0]),  # bone1 only: (0, 2, 0)
+        [0, 0, 0],
+        0.25 * np.array([0.5, 1, 0]) + 0.75 * bone1([0.5, 1, 0]),  # (0.125, 1.375, 0)
+    ]
+)
 
 
 def test_lbs_two_bones_by_hand():
@@ -71,17 +89,21 @@ def test_lbs_two_bones_by_hand():
     mats[1, :3, 3] = [1, 1, 0]  # = T(0,1,0)·Rz·T(0,-1,0): translation (0,1,0) - Rz·(0,1,0)
     verts = np.array([[0, 2, 0], [1, 1, 0], [0, 0, 0], [0.5, 1, 0]], dtype=float)
     joints = np.array([[0, 1], [1, 0], [0, 0], [0, 1]])
-    weights = np.array([[.5, .5], [1, 0], [1, 0], [.25, .75]])
+    weights = np.array([[0.5, 0.5], [1, 0], [1, 0], [0.25, 0.75]])
     p, n = skinning.skin(verts, joints, weights, mats, np.array([[1, 0, 0]] * 4, dtype=float))
     assert np.allclose(p, EXPECTED, atol=1e-12)
     assert np.allclose(p[1], [0, 2, 0])
     assert np.allclose(p[0], [-0.5, 1.5, 0]) and np.allclose(p[3], [0.125, 1.375, 0])
     assert np.allclose(n[1], [0, 1, 0])  # normal x turned with bone1
-    assert np.allclose(n[0], np.array([0.5, 0.5, 0]) / np.linalg.norm([0.5, 0.5, 0]))  # blended, normalised
+    assert np.allclose(
+        n[0], np.array([0.5, 0.5, 0]) / np.linalg.norm([0.5, 0.5, 0])
+    )  # blended, normalised
 
 
 def test_normals_use_the_inverse_transpose():
-    m = np.diag([2.0, 1.0, 1.0])  # a stretch along x: the normal of the plane x + y = 0 tilts towards y
+    m = np.diag(
+        [2.0, 1.0, 1.0]
+    )  # a stretch along x: the normal of the plane x + y = 0 tilts towards y
     n = skinning.transform_normals(m, np.array([[1.0, 1.0, 0.0]]) / math.sqrt(2))
     want = np.linalg.inv(m).T @ np.array([1.0, 1.0, 0.0])
     assert np.allclose(n[0], want / np.linalg.norm(want))
@@ -97,7 +119,9 @@ def test_posed_primitives_of_a_file(tmp_path):
     pose = [{1: {"rotation": np.array([0.0, 0.0, H, H])}}]
     skinned, rigid = skinning.posed_primitives(asset, pose=pose)
     assert skinned.skinned and not rigid.skinned
-    assert np.allclose(skinned.vertices, EXPECTED, atol=1e-6)  # the mesh node's (5, 0, 0) is ignored
+    assert np.allclose(
+        skinned.vertices, EXPECTED, atol=1e-6
+    )  # the mesh node's (5, 0, 0) is ignored
     assert np.allclose(skinned.normals[0], np.array([0.5, 0.5, 0]) / math.sqrt(0.5))
     assert skinned.faces.tolist() == [[0, 1, 3], [1, 2, 3]]
     # the prop: Rz(90°) then up to z = 10: (1,0,0) -> (0,1,10), (0,1,0) -> (-1,0,10)
@@ -195,9 +219,14 @@ def test_every_real_model_poses_and_exports(tmp_path):
         import skelcli
 
         if skelcli.load(path).clips:  # and at a time of the first clip
-            assert run("pose", path, "-a", "0", "-t", "0.5", "-o", tmp_path / "a.obj").exit_code == 0
-        want = sum(len(p.vertices) for p in skinning.posed_primitives(skelcli.load(path)) if p.faces is not None
-                   and len(p.faces))
+            assert (
+                run("pose", path, "-a", "0", "-t", "0.5", "-o", tmp_path / "a.obj").exit_code == 0
+            )
+        want = sum(
+            len(p.vertices)
+            for p in skinning.posed_primitives(skelcli.load(path))
+            if p.faces is not None and len(p.faces)
+        )
         scene = trimesh.load(out, process=False, force="scene")
         assert sum(len(g.vertices) for g in scene.geometry.values()) == want, path
         assert run("pose", path, "--skeleton", "-o", tmp_path / (path.stem + ".ply")).exit_code == 0

@@ -1,5 +1,6 @@
 """The one reader and the defects it fixed (issue 8): each case against an independent
 computation (tests/reference.py: pygltflib + recursive FK) or a hand-made file."""
+
 from __future__ import annotations
 
 import copy
@@ -55,9 +56,14 @@ def overridden_copy(tmp_path, src, overrides: dict[int, dict], drop_anim_nodes=T
             node.update({k: list(map(float, v)) for k, v in entry.items()})
     if drop_anim_nodes:
         for a in doc.get("animations", []):
-            a["channels"] = [c for c in a["channels"]
-                             if not (c["target"].get("node") in overrides
-                                     and c["target"].get("path") in overrides[c["target"]["node"]])]
+            a["channels"] = [
+                c
+                for c in a["channels"]
+                if not (
+                    c["target"].get("node") in overrides
+                    and c["target"].get("path") in overrides[c["target"]["node"]]
+                )
+            ]
     out = tmp_path / src.name
     out.write_text(json.dumps(doc))
     return out
@@ -70,12 +76,27 @@ def test_pose_by_name_moves_that_joint_on_fox(tmp_path):
     names = asset.graph.names
     hip = names.index("b_Hip_01")
     pose = tmp_path / "pose.json"
-    pose.write_text(json.dumps({"joints": {"b_Hip_01": {"translation": [0, 0, 100]},
-                                           "b_RightFoot02_022": {"rotation": [0, 0.6, 0, 0.8]}}}))
+    pose.write_text(
+        json.dumps(
+            {
+                "joints": {
+                    "b_Hip_01": {"translation": [0, 0, 100]},
+                    "b_RightFoot02_022": {"rotation": [0, 0.6, 0, 0.8]},
+                }
+            }
+        )
+    )
     foot = names.index("b_RightFoot02_022")
     nodes, mats, _ = fk_json(FOX, "--pose", pose)
-    ref = Reference(str(overridden_copy(tmp_path, FOX, {hip: {"translation": [0, 0, 100]},
-                                                        foot: {"rotation": [0, 0.6, 0, 0.8]}})))
+    ref = Reference(
+        str(
+            overridden_copy(
+                tmp_path,
+                FOX,
+                {hip: {"translation": [0, 0, 100]}, foot: {"rotation": [0, 0.6, 0, 0.8]}},
+            )
+        )
+    )
     want = np.stack([ref.world(n) for n in nodes])
     np.testing.assert_allclose(mats[0], want, rtol=1e-9, atol=1e-9)
     assert not np.allclose(mats[0], fk_json(FOX)[1][0])  # the pose did move something
@@ -134,7 +155,9 @@ def test_two_pose_frames_at_one_time(tmp_path):
     for k in range(2):
         q = tmp_path / f"q{k}.json"
         q.write_text(json.dumps(poses[k]))
-        np.testing.assert_array_equal(mats[k], fk_json(chain, "--pose", q, "-a", "0", "-t", "0.5")[1][0])
+        np.testing.assert_array_equal(
+            mats[k], fk_json(chain, "--pose", q, "-a", "0", "-t", "0.5")[1][0]
+        )
     _, mats3, times3 = fk_json(chain, "--pose", q, "-a", "0", "-t", "0.25,0.5,0.75")
     assert times3 == [0.25, 0.5, 0.75] and len(mats3) == 3
     r = run("fk", chain, "--pose", p, "-a", "0", "-t", "0.1,0.2,0.3")
@@ -142,15 +165,18 @@ def test_two_pose_frames_at_one_time(tmp_path):
 
 
 # ------------------------------------------------------------------ 3: API poses validated
-@pytest.mark.parametrize("pose,message", [
-    ([{3: {"rotaton": [0, 0, 0, 1]}}], "/0/3/rotaton: unknown key"),
-    ([{999: {"rotation": [0, 0, 0, 1]}}], "/0/999: node 999 is not in skin 0"),
-    ([{"nope": {}}], "/0/nope: no joint named 'nope' in skin 0"),
-    ([{3: {"rotation": [0, 0, 1]}}], "/0/3/rotation: expected 4 finite numbers"),
-    ([{3: {"euler": [0, 0], "order": "XYZ"}}], "/0/3/euler: expected 3 finite numbers"),
-    ([{3: {"rotation": [0, 0, 0, 1], "euler": [1, 2, 3]}}], "give either rotation or euler"),
-    ([], "a pose is a non-empty list"),
-])
+@pytest.mark.parametrize(
+    "pose,message",
+    [
+        ([{3: {"rotaton": [0, 0, 0, 1]}}], "/0/3/rotaton: unknown key"),
+        ([{999: {"rotation": [0, 0, 0, 1]}}], "/0/999: node 999 is not in skin 0"),
+        ([{"nope": {}}], "/0/nope: no joint named 'nope' in skin 0"),
+        ([{3: {"rotation": [0, 0, 1]}}], "/0/3/rotation: expected 4 finite numbers"),
+        ([{3: {"euler": [0, 0], "order": "XYZ"}}], "/0/3/euler: expected 3 finite numbers"),
+        ([{3: {"rotation": [0, 0, 0, 1], "euler": [1, 2, 3]}}], "give either rotation or euler"),
+        ([], "a pose is a non-empty list"),
+    ],
+)
 def test_api_pose_is_validated_like_a_file(pose, message):
     sk = skelcli.load(FIGURE).skeleton(0)
     with pytest.raises(SkelcliError) as e:
@@ -187,24 +213,37 @@ def test_select_does_not_hide_unreadable_files(tmp_path):
 # ------------------------------------------------------------------ 5: numbers no float holds
 def test_huge_integer_in_translation_is_a_finding_not_a_crash(tmp_path):
     doc, _ = rig()
-    doc["nodes"][1]["translation"] = [10 ** 400, 0, 0]
+    doc["nodes"][1]["translation"] = [10**400, 0, 0]
     p = write_gltf(tmp_path / "big.gltf", doc)
     found = lint_file(str(p))
     assert not [f for f in found if f.code == "SK001"], found
-    assert [(f.code, f.pointer) for f in found if f.code == "SK201"] == [("SK201", "/nodes/1/translation")]
+    assert [(f.code, f.pointer) for f in found if f.code == "SK201"] == [
+        ("SK201", "/nodes/1/translation")
+    ]
     for cmd in (["tree", p], ["fk", p]):
         r = run(*cmd)
-        assert r.exit_code == 2 and "/nodes/1/translation: expected finite numbers, element 0 is an integer " \
-                                    "of 401 digits" in r.stderr
+        assert (
+            r.exit_code == 2
+            and "/nodes/1/translation: expected finite numbers, element 0 is an integer "
+            "of 401 digits"
+            in r.stderr
+        )
 
 
 def test_projective_parent_of_a_skinned_mesh_is_not_a_crash(tmp_path):
     """A parent matrix with a zero last row: its 3x3 is invertible, the 4x4 is not."""
     doc, _ = rig()
     mesh_node = len(doc["nodes"]) - 1
-    doc["nodes"].append({"name": "proj", "children": [mesh_node],
-                         "matrix": [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0]})
-    doc["scenes"][0]["nodes"] = [n for n in doc["scenes"][0]["nodes"] if n != mesh_node] + [len(doc["nodes"]) - 1]
+    doc["nodes"].append(
+        {
+            "name": "proj",
+            "children": [mesh_node],
+            "matrix": [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0],
+        }
+    )
+    doc["scenes"][0]["nodes"] = [n for n in doc["scenes"][0]["nodes"] if n != mesh_node] + [
+        len(doc["nodes"]) - 1
+    ]
     p = write_gltf(tmp_path / "proj.gltf", doc)
     found = lint_file(str(p))
     assert not [f for f in found if f.code == "SK001"], found
@@ -218,13 +257,20 @@ def test_unsupported_required_extension_is_an_error(tmp_path):
     p = write_gltf(tmp_path / "ext.gltf", doc)
     for cmd in (["tree", p], ["fk", p]):
         r = run(*cmd)
-        assert (r.exit_code, r.stderr) == (2, f"skelcli: error: {p}: /extensionsRequired/0: required extension "
-                                              "ACME_weird_transform is not supported: its numbers could be read "
-                                              "wrong\n")
+        assert (r.exit_code, r.stderr) == (
+            2,
+            f"skelcli: error: {p}: /extensionsRequired/0: required extension "
+            "ACME_weird_transform is not supported: its numbers could be read "
+            "wrong\n",
+        )
     base = {f.code for f in lint_file(str(write_gltf(tmp_path / "plain.gltf", rig()[0])))}
     assert {f.code for f in lint_file(str(p))} == base | {"SK109"}
-    doc["extensionsUsed"] = doc["extensionsRequired"] = ["KHR_texture_transform", "KHR_materials_unlit",
-                                                         "KHR_materials_future_thing", "EXT_meshopt_compression"]
+    doc["extensionsUsed"] = doc["extensionsRequired"] = [
+        "KHR_texture_transform",
+        "KHR_materials_unlit",
+        "KHR_materials_future_thing",
+        "EXT_meshopt_compression",
+    ]
     p = write_gltf(tmp_path / "harmless.gltf", doc)
     assert run("tree", p).exit_code == 0 and {f.code for f in lint_file(str(p))} == base
     with pytest.raises(SkelcliError):
@@ -264,10 +310,16 @@ def test_output_extension_picks_the_format(tmp_path):
     rows = csv.read_text().splitlines()
     assert rows[0].startswith("frame,time,index") and len(rows) == 1 + m.shape[0] * m.shape[1]
     r = run("fk", chain, "--format", "csv", "-o", tmp_path / "x.npy")
-    assert r.exit_code == 2 and "--format csv conflicts with -o" in r.stderr and r.stderr.count("\n") == 1
+    assert (
+        r.exit_code == 2
+        and "--format csv conflicts with -o" in r.stderr
+        and r.stderr.count("\n") == 1
+    )
     assert not (tmp_path / "x.npy").exists()
     txt = tmp_path / "w.txt"
-    assert run("fk", chain, "-o", txt).exit_code == 0 and txt.read_text().startswith("frame 0 (rest pose)")
+    assert run("fk", chain, "-o", txt).exit_code == 0 and txt.read_text().startswith(
+        "frame 0 (rest pose)"
+    )
 
 
 # ------------------------------------------------------------------ 9: baked constant channels
@@ -281,20 +333,40 @@ def test_tree_animation_ignores_constant_channels_at_rest(tmp_path):
     data = bytearray(base64.b64decode(doc["buffers"][0]["uri"].split(",", 1)[1]))
     off = len(data)
     data += struct.pack("<6f", 1, 1, 1, 1, 1, 1) + struct.pack("<6f", 0, 2, 0, 0, 2, 0)
-    b_json["buffers"][0] = {"byteLength": len(data),
-                            "uri": "data:application/octet-stream;base64," + base64.b64encode(bytes(data)).decode()}
+    b_json["buffers"][0] = {
+        "byteLength": len(data),
+        "uri": "data:application/octet-stream;base64," + base64.b64encode(bytes(data)).decode(),
+    }
     b_json["bufferViews"].append({"buffer": 0, "byteOffset": off, "byteLength": 24})
     b_json["bufferViews"].append({"buffer": 0, "byteOffset": off + 24, "byteLength": 24})
     t2 = len(b_json["accessors"])
     b_json["accessors"] += [
-        {"bufferView": len(b_json["bufferViews"]) - 2, "componentType": 5126, "count": 2, "type": "VEC3"},
-        {"bufferView": len(b_json["bufferViews"]) - 1, "componentType": 5126, "count": 2, "type": "VEC3"},
-        {"bufferView": len(b_json["bufferViews"]) - 2, "componentType": 5126, "count": 2, "type": "SCALAR"}]
+        {
+            "bufferView": len(b_json["bufferViews"]) - 2,
+            "componentType": 5126,
+            "count": 2,
+            "type": "VEC3",
+        },
+        {
+            "bufferView": len(b_json["bufferViews"]) - 1,
+            "componentType": 5126,
+            "count": 2,
+            "type": "VEC3",
+        },
+        {
+            "bufferView": len(b_json["bufferViews"]) - 2,
+            "componentType": 5126,
+            "count": 2,
+            "type": "SCALAR",
+        },
+    ]
     j0, j2 = doc["skins"][0]["joints"][0], doc["skins"][0]["joints"][2]
     anim = b_json["animations"][0]
     anim["samplers"] += [{"input": t2 + 2, "output": t2}, {"input": t2 + 2, "output": t2 + 1}]
-    anim["channels"] += [{"sampler": len(anim["samplers"]) - 2, "target": {"node": j0, "path": "scale"}},
-                         {"sampler": len(anim["samplers"]) - 1, "target": {"node": j2, "path": "translation"}}]
+    anim["channels"] += [
+        {"sampler": len(anim["samplers"]) - 2, "target": {"node": j0, "path": "scale"}},
+        {"sampler": len(anim["samplers"]) - 1, "target": {"node": j2, "path": "translation"}},
+    ]
     p = write_gltf(tmp_path / "baked.gltf", b_json)
     r = run("tree", p, "--animation", "0", "--json")
     nodes = {n["node"]: n for n in json.loads(r.stdout)["hierarchies"][0]["nodes"]}
@@ -333,7 +405,10 @@ def test_first_fatal_diagnostic_is_the_loader_error(tmp_path):
     assert {("SK102", "/nodes/1/translation"), ("SK101", "/skins/0/joints/4")} <= found
     with pytest.raises(SkelcliError) as e:
         skelcli.load(p)
-    assert str(e.value) == f"{p}: /nodes/1/translation: expected an array of 3 numbers, got an array of 3"
+    assert (
+        str(e.value)
+        == f"{p}: /nodes/1/translation: expected an array of 3 numbers, got an array of 3"
+    )
     r = run("check", p, "--format", "json")
     messages = {f["pointer"]: f["message"] for f in json.loads(r.stdout)["files"][0]["findings"]}
     assert messages["/nodes/1/translation"] == "expected an array of 3 numbers, got an array of 3"

@@ -7,6 +7,7 @@
   ``...``, its first items; numbers agree to 1e-6; everything else is equal.
 - Any other JSON block is an input (a pose file, a config), not an output.
 """
+
 from __future__ import annotations
 
 import json
@@ -82,8 +83,14 @@ def mismatch(shown, real, where: str = "") -> str | None:
         return None
     numbers = all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in (shown, real))
     if numbers:
-        return None if math.isclose(shown, real, rel_tol=0, abs_tol=TOL) else f"{where}: {shown} != {real}"
-    return None if shown == real and type(shown) is type(real) else f"{where}: {shown!r} != {real!r}"
+        return (
+            None
+            if math.isclose(shown, real, rel_tol=0, abs_tol=TOL)
+            else f"{where}: {shown} != {real}"
+        )
+    return (
+        None if shown == real and type(shown) is type(real) else f"{where}: {shown!r} != {real!r}"
+    )
 
 
 def test_console_examples_match(monkeypatch):
@@ -105,7 +112,7 @@ def test_json_examples_match(monkeypatch):
         m = COMMAND.match(body)
         if not m:
             continue
-        bad = mismatch(parse_example(body[m.end():]), json.loads(_run(m.group(1))))
+        bad = mismatch(parse_example(body[m.end() :]), json.loads(_run(m.group(1))))
         assert bad is None, f"{m.group(1)}: {bad}"
         checked += 1
     assert checked >= 2  # tree --json and fk --format json

@@ -1,4 +1,5 @@
 """skelcli render: SVG pictures checked against independent FK (tests/reference.py, pygltflib)."""
+
 from __future__ import annotations
 
 import functools
@@ -39,10 +40,15 @@ def markers(root: ET.Element, frame: int = 0) -> dict[int, tuple[float, float]]:
     out = {}
     for g in fr.iter(SVG + "g"):
         if g.get("class") in ("joint", "node"):
-            shape = g.find(SVG + "circle[@r]") if g.get("class") == "joint" else g.find(SVG + "rect")
+            shape = (
+                g.find(SVG + "circle[@r]") if g.get("class") == "joint" else g.find(SVG + "rect")
+            )
             circles = [c for c in g.findall(SVG + "circle") if c.get("class") != "flag"]
             if g.get("class") == "joint":
-                out[int(g.get("data-index"))] = (float(circles[0].get("cx")), float(circles[0].get("cy")))
+                out[int(g.get("data-index"))] = (
+                    float(circles[0].get("cx")),
+                    float(circles[0].get("cy")),
+                )
             else:
                 x, y, w = (float(shape.get(k)) for k in ("x", "y", "width"))
                 out[int(g.get("data-index"))] = (x + w / 2, y + w / 2)
@@ -66,15 +72,19 @@ def gltf_json(path) -> dict:
     raw = Path(path).read_bytes()
     if raw[:4] == b"glTF":
         n = struct.unpack_from("<I", raw, 12)[0]
-        raw = raw[20:20 + n]
+        raw = raw[20 : 20 + n]
     return json.loads(raw)
 
 
 def quat(q) -> np.ndarray:
     x, y, z, w = q
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
 
 
 def json_world(doc: dict, node: int) -> np.ndarray:
@@ -100,8 +110,11 @@ def expected_xy(path, names_nodes, view) -> np.ndarray:
 
 def hierarchy_nodes(root: ET.Element) -> list[int]:
     fr = [g for g in root.iter(SVG + "g") if g.get("class") == "frame"][0]
-    items = sorted((int(g.get("data-index")), int(g.get("data-node"))) for g in fr.iter(SVG + "g")
-                   if g.get("class") in ("joint", "node"))
+    items = sorted(
+        (int(g.get("data-index")), int(g.get("data-node")))
+        for g in fr.iter(SVG + "g")
+        if g.get("class") in ("joint", "node")
+    )
     return [n for _, n in items]
 
 
@@ -122,8 +135,11 @@ def frames_rig(tmp_path):
     return write_gltf(tmp_path / "frames.gltf", b.finish())
 
 
-WORLD_AXES = {0: ((0, 1, 0), (-1, 0, 0), (0, 0, 1)), 1: ((0, 1, 0), (-1, 0, 0), (0, 0, 1)),
-              2: ((0, 1, 0), (0, 0, 1), (1, 0, 0))}
+WORLD_AXES = {
+    0: ((0, 1, 0), (-1, 0, 0), (0, 0, 1)),
+    1: ((0, 1, 0), (-1, 0, 0), (0, 0, 1)),
+    2: ((0, 1, 0), (0, 0, 1), (1, 0, 0)),
+}
 
 
 @pytest.mark.parametrize("view", ["front", "left", "top", "iso", "back", "right"])
@@ -137,7 +153,12 @@ def test_axes_point_along_the_known_world_frames(tmp_path, view):
         if not cls.startswith("axis-"):
             continue
         i, axis = int(line.get("data-index")), "xyz".index(cls[-1])
-        d = np.array([float(line.get("x2")) - float(line.get("x1")), float(line.get("y2")) - float(line.get("y1"))])
+        d = np.array(
+            [
+                float(line.get("x2")) - float(line.get("x1")),
+                float(line.get("y2")) - float(line.get("y1")),
+            ]
+        )
         w = np.array(WORLD_AXES[i][axis], dtype=float)
         want = np.array([w @ right, -(w @ up)])  # SVG y grows downwards
         if np.linalg.norm(want) < 1e-9:
@@ -148,7 +169,9 @@ def test_axes_point_along_the_known_world_frames(tmp_path, view):
             assert cos > 0.999, (view, i, cls, d, want)
         seen += 1
     assert seen == 9
-    colours = {line.get("class"): line.get("stroke") for line in fr.iter(SVG + "line") if line.get("class")}
+    colours = {
+        line.get("class"): line.get("stroke") for line in fr.iter(SVG + "line") if line.get("class")
+    }
     assert colours == {"axis-x": "#d62728", "axis-y": "#2ca02c", "axis-z": "#1f77b4"}
 
 
@@ -177,7 +200,13 @@ def test_titles_name_every_joint_and_non_joints_are_distinct(tmp_path):
     root = render(path, tmp_path, "--scene")
     groups = [g for g in root.iter(SVG + "g") if g.get("class") in ("joint", "node")]
     titles = {g.find(SVG + "title").text.split(" (")[0]: g.get("class") for g in groups}
-    assert titles == {"Armature": "node", "joint0": "joint", "joint1": "joint", "joint2": "joint", "body": "node"}
+    assert titles == {
+        "Armature": "node",
+        "joint0": "joint",
+        "joint1": "joint",
+        "joint2": "joint",
+        "body": "node",
+    }
     assert root.find(SVG + "title").text.startswith("rig.gltf: scene")
 
 
@@ -189,7 +218,9 @@ def test_bind_overlay_is_drawn_at_inverse_ibm(tmp_path):
     root = render(path, tmp_path, "--bind")
     fr = next(g for g in root.iter(SVG + "g") if g.get("class") == "frame")
     s, ox, oy = (float(fr.get(k)) for k in ("data-scale", "data-ox", "data-oy"))
-    bind = {int(p.get("data-index")): p for p in fr.iter(SVG + "path") if p.get("class") == "bind-joint"}
+    bind = {
+        int(p.get("data-index")): p for p in fr.iter(SVG + "path") if p.get("class") == "bind-joint"
+    }
     assert sorted(bind) == [0, 1, 2, 3]
     for k, p in bind.items():
         d = p.get("d").split()
@@ -200,8 +231,11 @@ def test_bind_overlay_is_drawn_at_inverse_ibm(tmp_path):
         assert abs(m[k][0] - (ox - s * k)) < 0.02 and abs(m[k][1] - oy) < 0.02
     legend = " ".join(t.text for t in root.iter(SVG + "text") if t.text)
     assert "SK305 bind-pose-mismatch (info, 4 nodes)" in legend and "bind pose" in legend
-    circled = sorted(int(g.get("data-index")) for g in fr.iter(SVG + "g")
-                     if g.get("class") == "joint" and g.find(SVG + "circle[@class='flag']") is not None)
+    circled = sorted(
+        int(g.get("data-index"))
+        for g in fr.iter(SVG + "g")
+        if g.get("class") == "joint" and g.find(SVG + "circle[@class='flag']") is not None
+    )
     assert circled == [0, 1, 2, 3]  # every joint: turned by the Armature's 90°, bound unturned
 
 
@@ -210,8 +244,11 @@ def test_flagged_joints_are_circled_with_a_legend(tmp_path):
     doc["nodes"][2]["scale"] = [-1.0, 1.0, 1.0]  # joint1 mirrored: SK205 at /nodes/2/scale
     path = write_gltf(tmp_path / "mirror.gltf", doc)
     root = render(path, tmp_path)
-    flagged = {int(g.get("data-node")) for g in root.iter(SVG + "g")
-               if g.get("class") == "joint" and g.find(SVG + "circle[@class='flag']") is not None}
+    flagged = {
+        int(g.get("data-node"))
+        for g in root.iter(SVG + "g")
+        if g.get("class") == "joint" and g.find(SVG + "circle[@class='flag']") is not None
+    }
     assert 2 in flagged
     legend = [t.text for t in root.iter(SVG + "text") if t.get("class") == "legend-code"]
     assert any(t.startswith("SK205 local-mirror") for t in legend)
@@ -264,7 +301,7 @@ def test_labels_never_overlap_on_a_dense_rig():
         boxes.append((left, y - 7.2, left + w, y + 1.8))
     for k, a in enumerate(boxes):
         assert 0 <= a[0] and a[2] <= 300 and 0 <= a[1] and a[3] <= 300
-        for b in boxes[k + 1:]:
+        for b in boxes[k + 1 :]:
             assert not (a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3])
 
 
@@ -276,14 +313,20 @@ def test_long_names_are_shortened(tmp_path):
     root = render(path, tmp_path)
     labels = [t.text for g in root.iter(SVG + "g") if g.get("class") == "labels" for t in g]
     assert labels == ["a_very_long_joint…"]
-    title = next(g for g in root.iter(SVG + "g") if g.get("class") == "node").find(SVG + "title").text
+    title = (
+        next(g for g in root.iter(SVG + "g") if g.get("class") == "node").find(SVG + "title").text
+    )
     assert title.startswith("a_very_long_joint_name_from_an_exporter")
 
 
 def test_pose_file_moves_the_picture(tmp_path):
     path = frames_rig(tmp_path)
     pose = tmp_path / "pose.json"
-    pose.write_text(json.dumps({"model": "frames.gltf", "joints": {"A": {"rotation": [0, 0, 0.7071068, 0.7071068]}}}))
+    pose.write_text(
+        json.dumps(
+            {"model": "frames.gltf", "joints": {"A": {"rotation": [0, 0, 0.7071068, 0.7071068]}}}
+        )
+    )
     out = tmp_path / "posed.svg"
     assert run("render", "--pose", pose, "-o", out).exit_code == 0
     root = ET.parse(out).getroot()
@@ -308,7 +351,11 @@ def test_every_real_model_renders_its_fk(tmp_path):
     models = corpus()
     assert models
     for path in models:
-        for args in ((), ("--bind", "--view", "iso", "--no-lint"), ("--scene", "--no-axes", "--no-lint")):
+        for args in (
+            (),
+            ("--bind", "--view", "iso", "--no-lint"),
+            ("--scene", "--no-axes", "--no-lint"),
+        ):
             root = render(path, tmp_path, *args)
             nodes = hierarchy_nodes(root)
             m = markers(root)
@@ -328,9 +375,22 @@ def test_the_readme_pictures_are_current(tmp_path, monkeypatch):
     from conftest import REPO
 
     monkeypatch.chdir(REPO)
-    cases = [("docs/fox.svg", ["fixtures/models/Fox/Fox.gltf", "--view", "left"]),
-             ("docs/fox-walk.svg", ["fixtures/models/Fox/Fox.gltf", "-a", "Walk", "--fps", "6", "--no-labels",
-                                    "--view", "left"])]
+    cases = [
+        ("docs/fox.svg", ["fixtures/models/Fox/Fox.gltf", "--view", "left"]),
+        (
+            "docs/fox-walk.svg",
+            [
+                "fixtures/models/Fox/Fox.gltf",
+                "-a",
+                "Walk",
+                "--fps",
+                "6",
+                "--no-labels",
+                "--view",
+                "left",
+            ],
+        ),
+    ]
     cyl = "../shared/corpus/models/03_skinned_cylinder/03_skinned_cylinder.gltf"
     if (REPO / cyl).exists():
         cases.append(("docs/skinned-cylinder-bind.svg", [cyl, "--bind", "--view", "iso"]))
@@ -349,14 +409,20 @@ def test_hostile_names_still_give_valid_xml(tmp_path):
     path = tmp_path / "names.gltf"
     path.write_text(json.dumps(b.finish()), encoding="utf-8")  # json.dumps writes \\ud800 escaped
     root = render(path, tmp_path)
-    title = next(g for g in root.iter(SVG + "g") if g.get("class") == "node").find(SVG + "title").text
+    title = (
+        next(g for g in root.iter(SVG + "g") if g.get("class") == "node").find(SVG + "title").text
+    )
     assert title.startswith("a<b>&\"c'?") and "\x01" not in title and "]]>" in title
 
 
 def test_a_list_of_poses_is_a_contact_sheet(tmp_path):
     frames_rig(tmp_path)  # frames.gltf, which the pose file names
     poses = tmp_path / "poses.json"
-    poses.write_text(json.dumps([{"model": "frames.gltf", "joints": {"A": {"euler": [0, 0, a]}}} for a in (0, 90)]))
+    poses.write_text(
+        json.dumps(
+            [{"model": "frames.gltf", "joints": {"A": {"euler": [0, 0, a]}}} for a in (0, 90)]
+        )
+    )
     out = tmp_path / "sheet.svg"
     assert run("render", "--pose", poses, "-o", out).exit_code == 0
     root = ET.parse(out).getroot()
@@ -375,7 +441,12 @@ def test_a_failed_render_leaves_the_previous_output(tmp_path):
     out = tmp_path / "keep.svg"
     out.write_text("previous")
     r = run("render", path, "--skin", "7", "-o", out)
-    assert r.exit_code == 2 and r.output.startswith("skelcli: error: ") and r.output.count("\n") == 1
+    assert (
+        r.exit_code == 2 and r.output.startswith("skelcli: error: ") and r.output.count("\n") == 1
+    )
     assert out.read_text() == "previous"
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["frames.gltf", "keep.svg"]  # no temporary left
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "frames.gltf",
+        "keep.svg",
+    ]  # no temporary left
     assert run("render", path, "-o", out).exit_code == 0 and out.read_text().startswith("<?xml")

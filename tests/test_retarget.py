@@ -6,6 +6,7 @@ world rotation on the target is the source's world change applied to the target'
 
 Skips the engine comparisons when node or tests/retarget/node_modules is absent
 (``cd tests/retarget && npm install``)."""
+
 from __future__ import annotations
 
 import json
@@ -23,7 +24,13 @@ from skelcli.cli import cli
 from gltfgen import Buffer, glb
 from skelcli.model.humanoid.bones import BONE_NAMES, ancestor_bone
 from skelcli.model.humanoid.resolve import humanoid
-from skelcli.model.rotations import matrix_to_quat, quat_angle, quat_from_axis_angle, quat_mul, quat_to_matrix
+from skelcli.model.rotations import (
+    matrix_to_quat,
+    quat_angle,
+    quat_from_axis_angle,
+    quat_mul,
+    quat_to_matrix,
+)
 
 HERE = Path(__file__).parent / "retarget"
 CORPUS = Path(__file__).resolve().parents[2] / "shared" / "corpus" / "vrm"
@@ -43,7 +50,9 @@ def engine(*args: str):
         pytest.skip("node is not installed")
     if not (HERE / "node_modules" / "@pixiv" / "three-vrm-animation").is_dir():
         pytest.skip("three-vrm not installed (cd tests/retarget && npm install)")
-    r = subprocess.run(["node", str(HERE / "engine.mjs"), *args], capture_output=True, text=True, timeout=120)
+    r = subprocess.run(
+        ["node", str(HERE / "engine.mjs"), *args], capture_output=True, text=True, timeout=120
+    )
     assert r.returncode == 0, r.stderr
     return json.loads(r.stdout)
 
@@ -51,9 +60,9 @@ def engine(*args: str):
 def read_glb(path: Path) -> tuple[dict, bytes]:
     data = path.read_bytes()
     n = struct.unpack_from("<I", data, 12)[0]
-    doc = json.loads(data[20:20 + n])
+    doc = json.loads(data[20 : 20 + n])
     bn = struct.unpack_from("<I", data, 20 + n)[0] if len(data) > 28 + n else 0
-    return doc, data[28 + n:28 + n + bn]
+    return doc, data[28 + n : 28 + n + bn]
 
 
 def rewrite(src: Path, out: Path, edit) -> Path:
@@ -75,8 +84,14 @@ def rand_quat(rng, n=()):
     return q / np.linalg.norm(q, axis=-1, keepdims=True)
 
 
-def make_vrma(path: Path, seed: int, bones=None, keys: int = 6, duration: float = 2.0,
-              parent_node: bool = True) -> Path:
+def make_vrma(
+    path: Path,
+    seed: int,
+    bones=None,
+    keys: int = 6,
+    duration: float = 2.0,
+    parent_node: bool = True,
+) -> Path:
     """A VRMA of the sample VRM's T-pose (world positions), every node with a random rest
     rotation, every bone animated (own key times each), the hips translated; a rotated,
     shifted non-humanoid parent above the hips."""
@@ -107,8 +122,13 @@ def make_vrma(path: Path, seed: int, bones=None, keys: int = 6, duration: float 
         p = parent_bone(b)
         pw = rest_w[p] if p else root if parent_node else np.eye(4)
         local = np.linalg.inv(pw) @ rest_w[b]
-        nodes.append({"name": b, "translation": local[:3, 3].tolist(),
-                      "rotation": matrix_to_quat(local[:3, :3]).tolist()})
+        nodes.append(
+            {
+                "name": b,
+                "translation": local[:3, 3].tolist(),
+                "rotation": matrix_to_quat(local[:3, :3]).tolist(),
+            }
+        )
     for b in bones:
         p = parent_bone(b)
         if p:
@@ -121,23 +141,44 @@ def make_vrma(path: Path, seed: int, bones=None, keys: int = 6, duration: float 
         q = quat_mul(rest_q, rand_quat(rng, keys) * [0.6, 0.6, 0.6, 1.0])
         q /= np.linalg.norm(q, axis=-1, keepdims=True)
         samplers.append({"input": accessor(t, "SCALAR", True), "output": accessor(q, "VEC4")})
-        channels.append({"sampler": len(samplers) - 1, "target": {"node": idx[b], "path": "rotation"}})
+        channels.append(
+            {"sampler": len(samplers) - 1, "target": {"node": idx[b], "path": "rotation"}}
+        )
     t = np.linspace(0, duration, keys)
     x = np.array(nodes[idx["hips"]]["translation"]) + rng.normal(scale=0.1, size=(keys, 3))
     samplers.append({"input": accessor(t, "SCALAR", True), "output": accessor(x, "VEC3")})
-    channels.append({"sampler": len(samplers) - 1, "target": {"node": idx["hips"], "path": "translation"}})
+    channels.append(
+        {"sampler": len(samplers) - 1, "target": {"node": idx["hips"], "path": "translation"}}
+    )
     scene_roots = [idx["hips"]]
     if parent_node:
         m = root
-        nodes.append({"name": "Root", "children": [idx["hips"]], "translation": m[:3, 3].tolist(),
-                      "rotation": matrix_to_quat(m[:3, :3]).tolist()})
+        nodes.append(
+            {
+                "name": "Root",
+                "children": [idx["hips"]],
+                "translation": m[:3, 3].tolist(),
+                "rotation": matrix_to_quat(m[:3, :3]).tolist(),
+            }
+        )
         scene_roots = [len(nodes) - 1]
-    doc = {"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": scene_roots}], "nodes": nodes,
-           "animations": [{"name": f"clip{seed}", "channels": channels, "samplers": samplers}],
-           "accessors": buf.accessors, "bufferViews": buf.views, "buffers": [buf.buffer(None)],
-           "extensionsUsed": ["VRMC_vrm_animation"],
-           "extensions": {"VRMC_vrm_animation": {"specVersion": "1.0", "humanoid": {
-               "humanBones": {b: {"node": idx[b]} for b in bones}}}}}
+    doc = {
+        "asset": {"version": "2.0"},
+        "scene": 0,
+        "scenes": [{"nodes": scene_roots}],
+        "nodes": nodes,
+        "animations": [{"name": f"clip{seed}", "channels": channels, "samplers": samplers}],
+        "accessors": buf.accessors,
+        "bufferViews": buf.views,
+        "buffers": [buf.buffer(None)],
+        "extensionsUsed": ["VRMC_vrm_animation"],
+        "extensions": {
+            "VRMC_vrm_animation": {
+                "specVersion": "1.0",
+                "humanoid": {"humanBones": {b: {"node": idx[b]} for b in bones}},
+            }
+        },
+    }
     path.write_bytes(glb(doc, bytes(buf.data)))
     return path
 
@@ -147,11 +188,20 @@ def without_bones(src: Path, out: Path, drop: set[str]) -> Path:
         hb = doc["extensions"]["VRMC_vrm"]["humanoid"]["humanBones"]
         for b in drop:
             hb.pop(b, None)
+
     return rewrite(src, out, edit)
 
 
-OPTIONAL = {"chest", "neck", "leftShoulder", "rightShoulder", "leftToes", "rightToes", "jaw",
-            *[b for b in BONE_NAMES if any(f in b for f in ("Thumb", "Index", "Middle", "Ring", "Little"))]}
+OPTIONAL = {
+    "chest",
+    "neck",
+    "leftShoulder",
+    "rightShoulder",
+    "leftToes",
+    "rightToes",
+    "jaw",
+    *[b for b in BONE_NAMES if any(f in b for f in ("Thumb", "Index", "Middle", "Ring", "Little"))],
+}
 
 
 def times_of(duration=2.0):
@@ -255,6 +305,7 @@ def test_target_without_optional_bones_folds_them(tmp_path):
 def plain_copy(tmp_path: Path, name="plain.glb", turn=None) -> Path:
     """The sample VRM as a plain glTF (no humanoid map: found automatically), optionally with
     every bone's local frame rotated by ``turn`` (children compensated: same rest positions)."""
+
     def edit(doc):
         doc.pop("extensions", None)
         doc["extensionsUsed"] = [e for e in doc["extensionsUsed"] if e != "VRMC_vrm"]
@@ -273,6 +324,7 @@ def plain_copy(tmp_path: Path, name="plain.glb", turn=None) -> Path:
                     t = np.array(n.get("translation", [0, 0, 0.0]))
                     n["translation"] = (quat_to_matrix(e_inv) @ t).tolist()
                     n["rotation"] = quat_mul(e_inv, n["rotation"]).tolist()
+
     return rewrite(need(VRM), tmp_path / name, edit)
 
 
@@ -284,7 +336,9 @@ def test_automatic_map_gives_the_real_maps_result(tmp_path):
     a, b = skelcli.load(real), skelcli.load(auto)
     ts = np.array(times_of())
     for n in range(len(a.graph.names)):
-        assert np.allclose(a.node_world(n, ts, a.clips[-1]), b.node_world(n, ts, b.clips[-1]), atol=1e-6)
+        assert np.allclose(
+            a.node_world(n, ts, a.clips[-1]), b.node_world(n, ts, b.clips[-1]), atol=1e-6
+        )
 
 
 def test_a_rig_onto_itself_reproduces_the_clip(tmp_path):
@@ -296,7 +350,9 @@ def test_a_rig_onto_itself_reproduces_the_clip(tmp_path):
     a = skelcli.load(back)
     ts = np.array(times_of())
     for n in range(len(a.graph.names)):
-        assert np.allclose(a.node_world(n, ts, a.clips[0]), a.node_world(n, ts, a.clips[1]), atol=1e-6), n
+        assert np.allclose(
+            a.node_world(n, ts, a.clips[0]), a.node_world(n, ts, a.clips[1]), atol=1e-6
+        ), n
 
 
 def test_rotated_local_frames_give_the_same_world_positions(tmp_path):
@@ -304,10 +360,20 @@ def test_rotated_local_frames_give_the_same_world_positions(tmp_path):
     plain, turned = plain_copy(tmp_path), plain_copy(tmp_path, "turned.glb", turn=11)
     a_rest, b_rest = skelcli.load(plain), skelcli.load(turned)
     for n in range(53):  # same rest positions, different frames
-        assert np.allclose(a_rest.node_world(n)[0, :3, 3], b_rest.node_world(n)[0, :3, 3], atol=1e-6)
+        assert np.allclose(
+            a_rest.node_world(n)[0, :3, 3], b_rest.node_world(n)[0, :3, 3], atol=1e-6
+        )
     oa, ob = tmp_path / "oa.glb", tmp_path / "ob.glb"
     run("retarget", str(vrma), str(plain), "-o", str(oa))
-    run("retarget", str(vrma), str(turned), "-o", str(ob), "--target-map", str(map_of(tmp_path, plain)))
+    run(
+        "retarget",
+        str(vrma),
+        str(turned),
+        "-o",
+        str(ob),
+        "--target-map",
+        str(map_of(tmp_path, plain)),
+    )
     a, b = skelcli.load(oa), skelcli.load(ob)
     ts = np.array(times_of())
     for n in range(53):
@@ -329,11 +395,18 @@ def test_output_keeps_the_target_and_checks_as_clean(tmp_path):
     run("retarget", str(vrma), str(need(VRM)), "-o", str(out))
     doc_in, bin_in = read_glb(VRM)
     doc_out, bin_out = read_glb(out)
-    assert bin_out[:len(bin_in)] == bin_in
+    assert bin_out[: len(bin_in)] == bin_in
     assert doc_out["extensions"] == doc_in["extensions"]
-    assert {k: v for k, v in doc_out.items() if k not in ("animations", "accessors", "bufferViews", "buffers")} \
-        == {k: v for k, v in doc_in.items() if k not in ("animations", "accessors", "bufferViews", "buffers")}
-    assert doc_out["accessors"][:len(doc_in["accessors"])] == doc_in["accessors"]
+    assert {
+        k: v
+        for k, v in doc_out.items()
+        if k not in ("animations", "accessors", "bufferViews", "buffers")
+    } == {
+        k: v
+        for k, v in doc_in.items()
+        if k not in ("animations", "accessors", "bufferViews", "buffers")
+    }
+    assert doc_out["accessors"][: len(doc_in["accessors"])] == doc_in["accessors"]
     anim = doc_out["animations"][-1]
     assert anim["name"] == "clip8"
     for s in anim["samplers"]:
@@ -342,7 +415,9 @@ def test_output_keeps_the_target_and_checks_as_clean(tmp_path):
     r = CliRunner().invoke(cli, ["check", str(out), "--format", "json"])
     r0 = CliRunner().invoke(cli, ["check", str(VRM), "--format", "json"])
     assert r.exit_code == r0.exit_code == 0
-    codes = lambda text: sorted((f["code"], f.get("pointer", "")) for f in json.loads(text)["files"][0]["findings"])  # noqa: E731
+    codes = lambda text: sorted(
+        (f["code"], f.get("pointer", "")) for f in json.loads(text)["files"][0]["findings"]
+    )  # noqa: E731
     assert [c for c in codes(r.output) if "/animations/" not in c[1]] == codes(r0.output)
 
 
@@ -358,7 +433,9 @@ def test_vrma_output_round_trips(tmp_path):
     a, b = skelcli.load(first), skelcli.load(again)
     ts = np.array(times_of())
     for n in range(53):
-        assert np.allclose(a.node_world(n, ts, a.clips[-1]), b.node_world(n, ts, b.clips[-1]), atol=2e-6), n
+        assert np.allclose(
+            a.node_world(n, ts, a.clips[-1]), b.node_world(n, ts, b.clips[-1]), atol=2e-6
+        ), n
     ref = engine("vrm", str(VRM), str(out), ",".join(map(repr, times_of())))
     for b_, w in skel_world(first, 0, list(ts), target_nodes(VRM)).items():
         q_ref = np.array([f[0] for f in ref[b_]])
@@ -367,18 +444,25 @@ def test_vrma_output_round_trips(tmp_path):
 
 def test_missing_required_bones_are_named(tmp_path):
     target = without_bones(need(VRM), tmp_path / "broken.vrm", {"leftFoot", "head"})
-    r = CliRunner().invoke(cli, ["retarget", str(need(VRMA)), str(target), "-o", str(tmp_path / "o.vrm")])
+    r = CliRunner().invoke(
+        cli, ["retarget", str(need(VRMA)), str(target), "-o", str(tmp_path / "o.vrm")]
+    )
     assert r.exit_code == 2
-    assert r.output.strip() == (f"skelcli: error: {target}: the target's humanoid map lacks required bones: "
-                                "head, leftFoot (map them with --target-map)")
+    assert r.output.strip() == (
+        f"skelcli: error: {target}: the target's humanoid map lacks required bones: "
+        "head, leftFoot (map them with --target-map)"
+    )
 
 
 def test_a_clip_driving_no_mapped_bone_says_so(tmp_path):
     def edit(doc):
         ch = doc["animations"][0]["channels"]
         doc["animations"][0]["channels"] = [c for c in ch if c["target"]["node"] in (51, 52)]
+
     src = rewrite(need(VRMA), tmp_path / "faces.vrma", edit)
-    r = CliRunner().invoke(cli, ["retarget", str(src), str(need(VRM)), "-o", str(tmp_path / "o.vrm")])
+    r = CliRunner().invoke(
+        cli, ["retarget", str(src), str(need(VRM)), "-o", str(tmp_path / "o.vrm")]
+    )
     assert r.exit_code == 2
     assert "drives no mapped bone" in r.output and r.output.startswith(f"skelcli: error: {src}: ")
 

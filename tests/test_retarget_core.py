@@ -3,6 +3,7 @@
 World positions are checked with a small recursive 4x4 forward kinematics written here
 (independent of skelcli), on rigs whose rest rotations are all different.
 """
+
 from __future__ import annotations
 
 import math
@@ -10,41 +11,84 @@ import math
 import numpy as np
 import pytest
 
-from skelcli.model.retarget import (HumanoidRest, denormalize, fold_plan, fps_times, hips_scale,
-                                    humanoid_rest, normalize, resample_tracks, retarget_hips_translation,
-                                    retarget_rotations, retarget_tracks, sample_quat, union_times)
+from skelcli.model.retarget import (
+    HumanoidRest,
+    denormalize,
+    fold_plan,
+    fps_times,
+    hips_scale,
+    humanoid_rest,
+    normalize,
+    resample_tracks,
+    retarget_hips_translation,
+    retarget_rotations,
+    retarget_tracks,
+    sample_quat,
+    union_times,
+)
 from skelcli.model.rotations import quat_angle, quat_canonical, quat_mul, quat_normalize
 
 # VRM 1.0 humanoid parent table (subset used here)
 PARENT_OF = {
-    "hips": None, "spine": "hips", "chest": "spine", "upperChest": "chest", "neck": "upperChest",
-    "head": "neck", "leftShoulder": "upperChest", "leftUpperArm": "leftShoulder",
-    "leftLowerArm": "leftUpperArm", "leftHand": "leftLowerArm", "rightShoulder": "upperChest",
-    "rightUpperArm": "rightShoulder", "rightLowerArm": "rightUpperArm", "leftUpperLeg": "hips",
-    "leftLowerLeg": "leftUpperLeg", "leftFoot": "leftLowerLeg", "rightUpperLeg": "hips",
-    "rightLowerLeg": "rightUpperLeg", "rightFoot": "rightLowerLeg",
+    "hips": None,
+    "spine": "hips",
+    "chest": "spine",
+    "upperChest": "chest",
+    "neck": "upperChest",
+    "head": "neck",
+    "leftShoulder": "upperChest",
+    "leftUpperArm": "leftShoulder",
+    "leftLowerArm": "leftUpperArm",
+    "leftHand": "leftLowerArm",
+    "rightShoulder": "upperChest",
+    "rightUpperArm": "rightShoulder",
+    "rightLowerArm": "rightUpperArm",
+    "leftUpperLeg": "hips",
+    "leftLowerLeg": "leftUpperLeg",
+    "leftFoot": "leftLowerLeg",
+    "rightUpperLeg": "hips",
+    "rightLowerLeg": "rightUpperLeg",
+    "rightFoot": "rightLowerLeg",
 }
 
 # (node name, parent node, humanoid bone or None); "Armature" and "rHelper" are static non-humanoid
 NODES = [
-    ("Armature", None, None), ("Hips", "Armature", "hips"), ("Spine", "Hips", "spine"),
-    ("Chest", "Spine", "chest"), ("UpperChest", "Chest", "upperChest"), ("Neck", "UpperChest", "neck"),
-    ("Head", "Neck", "head"), ("LShoulder", "UpperChest", "leftShoulder"),
-    ("LArm", "LShoulder", "leftUpperArm"), ("LFore", "LArm", "leftLowerArm"), ("LHand", "LFore", "leftHand"),
-    ("RShoulder", "UpperChest", "rightShoulder"), ("rHelper", "RShoulder", None),
-    ("RArm", "rHelper", "rightUpperArm"), ("RFore", "RArm", "rightLowerArm"),
-    ("LThigh", "Hips", "leftUpperLeg"), ("LShin", "LThigh", "leftLowerLeg"), ("LFoot", "LShin", "leftFoot"),
-    ("RThigh", "Hips", "rightUpperLeg"), ("RShin", "RThigh", "rightLowerLeg"), ("RFoot", "RShin", "rightFoot"),
+    ("Armature", None, None),
+    ("Hips", "Armature", "hips"),
+    ("Spine", "Hips", "spine"),
+    ("Chest", "Spine", "chest"),
+    ("UpperChest", "Chest", "upperChest"),
+    ("Neck", "UpperChest", "neck"),
+    ("Head", "Neck", "head"),
+    ("LShoulder", "UpperChest", "leftShoulder"),
+    ("LArm", "LShoulder", "leftUpperArm"),
+    ("LFore", "LArm", "leftLowerArm"),
+    ("LHand", "LFore", "leftHand"),
+    ("RShoulder", "UpperChest", "rightShoulder"),
+    ("rHelper", "RShoulder", None),
+    ("RArm", "rHelper", "rightUpperArm"),
+    ("RFore", "RArm", "rightLowerArm"),
+    ("LThigh", "Hips", "leftUpperLeg"),
+    ("LShin", "LThigh", "leftLowerLeg"),
+    ("LFoot", "LShin", "leftFoot"),
+    ("RThigh", "Hips", "rightUpperLeg"),
+    ("RShin", "RThigh", "rightLowerLeg"),
+    ("RFoot", "RShin", "rightFoot"),
 ]
 
 
 # ---- independent reference maths (matrices only) ------------------------------------------
 
+
 def qmat(q):
     x, y, z, w = q / np.linalg.norm(q)
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
 
 
 def trs(t, q):
@@ -78,6 +122,7 @@ def rand_quat(rng, n=None):
 
 # ---- rig construction -----------------------------------------------------------------------
 
+
 def make_rig(rng, nodes=NODES):
     n = len(nodes)
     t = rng.uniform(-0.3, 0.3, size=(n, 3))
@@ -95,6 +140,7 @@ def rest_data(rig):
     w = world_rest(rig)
     bones, wr, pr = [], [], []
     from skelcli.model.rotations import matrix_to_quat
+
     for name, parent, bone in rig["nodes"]:
         if bone is None:
             continue
@@ -112,8 +158,8 @@ def reframe(rig, rng):
     for i, (n, p, _) in enumerate(rig["nodes"]):
         rp = r[names.index(p)] if p else np.array([0, 0, 0, 1.0])
         rpi = rp * np.array([-1, -1, -1, 1])
-        rot[i] = quat_mul(quat_mul(rpi, rig["rot"][i]), r[i])   # L' = Rp^-1 L R
-        t[i] = qmat(rpi) @ rig["t"][i]                          # t' = Rp^-1 t
+        rot[i] = quat_mul(quat_mul(rpi, rig["rot"][i]), r[i])  # L' = Rp^-1 L R
+        t[i] = qmat(rpi) @ rig["t"][i]  # t' = Rp^-1 t
     return {"nodes": rig["nodes"], "rot": rot, "t": t}
 
 
@@ -124,6 +170,7 @@ def remove_node(rig, name):
     parent = rig["nodes"][i][1]
     w = world_rest(rig)
     from skelcli.model.rotations import matrix_to_quat
+
     nodes, rot, t = [], [], []
     for j, (n, p, b) in enumerate(rig["nodes"]):
         if j == i:
@@ -179,6 +226,7 @@ def positions(rig, rot, t):
 
 # ---- tests ----------------------------------------------------------------------------------
 
+
 def test_normalize_maps_rest_to_identity_and_denormalize_inverts():
     rng = np.random.default_rng(1)
     w, p = rand_quat(rng, 5), rand_quat(rng, 5)
@@ -220,16 +268,23 @@ def test_reframed_rig_has_same_world_positions_every_frame(seed):
 def test_two_bone_hand_computed():
     # source arm rests turned 90 deg about Z; target rests unrotated (identity)
     s = math.sqrt(0.5)
-    src = HumanoidRest(("hips", "spine"), np.array([[0, 0, 0, 1.0], [0, 0, s, s]]),
-                       np.array([[0, 0, 0, 1.0], [0, 0, 0, 1.0]]))
-    dst = HumanoidRest(("hips", "spine"), np.array([[0, 0, 0, 1.0]] * 2), np.array([[0, 0, 0, 1.0]] * 2))
+    src = HumanoidRest(
+        ("hips", "spine"),
+        np.array([[0, 0, 0, 1.0], [0, 0, s, s]]),
+        np.array([[0, 0, 0, 1.0], [0, 0, 0, 1.0]]),
+    )
+    dst = HumanoidRest(
+        ("hips", "spine"), np.array([[0, 0, 0, 1.0]] * 2), np.array([[0, 0, 0, 1.0]] * 2)
+    )
     # source spine local = Rz(90) * Rx(30): a 30 deg bend about the rest-frame X, which in
     # world (normalized) terms is about Rz(90) x = +Y:  N = Rz90 Rx30 Rz90^-1 = Ry(30)
     rz = np.array([0, 0, s, s])
     rx = np.array([math.sin(math.radians(15)), 0, 0, math.cos(math.radians(15))])
     local = np.array([[0, 0, 0, 1.0], quat_mul(rz, rx)])
     out = retarget_rotations(src, dst, {"hips": None, "spine": "hips"}, local)
-    expect = np.array([[0, 0, 0, 1.0], [0, math.sin(math.radians(15)), 0, math.cos(math.radians(15))]])
+    expect = np.array(
+        [[0, 0, 0, 1.0], [0, math.sin(math.radians(15)), 0, math.cos(math.radians(15))]]
+    )
     assert np.allclose(quat_canonical(out), expect, atol=1e-15)
     # and back: onto the Z-turned rig it is Rz90 * Rx30 again
     back = retarget_rotations(dst, src, {"hips": None, "spine": "hips"}, out)
@@ -263,7 +318,17 @@ def test_missing_target_bone_folds_into_children():
     for f in range(len(rot)):
         fs, fd = fk(src, rot[f], t[f]), fk(dst, out_rot[f], out_t[f])
         for n in fd:
-            if n in ("Hips", "Spine", "Chest", "LThigh", "LShin", "LFoot", "RThigh", "RShin", "RFoot"):
+            if n in (
+                "Hips",
+                "Spine",
+                "Chest",
+                "LThigh",
+                "LShin",
+                "LFoot",
+                "RThigh",
+                "RShin",
+                "RFoot",
+            ):
                 assert np.abs(fs[n][:3, 3] - fd[n][:3, 3]).max() < 1e-12, n  # above the fold
             ds = fs[n][:3, :3] @ np.linalg.inv(wr_s[n][:3, :3])
             dd = fd[n][:3, :3] @ np.linalg.inv(wr_d[n][:3, :3])
@@ -372,7 +437,9 @@ def test_bad_shapes_raise():
     with pytest.raises(ValueError):
         retarget_rotations(rs, rs, {"hips": None}, np.zeros((3, 2, 4)))
     with pytest.raises(ValueError):
-        HumanoidRest(("hips", "hips"), np.zeros((2, 4)) + [0, 0, 0, 1], np.zeros((2, 4)) + [0, 0, 0, 1])
+        HumanoidRest(
+            ("hips", "hips"), np.zeros((2, 4)) + [0, 0, 0, 1], np.zeros((2, 4)) + [0, 0, 0, 1]
+        )
 
 
 def test_humanoid_rest_from_world_matrices_ignores_scale():

@@ -1,5 +1,6 @@
 """render / info / pose / check --format html on every file of the glTF-Validator corpus and
 the hostile fixtures: exit 0 or one clean error line (exit 2), never a traceback or a warning."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -9,10 +10,14 @@ import pytest
 from conftest import FIXTURES
 from test_fuzz import VALIDATOR, run_one
 
-COMMANDS = [["render", "{f}", "-o", "{out}.svg"], ["render", "{f}", "--scene", "--bind", "--view", "iso",
-                                                     "--no-lint", "-o", "{out}.svg"],
-            ["info", "{f}"], ["info", "{f}", "--json"], ["pose", "{f}", "--skeleton", "-o", "{out}.glb"],
-            ["check", "{f}", "-f", "html", "-o", "{out}.html"]]
+COMMANDS = [
+    ["render", "{f}", "-o", "{out}.svg"],
+    ["render", "{f}", "--scene", "--bind", "--view", "iso", "--no-lint", "-o", "{out}.svg"],
+    ["info", "{f}"],
+    ["info", "{f}", "--json"],
+    ["pose", "{f}", "--skeleton", "-o", "{out}.glb"],
+    ["check", "{f}", "-f", "html", "-o", "{out}.html"],
+]
 
 
 def inputs() -> list[Path]:
@@ -37,12 +42,14 @@ def test_every_input_through_the_visual_commands(tmp_path):
     assert not failures, f"{len(failures)} of {runs} runs failed:\n" + "\n".join(failures[:40])
 
 
-VALUES = [None, -1, 0, 1, 3, 7, 1e9, 2 ** 40, 1.5, "x", True, [], {}, [0], {"a": 1}]
+VALUES = [None, -1, 0, 1, 3, 7, 1e9, 2**40, 1.5, "x", True, [], {}, [0], {"a": 1}]
 
 
 def _paths(obj, prefix=()):
     yield prefix
-    items = obj.items() if isinstance(obj, dict) else enumerate(obj) if isinstance(obj, list) else ()
+    items = (
+        obj.items() if isinstance(obj, dict) else enumerate(obj) if isinstance(obj, list) else ()
+    )
     for k, v in items:
         yield from _paths(v, prefix + (k,))
 
@@ -67,8 +74,13 @@ def test_mutated_meshes_and_skins_never_crash(tmp_path):
 
     base = json.loads(two_bones(tmp_path).read_text())
     rng = random.Random(11)
-    targets = [p for p in _paths(base) if p and p[0] in ("meshes", "accessors", "skins", "bufferViews")
-               and not (len(p) > 1 and p[0] == "buffers")]
+    targets = [
+        p
+        for p in _paths(base)
+        if p
+        and p[0] in ("meshes", "accessors", "skins", "bufferViews")
+        and not (len(p) > 1 and p[0] == "buffers")
+    ]
     failures = []
     for case in range(120):
         doc = json.loads(json.dumps(base))
@@ -76,8 +88,11 @@ def test_mutated_meshes_and_skins_never_crash(tmp_path):
             _set(doc, rng.choice(targets), rng.choice(VALUES))
         f = tmp_path / f"m{case}.gltf"
         f.write_text(json.dumps(doc))
-        for args in (["render", "{f}", "-o", "{out}.svg"], ["info", "{f}", "--json"],
-                     ["pose", "{f}", "--skeleton", "-o", "{out}.ply"]):
+        for args in (
+            ["render", "{f}", "-o", "{out}.svg"],
+            ["info", "{f}", "--json"],
+            ["pose", "{f}", "--skeleton", "-o", "{out}.ply"],
+        ):
             bad = run_one(f, args, tmp_path / "o")
             if bad:
                 failures.append(f"case {case} `{' '.join(args)}`: {bad}")

@@ -1,6 +1,7 @@
 """`skelcli humanoid --json` against three-vrm (@pixiv/three-vrm, @pixiv/three-vrm-animation), run
 with Node.js on the VRM 1.0 sample, a VRM 0.x file made from it and the VRMA clip. Skips when
 node or the packages are missing (`.ci/run` installs them: `cd tests/vrm && npm install`)."""
+
 from __future__ import annotations
 
 import json
@@ -21,7 +22,9 @@ def three_vrm(path: Path) -> dict:
         pytest.skip("node is not installed")
     if not (HERE / "node_modules" / "@pixiv" / "three-vrm").is_dir():
         pytest.skip("three-vrm is not installed (cd tests/vrm && npm install)")
-    r = subprocess.run(["node", str(HERE / "humanoid.mjs"), str(path)], capture_output=True, text=True, timeout=120)
+    r = subprocess.run(
+        ["node", str(HERE / "humanoid.mjs"), str(path)], capture_output=True, text=True, timeout=120
+    )
     assert r.returncode == 0, r.stderr
     return json.loads(r.stdout)
 

@@ -5,6 +5,7 @@ parent, nodes only in one file), rest-pose deltas per joint (translation distanc
 angle, scale ratio), bind-pose (IBM) deltas, and A's animation channels whose target is
 missing in B; ``diff_report`` returns a :class:`DiffReport`, the renderers format it.
 """
+
 from __future__ import annotations
 
 import json
@@ -43,7 +44,9 @@ class JointDiff:
     joint_a: bool = False
     joint_b: bool = False
     renamed: str | None = None  # its name in B, where only the name differs
-    leaf: bool = True  # no children (a node only in one file matters when it is a joint or has children)
+    leaf: bool = (
+        True  # no children (a node only in one file matters when it is a joint or has children)
+    )
     rest: Delta | None = None  # only where beyond the tolerance
     bind: Delta | None = None
 
@@ -71,7 +74,11 @@ class JointDiff:
     def topology_changed(self) -> bool:
         if not (self.in_a and self.in_b):  # a plain leaf (a mesh holder) changes no clip or skin
             return self.joint_a or self.joint_b or not self.leaf
-        return self.renamed is not None or self.parent_a != self.parent_b or self.joint_a != self.joint_b
+        return (
+            self.renamed is not None
+            or self.parent_a != self.parent_b
+            or self.joint_a != self.joint_b
+        )
 
     @property
     def differs(self) -> bool:
@@ -89,7 +96,9 @@ class DiffReport:
     names: list[str] = field(default_factory=list)  # unnamed / duplicated names (either file)
     animations: list[dict] = field(default_factory=list)  # A's clips with channels B cannot take
     bind_space: Delta | None = None  # B binds meshes in another space (the same for every joint)
-    humanoid: dict | None = None  # matched through humanoid maps: {"a", "b" (sources), "only_a", "only_b"}
+    humanoid: dict | None = (
+        None  # matched through humanoid maps: {"a", "b" (sources), "only_a", "only_b"}
+    )
 
     @property
     def verdict(self) -> str:
@@ -158,7 +167,9 @@ def _keys(sk: "Skeleton", label: str, shared: set[str]) -> tuple[list, list[str]
         if not name:
             problems.append(f"{label}: node {int(h.nodes[i])} has no name (matched by position)")
         elif count[name] > 1:
-            problems.append(f"{label}: node {int(h.nodes[i])} shares the name {name!r} (matched by position)")
+            problems.append(
+                f"{label}: node {int(h.nodes[i])} shares the name {name!r} (matched by position)"
+            )
     keys: list = [None] * len(h)
     kids = h.children()
     roots = [int(r) for r in h.roots.tolist()]
@@ -180,13 +191,18 @@ def _binds(sk: "Skeleton") -> dict[int, np.ndarray]:
     out = {}
     for j, m in zip(sk.skin_joints(), ibm):
         f = sk.hierarchy.flat_index(j)
-        if f is not None and abs(np.linalg.det(m[:3, :3])) > 1e-12 * max(float(np.abs(m[:3, :3]).max()), 1e-300) ** 3:
+        if (
+            f is not None
+            and abs(np.linalg.det(m[:3, :3]))
+            > 1e-12 * max(float(np.abs(m[:3, :3]).max()), 1e-300) ** 3
+        ):
             out[f] = np.linalg.inv(m)  # a singular IBM (check's SK303) has no bind pose to compare
     return out
 
 
-def diff_report(a: "Asset", b: "Asset", skin=None, tolerance: float = DEFAULT_TOLERANCE,
-                humanoid: bool = False) -> DiffReport:
+def diff_report(
+    a: "Asset", b: "Asset", skin=None, tolerance: float = DEFAULT_TOLERANCE, humanoid: bool = False
+) -> DiffReport:
     """Compare the skeleton of ``skin`` (default skin 0, or the scene) in two assets; through their
     humanoid maps when both carry one, or with ``humanoid`` (automatic maps where they have none)."""
     from ..model.humanoid.resolve import humanoid as resolve
@@ -207,10 +223,19 @@ def _humanoid_report(a: "Asset", b: "Asset", ha, hb, tolerance: float) -> DiffRe
     from ..model.transforms import inverse
 
     wa, wb = bone_worlds(a, ha), bone_worlds(b, hb)
-    report = DiffReport(a.path, b.path, f"humanoid map ({ha.source}, {len(wa)} bones)",
-                        f"humanoid map ({hb.source}, {len(wb)} bones)", tolerance)
-    report.humanoid = {"a": ha.source, "b": hb.source, "only_a": [x for x in BONE_NAMES if x in wa and x not in wb],
-                       "only_b": [x for x in BONE_NAMES if x in wb and x not in wa]}
+    report = DiffReport(
+        a.path,
+        b.path,
+        f"humanoid map ({ha.source}, {len(wa)} bones)",
+        f"humanoid map ({hb.source}, {len(wb)} bones)",
+        tolerance,
+    )
+    report.humanoid = {
+        "a": ha.source,
+        "b": hb.source,
+        "only_a": [x for x in BONE_NAMES if x in wa and x not in wb],
+        "only_b": [x for x in BONE_NAMES if x in wb and x not in wa],
+    }
     allw = [w[:3, 3] for w in (*wa.values(), *wb.values())]
     size = max(1.0, float(np.abs(np.array(allw)).max(initial=0))) if allw else 1.0
 
@@ -224,11 +249,20 @@ def _humanoid_report(a: "Asset", b: "Asset", ha, hb, tolerance: float) -> DiffRe
         p = ancestor_bone(bone, w)
         return w[bone] if p is None else inverse(w[p]) @ w[bone]
 
-    order = _bone_tree(list(wa), ancestor_bone) + _bone_tree([x for x in wb if x not in wa], ancestor_bone)
+    order = _bone_tree(list(wa), ancestor_bone) + _bone_tree(
+        [x for x in wb if x not in wa], ancestor_bone
+    )
     for bone in order:
         ina, inb = bone in wa, bone in wb
-        jd = JointDiff(bone, depth(bone, wa if ina else wb), in_a=ina, in_b=inb, joint_a=ina, joint_b=inb,
-                       leaf=not any(ancestor_bone(x, wa if ina else wb) == bone for x in (wa if ina else wb)))
+        jd = JointDiff(
+            bone,
+            depth(bone, wa if ina else wb),
+            in_a=ina,
+            in_b=inb,
+            joint_a=ina,
+            joint_b=inb,
+            leaf=not any(ancestor_bone(x, wa if ina else wb) == bone for x in (wa if ina else wb)),
+        )
         jd.parent_a = ancestor_bone(bone, wa) if ina else None
         jd.parent_b = ancestor_bone(bone, wb) if inb else None
         if ina and inb:
@@ -269,7 +303,9 @@ def _diff_report(a: "Asset", b: "Asset", skin, tolerance: float) -> DiffReport:
     space = _bind_space(ba, bb, ka, ib)
     if space is not None:
         report.bind_space = delta(np.eye(4), space)
-    size = max(1.0, float(np.abs(wa[:, :3, 3]).max(initial=0)), float(np.abs(wb[:, :3, 3]).max(initial=0)))
+    size = max(
+        1.0, float(np.abs(wa[:, :3, 3]).max(initial=0)), float(np.abs(wb[:, :3, 3]).max(initial=0))
+    )
 
     def parent(h, keys, i):
         p = int(h.parents[i])
@@ -279,8 +315,13 @@ def _diff_report(a: "Asset", b: "Asset", skin, tolerance: float) -> DiffReport:
     renamed = _renames(ha, hb, ka, kb, ia, kids_a, kids_b)
     back = {kb[k]: ka[i] for i, k in renamed.items()}  # B's key of a renamed node -> A's
     for i in _tree_order(ha):
-        jd = JointDiff(_show_key(ka[i], ha.names[i]), int(ha.depth[i]), parent_a=_show(parent(ha, ka, i)),
-                       joint_a=bool(ha.joint[i]), leaf=not kids_a[i])
+        jd = JointDiff(
+            _show_key(ka[i], ha.names[i]),
+            int(ha.depth[i]),
+            parent_a=_show(parent(ha, ka, i)),
+            joint_a=bool(ha.joint[i]),
+            leaf=not kids_a[i],
+        )
         k = ib.get(ka[i])
         if k is None and i in renamed:
             k = renamed[i]
@@ -300,9 +341,16 @@ def _diff_report(a: "Asset", b: "Asset", skin, tolerance: float) -> DiffReport:
         report.joints.append(jd)
     for k in _tree_order(hb):
         if kb[k] not in ia and kb[k] not in back:
-            report.joints.append(JointDiff(_show_key(kb[k], hb.names[k]), int(hb.depth[k]),
-                                           parent_b=_show(parent(hb, kb, k)), in_a=False, joint_b=bool(hb.joint[k]),
-                                           leaf=not kids_b[k]))
+            report.joints.append(
+                JointDiff(
+                    _show_key(kb[k], hb.names[k]),
+                    int(hb.depth[k]),
+                    parent_b=_show(parent(hb, kb, k)),
+                    in_a=False,
+                    joint_b=bool(hb.joint[k]),
+                    leaf=not kids_b[k],
+                )
+            )
     report.animations = _animations(a, ska, ka, set(kb))
     return report
 
@@ -318,9 +366,13 @@ def _renames(ha, hb, ka, kb, ia, kids_a, kids_b) -> dict[int, int]:
         p = int(ha.parents[i])
         want_parent = None if p < 0 else (kb[out[p]] if p in out else ka[p])
         kids = {ka[c] for c in kids_a[i]}
-        cands = [k for k in free_b if k not in taken
-                 and (None if hb.parents[k] < 0 else kb[int(hb.parents[k])]) == want_parent
-                 and {kb[c] for c in kids_b[k]} == kids]
+        cands = [
+            k
+            for k in free_b
+            if k not in taken
+            and (None if hb.parents[k] < 0 else kb[int(hb.parents[k])]) == want_parent
+            and {kb[c] for c in kids_b[k]} == kids
+        ]
         if len(cands) == 1:
             out[i] = cands[0]
             taken.add(cands[0])
@@ -375,8 +427,14 @@ def _animations(a: "Asset", ska: "Skeleton", keys_a: list, keys_b: set) -> list[
         for ch in clip.channels:
             i = h.flat_index(ch.node)
             if i is not None and keys_a[i] not in keys_b:
-                missing.append({"channel": ch.index, "node": ch.node, "name": _show_key(keys_a[i], h.names[i]),
-                                "path": ch.path})
+                missing.append(
+                    {
+                        "channel": ch.index,
+                        "node": ch.node,
+                        "name": _show_key(keys_a[i], h.names[i]),
+                        "path": ch.path,
+                    }
+                )
         if missing:
             out.append({"animation": clip.index, "name": clip.name, "channels": missing})
     return out
@@ -389,23 +447,34 @@ def diff_text(r: DiffReport) -> str:
 
     lines = [f"A {r.title_a}", f"B {r.title_b}"]
     if r.humanoid is not None:
-        lines.append("joints matched through the humanoid maps (bone by bone, each relative to its parent bone)")
+        lines.append(
+            "joints matched through the humanoid maps (bone by bone, each relative to its parent bone)"
+        )
     lines += _tree_lines([j for j in r.joints if j.in_a], display_name)
     extra = [j for j in r.joints if not j.in_a]
     if extra:
         lines.append("humanoid bones only in B:" if r.humanoid is not None else "only in B:")
-        lines += [f"  {'!' if j.topology_changed else '+'} {display_name(j.name)}  (parent {_q(j.parent_b)})"
-                  for j in extra]
+        lines += [
+            f"  {'!' if j.topology_changed else '+'} {display_name(j.name)}  (parent {_q(j.parent_b)})"
+            for j in extra
+        ]
     lines += [f"note: {p}" for p in r.names]
     if r.bind_space is not None:
-        lines.append(f"note: B binds its meshes in another space ({_delta(r.bind_space)}, the same for every "
-                     "joint: a quantized mesh's dequantization); bind deltas are measured after it")
+        lines.append(
+            f"note: B binds its meshes in another space ({_delta(r.bind_space)}, the same for every "
+            "joint: a quantized mesh's dequantization); bind deltas are measured after it"
+        )
     for anim in r.animations:
         names = sorted({display_name(c["name"]) for c in anim["channels"]})
         label = f"animation {anim['animation']}" + (f" {anim['name']!r}" if anim["name"] else "")
-        lines.append(f"! {label}: {len(anim['channels'])} channel(s) target nodes B lacks: {', '.join(names)}")
+        lines.append(
+            f"! {label}: {len(anim['channels'])} channel(s) target nodes B lacks: {', '.join(names)}"
+        )
     changed = sum(j.differs for j in r.joints)
-    lines.append(f"verdict: {r.verdict}" + (f" ({changed} of {len(r.joints)} nodes differ)" if changed else ""))
+    lines.append(
+        f"verdict: {r.verdict}"
+        + (f" ({changed} of {len(r.joints)} nodes differ)" if changed else "")
+    )
     return "\n".join(lines) + "\n"
 
 
@@ -415,7 +484,7 @@ def _tree_lines(joints: list[JointDiff], show) -> list[str]:
     for n, j in enumerate(joints):
         last = [True] * (j.depth + 1)
         for d in range(j.depth + 1):  # is there a later sibling at each depth?
-            for later in joints[n + 1:]:
+            for later in joints[n + 1 :]:
                 if later.depth < d:
                     break
                 if later.depth == d:
@@ -430,13 +499,29 @@ def _tree_lines(joints: list[JointDiff], show) -> list[str]:
 
 
 def diff_json(r: DiffReport) -> str:
-    doc = {"a": r.a, "b": r.b, "verdict": r.verdict, "tolerance": r.tolerance,
-           "joints": [{"name": j.name, "in_a": j.in_a, "in_b": j.in_b, "parent_a": j.parent_a,
-                       "parent_b": j.parent_b, "renamed": j.renamed, "topology_changed": j.topology_changed,
-                       "rest": j.rest.json() if j.rest else None, "bind": j.bind.json() if j.bind else None}
-                      for j in r.joints],
-           "names": r.names, "animations": r.animations,
-           "bind_space": r.bind_space.json() if r.bind_space else None}
+    doc = {
+        "a": r.a,
+        "b": r.b,
+        "verdict": r.verdict,
+        "tolerance": r.tolerance,
+        "joints": [
+            {
+                "name": j.name,
+                "in_a": j.in_a,
+                "in_b": j.in_b,
+                "parent_a": j.parent_a,
+                "parent_b": j.parent_b,
+                "renamed": j.renamed,
+                "topology_changed": j.topology_changed,
+                "rest": j.rest.json() if j.rest else None,
+                "bind": j.bind.json() if j.bind else None,
+            }
+            for j in r.joints
+        ],
+        "names": r.names,
+        "animations": r.animations,
+        "bind_space": r.bind_space.json() if r.bind_space else None,
+    }
     if r.humanoid is not None:
         doc["humanoid"] = r.humanoid
     return json.dumps(doc, indent=1) + "\n"

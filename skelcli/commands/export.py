@@ -6,6 +6,7 @@ exact, world rotations' rigid part). OFFSETs are the rest translations, the root
 position, so the zero pose is the rest pose; the root has 6 channels, every other joint 3
 rotations, plus position channels where the clip moves it (scale, which BVH lacks, reaches the
 children through theirs). Frame ``k`` is the clip at ``start + k / fps``."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -33,14 +34,17 @@ def frame_times(lo: float, hi: float, fps: float, joints: int) -> np.ndarray:
     """``lo + k/fps`` for k = 0.. until ``hi`` is reached (the last frame at or past it)."""
     frames = (hi - lo) * fps + 2
     if not np.isfinite(frames) or frames * max(joints, 1) > MAX_TEXT_MATRICES:
-        raise UsageError(f"--fps {fps:g} over the clip's {hi - lo:g} s is {frames:.4g} frames of {joints} joints: "
-                         f"more than the limit of {MAX_TEXT_MATRICES:,} joint transforms of a BVH text")
+        raise UsageError(
+            f"--fps {fps:g} over the clip's {hi - lo:g} s is {frames:.4g} frames of {joints} joints: "
+            f"more than the limit of {MAX_TEXT_MATRICES:,} joint transforms of a BVH text"
+        )
     n = int(np.ceil((hi - lo) * fps - 1e-6)) + 1 if hi > lo else 1
     return lo + np.arange(n) / fps
 
 
-def world_aligned(jpar: list[int], rot: np.ndarray, trans: np.ndarray, rest_r: np.ndarray,
-                  rest_t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def world_aligned(
+    jpar: list[int], rot: np.ndarray, trans: np.ndarray, rest_r: np.ndarray, rest_t: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Joint frames turned to the world axes at rest, BVH's convention (rest rotations all
     identity): with ``R0`` the rest world rotations, ``q' = R0(parent) · q · R0(joint)⁻¹`` and
     ``t' = R0(parent) · t``. World positions are unchanged; the zero pose is the rest pose."""
@@ -50,10 +54,16 @@ def world_aligned(jpar: list[int], rot: np.ndarray, trans: np.ndarray, rest_r: n
     for j, p in enumerate(jpar):  # parents first (depth-sorted hierarchy)
         r0[j] = rest_r[j] if p < 0 else quat_mul(r0[p], rest_r[j])
     rp = np.array([r0[p] if p >= 0 else quat_identity() for p in jpar])
-    return (quat_mul(quat_mul(rp, rot), quat_conj(r0)), quat_rotate(rp, trans), quat_rotate(rp, rest_t))
+    return (
+        quat_mul(quat_mul(rp, rot), quat_conj(r0)),
+        quat_rotate(rp, trans),
+        quat_rotate(rp, rest_t),
+    )
 
 
-def export_bvh(asset, *, animation=None, skin=None, fps: float | None = None, euler: str = "ZXY") -> Export:
+def export_bvh(
+    asset, *, animation=None, skin=None, fps: float | None = None, euler: str = "ZXY"
+) -> Export:
     from ..file.bvh import safe_names
     from ..model.bvh_motion import bvh_from_local
     from ..model.fold import fold_nonjoint
@@ -62,7 +72,11 @@ def export_bvh(asset, *, animation=None, skin=None, fps: float | None = None, eu
     sk = hierarchies(asset, skin)[0]
     if len(sk) == 0:
         raise UsageError(f"{asset.path}: no nodes to export")
-    clip = asset.animation(animation) if animation is not None else (asset.clips[0] if asset.clips else None)
+    clip = (
+        asset.animation(animation)
+        if animation is not None
+        else (asset.clips[0] if asset.clips else None)
+    )
     fps = float(fps or DEFAULT_FPS)
     lo, hi = clip.time_range if clip is not None else (0.0, 0.0)
     times = frame_times(lo, hi, fps, len(sk))
@@ -91,7 +105,21 @@ def export_bvh(asset, *, animation=None, skin=None, fps: float | None = None, eu
         if j not in kids:
             o = offsets[j]
             ends[j] = (o * 0.25).tolist() if np.linalg.norm(o) > 0 else [0.0, 0.0, 0.0]
-    moved = np.any(np.abs(trans - offsets) > 1e-7 * max(1.0, float(np.abs(offsets).max(initial=0))), axis=(0, 2))
-    text = bvh_from_local(safe_names(names), jpar, offsets, rot, trans, order=euler, moved=moved,
-                          frame_time=1.0 / fps, end_sites=ends)
-    return Export(text, len(names), len(times), fps, clip.name if clip is not None else None, lo, times)
+    moved = np.any(
+        np.abs(trans - offsets) > 1e-7 * max(1.0, float(np.abs(offsets).max(initial=0))),
+        axis=(0, 2),
+    )
+    text = bvh_from_local(
+        safe_names(names),
+        jpar,
+        offsets,
+        rot,
+        trans,
+        order=euler,
+        moved=moved,
+        frame_time=1.0 / fps,
+        end_sites=ends,
+    )
+    return Export(
+        text, len(names), len(times), fps, clip.name if clip is not None else None, lo, times
+    )

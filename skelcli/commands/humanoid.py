@@ -4,6 +4,7 @@ The map comes from :func:`skelcli.model.humanoid.resolve.humanoid`: the file's o
 (VRMC_vrm, VRM 0.x, VRMC_vrm_animation), completed or replaced by a ``--map`` file, or an
 automatic map (names, else the skeleton) for a file without one or with ``--auto``.
 """
+
 from __future__ import annotations
 
 import json
@@ -24,24 +25,43 @@ class HumanoidReport:
     problems: list[dict] = field(default_factory=list)  # the file's own map: {"kind", "pointer"}
 
 
-def humanoid_report(asset, model: str, *, skin=None, map_file: str | None = None,
-                    auto: bool = False) -> HumanoidReport:
+def humanoid_report(
+    asset, model: str, *, skin=None, map_file: str | None = None, auto: bool = False
+) -> HumanoidReport:
     """The humanoid map of ``asset``: its own, else an automatic one (``auto``: always automatic)."""
     h: Humanoid | None = None if auto else humanoid(asset, skin=skin, map_file=map_file)
     if h is None:
         h = humanoid(asset, skin=skin, map_file=map_file, auto=True)
     names = list(asset.graph.names)
-    bones = {b: {"node": v.node, "name": v.name, "confidence": round(float(v.confidence), 4),
-                 "method": v.method} for b, v in h.bones.items()}
-    return HumanoidReport(model, h.source, bones, list(h.missing_required), list(h.unmapped_joints),
-                          [names[n] for n in h.unmapped_joints],
-                          [{"kind": p.kind, "pointer": p.pointer} for p in h.problems])
+    bones = {
+        b: {
+            "node": v.node,
+            "name": v.name,
+            "confidence": round(float(v.confidence), 4),
+            "method": v.method,
+        }
+        for b, v in h.bones.items()
+    }
+    return HumanoidReport(
+        model,
+        h.source,
+        bones,
+        list(h.missing_required),
+        list(h.unmapped_joints),
+        [names[n] for n in h.unmapped_joints],
+        [{"kind": p.kind, "pointer": p.pointer} for p in h.problems],
+    )
 
 
 def humanoid_json(r: HumanoidReport) -> str:
     """The report as JSON; `--map` reads it back."""
-    doc = {"model": r.model, "source": r.source, "bones": r.bones, "missing_required": r.missing_required,
-           "unmapped_joints": r.unmapped_joints}
+    doc = {
+        "model": r.model,
+        "source": r.source,
+        "bones": r.bones,
+        "missing_required": r.missing_required,
+        "unmapped_joints": r.unmapped_joints,
+    }
     if r.problems:
         doc["problems"] = r.problems
     return json.dumps(doc, indent=1, ensure_ascii=False) + "\n"
@@ -49,14 +69,21 @@ def humanoid_json(r: HumanoidReport) -> str:
 
 def humanoid_table(r: HumanoidReport) -> str:
     required = sum(b in REQUIRED for b in r.bones)
-    lines = [f"{r.model}: humanoid map from {r.source}, {len(r.bones)} bones "
-             f"({required}/{len(REQUIRED)} required)"]
+    lines = [
+        f"{r.model}: humanoid map from {r.source}, {len(r.bones)} bones "
+        f"({required}/{len(REQUIRED)} required)"
+    ]
     rows = [("bone", "node", "name", "found by", "confidence")]
-    rows += [(b, str(v["node"]), v["name"] or "-", v["method"], f"{v['confidence']:.2f}") for b, v in r.bones.items()]
+    rows += [
+        (b, str(v["node"]), v["name"] or "-", v["method"], f"{v['confidence']:.2f}")
+        for b, v in r.bones.items()
+    ]
     w = [max(len(row[k]) for row in rows) for k in range(5)]
     for row in rows:
-        lines.append(f"  {row[0]:<{w[0]}}  {row[1]:>{w[1]}}  {row[2]:<{w[2]}}  {row[3]:<{w[3]}}  "
-                     f"{row[4]:>{w[4]}}".rstrip())
+        lines.append(
+            f"  {row[0]:<{w[0]}}  {row[1]:>{w[1]}}  {row[2]:<{w[2]}}  {row[3]:<{w[3]}}  "
+            f"{row[4]:>{w[4]}}".rstrip()
+        )
     lines.append("missing required: " + (", ".join(r.missing_required) or "-"))
     shown = ", ".join(r.unmapped_names[:8]) + (", ..." if len(r.unmapped_names) > 8 else "")
     lines.append(f"unmapped joints: {len(r.unmapped_joints)}" + (f" ({shown})" if shown else ""))

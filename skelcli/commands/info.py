@@ -3,6 +3,7 @@
 Counts come from the accessors' JSON ``count`` (nothing decoded); only the skin weights
 (for the max influences per vertex) and the animation inputs (for durations) are read.
 """
+
 from __future__ import annotations
 
 import json
@@ -43,10 +44,14 @@ def summarize(asset, model: str | None = None) -> dict[str, Any]:
         "asset": {"version": meta.get("version"), "generator": meta.get("generator")},
         "nodes": len(_arr(doc, "nodes")),
         "scenes": len(_arr(doc, "scenes")),
-        "extensions": {"used": sorted(x for x in _arr(doc, "extensionsUsed") if isinstance(x, str)),
-                       "required": sorted(x for x in _arr(doc, "extensionsRequired") if isinstance(x, str))},
+        "extensions": {
+            "used": sorted(x for x in _arr(doc, "extensionsUsed") if isinstance(x, str)),
+            "required": sorted(x for x in _arr(doc, "extensionsRequired") if isinstance(x, str)),
+        },
         "skins": [skin_info(asset, s) for s in range(len(_arr(doc, "skins")))],
-        "animations": [animation_info(asset, c) for c in asset.clips] if _arr(doc, "animations") else [],
+        "animations": [animation_info(asset, c) for c in asset.clips]
+        if _arr(doc, "animations")
+        else [],
         "meshes": [mesh_info(asset, m) for m in range(len(_arr(doc, "meshes")))],
         "humanoid": humanoid_info(doc),
     }
@@ -59,10 +64,15 @@ def humanoid_info(doc: dict) -> dict[str, Any] | None:
     h = read_map(doc)
     if h is None:
         return None
-    return {"source": h.source, "bones": len(h.bones), "of": len(BONE_NAMES),
-            "required": sum(b in REQUIRED for b in h.bones), "required_of": len(REQUIRED),
-            "missing_required": [b for b in BONE_NAMES if b in REQUIRED and b not in h.bones],
-            "problems": len(h.problems)}
+    return {
+        "source": h.source,
+        "bones": len(h.bones),
+        "of": len(BONE_NAMES),
+        "required": sum(b in REQUIRED for b in h.bones),
+        "required_of": len(REQUIRED),
+        "missing_required": [b for b in BONE_NAMES if b in REQUIRED and b not in h.bones],
+        "problems": len(h.problems),
+    }
 
 
 def skin_info(asset, s: int) -> dict[str, Any]:
@@ -79,8 +89,10 @@ def skin_info(asset, s: int) -> dict[str, Any]:
     lengths = np.array([np.linalg.norm(pos[i] - pos[p]) for i, p in bones])
     skel = skin.get("skeleton")
     return {
-        "index": s, "name": skin.get("name") if isinstance(skin.get("name"), str) else None,
-        "joints": int(joint.sum()), "nodes": len(names),
+        "index": s,
+        "name": skin.get("name") if isinstance(skin.get("name"), str) else None,
+        "joints": int(joint.sum()),
+        "nodes": len(names),
         "depth": int(np.asarray(sk.depth).max(initial=-1)) + 1,
         "roots": [names[i] for i in np.flatnonzero(parents < 0).tolist()],
         "non_joint_nodes": [names[i] for i in np.flatnonzero(~joint).tolist()],
@@ -98,15 +110,23 @@ def animation_info(asset, clip) -> dict[str, Any]:
     for t in clip.targets:  # as the reader resolved them (KHR_animation_pointer included)
         if isinstance(t.path, str) and t.path in by_path:
             by_path[t.path] += 1
-    interps = sorted({(s.get("interpolation") or "LINEAR") for s in samplers if isinstance(s, dict)})
+    interps = sorted(
+        {(s.get("interpolation") or "LINEAR") for s in samplers if isinstance(s, dict)}
+    )
     joints = set()
     for s in range(len(_arr(doc, "skins"))):
         joints.update(int(j) for j in asset.skeleton(s).skin_joints())
     names = [n.get("name", "") if isinstance(n, dict) else "" for n in _arr(doc, "nodes")]
-    moved = sorted(set(asset.moved(clip)) & joints)  # what the clip really moves (baked constants not)
+    moved = sorted(
+        set(asset.moved(clip)) & joints
+    )  # what the clip really moves (baked constants not)
     start, end = clip.time_range
     return {
-        "index": clip.index, "name": clip.name, "start": start, "end": end, "duration": end - start,
+        "index": clip.index,
+        "name": clip.name,
+        "start": start,
+        "end": end,
+        "duration": end - start,
         "channels": by_path,
         "interpolations": interps,
         "keys": sum(_count(doc, s.get("input")) for s in samplers if isinstance(s, dict)),
@@ -118,12 +138,21 @@ def mesh_info(asset, m: int) -> dict[str, Any]:
     doc = asset.doc.json
     mesh = _arr(doc, "meshes")[m]
     mesh = mesh if isinstance(mesh, dict) else {}
-    prims = [(k, p) for k, p in enumerate(mesh.get("primitives") if isinstance(mesh.get("primitives"), list)
-                                          else []) if isinstance(p, dict)]
-    users = [(i, n.get("skin")) for i, n in enumerate(_arr(doc, "nodes"))
-             if isinstance(n, dict) and n.get("mesh") == m]
+    prims = [
+        (k, p)
+        for k, p in enumerate(
+            mesh.get("primitives") if isinstance(mesh.get("primitives"), list) else []
+        )
+        if isinstance(p, dict)
+    ]
+    users = [
+        (i, n.get("skin"))
+        for i, n in enumerate(_arr(doc, "nodes"))
+        if isinstance(n, dict) and n.get("mesh") == m
+    ]
     return {
-        "index": m, "name": mesh.get("name") if isinstance(mesh.get("name"), str) else None,
+        "index": m,
+        "name": mesh.get("name") if isinstance(mesh.get("name"), str) else None,
         "primitives": len(prims),
         "vertices": sum(_count(doc, _attrs(p).get("POSITION")) for _, p in prims),
         "nodes": [i for i, _ in users],
@@ -142,7 +171,9 @@ def max_influences(asset, m: int, prims: list[tuple[int, dict]]) -> int | None:
         sets = [k for k in sorted(attrs) if k.startswith("WEIGHTS_")]
         if not sets:
             continue
-        ws = [read(asset.doc, attrs[k], f"/meshes/{m}/primitives/{pi}/attributes/{k}") for k in sets]
+        ws = [
+            read(asset.doc, attrs[k], f"/meshes/{m}/primitives/{pi}/attributes/{k}") for k in sets
+        ]
         ws = [w.reshape(len(w), -1) for w in ws]
         if len({len(w) for w in ws}) != 1:  # sets of different lengths: count each on its own
             n = max(int((w > 0).sum(axis=1).max(initial=0)) for w in ws)
@@ -160,13 +191,20 @@ def info_json(report: dict) -> str:
 def table(head: list[str], rows: list[list[Any]], indent: str = "  ") -> list[str]:
     """Aligned columns: numbers right-aligned, text left-aligned."""
     cells = [[_cell(v) for v in r] for r in rows]
-    widths = [max(len(h), *(len(r[k]) for r in cells)) if cells else len(h) for k, h in enumerate(head)]
-    right = [bool(rows) and all(isinstance(r[k], (int, float)) and not isinstance(r[k], bool)
-                                for r in rows) for k in range(len(head))]
+    widths = [
+        max(len(h), *(len(r[k]) for r in cells)) if cells else len(h) for k, h in enumerate(head)
+    ]
+    right = [
+        bool(rows)
+        and all(isinstance(r[k], (int, float)) and not isinstance(r[k], bool) for r in rows)
+        for k in range(len(head))
+    ]
 
     def line(vals):
-        return (indent + "  ".join(v.rjust(w) if r else v.ljust(w)
-                                   for v, w, r in zip(vals, widths, right))).rstrip()
+        return (
+            indent
+            + "  ".join(v.rjust(w) if r else v.ljust(w) for v, w, r in zip(vals, widths, right))
+        ).rstrip()
 
     return [line(head)] + [line(r) for r in cells]
 
@@ -190,30 +228,83 @@ def _names(v: list[str], limit: int = 3) -> str:
 
 def info_table(report: dict) -> str:
     a, ext = report["asset"], report["extensions"]
-    out = [f"{os.path.basename(str(report['model']))}: glTF {a['version'] or '?'}"
-           + (f", generator {a['generator']!r}" if a.get("generator") else "")
-           + f", {plural(report['nodes'], 'node')}, {plural(report['scenes'], 'scene')}",
-           f"extensions used: {_names(ext['used'], 20)}; required: {_names(ext['required'], 20)}", ""]
+    out = [
+        f"{os.path.basename(str(report['model']))}: glTF {a['version'] or '?'}"
+        + (f", generator {a['generator']!r}" if a.get("generator") else "")
+        + f", {plural(report['nodes'], 'node')}, {plural(report['scenes'], 'scene')}",
+        f"extensions used: {_names(ext['used'], 20)}; required: {_names(ext['required'], 20)}",
+        "",
+    ]
     h = report.get("humanoid")
     if h:
-        out[-1:] = [f"humanoid map: {h['source']}, {h['required']}/{h['required_of']} required bones, "
-                    f"{h['bones']}/{h['of']} in all" + (f"; missing {_names(h['missing_required'], 15)}"
-                                                        if h["missing_required"] else "")
-                    + (f"; {plural(h['problems'], 'problem')} (skelcli check)" if h["problems"] else ""), ""]
+        out[-1:] = [
+            f"humanoid map: {h['source']}, {h['required']}/{h['required_of']} required bones, "
+            f"{h['bones']}/{h['of']} in all"
+            + (f"; missing {_names(h['missing_required'], 15)}" if h["missing_required"] else "")
+            + (f"; {plural(h['problems'], 'problem')} (skelcli check)" if h["problems"] else ""),
+            "",
+        ]
     out.append(f"skins ({len(report['skins'])})")
-    out += table(["#", "name", "joints", "nodes", "depth", "roots", "non-joint nodes", "skeleton", "IBMs",
-                  "bone length"],
-                 [[s["index"], s["name"] or "-", s["joints"], s["nodes"], s["depth"], _names(s["roots"]),
-                   _names(s["non_joint_nodes"]), s["skeleton"], s["inverse_bind_matrices"],
-                   "-" if s["bone_length"] is None else
-                   f"{s['bone_length'][0]:.4g} .. {s['bone_length'][1]:.4g}"] for s in report["skins"]])
+    out += table(
+        [
+            "#",
+            "name",
+            "joints",
+            "nodes",
+            "depth",
+            "roots",
+            "non-joint nodes",
+            "skeleton",
+            "IBMs",
+            "bone length",
+        ],
+        [
+            [
+                s["index"],
+                s["name"] or "-",
+                s["joints"],
+                s["nodes"],
+                s["depth"],
+                _names(s["roots"]),
+                _names(s["non_joint_nodes"]),
+                s["skeleton"],
+                s["inverse_bind_matrices"],
+                "-"
+                if s["bone_length"] is None
+                else f"{s['bone_length'][0]:.4g} .. {s['bone_length'][1]:.4g}",
+            ]
+            for s in report["skins"]
+        ],
+    )
     out += ["", f"animations ({len(report['animations'])})"]
-    out += table(["#", "name", "duration", "T", "R", "S", "W", "interpolation", "keys", "joints moved"],
-                 [[c["index"], c["name"] or "-", round(c["duration"], 4), *(c["channels"][p] for p in PATHS),
-                   _names(c["interpolations"], 3), c["keys"], len(c["joints_moved"])]
-                  for c in report["animations"]])
+    out += table(
+        ["#", "name", "duration", "T", "R", "S", "W", "interpolation", "keys", "joints moved"],
+        [
+            [
+                c["index"],
+                c["name"] or "-",
+                round(c["duration"], 4),
+                *(c["channels"][p] for p in PATHS),
+                _names(c["interpolations"], 3),
+                c["keys"],
+                len(c["joints_moved"]),
+            ]
+            for c in report["animations"]
+        ],
+    )
     out += ["", f"meshes ({len(report['meshes'])})"]
-    out += table(["#", "name", "primitives", "vertices", "skin", "max influences"],
-                 [[m["index"], m["name"] or "-", m["primitives"], m["vertices"],
-                   _names([str(s) for s in m["skins"]]), m["max_influences"]] for m in report["meshes"]])
+    out += table(
+        ["#", "name", "primitives", "vertices", "skin", "max influences"],
+        [
+            [
+                m["index"],
+                m["name"] or "-",
+                m["primitives"],
+                m["vertices"],
+                _names([str(s) for s in m["skins"]]),
+                m["max_influences"],
+            ]
+            for m in report["meshes"]
+        ],
+    )
     return "\n".join(out) + "\n"

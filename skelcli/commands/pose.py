@@ -3,6 +3,7 @@
 The format follows the output's extension; ``--skeleton`` adds each bone (joint to its
 nearest joint ancestor) as a thin six-sided cylinder so the rig shows in any viewer.
 """
+
 from __future__ import annotations
 
 import os
@@ -26,12 +27,16 @@ def need_trimesh():
 def file_type(output: str) -> str:
     ext = os.path.splitext(output)[1].lower()
     if ext not in FORMATS:
-        raise UsageError(f"{output}: unknown mesh format {ext or '(no extension)'!r}; "
-                         f"use one of {', '.join(FORMATS)}")
+        raise UsageError(
+            f"{output}: unknown mesh format {ext or '(no extension)'!r}; "
+            f"use one of {', '.join(FORMATS)}"
+        )
     return FORMATS[ext]
 
 
-def bones(asset, skin: int, times=None, clip=None, pose=None) -> list[tuple[np.ndarray, np.ndarray]]:
+def bones(
+    asset, skin: int, times=None, clip=None, pose=None
+) -> list[tuple[np.ndarray, np.ndarray]]:
     """(parent position, child position) of every bone of skin ``skin`` in the pose."""
     from ..model.hierarchy import nearest_joint_parent
 
@@ -39,13 +44,18 @@ def bones(asset, skin: int, times=None, clip=None, pose=None) -> list[tuple[np.n
     world = sk.world(None if times is None else np.atleast_1d(times)[:1], clip, pose)[0]
     pos = world[:, :3, 3]
     jp = nearest_joint_parent(np.asarray(sk.parents), np.asarray(sk.joint, dtype=bool))
-    return [(pos[p], pos[i]) for i, p in enumerate(jp.tolist())
-            if p >= 0 and np.linalg.norm(pos[i] - pos[p]) > 0 and np.isfinite(pos[[i, p]]).all()]
+    return [
+        (pos[p], pos[i])
+        for i, p in enumerate(jp.tolist())
+        if p >= 0 and np.linalg.norm(pos[i] - pos[p]) > 0 and np.isfinite(pos[[i, p]]).all()
+    ]
 
 
 def bone_meshes(trimesh, segments, radius: float) -> list:
-    return [trimesh.creation.cylinder(radius=radius, sections=6, segment=np.stack([a, b]))
-            for a, b in segments]
+    return [
+        trimesh.creation.cylinder(radius=radius, sections=6, segment=np.stack([a, b]))
+        for a, b in segments
+    ]
 
 
 def scene_of(trimesh, posed, segments=(), radius: float = 0.0):
@@ -76,8 +86,9 @@ def export_bytes(trimesh, scene, kind: str) -> bytes:
     return data.encode() if isinstance(data, str) else data
 
 
-def run_pose(asset, *, clip=None, time=None, pose=None, skeleton=False, output: str, protect=(),
-             skin=None) -> None:
+def run_pose(
+    asset, *, clip=None, time=None, pose=None, skeleton=False, output: str, protect=(), skin=None
+) -> None:
     """Pose every mesh of the default scene and write ``output`` (``--skeleton``: the bones of
     ``skin``, index or name, or of every skin)."""
     from ..output.atomic import atomic_output
@@ -94,7 +105,9 @@ def run_pose(asset, *, clip=None, time=None, pose=None, skeleton=False, output: 
     segments, radius = [], 0.0
     if skeleton:
         skins = asset.doc.json.get("skins")
-        for s in [skin] if skin is not None else range(len(skins) if isinstance(skins, list) else 0):
+        for s in (
+            [skin] if skin is not None else range(len(skins) if isinstance(skins, list) else 0)
+        ):
             segments += bones(asset, s, times, clip, pose)
         if segments:
             lengths = [float(np.linalg.norm(b - a)) for a, b in segments]

@@ -5,6 +5,7 @@ printed with two decimals, elements come in hierarchy order. Each joint is a ``<
 holding a ``<title>`` (the browser tooltip) and a circle at its projected world position.
 glTF is +Y up, +Z front; ``front`` looks along -Z.
 """
+
 from __future__ import annotations
 
 import math
@@ -163,8 +164,13 @@ def short(name: str, limit: int = MAX_LABEL) -> str:
     return name if len(name) <= limit else name[: limit - 1] + "…"
 
 
-def place_labels(points: np.ndarray, texts: Sequence[str], font: float, r: float,
-                 bounds: tuple[float, float, float, float]) -> list[tuple[int, float, float, str]]:
+def place_labels(
+    points: np.ndarray,
+    texts: Sequence[str],
+    font: float,
+    r: float,
+    bounds: tuple[float, float, float, float],
+) -> list[tuple[int, float, float, str]]:
     """Greedy label layout: (index, x, y, anchor) for every label that fits beside its point
     without overlapping another label or a joint dot; the others are left out (the tooltip
     still names them). Points are tried in order, so callers list the important ones first."""
@@ -176,8 +182,12 @@ def place_labels(points: np.ndarray, texts: Sequence[str], font: float, r: float
         if not text or not np.isfinite(p).all():
             continue
         w, h = 0.6 * font * len(text), font
-        for dx, dy, anchor in ((r + 2, h / 3, "start"), (-r - 2, h / 3, "end"),
-                               (0.0, -r - 3, "middle"), (0.0, r + h, "middle")):
+        for dx, dy, anchor in (
+            (r + 2, h / 3, "start"),
+            (-r - 2, h / 3, "end"),
+            (0.0, -r - 3, "middle"),
+            (0.0, r + h, "middle"),
+        ):
             x, y = p[0] + dx, p[1] + dy
             left = x if anchor == "start" else x - w if anchor == "end" else x - w / 2
             b = (left, y - h * 0.8, left + w, y + h * 0.2)
@@ -196,7 +206,7 @@ def _attrs(**kw) -> str:
 
 
 def _line(a, b, **kw) -> str:
-    return f"<line x1=\"{_fmt(a[0])}\" y1=\"{_fmt(a[1])}\" x2=\"{_fmt(b[0])}\" y2=\"{_fmt(b[1])}\"{_attrs(**kw)}/>"
+    return f'<line x1="{_fmt(a[0])}" y1="{_fmt(a[1])}" x2="{_fmt(b[0])}" y2="{_fmt(b[1])}"{_attrs(**kw)}/>'
 
 
 _XML_BAD = dict.fromkeys([c for c in range(0x20) if c not in (9, 10, 13)] + [0xFFFE, 0xFFFF])
@@ -207,18 +217,29 @@ def _x(s: str) -> str:
     return escape(s.translate(_XML_BAD).encode("utf-8", "replace").decode("utf-8"))
 
 
-def svg(pic: Picture, *, view: str = "front", axes: bool = True, labels: bool = True,
-        cell: float | None = None, declaration: bool = True) -> str:
+def svg(
+    pic: Picture,
+    *,
+    view: str = "front",
+    axes: bool = True,
+    labels: bool = True,
+    cell: float | None = None,
+    declaration: bool = True,
+) -> str:
     """The SVG document of ``pic`` (one frame, or a contact sheet of several)."""
     worlds = np.asarray(pic.worlds, dtype=np.float64)
     F, N = worlds.shape[:2]
     pos = worlds[..., :3, 3]
-    extent = _extent(np.concatenate([pos.reshape(-1, 3)] + ([pic.bind] if pic.bind is not None else [])))
+    extent = _extent(
+        np.concatenate([pos.reshape(-1, 3)] + ([pic.bind] if pic.bind is not None else []))
+    )
     axis_len = 0.08 * extent
     with np.errstate(all="ignore"):
         basis = worlds[..., :3, :3]
         norm = np.linalg.norm(basis, axis=-2, keepdims=True)
-        dirs = np.where(norm > 1e-12, basis / np.where(norm > 1e-12, norm, 1.0), 0.0)  # unit columns
+        dirs = np.where(
+            norm > 1e-12, basis / np.where(norm > 1e-12, norm, 1.0), 0.0
+        )  # unit columns
         tips = pos[..., None, :] + axis_len * np.swapaxes(dirs, -1, -2)  # (F, N, 3 axes, 3)
     xy, txy = project(pos, view), project(tips, view)
     allxy = [xy.reshape(-1, 2)] + ([txy.reshape(-1, 2)] if axes else [])
@@ -234,7 +255,9 @@ def svg(pic: Picture, *, view: str = "front", axes: bool = True, labels: bool = 
     cw = cell or (640.0 if F == 1 else 260.0)
     ch = min(max(cw * aspect, cw * 0.5), cw * 1.5)
     head = 24.0
-    legend = pic.legend + ([("bind", "bind pose (inverse IBM)", "", 0)] if pic.bind is not None else [])
+    legend = pic.legend + (
+        [("bind", "bind pose (inverse IBM)", "", 0)] if pic.bind is not None else []
+    )
     width = cols * cw
     height = head + rows * ch + (16.0 * len(legend) + 8 if legend else 0)
     font = 11.0 if F == 1 else 9.0
@@ -244,8 +267,10 @@ def svg(pic: Picture, *, view: str = "front", axes: bool = True, labels: bool = 
     out = []
     if declaration:
         out.append('<?xml version="1.0" encoding="UTF-8"?>')
-    out.append(f'<svg xmlns="http://www.w3.org/2000/svg" width="{_fmt(width)}" height="{_fmt(height)}" '
-               f'viewBox="0 0 {_fmt(width)} {_fmt(height)}" font-family="sans-serif" font-size="{_fmt(font)}">')
+    out.append(
+        f'<svg xmlns="http://www.w3.org/2000/svg" width="{_fmt(width)}" height="{_fmt(height)}" '
+        f'viewBox="0 0 {_fmt(width)} {_fmt(height)}" font-family="sans-serif" font-size="{_fmt(font)}">'
+    )
     out.append(f"<title>{_x(pic.title)}</title>")
     out.append(f"<desc>{_x(_description(pic, view))}</desc>")
     out.append(f'<rect x="0" y="0" width="{_fmt(width)}" height="{_fmt(height)}" fill="#ffffff"/>')
@@ -253,12 +278,33 @@ def svg(pic: Picture, *, view: str = "front", axes: bool = True, labels: bool = 
     jparent = nearest_joint_parent(np.asarray(pic.parents), np.asarray(pic.joint))
     for f in range(F):
         x0, y0 = (f % cols) * cw, head + (f // cols) * ch
-        fr = fit(np.concatenate([a[f].reshape(-1, 2) for a in ([xy] + ([txy] if axes else []))]
-                                + ([bxy] if pic.bind is not None else [])),
-                 x0, y0, cw, ch, 24.0 if F == 1 else 14.0)
-        out.extend(_frame(pic, f, fr, xy[f], txy[f] if axes else None,
-                          fr(bxy) if pic.bind is not None else None, jparent, r, font,
-                          labels, (x0, y0, x0 + cw, y0 + ch), F > 1))
+        fr = fit(
+            np.concatenate(
+                [a[f].reshape(-1, 2) for a in ([xy] + ([txy] if axes else []))]
+                + ([bxy] if pic.bind is not None else [])
+            ),
+            x0,
+            y0,
+            cw,
+            ch,
+            24.0 if F == 1 else 14.0,
+        )
+        out.extend(
+            _frame(
+                pic,
+                f,
+                fr,
+                xy[f],
+                txy[f] if axes else None,
+                fr(bxy) if pic.bind is not None else None,
+                jparent,
+                r,
+                font,
+                labels,
+                (x0, y0, x0 + cw, y0 + ch),
+                F > 1,
+            )
+        )
     if legend:
         out.extend(_legend(legend, head + rows * ch + 4))
     out.append("</svg>")
@@ -267,19 +313,27 @@ def svg(pic: Picture, *, view: str = "front", axes: bool = True, labels: bool = 
 
 def _description(pic: Picture, view: str) -> str:
     n, j = len(pic.nodes), int(np.asarray(pic.joint).sum())
-    return (f"{j} joints, {n - j} other nodes, {len(pic.times)} frame(s), {view} view, "
-            "orthographic; +Y up, +Z front; axes x red, y green, z blue")
+    return (
+        f"{j} joints, {n - j} other nodes, {len(pic.times)} frame(s), {view} view, "
+        "orthographic; +Y up, +Z front; axes x red, y green, z blue"
+    )
 
 
 def _frame(pic, f, fr: Fit, xy, txy, bind_px, jparent, r, font, labels, box, sheet) -> list[str]:
     px = fr(xy)
     t = pic.times[f]
-    out = [f'<g class="frame"{_attrs(data_frame=f, data_time="rest" if t is None else repr(float(t)), data_scale=_exact(fr.scale), data_ox=_exact(fr.ox), data_oy=_exact(fr.oy))}>']  # noqa: E501
+    out = [
+        f'<g class="frame"{_attrs(data_frame=f, data_time="rest" if t is None else repr(float(t)), data_scale=_exact(fr.scale), data_ox=_exact(fr.ox), data_oy=_exact(fr.oy))}>'
+    ]  # noqa: E501
     if sheet:
-        out.append(f'<rect x="{_fmt(box[0] + 1)}" y="{_fmt(box[1] + 1)}" width="{_fmt(box[2] - box[0] - 2)}" '
-                   f'height="{_fmt(box[3] - box[1] - 2)}" fill="none" stroke="#dddddd"/>')
-        out.append(f'<text class="frame-title" x="{_fmt(box[0] + 6)}" y="{_fmt(box[1] + 13)}" fill="#000000">'
-                   f"{_x(pic.frame_title(f))}</text>")
+        out.append(
+            f'<rect x="{_fmt(box[0] + 1)}" y="{_fmt(box[1] + 1)}" width="{_fmt(box[2] - box[0] - 2)}" '
+            f'height="{_fmt(box[3] - box[1] - 2)}" fill="none" stroke="#dddddd"/>'
+        )
+        out.append(
+            f'<text class="frame-title" x="{_fmt(box[0] + 6)}" y="{_fmt(box[1] + 13)}" fill="#000000">'
+            f"{_x(pic.frame_title(f))}</text>"
+        )
     ok = np.isfinite(px).all(-1)
     out.append('<g class="bones">')
     for i, p in enumerate(np.asarray(pic.parents).tolist()):
@@ -294,8 +348,16 @@ def _frame(pic, f, fr: Fit, xy, txy, bind_px, jparent, r, font, labels, box, she
         for i in range(len(px)):
             for a in range(3):
                 if ok[i] and np.isfinite(tp[i, a]).all():
-                    out.append(_line(px[i], tp[i, a], stroke=AXIS_COLOURS[a], stroke_width="1",
-                                     class_=f"axis-{'xyz'[a]}", data_index=i))
+                    out.append(
+                        _line(
+                            px[i],
+                            tp[i, a],
+                            stroke=AXIS_COLOURS[a],
+                            stroke_width="1",
+                            class_=f"axis-{'xyz'[a]}",
+                            data_index=i,
+                        )
+                    )
         out.append("</g>")
     out.append('<g class="joints">')
     for i in range(len(px)):
@@ -307,15 +369,23 @@ def _frame(pic, f, fr: Fit, xy, txy, bind_px, jparent, r, font, labels, box, she
         tip = f"{name} (node {int(pic.nodes[i])}, #{i}{'' if pic.joint[i] else ', not a joint'})"
         if flag:
             tip += ": " + ", ".join(sorted(flag.codes))
-        out.append(f'<g class="{kind}"{_attrs(data_index=i, data_node=int(pic.nodes[i]))}><title>{_x(tip)}</title>')
+        out.append(
+            f'<g class="{kind}"{_attrs(data_index=i, data_node=int(pic.nodes[i]))}><title>{_x(tip)}</title>'
+        )
         if flag:
-            out.append(f'<circle class="flag" cx="{_fmt(px[i, 0])}" cy="{_fmt(px[i, 1])}" r="{_fmt(r + 3)}" '
-                       f'fill="none" stroke="{SEVERITY_COLOURS[flag.severity]}" stroke-width="2.5"/>')
+            out.append(
+                f'<circle class="flag" cx="{_fmt(px[i, 0])}" cy="{_fmt(px[i, 1])}" r="{_fmt(r + 3)}" '
+                f'fill="none" stroke="{SEVERITY_COLOURS[flag.severity]}" stroke-width="2.5"/>'
+            )
         if pic.joint[i]:
-            out.append(f'<circle cx="{_fmt(px[i, 0])}" cy="{_fmt(px[i, 1])}" r="{_fmt(r)}" fill="{JOINT}"/>')
+            out.append(
+                f'<circle cx="{_fmt(px[i, 0])}" cy="{_fmt(px[i, 1])}" r="{_fmt(r)}" fill="{JOINT}"/>'
+            )
         else:  # non-joint nodes inside the hierarchy: hollow squares
-            out.append(f'<rect x="{_fmt(px[i, 0] - r)}" y="{_fmt(px[i, 1] - r)}" width="{_fmt(2 * r)}" '
-                       f'height="{_fmt(2 * r)}" fill="#ffffff" stroke="{NONJOINT}" stroke-width="1.2"/>')
+            out.append(
+                f'<rect x="{_fmt(px[i, 0] - r)}" y="{_fmt(px[i, 1] - r)}" width="{_fmt(2 * r)}" '
+                f'height="{_fmt(2 * r)}" fill="#ffffff" stroke="{NONJOINT}" stroke-width="1.2"/>'
+            )
         out.append("</g>")
     out.append("</g>")
     if labels:
@@ -335,7 +405,9 @@ def _labels(pic, px, font, r, box, sheet) -> list[str]:
     # a dense rig: the labels past the first DENSE_LABELS (the deeper joints) are faded
     for rank, (k, x, y, anchor) in enumerate(placed):
         fade = ' fill-opacity="0.55"' if rank >= DENSE_LABELS else ""
-        out.append(f'<text x="{_fmt(x)}" y="{_fmt(y)}" text-anchor="{anchor}"{fade}>{_x(texts[k])}</text>')
+        out.append(
+            f'<text x="{_fmt(x)}" y="{_fmt(y)}" text-anchor="{anchor}"{fade}>{_x(texts[k])}</text>'
+        )
     out.append("</g>")
     return out
 
@@ -356,10 +428,12 @@ def _bind(bp, jparent, pic, r) -> list[str]:
             out.append(_line(bp[p], bp[i], stroke=BIND, stroke_width="1.2", stroke_dasharray="4 2"))
     for i in np.flatnonzero(ok).tolist():
         x, y = bp[i]
-        out.append(f'<path class="bind-joint" data-index="{i}" d="M {_fmt(x)} {_fmt(y - r)} L {_fmt(x + r)} '
-                   f'{_fmt(y)} L {_fmt(x)} {_fmt(y + r)} L {_fmt(x - r)} {_fmt(y)} Z" fill="none" '
-                   f'stroke="{BIND}" stroke-width="1.2"><title>{_x((pic.names[i] or "<unnamed>") + " bind pose")}'
-                   "</title></path>")
+        out.append(
+            f'<path class="bind-joint" data-index="{i}" d="M {_fmt(x)} {_fmt(y - r)} L {_fmt(x + r)} '
+            f'{_fmt(y)} L {_fmt(x)} {_fmt(y + r)} L {_fmt(x - r)} {_fmt(y)} Z" fill="none" '
+            f'stroke="{BIND}" stroke-width="1.2"><title>{_x((pic.names[i] or "<unnamed>") + " bind pose")}'
+            "</title></path>"
+        )
     out.append("</g>")
     return out
 
@@ -369,21 +443,28 @@ def _legend(items, y: float) -> list[str]:
     for k, (code, name, sev, count) in enumerate(items):
         yy = y + 12 + 16 * k
         if code == "bind":
-            out.append(f'<path d="M 12 {_fmt(yy - 8)} L 16 {_fmt(yy - 4)} L 12 {_fmt(yy)} L 8 {_fmt(yy - 4)} Z" '
-                       f'fill="none" stroke="{BIND}"/>')
+            out.append(
+                f'<path d="M 12 {_fmt(yy - 8)} L 16 {_fmt(yy - 4)} L 12 {_fmt(yy)} L 8 {_fmt(yy - 4)} Z" '
+                f'fill="none" stroke="{BIND}"/>'
+            )
             out.append(f'<text x="24" y="{_fmt(yy)}">{_x(name)}</text>')
             continue
-        out.append(f'<circle cx="12" cy="{_fmt(yy - 4)}" r="5" fill="none" stroke="{SEVERITY_COLOURS[sev]}" '
-                   'stroke-width="2.5"/>')
+        out.append(
+            f'<circle cx="12" cy="{_fmt(yy - 4)}" r="5" fill="none" stroke="{SEVERITY_COLOURS[sev]}" '
+            'stroke-width="2.5"/>'
+        )
         what = f"{count} node{'s' if count != 1 else ''}" if count else "whole skin or file"
-        out.append(f'<text class="legend-code" x="24" y="{_fmt(yy)}">{_x(f"{code} {name} ({sev}, {what})")}</text>')
+        out.append(
+            f'<text class="legend-code" x="24" y="{_fmt(yy)}">{_x(f"{code} {name} ({sev}, {what})")}</text>'
+        )
     out.append("</g>")
     return out
 
 
 # ------------------------------------------------------------------ from an asset
-def flags_from_findings(findings, reader, nodes: Sequence[int], skin: int | None,
-                        skin_joints: Sequence[int] = ()) -> tuple[dict[int, Flag], list]:
+def flags_from_findings(
+    findings, reader, nodes: Sequence[int], skin: int | None, skin_joints: Sequence[int] = ()
+) -> tuple[dict[int, Flag], list]:
     """Map findings to flat indices through their pointers (``/nodes/N...``,
     ``/skins/S/joints/K``, ``/animations/A/channels/C``, ``/animations/A/samplers/S``);
     the legend lists every code of the findings that concern this picture."""
@@ -412,6 +493,7 @@ def flags_from_findings(findings, reader, nodes: Sequence[int], skin: int | None
 def finding_nodes(parts: list[str], reader, skin, skin_joints) -> list[int]:
     """The glTF nodes a finding's pointer names: the node itself, a skin's joint, or the nodes an
     animation's channel or sampler drives (channels as the one reader resolved them)."""
+
     def num(k):
         return int(parts[k]) if len(parts) > k and parts[k].isdigit() else None
 
@@ -477,24 +559,47 @@ def hierarchy_label(sk) -> str:
     return "scene"
 
 
-def picture(asset, sk, *, times=None, clip=None, pose=None, bind: bool = False,
-            findings=None, label: str = "") -> Picture:
+def picture(
+    asset,
+    sk,
+    *,
+    times=None,
+    clip=None,
+    pose=None,
+    bind: bool = False,
+    findings=None,
+    label: str = "",
+) -> Picture:
     """The picture of hierarchy ``sk`` of ``asset`` at ``times`` of ``clip`` with ``pose``."""
     from ..errors import UsageError
 
     worlds = sk.world(times, clip, pose)
     if len(worlds) > MAX_FRAMES:
-        raise UsageError(f"{len(worlds)} frames: a contact sheet holds at most {MAX_FRAMES} "
-                         "(lower --fps or give fewer --time values)")
+        raise UsageError(
+            f"{len(worlds)} frames: a contact sheet holds at most {MAX_FRAMES} "
+            "(lower --fps or give fewer --time values)"
+        )
     if times is None:
         ts = [None] * len(worlds) if clip is None else [float(clip.time_range[0])] * len(worlds)
     else:
         ts = [float(t) for t in np.atleast_1d(times)]
         ts = ts if len(ts) == len(worlds) else ts * len(worlds)
-    pic = Picture(list(sk.names), np.asarray(sk.nodes).tolist(), np.asarray(sk.parents),
-                  np.asarray(sk.joint, dtype=bool), worlds, ts, label, posed=bool(pose) and len(pose) > 1)
+    pic = Picture(
+        list(sk.names),
+        np.asarray(sk.nodes).tolist(),
+        np.asarray(sk.parents),
+        np.asarray(sk.joint, dtype=bool),
+        worlds,
+        ts,
+        label,
+        posed=bool(pose) and len(pose) > 1,
+    )
     frames = None
-    sk305 = [f for f in findings or () if f.code == "SK305" and f.pointer.startswith(f"/skins/{sk.skin}/")]
+    sk305 = [
+        f
+        for f in findings or ()
+        if f.code == "SK305" and f.pointer.startswith(f"/skins/{sk.skin}/")
+    ]
     if sk.kind == "skin" and (bind or sk305):  # a scene hierarchy has no bind pose
         rest = worlds[0] if clip is None and pose is None else sk.world()[0]
         frames = bind_frames(asset, sk, rest)
@@ -505,13 +610,28 @@ def picture(asset, sk, *, times=None, clip=None, pose=None, bind: bool = False,
         if frames is not None and sk305:  # SK305 names the skin: circle the joints it is about
             extra = [f"/nodes/{pic.nodes[i]}" for i in bind_mismatch(frames, rest).tolist()]
             f = sk305[0]
-            findings = list(findings) + [Mark(f.code, p, f.severity, getattr(f, "name", "")) for p in extra]
-        pic.flags, pic.legend = flags_from_findings(findings, asset.reader, pic.nodes, sk.skin, joints)
+            findings = list(findings) + [
+                Mark(f.code, p, f.severity, getattr(f, "name", "")) for p in extra
+            ]
+        pic.flags, pic.legend = flags_from_findings(
+            findings, asset.reader, pic.nodes, sk.skin, joints
+        )
     return pic
 
 
-def run_render(asset, sk, *, clip=None, times=None, pose=None, view="front", axes=True, labels=True,
-               bind=False, findings=None) -> str:
+def run_render(
+    asset,
+    sk,
+    *,
+    clip=None,
+    times=None,
+    pose=None,
+    view="front",
+    axes=True,
+    labels=True,
+    bind=False,
+    findings=None,
+) -> str:
     """The SVG text of ``skelcli render``; ``findings`` (of `skelcli check`) are circled."""
     import os
 
@@ -519,5 +639,7 @@ def run_render(asset, sk, *, clip=None, times=None, pose=None, view="front", axe
     if pose:
         what += " + pose file"
     label = f"{os.path.basename(asset.path)}: {hierarchy_label(sk)}, {len(sk.names)} nodes, {what}, {view} view"
-    pic = picture(asset, sk, times=times, clip=clip, pose=pose, bind=bind, findings=findings, label=label)
+    pic = picture(
+        asset, sk, times=times, clip=clip, pose=pose, bind=bind, findings=findings, label=label
+    )
     return svg(pic, view=view, axes=axes, labels=labels)

@@ -3,6 +3,7 @@ byteStride, matrix column padding and sparse substitution.
 
 Sizes are checked against the real buffer before any array is allocated.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -20,8 +21,15 @@ COMPONENTS = {  # componentType: (numpy dtype, size, normalization divisor, sign
     5125: (np.dtype("<u4"), 4, None, False),
     5126: (np.dtype("<f4"), 4, None, True),
 }
-TYPES = {"SCALAR": (1, 1), "VEC2": (1, 2), "VEC3": (1, 3), "VEC4": (1, 4),
-         "MAT2": (2, 2), "MAT3": (3, 3), "MAT4": (4, 4)}  # (columns, rows)
+TYPES = {
+    "SCALAR": (1, 1),
+    "VEC2": (1, 2),
+    "VEC3": (1, 3),
+    "VEC4": (1, 4),
+    "MAT2": (2, 2),
+    "MAT3": (3, 3),
+    "MAT4": (4, 4),
+}  # (columns, rows)
 INDEX_TYPES = (5121, 5123, 5125)
 MAX_IMPLICIT_BYTES = 1 << 28  # an accessor without a bufferView (zeros, maybe sparse), as float64
 
@@ -77,22 +85,26 @@ def accessor_info(doc: Document, i: int) -> AccessorInfo:
     return doc.memo(("accessor", i), lambda: AccessorInfo(doc, i))
 
 
-def _strided(data: memoryview, ctype: int, atype: str, count: int, offset: int,
-             stride: int | None, ptr: str) -> np.ndarray:
+def _strided(
+    data: memoryview, ctype: int, atype: str, count: int, offset: int, stride: int | None, ptr: str
+) -> np.ndarray:
     """A read-only view of ``count`` elements, after checking it fits ``data``."""
     dtype, csize = COMPONENTS[ctype][0], COMPONENTS[ctype][1]
     col, elem = element_layout(ctype, atype)
     stride = stride or elem
     if offset % csize:
-        raise AssetError(f"byteOffset {offset} is not a multiple of the component size {csize}", ptr)
+        raise AssetError(
+            f"byteOffset {offset} is not a multiple of the component size {csize}", ptr
+        )
     if stride < elem:
         raise AssetError(f"byteStride {stride} is smaller than the element size {elem}", ptr)
     need = offset + stride * (count - 1) + elem
     if need > len(data):
         raise AssetError(f"{count} elements need {need} bytes, bufferView has {len(data)}", ptr)
     cols, rows = TYPES[atype]
-    arr = np.ndarray((count, cols, rows), dtype=dtype, buffer=data, offset=offset,
-                     strides=(stride, col, csize))
+    arr = np.ndarray(
+        (count, cols, rows), dtype=dtype, buffer=data, offset=offset, strides=(stride, col, csize)
+    )
     return arr
 
 
@@ -111,12 +123,21 @@ def read_accessor(doc: Document, i: int, *, as_float: bool = True) -> np.ndarray
 
         src = draco.sources(doc).get(i)
         if src is not None:
-            raw = draco.attribute(doc, *src, info.count, cols * rows).astype(dtype).reshape(info.count, cols, rows)
-            return np.swapaxes(_convert(raw, info, as_float), 1, 2).reshape((info.count,) + info.shape)
+            raw = (
+                draco.attribute(doc, *src, info.count, cols * rows)
+                .astype(dtype)
+                .reshape(info.count, cols, rows)
+            )
+            return np.swapaxes(_convert(raw, info, as_float), 1, 2).reshape(
+                (info.count,) + info.shape
+            )
     if info.view is None:  # all zeros by the spec: bounded, since no buffer bounds it
         if info.count * cols * rows * 8 > MAX_IMPLICIT_BYTES:
-            raise AssetError(f"accessor without a bufferView claims {info.count} elements, more than "
-                             f"{MAX_IMPLICIT_BYTES >> 20} MiB of zeros (refused)", f"{info.ptr}/count")
+            raise AssetError(
+                f"accessor without a bufferView claims {info.count} elements, more than "
+                f"{MAX_IMPLICIT_BYTES >> 20} MiB of zeros (refused)",
+                f"{info.ptr}/count",
+            )
         raw = np.zeros((info.count, cols, rows), dtype=dtype)
     else:
         data, stride, _ = doc.memo(("view", info.view), lambda: view_bytes(doc, info.view))
@@ -157,14 +178,27 @@ def _apply_sparse(doc: Document, info: AccessorInfo, raw: np.ndarray) -> np.ndar
     iptr, vptr = f"{ptr}/indices", f"{ptr}/values"
     ictype = get_int(ind, "componentType", iptr)
     if ictype not in INDEX_TYPES:
-        raise AssetError(f"sparse indices componentType {ictype} must be 5121, 5123 or 5125", f"{iptr}/componentType")
-    idata, _, _ = view_bytes(doc, index(ind.get("bufferView"), f"{iptr}/bufferView", nviews, "bufferViews"))
-    idx = _strided(idata, ictype, "SCALAR", n, get_int(ind, "byteOffset", iptr, default=0), None, iptr)
+        raise AssetError(
+            f"sparse indices componentType {ictype} must be 5121, 5123 or 5125",
+            f"{iptr}/componentType",
+        )
+    idata, _, _ = view_bytes(
+        doc, index(ind.get("bufferView"), f"{iptr}/bufferView", nviews, "bufferViews")
+    )
+    idx = _strided(
+        idata, ictype, "SCALAR", n, get_int(ind, "byteOffset", iptr, default=0), None, iptr
+    )
     idx = idx.reshape(n).astype(np.int64)
     if idx.size and (idx.max() >= info.count or (np.diff(idx) <= 0).any()):
-        raise AssetError("sparse indices must be strictly increasing and below the accessor count", iptr)
-    vdata, _, _ = view_bytes(doc, index(val.get("bufferView"), f"{vptr}/bufferView", nviews, "bufferViews"))
-    vals = _strided(vdata, info.ctype, info.type, n, get_int(val, "byteOffset", vptr, default=0), None, vptr)
+        raise AssetError(
+            "sparse indices must be strictly increasing and below the accessor count", iptr
+        )
+    vdata, _, _ = view_bytes(
+        doc, index(val.get("bufferView"), f"{vptr}/bufferView", nviews, "bufferViews")
+    )
+    vals = _strided(
+        vdata, info.ctype, info.type, n, get_int(val, "byteOffset", vptr, default=0), None, vptr
+    )
     out = np.array(raw)
     out[idx] = vals
     return out

@@ -15,6 +15,7 @@ transforms composed into the child's offset and rotation) and turn scale into
 position channels on the children; ``skelcli.model.fold.fold_nonjoint()`` does both
 from per-frame local matrices.
 """
+
 from __future__ import annotations
 
 import re
@@ -44,11 +45,11 @@ class Bvh:
     """A parsed BVH file; joints in file (depth-first) order, ``parents[root] == -1``."""
 
     names: list[str]
-    parents: np.ndarray                    # (N,) int
-    offsets: np.ndarray                    # (N, 3)
-    channels: list[tuple[str, ...]]        # per joint, canonical spelling, file order
+    parents: np.ndarray  # (N,) int
+    offsets: np.ndarray  # (N, 3)
+    channels: list[tuple[str, ...]]  # per joint, canonical spelling, file order
     frame_time: float
-    frames: np.ndarray                     # (F, C), columns in file order
+    frames: np.ndarray  # (F, C), columns in file order
     end_sites: list[tuple[int, np.ndarray]] = field(default_factory=list)  # (joint, OFFSET)
 
     def channel_starts(self) -> np.ndarray:
@@ -58,6 +59,7 @@ class Bvh:
 
 
 # ---- writing ----------------------------------------------------------------------------
+
 
 def _fmt(x: float, precision: int | None) -> str:
     if precision is not None:
@@ -101,10 +103,17 @@ def safe_names(names: Sequence[str]) -> list[str]:
     return out
 
 
-def write_bvh(names: Sequence[str], parents: Sequence[int], offsets: np.ndarray,
-              channels: Sequence[Sequence[str]], frames: np.ndarray, frame_time: float, *,
-              end_sites: Mapping[int, Sequence[float]] | None = None,
-              precision: int | None = None) -> str:
+def write_bvh(
+    names: Sequence[str],
+    parents: Sequence[int],
+    offsets: np.ndarray,
+    channels: Sequence[Sequence[str]],
+    frames: np.ndarray,
+    frame_time: float,
+    *,
+    end_sites: Mapping[int, Sequence[float]] | None = None,
+    precision: int | None = None,
+) -> str:
     """BVH text.  ``frames (F, C)`` columns are joint 0's channels, then joint 1's, ...
 
     Joints are written depth-first (children in index order) and the columns reordered
@@ -116,10 +125,13 @@ def write_bvh(names: Sequence[str], parents: Sequence[int], offsets: np.ndarray,
     frames = np.asarray(frames, dtype=float)
     end_sites = dict(end_sites or {})
     if len(parents) != n or len(channels) != n or offsets.shape != (n, 3):
-        raise ValueError("names, parents, offsets (N, 3) and channels must describe the same joints")
+        raise ValueError(
+            "names, parents, offsets (N, 3) and channels must describe the same joints"
+        )
     if list(safe_names(names)) != list(names):
-        raise ValueError("joint names must be unique, non-empty, without whitespace or braces "
-                         "(see safe_names)")
+        raise ValueError(
+            "joint names must be unique, non-empty, without whitespace or braces (see safe_names)"
+        )
     chans = []
     for j, cs in enumerate(channels):
         canon = [_CANON.get(c.lower(), "") for c in cs]
@@ -156,8 +168,12 @@ def write_bvh(names: Sequence[str], parents: Sequence[int], offsets: np.ndarray,
             e = np.asarray(end_sites.get(j, (0.0, 0.0, 0.0)), dtype=float)
             if e.shape != (3,) or not np.all(np.isfinite(e)):
                 raise ValueError(f"joint {names[j]!r}: End Site offset must be 3 finite numbers")
-            out += [f"{tab}\tEnd Site", f"{tab}\t{{", f"{tab}\t\tOFFSET {' '.join(f(v) for v in e)}",
-                    f"{tab}\t}}"]
+            out += [
+                f"{tab}\tEnd Site",
+                f"{tab}\t{{",
+                f"{tab}\t\tOFFSET {' '.join(f(v) for v in e)}",
+                f"{tab}\t}}",
+            ]
         close.append(d)
     while close:
         out.append("\t" * close.pop() + "}")
@@ -272,12 +288,18 @@ def read_bvh(text: str, *, max_values: int = 50_000_000, max_joints: int = 10_00
             raise BvhError(f"expected JOINT, End Site or '}}', got {tok!r}", ln)
     if pos < len(toks):
         tok, ln = toks[pos]
-        raise BvhError("more than one ROOT is not supported" if tok.upper() == "ROOT"
-                       else f"unexpected {tok!r} after the hierarchy", ln)
+        raise BvhError(
+            "more than one ROOT is not supported"
+            if tok.upper() == "ROOT"
+            else f"unexpected {tok!r} after the hierarchy",
+            ln,
+        )
     if motion is None:
         raise BvhError("missing MOTION section", len(lines))
 
-    rest = [(i + 1, s.strip()) for i, s in enumerate(lines[motion + 1:], start=motion + 1) if s.strip()]
+    rest = [
+        (i + 1, s.strip()) for i, s in enumerate(lines[motion + 1 :], start=motion + 1) if s.strip()
+    ]
     if len(rest) < 2:
         raise BvhError("MOTION needs 'Frames:' and 'Frame Time:' lines", len(lines))
     m = re.fullmatch(r"frames\s*:\s*(\S+)", rest[0][1], re.IGNORECASE)
@@ -294,8 +316,11 @@ def read_bvh(text: str, *, max_values: int = 50_000_000, max_joints: int = 10_00
     data = rest[2:] if width else []
     # checked before allocating anything frame-sized; joints count too, bvh_local fills (F, N, 7)
     if nframes * max(width, len(names), 1) > max_values:
-        raise BvhError(f"{nframes} frames x {width} channels ({len(names)} joints) exceeds the limit "
-                       f"of {max_values} values", rest[0][0])
+        raise BvhError(
+            f"{nframes} frames x {width} channels ({len(names)} joints) exceeds the limit "
+            f"of {max_values} values",
+            rest[0][0],
+        )
     if width and len(data) != nframes:
         ln = data[nframes][0] if len(data) > nframes else (data[-1][0] if data else rest[1][0])
         raise BvhError(f"Frames: {nframes} but {len(data)} frame lines", ln)
@@ -313,8 +338,15 @@ def read_bvh(text: str, *, max_values: int = 50_000_000, max_joints: int = 10_00
             raise BvhError(f"frame {f}: {bad!r} is not a number", ln) from None
         if not np.all(np.isfinite(frames[f])):
             raise BvhError(f"frame {f} has a non-finite value", ln)
-    return Bvh(names, np.array(parents, dtype=int), np.array(offsets, dtype=float).reshape(-1, 3),
-               channels, frame_time, frames, end_sites)
+    return Bvh(
+        names,
+        np.array(parents, dtype=int),
+        np.array(offsets, dtype=float).reshape(-1, 3),
+        channels,
+        frame_time,
+        frames,
+        end_sites,
+    )
 
 
 def _is_float(s: str) -> bool:

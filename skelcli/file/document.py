@@ -4,6 +4,7 @@ Everything here treats the input as untrusted: sizes are checked before memory i
 allocated, and buffer URIs never leave the asset's folder (unless allowed) and are
 never fetched from a network.
 """
+
 from __future__ import annotations
 
 import base64
@@ -44,7 +45,7 @@ def as_int(v: Any) -> int | None:
     in JSON Schema's sense, as the glTF-Validator accepts); else None (bools never)."""
     if is_int(v):
         return v
-    if type(v) is float and v.is_integer() and abs(v) < 2 ** 53:
+    if type(v) is float and v.is_integer() and abs(v) < 2**53:
         return int(v)
     return None
 
@@ -57,8 +58,9 @@ def index(v: Any, ptr: str, count: int, what: str) -> int:
         raise AssetError(f"expected an index into {what}, got {_show(v)}", ptr)
     v = as_int(v)
     if not 0 <= v < count:
-        raise AssetError(f"{what} index {v if abs(v) < 10 ** 30 else _show(v)} out of range "
-                         f"({count} {what})", ptr)
+        raise AssetError(
+            f"{what} index {v if abs(v) < 10**30 else _show(v)} out of range ({count} {what})", ptr
+        )
     return v
 
 
@@ -88,7 +90,9 @@ def get_int(obj: dict, key: str, ptr: str, default: int | None = None, lo: int =
             raise AssetError(f"missing required property '{key}'", ptr)
         return default
     v = obj[key]
-    if type(v) is int and v >= lo:  # the common case (a JSON integer), without as_int's general checks
+    if (
+        type(v) is int and v >= lo
+    ):  # the common case (a JSON integer), without as_int's general checks
         return v
     v = as_int(v)
     if v is None or v < lo:
@@ -120,7 +124,7 @@ def get_numbers(obj: dict, key: str, ptr: str, length: int) -> list[float] | Non
 
 
 def _show(v: Any) -> str:
-    if is_int(v) and abs(v) >= 10 ** 30:
+    if is_int(v) and abs(v) >= 10**30:
         return f"an integer of {len(str(abs(v)))} digits"
     s = json.dumps(v, allow_nan=True) if not isinstance(v, (dict, list)) else type(v).__name__
     if isinstance(v, dict):
@@ -134,7 +138,9 @@ def _show(v: Any) -> str:
 class Document:
     """The glTF JSON plus lazily loaded, size-checked buffers."""
 
-    def __init__(self, path: str | os.PathLike, allow_outside: bool = False, record: "Recorder | None" = None):
+    def __init__(
+        self, path: str | os.PathLike, allow_outside: bool = False, record: "Recorder | None" = None
+    ):
         self.path = Path(path)
         self.file = str(path)
         self.allow_outside = allow_outside
@@ -171,13 +177,17 @@ class Document:
                     return self._read_glb(data)
                 size = os.fstat(f.fileno()).st_size
                 if regular and size > MAX_JSON_BYTES:
-                    raise AssetError(f"file of {size} bytes is larger than the 1 GiB limit for glTF JSON")
+                    raise AssetError(
+                        f"file of {size} bytes is larger than the 1 GiB limit for glTF JSON"
+                    )
                 data += f.read() if regular else read_bounded(f, MAX_JSON_BYTES + 1)
                 if self.record is not None and regular:
                     self.record.digest = digest(data)
                 if self.path.suffix.lower() == ".glb":
                     if len(data) < 4:
-                        raise AssetError(f"not a GLB file: only {plural(len(data), 'byte')}, shorter than the 12-byte header")
+                        raise AssetError(
+                            f"not a GLB file: only {plural(len(data), 'byte')}, shorter than the 12-byte header"
+                        )
                     raise AssetError(f"not a GLB file: magic {bytes(data[:4])!r}, expected b'glTF'")
         except FileNotFoundError:
             raise AssetError("no such file") from None
@@ -209,10 +219,12 @@ class Document:
             clen, ctype = struct.unpack_from("<II", data, offset)
             start = offset + 8
             if clen > length - start:
-                raise AssetError(f"GLB chunk at byte {offset} claims {plural(clen, 'byte')}, only {length - start} left")
+                raise AssetError(
+                    f"GLB chunk at byte {offset} claims {plural(clen, 'byte')}, only {length - start} left"
+                )
             if clen % 4:
                 raise AssetError(f"GLB chunk at byte {offset} length {clen} is not a multiple of 4")
-            chunks.append((ctype, view[start:start + clen], offset))
+            chunks.append((ctype, view[start : start + clen], offset))
             offset = start + clen
         if not chunks or chunks[0][0] != CHUNK_JSON:
             raise AssetError("GLB first chunk is not a JSON chunk")
@@ -274,8 +286,11 @@ class Document:
         if uri is None:
             ext = buf.get("extensions")
             if isinstance(ext, dict) and isinstance(ext.get("EXT_meshopt_compression"), dict):
-                raise AssetError("EXT_meshopt_compression fallback buffer: it holds no data, and a bufferView "
-                                 "reads it without the extension", ptr)
+                raise AssetError(
+                    "EXT_meshopt_compression fallback buffer: it holds no data, and a bufferView "
+                    "reads it without the extension",
+                    ptr,
+                )
             if i != 0 or self.bin is None:
                 raise AssetError("buffer has no uri and there is no GLB BIN chunk", ptr)
             data = self.bin
@@ -284,7 +299,9 @@ class Document:
         else:
             data = memoryview(self.read_uri(uri, f"{ptr}/uri", length))
         if len(data) < length:
-            raise AssetError(f"buffer holds {plural(len(data), 'byte')}, byteLength says {length}", ptr)
+            raise AssetError(
+                f"buffer holds {plural(len(data), 'byte')}, byteLength says {length}", ptr
+            )
         return data[:length]
 
     def check_uris(self) -> list[Path]:
@@ -345,14 +362,19 @@ def read_uri_bytes(uri: str, ptr: str, folder: Path, allow_outside: bool, max_by
     try:
         # the resolved path, opened without following a link swapped in since and without
         # blocking on a FIFO; fstat then decides on the file actually opened
-        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_NONBLOCK", 0))
+        fd = os.open(
+            path, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_NONBLOCK", 0)
+        )
         with open(fd, "rb") as f:
             st = os.fstat(fd)
             if not stat.S_ISREG(st.st_mode):
                 raise AssetError(f"'{_cut(unquote(uri))}' is not a regular file", ptr)
             size = st.st_size
             if size < max_bytes:
-                raise AssetError(f"file '{_cut(unquote(uri))}' holds {plural(size, 'byte')}, byteLength says {max_bytes}", ptr)
+                raise AssetError(
+                    f"file '{_cut(unquote(uri))}' holds {plural(size, 'byte')}, byteLength says {max_bytes}",
+                    ptr,
+                )
             return f.read(max_bytes)
     except FileNotFoundError:
         raise AssetError(f"referenced file '{_cut(unquote(uri))}' not found", ptr) from None
@@ -366,7 +388,12 @@ def pack_glb(doc: dict, binary: bytes) -> bytes:
     js = json.dumps(doc, separators=(",", ":")).encode("utf-8")
     js += b" " * (-len(js) % 4)
     binary = binary + b"\0" * (-len(binary) % 4)
-    body = struct.pack("<II", len(js), CHUNK_JSON) + js + struct.pack("<II", len(binary), CHUNK_BIN) + binary
+    body = (
+        struct.pack("<II", len(js), CHUNK_JSON)
+        + js
+        + struct.pack("<II", len(binary), CHUNK_BIN)
+        + binary
+    )
     return struct.pack("<III", 0x46546C67, 2, 12 + len(body)) + body
 
 
@@ -385,17 +412,23 @@ def read_bounded(f, limit: int, chunk: int = 1 << 20) -> bytes:
 def parse_json(data: bytes) -> Any:
     if data[:3] == b"\xef\xbb\xbf":
         raise AssetError("JSON must not start with a byte order mark")
-    if len(data) > DENSITY_CHECK_BYTES:  # Python objects cost 10-25x their JSON text: bound them first
+    if (
+        len(data) > DENSITY_CHECK_BYTES
+    ):  # Python objects cost 10-25x their JSON text: bound them first
         containers, values = data.count(b"{") + data.count(b"["), data.count(b",")
         if containers > MAX_JSON_CONTAINERS or values > MAX_JSON_VALUES:
-            raise AssetError(f"JSON too dense to parse safely ({containers:,} objects/arrays, {values:,} "
-                             f"values; limits {MAX_JSON_CONTAINERS:,} and {MAX_JSON_VALUES:,})")
+            raise AssetError(
+                f"JSON too dense to parse safely ({containers:,} objects/arrays, {values:,} "
+                f"values; limits {MAX_JSON_CONTAINERS:,} and {MAX_JSON_VALUES:,})"
+            )
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as e:
         raise AssetError(f"invalid UTF-8 at byte {e.start}") from None
     try:
-        return json.loads(text)  # NaN/Infinity tokens parse; get_numbers refuses them with a pointer
+        return json.loads(
+            text
+        )  # NaN/Infinity tokens parse; get_numbers refuses them with a pointer
     except json.JSONDecodeError as e:
         raise AssetError(f"invalid JSON: {e.msg} (line {e.lineno}, column {e.colno})") from None
     except RecursionError:
@@ -410,7 +443,9 @@ def decode_data_uri(uri: str, ptr: str, max_bytes: int | None = None) -> bytes:
         raise AssetError("data: URI is not base64-encoded", ptr)
     mime = head[5:-7]
     if mime not in DATA_MIME:
-        raise AssetError(f"data: URI has MIME type '{mime}', expected one of {', '.join(DATA_MIME)}", ptr)
+        raise AssetError(
+            f"data: URI has MIME type '{mime}', expected one of {', '.join(DATA_MIME)}", ptr
+        )
     if max_bytes is not None and len(payload) > 4 * (max_bytes // 3 + 2) + 64:
         payload = payload[: 4 * (max_bytes // 3 + 2)]  # decode only what byteLength can use
     try:
@@ -421,10 +456,16 @@ def decode_data_uri(uri: str, ptr: str, max_bytes: int | None = None) -> bytes:
 
 def resolve_uri(uri: str, ptr: str, folder: Path, allow_outside: bool = False) -> Path:
     scheme = uri.split(":", 1)[0] if ":" in uri else ""
-    if scheme and scheme.replace("+", "").replace("-", "").replace(".", "").isalnum() and len(scheme) > 1:
+    if (
+        scheme
+        and scheme.replace("+", "").replace("-", "").replace(".", "").isalnum()
+        and len(scheme) > 1
+    ):
         if scheme.lower() in ("http", "https", "ftp", "ws", "wss"):
             raise AssetError(f"remote URI '{_cut(uri)}' is never fetched", ptr)
-        raise AssetError(f"URI scheme '{scheme}:' is not supported (only relative paths and data:)", ptr)
+        raise AssetError(
+            f"URI scheme '{scheme}:' is not supported (only relative paths and data:)", ptr
+        )
     rel = unquote(uri)
     if "\x00" in rel:
         raise AssetError("URI contains a NUL byte", ptr)
@@ -432,14 +473,18 @@ def resolve_uri(uri: str, ptr: str, folder: Path, allow_outside: bool = False) -
         raise AssetError("empty URI", ptr)
     if rel.startswith(("/", "\\")) or (len(rel) > 1 and rel[1] == ":"):
         if not allow_outside:
-            raise AssetError(f"absolute path '{_cut(uri)}' refused (outside the asset's folder)", ptr)
+            raise AssetError(
+                f"absolute path '{_cut(uri)}' refused (outside the asset's folder)", ptr
+            )
     target = (folder / rel).resolve()
     if not allow_outside and not (target == folder or folder in target.parents):
-        raise AssetError(f"'{_cut(uri)}' points outside the asset's folder (refused; --allow-outside lifts this)", ptr)
+        raise AssetError(
+            f"'{_cut(uri)}' points outside the asset's folder (refused; --allow-outside lifts this)",
+            ptr,
+        )
     return target
 
 
 def _cut(s: str, n: int = 60) -> str:
     s = printable(s)
     return s if len(s) <= n else s[: n - 3] + "..."
-

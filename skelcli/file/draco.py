@@ -3,6 +3,7 @@ Google's Draco library through DracoPy (the optional extra ``pip install skelcli
 
 Such accessors have no bufferView of their own; the reader gets their values from here.
 Without DracoPy, reading one raises :class:`DecoderMissing` (check: one info finding)."""
+
 from __future__ import annotations
 
 from typing import TYPE_CHECKING
@@ -34,10 +35,17 @@ def _sources(doc: "Document") -> dict[int, tuple[int, int, str]]:
     for m, mesh in enumerate(meshes if isinstance(meshes, list) else []):
         prims = mesh.get("primitives") if isinstance(mesh, dict) else None
         for k, prim in enumerate(prims if isinstance(prims, list) else []):
-            ext = prim.get("extensions", {}).get(EXT) if isinstance(prim, dict) and isinstance(
-                prim.get("extensions"), dict) else None
+            ext = (
+                prim.get("extensions", {}).get(EXT)
+                if isinstance(prim, dict) and isinstance(prim.get("extensions"), dict)
+                else None
+            )
             attrs = prim.get("attributes") if isinstance(prim, dict) else None
-            if not isinstance(ext, dict) or not isinstance(attrs, dict) or not isinstance(ext.get("attributes"), dict):
+            if (
+                not isinstance(ext, dict)
+                or not isinstance(attrs, dict)
+                or not isinstance(ext.get("attributes"), dict)
+            ):
                 continue
             ptr = f"/meshes/{m}/primitives/{k}/extensions/{EXT}"
             for name, uid in ext["attributes"].items():
@@ -56,8 +64,11 @@ def attribute(doc: "Document", view: int, uid: int, ptr: str, count: int, width:
     data = np.asarray(att["data"])
     data = data.reshape(len(data), -1) if data.ndim else data.reshape(0, width)
     if data.shape != (count, width):
-        raise AssetError(f"Draco attribute {uid} holds {data.shape[0]}×{data.shape[1] if data.ndim > 1 else 0} "
-                         f"values, the accessor says {count}×{width}", ptr)
+        raise AssetError(
+            f"Draco attribute {uid} holds {data.shape[0]}×{data.shape[1] if data.ndim > 1 else 0} "
+            f"values, the accessor says {count}×{width}",
+            ptr,
+        )
     return data
 
 
@@ -65,12 +76,15 @@ def _decode(doc: "Document", view: int, ptr: str):
     try:
         import DracoPy
     except ImportError:
-        raise DecoderMissing(f"{EXT}: mesh data not decoded (DracoPy is not installed: {INSTALL})",
-                             ptr) from None
+        raise DecoderMissing(
+            f"{EXT}: mesh data not decoded (DracoPy is not installed: {INSTALL})", ptr
+        ) from None
     from .views import view_bytes
 
     data, _, _ = view_bytes(doc, view)
     try:
         return DracoPy.decode(bytes(data))
     except Exception as e:  # the library's own error types vary between versions
-        raise AssetError(f"{EXT}: cannot decode bufferView {view}: {type(e).__name__}: {e}", ptr) from None
+        raise AssetError(
+            f"{EXT}: cannot decode bufferView {view}: {type(e).__name__}: {e}", ptr
+        ) from None

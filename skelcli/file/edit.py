@@ -5,6 +5,7 @@ re-assembled — every byte no edit touches stays as it was.
 The JSON text is handled as latin-1, so character offsets are byte offsets (UTF-8 multi-byte
 sequences never contain a quote, bracket or backslash byte, so the tokenizer is unaffected).
 """
+
 from __future__ import annotations
 
 import base64
@@ -68,7 +69,7 @@ class JsonText:
     def last_member_end(self, ptr: str) -> tuple[int, bool]:
         """(offset after the last member of the container at ``ptr``, container is empty)."""
         start, end, _ = self.where(ptr)
-        inner = self.text[start + 1:end - 1]
+        inner = self.text[start + 1 : end - 1]
         stripped = inner.rstrip()
         return start + 1 + len(stripped), not stripped.strip()
 
@@ -99,7 +100,9 @@ class Editor:
         self._seq = 0
         self._new_arrays: dict[str, list[str]] = {}
         self._new_buffer: int | None = None
-        self._written: dict[int, tuple[AccessorInfo, np.ndarray]] = {}  # accessor -> its new raw data
+        self._written: dict[
+            int, tuple[AccessorInfo, np.ndarray]
+        ] = {}  # accessor -> its new raw data
 
     # ------------------------------------------------------------ JSON
     def replace(self, ptr: str, value: Any) -> None:
@@ -149,14 +152,16 @@ class Editor:
             inserts.setdefault("", []).append((name, "[" + ", ".join(items) + "]"))
         for ptr, items in inserts.items():
             at, empty = self.text.last_member_end(ptr)
-            body = ", ".join(text if key is None else f"{json.dumps(key)}: {text}" for key, text in items)
-            spans.append(Span(at, at, body if empty else ", " + body, 10 ** 9))
+            body = ", ".join(
+                text if key is None else f"{json.dumps(key)}: {text}" for key, text in items
+            )
+            spans.append(Span(at, at, body if empty else ", " + body, 10**9))
         return sorted(spans, key=lambda s: (s.start, s.seq))
 
     def new_json_text(self) -> str:
         text, out, pos = self.text.text, [], 0
         for s in self.json_spans():
-            out.append(text[pos:s.start])
+            out.append(text[pos : s.start])
             out.append(s.text)
             pos = s.end
         out.append(text[pos:])
@@ -197,8 +202,13 @@ class Editor:
         stride = int(bv.get("byteStride") or elem)
         base = int(bv.get("byteOffset", 0)) + info.byte_offset
         data = self.buffer(b)
-        view = np.ndarray((info.count, cols, nrows), dtype=dtype, buffer=data, offset=base,
-                          strides=(stride, col, csize))
+        view = np.ndarray(
+            (info.count, cols, nrows),
+            dtype=dtype,
+            buffer=data,
+            offset=base,
+            strides=(stride, col, csize),
+        )
         new = np.asarray(raw).reshape(info.count, cols, nrows).astype(dtype)
         rows = np.arange(info.count) if rows is None else np.asarray(rows, dtype=np.int64)
         view[rows] = new[rows]
@@ -214,7 +224,11 @@ class Editor:
 
     def current(self, acc: int, raw: np.ndarray) -> np.ndarray:
         """Accessor ``acc``'s raw values as the edits so far left them (``raw``: as read)."""
-        return self._written[acc][1].reshape(raw.shape).astype(raw.dtype) if acc in self._written else raw
+        return (
+            self._written[acc][1].reshape(raw.shape).astype(raw.dtype)
+            if acc in self._written
+            else raw
+        )
 
     def _bounds(self, acc: int, info: AccessorInfo, data: np.ndarray) -> None:
         """Keep an accessor's min/max true to its new data, written as the file writes them
@@ -231,16 +245,27 @@ class Editor:
                 was = np.asarray(bound, dtype=np.float64)
                 if np.abs(was - values).max() > np.abs(was - values / div).max():
                     values = np.maximum(values / div, -1.0)
-            new = [int(v) if info.ctype != 5126 and float(v).is_integer() and not info.normalized else float(v)
-                   for v in values]
-            if any(not math.isclose(float(a), float(b), rel_tol=0, abs_tol=0) for a, b in zip(bound, new)):
+            new = [
+                int(v)
+                if info.ctype != 5126 and float(v).is_integer() and not info.normalized
+                else float(v)
+                for v in values
+            ]
+            if any(
+                not math.isclose(float(a), float(b), rel_tol=0, abs_tol=0)
+                for a, b in zip(bound, new)
+            ):
                 self.replace(f"/accessors/{acc}/{key}", new)
 
-    def add_accessor(self, raw: np.ndarray, ctype: int, atype: str, extra: dict | None = None) -> int:
+    def add_accessor(
+        self, raw: np.ndarray, ctype: int, atype: str, extra: dict | None = None
+    ) -> int:
         """Append ``raw`` as a new bufferView + accessor in buffer 0 (created where missing)."""
         dtype = COMPONENTS[ctype][0]
         data = np.ascontiguousarray(np.asarray(raw, dtype=dtype)).tobytes()
-        nbuf = len(self.json.get("buffers", [])) if isinstance(self.json.get("buffers"), list) else 0
+        nbuf = (
+            len(self.json.get("buffers", [])) if isinstance(self.json.get("buffers"), list) else 0
+        )
         if nbuf == 0:
             b = self.append("buffers", {"byteLength": 0})
             self._buffers[b] = bytearray()
@@ -320,16 +345,19 @@ class Editor:
         had_bin = False
         while off + 8 <= length:
             clen, ctype = struct.unpack_from("<II", raw, off)
-            body = raw[off + 8:off + 8 + clen]
+            body = raw[off + 8 : off + 8 + clen]
             if ctype == CHUNK_BIN and not had_bin:
                 had_bin = True
                 if bin_data is not None:  # keep the input's padding bytes where the size holds
                     end = off + 8 + clen
-                    body = bin_data + (raw[off + 8 + len(bin_data):end] if len(bin_data) <= clen
-                                       else b"\0" * (-len(bin_data) % 4))
+                    body = bin_data + (
+                        raw[off + 8 + len(bin_data) : end]
+                        if len(bin_data) <= clen
+                        else b"\0" * (-len(bin_data) % 4)
+                    )
                 chunks.append(struct.pack("<II", len(body), CHUNK_BIN) + body)
             elif ctype != CHUNK_JSON:
-                chunks.append(raw[off:off + 8 + clen])
+                chunks.append(raw[off : off + 8 + clen])
             off += 8 + clen
         if bin_data is not None and not had_bin:
             body = bin_data + b"\0" * (-len(bin_data) % 4)
@@ -352,7 +380,7 @@ def _json_text(doc: Document) -> str:
     raw = _file_bytes(doc.path)
     if raw[:4] == b"glTF":
         n = struct.unpack_from("<I", raw, 12)[0]
-        return raw[20:20 + n].decode("latin-1")
+        return raw[20 : 20 + n].decode("latin-1")
     return raw.decode("latin-1")
 
 
@@ -363,5 +391,11 @@ def _unptr(tok: str) -> str:
 def _resolve(obj: Any, ptr: str) -> Any:
     for tok in [t for t in ptr.split("/")[1:]] if ptr else []:
         tok = _unptr(tok)
-        obj = obj[int(tok)] if isinstance(obj, list) else obj.get(tok) if isinstance(obj, dict) else None
+        obj = (
+            obj[int(tok)]
+            if isinstance(obj, list)
+            else obj.get(tok)
+            if isinstance(obj, dict)
+            else None
+        )
     return obj

@@ -5,6 +5,7 @@ so threads and tasks keep their own) that the warnings are off: nested inside an
 costs a lookup instead of numpy's state switch (microseconds, on each of the dozens of arrays a
 file decodes). A region that turns a warning back on inside must use ``np.errstate`` itself.
 """
+
 from __future__ import annotations
 
 import contextvars

@@ -1,5 +1,6 @@
 """Where JSON values sit in a document's text, by JSON pointer: one regex token pass, shared by
 `check`'s source positions (SARIF regions, GitHub/GitLab lines) and `fix`'s byte-exact edits."""
+
 from __future__ import annotations
 
 import json
@@ -59,4 +60,6 @@ def walk(text: str) -> Iterator[tuple[str, int, int, int | None]]:
 
 def spans(text: str) -> dict[str, tuple[int, int, int | None]]:
     """{pointer: (value start, value end, key start or None)} for every value."""
-    return {ptr: (start, end, key) for ptr, start, end, key in walk(text)}  # a container's close wins
+    return {
+        ptr: (start, end, key) for ptr, start, end, key in walk(text)
+    }  # a container's close wins

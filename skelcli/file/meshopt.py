@@ -18,6 +18,7 @@ Sizes are checked before anything is allocated: the decoded size against ``MAX_D
 and against what a stream of that length can possibly encode. Errors are ``AssetError`` with
 an empty pointer (the caller names the bufferView).
 """
+
 from __future__ import annotations
 
 import os
@@ -36,12 +37,21 @@ try:  # the optional compiled decoder (skelcli/_meshopt.c); the pure path below 
     from . import _meshopt as _fast  # type: ignore[attr-defined]
 except ImportError:  # pragma: no cover - depends on the build
     _fast = None
-if os.environ.get("SKELCLI_NO_EXT") == "1":  # as for the FK kernel: what a machine without a compiler gets
+if (
+    os.environ.get("SKELCLI_NO_EXT") == "1"
+):  # as for the FK kernel: what a machine without a compiler gets
     _fast = None
 
 
-def decode_view(data: bytes | bytearray | memoryview, count: int, byte_stride: int, mode: str,
-                filter: str = "NONE", *, pure: bool = False) -> bytes:
+def decode_view(
+    data: bytes | bytearray | memoryview,
+    count: int,
+    byte_stride: int,
+    mode: str,
+    filter: str = "NONE",
+    *,
+    pure: bool = False,
+) -> bytes:
     """The decoded bytes (``count * byte_stride``) of one EXT_meshopt_compression bufferView.
 
     ``data`` is the compressed byte range (the extension's buffer/byteOffset/byteLength).
@@ -59,25 +69,35 @@ def decode_view(data: bytes | bytearray | memoryview, count: int, byte_stride: i
     return _decode_sequence(buf, count, byte_stride)
 
 
-def check_layout(nbytes: int, count: int, byte_stride: int, mode: str, filter: str = "NONE") -> None:
+def check_layout(
+    nbytes: int, count: int, byte_stride: int, mode: str, filter: str = "NONE"
+) -> None:
     """Refuse a mode/filter/stride/count the specification forbids, a decoded size over the limit,
     or a count the ``nbytes``-long stream cannot hold (nothing is read or allocated)."""
     if mode not in MODES:
         raise AssetError(f"EXT_meshopt_compression mode {mode!r} is not one of {', '.join(MODES)}")
     if filter not in FILTERS:
-        raise AssetError(f"EXT_meshopt_compression filter {filter!r} is not one of {', '.join(FILTERS)}")
+        raise AssetError(
+            f"EXT_meshopt_compression filter {filter!r} is not one of {', '.join(FILTERS)}"
+        )
     for name, v in (("count", count), ("byteStride", byte_stride)):
         if not isinstance(v, int) or isinstance(v, bool) or v < (0 if name == "count" else 1):
-            raise AssetError(f"EXT_meshopt_compression {name} {v!r} is not a "
-                             f"{'non-negative' if name == 'count' else 'positive'} integer")
+            raise AssetError(
+                f"EXT_meshopt_compression {name} {v!r} is not a "
+                f"{'non-negative' if name == 'count' else 'positive'} integer"
+            )
     _check_stride(count, byte_stride, mode, filter)
     if count * byte_stride > MAX_DECODED_BYTES:
-        raise AssetError(f"EXT_meshopt_compression decodes to {count} x {byte_stride} bytes, "
-                         f"over the {MAX_DECODED_BYTES >> 20} MiB limit")
+        raise AssetError(
+            f"EXT_meshopt_compression decodes to {count} x {byte_stride} bytes, "
+            f"over the {MAX_DECODED_BYTES >> 20} MiB limit"
+        )
     need = min_encoded_size(count, byte_stride, mode)
     if nbytes < need:
-        raise AssetError(f"EXT_meshopt_compression {mode} data of {nbytes} bytes cannot hold {count} "
-                         f"elements of {byte_stride} bytes (at least {need} bytes needed)")
+        raise AssetError(
+            f"EXT_meshopt_compression {mode} data of {nbytes} bytes cannot hold {count} "
+            f"elements of {byte_stride} bytes (at least {need} bytes needed)"
+        )
 
 
 def _check_stride(count: int, stride: int, mode: str, filter: str) -> None:
@@ -98,7 +118,9 @@ def _check_stride(count: int, stride: int, mode: str, filter: str) -> None:
         elif filter != "NONE":
             bad = f"filter must be NONE in {mode} mode"
     if bad:
-        raise AssetError(f"EXT_meshopt_compression {bad} (byteStride {stride}, count {count}, filter {filter})")
+        raise AssetError(
+            f"EXT_meshopt_compression {bad} (byteStride {stride}, count {count}, filter {filter})"
+        )
 
 
 def block_elements(stride: int) -> int:
@@ -129,17 +151,23 @@ def _fail(what: str) -> AssetError:
 def _check_header(buf: bytes, mode: str) -> None:
     want = HEADERS[mode]
     if buf[0] != want:
-        extra = " (a newer codec version EXT_meshopt_compression does not allow)" \
-            if buf[0] & 0xF0 == want & 0xF0 and buf[0] > want else ""
+        extra = (
+            " (a newer codec version EXT_meshopt_compression does not allow)"
+            if buf[0] & 0xF0 == want & 0xF0 and buf[0] > want
+            else ""
+        )
         raise _fail(f"{mode} data starts with byte 0x{buf[0]:02x}, not 0x{want:02x}{extra}")
 
 
 # ---------------------------------------------------------------- attributes (mode 0)
 
+
 def _count_table(bits: int) -> bytes:
     """byte -> how many of its ``bits``-wide fields are the sentinel (all ones)."""
     sentinel, per = (1 << bits) - 1, 8 // bits
-    return bytes(sum(((b >> (bits * j)) & sentinel) == sentinel for j in range(per)) for b in range(256))
+    return bytes(
+        sum(((b >> (bits * j)) & sentinel) == sentinel for j in range(per)) for b in range(256)
+    )
 
 
 _SENT2, _SENT4 = _count_table(2), _count_table(4)
@@ -165,7 +193,7 @@ def _group_offsets(buf: bytes, count: int, stride: int) -> tuple[array, bytearra
         for _ in range(stride):
             if pos + hs > limit:
                 raise _fail(f"ATTRIBUTES data is truncated (group header at byte {pos})")
-            hdr = buf[pos:pos + hs]
+            hdr = buf[pos : pos + hs]
             pos += hs
             for g in range(ng):
                 m = (hdr[g >> 2] >> ((g & 3) << 1)) & 3
@@ -174,9 +202,9 @@ def _group_offsets(buf: bytes, count: int, stride: int) -> tuple[array, bytearra
                 if m == 3:
                     pos += 16
                 elif m == 1:
-                    pos += 4 + (sum(s2[pos:pos + 4]) if pos + 4 <= limit else 0)
+                    pos += 4 + (sum(s2[pos : pos + 4]) if pos + 4 <= limit else 0)
                 elif m == 2:
-                    pos += 8 + (sum(s4[pos:pos + 8]) if pos + 8 <= limit else 0)
+                    pos += 8 + (sum(s4[pos : pos + 8]) if pos + 8 <= limit else 0)
                 if pos > limit:
                     raise _fail(f"ATTRIBUTES data is truncated (delta group at byte {starts[-1]})")
     if pos != limit:
@@ -191,7 +219,7 @@ def _expand_groups(arr: np.ndarray, starts: np.ndarray, modes: np.ndarray) -> np
     """(groups, 16) zigzagged byte deltas, vectorised per group mode, in bounded chunks."""
     out = np.empty((len(starts), 16), np.uint8)
     for i in range(0, len(starts), _CHUNK):
-        _expand_chunk(arr, starts[i:i + _CHUNK], modes[i:i + _CHUNK], out[i:i + _CHUNK])
+        _expand_chunk(arr, starts[i : i + _CHUNK], modes[i : i + _CHUNK], out[i : i + _CHUNK])
     return out
 
 
@@ -218,7 +246,7 @@ def _decode_attributes(buf: bytes, count: int, stride: int) -> np.ndarray:
     _check_header(buf, "ATTRIBUTES")
     starts, modes = _group_offsets(buf, count, stride)
     arr = np.frombuffer(buf, np.uint8)
-    baseline = arr[len(buf) - stride:]
+    baseline = arr[len(buf) - stride :]
     if count == 0:
         return np.zeros((0, stride), np.uint8)
     groups = _expand_groups(arr, np.frombuffer(starts, np.int64), np.frombuffer(modes, np.uint8))
@@ -228,11 +256,15 @@ def _decode_attributes(buf: bytes, count: int, stride: int) -> np.ndarray:
     ngb = bs >> 4
     parts = []
     if full:
-        parts.append(deltas[:full * stride * ngb].reshape(full, stride, bs)
-                     .transpose(0, 2, 1).reshape(full * bs, stride))
+        parts.append(
+            deltas[: full * stride * ngb]
+            .reshape(full, stride, bs)
+            .transpose(0, 2, 1)
+            .reshape(full * bs, stride)
+        )
     if rem:
         ngr = (rem + 15) >> 4
-        parts.append(deltas[full * stride * ngb:].reshape(stride, ngr * 16)[:, :rem].T)
+        parts.append(deltas[full * stride * ngb :].reshape(stride, ngr * 16)[:, :rem].T)
     rows = np.concatenate(parts) if len(parts) > 1 else np.ascontiguousarray(parts[0])
     rows = np.cumsum(rows, axis=0, dtype=np.uint8)  # wraps modulo 256, like the codec
     rows += baseline
@@ -247,7 +279,7 @@ _SNAP = _F32(3 << 22)  # adding it rounds to an integer (half to even) in the lo
 
 def _snap(v: np.ndarray, mask: int) -> np.ndarray:
     """Round float32 ``v`` to an integer's low bits exactly as meshoptimizer's SIMD filters do."""
-    return ((v + _SNAP).astype(np.float32).view(np.uint32) & mask)
+    return (v + _SNAP).astype(np.float32).view(np.uint32) & mask
 
 
 def _apply_filter(rows: np.ndarray, filter: str) -> np.ndarray:
@@ -268,7 +300,9 @@ def _filter_oct(rows: np.ndarray) -> np.ndarray:
     with np.errstate(all="ignore"):
         x = comp[:, 0].astype(_F32)
         y = comp[:, 1].astype(_F32)
-        zraw = (comp[:, 2].astype(np.int32) & 0x7FFF) if wide else comp[:, 2]  # as the SIMD code unpacks z
+        zraw = (
+            (comp[:, 2].astype(np.int32) & 0x7FFF) if wide else comp[:, 2]
+        )  # as the SIMD code unpacks z
         z = zraw.astype(_F32) - (np.abs(x) + np.abs(y))
         t = np.minimum(z, _F32(0))
         x = x + np.where(x < 0, -t, t)
@@ -298,8 +332,9 @@ def _filter_quat(rows: np.ndarray) -> np.ndarray:
         cx, cy, cz = (comp[:, j].astype(_F32) for j in range(3))
         ww = one * one * _F32(2) - (cx * cx + (cy * cy + cz * cz))
         w = np.sqrt(np.where(ww > 0, ww, _F32(0))) * sk
-        vals = np.stack([_snap(w, 0xFFFF)] + [_snap(v * sk, 0xFFFF) for v in (cx, cy, cz)],
-                        axis=1).astype(np.uint16)
+        vals = np.stack(
+            [_snap(w, 0xFFFF)] + [_snap(v * sk, 0xFFFF) for v in (cx, cy, cz)], axis=1
+        ).astype(np.uint16)
     qc = (comp[:, 3] & 3).astype(np.intp)
     out = np.empty_like(vals)
     n = np.arange(len(rows))
@@ -320,6 +355,7 @@ def _filter_exp(rows: np.ndarray) -> np.ndarray:
 
 
 # ---------------------------------------------------------------- indices (modes 1 and 2)
+
 
 def _varint(buf: bytes, p: int) -> tuple[int, int]:
     """Unsigned LEB128 of at most 5 bytes (as meshoptimizer reads it) -> (value, next position)."""
@@ -451,8 +487,11 @@ def _decode_triangles(buf: bytes, count: int, stride: int) -> bytes:
         out[o + 2] = c
         o += 3
     if data != safe_end:
-        raise _fail(f"TRIANGLES data has {safe_end - data} bytes no triangle reads" if data < safe_end
-                    else "TRIANGLES data reads into its code table")
+        raise _fail(
+            f"TRIANGLES data has {safe_end - data} bytes no triangle reads"
+            if data < safe_end
+            else "TRIANGLES data reads into its code table"
+        )
     return _pack(out, stride)
 
 
@@ -478,12 +517,16 @@ def _decode_sequence(buf: bytes, count: int, stride: int) -> bytes:
         last[base] = idx = (last[base] + ((v >> 1) ^ -(v & 1))) & M
         out[i] = idx
     if p != safe_end:
-        raise _fail(f"INDICES data has {safe_end - p} bytes no index reads" if p < safe_end
-                    else "INDICES data reads into its tail")
+        raise _fail(
+            f"INDICES data has {safe_end - p} bytes no index reads"
+            if p < safe_end
+            else "INDICES data reads into its tail"
+        )
     return _pack(out, stride)
 
 
 # ---------------------------------------------------------------- compiled path
+
 
 def _decode_fast(buf: bytes, count: int, stride: int, mode: str, filter: str) -> bytes:
     """The same decode in C; its error codes become the pure path's messages (by re-running it)."""

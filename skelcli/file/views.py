@@ -1,5 +1,6 @@
 """The bytes of a bufferView: bounds and stride checked, decoded first where
 EXT_meshopt_compression compresses it (accessors and Draco read views through this)."""
+
 from __future__ import annotations
 
 from ..errors import AssetError
@@ -18,15 +19,19 @@ def view_bytes(doc: Document, v: int) -> tuple[memoryview, int | None, str]:
     if stride is not None:
         stride = get_int(bv, "byteStride", ptr, lo=4)
         if stride > 252 or stride % 4:
-            raise AssetError(f"byteStride {stride} must be a multiple of 4 in 4..252", f"{ptr}/byteStride")
+            raise AssetError(
+                f"byteStride {stride} must be a multiple of 4 in 4..252", f"{ptr}/byteStride"
+            )
     blen = doc.buffer_length(buf)
     if off + length > blen:
-        raise AssetError(f"bufferView [{off}, {off + length}) exceeds buffer {buf} ({blen} bytes)", ptr)
+        raise AssetError(
+            f"bufferView [{off}, {off + length}) exceeds buffer {buf} ({blen} bytes)", ptr
+        )
     ext = bv.get("extensions", {}).get(MESHOPT) if isinstance(bv.get("extensions"), dict) else None
     if ext is not None:  # never read the fallback buffer: decode lazily, once per view
         return doc.cached(("meshopt", v), lambda: _meshopt_view(doc, v, ext, length)), stride, ptr
     data = doc.buffer(buf)
-    return data[off:off + length], stride, ptr
+    return data[off : off + length], stride, ptr
 
 
 MESHOPT = "EXT_meshopt_compression"
@@ -47,17 +52,26 @@ def _meshopt_view(doc: Document, v: int, ext, length: int) -> memoryview:
     mode = get_str(ext, "mode", ptr)
     filt = get_str(ext, "filter", ptr, "NONE")
     if mode not in meshopt.MODES:
-        raise AssetError(f"unknown mode {mode!r} (expected {', '.join(meshopt.MODES)})", f"{ptr}/mode")
+        raise AssetError(
+            f"unknown mode {mode!r} (expected {', '.join(meshopt.MODES)})", f"{ptr}/mode"
+        )
     if filt not in meshopt.FILTERS:
-        raise AssetError(f"unknown filter {filt!r} (expected {', '.join(meshopt.FILTERS)})", f"{ptr}/filter")
+        raise AssetError(
+            f"unknown filter {filt!r} (expected {', '.join(meshopt.FILTERS)})", f"{ptr}/filter"
+        )
     if count * stride != length:
-        raise AssetError(f"count {count} × byteStride {stride} = {count * stride} bytes, but the bufferView's "
-                         f"byteLength is {length}", ptr)
+        raise AssetError(
+            f"count {count} × byteStride {stride} = {count * stride} bytes, but the bufferView's "
+            f"byteLength is {length}",
+            ptr,
+        )
     blen = doc.buffer_length(buf)
     if off + size > blen:
-        raise AssetError(f"compressed range [{off}, {off + size}) exceeds buffer {buf} ({blen} bytes)", ptr)
+        raise AssetError(
+            f"compressed range [{off}, {off + size}) exceeds buffer {buf} ({blen} bytes)", ptr
+        )
     try:
-        out = meshopt.decode_view(doc.buffer(buf)[off:off + size], count, stride, mode, filt)
+        out = meshopt.decode_view(doc.buffer(buf)[off : off + size], count, stride, mode, filt)
     except AssetError as e:
         raise AssetError(f"{MESHOPT}: cannot decode: {e.message}", ptr) from None
     return memoryview(out)

@@ -3,6 +3,7 @@
 A clip is a list of channels (node, path, sampler). Sampling returns, for every
 animated node and path, the values at every requested time.
 """
+
 from __future__ import annotations
 
 import re
@@ -63,7 +64,9 @@ class Clip:
     index: int
     name: str | None
     channels: list[Channel]
-    sampler_refs: list[tuple[int | None, int | None, str]]  # (input accessor, output accessor, interpolation)
+    sampler_refs: list[
+        tuple[int | None, int | None, str]
+    ]  # (input accessor, output accessor, interpolation)
     _reader: "Reader" = field(repr=False)
     targets: list[Target] = field(default_factory=list)
 
@@ -88,13 +91,28 @@ class Clip:
         keys = len(s.times)
         need = keys * (3 if s.interpolation == "CUBICSPLINE" else 1)
         if len(s.values) != need:
-            diags.append(diagnostic("SK606", f"{cp}/sampler", channel=ch.index, path=ch.path,
-                                    node=self._reader.label(ch.node), interp=s.interpolation, keys=keys,
-                                    need=need, count=len(s.values)))
+            diags.append(
+                diagnostic(
+                    "SK606",
+                    f"{cp}/sampler",
+                    channel=ch.index,
+                    path=ch.path,
+                    node=self._reader.label(ch.node),
+                    interp=s.interpolation,
+                    keys=keys,
+                    need=need,
+                    count=len(s.values),
+                )
+            )
             return None
         if s.values.shape[1] != width:
-            diags.append(detail(cp, f"a {ch.path} channel needs {width} components per output "
-                                f"value, sampler {ch.sampler} has {s.values.shape[1]}"))
+            diags.append(
+                detail(
+                    cp,
+                    f"a {ch.path} channel needs {width} components per output "
+                    f"value, sampler {ch.sampler} has {s.values.shape[1]}",
+                )
+            )
             return None
         if ch.path == "rotation" and self._quantized(ch.sampler):
             s = _unit_keys(s)
@@ -148,8 +166,9 @@ class Clip:
             out[(ch.node, ch.path)] = self.track(ch).sample(times, rotation=ch.path == "rotation")
         return out
 
-    def kinds(self, rest: "RestPose | None" = None, extent: float | None = None,
-              nodes=None) -> dict[int, set[str]]:
+    def kinds(
+        self, rest: "RestPose | None" = None, extent: float | None = None, nodes=None
+    ) -> dict[int, set[str]]:
         """The paths each node's channels really move (on ``nodes``, if given): a path counts
         when the clip moves it away from the rest value by more than float32 noise explains
         (exporters bake constant channels, and their keys wobble around the rest value; see
@@ -210,8 +229,12 @@ def moved(s: Sampler, path: str, ref: np.ndarray, extent: float | None = None) -
     values = s.values[1::3] if s.interpolation == "CUBICSPLINE" else s.values
     if s.interpolation == "CUBICSPLINE" and len(s.times) > 1:
         t, dt = s.times[:-1], np.diff(s.times)
-        values = np.concatenate([values, s.sample(np.concatenate([t + dt / 3, t + 2 * dt / 3]),
-                                                  rotation=path == "rotation")])
+        values = np.concatenate(
+            [
+                values,
+                s.sample(np.concatenate([t + dt / 3, t + 2 * dt / 3]), rotation=path == "rotation"),
+            ]
+        )
     keys = np.asarray(values, dtype=np.float64)
     ref = np.asarray(ref, dtype=np.float64)
     if not len(keys):
@@ -223,7 +246,10 @@ def moved(s: Sampler, path: str, ref: np.ndarray, extent: float | None = None) -
         if path == "scale":
             return bool((_ratio(keys, ref) > MOVE_SCALE).any())
         size = float(extent) if extent is not None and np.isfinite(extent) and extent > 0 else 1.0
-        tol = max(MOVE_TRANSLATION * size, MOVE_ULPS * max(float(np.abs(keys).max()), float(np.abs(ref).max())))
+        tol = max(
+            MOVE_TRANSLATION * size,
+            MOVE_ULPS * max(float(np.abs(keys).max()), float(np.abs(ref).max())),
+        )
         return bool((np.linalg.norm(keys - ref, axis=-1) > tol).any())
 
 
@@ -246,7 +272,11 @@ def parse_clips(reader: "Reader", diags: list) -> list[Clip]:
     nacc, nnodes = reader.count("accessors"), reader.count("nodes")
     clips = []
     if "animations" in reader.json and not isinstance(reader.json["animations"], list):
-        diags.append(diagnostic("SK102", "/animations", expected="an array", got=_show(reader.json["animations"])))
+        diags.append(
+            diagnostic(
+                "SK102", "/animations", expected="an array", got=_show(reader.json["animations"])
+            )
+        )
     for a, anim in enumerate(reader.array("animations")):
         ptr = f"/animations/{a}"
         if not isinstance(anim, dict):
@@ -254,8 +284,10 @@ def parse_clips(reader: "Reader", diags: list) -> list[Clip]:
             clips.append(Clip(a, None, [], [], reader))
             continue
         targets: list[Target] = []
-        refs = [_sampler_ref(smp, f"{ptr}/samplers/{s}", nacc, diags)
-                for s, smp in enumerate(_list(anim, "samplers", ptr, diags))]
+        refs = [
+            _sampler_ref(smp, f"{ptr}/samplers/{s}", nacc, diags)
+            for s, smp in enumerate(_list(anim, "samplers", ptr, diags))
+        ]
         channels = []
         for c, ch in enumerate(_list(anim, "channels", ptr, diags)):
             channel = _channel(ch, f"{ptr}/channels/{c}", c, len(refs), nnodes, diags, targets)
@@ -264,7 +296,9 @@ def parse_clips(reader: "Reader", diags: list) -> list[Clip]:
         name = anim.get("name")
         if name is not None and not isinstance(name, str):
             diags.append(diagnostic("SK102", f"{ptr}/name", expected="a string", got=_show(name)))
-        clips.append(Clip(a, name if isinstance(name, str) else None, channels, refs, reader, targets))
+        clips.append(
+            Clip(a, name if isinstance(name, str) else None, channels, refs, reader, targets)
+        )
     return clips
 
 
@@ -296,8 +330,14 @@ def _sampler_ref(smp, sp: str, nacc: int, diags: list) -> tuple[int | None, int 
         return None, None, "LINEAR"
     interp = smp.get("interpolation", "LINEAR")
     if interp not in INTERPOLATIONS:
-        diags.append(diagnostic("SK102", f"{sp}/interpolation", expected="LINEAR, STEP or CUBICSPLINE",
-                                got=_show(interp)))
+        diags.append(
+            diagnostic(
+                "SK102",
+                f"{sp}/interpolation",
+                expected="LINEAR, STEP or CUBICSPLINE",
+                got=_show(interp),
+            )
+        )
         interp = None
     out = []
     for key in ("input", "output"):
@@ -308,8 +348,9 @@ def _sampler_ref(smp, sp: str, nacc: int, diags: list) -> tuple[int | None, int 
     return out[0], out[1], interp or "LINEAR"
 
 
-def _channel(ch, cp: str, c: int, nsamplers: int, nnodes: int, diags: list,
-             targets: list[Target]) -> Channel | None:
+def _channel(
+    ch, cp: str, c: int, nsamplers: int, nnodes: int, diags: list, targets: list[Target]
+) -> Channel | None:
     if not isinstance(ch, dict):
         diags.append(diagnostic("SK102", cp, expected="an object", got=_show(ch)))
         return None
@@ -338,14 +379,17 @@ def _channel(ch, cp: str, c: int, nsamplers: int, nnodes: int, diags: list,
         if d:  # only a skeletal channel's broken node can make FK wrong
             diags.append(d if path in PATH_WIDTH else replace(d, fatal=False))
     targets.append(Target(c, node, path, smp))
-    if path not in PATH_WIDTH or node is None or smp is None:  # morph weights, or nothing FK animates
+    if (
+        path not in PATH_WIDTH or node is None or smp is None
+    ):  # morph weights, or nothing FK animates
         return None
     return Channel(node, path, smp, c)
 
 
 # ------------------------------------------------------------------ interpolation
-def sample(times: np.ndarray, values: np.ndarray, interpolation: str, t: np.ndarray,
-           rotation: bool = False) -> np.ndarray:
+def sample(
+    times: np.ndarray, values: np.ndarray, interpolation: str, t: np.ndarray, rotation: bool = False
+) -> np.ndarray:
     """Values at times ``t`` (T,) -> (T, C). Clamped to the first/last key outside the clip."""
     fast = _sample_kernel(times, values, interpolation, t, rotation)
     if fast is not None:  # the compiled loop (skelcli/_fkc.c): same steps, no temporaries
@@ -354,13 +398,19 @@ def sample(times: np.ndarray, values: np.ndarray, interpolation: str, t: np.ndar
         return _sample(times, values, interpolation, t, rotation)
 
 
-def sample_valid(times: np.ndarray, values: np.ndarray, interpolation: str, t: np.ndarray,
-                 rotation: bool = False) -> np.ndarray:
+def sample_valid(
+    times: np.ndarray, values: np.ndarray, interpolation: str, t: np.ndarray, rotation: bool = False
+) -> np.ndarray:
     """``sample`` for keys the caller has validated (strictly increasing finite times, one value
     per key or three for CUBICSPLINE, four components for a rotation): the compiled sampler
     without testing them again on every call (a clip's checks sample each channel per clip)."""
-    if kernels.active and interpolation in kernels.INTERPOLATIONS and values.ndim == 2 and len(times) \
-            and values.shape[1]:
+    if (
+        kernels.active
+        and interpolation in kernels.INTERPOLATIONS
+        and values.ndim == 2
+        and len(times)
+        and values.shape[1]
+    ):
         return kernels.sample(times, values, interpolation, t, rotation)
     return sample(times, values, interpolation, t, rotation)
 
@@ -368,8 +418,12 @@ def sample_valid(times: np.ndarray, values: np.ndarray, interpolation: str, t: n
 def _sample_kernel(times, values, interpolation, t, rotation) -> np.ndarray | None:
     """The compiled sampler's result, or None where it does not apply (then numpy samples)."""
     values = np.asarray(values)
-    if (not kernels.active or values.ndim != 2 or interpolation not in kernels.INTERPOLATIONS
-            or (rotation and values.shape[1] != 4)):
+    if (
+        not kernels.active
+        or values.ndim != 2
+        or interpolation not in kernels.INTERPOLATIONS
+        or (rotation and values.shape[1] != 4)
+    ):
         return None
     n, c = len(times), values.shape[1]
     if n < 1 or c < 1 or len(values) != (3 * n if interpolation == "CUBICSPLINE" else n):
@@ -381,8 +435,9 @@ def _sample_kernel(times, values, interpolation, t, rotation) -> np.ndarray | No
     return kernels.sample(times, values, interpolation, t, rotation)
 
 
-def _sample(times: np.ndarray, values: np.ndarray, interpolation: str, t: np.ndarray,
-            rotation: bool = False) -> np.ndarray:
+def _sample(
+    times: np.ndarray, values: np.ndarray, interpolation: str, t: np.ndarray, rotation: bool = False
+) -> np.ndarray:
     t = np.asarray(t, dtype=np.float64).reshape(-1)
     n = len(times)
     cubic = interpolation == "CUBICSPLINE"
@@ -416,8 +471,12 @@ def _hermite(values: np.ndarray, k: np.ndarray, u: np.ndarray, td: np.ndarray) -
     v0, b0 = values[3 * k + 1], values[3 * k + 2]
     a1, v1 = values[3 * (k + 1)], values[3 * (k + 1) + 1]
     u2, u3 = u * u, u * u * u
-    return ((2 * u3 - 3 * u2 + 1) * v0 + td * (u3 - 2 * u2 + u) * b0
-            + (-2 * u3 + 3 * u2) * v1 + td * (u3 - u2) * a1)
+    return (
+        (2 * u3 - 3 * u2 + 1) * v0
+        + td * (u3 - 2 * u2 + u) * b0
+        + (-2 * u3 + 3 * u2) * v1
+        + td * (u3 - u2) * a1
+    )
 
 
 def slerp(q0: np.ndarray, q1: np.ndarray, u: np.ndarray) -> np.ndarray:
@@ -454,8 +513,10 @@ def clip_times(clip: Clip, fps: float, max_frames: int | None = None) -> np.ndar
     frames = (hi - lo) * fps + 1
     limit = max_frames if max_frames is not None else MAX_MATRICES
     if not np.isfinite(frames) or frames > limit:
-        raise UsageError(f"--fps {fps:g} over the clip's {hi - lo:g} s is {frames:.4g} frames, "
-                         f"more than the limit of {limit:,} frames for this request")
+        raise UsageError(
+            f"--fps {fps:g} over the clip's {hi - lo:g} s is {frames:.4g} frames, "
+            f"more than the limit of {limit:,} frames for this request"
+        )
     n = int(np.floor((hi - lo) * fps + 1e-9)) + 1
     t = lo + np.arange(n) / fps
     if hi - t[-1] > 1e-9:

@@ -6,6 +6,7 @@ per-node loop, which raises the exact error with its JSON pointer. So the fast p
 only ever accept what the per-node loop accepts, and errors are unchanged.
 Tested against the per-node loops in tests/test_fast_paths.py.
 """
+
 from __future__ import annotations
 
 from itertools import chain
@@ -36,7 +37,9 @@ def numbers(nodes: list[dict], key: str, width: int) -> tuple[np.ndarray, np.nda
     if not set(map(type, chain.from_iterable(vals))) <= _NUMBER_TYPES:
         return None
     try:
-        arr = np.fromiter(chain.from_iterable(vals), np.float64, len(vals) * width).reshape(-1, width)
+        arr = np.fromiter(chain.from_iterable(vals), np.float64, len(vals) * width).reshape(
+            -1, width
+        )
     except (OverflowError, ValueError):  # an integer too large for a float: the slow path decides
         return None
     if not np.isfinite(arr).all():  # inf from 1e999: the slow path gives the exact error

@@ -1,6 +1,7 @@
 """Motion to and from BVH (``skelcli.file.bvh`` holds the text format): local rotations as Euler
 channels in any order, ``R = R_first · R_second · R_third`` (intrinsic, degrees), and back, as
 three.js' BVHLoader composes them (position = OFFSET + channel values)."""
+
 from __future__ import annotations
 
 from typing import Mapping, Sequence
@@ -8,14 +9,29 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from ..file.bvh import POSITIONS, Bvh, write_bvh
-from .rotations import EULER_ORDERS, matrix_to_euler, quat_from_axis_angle, quat_identity, quat_mul, quat_to_matrix
+from .rotations import (
+    EULER_ORDERS,
+    matrix_to_euler,
+    quat_from_axis_angle,
+    quat_identity,
+    quat_mul,
+    quat_to_matrix,
+)
 
 
-def bvh_from_local(names: Sequence[str], parents: Sequence[int], rest_translations: np.ndarray,
-                   rotations: np.ndarray, translations: np.ndarray | None = None, *,
-                   order: str = "ZXY", moved: Sequence[bool] | None = None,
-                   frame_time: float = 1.0 / 30.0, end_sites: Mapping[int, Sequence[float]] | None = None,
-                   precision: int | None = None) -> str:
+def bvh_from_local(
+    names: Sequence[str],
+    parents: Sequence[int],
+    rest_translations: np.ndarray,
+    rotations: np.ndarray,
+    translations: np.ndarray | None = None,
+    *,
+    order: str = "ZXY",
+    moved: Sequence[bool] | None = None,
+    frame_time: float = 1.0 / 30.0,
+    end_sites: Mapping[int, Sequence[float]] | None = None,
+    precision: int | None = None,
+) -> str:
     """BVH text from per-frame local rotations ``(F, N, 4)`` quats or ``(F, N, 3, 3)`` matrices.
 
     OFFSET is each joint's rest translation (the root's: its rest position), so the
@@ -33,7 +49,11 @@ def bvh_from_local(names: Sequence[str], parents: Sequence[int], rest_translatio
     if mats.ndim != 4 or mats.shape[1] != n:
         raise ValueError(f"rotations must be (F, {n}, 4) or (F, {n}, 3, 3), got {rot.shape}")
     nf = mats.shape[0]
-    trans = np.broadcast_to(rest, (nf, n, 3)) if translations is None else np.asarray(translations, float)
+    trans = (
+        np.broadcast_to(rest, (nf, n, 3))
+        if translations is None
+        else np.asarray(translations, float)
+    )
     if rest.shape != (n, 3) or trans.shape != (nf, n, 3):
         raise ValueError("rest_translations must be (N, 3) and translations (F, N, 3)")
     if moved is None:
@@ -43,7 +63,9 @@ def bvh_from_local(names: Sequence[str], parents: Sequence[int], rest_translatio
         mask = np.asarray(moved, dtype=bool)
     rot_names = [f"{c}rotation" for c in order.upper()]
     # unwrap keeps each channel continuous across frames (same rotations, no 360 jumps)
-    angles = np.degrees(np.unwrap(matrix_to_euler(mats, order), axis=0)) if nf else np.zeros((0, n, 3))
+    angles = (
+        np.degrees(np.unwrap(matrix_to_euler(mats, order), axis=0)) if nf else np.zeros((0, n, 3))
+    )
     channels, cols = [], []
     for j in range(n):
         if parents[j] < 0 or mask[j]:
@@ -53,8 +75,9 @@ def bvh_from_local(names: Sequence[str], parents: Sequence[int], rest_translatio
             channels.append(rot_names)
             cols.append(angles[:, j])
     frames = np.concatenate(cols, axis=1) if cols else np.zeros((nf, 0))
-    return write_bvh(names, parents, rest, channels, frames, frame_time, end_sites=end_sites,
-                     precision=precision)
+    return write_bvh(
+        names, parents, rest, channels, frames, frame_time, end_sites=end_sites, precision=precision
+    )
 
 
 # ---- reading ----------------------------------------------------------------------------

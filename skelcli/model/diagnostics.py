@@ -1,5 +1,6 @@
 """Diagnostics: what the reader says about a document (a rule code, a JSON pointer and the rule
 registry's words), and the one number and reference validation every part of the reader uses."""
+
 from __future__ import annotations
 
 import math
@@ -47,11 +48,15 @@ def finite_float(x: Any) -> float | None:
     return None
 
 
-def numbers(obj: dict, key: str, ptr: str, width: int) -> tuple[list[float] | None, Diagnostic | None]:
+def numbers(
+    obj: dict, key: str, ptr: str, width: int
+) -> tuple[list[float] | None, Diagnostic | None]:
     """A fixed-length array of finite numbers (``translation``, ``matrix``...), or why not."""
     v = obj[key]
     if not isinstance(v, list) or len(v) != width or not all(is_number(x) for x in v):
-        return None, diagnostic("SK102", f"{ptr}/{key}", expected=f"an array of {width} numbers", got=_show(v))
+        return None, diagnostic(
+            "SK102", f"{ptr}/{key}", expected=f"an array of {width} numbers", got=_show(v)
+        )
     out = []
     for k, x in enumerate(v):
         f = finite_float(x)
@@ -72,6 +77,8 @@ def reference(v: Any, ptr: str, count: int, what: str) -> tuple[int | None, Diag
     if i is None:
         return None, diagnostic("SK102", ptr, expected=f"an index into {what}", got=_show(v))
     if not 0 <= i < count:
-        shown = i if abs(i) < 10 ** 30 else _show(v)
-        return None, diagnostic("SK101", ptr, what=what, value=shown, count=plural(count, SINGULAR.get(what, what[:-1])))
+        shown = i if abs(i) < 10**30 else _show(v)
+        return None, diagnostic(
+            "SK101", ptr, what=what, value=shown, count=plural(count, SINGULAR.get(what, what[:-1]))
+        )
     return i, None

@@ -3,6 +3,7 @@
 ``solve_fk`` is batched over any leading dimensions (frames) and processes one depth
 level per step, so the Python loop runs ``depth`` times, never once per frame.
 """
+
 from __future__ import annotations
 
 import math
@@ -48,10 +49,20 @@ def solve_fk(parents, local: np.ndarray, root: np.ndarray | None = None) -> np.n
     rounding, about 1e-14 relative (numpy's matmul goes through BLAS; see
     tests/test_kernel.py and BENCHMARKS.md).
     """
-    if (_c_solve is not None and root is None and type(local) is np.ndarray and type(parents) is np.ndarray
-            and local.dtype == np.float64 and parents.dtype == np.int64 and local.ndim >= 3
-            and local.shape[-2:] == (4, 4) and parents.ndim == 1 and len(parents) == local.shape[-3]
-            and local.flags.c_contiguous and parents.flags.c_contiguous):
+    if (
+        _c_solve is not None
+        and root is None
+        and type(local) is np.ndarray
+        and type(parents) is np.ndarray
+        and local.dtype == np.float64
+        and parents.dtype == np.int64
+        and local.ndim >= 3
+        and local.shape[-2:] == (4, 4)
+        and parents.ndim == 1
+        and len(parents) == local.shape[-3]
+        and local.flags.c_contiguous
+        and parents.flags.c_contiguous
+    ):
         # the common case (float64 locals, int64 parents, no root), straight into the C function
         # without numpy checks: the shapes above fit, and the C side checks its buffers and
         # validates parents before computing anything (a ValueError here is the parents)
@@ -65,7 +76,9 @@ def solve_fk(parents, local: np.ndarray, root: np.ndarray | None = None) -> np.n
     if not kernels.active:
         return _solve_numpy(p, local, root)
     n = local.shape[-3]
-    batch = local.shape[:-3] if root is None else np.broadcast_shapes(local.shape[:-3], root.shape[:-2])
+    batch = (
+        local.shape[:-3] if root is None else np.broadcast_shapes(local.shape[:-3], root.shape[:-2])
+    )
     lc = np.ascontiguousarray(np.broadcast_to(local, batch + (n, 4, 4)))
     rc = None if root is None else np.ascontiguousarray(np.broadcast_to(root, batch + (4, 4)))
     return kernels.solve(lc, np.ascontiguousarray(p), rc)
@@ -89,8 +102,11 @@ def solve_fk_numpy(parents, local: np.ndarray, root: np.ndarray | None = None) -
 
 def _solve_numpy(p: np.ndarray, local: np.ndarray, root: np.ndarray | None) -> np.ndarray:
     n = local.shape[-3]
-    world = np.empty(np.broadcast_shapes(local.shape, (root.shape[:-2] + (1, 4, 4)) if root is not None
-                                         else local.shape))
+    world = np.empty(
+        np.broadcast_shapes(
+            local.shape, (root.shape[:-2] + (1, 4, 4)) if root is not None else local.shape
+        )
+    )
     world[...] = local
     if n == 0:
         return world

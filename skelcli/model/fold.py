@@ -3,6 +3,7 @@
 BVH (and any joints-only format) has no room for non-joint nodes or scale; this keeps
 every joint's world position exact and its world rotation's rigid part.
 """
+
 from __future__ import annotations
 
 from typing import Sequence
@@ -14,8 +15,11 @@ from skelcli.model.rotations import matrix_to_quat, rigid_rotation
 __all__ = ["fold_nonjoint"]
 
 
-def fold_nonjoint(parents: Sequence[int], local: np.ndarray, joint_mask: Sequence[bool],
-                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def fold_nonjoint(
+    parents: Sequence[int],
+    local: np.ndarray,
+    joint_mask: Sequence[bool],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Joints-only rigid local transforms from a full node hierarchy.
 
     ``local (..., M, 4, 4)`` are node local matrices (any scale/shear); returns
@@ -43,7 +47,9 @@ def fold_nonjoint(parents: Sequence[int], local: np.ndarray, joint_mask: Sequenc
             k = par[k]
         for k in reversed(path):
             p = par[k]
-            world[..., k, :, :] = mats[..., k, :, :] if p < 0 else world[..., p, :, :] @ mats[..., k, :, :]
+            world[..., k, :, :] = (
+                mats[..., k, :, :] if p < 0 else world[..., p, :, :] @ mats[..., k, :, :]
+            )
             done[k] = True
     if not np.all(np.isfinite(world)):  # (LAPACK's SVD may never return on NaN)
         raise ValueError("a world transform overflows or is not finite")

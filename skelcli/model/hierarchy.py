@@ -3,6 +3,7 @@
 ``parents[i] < i`` always holds; nodes are ordered level by level (depth 0, then 1, ...)
 and by glTF node index within a level, so ``levels[d]:levels[d+1]`` is depth ``d``.
 """
+
 from __future__ import annotations
 
 import functools
@@ -70,12 +71,16 @@ class NodeGraph:
     def __init__(self, reader: "Reader", diags: list):
         nodes = reader.array("nodes")
         if "nodes" in reader.json and not isinstance(reader.json["nodes"], list):
-            diags.append(diagnostic("SK102", "/nodes", expected="an array", got=_show(reader.json["nodes"])))
+            diags.append(
+                diagnostic("SK102", "/nodes", expected="an array", got=_show(reader.json["nodes"]))
+            )
         n = len(nodes)
         dicts = bulk.all_dicts(nodes)
         self.names = bulk.names(nodes) if dicts else [_name(v) for v in nodes]
         fast = bulk.child_lists(nodes) if dicts else None
-        if fast is not None:  # every reference valid, one parent each: nothing to diagnose but loops
+        if (
+            fast is not None
+        ):  # every reference valid, one parent each: nothing to diagnose but loops
             parent, self.children = fast
         else:
             parent, self.children = self._read(nodes, diags)
@@ -86,7 +91,9 @@ class NodeGraph:
             self.loop = _loops(parent)
             parent = parent.copy()
             parent[_cut_points(parent, self.loop)] = -1
-            self.children = [[c for c in kids if parent[c] == i] for i, kids in enumerate(self.children)]
+            self.children = [
+                [c for c in kids if parent[c] == i] for i, kids in enumerate(self.children)
+            ]
             for i in np.flatnonzero(self.loop).tolist():
                 diags.append(diagnostic("SK103", f"/nodes/{i}", node=_label(self.names, i)))
             depth = bulk.depths(parent)
@@ -100,11 +107,17 @@ class NodeGraph:
         kids: list[list[int]] = [[] for _ in range(n)]
         for i, node in enumerate(nodes):
             if not isinstance(node, dict):
-                diags.append(diagnostic("SK102", f"/nodes/{i}", expected="an object", got=_show(node)))
+                diags.append(
+                    diagnostic("SK102", f"/nodes/{i}", expected="an object", got=_show(node))
+                )
                 continue
             children = node.get("children", [])
             if not isinstance(children, list):
-                diags.append(diagnostic("SK102", f"/nodes/{i}/children", expected="an array", got=_show(children)))
+                diags.append(
+                    diagnostic(
+                        "SK102", f"/nodes/{i}/children", expected="an array", got=_show(children)
+                    )
+                )
                 continue
             for k, v in enumerate(children):
                 ptr = f"/nodes/{i}/children/{k}"
@@ -114,7 +127,9 @@ class NodeGraph:
                     continue
                 old = int(parent[c])
                 if old != -1:  # also a node listed twice by one parent
-                    diags.append(diagnostic("SK104", ptr, node=_label(self.names, c), old=old, new=i))
+                    diags.append(
+                        diagnostic("SK104", ptr, node=_label(self.names, c), old=old, new=i)
+                    )
                     kids[old].remove(c)
                 parent[c] = i
                 kids[i].append(c)
@@ -130,8 +145,14 @@ class NodeGraph:
             p = int(self.parent[p])
         return out
 
-    def subset(self, members: np.ndarray, kind: str, skin: int | None, name: str | None,
-               joints: set[int] | None = None) -> Hierarchy:
+    def subset(
+        self,
+        members: np.ndarray,
+        kind: str,
+        skin: int | None,
+        name: str | None,
+        joints: set[int] | None = None,
+    ) -> Hierarchy:
         """The depth-sorted hierarchy of the node set ``members`` (a boolean mask)."""
         nodes = np.flatnonzero(members)
         gp = self.parent[nodes]
@@ -153,8 +174,18 @@ class NodeGraph:
         jlist = [int(j) for j in (joints or ()) if 0 <= int(j) < len(self)]
         jmask[np.array(jlist, dtype=np.int64)] = True
         joint = jmask[nodes]
-        return Hierarchy(kind, skin, name, tuple(self.names[i] for i in nodes.tolist()),
-                         nodes, parents, depth, levels, joint, anchors)
+        return Hierarchy(
+            kind,
+            skin,
+            name,
+            tuple(self.names[i] for i in nodes.tolist()),
+            nodes,
+            parents,
+            depth,
+            levels,
+            joint,
+            anchors,
+        )
 
 
 def _name(node) -> str:
@@ -180,7 +211,7 @@ def _loops(parent: np.ndarray) -> np.ndarray:
             path.append(i)
             i = plist[i]
         if i >= 0 and state[i] == 1:  # closed a cycle at i
-            loop[path[path.index(i):]] = True
+            loop[path[path.index(i) :]] = True
         state[path] = 2
     return loop
 
@@ -263,7 +294,9 @@ def scene_roots(reader: "Reader", diags: list) -> tuple[int | None, list[int]]:
         return None, []
     for key, want, what in (("name", str, "a string"), ("nodes", list, "an array")):
         if key in scene and not isinstance(scene[key], want):
-            diags.append(diagnostic("SK102", f"/scenes/{s}/{key}", expected=what, got=_show(scene[key])))
+            diags.append(
+                diagnostic("SK102", f"/scenes/{s}/{key}", expected=what, got=_show(scene[key]))
+            )
     for k, r in enumerate(reader.array("nodes", scene)):
         i, d = reference(r, f"/scenes/{s}/nodes/{k}", len(graph), "nodes")
         if d:
@@ -273,7 +306,9 @@ def scene_roots(reader: "Reader", diags: list) -> tuple[int | None, list[int]]:
     return s, roots
 
 
-def scene_hierarchy(reader: "Reader", roots: tuple[int | None, list[int]], joints: set[int]) -> Hierarchy:
+def scene_hierarchy(
+    reader: "Reader", roots: tuple[int | None, list[int]], joints: set[int]
+) -> Hierarchy:
     s, nodes = roots
     graph = reader.graph
     members = bulk.reachable(graph.parent, nodes)  # every node at or below the scene's nodes
@@ -281,7 +316,9 @@ def scene_hierarchy(reader: "Reader", roots: tuple[int | None, list[int]], joint
     return graph.subset(members, "scene", None, name if isinstance(name, str) else None, joints)
 
 
-def ancestor_hierarchy(graph: NodeGraph, anchors: np.ndarray, joints: set[int] | None = None) -> Hierarchy:
+def ancestor_hierarchy(
+    graph: NodeGraph, anchors: np.ndarray, joints: set[int] | None = None
+) -> Hierarchy:
     """Every node above the given anchors (inclusive), to compute their global transforms."""
     members = np.zeros(len(graph), dtype=bool)
     parent = graph.parent.tolist()

@@ -7,6 +7,7 @@ every size from their shapes; the C side checks sizes, formats and lengths again
 raises ValueError/TypeError rather than trusting them. numpy is imported inside the
 wrappers so that ``skelcli --version`` can import this module without it.
 """
+
 from __future__ import annotations
 
 import math
@@ -22,6 +23,7 @@ if os.environ.get("SKELCLI_NO_EXT") == "1":
 else:
     try:  # setup.py builds it when a C compiler is there (optional=True)
         from . import _fkc
+
         status = "active"
     except ImportError:  # pragma: no cover - depends on the build
         _fkc = None
@@ -53,8 +55,9 @@ def solve(local: np.ndarray, parents: np.ndarray, root: np.ndarray | None = None
     return world
 
 
-def sample(times: np.ndarray, values: np.ndarray, interpolation: str, t: np.ndarray,
-           rotation: bool) -> np.ndarray:
+def sample(
+    times: np.ndarray, values: np.ndarray, interpolation: str, t: np.ndarray, rotation: bool
+) -> np.ndarray:
     """One glTF sampler at times ``t`` -> (T, C): key ``times`` (n,) strictly increasing,
     ``values`` (n or 3n for CUBICSPLINE, C); the steps of animation._sample (equal to rounding)."""
     import numpy as np
@@ -63,8 +66,17 @@ def sample(times: np.ndarray, values: np.ndarray, interpolation: str, t: np.ndar
     t = np.ascontiguousarray(t, dtype=np.float64).reshape(-1)
     c = values.shape[1]
     out = np.empty((len(t), c))
-    kernel.sample(np.ascontiguousarray(times, dtype=np.float64), np.ascontiguousarray(values, dtype=np.float64),
-                t, out, INTERPOLATIONS[interpolation], int(bool(rotation)), len(times), c, len(t))
+    kernel.sample(
+        np.ascontiguousarray(times, dtype=np.float64),
+        np.ascontiguousarray(values, dtype=np.float64),
+        t,
+        out,
+        INTERPOLATIONS[interpolation],
+        int(bool(rotation)),
+        len(times),
+        c,
+        len(t),
+    )
     return out
 
 
@@ -74,8 +86,13 @@ def compose(out: np.ndarray, cols: np.ndarray, t: np.ndarray, r: np.ndarray, s: 
     import numpy as np
 
     kernel = _kernel()
-    if not (out.ndim == 4 and out.shape[2:] == (4, 4) and out.dtype == np.float64
-            and out.flags.c_contiguous and out.flags.writeable):
+    if not (
+        out.ndim == 4
+        and out.shape[2:] == (4, 4)
+        and out.dtype == np.float64
+        and out.flags.c_contiguous
+        and out.flags.writeable
+    ):
         return False
     f, n, k = out.shape[0], out.shape[1], len(cols)
     args = [np.ascontiguousarray(a, dtype=np.float64) for a in (t, r, s)]
@@ -94,8 +111,12 @@ def frames(m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarra
     n = math.prod(lead)
     out = np.empty((n, 6))
     _kernel().frames(np.ascontiguousarray(m, dtype=np.float64), out, n)
-    return out[:, 0].astype(bool).reshape(lead), out[:, 1].reshape(lead), out[:, 2].reshape(lead), \
-        out[:, 3:].reshape(lead + (3,))
+    return (
+        out[:, 0].astype(bool).reshape(lead),
+        out[:, 1].reshape(lead),
+        out[:, 2].reshape(lead),
+        out[:, 3:].reshape(lead + (3,)),
+    )
 
 
 def mismatch(d: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -4,6 +4,7 @@
 decoded only when asked for. Local transforms of a hierarchy's roots are expressed in
 scene space (their glTF ancestors folded in), so ``solve_fk`` gives true global worlds.
 """
+
 from __future__ import annotations
 
 import functools
@@ -34,6 +35,7 @@ def _with_file(fn):
         except AssetError as e:
             e.file = e.file or self.doc.file
             raise
+
     return wrapper
 
 
@@ -113,7 +115,9 @@ class Asset:
         reader.raise_first("rest")
         for key in ("skins", "scenes"):
             if key in doc.json and not isinstance(doc.json[key], list):
-                raise AssetError(f"expected an array, got {_show(doc.json[key])}", f"/{key}", doc.file)
+                raise AssetError(
+                    f"expected an array, got {_show(doc.json[key])}", f"/{key}", doc.file
+                )
         reader.require_header()  # after the structure: its errors are the more precise
         self.nskins = reader.count("skins")
 
@@ -172,8 +176,9 @@ class Asset:
                 out.setdefault(n, set()).update(paths)
         return out
 
-    def node_world(self, node: int, times=None, animation=None, pose=None,
-                   within: Hierarchy | None = None) -> np.ndarray:
+    def node_world(
+        self, node: int, times=None, animation=None, pose=None, within: Hierarchy | None = None
+    ) -> np.ndarray:
         """Global transform of any glTF node, (F, 4, 4), under the same animation and pose
         (``pose`` keyed by the nodes of ``within``, default the scene hierarchy)."""
         if pose is not None and within is None:
@@ -189,8 +194,13 @@ class Asset:
 
     # ------------------------------------------------------------ states
     @_with_file
-    def local_pose(self, h: Hierarchy, times=None, animation: Clip | int | str | None = None,
-                   pose: Sequence[dict] | dict | None = None) -> np.ndarray:
+    def local_pose(
+        self,
+        h: Hierarchy,
+        times=None,
+        animation: Clip | int | str | None = None,
+        pose: Sequence[dict] | dict | None = None,
+    ) -> np.ndarray:
         """(F, N, 4, 4) locals of ``h``: rest, animated at ``times``, then ``pose`` applied.
 
         ``pose`` is a list of frames (or one frame), each {joint: entry} keyed by joint name or
@@ -211,10 +221,14 @@ class Asset:
         frames = None if pose is None else resolve(validate_frames(pose), h)
         return t, clip, frames
 
-    def _pose_locals(self, h: Hierarchy, t, clip: Clip | None, pose: list[dict] | None) -> np.ndarray:
+    def _pose_locals(
+        self, h: Hierarchy, t, clip: Clip | None, pose: list[dict] | None
+    ) -> np.ndarray:
         frames = frame_count(None if t is None else len(t), None if pose is None else len(pose))
         if frames * max(len(h), 1) > MAX_MATRICES:
-            raise UsageError(f"{frames:,} frames × {len(h):,} nodes is more than {MAX_MATRICES:,} matrices")
+            raise UsageError(
+                f"{frames:,} frames × {len(h):,} nodes is more than {MAX_MATRICES:,} matrices"
+            )
         out = self._locals(h.nodes, frames, clip, t, pose)
         if (h.anchors >= 0).any():
             anc = ancestor_hierarchy(self.graph, h.anchors)
@@ -254,9 +268,11 @@ class Asset:
         for a in range(0, frames, chunk):
             b = min(a + chunk, frames)
             samples = first if a == 0 else samples_for(a, b)
-            trs = {"translation": np.repeat(rest.t[idx][None], b - a, 0),
-                   "rotation": np.repeat(rest.r[idx][None], b - a, 0),
-                   "scale": np.repeat(rest.s[idx][None], b - a, 0)}
+            trs = {
+                "translation": np.repeat(rest.t[idx][None], b - a, 0),
+                "rotation": np.repeat(rest.r[idx][None], b - a, 0),
+                "scale": np.repeat(rest.s[idx][None], b - a, 0),
+            }
             for (n, path), v in samples.items():
                 trs[path][:, col[n]] = v
             for f in range(a, b) if cyc else ():
@@ -269,7 +285,9 @@ class Asset:
                     if "matrix" in entry:
                         mats.append((f, col[n], entry["matrix"]))
             with np.errstate(all="ignore"):  # T·R·S written straight into out[a:b, cols]
-                transforms.compose_into(out[a:b], cols, trs["translation"], trs["rotation"], trs["scale"])
+                transforms.compose_into(
+                    out[a:b], cols, trs["translation"], trs["rotation"], trs["scale"]
+                )
         for f, k, m in mats:
             out[f, cols[k]] = m
         return out
@@ -283,7 +301,9 @@ class Asset:
         skin = self.reader.item("skins", s)
         if "inverseBindMatrices" not in skin:
             return np.broadcast_to(np.eye(4), (len(joints), 4, 4)).copy()
-        acc, d = reference(skin["inverseBindMatrices"], ptr, self.reader.count("accessors"), "accessors")
+        acc, d = reference(
+            skin["inverseBindMatrices"], ptr, self.reader.count("accessors"), "accessors"
+        )
         if d:
             raise d.error(self.path)
         m = read_accessor(self.doc, acc)
@@ -294,7 +314,9 @@ class Asset:
         m = m[: len(joints)]
         bad = np.flatnonzero(~np.isfinite(m).all(axis=(1, 2)))
         if bad.size:
-            raise AssetError(f"inverse bind matrix {int(bad[0])} holds NaN or infinity", f"/accessors/{acc}")
+            raise AssetError(
+                f"inverse bind matrix {int(bad[0])} holds NaN or infinity", f"/accessors/{acc}"
+            )
         return m
 
 
@@ -309,8 +331,10 @@ def frame_count(times: int | None, poses: int | None) -> int:
         return 1
     frames = max(counts)
     if any(c not in (1, frames) for c in counts):
-        raise UsageError(f"{poses} pose frames do not match {times} times "
-                         "(give one time, one pose frame, or as many of each)")
+        raise UsageError(
+            f"{poses} pose frames do not match {times} times "
+            "(give one time, one pose frame, or as many of each)"
+        )
     return frames
 
 
@@ -333,9 +357,14 @@ def _pick(kind: str, which: int | str, names: list[str], file: str = "") -> int:
         return _pick(kind, int(which), names, file)
     listed = [repr(n) for n in names[:10] if n]
     hint = closest(str(which), names)
-    raise UsageError(f"{at}no {kind} named {which!r}{hint}"
-                     + (f"; {kind if len(listed) == 1 else kind + 's'}: {', '.join(listed)}"
-                        if listed and not hint else ""))
+    raise UsageError(
+        f"{at}no {kind} named {which!r}{hint}"
+        + (
+            f"; {kind if len(listed) == 1 else kind + 's'}: {', '.join(listed)}"
+            if listed and not hint
+            else ""
+        )
+    )
 
 
 def hierarchies(asset: Asset, skin=None, scene: bool = False) -> list[Skeleton]:

@@ -8,6 +8,7 @@
 
 A file may also hold a list of such objects: one frame each.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -46,11 +47,14 @@ class PoseFile:
 
     def resolve(self, h: "Hierarchy") -> list[dict[int, dict]]:
         """Map joint keys to the glTF nodes of ``h`` they name."""
-        return resolve(self.frames, h, self.path, "/{f}/joints/{k}" if self.is_list else "/joints/{k}")
+        return resolve(
+            self.frames, h, self.path, "/{f}/joints/{k}" if self.is_list else "/joints/{k}"
+        )
 
 
-def resolve(frames: list[Frame], h: "Hierarchy", source: str = "pose",
-            where: str = "/{f}/{k}") -> list[dict[int, dict]]:
+def resolve(
+    frames: list[Frame], h: "Hierarchy", source: str = "pose", where: str = "/{f}/{k}"
+) -> list[dict[int, dict]]:
     """Joint keys -> glTF node indices of hierarchy ``h``: a name means the node of ``h``
     with that name; an integer (or a string of digits that is no name) a node index.
     Only nodes of ``h`` are accepted."""
@@ -70,20 +74,34 @@ def resolve(frames: list[Frame], h: "Hierarchy", source: str = "pose",
     return out
 
 
-def _node_for(key, by_name: dict[str, list[int]], members: set[int], h, source: str, ptr: str) -> int:
+def _node_for(
+    key, by_name: dict[str, list[int]], members: set[int], h, source: str, ptr: str
+) -> int:
     if isinstance(key, str) and key in by_name:
         hits = by_name[key]
         if len(hits) > 1:
-            raise PoseError(source, ptr, f"{key!r} names {len(hits)} nodes of the hierarchy "
-                                         f"(nodes {', '.join(map(str, hits[:4]))}): key the joint by node index")
+            raise PoseError(
+                source,
+                ptr,
+                f"{key!r} names {len(hits)} nodes of the hierarchy "
+                f"(nodes {', '.join(map(str, hits[:4]))}): key the joint by node index",
+            )
         return hits[0]
-    idx = key if is_int(key) else int(key) if isinstance(key, str) and key.isascii() and key.isdigit() else None
+    idx = (
+        key
+        if is_int(key)
+        else int(key)
+        if isinstance(key, str) and key.isascii() and key.isdigit()
+        else None
+    )
     if idx is not None and idx in members:
         return idx
     what = _hierarchy_label(h)
     if idx is not None:
         raise PoseError(source, ptr, f"node {idx} is not in {what}")
-    raise PoseError(source, ptr, f"no joint named {key!r} in {what}{closest(str(key), list(by_name))}")
+    raise PoseError(
+        source, ptr, f"no joint named {key!r} in {what}{closest(str(key), list(by_name))}"
+    )
 
 
 def _hierarchy_label(h) -> str:
@@ -105,7 +123,9 @@ def validate_frames(frames, source: str = "pose") -> list[Frame]:
     out = []
     for f, frame in enumerate(items):
         if not isinstance(frame, dict):
-            raise PoseError(source, f"/{f}", "a pose frame must be a dict keyed by joint name or node index")
+            raise PoseError(
+                source, f"/{f}", "a pose frame must be a dict keyed by joint name or node index"
+            )
         out.append({k: _entry(source, f"/{f}/{_esc(k)}", _plain(v)) for k, v in frame.items()})
     return out
 
@@ -134,7 +154,9 @@ def read_pose(path: str) -> PoseFile:
     except OSError as e:
         raise PoseError(path, "", f"cannot read: {e.strerror or e}") from None
     if len(raw) > MAX_POSE_BYTES:
-        raise PoseError(path, "", f"larger than the {MAX_POSE_BYTES >> 20} MiB limit for pose files")
+        raise PoseError(
+            path, "", f"larger than the {MAX_POSE_BYTES >> 20} MiB limit for pose files"
+        )
     try:
         data = parse_json(raw[3:] if raw[:3] == b"\xef\xbb\xbf" else raw)  # an editor's BOM is fine
     except AssetError as e:
@@ -150,7 +172,9 @@ def read_pose(path: str) -> PoseFile:
             raise PoseError(path, base, "a pose must be a JSON object")
         unknown = set(obj) - {"model", "skin", "joints"}
         if unknown:
-            raise PoseError(path, f"{base}/{sorted(unknown)[0]}", "unknown key (expected model, skin, joints)")
+            raise PoseError(
+                path, f"{base}/{sorted(unknown)[0]}", "unknown key (expected model, skin, joints)"
+            )
         if "model" in obj:
             if not isinstance(obj["model"], str):
                 raise PoseError(path, f"{base}/model", "must be a string (a path)")
@@ -161,7 +185,9 @@ def read_pose(path: str) -> PoseFile:
             skin = obj["skin"] if skin is None else skin
         joints = obj.get("joints", {})
         if not isinstance(joints, dict):
-            raise PoseError(path, f"{base}/joints", "must be an object keyed by joint name or node index")
+            raise PoseError(
+                path, f"{base}/joints", "must be an object keyed by joint name or node index"
+            )
         frames.append({k: _entry(path, f"{base}/joints/{_esc(k)}", v) for k, v in joints.items()})
     return PoseFile(path, model, skin, frames, is_list)
 
@@ -177,7 +203,9 @@ def _entry(path: str, ptr: str, e) -> dict:
         raise PoseError(path, ptr, "a joint entry must be an object")
     bad = set(e) - KEYS
     if bad:
-        raise PoseError(path, f"{ptr}/{sorted(bad)[0]}", f"unknown key (expected {', '.join(sorted(KEYS))})")
+        raise PoseError(
+            path, f"{ptr}/{sorted(bad)[0]}", f"unknown key (expected {', '.join(sorted(KEYS))})"
+        )
     out = {}
     if "translation" in e:
         out["translation"] = _vec(path, f"{ptr}/translation", e["translation"], 3)
@@ -198,14 +226,20 @@ def _entry(path: str, ptr: str, e) -> dict:
         degrees = e.get("degrees", True)
         if not isinstance(degrees, bool):
             raise PoseError(path, f"{ptr}/degrees", "must be true or false")
-        out["rotation"] = euler_to_quat(_vec(path, f"{ptr}/euler", e["euler"], 3), order.upper(), degrees)
+        out["rotation"] = euler_to_quat(
+            _vec(path, f"{ptr}/euler", e["euler"], 3), order.upper(), degrees
+        )
     elif "order" in e or "degrees" in e:
         raise PoseError(path, ptr, "order/degrees apply only with euler")
     if "matrix" in e:
         m = e["matrix"]
         if not isinstance(m, list) or len(m) != 4:
             raise PoseError(path, f"{ptr}/matrix", "expected 4 rows of 4 numbers (row-major)")
-        out = {"matrix": np.stack([_vec(path, f"{ptr}/matrix/{r}", row, 4) for r, row in enumerate(m)])}
+        out = {
+            "matrix": np.stack([_vec(path, f"{ptr}/matrix/{r}", row, 4) for r, row in enumerate(m)])
+        }
         if set(e) & {"translation", "rotation", "scale", "euler"}:
-            raise PoseError(path, ptr, "matrix replaces the whole local transform; do not combine it with TRS")
+            raise PoseError(
+                path, ptr, "matrix replaces the whole local transform; do not combine it with TRS"
+            )
     return out

@@ -6,6 +6,7 @@ diagnostic of the part it uses, as a one-line :class:`AssetError` with the same
 JSON pointer. Parts are read on first use and cached (ozz's ``RawSkeleton::Validate``
 beside its runtime skeleton; trimesh's one reader with ``ignore_broken``).
 """
+
 from __future__ import annotations
 
 import functools
@@ -24,18 +25,42 @@ if TYPE_CHECKING:
     from .rest import RestPose
 
 # Required extensions that cannot change a skeleton's numbers: they pass (README lists them).
-HARMLESS_EXTENSIONS = frozenset({
-    "KHR_draco_mesh_compression", "KHR_mesh_quantization", "KHR_texture_transform", "KHR_texture_basisu",
-    "EXT_texture_webp", "EXT_texture_avif", "KHR_materials_pbrSpecularGlossiness", "KHR_materials_unlit",
-    "KHR_materials_clearcoat", "KHR_materials_transmission", "KHR_materials_volume", "KHR_materials_ior",
-    "KHR_materials_specular", "KHR_materials_sheen", "KHR_materials_emissive_strength",
-    "KHR_materials_iridescence", "KHR_materials_anisotropy", "KHR_materials_dispersion",
-    "KHR_materials_variants", "KHR_lights_punctual", "KHR_xmp_json_ld", "EXT_lights_image_based",
-    "EXT_mesh_gpu_instancing",
-})
-HARMLESS_PREFIXES = ("KHR_materials_", "KHR_texture_", "EXT_texture_")  # materials and textures only
+HARMLESS_EXTENSIONS = frozenset(
+    {
+        "KHR_draco_mesh_compression",
+        "KHR_mesh_quantization",
+        "KHR_texture_transform",
+        "KHR_texture_basisu",
+        "EXT_texture_webp",
+        "EXT_texture_avif",
+        "KHR_materials_pbrSpecularGlossiness",
+        "KHR_materials_unlit",
+        "KHR_materials_clearcoat",
+        "KHR_materials_transmission",
+        "KHR_materials_volume",
+        "KHR_materials_ior",
+        "KHR_materials_specular",
+        "KHR_materials_sheen",
+        "KHR_materials_emissive_strength",
+        "KHR_materials_iridescence",
+        "KHR_materials_anisotropy",
+        "KHR_materials_dispersion",
+        "KHR_materials_variants",
+        "KHR_lights_punctual",
+        "KHR_xmp_json_ld",
+        "EXT_lights_image_based",
+        "EXT_mesh_gpu_instancing",
+    }
+)
+HARMLESS_PREFIXES = (
+    "KHR_materials_",
+    "KHR_texture_",
+    "EXT_texture_",
+)  # materials and textures only
 # What skelcli itself decodes (reported by `tree --json` / check JSON).
-DECODED_EXTENSIONS = frozenset({"KHR_mesh_quantization", "EXT_meshopt_compression", "KHR_animation_pointer"})
+DECODED_EXTENSIONS = frozenset(
+    {"KHR_mesh_quantization", "EXT_meshopt_compression", "KHR_animation_pointer"}
+)
 
 
 _ACCESSORS = None
@@ -60,7 +85,9 @@ def _np():
 
 def harmless(ext: str) -> bool:
     """A required extension skelcli reads correctly without implementing it, or decodes."""
-    return ext in HARMLESS_EXTENSIONS or ext in DECODED_EXTENSIONS or ext.startswith(HARMLESS_PREFIXES)
+    return (
+        ext in HARMLESS_EXTENSIONS or ext in DECODED_EXTENSIONS or ext.startswith(HARMLESS_PREFIXES)
+    )
 
 
 # ------------------------------------------------------------------ the reader
@@ -159,8 +186,11 @@ class Reader:
         version = asset.get("version") if isinstance(asset, dict) else None
         if not isinstance(version, str) or version.split(".")[0] != "2" or not version[2:3]:
             got = "missing" if version is None else _show(version)
-            diags.append(diagnostic("SK110", "/asset/version" if isinstance(asset, dict) else "/asset",
-                                    version=got))
+            diags.append(
+                diagnostic(
+                    "SK110", "/asset/version" if isinstance(asset, dict) else "/asset", version=got
+                )
+            )
         for k, ext in enumerate(self.array("extensionsRequired")):
             if isinstance(ext, str) and not harmless(ext):
                 diags.append(diagnostic("SK109", f"/extensionsRequired/{k}", ext=ext))
@@ -205,11 +235,16 @@ class Reader:
             diags.append(diagnostic("SK102", p, expected="an object", got=_show(raw)))
             return []
         if "name" in raw and not isinstance(raw["name"], str):
-            diags.append(diagnostic("SK102", f"{p}/name", expected="a string", got=_show(raw["name"])))
+            diags.append(
+                diagnostic("SK102", f"{p}/name", expected="a string", got=_show(raw["name"]))
+            )
         joints = raw.get("joints")
         if not isinstance(joints, list) or not joints:
-            expected, got = ("an array", _show(joints)) if not isinstance(joints, list) else \
-                ("at least one joint", "an empty array")
+            expected, got = (
+                ("an array", _show(joints))
+                if not isinstance(joints, list)
+                else ("at least one joint", "an empty array")
+            )
             diags.append(diagnostic("SK102", f"{p}/joints", expected=expected, got=got))
             return []
         n = self.count("nodes")
@@ -230,7 +265,9 @@ class Reader:
 
     @property
     def clips(self) -> list["Clip"]:
-        hit = self._parts.get("clips")  # every animation rule asks: parsed once, no import when read
+        hit = self._parts.get(
+            "clips"
+        )  # every animation rule asks: parsed once, no import when read
         if hit is not None:
             return hit[0]
         from .animation import parse_clips
@@ -242,7 +279,9 @@ class Reader:
         """The validated header of accessor ``i``, or None (an SK002 diagnostic)."""
         if i is None:
             return None
-        hit = self._parts.get(("accessor", i))  # looked up per channel and rule: no closure when read
+        hit = self._parts.get(
+            ("accessor", i)
+        )  # looked up per channel and rule: no closure when read
         if hit is not None:
             return hit[0]
         return self.part(("accessor", i), lambda d: self._accessor(i, d))
@@ -297,9 +336,13 @@ class Reader:
         try:
             return self.decode(i, as_float)
         except AssetError as e:
-            from ..file.draco import DecoderMissing  # imported on this path only: most reads succeed
+            from ..file.draco import (
+                DecoderMissing,
+            )  # imported on this path only: most reads succeed
 
-            if isinstance(e, DecoderMissing):  # one info per file: what was not decoded, and how to get it
+            if isinstance(
+                e, DecoderMissing
+            ):  # one info per file: what was not decoded, and how to get it
                 diags.append(diagnostic("SK003", "/extensionsUsed", fatal=False, detail=e.message))
             else:
                 diags.append(self._data_error(e, i))

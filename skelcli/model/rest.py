@@ -4,6 +4,7 @@ Rotations are used as written (as three.js and glTF-Transform compose them); ``l
 is the same pose with rotations normalised (transforms.unit_quaternions), which the frame
 rules measure so that a non-unit quaternion is reported once, by its own rule.
 """
+
 from __future__ import annotations
 
 from typing import TYPE_CHECKING
@@ -32,7 +33,10 @@ def bind_spaces(reader: "Reader", s: int) -> list[np.ndarray]:
             while a >= 0:
                 m = rest.local_unit[a] @ m
                 a = int(graph.parent[a])
-            for ref in (m, m @ rest.local_unit[n]):  # the 4x4 determinant: a matrix node may be projective
+            for ref in (
+                m,
+                m @ rest.local_unit[n],
+            ):  # the 4x4 determinant: a matrix node may be projective
                 if np.isfinite(ref).all() and abs(np.linalg.det(ref)) > 1e-12:
                     spaces.append(ref)
             break
@@ -65,7 +69,9 @@ class RestPose:
             mats = self._read(reader, nodes, diags)
         with quiet():  # huge (finite) values overflow: fk reports the node
             self.local = transforms.compose(self.t, self.r, self.s)
-            self.local_unit = transforms.compose(self.t, transforms.unit_quaternions(self.r), self.s)
+            self.local_unit = transforms.compose(
+                self.t, transforms.unit_quaternions(self.r), self.s
+            )
         if mats:
             idx = np.fromiter(mats, dtype=np.int64)
             m = np.stack(list(mats.values()))
@@ -94,4 +100,3 @@ class RestPose:
                     {"translation": self.t, "rotation": self.r, "scale": self.s}[key][i] = v
                     self.has_rotation[i] |= key == "rotation"
         return mats
-

@@ -18,6 +18,7 @@ Assumptions: nodes between a humanoid bone and its humanoid parent (non-humanoid
 intermediates) keep their rest transform in the source clip, and humanoid
 ancestry agrees with node ancestry, as VRM requires.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -25,13 +26,31 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from skelcli.model.rotations import (matrix_to_quat, quat_conj, quat_identity, quat_mul, quat_normalize,
-                                     rigid_rotation, slerp)
+from skelcli.model.rotations import (
+    matrix_to_quat,
+    quat_conj,
+    quat_identity,
+    quat_mul,
+    quat_normalize,
+    rigid_rotation,
+    slerp,
+)
 
 __all__ = [
-    "HumanoidRest", "humanoid_rest", "normalize", "denormalize", "fold_plan", "retarget_rotations",
-    "hips_scale", "retarget_hips_translation", "union_times", "fps_times", "sample_linear",
-    "sample_quat", "resample_tracks", "retarget_tracks",
+    "HumanoidRest",
+    "humanoid_rest",
+    "normalize",
+    "denormalize",
+    "fold_plan",
+    "retarget_rotations",
+    "hips_scale",
+    "retarget_hips_translation",
+    "union_times",
+    "fps_times",
+    "sample_linear",
+    "sample_quat",
+    "resample_tracks",
+    "retarget_tracks",
 ]
 
 Track = tuple[np.ndarray, np.ndarray]  # (times (K,), values (K, 4) or (K, 3))
@@ -71,7 +90,9 @@ class HumanoidRest:
         return quat_mul(quat_conj(self.parent_world_rot), self.world_rot)
 
 
-def humanoid_rest(bones: Mapping[str, int], parents: Sequence[int], rest_world: np.ndarray) -> HumanoidRest:
+def humanoid_rest(
+    bones: Mapping[str, int], parents: Sequence[int], rest_world: np.ndarray
+) -> HumanoidRest:
     """HumanoidRest from node rest world matrices ``(M, 4, 4)`` and node parents (-1: scene root).
 
     ``bones`` maps humanoid bone name -> node index.  Rotations are the polar (rigid)
@@ -88,8 +109,9 @@ def humanoid_rest(bones: Mapping[str, int], parents: Sequence[int], rest_world: 
     return HumanoidRest(names, rot[nodes].reshape(-1, 4), np.array(par).reshape(-1, 4))
 
 
-def normalize(rest_world_rot: np.ndarray, rest_parent_world_rot: np.ndarray,
-              local_rot: np.ndarray) -> np.ndarray:
+def normalize(
+    rest_world_rot: np.ndarray, rest_parent_world_rot: np.ndarray, local_rot: np.ndarray
+) -> np.ndarray:
     """Source local rotations ``(..., B, 4)`` -> normalized local rotations.
 
     ``N = P * local * W^-1`` with ``W`` the rest world rotation ``(B, 4)`` and ``P`` the
@@ -101,8 +123,9 @@ def normalize(rest_world_rot: np.ndarray, rest_parent_world_rot: np.ndarray,
     return quat_mul(quat_mul(rest_parent_world_rot, local_rot), quat_conj(rest_world_rot))
 
 
-def denormalize(rest_world_rot: np.ndarray, rest_parent_world_rot: np.ndarray,
-                normalized_rot: np.ndarray) -> np.ndarray:
+def denormalize(
+    rest_world_rot: np.ndarray, rest_parent_world_rot: np.ndarray, normalized_rot: np.ndarray
+) -> np.ndarray:
     """Normalized local rotations ``(..., B, 4)`` -> the target's local rotations.
 
     ``local = P^-1 * N * W`` (spec: ``L * W^-1 * N * W``), the inverse of normalize().
@@ -125,8 +148,9 @@ def _chain(bone: str, parent_of: Mapping[str, str | None]) -> list[str]:
     return out
 
 
-def fold_plan(source_bones: Sequence[str], target_bones: Sequence[str],
-              parent_of: Mapping[str, str | None]) -> dict[str, list[str]]:
+def fold_plan(
+    source_bones: Sequence[str], target_bones: Sequence[str], parent_of: Mapping[str, str | None]
+) -> dict[str, list[str]]:
     """For each target bone, the source bones whose normalized rotations it receives, top-down.
 
     The spec: *"If the destination model has few bones, it is recommended to apply the
@@ -151,8 +175,12 @@ def fold_plan(source_bones: Sequence[str], target_bones: Sequence[str],
     return plan
 
 
-def retarget_rotations(source: HumanoidRest, target: HumanoidRest,
-                       parent_of: Mapping[str, str | None], source_local: np.ndarray) -> np.ndarray:
+def retarget_rotations(
+    source: HumanoidRest,
+    target: HumanoidRest,
+    parent_of: Mapping[str, str | None],
+    source_local: np.ndarray,
+) -> np.ndarray:
     """Source local rotations ``(..., Bs, 4)`` (rows as ``source.bones``) -> target ``(..., Bt, 4)``.
 
     Source bones without animation should carry their rest local rotation (normalized
@@ -172,8 +200,13 @@ def retarget_rotations(source: HumanoidRest, target: HumanoidRest,
     return denormalize(target.world_rot, target.parent_world_rot, n_tgt)
 
 
-def hips_scale(source_hips_world: np.ndarray, target_hips_world: np.ndarray, *,
-               scale: bool = True, up_axis: int = 1) -> float:
+def hips_scale(
+    source_hips_world: np.ndarray,
+    target_hips_world: np.ndarray,
+    *,
+    scale: bool = True,
+    up_axis: int = 1,
+) -> float:
     """``target hips height / source hips height`` at rest (glTF is Y-up); 1.0 with ``scale=False``."""
     if not scale:
         return 1.0
@@ -184,8 +217,12 @@ def hips_scale(source_hips_world: np.ndarray, target_hips_world: np.ndarray, *,
     return ht / hs
 
 
-def retarget_hips_translation(source_local: np.ndarray, source_parent_world: np.ndarray,
-                              target_parent_world: np.ndarray, scale: float = 1.0) -> np.ndarray:
+def retarget_hips_translation(
+    source_local: np.ndarray,
+    source_parent_world: np.ndarray,
+    target_parent_world: np.ndarray,
+    scale: float = 1.0,
+) -> np.ndarray:
     """Source hips local translations ``(..., 3)`` -> target hips local translations.
 
     World through the source hips parent's rest world matrix ``(4, 4)`` (as three-vrm's
@@ -246,16 +283,23 @@ def sample_quat(times: np.ndarray, values: np.ndarray, at: np.ndarray) -> np.nda
     return slerp(v[i], v[i + 1], u)
 
 
-def resample_tracks(tracks: Sequence[Track], at: np.ndarray | None = None,
-                    ) -> tuple[np.ndarray, list[np.ndarray]]:
+def resample_tracks(
+    tracks: Sequence[Track],
+    at: np.ndarray | None = None,
+) -> tuple[np.ndarray, list[np.ndarray]]:
     """Sample quaternion tracks at common times: ``at`` or, when None, the union of their keys."""
     t = union_times([tr[0] for tr in tracks]) if at is None else np.asarray(at, dtype=float)
     return t, [sample_quat(tr[0], tr[1], t) for tr in tracks]
 
 
-def retarget_tracks(source: HumanoidRest, target: HumanoidRest,
-                    parent_of: Mapping[str, str | None], tracks: Mapping[str, Track], *,
-                    fps: float | None = None) -> dict[str, Track]:
+def retarget_tracks(
+    source: HumanoidRest,
+    target: HumanoidRest,
+    parent_of: Mapping[str, str | None],
+    tracks: Mapping[str, Track],
+    *,
+    fps: float | None = None,
+) -> dict[str, Track]:
     """Per-bone source rotation tracks (bone -> (times, quats)) -> target rotation tracks.
 
     Each target bone is keyed at the source key times of the bones it receives (their

@@ -8,6 +8,7 @@ Euler orders are strings such as ``"ZXY"``: the angles compose as *intrinsic*
 rotations in the listed order, ``R = R_first @ R_second @ R_third`` (BVH channel
 semantics).  Only the six Tait-Bryan orders are supported.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -17,9 +18,22 @@ import numpy as np
 from .transforms import axis_rotation, matrix_to_quat, quat_to_matrix
 
 __all__ = [
-    "EULER_ORDERS", "quat_identity", "quat_mul", "quat_conj", "quat_normalize", "quat_rotate",
-    "quat_to_matrix", "matrix_to_quat", "quat_from_axis_angle", "quat_canonical", "quat_angle",
-    "slerp", "euler_to_quat", "euler_to_matrix", "matrix_to_euler", "quat_to_euler",
+    "EULER_ORDERS",
+    "quat_identity",
+    "quat_mul",
+    "quat_conj",
+    "quat_normalize",
+    "quat_rotate",
+    "quat_to_matrix",
+    "matrix_to_quat",
+    "quat_from_axis_angle",
+    "quat_canonical",
+    "quat_angle",
+    "slerp",
+    "euler_to_quat",
+    "euler_to_matrix",
+    "matrix_to_euler",
+    "quat_to_euler",
     "rigid_rotation",
 ]
 
@@ -40,12 +54,15 @@ def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     b = np.asarray(b, dtype=float)
     ax, ay, az, aw = np.moveaxis(a, -1, 0)
     bx, by, bz, bw = np.moveaxis(b, -1, 0)
-    return np.stack([
-        aw * bx + ax * bw + ay * bz - az * by,
-        aw * by - ax * bz + ay * bw + az * bx,
-        aw * bz + ax * by - ay * bx + az * bw,
-        aw * bw - ax * bx - ay * by - az * bz,
-    ], axis=-1)
+    return np.stack(
+        [
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+            aw * bw - ax * bx - ay * by - az * bz,
+        ],
+        axis=-1,
+    )
 
 
 def quat_conj(q: np.ndarray) -> np.ndarray:

@@ -4,6 +4,7 @@ vertex' = Σᵢ wᵢ · (world(jᵢ) · IBM(jᵢ)) · vertex, vectorised over ve
 node's own transform is ignored, as the spec says. Normals go through the inverse-transpose
 of the blended matrix. Meshes without a skin are placed by their node's world transform.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -41,8 +42,13 @@ def blend(joints: np.ndarray, weights: np.ndarray, mats: np.ndarray) -> np.ndarr
     return out
 
 
-def skin(positions: np.ndarray, joints: np.ndarray, weights: np.ndarray, mats: np.ndarray,
-         normals: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray | None]:
+def skin(
+    positions: np.ndarray,
+    joints: np.ndarray,
+    weights: np.ndarray,
+    mats: np.ndarray,
+    normals: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray | None]:
     """Skinned positions (and unit normals) of (V, 3) ``positions`` with (V, K) joints/weights
     into the (J, 4, 4) joint matrices world(j)·IBM(j)."""
     m = blend(joints, weights, mats)
@@ -87,7 +93,11 @@ def _faces(doc, prim: dict, count: int, ptr: str) -> np.ndarray | None:
     if mode not in (4, 5, 6) or isinstance(mode, bool):
         return None
     if isinstance(prim.get("indices"), int) and not isinstance(prim.get("indices"), bool):
-        idx = read(doc, prim["indices"], f"{ptr}/indices", as_float=False).reshape(-1).astype(np.int64)
+        idx = (
+            read(doc, prim["indices"], f"{ptr}/indices", as_float=False)
+            .reshape(-1)
+            .astype(np.int64)
+        )
         if idx.size and (idx.min() < 0 or idx.max() >= count):
             raise AssetError(f"an index is beyond the {count} vertices", f"{ptr}/indices")
     else:
@@ -104,8 +114,10 @@ def _faces(doc, prim: dict, count: int, ptr: str) -> np.ndarray | None:
 
 
 def _influences(doc, attrs: dict, ptr: str, count: int, njoints: int):
-    sets = sorted((k for k in attrs if k.startswith("JOINTS_") and f"WEIGHTS_{k[7:]}" in attrs),
-                  key=lambda k: int(k[7:]) if k[7:].isdigit() else 0)
+    sets = sorted(
+        (k for k in attrs if k.startswith("JOINTS_") and f"WEIGHTS_{k[7:]}" in attrs),
+        key=lambda k: int(k[7:]) if k[7:].isdigit() else 0,
+    )
     if not sets:
         return None
     js, ws = [], []
@@ -114,15 +126,19 @@ def _influences(doc, attrs: dict, ptr: str, count: int, njoints: int):
         w = read(doc, attrs["WEIGHTS_" + k[7:]], f"{ptr}/attributes/WEIGHTS_{k[7:]}")
         for name, a in ((k, j), ("WEIGHTS_" + k[7:], w)):
             if len(a) != count:
-                raise AssetError(f"{name} has {len(a)} elements for {count} vertices", f"{ptr}/attributes/{name}")
+                raise AssetError(
+                    f"{name} has {len(a)} elements for {count} vertices", f"{ptr}/attributes/{name}"
+                )
         j, w = j.reshape(count, -1).astype(np.int64), w.reshape(count, -1)
         if j.shape != w.shape:
             raise AssetError(f"{k} and WEIGHTS_{k[7:]} differ in shape", f"{ptr}/attributes/{k}")
         bad = (w != 0) & ((j < 0) | (j >= njoints))
         if bad.any():
             v = int(np.flatnonzero(bad.any(1))[0])
-            raise AssetError(f"vertex {v} uses a joint beyond the skin's {njoints} joints",
-                             f"{ptr}/attributes/{k}")
+            raise AssetError(
+                f"vertex {v} uses a joint beyond the skin's {njoints} joints",
+                f"{ptr}/attributes/{k}",
+            )
         js.append(np.where(bad | (w == 0), 0, j))
         ws.append(w)
     return np.concatenate(js, 1), np.concatenate(ws, 1)
@@ -154,10 +170,16 @@ def posed_primitives(asset, times=None, clip=None, pose=None) -> list[Posed]:
             pos = read(doc, attrs["POSITION"], f"{ptr}/attributes/POSITION")
             if pos.ndim != 2 or pos.shape[1] != 3:
                 raise AssetError("POSITION must be a VEC3 accessor", f"{ptr}/attributes/POSITION")
-            nrm = read(doc, attrs["NORMAL"], f"{ptr}/attributes/NORMAL") if "NORMAL" in attrs else None
+            nrm = (
+                read(doc, attrs["NORMAL"], f"{ptr}/attributes/NORMAL")
+                if "NORMAL" in attrs
+                else None
+            )
             if nrm is not None and nrm.shape != pos.shape:
-                raise AssetError("NORMAL must be VEC3 with as many elements as POSITION",
-                                 f"{ptr}/attributes/NORMAL")
+                raise AssetError(
+                    "NORMAL must be VEC3 with as many elements as POSITION",
+                    f"{ptr}/attributes/NORMAL",
+                )
             infl = None
             if isinstance(s, int):
                 if s not in mats_of:
@@ -169,6 +191,16 @@ def posed_primitives(asset, times=None, clip=None, pose=None) -> list[Posed]:
             else:
                 v, vn = rigid(pos, world[i], nrm)
             name = mesh.get("name") if isinstance(mesh.get("name"), str) else f"mesh{m}"
-            out.append(Posed(f"{name}.{p}" if len(prims) > 1 else name, m, p, n,
-                             infl is not None, v, _faces(doc, prim, len(pos), ptr), vn))
+            out.append(
+                Posed(
+                    f"{name}.{p}" if len(prims) > 1 else name,
+                    m,
+                    p,
+                    n,
+                    infl is not None,
+                    v,
+                    _faces(doc, prim, len(pos), ptr),
+                    vn,
+                )
+            )
     return out

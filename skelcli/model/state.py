@@ -1,6 +1,7 @@
 """Hierarchy state: the local transforms of a hierarchy (animate these) and the world
 transforms forward kinematics makes of them (render these), kept apart from the
 hierarchy resource itself."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass

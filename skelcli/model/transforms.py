@@ -3,6 +3,7 @@
 All functions are vectorised over leading dimensions. Quaternions are glTF order
 ``[x, y, z, w]``; matrices are row-major numpy arrays (translation in column 3).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -47,9 +48,11 @@ def det3(b: np.ndarray) -> np.ndarray:
     stay zero, and one elementwise pass replaces LAPACK's per-matrix LU (``linalg.det``)."""
     b = np.asarray(b, dtype=np.float64)
     r0, r1, r2 = b[..., 0, :], b[..., 1, :], b[..., 2, :]
-    return (r0[..., 0] * (r1[..., 1] * r2[..., 2] - r1[..., 2] * r2[..., 1])
-            - r0[..., 1] * (r1[..., 0] * r2[..., 2] - r1[..., 2] * r2[..., 0])
-            + r0[..., 2] * (r1[..., 0] * r2[..., 1] - r1[..., 1] * r2[..., 0]))
+    return (
+        r0[..., 0] * (r1[..., 1] * r2[..., 2] - r1[..., 2] * r2[..., 1])
+        - r0[..., 1] * (r1[..., 0] * r2[..., 2] - r1[..., 2] * r2[..., 0])
+        + r0[..., 2] * (r1[..., 0] * r2[..., 1] - r1[..., 1] * r2[..., 0])
+    )
 
 
 def quat_to_matrix(q: np.ndarray) -> np.ndarray:
@@ -73,9 +76,19 @@ def compose(t: np.ndarray, r: np.ndarray, s: np.ndarray) -> np.ndarray:
     """Local matrix T·R·S from translation (...,3), rotation (...,4), scale (...,3)."""
     t = np.asarray(t, dtype=np.float64)
     s = np.asarray(s, dtype=np.float64)
-    if kernels.active and t.ndim == 2 and np.shape(r) == (len(t), 4) and s.shape == t.shape and t.shape[1] == 3:
-        out = np.empty((1, len(t), 4, 4))  # one rest pose: the kernel's expressions, the same numbers
-        if kernels.compose(out, np.arange(len(t)), t[None], np.asarray(r, dtype=np.float64)[None], s[None]):
+    if (
+        kernels.active
+        and t.ndim == 2
+        and np.shape(r) == (len(t), 4)
+        and s.shape == t.shape
+        and t.shape[1] == 3
+    ):
+        out = np.empty(
+            (1, len(t), 4, 4)
+        )  # one rest pose: the kernel's expressions, the same numbers
+        if kernels.compose(
+            out, np.arange(len(t)), t[None], np.asarray(r, dtype=np.float64)[None], s[None]
+        ):
             return out[0]
     rot = quat_to_matrix(r)
     shape = np.broadcast_shapes(rot.shape[:-2], t.shape[:-1], s.shape[:-1])
@@ -90,16 +103,47 @@ def matrix_to_quat(m: np.ndarray) -> np.ndarray:
     """(..., 3, 3) rotation matrices -> (..., 4) unit quaternions [x, y, z, w], w >= 0."""
     m = np.asarray(m, dtype=np.float64)
     tr = m[..., 0, 0] + m[..., 1, 1] + m[..., 2, 2]
-    cand = np.stack([
-        np.stack([1 + m[..., 0, 0] - m[..., 1, 1] - m[..., 2, 2], m[..., 0, 1] + m[..., 1, 0],
-                  m[..., 0, 2] + m[..., 2, 0], m[..., 2, 1] - m[..., 1, 2]], -1),
-        np.stack([m[..., 0, 1] + m[..., 1, 0], 1 - m[..., 0, 0] + m[..., 1, 1] - m[..., 2, 2],
-                  m[..., 1, 2] + m[..., 2, 1], m[..., 0, 2] - m[..., 2, 0]], -1),
-        np.stack([m[..., 0, 2] + m[..., 2, 0], m[..., 1, 2] + m[..., 2, 1],
-                  1 - m[..., 0, 0] - m[..., 1, 1] + m[..., 2, 2], m[..., 1, 0] - m[..., 0, 1]], -1),
-        np.stack([m[..., 2, 1] - m[..., 1, 2], m[..., 0, 2] - m[..., 2, 0],
-                  m[..., 1, 0] - m[..., 0, 1], 1 + tr], -1),
-    ], -2)  # (..., 4 candidates, 4)
+    cand = np.stack(
+        [
+            np.stack(
+                [
+                    1 + m[..., 0, 0] - m[..., 1, 1] - m[..., 2, 2],
+                    m[..., 0, 1] + m[..., 1, 0],
+                    m[..., 0, 2] + m[..., 2, 0],
+                    m[..., 2, 1] - m[..., 1, 2],
+                ],
+                -1,
+            ),
+            np.stack(
+                [
+                    m[..., 0, 1] + m[..., 1, 0],
+                    1 - m[..., 0, 0] + m[..., 1, 1] - m[..., 2, 2],
+                    m[..., 1, 2] + m[..., 2, 1],
+                    m[..., 0, 2] - m[..., 2, 0],
+                ],
+                -1,
+            ),
+            np.stack(
+                [
+                    m[..., 0, 2] + m[..., 2, 0],
+                    m[..., 1, 2] + m[..., 2, 1],
+                    1 - m[..., 0, 0] - m[..., 1, 1] + m[..., 2, 2],
+                    m[..., 1, 0] - m[..., 0, 1],
+                ],
+                -1,
+            ),
+            np.stack(
+                [
+                    m[..., 2, 1] - m[..., 1, 2],
+                    m[..., 0, 2] - m[..., 2, 0],
+                    m[..., 1, 0] - m[..., 0, 1],
+                    1 + tr,
+                ],
+                -1,
+            ),
+        ],
+        -2,
+    )  # (..., 4 candidates, 4)
     diag = np.stack([m[..., 0, 0], m[..., 1, 1], m[..., 2, 2], tr], -1)
     best = np.argmax(diag, axis=-1)
     q = np.take_along_axis(cand, best[..., None, None], axis=-2)[..., 0, :]
@@ -143,7 +187,9 @@ def euler_to_quat(angles, order: str = "XYZ", degrees: bool = True) -> np.ndarra
     return matrix_to_quat(rot)
 
 
-def compose_into(out: np.ndarray, cols: np.ndarray, t: np.ndarray, r: np.ndarray, s: np.ndarray) -> None:
+def compose_into(
+    out: np.ndarray, cols: np.ndarray, t: np.ndarray, r: np.ndarray, s: np.ndarray
+) -> None:
     """``out[:, cols] = compose(t, r, s)`` for ``out`` (F, N, 4, 4) and t/r/s (F, K, 3|4|3),
     written in place (with the compiled kernel when it is active: one pass, no temporaries)."""
     if kernels.active and kernels.compose(out, cols, t, r, s):

@@ -2,6 +2,7 @@
 
 May import: the standard library, ``skelcli.errors``. Never the model or a command.
 """
+
 from __future__ import annotations
 
 from .atomic import atomic_output, same_file

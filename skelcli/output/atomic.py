@@ -1,4 +1,5 @@
 """Output files, written atomically (a temporary file renamed into place), or stdout."""
+
 from __future__ import annotations
 
 import os
@@ -29,7 +30,9 @@ def atomic_output(path: str, binary: bool = False, protect: tuple[str, ...] = ()
         try:
             if binary:
                 if sys.stdout.isatty():
-                    raise SkelcliError("refusing to write binary .npy data to a terminal (use -o FILE)")
+                    raise SkelcliError(
+                        "refusing to write binary .npy data to a terminal (use -o FILE)"
+                    )
                 yield sys.stdout.buffer
                 sys.stdout.buffer.flush()
             else:
@@ -65,7 +68,9 @@ def atomic_output(path: str, binary: bool = False, protect: tuple[str, ...] = ()
         return
     folder = os.path.dirname(real)
     if not os.path.isdir(folder):
-        raise SkelcliError(f"{path}: folder {os.path.dirname(os.path.abspath(path))} does not exist")
+        raise SkelcliError(
+            f"{path}: folder {os.path.dirname(os.path.abspath(path))} does not exist"
+        )
     try:
         import tempfile  # only for -o FILE
 

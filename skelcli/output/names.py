@@ -1,4 +1,5 @@
 """How every command names joints and hierarchies in text (tree, fk, diff share these)."""
+
 from __future__ import annotations
 
 from ..errors import plural, printable

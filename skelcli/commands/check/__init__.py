@@ -12,6 +12,7 @@ on forked processes); ``formats`` renders findings.
 May import: the model, file and output layers, ``skelcli.rules``, and ``commands.render`` (the
 HTML report's pictures). The context imports no rule family.
 """
+
 from __future__ import annotations
 
 __all__ = ["lint_file", "Finding", "Options", "RULES"]
@@ -20,11 +21,14 @@ __all__ = ["lint_file", "Finding", "Options", "RULES"]
 def __getattr__(name: str):
     if name == "lint_file":
         from .lint import lint_file
+
         return lint_file
     if name in ("Finding", "Options"):
         from . import findings
+
         return getattr(findings, name)
     if name == "RULES":
         from ...rules import RULES
+
         return RULES
     raise AttributeError(f"module 'skelcli.check' has no attribute {name!r}")

@@ -1,4 +1,5 @@
 """Animation rules: keyframe times, rotation keys, output counts, targets."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -37,7 +38,9 @@ def _more(n: int) -> str:
 
 
 def check_inputs(ctx: Ctx) -> None:
-    keys: dict[int, tuple] = {}  # input accessor -> its key tests: samplers of a clip share their input
+    keys: dict[
+        int, tuple
+    ] = {}  # input accessor -> its key tests: samplers of a clip share their input
     for clip in ctx.reader.clips:
         a = clip.index
         for s, (inp, _, interp) in enumerate(clip.sampler_refs):
@@ -54,18 +57,35 @@ def check_inputs(ctx: Ctx) -> None:
                 keys[inp] = _key_faults(times)
             neg, bad = keys[inp]
             if neg.size:
-                ctx.add("SK602", ptr, anim=a, sampler=s, key=int(neg[0]), value=float(times[neg[0]]),
-                        more=_more(neg.size - 1))
+                ctx.add(
+                    "SK602",
+                    ptr,
+                    anim=a,
+                    sampler=s,
+                    key=int(neg[0]),
+                    value=float(times[neg[0]]),
+                    more=_more(neg.size - 1),
+                )
             if bad.size:
                 k = int(bad[0])
-                ctx.add("SK603", ptr, anim=a, sampler=s, key=k, value=float(times[k]), prev=float(times[k - 1]),
-                        more=_more(bad.size - 1))
+                ctx.add(
+                    "SK603",
+                    ptr,
+                    anim=a,
+                    sampler=s,
+                    key=k,
+                    value=float(times[k]),
+                    prev=float(times[k - 1]),
+                    more=_more(bad.size - 1),
+                )
 
 
 def _key_faults(times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(negative keys, keys not above the one before) of an input's key times."""
     neg = times < 0
-    neg = np.flatnonzero(neg) if neg.any() else NONE  # the indices only for a file that has such keys
+    neg = (
+        np.flatnonzero(neg) if neg.any() else NONE
+    )  # the indices only for a file that has such keys
     # t[1:] > t[:-1] is np.diff(t) > 0 without the temporary (distinct floats never subtract
     # to zero; NaN and inf - inf compare false either way)
     rising = times[1:] > times[:-1]
@@ -85,12 +105,20 @@ def check_pointers(ctx: Ctx) -> None:
     for clip in ctx.reader.clips:
         n = sum(1 for t in clip.targets if t.path == "pointer" and t.node is None)
         if n:
-            ctx.add("SK609", f"/animations/{clip.index}", anim=clip.index, n=n, s="" if n == 1 else "s",
-                    v="s" if n == 1 else "")
+            ctx.add(
+                "SK609",
+                f"/animations/{clip.index}",
+                anim=clip.index,
+                n=n,
+                s="" if n == 1 else "s",
+                v="s" if n == 1 else "",
+            )
 
 
 def check_channels(ctx: Ctx) -> None:
-    flips: dict[tuple[str, int], list] = {}  # (code, node) -> [dot, anim, sampler, key, count, clips, time]
+    flips: dict[
+        tuple[str, int], list
+    ] = {}  # (code, node) -> [dot, anim, sampler, key, count, clips, time]
     seen: dict[tuple[int, int, str], int] = {}
     first_ptr: dict[tuple[int, int, str], str] = {}
     tests = RotationKeys(ctx)
@@ -99,8 +127,14 @@ def check_channels(ctx: Ctx) -> None:
         if node is not None and path in PATHS + ("weights",):
             key = (a, node, path)
             if key in seen:
-                ctx.add("SK605", first_ptr[key] + "/target", channel=seen[key], other=c, path=path,
-                        node=ctx.label(node))
+                ctx.add(
+                    "SK605",
+                    first_ptr[key] + "/target",
+                    channel=seen[key],
+                    other=c,
+                    path=path,
+                    node=ctx.label(node),
+                )
             else:
                 seen[key], first_ptr[key] = c, cp
         if node is not None and path in PATHS:
@@ -108,7 +142,9 @@ def check_channels(ctx: Ctx) -> None:
             if "matrix" in nd:
                 ctx.add("SK604", f"{cp}/target", path=path, node=ctx.label(node))
             if "skin" in nd and "mesh" in nd:
-                ctx.add("SK406", f"{cp}/target/path", anim=a, channel=c, path=path, node=ctx.label(node))
+                ctx.add(
+                    "SK406", f"{cp}/target/path", anim=a, channel=c, path=path, node=ctx.label(node)
+                )
         if smp is None:
             continue
         _check_output(ctx, a, c, s, node, path, smp, flips, tests)
@@ -117,13 +153,23 @@ def check_channels(ctx: Ctx) -> None:
 
 def _report_flips(ctx: Ctx, flips: dict) -> None:
     """One hemisphere-flip finding per joint and interpolation, over all clips and keys."""
-    for (code, node), (dot, a, s, k, n, clips, t) in sorted(flips.items(), key=lambda kv: (kv[1][1], kv[1][2], kv[0])):
+    for (code, node), (dot, a, s, k, n, clips, t) in sorted(
+        flips.items(), key=lambda kv: (kv[1][1], kv[1][2], kv[0])
+    ):
         name = ctx.item("animations", a).get("name")
         anim = f"animation {a}" + (f" {name!r}" if isinstance(name, str) and name else "")
         more = f" ({n} flips in {plural(len(clips), 'clip')})" if n > 1 else ""
         when = f"{anim} at t={t:g}s" if t is not None else anim
-        ctx.add(code, f"/animations/{a}/samplers/{s}/output", key=k, next=k + 1, node=ctx.label(node), dot=dot,
-                anim=when, more=more)
+        ctx.add(
+            code,
+            f"/animations/{a}/samplers/{s}/output",
+            key=k,
+            next=k + 1,
+            node=ctx.label(node),
+            dot=dot,
+            anim=when,
+            more=more,
+        )
 
 
 def _output_size(ctx: Ctx, node, path, smp):
@@ -144,7 +190,9 @@ def _output_size(ctx: Ctx, node, path, smp):
     return iinfo, oinfo, iinfo.count * per_key * width
 
 
-def _check_output(ctx: Ctx, a: int, c: int, s: int, node, path, smp, flips: dict, tests: RotationKeys) -> None:
+def _check_output(
+    ctx: Ctx, a: int, c: int, s: int, node, path, smp, flips: dict, tests: RotationKeys
+) -> None:
     size = _output_size(ctx, node, path, smp)
     if size is None:
         return
@@ -152,8 +200,17 @@ def _check_output(ctx: Ctx, a: int, c: int, s: int, node, path, smp, flips: dict
     inp, outp, interp = smp
     ptr = f"/animations/{a}/channels/{c}/sampler"
     if oinfo.count != need:  # the reader gives the same finding for skeletal channels (merged)
-        ctx.add("SK606", ptr, channel=c, path=path, node=_label(ctx, node), interp=interp, keys=iinfo.count,
-                need=need, count=oinfo.count)
+        ctx.add(
+            "SK606",
+            ptr,
+            channel=c,
+            path=path,
+            node=_label(ctx, node),
+            interp=interp,
+            keys=iinfo.count,
+            need=need,
+            count=oinfo.count,
+        )
         return
     if path == "rotation":
         _check_rotations(ctx, a, c, s, node, outp, interp, ptr, flips, inp, tests)
@@ -168,7 +225,9 @@ class RotationKeys:
     back to one output, so the rules report exactly what a per-channel pass would."""
 
     def __init__(self, ctx: Ctx):
-        self.seg: dict[tuple[int, str], tuple[int, int]] = {}  # (output, interp) -> (first row, rows)
+        self.seg: dict[
+            tuple[int, str], tuple[int, int]
+        ] = {}  # (output, interp) -> (first row, rows)
         keys, tols, lims, total = [], [], [], 0
         for outp, interp in _tested_rotations(ctx):
             q = _rotation_output(ctx, outp)
@@ -188,7 +247,9 @@ class RotationKeys:
         allk = np.concatenate(keys) if len(keys) > 1 else keys[0]
         self.length = np.linalg.norm(allk, axis=-1)
         bad = ~(np.abs(self.length - 1.0) <= self._per_row(tols))
-        self.dots = np.sum(allk[:-1] * allk[1:], axis=-1)  # pairs across two outputs are masked below
+        self.dots = np.sum(
+            allk[:-1] * allk[1:], axis=-1
+        )  # pairs across two outputs are masked below
         flip = self.dots < self._per_row(lims)[:-1]
         if bad.any():
             self._bad = self._per_output(np.flatnonzero(bad))
@@ -205,18 +266,26 @@ class RotationKeys:
         """{output key: its rows in ``found``, counted from its first key} for the outputs that have any."""
         first = np.array([f for f, _ in self.seg.values()], dtype=np.int64)
         rows = np.array([n for _, n in self.seg.values()], dtype=np.int64)
-        lo, hi = np.searchsorted(found, first).tolist(), np.searchsorted(found, first + rows).tolist()
-        return {key: found[lo[i]:hi[i]] - f for i, (key, (f, _)) in enumerate(self.seg.items()) if hi[i] > lo[i]}
+        lo, hi = (
+            np.searchsorted(found, first).tolist(),
+            np.searchsorted(found, first + rows).tolist(),
+        )
+        return {
+            key: found[lo[i] : hi[i]] - f
+            for i, (key, (f, _)) in enumerate(self.seg.items())
+            if hi[i] > lo[i]
+        }
 
     def bad(self, key) -> tuple[np.ndarray, np.ndarray]:
         """(keys of output ``key`` whose length is off unit, the lengths of its keys)."""
         first, n = self.seg[key]
-        return self._bad.get(key, NONE), self.length[first:first + n]
+        return self._bad.get(key, NONE), self.length[first : first + n]
 
     def flips(self, key) -> tuple[np.ndarray, np.ndarray]:
         """(keys k of output ``key`` whose dot with key k+1 is below the flip limit, its dots)."""
         first, n = self.seg[key]
-        return self._flips.get(key, NONE), self.dots[first:first + max(0, n - 1)]
+        return self._flips.get(key, NONE), self.dots[first : first + max(0, n - 1)]
+
 
 # LINEAR: the spec's slerp takes the shortest arc (info); CUBICSPLINE: the Hermite curve
 # between opposite hemispheres passes near zero (warning); STEP never interpolates.
@@ -247,14 +316,22 @@ def _unit_tol(ctx: Ctx, oinfo) -> float:
     return tol
 
 
-def _check_rotations(ctx: Ctx, a, c, s, node, outp, interp, ptr, flips: dict, inp, tests: RotationKeys) -> None:
+def _check_rotations(
+    ctx: Ctx, a, c, s, node, outp, interp, ptr, flips: dict, inp, tests: RotationKeys
+) -> None:
     key = (outp, interp)
     if key not in tests.seg:
         return
     bad, length = tests.bad(key)
     if bad.size:
-        ctx.add("SK601", ptr, key=int(bad[0]), node=_label(ctx, node), length=float(length[bad[0]]),
-                more=_more(bad.size - 1))
+        ctx.add(
+            "SK601",
+            ptr,
+            key=int(bad[0]),
+            node=_label(ctx, node),
+            length=float(length[bad[0]]),
+            more=_more(bad.size - 1),
+        )
     code = FLIP_CODES.get(interp)
     if code and tests.seg[key][1] > 1 and node is not None:
         flip, dots = tests.flips(key)
@@ -269,5 +346,8 @@ def _check_rotations(ctx: Ctx, a, c, s, node, outp, interp, ptr, flips: dict, in
                 e[:4], e[6] = [float(dots[k]), a, s, k], t
 
 
-FAMILIES = (("animation-inputs", check_inputs), ("animation-channels", check_channels),
-            ("animation-pointers", check_pointers))
+FAMILIES = (
+    ("animation-inputs", check_inputs),
+    ("animation-channels", check_channels),
+    ("animation-pointers", check_pointers),
+)

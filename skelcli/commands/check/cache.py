@@ -24,6 +24,7 @@ down to 90 % of the bound, and temporary files older than an hour are removed.
 
 Nothing here imports numpy: a run whose files all hit never loads the linter.
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -62,12 +63,16 @@ def file_digest(path: str) -> str | None:
 
 def settings_key(opts: Options, settings) -> dict:
     """What besides the bytes decides the findings reported: canonical, JSON-ready."""
-    return {"options": asdict(opts), "select": sorted(settings.select), "ignore": sorted(settings.ignore),
-            "severity": dict(sorted(settings.severity.items())),
-            "per_path_ignores": {k: sorted(v) for k, v in sorted(settings.per_path_ignores.items())},
-            "root": str(settings.root),
-            # a --map file decides the humanoid findings: its bytes count like the asset's
-            "map": file_digest(opts.map_file) if opts.map_file else None}
+    return {
+        "options": asdict(opts),
+        "select": sorted(settings.select),
+        "ignore": sorted(settings.ignore),
+        "severity": dict(sorted(settings.severity.items())),
+        "per_path_ignores": {k: sorted(v) for k, v in sorted(settings.per_path_ignores.items())},
+        "root": str(settings.root),
+        # a --map file decides the humanoid findings: its bytes count like the asset's
+        "map": file_digest(opts.map_file) if opts.map_file else None,
+    }
 
 
 def environment() -> dict:
@@ -105,7 +110,9 @@ def _code() -> str:
                     st = os.stat(os.path.join(d, f))
                 except OSError:
                     continue
-                h.update(f"{os.path.relpath(os.path.join(d, f), root)}:{st.st_size}:{st.st_mtime_ns}\n".encode())
+                h.update(
+                    f"{os.path.relpath(os.path.join(d, f), root)}:{st.st_size}:{st.st_mtime_ns}\n".encode()
+                )
     return h.hexdigest()
 
 
@@ -155,14 +162,26 @@ def read_fingerprint(uri: str, folder: Path, allow_outside: bool, n: int) -> str
 class Cache:
     """Findings per file under ``folder``; see the module docstring."""
 
-    def __init__(self, folder: str | os.PathLike, opts: Options, settings, max_entries: int | None = None):
+    def __init__(
+        self, folder: str | os.PathLike, opts: Options, settings, max_entries: int | None = None
+    ):
         self.root = Path(folder)
         self.dir = self.root / f"v{SCHEMA}"
         self.opts = opts
-        self.meta = json.dumps({"schema": SCHEMA, "skelcli": __version__, "env": environment(),
-                                **settings_key(opts, settings)}, sort_keys=True, separators=(",", ":"))
+        self.meta = json.dumps(
+            {
+                "schema": SCHEMA,
+                "skelcli": __version__,
+                "env": environment(),
+                **settings_key(opts, settings),
+            },
+            sort_keys=True,
+            separators=(",", ":"),
+        )
         env = os.environ.get("SKELCLI_CACHE_MAX_ENTRIES")
-        self.max_entries = max_entries or (int(env) if env and env.isdigit() and int(env) > 0 else MAX_ENTRIES)
+        self.max_entries = max_entries or (
+            int(env) if env and env.isdigit() and int(env) > 0 else MAX_ENTRIES
+        )
         self.enabled = self._prepare()
         self.written = 0
 
@@ -199,11 +218,15 @@ class Cache:
             if data.get("digest") != digest:
                 return digest, None
             deps = data["deps"]
-            if deps:  # the folder resolved only for a file that reads others (an lstat per component)
+            if (
+                deps
+            ):  # the folder resolved only for a file that reads others (an lstat per component)
                 folder = Path(path).resolve().parent
                 if not all(_dep_holds(d, folder, self.opts.allow_outside) for d in deps):
                     return digest, None
-            found = [Finding(c, s, ptr, msg, gv, mag) for c, s, ptr, msg, gv, mag in data["findings"]]
+            found = [
+                Finding(c, s, ptr, msg, gv, mag) for c, s, ptr, msg, gv, mag in data["findings"]
+            ]
         except (OSError, ValueError, KeyError, TypeError, AttributeError):
             return digest, None  # absent, corrupt, truncated or foreign: a miss
         if time.time() - mtime > REFRESH_AFTER:
@@ -217,9 +240,17 @@ class Cache:
         """Write one entry (``digest``: of the bytes the lint read); never raises."""
         if not self.enabled:
             return
-        body = json.dumps({"digest": digest, "deps": deps,
-                           "findings": [[f.code, f.severity, f.pointer, f.message, f.gltf_validator, f.magnitude]
-                                        for f in findings]}, separators=(",", ":"))
+        body = json.dumps(
+            {
+                "digest": digest,
+                "deps": deps,
+                "findings": [
+                    [f.code, f.severity, f.pointer, f.message, f.gltf_validator, f.magnitude]
+                    for f in findings
+                ],
+            },
+            separators=(",", ":"),
+        )
         try:
             _atomic_write(self.entry(self.key(path, digest)), body)
             self.written += 1

@@ -1,4 +1,5 @@
 """The bodies of ``skelcli check`` and ``skelcli rules`` (the CLI stays declarative)."""
+
 from __future__ import annotations
 
 import json
@@ -11,9 +12,25 @@ from ...rules import RULES, markdown_table, resolve_ignores, resolve_selectors, 
 from .runner import check_files, collect, parse_shard, shard
 
 
-def run_check(*, paths, fmt, select, ignore, fail_on, tolerance, jobs, shard_spec, config, output,
-              allow_outside, statistics: bool = False, humanoid: bool = False, map_file: str | None = None,
-              cache_dir: str | None = None, no_cache: bool = False) -> int:
+def run_check(
+    *,
+    paths,
+    fmt,
+    select,
+    ignore,
+    fail_on,
+    tolerance,
+    jobs,
+    shard_spec,
+    config,
+    output,
+    allow_outside,
+    statistics: bool = False,
+    humanoid: bool = False,
+    map_file: str | None = None,
+    cache_dir: str | None = None,
+    no_cache: bool = False,
+) -> int:
     """Check the files; returns the exit code (0 clean, 1 findings at or above fail-on).
 
     With ``statistics`` the counts per rule are printed instead of the findings (same exit code).
@@ -66,9 +83,25 @@ def run_rules(fmt: str, out) -> None:
     if fmt == "markdown":
         out.write(markdown_table())
     elif fmt == "json":
-        json.dump([{"code": r.code, "name": r.name, "severity": r.severity, "threshold": r.threshold or None,
-                    "limit": r.limit, "sized": r.sized, "message": r.message,
-                    "gltf_validator": r.gltf_validator, "description": r.description, "fix": r.fix} for r in RULES], out, indent=1)
+        json.dump(
+            [
+                {
+                    "code": r.code,
+                    "name": r.name,
+                    "severity": r.severity,
+                    "threshold": r.threshold or None,
+                    "limit": r.limit,
+                    "sized": r.sized,
+                    "message": r.message,
+                    "gltf_validator": r.gltf_validator,
+                    "description": r.description,
+                    "fix": r.fix,
+                }
+                for r in RULES
+            ],
+            out,
+            indent=1,
+        )
         out.write("\n")
     else:
         out.write(text_table())

@@ -1,4 +1,5 @@
 """``[tool.skelcli]`` in the nearest pyproject.toml (or ``--config FILE``)."""
+
 from __future__ import annotations
 
 import os
@@ -36,11 +37,23 @@ def may_configure(text: str) -> bool:
         return False
     import re
 
-    return any(re.search(p, text, re.M) for p in _DEFINES) or all(re.search(p, text, re.M) for p in _IN_TOOL)
+    return any(re.search(p, text, re.M) for p in _DEFINES) or all(
+        re.search(p, text, re.M) for p in _IN_TOOL
+    )
 
 
-KEYS = ("select", "ignore", "fail-on", "tolerance", "thresholds", "max-joints", "max-depth", "severity",
-        "per-path-ignores", "humanoid")
+KEYS = (
+    "select",
+    "ignore",
+    "fail-on",
+    "tolerance",
+    "thresholds",
+    "max-joints",
+    "max-depth",
+    "severity",
+    "per-path-ignores",
+    "humanoid",
+)
 
 
 @dataclass
@@ -107,7 +120,9 @@ def load_settings(path: str | None) -> Settings:
 def apply(s: Settings, table: dict, where: str) -> None:
     for key, v in table.items():
         if key not in KEYS:
-            raise UsageError(f"{where}: unknown key '{key}' in [tool.skelcli] (known: {', '.join(KEYS)})")
+            raise UsageError(
+                f"{where}: unknown key '{key}' in [tool.skelcli] (known: {', '.join(KEYS)})"
+            )
         try:
             _set(s, key, v)
         except ValueError as e:
@@ -153,13 +168,13 @@ def _set(s: Settings, key: str, v) -> None:
         s.humanoid = v
     elif key == "severity":
         if not isinstance(v, dict):
-            raise ValueError(f"expected a table {{CODE = \"warning\"}}, got {v!r}")
+            raise ValueError(f'expected a table {{CODE = "warning"}}, got {v!r}')
         for code, sev in v.items():
             for c in _codes([code], key):
                 s.severity[c] = severity(sev)
     elif key == "per-path-ignores":
         if not isinstance(v, dict):
-            raise ValueError(f"expected a table {{\"glob\" = [CODES]}}, got {v!r}")
+            raise ValueError(f'expected a table {{"glob" = [CODES]}}, got {v!r}')
         s.per_path_ignores = {str(pat): _codes(codes, key) for pat, codes in v.items()}
 
 

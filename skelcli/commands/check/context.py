@@ -5,6 +5,7 @@ Nothing here raises on bad input: the reader resolves references or gives None, 
 loops and double parents so a tree remains, and keeps its diagnostics, which
 ``lint_file`` reports as findings with the rules' own.
 """
+
 from __future__ import annotations
 
 import functools
@@ -34,7 +35,9 @@ class Track:
     interp: str
 
     def sample(self, t: np.ndarray) -> np.ndarray:
-        return sample_valid(self.times, self.values, self.interp, t, rotation=self.path == "rotation")
+        return sample_valid(
+            self.times, self.values, self.interp, t, rotation=self.path == "rotation"
+        )
 
 
 class Subset:
@@ -62,21 +65,37 @@ class Ctx:
         self.opts = opts
         self.findings: list[Finding] = []
         self.geometry = None  # magnitude.geometry(ctx): finding sizes, made when a sized rule fires
-        self.bind_mismatch: set[int] = set()  # skins SK305 found (the skin family runs before meshes)
+        self.bind_mismatch: set[int] = (
+            set()
+        )  # skins SK305 found (the skin family runs before meshes)
         # The reader's view, bound once: the families call these hundreds of times per file.
         r = self.reader
         self.arr, self.item, self.count, self.ref = r.array, r.item, r.count, r.ref
-        self.accessor, self.read, self.label, self.skin_joints = r.accessor, r.read, r.label, r.skin_joints
+        self.accessor, self.read, self.label, self.skin_joints = (
+            r.accessor,
+            r.read,
+            r.label,
+            r.skin_joints,
+        )
 
     # ------------------------------------------------------------ findings
-    def add(self, code: str, ptr: str, *, severity: str | None = None, magnitude: float | None = None,
-            **fields) -> None:
+    def add(
+        self,
+        code: str,
+        ptr: str,
+        *,
+        severity: str | None = None,
+        magnitude: float | None = None,
+        **fields,
+    ) -> None:
         rule = BY_CODE[code]
         try:
             msg = rule.message.format(**fields)
         except (KeyError, ValueError, IndexError):
             msg = rule.description
-        self.findings.append(Finding(code, severity or rule.severity, ptr, msg, rule.gltf_validator, magnitude))
+        self.findings.append(
+            Finding(code, severity or rule.severity, ptr, msg, rule.gltf_validator, magnitude)
+        )
 
     def limit(self, code: str) -> float:
         """The noise threshold of a rule: its own from ``thresholds`` if set, else ``--tolerance``
@@ -99,7 +118,9 @@ class Ctx:
 
     def report(self, d: Diagnostic) -> None:
         rule = BY_CODE[d.code]
-        self.findings.append(Finding(d.code, rule.severity, d.pointer, d.message, rule.gltf_validator))
+        self.findings.append(
+            Finding(d.code, rule.severity, d.pointer, d.message, rule.gltf_validator)
+        )
 
     # ------------------------------------------------------------ the reader's view
     # arr, item, count, ref, accessor, read, label, skin_joints: the reader's methods (__init__)
@@ -128,15 +149,23 @@ class Ctx:
         for m, mesh in enumerate(self.arr("meshes")):
             for prim in self.arr("primitives", mesh):
                 attrs = prim.get("attributes") if isinstance(prim, dict) else None
-                acc = self.ref(attrs.get("POSITION"), "accessors") if isinstance(attrs, dict) else None
+                acc = (
+                    self.ref(attrs.get("POSITION"), "accessors")
+                    if isinstance(attrs, dict)
+                    else None
+                )
                 if acc is not None and self.item("accessors", acc).get("componentType") != 5126:
                     out.add(m)
         return out
 
     def quantized_skin(self, s: int) -> bool:
         """Skin ``s`` skins a mesh with quantized positions."""
-        return any(isinstance(n, dict) and self.ref(n.get("skin"), "skins") == s
-                   and self.ref(n.get("mesh"), "meshes") in self.quantized_meshes for n in self.arr("nodes"))
+        return any(
+            isinstance(n, dict)
+            and self.ref(n.get("skin"), "skins") == s
+            and self.ref(n.get("mesh"), "meshes") in self.quantized_meshes
+            for n in self.arr("nodes")
+        )
 
     @functools.cached_property
     def rest_world(self) -> tuple[Subset, np.ndarray]:
@@ -163,5 +192,9 @@ class Ctx:
                     ok = increasing[id(s.times)] = bool((s.times[1:] > s.times[:-1]).all())
                 if not ok:
                     continue
-                out.append(Track(clip.index, ch.index, ch.node, ch.path, s.times, s.values, s.interpolation))
+                out.append(
+                    Track(
+                        clip.index, ch.index, ch.node, ch.path, s.times, s.values, s.interpolation
+                    )
+                )
         return out

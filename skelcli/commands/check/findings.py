@@ -1,5 +1,6 @@
 """What `skelcli check` reports (``Finding``) and the options it runs with (``Options``):
 plain data, so the formats and the result cache need nothing of the reader."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field

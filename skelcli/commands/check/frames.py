@@ -1,5 +1,6 @@
 """Orthonormality rules: local frames of every node, world frames of every joint after
 FK at rest and at each animation's keyframe times (batched through ``solve_fk``)."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -13,6 +14,7 @@ from .context import Ctx, Subset
 from .magnitude import geometry, similarity_error, spread
 
 ROTATING = 1e-5  # 1 − |w| of a rotation that counts as rotating (about 0.5 degrees)
+
 
 # ------------------------------------------------------------------ frame measures
 def measures(m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -43,7 +45,11 @@ def measures_numpy(m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, n
         c = [bn[..., :, j] for j in range(3)]
         shear = np.zeros(finite.shape)
         for i, j in ((0, 1), (0, 2), (1, 2)):
-            g = np.abs(c[i][..., 0] * c[j][..., 0] + c[i][..., 1] * c[j][..., 1] + c[i][..., 2] * c[j][..., 2])
+            g = np.abs(
+                c[i][..., 0] * c[j][..., 0]
+                + c[i][..., 1] * c[j][..., 1]
+                + c[i][..., 2] * c[j][..., 2]
+            )
             np.maximum(shear, np.where(ok[..., i] & ok[..., j], g, 0.0), out=shear)
         det = transforms.det3(b)
     return finite, shear, det, norms
@@ -63,7 +69,9 @@ def check_local(ctx: Ctx) -> None:
     sheared = m & (shear > ctx.limit("SK202"))
     bad_q = finite & rest.has_rotation & ~(np.abs(qlen - 1.0) <= max(ctx.limit("SK206"), UNIT_TOL))
     scaled = finite & (np.abs(norms - 1.0).max(axis=-1) > ctx.limit("SK203"))
-    if ctx.quantized_meshes:  # a quantizer's uniform dequantization scale on a mesh node is no defect
+    if (
+        ctx.quantized_meshes
+    ):  # a quantizer's uniform dequantization scale on a mesh node is no defect
         scaled &= ~_dequantizing(ctx, norms)
     mirrored = finite & (det < 0)
     lo, hi = norms.min(axis=-1), norms.max(axis=-1)
@@ -72,7 +80,9 @@ def check_local(ctx: Ctx) -> None:
     nonuni = finite & joint & (lo > 0) & (hi / np.where(lo > 0, lo, 1.0) - 1.0 > ctx.limit("SK204"))
     if nonuni.any():
         nonuni &= _rotating_below(ctx, _rotating(ctx, rest, ctx.opts.tolerance or ROTATING))
-    flagged = bad_row | sheared | bad_q | scaled | mirrored | nonuni  # non-finite values: the reader's SK201
+    flagged = (
+        bad_row | sheared | bad_q | scaled | mirrored | nonuni
+    )  # non-finite values: the reader's SK201
     for i in np.flatnonzero(flagged).tolist():
         label, p = ctx.label(i), f"/nodes/{i}"
         if bad_row[i]:
@@ -136,7 +146,12 @@ def _rotating(ctx: Ctx, rest, tol: float) -> np.ndarray:
         rot = (1.0 - np.abs(rq[:, 3])) > tol
         if rest.has_matrix.any():
             b = rest.local_unit[:, :3, :3]
-            nb = b / np.where(np.linalg.norm(b, axis=-2) > 0, np.linalg.norm(b, axis=-2), 1.0)[:, None, :]
+            nb = (
+                b
+                / np.where(np.linalg.norm(b, axis=-2) > 0, np.linalg.norm(b, axis=-2), 1.0)[
+                    :, None, :
+                ]
+            )
             mrot = np.abs(nb - np.eye(3)).max(axis=(-2, -1)) > tol
             rot = np.where(rest.has_matrix, mrot, rot)
     for tr in ctx.tracks:
@@ -168,8 +183,14 @@ def _report_rest(ctx: Ctx, sub: Subset, world, finite, shear, det) -> np.ndarray
             fields = dict(node=ctx.label(node), when="at rest", more=_more(more))
             if code == "SK211":
                 e = similarity_error(world[k, :3, :3])
-                ctx.add_sized(code, f"/nodes/{node}", geometry(ctx).displacement(node, e),
-                              geometry(ctx).extent_of(node), value=float(shear[k]), **fields)
+                ctx.add_sized(
+                    code,
+                    f"/nodes/{node}",
+                    geometry(ctx).displacement(node, e),
+                    geometry(ctx).extent_of(node),
+                    value=float(shear[k]),
+                    **fields,
+                )
             else:
                 ctx.add(code, f"/nodes/{node}", **fields)
     return nonfin | sheared | mirrored
@@ -226,7 +247,11 @@ def _check_animations(ctx: Ctx, sub: Subset, bad_rest: np.ndarray) -> None:
         finite, shear, det, _ = measures(world)
         name = ctx.item("animations", a).get("name")
         label = f"animation {a}" + (f" {name!r}" if isinstance(name, str) and name else "")
-        for code, bad in (("SK210", ~finite), ("SK213", finite & (shear > lim)), ("SK214", finite & (det < 0))):
+        for code, bad in (
+            ("SK210", ~finite),
+            ("SK213", finite & (shear > lim)),
+            ("SK214", finite & (det < 0)),
+        ):
             for k, more in _onsets(sub, bad.any(axis=0) & ~bad_rest):
                 node = int(sub.nodes[k])
                 ts = np.flatnonzero(bad[:, k])
@@ -244,7 +269,9 @@ def _check_animations(ctx: Ctx, sub: Subset, bad_rest: np.ndarray) -> None:
                 entry[3] += 1
                 if score > entry[0]:
                     entry[:3] = [score, f"/animations/{a}", fields]
-    for (code, node), (_, ptr, fields, clips) in sorted(worst.items(), key=lambda kv: (int(kv[1][1].split("/")[2]), kv[0])):
+    for (code, node), (_, ptr, fields, clips) in sorted(
+        worst.items(), key=lambda kv: (int(kv[1][1].split("/")[2]), kv[0])
+    ):
         if clips > 1:
             fields["when"] += f" (worst of {clips} clips)"
         if code == "SK213":
@@ -293,8 +320,14 @@ def _similarities(ctx: Ctx, sub: Subset, trs, lim: float) -> bool:
         eps = (1.0 + delta) ** levels - 1.0
         if not eps < 0.5 or (2 * eps + eps * eps) / (1 - eps) ** 2 + levels * ROUNDING > 0.5 * lim:
             return False
-        if levels * max(float(np.abs(np.log2(lo)).max(initial=0.0)), float(np.abs(np.log2(hi)).max(initial=0.0))) \
-                > SCALE_RANGE:
+        if (
+            levels
+            * max(
+                float(np.abs(np.log2(lo)).max(initial=0.0)),
+                float(np.abs(np.log2(hi)).max(initial=0.0)),
+            )
+            > SCALE_RANGE
+        ):
             return False
         return bool(np.abs(np.concatenate(moves)).max(initial=0.0) <= TRANSLATION_RANGE)
 
@@ -316,7 +349,9 @@ def _animated_world(ctx: Ctx, sub: Subset, trs, times: np.ndarray) -> np.ndarray
                 rotations[int(sub.flat[tr.node])] = v
             else:
                 dest[tr.path][:, sub.flat[tr.node]] = v
-        if rotations:  # made unit in one call (row by row, the same numbers as one call per channel)
+        if (
+            rotations
+        ):  # made unit in one call (row by row, the same numbers as one call per channel)
             r[:, list(rotations)] = unit_quaternions(np.stack(list(rotations.values()), axis=1))
         local = np.empty((f, m, 4, 4))
         transforms.compose_into(local, np.arange(m), t, r, s)

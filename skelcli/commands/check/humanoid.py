@@ -6,6 +6,7 @@ with ``check --humanoid`` / ``--map``, on any rig (automatic map). The T-pose ru
 avatar (VRMC_vrm or VRM); a game rig or a clip has no T-pose to keep. Every finding points at
 the bone's entry in the file's map, else at the bone's node.
 """
+
 from __future__ import annotations
 
 import math
@@ -17,18 +18,39 @@ from ...model.humanoid import tpose, vrm
 from ...model.humanoid.bones import BONE_NAMES, REQUIRED, ancestor_bone
 from .context import Ctx
 
-PROBLEM_CODES = {vrm.UNKNOWN_BONE: "SK701", vrm.BAD_NODE: "SK702", vrm.DUPLICATE_BONE: "SK703",
-                 vrm.SHARED_NODE: "SK704", vrm.BAD_TYPE: "SK705", vrm.MISSING_HUMANOID: "SK705",
-                 vrm.UNDECLARED: "SK710", vrm.IGNORED_SOURCE: "SK711",
-                 tpose.MISSING_REQUIRED: "SK706", tpose.NOT_DESCENDANT: "SK707", tpose.CYCLE: "SK707",
-                 tpose.MISSING_PARENT: "SK708"}
+PROBLEM_CODES = {
+    vrm.UNKNOWN_BONE: "SK701",
+    vrm.BAD_NODE: "SK702",
+    vrm.DUPLICATE_BONE: "SK703",
+    vrm.SHARED_NODE: "SK704",
+    vrm.BAD_TYPE: "SK705",
+    vrm.MISSING_HUMANOID: "SK705",
+    vrm.UNDECLARED: "SK710",
+    vrm.IGNORED_SOURCE: "SK711",
+    tpose.MISSING_REQUIRED: "SK706",
+    tpose.NOT_DESCENDANT: "SK707",
+    tpose.CYCLE: "SK707",
+    tpose.MISSING_PARENT: "SK708",
+}
 
 # measure name -> rule; the limits are the registry's (tpose.py's defaults, tested equal), so a
 # per-rule threshold in the configuration (`thresholds = {SK724 = 45}` accepts an A-pose) or
 # --tolerance replaces them
-TPOSE = {"facing": "SK720", "leg-tilt": "SK722", "torso-tilt": "SK723", "arm-tilt": "SK724", "palm-tilt": "SK725"}
-_NEXT = {"UpperLeg": "LowerLeg", "LowerLeg": "Foot", "UpperArm": "LowerArm", "LowerArm": "Hand",
-         "Foot": "Toes", "Shoulder": "UpperArm"}
+TPOSE = {
+    "facing": "SK720",
+    "leg-tilt": "SK722",
+    "torso-tilt": "SK723",
+    "arm-tilt": "SK724",
+    "palm-tilt": "SK725",
+}
+_NEXT = {
+    "UpperLeg": "LowerLeg",
+    "LowerLeg": "Foot",
+    "UpperArm": "LowerArm",
+    "LowerArm": "Hand",
+    "Foot": "Toes",
+    "Shoulder": "UpperArm",
+}
 # Left/right reach of a limb: modellers place joints by hand (the Quaternius robot's elbows sit
 # 14 % apart) but a limb reaching 5 % (SK730's limit) further than its twin is a defect (a leg
 # 5 cm longer).
@@ -62,13 +84,23 @@ def check_humanoid(ctx: Ctx) -> None:
         _problem(ctx, p, names)
     missing = [b for b in BONE_NAMES if b in REQUIRED and b not in bones]
     if missing and automatic:
-        ctx.add("SK706", "", severity="info", bones=_bones(missing),
-                why=" by the automatic map (the rig is not a complete VRM humanoid)")
+        ctx.add(
+            "SK706",
+            "",
+            severity="info",
+            bones=_bones(missing),
+            why=" by the automatic map (the rig is not a complete VRM humanoid)",
+        )
     else:
         for b in missing:
             ctx.add("SK706", root, bones=_bones([b]), why="")
     _scales(ctx, bones, pointers)
-    _pose(ctx, bones, pointers, avatar=own.source if own is not None and own.source != "VRMC_vrm_animation" else None)
+    _pose(
+        ctx,
+        bones,
+        pointers,
+        avatar=own.source if own is not None and own.source != "VRMC_vrm_animation" else None,
+    )
 
 
 def _bones(names: list[str]) -> str:
@@ -107,8 +139,13 @@ def _scales(ctx: Ctx, bones: dict[str, int], pointers: dict[str, str]) -> None:
     s = ctx.rest.s
     for b, n in bones.items():
         if 0 <= n < len(s) and not (s[n] > 0).all():
-            ctx.add("SK709", pointers[b], bone=b, node=ctx.label(n),
-                    scale="[" + ", ".join(f"{x:.6g}" for x in s[n]) + "]")
+            ctx.add(
+                "SK709",
+                pointers[b],
+                bone=b,
+                node=ctx.label(n),
+                scale="[" + ", ".join(f"{x:.6g}" for x in s[n]) + "]",
+            )
 
 
 def _worlds(ctx: Ctx, nodes: list[int]) -> tuple[dict[int, int], np.ndarray]:
@@ -143,10 +180,19 @@ def _pose(ctx: Ctx, bones: dict[str, int], pointers: dict[str, str], avatar: str
                     fields["axis"] = "−Z (VRM 0.x)" if version == "0.x" else "+Z"
                 ctx.add_sized(code, pointers[m.bone], disp, height, bone=m.bone, **fields)
         elif m.name == "ground-offset" and avatar is not None and abs(m.value) > ctx.limit("SK721"):
-            ctx.add_sized("SK721", pointers[m.bone], abs(m.value) * height, height, bone=m.bone,
-                          y=m.value * height)
-        elif m.name == "mirror-side" and m.value < -ctx.limit("SK731") and (
-                avatar is not None or ("leftToes" in pos and "rightToes" in pos)):
+            ctx.add_sized(
+                "SK721",
+                pointers[m.bone],
+                abs(m.value) * height,
+                height,
+                bone=m.bone,
+                y=m.value * height,
+            )
+        elif (
+            m.name == "mirror-side"
+            and m.value < -ctx.limit("SK731")
+            and (avatar is not None or ("leftToes" in pos and "rightToes" in pos))
+        ):
             # the body's left needs a facing: the VRM version's, else where the toes point
             ctx.add_sized("SK731", pointers[m.bone], -m.value * height, height, bone=m.bone)
     for limb in LIMBS:
@@ -154,8 +200,17 @@ def _pose(ctx: Ctx, bones: dict[str, int], pointers: dict[str, str], avatar: str
         if r is not None and abs(math.log(r[0] / r[1])) > math.log1p(ctx.limit("SK730")):
             k = 0 if r[0] > r[1] else 1
             bone = r[2][k]
-            ctx.add_sized("SK730", pointers[bone], abs(r[0] - r[1]), height, bone=bone, end=r[3][k],
-                          root=r[4], ratio=r[k] / r[1 - k], twin=r[2][1 - k])
+            ctx.add_sized(
+                "SK730",
+                pointers[bone],
+                abs(r[0] - r[1]),
+                height,
+                bone=bone,
+                end=r[3][k],
+                root=r[4],
+                ratio=r[k] / r[1 - k],
+                twin=r[2][1 - k],
+            )
 
 
 def _reach(pos: dict[str, np.ndarray], limb: tuple[str, ...]):
@@ -180,13 +235,13 @@ def _length(pos: dict[str, np.ndarray], m: tpose.Measure, limb: bool = False) ->
     if m.name == "facing":
         chain = [x for x in ("hips", "head") if x in pos]
     elif b in _TORSO:
-        later = [x for x in _TORSO[_TORSO.index(b) + 1:] if x in pos]
+        later = [x for x in _TORSO[_TORSO.index(b) + 1 :] if x in pos]
         chain = [b] + later[:1]
     else:
         side, part = ("left", b[4:]) if b.startswith("left") else ("right", b[5:])
         chain = [b]
-        while chain[-1][len(side):] in _NEXT and (limb or len(chain) < 2):
-            nxt = side + _NEXT[chain[-1][len(side):]]
+        while chain[-1][len(side) :] in _NEXT and (limb or len(chain) < 2):
+            nxt = side + _NEXT[chain[-1][len(side) :]]
             if nxt not in pos or (limb and nxt.endswith("Toes")):
                 break
             chain.append(nxt)

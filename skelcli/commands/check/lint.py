@@ -1,4 +1,5 @@
 """Run every rule family over one file; never raises."""
+
 from __future__ import annotations
 
 from typing import Callable
@@ -7,6 +8,7 @@ from typing import Callable
 from ...file.document import Document
 from ...file.fp import quiet
 from ...errors import AssetError
+
 # What every check reads on its first file (a node graph, accessor data), imported here rather
 # than lazily: the parent imports this module before forking the --jobs workers
 # (runner.check_files), so they inherit both modules instead of each importing them (≈ 12 ms
@@ -18,8 +20,14 @@ from .context import Ctx
 from .findings import Finding, Options
 
 Family = tuple[str, Callable[[Ctx], None]]
-FAMILIES: tuple[Family, ...] = (structure.FAMILIES + frames.FAMILIES + skins.FAMILIES + meshes.FAMILIES
-                                + animations.FAMILIES + humanoid.FAMILIES)
+FAMILIES: tuple[Family, ...] = (
+    structure.FAMILIES
+    + frames.FAMILIES
+    + skins.FAMILIES
+    + meshes.FAMILIES
+    + animations.FAMILIES
+    + humanoid.FAMILIES
+)
 
 
 def lint_file(path: str, opts: Options | None = None) -> list[Finding]:

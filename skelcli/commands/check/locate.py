@@ -1,4 +1,5 @@
 """Source positions of JSON pointers (SARIF regions, GitHub/GitLab lines): one regex token pass per file."""
+
 from __future__ import annotations
 
 import struct
@@ -39,7 +40,7 @@ def _locate(path: str, pointers: set[str], glb_ok: bool = True) -> Located | Non
     glb = len(data) >= 20 and data[:4] == b"glTF"
     if glb:
         n = struct.unpack_from("<I", data, 12)[0]
-        text = data[20:20 + n].decode("latin-1")
+        text = data[20 : 20 + n].decode("latin-1")
     else:
         text = data.decode("utf-8", errors="replace")
     try:
@@ -58,8 +59,12 @@ def regions(path: str, pointers: set[str]) -> dict[str, dict]:
     if glb:
         whole = {"byteOffset": 0, "byteLength": glb}
     else:
-        whole = {"startLine": 1, "startColumn": 1, "endLine": text.count("\n") + 1,
-                 "endColumn": len(text) - text.rfind("\n")}
+        whole = {
+            "startLine": 1,
+            "startColumn": 1,
+            "endLine": text.count("\n") + 1,
+            "endColumn": len(text) - text.rfind("\n"),
+        }
     out = {}
     for p in pointers:
         if p not in found or p == "":

@@ -10,6 +10,7 @@ on those joints; a joint without such vertices uses its children's positions. Th
 reported in model units and as a fraction of the skeleton's extent (the largest side of the
 bounding box of the skin's rest joint positions, or of its skinned mesh if larger).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -37,7 +38,9 @@ def blend(mats: np.ndarray, p: np.ndarray, idx: np.ndarray, w: np.ndarray) -> np
 def _scaled(b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(b / its largest |entry|, that scale): finite, unit-sized input for the SVD (zeros where
     ``b`` is not finite), so huge or tiny frames neither overflow nor fail to converge."""
-    b = np.where(np.isfinite(b).all(axis=(-2, -1))[..., None, None], np.asarray(b, dtype=np.float64), 0.0)
+    b = np.where(
+        np.isfinite(b).all(axis=(-2, -1))[..., None, None], np.asarray(b, dtype=np.float64), 0.0
+    )
     big = np.abs(b).max(axis=(-2, -1), keepdims=True)
     big = np.where(big > 0, big, 1.0)
     return b / big, big
@@ -66,7 +69,11 @@ def spread(b: np.ndarray) -> np.ndarray:
 def _widen(a: np.ndarray, width: int, fill) -> np.ndarray:
     """(V, C) influences padded with ``fill`` to ``width`` columns (np.pad, which is slow for
     small arrays, only where a primitive has fewer joint sets than the widest)."""
-    return a if a.shape[1] == width else np.pad(a, ((0, 0), (0, width - a.shape[1])), constant_values=fill)
+    return (
+        a
+        if a.shape[1] == width
+        else np.pad(a, ((0, 0), (0, width - a.shape[1])), constant_values=fill)
+    )
 
 
 class SkinMesh:
@@ -126,9 +133,15 @@ class Geometry:
 
     def _read_mesh(self, s: int) -> SkinMesh | None:
         ctx = self.ctx
-        meshes = sorted({m for node in ctx.arr("nodes") if isinstance(node, dict)
-                         and ctx.ref(node.get("skin"), "skins") == s
-                         and (m := ctx.ref(node.get("mesh"), "meshes")) is not None})
+        meshes = sorted(
+            {
+                m
+                for node in ctx.arr("nodes")
+                if isinstance(node, dict)
+                and ctx.ref(node.get("skin"), "skins") == s
+                and (m := ctx.ref(node.get("mesh"), "meshes")) is not None
+            }
+        )
         ps, idxs, ws = [], [], []
         for m in meshes:
             for _, _, attrs in primitives(ctx, m):
@@ -166,7 +179,11 @@ class Geometry:
         out = np.broadcast_to(np.eye(4), (len(joints), 4, 4)).copy()
         acc = ctx.ref(ctx.item("skins", s).get("inverseBindMatrices"), "accessors")
         info = ctx.accessor(acc)
-        ibm = ctx.read(acc) if info is not None and info.type == "MAT4" and info.ctype == 5126 else None
+        ibm = (
+            ctx.read(acc)
+            if info is not None and info.type == "MAT4" and info.ctype == 5126
+            else None
+        )
         ks = [k for k, j in enumerate(joints) if j is not None]
         if not ks:
             return out
@@ -207,8 +224,13 @@ class Geometry:
                 if sm is None:
                     continue
                 joints = ctx.skin_joints(s)
-                member = np.array([j is not None and (below[self.sub.flat[j]] if subtree else j == node)
-                                   for j in joints], dtype=bool)
+                member = np.array(
+                    [
+                        j is not None and (below[self.sub.flat[j]] if subtree else j == node)
+                        for j in joints
+                    ],
+                    dtype=bool,
+                )
                 wv = np.where(member[sm.idx], sm.w, 0.0).sum(axis=1)
                 sel = wv > 0
                 if sel.any():

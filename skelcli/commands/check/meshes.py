@@ -1,4 +1,5 @@
 """Skinned mesh nodes and vertex skin data (JOINTS_n / WEIGHTS_n)."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -39,8 +40,11 @@ def check_nodes(ctx: Ctx) -> None:
             ctx.add("SK404", p, node=label, skin=s, mesh=m)
             continue
         # skinning ignores these transforms: they matter when the mesh does not sit on its skeleton
-        loud = {"severity": "warning", "why": "; the bind pose differs from the rest pose too (SK305)"} \
-            if s in ctx.bind_mismatch else {"why": ""}
+        loud = (
+            {"severity": "warning", "why": "; the bind pose differs from the rest pose too (SK305)"}
+            if s in ctx.bind_mismatch
+            else {"why": ""}
+        )
         if not _identity(ctx, n):
             ctx.add("SK401", p, node=label, **loud)
         parent = int(g.parent[n])
@@ -92,7 +96,7 @@ def _check_prim(ctx: Ctx, ap: str, attrs: dict, skin) -> None:
         ws.append(wd)
     if not js:
         return
-    sets = sets[:len(js)]
+    sets = sets[: len(js)]
     joints, weights = np.concatenate(js, axis=1), np.concatenate(ws, axis=1)
     live = weights != 0
     valid = live.copy()
@@ -100,22 +104,46 @@ def _check_prim(ctx: Ctx, ap: str, attrs: dict, skin) -> None:
         s, nj = skin
         oob = joints >= nj
         for n, j, _ in sets:
-            _first(ctx, "SK501", f"{ap}/JOINTS_{n}", oob[:, 4 * n:4 * n + 4], joints[:, 4 * n:4 * n + 4],
-                   skin=s, joints=nj)
+            _first(
+                ctx,
+                "SK501",
+                f"{ap}/JOINTS_{n}",
+                oob[:, 4 * n : 4 * n + 4],
+                joints[:, 4 * n : 4 * n + 4],
+                skin=s,
+                joints=nj,
+            )
         valid &= ~oob
     dup = _duplicates(joints, live)
     for n, j, _ in sets:
-        _first(ctx, "SK502", f"{ap}/JOINTS_{n}", dup[:, 4 * n:4 * n + 4], joints[:, 4 * n:4 * n + 4])
+        _first(
+            ctx,
+            "SK502",
+            f"{ap}/JOINTS_{n}",
+            dup[:, 4 * n : 4 * n + 4],
+            joints[:, 4 * n : 4 * n + 4],
+        )
     neg = weights < 0
     for n, _, w in sets:
-        _first(ctx, "SK504", f"{ap}/WEIGHTS_{n}", neg[:, 4 * n:4 * n + 4], weights[:, 4 * n:4 * n + 4])
+        _first(
+            ctx,
+            "SK504",
+            f"{ap}/WEIGHTS_{n}",
+            neg[:, 4 * n : 4 * n + 4],
+            weights[:, 4 * n : 4 * n + 4],
+        )
     valid &= ~dup & ~neg
     total = np.where(valid, weights, 0.0).sum(axis=1)
     bad = np.flatnonzero(~(np.abs(total - 1.0) <= _weight_tolerance(ctx, sets, weights.shape[1])))
     if bad.size:
         for n, _, _ in sets:
-            ctx.add("SK503", f"{ap}/WEIGHTS_{n}", vertex=int(bad[0]), value=float(total[bad[0]]),
-                    more=_more(bad.size - 1))
+            ctx.add(
+                "SK503",
+                f"{ap}/WEIGHTS_{n}",
+                vertex=int(bad[0]),
+                value=float(total[bad[0]]),
+                more=_more(bad.size - 1),
+            )
     if len(sets) > 1:
         many = int(live[:, 4:].any(axis=1).sum())
         if many:
@@ -137,7 +165,7 @@ def _duplicates(joints: np.ndarray, live: np.ndarray) -> np.ndarray:
     """True where a weighted joint already appeared (weighted) earlier in the vertex."""
     dup = np.zeros(joints.shape, dtype=bool)
     for c in range(1, joints.shape[1]):
-        same = (joints[:, :c] == joints[:, c:c + 1]) & live[:, :c]
+        same = (joints[:, :c] == joints[:, c : c + 1]) & live[:, :c]
         dup[:, c] = same.any(axis=1) & live[:, c]
     return dup
 
@@ -148,8 +176,14 @@ def _first(ctx: Ctx, code: str, ptr: str, mask: np.ndarray, values: np.ndarray, 
         v = int(rows[0])
         c = int(np.flatnonzero(mask[v])[0])
         val = values[v, c]
-        ctx.add(code, ptr, vertex=v, value=val.item() if hasattr(val, "item") else val,
-                more=_more(rows.size - 1), **fields)
+        ctx.add(
+            code,
+            ptr,
+            vertex=v,
+            value=val.item() if hasattr(val, "item") else val,
+            more=_more(rows.size - 1),
+            **fields,
+        )
 
 
 FAMILIES = (("skinned-nodes", check_nodes), ("vertex-skin-data", check_vertices))

@@ -10,6 +10,7 @@ that package (its contexts, shared ctypes, heap and connections) costs ≈ 17 ms
 kernel releases when its holder dies, so a child that crashes cannot block the others; a file
 it took and never answered is linted here.
 """
+
 from __future__ import annotations
 
 import fcntl
@@ -117,9 +118,9 @@ def _receive(r: int, done: dict) -> None:
                 size = HEADER.unpack_from(buf)[0]
                 if len(buf) < HEADER.size + size:
                     break
-                i, answer = pickle.loads(buf[HEADER.size:HEADER.size + size])
+                i, answer = pickle.loads(buf[HEADER.size : HEADER.size + size])
                 done[i] = answer  # one dict store: atomic under the interpreter lock
-                del buf[:HEADER.size + size]
+                del buf[: HEADER.size + size]
     finally:
         os.close(r)
 
@@ -129,7 +130,9 @@ def _child(work: list, run: Callable, counter: Counter, w: int) -> None:
     parent's buffers and handlers are not this process's to run)."""
     code = 0
     try:
-        signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's: it stops the children
+        signal.signal(
+            signal.SIGINT, signal.SIG_IGN
+        )  # Ctrl-C is the parent's: it stops the children
         while (i := counter.take()) < len(work):
             data = pickle.dumps((i, run(work[i])), protocol=pickle.HIGHEST_PROTOCOL)
             _write_all(w, HEADER.pack(len(data)) + data)
@@ -142,7 +145,7 @@ def _child(work: list, run: Callable, counter: Counter, w: int) -> None:
 def _write_all(fd: int, data: bytes) -> None:
     view = memoryview(data)
     while view:
-        view = view[os.write(fd, view):]
+        view = view[os.write(fd, view) :]
 
 
 def _stop(pid: int) -> None:

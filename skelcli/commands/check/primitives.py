@@ -1,5 +1,6 @@
 """The mesh primitives rules and sizes read: attributes per primitive, complete JOINTS_n /
 WEIGHTS_n pairs (meshes' rules and magnitude's skinned vertices share these)."""
+
 from __future__ import annotations
 
 from .context import Ctx
@@ -17,9 +18,18 @@ def joint_sets(ctx: Ctx, attrs: dict) -> list[tuple[int, int, int]]:
     out = []
     n = 0
     while f"JOINTS_{n}" in attrs and f"WEIGHTS_{n}" in attrs:
-        j, w = ctx.ref(attrs[f"JOINTS_{n}"], "accessors"), ctx.ref(attrs[f"WEIGHTS_{n}"], "accessors")
+        j, w = (
+            ctx.ref(attrs[f"JOINTS_{n}"], "accessors"),
+            ctx.ref(attrs[f"WEIGHTS_{n}"], "accessors"),
+        )
         ji, wi = ctx.accessor(j), ctx.accessor(w)
-        if ji is None or wi is None or ji.type != "VEC4" or wi.type != "VEC4" or ji.count != wi.count:
+        if (
+            ji is None
+            or wi is None
+            or ji.type != "VEC4"
+            or wi.type != "VEC4"
+            or ji.count != wi.count
+        ):
             break
         out.append((n, j, w))
         n += 1

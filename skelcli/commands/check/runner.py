@@ -1,4 +1,5 @@
 """File discovery, sharding, parallel checking and filtering for ``skelcli check``."""
+
 from __future__ import annotations
 
 import glob
@@ -41,8 +42,13 @@ def _expand(p: str) -> list[str]:
     if glob.has_magic(p):
         out = []
         for h in glob.glob(p, recursive=True):
-            out.extend(_walk(h) if os.path.isdir(h) else [h] if h.lower().endswith(EXTENSIONS)
-                       and not _special(h) else [])
+            out.extend(
+                _walk(h)
+                if os.path.isdir(h)
+                else [h]
+                if h.lower().endswith(EXTENSIONS) and not _special(h)
+                else []
+            )
         return out
     return []
 
@@ -67,7 +73,9 @@ def _walk(d: str) -> list[str]:
                 if not e.is_symlink():
                     todo.append(e.path)
             elif e.name.lower().endswith(EXTENSIONS):
-                special = _special(e.path) if e.is_symlink() else not e.is_file(follow_symlinks=False)
+                special = (
+                    _special(e.path) if e.is_symlink() else not e.is_file(follow_symlinks=False)
+                )
                 if not special:
                     out.append(e.path)
     return out
@@ -101,12 +109,19 @@ def shard(files: list[str], spec: tuple[int, int] | None) -> list[str]:
     if spec is None:
         return files
     k, n = spec
-    return files[k - 1::n]
+    return files[k - 1 :: n]
 
 
 def options(s: Settings, allow_outside: bool = False) -> Options:
-    return Options(tolerance=s.tolerance, thresholds=dict(s.thresholds), max_joints=s.max_joints,
-                   max_depth=s.max_depth, allow_outside=allow_outside, humanoid=s.humanoid, map_file=s.map_file)
+    return Options(
+        tolerance=s.tolerance,
+        thresholds=dict(s.thresholds),
+        max_joints=s.max_joints,
+        max_depth=s.max_depth,
+        allow_outside=allow_outside,
+        humanoid=s.humanoid,
+        map_file=s.map_file,
+    )
 
 
 def _work(args: tuple[str, Options, bool]) -> tuple[list[Finding], str | None, list | None]:
@@ -128,8 +143,14 @@ def _work(args: tuple[str, Options, bool]) -> tuple[list[Finding], str | None, l
         return [_finding("SK000", "", detail=f"check failed: {type(e).__name__}: {e}")], None, None
 
 
-def check_files(files: list[str], s: Settings, jobs: int | None = None, allow_outside: bool = False,
-                progress: bool | None = None, cache: "Cache | None" = None) -> list[FileResult]:
+def check_files(
+    files: list[str],
+    s: Settings,
+    jobs: int | None = None,
+    allow_outside: bool = False,
+    progress: bool | None = None,
+    cache: "Cache | None" = None,
+) -> list[FileResult]:
     """Check ``files`` (in order) and apply the settings' filters and severities. With a
     ``cache`` (see cache.py), files whose entry holds are not linted again, and the others'
     findings are stored."""
@@ -206,4 +227,3 @@ class _Progress:
     def done(self) -> None:
         sys.stderr.write("\r" + " " * (self.width + 30) + "\r")
         sys.stderr.flush()
-

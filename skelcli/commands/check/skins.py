@@ -1,4 +1,5 @@
 """Skin rules: joint sets, common root, skeleton, scenes, inverse bind matrices, bind pose."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -12,8 +13,14 @@ from .context import Ctx
 from .frames import measures
 from .magnitude import blend, geometry, similarity_error
 
-CTYPE_NAMES = {5120: "BYTE", 5121: "UNSIGNED_BYTE", 5122: "SHORT", 5123: "UNSIGNED_SHORT",
-               5125: "UNSIGNED_INT", 5126: "FLOAT"}
+CTYPE_NAMES = {
+    5120: "BYTE",
+    5121: "UNSIGNED_BYTE",
+    5122: "SHORT",
+    5123: "UNSIGNED_SHORT",
+    5125: "UNSIGNED_INT",
+    5126: "FLOAT",
+}
 
 
 def _skins(ctx: Ctx):
@@ -52,7 +59,13 @@ def check_joints(ctx: Ctx) -> None:
             if j is None:
                 continue
             if j in first:
-                ctx.add("SK308", f"{p}/joints/{k}", skin=s, node=ctx.label(j), first=f"{p}/joints/{first[j]}")
+                ctx.add(
+                    "SK308",
+                    f"{p}/joints/{k}",
+                    skin=s,
+                    node=ctx.label(j),
+                    first=f"{p}/joints/{first[j]}",
+                )
             else:
                 first[j] = k
         valid = [j for j in joints if j is not None]
@@ -87,13 +100,28 @@ def _check_names(ctx: Ctx, s: int, p: str, joints: list[int | None]) -> None:
     where = lambda j: f"/nodes/{j}/name" if "name" in ctx.item("nodes", j) else f"/nodes/{j}"  # noqa: E731
     if unnamed:
         n = len(unnamed)
-        nodes = ", ".join(ctx.label(j) for j in unnamed[:3]) + (f" and {n - 3} more" if n > 3 else "")
-        ctx.add("SK313", where(unnamed[0]), n=n, s="s" if n > 1 else "", have="have" if n > 1 else "has",
-                skin=s, nodes=nodes)
+        nodes = ", ".join(ctx.label(j) for j in unnamed[:3]) + (
+            f" and {n - 3} more" if n > 3 else ""
+        )
+        ctx.add(
+            "SK313",
+            where(unnamed[0]),
+            n=n,
+            s="s" if n > 1 else "",
+            have="have" if n > 1 else "has",
+            skin=s,
+            nodes=nodes,
+        )
     if clashes:
         j, other = clashes[0]
-        ctx.add("SK314", where(j), node=ctx.label(j), skin=s, other=ctx.label(other),
-                more=f" (and {len(clashes) - 1} more)" if len(clashes) > 1 else "")
+        ctx.add(
+            "SK314",
+            where(j),
+            node=ctx.label(j),
+            skin=s,
+            other=ctx.label(other),
+            more=f" (and {len(clashes) - 1} more)" if len(clashes) > 1 else "",
+        )
 
 
 def check_scenes(ctx: Ctx) -> None:
@@ -155,7 +183,7 @@ def _check_ibm_data(ctx: Ctx, s: int, ptr: str, acc: int, joints: list[int | Non
     singular = [False] * n
     for k in np.flatnonzero(fin & ~bad_row).tolist():
         scale = max(big[k], 1e-300)
-        singular[k] = not abs(dets[k]) > 1e-9 * scale ** 3
+        singular[k] = not abs(dets[k]) > 1e-9 * scale**3
     for k in np.flatnonzero(~fin | bad_row | over | np.array(singular, dtype=bool)).tolist():
         j = joints[k]
         label = ctx.label(j) if j is not None else f"index {k}"
@@ -163,7 +191,9 @@ def _check_ibm_data(ctx: Ctx, s: int, ptr: str, acc: int, joints: list[int | Non
             ctx.add("SK302", ptr, k=k, node=label)
             continue
         if bad_row[k]:
-            ctx.add("SK301", ptr, k=k, node=label, row="[" + ", ".join(f"{x:g}" for x in m[k, 3]) + "]")
+            ctx.add(
+                "SK301", ptr, k=k, node=label, row="[" + ", ".join(f"{x:g}" for x in m[k, 3]) + "]"
+            )
             usable[k] = False
             continue
         if singular[k]:
@@ -174,8 +204,16 @@ def _check_ibm_data(ctx: Ctx, s: int, ptr: str, acc: int, joints: list[int | Non
     if sheared:
         disp, k, label = max(sheared, key=lambda x: (x[0], shear[x[1]]))
         n = len(sheared)
-        ctx.add_sized("SK304", ptr, disp, geometry(ctx).extent(s), k=k, node=label, value=float(shear[k]),
-                      more=f" (and {n - 1} more)" if n > 1 else "")
+        ctx.add_sized(
+            "SK304",
+            ptr,
+            disp,
+            geometry(ctx).extent(s),
+            k=k,
+            node=label,
+            value=float(shear[k]),
+            more=f" (and {n - 1} more)" if n > 1 else "",
+        )
     _check_bind_pose(ctx, s, ptr, m, usable, joints)
 
 
@@ -194,9 +232,16 @@ def _check_bind_pose(ctx: Ctx, s, ptr, ibm, usable, joints) -> None:
     or the global transform of the skinned mesh node (with or without its own local, which
     skinning ignores) for exporters that bind in that space."""
     sub, world = ctx.rest_world
-    wfin, flat, ok = np.isfinite(world).all(axis=(1, 2)).tolist(), sub.flat.tolist(), usable.tolist()
-    ks = [k for k in range(min(len(ibm), len(joints)))
-          if joints[k] is not None and ok[k] and wfin[flat[joints[k]]]]
+    wfin, flat, ok = (
+        np.isfinite(world).all(axis=(1, 2)).tolist(),
+        sub.flat.tolist(),
+        usable.tolist(),
+    )
+    ks = [
+        k
+        for k in range(min(len(ibm), len(joints)))
+        if joints[k] is not None and ok[k] and wfin[flat[joints[k]]]
+    ]
     if not ks:
         return
     w = world[[sub.flat[joints[k]] for k in ks]]
@@ -205,7 +250,9 @@ def _check_bind_pose(ctx: Ctx, s, ptr, ibm, usable, joints) -> None:
     best = None
     quantized = ctx.quantized_skin(s)
     for k, ref in enumerate(bind_spaces(ctx.reader, s)):
-        d = w @ ibk if k == 0 else inverse(ref) @ w @ ibk  # the first space is the scene's (identity)
+        d = (
+            w @ ibk if k == 0 else inverse(ref) @ w @ ibk
+        )  # the first space is the scene's (identity)
         res = _mismatch(ctx, d, size)
         if best is None or res[0].sum() < best[0].sum():
             best = res
@@ -218,14 +265,28 @@ def _check_bind_pose(ctx: Ctx, s, ptr, ibm, usable, joints) -> None:
     if bad.any():
         score = dt / size + np.radians(angle) + lin
         worst = int(np.argmax(np.where(bad, score, -1)))
-        rigid = bool((np.abs(d[:, :3, :3] - d[:1, :3, :3]).max() <= tol)
-                 and (np.abs(d[:, :3, 3] - d[:1, :3, 3]).max() <= tol * size))
-        kind = "the same offset for every joint: the mesh moves as a whole" if rigid else \
-            "differs between joints: the mesh deforms at rest"
+        rigid = bool(
+            (np.abs(d[:, :3, :3] - d[:1, :3, :3]).max() <= tol)
+            and (np.abs(d[:, :3, 3] - d[:1, :3, 3]).max() <= tol * size)
+        )
+        kind = (
+            "the same offset for every joint: the mesh moves as a whole"
+            if rigid
+            else "differs between joints: the mesh deforms at rest"
+        )
         ctx.bind_mismatch.add(s)
-        ctx.add_sized("SK305", ptr, _bind_size(ctx, s, ks, d, ibm), geometry(ctx).extent(s), n=int(bad.sum()),
-                      total=len(ks), node=ctx.label(joints[ks[worst]]), dt=float(dt[worst]),
-                      angle=float(angle[worst]), kind=kind)
+        ctx.add_sized(
+            "SK305",
+            ptr,
+            _bind_size(ctx, s, ks, d, ibm),
+            geometry(ctx).extent(s),
+            n=int(bad.sum()),
+            total=len(ks),
+            node=ctx.label(joints[ks[worst]]),
+            dt=float(dt[worst]),
+            angle=float(angle[worst]),
+            kind=kind,
+        )
 
 
 def _dequantization(ctx: Ctx, d: np.ndarray, size: float):
@@ -235,8 +296,11 @@ def _dequantization(ctx: Ctx, d: np.ndarray, size: float):
     dq = np.median(d, axis=0)
     b = dq[:3, :3]
     k = float(np.mean(np.diag(b)))
-    if not (k > 0 and np.abs(b - k * np.eye(3)).max() <= ctx.limit("SK305") * k
-            and np.abs(dq[3] - [0, 0, 0, 1]).max() <= ctx.limit("SK305")):
+    if not (
+        k > 0
+        and np.abs(b - k * np.eye(3)).max() <= ctx.limit("SK305") * k
+        and np.abs(dq[3] - [0, 0, 0, 1]).max() <= ctx.limit("SK305")
+    ):
         return _mismatch(ctx, d, size)
     return _mismatch(ctx, inverse(dq) @ d, size)
 
@@ -256,7 +320,9 @@ def _bind_size(ctx: Ctx, s: int, ks: list[int], d: np.ndarray, ibm: np.ndarray) 
             for i, k in enumerate(ks):
                 x, _ = geometry(ctx).cloud(joints[k], subtree=False)
                 q = np.c_[x, np.ones(len(x))] @ inverse(ibm[k]).T  # the children at bind
-                dist.append(np.linalg.norm((q @ (d[i] - np.eye(4)).T)[:, :3], axis=-1).max(initial=0.0))
+                dist.append(
+                    np.linalg.norm((q @ (d[i] - np.eye(4)).T)[:, :3], axis=-1).max(initial=0.0)
+                )
                 dist.append(np.linalg.norm(d[i, :3, 3]))  # the joint itself
             dist = np.array(dist)
     dist = np.asarray(dist)[np.isfinite(dist)]
@@ -289,9 +355,13 @@ def _mismatch_numpy(d: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     with quiet():
         dt = np.linalg.norm(d[:, :3, 3], axis=-1)
         b = d[:, :3, :3]
-        n = np.sqrt((b[:, 0] * b[:, 0] + b[:, 1] * b[:, 1]) + b[:, 2] * b[:, 2])  # column norms, linalg.norm's sums
+        n = np.sqrt(
+            (b[:, 0] * b[:, 0] + b[:, 1] * b[:, 1]) + b[:, 2] * b[:, 2]
+        )  # column norms, linalg.norm's sums
         diag = np.diagonal(b, axis1=-2, axis2=-1) / np.where(n > 0, n, 1.0)
-        cosang = np.minimum(np.maximum(((diag[:, 0] + diag[:, 1]) + diag[:, 2] - 1.0) / 2.0, -1.0), 1.0)
+        cosang = np.minimum(
+            np.maximum(((diag[:, 0] + diag[:, 1]) + diag[:, 2] - 1.0) / 2.0, -1.0), 1.0
+        )
         return dt, cosang, np.abs(b - EYE3).max(axis=(-2, -1))
 
 
@@ -327,9 +397,18 @@ def check_bones(ctx: Ctx) -> None:
             j, a = int(sub.nodes[k]), int(sub.nodes[near[k]])
             node = ctx.item("nodes", j)
             key = next((f"/{name}" for name in ("matrix", "translation") if name in node), "")
-            ctx.add("SK315", f"/nodes/{j}{key}", node=ctx.label(j), parent=ctx.label(a),
-                    more=f" (and {plural(len(zero) - 1, 'more joint')})" if len(zero) > 1 else "")
+            ctx.add(
+                "SK315",
+                f"/nodes/{j}{key}",
+                node=ctx.label(j),
+                parent=ctx.label(a),
+                more=f" (and {plural(len(zero) - 1, 'more joint')})" if len(zero) > 1 else "",
+            )
 
 
-FAMILIES = (("skin-joints", check_joints), ("skin-scenes", check_scenes), ("skin-ibm", check_ibm),
-            ("skin-bones", check_bones))
+FAMILIES = (
+    ("skin-joints", check_joints),
+    ("skin-scenes", check_scenes),
+    ("skin-ibm", check_ibm),
+    ("skin-bones", check_bones),
+)

@@ -1,4 +1,5 @@
 """Structure rules: references, JSON types, node graph, scenes, matrix+TRS, depth."""
+
 from __future__ import annotations
 
 from typing import Any, Iterator
@@ -8,8 +9,21 @@ from ...errors import AssetError
 from ...model.diagnostics import reference
 from .context import Ctx
 
-TOP_ARRAYS = ("accessors", "animations", "bufferViews", "buffers", "cameras", "images", "materials",
-              "meshes", "nodes", "samplers", "scenes", "skins", "textures")
+TOP_ARRAYS = (
+    "accessors",
+    "animations",
+    "bufferViews",
+    "buffers",
+    "cameras",
+    "images",
+    "materials",
+    "meshes",
+    "nodes",
+    "samplers",
+    "scenes",
+    "skins",
+    "textures",
+)
 
 
 def check_types(ctx: Ctx) -> None:
@@ -34,19 +48,30 @@ def check_types(ctx: Ctx) -> None:
             if not isinstance(prim, dict):
                 ctx.add("SK102", p, expected="an object", got=_show(prim))
             elif "attributes" in prim and not isinstance(prim["attributes"], dict):
-                ctx.add("SK102", f"{p}/attributes", expected="an object", got=_show(prim["attributes"]))
+                ctx.add(
+                    "SK102", f"{p}/attributes", expected="an object", got=_show(prim["attributes"])
+                )
     for a, anim in _objs(ctx, "animations"):
         for c, ch in enumerate(ctx.arr("channels", anim)):
             if isinstance(ch, dict) and "target" in ch and not isinstance(ch["target"], dict):
-                ctx.add("SK102", f"/animations/{a}/channels/{c}/target", expected="an object",
-                        got=_show(ch["target"]))
+                ctx.add(
+                    "SK102",
+                    f"/animations/{a}/channels/{c}/target",
+                    expected="an object",
+                    got=_show(ch["target"]),
+                )
     for i, node in _objs(ctx, "nodes"):  # transforms and children: the reader's diagnostics
         if "name" in node and not isinstance(node["name"], str):
             ctx.add("SK102", f"/nodes/{i}/name", expected="a string", got=_show(node["name"]))
 
 
-NESTED = (("scenes", "nodes", list), ("skins", "joints", list), ("meshes", "primitives", list),
-          ("animations", "channels", list), ("animations", "samplers", list))
+NESTED = (
+    ("scenes", "nodes", list),
+    ("skins", "joints", list),
+    ("meshes", "primitives", list),
+    ("animations", "channels", list),
+    ("animations", "samplers", list),
+)
 _WANT = {list: "an array", dict: "an object"}
 
 
@@ -87,7 +112,11 @@ def references(ctx: Ctx) -> Iterator[tuple[tuple, Any, Any]]:
             for t, target in enumerate(ctx.arr("targets", prim)):
                 if isinstance(target, dict):
                     for name, v in target.items():
-                        yield ("meshes", m, "primitives", k, "targets", t, str(name)), v, "accessors"
+                        yield (
+                            ("meshes", m, "primitives", k, "targets", t, str(name)),
+                            v,
+                            "accessors",
+                        )
             if "material" in prim:
                 yield ("meshes", m, "primitives", k, "material"), prim["material"], "materials"
     for a, anim in _objs(ctx, "animations"):
@@ -101,7 +130,11 @@ def references(ctx: Ctx) -> Iterator[tuple[tuple, Any, Any]]:
             if not isinstance(ch, dict):
                 continue
             if "sampler" in ch:
-                yield ("animations", a, "channels", c, "sampler"), ch["sampler"], ("samplers", nsamp)
+                yield (
+                    ("animations", a, "channels", c, "sampler"),
+                    ch["sampler"],
+                    ("samplers", nsamp),
+                )
             t = ch.get("target")
             if isinstance(t, dict) and "node" in t:
                 yield ("animations", a, "channels", c, "target", "node"), t["node"], "nodes"
@@ -113,7 +146,11 @@ def references(ctx: Ctx) -> Iterator[tuple[tuple, Any, Any]]:
             for part in ("indices", "values"):
                 sp = sparse.get(part)
                 if isinstance(sp, dict) and "bufferView" in sp:
-                    yield ("accessors", i, "sparse", part, "bufferView"), sp["bufferView"], "bufferViews"
+                    yield (
+                        ("accessors", i, "sparse", part, "bufferView"),
+                        sp["bufferView"],
+                        "bufferViews",
+                    )
     for i, tex in _objs(ctx, "textures"):
         for key, target in (("source", "images"), ("sampler", "samplers")):
             if key in tex:
@@ -180,7 +217,9 @@ def check_graph(ctx: Ctx) -> None:
         for k, v in enumerate(ctx.arr("nodes", scene)):
             n = ctx.ref(v, "nodes")
             if n is not None and g.listed[n] >= 0:
-                ctx.add("SK105", f"/scenes/{s}/nodes/{k}", node=ctx.label(n), parent=int(g.listed[n]))
+                ctx.add(
+                    "SK105", f"/scenes/{s}/nodes/{k}", node=ctx.label(n), parent=int(g.listed[n])
+                )
     for i, node in _objs(ctx, "nodes"):
         trs = [k for k in ("translation", "rotation", "scale") if k in node]
         if "matrix" in node and trs:
@@ -189,7 +228,13 @@ def check_graph(ctx: Ctx) -> None:
         deepest = int(g.depth.argmax())
         levels = int(g.depth[deepest]) + 1
         if levels > ctx.opts.max_depth:
-            ctx.add("SK107", f"/nodes/{deepest}", node=ctx.label(deepest), depth=levels, limit=ctx.opts.max_depth)
+            ctx.add(
+                "SK107",
+                f"/nodes/{deepest}",
+                node=ctx.label(deepest),
+                depth=levels,
+                limit=ctx.opts.max_depth,
+            )
 
 
 def check_uris(ctx: Ctx) -> None:
@@ -205,5 +250,9 @@ def check_uris(ctx: Ctx) -> None:
             ctx.add("SK108", ptr, detail=e.message)
 
 
-FAMILIES = (("types", check_types), ("references", check_references), ("graph", check_graph),
-            ("uris", check_uris))
+FAMILIES = (
+    ("types", check_types),
+    ("references", check_references),
+    ("graph", check_graph),
+    ("uris", check_uris),
+)

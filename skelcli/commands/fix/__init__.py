@@ -6,6 +6,7 @@
 May import: ``commands.check`` (what to repair), the model and file layers (``file.edit``
 writes), ``skelcli.output``.
 """
+
 from __future__ import annotations
 
 __all__ = ["plan", "Repair", "FIXES"]
@@ -14,5 +15,6 @@ __all__ = ["plan", "Repair", "FIXES"]
 def __getattr__(name: str):
     if name in __all__:
         from . import repairs
+
         return getattr(repairs, name)
     raise AttributeError(f"module 'skelcli.fix' has no attribute {name!r}")

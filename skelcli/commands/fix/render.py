@@ -1,4 +1,5 @@
 """The body of ``skelcli fix``: select the repairs, run them, report, write atomically."""
+
 from __future__ import annotations
 
 import os
@@ -21,13 +22,17 @@ def select_codes(select: tuple[str, ...], ignore: tuple[str, ...]) -> set[str]:
     return codes & set(FIXES)
 
 
-def report_text(model: str, repairs: list[Repair], out: IO[str], diff: bool, written: str | None) -> None:
+def report_text(
+    model: str, repairs: list[Repair], out: IO[str], diff: bool, written: str | None
+) -> None:
     """One line per repair that did something (with --diff its changes), refusals, then a summary."""
     n = 0
     for r in repairs:
         if r.changes:
             n += len(r.changes)
-            out.write(f"{model}: {r.code} {r.name}: {len(r.changes)} change{'s' * (len(r.changes) != 1)}\n")
+            out.write(
+                f"{model}: {r.code} {r.name}: {len(r.changes)} change{'s' * (len(r.changes) != 1)}\n"
+            )
             if diff:
                 for c in r.changes:
                     out.write(f"  {c.where}\n    - {c.before}\n    + {c.after}\n")
@@ -43,8 +48,20 @@ def report_text(model: str, repairs: list[Repair], out: IO[str], diff: bool, wri
         out.write(f"{n} change{'s' * (n != 1)} (nothing written).\n")
 
 
-def run_fix(model: str, *, select, ignore, dry_run: bool, diff: bool, output: str | None, in_place: bool,
-            recompute_ibm: bool, rest_from_bind: bool, allow_outside: bool, out: IO[str]) -> int:
+def run_fix(
+    model: str,
+    *,
+    select,
+    ignore,
+    dry_run: bool,
+    diff: bool,
+    output: str | None,
+    in_place: bool,
+    recompute_ibm: bool,
+    rest_from_bind: bool,
+    allow_outside: bool,
+    out: IO[str],
+) -> int:
     """Returns 0 when every selected repair was made (or nothing needed one), 1 when some were refused."""
     from .repairs import plan
     from ...model.loader import load
@@ -56,20 +73,27 @@ def run_fix(model: str, *, select, ignore, dry_run: bool, diff: bool, output: st
         raise UsageError("-o and --in-place exclude each other")
     writing = not (dry_run or diff)
     if writing and not (output or in_place):
-        raise UsageError("give -o OUT or --in-place (or --dry-run / --diff to only show the changes)")
+        raise UsageError(
+            "give -o OUT or --in-place (or --dry-run / --diff to only show the changes)"
+        )
     if output == "-":
         raise UsageError("-o -: fix writes a file (use --diff to see the changes)")
     asset = load(model, allow_outside=allow_outside)
     target = model if in_place else output
     if writing and not in_place and same_file(model, target):
         raise UsageError(f"{target}: -o names the input; use --in-place to overwrite it")
-    options = tuple(o for o, on in (("recompute-ibm", recompute_ibm), ("rest-from-bind", rest_from_bind)) if on)
+    options = tuple(
+        o for o, on in (("recompute-ibm", recompute_ibm), ("rest-from-bind", rest_from_bind)) if on
+    )
     ed, repairs = plan(asset, select_codes(select, ignore), options)
     refused = any(r.refused for r in repairs)
     changed = any(r.changes for r in repairs)
     if writing and not in_place and not changed and not refused:  # -o names a result: it exists
         _check_folder(asset, model, target)
-        with open(model, "rb") as f, atomic_output(target, binary=True, protect=(model,)) as out_file:
+        with (
+            open(model, "rb") as f,
+            atomic_output(target, binary=True, protect=(model,)) as out_file,
+        ):
             out_file.write(f.read())
     elif writing and changed:
         _check_folder(asset, model, target)
@@ -82,7 +106,13 @@ def run_fix(model: str, *, select, ignore, dry_run: bool, diff: bool, output: st
                 f.write(blob)
         with atomic_output(target, binary=True, protect=() if in_place else (model, *inputs)) as f:
             f.write(data)
-    report_text(model, repairs, out, diff, target if writing and (changed or not (in_place or refused)) else None)
+    report_text(
+        model,
+        repairs,
+        out,
+        diff,
+        target if writing and (changed or not (in_place or refused)) else None,
+    )
     return 1 if refused else 0
 
 
@@ -97,8 +127,12 @@ def _same_bytes(path: str, blob: bytes) -> bool:
 def _check_folder(asset, model: str, target: str) -> None:
     """A file with external files must stay next to them (its relative URIs would break)."""
     images = [i.get("uri") for i in asset.reader.array("images") if isinstance(i, dict)]
-    if not asset.input_files and not any(isinstance(u, str) and not u.startswith("data:") for u in images):
+    if not asset.input_files and not any(
+        isinstance(u, str) and not u.startswith("data:") for u in images
+    ):
         return
     if os.path.dirname(os.path.abspath(model)) != os.path.dirname(os.path.abspath(target)):
-        raise UsageError(f"{model} references external files by relative URI: write the fixed .gltf "
-                         "into the same folder (or use --in-place)")
+        raise UsageError(
+            f"{model} references external files by relative URI: write the fixed .gltf "
+            "into the same folder (or use --in-place)"
+        )

@@ -4,6 +4,7 @@ Each repair reads the document through the one reader (``skelcli.reader`` via th
 records its edits on an :class:`~skelcli.edit.Editor`; nothing is written here. A repair changes
 only what its rule flags, with the same tolerance ``check`` uses, so every other byte stays.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -58,7 +59,11 @@ def rest_rotations(asset: "Asset", ed: Editor, r: Repair) -> None:
     """Normalise non-unit node rotations (q / |q|)."""
     rest = asset.rest
     qlen = np.linalg.norm(rest.r, axis=-1)
-    bad = rest.has_rotation & ~rest.has_matrix & ~(np.abs(qlen - 1.0) <= max(limit("SK206"), UNIT_TOL))
+    bad = (
+        rest.has_rotation
+        & ~rest.has_matrix
+        & ~(np.abs(qlen - 1.0) <= max(limit("SK206"), UNIT_TOL))
+    )
     for i in np.flatnonzero(bad).tolist():
         ptr = f"/nodes/{i}/rotation"
         if qlen[i] == 0:
@@ -130,8 +135,10 @@ def rotation_keys(asset: "Asset", ed: Editor, r: Repair) -> None:
         bad = keys[~(np.abs(length - 1.0) <= tol)]
         zero = bad[np.linalg.norm(q[bad], axis=-1) == 0]
         if zero.size:
-            r.refused.append(f"/accessors/{acc}: {zero.size} zero quaternion key(s) (first element "
-                             f"{int(zero[0])}) cannot be normalised")
+            r.refused.append(
+                f"/accessors/{acc}: {zero.size} zero quaternion key(s) (first element "
+                f"{int(zero[0])}) cannot be normalised"
+            )
         bad = bad[np.linalg.norm(q[bad], axis=-1) > 0]
         if not bad.size:
             continue
@@ -140,8 +147,14 @@ def rotation_keys(asset: "Asset", ed: Editor, r: Repair) -> None:
         if not _write(ed, r, acc, new, bad):
             continue
         k = int(bad[0])
-        r.changes.append(Change(r.code, f"/accessors/{acc}", f"{bad.size} key(s) of {', '.join(samplers)}; "
-                                f"element {k} {_fmt(q[k])}", _fmt(_to_float(new[k], info))))
+        r.changes.append(
+            Change(
+                r.code,
+                f"/accessors/{acc}",
+                f"{bad.size} key(s) of {', '.join(samplers)}; element {k} {_fmt(q[k])}",
+                _fmt(_to_float(new[k], info)),
+            )
+        )
 
 
 def rotation_signs(asset: "Asset", ed: Editor, r: Repair) -> None:
@@ -178,9 +191,15 @@ def rotation_signs(asset: "Asset", ed: Editor, r: Repair) -> None:
             new[rows] = -np.maximum(raw[rows], -div)
         if not _write(ed, r, acc, new, rows):
             continue
-        r.changes.append(Change(r.code, f"/accessors/{acc}", f"{int(flip.sum())} key(s) of {', '.join(samplers)} "
-                                f"in the opposite hemisphere (first key {int(np.flatnonzero(flip)[0])})",
-                                "negated (the same rotations)"))
+        r.changes.append(
+            Change(
+                r.code,
+                f"/accessors/{acc}",
+                f"{int(flip.sum())} key(s) of {', '.join(samplers)} "
+                f"in the opposite hemisphere (first key {int(np.flatnonzero(flip)[0])})",
+                "negated (the same rotations)",
+            )
+        )
 
 
 # ------------------------------------------------------------------ SK503
@@ -200,14 +219,23 @@ def _weight_sets(asset: "Asset") -> list[tuple[str, list[tuple[int, int]], int |
             attrs = prim.get("attributes", {}) if isinstance(prim, dict) else {}
             sets, n = [], 0
             while isinstance(attrs, dict) and f"WEIGHTS_{n}" in attrs and f"JOINTS_{n}" in attrs:
-                j, w = rd.ref(attrs[f"JOINTS_{n}"], "accessors"), rd.ref(attrs[f"WEIGHTS_{n}"], "accessors")
+                j, w = (
+                    rd.ref(attrs[f"JOINTS_{n}"], "accessors"),
+                    rd.ref(attrs[f"WEIGHTS_{n}"], "accessors"),
+                )
                 if j is None or w is None:
                     break
                 sets.append((j, w))
                 n += 1
             if sets:
                 s = skin_of.get(m)
-                out.append((f"/meshes/{m}/primitives/{p}", sets, len(rd.skin_joints(s)) if s is not None else None))
+                out.append(
+                    (
+                        f"/meshes/{m}/primitives/{p}",
+                        sets,
+                        len(rd.skin_joints(s)) if s is not None else None,
+                    )
+                )
     return out
 
 
@@ -222,12 +250,16 @@ def skin_weights(asset: "Asset", ed: Editor, r: Repair) -> None:
         done.add(key)
         infos = [asset.reader.accessor(w) for _, w in sets]
         raws = [asset.reader.read(w, as_float=False) for _, w in sets]
-        raws = [None if x is None else ed.current(w, np.asarray(x)) for x, (_, w) in zip(raws, sets)]
+        raws = [
+            None if x is None else ed.current(w, np.asarray(x)) for x, (_, w) in zip(raws, sets)
+        ]
         joints = [asset.reader.read(j, as_float=False) for j, _ in sets]
         jinfos = [asset.reader.accessor(j) for j, _ in sets]
         if any(x is None for x in infos + jinfos + raws + joints):
             continue
-        if {i.type for i in infos + jinfos} != {"VEC4"} or len({i.count for i in infos + jinfos}) != 1:
+        if {i.type for i in infos + jinfos} != {"VEC4"} or len(
+            {i.count for i in infos + jinfos}
+        ) != 1:
             continue  # not VEC4 sets of one count: check reports the accessors, there is nothing to renormalise
         if len({(i.ctype, bool(i.normalized)) for i in infos}) != 1:
             r.refused.append(f"{prim}: weight sets of different component types")
@@ -241,7 +273,9 @@ def skin_weights(asset: "Asset", ed: Editor, r: Repair) -> None:
         if nj is not None:
             invalid |= live & (jd >= nj)
         for c in range(1, jd.shape[1]):
-            invalid[:, c] |= ((jd[:, :c] == jd[:, c:c + 1]) & live[:, :c]).any(axis=1) & live[:, c]
+            invalid[:, c] |= ((jd[:, :c] == jd[:, c : c + 1]) & live[:, :c]).any(axis=1) & live[
+                :, c
+            ]
         total = np.where(invalid, 0.0, w).sum(axis=1)
         ncomp = w.shape[1]
         tol = max(limit("SK503"), 2e-7 * ncomp)
@@ -250,8 +284,10 @@ def skin_weights(asset: "Asset", ed: Editor, r: Repair) -> None:
         bad = ~(np.abs(total - 1.0) <= tol)
         skip = bad & (invalid.any(axis=1) | (total <= 0))
         if skip.any():
-            r.refused.append(f"{prim}: {int(skip.sum())} vertices left as they are (no positive weight, or "
-                             "invalid influences: SK501/SK502/SK504 first)")
+            r.refused.append(
+                f"{prim}: {int(skip.sum())} vertices left as they are (no positive weight, or "
+                "invalid influences: SK501/SK502/SK504 first)"
+            )
         rows = np.flatnonzero(bad & ~skip)
         if not rows.size:
             continue
@@ -259,15 +295,21 @@ def skin_weights(asset: "Asset", ed: Editor, r: Repair) -> None:
         new[rows] = _normalised(w[rows], info)
         ok = True
         for k, (_, acc) in enumerate(sets):
-            part = new[:, 4 * k:4 * k + 4]
-            changed = rows[(part[rows] != raw[rows, 4 * k:4 * k + 4]).any(axis=1)]
+            part = new[:, 4 * k : 4 * k + 4]
+            changed = rows[(part[rows] != raw[rows, 4 * k : 4 * k + 4]).any(axis=1)]
             if changed.size:
                 ok &= _write(ed, r, acc, part, changed)
         if not ok:
             continue
         v = int(rows[0])
-        r.changes.append(Change(r.code, f"{prim}/attributes/WEIGHTS_0", f"{rows.size} vertices; vertex {v} sums to "
-                                f"{total[v]:.6g}", f"{_to_float(new[v], info).sum():.6g}"))
+        r.changes.append(
+            Change(
+                r.code,
+                f"{prim}/attributes/WEIGHTS_0",
+                f"{rows.size} vertices; vertex {v} sums to {total[v]:.6g}",
+                f"{_to_float(new[v], info).sum():.6g}",
+            )
+        )
 
 
 def _normalised(w: np.ndarray, info) -> np.ndarray:
@@ -281,7 +323,7 @@ def _normalised(w: np.ndarray, info) -> np.ndarray:
     short = top - q.sum(axis=1)
     order = np.argsort(-(scaled - q), axis=1, kind="stable")  # largest remainders first
     for i in range(len(q)):
-        q[i, order[i, :short[i]]] += 1
+        q[i, order[i, : short[i]]] += 1
     return q.astype(COMPONENTS[info.ctype][0])
 
 
@@ -309,14 +351,18 @@ def _mismatched_skins(asset: "Asset") -> set[int]:
     from ..check.lint import lint_file
 
     opts = Options(allow_outside=getattr(asset.doc, "allow_outside", False))
-    return {int(f.pointer.split("/")[2]) for f in lint_file(str(asset.doc.path), opts) if f.code == "SK305"}
+    return {
+        int(f.pointer.split("/")[2])
+        for f in lint_file(str(asset.doc.path), opts)
+        if f.code == "SK305"
+    }
 
 
 def _invertible(m: np.ndarray) -> np.ndarray:
     """Which (…, 4, 4) affine matrices have a well-conditioned inverse."""
     basis = m[..., :3, :3]
     scale = np.maximum(np.abs(basis).max(axis=(-2, -1)), 1e-300)
-    return np.isfinite(m).all(axis=(-2, -1)) & (np.abs(np.linalg.det(basis)) > 1e-9 * scale ** 3)
+    return np.isfinite(m).all(axis=(-2, -1)) & (np.abs(np.linalg.det(basis)) > 1e-9 * scale**3)
 
 
 def recompute_ibm(asset: "Asset", ed: Editor, r: Repair) -> None:
@@ -324,7 +370,9 @@ def recompute_ibm(asset: "Asset", ed: Editor, r: Repair) -> None:
     world = _worlds(asset, asset.rest.local)
     users: dict[int, int] = {}
     for s in range(asset.nskins):
-        acc = asset.reader.ref(asset.reader.item("skins", s).get("inverseBindMatrices"), "accessors")
+        acc = asset.reader.ref(
+            asset.reader.item("skins", s).get("inverseBindMatrices"), "accessors"
+        )
         if acc is not None:
             users[acc] = users.get(acc, 0) + 1
     flagged = _mismatched_skins(asset)
@@ -336,7 +384,9 @@ def recompute_ibm(asset: "Asset", ed: Editor, r: Repair) -> None:
         ok = _invertible(world[joints])
         if not ok.all():
             k = int(np.flatnonzero(~ok)[0])
-            r.refused.append(f"/skins/{s}: joint node {joints[k]}'s rest world is singular (zero scale): no inverse")
+            r.refused.append(
+                f"/skins/{s}: joint node {joints[k]}'s rest world is singular (zero scale): no inverse"
+            )
             continue
         new = np.linalg.inv(world[joints])
         new[:, 3] = [0, 0, 0, 1]
@@ -348,9 +398,16 @@ def recompute_ibm(asset: "Asset", ed: Editor, r: Repair) -> None:
         col_major = np.swapaxes(new, 1, 2).reshape(len(joints), 16).astype(np.float32)
         ptr = f"/skins/{s}/inverseBindMatrices"
         info = asset.reader.accessor(acc) if acc is not None else None
-        in_place = (info is not None and info.ctype == 5126 and info.type == "MAT4" and info.sparse is None
-                    and info.view is not None and info.count == len(joints) and users.get(acc) == 1
-                    and ed.writable(acc) is None)
+        in_place = (
+            info is not None
+            and info.ctype == 5126
+            and info.type == "MAT4"
+            and info.sparse is None
+            and info.view is not None
+            and info.count == len(joints)
+            and users.get(acc) == 1
+            and ed.writable(acc) is None
+        )
         if in_place:
             ed.write_accessor(acc, col_major, rows)
             where = f"/accessors/{acc}"
@@ -361,8 +418,15 @@ def recompute_ibm(asset: "Asset", ed: Editor, r: Repair) -> None:
             where = f"{ptr} -> new accessor {idx}"
             rows = np.arange(len(joints))
         k = int(rows[0])
-        r.changes.append(Change(r.code, where, f"{rows.size} of {len(joints)} matrices; joint {joints[k]} "
-                                f"translation {_fmt(old[k][:3, 3])}", _fmt(new[k][:3, 3])))
+        r.changes.append(
+            Change(
+                r.code,
+                where,
+                f"{rows.size} of {len(joints)} matrices; joint {joints[k]} "
+                f"translation {_fmt(old[k][:3, 3])}",
+                _fmt(new[k][:3, 3]),
+            )
+        )
 
 
 def rest_from_bind(asset: "Asset", ed: Editor, r: Repair) -> None:
@@ -379,10 +443,16 @@ def rest_from_bind(asset: "Asset", ed: Editor, r: Repair) -> None:
         _, ibm = _skin_ibm(asset, s)
         ok = _invertible(ibm)
         for k in np.flatnonzero(~ok).tolist():
-            r.refused.append(f"/skins/{s}/inverseBindMatrices: matrix {k} (node {joints[k]}) is singular (SK303)")
+            r.refused.append(
+                f"/skins/{s}/inverseBindMatrices: matrix {k} (node {joints[k]}) is singular (SK303)"
+            )
         for j, m in zip([j for j, g in zip(joints, ok) if g], np.linalg.inv(ibm[ok])):
-            if j in bind and np.abs(bind[j] - m).max() > TOL * max(1.0, float(np.abs(m[:3, 3]).max())):
-                r.refused.append(f"/nodes/{j}: two skins bind it at different places (kept the first)")
+            if j in bind and np.abs(bind[j] - m).max() > TOL * max(
+                1.0, float(np.abs(m[:3, 3]).max())
+            ):
+                r.refused.append(
+                    f"/nodes/{j}: two skins bind it at different places (kept the first)"
+                )
                 continue
             bind.setdefault(j, m)
     local = rest.local.copy()
@@ -405,11 +475,16 @@ def rest_from_bind(asset: "Asset", ed: Editor, r: Repair) -> None:
             continue
         t, q, sc = decompose(new)
         if np.abs(compose(t, q, sc) - new).max() > TOL * scale:
-            r.refused.append(f"{ptr}: its bind pose is not a TRS (shear) and the node has no matrix")
+            r.refused.append(
+                f"{ptr}: its bind pose is not a TRS (shear) and the node has no matrix"
+            )
             continue
         node = asset.reader.item("nodes", n)
-        for key, val, default in (("translation", t, [0, 0, 0]), ("rotation", q, [0, 0, 0, 1]),
-                                  ("scale", sc, [1, 1, 1])):
+        for key, val, default in (
+            ("translation", t, [0, 0, 0]),
+            ("rotation", q, [0, 0, 0, 1]),
+            ("scale", sc, [1, 1, 1]),
+        ):
             cur = np.asarray(node.get(key, default), dtype=np.float64)
             off = np.abs(cur - val).max()
             if key == "rotation":  # q and -q are the same rotation
@@ -421,7 +496,9 @@ def rest_from_bind(asset: "Asset", ed: Editor, r: Repair) -> None:
 
 
 # ------------------------------------------------------------------ SK308
-def _skin_primitives(asset: "Asset", s: int, r: Repair) -> list[tuple[str, list[tuple[int, int]]]] | None:
+def _skin_primitives(
+    asset: "Asset", s: int, r: Repair
+) -> list[tuple[str, list[tuple[int, int]]]] | None:
     """The (JOINTS_n, WEIGHTS_n) sets of the meshes skin ``s`` deforms; None (refused) where a mesh
     is also used without this skin (its joint indices mean another joint list there)."""
     rd = asset.reader
@@ -432,8 +509,10 @@ def _skin_primitives(asset: "Asset", s: int, r: Repair) -> list[tuple[str, list[
     mine = sorted(m for m, skins in uses.items() if s in skins)
     for m in mine:
         if uses[m] != {s}:
-            r.refused.append(f"/skins/{s}/joints: mesh {m} is also used without this skin: its joint "
-                             "indices cannot be renumbered for one skin only")
+            r.refused.append(
+                f"/skins/{s}/joints: mesh {m} is also used without this skin: its joint "
+                "indices cannot be renumbered for one skin only"
+            )
             return None
     out = []
     for prim, sets, _ in _weight_sets(asset):
@@ -482,7 +561,9 @@ def duplicate_joints(asset: "Asset", ed: Editor, r: Repair) -> None:
                     used = f"{prim}: vertex {v} is weighted to joint index {int(jd[v][hit[v]][0])}"
                 edits.append((j_acc, jd))
         if used:
-            r.refused.append(f"{ptr}: the repeat is used ({used}); removing it would change the skinning")
+            r.refused.append(
+                f"{ptr}: the repeat is used ({used}); removing it would change the skinning"
+            )
             continue
         why = next((w for w in (ed.writable(j) for j, _ in edits) if w), None)
         if why:
@@ -500,7 +581,9 @@ def duplicate_joints(asset: "Asset", ed: Editor, r: Repair) -> None:
                 ed.write_accessor(j_acc, new, rows)
         _drop_ibms(asset, ed, s, keep, r)
         ed.replace(ptr, [int(joints[k]) for k in keep])
-        r.changes.append(Change(r.code, ptr, str(list(joints)), str([int(joints[k]) for k in keep])))
+        r.changes.append(
+            Change(r.code, ptr, str(list(joints)), str([int(joints[k]) for k in keep]))
+        )
 
 
 def _drop_ibms(asset: "Asset", ed: Editor, s: int, keep: np.ndarray, r: Repair) -> None:
@@ -513,13 +596,21 @@ def _drop_ibms(asset: "Asset", ed: Editor, s: int, keep: np.ndarray, r: Repair) 
     ibm = asset.inverse_bind_matrices(s)[keep]
     col_major = np.swapaxes(ibm, 1, 2).reshape(len(keep), 16).astype(np.float32)
     info = asset.reader.accessor(acc)
-    shared = sum(asset.reader.ref(x.get("inverseBindMatrices"), "accessors") == acc
-                 for x in asset.reader.array("skins") if isinstance(x, dict)) > 1
+    shared = (
+        sum(
+            asset.reader.ref(x.get("inverseBindMatrices"), "accessors") == acc
+            for x in asset.reader.array("skins")
+            if isinstance(x, dict)
+        )
+        > 1
+    )
     if info is not None and info.ctype == 5126 and ed.writable(acc) is None and not shared:
         full = asset.reader.read(acc, as_float=True).reshape(info.count, 4, 4)
         raw = np.swapaxes(full, 1, 2).reshape(info.count, 16).astype(np.float32)
-        raw[:len(keep)] = col_major
-        rows = np.flatnonzero((raw != np.swapaxes(full, 1, 2).reshape(info.count, 16).astype(np.float32)).any(axis=1))
+        raw[: len(keep)] = col_major
+        rows = np.flatnonzero(
+            (raw != np.swapaxes(full, 1, 2).reshape(info.count, 16).astype(np.float32)).any(axis=1)
+        )
         ed.write_accessor(acc, raw, rows)
         ed.trim(acc, len(keep))
         ed.replace(f"/accessors/{acc}/count", len(keep))
@@ -542,13 +633,17 @@ OPTIONAL: dict[str, tuple[str, Callable]] = {  # SK305 has two opposite repairs:
 }
 
 
-def plan(asset: "Asset", codes: set[str], options: tuple[str, ...] = ()) -> tuple[Editor, list[Repair]]:
+def plan(
+    asset: "Asset", codes: set[str], options: tuple[str, ...] = ()
+) -> tuple[Editor, list[Repair]]:
     """Run the selected repairs (rule codes, plus the SK305 ``options``) on one asset."""
     from ...file.edit import Editor
 
     ed = Editor(asset.doc)
     repairs = []
-    todo = [(c, *FIXES[c]) for c in FIXES if c in codes] + [("SK305", *OPTIONAL[o]) for o in options]
+    todo = [(c, *FIXES[c]) for c in FIXES if c in codes] + [
+        ("SK305", *OPTIONAL[o]) for o in options
+    ]
     for code, name, fn in todo:
         r = Repair(code, name)
         try:

@@ -4,6 +4,7 @@ Euler angles use the pose files' convention: ``order`` "XYZ" means R = Rx(x)·Ry
 the angles are listed about X, Y, Z (degrees) whatever the order, so a row can be pasted
 into a pose file as ``{"euler": [x, y, z], "order": ...}``. A mirror goes into scale x.
 """
+
 from __future__ import annotations
 
 import csv
@@ -43,12 +44,14 @@ def decompose(mats: np.ndarray, order: str = "XYZ"):
     return t, q, e, s
 
 
-def write(out: IO[str], fmt: str, model, h, space: str, relative_to, times, mats, rows,
-          order: str = "XYZ") -> None:
+def write(
+    out: IO[str], fmt: str, model, h, space: str, relative_to, times, mats, rows, order: str = "XYZ"
+) -> None:
     """The fk output (table, csv or json) with TRS columns instead of 4×4 matrices."""
     t, q, e, s = decompose(mats, order)
-    {"table": _table, "csv": _csv, "json": _json}[fmt](out, model, h, space, relative_to, times, rows,
-                                                       (t, q, e, s), order)
+    {"table": _table, "csv": _csv, "json": _json}[fmt](
+        out, model, h, space, relative_to, times, rows, (t, q, e, s), order
+    )
 
 
 def _num(v: float) -> float | None:
@@ -64,20 +67,51 @@ def _json(out, model, h, space, rel, times, rows, trs, order) -> None:
             d = {"index": r[0], "node": r[1], "name": r[2] or None, "parent": r[3]}
             if len(r) > 4:
                 d["joint"] = r[4]
-            d.update(translation=[_num(v) for v in t[f, k]], rotation=[_num(v) for v in q[f, k]],
-                     euler=[_num(v) for v in e[f, k]], scale=[_num(v) for v in s[f, k]])
+            d.update(
+                translation=[_num(v) for v in t[f, k]],
+                rotation=[_num(v) for v in q[f, k]],
+                euler=[_num(v) for v in e[f, k]],
+                scale=[_num(v) for v in s[f, k]],
+            )
             joints.append(d)
         frames.append({"time": None if times is None else float(times[f]), "joints": joints})
-    doc = {"model": model, "hierarchy": {"kind": h.kind, "skin": h.skin, "name": h.name}, "space": space,
-           "relative_to": rel, "decomposed": {"euler_order": order, "degrees": True}, "frames": frames}
+    doc = {
+        "model": model,
+        "hierarchy": {"kind": h.kind, "skin": h.skin, "name": h.name},
+        "space": space,
+        "relative_to": rel,
+        "decomposed": {"euler_order": order, "degrees": True},
+        "frames": frames,
+    }
     out.write(json.dumps(doc) + "\n")
 
 
 def _csv(out, model, h, space, rel, times, rows, trs, order) -> None:
     t, q, e, s = trs
     w = csv.writer(out, lineterminator="\n")
-    w.writerow(["frame", "time", "index", "node", "name", "parent", "tx", "ty", "tz", "qx", "qy", "qz", "qw",
-                f"euler_x_{order}", f"euler_y_{order}", f"euler_z_{order}", "sx", "sy", "sz"])
+    w.writerow(
+        [
+            "frame",
+            "time",
+            "index",
+            "node",
+            "name",
+            "parent",
+            "tx",
+            "ty",
+            "tz",
+            "qx",
+            "qy",
+            "qz",
+            "qw",
+            f"euler_x_{order}",
+            f"euler_y_{order}",
+            f"euler_z_{order}",
+            "sx",
+            "sy",
+            "sz",
+        ]
+    )
     for f in range(t.shape[0]):
         tm = "" if times is None else repr(float(times[f]))
         for k, r in enumerate(rows):
@@ -91,8 +125,12 @@ def _table(out, model, h, space, rel, times, rows, trs, order) -> None:
     t, q, e, s = trs
     names = [display_name(r[2]) for r in rows]
     width = max([len(n) for n in names] + [4])
-    groups = (("translation", 3), ("rotation (quaternion x y z w)", 4),
-              (f"euler° about x y z ({'·'.join('R' + a.lower() for a in order)})", 3), ("scale", 3))
+    groups = (
+        ("translation", 3),
+        ("rotation (quaternion x y z w)", 4),
+        (f"euler° about x y z ({'·'.join('R' + a.lower() for a in order)})", 3),
+        ("scale", 3),
+    )
     cw = 10
     head = "  ".join(f"{g:<{n * (cw + 1) - 1}}" for g, n in groups)
     for f in range(t.shape[0]):

@@ -1,4 +1,5 @@
 """Renderers of an FKReport: aligned table, JSON, CSV and streamed NumPy .npy."""
+
 from __future__ import annotations
 
 import json
@@ -14,8 +15,9 @@ def fk_npy(out: BinaryIO, r: FKReport) -> None:
     """Streamed in ~16 MB frame chunks: bounded memory, buffers reused."""
     from numpy.lib import format as npformat
 
-    npformat.write_array_header_1_0(out, {"descr": "<f8", "fortran_order": False,
-                                          "shape": (r.frames, len(r.rows), 4, 4)})
+    npformat.write_array_header_1_0(
+        out, {"descr": "<f8", "fortran_order": False, "shape": (r.frames, len(r.rows), 4, 4)}
+    )
     for sl in frame_chunks(r.frames, len(r.rows)):
         out.write(np.ascontiguousarray(r.matrices(sl), dtype="<f8").data)
 
@@ -27,7 +29,9 @@ def fk_text(out: IO[str], r: FKReport, fmt: str, decompose: str | None = None) -
     if decompose:
         from .decompose import write
 
-        write(out, fmt, r.model, r.hierarchy, r.space, r.relative_to, r.times, mats, r.rows, decompose)
+        write(
+            out, fmt, r.model, r.hierarchy, r.space, r.relative_to, r.times, mats, r.rows, decompose
+        )
         return
     {"json": fk_json, "csv": fk_csv, "table": fk_table}[fmt](out, r, mats)
 
@@ -35,8 +39,12 @@ def fk_text(out: IO[str], r: FKReport, fmt: str, decompose: str | None = None) -
 def fk_json(out: IO[str], rep: FKReport, mats: np.ndarray) -> None:
     """Stream the FK JSON document; rows are (index, node, name, parent[, joint])."""
     h, times, rows = rep.hierarchy, rep.times, rep.rows
-    head = {"model": rep.model, "hierarchy": {"kind": h.kind, "skin": h.skin, "name": h.name},
-            "space": rep.space, "relative_to": rep.relative_to}
+    head = {
+        "model": rep.model,
+        "hierarchy": {"kind": h.kind, "skin": h.skin, "name": h.name},
+        "space": rep.space,
+        "relative_to": rep.relative_to,
+    }
     out.write(json.dumps(head)[:-1] + ', "frames": [')
     prefix = [json.dumps(r)[:-1] for r in _row_dicts(rows)]
     finite = bool(np.isfinite(mats).all())
@@ -81,7 +89,9 @@ def fk_table(out: IO[str], rep: FKReport, mats: np.ndarray, digits: int = 6) -> 
         t = "rest pose" if times is None else f"t = {float(times[f]):g} s"
         out.write(f"frame {f} ({t}), {space} matrices, row-major\n")
         out.write(f"{'idx':>5} {'node':>5}  {'name':<{width}}  matrix\n")
-        with np.errstate(all="ignore"):  # np.round overflows near 1e308: keep such values as they are
+        with np.errstate(
+            all="ignore"
+        ):  # np.round overflows near 1e308: keep such values as they are
             m = mats[f]
             shown = np.where(np.abs(m) < 1e300, np.round(m, digits), m) + 0.0  # no "-0.000000"
         for k, (r, name) in enumerate(zip(rows, names)):

@@ -1,5 +1,6 @@
 """`skelcli fk`: the library function (``fk_report``) and the report it returns; ``render`` and
 ``decompose`` format it."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -30,9 +31,19 @@ class FKReport:
     matrices: Callable[[slice], np.ndarray]  # (frames of the slice, len(rows), 4, 4)
 
 
-def fk_report(asset: "Asset", *, skin=None, scene: bool = False, animation=None,
-              times: Sequence[float] | None = None, fps: float | None = None, pose=None,
-              relative_to: str | None = None, skinning: bool = False, binary: bool = False) -> FKReport:
+def fk_report(
+    asset: "Asset",
+    *,
+    skin=None,
+    scene: bool = False,
+    animation=None,
+    times: Sequence[float] | None = None,
+    fps: float | None = None,
+    pose=None,
+    relative_to: str | None = None,
+    skinning: bool = False,
+    binary: bool = False,
+) -> FKReport:
     """World (or relative, or skinning) matrices of one hierarchy at rest, in a pose, or
     sampled from an animation. ``pose`` is a PoseFile or API frames; sizes are checked
     against the output limit (``binary``: npy) before anything is computed."""
@@ -52,24 +63,36 @@ def fk_report(asset: "Asset", *, skin=None, scene: bool = False, animation=None,
     limit = MAX_MATRICES if binary else MAX_TEXT_MATRICES
     t = None
     if clip is not None:
-        t = np.asarray(times if times else clip_times(clip, fps, limit // max(len(h), 1)) if fps
-                       else [clip.time_range[0]], dtype=np.float64)
+        t = np.asarray(
+            times
+            if times
+            else clip_times(clip, fps, limit // max(len(h), 1))
+            if fps
+            else [clip.time_range[0]],
+            dtype=np.float64,
+        )
     frames_in = pose.resolve(h) if isinstance(pose, PoseFile) else None
     if pose is not None and frames_in is None:
         from ...model.pose import resolve, validate_frames
 
         frames_in = resolve(validate_frames(pose), h)
-    frames = frame_count(None if t is None else len(t), None if frames_in is None else len(frames_in))
+    frames = frame_count(
+        None if t is None else len(t), None if frames_in is None else len(frames_in)
+    )
     if frames * max(len(h), 1) > limit:
-        raise UsageError(f"{frames:,} frames × {len(h):,} nodes is more than {limit:,} matrices"
-                         + ("" if binary else " for text output (--format npy allows more)"))
+        raise UsageError(
+            f"{frames:,} frames × {len(h):,} nodes is more than {limit:,} matrices"
+            + ("" if binary else " for text output (--format npy allows more)")
+        )
     rows = list(zip(range(len(h)), h.nodes.tolist(), h.names, h.parents.tolist()))
     space, rel = "world", None
     if skinning:
         space = "skinning"
         joints = sk.skin_joints()
-        rows = [(h.flat_index(j), j, h.names[h.flat_index(j)], int(h.parents[h.flat_index(j)]), k)
-                for k, j in enumerate(joints)]
+        rows = [
+            (h.flat_index(j), j, h.names[h.flat_index(j)], int(h.parents[h.flat_index(j)]), k)
+            for k, j in enumerate(joints)
+        ]
     elif relative_to is not None:
         space, rel = "relative", node_by_key(asset, relative_to)
     per_frame = None if t is None else np.broadcast_to(t, (frames,)) if len(t) == 1 else t
@@ -106,8 +129,11 @@ def _skinning(asset, sk, world: np.ndarray) -> np.ndarray:
     bad = np.flatnonzero(~np.isfinite(mats).all(axis=(0, 2, 3)))
     if bad.size:
         k = int(bad[0])
-        raise AssetError(f"the skinning matrix world·IBM of joint {k} (node {joints[k]}) overflows "
-                         "(not finite)", f"/skins/{h.skin}/joints/{k}", asset.path)
+        raise AssetError(
+            f"the skinning matrix world·IBM of joint {k} (node {joints[k]}) overflows (not finite)",
+            f"/skins/{h.skin}/joints/{k}",
+            asset.path,
+        )
     return mats
 
 
@@ -119,13 +145,20 @@ def _relative(asset, h, world: np.ndarray, node: int, t, clip, pose) -> np.ndarr
             ref = np.broadcast_to(ref, (len(world), 4, 4))
         det = np.linalg.det(ref) if np.isfinite(ref).all() else np.zeros(1)
     if not (np.abs(det) >= 1e-300).all():
-        raise AssetError(f"--relative-to: the world matrix of node {node} is not invertible "
-                         "(zero scale?)", f"/nodes/{node}", asset.path)
+        raise AssetError(
+            f"--relative-to: the world matrix of node {node} is not invertible (zero scale?)",
+            f"/nodes/{node}",
+            asset.path,
+        )
     with np.errstate(all="ignore"):
         mats = np.linalg.inv(ref)[:, None] @ world
     if not np.isfinite(mats).all():
-        raise AssetError(f"--relative-to: the world matrix of node {node} is too close to singular "
-                         "(the relative matrices overflow)", f"/nodes/{node}", asset.path)
+        raise AssetError(
+            f"--relative-to: the world matrix of node {node} is too close to singular "
+            "(the relative matrices overflow)",
+            f"/nodes/{node}",
+            asset.path,
+        )
     return mats
 
 
@@ -137,8 +170,11 @@ def _check_finite(asset, h, world: np.ndarray) -> None:
     bad = int(np.flatnonzero(~ok.all(axis=tuple(range(ok.ndim - 1))))[0])  # depth order: the first
     node = int(h.nodes[bad])
     name = f" {h.names[bad]!r}" if h.names[bad] else ""
-    raise AssetError(f"the world matrix of node {node}{name} overflows (not finite)", f"/nodes/{node}",
-                     asset.path)
+    raise AssetError(
+        f"the world matrix of node {node}{name} overflows (not finite)",
+        f"/nodes/{node}",
+        asset.path,
+    )
 
 
 def node_by_key(asset: "Asset", key: str) -> int:

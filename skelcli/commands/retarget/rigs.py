@@ -4,6 +4,7 @@ A rig is a node hierarchy (glTF nodes, or BVH joints) with rest world matrices a
 ``key -> node``: VRM 1.0 humanoid bone names (the file's own map, an automatic one, or
 ``--source-map``/``--target-map``), or free keys from a map file pairing any joints by name.
 """
+
 from __future__ import annotations
 
 import os
@@ -16,7 +17,6 @@ from ...errors import AssetError, UsageError
 from ...model.animation import Sampler
 from ...model.humanoid.bones import BONE_NAMES, PARENT, REQUIRED
 from ...model.rotations import matrix_to_quat, quat_identity, rigid_rotation
-
 
 
 @dataclass
@@ -103,8 +103,10 @@ def open_rig(path: str, *, map_file: str | None, allow_outside: bool, role: str)
     """A source or target rig; ``role`` ("source"/"target") names it in errors."""
     if Path(path).suffix.lower() == ".bvh":
         if role == "target":
-            raise UsageError(f"{path}: a BVH file cannot be a target (retarget onto a glTF, then "
-                             "`skelcli export` it to BVH)")
+            raise UsageError(
+                f"{path}: a BVH file cannot be a target (retarget onto a glTF, then "
+                "`skelcli export` it to BVH)"
+            )
         rig = _bvh_rig(path)
     else:
         rig = _gltf_rig(path, allow_outside)
@@ -112,13 +114,20 @@ def open_rig(path: str, *, map_file: str | None, allow_outside: bool, role: str)
         raise AssetError("a rest world transform overflows or is not finite", "", path)
     _apply_map(rig, map_file)
     if not rig.bones:
-        raise AssetError(f"no humanoid map: no joint could be mapped to a humanoid bone (give --{role}-map)",
-                         "", path)
+        raise AssetError(
+            f"no humanoid map: no joint could be mapped to a humanoid bone (give --{role}-map)",
+            "",
+            path,
+        )
     if rig.humanoid:
         rig.missing = [b for b in BONE_NAMES if b in REQUIRED and b not in rig.bones]
         if rig.missing:
-            raise AssetError(f"the {role}'s humanoid map lacks required bones: {', '.join(rig.missing)} "
-                             f"(map them with --{role}-map)", "", path)
+            raise AssetError(
+                f"the {role}'s humanoid map lacks required bones: {', '.join(rig.missing)} "
+                f"(map them with --{role}-map)",
+                "",
+                path,
+            )
     return rig
 
 
@@ -132,7 +141,9 @@ def _gltf_rig(path: str, allow_outside: bool) -> Rig:
     parents = np.asarray(asset.graph.parent, dtype=int).reshape(n)
     world = world_of(parents, asset.rest.local) if n else np.zeros((0, 4, 4))
     own = read_map(asset.doc.json)
-    kind = {"VRMC_vrm": "vrm1", "VRM": "vrm0", "VRMC_vrm_animation": "vrma"}.get(own.source if own else "", "gltf")
+    kind = {"VRMC_vrm": "vrm1", "VRM": "vrm0", "VRMC_vrm_animation": "vrma"}.get(
+        own.source if own else "", "gltf"
+    )
     h = humanoid(asset, auto=own is None)
     bones = {b: v.node for b, v in h.bones.items()} if h is not None else {}
     names = [str(x) for x in asset.graph.names]
@@ -159,7 +170,16 @@ def _bvh_rig(path: str) -> Rig:
     world = world_of(bvh.parents, local)
     found = auto_map(list(bvh.names), np.asarray(bvh.parents), world, list(range(n)))
     bones = {b: m.node for b, m in found.matches.items()}
-    return Rig(path, "bvh", list(bvh.names), np.asarray(bvh.parents, int), world, bones, dict(PARENT), bvh=bvh)
+    return Rig(
+        path,
+        "bvh",
+        list(bvh.names),
+        np.asarray(bvh.parents, int),
+        world,
+        bones,
+        dict(PARENT),
+        bvh=bvh,
+    )
 
 
 def _apply_map(rig: Rig, map_file: str | None) -> None:
@@ -205,14 +225,18 @@ def read_pairs(path: str, names: list[str]) -> dict[str, int]:
         v = entry.get("node", entry.get("name")) if isinstance(entry, dict) else entry
         if type(v) is int:
             if not 0 <= v < len(names):
-                raise AssetError(f"node {v} is not a joint index of the rig (0..{len(names) - 1})", ptr, path)
+                raise AssetError(
+                    f"node {v} is not a joint index of the rig (0..{len(names) - 1})", ptr, path
+                )
             out[key] = v
         elif isinstance(v, str):
             if v not in names:
                 raise AssetError(f"no joint named {v!r} in the rig", ptr, path)
             out[key] = names.index(v)
         else:
-            raise AssetError('expected a node index, a node name, or an object with "node" or "name"', ptr, path)
+            raise AssetError(
+                'expected a node index, a node name, or an object with "node" or "name"', ptr, path
+            )
     if len(set(out.values())) != len(out):
         raise AssetError("two keys name the same joint", "/bones", path)
     return out
@@ -231,7 +255,9 @@ def pair_free(source: Rig, target: Rig) -> None:
         parent_of.update({k: None for k in source.bones if k not in parent_of})
         source.parent_of = target.parent_of = parent_of
     if not set(source.bones) & set(target.bones):
-        raise UsageError(f"{source.path} and {target.path}: no key of one map names a joint of the other")
+        raise UsageError(
+            f"{source.path} and {target.path}: no key of one map names a joint of the other"
+        )
 
 
 # ------------------------------------------------------------------ clips
@@ -275,8 +301,11 @@ def _bvh_clip(rig: Rig) -> SourceClip:
     moving = {j for j, cs in enumerate(bvh.channels) if cs}
     samplers = {k: Sampler(times, rot[:, n], "LINEAR") for k, n in rig.bones.items() if n in moving}
     root = rig.bones.get(rig.root)
-    t = Sampler(times, trans[:, root], "LINEAR") if root is not None and any(
-        c.endswith("position") for c in bvh.channels[root]) else None
+    t = (
+        Sampler(times, trans[:, root], "LINEAR")
+        if root is not None and any(c.endswith("position") for c in bvh.channels[root])
+        else None
+    )
     return SourceClip(Path(rig.path).stem, 0, samplers, t, [bvh.names[j] for j in sorted(moving)])
 
 

@@ -13,6 +13,7 @@ parent bone's). Hips: ``x_b(t) = M_b⁻¹ · (k · F · M_s · x_s(t))`` with ``
 world matrix and ``k`` the ratio of the target's to the source's rest hips height (1 with
 --no-hips-scale), as three-vrm's createVRMAnimationClip.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -45,7 +46,9 @@ class Result:
     source_index: int
     tracks: list[Track] = field(default_factory=list)
     bones: list[str] = field(default_factory=list)  # target keys that got a rotation track
-    folded: dict[str, list[str]] = field(default_factory=dict)  # target key -> source keys folded in
+    folded: dict[str, list[str]] = field(
+        default_factory=dict
+    )  # target key -> source keys folded in
 
 
 @dataclass
@@ -78,19 +81,24 @@ def hips_ratio(source: Rig, target: Rig, scale: bool) -> float:
     hs = float(source.rest_world[source.bones[source.root], 1, 3])
     ht = float(target.rest_world[target.bones[target.root], 1, 3])
     if not (np.isfinite(hs) and abs(hs) > 1e-9 and np.isfinite(ht)):
-        raise UsageError(f"{source.path}: the source's rest hips height is {hs:g}: the hips translation "
-                         "cannot be scaled by it (use --no-hips-scale)")
+        raise UsageError(
+            f"{source.path}: the source's rest hips height is {hs:g}: the hips translation "
+            "cannot be scaled by it (use --no-hips-scale)"
+        )
     return ht / hs
 
 
-def retarget_clip(source: Rig, target: Rig, clip: SourceClip, *, ratio: float,
-                  fps: float | None = None) -> Result:
+def retarget_clip(
+    source: Rig, target: Rig, clip: SourceClip, *, ratio: float, fps: float | None = None
+) -> Result:
     flip = (source.kind == "vrm0") != (target.kind == "vrm0")
     plan = fold_plan(list(source.bones), list(target.bones), target.parent_of)
     res = Result(clip.name, clip.index)
     grid = None
     if fps is not None:
-        keyed = [s.times for s in clip.rotation.values()] + ([clip.translation.times] if clip.translation else [])
+        keyed = [s.times for s in clip.rotation.values()] + (
+            [clip.translation.times] if clip.translation else []
+        )
         if keyed:
             lo = min(float(t[0]) for t in keyed)
             hi = max(float(t[-1]) for t in keyed)
@@ -102,7 +110,11 @@ def retarget_clip(source: Rig, target: Rig, clip: SourceClip, *, ratio: float,
         if not src:
             continue
         samplers = [clip.rotation[s] for s in src]
-        t = grid if grid is not None else _float32_times(np.concatenate([s.times for s in samplers]))
+        t = (
+            grid
+            if grid is not None
+            else _float32_times(np.concatenate([s.times for s in samplers]))
+        )
         n = quat_identity((len(t),))
         for s, smp in zip(src, samplers):
             q = smp.sample(t, rotation=True)
@@ -132,19 +144,33 @@ def retarget_clip(source: Rig, target: Rig, clip: SourceClip, *, ratio: float,
         res.tracks.insert(0, Track(target.bones[target.root], "translation", t, local, interp))
     if not res.tracks:
         drives = ", ".join(clip.animated[:8]) + (", …" if len(clip.animated) > 8 else "")
-        raise AssetError(f"animation {clip.name!r} drives no mapped bone"
-                         + (f" (it drives {drives})" if drives else " (it has no channels)"), "", source.path)
+        raise AssetError(
+            f"animation {clip.name!r} drives no mapped bone"
+            + (f" (it drives {drives})" if drives else " (it has no channels)"),
+            "",
+            source.path,
+        )
     return res
 
 
-def run_retarget(source_path: str, target_path: str, *, animations: tuple[str, ...] = (),
-                 source_map: str | None = None, target_map: str | None = None, hips_scale: bool = True,
-                 fps: float | None = None, allow_outside: bool = False) -> Retarget:
+def run_retarget(
+    source_path: str,
+    target_path: str,
+    *,
+    animations: tuple[str, ...] = (),
+    source_map: str | None = None,
+    target_map: str | None = None,
+    hips_scale: bool = True,
+    fps: float | None = None,
+    allow_outside: bool = False,
+) -> Retarget:
     """Read both rigs and retarget the source's clips (all, or ``animations``) onto the target."""
     source = open_rig(source_path, map_file=source_map, allow_outside=allow_outside, role="source")
     target = open_rig(target_path, map_file=target_map, allow_outside=allow_outside, role="target")
     if not (source.humanoid and target.humanoid):
         pair_free(source, target)
     ratio = hips_ratio(source, target, hips_scale)
-    results = [retarget_clip(source, target, c, ratio=ratio, fps=fps) for c in clips(source, animations)]
+    results = [
+        retarget_clip(source, target, c, ratio=ratio, fps=fps) for c in clips(source, animations)
+    ]
     return Retarget(source, target, results, ratio)

@@ -1,5 +1,6 @@
 """Writing a retarget: the target with the new animations appended (the editor `fix` writes
 with: every other byte kept, GLB stays GLB), or a VRMA of the target's humanoid bones."""
+
 from __future__ import annotations
 
 from typing import Sequence
@@ -37,8 +38,14 @@ def _samplers(tracks: list[Track], accessor) -> tuple[list[dict], list[dict]]:
         key = t.tobytes()
         if key not in inputs:
             inputs[key] = accessor(t, "SCALAR", {"min": [float(t.min())], "max": [float(t.max())]})
-        out = accessor(np.asarray(tr.values, dtype=np.float32), "VEC4" if tr.path == "rotation" else "VEC3", None)
-        channels.append({"sampler": len(samplers), "target": {"node": int(tr.node), "path": tr.path}})
+        out = accessor(
+            np.asarray(tr.values, dtype=np.float32),
+            "VEC4" if tr.path == "rotation" else "VEC3",
+            None,
+        )
+        channels.append(
+            {"sampler": len(samplers), "target": {"node": int(tr.node), "path": tr.path}}
+        )
         samplers.append({"input": inputs[key], "interpolation": tr.interpolation, "output": out})
     return samplers, channels
 
@@ -91,8 +98,11 @@ def vrma_bytes(job: Retarget) -> bytes:
             pw[:3, :3] = rigid_rotation(world[par[i]][:3, :3])
             pw[:3, 3] = world[par[i]][:3, 3]
             rw = np.linalg.inv(pw) @ rw
-        node = {"name": b, "translation": [float(v) for v in rw[:3, 3]],
-                "rotation": [float(v) for v in matrix_to_quat(rw[:3, :3])]}
+        node = {
+            "name": b,
+            "translation": [float(v) for v in rw[:3, 3]],
+            "rotation": [float(v) for v in matrix_to_quat(rw[:3, :3])],
+        }
         nodes.append(node)
     for i, p in enumerate(par):
         if p >= 0:
@@ -106,7 +116,12 @@ def vrma_bytes(job: Retarget) -> bytes:
         buf.extend(b"\0" * (-len(buf) % 4))
         views.append({"buffer": 0, "byteOffset": len(buf), "byteLength": len(data)})
         buf.extend(data)
-        acc = {"bufferView": len(views) - 1, "componentType": FLOAT, "count": len(raw), "type": atype}
+        acc = {
+            "bufferView": len(views) - 1,
+            "componentType": FLOAT,
+            "count": len(raw),
+            "type": atype,
+        }
         acc.update(extra or {})
         accessors.append(acc)
         return len(accessors) - 1
@@ -131,12 +146,20 @@ def vrma_bytes(job: Retarget) -> bytes:
     roots = [i for i, p in enumerate(par) if p < 0]
     doc = {
         "asset": {"version": "2.0", "generator": f"skelcli {__version__} retarget"},
-        "scene": 0, "scenes": [{"nodes": roots}], "nodes": nodes,
-        "animations": animations, "accessors": accessors, "bufferViews": views,
+        "scene": 0,
+        "scenes": [{"nodes": roots}],
+        "nodes": nodes,
+        "animations": animations,
+        "accessors": accessors,
+        "bufferViews": views,
         "buffers": [{"byteLength": len(buf)}],
         "extensionsUsed": ["VRMC_vrm_animation"],
-        "extensions": {"VRMC_vrm_animation": {"specVersion": "1.0", "humanoid": {
-            "humanBones": {b: {"node": idx[b]} for b in bones}}}},
+        "extensions": {
+            "VRMC_vrm_animation": {
+                "specVersion": "1.0",
+                "humanoid": {"humanBones": {b: {"node": idx[b]} for b in bones}},
+            }
+        },
     }
     return pack_glb(doc, bytes(buf))
 
@@ -147,16 +170,20 @@ def summary(job: Retarget, written: str, names: list[str]) -> str:
     for r, name in zip(job.results, names):
         n = len(r.bones)
         keys = max((len(t.times) for t in r.tracks), default=0)
-        line = (f"{name}: {n} bone{'s' * (n != 1)}"
-                f"{' + hips translation' if any(t.path == 'translation' for t in r.tracks) else ''}"
-                f", {keys} key{'s' * (keys != 1)}")
+        line = (
+            f"{name}: {n} bone{'s' * (n != 1)}"
+            f"{' + hips translation' if any(t.path == 'translation' for t in r.tracks) else ''}"
+            f", {keys} key{'s' * (keys != 1)}"
+        )
         if r.folded:
             line += "; folded " + ", ".join(f"{'+'.join(v)}→{k}" for k, v in r.folded.items())
         lines.append(line)
     src, tgt = job.source, job.target
     lost = sorted(set(src.bones) - set(tgt.bones))
-    lines.append(f"map: {len(src.bones)} source bones ({src.kind}), {len(tgt.bones)} target bones ({tgt.kind})"
-                 f"; hips height ratio {job.scale:.6g}")
+    lines.append(
+        f"map: {len(src.bones)} source bones ({src.kind}), {len(tgt.bones)} target bones ({tgt.kind})"
+        f"; hips height ratio {job.scale:.6g}"
+    )
     if lost:
         more = f", … ({len(lost)})" if len(lost) > 6 else ""
         lines.append(f"source bones the target lacks: {', '.join(lost[:6])}{more}")
@@ -164,9 +191,20 @@ def summary(job: Retarget, written: str, names: list[str]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_retarget(source: str, target: str, output: str, *, animations=(), source_map=None, target_map=None,
-                   hips_scale: bool = True, fps: float | None = None, fmt: str | None = None,
-                   allow_outside: bool = False, out=None) -> Retarget:
+def write_retarget(
+    source: str,
+    target: str,
+    output: str,
+    *,
+    animations=(),
+    source_map=None,
+    target_map=None,
+    hips_scale: bool = True,
+    fps: float | None = None,
+    fmt: str | None = None,
+    allow_outside: bool = False,
+    out=None,
+) -> Retarget:
     """The body of ``skelcli retarget``: retarget, write OUT atomically, print the summary."""
     import os
 
@@ -177,21 +215,45 @@ def write_retarget(source: str, target: str, output: str, *, animations=(), sour
     for p in (source, target):
         if output != "-" and same_file(p, output):
             raise UsageError(f"{output}: -o names an input file")
-    job = run_retarget(source, target, animations=tuple(animations), source_map=source_map,
-                       target_map=target_map, hips_scale=hips_scale, fps=fps, allow_outside=allow_outside)
-    inputs = (source, target, *(str(p) for p in getattr(job.target.asset, "input_files", ())),
-              *(str(p) for p in getattr(job.source.asset, "input_files", ()) if job.source.asset is not None))
+    job = run_retarget(
+        source,
+        target,
+        animations=tuple(animations),
+        source_map=source_map,
+        target_map=target_map,
+        hips_scale=hips_scale,
+        fps=fps,
+        allow_outside=allow_outside,
+    )
+    inputs = (
+        source,
+        target,
+        *(str(p) for p in getattr(job.target.asset, "input_files", ())),
+        *(
+            str(p)
+            for p in getattr(job.source.asset, "input_files", ())
+            if job.source.asset is not None
+        ),
+    )
     if fmt == "vrma":
         data, extra, names = vrma_bytes(job), {}, [r.name for r in job.results]
     else:
         with open(target, "rb") as f:
             glb_target = job.target.asset.doc.bin is not None or f.read(4) == b"glTF"
         if fmt is not None and (fmt == "glb") != glb_target:
-            raise UsageError(f"--format {fmt}: {target} is a {'GLB' if glb_target else '.gltf'} file, and OUT "
-                             "keeps the target's container (every other byte as it was)")
-        if output != "-" and not glb_target and _external(job.target.asset) and \
-                os.path.dirname(os.path.abspath(target)) != os.path.dirname(os.path.abspath(output)):
-            raise UsageError(f"{target} references external files by relative URI: write OUT into the same folder")
+            raise UsageError(
+                f"--format {fmt}: {target} is a {'GLB' if glb_target else '.gltf'} file, and OUT "
+                "keeps the target's container (every other byte as it was)"
+            )
+        if (
+            output != "-"
+            and not glb_target
+            and _external(job.target.asset)
+            and os.path.dirname(os.path.abspath(target)) != os.path.dirname(os.path.abspath(output))
+        ):
+            raise UsageError(
+                f"{target} references external files by relative URI: write OUT into the same folder"
+            )
         data, extra, names = append_animations(job, output)
     for path, blob in extra.items():  # new buffers first: the main file points at them
         with atomic_output(path, binary=True, protect=inputs) as f:
@@ -204,5 +266,10 @@ def write_retarget(source: str, target: str, output: str, *, animations=(), sour
 
 
 def _external(asset) -> bool:
-    uris = [b.get("uri") for key in ("buffers", "images") for b in asset.reader.array(key) if isinstance(b, dict)]
+    uris = [
+        b.get("uri")
+        for key in ("buffers", "images")
+        for b in asset.reader.array(key)
+        if isinstance(b, dict)
+    ]
     return any(isinstance(u, str) and not u.startswith("data:") for u in uris)

@@ -1,4 +1,5 @@
 """Renderers of a TreeReport: the box-drawing tree and the `tree --json` document."""
+
 from __future__ import annotations
 
 import json
@@ -44,9 +45,12 @@ def _label(h, i: int, kinds) -> str:
 
 
 def hierarchy_json(h, kinds: dict[int, set[str]] | None = None) -> dict:
-    nodes = [{"index": i, "node": nd, "name": nm or None, "parent": p, "depth": d, "joint": j}
-             for i, (nd, nm, p, d, j) in enumerate(zip(h.nodes.tolist(), h.names, h.parents.tolist(),
-                                                        h.depth.tolist(), h.joint.tolist()))]
+    nodes = [
+        {"index": i, "node": nd, "name": nm or None, "parent": p, "depth": d, "joint": j}
+        for i, (nd, nm, p, d, j) in enumerate(
+            zip(h.nodes.tolist(), h.names, h.parents.tolist(), h.depth.tolist(), h.joint.tolist())
+        )
+    ]
     for d in nodes if kinds is not None else ():
         paths = kinds.get(d["node"], set())
         d["animated"] = sorted(paths)
@@ -60,15 +64,22 @@ def hierarchy_json_text(h) -> str:
     nodes = ", ".join(
         f'{{"index": {i}, "node": {nd}, "name": {enc(nm) if nm else "null"}, "parent": {p}, '
         f'"depth": {d}, "joint": {tf[j]}}}'
-        for i, (nd, nm, p, d, j) in enumerate(zip(h.nodes.tolist(), h.names, h.parents.tolist(),
-                                                   h.depth.tolist(), h.joint.tolist())))
-    return (f'{{"kind": {json.dumps(h.kind)}, "skin": {json.dumps(h.skin)}, "name": {json.dumps(h.name)}, '
-            f'"nodes": [{nodes}]}}')
+        for i, (nd, nm, p, d, j) in enumerate(
+            zip(h.nodes.tolist(), h.names, h.parents.tolist(), h.depth.tolist(), h.joint.tolist())
+        )
+    )
+    return (
+        f'{{"kind": {json.dumps(h.kind)}, "skin": {json.dumps(h.skin)}, "name": {json.dumps(h.name)}, '
+        f'"nodes": [{nodes}]}}'
+    )
 
 
 def tree_json(r: TreeReport) -> dict:
-    return {"model": r.model, "extensions": {"used": r.extensions_used, "decoded": r.extensions_decoded},
-            "hierarchies": [hierarchy_json(h, r.kinds) for h in r.hierarchies]}
+    return {
+        "model": r.model,
+        "extensions": {"used": r.extensions_used, "decoded": r.extensions_decoded},
+        "hierarchies": [hierarchy_json(h, r.kinds) for h in r.hierarchies],
+    }
 
 
 def tree_json_text(r: TreeReport) -> str:
@@ -76,8 +87,11 @@ def tree_json_text(r: TreeReport) -> str:
     if r.kinds is not None:
         return json.dumps(tree_json(r))
     ext = json.dumps({"used": r.extensions_used, "decoded": r.extensions_decoded})
-    return (f'{{"model": {json.dumps(r.model)}, "extensions": {ext}, "hierarchies": ['
-            + ", ".join(hierarchy_json_text(h) for h in r.hierarchies) + "]}")
+    return (
+        f'{{"model": {json.dumps(r.model)}, "extensions": {ext}, "hierarchies": ['
+        + ", ".join(hierarchy_json_text(h) for h in r.hierarchies)
+        + "]}"
+    )
 
 
 def tree_text(r: TreeReport, out: IO[str]) -> None:

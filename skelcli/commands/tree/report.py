@@ -1,5 +1,6 @@
 """`skelcli tree`: the library function (``tree_report``) and the report it returns; ``render``
 formats it."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -27,7 +28,9 @@ def joint_kind(paths: set[str]) -> str | None:
     if not paths:
         return None
     kind = {frozenset({"rotation"}): "revolute", frozenset({"translation"}): "prismatic"}.get(
-        frozenset(paths - {"scale"}), "revolute+prismatic" if {"rotation", "translation"} <= paths else "")
+        frozenset(paths - {"scale"}),
+        "revolute+prismatic" if {"rotation", "translation"} <= paths else "",
+    )
     return "+".join(k for k in (kind, "scale" if "scale" in paths else "") if k)
 
 
@@ -37,5 +40,3 @@ def tree_report(asset: "Asset", skin=None, scene: bool = False, animation=None) 
     kinds = asset.moved(asset.animation(animation), sks) if animation is not None else None
     used, decoded = asset.reader.extensions()
     return TreeReport(asset.path, hs, kinds, used, decoded)
-
-

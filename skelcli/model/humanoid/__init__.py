@@ -7,6 +7,7 @@
 May import: the standard library and numpy; ``resolve`` also ``model.loader`` and
 ``skelcli.errors``. The others work on plain data (the glTF JSON dict, joint arrays).
 """
+
 from __future__ import annotations
 
 from importlib import import_module
@@ -19,11 +20,32 @@ if TYPE_CHECKING:
 
 # Imported on first use: `check` reads every file's map through ``vrm`` but builds an
 # automatic map (``automap``, ≈ 10 ms of imports: name tables, tokens) only with --humanoid.
-_HOME = {"AutoMap": "automap", "BoneMatch": "automap", "auto_map": "automap",
-         "BONE_NAMES": "bones", "PARENT": "bones", "REQUIRED": "bones", "V0_TO_V1": "bones",
-         "V1_TO_V0": "bones", "HumanoidMap": "vrm", "Problem": "vrm", "read_map": "vrm"}
-__all__ = ["BONE_NAMES", "PARENT", "REQUIRED", "V0_TO_V1", "V1_TO_V0", "AutoMap", "BoneMatch", "HumanoidMap",
-           "Problem", "auto_map", "read_map"]
+_HOME = {
+    "AutoMap": "automap",
+    "BoneMatch": "automap",
+    "auto_map": "automap",
+    "BONE_NAMES": "bones",
+    "PARENT": "bones",
+    "REQUIRED": "bones",
+    "V0_TO_V1": "bones",
+    "V1_TO_V0": "bones",
+    "HumanoidMap": "vrm",
+    "Problem": "vrm",
+    "read_map": "vrm",
+}
+__all__ = [
+    "BONE_NAMES",
+    "PARENT",
+    "REQUIRED",
+    "V0_TO_V1",
+    "V1_TO_V0",
+    "AutoMap",
+    "BoneMatch",
+    "HumanoidMap",
+    "Problem",
+    "auto_map",
+    "read_map",
+]
 
 
 def __getattr__(name: str):

@@ -5,6 +5,7 @@ the convention hitting the most bones wins. A name hit is kept when it agrees
 with the hierarchy (the nearest mapped ancestor bone per the parent table is
 an ancestor joint). Bones still missing come from :mod:`.skeleton`.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -33,6 +34,7 @@ SHAPE_HIPS_CONFIDENCE = 0.75
 @dataclass
 class BoneMatch:
     """Where one bone was placed, how sure, and how (``name:<conv>``/``skeleton``)."""
+
     joint: int
     node: int
     confidence: float
@@ -42,6 +44,7 @@ class BoneMatch:
 @dataclass
 class AutoMap:
     """Result of :func:`auto_map`."""
+
     matches: dict[str, BoneMatch] = field(default_factory=dict)
     convention: str | None = None
     missing_required: list[str] = field(default_factory=list)
@@ -103,8 +106,9 @@ def best_convention(names: list[str]) -> tuple[str | None, dict[str, list[tuple[
     return best[1], best[2]
 
 
-def auto_map(names: list[str], parents: np.ndarray, rest_world: np.ndarray,
-             nodes: list[int]) -> AutoMap:
+def auto_map(
+    names: list[str], parents: np.ndarray, rest_world: np.ndarray, nodes: list[int]
+) -> AutoMap:
     """Map humanoid bones onto joints ``0..N-1`` (``nodes[j]`` is joint j's node)."""
     plist = _parents_list(parents)
     n = len(plist)
@@ -120,25 +124,36 @@ def auto_map(names: list[str], parents: np.ndarray, rest_world: np.ndarray,
         ordered = sorted(cands, key=lambda t: (t[0], depth[t[1]], t[1]))
         by_name[bone] = [(NAME_CONFIDENCE.get(t, SUFFIX_CONFIDENCE), j, label) for t, j in ordered]
         fallback[bone] = [(INCONSISTENT_CONFIDENCE, ordered[0][1], label)]
-    words = {b: [(TOKEN_CONFIDENCE, j, "name:tokens") for j in js]
-             for b, js in token_candidates(list(names), plist).items()}
+    words = {
+        b: [(TOKEN_CONFIDENCE, j, "name:tokens") for j in js]
+        for b, js in token_candidates(list(names), plist).items()
+    }
     said = {j: b for b, c in words.items() for _, j, _ in c}  # what each joint's words say
     _hips_above_legs(plist, by_name, words)
-    shape = {b: [(c, j, "skeleton")] for b, (j, c) in
-             (skeleton_map(np.array(plist), world) if n else {}).items()}
+    shape = {
+        b: [(c, j, "skeleton")]
+        for b, (j, c) in (skeleton_map(np.array(plist), world) if n else {}).items()
+    }
     named = {j: b for b, c in by_name.items() for _, j, _ in c}
     # names first: a joint the convention names is not read by its words as another bone
-    names_first = {b: by_name.get(b, []) + [c for c in words.get(b, []) if named.get(c[1], b) == b]
-                   for b in BONE_NAMES}
-    words_first = {b: words.get(b, []) + [c for c in by_name.get(b, []) if said.get(c[1], b) == b]
-                   for b in BONE_NAMES}
+    names_first = {
+        b: by_name.get(b, []) + [c for c in words.get(b, []) if named.get(c[1], b) == b]
+        for b in BONE_NAMES
+    }
+    words_first = {
+        b: words.get(b, []) + [c for c in by_name.get(b, []) if said.get(c[1], b) == b]
+        for b in BONE_NAMES
+    }
     # Names normally win, but a table that merely shares a few words with the rig (VRM's
     # own "spine" is Rigify's hips) can wreck the required bones; the words of the names,
     # or the shape, may place more. The best of the three orders wins, a bone placed on a
     # joint whose words name another limb bone counting against it.
     best = None
-    for steps in ([names_first, shape, fallback], [words_first, shape, fallback],
-                  [shape, by_name, words, fallback]):
+    for steps in (
+        [names_first, shape, fallback],
+        [words_first, shape, fallback],
+        [shape, by_name, words, fallback],
+    ):
         placer, methods = _assemble(plist, steps)
         _drop_fingers_without_hand(placer, methods)
         against = sum(1 for b, j in placer.placed.items() if _contradicts(said.get(j), b))
@@ -170,6 +185,7 @@ def _hips_above_legs(plist: list[int], *sources: dict) -> None:
     """The hips are where the legs branch off: when the joint named hips is not above both
     named thighs (a Quaternius ``Body`` carrying ``Hips`` and the legs), the lowest joint
     above the hips and both thighs is proposed first, as the skeleton would place it."""
+
     def first(bone: str) -> int | None:
         return next((c[1] for src in sources for c in src.get(bone, ())), None)
 
@@ -179,7 +195,9 @@ def _hips_above_legs(plist: list[int], *sources: dict) -> None:
     above = [set(_chain(plist, j)) for j in legs]
     if all(hips in a for a in above):
         return
-    lca = next((a for a in _chain(plist, hips) if all(a in s and a not in legs for s in above)), None)
+    lca = next(
+        (a for a in _chain(plist, hips) if all(a in s and a not in legs for s in above)), None
+    )
     if lca is not None:
         src = sources[-1]
         src["hips"] = [(SHAPE_HIPS_CONFIDENCE, lca, "skeleton")] + list(src.get("hips", []))

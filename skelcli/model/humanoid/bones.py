@@ -4,6 +4,7 @@ Sources: vrm-specification ``specification/VRMC_vrm-1.0/humanoid.md`` (the
 "Parent Bone" and "Needs Parent Bone" columns) and three-vrm's
 ``VRMHumanBoneParentMap.ts`` / ``VRMRequiredHumanBoneName.ts``, which agree.
 """
+
 from __future__ import annotations
 
 _FINGERS = ("Thumb", "Index", "Middle", "Ring", "Little")
@@ -21,29 +22,67 @@ def _finger_names(side: str) -> list[str]:
 
 #: VRM 1.0 humanoid bone names in the order of humanoid.md's tables.
 BONE_NAMES: tuple[str, ...] = (
-    "hips", "spine", "chest", "upperChest", "neck",
-    "head", "leftEye", "rightEye", "jaw",
-    "leftUpperLeg", "leftLowerLeg", "leftFoot", "leftToes",
-    "rightUpperLeg", "rightLowerLeg", "rightFoot", "rightToes",
-    "leftShoulder", "leftUpperArm", "leftLowerArm", "leftHand",
-    "rightShoulder", "rightUpperArm", "rightLowerArm", "rightHand",
-    *_finger_names("left"), *_finger_names("right"),
+    "hips",
+    "spine",
+    "chest",
+    "upperChest",
+    "neck",
+    "head",
+    "leftEye",
+    "rightEye",
+    "jaw",
+    "leftUpperLeg",
+    "leftLowerLeg",
+    "leftFoot",
+    "leftToes",
+    "rightUpperLeg",
+    "rightLowerLeg",
+    "rightFoot",
+    "rightToes",
+    "leftShoulder",
+    "leftUpperArm",
+    "leftLowerArm",
+    "leftHand",
+    "rightShoulder",
+    "rightUpperArm",
+    "rightLowerArm",
+    "rightHand",
+    *_finger_names("left"),
+    *_finger_names("right"),
 )
 
-REQUIRED: frozenset[str] = frozenset({
-    "hips", "spine", "head",
-    "leftUpperLeg", "leftLowerLeg", "leftFoot",
-    "rightUpperLeg", "rightLowerLeg", "rightFoot",
-    "leftUpperArm", "leftLowerArm", "leftHand",
-    "rightUpperArm", "rightLowerArm", "rightHand",
-})
+REQUIRED: frozenset[str] = frozenset(
+    {
+        "hips",
+        "spine",
+        "head",
+        "leftUpperLeg",
+        "leftLowerLeg",
+        "leftFoot",
+        "rightUpperLeg",
+        "rightLowerLeg",
+        "rightFoot",
+        "leftUpperArm",
+        "leftLowerArm",
+        "leftHand",
+        "rightUpperArm",
+        "rightLowerArm",
+        "rightHand",
+    }
+)
 
 
 def _parents() -> dict[str, str | None]:
     p: dict[str, str | None] = {
-        "hips": None, "spine": "hips", "chest": "spine", "upperChest": "chest",
-        "neck": "upperChest", "head": "neck",
-        "leftEye": "head", "rightEye": "head", "jaw": "head",
+        "hips": None,
+        "spine": "hips",
+        "chest": "spine",
+        "upperChest": "chest",
+        "neck": "upperChest",
+        "head": "neck",
+        "leftEye": "head",
+        "rightEye": "head",
+        "jaw": "head",
     }
     for side in ("left", "right"):
         p[f"{side}UpperLeg"] = "hips"
@@ -72,9 +111,13 @@ PARENT: dict[str, str | None] = _parents()
 #: upperChest and the 2nd/3rd joint of every finger.
 NEEDS_PARENT: frozenset[str] = frozenset(
     ["upperChest"]
-    + [b for b in BONE_NAMES
-       if any(f in b for f in _FINGERS) and not b.endswith(("Metacarpal",))
-       and not (b.endswith("Proximal") and "Thumb" not in b)]
+    + [
+        b
+        for b in BONE_NAMES
+        if any(f in b for f in _FINGERS)
+        and not b.endswith(("Metacarpal",))
+        and not (b.endswith("Proximal") and "Thumb" not in b)
+    ]
 )
 
 #: VRM 0.x humanoid bone names (VRM/schema/vrm.humanoid.bone.schema.json).

@@ -1,4 +1,5 @@
 """Bone-name conventions (the JSON tables in ``conventions/``) and name matching."""
+
 from __future__ import annotations
 
 import json
@@ -13,14 +14,15 @@ from .bones import BONE_NAMES
 # Tiers of a name hit, best first; automap turns them into confidences.
 EXACT, LOOSE, SUFFIX = 0, 1, 2
 
-_NAMESPACE = re.compile(r"^.*[:|]")        # mixamorig:, Armature|, any namespace
-_BLENDER_DUP = re.compile(r"\.\d{3}$")     # Blender's .001 duplicate suffix
+_NAMESPACE = re.compile(r"^.*[:|]")  # mixamorig:, Armature|, any namespace
+_BLENDER_DUP = re.compile(r"\.\d{3}$")  # Blender's .001 duplicate suffix
 _SEPARATORS = re.compile(r"[\s_.\-]+")
 
 
 @dataclass(frozen=True)
 class Variant:
     """Overrides applied when any ``when`` name is present / all ``unless`` absent."""
+
     when: tuple[str, ...]
     unless: tuple[str, ...]
     bones: dict[str, str | None]
@@ -29,6 +31,7 @@ class Variant:
 @dataclass(frozen=True)
 class Convention:
     """One naming convention: its name -> VRM 1.0 bone table."""
+
     name: str
     source: str
     strip: tuple[re.Pattern[str], ...]
@@ -71,8 +74,10 @@ def _parse(doc: dict) -> Convention:
         return dict(d)
 
     strip = tuple(re.compile(p, re.IGNORECASE) for p in doc.get("strip", ()))
-    variants = tuple(Variant(tuple(v.get("when", ())), tuple(v.get("unless", ())), bones(v["bones"]))
-                     for v in doc.get("variants", ()))
+    variants = tuple(
+        Variant(tuple(v.get("when", ())), tuple(v.get("unless", ())), bones(v["bones"]))
+        for v in doc.get("variants", ())
+    )
     return Convention(doc["name"], doc["source"], strip, bones(doc["bones"]), variants)
 
 

@@ -7,6 +7,7 @@ or an automatic map of the rig (names, else the skeleton's shape).
     h = humanoid(load("avatar.vrm"))          # None: the file has no map (auto=True makes one)
     h.nodes["leftUpperArm"]                   # glTF node index
 """
+
 from __future__ import annotations
 
 import json
@@ -64,8 +65,9 @@ def rig(asset: Asset, skin: int | str | None = None) -> Skeleton:
     return asset.scene_hierarchy()
 
 
-def humanoid(asset: Asset, *, skin: int | str | None = None, map_file: str | None = None,
-             auto: bool = False) -> Humanoid | None:
+def humanoid(
+    asset: Asset, *, skin: int | str | None = None, map_file: str | None = None, auto: bool = False
+) -> Humanoid | None:
     """The asset's humanoid map: the file's own unless ``auto`` (then an automatic one), with
     ``map_file``'s bones replacing or completing it. None when there is nothing to map by."""
     own = read_map(asset.doc.json)
@@ -82,7 +84,10 @@ def humanoid(asset: Asset, *, skin: int | str | None = None, map_file: str | Non
     elif auto or own is None:
         world = sk.world()[0]
         found = auto_map(list(sk.names), np.asarray(sk.parents), world, [int(n) for n in sk.nodes])
-        bones = {b: Bone(m.node, names[m.node], float(m.confidence), m.method) for b, m in found.matches.items()}
+        bones = {
+            b: Bone(m.node, names[m.node], float(m.confidence), m.method)
+            for b, m in found.matches.items()
+        }
     if map_file is not None:
         source = "map"
         for b, n in read_map_file(map_file, names).items():
@@ -91,7 +96,9 @@ def humanoid(asset: Asset, *, skin: int | str | None = None, map_file: str | Non
     mapped = {v.node for v in bones.values()}
     joints = [int(n) for n, j in zip(sk.nodes, sk.joint) if j and int(n) not in mapped]
     missing = [b for b in BONE_NAMES if b in REQUIRED and b not in bones]
-    return Humanoid(source, bones, missing, joints, pointers, list(own.problems) if own and not auto else [])
+    return Humanoid(
+        source, bones, missing, joints, pointers, list(own.problems) if own and not auto else []
+    )
 
 
 def map_entries(path: str, what: str, nonempty: bool = False) -> dict:
@@ -100,7 +107,9 @@ def map_entries(path: str, what: str, nonempty: bool = False) -> dict:
     p = Path(path)
     try:
         if p.stat().st_size > MAX_MAP_BYTES:
-            raise AssetError(f"{p.stat().st_size:,} bytes: not {what} (at most {MAX_MAP_BYTES:,})", "", path)
+            raise AssetError(
+                f"{p.stat().st_size:,} bytes: not {what} (at most {MAX_MAP_BYTES:,})", "", path
+            )
         doc = json.loads(p.read_bytes())
     except OSError as e:
         raise AssetError(f"cannot read: {e.strerror or e}", "", path) from None
@@ -109,7 +118,9 @@ def map_entries(path: str, what: str, nonempty: bool = False) -> dict:
     bones = doc.get("bones") if isinstance(doc, dict) else None
     if not isinstance(bones, dict) or (nonempty and not bones):
         kind = 'a non-empty "bones" object' if nonempty else 'a "bones" object'
-        raise AssetError(f"expected an object with {kind}", "/bones" if isinstance(doc, dict) else "", path)
+        raise AssetError(
+            f"expected an object with {kind}", "/bones" if isinstance(doc, dict) else "", path
+        )
     return bones
 
 
@@ -130,12 +141,19 @@ def _map_node(entry: Any, ptr: str, names: list[str], path: str) -> int:
     if type(entry) is int or (isinstance(entry, dict) and "node" in entry):
         n = entry if type(entry) is int else entry["node"]
         if type(n) is not int or not 0 <= n < len(names):
-            raise AssetError(f"node {json.dumps(n)} is not a node index of the model (0..{len(names) - 1})",
-                             ptr if type(entry) is int else f"{ptr}/node", path)
+            raise AssetError(
+                f"node {json.dumps(n)} is not a node index of the model (0..{len(names) - 1})",
+                ptr if type(entry) is int else f"{ptr}/node",
+                path,
+            )
         return n
-    name = entry if isinstance(entry, str) else entry.get("name") if isinstance(entry, dict) else None
+    name = (
+        entry if isinstance(entry, str) else entry.get("name") if isinstance(entry, dict) else None
+    )
     if not isinstance(name, str):
-        raise AssetError("expected a node index, a node name, or an object with \"node\" or \"name\"", ptr, path)
+        raise AssetError(
+            'expected a node index, a node name, or an object with "node" or "name"', ptr, path
+        )
     if name not in names:
         raise AssetError(f"no node named {name!r} in the model", ptr, path)
     return names.index(name)

@@ -10,22 +10,35 @@ joint, as the metacarpal may start at the wrist) and index..little follow by
 how far forward their first joints sit. The torso is only read where the arms
 branch off it; hands get fingers only with exactly five finger chains.
 """
+
 from __future__ import annotations
 
 import numpy as np
 
 # Fractions of the skeleton height (max y - min y of all joints).
-SIGNIFICANT = 0.05   # a child subtree reaching less far is ignored (twist/tip leaves)
-LEG_DROP = 0.3       # a leg reaches at least this far below its start
-SPINE_RISE = 0.2     # the spine subtree rises at least this far above the hips
-ARM_REACH = 0.15     # an arm reaches at least this far sideways from the spine
-CHILD_EPS = 0.005    # children closer than this count as coincident markers
+SIGNIFICANT = 0.05  # a child subtree reaching less far is ignored (twist/tip leaves)
+LEG_DROP = 0.3  # a leg reaches at least this far below its start
+SPINE_RISE = 0.2  # the spine subtree rises at least this far above the hips
+ARM_REACH = 0.15  # an arm reaches at least this far sideways from the spine
+CHILD_EPS = 0.005  # children closer than this count as coincident markers
 
 # Confidences of skeleton placements: below any name hit (>= 0.9), rougher
 # the further the guess is from the robust core (hips, limbs).
-CONFIDENCE = {"hips": 0.8, "leg": 0.8, "toes": 0.7, "spine": 0.75, "chest": 0.65,
-              "upperChest": 0.6, "neck": 0.65, "head": 0.75, "eye": 0.6,
-              "shoulder": 0.65, "arm": 0.8, "thumb": 0.55, "finger": 0.5}
+CONFIDENCE = {
+    "hips": 0.8,
+    "leg": 0.8,
+    "toes": 0.7,
+    "spine": 0.75,
+    "chest": 0.65,
+    "upperChest": 0.6,
+    "neck": 0.65,
+    "head": 0.75,
+    "eye": 0.6,
+    "shoulder": 0.65,
+    "arm": 0.8,
+    "thumb": 0.55,
+    "finger": 0.5,
+}
 
 
 class _Rig:
@@ -95,7 +108,9 @@ def skeleton_map(parents: np.ndarray, rest_world: np.ndarray) -> dict[str, tuple
     chains = [_leg_chain(rig, s) for s in legs]
     side = _unit(_horizontal(rig.pos[legs[1]] - rig.pos[legs[0]]))
     if side is None:
-        side = _unit(_horizontal(rig.pos[chains[1][0][-1]] - rig.pos[chains[0][0][-1]]))  # the chains' ends
+        side = _unit(
+            _horizontal(rig.pos[chains[1][0][-1]] - rig.pos[chains[0][0][-1]])
+        )  # the chains' ends
     if side is None:
         side = np.array([1.0, 0.0, 0.0])
     torso = _torso(rig, up_child, side)
@@ -111,8 +126,10 @@ def skeleton_map(parents: np.ndarray, rest_world: np.ndarray) -> dict[str, tuple
         out.update(torso["bones"])
         arms = torso["arms"]
         base = torso["branch"]
-        order = sorted(range(len(arms)), key=lambda k: -float(np.dot(
-            rig.pos[arms[k][-1]] - rig.pos[base], left)))
+        order = sorted(
+            range(len(arms)),
+            key=lambda k: -float(np.dot(rig.pos[arms[k][-1]] - rig.pos[base], left)),
+        )
         for name, k in zip(("left", "right"), order):
             out.update({name + b: v for b, v in _arm(rig, arms[k], forward).items()})
         eyes = torso.get("eyes")
@@ -131,14 +148,17 @@ def _find_hips(rig: _Rig) -> tuple[int, list[int], int] | None:
         if len(kids) < 2:
             continue
         y = rig.pos[j, 1]
-        ups = [c for c in kids if rig.ymax[c] - y > SPINE_RISE * h
-               and rig.ymax[c] - y > y - rig.ymin[c]]
+        ups = [
+            c
+            for c in kids
+            if rig.ymax[c] - y > SPINE_RISE * h and rig.ymax[c] - y > y - rig.ymin[c]
+        ]
         legs: list[int] = []
         for c in kids:
             if c in ups:
                 continue
             below = [g for g in rig.sig_children(c) if rig.ymin[g] < rig.pos[c, 1] - LEG_DROP * h]
-            if len(below) >= 2:      # a pelvis node carrying both thighs
+            if len(below) >= 2:  # a pelvis node carrying both thighs
                 legs.extend(below)
             elif rig.ymin[c] < y - LEG_DROP * h:
                 legs.append(c)
@@ -188,8 +208,12 @@ def _torso(rig: _Rig, start: int, side: np.ndarray) -> dict | None:
         chain.append(cur)
         kids = rig.sig_children(cur)
         s0 = sidep[cur]
-        wide = [c for c in kids if max(smax[c] - s0, s0 - smin[c]) > ARM_REACH * h
-                and max(smax[c] - s0, s0 - smin[c]) > rig.ymax[c] - rig.pos[cur, 1]]
+        wide = [
+            c
+            for c in kids
+            if max(smax[c] - s0, s0 - smin[c]) > ARM_REACH * h
+            and max(smax[c] - s0, s0 - smin[c]) > rig.ymax[c] - rig.pos[cur, 1]
+        ]
         if len({np.sign(smax[c] + smin[c] - 2 * s0) for c in wide}) >= 2:
             branch = cur
             lo = min(wide, key=lambda c: smin[c])
@@ -203,7 +227,7 @@ def _torso(rig: _Rig, start: int, side: np.ndarray) -> dict | None:
         cur = max(kids, key=lambda c: (rig.ymax[c], -c))
     bones: dict[str, tuple[int, float]] = {"spine": (chain[0], CONFIDENCE["spine"])}
     if len(chain) >= 2:
-        ci = max(1, (len(chain) - 1) // 2)   # the middle of a long (UE5) spine
+        ci = max(1, (len(chain) - 1) // 2)  # the middle of a long (UE5) spine
         bones["chest"] = (chain[ci], CONFIDENCE["chest"])
     if len(chain) >= 3:
         bones["upperChest"] = (chain[-1], CONFIDENCE["upperChest"])
@@ -212,8 +236,14 @@ def _torso(rig: _Rig, start: int, side: np.ndarray) -> dict | None:
     if not ups:
         return out
     neck = _follow(rig, max(ups, key=lambda c: (rig.ymax[c], -c)), lambda c: rig.ymax[c])
-    head_i = next((k for k, j in enumerate(neck) if len(
-        [c for c in rig.children[j] if rig.dist(c, j) > CHILD_EPS * h]) >= 2), None)
+    head_i = next(
+        (
+            k
+            for k, j in enumerate(neck)
+            if len([c for c in rig.children[j] if rig.dist(c, j) > CHILD_EPS * h]) >= 2
+        ),
+        None,
+    )
     if head_i is None:
         head_i = 1 if len(neck) >= 2 else 0
     if head_i > 0:
@@ -221,12 +251,20 @@ def _torso(rig: _Rig, start: int, side: np.ndarray) -> dict | None:
     head = neck[head_i]
     bones["head"] = (head, CONFIDENCE["head"])
     # eyes are leaves (or carry only markers): a pair of chains (ears, antennae) is not
-    kids = [c for c in rig.children[head] if rig.dist(c, head) > CHILD_EPS * h
-            and rig.reach(c, c) <= CHILD_EPS * h]
-    pairs = [(a, b) for a in kids for b in kids if a < b
-             and (sidep[a] - sidep[head]) * (sidep[b] - sidep[head]) < 0
-             and abs(rig.pos[a, 1] - rig.pos[b, 1]) < 0.02 * h
-             and abs(abs(sidep[a] - sidep[head]) - abs(sidep[b] - sidep[head])) < 0.02 * h]
+    kids = [
+        c
+        for c in rig.children[head]
+        if rig.dist(c, head) > CHILD_EPS * h and rig.reach(c, c) <= CHILD_EPS * h
+    ]
+    pairs = [
+        (a, b)
+        for a in kids
+        for b in kids
+        if a < b
+        and (sidep[a] - sidep[head]) * (sidep[b] - sidep[head]) < 0
+        and abs(rig.pos[a, 1] - rig.pos[b, 1]) < 0.02 * h
+        and abs(abs(sidep[a] - sidep[head]) - abs(sidep[b] - sidep[head])) < 0.02 * h
+    ]
     if len(pairs) == 1:
         out["eyes"] = pairs[0]
     return out
@@ -242,7 +280,7 @@ def _forward(rig: _Rig, legs: list, torso: dict | None, side: np.ndarray) -> np.
         a, b = torso["eyes"]
         head = torso["bones"]["head"][0]
         v = _horizontal(0.5 * (rig.pos[a] + rig.pos[b]) - rig.pos[head])
-    perp = np.cross(side, [0.0, 1.0, 0.0])   # a horizontal normal to the sideways axis
+    perp = np.cross(side, [0.0, 1.0, 0.0])  # a horizontal normal to the sideways axis
     if _unit(v) is None:
         v = perp if perp[2] >= 0 else -perp
     f = perp if float(np.dot(perp, v)) >= 0 else -perp
@@ -255,8 +293,14 @@ def _arm(rig: _Rig, chain: list[int], forward: np.ndarray) -> dict[str, tuple[in
     def is_finger(c: int) -> bool:
         return bool(rig.children[c])
 
-    hand_i = next((k for k, j in enumerate(chain) if k >= 2 and
-                   sum(is_finger(c) for c in rig.children[j]) >= 3), None)
+    hand_i = next(
+        (
+            k
+            for k, j in enumerate(chain)
+            if k >= 2 and sum(is_finger(c) for c in rig.children[j]) >= 3
+        ),
+        None,
+    )
     fingers = hand_i is not None
     if hand_i is None:
         hand_i = len(chain) - 1
@@ -275,8 +319,7 @@ def _arm(rig: _Rig, chain: list[int], forward: np.ndarray) -> dict[str, tuple[in
     out["Hand"] = (hand, CONFIDENCE["arm"] if fingers else CONFIDENCE["arm"] - 0.1)
     if not fingers:
         return out
-    starts = [c for c in rig.children[hand] if is_finger(c)
-              and rig.dist(c, hand) < 0.25 * h]
+    starts = [c for c in rig.children[hand] if is_finger(c) and rig.dist(c, hand) < 0.25 * h]
     if len(starts) != 5:
         return out  # with four or six chains which is which is a guess too far
     chains = [_follow(rig, c, lambda g: rig.size[g]) for c in starts]
@@ -290,7 +333,7 @@ def _arm(rig: _Rig, chain: list[int], forward: np.ndarray) -> dict[str, tuple[in
         out["Thumb" + part] = (j, CONFIDENCE["thumb"])
     for ch, finger in zip(others, ("Index", "Middle", "Ring", "Little")):
         if len(ch) >= 4 and rig.dist(ch[0], ch[1]) > 1.5 * rig.dist(ch[1], ch[2]):
-            ch = ch[1:]   # a long metacarpal (UE5) is not a humanoid bone
+            ch = ch[1:]  # a long metacarpal (UE5) is not a humanoid bone
         for j, part in zip(ch, ("Proximal", "Intermediate", "Distal")):
             out[finger + part] = (j, CONFIDENCE["finger"])
     return out

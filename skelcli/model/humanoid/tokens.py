@@ -7,6 +7,7 @@ are ranked by depth: ``spine`` joints fill spine/chest/upperChest from the hips 
 joints fill metacarpal/proximal/distal (thumb) or proximal/intermediate/distal in order.
 Candidates are only proposals: the automatic map keeps those the hierarchy agrees with.
 """
+
 from __future__ import annotations
 
 import json
@@ -26,7 +27,7 @@ _SPINE_SLOTS = ("spine", "chest", "upperChest")
 
 @dataclass(frozen=True)
 class Table:
-    sides: dict[str, str]                 # word -> "left" | "right"
+    sides: dict[str, str]  # word -> "left" | "right"
     reject: frozenset[str]
     metacarpal: frozenset[str]
     phrases: tuple[tuple[tuple[str, ...], str], ...]  # longest first
@@ -36,9 +37,13 @@ class Table:
 def table() -> Table:
     from importlib import resources  # here, not at import: ≈ 9 ms that only an automatic map needs
 
-    doc = json.loads(resources.files(__package__).joinpath("tokens.json").read_text(encoding="utf-8"))
+    doc = json.loads(
+        resources.files(__package__).joinpath("tokens.json").read_text(encoding="utf-8")
+    )
     sides = {w: s for s, words in doc["sides"].items() for w in words}
-    phrases = tuple(sorted(((tuple(p), part) for p, part in doc["parts"]), key=lambda t: -len(t[0])))
+    phrases = tuple(
+        sorted(((tuple(p), part) for p, part in doc["parts"]), key=lambda t: -len(t[0]))
+    )
     return Table(sides, frozenset(doc["reject"]), frozenset(doc["metacarpal"]), phrases)
 
 
@@ -61,7 +66,7 @@ def reading(name: object) -> tuple[str | None, str | None, bool]:
     i = 0
     while i < len(ws):
         for phrase, part in t.phrases:
-            if tuple(ws[i:i + len(phrase)]) == phrase:
+            if tuple(ws[i : i + len(phrase)]) == phrase:
                 parts.append(part)
                 i += len(phrase)
                 break
@@ -118,8 +123,11 @@ def token_candidates(names: list[object], parents: list[int]) -> dict[str, list[
         if len(spines) <= len(free):
             picks = list(zip(free, spines))
         else:  # a long (UE5) spine: first, middle, last
-            idx = [0, (len(spines) - 1) // 2, len(spines) - 1][:len(free)] if len(free) == 3 else \
-                [0, len(spines) - 1][:len(free)]
+            idx = (
+                [0, (len(spines) - 1) // 2, len(spines) - 1][: len(free)]
+                if len(free) == 3
+                else [0, len(spines) - 1][: len(free)]
+            )
             picks = list(zip(free, [spines[i] for i in idx]))
         for slot, j in picks:
             cands[slot] = [j]
@@ -128,7 +136,11 @@ def token_candidates(names: list[object], parents: list[int]) -> dict[str, list[
         chain = sorted((j for j, meta in js if thumb or not meta), key=lambda j: (depth[j], j))
         if len({depth[j] for j in chain}) != len(chain):
             continue  # two joints of one finger side by side: which is which is a guess
-        slots = ("Metacarpal", "Proximal", "Distal") if thumb else ("Proximal", "Intermediate", "Distal")
+        slots = (
+            ("Metacarpal", "Proximal", "Distal")
+            if thumb
+            else ("Proximal", "Intermediate", "Distal")
+        )
         for slot, j in zip(slots, chain):
             cands[key + slot] = [j]
     out: dict[str, list[int]] = {}

@@ -7,6 +7,7 @@ the caller sizes findings with; :func:`violations` applies the limits below.
 tpose.md asks: root at the origin, grounded at Y = 0, facing +Z (-Z in 0.x),
 feet, torso and head upright, arms horizontal, palms down.
 """
+
 from __future__ import annotations
 
 import math
@@ -41,14 +42,15 @@ SYMMETRY_TOLERANCE = 0.02
 MIRROR_TOLERANCE = 1e-5
 
 # Hierarchy problem kinds (besides vrm.BAD_NODE / vrm.SHARED_NODE).
-NOT_DESCENDANT = "not-descendant"    # node not below its parent bone's node
-MISSING_PARENT = "missing-parent"    # a needs-parent bone without its parent
+NOT_DESCENDANT = "not-descendant"  # node not below its parent bone's node
+MISSING_PARENT = "missing-parent"  # a needs-parent bone without its parent
 MISSING_REQUIRED = "missing-required"
-CYCLE = "cycle"                      # the node parents loop
+CYCLE = "cycle"  # the node parents loop
 
 
 class Measure(NamedTuple):
     """One measurement: the bone it is reported on, its name, value and unit."""
+
     bone: str
     name: str
     value: float
@@ -57,8 +59,14 @@ class Measure(NamedTuple):
 
 _UP = np.array([0.0, 1.0, 0.0])
 _SIDES = ("left", "right")
-_SEGMENTS = (("UpperLeg", "LowerLeg"), ("LowerLeg", "Foot"), ("Foot", "Toes"),
-             ("Shoulder", "UpperArm"), ("UpperArm", "LowerArm"), ("LowerArm", "Hand"))
+_SEGMENTS = (
+    ("UpperLeg", "LowerLeg"),
+    ("LowerLeg", "Foot"),
+    ("Foot", "Toes"),
+    ("Shoulder", "UpperArm"),
+    ("UpperArm", "LowerArm"),
+    ("LowerArm", "Hand"),
+)
 _TORSO = ("hips", "spine", "chest", "upperChest", "neck", "head")
 
 
@@ -71,8 +79,11 @@ def _angle(a: np.ndarray, b: np.ndarray) -> float:
 class _Pose:
     def __init__(self, bones: dict[str, int], rest_world: np.ndarray) -> None:
         w = np.asarray(rest_world, dtype=np.float64)
-        self.p = {b: w[i, :3, 3] for b, i in bones.items()
-                  if b in PARENT and isinstance(i, (int, np.integer)) and 0 <= i < len(w)}
+        self.p = {
+            b: w[i, :3, 3]
+            for b, i in bones.items()
+            if b in PARENT and isinstance(i, (int, np.integer)) and 0 <= i < len(w)
+        }
 
     def seg(self, a: str, b: str) -> np.ndarray | None:
         if a not in self.p or b not in self.p:
@@ -89,13 +100,15 @@ def body_height(bones: dict[str, int], rest_world: np.ndarray) -> float:
     legs = []
     for s in _SIDES:
         chain = [s + x for x in ("UpperLeg", "LowerLeg", "Foot") if s + x in pose.p]
-        legs.append(sum(float(np.linalg.norm(pose.p[b] - pose.p[a]))
-                        for a, b in zip(chain, chain[1:])))
+        legs.append(
+            sum(float(np.linalg.norm(pose.p[b] - pose.p[a])) for a, b in zip(chain, chain[1:]))
+        )
     return h + (sum(legs) / len(legs))
 
 
-def measure_all(bones: dict[str, int], rest_world: np.ndarray,
-                version: str = "1.0") -> list[Measure]:
+def measure_all(
+    bones: dict[str, int], rest_world: np.ndarray, version: str = "1.0"
+) -> list[Measure]:
     """Every T-pose measure that the mapped bones allow (see module doc).
 
     ``version`` picks the expected facing: "1.0" (also VRMA) +Z, "0.x"/"VRM" -Z.
@@ -115,8 +128,14 @@ def measure_all(bones: dict[str, int], rest_world: np.ndarray,
         for a, b in ((s + "UpperArm", s + "LowerArm"), (s + "LowerArm", s + "Hand")):
             d = pose.seg(a, b)
             if d is not None:  # from the nearer of +X/-X: mirroring is its own measure
-                out.append(Measure(a, "arm-tilt", _angle(np.array([abs(d[0]), d[1], d[2]]),
-                                                         np.array([1.0, 0, 0])), "deg"))
+                out.append(
+                    Measure(
+                        a,
+                        "arm-tilt",
+                        _angle(np.array([abs(d[0]), d[1], d[2]]), np.array([1.0, 0, 0])),
+                        "deg",
+                    )
+                )
         palm = _palm_normal(pose, s)
         if palm is not None:
             out.append(Measure(s + "Hand", "palm-tilt", _angle(palm, -_UP), "deg"))
@@ -141,7 +160,7 @@ def _facing(pose: _Pose, version: str) -> list[Measure]:
     if up is None or across is None:
         return []
     fwd = np.cross(up, across)
-    if np.linalg.norm(fwd) <= POSITION_EPS ** 2:
+    if np.linalg.norm(fwd) <= POSITION_EPS**2:
         return []
     return [Measure("hips", "facing", _angle(fwd, _expected_forward(version)), "deg")]
 
@@ -173,7 +192,7 @@ def _palm_normal(pose: _Pose, side: str) -> np.ndarray | None:
     a = pose.p[bases[0]] - pose.p[bases[-1]]
     f = 0.5 * (pose.p[bases[0]] + pose.p[bases[-1]]) - pose.p[hand]
     n = np.cross(f, a) if side == "left" else np.cross(a, f)
-    return n if np.linalg.norm(n) > POSITION_EPS ** 2 else None
+    return n if np.linalg.norm(n) > POSITION_EPS**2 else None
 
 
 def _mirror(pose: _Pose, height: float, version: str) -> list[Measure]:
@@ -204,14 +223,23 @@ def _symmetry(pose: _Pose) -> list[Measure]:
     for a, b in _SEGMENTS:
         dl, dr = pose.seg("left" + a, "left" + b), pose.seg("right" + a, "right" + b)
         if dl is not None and dr is not None:
-            out.append(Measure("left" + a, "length-ratio",
-                               float(np.linalg.norm(dl) / np.linalg.norm(dr)), "ratio"))
+            out.append(
+                Measure(
+                    "left" + a,
+                    "length-ratio",
+                    float(np.linalg.norm(dl) / np.linalg.norm(dr)),
+                    "ratio",
+                )
+            )
     for limb in (("UpperLeg", "LowerLeg", "Foot"), ("UpperArm", "LowerArm", "Hand")):
         lengths = []
         for s in _SIDES:
             segs = [pose.seg(s + x, s + y) for x, y in zip(limb, limb[1:])]
-            lengths.append(None if any(d is None for d in segs)
-                           else sum(float(np.linalg.norm(d)) for d in segs))
+            lengths.append(
+                None
+                if any(d is None for d in segs)
+                else sum(float(np.linalg.norm(d)) for d in segs)
+            )
         if None not in lengths:
             out.append(Measure("left" + limb[0], "limb-ratio", lengths[0] / lengths[1], "ratio"))
     return out
@@ -229,6 +257,7 @@ def scale_measures(scales: dict[str, Sequence[float]]) -> list[Measure]:
 
 def violations(measures: Iterable[Measure]) -> list[Measure]:
     """The measures outside the limits above."""
+
     def bad(m: Measure) -> bool:
         v = m.value
         if m.name == "facing":
@@ -252,12 +281,16 @@ def violations(measures: Iterable[Measure]) -> list[Measure]:
         if m.name == "min-scale":
             return not v > 0
         return False
+
     return [m for m in measures if bad(m)]
 
 
-def check_hierarchy(bones: dict[str, int], parent_of_node: Sequence[int],
-                    pointers: dict[str, str] | None = None,
-                    root_pointer: str = "") -> list[Problem]:
+def check_hierarchy(
+    bones: dict[str, int],
+    parent_of_node: Sequence[int],
+    pointers: dict[str, str] | None = None,
+    root_pointer: str = "",
+) -> list[Problem]:
     """Humanoid structure: parent bones above their children, needs-parent, one bone a node.
 
     ``parent_of_node[i]`` is node i's parent (-1 for roots). Non-humanoid
@@ -277,8 +310,9 @@ def check_hierarchy(bones: dict[str, int], parent_of_node: Sequence[int],
             out.append(Problem(BAD_NODE, ptr, {"bone": bone, "node": node, "count": n}))
             continue
         if node in seen:
-            out.append(Problem(SHARED_NODE, ptr, {"node": int(node), "bone": bone,
-                                                  "other": seen[node]}))
+            out.append(
+                Problem(SHARED_NODE, ptr, {"node": int(node), "bone": bone, "other": seen[node]})
+            )
         seen.setdefault(node, bone)
         valid[bone] = int(node)
     for bone in REQUIRED:
@@ -295,8 +329,13 @@ def check_hierarchy(bones: dict[str, int], parent_of_node: Sequence[int],
         if cyc:
             out.append(Problem(CYCLE, ptr, {"bone": bone, "node": node}))
         elif valid[up] not in chain:
-            out.append(Problem(NOT_DESCENDANT, ptr, {"bone": bone, "node": node,
-                                                     "parent": up, "parent_node": valid[up]}))
+            out.append(
+                Problem(
+                    NOT_DESCENDANT,
+                    ptr,
+                    {"bone": bone, "node": node, "parent": up, "parent_node": valid[up]},
+                )
+            )
     return out
 
 

@@ -3,6 +3,7 @@
 Works on the parsed glTF JSON only and never raises on any JSON shape:
 whatever is malformed becomes a :class:`Problem` and is left out of the map.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -16,18 +17,19 @@ from .bones import BONE_NAMES, V0_BONE_NAMES, V0_TO_V1
 SOURCES: tuple[str, ...] = ("VRMC_vrm", "VRM", "VRMC_vrm_animation")
 
 # Problem kinds (stable strings, mapped to rule codes by the caller).
-UNKNOWN_BONE = "unknown-bone"        # name not a humanoid bone of that version
-BAD_NODE = "bad-node"                # node missing, not an integer, out of range
-DUPLICATE_BONE = "duplicate-bone"    # 0.x: the same bone listed twice (first wins)
-SHARED_NODE = "shared-node"          # two bones on one node
-BAD_TYPE = "bad-type"                # a JSON value of the wrong type
+UNKNOWN_BONE = "unknown-bone"  # name not a humanoid bone of that version
+BAD_NODE = "bad-node"  # node missing, not an integer, out of range
+DUPLICATE_BONE = "duplicate-bone"  # 0.x: the same bone listed twice (first wins)
+SHARED_NODE = "shared-node"  # two bones on one node
+BAD_TYPE = "bad-type"  # a JSON value of the wrong type
 MISSING_HUMANOID = "missing-humanoid"  # extension present, no humanoid object
-IGNORED_SOURCE = "ignored-source"    # another humanoid extension shadowed
+IGNORED_SOURCE = "ignored-source"  # another humanoid extension shadowed
 UNDECLARED = "undeclared-extension"  # source not listed in extensionsUsed
 
 
 class Problem(NamedTuple):
     """One issue: ``kind``, JSON pointer of the offending value, message params."""
+
     kind: str
     pointer: str
     params: dict[str, Any]
@@ -36,6 +38,7 @@ class Problem(NamedTuple):
 @dataclass
 class HumanoidMap:
     """A humanoid bone map as read from the file (names in VRM 1.0 terms)."""
+
     source: str
     bones: dict[str, int] = field(default_factory=dict)
     pointers: dict[str, str] = field(default_factory=dict)
@@ -98,29 +101,35 @@ def read_map(gltf: Any) -> HumanoidMap | None:
     present = [s for s in SOURCES if s in exts]
     if not present:
         return None
-    with_humanoid = [s for s in present
-                     if isinstance(exts[s], dict) and "humanoid" in exts[s]]
+    with_humanoid = [s for s in present if isinstance(exts[s], dict) and "humanoid" in exts[s]]
     source = with_humanoid[0] if with_humanoid else present[0]
     hmap = HumanoidMap(source)
     base = f"/extensions/{source}"
     for other in with_humanoid[1:]:
-        hmap.problems.append(Problem(IGNORED_SOURCE, f"/extensions/{other}/humanoid",
-                                     {"used": source, "ignored": other}))
+        hmap.problems.append(
+            Problem(
+                IGNORED_SOURCE, f"/extensions/{other}/humanoid", {"used": source, "ignored": other}
+            )
+        )
     used = gltf.get("extensionsUsed")
     if not (isinstance(used, list) and source in used):
         hmap.problems.append(Problem(UNDECLARED, "/extensionsUsed", {"extension": source}))
     ext = exts[source]
     if not isinstance(ext, dict):
-        hmap.problems.append(Problem(BAD_TYPE, base, {"expected": "object",
-                                                      "found": _type_name(ext)}))
+        hmap.problems.append(
+            Problem(BAD_TYPE, base, {"expected": "object", "found": _type_name(ext)})
+        )
         return hmap
     if "humanoid" not in ext:
         hmap.problems.append(Problem(MISSING_HUMANOID, base, {"extension": source}))
         return hmap
     humanoid = ext["humanoid"]
     if not isinstance(humanoid, dict):
-        hmap.problems.append(Problem(BAD_TYPE, base + "/humanoid",
-                                     {"expected": "object", "found": _type_name(humanoid)}))
+        hmap.problems.append(
+            Problem(
+                BAD_TYPE, base + "/humanoid", {"expected": "object", "found": _type_name(humanoid)}
+            )
+        )
         return hmap
     ptr = base + "/humanoid/humanBones"
     bones = humanoid.get("humanBones")
@@ -154,8 +163,9 @@ def _read_v1(bones: Any, ptr: str, count: int, hmap: HumanoidMap) -> None:
             hmap.problems.append(Problem(UNKNOWN_BONE, p, {"bone": str(name), "hint": hint}))
             continue
         if not isinstance(entry, dict):
-            hmap.problems.append(Problem(BAD_TYPE, p, {"expected": "object",
-                                                       "found": _type_name(entry)}))
+            hmap.problems.append(
+                Problem(BAD_TYPE, p, {"expected": "object", "found": _type_name(entry)})
+            )
             continue
         bad = _node_problem(entry.get("node"), count, p + "/node")
         if bad:
@@ -172,13 +182,22 @@ def _read_v0(bones: Any, ptr: str, count: int, hmap: HumanoidMap) -> None:
     for i, entry in enumerate(bones):
         p = f"{ptr}/{i}"
         if not isinstance(entry, dict):
-            hmap.problems.append(Problem(BAD_TYPE, p, {"expected": "object",
-                                                       "found": _type_name(entry)}))
+            hmap.problems.append(
+                Problem(BAD_TYPE, p, {"expected": "object", "found": _type_name(entry)})
+            )
             continue
         name = entry.get("bone")
         if not isinstance(name, str):
-            hmap.problems.append(Problem(BAD_TYPE, p + "/bone", {
-                "expected": "string", "found": "missing" if name is None else _type_name(name)}))
+            hmap.problems.append(
+                Problem(
+                    BAD_TYPE,
+                    p + "/bone",
+                    {
+                        "expected": "string",
+                        "found": "missing" if name is None else _type_name(name),
+                    },
+                )
+            )
             continue
         if name not in V0_BONE_NAMES:
             hmap.problems.append(Problem(UNKNOWN_BONE, p + "/bone", {"bone": name, "hint": None}))
@@ -186,8 +205,9 @@ def _read_v0(bones: Any, ptr: str, count: int, hmap: HumanoidMap) -> None:
         bone = V0_TO_V1[name]
         if bone in hmap.bones:
             # three-vrm keeps the first entry and warns about the rest.
-            hmap.problems.append(Problem(DUPLICATE_BONE, p, {
-                "bone": bone, "first": hmap.pointers[bone]}))
+            hmap.problems.append(
+                Problem(DUPLICATE_BONE, p, {"bone": bone, "first": hmap.pointers[bone]})
+            )
             continue
         bad = _node_problem(entry.get("node"), count, p + "/node")
         if bad:
@@ -201,7 +221,12 @@ def _shared_nodes(hmap: HumanoidMap) -> None:
     seen: dict[int, str] = {}
     for bone, node in hmap.bones.items():
         if node in seen:
-            hmap.problems.append(Problem(SHARED_NODE, hmap.pointers[bone], {
-                "node": node, "bone": bone, "other": seen[node]}))
+            hmap.problems.append(
+                Problem(
+                    SHARED_NODE,
+                    hmap.pointers[bone],
+                    {"node": node, "bone": bone, "other": seen[node]},
+                )
+            )
         else:
             seen[node] = bone

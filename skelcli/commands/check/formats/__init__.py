@@ -7,6 +7,7 @@ when it is asked for, so `skelcli check` of one file pays for no format it does 
 May import: ``check.findings`` and ``check.locate``, ``skelcli.rules``; ``html`` also
 ``commands.render``. Never the reader or a rule family.
 """
+
 from __future__ import annotations
 
 import importlib
@@ -17,13 +18,20 @@ from .results import FileResult, failing, summary
 FORMATS = ("text", "json", "github", "junit", "sarif", "gitlab", "html")
 STATISTICS_FORMATS = ("text", "json")
 # format -> (module, function): the registry of renderers
-RENDERERS = {"text": ("text", "render_text"), "json": ("text", "render_json"), "github": ("ci", "render_github"),
-             "junit": ("ci", "render_junit"), "sarif": ("sarif", "render_sarif"), "gitlab": ("ci", "render_gitlab"),
-             "html": ("html", "render_html")}
+RENDERERS = {
+    "text": ("text", "render_text"),
+    "json": ("text", "render_json"),
+    "github": ("ci", "render_github"),
+    "junit": ("ci", "render_junit"),
+    "sarif": ("sarif", "render_sarif"),
+    "gitlab": ("ci", "render_gitlab"),
+    "html": ("html", "render_html"),
+}
 
 
-def render(fmt: str, results: list[FileResult], out: IO[str], fail_on: str = "error",
-           colour: bool = False) -> None:
+def render(
+    fmt: str, results: list[FileResult], out: IO[str], fail_on: str = "error", colour: bool = False
+) -> None:
     module, name = RENDERERS[fmt]
     fn = getattr(importlib.import_module(f"{__name__}.{module}"), name)
     fn(results, out, fail_on, colour)
@@ -41,5 +49,14 @@ def render_statistics(fmt: str, results: list[FileResult], out: IO[str]) -> None
     show(fmt, results, out)
 
 
-__all__ = ["FORMATS", "STATISTICS_FORMATS", "RENDERERS", "FileResult", "render", "render_statistics",
-           "statistics", "summary", "failing"]
+__all__ = [
+    "FORMATS",
+    "STATISTICS_FORMATS",
+    "RENDERERS",
+    "FileResult",
+    "render",
+    "render_statistics",
+    "statistics",
+    "summary",
+    "failing",
+]

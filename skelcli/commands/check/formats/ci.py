@@ -1,4 +1,5 @@
 """For CI systems: GitHub workflow commands, JUnit XML, GitLab Code Quality."""
+
 from __future__ import annotations
 
 from xml.sax.saxutils import escape, quoteattr
@@ -29,9 +30,15 @@ def render_github(results, out, fail_on, colour) -> None:
         for f in r.findings:
             title = f.code
             msg = f"{f.pointer}: {f.message} ({f.name})" if f.pointer else f"{f.message} ({f.name})"
-            pos = f",line={where[f.pointer][0]},col={where[f.pointer][1]}" if f.pointer in where else ""
-            out.write(f"::{GITHUB_LEVEL[f.severity]} file={_gh_prop(r.file)}{pos},title={_gh_prop(title)}::"
-                      f"{_gh_data(msg)}\n")
+            pos = (
+                f",line={where[f.pointer][0]},col={where[f.pointer][1]}"
+                if f.pointer in where
+                else ""
+            )
+            out.write(
+                f"::{GITHUB_LEVEL[f.severity]} file={_gh_prop(r.file)}{pos},title={_gh_prop(title)}::"
+                f"{_gh_data(msg)}\n"
+            )
 
 
 _XML_BAD = dict.fromkeys(c for c in range(0x20) if c not in (9, 10, 13))
@@ -49,12 +56,18 @@ def render_junit(results, out, fail_on, colour) -> None:
     # finding would hide all but one of a file's defects.
     nfail = sum(1 for r in results if any(failing(f, fail_on) for f in r.findings))
     out.write('<?xml version="1.0" encoding="UTF-8"?>\n')
-    out.write(f'<testsuites name="skelcli check" tests="{len(results)}" failures="{nfail}" errors="0">\n')
-    out.write(f'  <testsuite name="skelcli check" tests="{len(results)}" failures="{nfail}" errors="0" '
-              'skipped="0">\n')
+    out.write(
+        f'<testsuites name="skelcli check" tests="{len(results)}" failures="{nfail}" errors="0">\n'
+    )
+    out.write(
+        f'  <testsuite name="skelcli check" tests="{len(results)}" failures="{nfail}" errors="0" '
+        'skipped="0">\n'
+    )
     for r in results:
-        out.write(f'    <testcase classname="skelcli.check" name={quoteattr(_x(r.file))} '
-                  f'file={quoteattr(_x(repo_path(r.file)))}>\n')
+        out.write(
+            f'    <testcase classname="skelcli.check" name={quoteattr(_x(r.file))} '
+            f"file={quoteattr(_x(repo_path(r.file)))}>\n"
+        )
         fails = [f for f in r.findings if failing(f, fail_on)]
         others = [f for f in r.findings if not failing(f, fail_on)]
         if fails:
@@ -63,8 +76,10 @@ def render_junit(results, out, fail_on, colour) -> None:
             if len(fails) > 1:
                 head += f" (and {len(fails) - 1} more)"
             body = "\n".join(_junit_line(f) for f in fails)
-            out.write(f'      <failure type={quoteattr(codes)} message={quoteattr(_x(head))}>'
-                      f'{escape(_x(body))}</failure>\n')
+            out.write(
+                f"      <failure type={quoteattr(codes)} message={quoteattr(_x(head))}>"
+                f"{escape(_x(body))}</failure>\n"
+            )
         if others:
             text = "\n".join(_junit_line(f) for f in others)
             out.write(f"      <system-out>{escape(_x(text))}</system-out>\n")
@@ -112,10 +127,15 @@ def render_gitlab(results, out, fail_on, colour) -> None:
             digest = hashlib.sha256("\0".join([*key, str(seen[key])]).encode("utf-8", "replace"))
             at = f" {f.pointer}:" if f.pointer else ""
             desc = f"{f.code}{at} {f.message} ({f.name})"
-            issue = {"type": "issue", "check_name": f.code, "description": desc,
-                     "categories": ["Bug Risk"], "fingerprint": digest.hexdigest()[:32],
-                     "severity": GITLAB_SEVERITY[f.severity],
-                     "location": {"path": path, "lines": {"begin": where.get(f.pointer, (1, 1))[0]}}}
+            issue = {
+                "type": "issue",
+                "check_name": f.code,
+                "description": desc,
+                "categories": ["Bug Risk"],
+                "fingerprint": digest.hexdigest()[:32],
+                "severity": GITLAB_SEVERITY[f.severity],
+                "location": {"path": path, "lines": {"begin": where.get(f.pointer, (1, 1))[0]}},
+            }
             if f.magnitude is not None:  # Code Climate readers ignore fields they do not know
                 issue["magnitude"] = f.magnitude
             issues.append(issue)

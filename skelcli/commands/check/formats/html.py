@@ -3,6 +3,7 @@
 A summary at the top, then per file: the skeleton picture(s) with flagged joints circled
 (inline SVG from skelcli.render), and the findings table. No scripts, no network.
 """
+
 from __future__ import annotations
 
 import html
@@ -25,17 +26,23 @@ def _e(s) -> str:
 
 def render_html(results, out: IO[str], fail_on: str = "error", colour: bool = False) -> None:
     s = summary(results)
-    out.write("<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
-              "<title>skelcli check report</title>\n")
+    out.write(
+        '<!DOCTYPE html>\n<html lang="en">\n<head>\n<meta charset="utf-8">\n'
+        "<title>skelcli check report</title>\n"
+    )
     out.write(f"<style>{STYLE}</style>\n</head>\n<body>\n<h1>skelcli check report</h1>\n")
-    out.write('<table class="summary"><tr><th>files</th><th>errors</th><th>warnings</th><th>infos</th>'
-              f'<th>fail on</th></tr>\n<tr><td>{s["files"]}</td><td class="error">{s["errors"]}</td>'
-              f'<td class="warning">{s["warnings"]}</td><td class="info">{s["infos"]}</td>'
-              f"<td>{_e(fail_on)}</td></tr></table>\n")
-    out.write("<ul class=\"files\">\n")
+    out.write(
+        '<table class="summary"><tr><th>files</th><th>errors</th><th>warnings</th><th>infos</th>'
+        f'<th>fail on</th></tr>\n<tr><td>{s["files"]}</td><td class="error">{s["errors"]}</td>'
+        f'<td class="warning">{s["warnings"]}</td><td class="info">{s["infos"]}</td>'
+        f"<td>{_e(fail_on)}</td></tr></table>\n"
+    )
+    out.write('<ul class="files">\n')
     for k, r in enumerate(results):
         n = len(r.findings)
-        out.write(f'<li><a href="#file{k}">{_e(r.file)}</a>: {n} finding{"s" if n != 1 else ""}</li>\n')
+        out.write(
+            f'<li><a href="#file{k}">{_e(r.file)}</a>: {n} finding{"s" if n != 1 else ""}</li>\n'
+        )
     out.write("</ul>\n")
     for k, r in enumerate(results):
         _file(out, k, r)
@@ -43,7 +50,9 @@ def render_html(results, out: IO[str], fail_on: str = "error", colour: bool = Fa
 
 
 def _file(out, k: int, r) -> None:
-    out.write(f'<section class="file" id="file{k}">\n<h2>{_e(r.file)}</h2>\n<div class="pictures">\n')
+    out.write(
+        f'<section class="file" id="file{k}">\n<h2>{_e(r.file)}</h2>\n<div class="pictures">\n'
+    )
     names = {}
     try:
         pics, names = _pictures(r)
@@ -55,12 +64,16 @@ def _file(out, k: int, r) -> None:
     if not r.findings:
         out.write('<p class="clean">No findings.</p>\n</section>\n')
         return
-    out.write('<table class="findings"><tr><th>rule</th><th>severity</th><th>joint</th><th>what (size)</th>'
-              "<th>pointer</th></tr>\n")
+    out.write(
+        '<table class="findings"><tr><th>rule</th><th>severity</th><th>joint</th><th>what (size)</th>'
+        "<th>pointer</th></tr>\n"
+    )
     for f in r.findings:
-        out.write(f'<tr><td><code>{_e(f.code)}</code> {_e(f.name)}</td><td class="{_e(f.severity)}">'
-                  f"{_e(f.severity)}</td><td>{_e(names.get(f.pointer, ''))}</td><td>{_e(f.message)}</td>"
-                  f"<td><code>{_e(f.pointer)}</code></td></tr>\n")
+        out.write(
+            f'<tr><td><code>{_e(f.code)}</code> {_e(f.name)}</td><td class="{_e(f.severity)}">'
+            f"{_e(f.severity)}</td><td>{_e(names.get(f.pointer, ''))}</td><td>{_e(f.message)}</td>"
+            f"<td><code>{_e(f.pointer)}</code></td></tr>\n"
+        )
     out.write("</table>\n</section>\n")
 
 
@@ -88,6 +101,8 @@ def _pictures(r) -> tuple[list[str], dict[str, str]]:
                 if n in nodes and f.pointer not in names:
                     names[f.pointer] = sk.names[nodes.index(n)] or f"node {n}"
     if nskins > MAX_PICTURES:
-        pics.append(f'<p class="more">{nskins - MAX_PICTURES} more skins not drawn '
-                    f"(skelcli render {_e(os.path.basename(r.file))} --skin S)</p>\n")
+        pics.append(
+            f'<p class="more">{nskins - MAX_PICTURES} more skins not drawn '
+            f"(skelcli render {_e(os.path.basename(r.file))} --skin S)</p>\n"
+        )
     return pics, names

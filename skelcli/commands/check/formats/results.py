@@ -1,4 +1,5 @@
 """The results every format renders: findings per file, the summary counts, --fail-on."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -18,8 +19,12 @@ def summary(results: list[FileResult]) -> dict:
     for r in results:
         for f in r.findings:
             counts[f.severity] += 1
-    return {"files": len(results), "errors": counts["error"], "warnings": counts["warning"],
-            "infos": counts["info"]}
+    return {
+        "files": len(results),
+        "errors": counts["error"],
+        "warnings": counts["warning"],
+        "infos": counts["info"],
+    }
 
 
 def write_json(doc, out, chunk: int = 1 << 16) -> None:
@@ -44,5 +49,12 @@ def failing(f: Finding, fail_on: str) -> bool:
 
 
 def finding_json(f: Finding) -> dict:
-    return {"code": f.code, "name": f.name, "severity": f.severity, "pointer": f.pointer,
-            "message": f.message, "gltf_validator": f.gltf_validator, "magnitude": f.magnitude}
+    return {
+        "code": f.code,
+        "name": f.name,
+        "severity": f.severity,
+        "pointer": f.pointer,
+        "message": f.message,
+        "gltf_validator": f.gltf_validator,
+        "magnitude": f.magnitude,
+    }

@@ -1,4 +1,5 @@
 """SARIF 2.1.0 (GitHub code scanning, Azure DevOps): the rule catalogue and one result per finding."""
+
 from __future__ import annotations
 
 
@@ -11,12 +12,16 @@ SARIF_LEVEL = {"error": "error", "warning": "warning", "info": "note"}
 def sarif_rules() -> list[dict]:
     out = []
     for r in RULES:
-        d = {"id": r.code, "name": _pascal(r.name), "shortDescription": {"text": r.description},
-             "fullDescription": {"text": r.description},
-             "defaultConfiguration": {"level": SARIF_LEVEL[r.severity]},
-             "helpUri": f"https://github.com/skelcli/skelcli#{r.code.lower()}",
-             "help": {"text": r.description},
-             "properties": {"kebabName": r.name}}
+        d = {
+            "id": r.code,
+            "name": _pascal(r.name),
+            "shortDescription": {"text": r.description},
+            "fullDescription": {"text": r.description},
+            "defaultConfiguration": {"level": SARIF_LEVEL[r.severity]},
+            "helpUri": f"https://github.com/skelcli/skelcli#{r.code.lower()}",
+            "help": {"text": r.description},
+            "properties": {"kebabName": r.name},
+        }
         if r.gltf_validator:
             d["properties"]["gltfValidator"] = r.gltf_validator
         if r.threshold:
@@ -51,14 +56,38 @@ def render_sarif(results, out, fail_on, colour) -> None:
                 loc["physicalLocation"]["region"] = where[f.pointer]
             if f.pointer:
                 loc["logicalLocations"] = [{"fullyQualifiedName": f.pointer, "kind": "member"}]
-            res.append({"ruleId": f.code, "ruleIndex": index[f.code], "level": SARIF_LEVEL[f.severity],
-                        "message": {"text": f.message}, "locations": [loc],
-                        "properties": {"pointer": f.pointer, "gltfValidator": f.gltf_validator,
-                                       **({"magnitude": f.magnitude} if f.magnitude is not None else {})}})
-    run = {"tool": {"driver": {"name": "skelcli", "version": __version__, "semanticVersion": __version__,
-                               "informationUri": "https://github.com/skelcli/skelcli", "rules": sarif_rules()}},
-           "artifacts": [{"location": {"uri": _uri(r.file)}} for r in results],
-           "results": res, "columnKind": "unicodeCodePoints"}
-    doc = {"$schema": "https://json.schemastore.org/sarif-2.1.0.json", "version": "2.1.0", "runs": [run]}
+            res.append(
+                {
+                    "ruleId": f.code,
+                    "ruleIndex": index[f.code],
+                    "level": SARIF_LEVEL[f.severity],
+                    "message": {"text": f.message},
+                    "locations": [loc],
+                    "properties": {
+                        "pointer": f.pointer,
+                        "gltfValidator": f.gltf_validator,
+                        **({"magnitude": f.magnitude} if f.magnitude is not None else {}),
+                    },
+                }
+            )
+    run = {
+        "tool": {
+            "driver": {
+                "name": "skelcli",
+                "version": __version__,
+                "semanticVersion": __version__,
+                "informationUri": "https://github.com/skelcli/skelcli",
+                "rules": sarif_rules(),
+            }
+        },
+        "artifacts": [{"location": {"uri": _uri(r.file)}} for r in results],
+        "results": res,
+        "columnKind": "unicodeCodePoints",
+    }
+    doc = {
+        "$schema": "https://json.schemastore.org/sarif-2.1.0.json",
+        "version": "2.1.0",
+        "runs": [run],
+    }
     write_json(doc, out)
     out.write("\n")

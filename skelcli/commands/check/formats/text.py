@@ -1,4 +1,5 @@
 """For people and scripts: the text lines, the JSON document, the --statistics table."""
+
 from __future__ import annotations
 
 from typing import IO
@@ -26,16 +27,22 @@ def render_text(results, out, fail_on, colour) -> None:
     if not (s["errors"] or s["warnings"] or s["infos"]):
         out.write(f"All checks passed ({files}).\n")
     else:
-        out.write(f"Checked {files}: {plural(s['errors'], 'error')}, {plural(s['warnings'], 'warning')}, "
-                  f"{plural(s['infos'], 'info')}.\n")
+        out.write(
+            f"Checked {files}: {plural(s['errors'], 'error')}, {plural(s['warnings'], 'warning')}, "
+            f"{plural(s['infos'], 'info')}.\n"
+        )
         fixable = sum(BY_CODE[f.code].auto_fixable for r in results for f in r.findings)
         if fixable:
             out.write(f"{fixable} fixable with `skelcli fix`.\n")
 
 
 def render_json(results, out, fail_on, colour) -> None:
-    doc = {"files": [{"file": r.file, "findings": [finding_json(f) for f in r.findings]} for r in results],
-           "summary": summary(results)}
+    doc = {
+        "files": [
+            {"file": r.file, "findings": [finding_json(f) for f in r.findings]} for r in results
+        ],
+        "summary": summary(results),
+    }
     write_json(doc, out)
     out.write("\n")
 
@@ -46,7 +53,10 @@ def statistics(results: list[FileResult]) -> list[dict]:
     for r in results:
         for f in r.findings:
             counts[(f.code, f.severity)] = counts.get((f.code, f.severity), 0) + 1
-    rows = [{"code": c, "name": BY_CODE[c].name, "severity": sev, "count": n} for (c, sev), n in counts.items()]
+    rows = [
+        {"code": c, "name": BY_CODE[c].name, "severity": sev, "count": n}
+        for (c, sev), n in counts.items()
+    ]
     rows.sort(key=lambda d: (-d["count"], d["code"], -RANK[d["severity"]]))
     return rows
 
