@@ -172,7 +172,7 @@ def motion_measures(path: Path) -> dict[str, list[float]]:
         asset = Asset(Document(str(path)))
         clips = asset.clips
         sks = asset.skeletons() or [asset.scene_hierarchy()]
-    except Exception:  # noqa: BLE001  (a file the loader refuses has nothing to measure)
+    except Exception:
         return out
     extent = {}
     for sk in sks:

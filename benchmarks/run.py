@@ -127,8 +127,8 @@ def fk_inputs(rng, parents, frames):
 
 
 def target1(rep: Report, repeat: int):
-    from skelcli.model import fk, kernels
     from skelcli import load
+    from skelcli.model import fk, kernels
 
     rep.h("1. FK core: solve_fk vs the per-joint loop and the memory-copy floor")
     rng = np.random.default_rng(0)
@@ -326,8 +326,8 @@ def _foundation() -> str | None:
 
 
 def _decoded_accessors(path: str) -> list[str]:
-    from skelcli.file import accessors
     from skelcli import load
+    from skelcli.file import accessors
     from skelcli.model.fk import solve_fk
 
     seen: list[int] = []

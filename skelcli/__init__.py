@@ -15,14 +15,14 @@ import sys
 __version__ = "0.1.0"
 
 __all__ = [
+    "Asset",
+    "AssetError",
+    "Hierarchy",
+    "Skeleton",
+    "UsageError",
+    "__version__",
     "load",
     "solve_fk",
-    "AssetError",
-    "UsageError",
-    "Asset",
-    "Skeleton",
-    "Hierarchy",
-    "__version__",
 ]
 
 # Module paths of the Python API from before the layered layout (issue 15), kept stable: each is

@@ -13,8 +13,8 @@ from .clikit import (
     Group,
     map_option,
     open_asset,
-    outside_option,
     output_format,
+    outside_option,
     parse_times,
     posed,
     scene_option,
@@ -69,9 +69,9 @@ def tree(model, skin, scene, animation, as_json, output, allow_outside):
       skelcli tree Fox.gltf --animation Walk
       skelcli tree scene.glb --scene --json
     """
-    from .output.atomic import atomic_output
-    from .commands.tree.report import tree_report
     from .commands.tree.render import tree_json_text, tree_text
+    from .commands.tree.report import tree_report
+    from .output.atomic import atomic_output
 
     if skin is not None and scene:
         raise click.UsageError("--skin and --scene exclude each other")
@@ -167,8 +167,8 @@ def fk(
       skelcli fk Fox.gltf --decompose --euler-order ZYX
     """
     from .commands.fk.render import fk_npy, fk_text
-    from .output.atomic import atomic_output
     from .commands.fk.report import fk_report
+    from .output.atomic import atomic_output
 
     if skinning and (scene or relative_to):
         raise click.UsageError("--skinning works on a skin, without --relative-to")
@@ -393,8 +393,8 @@ def render(
       skelcli render Fox.gltf -a Walk --fps 4 --no-labels -o walk.svg
       skelcli render --pose pose.json -o - | rsvg-convert > pose.png
     """
-    from .output.atomic import atomic_output
     from .commands.render import MAX_FRAMES, run_render
+    from .output.atomic import atomic_output
 
     asset, sk, clip, t, pose, protect = posed(
         model, pose_path, skin, scene, animation, times, fps, allow_outside, max_frames=MAX_FRAMES
@@ -603,7 +603,7 @@ def diff(a, b, skin, as_json, tolerance, humanoid, output, allow_outside):
       skelcli diff Fox.gltf Fox.gltfpack.glb
       skelcli diff old.glb new.glb --json
     """
-    from .commands.diff import DEFAULT_TOLERANCE, diff_report, diff_json, diff_text
+    from .commands.diff import DEFAULT_TOLERANCE, diff_json, diff_report, diff_text
     from .model.loader import load
     from .output.atomic import atomic_output
 

@@ -11,7 +11,6 @@ import click
 
 from .errors import SkelcliError, UsageError
 
-
 CONTEXT = {"help_option_names": ["-h", "--help"], "max_content_width": 100}
 
 

@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import json
 import re
-from typing import Any, Iterable
+from collections.abc import Iterable
+from typing import Any
 
 # text signs, in any output format of any command (text, json, github, junit, sarif)
 SIGNS = (

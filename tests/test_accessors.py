@@ -8,9 +8,9 @@ import struct
 
 import numpy as np
 import pytest
+from conftest import GEN
 
 import skelcli
-from conftest import GEN
 from skelcli.file.accessors import read_accessor
 from skelcli.file.document import Document
 

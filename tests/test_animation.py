@@ -6,10 +6,10 @@ import math
 
 import numpy as np
 import pytest
-
-import skelcli
 from conftest import GEN
 from reference import sample_one
+
+import skelcli
 from skelcli.model.animation import clip_times, sample, slerp
 
 S = math.sqrt(0.5)

@@ -13,9 +13,9 @@ import sys
 import numpy as np
 import pytest
 from click.testing import CliRunner
-
 from conftest import REPO
 from gltfgen import rig
+
 from skelcli.cli import cli
 from skelcli.commands.check import cache as cache_mod
 from skelcli.commands.check import lint

@@ -11,11 +11,11 @@ import xml.etree.ElementTree as ET
 
 import pytest
 from click.testing import CliRunner
-
 from conftest import REPO
 from crash import assert_no_crash
-from skelcli.rules import BY_CODE, RULES, markdown_table
+
 from skelcli.cli import cli
+from skelcli.rules import BY_CODE, RULES, markdown_table
 
 LINT = REPO / "fixtures" / "lint"
 
@@ -541,7 +541,8 @@ def test_config_file_option_and_output_protection(assets, tmp_path):
 
 
 def test_python_api():
-    from skelcli.commands.check import RULES as R, lint_file
+    from skelcli.commands.check import RULES as R
+    from skelcli.commands.check import lint_file
 
     assert R and [f.code for f in lint_file(str(LINT / "SK103.gltf"))] == ["SK103", "SK103"]
 
@@ -607,6 +608,7 @@ def test_config_prefilter_skips_a_project_that_only_names_skelcli(text):
 def test_config_prefilter_on_mixed_documents():
     """Random documents of those pieces: whenever TOML holds tool.skelcli, the filter says so."""
     import random
+
     import tomllib
 
     from skelcli.commands.check.config import may_configure

@@ -6,9 +6,9 @@ from __future__ import annotations
 import json
 
 import pytest
-
 from conftest import VALIDATOR
 from crash import finding_crashes
+
 from skelcli.commands.check.lint import lint_file
 from skelcli.rules import RULES
 

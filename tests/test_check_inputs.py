@@ -9,6 +9,7 @@ import json
 from conftest import REPO
 from crash import finding_crashes
 from gltfgen import glb
+
 from skelcli.commands.check.config import Settings
 from skelcli.commands.check.lint import lint_file
 from skelcli.commands.check.locate import regions

@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from gltfgen import Builder, write_gltf
+
 from skelcli.commands.check import frames
 from skelcli.commands.check.lint import lint_file
 

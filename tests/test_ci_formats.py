@@ -12,15 +12,15 @@ import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
+import gltfgen
 import pytest
 from click.testing import CliRunner
-
-import gltfgen
 from conftest import REPO
+
+from skelcli.cli import cli
 from skelcli.commands.check.findings import Finding
 from skelcli.commands.check.formats import FileResult, render
 from skelcli.rules import BY_CODE
-from skelcli.cli import cli
 
 LINT = REPO / "fixtures" / "lint"
 SENTINEL = "@@skelcli-sentinel@@"

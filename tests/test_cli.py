@@ -14,9 +14,9 @@ import sys
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from conftest import FIXTURES, GEN
 
 import skelcli
-from conftest import FIXTURES, GEN
 from skelcli.cli import cli
 
 CHAIN = str(GEN / "chain.gltf")
@@ -322,7 +322,7 @@ def test_main_keeps_blas_single_threaded_unless_told(monkeypatch, preset):
         lambda **kw: seen.update({v: os.environ.get(v) for v in cli_module.BLAS_THREADS}),
     )
     assert cli_module.run() == 0
-    assert seen == {v: preset or "1" for v in cli_module.BLAS_THREADS}
+    assert seen == dict.fromkeys(cli_module.BLAS_THREADS, preset or "1")
 
 
 def test_the_blas_setting_reaches_numpy_in_a_real_run(tmp_path):

@@ -6,9 +6,9 @@ from __future__ import annotations
 import json
 
 from click.testing import CliRunner
-
 from conftest import FIXTURES, GEN
 from crash import assert_no_crash
+
 from skelcli.cli import cli
 
 

@@ -12,13 +12,13 @@ from importlib.util import find_spec
 import numpy as np
 import pytest
 from click.testing import CliRunner
-
-import skelcli
 from conftest import FIXTURES
 from crash import assert_no_crash
 from gltfgen import rig, write_gltf
-from skelcli.commands.check.lint import lint_file
+
+import skelcli
 from skelcli.cli import cli
+from skelcli.commands.check.lint import lint_file
 
 MODELS = FIXTURES / "compressed" / "models"
 PAIRS = [

@@ -9,11 +9,11 @@ from __future__ import annotations
 import json
 
 from click.testing import CliRunner
-
 from crash import assert_no_crash, crash_signs, finding_crashes, result_crashes
 from gltfgen import rig
-from skelcli.commands.check.lint import lint_file
+
 from skelcli.cli import cli
+from skelcli.commands.check.lint import lint_file
 
 
 def _write(tmp_path, doc, name="m.gltf"):

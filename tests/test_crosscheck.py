@@ -12,9 +12,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import GEN, all_models
 
 import skelcli
-from conftest import GEN, all_models
 
 HERE = Path(__file__).resolve().parent / "crosscheck"
 

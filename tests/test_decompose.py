@@ -10,8 +10,8 @@ import math
 import numpy as np
 import pytest
 from click.testing import CliRunner
-
 from conftest import GEN
+
 from skelcli.cli import cli
 from skelcli.commands.fk.decompose import euler_from_matrix
 from skelcli.model.transforms import axis_rotation, compose, euler_to_quat, quat_to_matrix

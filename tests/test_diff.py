@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 from click.testing import CliRunner
-
 from conftest import FIXTURES, all_models
+
 from skelcli.cli import cli
 from skelcli.commands.diff import delta, diff_report
 from skelcli.model.loader import load

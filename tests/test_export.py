@@ -9,13 +9,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from test_retarget import VRM, engine, make_vrma, need, run
 
 import skelcli
 from skelcli.cli import cli
 from skelcli.file.bvh import read_bvh
 from skelcli.model.bvh_motion import bvh_local
 from skelcli.model.rotations import quat_to_matrix
-from test_retarget import VRM, engine, make_vrma, need, run
 
 
 def bvh_world_positions(text: str) -> tuple[list[str], np.ndarray]:

@@ -200,10 +200,10 @@ import json  # noqa: E402
 
 from conftest import FIXTURES, all_models  # noqa: E402
 
+from skelcli.errors import AssetError  # noqa: E402
+from skelcli.file.document import Document  # noqa: E402
 from skelcli.model import bulk, hierarchy, loader  # noqa: E402
 from skelcli.model.reader import Reader  # noqa: E402
-from skelcli.file.document import Document  # noqa: E402
-from skelcli.errors import AssetError  # noqa: E402
 
 
 def _doc(tmp_path, obj, name="t.gltf"):
@@ -498,10 +498,9 @@ def test_quiet_is_errstate_ignore_and_cheap_when_nested():
     before = np.geterr()
     with quiet():
         assert set(np.geterr().values()) == {"ignore"}
-        with quiet():
-            with warnings.catch_warnings():
-                warnings.simplefilter("error")
-                assert np.isnan(np.zeros(1) / np.zeros(1))[0]
+        with quiet(), warnings.catch_warnings():
+            warnings.simplefilter("error")
+            assert np.isnan(np.zeros(1) / np.zeros(1))[0]
         assert set(np.geterr().values()) == {"ignore"}
         seen = {}
         t = threading.Thread(target=lambda: seen.update(np.geterr()))

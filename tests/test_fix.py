@@ -16,15 +16,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 from click.testing import CliRunner
-
 from conftest import CORPUS, FIXTURES, REPO, SHARED
 from gltfgen import Builder, data_uri, glb, rig
-from skelcli.file.accessors import read_accessor
+
+from skelcli.cli import cli
 from skelcli.commands.check.findings import Options
 from skelcli.commands.check.lint import lint_file
-from skelcli.cli import cli
-from skelcli.file.document import Document
 from skelcli.commands.fix.repairs import plan
+from skelcli.file.accessors import read_accessor
+from skelcli.file.document import Document
 from skelcli.model.loader import load
 from skelcli.model.transforms import unit_quaternions
 

@@ -6,9 +6,10 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
-
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from reference import recursive_fk
+
 from skelcli import solve_fk
 from skelcli.errors import SkelcliError
 from skelcli.model.fk import relative

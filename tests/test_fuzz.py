@@ -30,12 +30,12 @@ import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
+import gltfgen
 import pytest
 from click.testing import CliRunner
-
-import gltfgen
 from conftest import CORPUS, FIXTURES, VALIDATOR
 from crash import result_crashes
+
 from skelcli.cli import cli
 
 SEED = os.environ.get("SKELCLI_FUZZ_SEED", "skelcli")
@@ -718,7 +718,7 @@ def test_validator_corpus_through_every_command(tmp_path):
         ]
         try:
             nclips = len(skelcli.load(f).clips)
-        except Exception:  # noqa: BLE001 (the CLI runs below report how it fails)
+        except Exception:
             nclips = 0
         for a in range(nclips):
             cmds.append(["fk", "{f}", "-a", str(a), "-f", "csv"])  # the first key
@@ -773,7 +773,7 @@ def test_fuzz_python_api(tmp_path):
                     a.scene_hierarchy().world(times=[0.0, 0.25], animation=k)
         except SkelcliError:
             pass
-        except Exception as e:  # noqa: BLE001
+        except Exception as e:
             failures.append(
                 f"case {case} ({seed.path.name}; {desc}): {type(e).__name__}: {e}"[:300]
             )

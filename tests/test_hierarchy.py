@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import GEN, all_models
 
 import skelcli
-from conftest import GEN, all_models
 
 
 def check_invariants(sk):

@@ -23,10 +23,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 from click.testing import CliRunner
-
-import skelcli
 from crash import assert_no_crash
 from gltfgen import chain, flat, glb, rig
+
+import skelcli
 from skelcli.cli import cli
 from skelcli.errors import AssetError
 
@@ -578,8 +578,7 @@ def test_fps_with_huge_clip_or_huge_fps_is_refused_before_allocating(model):
     )
     assert peak < 8 << 20, peak  # 3e10 frames x 4 matrices were never allocated
     r = got[0]
-    from skelcli.limits import MAX_TEXT_MATRICES
-    from skelcli.limits import MAX_MATRICES
+    from skelcli.limits import MAX_MATRICES, MAX_TEXT_MATRICES
 
     assert r.exit_code == 2 and r.stderr == (
         "skelcli: error: --fps 30 over the clip's 1e+09 s is 3e+10 frames, more than the limit of "
@@ -666,9 +665,9 @@ def test_100k_chain_in_a_real_process(big):
 
 def test_deep_tree_text_keeps_its_shape():
     """Below the guide limit lines keep the last MAX_GUIDES guide columns."""
-    from skelcli.commands.tree.render import MAX_GUIDES
-
     import tempfile
+
+    from skelcli.commands.tree.render import MAX_GUIDES
 
     with tempfile.TemporaryDirectory() as d:
         p = Path(d) / "c.gltf"

@@ -13,9 +13,9 @@ from html.parser import HTMLParser
 import numpy as np
 import pytest
 from click.testing import CliRunner
-
 from conftest import CORPUS, SHARED, need_shared
 from gltfgen import rig, write_gltf
+
 from skelcli.cli import cli
 
 PRODUCTION = SHARED / "corpus" / "production"

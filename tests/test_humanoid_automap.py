@@ -3,15 +3,15 @@
 from __future__ import annotations
 
 import numpy as np
-from hypothesis import example, given, settings, strategies as st
 import pytest
+from hypothesis import example, given, settings
+from hypothesis import strategies as st
+from test_humanoid_rig import build_rig
 
 from skelcli.model.humanoid import auto_map
 from skelcli.model.humanoid.bones import BONE_NAMES, REQUIRED
 from skelcli.model.humanoid.names import conventions, match_names, reverse_table
 from skelcli.model.humanoid.skeleton import skeleton_map
-
-from test_humanoid_rig import build_rig
 
 CONVENTIONS = sorted(conventions())
 BODY = [b for b in BONE_NAMES if b != "jaw"]  # the hand-built rig has no jaw

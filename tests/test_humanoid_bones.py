@@ -31,7 +31,7 @@ def test_counts_and_order():
     )
     assert BONE_NAMES[25:28] == ("leftThumbMetacarpal", "leftThumbProximal", "leftThumbDistal")
     assert BONE_NAMES[-1] == "rightLittleDistal"
-    assert len(REQUIRED) == 15 and REQUIRED <= set(BONE_NAMES)
+    assert len(REQUIRED) == 15 and set(BONE_NAMES) >= REQUIRED
 
 
 def test_parents_precede_children_and_match_the_spec():

@@ -11,8 +11,8 @@ from pathlib import Path
 
 import pytest
 from click.testing import CliRunner
-
 from gltfgen import glb
+
 from skelcli.cli import cli
 from skelcli.model.humanoid.bones import BONE_NAMES, REQUIRED, V1_TO_V0
 from skelcli.model.humanoid.names import conventions, reverse_table

@@ -85,7 +85,7 @@ def test_vrm1_sample_reads_53_bones():
     gltf = _need(VRM1)
     hmap = read_map(gltf)
     assert hmap.source == "VRMC_vrm" and hmap.problems == []
-    assert len(hmap.bones) == 53 and REQUIRED <= set(hmap.bones)
+    assert len(hmap.bones) == 53 and set(hmap.bones) >= REQUIRED
     assert "upperChest" not in hmap.bones and "jaw" not in hmap.bones
     for bone, node in hmap.bones.items():
         assert hmap.pointers[bone] == f"/extensions/VRMC_vrm/humanoid/humanBones/{bone}"
@@ -113,7 +113,7 @@ def test_vrma_reads_its_humanoid():
     gltf = _need(VRMA)
     hmap = read_map(gltf)
     assert hmap.source == "VRMC_vrm_animation" and hmap.problems == []
-    assert len(hmap.bones) == 51 and REQUIRED <= set(hmap.bones)
+    assert len(hmap.bones) == 51 and set(hmap.bones) >= REQUIRED
     for bone, node in hmap.bones.items():
         assert gltf["nodes"][node]["name"] == bone
     _order, _parents, _world, parent_of = skeleton_arrays(gltf)

@@ -178,7 +178,7 @@ def test_a_pose_measures_40_degrees():
     # the whole arm turned, the hand with it
     assert by_name(ms, "palm-tilt")["leftHand"] == pytest.approx(40, abs=1e-9)
     assert {m.bone for m in violations(ms) if m.name == "arm-tilt"} == set(tilt)
-    assert 40 > ARM_TOLERANCE_DEG
+    assert ARM_TOLERANCE_DEG < 40
 
 
 @pytest.mark.parametrize("angle,bad", [(4.9, False), (5.1, True)])

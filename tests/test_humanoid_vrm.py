@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import copy
 
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from skelcli.model.humanoid.bones import BONE_NAMES
 from skelcli.model.humanoid.vrm import (

@@ -7,9 +7,9 @@ import json
 import numpy as np
 import pytest
 from click.testing import CliRunner
-
 from conftest import CORPUS, SHARED, need_shared
 from gltfgen import Builder, rig, write_gltf
+
 from skelcli.cli import cli
 
 PRODUCTION = SHARED / "corpus" / "production"

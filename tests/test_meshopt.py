@@ -18,8 +18,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from skelcli.file import meshopt
 from skelcli.errors import AssetError
+from skelcli.file import meshopt
 from skelcli.file.meshopt import decode_view
 
 HERE = Path(__file__).resolve().parent

@@ -6,10 +6,10 @@ import warnings
 
 import numpy as np
 import pytest
-
-import skelcli
 from conftest import all_models, corpus_models, need_shared
 from reference import Reference
+
+import skelcli
 
 MODELS = all_models()
 

@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 from click.testing import CliRunner
-
 from conftest import REPO, SHARED
+
 from skelcli.cli import cli
 from skelcli.model.animation import MOVE_ROTATION, MOVE_SCALE, MOVE_TRANSLATION, Sampler, moved
 

@@ -14,8 +14,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from conftest import REPO, SHARED
+
 from skelcli.commands.check.findings import Finding, Options
 from skelcli.commands.check.formats import FileResult, render
 from skelcli.commands.check.lint import lint_file

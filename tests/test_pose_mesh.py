@@ -10,11 +10,11 @@ import sys
 import numpy as np
 import pytest
 from click.testing import CliRunner
-
 from conftest import CORPUS, SHARED, need_shared
 from gltfgen import Builder, write_gltf
-from skelcli.model import skinning
+
 from skelcli.cli import cli
+from skelcli.model import skinning
 
 PRODUCTION = SHARED / "corpus" / "production"
 H = math.sqrt(0.5)
@@ -192,6 +192,7 @@ def test_rest_pose_of_a_bind_pose_model_reproduces_the_bind_vertices(tmp_path):
     rest gives back the stored POSITION data, read independently with pygltflib."""
     need_shared()
     from reference import Reference
+
     import skelcli
 
     path = CORPUS / "Fox" / "Fox.gltf"

@@ -9,13 +9,13 @@ import json
 import numpy as np
 import pytest
 from click.testing import CliRunner
-
-import skelcli
 from conftest import FIXTURES, GEN
 from gltfgen import rig, write_gltf
 from reference import Reference
-from skelcli.commands.check.lint import lint_file
+
+import skelcli
 from skelcli.cli import cli
+from skelcli.commands.check.lint import lint_file
 from skelcli.errors import SkelcliError
 
 FOX = FIXTURES / "models" / "Fox" / "Fox.gltf"

@@ -16,8 +16,8 @@ import re
 import shlex
 
 from click.testing import CliRunner
-
 from conftest import REPO
+
 from skelcli.cli import cli
 
 BLOCK = re.compile(r"```console\n\$ (skelcli [^\n]*)\n(.*?)```", re.S)

@@ -12,10 +12,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 from click.testing import CliRunner
-
 from conftest import CORPUS, SHARED, need_shared
 from gltfgen import Builder, rig, write_gltf
 from reference import Reference
+
 from skelcli.cli import cli
 from skelcli.commands.render import VIEWS, place_labels
 
@@ -66,7 +66,7 @@ def fit_residual(xy: np.ndarray, px: np.ndarray) -> tuple[float, float]:
     return float(sol[0]), float(np.abs(a @ sol - b).max())
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def gltf_json(path) -> dict:
     """The glTF JSON, read with json alone (GLB: the first chunk)."""
     raw = Path(path).read_bytes()
@@ -300,7 +300,7 @@ def test_labels_never_overlap_on_a_dense_rig():
         left = x if anchor == "start" else x - w if anchor == "end" else x - w / 2
         boxes.append((left, y - 7.2, left + w, y + 1.8))
     for k, a in enumerate(boxes):
-        assert 0 <= a[0] and a[2] <= 300 and 0 <= a[1] and a[3] <= 300
+        assert a[0] >= 0 and a[2] <= 300 and a[1] >= 0 and a[3] <= 300
         for b in boxes[k + 1 :]:
             assert not (a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3])
 

@@ -18,10 +18,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from gltfgen import Buffer, glb
 
 import skelcli
 from skelcli.cli import cli
-from gltfgen import Buffer, glb
 from skelcli.model.humanoid.bones import BONE_NAMES, ancestor_bone
 from skelcli.model.humanoid.resolve import humanoid
 from skelcli.model.rotations import (
@@ -417,7 +417,7 @@ def test_output_keeps_the_target_and_checks_as_clean(tmp_path):
     assert r.exit_code == r0.exit_code == 0
     codes = lambda text: sorted(
         (f["code"], f.get("pointer", "")) for f in json.loads(text)["files"][0]["findings"]
-    )  # noqa: E731
+    )
     assert [c for c in codes(r.output) if "/animations/" not in c[1]] == codes(r0.output)
 
 

@@ -10,7 +10,6 @@ import subprocess
 from pathlib import Path
 
 import pytest
-
 from gltfgen import glb
 from test_humanoid_cli import VRM1, VRMA, humanoid_json, need, split, to_v0
 

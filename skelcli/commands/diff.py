@@ -137,26 +137,26 @@ def _beyond(d: Delta, tol: float, size: float) -> bool:
 
 
 # ------------------------------------------------------------------ the report
-def _pick(asset: "Asset", skin) -> "Skeleton":
+def _pick(asset: Asset, skin) -> Skeleton:
     if skin is not None:
         return asset.skeleton(skin)
     return asset.skeleton(0) if asset.nskins else asset.scene_hierarchy()
 
 
-def _title(asset: "Asset", sk: "Skeleton") -> str:
+def _title(asset: Asset, sk: Skeleton) -> str:
     from ..output.names import hierarchy_title
 
     return f"{asset.path}: {hierarchy_title(sk.hierarchy)}"
 
 
-def _counts(sk: "Skeleton") -> dict[str, int]:
+def _counts(sk: Skeleton) -> dict[str, int]:
     count: dict[str, int] = {}
     for name in sk.hierarchy.names:
         count[name] = count.get(name, 0) + 1
     return count
 
 
-def _keys(sk: "Skeleton", label: str, shared: set[str]) -> tuple[list, list[str]]:
+def _keys(sk: Skeleton, label: str, shared: set[str]) -> tuple[list, list[str]]:
     """A matching key per node — its name where named and unique in both files (``shared``: the
     names used twice in either), else its path (the parent's key and its place among its
     siblings) — and the naming problems (unnamed, duplicated)."""
@@ -183,7 +183,7 @@ def _keys(sk: "Skeleton", label: str, shared: set[str]) -> tuple[list, list[str]
     return keys, problems
 
 
-def _binds(sk: "Skeleton") -> dict[int, np.ndarray]:
+def _binds(sk: Skeleton) -> dict[int, np.ndarray]:
     """{flat index: bind world = IBM^-1} of a skin's joints (empty for the scene)."""
     if sk.hierarchy.kind != "skin":
         return {}
@@ -201,7 +201,7 @@ def _binds(sk: "Skeleton") -> dict[int, np.ndarray]:
 
 
 def diff_report(
-    a: "Asset", b: "Asset", skin=None, tolerance: float = DEFAULT_TOLERANCE, humanoid: bool = False
+    a: Asset, b: Asset, skin=None, tolerance: float = DEFAULT_TOLERANCE, humanoid: bool = False
 ) -> DiffReport:
     """Compare the skeleton of ``skin`` (default skin 0, or the scene) in two assets; through their
     humanoid maps when both carry one, or with ``humanoid`` (automatic maps where they have none)."""
@@ -215,7 +215,7 @@ def diff_report(
         return _diff_report(a, b, skin, tolerance)
 
 
-def _humanoid_report(a: "Asset", b: "Asset", ha, hb, tolerance: float) -> DiffReport:
+def _humanoid_report(a: Asset, b: Asset, ha, hb, tolerance: float) -> DiffReport:
     """Bone by bone: each bone's rest transform relative to its parent bone (the hips: world),
     so rigs with other names, other non-humanoid nodes in between, compare as humanoids."""
     from ..model.humanoid.bones import BONE_NAMES, ancestor_bone
@@ -287,7 +287,7 @@ def _bone_tree(bones: list[str], ancestor_bone) -> list[str]:
     return out
 
 
-def _diff_report(a: "Asset", b: "Asset", skin, tolerance: float) -> DiffReport:
+def _diff_report(a: Asset, b: Asset, skin, tolerance: float) -> DiffReport:
     ska, skb = _pick(a, skin), _pick(b, skin)
     ha, hb = ska.hierarchy, skb.hierarchy
     report = DiffReport(a.path, b.path, _title(a, ska), _title(b, skb), tolerance)
@@ -418,7 +418,7 @@ def _tree_order(h) -> list[int]:
     return out
 
 
-def _animations(a: "Asset", ska: "Skeleton", keys_a: list, keys_b: set) -> list[dict]:
+def _animations(a: Asset, ska: Skeleton, keys_a: list, keys_b: set) -> list[dict]:
     """A's clips with channels that target nodes of A's skeleton B has no match for."""
     out = []
     h = ska.hierarchy

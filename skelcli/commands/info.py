@@ -106,7 +106,7 @@ def animation_info(asset, clip) -> dict[str, Any]:
     doc = asset.doc.json
     anim = _arr(doc, "animations")[clip.index]
     samplers = anim.get("samplers") if isinstance(anim.get("samplers"), list) else []
-    by_path = {p: 0 for p in PATHS}
+    by_path = dict.fromkeys(PATHS, 0)
     for t in clip.targets:  # as the reader resolved them (KHR_animation_pointer included)
         if isinstance(t.path, str) and t.path in by_path:
             by_path[t.path] += 1

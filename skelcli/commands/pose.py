@@ -91,8 +91,8 @@ def run_pose(
 ) -> None:
     """Pose every mesh of the default scene and write ``output`` (``--skeleton``: the bones of
     ``skin``, index or name, or of every skin)."""
-    from ..output.atomic import atomic_output
     from ..model.skinning import posed_primitives
+    from ..output.atomic import atomic_output
 
     kind = file_type(output) if output != "-" else None
     if kind is None:

@@ -9,8 +9,8 @@ glTF is +Y up, +Z front; ``front`` looks along -Z.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Sequence
 from xml.sax.saxutils import escape, quoteattr
 
 import numpy as np
@@ -324,7 +324,7 @@ def _frame(pic, f, fr: Fit, xy, txy, bind_px, jparent, r, font, labels, box, she
     t = pic.times[f]
     out = [
         f'<g class="frame"{_attrs(data_frame=f, data_time="rest" if t is None else repr(float(t)), data_scale=_exact(fr.scale), data_ox=_exact(fr.ox), data_oy=_exact(fr.oy))}>'
-    ]  # noqa: E501
+    ]
     if sheet:
         out.append(
             f'<rect x="{_fmt(box[0] + 1)}" y="{_fmt(box[1] + 1)}" width="{_fmt(box[2] - box[0] - 2)}" '

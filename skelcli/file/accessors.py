@@ -204,4 +204,4 @@ def _apply_sparse(doc: Document, info: AccessorInfo, raw: np.ndarray) -> np.ndar
     return out
 
 
-__all__ = ["AccessorInfo", "accessor_info", "read_accessor", "COMPONENTS", "TYPES"]
+__all__ = ["COMPONENTS", "TYPES", "AccessorInfo", "accessor_info", "read_accessor"]

@@ -19,13 +19,12 @@ from per-frame local matrices.
 from __future__ import annotations
 
 import re
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Mapping, Sequence
 
 import numpy as np
 
-
-__all__ = ["Bvh", "BvhError", "CHANNELS", "POSITIONS", "write_bvh", "read_bvh", "safe_names"]
+__all__ = ["CHANNELS", "POSITIONS", "Bvh", "BvhError", "read_bvh", "safe_names", "write_bvh"]
 
 CHANNELS = ("Xposition", "Yposition", "Zposition", "Xrotation", "Yrotation", "Zrotation")
 _CANON = {c.lower(): c for c in CHANNELS}

@@ -139,7 +139,7 @@ class Document:
     """The glTF JSON plus lazily loaded, size-checked buffers."""
 
     def __init__(
-        self, path: str | os.PathLike, allow_outside: bool = False, record: "Recorder | None" = None
+        self, path: str | os.PathLike, allow_outside: bool = False, record: Recorder | None = None
     ):
         self.path = Path(path)
         self.file = str(path)

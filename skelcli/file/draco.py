@@ -23,13 +23,13 @@ class DecoderMissing(AssetError):
     """Compressed data skelcli can read only with an optional decoder."""
 
 
-def sources(doc: "Document") -> dict[int, tuple[int, int, str]]:
+def sources(doc: Document) -> dict[int, tuple[int, int, str]]:
     """accessor -> (compressed bufferView, Draco attribute id, pointer) for every attribute of
     every Draco primitive."""
     return doc.cached(("draco-sources",), lambda: _sources(doc))
 
 
-def _sources(doc: "Document") -> dict[int, tuple[int, int, str]]:
+def _sources(doc: Document) -> dict[int, tuple[int, int, str]]:
     out: dict[int, tuple[int, int, str]] = {}
     meshes = doc.json.get("meshes")
     for m, mesh in enumerate(meshes if isinstance(meshes, list) else []):
@@ -55,7 +55,7 @@ def _sources(doc: "Document") -> dict[int, tuple[int, int, str]]:
     return out
 
 
-def attribute(doc: "Document", view: int, uid: int, ptr: str, count: int, width: int) -> np.ndarray:
+def attribute(doc: Document, view: int, uid: int, ptr: str, count: int, width: int) -> np.ndarray:
     """(count, width) values of Draco attribute ``uid`` in compressed bufferView ``view``."""
     mesh = doc.cached(("draco", view), lambda: _decode(doc, view, ptr))
     att = mesh.get_attribute_by_unique_id(uid)
@@ -72,7 +72,7 @@ def attribute(doc: "Document", view: int, uid: int, ptr: str, count: int, width:
     return data
 
 
-def _decode(doc: "Document", view: int, ptr: str):
+def _decode(doc: Document, view: int, ptr: str):
     try:
         import DracoPy
     except ImportError:

@@ -19,9 +19,9 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import SkelcliError
 from .accessors import COMPONENTS, TYPES, AccessorInfo, element_layout
 from .document import CHUNK_BIN, CHUNK_JSON, Document
-from ..errors import SkelcliError
 from .jsonspans import spans
 
 

@@ -20,7 +20,7 @@ class quiet:
 
     __slots__ = ("_state", "_token")
 
-    def __enter__(self) -> "quiet":
+    def __enter__(self) -> quiet:
         if _OFF.get():
             self._state = None
         else:

@@ -12,8 +12,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..file.document import _show
 from ..errors import AssetError
+from ..file.document import _show
 from . import kernels
 from .diagnostics import detail, diagnostic, reference
 from .transforms import unit_quaternions
@@ -67,7 +67,7 @@ class Clip:
     sampler_refs: list[
         tuple[int | None, int | None, str]
     ]  # (input accessor, output accessor, interpolation)
-    _reader: "Reader" = field(repr=False)
+    _reader: Reader = field(repr=False)
     targets: list[Target] = field(default_factory=list)
 
     def track(self, ch: Channel, strict: bool = True) -> Sampler | None:
@@ -167,7 +167,7 @@ class Clip:
         return out
 
     def kinds(
-        self, rest: "RestPose | None" = None, extent: float | None = None, nodes=None
+        self, rest: RestPose | None = None, extent: float | None = None, nodes=None
     ) -> dict[int, set[str]]:
         """The paths each node's channels really move (on ``nodes``, if given): a path counts
         when the clip moves it away from the rest value by more than float32 noise explains
@@ -213,7 +213,7 @@ MOVE_SCALE = 1e-4  # max |key / rest − 1| per axis (scale is a ratio already)
 MOVE_ULPS = 1e-6
 
 
-def _rest_value(rest: "RestPose", ch: Channel) -> np.ndarray:
+def _rest_value(rest: RestPose, ch: Channel) -> np.ndarray:
     return {"translation": rest.t, "rotation": rest.r, "scale": rest.s}[ch.path][ch.node]
 
 
@@ -267,7 +267,7 @@ def _ratio(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.where(den > 0, np.abs(a - b) / np.where(den > 0, den, 1.0), 0.0).max(axis=-1)
 
 
-def parse_clips(reader: "Reader", diags: list) -> list[Clip]:
+def parse_clips(reader: Reader, diags: list) -> list[Clip]:
     """The animations' JSON, tolerant: invalid samplers and channels are diagnostics."""
     nacc, nnodes = reader.count("accessors"), reader.count("nodes")
     clips = []

@@ -4,7 +4,7 @@ three.js' BVHLoader composes them (position = OFFSET + channel values)."""
 
 from __future__ import annotations
 
-from typing import Mapping, Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 

@@ -10,8 +10,8 @@ import math
 
 import numpy as np
 
-from . import bulk, kernels
 from ..errors import SkelcliError
+from . import bulk, kernels
 from .kernels import c_solve as _c_solve
 
 

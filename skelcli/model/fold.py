@@ -6,7 +6,7 @@ every joint's world position exact and its world rotation's rigid part.
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 

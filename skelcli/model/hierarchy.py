@@ -8,13 +8,12 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from typing import TYPE_CHECKING
-
-from . import bulk
 from ..file.document import _show
+from . import bulk
 from .diagnostics import diagnostic, reference
 
 if TYPE_CHECKING:
@@ -68,7 +67,7 @@ class NodeGraph:
     diagnostic (SK104, SK103, SK101/SK102); the loader raises the first.
     ``parent`` is the forest, ``listed`` the parents as written (loops included)."""
 
-    def __init__(self, reader: "Reader", diags: list):
+    def __init__(self, reader: Reader, diags: list):
         nodes = reader.array("nodes")
         if "nodes" in reader.json and not isinstance(reader.json["nodes"], list):
             diags.append(
@@ -269,13 +268,13 @@ def _top(graph: NodeGraph, j: int) -> int:
     return j
 
 
-def skin_hierarchy(reader: "Reader", graph: NodeGraph, s: int, joints: list[int]) -> Hierarchy:
+def skin_hierarchy(reader: Reader, graph: NodeGraph, s: int, joints: list[int]) -> Hierarchy:
     name = reader.item("skins", s).get("name")
     name = name if isinstance(name, str) else None
     return graph.subset(skin_members(graph, joints), "skin", s, name, set(joints))
 
 
-def scene_roots(reader: "Reader", diags: list) -> tuple[int | None, list[int]]:
+def scene_roots(reader: Reader, diags: list) -> tuple[int | None, list[int]]:
     """(scene index, root nodes) of the default scene; all graph roots if there is none."""
     graph = reader.graph
     scenes = reader.array("scenes")
@@ -307,7 +306,7 @@ def scene_roots(reader: "Reader", diags: list) -> tuple[int | None, list[int]]:
 
 
 def scene_hierarchy(
-    reader: "Reader", roots: tuple[int | None, list[int]], joints: set[int]
+    reader: Reader, roots: tuple[int | None, list[int]], joints: set[int]
 ) -> Hierarchy:
     s, nodes = roots
     graph = reader.graph

@@ -9,18 +9,19 @@ from __future__ import annotations
 
 import functools
 import os
-from typing import TYPE_CHECKING, Iterable, Sequence
+from collections.abc import Iterable, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from . import transforms
-from ..file.document import Document, _show
 from ..errors import AssetError, UsageError, closest, plural
+from ..file.document import Document, _show
+from ..limits import MAX_MATRICES
+from . import transforms
+from .diagnostics import reference
 from .fk import solve_fk
 from .hierarchy import Hierarchy, ancestor_hierarchy, scene_hierarchy, scene_roots, skin_hierarchy
-from ..limits import MAX_MATRICES
 from .reader import Reader
-from .diagnostics import reference
 
 if TYPE_CHECKING:  # imported on use below, so `skelcli tree` does not pay for them
     from .animation import Clip
@@ -42,7 +43,7 @@ def _with_file(fn):
 class Skeleton:
     """A hierarchy bound to its asset: the arrays plus rest/animated states."""
 
-    def __init__(self, asset: "Asset", hierarchy: Hierarchy):
+    def __init__(self, asset: Asset, hierarchy: Hierarchy):
         self.asset = asset
         self.hierarchy = hierarchy
 
@@ -166,7 +167,7 @@ class Asset:
     def animation(self, which: int | str) -> Clip:
         return self.clips[_pick("animation", which, [c.name or "" for c in self.clips], self.path)]
 
-    def moved(self, clip: Clip, skeletons: "list[Skeleton] | None" = None) -> dict[int, set[str]]:
+    def moved(self, clip: Clip, skeletons: list[Skeleton] | None = None) -> dict[int, set[str]]:
         """{node: paths} the clip really moves, in each of ``skeletons`` (default: every skin's)
         measured against that skeleton's extent (``Clip.kinds``): what `tree --animation`
         and `info`'s "joints moved" list."""

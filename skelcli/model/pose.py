@@ -17,9 +17,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..errors import SkelcliError, closest
 from ..file.document import is_int
 from .diagnostics import finite_float
-from ..errors import SkelcliError, closest
 from .transforms import euler_to_quat
 
 if TYPE_CHECKING:
@@ -45,7 +45,7 @@ class PoseFile:
     frames: list[Frame]  # validated entries, joint keys still unresolved
     is_list: bool = False
 
-    def resolve(self, h: "Hierarchy") -> list[dict[int, dict]]:
+    def resolve(self, h: Hierarchy) -> list[dict[int, dict]]:
         """Map joint keys to the glTF nodes of ``h`` they name."""
         return resolve(
             self.frames, h, self.path, "/{f}/joints/{k}" if self.is_list else "/joints/{k}"
@@ -53,7 +53,7 @@ class PoseFile:
 
 
 def resolve(
-    frames: list[Frame], h: "Hierarchy", source: str = "pose", where: str = "/{f}/{k}"
+    frames: list[Frame], h: Hierarchy, source: str = "pose", where: str = "/{f}/{k}"
 ) -> list[dict[int, dict]]:
     """Joint keys -> glTF node indices of hierarchy ``h``: a name means the node of ``h``
     with that name; an integer (or a string of digits that is no name) a node index.
@@ -141,8 +141,8 @@ def _plain(v):
 
 
 def read_pose(path: str) -> PoseFile:
-    from ..file.document import parse_json, read_bounded
     from ..errors import AssetError
+    from ..file.document import parse_json, read_bounded
 
     try:
         with open(path, "rb") as f:

@@ -10,7 +10,8 @@ beside its runtime skeleton; trimesh's one reader with ``ignore_broken``).
 from __future__ import annotations
 
 import functools
-from typing import TYPE_CHECKING, Any, Callable
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
 
 from ..errors import AssetError
 from ..file.document import Document, _show, as_int
@@ -209,7 +210,7 @@ class Reader:
         self.strict("header", self._header)
 
     @functools.cached_property
-    def graph(self) -> "NodeGraph":
+    def graph(self) -> NodeGraph:
         from .hierarchy import NodeGraph
 
         return self.part("graph", lambda d: NodeGraph(self, d))
@@ -219,7 +220,7 @@ class Reader:
         return self.graph.names
 
     @functools.cached_property
-    def rest(self) -> "RestPose":
+    def rest(self) -> RestPose:
         from .rest import RestPose
 
         return self.part("rest", lambda d: RestPose(self, d))
@@ -264,7 +265,7 @@ class Reader:
         return {j for s in range(self.count("skins")) for j in self.skin_joints(s) if j is not None}
 
     @property
-    def clips(self) -> list["Clip"]:
+    def clips(self) -> list[Clip]:
         hit = self._parts.get(
             "clips"
         )  # every animation rule asks: parsed once, no import when read
@@ -275,7 +276,7 @@ class Reader:
         return self.part("clips", lambda d: parse_clips(self, d))
 
     # ------------------------------------------------------------ accessors
-    def accessor(self, i: int | None) -> "AccessorInfo | None":
+    def accessor(self, i: int | None) -> AccessorInfo | None:
         """The validated header of accessor ``i``, or None (an SK002 diagnostic)."""
         if i is None:
             return None
@@ -293,7 +294,7 @@ class Reader:
             diags.append(self._data_error(e, i))
             return None
 
-    def read(self, i: int | None, as_float: bool = True) -> "np.ndarray | None":
+    def read(self, i: int | None, as_float: bool = True) -> np.ndarray | None:
         """Decoded data of accessor ``i``; None when it has no data to check or fails."""
         info = self.accessor(i)
         if info is None or (info.view is None and info.sparse is None and not self._compressed(i)):
@@ -308,7 +309,7 @@ class Reader:
 
         return i in sources(self.doc)
 
-    def decode(self, i: int, as_float: bool = True) -> "np.ndarray":
+    def decode(self, i: int, as_float: bool = True) -> np.ndarray:
         """``read_accessor(doc, i)``, decoded once per file: every part that reads accessor ``i``
         (a sampler's keys, a family's check of them) shares the array, or the AssetError again.
         The array is shared: callers copy before changing it."""

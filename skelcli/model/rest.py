@@ -21,7 +21,7 @@ if TYPE_CHECKING:
 TRS_WIDTH = {"matrix": 16, "translation": 3, "rotation": 4, "scale": 3}
 
 
-def bind_spaces(reader: "Reader", s: int) -> list[np.ndarray]:
+def bind_spaces(reader: Reader, s: int) -> list[np.ndarray]:
     """Spaces skin ``s``'s bind pose may be expressed in: scene space, and the global rest
     transform of the first node using the skin, without and with its own local (which skinning
     ignores); rotations normalised, singular or projective spaces left out."""
@@ -47,7 +47,7 @@ class RestPose:
     """``t`` (N, 3), ``r`` (N, 4) as written, ``s`` (N, 3), ``local`` (N, 4, 4);
     an invalid property is a diagnostic and reads as its default."""
 
-    def __init__(self, reader: "Reader", diags: list):
+    def __init__(self, reader: Reader, diags: list):
         nodes = reader.array("nodes")
         n = len(nodes)
         self.t = np.zeros((n, 3))
@@ -81,7 +81,7 @@ class RestPose:
             with quiet():
                 self.t[idx], self.r[idx], self.s[idx] = transforms.decompose(m)
 
-    def _read(self, reader: "Reader", nodes: list, diags: list) -> dict[int, np.ndarray]:
+    def _read(self, reader: Reader, nodes: list, diags: list) -> dict[int, np.ndarray]:
         mats = {}
         for i, node in enumerate(nodes):
             if not isinstance(node, dict):

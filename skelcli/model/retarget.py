@@ -21,8 +21,8 @@ ancestry agrees with node ancestry, as VRM requires.
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Mapping, Sequence
 
 import numpy as np
 
@@ -38,19 +38,19 @@ from skelcli.model.rotations import (
 
 __all__ = [
     "HumanoidRest",
-    "humanoid_rest",
-    "normalize",
     "denormalize",
     "fold_plan",
-    "retarget_rotations",
-    "hips_scale",
-    "retarget_hips_translation",
-    "union_times",
     "fps_times",
+    "hips_scale",
+    "humanoid_rest",
+    "normalize",
+    "resample_tracks",
+    "retarget_hips_translation",
+    "retarget_rotations",
+    "retarget_tracks",
     "sample_linear",
     "sample_quat",
-    "resample_tracks",
-    "retarget_tracks",
+    "union_times",
 ]
 
 Track = tuple[np.ndarray, np.ndarray]  # (times (K,), values (K, 4) or (K, 3))

@@ -19,22 +19,22 @@ from .transforms import axis_rotation, matrix_to_quat, quat_to_matrix
 
 __all__ = [
     "EULER_ORDERS",
+    "euler_to_matrix",
+    "euler_to_quat",
+    "matrix_to_euler",
+    "matrix_to_quat",
+    "quat_angle",
+    "quat_canonical",
+    "quat_conj",
+    "quat_from_axis_angle",
     "quat_identity",
     "quat_mul",
-    "quat_conj",
     "quat_normalize",
     "quat_rotate",
-    "quat_to_matrix",
-    "matrix_to_quat",
-    "quat_from_axis_angle",
-    "quat_canonical",
-    "quat_angle",
-    "slerp",
-    "euler_to_quat",
-    "euler_to_matrix",
-    "matrix_to_euler",
     "quat_to_euler",
+    "quat_to_matrix",
     "rigid_rotation",
+    "slerp",
 ]
 
 EULER_ORDERS = ("XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX")

@@ -15,7 +15,7 @@ HTML report's pictures). The context imports no rule family.
 
 from __future__ import annotations
 
-__all__ = ["lint_file", "Finding", "Options", "RULES"]
+__all__ = ["RULES", "Finding", "Options", "lint_file"]
 
 
 def __getattr__(name: str):

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...file.accessors import quantum
 from ...errors import plural
+from ...file.accessors import quantum
 from ...model.transforms import UNIT_TOL
 from .context import Ctx
 

@@ -6,9 +6,9 @@ import json
 import sys
 
 from ...errors import UsageError
+from ...rules import RULES, markdown_table, resolve_ignores, resolve_selectors, text_table
 from .config import load_settings, severity
 from .formats import STATISTICS_FORMATS, failing, render, render_statistics
-from ...rules import RULES, markdown_table, resolve_ignores, resolve_selectors, text_table
 from .runner import check_files, collect, parse_shard, shard
 
 

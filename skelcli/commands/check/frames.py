@@ -6,9 +6,9 @@ from __future__ import annotations
 import numpy as np
 
 from ...file.fp import quiet
+from ...limits import CHECK_BATCH_MATRICES
 from ...model import kernels, transforms
 from ...model.fk import solve_fk
-from ...limits import CHECK_BATCH_MATRICES
 from ...model.transforms import UNIT_TOL, unit_quaternions
 from .context import Ctx, Subset
 from .magnitude import geometry, similarity_error, spread

@@ -2,11 +2,8 @@
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
-
-from ...file.document import Document
-from ...file.fp import quiet
 from ...errors import AssetError
 
 # What every check reads on its first file (a node graph, accessor data), imported here rather
@@ -14,6 +11,8 @@ from ...errors import AssetError
 # (runner.check_files), so they inherit both modules instead of each importing them (≈ 12 ms
 # of CPU per worker).
 from ...file import draco  # noqa: F401
+from ...file.document import Document
+from ...file.fp import quiet
 from ...model import hierarchy  # noqa: F401
 from . import animations, frames, humanoid, meshes, skins, structure
 from .context import Ctx

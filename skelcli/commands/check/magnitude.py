@@ -84,7 +84,7 @@ class SkinMesh:
         self.p, self.rest, self.idx, self.w = p, rest, idx, w
 
 
-def geometry(ctx: Ctx) -> "Geometry":
+def geometry(ctx: Ctx) -> Geometry:
     """The file's ``Geometry``, made on first use and kept on the context."""
     if ctx.geometry is None:
         ctx.geometry = Geometry(ctx)

@@ -6,7 +6,8 @@ import numpy as np
 
 from ...file.accessors import quantum
 from .context import Ctx
-from .primitives import joint_sets as _sets, primitives as _prims
+from .primitives import joint_sets as _sets
+from .primitives import primitives as _prims
 
 
 def _skinned_mesh(ctx: Ctx, m: int, both: bool = True) -> bool:

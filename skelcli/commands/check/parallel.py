@@ -21,7 +21,7 @@ import signal
 import struct
 import sys
 import threading
-from typing import Callable, Iterator
+from collections.abc import Callable, Iterator
 
 HEADER = struct.Struct("<Q")
 

@@ -14,8 +14,8 @@ from .findings import Finding, Options
 
 if TYPE_CHECKING:
     from .cache import Cache
-from .formats import FileResult
 from ...rules import UNREADABLE
+from .formats import FileResult
 
 EXTENSIONS = (".gltf", ".glb", ".vrm", ".vrma")  # VRM avatars and clips are GLB
 MANY_FILES = 16  # from here on: one process per CPU by default, and a progress bar on a terminal
@@ -149,7 +149,7 @@ def check_files(
     jobs: int | None = None,
     allow_outside: bool = False,
     progress: bool | None = None,
-    cache: "Cache | None" = None,
+    cache: Cache | None = None,
 ) -> list[FileResult]:
     """Check ``files`` (in order) and apply the settings' filters and severities. With a
     ``cache`` (see cache.py), files whose entry holds are not linted again, and the others'

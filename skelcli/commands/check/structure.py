@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
-from typing import Any, Iterator
+from collections.abc import Iterator
+from typing import Any
 
-from ...file.document import _show, resolve_uri
 from ...errors import AssetError
+from ...file.document import _show, resolve_uri
 from ...model.diagnostics import reference
 from .context import Ctx
 

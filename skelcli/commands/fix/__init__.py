@@ -9,7 +9,7 @@ writes), ``skelcli.output``.
 
 from __future__ import annotations
 
-__all__ = ["plan", "Repair", "FIXES"]
+__all__ = ["FIXES", "Repair", "plan"]
 
 
 def __getattr__(name: str):

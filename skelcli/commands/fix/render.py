@@ -63,9 +63,9 @@ def run_fix(
     out: IO[str],
 ) -> int:
     """Returns 0 when every selected repair was made (or nothing needed one), 1 when some were refused."""
-    from .repairs import plan
     from ...model.loader import load
     from ...output.atomic import atomic_output, same_file
+    from .repairs import plan
 
     if recompute_ibm and rest_from_bind:
         raise UsageError("--recompute-ibm and --rest-from-bind are opposite repairs: pick one")

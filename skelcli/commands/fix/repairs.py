@@ -7,8 +7,9 @@ only what its rule flags, with the same tolerance ``check`` uses, so every other
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -55,7 +56,7 @@ def _fmt(v) -> str:
 
 
 # ------------------------------------------------------------------ SK206
-def rest_rotations(asset: "Asset", ed: Editor, r: Repair) -> None:
+def rest_rotations(asset: Asset, ed: Editor, r: Repair) -> None:
     """Normalise non-unit node rotations (q / |q|)."""
     rest = asset.rest
     qlen = np.linalg.norm(rest.r, axis=-1)
@@ -75,7 +76,7 @@ def rest_rotations(asset: "Asset", ed: Editor, r: Repair) -> None:
 
 
 # ------------------------------------------------------------------ SK601 / SK608
-def _rotation_outputs(asset: "Asset") -> dict[int, tuple[str, list[str]]]:
+def _rotation_outputs(asset: Asset) -> dict[int, tuple[str, list[str]]]:
     """{output accessor: (interpolation, [sampler pointers])} of every rotation channel."""
     out: dict[int, tuple[str, list[str]]] = {}
     for clip in asset.reader.clips:
@@ -93,7 +94,7 @@ def _rotation_outputs(asset: "Asset") -> dict[int, tuple[str, list[str]]]:
     return out
 
 
-def _raw_rotations(asset: "Asset", acc: int, ed: Editor):
+def _raw_rotations(asset: Asset, acc: int, ed: Editor):
     """(raw component values (count, 4), accessor info) of a VEC4 rotation output, or None."""
     info = asset.reader.accessor(acc)
     if info is None or info.type != "VEC4" or info.view is None:
@@ -119,7 +120,7 @@ def _from_float(q: np.ndarray, info) -> np.ndarray:
     return np.clip(np.round(q * div), -div, div).astype(COMPONENTS[info.ctype][0])
 
 
-def rotation_keys(asset: "Asset", ed: Editor, r: Repair) -> None:
+def rotation_keys(asset: Asset, ed: Editor, r: Repair) -> None:
     """Normalise non-unit rotation keys, in their own component type (tangents stay)."""
     for acc, (interp, samplers) in _rotation_outputs(asset).items():
         got = _raw_rotations(asset, acc, ed)
@@ -157,7 +158,7 @@ def rotation_keys(asset: "Asset", ed: Editor, r: Repair) -> None:
         )
 
 
-def rotation_signs(asset: "Asset", ed: Editor, r: Repair) -> None:
+def rotation_signs(asset: Asset, ed: Editor, r: Repair) -> None:
     """Make consecutive rotation keys sign-continuous (q -> -q, the same rotation): LINEAR keys
     for SK608, CUBICSPLINE keys with their in- and out-tangents for SK610."""
     want = {"SK608": "LINEAR", "SK610": "CUBICSPLINE"}[r.code]
@@ -203,7 +204,7 @@ def rotation_signs(asset: "Asset", ed: Editor, r: Repair) -> None:
 
 
 # ------------------------------------------------------------------ SK503
-def _weight_sets(asset: "Asset") -> list[tuple[str, list[tuple[int, int]], int | None]]:
+def _weight_sets(asset: Asset) -> list[tuple[str, list[tuple[int, int]], int | None]]:
     """(primitive pointer, [(JOINTS_n, WEIGHTS_n)], joint count of its skin) per skinned primitive."""
     rd = asset.reader
     skin_of: dict[int, int] = {}
@@ -239,7 +240,7 @@ def _weight_sets(asset: "Asset") -> list[tuple[str, list[tuple[int, int]], int |
     return out
 
 
-def skin_weights(asset: "Asset", ed: Editor, r: Repair) -> None:
+def skin_weights(asset: Asset, ed: Editor, r: Repair) -> None:
     """Normalise per-vertex weights in their component type (unsigned normalized: the sum is
     exactly the type's maximum, remainders to the largest fractions)."""
     done: set[tuple] = set()
@@ -328,7 +329,7 @@ def _normalised(w: np.ndarray, info) -> np.ndarray:
 
 
 # ------------------------------------------------------------------ SK305
-def _worlds(asset: "Asset", local: np.ndarray) -> np.ndarray:
+def _worlds(asset: Asset, local: np.ndarray) -> np.ndarray:
     """Scene-global worlds of every node from ``local`` (glTF parents, depth order)."""
     g = asset.graph
     out = np.empty_like(local)
@@ -338,13 +339,13 @@ def _worlds(asset: "Asset", local: np.ndarray) -> np.ndarray:
     return out
 
 
-def _skin_ibm(asset: "Asset", s: int) -> tuple[int | None, np.ndarray]:
+def _skin_ibm(asset: Asset, s: int) -> tuple[int | None, np.ndarray]:
     skin = asset.reader.item("skins", s)
     acc = asset.reader.ref(skin.get("inverseBindMatrices"), "accessors")
     return acc, asset.inverse_bind_matrices(s)
 
 
-def _mismatched_skins(asset: "Asset") -> set[int]:
+def _mismatched_skins(asset: Asset) -> set[int]:
     """Skins whose bind pose differs from the rest pose as `check` measures it (SK305: in scene
     space or in the skinned mesh node's), so a skin bound in its mesh node's space stays as it is."""
     from ..check.findings import Options
@@ -365,7 +366,7 @@ def _invertible(m: np.ndarray) -> np.ndarray:
     return np.isfinite(m).all(axis=(-2, -1)) & (np.abs(np.linalg.det(basis)) > 1e-9 * scale**3)
 
 
-def recompute_ibm(asset: "Asset", ed: Editor, r: Repair) -> None:
+def recompute_ibm(asset: Asset, ed: Editor, r: Repair) -> None:
     """IBM(j) = inverse(rest world(j)) in scene space (SK305's reference: world · IBM = identity)."""
     world = _worlds(asset, asset.rest.local)
     users: dict[int, int] = {}
@@ -429,7 +430,7 @@ def recompute_ibm(asset: "Asset", ed: Editor, r: Repair) -> None:
         )
 
 
-def rest_from_bind(asset: "Asset", ed: Editor, r: Repair) -> None:
+def rest_from_bind(asset: Asset, ed: Editor, r: Repair) -> None:
     """Joint rest TRS from the bind pose the IBMs encode: local = world(parent)^-1 · IBM^-1."""
     from ...model.transforms import compose, decompose
 
@@ -497,7 +498,7 @@ def rest_from_bind(asset: "Asset", ed: Editor, r: Repair) -> None:
 
 # ------------------------------------------------------------------ SK308
 def _skin_primitives(
-    asset: "Asset", s: int, r: Repair
+    asset: Asset, s: int, r: Repair
 ) -> list[tuple[str, list[tuple[int, int]]]] | None:
     """The (JOINTS_n, WEIGHTS_n) sets of the meshes skin ``s`` deforms; None (refused) where a mesh
     is also used without this skin (its joint indices mean another joint list there)."""
@@ -521,7 +522,7 @@ def _skin_primitives(
     return out
 
 
-def duplicate_joints(asset: "Asset", ed: Editor, r: Repair) -> None:
+def duplicate_joints(asset: Asset, ed: Editor, r: Repair) -> None:
     """Remove repeated nodes from ``skin.joints`` where no vertex uses the repeat: later joint
     indices (JOINTS_n) and the IBMs move down by one per removed entry."""
     for s in range(asset.nskins):
@@ -586,7 +587,7 @@ def duplicate_joints(asset: "Asset", ed: Editor, r: Repair) -> None:
         )
 
 
-def _drop_ibms(asset: "Asset", ed: Editor, s: int, keep: np.ndarray, r: Repair) -> None:
+def _drop_ibms(asset: Asset, ed: Editor, s: int, keep: np.ndarray, r: Repair) -> None:
     """The IBMs of the kept joints: compacted in place (count reduced) when only this skin
     uses the accessor, else a new accessor."""
     skin = asset.reader.item("skins", s)
@@ -634,7 +635,7 @@ OPTIONAL: dict[str, tuple[str, Callable]] = {  # SK305 has two opposite repairs:
 
 
 def plan(
-    asset: "Asset", codes: set[str], options: tuple[str, ...] = ()
+    asset: Asset, codes: set[str], options: tuple[str, ...] = ()
 ) -> tuple[Editor, list[Repair]]:
     """Run the selected repairs (rule codes, plus the SK305 ``options``) on one asset."""
     from ...file.edit import Editor

@@ -36,7 +36,8 @@ def euler_from_matrix(r: np.ndarray, order: str = "XYZ") -> np.ndarray:
 
 def decompose(mats: np.ndarray, order: str = "XYZ"):
     """(t, quaternion [x, y, z, w], Euler degrees about X/Y/Z, s) of (..., 4, 4) matrices."""
-    from ...model.transforms import decompose as trs, quat_to_matrix
+    from ...model.transforms import decompose as trs
+    from ...model.transforms import quat_to_matrix
 
     with np.errstate(all="ignore"):
         t, q, s = trs(mats)

@@ -7,8 +7,8 @@ from typing import IO, BinaryIO
 
 import numpy as np
 
-from .report import FKReport, frame_chunks
 from ...output.names import display_name
+from .report import FKReport, frame_chunks
 
 
 def fk_npy(out: BinaryIO, r: FKReport) -> None:

@@ -3,8 +3,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Callable, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -22,7 +23,7 @@ class FKReport:
     frame, a time (or None at rest) and a 4×4 matrix per row, computed by ``matrices``."""
 
     model: str
-    hierarchy: "Hierarchy"
+    hierarchy: Hierarchy
     space: str  # world | relative | skinning
     relative_to: int | None
     times: np.ndarray | None  # (F,) one per frame
@@ -32,7 +33,7 @@ class FKReport:
 
 
 def fk_report(
-    asset: "Asset",
+    asset: Asset,
     *,
     skin=None,
     scene: bool = False,
@@ -177,7 +178,7 @@ def _check_finite(asset, h, world: np.ndarray) -> None:
     )
 
 
-def node_by_key(asset: "Asset", key: str) -> int:
+def node_by_key(asset: Asset, key: str) -> int:
     """A node of the file by name (exact), else by index."""
     names = list(asset.graph.names)
     if key in names:

@@ -315,4 +315,4 @@ def rest_trs(rig: Rig, node: int) -> tuple[np.ndarray, np.ndarray]:
     return local[:3, 3].copy(), matrix_to_quat(rigid_rotation(local[:3, :3]))
 
 
-__all__ = ["Rig", "SourceClip", "open_rig", "clips", "pair_free", "world_of"]
+__all__ = ["Rig", "SourceClip", "clips", "open_rig", "pair_free", "world_of"]

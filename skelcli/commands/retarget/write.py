@@ -3,7 +3,7 @@ with: every other byte kept, GLB stays GLB), or a VRMA of the target's humanoid 
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 

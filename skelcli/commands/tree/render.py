@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import json
-from typing import IO, Iterator
+from collections.abc import Iterator
+from typing import IO
 
 from ...output.names import display_name, hierarchy_title
 from .report import TreeReport, joint_kind

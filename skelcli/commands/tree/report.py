@@ -16,7 +16,7 @@ if TYPE_CHECKING:
 @dataclass
 class TreeReport:
     model: str
-    hierarchies: list["Hierarchy"]
+    hierarchies: list[Hierarchy]
     kinds: dict[int, set[str]] | None  # animated paths per node (with --animation)
     extensions_used: list[str]
     extensions_decoded: list[str]
@@ -34,7 +34,7 @@ def joint_kind(paths: set[str]) -> str | None:
     return "+".join(k for k in (kind, "scale" if "scale" in paths else "") if k)
 
 
-def tree_report(asset: "Asset", skin=None, scene: bool = False, animation=None) -> TreeReport:
+def tree_report(asset: Asset, skin=None, scene: bool = False, animation=None) -> TreeReport:
     sks = hierarchies(asset, skin, scene)
     hs = [sk.hierarchy for sk in sks]
     kinds = asset.moved(asset.animation(animation), sks) if animation is not None else None

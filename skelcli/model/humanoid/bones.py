@@ -134,7 +134,7 @@ V1_TO_V0: dict[str, str] = {v: k for k, v in V0_TO_V1.items()}
 V0_BONE_NAMES: frozenset[str] = frozenset(V0_TO_V1)
 
 
-def ancestor_bone(bone: str, present: "set[str] | dict[str, object]") -> str | None:
+def ancestor_bone(bone: str, present: set[str] | dict[str, object]) -> str | None:
     """Nearest bone up the parent table that is in ``present`` (None if none)."""
     p = PARENT.get(bone)
     while p is not None and p not in present:

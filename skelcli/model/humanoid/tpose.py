@@ -11,7 +11,8 @@ feet, torso and head upright, arms horizontal, palms down.
 from __future__ import annotations
 
 import math
-from typing import Iterable, NamedTuple, Sequence
+from collections.abc import Iterable, Sequence
+from typing import NamedTuple
 
 import numpy as np
 

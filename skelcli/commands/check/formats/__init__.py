@@ -51,12 +51,12 @@ def render_statistics(fmt: str, results: list[FileResult], out: IO[str]) -> None
 
 __all__ = [
     "FORMATS",
-    "STATISTICS_FORMATS",
     "RENDERERS",
+    "STATISTICS_FORMATS",
     "FileResult",
+    "failing",
     "render",
     "render_statistics",
     "statistics",
     "summary",
-    "failing",
 ]

@@ -82,6 +82,7 @@ def _pictures(r) -> tuple[list[str], dict[str, str]]:
     import numpy as np
 
     import skelcli
+
     from ... import render
 
     asset = skelcli.load(r.file)

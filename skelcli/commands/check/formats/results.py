@@ -15,7 +15,7 @@ class FileResult:
 
 
 def summary(results: list[FileResult]) -> dict:
-    counts = {s: 0 for s in ("error", "warning", "info")}
+    counts = dict.fromkeys(("error", "warning", "info"), 0)
     for r in results:
         for f in r.findings:
             counts[f.severity] += 1

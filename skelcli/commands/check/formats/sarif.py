@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-
 from ....rules import RULES
 from .results import write_json
 
