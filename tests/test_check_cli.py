@@ -562,11 +562,12 @@ def test_hostile_names_stay_well_formed(tmp_path):
     json.loads(run(p, "-f", "sarif")[1])
 
 
-# ------------------------------------------------------------------ config pre-filter
+# ------------------------------------------------------------------ config discovery
 DEFINES = [
     '[tool.skelcli]\nselect = ["SK1"]',
     "[ tool . skelcli ]\n",
     '[tool."skelcli"]',
+    '[tool."skel\\u0063li"]',  # an escape tomllib resolves: no text search finds it
     "['tool'.skelcli.thresholds]",
     "[[tool.skelcli.x]]",
     'tool.skelcli.select = ["a"]',
@@ -582,47 +583,103 @@ NAMES = [
     '[project.scripts]\nskelcli = "skelcli.cli:main"',
     '[project]\ndependencies = ["skelcli>=1"]',
     "[tool.ruff]\nline-length = 120",
-    "# skelcli",
+    '[tool.other]\nname = "tool.skelcli"',
+    "# [tool.skelcli]",
     "",
 ]
 
 
 @pytest.mark.parametrize("text", DEFINES)
-def test_config_prefilter_never_misses_a_table(text):
+def test_config_found_whatever_the_spelling(tmp_path, text):
     import tomllib
 
-    from skelcli.commands.check.config import may_configure
+    from skelcli.commands.check.config import find_config
 
-    assert "skelcli" in tomllib.loads(text)["tool"] and may_configure(text)
+    assert "skelcli" in tomllib.loads(text)["tool"]  # the independent reading
+    (tmp_path / "pyproject.toml").write_text(text, encoding="utf-8")
+    (tmp_path / "sub").mkdir()
+    assert find_config(tmp_path / "sub") == tmp_path / "pyproject.toml"
 
 
 @pytest.mark.parametrize("text", NAMES)
-def test_config_prefilter_skips_a_project_that_only_names_skelcli(text):
+def test_config_passes_over_a_project_that_only_names_skelcli(tmp_path, text):
     import tomllib
 
-    from skelcli.commands.check.config import may_configure
+    from skelcli.commands.check.config import find_config
 
-    assert "skelcli" not in (tomllib.loads(text).get("tool") or {}) and not may_configure(text)
+    assert "skelcli" not in (tomllib.loads(text).get("tool") or {})
+    outer, inner = tmp_path / "outer", tmp_path / "outer" / "inner"
+    inner.mkdir(parents=True)
+    (inner / "pyproject.toml").write_text(text, encoding="utf-8")
+    (outer / "pyproject.toml").write_text("[tool.skelcli]\n", encoding="utf-8")
+    assert find_config(inner) == outer / "pyproject.toml"  # the search goes on upward
 
 
-def test_config_prefilter_on_mixed_documents():
-    """Random documents of those pieces: whenever TOML holds tool.skelcli, the filter says so."""
-    import random
+def test_config_quoted_table_is_read(assets, tmp_path):
+    """A quoted, escaped table name configures the run as [tool.skelcli] does."""
+    (tmp_path / "pyproject.toml").write_text('[tool."skel\\u0063li"]\nfail-on = "warning"\n')
+    assert run(assets / "b_warn.gltf", cwd=tmp_path)[0] == 1  # SK205 is a warning
+    assert run(assets / "b_warn.gltf", cwd=tmp_path / "assets")[0] == 1
+    (tmp_path / "pyproject.toml").write_text("[tool.other]\nfail-on = 'warning'\n")
+    assert run(assets / "b_warn.gltf", cwd=tmp_path)[0] == 0
 
-    import tomllib
 
-    from skelcli.commands.check.config import may_configure
+BROKEN = [  # (file text, line of the error)
+    ('[tool.skelcli]\nselect = ["SK1"\nignore = []\n', 3),
+    ('[project]\nname = "skelcli"\n\n[tool.skelcli\nselect = []\n', 4),
+    ('[tool.skelcli]\nfail-on = "warning\n', 2),
+    ("[tool.skelcli]\nfail-on = 'warning'\nfail-on = 'error'\n", 3),  # a key defined twice
+    ('[tool.skelcli]\nselect = ["SK1"', 2),  # ends inside the array
+]
 
-    rng = random.Random(17)
-    pieces = [t for t in DEFINES + NAMES if t]
-    seen = 0
-    for _ in range(300):
-        text = "\n".join(rng.sample(pieces, rng.randint(1, 3)))
+
+@pytest.mark.parametrize("text,line", BROKEN)
+def test_broken_config_is_a_usage_error(assets, tmp_path, text, line):
+    """A pyproject.toml that mentions skelcli and is not TOML stops the run (exit 2) with one
+    line naming the file and the line, found upward or given with --config."""
+    cfg = tmp_path / "pyproject.toml"
+    cfg.write_text(text, encoding="utf-8")
+    for args, cwd in (((), tmp_path / "assets"), (("--config", cfg), None)):
+        code, out = run(assets / "a_clean.gltf", *args, cwd=cwd)
+        assert code == 2, out
+        assert out.startswith(f"skelcli: error: {cfg}:{line}: invalid TOML: "), out
+        assert out.count("\n") == 1 and "Traceback" not in out
+
+
+def test_broken_config_not_utf8_and_unreadable(assets, tmp_path):
+    cfg = tmp_path / "pyproject.toml"
+    cfg.write_bytes(b"[tool.skelcli]\n# caf\xe9\n")
+    code, out = run(assets / "a_clean.gltf", cwd=tmp_path)
+    assert code == 2 and out == f"skelcli: error: {cfg}:2: invalid TOML: not UTF-8 (byte 20)\n"
+    if os.name == "posix" and os.geteuid() != 0:  # root reads any file
+        cfg.write_text("[tool.skelcli]\n")
+        cfg.chmod(0)
         try:
-            doc = tomllib.loads(text)
-        except tomllib.TOMLDecodeError:
-            continue  # a table defined twice
-        if "skelcli" in (doc.get("tool") or {}):
-            seen += 1
-            assert may_configure(text), text
-    assert seen > 50
+            code, out = run(assets / "a_clean.gltf", cwd=tmp_path)
+        finally:
+            cfg.chmod(0o644)
+        assert code == 2 and out.startswith(f"skelcli: error: {cfg}: cannot read config"), out
+
+
+def test_broken_config_of_another_tool_is_passed_over(assets, tmp_path):
+    """An invalid pyproject.toml that never mentions skelcli is its own tools' business: the
+    search goes on upward to the one that configures skelcli."""
+    (tmp_path / "pyproject.toml").write_text('[tool.skelcli]\nfail-on = "warning"\n')
+    (tmp_path / "assets" / "pyproject.toml").write_text("[tool.ruff\nline-length = 1\n")
+    assert run(assets / "b_warn.gltf", cwd=tmp_path / "assets")[0] == 1
+
+
+def test_broken_config_in_a_real_process(assets, tmp_path):
+    """The console script: exit 2, the one line on stderr, nothing on stdout."""
+    cfg = tmp_path / "pyproject.toml"
+    cfg.write_text('[tool."skelcli"]\nignore = [\n')
+    r = subprocess.run(
+        [sys.executable, "-m", "skelcli", "check", str(assets / "a_clean.gltf")],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert r.returncode == 2 and r.stdout == ""
+    assert r.stderr.startswith(f"skelcli: error: {cfg}:3: invalid TOML: ")
+    assert r.stderr.count("\n") == 1

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -12,7 +13,7 @@ from ...rules import BY_CODE, SEVERITIES, resolve_ignores, resolve_selectors
 
 
 def _toml():
-    """tomllib, imported only when a pyproject.toml may hold [tool.skelcli] (start-up)."""
+    """tomllib (tomli before Python 3.11), imported when a pyproject.toml is there to read."""
     if sys.version_info >= (3, 11):
         import tomllib
     else:  # pragma: no cover
@@ -20,26 +21,43 @@ def _toml():
     return tomllib
 
 
-_TOOL, _SKELCLI = r"""(?:tool|"tool"|'tool')""", r"""(?:skelcli|"skelcli"|'skelcli')"""
-_DEFINES = (  # every TOML spelling that can define the key tool.skelcli
-    rf"^\s*\[\[?\s*{_TOOL}\s*\.\s*{_SKELCLI}\s*[\].]",  # [tool.skelcli], [tool . "skelcli".x], [[tool.skelcli.y]]
-    rf"^\s*{_TOOL}\s*\.\s*{_SKELCLI}\s*[.=]",  # tool.skelcli.select = ... (a dotted key)
-    rf"^\s*{_TOOL}\s*=",  # tool = {{ skelcli = ... }} (an inline table)
-)
-_IN_TOOL = (rf"^\s*\[\s*{_TOOL}\s*\]", rf"^\s*{_SKELCLI}\s*[.=]")  # [tool] ... skelcli = {{...}}
+def read_toml(p: Path) -> dict:
+    """The TOML document at ``p``; a one-line :class:`UsageError` naming the file and the line
+    where it cannot be read or is not TOML."""
+    try:
+        raw = p.read_bytes()
+    except FileNotFoundError:
+        raise UsageError(f"{p}: config file not found") from None
+    except OSError as e:
+        raise UsageError(f"{p}: cannot read config: {e.strerror or e}") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as e:  # TOML is UTF-8
+        line = raw.count(b"\n", 0, e.start) + 1
+        raise UsageError(f"{p}:{line}: invalid TOML: not UTF-8 (byte {e.start})") from None
+    tomllib = _toml()
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise UsageError(f"{p}:{_toml_error(e, text)}") from None
 
 
-def may_configure(text: str) -> bool:
-    """Whether a pyproject.toml's text can hold a [tool.skelcli] table: a test that never says
-    no to one, so that the TOML parser (≈ 9 ms with its import) runs only where it may find one
-    (a project naming skelcli as a dependency or script has none)."""
-    if "skelcli" not in text:
-        return False
-    import re
+def _toml_error(e: ValueError, text: str) -> str:
+    """``LINE: invalid TOML: what (column C)`` from tomllib's error (its line and column are
+    attributes from Python 3.14 on, inside the message before)."""
+    msg, line, col = str(e), getattr(e, "lineno", None), getattr(e, "colno", None)
+    m = re.search(r"\s*\(at line (\d+), column (\d+)\)$", msg)
+    if m:
+        line, col, msg = int(m[1]), int(m[2]), msg[: m.start()]
+    elif msg.endswith("(at end of document)"):
+        line, col = text.count("\n") + 1, len(text) - text.rfind("\n")
+        msg = msg[: -len("(at end of document)")].rstrip() + " at the end of the file"
+    where = f"{line}: " if line else " "
+    return f"{where}invalid TOML: {msg}" + (f" (column {col})" if col else "")
 
-    return any(re.search(p, text, re.M) for p in _DEFINES) or all(
-        re.search(p, text, re.M) for p in _IN_TOOL
-    )
+
+def _configures(data: dict) -> bool:
+    return isinstance(data.get("tool"), dict) and "skelcli" in data["tool"]
 
 
 KEYS = (
@@ -74,39 +92,51 @@ class Settings:
 
 
 def find_config(start: Path | None = None) -> Path | None:
-    """The nearest pyproject.toml with a [tool.skelcli] table, from ``start`` upward."""
+    """The nearest pyproject.toml with a [tool.skelcli] table, from ``start`` upward.
+
+    Every pyproject.toml on the way is parsed (a table name can be spelled many ways:
+    ``[tool."skelcli"]``, ``tool = {skelcli = ...}``, escapes). One that cannot be read or is not
+    valid TOML is a :class:`UsageError` when it mentions skelcli (its settings would be lost
+    without a word); others are passed over, as their own tools will report them."""
+    found = _find(start)
+    return found[0] if found else None
+
+
+def _find(start: Path | None) -> tuple[Path, dict] | None:
     d = (start or Path.cwd()).resolve()
     for folder in (d, *d.parents):
         p = folder / "pyproject.toml"
-        if p.is_file():
-            try:
-                text = p.read_text(encoding="utf-8")
-                if not may_configure(text):  # no [tool.skelcli] table can be in it: no TOML parse
-                    continue
-                tomllib = _toml()
-                data = tomllib.loads(text)
-            except (OSError, ValueError):  # unreadable, not UTF-8, or tomllib.TOMLDecodeError
-                continue
-            if isinstance(data.get("tool"), dict) and "skelcli" in data["tool"]:
-                return p
+        if not p.is_file():
+            continue
+        try:
+            data = read_toml(p)
+        except UsageError:
+            if _mentions_skelcli(p):
+                raise
+            continue
+        if _configures(data):
+            return p, data
     return None
+
+
+def _mentions_skelcli(p: Path) -> bool:
+    try:
+        return b"skelcli" in p.read_bytes().lower()
+    except OSError:  # unreadable: it may hold the table, and the user must know
+        return True
 
 
 def load_settings(path: str | None) -> Settings:
     """Settings from ``path`` (an explicit --config) or the nearest pyproject.toml."""
-    p = Path(path) if path else find_config()
     s = Settings()
-    if p is None:
-        return s
-    tomllib = _toml()
-    try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise UsageError(f"{p}: config file not found") from None
-    except (OSError, UnicodeDecodeError) as e:
-        raise UsageError(f"{p}: cannot read config: {e}") from None
-    except tomllib.TOMLDecodeError as e:
-        raise UsageError(f"{p}: invalid TOML: {e}") from None
+    if path:
+        p = Path(path)
+        data = read_toml(p)
+    else:
+        found = _find(None)
+        if found is None:
+            return s
+        p, data = found
     table = data.get("tool", {}).get("skelcli") if isinstance(data.get("tool"), dict) else None
     if table is None:
         table = data if path and not str(p).endswith("pyproject.toml") else {}
