@@ -766,3 +766,104 @@ def test_compressed_keys_are_refused_not_rewritten(tmp_path):
     )
     assert lines[-1].endswith("nothing fixed.")
     assert not (tmp_path / "out.glb").exists()
+
+
+# ------------------------------------------------------------------ a file that changes under fix
+def _edit_after_plan(monkeypatch, change):
+    """``plan`` as fix runs it, then ``change(path)`` on the input: another program writing
+    the file between fix's read and its write."""
+    import skelcli.commands.fix.repairs as repairs
+
+    real = repairs.plan
+
+    def plan_then_change(asset, *args, **kw):
+        out = real(asset, *args, **kw)
+        change(asset.doc.path)
+        return out
+
+    monkeypatch.setattr(repairs, "plan", plan_then_change)
+
+
+def _same_size_edit(p: Path) -> None:
+    raw = bytearray(p.read_bytes())
+    at = raw.index(b'"name"')  # a key renamed in place: same size, every offset kept but one
+    raw[at + 1] = ord("N")
+    p.write_bytes(bytes(raw))
+
+
+def _grow(p: Path) -> None:  # text inserted before the nodes: every later offset moves
+    raw = p.read_bytes()
+    if raw[:4] == b"glTF":
+        p.write_bytes(raw + b"\0" * 4)  # bytes after the container: a longer file
+    else:
+        p.write_bytes(raw.replace(b'"nodes"', b'"extras": {"x": 1}, "nodes"', 1))
+
+
+@pytest.mark.parametrize("container", ("data", "glb"))
+@pytest.mark.parametrize(
+    "change", [_same_size_edit, _grow, lambda p: p.unlink()], ids=["same-size", "resized", "removed"]
+)
+@pytest.mark.parametrize("mode", ("-o", "--in-place"))
+def test_fix_refuses_a_file_changed_since_it_was_read(
+    tmp_path, monkeypatch, container, change, mode
+):
+    src = convert(LINT / "SK206.gltf", tmp_path, container)
+    assert codes(src, "SK206")
+    out = tmp_path / f"out{src.suffix}"
+    after: list[bytes] = []
+
+    def change_and_keep(p: Path) -> None:
+        change(p)
+        after.append(p.read_bytes() if p.exists() else b"")
+
+    _edit_after_plan(monkeypatch, change_and_keep)
+    args = ["-o", out] if mode == "-o" else ["--in-place"]
+    code, text = run("fix", src, *args)
+    assert code == 2, text
+    assert text.startswith(f"skelcli: error: {src}: ") and text.count("\n") == 1, text
+    assert "since it was read: nothing written" in text
+    assert not out.exists()  # -o: nothing written
+    assert (src.read_bytes() if src.exists() else b"") == after[0]  # --in-place: theirs kept
+    assert sorted(p.name for p in tmp_path.iterdir() if p.suffix == ".bin") == []
+
+
+def test_fix_copy_of_an_unchanged_file_refused_too(tmp_path, monkeypatch):
+    """-o with nothing to fix copies the input: the bytes that were checked, or nothing."""
+    src = convert(LINT / "clean.gltf", tmp_path, "glb")
+    out = tmp_path / "out.glb"
+    _edit_after_plan(monkeypatch, _same_size_edit)
+    code, text = run("fix", src, "-o", out)
+    assert code == 2 and "changed on disk since it was read" in text and not out.exists()
+
+
+def test_fix_writes_from_the_bytes_it_read(tmp_path, monkeypatch):
+    """The same bytes put back under a new inode (an editor's save) are not a change, and the
+    output is the fix of those bytes."""
+    src = convert(LINT / "SK206.gltf", tmp_path, "glb")
+    expected = fix(src, name="expected").read_bytes()
+
+    def resave(p: Path) -> None:
+        data = p.read_bytes()
+        p.unlink()
+        p.write_bytes(data)
+
+    _edit_after_plan(monkeypatch, resave)
+    out = tmp_path / "again.glb"
+    code, text = run("fix", src, "-o", out)
+    assert code == 0, text
+    assert out.read_bytes() == expected
+
+
+def test_editor_reads_no_file_again(tmp_path):
+    """The editor's output comes from the document's bytes: with the file on disk replaced
+    (and the check that refuses it skipped), the result is still the fix of what was read."""
+    from skelcli.file.edit import Editor
+
+    src = convert(LINT / "SK206.gltf", tmp_path, "glb")
+    expected = fix(src, name="expected").read_bytes()
+    asset = load(src)
+    ed, repairs = plan(asset, {"SK206"})
+    assert any(r.changes for r in repairs)
+    src.write_bytes(b"glTF" + b"\0" * 60)  # garbage of another size
+    asset.doc.verify_unchanged = lambda: None  # what the editor reads, not what it refuses
+    assert isinstance(ed, Editor) and ed.render(str(tmp_path / "x.glb"))[0] == expected

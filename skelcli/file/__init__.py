@@ -1,7 +1,7 @@
 """The file layer: a glTF asset as bytes and JSON, and nothing about skeletons.
 
-``document`` (JSON and GLB containers, buffers, URIs; size-checked, never outside the asset's
-folder), ``jsonspans`` (source positions of JSON pointers), ``accessors`` (typed arrays of
+``document`` (the JSON, the bytes as read, buffers, URIs; size-checked, never outside the
+asset's folder), ``glb`` (the GLB container: its one chunk iterator), ``jsonspans`` (source positions of JSON pointers), ``accessors`` (typed arrays of
 accessor data, sparse and normalized), ``meshopt`` / ``draco`` (compressed data),
 ``edit`` (the byte-preserving editor `skelcli fix` writes with), ``fp`` (numpy's floating-point
 warnings off, cheaply when nested).

@@ -14,15 +14,15 @@ import json
 import math
 import os
 import stat
-import struct
 from pathlib import Path
 from typing import Any
 from urllib.parse import unquote
 
 from ..errors import AssetError, plural, printable
+from . import glb
+from .glb import CHUNK_BIN, CHUNK_JSON
 
-CHUNK_JSON = 0x4E4F534A
-CHUNK_BIN = 0x004E4942
+__all__ = ["CHUNK_BIN", "CHUNK_JSON", "Document", "Recorder", "pack_glb"]
 DATA_MIME = ("application/octet-stream", "application/gltf-buffer")
 MAX_JSON_BYTES = 1 << 30
 MAX_GLB_BYTES = 1 << 32  # the GLB header's length is a u32
@@ -146,6 +146,8 @@ class Document:
         self.allow_outside = allow_outside
         self.record = record  # the check result cache: the hashes of what this document reads
         self.bin: memoryview | None = None
+        self.raw = b""  # the file's bytes as read: what an editor writes from
+        self._regular = False
         self._buffers: dict[int, memoryview] = {}
         self._cache: dict = {}
         self._memo: dict = {}
@@ -168,10 +170,11 @@ class Document:
     def _read(self) -> Any:
         try:
             with open(self.path, "rb") as f:
-                regular = stat.S_ISREG(os.fstat(f.fileno()).st_mode)
+                regular = self._regular = stat.S_ISREG(os.fstat(f.fileno()).st_mode)
                 data = read_bounded(f, 4)
                 if data == b"glTF":  # a GLB is at most 4 GiB (u32 length); read what it holds
                     data += f.read() if regular else read_bounded(f, MAX_GLB_BYTES)
+                    self.raw = data
                     if self.record is not None and regular:
                         self.record.digest = digest(data)
                     return self._read_glb(data)
@@ -181,6 +184,7 @@ class Document:
                         f"file of {size} bytes is larger than the 1 GiB limit for glTF JSON"
                     )
                 data += f.read() if regular else read_bounded(f, MAX_JSON_BYTES + 1)
+                self.raw = data
                 if self.record is not None and regular:
                     self.record.digest = digest(data)
                 if self.path.suffix.lower() == ".glb":
@@ -200,42 +204,19 @@ class Document:
         return parse_json(data)
 
     def _read_glb(self, data: bytes) -> Any:
-        if len(data) < 12:
-            raise AssetError("GLB header truncated (file shorter than 12 bytes)")
-        _, version, length = struct.unpack_from("<III", data, 0)
-        if version != 2:
-            raise AssetError(f"unsupported GLB version {version} (expected 2)")
-        if length > len(data):
-            raise AssetError(f"GLB header length {length} exceeds the file size {len(data)}")
-        if length % 4:
-            raise AssetError(f"GLB length {length} is not a multiple of 4")
-        if length < 20:
-            raise AssetError(f"GLB header length {length} leaves no room for a JSON chunk")
-        view = memoryview(data)[:length]
-        offset, chunks = 12, []
-        while offset < length:
-            if offset + 8 > length:
-                raise AssetError(f"GLB chunk header at byte {offset} truncated")
-            clen, ctype = struct.unpack_from("<II", data, offset)
-            start = offset + 8
-            if clen > length - start:
-                raise AssetError(
-                    f"GLB chunk at byte {offset} claims {plural(clen, 'byte')}, only {length - start} left"
-                )
-            if clen % 4:
-                raise AssetError(f"GLB chunk at byte {offset} length {clen} is not a multiple of 4")
-            chunks.append((ctype, view[start : start + clen], offset))
-            offset = start + clen
-        if not chunks or chunks[0][0] != CHUNK_JSON:
-            raise AssetError("GLB first chunk is not a JSON chunk")
-        for ctype, body, off in chunks[1:]:
-            if ctype == CHUNK_JSON:
-                raise AssetError(f"GLB has a second JSON chunk at byte {off}")
-            if ctype == CHUNK_BIN:
-                if self.bin is not None:
-                    raise AssetError(f"GLB has a second BIN chunk at byte {off}")
-                self.bin = body
-        return parse_json(bytes(chunks[0][1]))
+        parts = glb.split(data)
+        self.bin = parts.bin
+        return parse_json(bytes(parts.json))
+
+    def verify_unchanged(self) -> None:
+        """Raise a one-line :class:`AssetError` when the file on disk no longer holds the bytes
+        this document was read from: offsets found in those bytes would land elsewhere in the
+        new ones. (A FIFO or device read once has nothing to compare.)"""
+        if not self._regular:
+            return
+        why = _differs(self.path, self.raw)
+        if why:
+            raise AssetError(f"{why}: nothing written (run the command again)", "", self.file)
 
     # ------------------------------------------------------------ arrays
     def array(self, key: str) -> list:
@@ -386,15 +367,29 @@ def pack_glb(doc: dict, binary: bytes) -> bytes:
     """A new GLB: the JSON chunk (space padded) and the BIN chunk (zero padded). ``file.edit``
     re-packs an existing GLB instead, keeping its other chunks."""
     js = json.dumps(doc, separators=(",", ":")).encode("utf-8")
-    js += b" " * (-len(js) % 4)
-    binary = binary + b"\0" * (-len(binary) % 4)
-    body = (
-        struct.pack("<II", len(js), CHUNK_JSON)
-        + js
-        + struct.pack("<II", len(binary), CHUNK_BIN)
-        + binary
-    )
-    return struct.pack("<III", 0x46546C67, 2, 12 + len(body)) + body
+    return glb.pack([glb.chunk_bytes(CHUNK_JSON, js, b" "), glb.chunk_bytes(CHUNK_BIN, binary)])
+
+
+def _differs(path: Path, raw: bytes, block: int = 1 << 20) -> str | None:
+    """How the file at ``path`` differs from ``raw`` (None: same bytes), read in blocks."""
+    try:
+        with open(path, "rb") as f:
+            st = os.fstat(f.fileno())
+            if not stat.S_ISREG(st.st_mode):
+                return "no longer a regular file"
+            same = st.st_size == len(raw)
+            view = memoryview(raw)
+            for at in range(0, len(raw), block) if same else ():
+                if f.read(block) != view[at : at + block]:
+                    same = False
+                    break
+            if not same or f.read(1):
+                return "changed on disk since it was read"
+    except FileNotFoundError:
+        return "removed since it was read"
+    except OSError as e:
+        return f"cannot be read again: {e.strerror or e}"
+    return None
 
 
 def read_bounded(f, limit: int, chunk: int = 1 << 20) -> bytes:

@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import SkelcliError
+from . import glb
 from .accessors import COMPONENTS, TYPES, AccessorInfo, element_layout
 from .document import CHUNK_BIN, CHUNK_JSON, Document
 from .jsonspans import spans
@@ -90,7 +91,7 @@ class Editor:
     def __init__(self, doc: Document):
         self.doc = doc
         self.json = doc.json
-        self.glb = doc.bin is not None or _is_glb(doc.path)
+        self.glb = glb.is_glb(doc.raw)
         self.text = JsonText(_json_text(doc))
         self.spans: list[Span] = []
         self._inserts: dict[str, list[tuple[str | None, str]]] = {}  # container -> [(key, text)]
@@ -291,7 +292,11 @@ class Editor:
         return out
 
     def render(self, output: str) -> tuple[bytes, dict[str, bytes]]:
-        """(bytes of the output file, {path: bytes} of new external buffer files next to it)."""
+        """(bytes of the output file, {path: bytes} of new external buffer files next to it).
+
+        Built from the bytes the document was read from; refused (:class:`AssetError`) when the
+        file on disk no longer holds them, since every offset was found in those bytes."""
+        self.doc.verify_unchanged()
         for acc, (info, data) in sorted(self._written.items()):
             self._bounds(acc, info, data)
         changed = self.changed_buffers()
@@ -336,52 +341,31 @@ class Editor:
 
     def _glb(self, js: bytes, bin_data: bytes | None) -> bytes:
         """The GLB re-packed: new JSON chunk (space padded), BIN (zero padded), other chunks as they were."""
-        raw = _file_bytes(self.doc.path)
-        js = js.rstrip(b" ")
-        js += b" " * (-len(js) % 4)
-        chunks = [struct.pack("<II", len(js), CHUNK_JSON) + js]
-        length = struct.unpack_from("<I", raw, 8)[0]
-        off = 12
+        raw = self.doc.raw
+        parts = [glb.chunk_bytes(CHUNK_JSON, js.rstrip(b" "), b" ")]
         had_bin = False
-        while off + 8 <= length:
-            clen, ctype = struct.unpack_from("<II", raw, off)
-            body = raw[off + 8 : off + 8 + clen]
-            if ctype == CHUNK_BIN and not had_bin:
+        for c in glb.chunks(raw):
+            if c.type == CHUNK_BIN and not had_bin:
                 had_bin = True
+                body = bytes(c.body)
                 if bin_data is not None:  # keep the input's padding bytes where the size holds
-                    end = off + 8 + clen
                     body = bin_data + (
-                        raw[off + 8 + len(bin_data) : end]
-                        if len(bin_data) <= clen
+                        body[len(bin_data) :]
+                        if len(bin_data) <= len(body)
                         else b"\0" * (-len(bin_data) % 4)
                     )
-                chunks.append(struct.pack("<II", len(body), CHUNK_BIN) + body)
-            elif ctype != CHUNK_JSON:
-                chunks.append(raw[off : off + 8 + clen])
-            off += 8 + clen
+                parts.append(struct.pack("<II", len(body), CHUNK_BIN) + body)
+            elif c.type != CHUNK_JSON:
+                parts.append(raw[c.offset : c.end])
         if bin_data is not None and not had_bin:
-            body = bin_data + b"\0" * (-len(bin_data) % 4)
-            chunks.insert(1, struct.pack("<II", len(body), CHUNK_BIN) + body)
-        total = 12 + sum(len(c) for c in chunks)
-        return raw[:8] + struct.pack("<I", total) + b"".join(chunks)
-
-
-def _is_glb(path) -> bool:
-    with open(path, "rb") as f:
-        return f.read(4) == b"glTF"
-
-
-def _file_bytes(path) -> bytes:
-    with open(path, "rb") as f:
-        return f.read()
+            parts.insert(1, glb.chunk_bytes(CHUNK_BIN, bin_data))
+        return glb.pack(parts)
 
 
 def _json_text(doc: Document) -> str:
-    raw = _file_bytes(doc.path)
-    if raw[:4] == b"glTF":
-        n = struct.unpack_from("<I", raw, 12)[0]
-        return raw[20 : 20 + n].decode("latin-1")
-    return raw.decode("latin-1")
+    """The JSON text as read (a GLB's JSON chunk), latin-1: one character per byte."""
+    raw = doc.raw
+    return bytes(glb.split(raw).json if glb.is_glb(raw) else raw).decode("latin-1")
 
 
 def _unptr(tok: str) -> str:

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-import struct
-
+from ...errors import AssetError
+from ...file import glb
 from ...file.jsonspans import walk
 
 MAX_BYTES = 64 << 20
@@ -37,17 +37,26 @@ def _locate(path: str, pointers: set[str], glb_ok: bool = True) -> Located | Non
         return None
     if len(data) > MAX_BYTES:
         return None
-    glb = len(data) >= 20 and data[:4] == b"glTF"
-    if glb:
-        n = struct.unpack_from("<I", data, 12)[0]
-        text = data[20 : 20 + n].decode("latin-1")
+    is_glb = len(data) >= 20 and glb.is_glb(data)
+    if is_glb:
+        text = _json_chunk(data)
     else:
         text = data.decode("utf-8", errors="replace")
     try:
         found = offsets(text, pointers)
     except (RecursionError, ValueError):
         found = {}
-    return text, len(data) if glb else 0, found
+    return text, len(data) if is_glb else 0, found
+
+
+def _json_chunk(data: bytes) -> str:
+    """The first chunk of a GLB as latin-1 text (a byte per character, so offsets are the
+    file's); empty where the container is broken (its findings point at the whole file)."""
+    try:
+        first = next(glb.chunks(data, len(data)), None)
+    except AssetError:
+        return ""
+    return bytes(first.body).decode("latin-1") if first else ""
 
 
 def regions(path: str, pointers: set[str]) -> dict[str, dict]:

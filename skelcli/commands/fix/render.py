@@ -90,11 +90,9 @@ def run_fix(
     changed = any(r.changes for r in repairs)
     if writing and not in_place and not changed and not refused:  # -o names a result: it exists
         _check_folder(asset, model, target)
-        with (
-            open(model, "rb") as f,
-            atomic_output(target, binary=True, protect=(model,)) as out_file,
-        ):
-            out_file.write(f.read())
+        asset.doc.verify_unchanged()  # the copy is of what was checked
+        with atomic_output(target, binary=True, protect=(model,)) as out_file:
+            out_file.write(asset.doc.raw)
     elif writing and changed:
         _check_folder(asset, model, target)
         data, extra = ed.render(target)
