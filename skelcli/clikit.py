@@ -1,5 +1,6 @@
-"""The click machinery every command shares: one-line errors (``Group``), the help width, and the
-options and selections several commands parse the same way. ``cli`` declares the commands."""
+"""The click machinery every command shares: one-line errors (``Group``), the context settings
+(help options, click's help width up to 100 columns), and the options and selections several
+commands parse the same way. ``cli`` declares the commands."""
 
 from __future__ import annotations
 
@@ -12,29 +13,6 @@ import click
 from .errors import SkelcliError, UsageError
 
 CONTEXT = {"help_option_names": ["-h", "--help"], "max_content_width": 100}
-
-
-class HelpContext(click.Context):
-    """click's help width without importing shutil (which pulls in bz2/lzma/zlib and costs more
-    than rendering `skelcli --help`): the same columns as shutil.get_terminal_size."""
-
-    def make_formatter(self) -> click.HelpFormatter:
-        from click import formatting
-
-        width = self.terminal_width or formatting.FORCED_WIDTH
-        if width is None:
-            max_width = self.max_content_width or 80
-            try:
-                cols = int(os.environ.get("COLUMNS", "0"))
-            except ValueError:
-                cols = 0
-            if cols <= 0:
-                try:
-                    cols = os.get_terminal_size(sys.__stdout__.fileno()).columns
-                except (AttributeError, ValueError, OSError):
-                    cols = 0
-            width = max(min(cols or 80, max_width) - 2, 50)
-        return self.formatter_class(width=width, max_width=self.max_content_width)
 
 
 class OneLine(click.ClickException):
@@ -86,8 +64,6 @@ class Group(click.Group):
 
     click's own errors become one line here, for every subcommand: those of the top-level options
     (make_context) and those of resolving, parsing and running a subcommand (invoke)."""
-
-    context_class = HelpContext
 
     def make_context(self, *a, **k) -> click.Context:
         try:

@@ -231,6 +231,32 @@ def test_version_and_help():
         assert "Examples:" in run(cmd, "--help").output
 
 
+@pytest.mark.parametrize("columns,width", [("60", 58), ("300", 100), ("", 78), ("x", 78)])
+@pytest.mark.parametrize("command", [[], ["check"], ["fk"]])
+def test_help_width_follows_the_terminal(columns, width, command):
+    """click's own width rule for every help page: the terminal's columns (COLUMNS, else 80 off a
+    terminal) less 2, at most max_content_width (100), at least 50."""
+    env = {k: v for k, v in os.environ.items() if k != "COLUMNS"}
+    if columns:
+        env["COLUMNS"] = columns
+    r = subprocess.run(
+        [sys.executable, "-m", "skelcli", *command, "--help"],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=120,
+    )
+    assert r.returncode == 0 and r.stderr == ""
+    head, *paragraphs = r.stdout.split("Options:")[0].split("\n\n")
+    assert head.startswith("Usage: skelcli")
+    wrapped = [  # the description's paragraphs click wraps (not the \\b example blocks)
+        p.splitlines() for p in paragraphs if p.strip() and "Examples:" not in p
+    ]
+    longest = max(wrapped, key=len)
+    assert max(len(line) for p in wrapped for line in p) <= width
+    assert len(longest) == 1 or max(map(len, longest)) > width - 16  # filled up to the width
+
+
 def test_output_file_written_atomically(tmp_path):
     out = tmp_path / "tree.json"
     run("tree", SHUF, "--json", "-o", str(out))
