@@ -4,13 +4,15 @@ import skelcli
 asset = skelcli.load("model.glb")
 sk = asset.skeleton(0)
 world = skelcli.solve_fk(sk.parents, sk.rest_local())
+
+The commands' Python APIs are modules of their own: ``skelcli.check`` (and
+``skelcli.check.runner``), ``skelcli.fix``, ``skelcli.diff``, ``skelcli.fk``, ``skelcli.output``.
 """
 
 from __future__ import annotations
 
 import importlib
-import importlib.util
-import sys
+from typing import TYPE_CHECKING
 
 __version__ = "0.1.0"
 
@@ -25,42 +27,13 @@ __all__ = [
     "solve_fk",
 ]
 
-# Module paths of the Python API from before the layered layout (issue 15), kept stable: each is
-# the module it names, imported on first use (``from skelcli.check import lint_file`` works).
-_ALIASES = {
-    "skelcli.check": "skelcli.commands.check",
-    "skelcli.fix": "skelcli.commands.fix",
-    "skelcli.diff": "skelcli.commands.diff",
-    "skelcli.fk": "skelcli.model.fk",
-}
+if TYPE_CHECKING:  # what the lazy names below are, for type checkers and IDEs
+    from .errors import AssetError, UsageError
+    from .model.fk import solve_fk
+    from .model.hierarchy import Hierarchy
+    from .model.loader import Asset, Skeleton, load
 
-
-class _AliasFinder:
-    """Finds ``skelcli.check`` (and its submodules) as the module it stands for."""
-
-    @staticmethod
-    def find_spec(name: str, path=None, target=None):
-        for old, new in _ALIASES.items():
-            if name == old or name.startswith(old + "."):
-                real = importlib.import_module(new + name[len(old) :])
-                return importlib.util.spec_from_loader(name, _AliasLoader(real))
-        return None
-
-
-class _AliasLoader:
-    def __init__(self, module):
-        self.module = module
-
-    def create_module(self, spec):
-        self.spec = self.module.__spec__  # restored below: the alias must not rename the module
-        return self.module
-
-    def exec_module(self, module) -> None:
-        module.__spec__ = self.spec
-
-
-# first: a stale skelcli/check/ folder (bytecode of an older install) must not shadow the alias
-sys.meta_path.insert(0, _AliasFinder())
+_SUBMODULES = ("check", "fix", "diff", "fk", "output")
 
 
 def __getattr__(name: str):
@@ -81,8 +54,6 @@ def __getattr__(name: str):
         from . import errors
 
         return getattr(errors, name)
-    if "skelcli." + name in _ALIASES:  # skelcli.fk.relative, skelcli.fix.plan, ...
-        return importlib.import_module(_ALIASES["skelcli." + name])
-    if name == "output":
-        return importlib.import_module("skelcli.output")
+    if name in _SUBMODULES:  # skelcli.fk.relative after a bare `import skelcli`
+        return importlib.import_module(f"skelcli.{name}")
     raise AttributeError(f"module 'skelcli' has no attribute {name!r}")

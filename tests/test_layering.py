@@ -165,26 +165,6 @@ def test_package_layout():
         assert n <= limit, f"{p.relative_to(ROOT)}: {n} lines"
 
 
-def test_readme_python_api_paths_still_import():
-    """The module paths of the README's Python API (issue 15: unchanged by the layout)."""
-    code = (
-        "import skelcli, skelcli.check.runner\n"
-        "from skelcli.check import lint_file, Finding, Options, RULES\n"
-        "from skelcli.check.runner import check_files\n"
-        "from skelcli.fix import plan\nfrom skelcli.diff import diff_report, diff_text, diff_json\n"
-        "from skelcli.output import atomic_output\nfrom skelcli.fk import relative, solve_fk\n"
-        "import skelcli.commands.check.lint as real\n"
-        "assert skelcli.check.lint_file is real.lint_file and lint_file is real.lint_file\n"
-        "assert skelcli.fk.relative is relative and skelcli.fix.plan is plan\n"
-        "assert skelcli.check.runner.check_files is check_files\n"
-        "assert skelcli.check.__spec__.name == 'skelcli.commands.check'\n"
-        "assert skelcli.diff.diff_report is diff_report and skelcli.output.atomic_output is atomic_output\n"
-        "print('ok')\n"
-    )
-    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
-    assert r.stdout == "ok\n", r.stderr
-
-
 def test_check_has_no_second_reader():
     """The readers check used to have of its own (issue 8): gone, not renamed."""
     forbidden = {

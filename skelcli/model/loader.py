@@ -47,13 +47,69 @@ class Skeleton:
         self.asset = asset
         self.hierarchy = hierarchy
 
-    def __getattr__(self, name):
-        if name == "hierarchy":  # not yet set (e.g. while unpickling)
-            raise AttributeError(name)
-        return getattr(self.hierarchy, name)
-
     def __len__(self) -> int:
         return len(self.hierarchy)
+
+    # the hierarchy's arrays, read through (see model.hierarchy.Hierarchy)
+    @property
+    def kind(self) -> str:
+        """``"skin"``, ``"scene"`` or ``"ancestors"``."""
+        return self.hierarchy.kind
+
+    @property
+    def skin(self) -> int | None:
+        """The skin index (None for the scene hierarchy)."""
+        return self.hierarchy.skin
+
+    @property
+    def name(self) -> str | None:
+        return self.hierarchy.name
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """Node names in flat (depth-sorted) order."""
+        return self.hierarchy.names
+
+    @property
+    def nodes(self) -> np.ndarray:
+        """glTF node index of each flat position."""
+        return self.hierarchy.nodes
+
+    @property
+    def parents(self) -> np.ndarray:
+        """Flat parent of each node, -1 for roots; ``parents[i] < i``."""
+        return self.hierarchy.parents
+
+    @property
+    def depth(self) -> np.ndarray:
+        return self.hierarchy.depth
+
+    @property
+    def levels(self) -> np.ndarray:
+        """Offsets of each depth level in the flat order."""
+        return self.hierarchy.levels
+
+    @property
+    def joint(self) -> np.ndarray:
+        """False for non-joint nodes kept in a skin's tree."""
+        return self.hierarchy.joint
+
+    @property
+    def anchors(self) -> np.ndarray:
+        """The glTF parent of each root (else -1): what its local is relative to."""
+        return self.hierarchy.anchors
+
+    @property
+    def roots(self) -> np.ndarray:
+        return self.hierarchy.roots
+
+    def flat_index(self, node: int) -> int | None:
+        """The flat position of glTF node ``node`` (None when not in this hierarchy)."""
+        return self.hierarchy.flat_index(node)
+
+    def children(self) -> list[list[int]]:
+        """Flat children of each flat node."""
+        return self.hierarchy.children()
 
     def rest_local(self) -> np.ndarray:
         """(N, 4, 4) rest locals; roots include their glTF ancestors."""

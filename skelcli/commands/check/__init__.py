@@ -1,6 +1,6 @@
 """``skelcli check``: the asset-CI linter.
 
-    from skelcli.check import lint_file
+    from skelcli.commands.check import lint_file   # skelcli.check re-exports it
     for f in lint_file("model.glb"):
         print(f.code, f.severity, f.pointer, f.message, f.gltf_validator)
 
@@ -31,4 +31,4 @@ def __getattr__(name: str):
         from ...rules import RULES
 
         return RULES
-    raise AttributeError(f"module 'skelcli.check' has no attribute {name!r}")
+    raise AttributeError(f"module 'skelcli.commands.check' has no attribute {name!r}")

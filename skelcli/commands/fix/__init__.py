@@ -1,7 +1,7 @@
 """`skelcli fix`: ``repairs.plan(asset, codes, options)`` → the editor's changes and the
 ``Repair`` list; ``render`` prints and writes them.
 
-    from skelcli.fix import plan
+    from skelcli.commands.fix import plan   # skelcli.fix re-exports it
 
 May import: ``commands.check`` (what to repair), the model and file layers (``file.edit``
 writes), ``skelcli.output``.
@@ -17,4 +17,4 @@ def __getattr__(name: str):
         from . import repairs
 
         return getattr(repairs, name)
-    raise AttributeError(f"module 'skelcli.fix' has no attribute {name!r}")
+    raise AttributeError(f"module 'skelcli.commands.fix' has no attribute {name!r}")
