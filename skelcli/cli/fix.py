@@ -59,7 +59,7 @@ def fix(
       skelcli fix model.glb --select SK601,SK608 --in-place
       skelcli fix model.glb --recompute-ibm -o rebound.glb
     """
-    from ..commands.fix.render import run_fix
+    from ..commands.fix.write import run_fix
 
     if dry_run and show_diff:
         raise click.UsageError("--dry-run and --diff exclude each other")

@@ -1,5 +1,5 @@
 """`skelcli fix`: ``repairs.plan(asset, codes, options)`` → the editor's changes and the
-``Repair`` list; ``render`` prints and writes them.
+``Repair`` list; ``write`` (``run_fix``) reports them and writes the file.
 
     from skelcli.commands.fix import plan   # skelcli.fix re-exports it
 
