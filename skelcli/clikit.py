@@ -131,7 +131,9 @@ def open_asset(model: str, allow_outside: bool):
     return load(model, allow_outside=allow_outside)
 
 
-def skin_arg(value: str | None):
+def index_or_name(value: str | None) -> int | str | None:
+    """A --skin or --animation value: an index when it is all digits (``"2"``, ``"-1"``), else
+    the name."""
     return (
         None
         if value is None
@@ -212,7 +214,7 @@ def selection(model, pose_path, skin, scene, animation, times, fps):
         if pose_file is None or pose_file.model is None:
             raise UsageError('give a MODEL, or a --pose file with a "model" entry')
         model = pose_file.model
-    skin = skin_arg(skin)
+    skin = index_or_name(skin)
     if skin is None and not scene and pose_file is not None:
         skin = pose_file.skin
     return model, pose_file, skin
@@ -225,7 +227,7 @@ def posed(model, pose_path, skin, scene, animation, times, fps, allow_outside, *
     model, pose_file, skin = selection(model, pose_path, skin, scene, animation, times, fps)
     asset = open_asset(model, allow_outside)
     sk = hierarchies(asset, skin, scene)[0]
-    clip = asset.animation(skin_arg(animation)) if animation is not None else None
+    clip = asset.animation(index_or_name(animation)) if animation is not None else None
     t = parse_times(times) if times else None
     if fps:
         from .model.animation import clip_times

@@ -6,8 +6,8 @@ import click
 
 from ..clikit import (
     CONTEXT,
+    index_or_name,
     outside_option,
-    skin_arg,
     skin_option,
 )
 
@@ -49,7 +49,7 @@ def diff(a, b, skin, as_json, tolerance, humanoid, output, allow_outside):
     report = diff_report(
         load(a, allow_outside=allow_outside),
         load(b, allow_outside=allow_outside),
-        skin=skin_arg(skin),
+        skin=index_or_name(skin),
         tolerance=tolerance or DEFAULT_TOLERANCE,
         humanoid=humanoid,
     )

@@ -6,9 +6,9 @@ import click
 
 from ..clikit import (
     CONTEXT,
+    index_or_name,
     open_asset,
     outside_option,
-    skin_arg,
     skin_option,
 )
 
@@ -52,7 +52,7 @@ def export(model, animation, skin, fps, euler, output, allow_outside):
 
     asset = open_asset(model, allow_outside)
     result = export_bvh(
-        asset, animation=skin_arg(animation), skin=skin_arg(skin), fps=fps, euler=euler
+        asset, animation=index_or_name(animation), skin=index_or_name(skin), fps=fps, euler=euler
     )
     with atomic_output(output, protect=(model, *map(str, asset.input_files))) as out:
         out.write(result.text)

@@ -6,13 +6,13 @@ import click
 
 from ..clikit import (
     CONTEXT,
+    index_or_name,
     open_asset,
     output_format,
     outside_option,
     parse_times,
     scene_option,
     selection,
-    skin_arg,
     skin_option,
 )
 
@@ -113,7 +113,7 @@ def fk(
         asset,
         skin=skin,
         scene=scene,
-        animation=skin_arg(animation),
+        animation=index_or_name(animation),
         times=parse_times(times) if times else None,
         fps=fps,
         pose=pose,

@@ -6,10 +6,10 @@ import click
 
 from ..clikit import (
     CONTEXT,
+    index_or_name,
     map_option,
     open_asset,
     outside_option,
-    skin_arg,
     skin_option,
 )
 
@@ -35,6 +35,6 @@ def humanoid(model, skin, map_file, auto, as_json, output, allow_outside):
     from ..output.atomic import atomic_output
 
     asset = open_asset(model, allow_outside)
-    report = humanoid_report(asset, model, skin=skin_arg(skin), map_file=map_file, auto=auto)
+    report = humanoid_report(asset, model, skin=index_or_name(skin), map_file=map_file, auto=auto)
     with atomic_output(output, protect=(model, *(p for p in (map_file,) if p))) as out:
         out.write(humanoid_json(report) if as_json or output != "-" else humanoid_table(report))

@@ -6,9 +6,9 @@ import click
 
 from ..clikit import (
     CONTEXT,
+    index_or_name,
     outside_option,
     posed,
-    skin_arg,
     skin_option,
 )
 
@@ -72,5 +72,5 @@ def pose(model, skin, pose_path, animation, time, skeleton, output, allow_outsid
         skeleton=skeleton,
         output=output,
         protect=protect,
-        skin=skin_arg(skin),
+        skin=index_or_name(skin),
     )

@@ -6,10 +6,10 @@ import click
 
 from ..clikit import (
     CONTEXT,
+    index_or_name,
     open_asset,
     outside_option,
     scene_option,
-    skin_arg,
     skin_option,
 )
 
@@ -42,7 +42,7 @@ def tree(model, skin, scene, animation, as_json, output, allow_outside):
     if skin is not None and scene:
         raise click.UsageError("--skin and --scene exclude each other")
     report = tree_report(
-        open_asset(model, allow_outside), skin_arg(skin), scene, skin_arg(animation)
+        open_asset(model, allow_outside), index_or_name(skin), scene, index_or_name(animation)
     )
     with atomic_output(output, protect=(model,)) as out:
         if as_json:
