@@ -7,10 +7,16 @@ from __future__ import annotations
 import os
 import sys
 import warnings
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import click
 
 from .errors import SkelcliError, UsageError
+
+if TYPE_CHECKING:
+    from .model.animation import Clip
+    from .model.loader import Asset, Skeleton
 
 CONTEXT = {"help_option_names": ["-h", "--help"], "max_content_width": 100}
 
@@ -220,8 +226,23 @@ def selection(model, pose_path, skin, scene, animation, times, fps):
     return model, pose_file, skin
 
 
-def posed(model, pose_path, skin, scene, animation, times, fps, allow_outside, *, max_frames=None):
-    """(asset, skeleton, clip, times, pose frames, protected paths) for render/pose."""
+@dataclass(frozen=True)
+class Posed:
+    """What render and pose draw: the asset, one of its hierarchies, the clip and times asked
+    for, the pose file's frames, and the files the output must not overwrite."""
+
+    asset: Asset
+    skeleton: Skeleton
+    clip: Clip | None
+    times: list[float] | None
+    pose: list | None
+    protect: tuple[str, ...]
+
+
+def posed(
+    model, pose_path, skin, scene, animation, times, fps, allow_outside, *, max_frames=None
+) -> Posed:
+    """The selection of render and pose, loaded and checked (see :class:`Posed`)."""
     from .model.loader import hierarchies
 
     model, pose_file, skin = selection(model, pose_path, skin, scene, animation, times, fps)
@@ -235,4 +256,4 @@ def posed(model, pose_path, skin, scene, animation, times, fps, allow_outside, *
         t = clip_times(clip, fps, max_frames).tolist()
     pose = pose_file.resolve(sk.hierarchy) if pose_file else None
     protect = (model, pose_path or "", *map(str, getattr(asset, "input_files", ())))
-    return asset, sk, clip, t, pose, protect
+    return Posed(asset, sk, clip, t, pose, protect)

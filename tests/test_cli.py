@@ -404,3 +404,19 @@ def test_the_console_entry_is_quiet_when_the_reader_goes_away():
     p.stdout.close()
     err = p.stderr.read().decode()
     assert p.wait(timeout=60) == 0 and err == ""
+
+
+def test_posed_names_what_render_and_pose_draw(tmp_path):
+    """clikit.posed: the selection as named fields (asset, skeleton, clip, times, pose, protect)."""
+    from skelcli.clikit import Posed, posed
+
+    chain = str(GEN / "chain.gltf")
+    p = posed(chain, None, None, True, "Wave", ("0.25,0.5",), None, False)
+    assert isinstance(p, Posed) and p.times == [0.25, 0.5] and p.pose is None
+    assert p.skeleton.kind == "scene" and p.clip.name == "Wave" and p.protect[0] == chain
+    assert p.asset.path == p.protect[0]
+    pose = tmp_path / "pose.json"
+    pose.write_text(json.dumps({"model": chain, "joints": {"Mid": {"euler": [0, 0, 90]}}}))
+    p = posed(None, str(pose), None, False, None, (), None, False)
+    assert p.protect[:2] == (chain, str(pose)) and p.skeleton.kind == "skin"
+    assert p.pose is not None and p.clip is None and p.times is None

@@ -52,7 +52,7 @@ def pose(model, skin, pose_path, animation, time, skeleton, output, allow_outsid
 
     if time is not None and animation is None:
         raise click.UsageError("--time needs --animation")
-    asset, sk, clip, t, pose_frames, protect = posed(
+    p = posed(
         model,
         pose_path,
         skin,
@@ -62,15 +62,15 @@ def pose(model, skin, pose_path, animation, time, skeleton, output, allow_outsid
         None,
         allow_outside,
     )
-    if pose_frames and len(pose_frames) > 1:
+    if p.pose and len(p.pose) > 1:
         raise click.UsageError("pose exports one pose: the pose file holds a list")
     run_pose(
-        asset,
-        clip=clip,
-        time=t[0] if t else None,
-        pose=pose_frames,
+        p.asset,
+        clip=p.clip,
+        time=p.times[0] if p.times else None,
+        pose=p.pose,
         skeleton=skeleton,
         output=output,
-        protect=protect,
+        protect=p.protect,
         skin=index_or_name(skin),
     )

@@ -79,25 +79,25 @@ def render(
     from ..commands.render import MAX_FRAMES, run_render
     from ..output.atomic import atomic_output
 
-    asset, sk, clip, t, pose, protect = posed(
+    p = posed(
         model, pose_path, skin, scene, animation, times, fps, allow_outside, max_frames=MAX_FRAMES
     )
     findings = None
     if lint:
         from ..commands.check import lint_file
 
-        findings = lint_file(asset.path)
+        findings = lint_file(p.asset.path)
     text = run_render(
-        asset,
-        sk,
-        clip=clip,
-        times=t,
-        pose=pose,
+        p.asset,
+        p.skeleton,
+        clip=p.clip,
+        times=p.times,
+        pose=p.pose,
         view=view,
         axes=axes,
         labels=labels,
         bind=bind,
         findings=findings,
     )
-    with atomic_output(output, protect=protect) as out:
+    with atomic_output(output, protect=p.protect) as out:
         out.write(text)
