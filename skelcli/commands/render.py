@@ -16,6 +16,7 @@ from xml.sax.saxutils import escape, quoteattr
 import numpy as np
 
 from ..model.hierarchy import nearest_joint_parent
+from ..model.pointers import pointer_nodes
 from ..model.rest import bind_spaces
 from ..model.transforms import inverse
 
@@ -473,7 +474,7 @@ def flags_from_findings(
     legend: dict[str, list] = {}
     for f in findings:
         parts = f.pointer.split("/")[1:]
-        targets = finding_nodes(parts, reader, skin, skin_joints)
+        targets = pointer_nodes(parts, reader, skin, skin_joints)
         hit = [flat[n] for n in targets if n in flat]
         whole = len(parts) >= 2 and parts[0] == "skins" and parts[1] == str(skin) and not targets
         if not hit and not whole:
@@ -488,30 +489,6 @@ def flags_from_findings(
                 fl.severity = f.severity
             entry[3].add(i)
     return flags, [(c, n, s, len(idx)) for c, n, s, idx in (legend[k] for k in sorted(legend))]
-
-
-def finding_nodes(parts: list[str], reader, skin, skin_joints) -> list[int]:
-    """The glTF nodes a finding's pointer names: the node itself, a skin's joint, or the nodes an
-    animation's channel or sampler drives (channels as the one reader resolved them)."""
-
-    def num(k):
-        return int(parts[k]) if len(parts) > k and parts[k].isdigit() else None
-
-    if parts and parts[0] == "nodes" and num(1) is not None:
-        return [num(1)]
-    if parts[:1] == ["skins"] and num(1) == skin and len(parts) > 3 and parts[2] == "joints":
-        k = num(3)
-        return [int(skin_joints[k])] if k is not None and k < len(skin_joints) else []
-    if parts[:1] == ["animations"] and num(1) is not None and len(parts) > 3 and num(3) is not None:
-        clips = reader.clips
-        if num(1) >= len(clips):
-            return []
-        targets = clips[num(1)].targets
-        if parts[2] == "channels":
-            return [t.node for t in targets if t.index == num(3) and t.node is not None]
-        if parts[2] == "samplers":
-            return sorted({t.node for t in targets if t.sampler == num(3) and t.node is not None})
-    return []
 
 
 def bind_frames(asset, sk, rest_world: np.ndarray) -> np.ndarray:

@@ -4,7 +4,7 @@
 depth-sorted hierarchies: relationships only), ``rest``, ``animation`` and ``pose`` (local
 transforms), ``transforms``, ``fk`` and ``kernels`` (world transforms), ``state`` (hierarchy
 state: locals and worlds kept apart from the hierarchy), ``skinning``, ``loader`` (the
-``Asset`` of the Python API).
+``Asset`` of the Python API), ``pointers`` (the nodes a JSON pointer names).
 
 May import: ``skelcli.file``, ``skelcli.rules``, ``skelcli.errors``, ``skelcli.limits``, numpy.
 Never a command, an output format or the CLI.

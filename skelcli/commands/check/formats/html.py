@@ -83,6 +83,7 @@ def _pictures(r) -> tuple[list[str], dict[str, str]]:
 
     import skelcli
 
+    from ....model.pointers import pointer_nodes
     from ... import render
 
     asset = skelcli.load(r.file)
@@ -97,7 +98,7 @@ def _pictures(r) -> tuple[list[str], dict[str, str]]:
         nodes = np.asarray(sk.nodes).tolist()
         joints = sk.skin_joints() if sk.kind == "skin" else []
         for f in r.findings:
-            hit = render.finding_nodes(f.pointer.split("/")[1:], asset.reader, sk.skin, joints)
+            hit = pointer_nodes(f.pointer.split("/")[1:], asset.reader, sk.skin, joints)
             for n in hit:
                 if n in nodes and f.pointer not in names:
                     names[f.pointer] = sk.names[nodes.index(n)] or f"node {n}"
