@@ -486,16 +486,16 @@ def target4(rep: Report, repeat: int):
     t0 = time.perf_counter()
     ref = loop()
     t_loop = time.perf_counter() - t0
-    from skelcli.model import animation
+    from skelcli.model import sampling
 
-    kernel = animation._sample_kernel
+    kernel = sampling._sample_kernel
 
     def numpy_only():
-        animation._sample_kernel = lambda *a: None
+        sampling._sample_kernel = lambda *a: None
         try:
             return clip.sample(times)
         finally:
-            animation._sample_kernel = kernel
+            sampling._sample_kernel = kernel
 
     tt = inproc({"vectorised": lambda: clip.sample(times), "numpy": numpy_only}, repeat)
     t = tt["vectorised"]

@@ -251,7 +251,7 @@ def posed(
     clip = asset.animation(index_or_name(animation)) if animation is not None else None
     t = parse_times(times) if times else None
     if fps:
-        from .model.animation import clip_times
+        from .model.sampling import clip_times
 
         t = clip_times(clip, fps, max_frames).tolist()
     pose = pose_file.resolve(sk.hierarchy) if pose_file else None

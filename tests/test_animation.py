@@ -10,7 +10,7 @@ from conftest import GEN
 from reference import sample_one
 
 import skelcli
-from skelcli.model.animation import clip_times, sample, slerp
+from skelcli.model.sampling import clip_times, sample, slerp
 
 S = math.sqrt(0.5)
 

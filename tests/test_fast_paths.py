@@ -388,7 +388,7 @@ def test_depths_and_reachable_deep_chain():
 
 
 # ---------------------------------------------------------------- sampling kernel
-from skelcli.model import animation  # noqa: E402
+from skelcli.model import sampling  # noqa: E402
 
 
 def _keys(rng, n, c, interp, rotation, dup=False):
@@ -416,21 +416,21 @@ def test_sampler_kernel_matches_numpy(interp, rotation, n):
         t = np.concatenate(
             [rng.uniform(-1, 4, size=300), times, [times[0], times[-1], -np.inf, np.inf, np.nan]]
         )
-        got = animation._sample_kernel(times, values, interp, t, rotation)
+        got = sampling._sample_kernel(times, values, interp, t, rotation)
         if dup and n > 2:  # repeated key times: not strictly increasing, left to numpy
             assert got is None
             continue
         with np.errstate(all="ignore"):
-            want = animation._sample(times, values, interp, t, rotation)
+            want = sampling._sample(times, values, interp, t, rotation)
         assert got.shape == want.shape
         close(got, want)
 
 
 def test_sampler_kernel_leaves_unsorted_times_to_numpy():  # with the kernel off: None anyway
     times, values = np.array([0.0, 2.0, 1.0, 3.0]), np.arange(8.0).reshape(4, 2)
-    assert animation._sample_kernel(times, values, "LINEAR", np.array([0.5]), False) is None
+    assert sampling._sample_kernel(times, values, "LINEAR", np.array([0.5]), False) is None
     assert (
-        animation._sample_kernel(times[[0, 1, 1, 3]], values, "LINEAR", np.array([0.5]), False)
+        sampling._sample_kernel(times[[0, 1, 1, 3]], values, "LINEAR", np.array([0.5]), False)
         is None
     )
 
@@ -447,7 +447,7 @@ def test_clip_sampling_kernel_equals_numpy(path, monkeypatch):
         except AssetError:
             continue
         with monkeypatch.context() as m:
-            m.setattr(animation, "_sample_kernel", lambda *a: None)
+            m.setattr(sampling, "_sample_kernel", lambda *a: None)
             slow = clip.sample(t)
         assert fast.keys() == slow.keys()
         for k in fast:

@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 
 from skelcli import __version__
-from skelcli.model import animation, fk, kernels, transforms
+from skelcli.model import fk, kernels, sampling, transforms
 
 needs_kernel = pytest.mark.skipif(not kernels.active, reason=f"the {kernels.description}")
 RTOL = 1e-12
@@ -459,7 +459,7 @@ def test_sample_agrees_with_numpy(interp, rotation):
         values = rng.normal(size=(3 * n if interp == "CUBICSPLINE" else n, c))
         t = rng.uniform(times[0] - 1, times[-1] + 1, size=50)
         with np.errstate(all="ignore"):
-            want = animation._sample(times, values, interp, t, rotation)
+            want = sampling._sample(times, values, interp, t, rotation)
         _rel_close(kernels.sample(times, values, interp, t, rotation), want)
 
 

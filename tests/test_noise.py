@@ -389,7 +389,7 @@ def test_cubicspline_flip_is_a_warning_linear_info_step_nothing(tmp_path):
 def test_cubicspline_flip_really_sweeps(tmp_path):
     """Why SK610 warns: halfway between keys q and -q' the Hermite value is near zero and the
     normalised rotation is far from both keys' rotation (slerp would stay at the 20 degrees)."""
-    from skelcli.model.animation import sample
+    from skelcli.model.sampling import sample
 
     keys = np.array(_cubic([B.qz(0), [-x for x in B.qz(20)]]), dtype=float)
     mid = sample(np.array([0.0, 1.0]), keys, "CUBICSPLINE", np.array([0.5]), rotation=True)[0]

@@ -293,7 +293,7 @@ static PyObject *compose(PyObject *self, PyObject *args)
 }
 
 /* sample(times, values, t, out, interp, rotation, n, c, nt): glTF Appendix C sampling of one
- * sampler, the same steps and expressions as animation._sample (numpy): key search as
+ * sampler, the same steps and expressions as sampling._sample (numpy): key search as
  * searchsorted(side="right") - 1 clipped to [0, n-2], u clipped to [0, 1], STEP / LINEAR (slerp
  * along the shortest arc for rotations) / CUBICSPLINE (Hermite, rotations normalised), then
  * the first key before the clip and the last key from its end on. interp: 0 LINEAR, 1 STEP,

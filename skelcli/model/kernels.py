@@ -59,7 +59,7 @@ def sample(
     times: np.ndarray, values: np.ndarray, interpolation: str, t: np.ndarray, rotation: bool
 ) -> np.ndarray:
     """One glTF sampler at times ``t`` -> (T, C): key ``times`` (n,) strictly increasing,
-    ``values`` (n or 3n for CUBICSPLINE, C); the steps of animation._sample (equal to rounding)."""
+    ``values`` (n or 3n for CUBICSPLINE, C); the steps of sampling._sample (equal to rounding)."""
     import numpy as np
 
     kernel = _kernel()

@@ -15,7 +15,7 @@ import numpy as np
 
 from ...file.document import Document
 from ...file.fp import quiet
-from ...model.animation import sample_valid
+from ...model.sampling import sample_valid
 from ...model.diagnostics import Diagnostic
 from ...model.reader import Reader
 from ...rules import BY_CODE, FLOOR, RANK, VISIBLE
