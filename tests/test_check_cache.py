@@ -1,4 +1,4 @@
-"""The result cache of `skelcli check` (issue 17): keyed by content and options, atomic, bounded,
+"""The result cache of `skelcli check`: keyed by content and options, atomic, bounded,
 never an error. Correctness only: whether a file was linted again is seen by counting calls of
 the linter, never by timing."""
 

@@ -1,5 +1,5 @@
-"""Crashes a mutation run of every command found after issues 11 and 12 (each was an
-'internal error' line): a test per case, with the same crash detector as the fuzz tests."""
+"""Crashes a mutation run of every command found (each was an 'internal error' line): a test
+per case, with the same crash detector as the fuzz tests."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Files as pipelines ship them (issue 9): every command reads a compressed or quantized file
+"""Files as pipelines ship them: every command reads a compressed or quantized file
 as it reads its decoded twin (written by glTF-Transform with meshoptimizer's and Draco's own
 decoders, fixtures/compressed/), KHR_animation_pointer channels animate like node channels,
 and dequantized rotation keys are unit quaternions."""

@@ -1,4 +1,4 @@
-"""Crashes of `check` the text-only crash detectors missed (issue 8, items 5 and 6).
+"""Crashes of `check` that crash detectors reading only the text output missed.
 
 Each one reported an ``SK001 check '<family>' failed: <Exception>`` finding instead of
 saying what is wrong with the file.

@@ -1,4 +1,4 @@
-"""Every fast path against the simple reference implementation (issue 5).
+"""Every fast path against the simple reference implementation.
 
 FK: the compiled kernel (when built) and the numpy level-batched path against a
 recursive reference, to 1e-12 relative in float64: arbitrary batch dims, ``root=``,

@@ -1,4 +1,4 @@
-"""The compiled kernel (skelcli/_fkc.c) behind skelcli/kernels.py (issue 8, item 12).
+"""The compiled kernel (skelcli/model/_fkc.c) behind skelcli/model/kernels.py.
 
 - Every exported C function refuses hostile sizes, formats and lengths with ValueError/TypeError
   and a message of its own. All of them run in one subprocess, so a segfault is a failed test
@@ -145,7 +145,7 @@ def _hostile_cases() -> list[tuple[str, str, str]]:
             (
                 "solve",
                 "K_.solve(W1, L1, P1, None, 2**57 + 1, 1)",
-                "issue 8",
+                "size product wraps",
             ),  # 16 * 8 * (2**57 + 1) wraps to 128
             ("solve", "K_.solve(W, L, P, None, 2**62, 2**62)", "both sizes huge"),
             ("solve", "K_.solve(W, L, P, None, F * N, 1)", "same product, other shape"),
@@ -298,7 +298,7 @@ def test_the_kernel_survives_and_computes_after_refusals(hostile_results):
 @pytest.mark.parametrize(
     "cid,want",
     [
-        ("solve-issue 8", r"_fkc\.solve: the sizes of world/local overflow"),
+        ("solve-size product wraps", r"_fkc\.solve: the sizes of world/local overflow"),
         ("solve-arg4-negative", r"batch must not be negative"),
         ("solve-arg4-beyond Py_ssize_t", r"batch is too large"),
         ("solve-arg5-a float", r"n must be an int, not float"),

@@ -1,4 +1,4 @@
-"""The one reader and the defects it fixed (issue 8): each case against an independent
+"""The one reader and the defects it fixed: each case against an independent
 computation (tests/reference.py: pygltflib + recursive FK) or a hand-made file."""
 
 from __future__ import annotations

@@ -33,7 +33,7 @@ FILTERS = ("NONE", "OCTAHEDRAL", "QUATERNION", "EXPONENTIAL")
 MAX_DECODED_BYTES = 1 << 31
 HEADERS = {"ATTRIBUTES": 0xA0, "TRIANGLES": 0xE1, "INDICES": 0xD1}
 
-try:  # the optional compiled decoder (skelcli/_meshopt.c); the pure path below is the reference
+try:  # the optional compiled decoder (file/_meshopt.c); the pure path below is the reference
     from . import _meshopt as _fast  # type: ignore[attr-defined]
 except ImportError:  # pragma: no cover - depends on the build
     _fast = None

@@ -1,6 +1,6 @@
 /* Optional compiled kernel for skelcli: forward kinematics, T·R·S composition, glTF sampling and
  * the frame measures of skelcli check.
- * Python reaches it only through skelcli/kernels.py.
+ * Python reaches it only through skelcli/model/kernels.py.
  *
  * solve:   world[b, i] = world[b, parents[i]] @ local[b, i]   (-1 <= parents[i] < i)
  *          world[b, r] = root[b] @ local[b, r] for roots (parents[r] == -1), or local[b, r] without root.

@@ -1,4 +1,4 @@
-"""The optional compiled kernel (``skelcli/_fkc.c``) behind one small module.
+"""The optional compiled kernel (``skelcli/model/_fkc.c``) behind one small module.
 
 This is the only module that imports the extension. ``SKELCLI_NO_EXT=1`` switches it off
 (what a machine without a C compiler gets). ``active`` says whether it is in use; the

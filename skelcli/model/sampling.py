@@ -21,7 +21,7 @@ def sample(
 ) -> np.ndarray:
     """Values at times ``t`` (T,) -> (T, C). Clamped to the first/last key outside the clip."""
     fast = _sample_kernel(times, values, interpolation, t, rotation)
-    if fast is not None:  # the compiled loop (skelcli/_fkc.c): same steps, no temporaries
+    if fast is not None:  # the compiled loop (model/_fkc.c): same steps, no temporaries
         return fast
     with np.errstate(all="ignore"):  # extreme (finite) times and values: clamped, no warnings
         return _sample(times, values, interpolation, t, rotation)

@@ -195,7 +195,7 @@ def check_files(
         if pool is not None:
             pool.terminate()
         elif jobs > 1:
-            answers.close()  # stops the children of _shared (also when a store fails)
+            answers.close()  # stops parallel.answers' children (also when a store fails)
     if cache is not None and cache.written:
         cache.prune()
     if bar:
