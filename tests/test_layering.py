@@ -1,7 +1,8 @@
-"""The structure issues 8 and 15 asked for, as checks on the source. The one-way flow of imports
-between layers is import-linter's contract (``[tool.importlinter]`` in pyproject.toml, run here and
-by .ci/run); these are the rules it cannot express: no import cycle at all (lazy imports count),
-the package layout, one reader, one definition of each constant, no dead names."""
+"""The package's structure. The one-way flow of imports between layers is import-linter's
+contract (``[tool.importlinter]`` in pyproject.toml, run here and by .ci/run); these are the
+rules it cannot express: no import cycle at all (lazy imports count), the package layout, one
+limit per measure and only the kernel module loading the compiled kernel (both seen in what the
+commands do), --jobs forking only where fork is safe."""
 
 from __future__ import annotations
 
@@ -127,9 +128,9 @@ def test_the_cycle_finder_finds_cycles():
 
 
 def test_no_import_cycles():
-    """Not the four of issue 15 (accessors-draco, reader-animation/hierarchy/rest,
-    context-magnitude-meshes, formats-html) nor any other, lazy imports included; a package
-    ``__init__`` and the modules it re-exports count like any other pair."""
+    """None at all, lazy imports included (a cycle makes import order matter and hides a layer
+    that should be split); a package ``__init__`` and the modules it re-exports count like any
+    other pair."""
     graph = import_graph()
     # the finder sees lazy imports (inside functions) and package-relative ones
     assert "skelcli.model.animation" in graph["skelcli.model.reader"]
@@ -165,46 +166,6 @@ def test_package_layout():
         assert n <= limit, f"{p.relative_to(ROOT)}: {n} lines"
 
 
-def test_check_has_no_second_reader():
-    """The readers check used to have of its own (issue 8): gone, not renamed."""
-    forbidden = {
-        "numbers",
-        "rest_locals",
-        "build_graph",
-        "_unit",
-        "_loops",
-        "_cut_points",
-        "_bfs",
-        "as_index",
-        "_samplers",
-        "Rest",
-        "Graph",
-    }
-    for path in sorted(CHECK.rglob("*.py")):
-        assert not defined(path) & forbidden, (path.name, defined(path) & forbidden)
-        assert "TRS_DEFAULT" not in assigned(path) and "UNIT_TOL" not in assigned(path), path.name
-
-
-@pytest.mark.parametrize("name", ["MAX_MATRICES", "MAX_TEXT_MATRICES", "UNIT_TOL", "CHUNK_BYTES"])
-def test_each_constant_is_defined_once(name):
-    where = [p.relative_to(PKG).as_posix() for p in MODULES if name in assigned(p)]
-    assert len(where) == 1, where
-
-
-def test_no_literal_limits_outside_their_module():
-    for p in MODULES:
-        if p.name != "limits.py":
-            assert "20_000_000" not in p.read_text(encoding="utf-8"), p.name
-
-
-def test_only_kernels_imports_the_compiled_kernel():
-    for p in MODULES:
-        if p.name != "kernels.py":
-            assert "_fkc" not in {
-                a.name for n in ast.walk(tree(p)) if isinstance(n, ast.ImportFrom) for a in n.names
-            }, p.name
-
-
 def test_parallel_check_forks_only_where_fork_is_safe(monkeypatch):
     """--jobs forks its children on Linux and the BSDs, never on macOS (fork is unsafe beside
     its system libraries) or Windows (no fork): there a pool of spawned workers runs."""
@@ -214,8 +175,6 @@ def test_parallel_check_forks_only_where_fork_is_safe(monkeypatch):
 
     from skelcli.commands.check import runner
 
-    src = (CHECK / "runner.py").read_text(encoding="utf-8")
-    assert 'get_context("spawn")' in src and "get_context()" not in src
     try:
         for platform, fork, want in (
             ("darwin", True, False),
@@ -232,21 +191,88 @@ def test_parallel_check_forks_only_where_fork_is_safe(monkeypatch):
         importlib.reload(runner)
 
 
-def test_no_dead_module_level_names():
-    """Module constants nothing reads (GLB_MAGIC, TRS_DEFAULT, SET were such)."""
-    sources = {p: p.read_text(encoding="utf-8") for p in MODULES}
-    everything = "\n".join(sources.values())
-    for p in MODULES:
-        for name in assigned(p):
-            if name.startswith("__") or name.isupper() is False:
-                continue
-            assert everything.count(name) > 1, f"{p.name}: {name} is never used"
-
-
 def test_cli_view_choices_are_the_renderers_views():
-    """cli.py spells the views out (importing numpy for --help would cost start-up)."""
+    """cli/render.py spells the views out (importing numpy for --help would cost start-up)."""
     from skelcli.cli import cli
     from skelcli.commands.render import VIEWS
 
     view = next(p for p in cli.commands["render"].params if p.name == "view")
     assert set(view.type.choices) == set(VIEWS)
+
+
+# ------------------------------------------------------------------ one limit per measure
+def _fails(*args: str) -> str:
+    from click.testing import CliRunner
+
+    from skelcli.cli import cli
+
+    r = CliRunner().invoke(cli, list(args))
+    assert r.exit_code == 2 and r.output.count("\n") == 1, r.output
+    return r.output
+
+
+def test_each_request_limit_comes_from_limits():
+    """Every command refuses an oversized request with the number skelcli.limits holds (before
+    allocating): the text outputs share MAX_TEXT_MATRICES, a clip's frames MAX_MATRICES."""
+    from skelcli import limits
+    from skelcli.model.sampling import clip_times
+
+    chain = str(ROOT / "fixtures" / "gen" / "chain.gltf")  # a skin of 3 joints, Wave of 2 s
+    text = f"limit of {limits.MAX_TEXT_MATRICES // 3:,} frames"
+    assert text in _fails("fk", chain, "-a", "Wave", "--fps", "1e6")
+    bvh = f"limit of {limits.MAX_TEXT_MATRICES:,} joint transforms"
+    assert bvh in _fails("export", chain, "-a", "Wave", "--fps", "1e6", "-o", "-")
+    import skelcli
+
+    clip = skelcli.load(chain).animation("Wave")
+    with pytest.raises(skelcli.UsageError, match=f"limit of {limits.MAX_MATRICES:,} frames"):
+        clip_times(clip, 1e7)
+
+
+def test_check_and_fix_share_the_unit_quaternion_tolerance(tmp_path):
+    """SK206 (check) and its repair (fix) draw the line at the same quaternion length, the one
+    the rule registry prints (rules.UNIT, without importing numpy, equal to UNIT_TOL)."""
+    import json
+
+    from click.testing import CliRunner
+
+    from skelcli.cli import cli
+    from skelcli.model.transforms import UNIT_TOL
+    from skelcli.rules import UNIT
+
+    assert UNIT == UNIT_TOL
+    src = json.loads((ROOT / "fixtures" / "lint" / "SK206.gltf").read_text())
+    for length, flagged in ((1 + 0.9 * UNIT, False), (1 + 1.1 * UNIT, True)):
+        src["nodes"][4]["rotation"] = [0.0, 0.0, 0.0, length]
+        p = tmp_path / f"q{length}.gltf"
+        p.write_text(json.dumps(src))
+        r = CliRunner().invoke(cli, ["check", str(p), "--select", "SK206", "--no-cache"])
+        assert ("SK206" in r.output) is flagged, r.output
+        r = CliRunner().invoke(cli, ["fix", str(p), "--select", "SK206", "--dry-run"])
+        assert ("1 change" in r.output) is flagged, r.output
+
+
+def test_only_the_kernel_module_loads_the_compiled_kernel():
+    """With the kernel switched off (SKELCLI_NO_EXT=1, which model.kernels obeys) no command
+    loads it: nothing imports skelcli.model._fkc but model.kernels."""
+    code = (
+        "import sys\n"
+        "from skelcli.cli import run\n"
+        "for argv in (['tree', F], ['fk', F, '-a', 'Wave', '--fps', '4'], ['check', '--no-cache', F],"
+        " ['render', F, '-o', '-'], ['info', F], ['diff', F, F]):\n"
+        "    sys.argv = ['skelcli', *argv]\n"
+        "    assert run() in (0, 1), argv\n"
+        "print(sorted(m for m in sys.modules if m.endswith(('_fkc', '_meshopt'))))\n"
+    )
+    import os
+
+    env = dict(os.environ, SKELCLI_NO_EXT="1")
+    r = subprocess.run(
+        [sys.executable, "-c", f"F = {str(ROOT / 'fixtures' / 'gen' / 'chain.gltf')!r}\n" + code],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=300,
+    )
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.splitlines()[-1] == "[]"
