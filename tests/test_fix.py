@@ -801,7 +801,9 @@ def _grow(p: Path) -> None:  # text inserted before the nodes: every later offse
 
 @pytest.mark.parametrize("container", ("data", "glb"))
 @pytest.mark.parametrize(
-    "change", [_same_size_edit, _grow, lambda p: p.unlink()], ids=["same-size", "resized", "removed"]
+    "change",
+    [_same_size_edit, _grow, lambda p: p.unlink()],
+    ids=["same-size", "resized", "removed"],
 )
 @pytest.mark.parametrize("mode", ("-o", "--in-place"))
 def test_fix_refuses_a_file_changed_since_it_was_read(

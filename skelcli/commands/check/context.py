@@ -15,9 +15,9 @@ import numpy as np
 
 from ...file.document import Document
 from ...file.fp import quiet
-from ...model.sampling import sample_valid
 from ...model.diagnostics import Diagnostic
 from ...model.reader import Reader
+from ...model.sampling import sample_valid
 from ...rules import BY_CODE, FLOOR, RANK, VISIBLE
 from .findings import Finding, Options
 

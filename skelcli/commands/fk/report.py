@@ -48,10 +48,10 @@ def fk_report(
     """World (or relative, or skinning) matrices of one hierarchy at rest, in a pose, or
     sampled from an animation. ``pose`` is a PoseFile or API frames; sizes are checked
     against the output limit (``binary``: npy) before anything is computed."""
-    from ...model.sampling import clip_times
     from ...model.fk import solve_fk
     from ...model.loader import frame_count
     from ...model.pose import PoseFile
+    from ...model.sampling import clip_times
 
     if scene:
         sk = asset.scene_hierarchy()
