@@ -250,7 +250,7 @@ def posed(
     sk = hierarchies(asset, skin, scene)[0]
     clip = asset.animation(index_or_name(animation)) if animation is not None else None
     t = parse_times(times) if times else None
-    if fps:
+    if fps and clip is not None:  # selection() refuses --fps without --animation
         from .model.sampling import clip_times
 
         t = clip_times(clip, fps, max_frames).tolist()
