@@ -31,9 +31,9 @@ SCENES = {"1k": 1_000, "10k": 10_000, "20k": 20_000, "100k": 100_000}
 
 
 def _quats(rng, shape, spread=0.4):
-    axis = rng.normal(size=shape + (3,))
+    axis = rng.normal(size=(*shape, 3))
     axis /= np.linalg.norm(axis, axis=-1, keepdims=True)
-    ang = rng.uniform(-spread, spread, size=shape + (1,))
+    ang = rng.uniform(-spread, spread, size=(*shape, 1))
     return np.concatenate([axis * np.sin(ang / 2), np.cos(ang / 2)], -1)
 
 
@@ -83,7 +83,7 @@ def rig(nj: int, rng, b: Bin, name: str) -> tuple[list[dict], dict]:
     """A humanoid-ish rig: a spine of 8, limbs of chains hanging off it (level order varies)."""
     parent = [-1] + [0] * 0
     spine = 8
-    parent = [-1] + list(range(spine - 1))
+    parent = [-1, *range(spine - 1)]
     while len(parent) < nj:
         start = int(rng.integers(0, spine))
         chain = min(int(rng.integers(3, 7)), nj - len(parent))

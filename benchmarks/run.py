@@ -588,7 +588,7 @@ def target5(rep: Report, repeat: int):
         root = lint if "200" in label else CORPUS / "gltf-validator"
         warm = str(DATA / f"cache5-{abs(hash(label))}")
         cmds = {
-            "validator": val + [f"@{listing}"],
+            "validator": [*val, f"@{listing}"],
             "check --jobs 1": [
                 SKELCLI,
                 "check",
@@ -735,7 +735,7 @@ def target7(rep: Report, repeat: int):
         for k, v in t.items():
             per.setdefault(k, {})[key] = v
         rows.append([f"{n:,}"] + [ms(v) for v in t.values()])
-    head = ["nodes"] + list(per)
+    head = ["nodes", *per]
     rep.table(head, rows)
     inc = []
     for k, v in per.items():
@@ -1038,10 +1038,11 @@ def main(argv=None) -> int:
             "",
             "#### Summary",
             "",
+            *summary,
+            *rep.lines,
+            "",
+            END,
         ]
-        + summary
-        + rep.lines
-        + ["", END]
     )
     (DATA / "results.md").write_text(block + "\n")
     if not args.no_write and not args.only and MD.exists():

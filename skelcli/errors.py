@@ -21,7 +21,7 @@ class AssetError(SkelcliError):
 
     def __str__(self) -> str:
         parts = [p for p in (self.file, self.pointer) if p]
-        return ": ".join(parts + [self.message])
+        return ": ".join([*parts, self.message])
 
 
 class UsageError(SkelcliError):

@@ -238,7 +238,7 @@ def test_concurrent_runs_share_one_cache(assets, tmp_path):
         "--cache-dir",
         str(c),
     ]
-    expect = subprocess.run(argv[:-2] + ["--no-cache"], capture_output=True, text=True).stdout
+    expect = subprocess.run([*argv[:-2], "--no-cache"], capture_output=True, text=True).stdout
     procs = [subprocess.Popen(argv, stdout=subprocess.PIPE, text=True) for _ in range(2)]
     outs = [p.communicate()[0] for p in procs]
     assert outs == [expect, expect]

@@ -279,7 +279,7 @@ def test_npy_streamed_in_chunks_equals_json(tmp_path, monkeypatch, extra):
     """npy output is computed chunk by chunk; every chunking gives the same matrices."""
     import skelcli.commands.fk.report as commands
 
-    args = ["fk", CHAIN, "-a", "Wave", "--fps", "7"] + extra
+    args = ["fk", CHAIN, "-a", "Wave", "--fps", "7", *extra]
     doc = json.loads(run(*args, "--format", "json").output)
     expect = np.array([[j["matrix"] for j in f["joints"]] for f in doc["frames"]])
     for chunk in (128 * 3, 128 * 3 * 4, 1 << 30):  # 1 frame, 4 frames, everything at once

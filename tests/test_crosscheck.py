@@ -43,14 +43,14 @@ def test_world_matrices_match_gltf_transform(path):
     for i, m in enumerate(ref):
         w = asset.node_world(i)[0]
         assert np.allclose(w, m, rtol=1e-9, atol=1e-9 * max(1.0, np.abs(m).max())), i
-    for sk in asset.skeletons() + [asset.scene_hierarchy()]:
+    for sk in [*asset.skeletons(), asset.scene_hierarchy()]:
         w = sk.world()[0]
         for k, n in enumerate(sk.nodes.tolist()):
             assert np.allclose(w[k], ref[n], rtol=1e-9, atol=1e-9 * max(1.0, np.abs(ref[n]).max()))
 
 
 ANIMATED = [
-    p for p in all_models() + [GEN / "chain.gltf"] if p.suffix == ".gltf" and skelcli.load(p).clips
+    p for p in [*all_models(), GEN / "chain.gltf"] if p.suffix == ".gltf" and skelcli.load(p).clips
 ]
 
 

@@ -112,7 +112,7 @@ def test_rest_deltas_are_measured(tmp_path):
     def move(doc):
         n = doc["nodes"][k]
         t, r = np.array(n["translation"]), np.array(n["rotation"])
-        n["translation"] = (t + [3.0, 4.0, 0.0]).tolist()
+        n["translation"] = (t + np.array([3.0, 4.0, 0.0])).tolist()
         half = np.radians(45)
         turn = np.array([0.0, 0.0, np.sin(half), np.cos(half)])  # r · turn: 90° about the local z
         x1, y1, z1, w1 = r

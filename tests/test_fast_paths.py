@@ -30,7 +30,7 @@ def reference_fk(parents, local, root=None):
     rb = (
         None
         if root is None
-        else np.broadcast_to(np.asarray(root, dtype=np.float64), batch + (4, 4))
+        else np.broadcast_to(np.asarray(root, dtype=np.float64), (*batch, 4, 4))
     )
     out = np.empty(lb.shape)
     for b in np.ndindex(*batch):
@@ -84,7 +84,7 @@ def random_parents(rng, n, sorted_levels):
 
 
 def random_local(rng, shape, affine=True):
-    m = rng.normal(size=shape + (4, 4))
+    m = rng.normal(size=(*shape, 4, 4))
     if affine:
         m[..., 3, :] = (0.0, 0.0, 0.0, 1.0)
     return m
@@ -117,7 +117,7 @@ def test_fk_matches_reference(solver, sorted_levels, affine, batch):
     rng = np.random.default_rng(hash((sorted_levels, affine, batch)) % 2**32)
     for n in (1, 2, 7, 30):
         parents = random_parents(rng, n, sorted_levels)
-        local = random_local(rng, batch + (n,), affine)
+        local = random_local(rng, (*batch, n), affine)
         close(solver(parents, local), reference_fk(parents, local))
 
 
@@ -129,7 +129,7 @@ def test_fk_matches_reference(solver, sorted_levels, affine, batch):
 def test_fk_root_broadcasts(solver, root_shape, local_batch, affine):
     rng = np.random.default_rng(7)
     parents = random_parents(rng, 12, sorted_levels=False)
-    local = random_local(rng, local_batch + (12,), affine)
+    local = random_local(rng, (*local_batch, 12), affine)
     root = random_local(rng, root_shape[:-2], affine)
     got = solver(parents, local, root)
     want = reference_fk(parents, local, root)
@@ -264,7 +264,7 @@ def test_loading_fast_path_equals_per_node_loop(path, monkeypatch):
     doc = Document(path)
     fast = _graph_and_rest(doc)
     asset = loader.Asset(doc)
-    hs = [asset.scene_hierarchy()] + asset.skeletons()
+    hs = [asset.scene_hierarchy(), *asset.skeletons()]
     with monkeypatch.context() as m:
         _slow(m)
         slow = _graph_and_rest(doc)
@@ -462,7 +462,7 @@ from skelcli.commands.tree.report import TreeReport  # noqa: E402
 @pytest.mark.parametrize("path", MODELS, ids=lambda p: p.stem)
 def test_tree_json_text_is_json_dumps(path):
     asset = loader.load(path)
-    hs = [h.hierarchy for h in [asset.scene_hierarchy()] + asset.skeletons()]
+    hs = [h.hierarchy for h in [asset.scene_hierarchy(), *asset.skeletons()]]
     model = f'{path.name} \u00e9"\\/'  # escapes in the model path too
     r = TreeReport(model, hs, None, ["KHR_x\u00e9"], [])
     assert output.tree_json_text(r) == json.dumps(output.tree_json(r))

@@ -46,7 +46,7 @@ def test_hand_computed_chain():
 def test_trs_compose_is_t_r_s():
     t, r, s = [1, 2, 3], [0, 0, S, S], [2, 3, 4]
     m = compose(np.array(t), np.array(r), np.array(s))
-    expect = T(*t) @ Rz90() @ np.diag(s + [1])
+    expect = T(*t) @ Rz90() @ np.diag([*s, 1])
     assert np.allclose(m, expect)
     assert np.allclose(quat_to_matrix([S, 0, 0, S]), [[1, 0, 0], [0, 0, -1], [0, 1, 0]])
 
@@ -80,9 +80,9 @@ def random_tree(rng, n):
 
 
 def random_locals(rng, n, frames=()):
-    q = rng.normal(size=frames + (n, 4))
+    q = rng.normal(size=(*frames, n, 4))
     q /= np.linalg.norm(q, axis=-1, keepdims=True)
-    return compose(rng.normal(size=frames + (n, 3)), q, rng.uniform(0.5, 1.5, size=frames + (n, 3)))
+    return compose(rng.normal(size=(*frames, n, 3)), q, rng.uniform(0.5, 1.5, size=(*frames, n, 3)))
 
 
 @settings(max_examples=60, deadline=None, derandomize=True, database=None)

@@ -175,9 +175,9 @@ def _paths(obj, prefix=()):
         p, v = stack.pop()
         out.append((p, v))
         if isinstance(v, dict):
-            stack.extend((p + (k,), x) for k, x in v.items())
+            stack.extend(((*p, k), x) for k, x in v.items())
         elif isinstance(v, list) and len(v) < 5000:
-            stack.extend((p + (i,), x) for i, x in enumerate(v))
+            stack.extend(((*p, i), x) for i, x in enumerate(v))
     return out
 
 
@@ -764,7 +764,7 @@ def test_fuzz_python_api(tmp_path):
                     "ignore", RuntimeWarning
                 )  # numpy's own overflow notes (API only)
                 a = skelcli.load(p)
-                for sk in a.skeletons() + [a.scene_hierarchy()]:
+                for sk in [*a.skeletons(), a.scene_hierarchy()]:
                     w = sk.world()
                     if sk.skin is not None:
                         sk.skinning(w)

@@ -1291,7 +1291,7 @@ def test_clean_error_in_a_real_process_and_traceback_only_with_debug(model):
         r.stderr
         == f'skelcli: error: {p}: /skins/0/joints/0: expected an index into nodes, got "1"\n'
     )
-    r = subprocess.run(cmd[:3] + ["--debug"] + cmd[3:], capture_output=True, text=True, timeout=60)
+    r = subprocess.run([*cmd[:3], "--debug", *cmd[3:]], capture_output=True, text=True, timeout=60)
     assert r.returncode != 0 and "Traceback" in r.stderr and "AssetError" in r.stderr
     env = dict(os.environ, SKELCLI_DEBUG="1")
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=60, env=env)

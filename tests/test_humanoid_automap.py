@@ -254,7 +254,7 @@ def _with_pelvis(names, parents, world, index):
     new_parent = [int(p) for p in parents] + [hips]
     for leg in ("leftUpperLeg", "rightUpperLeg"):
         new_parent[index[leg]] = len(names)
-    names = list(names) + ["pelvis"]
+    names = [*names, "pelvis"]
     world = np.concatenate([world, world[hips : hips + 1]])
     world[-1, 1, 3] -= 0.05
     # parents must precede children: reorder depth-first

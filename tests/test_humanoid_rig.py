@@ -267,7 +267,7 @@ def test_leaning_torso_and_floating_rig():
             and b != "hips"
         ):
             pos[b] = pivot + lean @ (pos[b] - pivot)
-    pos = {b: p + [0.0, 0.3, 0.0] for b, p in pos.items()}
+    pos = {b: p + np.array([0.0, 0.3, 0.0]) for b, p in pos.items()}
     _n, _p, world, index = build_rig(pos)
     ms = measure_all(index, world)
     tilt = by_name(ms, "torso-tilt")

@@ -225,14 +225,14 @@ _scalars = (
     | st.integers(-3, 12)
     | st.floats(allow_nan=True)
     | st.text(max_size=4)
-    | st.sampled_from(BONE_NAMES + ("leftThumbIntermediate", "node", "bone"))
+    | st.sampled_from((*BONE_NAMES, "leftThumbIntermediate", "node", "bone"))
 )
 _json = st.recursive(
     _scalars,
     lambda inner: (
         st.lists(inner, max_size=4)
         | st.dictionaries(
-            st.sampled_from(BONE_NAMES[:6] + ("node", "bone", "humanBones", "x"))
+            st.sampled_from((*BONE_NAMES[:6], "node", "bone", "humanBones", "x"))
             | st.text(max_size=3),
             inner,
             max_size=4,

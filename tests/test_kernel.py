@@ -466,7 +466,7 @@ def test_sample_agrees_with_numpy(interp, rotation):
 def _special_frames(rng, shape) -> np.ndarray:
     """Random (…, 4, 4) matrices, the first ones made hard: NaN, a zero column, ±inf, a tiny and
     a huge basis (its squares overflow), an infinite bottom row, a mirror."""
-    m = rng.normal(size=shape + (4, 4)) * rng.uniform(0.01, 100)
+    m = rng.normal(size=(*shape, 4, 4)) * rng.uniform(0.01, 100)
     f = m.reshape(-1, 4, 4)
     cases = [
         (0, (0, 0), np.nan),

@@ -23,7 +23,7 @@ def sample_times(clip) -> list[float]:
 def test_world_matrices_match_reference(path):
     asset = skelcli.load(path)
     ref = Reference(str(path))
-    for sk in asset.skeletons() + [asset.scene_hierarchy()]:
+    for sk in [*asset.skeletons(), asset.scene_hierarchy()]:
         w = sk.world()[0]
         for i, n in enumerate(sk.nodes.tolist()):
             assert np.allclose(w[i], ref.world(n), rtol=1e-6, atol=1e-5), (sk.kind, n)

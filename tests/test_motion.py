@@ -55,7 +55,9 @@ def test_translation_within_the_threshold_is_static_just_above_moved():
 
 def test_constant_keys_away_from_rest_moved():
     rest = np.array([0.0, 1.0, 0.0])
-    k = rest + [0.0, 3e-4, 0.0]  # 1.5 x the threshold on an extent of 2, every key the same
+    k = rest + np.array(
+        [0.0, 3e-4, 0.0]
+    )  # 1.5 x the threshold on an extent of 2, every key the same
     assert moved(linear(k, k, k), "translation", rest, 2.0)
     q = quat([1, 0, 0], 2 * MOVE_ROTATION)
     assert moved(linear(q, q), "rotation", np.array([0.0, 0.0, 0.0, 1.0]), 2.0)
@@ -100,7 +102,7 @@ def test_scale_by_ratio():
 
 def test_far_from_the_origin_and_single_joint():
     far = np.array([1e4, 0.0, 0.0])  # float32 spacing at 1e4 is ~1e-3
-    assert not moved(linear(far, far + [9.8e-4, 0, 0]), "translation", far, 2.0)
+    assert not moved(linear(far, far + np.array([9.8e-4, 0, 0])), "translation", far, 2.0)
     zero = np.zeros(3)  # a single joint: extent 0, measured against one unit
     assert not moved(linear(zero, [0.0, 0.9e-4, 0.0]), "translation", zero, 0.0)
     assert moved(linear(zero, [0.0, 1.1e-4, 0.0]), "translation", zero, 0.0)

@@ -80,7 +80,7 @@ def run(*args: str) -> str:
 
 # ------------------------------------------------------------------ VRMA files made here
 def rand_quat(rng, n=()):
-    q = rng.normal(size=tuple(np.atleast_1d(n)) + (4,)) if n != () else rng.normal(size=4)
+    q = rng.normal(size=(*np.atleast_1d(n), 4)) if n != () else rng.normal(size=4)
     return q / np.linalg.norm(q, axis=-1, keepdims=True)
 
 

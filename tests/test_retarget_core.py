@@ -438,7 +438,7 @@ def test_bad_shapes_raise():
         retarget_rotations(rs, rs, {"hips": None}, np.zeros((3, 2, 4)))
     with pytest.raises(ValueError):
         HumanoidRest(
-            ("hips", "hips"), np.zeros((2, 4)) + [0, 0, 0, 1], np.zeros((2, 4)) + [0, 0, 0, 1]
+            ("hips", "hips"), np.tile([0.0, 0, 0, 1], (2, 1)), np.tile([0.0, 0, 0, 1], (2, 1))
         )
 
 

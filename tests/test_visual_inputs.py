@@ -50,7 +50,7 @@ def _paths(obj, prefix=()):
         obj.items() if isinstance(obj, dict) else enumerate(obj) if isinstance(obj, list) else ()
     )
     for k, v in items:
-        yield from _paths(v, prefix + (k,))
+        yield from _paths(v, (*prefix, k))
 
 
 def _set(doc, path, value):

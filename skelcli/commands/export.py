@@ -97,8 +97,8 @@ def export_bvh(
         names.insert(0, "Root")
         jpar = [-1] + [p + 1 if p >= 0 else 0 for p in jpar]
         offsets = np.vstack([np.zeros(3), offsets])
-        rot = np.concatenate([np.tile([0.0, 0.0, 0.0, 1.0], rot.shape[:-2] + (1, 1)), rot], axis=-2)
-        trans = np.concatenate([np.zeros(trans.shape[:-2] + (1, 3)), trans], axis=-2)
+        rot = np.concatenate([np.tile([0.0, 0.0, 0.0, 1.0], (*rot.shape[:-2], 1, 1)), rot], axis=-2)
+        trans = np.concatenate([np.zeros((*trans.shape[:-2], 1, 3)), trans], axis=-2)
     ends = {}
     kids = {p for p in jpar if p >= 0}
     for j in range(len(names)):

@@ -129,7 +129,7 @@ def read_accessor(doc: Document, i: int, *, as_float: bool = True) -> np.ndarray
                 .reshape(info.count, cols, rows)
             )
             return np.swapaxes(_convert(raw, info, as_float), 1, 2).reshape(
-                (info.count,) + info.shape
+                (info.count, *info.shape)
             )
     if info.view is None:  # all zeros by the spec: bounded, since no buffer bounds it
         if info.count * cols * rows * 8 > MAX_IMPLICIT_BYTES:
@@ -147,7 +147,7 @@ def read_accessor(doc: Document, i: int, *, as_float: bool = True) -> np.ndarray
     out = _convert(raw, info, as_float)
     if cols > 1:
         out = np.swapaxes(out, 1, 2)  # stored column-major
-    return out.reshape((info.count,) + info.shape)
+    return out.reshape((info.count, *info.shape))
 
 
 def _convert(raw: np.ndarray, info: AccessorInfo, as_float: bool) -> np.ndarray:

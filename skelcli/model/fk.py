@@ -79,8 +79,8 @@ def solve_fk(parents, local: np.ndarray, root: np.ndarray | None = None) -> np.n
     batch = (
         local.shape[:-3] if root is None else np.broadcast_shapes(local.shape[:-3], root.shape[:-2])
     )
-    lc = np.ascontiguousarray(np.broadcast_to(local, batch + (n, 4, 4)))
-    rc = None if root is None else np.ascontiguousarray(np.broadcast_to(root, batch + (4, 4)))
+    lc = np.ascontiguousarray(np.broadcast_to(local, (*batch, n, 4, 4)))
+    rc = None if root is None else np.ascontiguousarray(np.broadcast_to(root, (*batch, 4, 4)))
     return kernels.solve(lc, np.ascontiguousarray(p), rc)
 
 
@@ -104,7 +104,7 @@ def _solve_numpy(p: np.ndarray, local: np.ndarray, root: np.ndarray | None) -> n
     n = local.shape[-3]
     world = np.empty(
         np.broadcast_shapes(
-            local.shape, (root.shape[:-2] + (1, 4, 4)) if root is not None else local.shape
+            local.shape, (*root.shape[:-2], 1, 4, 4) if root is not None else local.shape
         )
     )
     world[...] = local

@@ -115,7 +115,7 @@ def frames(m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarra
         out[:, 0].astype(bool).reshape(lead),
         out[:, 1].reshape(lead),
         out[:, 2].reshape(lead),
-        out[:, 3:].reshape(lead + (3,)),
+        out[:, 3:].reshape((*lead, 3)),
     )
 
 

@@ -192,7 +192,7 @@ def retarget_rotations(
     n_src = normalize(source.world_rot, source.parent_world_rot, q)
     si = source.index()
     plan = fold_plan(source.bones, target.bones, parent_of)
-    n_tgt = quat_identity(q.shape[:-2] + (len(target.bones),))
+    n_tgt = quat_identity((*q.shape[:-2], len(target.bones)))
     for t, b in enumerate(target.bones):
         for s in plan[b]:
             # top-down product: the folded ancestor's rotation applies before the bone's own

@@ -43,7 +43,7 @@ _AXIS = {"X": 0, "Y": 1, "Z": 2}
 
 def quat_identity(shape: tuple[int, ...] = ()) -> np.ndarray:
     """Identity quaternions of the given leading shape."""
-    q = np.zeros(tuple(shape) + (4,))
+    q = np.zeros((*shape, 4))
     q[..., 3] = 1.0
     return q
 

@@ -59,7 +59,7 @@ def quat_to_matrix(q: np.ndarray) -> np.ndarray:
     """(..., 4) quaternions -> (..., 3, 3) rotation matrices (as written, not renormalised)."""
     q = np.asarray(q, dtype=np.float64)
     x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    out = np.empty(q.shape[:-1] + (3, 3))
+    out = np.empty((*q.shape[:-1], 3, 3))
     out[..., 0, 0] = 1 - 2 * (y * y + z * z)
     out[..., 0, 1] = 2 * (x * y - z * w)
     out[..., 0, 2] = 2 * (x * z + y * w)
@@ -92,7 +92,7 @@ def compose(t: np.ndarray, r: np.ndarray, s: np.ndarray) -> np.ndarray:
             return out[0]
     rot = quat_to_matrix(r)
     shape = np.broadcast_shapes(rot.shape[:-2], t.shape[:-1], s.shape[:-1])
-    out = np.zeros(shape + (4, 4))
+    out = np.zeros((*shape, 4, 4))
     out[..., :3, :3] = rot * s[..., None, :]  # scales the basis columns
     out[..., :3, 3] = t
     out[..., 3, 3] = 1.0

@@ -124,7 +124,7 @@ def check_channels(ctx: Ctx) -> None:
     tests = RotationKeys(ctx)
     for a, c, node, path, s, smp in channels(ctx):
         cp = f"/animations/{a}/channels/{c}"
-        if node is not None and path in PATHS + ("weights",):
+        if node is not None and path in (*PATHS, "weights"):
             key = (a, node, path)
             if key in seen:
                 ctx.add(

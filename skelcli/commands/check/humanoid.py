@@ -236,7 +236,7 @@ def _length(pos: dict[str, np.ndarray], m: tpose.Measure, limb: bool = False) ->
         chain = [x for x in ("hips", "head") if x in pos]
     elif b in _TORSO:
         later = [x for x in _TORSO[_TORSO.index(b) + 1 :] if x in pos]
-        chain = [b] + later[:1]
+        chain = [b, *later[:1]]
     else:
         side, part = ("left", b[4:]) if b.startswith("left") else ("right", b[5:])
         chain = [b]
@@ -247,7 +247,7 @@ def _length(pos: dict[str, np.ndarray], m: tpose.Measure, limb: bool = False) ->
             chain.append(nxt)
         if m.name == "palm-tilt":
             bases = [side + f + "Proximal" for f in ("Index", "Middle", "Ring", "Little")]
-            chain = [b] + [x for x in bases if x in pos][:1]
+            chain = [b, *[x for x in bases if x in pos][:1]]
     return sum(float(np.linalg.norm(pos[y] - pos[x])) for x, y in zip(chain, chain[1:]))
 
 

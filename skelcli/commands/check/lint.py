@@ -56,7 +56,7 @@ def _lint(path: str, opts: Options, record) -> tuple[list[Finding], Document | N
         return [_finding("SK000", "", detail=f"cannot read: {type(e).__name__}: {e}")], None
     ctx = Ctx(doc, opts)
     with quiet():  # the families' own numpy regions then cost nothing to enter
-        for name, fn in (("reader", _read),) + FAMILIES:
+        for name, fn in (("reader", _read), *FAMILIES):
             try:
                 fn(ctx)
             except AssetError as e:

@@ -171,13 +171,13 @@ PBR_INFOS = ("baseColorTexture", "metallicRoughnessTexture")
 
 
 def _texture_refs(p: tuple, mat: dict):
-    infos = [(p + (k,), mat.get(k)) for k in TEXTURE_INFOS]
+    infos = [((*p, k), mat.get(k)) for k in TEXTURE_INFOS]
     pbr = mat.get("pbrMetallicRoughness")
     if isinstance(pbr, dict):
-        infos += [(p + ("pbrMetallicRoughness", k), pbr.get(k)) for k in PBR_INFOS]
+        infos += [((*p, "pbrMetallicRoughness", k), pbr.get(k)) for k in PBR_INFOS]
     for ptr, info in infos:
         if isinstance(info, dict) and "index" in info:
-            yield ptr + ("index",), info["index"], "textures"
+            yield (*ptr, "index"), info["index"], "textures"
 
 
 def _objs(ctx: Ctx, key: str) -> Iterator[tuple[int, dict]]:
@@ -188,7 +188,7 @@ def _objs(ctx: Ctx, key: str) -> Iterator[tuple[int, dict]]:
 
 def _list_refs(ctx: Ctx, obj: dict, key: str, ptr: tuple, target: str):
     for k, v in enumerate(ctx.arr(key, obj)):
-        yield ptr + (key, k), v, target
+        yield (*ptr, key, k), v, target
 
 
 def _esc(s: str) -> str:

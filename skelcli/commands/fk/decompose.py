@@ -29,7 +29,7 @@ def euler_from_matrix(r: np.ndarray, order: str = "XYZ") -> np.ndarray:
     lock = cos_b < 1e-9  # gimbal lock: put the whole turn into the first angle
     a = np.where(lock, np.arctan2(s * r[..., k, j], r[..., j, j]), a)
     c = np.where(lock, 0.0, c)
-    out = np.empty(r.shape[:-2] + (3,))
+    out = np.empty((*r.shape[:-2], 3))
     out[..., i], out[..., j], out[..., k] = a, b, c
     return out
 

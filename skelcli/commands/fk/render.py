@@ -72,7 +72,7 @@ def fk_csv(out: IO[str], rep: FKReport, mats: np.ndarray) -> None:
     times, rows = rep.times, rep.rows
     w = csv.writer(out, lineterminator="\n")
     cols = [f"m{r}{c}" for r in range(4) for c in range(4)]
-    w.writerow(["frame", "time", "index", "node", "name", "parent"] + cols)
+    w.writerow(["frame", "time", "index", "node", "name", "parent", *cols])
     for f in range(mats.shape[0]):
         t = "" if times is None else repr(float(times[f]))
         flat = mats[f].reshape(len(rows), 16).tolist()

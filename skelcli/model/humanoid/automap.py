@@ -200,7 +200,7 @@ def _hips_above_legs(plist: list[int], *sources: dict) -> None:
     )
     if lca is not None:
         src = sources[-1]
-        src["hips"] = [(SHAPE_HIPS_CONFIDENCE, lca, "skeleton")] + list(src.get("hips", []))
+        src["hips"] = [(SHAPE_HIPS_CONFIDENCE, lca, "skeleton"), *src.get("hips", [])]
         for other in sources[:-1]:
             other["hips"] = [c for c in other.get("hips", []) if c[1] != hips]
 
