@@ -6,6 +6,8 @@ library; the others are the approaches that were measured and not chosen.
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 
 
@@ -26,7 +28,7 @@ def levels(parents):
             depth[i] = depth[p] + 1
     order = np.argsort(depth, kind="stable")
     cuts = np.searchsorted(depth[order], np.arange(depth.max() + 2))
-    return [order[a:b] for a, b in zip(cuts[:-1], cuts[1:])]
+    return [order[a:b] for a, b in itertools.pairwise(cuts)]
 
 
 def soa_affine(parents, local):

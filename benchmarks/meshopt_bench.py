@@ -46,13 +46,13 @@ def main() -> None:
         args = (enc, m["count"], m["byteStride"], m["mode"], m["filter"])
         size = m["count"] * m["byteStride"]
         pure = meshopt.decode_view(*args, pure=True)
-        t_pure = best(lambda: meshopt.decode_view(*args, pure=True), 5)
+        t_pure = best(lambda a=args: meshopt.decode_view(*a, pure=True), 5)
         row = [f"{name:15}", f"{size / 1e6:7.2f}MB", f"{size / t_pure / 1e6:10.1f}"]
         same = [pure == ref]
         if meshopt._fast is not None:
             fast = meshopt.decode_view(*args)
             same.append(fast == pure)
-            row.append(f"{size / best(lambda: meshopt.decode_view(*args), 30) / 1e6:8.1f}")
+            row.append(f"{size / best(lambda a=args: meshopt.decode_view(*a), 30) / 1e6:8.1f}")
         else:
             row.append(f"{'-':>8}")
         row.append(f"{size / m['npm_seconds'] / 1e6:9.1f}")

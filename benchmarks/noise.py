@@ -91,7 +91,7 @@ def deepest_chains(ctx: Ctx, limit: int = 8) -> list[np.ndarray]:
 def generated_chains(count: int = 200, seed: int = 7) -> list[np.ndarray]:
     rng = np.random.default_rng(seed)
     out = []
-    for k in range(count):
+    for _k in range(count):
         depth = int(rng.integers(8, 65))
         q = rng.normal(size=(depth, 4))
         q /= np.linalg.norm(q, axis=1, keepdims=True)

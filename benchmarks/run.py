@@ -63,7 +63,7 @@ def compare(cmds: dict[str, list], repeat: int, cwd=None, env=None) -> dict[str,
     """Median wall time of each command, runs interleaved (one warm-up round first).
     The median CPU time of each goes to ``CPU`` (steadier than wall on a busy machine)."""
     times: dict[str, list[tuple[float, float]]] = {k: [] for k in cmds}
-    for k, c in cmds.items():
+    for c in cmds.values():
         wall(c, cwd, env)
     for _ in range(repeat):
         for k, c in cmds.items():

@@ -132,8 +132,10 @@ def _debug(ctx: click.Context) -> bool:
 
 
 def _fail(ctx: click.Context, msg: str) -> None:
-    if _debug(ctx):
-        raise
+    # called from an except block: under --debug the exception being handled goes on, traceback kept
+    handled = sys.exc_info()[1]
+    if handled is not None and _debug(ctx):
+        raise handled
     from .errors import printable
 
     click.echo(f"skelcli: error: {printable(msg)}", err=True)  # always one line

@@ -61,7 +61,7 @@ def test_exit_codes(assets):
 
 
 def test_text_format_and_paths(assets):
-    code, out = run(assets)
+    _code, out = run(assets)
     lines = out.splitlines()
     files = [ln.split(":", 1)[0] for ln in lines[:-1]]
     assert files == sorted(files)
@@ -93,7 +93,7 @@ def test_unreadable_file_is_a_finding_and_others_continue(assets):
 
 # ------------------------------------------------------------------ formats
 def test_json_format(assets):
-    code, out = run(assets, "--format", "json")
+    _code, out = run(assets, "--format", "json")
     doc = json.loads(out)
     assert set(doc) == {"files", "summary"}
     assert doc["summary"] == {"files": 4, "errors": 2, "warnings": 1, "infos": 0}
@@ -116,7 +116,7 @@ def test_json_format(assets):
 
 
 def test_github_format(assets):
-    code, out = run(assets, "--format", "github")
+    _code, out = run(assets, "--format", "github")
     lines = out.splitlines()
     assert len(lines) == 3
     assert all(
@@ -127,7 +127,7 @@ def test_github_format(assets):
 
 
 def test_junit_format(assets):
-    code, out = run(assets, "--format", "junit", "--fail-on", "warning")
+    _code, out = run(assets, "--format", "junit", "--fail-on", "warning")
     root = ET.fromstring(out)
     assert root.tag == "testsuites"
     cases = root.findall("./testsuite/testcase")
@@ -143,7 +143,7 @@ def test_junit_format(assets):
         "d_broken.glb": ["SK000"],
     }
     assert root.find("testsuite").get("failures") == "3"
-    code, out = run(
+    _code, out = run(
         assets, "--format", "junit"
     )  # warning below --fail-on: system-out, not a failure
     case = next(
@@ -170,7 +170,7 @@ def _sarif(out):
 
 
 def test_sarif_format(assets):
-    code, out = run(assets, "--format", "sarif")
+    _code, out = run(assets, "--format", "sarif")
     doc = _sarif(out)
     res = doc["runs"][0]["results"]
     err = next(r for r in res if r["ruleId"] == "SK306")
@@ -201,7 +201,7 @@ def _multitool():
 )
 def test_sarif_passes_multitool_validate(assets, tmp_path):
     sarif = tmp_path / "out.sarif"
-    code, _ = run(assets, LINT, "--format", "sarif", "-o", sarif)
+    _code, _ = run(assets, LINT, "--format", "sarif", "-o", sarif)
     log = tmp_path / "validation.sarif"
     subprocess.run(
         [_multitool(), "validate", str(sarif), "--output", str(log), "--log", "ForceOverwrite"],
@@ -235,10 +235,10 @@ def test_output_file(assets, tmp_path):
 
 # ------------------------------------------------------------------ selection and config
 def test_select_and_ignore(assets):
-    code, out = run(assets, "--select", "SK3", "-f", "json")
+    _code, out = run(assets, "--select", "SK3", "-f", "json")
     codes = {x["code"] for f in json.loads(out)["files"] for x in f["findings"]}
     assert codes == {"SK306", "SK000"}  # an unreadable file is reported whatever --select says
-    code, out = run(assets, "--ignore", "skin-no-common-root", "-f", "json")
+    _code, out = run(assets, "--ignore", "skin-no-common-root", "-f", "json")
     codes = {x["code"] for f in json.loads(out)["files"] for x in f["findings"]}
     assert "SK306" not in codes and "SK205" in codes
 
@@ -286,7 +286,7 @@ def test_config_errors_are_usage_errors(assets, tmp_path, body, needle):
 
 def test_config_limits(tmp_path):
     (tmp_path / "pyproject.toml").write_text("[tool.skelcli]\nmax-joints = 2\nmax-depth = 2\n")
-    code, out = run(LINT / "clean.gltf", "-f", "json", cwd=tmp_path)
+    _code, out = run(LINT / "clean.gltf", "-f", "json", cwd=tmp_path)
     codes = {x["code"] for f in json.loads(out)["files"] for x in f["findings"]}
     assert codes == {"SK316", "SK107"}
 
@@ -498,7 +498,7 @@ def test_shards_partition_the_files():
         [f["file"] for f in json.loads(run(LINT, "-f", "json", "--shard", f"{k}/3")[1])["files"]]
         for k in (1, 2, 3)
     ]
-    assert sorted(sum(parts, [])) == everything
+    assert sorted(c for part in parts for c in part) == everything
     assert all(parts) and not set(parts[0]) & set(parts[1])
 
 
@@ -553,11 +553,11 @@ def test_hostile_names_stay_well_formed(tmp_path):
     doc["nodes"][3]["name"] = doc["nodes"][2]["name"]
     p = tmp_path / "weird, name:%.gltf"
     p.write_text(json.dumps(doc))
-    code, out = run(p, "-f", "junit", "--fail-on", "warning")
+    _code, out = run(p, "-f", "junit", "--fail-on", "warning")
     assert ET.fromstring(out).find("./testsuite/testcase/failure") is not None
-    code, out = run(p)
+    _code, out = run(p)
     assert "\x1b" not in out and "\x01" not in out
-    code, out = run(p, "-f", "github")
+    _code, out = run(p, "-f", "github")
     assert "file=" + str(p).replace("%", "%25").replace(",", "%2C").replace(":", "%3A") in out
     json.loads(run(p, "-f", "sarif")[1])
 

@@ -33,15 +33,15 @@ def _rig(rng, noise: float, matrix: bool, rest_noise: float = 0.0) -> dict:
     n = int(rng.integers(2, 12))
     joints = []
     for i in range(n):
-        props = dict(
-            translation=rng.normal(size=3).tolist(),
-            rotation=_quat(rng, 1)[0].tolist(),
-            scale=_scale(rng, 1, rest_noise)[0].tolist(),
-        )
+        props = {
+            "translation": rng.normal(size=3).tolist(),
+            "rotation": _quat(rng, 1)[0].tolist(),
+            "scale": _scale(rng, 1, rest_noise)[0].tolist(),
+        }
         if matrix and i == n // 2:
             m = np.eye(4)
             m[:3, :3] = np.diag(_scale(rng, 1, noise)[0])
-            props = dict(matrix=m.T.reshape(-1).tolist())
+            props = {"matrix": m.T.reshape(-1).tolist()}
         j = b.node(f"j{i}", **props)
         if i:
             b.child(joints[int(rng.integers(0, i))], j)
@@ -61,9 +61,9 @@ def _rig(rng, noise: float, matrix: bool, rest_noise: float = 0.0) -> dict:
             interp = str(rng.choice(["LINEAR", "STEP", "CUBICSPLINE"]))
             rows = keys * (3 if interp == "CUBICSPLINE" else 1)
             v = {
-                "rotation": lambda: _quat(rng, rows),
-                "translation": lambda: rng.normal(size=(rows, 3)),
-                "scale": lambda: _scale(rng, rows, noise),
+                "rotation": lambda rows=rows: _quat(rng, rows),
+                "translation": lambda rows=rows: rng.normal(size=(rows, 3)),
+                "scale": lambda rows=rows: _scale(rng, rows, noise),
             }[path]()
             samplers.append({"input": t, "output": b.accessor(v), "interpolation": interp})
             channels.append({"sampler": len(samplers) - 1, "target": {"node": j, "path": path}})
@@ -90,7 +90,7 @@ def test_proof_by_scales_agrees_with_the_measured_frames(tmp_path, monkeypatch):
         path = write_gltf(tmp_path / f"rig{case}.gltf", doc)
         verdicts, worst = [], []
 
-        def spy(ctx, sub, trs, lim):
+        def spy(ctx, sub, trs, lim, verdicts=verdicts, worst=worst):
             ok = real(ctx, sub, trs, lim)
             verdicts.append(ok)
             if ok:  # what the proof skips: measure it, and hold it to the bound

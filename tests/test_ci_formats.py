@@ -88,7 +88,7 @@ GH = re.compile(
 def test_github_line_and_col_are_where_the_value_sits(laid_out):
     checked = 0
     for p, doc, dump in laid_out:
-        code, out = check(p, "-f", "github", "--fail-on", "info")
+        _code, out = check(p, "-f", "github", "--fail-on", "info")
         lines = out.splitlines()
         assert lines
         for ln in lines:
@@ -133,7 +133,7 @@ def test_github_glb_and_whole_file_findings_have_no_line(tmp_path):
 
 
 def test_github_and_sarif_agree_on_lines(laid_out):
-    for p, doc, dump in laid_out[::3]:
+    for p, _doc, _dump in laid_out[::3]:
         gh = [GH.match(ln) for ln in check(p, "-f", "github", "--fail-on", "info")[1].splitlines()]
         sarif = json.loads(check(p, "-f", "sarif", "--fail-on", "info")[1])["runs"][0]["results"]
         assert [(int(m.group(3)), int(m.group(4))) for m in gh] == [
@@ -271,7 +271,7 @@ def test_gitlab_exact_duplicates_get_distinct_fingerprints(tmp_path):
 def test_gitlab_path_relative_to_ci_project_dir(gl_assets, monkeypatch):
     tmp_path, _ = gl_assets
     monkeypatch.setenv("CI_PROJECT_DIR", str(tmp_path))
-    code, out = check(tmp_path / "assets" / "SK206.gltf", "-f", "gitlab")
+    _code, out = check(tmp_path / "assets" / "SK206.gltf", "-f", "gitlab")
     assert [i["location"]["path"] for i in json.loads(out)] == ["assets/SK206.gltf"]
 
 

@@ -36,7 +36,7 @@ def reference_fk(parents, local, root=None):
     for b in np.ndindex(*batch):
         memo = {}
 
-        def world(i):
+        def world(i, memo=memo, b=b):
             if i not in memo:
                 p = parents[i]
                 if p < 0 and rb is None:

@@ -548,12 +548,12 @@ def _node_ptrs(out: Path) -> set[str]:
 
 # ------------------------------------------------------------------ the rule registry
 def test_rules_mark_fixable():
-    code, text = run("rules")
+    _code, text = run("rules")
     lines = {line.split()[0]: line for line in text.splitlines()}
     for c in ("SK206", "SK305", "SK308", "SK503", "SK601", "SK608", "SK610"):
         assert "  fix  " in lines[c]
     assert "  fix  " not in lines["SK304"]
-    code, text = run("rules", "--format", "json")
+    _code, text = run("rules", "--format", "json")
     assert {r["code"] for r in json.loads(text) if r["fix"]} == {
         "SK206",
         "SK305",
@@ -566,9 +566,9 @@ def test_rules_mark_fixable():
 
 
 def test_check_counts_fixable():
-    code, text = run("check", LINT / "SK206.gltf", LINT / "SK608.gltf", LINT / "SK305.gltf")
+    _code, text = run("check", LINT / "SK206.gltf", LINT / "SK608.gltf", LINT / "SK305.gltf")
     assert text.endswith("2 fixable with `skelcli fix`.\n")  # SK305 needs an option
-    code, text = run("check", LINT / "clean.gltf")
+    _code, text = run("check", LINT / "clean.gltf")
     assert "fixable" not in text
 
 

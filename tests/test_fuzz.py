@@ -19,7 +19,9 @@ A failure lists the case number and mutation; rerun one case with
 from __future__ import annotations
 
 import base64
+import contextlib
 import copy
+import itertools
 import json
 import math
 import os
@@ -152,11 +154,9 @@ def _seeds() -> list[Seed]:
             except (ValueError, struct.error):
                 pass
         else:
-            try:
+            with contextlib.suppress(ValueError):
                 doc = json.loads(raw)
-            except ValueError:
-                pass
-        extra = [q for q in p.parent.glob("*.bin")]
+        extra = list(p.parent.glob("*.bin"))
         out.append(Seed(p, raw, doc, binary, extra))
     return out
 
@@ -426,7 +426,7 @@ def m_graph(rng, seed):
             nd.pop("children", None)
         order = list(range(n))
         rng.shuffle(order)
-        for a, b in zip(order, order[1:]):
+        for a, b in itertools.pairwise(order):
             nodes[a]["children"] = [b]
         desc = "one shuffled chain"
     elif what == 3:
@@ -678,10 +678,8 @@ def test_hypothesis_json_substitutions(tmp_path):
     def run(edits):
         doc = copy.deepcopy(seed.doc)
         for p, v in edits:
-            try:
+            with contextlib.suppress(KeyError, IndexError, TypeError):
                 _set(doc, p, v)
-            except (KeyError, IndexError, TypeError):
-                pass
         f = folder / "m.gltf"
         f.write_text(json.dumps(doc))
         for args in (COMMANDS[0], COMMANDS[2], COMMANDS[4], COMMANDS[6]):

@@ -219,7 +219,7 @@ def test_symlink_pointing_out_refused(tmp_path, external, opened):
 
 
 def test_symlinked_folder_pointing_out_refused(tmp_path, external):
-    p, secret = _escape_case(tmp_path, external, "up/secret.bin")
+    p, _secret = _escape_case(tmp_path, external, "up/secret.bin")
     (p.parent / "up").symlink_to(tmp_path)
     fails(["fk", p, "--skinning"], p, "/buffers/0/uri", f"'up/secret.bin' {OUTSIDE}")
 
@@ -293,7 +293,7 @@ def test_allow_outside_lifts_the_folder_rule_only(tmp_path, external, no_network
 
 
 def test_uri_to_a_device_or_directory_refused(tmp_path, external):
-    folder, doc, binary = external
+    folder, doc, _binary = external
     os.mkfifo(folder / "fifo.bin")  # would block forever if opened
     for uri, msg in (
         ("fifo.bin", "'fifo.bin' is not a regular file"),
@@ -430,7 +430,7 @@ def test_glb_truncated_body(model, good_glb, frac):
 
 
 def test_glb_chunk_header_truncated_and_json_chunk_order(model, good_glb):
-    doc, binary, g = good_glb
+    _doc, _binary, g = good_glb
     body = g[12:] + b"\0\0\0\0"  # 4 stray bytes: half a chunk header
     p, args = _glb_case(model, "m.glb", g[:8] + struct.pack("<I", len(g) + 4) + body)
     fails(args, p, "", f"GLB chunk header at byte {len(g)} truncated")
@@ -1192,7 +1192,7 @@ def test_output_to_a_fifo_is_written_in_place(model):
     fifo = p.parent / "pipe"
     os.mkfifo(fifo)
     got = []
-    t = threading.Thread(target=lambda: got.append(open(fifo).read()))
+    t = threading.Thread(target=lambda: got.append(Path(fifo).read_text()))
     t.start()
     r = invoke("tree", p, "-o", fifo)
     t.join(10)

@@ -87,7 +87,7 @@ def test_page_structure(tmp_path):
         clean_doc["nodes"][1 + k]["translation"] = [0.0, float(k), 0.0]
     broken = tmp_path / "broken.gltf"
     broken.write_text("{not json")
-    text, code = report(tmp_path, bad, broken)
+    text, _code = report(tmp_path, bad, broken)
     p = Page()
     p.feed(text)
     p.close()
@@ -205,7 +205,7 @@ def test_a_headless_browser_draws_the_pictures_and_the_table(tmp_path):
         doc["nodes"][1 + k]["translation"] = [0.6 if k % 2 else -0.6, 1.0, 0.0]
     doc["nodes"][3]["scale"] = [-1.0, 1.0, 1.0]
     path = write_gltf(tmp_path / "zig.gltf", doc)
-    page, _ = report(tmp_path, path)
+    _page, _ = report(tmp_path, path)
     shot = tmp_path / "shot.png"
     cmd = [
         exe,

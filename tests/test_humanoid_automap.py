@@ -52,13 +52,13 @@ def test_skeleton_only_rig_maps_every_bone():
 @pytest.mark.parametrize("turn", [180, 90, -90, 30])
 def test_skeleton_follows_the_facing(turn):
     # a rig facing -Z has its left leg at -X: the toes say which way it faces
-    names, parents, world, index = build_rig(turn=turn)
+    _names, parents, world, index = build_rig(turn=turn)
     got = {b: j for b, (j, _c) in skeleton_map(parents, world).items()}
     assert got == {b: index[b] for b in BODY}
 
 
 def test_skeleton_with_twist_leaves_tips_and_props():
-    names, parents, world, index = build_rig(extras=True)
+    _names, parents, world, index = build_rig(extras=True)
     got = {b: j for b, (j, _c) in skeleton_map(parents, world).items()}
     assert got == {b: index[b] for b in BODY}
 
@@ -91,7 +91,7 @@ def test_no_arms_reports_missing_required():
             for k in ("Shoulder", "Arm", "Hand", "Thumb", "Index", "Middle", "Ring", "Little")
         )
     )
-    names, parents, world, index = build_rig(exclude=arms)
+    names, parents, world, _index = build_rig(exclude=arms)
     am = auto_map(names, parents, world, list(range(len(names))))
     assert am.missing_required == [
         "leftUpperArm",
@@ -166,7 +166,7 @@ def test_unity_thumb_variant():
         "leftThumbDistal": 2,
     }
     # VRM 1.0 bone names are the Godot profile's, case aside
-    assert {b for b in match_names(list(BONE_NAMES), conv)} == set(BONE_NAMES)
+    assert set(match_names(list(BONE_NAMES), conv)) == set(BONE_NAMES)
 
 
 def test_unreal_ue5_spine_variant():
@@ -289,7 +289,7 @@ def test_pelvis_node_between_hips_and_legs(conv):
 def test_skeleton_on_an_a_pose(turn):
     from test_humanoid_rig import rest_positions
 
-    names, parents, world, index = build_rig(rest_positions(arm_angle=40), turn=turn)
+    _names, parents, world, index = build_rig(rest_positions(arm_angle=40), turn=turn)
     got = {b: j for b, (j, _c) in skeleton_map(parents, world).items()}
     assert got == {b: index[b] for b in BODY}
 

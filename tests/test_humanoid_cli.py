@@ -282,7 +282,7 @@ def test_bad_map_files_are_one_line_errors(tmp_path, content, message):
         ["humanoid", str(need(VRM1)), "--map", str(m)],
         ["check", str(VRM1), "--map", str(m)],
     ):
-        code, out, err = run(*cmd)
+        code, _out, err = run(*cmd)
         if cmd[0] == "humanoid":
             assert (
                 code == 2
@@ -554,7 +554,7 @@ def test_diff_through_maps_sees_a_changed_bone(tmp_path):
     d = json.loads(json.dumps(doc))
     n = d["nodes"][real_map(doc)["leftLowerArm"]]
     n["translation"] = [x * 1.1 for x in n["translation"]]
-    code, out, _ = run("diff", str(VRM1), str(write(tmp_path, "b.vrm", d, binary)), "--json")
+    _code, out, _ = run("diff", str(VRM1), str(write(tmp_path, "b.vrm", d, binary)), "--json")
     rep = json.loads(out)
     assert rep["verdict"] == "same topology, different rest pose"
     assert [j["name"] for j in rep["joints"] if j["rest"]] == ["leftLowerArm"]
@@ -562,7 +562,7 @@ def test_diff_through_maps_sees_a_changed_bone(tmp_path):
 
 def test_info_shows_source_and_coverage():
     doc, _ = split(need(VRM1))
-    code, out, _ = run("info", str(VRM1), "--json")
+    _code, out, _ = run("info", str(VRM1), "--json")
     h = json.loads(out)["humanoid"]
     real = real_map(doc)
     assert h == {
@@ -574,7 +574,7 @@ def test_info_shows_source_and_coverage():
         "missing_required": [],
         "problems": 0,
     }
-    code, out, _ = run("info", str(VRM1))
+    _code, out, _ = run("info", str(VRM1))
     assert "humanoid map: VRMC_vrm, 15/15 required bones, 53/55 in all" in out
     assert (
         json.loads(run("info", str(need(PROD / "RaylibRobot/robot.glb")), "--json")[1])["humanoid"]

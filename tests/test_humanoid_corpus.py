@@ -87,7 +87,7 @@ def test_vrm1_sample_reads_53_bones():
     assert hmap.source == "VRMC_vrm" and hmap.problems == []
     assert len(hmap.bones) == 53 and set(hmap.bones) >= REQUIRED
     assert "upperChest" not in hmap.bones and "jaw" not in hmap.bones
-    for bone, node in hmap.bones.items():
+    for bone in hmap.bones:
         assert hmap.pointers[bone] == f"/extensions/VRMC_vrm/humanoid/humanBones/{bone}"
     # the sample names its nodes after the bones, 0.x thumb style
     assert gltf["nodes"][hmap.bones["leftThumbMetacarpal"]]["name"] == "thumb.proximal.L"

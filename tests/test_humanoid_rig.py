@@ -153,7 +153,7 @@ def by_name(measures: list[Measure], name: str) -> dict[str, float]:
 
 
 def test_tpose_is_clean():
-    names, parents, world, index = build_rig()
+    _names, _parents, world, index = build_rig()
     ms = measure_all(index, world)
     assert violations(ms) == []
     assert by_name(ms, "facing")["hips"] == pytest.approx(0, abs=1e-9)
@@ -169,7 +169,7 @@ def test_tpose_is_clean():
 
 
 def test_a_pose_measures_40_degrees():
-    names, parents, world, index = build_rig(rest_positions(arm_angle=40))
+    _names, _parents, world, index = build_rig(rest_positions(arm_angle=40))
     ms = measure_all(index, world)
     tilt = by_name(ms, "arm-tilt")
     assert set(tilt) == {"leftUpperArm", "leftLowerArm", "rightUpperArm", "rightLowerArm"}

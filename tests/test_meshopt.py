@@ -324,7 +324,7 @@ def test_meshopt_views_decode_to_the_twins_accessors(path):
     doc, binary = _glb(path)
     twin, twin_bin = _glb(path.with_name(path.name[:-4] + ".twin.glb"))
     assert "EXT_meshopt_compression" not in twin.get("extensionsUsed", [])
-    ours, theirs = dict((k, a) for k, a, _ in _paths(doc)), dict((k, a) for k, a, _ in _paths(twin))
+    ours, theirs = {k: a for k, a, _ in _paths(doc)}, {k: a for k, a, _ in _paths(twin)}
     assert ours.keys() == theirs.keys()
     compared, filters = 0, set()
     for key, acc in ours.items():
@@ -415,7 +415,7 @@ def test_huge_counts_are_refused_before_allocating(mode, stride, monkeypatch):
     monkeypatch.setattr(meshopt, "_fast", None)
     data = bytes([meshopt.HEADERS[mode]]) + bytes(200)
     for count in (3 * 10**6, 3 * 10**9, 3 * 2**40):
-        with pytest.raises(AssetError, match="cannot hold|limit"):
+        with pytest.raises(AssetError, match=r"cannot hold|limit"):
             decode_view(data, count, stride, mode)
     with pytest.raises(AssetError, match="limit"):
         decode_view(data, 3 * 2**29, stride, mode)
@@ -514,7 +514,7 @@ needs_c = pytest.mark.skipif(
 @needs_c
 @pytest.mark.parametrize("name", sorted(VECTORS))
 def test_compiled_path_gives_identical_bytes(name):
-    enc, raw, v = vector(name)
+    enc, _raw, v = vector(name)
     assert decode(enc, v, pure=False) == decode(enc, v, pure=True)
 
 

@@ -77,7 +77,7 @@ def test_list_assets_whose_rest_pose_is_not_the_bind_pose():
                 differ.append(f"{path.stem}/skin {sk.skin}")
     msg = "rest pose != bind pose (the asset's own choice): " + ", ".join(differ)
     print(msg)
-    warnings.warn(msg)
+    warnings.warn(msg, stacklevel=1)
     assert not {d.split("/")[0] for d in differ} & CONSISTENT
 
 

@@ -137,7 +137,7 @@ def test_pose_on_an_animated_frame(tmp_path):
     n = int(sk.nodes[4])
     pose = tmp_path / "pose.json"
     pose.write_text(json.dumps({"joints": {sk.names[4]: {"rotation": [0.6, 0, 0, 0.8]}}}))
-    nodes, mats, times = fk_json(src, "--pose", pose, "-a", "0", "-t", "0.4")
+    nodes, mats, _times = fk_json(src, "--pose", pose, "-a", "0", "-t", "0.4")
     ref = Reference(str(overridden_copy(tmp_path, src, {n: {"rotation": [0.6, 0, 0, 0.8]}})))
     over = ref.sample(0, 0.4)
     want = np.stack([ref.world(i, over) for i in nodes])
@@ -324,7 +324,7 @@ def test_output_extension_picks_the_format(tmp_path):
 
 # ------------------------------------------------------------------ 9: baked constant channels
 def test_tree_animation_ignores_constant_channels_at_rest(tmp_path):
-    doc, binary = rig(animated=True)
+    doc, _binary = rig(animated=True)
     b_json = copy.deepcopy(doc)
     # a baked channel: scale keys equal to the rest value (1, 1, 1) on joint0
     import base64

@@ -109,7 +109,7 @@ def expected_xy(path, names_nodes, view) -> np.ndarray:
 
 
 def hierarchy_nodes(root: ET.Element) -> list[int]:
-    fr = [g for g in root.iter(SVG + "g") if g.get("class") == "frame"][0]
+    fr = next(g for g in root.iter(SVG + "g") if g.get("class") == "frame")
     items = sorted(
         (int(g.get("data-index")), int(g.get("data-node")))
         for g in fr.iter(SVG + "g")
@@ -270,7 +270,7 @@ def test_contact_sheet_one_titled_frame_per_time(tmp_path):
         nodes = hierarchy_nodes(root)
         pos = np.array([ref.world(n, over)[:3, 3] for n in nodes])
         m = markers(root, f)
-        scale, worst = fit_residual(pos[:, :2], np.array([m[i] for i in range(len(nodes))]))
+        _scale, worst = fit_residual(pos[:, :2], np.array([m[i] for i in range(len(nodes))]))
         assert worst < 0.02
 
 

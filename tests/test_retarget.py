@@ -314,7 +314,7 @@ def plain_copy(tmp_path: Path, name="plain.glb", turn=None) -> Path:
             nodes = doc["nodes"]
             parent = {c: i for i, n in enumerate(nodes) for c in n.get("children", [])}
             extra = {}
-            for i, n in enumerate(nodes):
+            for i in range(len(nodes)):
                 extra[i] = rand_quat(rng) if i < 53 else np.array([0, 0, 0, 1.0])
             for i, n in enumerate(nodes):
                 r = np.array(n.get("rotation", [0, 0, 0, 1.0]))
@@ -415,9 +415,12 @@ def test_output_keeps_the_target_and_checks_as_clean(tmp_path):
     r = CliRunner().invoke(cli, ["check", str(out), "--format", "json"])
     r0 = CliRunner().invoke(cli, ["check", str(VRM), "--format", "json"])
     assert r.exit_code == r0.exit_code == 0
-    codes = lambda text: sorted(
-        (f["code"], f.get("pointer", "")) for f in json.loads(text)["files"][0]["findings"]
-    )
+
+    def codes(text):
+        return sorted(
+            (f["code"], f.get("pointer", "")) for f in json.loads(text)["files"][0]["findings"]
+        )
+
     assert [c for c in codes(r.output) if "/animations/" not in c[1]] == codes(r0.output)
 
 

@@ -155,7 +155,7 @@ def reframe(rig, rng):
     names = [n for n, _, _ in rig["nodes"]]
     r = rand_quat(rng, len(names))
     rot, t = rig["rot"].copy(), rig["t"].copy()
-    for i, (n, p, _) in enumerate(rig["nodes"]):
+    for i, (_n, p, _) in enumerate(rig["nodes"]):
         rp = r[names.index(p)] if p else np.array([0, 0, 0, 1.0])
         rpi = rp * np.array([-1, -1, -1, 1])
         rot[i] = quat_mul(quat_mul(rpi, rig["rot"][i]), r[i])  # L' = Rp^-1 L R
@@ -198,7 +198,7 @@ def animate(rig, rng, frames=6):
     t = np.repeat(rig["t"][None], frames, 0)
     for i in humanoid_rows(rig):
         rot[:, i] = rand_quat(rng, frames)
-    hips = [r for r, (_, _, b) in enumerate(rig["nodes"]) if b == "hips"][0]
+    hips = next(r for r, (_, _, b) in enumerate(rig["nodes"]) if b == "hips")
     t[:, hips] = rig["t"][hips] + rng.uniform(-0.5, 0.5, size=(frames, 3))
     assert rot.shape == (frames, n, 4)
     return rot, t
@@ -386,9 +386,10 @@ def test_union_times_and_slerp_resampling():
     t1, t2 = np.array([0.0, 1.0]), np.array([0.0, 0.5, 2.0])
     assert union_times([t1, t2]).tolist() == [0.0, 0.5, 1.0, 2.0]
     q0, q1 = np.array([0, 0, 0, 1.0]), np.array([0, 0, 1.0, 0])  # 0 and 180 deg about Z
-    times, (v,) = resample_tracks([(t1, np.stack([q0, q1]))], at=np.array([-1.0, 0.5, 3.0]))
+    _times, (v,) = resample_tracks([(t1, np.stack([q0, q1]))], at=np.array([-1.0, 0.5, 3.0]))
     assert np.allclose(v[0], q0) and np.allclose(v[2], q1)  # clamped outside the keys
-    assert np.allclose(v[1], [0, 0, s := math.sqrt(0.5), s])  # 90 deg halfway
+    s = math.sqrt(0.5)
+    assert np.allclose(v[1], [0, 0, s, s])  # 90 deg halfway
     # shortest path: a key stored with the opposite sign interpolates the same way
     w = sample_quat(t1, np.stack([q0, -np.array([0, 0, s, s])]), np.array([0.5]))
     assert np.allclose(quat_canonical(w), [[0, 0, math.sin(math.pi / 8), math.cos(math.pi / 8)]])

@@ -52,7 +52,7 @@ def pose(model, skin, pose_path, animation, time, skeleton, output, allow_outsid
 
     if time is not None and animation is None:
         raise click.UsageError("--time needs --animation")
-    asset, sk, clip, t, pose_frames, protect = posed(
+    asset, _sk, clip, t, pose_frames, protect = posed(
         model,
         pose_path,
         skin,

@@ -116,7 +116,7 @@ def read_accessor(doc: Document, i: int, *, as_float: bool = True) -> np.ndarray
     """
     info = accessor_info(doc, i)
     cols, rows = TYPES[info.type]
-    dtype, _, divisor, _ = COMPONENTS[info.ctype]
+    dtype, _, _divisor, _ = COMPONENTS[info.ctype]
     used = doc.json.get("extensionsUsed")
     if info.view is None and isinstance(used, list) and "KHR_draco_mesh_compression" in used:
         from . import draco

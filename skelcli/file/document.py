@@ -471,11 +471,8 @@ def resolve_uri(uri: str, ptr: str, folder: Path, allow_outside: bool = False) -
         raise AssetError("URI contains a NUL byte", ptr)
     if not rel:
         raise AssetError("empty URI", ptr)
-    if rel.startswith(("/", "\\")) or (len(rel) > 1 and rel[1] == ":"):
-        if not allow_outside:
-            raise AssetError(
-                f"absolute path '{_cut(uri)}' refused (outside the asset's folder)", ptr
-            )
+    if not allow_outside and (rel.startswith(("/", "\\")) or (len(rel) > 1 and rel[1] == ":")):
+        raise AssetError(f"absolute path '{_cut(uri)}' refused (outside the asset's folder)", ptr)
     target = (folder / rel).resolve()
     if not allow_outside and not (target == folder or folder in target.parents):
         raise AssetError(

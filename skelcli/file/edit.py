@@ -121,7 +121,7 @@ class Editor:
 
     def replace_member(self, obj_ptr: str, key: str, members: dict[str, Any]) -> None:
         """Replace the member ``key`` of an object (key and value) by ``members``."""
-        vstart, vend, kstart = self.text.where(f"{obj_ptr}/{key}")
+        _vstart, vend, kstart = self.text.where(f"{obj_ptr}/{key}")
         text = ", ".join(f"{json.dumps(k)}: {dumps(v)}" for k, v in members.items())
         self._span(kstart, vend, text)
 
@@ -389,7 +389,7 @@ def _unptr(tok: str) -> str:
 
 
 def _resolve(obj: Any, ptr: str) -> Any:
-    for tok in [t for t in ptr.split("/")[1:]] if ptr else []:
+    for tok in ptr.split("/")[1:] if ptr else []:
         tok = _unptr(tok)
         obj = (
             obj[int(tok)]

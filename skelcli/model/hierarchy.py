@@ -321,7 +321,7 @@ def ancestor_hierarchy(
     """Every node above the given anchors (inclusive), to compute their global transforms."""
     members = np.zeros(len(graph), dtype=bool)
     parent = graph.parent.tolist()
-    for a in set(int(x) for x in np.asarray(anchors).tolist() if x >= 0):
+    for a in {int(x) for x in np.asarray(anchors).tolist() if x >= 0}:
         while a >= 0 and not members[a]:
             members[a] = True
             a = parent[a]

@@ -146,11 +146,10 @@ class Reader:
     def read_all(self) -> list[Diagnostic]:
         """Read every part check needs and return all diagnostics."""
         self.header()
-        self.graph
-        self.rest
+        _ = self.graph, self.rest  # reading a part records its diagnostics
         for s in range(len(self.array("skins"))):
             self.skin_joints(s)
-        self.clips
+        _ = self.clips
         return self.diagnostics
 
     # ------------------------------------------------------------ JSON access (never raises)

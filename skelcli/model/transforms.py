@@ -6,6 +6,8 @@ All functions are vectorised over leading dimensions. Quaternions are glTF order
 
 from __future__ import annotations
 
+import contextlib
+
 import numpy as np
 
 from ..file.fp import quiet
@@ -36,10 +38,8 @@ def inverse(m: np.ndarray) -> np.ndarray:
         flat = m.reshape(-1, *m.shape[-2:])
         out = np.full(flat.shape, np.nan)
         for i, a in enumerate(flat):
-            try:
+            with contextlib.suppress(np.linalg.LinAlgError):
                 out[i] = np.linalg.inv(a)
-            except np.linalg.LinAlgError:
-                pass
         return out.reshape(m.shape)
 
 

@@ -6,7 +6,7 @@ import os
 import stat
 import sys
 from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from typing import IO
 
 from ..errors import SkelcliError
@@ -84,10 +84,8 @@ def atomic_output(path: str, binary: bool = False, protect: tuple[str, ...] = ()
         os.chmod(tmp, stat.S_IMODE(st.st_mode) if st is not None else 0o666 & ~_umask())
         os.replace(tmp, real)
     except BaseException as e:
-        try:
+        with suppress(OSError):
             os.unlink(tmp)
-        except OSError:
-            pass
         if isinstance(e, OSError) and not isinstance(e, BrokenPipeError):
             raise SkelcliError(f"{path}: cannot write: {e.strerror or e}") from None
         raise

@@ -27,6 +27,7 @@ Nothing here imports numpy: a run whose files all hit never loads the linter.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
@@ -90,10 +91,8 @@ def environment() -> dict:
         origin = spec.origin if spec is not None else None
         out[name] = origin
         if origin and probe:
-            try:
+            with contextlib.suppress(OSError):
                 out[name] = file_digest(os.path.join(os.path.dirname(origin), probe)) or origin
-            except OSError:
-                pass
     return out
 
 
@@ -230,10 +229,8 @@ class Cache:
         except (OSError, ValueError, KeyError, TypeError, AttributeError):
             return digest, None  # absent, corrupt, truncated or foreign: a miss
         if time.time() - mtime > REFRESH_AFTER:
-            try:
+            with contextlib.suppress(OSError):
                 os.utime(p)
-            except OSError:
-                pass
         return digest, found
 
     def store(self, path: str, digest: str, deps: list, findings: list[Finding]) -> None:
@@ -292,10 +289,8 @@ def _atomic_write(path: Path, text: str) -> None:
 
 
 def _unlink(p: str) -> None:
-    try:
+    with contextlib.suppress(OSError):
         os.unlink(p)
-    except OSError:
-        pass
 
 
 def folder_for(cache_dir: str | None) -> str:

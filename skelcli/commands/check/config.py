@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
 from dataclasses import dataclass, field
@@ -191,10 +192,8 @@ def ignored_for(s: Settings, file: str) -> set[str]:
     from fnmatch import fnmatch
 
     cands = {Path(file).as_posix()}
-    try:
+    with contextlib.suppress(ValueError):
         cands.add(Path(os.path.relpath(Path(file).resolve(), s.root)).as_posix())
-    except ValueError:
-        pass
     out: set[str] = set()
     for pat, codes in s.per_path_ignores.items():
         if any(fnmatch(c, pat) or fnmatch(c, pat.rstrip("/") + "/*") for c in cands):

@@ -9,6 +9,7 @@ the bone's entry in the file's map, else at the bone's node.
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -238,7 +239,7 @@ def _length(pos: dict[str, np.ndarray], m: tpose.Measure, limb: bool = False) ->
         later = [x for x in _TORSO[_TORSO.index(b) + 1 :] if x in pos]
         chain = [b, *later[:1]]
     else:
-        side, part = ("left", b[4:]) if b.startswith("left") else ("right", b[5:])
+        side, _part = ("left", b[4:]) if b.startswith("left") else ("right", b[5:])
         chain = [b]
         while chain[-1][len(side) :] in _NEXT and (limb or len(chain) < 2):
             nxt = side + _NEXT[chain[-1][len(side) :]]
@@ -248,7 +249,7 @@ def _length(pos: dict[str, np.ndarray], m: tpose.Measure, limb: bool = False) ->
         if m.name == "palm-tilt":
             bases = [side + f + "Proximal" for f in ("Index", "Middle", "Ring", "Little")]
             chain = [b, *[x for x in bases if x in pos][:1]]
-    return sum(float(np.linalg.norm(pos[y] - pos[x])) for x, y in zip(chain, chain[1:]))
+    return sum(float(np.linalg.norm(pos[y] - pos[x])) for x, y in itertools.pairwise(chain))
 
 
 FAMILIES = (("humanoid", check_humanoid),)

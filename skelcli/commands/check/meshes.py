@@ -80,7 +80,7 @@ def _more(n: int) -> str:
 def check_vertices(ctx: Ctx) -> None:
     skins = _mesh_skins(ctx)
     for m in range(ctx.count("meshes")):
-        for k, prim, attrs in _prims(ctx, m):
+        for k, _prim, attrs in _prims(ctx, m):
             _check_prim(ctx, f"/meshes/{m}/primitives/{k}/attributes", attrs, skins.get(m))
 
 
@@ -89,7 +89,7 @@ def _check_prim(ctx: Ctx, ap: str, attrs: dict, skin) -> None:
     if not sets:
         return
     js, ws = [], []
-    for n, j, w in sets:
+    for _, j, w in sets:
         jd, wd = ctx.read(j, as_float=False), ctx.read(w)
         if jd is None or wd is None:  # no bufferView: zeros, no data checks
             break
@@ -104,7 +104,7 @@ def _check_prim(ctx: Ctx, ap: str, attrs: dict, skin) -> None:
     if skin is not None:
         s, nj = skin
         oob = joints >= nj
-        for n, j, _ in sets:
+        for n, _, _ in sets:
             _first(
                 ctx,
                 "SK501",
@@ -116,7 +116,7 @@ def _check_prim(ctx: Ctx, ap: str, attrs: dict, skin) -> None:
             )
         valid &= ~oob
     dup = _duplicates(joints, live)
-    for n, j, _ in sets:
+    for n, _, _ in sets:
         _first(
             ctx,
             "SK502",
@@ -125,7 +125,7 @@ def _check_prim(ctx: Ctx, ap: str, attrs: dict, skin) -> None:
             joints[:, 4 * n : 4 * n + 4],
         )
     neg = weights < 0
-    for n, _, w in sets:
+    for n, _, _ in sets:
         _first(
             ctx,
             "SK504",

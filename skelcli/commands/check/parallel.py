@@ -36,7 +36,7 @@ class Counter:
         else:  # pragma: no cover - platforms without memfd
             import tempfile
 
-            self._keep = tempfile.TemporaryFile()
+            self._keep = tempfile.TemporaryFile()  # noqa: SIM115 - held open for the pool's life
             self.fd = self._keep.fileno()
         os.pwrite(self.fd, HEADER.pack(0), 0)
 

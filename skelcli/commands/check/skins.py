@@ -86,7 +86,7 @@ def _check_names(ctx: Ctx, s: int, p: str, joints: list[int | None]) -> None:
     seen: dict[str, int] = {}
     done: set[int] = set()
     unnamed, clashes = [], []
-    for k, j in enumerate(joints):
+    for _k, j in enumerate(joints):
         if j is None or j in done:
             continue
         done.add(j)
@@ -373,7 +373,7 @@ def check_bones(ctx: Ctx) -> None:
     pos = world[:, :3, 3]
     par = sub.parents.tolist()
     tol = ctx.limit("SK315")
-    for s, skin, p in _skins(ctx):
+    for s, _skin, _p in _skins(ctx):
         jset = sorted({j for j in ctx.skin_joints(s) if j is not None})
         if len(jset) < 2:
             continue

@@ -208,7 +208,7 @@ def _weight_sets(asset: Asset) -> list[tuple[str, list[tuple[int, int]], int | N
     """(primitive pointer, [(JOINTS_n, WEIGHTS_n)], joint count of its skin) per skinned primitive."""
     rd = asset.reader
     skin_of: dict[int, int] = {}
-    for n, node in enumerate(rd.array("nodes")):
+    for node in rd.array("nodes"):
         if isinstance(node, dict) and rd.ref(node.get("mesh"), "meshes") is not None:
             s = rd.ref(node.get("skin"), "skins")
             if s is not None:

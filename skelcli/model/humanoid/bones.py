@@ -121,10 +121,7 @@ NEEDS_PARENT: frozenset[str] = frozenset(
 )
 
 #: VRM 0.x humanoid bone names (VRM/schema/vrm.humanoid.bone.schema.json).
-V0_TO_V1: dict[str, str] = {}
-for _b in BONE_NAMES:
-    if "Thumb" not in _b:
-        V0_TO_V1[_b] = _b
+V0_TO_V1: dict[str, str] = {b: b for b in BONE_NAMES if "Thumb" not in b}
 for _side in ("left", "right"):
     # 0.x followed Unity's thumb naming, one joint shifted against 1.0.
     V0_TO_V1[f"{_side}ThumbProximal"] = f"{_side}ThumbMetacarpal"

@@ -273,7 +273,7 @@ def _torso(rig: _Rig, start: int, side: np.ndarray) -> dict | None:
 def _forward(rig: _Rig, legs: list, torso: dict | None, side: np.ndarray) -> np.ndarray:
     """Facing: toes first, then eyes, else the +Z-most of the two horizontals."""
     v = np.zeros(3)
-    for chain, bones in legs:
+    for _chain, bones in legs:
         if "Toes" in bones:
             v += _horizontal(rig.pos[bones["Toes"]] - rig.pos[bones["Foot"]])
     if _unit(v) is None and torso and torso.get("eyes"):

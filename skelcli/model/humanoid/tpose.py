@@ -10,6 +10,7 @@ feet, torso and head upright, arms horizontal, palms down.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Iterable, Sequence
 from typing import NamedTuple
@@ -97,12 +98,12 @@ def body_height(bones: dict[str, int], rest_world: np.ndarray) -> float:
     """Pose-independent size: hips-to-head chain plus the mean leg length (0 if unknown)."""
     pose = _Pose(bones, rest_world)
     torso = [b for b in _TORSO if b in pose.p]
-    h = sum(float(np.linalg.norm(pose.p[b] - pose.p[a])) for a, b in zip(torso, torso[1:]))
+    h = sum(float(np.linalg.norm(pose.p[b] - pose.p[a])) for a, b in itertools.pairwise(torso))
     legs = []
     for s in _SIDES:
         chain = [s + x for x in ("UpperLeg", "LowerLeg", "Foot") if s + x in pose.p]
         legs.append(
-            sum(float(np.linalg.norm(pose.p[b] - pose.p[a])) for a, b in zip(chain, chain[1:]))
+            sum(float(np.linalg.norm(pose.p[b] - pose.p[a])) for a, b in itertools.pairwise(chain))
         )
     return h + (sum(legs) / len(legs))
 
@@ -141,7 +142,7 @@ def measure_all(
         if palm is not None:
             out.append(Measure(s + "Hand", "palm-tilt", _angle(palm, -_UP), "deg"))
     torso = [b for b in _TORSO if b in pose.p]
-    for a, b in zip(torso, torso[1:]):
+    for a, b in itertools.pairwise(torso):
         d = pose.seg(a, b)
         if d is not None:
             out.append(Measure(a, "torso-tilt", _angle(d, _UP), "deg"))
@@ -235,7 +236,7 @@ def _symmetry(pose: _Pose) -> list[Measure]:
     for limb in (("UpperLeg", "LowerLeg", "Foot"), ("UpperArm", "LowerArm", "Hand")):
         lengths = []
         for s in _SIDES:
-            segs = [pose.seg(s + x, s + y) for x, y in zip(limb, limb[1:])]
+            segs = [pose.seg(s + x, s + y) for x, y in itertools.pairwise(limb)]
             lengths.append(
                 None
                 if any(d is None for d in segs)
