@@ -13,7 +13,9 @@ from .document import Document, get_int, get_str, index, opt_index
 from .fp import quiet
 from .views import view_bytes
 
-COMPONENTS = {  # componentType: (numpy dtype, size, normalization divisor, signed)
+COMPONENTS: dict[
+    int, tuple[np.dtype, int, float | None, bool]
+] = {  # componentType: (numpy dtype, size, normalization divisor, signed)
     5120: (np.dtype("i1"), 1, 127.0, True),
     5121: (np.dtype("u1"), 1, 255.0, False),
     5122: (np.dtype("<i2"), 2, 32767.0, True),
@@ -60,9 +62,10 @@ class AccessorInfo:
         self.ctype = get_int(acc, "componentType", ptr)
         if self.ctype not in COMPONENTS:
             raise AssetError(f"unknown componentType {self.ctype}", f"{ptr}/componentType")
-        self.type = get_str(acc, "type", ptr)
-        if self.type not in TYPES:
-            raise AssetError(f"unknown accessor type {self.type!r}", f"{ptr}/type")
+        atype = get_str(acc, "type", ptr)
+        if atype is None or atype not in TYPES:
+            raise AssetError(f"unknown accessor type {atype!r}", f"{ptr}/type")
+        self.type: str = atype
         self.count = get_int(acc, "count", ptr, lo=1)
         self.normalized = acc.get("normalized", False)
         if not isinstance(self.normalized, bool):

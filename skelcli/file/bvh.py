@@ -151,7 +151,7 @@ def write_bvh(
 
     f = lambda x: _fmt(float(x), precision)  # noqa: E731
     out = ["HIERARCHY"]
-    depth = {}
+    depth: dict[int, int] = {}
     close: list[int] = []  # depths of joints still open, innermost last
     for j in order:
         d = 0 if parents[j] < 0 else depth[int(parents[j])] + 1

@@ -122,6 +122,7 @@ class Editor:
     def replace_member(self, obj_ptr: str, key: str, members: dict[str, Any]) -> None:
         """Replace the member ``key`` of an object (key and value) by ``members``."""
         _vstart, vend, kstart = self.text.where(f"{obj_ptr}/{key}")
+        assert kstart is not None  # an object's member has a key
         text = ", ".join(f"{json.dumps(k)}: {dumps(v)}" for k, v in members.items())
         self._span(kstart, vend, text)
 
@@ -150,10 +151,10 @@ class Editor:
         inserts = {k: list(v) for k, v in self._inserts.items()}
         for name, items in self._new_arrays.items():
             inserts.setdefault("", []).append((name, "[" + ", ".join(items) + "]"))
-        for ptr, items in inserts.items():
+        for ptr, members in inserts.items():
             at, empty = self.text.last_member_end(ptr)
             body = ", ".join(
-                text if key is None else f"{json.dumps(key)}: {text}" for key, text in items
+                text if key is None else f"{json.dumps(key)}: {text}" for key, text in members
             )
             spans.append(Span(at, at, body if empty else ", " + body, 10**9))
         return sorted(spans, key=lambda s: (s.start, s.seq))
@@ -194,6 +195,7 @@ class Editor:
         if why:
             raise Refused(why)
         info = AccessorInfo(self.doc, acc)
+        assert info.view is not None  # writable() refuses an accessor without a bufferView
         bv = self.doc.item("bufferViews", info.view)
         b = int(bv["buffer"])
         dtype, csize = COMPONENTS[info.ctype][0], COMPONENTS[info.ctype][1]
@@ -292,8 +294,8 @@ class Editor:
 
     def render(self, output: str) -> tuple[bytes, dict[str, bytes]]:
         """(bytes of the output file, {path: bytes} of new external buffer files next to it)."""
-        for acc, (info, data) in sorted(self._written.items()):
-            self._bounds(acc, info, data)
+        for acc, (info, raw) in sorted(self._written.items()):
+            self._bounds(acc, info, raw)
         changed = self.changed_buffers()
         extra: dict[str, bytes] = {}
         stem = os.path.splitext(os.path.basename(output))[0] if output != "-" else "fixed"

@@ -9,6 +9,7 @@ file decodes). A region that turns a warning back on inside must use ``np.errsta
 from __future__ import annotations
 
 import contextvars
+import typing
 
 import numpy as np
 
@@ -29,7 +30,7 @@ class quiet:
             self._token = _OFF.set(True)
         return self
 
-    def __exit__(self, *exc) -> bool:
+    def __exit__(self, *exc) -> typing.Literal[False]:
         if self._state is not None:
             _OFF.reset(self._token)
             self._state.__exit__(*exc)

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import os
 from array import array
+from types import ModuleType
 
 import numpy as np
 
@@ -33,8 +34,9 @@ FILTERS = ("NONE", "OCTAHEDRAL", "QUATERNION", "EXPONENTIAL")
 MAX_DECODED_BYTES = 1 << 31
 HEADERS = {"ATTRIBUTES": 0xA0, "TRIANGLES": 0xE1, "INDICES": 0xD1}
 
+_fast: ModuleType | None
 try:  # the optional compiled decoder (skelcli/_meshopt.c); the pure path below is the reference
-    from . import _meshopt as _fast  # type: ignore[attr-defined]
+    from . import _meshopt as _fast
 except ImportError:  # pragma: no cover - depends on the build
     _fast = None
 if (
@@ -530,6 +532,7 @@ def _decode_sequence(buf: bytes, count: int, stride: int) -> bytes:
 
 def _decode_fast(buf: bytes, count: int, stride: int, mode: str, filter: str) -> bytes:
     """The same decode in C; its error codes become the pure path's messages (by re-running it)."""
+    assert _fast is not None  # called only where the compiled decoder is loaded
     code = {"ATTRIBUTES": 0, "TRIANGLES": 1, "INDICES": 2}[mode]
     out = bytearray(count * stride)
     rc = _fast.decode(out, buf, count, stride, code, FILTERS.index(filter))

@@ -17,7 +17,8 @@ from .kernels import c_solve as _c_solve
 
 def levels_of(parents: np.ndarray) -> list[np.ndarray | slice]:
     """Node groups by depth; contiguous slices when the array is level-sorted."""
-    depth = bulk.depths(parents)  # parents[i] < i: never a loop
+    depth = bulk.depths(parents)
+    assert depth is not None  # parents[i] < i: never a loop
     order = np.argsort(depth, kind="stable")
     bounds = np.searchsorted(depth[order], np.arange(int(depth.max(initial=0)) + 2))
     groups: list[np.ndarray | slice] = []

@@ -15,8 +15,11 @@ import os
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
+    from types import ModuleType
+
     import numpy as np
 
+_fkc: ModuleType | None
 if os.environ.get("SKELCLI_NO_EXT") == "1":
     _fkc = None
     status = "disabled by SKELCLI_NO_EXT=1"

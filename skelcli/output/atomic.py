@@ -57,12 +57,12 @@ def atomic_output(path: str, binary: bool = False, protect: tuple[str, ...] = ()
     except OSError as e:
         raise SkelcliError(f"{path}: cannot write: {e.strerror or e}") from None
     mode_w = "wb" if binary else "w"
-    enc = {} if binary else {"encoding": "utf-8", "newline": ""}
+    encoding, newline = (None, None) if binary else ("utf-8", "")
     if st is not None and stat.S_ISDIR(st.st_mode):
         raise SkelcliError(f"{path}: is a directory")
     if st is not None and not stat.S_ISREG(st.st_mode):  # a device or pipe: nothing to replace
         try:
-            with open(real, mode_w, **enc) as f:
+            with open(real, mode_w, encoding=encoding, newline=newline) as f:
                 yield f
         except OSError as e:
             raise SkelcliError(f"{path}: cannot write: {e.strerror or e}") from None
@@ -79,7 +79,7 @@ def atomic_output(path: str, binary: bool = False, protect: tuple[str, ...] = ()
     except OSError as e:
         raise SkelcliError(f"{path}: cannot write: {e.strerror or e}") from None
     try:
-        with os.fdopen(fd, mode_w, **enc) as f:
+        with os.fdopen(fd, mode_w, encoding=encoding, newline=newline) as f:
             yield f
         os.chmod(tmp, stat.S_IMODE(st.st_mode) if st is not None else 0o666 & ~_umask())
         os.replace(tmp, real)

@@ -102,8 +102,12 @@ class Ctx:
         if given, else the rule's default."""
         if code in self.opts.thresholds:
             return self.opts.thresholds[code]
+        if self.opts.tolerance is not None:
+            return self.opts.tolerance
         lim = BY_CODE[code].limit
-        return self.opts.tolerance if self.opts.tolerance is not None else float(lim)
+        if lim is None:
+            raise ValueError(f"{code} has no noise threshold")
+        return float(lim)
 
     def add_sized(self, code: str, ptr: str, disp: float, extent: float, **fields) -> None:
         """A finding whose severity follows its size: not reported below FLOOR x extent (unless

@@ -112,11 +112,18 @@ def _to_float(raw: np.ndarray, info) -> np.ndarray:
     return np.maximum(raw / div, -1.0)
 
 
+def _divisor(ctype: int) -> float:
+    """The normalization divisor of an integer component type (never asked of a float one)."""
+    div = COMPONENTS[ctype][2]
+    assert div is not None, ctype
+    return div
+
+
 def _from_float(q: np.ndarray, info) -> np.ndarray:
     """Floats in the accessor's own component type (normalized integers re-quantized)."""
-    div = COMPONENTS[info.ctype][2]
     if info.ctype == 5126:
         return q.astype(np.float32)
+    div = _divisor(info.ctype)
     return np.clip(np.round(q * div), -div, div).astype(COMPONENTS[info.ctype][0])
 
 
@@ -173,8 +180,10 @@ def rotation_signs(asset: Asset, ed: Editor, r: Repair) -> None:
         per = 3 if interp == "CUBICSPLINE" else 1
         q = _to_float(raw, info)
         vals = q[1::3] if per == 3 else q
+        if not len(vals):
+            continue
         flip = np.zeros(len(vals), dtype=bool)
-        prev = vals[0] if len(vals) else None
+        prev = vals[0]
         for k in range(1, len(vals)):  # against the previous key as it will be written
             cur = vals[k]
             if np.dot(prev, cur) < -tol:
@@ -188,7 +197,7 @@ def rotation_signs(asset: Asset, ed: Editor, r: Repair) -> None:
         if info.ctype == 5126:
             new[rows] = -raw[rows]
         else:  # -(-128) is 127 (both are -1.0 / 1.0: the spec clamps -128 to -1.0)
-            div = int(COMPONENTS[info.ctype][2])
+            div = int(_divisor(info.ctype))
             new[rows] = -np.maximum(raw[rows], -div)
         if not _write(ed, r, acc, new, rows):
             continue
@@ -249,14 +258,16 @@ def skin_weights(asset: Asset, ed: Editor, r: Repair) -> None:
         if key in done:
             continue
         done.add(key)
-        infos = [asset.reader.accessor(w) for _, w in sets]
+        maybe_infos = [asset.reader.accessor(w) for _, w in sets]
+        maybe_jinfos = [asset.reader.accessor(j) for j, _ in sets]
         raws = [asset.reader.read(w, as_float=False) for _, w in sets]
         raws = [
             None if x is None else ed.current(w, np.asarray(x)) for x, (_, w) in zip(raws, sets)
         ]
         joints = [asset.reader.read(j, as_float=False) for j, _ in sets]
-        jinfos = [asset.reader.accessor(j) for j, _ in sets]
-        if any(x is None for x in infos + jinfos + raws + joints):
+        infos = [i for i in maybe_infos if i is not None]
+        jinfos = [i for i in maybe_jinfos if i is not None]
+        if len(infos) + len(jinfos) < 2 * len(sets) or any(x is None for x in raws + joints):
             continue
         if {i.type for i in infos + jinfos} != {"VEC4"} or len(
             {i.count for i in infos + jinfos}
@@ -318,7 +329,7 @@ def _normalised(w: np.ndarray, info) -> np.ndarray:
     unit = w / w.sum(axis=1, keepdims=True)
     if info.ctype == 5126:
         return unit.astype(np.float32)
-    top = int(COMPONENTS[info.ctype][2])
+    top = int(_divisor(info.ctype))
     scaled = unit * top
     q = np.floor(scaled).astype(np.int64)
     short = top - q.sum(axis=1)
@@ -399,8 +410,9 @@ def recompute_ibm(asset: Asset, ed: Editor, r: Repair) -> None:
         col_major = np.swapaxes(new, 1, 2).reshape(len(joints), 16).astype(np.float32)
         ptr = f"/skins/{s}/inverseBindMatrices"
         info = asset.reader.accessor(acc) if acc is not None else None
-        in_place = (
-            info is not None
+        if (
+            acc is not None
+            and info is not None
             and info.ctype == 5126
             and info.type == "MAT4"
             and info.sparse is None
@@ -408,8 +420,7 @@ def recompute_ibm(asset: Asset, ed: Editor, r: Repair) -> None:
             and info.count == len(joints)
             and users.get(acc) == 1
             and ed.writable(acc) is None
-        )
-        if in_place:
+        ):  # in place
             ed.write_accessor(acc, col_major, rows)
             where = f"/accessors/{acc}"
         else:
@@ -540,6 +551,7 @@ def duplicate_joints(asset: Asset, ed: Editor, r: Repair) -> None:
         if None in joints:
             r.refused.append(f"{ptr}: an invalid joint reference (SK101/SK102 first)")
             continue
+        nodes = [j for j in joints if j is not None]  # all of them, checked above
         prims = _skin_primitives(asset, s, r)
         if prims is None:
             continue
@@ -548,7 +560,7 @@ def duplicate_joints(asset: Asset, ed: Editor, r: Repair) -> None:
         remap = np.full(n, -1, dtype=np.int64)
         remap[keep] = np.arange(len(keep))
         for k in dups:
-            remap[k] = remap[first[joints[k]]]  # a weightless reference goes to the first listing
+            remap[k] = remap[first[nodes[k]]]  # a weightless reference goes to the first listing
         edits, used = [], None
         for prim, sets in prims:
             for j_acc, w_acc in sets:
@@ -581,10 +593,8 @@ def duplicate_joints(asset: Asset, ed: Editor, r: Repair) -> None:
             if rows.size:
                 ed.write_accessor(j_acc, new, rows)
         _drop_ibms(asset, ed, s, keep, r)
-        ed.replace(ptr, [int(joints[k]) for k in keep])
-        r.changes.append(
-            Change(r.code, ptr, str(list(joints)), str([int(joints[k]) for k in keep]))
-        )
+        ed.replace(ptr, [int(nodes[k]) for k in keep])
+        r.changes.append(Change(r.code, ptr, str(nodes), str([int(nodes[k]) for k in keep])))
 
 
 def _drop_ibms(asset: Asset, ed: Editor, s: int, keep: np.ndarray, r: Repair) -> None:
@@ -606,7 +616,9 @@ def _drop_ibms(asset: Asset, ed: Editor, s: int, keep: np.ndarray, r: Repair) ->
         > 1
     )
     if info is not None and info.ctype == 5126 and ed.writable(acc) is None and not shared:
-        full = asset.reader.read(acc, as_float=True).reshape(info.count, 4, 4)
+        full = asset.reader.read(acc, as_float=True)
+        assert full is not None  # the IBMs were read above
+        full = full.reshape(info.count, 4, 4)
         raw = np.swapaxes(full, 1, 2).reshape(info.count, 16).astype(np.float32)
         raw[: len(keep)] = col_major
         rows = np.flatnonzero(

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import json
-from typing import IO, BinaryIO
+from typing import IO
 
 import numpy as np
 
@@ -11,7 +11,7 @@ from ...output.names import display_name
 from .report import FKReport, frame_chunks
 
 
-def fk_npy(out: BinaryIO, r: FKReport) -> None:
+def fk_npy(out: IO[bytes], r: FKReport) -> None:
     """Streamed in ~16 MB frame chunks: bounded memory, buffers reused."""
     from numpy.lib import format as npformat
 

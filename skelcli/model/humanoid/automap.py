@@ -160,6 +160,7 @@ def auto_map(
         score = (sum(b in placer.placed for b in REQUIRED) - against, len(placer.placed) - against)
         if best is None or score > best[0]:
             best = (score, placer, methods)
+    assert best is not None  # the loop above ran
     _, placer, methods = best
     result = AutoMap(convention=conv)
     for bone in BONE_NAMES:
@@ -189,9 +190,10 @@ def _hips_above_legs(plist: list[int], *sources: dict) -> None:
     def first(bone: str) -> int | None:
         return next((c[1] for src in sources for c in src.get(bone, ())), None)
 
-    hips, legs = first("hips"), [first("leftUpperLeg"), first("rightUpperLeg")]
-    if hips is None or None in legs:
+    hips, left, right = first("hips"), first("leftUpperLeg"), first("rightUpperLeg")
+    if hips is None or left is None or right is None:
         return
+    legs = [left, right]
     above = [set(_chain(plist, j)) for j in legs]
     if all(hips in a for a in above):
         return

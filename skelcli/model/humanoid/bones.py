@@ -7,13 +7,15 @@ Sources: vrm-specification ``specification/VRMC_vrm-1.0/humanoid.md`` (the
 
 from __future__ import annotations
 
+from collections.abc import Container
+
 _FINGERS = ("Thumb", "Index", "Middle", "Ring", "Little")
 _THUMB_JOINTS = ("Metacarpal", "Proximal", "Distal")
 _FINGER_JOINTS = ("Proximal", "Intermediate", "Distal")
 
 
 def _finger_names(side: str) -> list[str]:
-    out = []
+    out: list[str] = []
     for finger in _FINGERS:
         joints = _THUMB_JOINTS if finger == "Thumb" else _FINGER_JOINTS
         out.extend(f"{side}{finger}{j}" for j in joints)
@@ -131,7 +133,7 @@ V1_TO_V0: dict[str, str] = {v: k for k, v in V0_TO_V1.items()}
 V0_BONE_NAMES: frozenset[str] = frozenset(V0_TO_V1)
 
 
-def ancestor_bone(bone: str, present: set[str] | dict[str, object]) -> str | None:
+def ancestor_bone(bone: str, present: Container[str]) -> str | None:
     """Nearest bone up the parent table that is in ``present`` (None if none)."""
     p = PARENT.get(bone)
     while p is not None and p not in present:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 import re
 import unicodedata
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -95,7 +95,7 @@ def conventions() -> dict[str, Convention]:
     return out
 
 
-def match_names(names: list[object], conv: Convention) -> dict[str, list[tuple[int, int]]]:
+def match_names(names: Sequence[object], conv: Convention) -> dict[str, list[tuple[int, int]]]:
     """bone -> [(tier, joint index), ...] for every joint whose name hits ``conv``."""
     table = conv.table(names)
     exact: dict[str, str | None] = {}

@@ -131,9 +131,9 @@ def token_candidates(names: list[object], parents: list[int]) -> dict[str, list[
             picks = list(zip(free, [spines[i] for i in idx]))
         for slot, j in picks:
             cands[slot] = [j]
-    for key, js in fingers.items():
+    for key, members in fingers.items():
         thumb = key.endswith("Thumb")
-        chain = sorted((j for j, meta in js if thumb or not meta), key=lambda j: (depth[j], j))
+        chain = sorted((j for j, meta in members if thumb or not meta), key=lambda j: (depth[j], j))
         if len({depth[j] for j in chain}) != len(chain):
             continue  # two joints of one finger side by side: which is which is a guess
         slots = (
@@ -145,13 +145,13 @@ def token_candidates(names: list[object], parents: list[int]) -> dict[str, list[
             cands[key + slot] = [j]
     out: dict[str, list[int]] = {}
     for bone in BONE_NAMES:
-        js = cands.get(bone)
-        if not js:
+        found = cands.get(bone)
+        if not found:
             continue
         by_parent: dict[int, int] = {}
-        for j in js:
+        for j in found:
             by_parent[parents[j]] = by_parent.get(parents[j], 0) + 1
-        keep = sorted((j for j in js if by_parent[parents[j]] == 1), key=lambda j: (depth[j], j))
+        keep = sorted((j for j in found if by_parent[parents[j]] == 1), key=lambda j: (depth[j], j))
         if keep:
             out[bone] = keep
     return out

@@ -234,16 +234,14 @@ def _symmetry(pose: _Pose) -> list[Measure]:
                 )
             )
     for limb in (("UpperLeg", "LowerLeg", "Foot"), ("UpperArm", "LowerArm", "Hand")):
-        lengths = []
+        lengths: list[float | None] = []
         for s in _SIDES:
             segs = [pose.seg(s + x, s + y) for x, y in itertools.pairwise(limb)]
-            lengths.append(
-                None
-                if any(d is None for d in segs)
-                else sum(float(np.linalg.norm(d)) for d in segs)
-            )
-        if None not in lengths:
-            out.append(Measure("left" + limb[0], "limb-ratio", lengths[0] / lengths[1], "ratio"))
+            found = [float(np.linalg.norm(d)) for d in segs if d is not None]
+            lengths.append(sum(found) if len(found) == len(segs) else None)
+        left, right = lengths
+        if left is not None and right is not None:
+            out.append(Measure("left" + limb[0], "limb-ratio", left / right, "ratio"))
     return out
 
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import IO
+from typing import IO, Any
 
 from ....errors import plural
 from ....rules import BY_CODE, RANK
@@ -53,7 +53,7 @@ def statistics(results: list[FileResult]) -> list[dict]:
     for r in results:
         for f in r.findings:
             counts[(f.code, f.severity)] = counts.get((f.code, f.severity), 0) + 1
-    rows = [
+    rows: list[dict[str, Any]] = [
         {"code": c, "name": BY_CODE[c].name, "severity": sev, "count": n}
         for (c, sev), n in counts.items()
     ]
