@@ -30,7 +30,8 @@ class HelpContext(click.Context):
                 cols = 0
             if cols <= 0:
                 try:
-                    cols = os.get_terminal_size(sys.__stdout__.fileno()).columns
+                    stdout = sys.__stdout__
+                    cols = os.get_terminal_size(stdout.fileno()).columns if stdout else 0
                 except (AttributeError, ValueError, OSError):
                     cols = 0
             width = max(min(cols or 80, max_width) - 2, 50)
@@ -43,7 +44,7 @@ class OneLine(click.ClickException):
 
     def __init__(self, e: click.ClickException, command: list[str]):
         super().__init__(e.format_message())
-        self.exit_code = e.exit_code
+        self.exit_code = e.exit_code  # type: ignore[misc]  # click types it per class; it is the wrapped error's
         self.line = _one_line(e, command)
 
     def show(self, file=None) -> None:
@@ -253,7 +254,7 @@ def posed(model, pose_path, skin, scene, animation, times, fps, allow_outside, *
     sk = hierarchies(asset, skin, scene)[0]
     clip = asset.animation(skin_arg(animation)) if animation is not None else None
     t = parse_times(times) if times else None
-    if fps:
+    if fps and clip is not None:  # (selection() refuses --fps without --animation)
         from .model.animation import clip_times
 
         t = clip_times(clip, fps, max_frames).tolist()

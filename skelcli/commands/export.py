@@ -85,12 +85,12 @@ def export_bvh(
     rest = sk.local()  # (1, N, 4, 4)
     local = sk.local(times, clip) if clip is not None else rest
     try:
-        joints, jpar, rot, trans = fold_nonjoint(parents, local, mask)
+        joints, joint_parents, rot, trans = fold_nonjoint(parents, local, mask)
         _, _, rest_r, rest_t = fold_nonjoint(parents, rest, mask)
     except ValueError as e:
         raise UsageError(f"{asset.path}: cannot export: {e}") from None
     names = [sk.names[i] or f"node{int(sk.nodes[i])}" for i in joints]
-    jpar = list(jpar)
+    jpar = [int(p) for p in joint_parents]
     rot, trans, offsets = world_aligned(jpar, rot, trans, rest_r[0], rest_t[0])
     roots = [j for j, p in enumerate(jpar) if p < 0]
     if len(roots) > 1:  # BVH has one root: a still one at the origin above them

@@ -113,7 +113,7 @@ def animation_info(asset, clip) -> dict[str, Any]:
     interps = sorted(
         {(s.get("interpolation") or "LINEAR") for s in samplers if isinstance(s, dict)}
     )
-    joints = set()
+    joints: set[int] = set()
     for s in range(len(_arr(doc, "skins"))):
         joints.update(int(j) for j in asset.skeleton(s).skin_joints())
     names = [n.get("name", "") if isinstance(n, dict) else "" for n in _arr(doc, "nodes")]
@@ -138,13 +138,7 @@ def mesh_info(asset, m: int) -> dict[str, Any]:
     doc = asset.doc.json
     mesh = _arr(doc, "meshes")[m]
     mesh = mesh if isinstance(mesh, dict) else {}
-    prims = [
-        (k, p)
-        for k, p in enumerate(
-            mesh.get("primitives") if isinstance(mesh.get("primitives"), list) else []
-        )
-        if isinstance(p, dict)
-    ]
+    prims = [(k, p) for k, p in enumerate(_arr(mesh, "primitives")) if isinstance(p, dict)]
     users = [
         (i, n.get("skin"))
         for i, n in enumerate(_arr(doc, "nodes"))

@@ -140,7 +140,8 @@ class _Boxes:
     """Axis-aligned boxes in a coarse grid, for overlap tests in O(1) per box."""
 
     def __init__(self, cell: float = 40.0):
-        self.cell, self.grid = cell, {}
+        self.cell = cell
+        self.grid: dict[tuple[int, int], list] = {}
 
     def _cells(self, b):
         c = self.cell

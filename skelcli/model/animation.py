@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass, field, replace
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Literal, overload
 
 import numpy as np
 
@@ -70,6 +70,10 @@ class Clip:
     _reader: Reader = field(repr=False)
     targets: list[Target] = field(default_factory=list)
 
+    @overload
+    def track(self, ch: Channel, strict: Literal[True] = ...) -> Sampler: ...
+    @overload
+    def track(self, ch: Channel, strict: Literal[False]) -> Sampler | None: ...
     def track(self, ch: Channel, strict: bool = True) -> Sampler | None:
         """The keys driving channel ``ch``, validated against its path. ``strict`` raises the
         first problem (the loader); else None with the diagnostics kept (check)."""

@@ -16,9 +16,9 @@ __all__ = ["fold_nonjoint"]
 
 
 def fold_nonjoint(
-    parents: Sequence[int],
+    parents: Sequence[int] | np.ndarray,
     local: np.ndarray,
-    joint_mask: Sequence[bool],
+    joint_mask: Sequence[bool] | np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Joints-only rigid local transforms from a full node hierarchy.
 

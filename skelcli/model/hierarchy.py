@@ -96,6 +96,7 @@ class NodeGraph:
             for i in np.flatnonzero(self.loop).tolist():
                 diags.append(diagnostic("SK103", f"/nodes/{i}", node=_label(self.names, i)))
             depth = bulk.depths(parent)
+        assert depth is not None  # no loop is left
         self.parent = parent
         self.depth = depth
         self.order = np.lexsort((np.arange(n), depth))  # depth-sorted: parents first
@@ -124,6 +125,7 @@ class NodeGraph:
                 if d:
                     diags.append(d)
                     continue
+                assert c is not None  # reference() gives an index or a diagnostic
                 old = int(parent[c])
                 if old != -1:  # also a node listed twice by one parent
                     diags.append(
@@ -161,7 +163,9 @@ class NodeGraph:
         # depth inside the subset: pointer jumping over the in-subset parents
         sub_parent = np.full(len(self), -1, dtype=np.int64)
         sub_parent[nodes] = hparent
-        depth = bulk.depths(sub_parent)[nodes]
+        sub_depth = bulk.depths(sub_parent)
+        assert sub_depth is not None  # a subset of a forest is a forest
+        depth = sub_depth[nodes]
         order = np.lexsort((nodes, depth))
         nodes, depth, hparent = nodes[order], depth[order], hparent[order]
         flat = np.full(len(self), -1, dtype=np.int64)
@@ -282,11 +286,13 @@ def scene_roots(reader: Reader, diags: list) -> tuple[int | None, list[int]]:
         return None, [i for i in range(len(graph)) if graph.parent[i] < 0]
     s = 0
     if "scene" in reader.json:
-        s, d = reference(reader.json["scene"], "/scene", len(scenes), "scenes")
-        if d:
-            diags.append(d)
+        ref, d = reference(reader.json["scene"], "/scene", len(scenes), "scenes")
+        if d or ref is None:
+            if d:
+                diags.append(d)
             return None, []
-    roots = []
+        s = ref
+    roots: list[int] = []
     scene = reader.array("scenes")[s] if s < len(scenes) else None
     if not isinstance(scene, dict):
         diags.append(diagnostic("SK102", f"/scenes/{s}", expected="an object", got=_show(scene)))
@@ -300,7 +306,7 @@ def scene_roots(reader: Reader, diags: list) -> tuple[int | None, list[int]]:
         i, d = reference(r, f"/scenes/{s}/nodes/{k}", len(graph), "nodes")
         if d:
             diags.append(d)
-        else:
+        elif i is not None:
             roots.append(i)
     return s, roots
 

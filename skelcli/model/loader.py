@@ -95,7 +95,7 @@ class Skeleton:
     def skinning(self, world: np.ndarray) -> np.ndarray:
         """world(j)·IBM(j) for the skin's joints, in skin joint order: (F, J, 4, 4)."""
         flat = [self.hierarchy.flat_index(j) for j in self.skin_joints()]
-        return world[..., flat, :, :] @ self.inverse_bind_matrices()
+        return world[..., flat, :, :] @ self.inverse_bind_matrices()  # type: ignore[index]  # a skeleton holds its joints
 
 
 class Asset:
@@ -212,14 +212,15 @@ class Asset:
         t, clip, frames = self._request(times, animation, pose, h)
         return self._pose_locals(h, t, clip, frames)
 
-    def _request(self, times, animation, pose, h: Hierarchy):
+    def _request(self, times, animation, pose, h: Hierarchy | None):
+        """(times, clip, pose frames); ``h`` is where the pose is keyed (given with a pose)."""
         from .pose import resolve, validate_frames
 
         clip = self.animation(animation) if isinstance(animation, (int, str)) else animation
         t = None if times is None else np.atleast_1d(np.asarray(times, dtype=np.float64))
         if clip is not None and t is None:
             t = np.array([clip.time_range[0]])
-        frames = None if pose is None else resolve(validate_frames(pose), h)
+        frames = None if pose is None or h is None else resolve(validate_frames(pose), h)
         return t, clip, frames
 
     def _pose_locals(
@@ -307,6 +308,7 @@ class Asset:
         )
         if d:
             raise d.error(self.path)
+        assert acc is not None  # reference() gives an index or a diagnostic
         m = read_accessor(self.doc, acc)
         if m.shape[1:] != (4, 4):
             raise AssetError("inverseBindMatrices must be a MAT4 accessor", ptr)

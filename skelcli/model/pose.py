@@ -145,8 +145,8 @@ def read_pose(path: str) -> PoseFile:
     from ..file.document import parse_json, read_bounded
 
     try:
-        with open(path, "rb") as f:
-            raw = read_bounded(f, MAX_POSE_BYTES + 1)  # also for a FIFO or /dev/zero
+        with open(path, "rb") as stream:
+            raw = read_bounded(stream, MAX_POSE_BYTES + 1)  # also for a FIFO or /dev/zero
     except FileNotFoundError:
         raise PoseError(path, "", "no such file") from None
     except IsADirectoryError:

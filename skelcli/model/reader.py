@@ -100,7 +100,8 @@ class Reader:
         self.json: dict = doc.json
         self._parts: dict[Any, tuple[Any, list[Diagnostic]]] = {}
         self._arrays: dict[str, list] = {}
-        self._decoded: dict[tuple[int, bool], tuple[Any, AssetError | None]] = {}
+        # (accessor, as floats) -> decoded data; ("finite", accessor) -> all finite
+        self._decoded: dict[tuple[int | str, bool | int], tuple[Any, AssetError | None]] = {}
 
     # ------------------------------------------------------------ parts
     def part(self, key: Any, build: Callable[[list[Diagnostic]], Any]) -> Any:
@@ -296,7 +297,9 @@ class Reader:
     def read(self, i: int | None, as_float: bool = True) -> np.ndarray | None:
         """Decoded data of accessor ``i``; None when it has no data to check or fails."""
         info = self.accessor(i)
-        if info is None or (info.view is None and info.sparse is None and not self._compressed(i)):
+        if i is None or info is None:
+            return None
+        if info.view is None and info.sparse is None and not self._compressed(i):
             return None
         return self.part(("data", i, as_float), lambda d: self._read(i, as_float, d))
 

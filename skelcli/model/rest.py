@@ -55,11 +55,12 @@ class RestPose:
         self.s = np.ones((n, 3))
         self.has_matrix = np.zeros(n, dtype=bool)
         self.has_rotation = np.zeros(n, dtype=bool)
-        fast = None
+        fast = []
         if bulk.all_dicts(nodes):  # one C-level pass per key (bulk.py)
-            fast = [bulk.numbers(nodes, k, w) for k, w in TRS_WIDTH.items()]
+            got = [bulk.numbers(nodes, k, w) for k, w in TRS_WIDTH.items()]
+            fast = [v for v in got if v is not None]
         mats: dict[int, np.ndarray] = {}
-        if fast is not None and all(v is not None for v in fast):
+        if fast and len(fast) == len(TRS_WIDTH):
             (mi, mv), *trs = fast
             for (idx, vals), arr in zip(trs, (self.t, self.r, self.s)):
                 arr[idx] = vals

@@ -161,7 +161,8 @@ def posed_primitives(asset, times=None, clip=None, pose=None) -> list[Posed]:
             continue
         s = node.get("skin")
         mesh = meshes[m] if isinstance(meshes[m], dict) else {}
-        prims = mesh.get("primitives") if isinstance(mesh.get("primitives"), list) else []
+        got = mesh.get("primitives")
+        prims: list = got if isinstance(got, list) else []
         for p, prim in enumerate(prims):
             ptr = f"/meshes/{m}/primitives/{p}"
             attrs = prim.get("attributes") if isinstance(prim, dict) else None
@@ -190,7 +191,8 @@ def posed_primitives(asset, times=None, clip=None, pose=None) -> list[Posed]:
                 v, vn = skin(pos, infl[0], infl[1], mats_of[s], nrm)
             else:
                 v, vn = rigid(pos, world[i], nrm)
-            name = mesh.get("name") if isinstance(mesh.get("name"), str) else f"mesh{m}"
+            label = mesh.get("name")
+            name = label if isinstance(label, str) else f"mesh{m}"
             out.append(
                 Posed(
                     f"{name}.{p}" if len(prims) > 1 else name,

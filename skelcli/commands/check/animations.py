@@ -46,7 +46,7 @@ def check_inputs(ctx: Ctx) -> None:
         for s, (inp, _, interp) in enumerate(clip.sampler_refs):
             ptr = f"/animations/{a}/samplers/{s}/input"
             info = ctx.accessor(inp)
-            if info is None:
+            if info is None or inp is None:  # (no accessor without a reference)
                 continue
             if interp == "CUBICSPLINE" and info.count < 2:
                 ctx.add("SK607", ptr, anim=a, sampler=s, interp=interp, keys=info.count, need=2)
@@ -82,10 +82,8 @@ def check_inputs(ctx: Ctx) -> None:
 
 def _key_faults(times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(negative keys, keys not above the one before) of an input's key times."""
-    neg = times < 0
-    neg = (
-        np.flatnonzero(neg) if neg.any() else NONE
-    )  # the indices only for a file that has such keys
+    below = times < 0
+    neg = np.flatnonzero(below) if below.any() else NONE  # indices only for a file that has some
     # t[1:] > t[:-1] is np.diff(t) > 0 without the temporary (distinct floats never subtract
     # to zero; NaN and inf - inf compare false either way)
     rising = times[1:] > times[:-1]
@@ -183,8 +181,8 @@ def _output_size(ctx: Ctx, node, path, smp):
     per_key = 3 if interp == "CUBICSPLINE" else 1
     if path in PATHS:
         width = 1
-    elif path == "weights" and node is not None and _morph_targets(ctx, node):
-        width = _morph_targets(ctx, node)
+    elif path == "weights" and node is not None and (targets := _morph_targets(ctx, node)):
+        width = targets
     else:
         return None
     return iinfo, oinfo, iinfo.count * per_key * width

@@ -64,7 +64,9 @@ class Ctx:
         self.json: dict = doc.json
         self.opts = opts
         self.findings: list[Finding] = []
-        self.geometry = None  # magnitude.geometry(ctx): finding sizes, made when a sized rule fires
+        self.geometry: object = (
+            None  # magnitude.geometry(ctx): finding sizes, made when a sized rule fires
+        )
         self.bind_mismatch: set[int] = (
             set()
         )  # skins SK305 found (the skin family runs before meshes)

@@ -3,6 +3,8 @@ FK at rest and at each animation's keyframe times (batched through ``solve_fk``)
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from ...file.fp import quiet
@@ -180,7 +182,11 @@ def _report_rest(ctx: Ctx, sub: Subset, world, finite, shear, det) -> np.ndarray
     for code, bad in (("SK210", nonfin), ("SK211", sheared), ("SK212", mirrored)):
         for k, more in _onsets(sub, bad):
             node = int(sub.nodes[k])
-            fields = {"node": ctx.label(node), "when": "at rest", "more": _more(more)}
+            fields: dict[str, Any] = {
+                "node": ctx.label(node),
+                "when": "at rest",
+                "more": _more(more),
+            }
             if code == "SK211":
                 e = similarity_error(world[k, :3, :3])
                 ctx.add_sized(
@@ -255,7 +261,7 @@ def _check_animations(ctx: Ctx, sub: Subset, bad_rest: np.ndarray) -> None:
             for k, more in _onsets(sub, bad.any(axis=0) & ~bad_rest):
                 node = int(sub.nodes[k])
                 ts = np.flatnonzero(bad[:, k])
-                fields = {"node": ctx.label(node), "more": _more(more)}
+                fields: dict[str, Any] = {"node": ctx.label(node), "more": _more(more)}
                 score = 0.0
                 if code == "SK213":  # the worst time: the largest deviation from a similarity
                     f = int(ts[np.argmax(spread(world[ts, k, :3, :3]))])

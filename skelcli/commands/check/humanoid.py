@@ -176,7 +176,7 @@ def _pose(ctx: Ctx, bones: dict[str, int], pointers: dict[str, str], avatar: str
             if m.value > ctx.limit(code):
                 length = _length(pos, m)
                 disp = 2.0 * length * math.sin(math.radians(m.value) / 2.0)
-                fields = {"angle": m.value}
+                fields: dict[str, object] = {"angle": m.value}
                 if code == "SK720":
                     fields["axis"] = "−Z (VRM 0.x)" if version == "0.x" else "+Z"
                 ctx.add_sized(code, pointers[m.bone], disp, height, bone=m.bone, **fields)
@@ -233,6 +233,7 @@ def _reach(pos: dict[str, np.ndarray], limb: tuple[str, ...]):
 def _length(pos: dict[str, np.ndarray], m: tpose.Measure, limb: bool = False) -> float:
     """Length of the segment (or whole limb) a measure was taken on."""
     b = m.bone
+    chain: list[str]
     if m.name == "facing":
         chain = [x for x in ("hips", "head") if x in pos]
     elif b in _TORSO:

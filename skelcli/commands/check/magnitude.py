@@ -86,9 +86,10 @@ class SkinMesh:
 
 def geometry(ctx: Ctx) -> Geometry:
     """The file's ``Geometry``, made on first use and kept on the context."""
-    if ctx.geometry is None:
-        ctx.geometry = Geometry(ctx)
-    return ctx.geometry
+    g = ctx.geometry
+    if not isinstance(g, Geometry):
+        g = ctx.geometry = Geometry(ctx)
+    return g
 
 
 class Geometry:
@@ -142,7 +143,9 @@ class Geometry:
                 and (m := ctx.ref(node.get("mesh"), "meshes")) is not None
             }
         )
-        ps, idxs, ws = [], [], []
+        ps: list[np.ndarray] = []
+        idxs: list[np.ndarray] = []
+        ws: list[np.ndarray] = []
         for m in meshes:
             for _, _, attrs in primitives(ctx, m):
                 pa = ctx.ref(attrs.get("POSITION"), "accessors")
@@ -150,9 +153,13 @@ class Geometry:
                 if info is None or info.type != "VEC3" or not sets:
                     continue
                 p = ctx.read(pa)
-                js = [ctx.read(j, as_float=False) for _, j, _ in sets]
-                wts = [ctx.read(w) for _, _, w in sets]
-                if p is None or any(x is None or len(x) != len(p) for x in js + wts):
+                js = [x for _, j, _ in sets if (x := ctx.read(j, as_float=False)) is not None]
+                wts = [x for _, _, w in sets if (x := ctx.read(w)) is not None]
+                if (
+                    p is None
+                    or len(js) + len(wts) < 2 * len(sets)
+                    or any(len(x) != len(p) for x in js + wts)
+                ):
                     continue
                 ps.append(p)
                 idxs.append(np.concatenate(js, axis=1).astype(np.int64))
@@ -187,7 +194,7 @@ class Geometry:
         ks = [k for k, j in enumerate(joints) if j is not None]
         if not ks:
             return out
-        m = self.world[self.sub.flat[[joints[k] for k in ks]]]
+        m = self.world[self.sub.flat[[j for j in joints if j is not None]]]
         if ibm is not None:  # one batched product: the same 4x4 products, joint by joint
             with_ibm = [i for i, k in enumerate(ks) if k < len(ibm)]
             if with_ibm:
@@ -226,7 +233,8 @@ class Geometry:
                 joints = ctx.skin_joints(s)
                 member = np.array(
                     [
-                        j is not None and (below[self.sub.flat[j]] if subtree else j == node)
+                        j is not None
+                        and bool(below[self.sub.flat[j]] if below is not None else j == node)
                         for j in joints
                     ],
                     dtype=bool,

@@ -79,7 +79,7 @@ def run_fix(
     if output == "-":
         raise UsageError("-o -: fix writes a file (use --diff to see the changes)")
     asset = load(model, allow_outside=allow_outside)
-    target = model if in_place else output
+    target = model if in_place or output is None else output  # (no output: nothing is written)
     if writing and not in_place and same_file(model, target):
         raise UsageError(f"{target}: -o names the input; use --in-place to overwrite it")
     options = tuple(

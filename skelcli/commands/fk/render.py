@@ -52,7 +52,12 @@ def fk_json(out: IO[str], rep: FKReport, mats: np.ndarray) -> None:
         t = None if times is None else float(times[f])
         out.write(("," if f else "") + '\n{"time": ' + json.dumps(t) + ', "joints": [')
         # JSON has no NaN/Infinity: a non-finite entry (from a broken file) is written as null
-        m = mats[f].tolist() if finite else np.where(np.isfinite(mats[f]), mats[f], None).tolist()
+        if finite:
+            m = mats[f].tolist()
+        else:
+            cells = mats[f].astype(object)
+            cells[~np.isfinite(mats[f])] = None
+            m = cells.tolist()
         out.write(",".join(f'{p}, "matrix": {json.dumps(mm)}}}' for p, mm in zip(prefix, m)))
         out.write("]}")
     out.write("\n]}\n")

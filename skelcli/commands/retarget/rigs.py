@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -17,6 +18,10 @@ from ...errors import AssetError, UsageError
 from ...model.animation import Sampler
 from ...model.humanoid.bones import BONE_NAMES, PARENT, REQUIRED
 from ...model.rotations import matrix_to_quat, quat_identity, rigid_rotation
+
+if TYPE_CHECKING:
+    from ...file.bvh import Bvh
+    from ...model.loader import Asset
 
 
 @dataclass
@@ -40,8 +45,8 @@ class Rig:
     bones: dict[str, int]  # key -> node
     parent_of: dict[str, str | None]  # key -> parent key
     humanoid: bool = True
-    asset: object = None
-    bvh: object = None
+    asset: Asset | None = None  # a glTF / VRM / VRMA rig
+    bvh: Bvh | None = None  # a BVH rig
     missing: list[str] = field(default_factory=list)
 
     @property
@@ -68,9 +73,8 @@ class Rig:
                 p = PARENT[p]
             if p is not None:
                 return self.world_rot(self.bones[p])
-        node = self.bones[key]
-        p = int(self.parents[node])
-        return self.world_rot(p) if p >= 0 else quat_identity()
+        parent = int(self.parents[self.bones[key]])
+        return self.world_rot(parent) if parent >= 0 else quat_identity()
 
     @property
     def extent(self) -> float:
@@ -83,7 +87,8 @@ def world_of(parents: np.ndarray, local: np.ndarray) -> np.ndarray:
     par = [int(p) for p in parents]
     depth = [-1] * len(par)
     for i in range(len(par)):  # memoized depths: linear in the node count, any tree shape
-        path, k = [], i
+        path: list[int] = []
+        k = i
         while k >= 0 and depth[k] < 0 and len(path) <= len(par):
             path.append(k)
             k = par[k]
@@ -266,6 +271,7 @@ def clips(rig: Rig, which: tuple[str, ...] = ()) -> list[SourceClip]:
     if rig.bvh is not None:
         return [_bvh_clip(rig)]
     asset = rig.asset
+    assert asset is not None  # a rig is read from a BVH file or an asset
     all_clips = asset.clips
     if not all_clips:
         raise AssetError("the source has no animations", "/animations", rig.path)
@@ -293,6 +299,7 @@ def _bvh_clip(rig: Rig) -> SourceClip:
     from ...model.bvh_motion import bvh_local
 
     bvh = rig.bvh
+    assert bvh is not None
     rot, trans = bvh_local(bvh)
     nf = rot.shape[0]
     if nf == 0:

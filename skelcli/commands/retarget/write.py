@@ -4,6 +4,7 @@ with: every other byte kept, GLB stays GLB), or a VRMA of the target's humanoid 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -32,7 +33,8 @@ def _names(existing: Sequence[str], wanted: Sequence[str]) -> list[str]:
 def _samplers(tracks: list[Track], accessor) -> tuple[list[dict], list[dict]]:
     """glTF samplers and channels; tracks with the same key times share one input accessor."""
     inputs: dict[bytes, int] = {}
-    samplers, channels = [], []
+    samplers: list[dict] = []
+    channels: list[dict] = []
     for tr in tracks:
         t = np.asarray(tr.times, dtype=np.float32)
         key = t.tobytes()
@@ -55,6 +57,7 @@ def append_animations(job: Retarget, output: str) -> tuple[bytes, dict[str, byte
     from ...file.edit import Editor
 
     asset = job.target.asset
+    assert asset is not None  # a glTF target: checked where the job is made
     ed = Editor(asset.doc)
     existing = [a.get("name", "") for a in asset.reader.array("animations") if isinstance(a, dict)]
     names = _names([n for n in existing if isinstance(n, str)], [r.name for r in job.results])
@@ -88,7 +91,7 @@ def vrma_bytes(job: Retarget) -> bytes:
         while p is not None and p not in idx:
             p = tgt.parent_of.get(p)
         par.append(idx[p] if p is not None else -1)
-    nodes = []
+    nodes: list[dict[str, Any]] = []
     for i, b in enumerate(bones):
         rw = np.eye(4)
         rw[:3, :3] = rigid_rotation(world[i][:3, :3])
@@ -104,9 +107,9 @@ def vrma_bytes(job: Retarget) -> bytes:
             "rotation": [float(v) for v in matrix_to_quat(rw[:3, :3])],
         }
         nodes.append(node)
-    for i, p in enumerate(par):
-        if p >= 0:
-            nodes[p].setdefault("children", []).append(i)
+    for i, up in enumerate(par):
+        if up >= 0:
+            nodes[up].setdefault("children", []).append(i)
     buf = bytearray()
     accessors: list[dict] = []
     views: list[dict] = []
@@ -235,11 +238,14 @@ def write_retarget(
             if job.source.asset is not None
         ),
     )
+    extra: dict[str, bytes]
     if fmt == "vrma":
         data, extra, names = vrma_bytes(job), {}, [r.name for r in job.results]
     else:
+        target_asset = job.target.asset
+        assert target_asset is not None  # not a BVH: refused as a target where the job is made
         with open(target, "rb") as f:
-            glb_target = job.target.asset.doc.bin is not None or f.read(4) == b"glTF"
+            glb_target = target_asset.doc.bin is not None or f.read(4) == b"glTF"
         if fmt is not None and (fmt == "glb") != glb_target:
             raise UsageError(
                 f"--format {fmt}: {target} is a {'GLB' if glb_target else '.gltf'} file, and OUT "
@@ -248,7 +254,7 @@ def write_retarget(
         if (
             output != "-"
             and not glb_target
-            and _external(job.target.asset)
+            and _external(target_asset)
             and os.path.dirname(os.path.abspath(target)) != os.path.dirname(os.path.abspath(output))
         ):
             raise UsageError(

@@ -52,10 +52,11 @@ def hierarchy_json(h, kinds: dict[int, set[str]] | None = None) -> dict:
             zip(h.nodes.tolist(), h.names, h.parents.tolist(), h.depth.tolist(), h.joint.tolist())
         )
     ]
-    for d in nodes if kinds is not None else ():
-        paths = kinds.get(d["node"], set())
-        d["animated"] = sorted(paths)
-        d["kind"] = joint_kind(paths)
+    if kinds is not None:
+        for d in nodes:
+            paths = kinds.get(d["node"], set())
+            d["animated"] = sorted(paths)
+            d["kind"] = joint_kind(paths)
     return {"kind": h.kind, "skin": h.skin, "name": h.name, "nodes": nodes}
 
 
