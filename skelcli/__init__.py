@@ -43,7 +43,8 @@ class _AliasFinder:
         for old, new in _ALIASES.items():
             if name == old or name.startswith(old + "."):
                 real = importlib.import_module(new + name[len(old) :])
-                return importlib.util.spec_from_loader(name, _AliasLoader(real))
+                loader = _AliasLoader(real)  # create_module/exec_module: what importlib calls
+                return importlib.util.spec_from_loader(name, loader)  # type: ignore[arg-type]
         return None
 
 

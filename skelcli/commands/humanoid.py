@@ -32,6 +32,7 @@ def humanoid_report(
     h: Humanoid | None = None if auto else humanoid(asset, skin=skin, map_file=map_file)
     if h is None:
         h = humanoid(asset, skin=skin, map_file=map_file, auto=True)
+        assert h is not None  # an automatic map always exists (maybe empty)
     names = list(asset.graph.names)
     bones = {
         b: {

@@ -233,7 +233,7 @@ class Cache:
                 os.utime(p)
         return digest, found
 
-    def store(self, path: str, digest: str, deps: list, findings: list[Finding]) -> None:
+    def store(self, path: str, digest: str, deps: list | None, findings: list[Finding]) -> None:
         """Write one entry (``digest``: of the bytes the lint read); never raises."""
         if not self.enabled:
             return

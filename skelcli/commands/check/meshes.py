@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from ...file.accessors import quantum
@@ -41,7 +43,7 @@ def check_nodes(ctx: Ctx) -> None:
             ctx.add("SK404", p, node=label, skin=s, mesh=m)
             continue
         # skinning ignores these transforms: they matter when the mesh does not sit on its skeleton
-        loud = (
+        loud: dict[str, Any] = (
             {"severity": "warning", "why": "; the bind pose differs from the rest pose too (SK305)"}
             if s in ctx.bind_mismatch
             else {"why": ""}

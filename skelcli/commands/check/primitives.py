@@ -24,7 +24,9 @@ def joint_sets(ctx: Ctx, attrs: dict) -> list[tuple[int, int, int]]:
         )
         ji, wi = ctx.accessor(j), ctx.accessor(w)
         if (
-            ji is None
+            j is None
+            or w is None
+            or ji is None
             or wi is None
             or ji.type != "VEC4"
             or wi.type != "VEC4"

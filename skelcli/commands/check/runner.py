@@ -5,6 +5,7 @@ from __future__ import annotations
 import glob
 import os
 import sys
+from collections.abc import Generator, Iterator
 from dataclasses import replace
 from typing import TYPE_CHECKING
 
@@ -166,13 +167,15 @@ def check_files(
             todo.append(i)
         else:
             raw[i] = found
-            bar and bar.step()
+            if bar:
+                bar.step()
     if jobs is None:
         jobs = (os.cpu_count() or 1) if len(todo) >= MANY_FILES else 1
     jobs = max(1, min(jobs, len(todo) or 1))
     record = cache is not None and cache.enabled
     work = [(files[i], opts, record) for i in todo]
     pool = None
+    answers: Iterator[tuple[list[Finding], str | None, list | None]]
     if jobs == 1:
         answers = map(_work, work)
     elif FORKS:
@@ -188,19 +191,22 @@ def check_files(
     try:
         for i, (found, digest, deps) in zip(todo, answers):
             raw[i] = found
-            if record and digest is not None:
+            if record and cache is not None and digest is not None:
                 cache.store(files[i], digest, deps, found)
-            bar and bar.step()
+            if bar:
+                bar.step()
     finally:
         if pool is not None:
             pool.terminate()
-        elif jobs > 1:
+        elif isinstance(answers, Generator):
             answers.close()  # stops the children of _shared (also when a store fails)
     if cache is not None and cache.written:
         cache.prune()
     if bar:
         bar.done()
-    return [FileResult(f, filter_findings(fs, s, f)) for f, fs in zip(files, raw)]
+    done = [fs for fs in raw if fs is not None]
+    assert len(done) == len(files)  # every file answered
+    return [FileResult(f, filter_findings(fs, s, f)) for f, fs in zip(files, done)]
 
 
 def filter_findings(findings: list[Finding], s: Settings, file: str) -> list[Finding]:

@@ -69,7 +69,7 @@ def check_joints(ctx: Ctx) -> None:
             else:
                 first[j] = k
         valid = [j for j in joints if j is not None]
-        tops = set(top[valid].tolist()) if valid else set()
+        tops = set(top[valid].tolist()) if valid and top is not None else set()
         if joints and (len(tops) > 1 or len(valid) < len(joints)):
             detail = f" ({len(tops)} separate trees)" if len(tops) > 1 else " (unresolved joints)"
             ctx.add("SK306", f"{p}/joints", skin=s, detail=detail)
@@ -150,7 +150,7 @@ def check_ibm(ctx: Ctx) -> None:
     for s, skin, p in _skins(ctx):
         acc = ctx.ref(skin.get("inverseBindMatrices"), "accessors")
         info = ctx.accessor(acc)
-        if info is None:
+        if info is None or acc is None:  # (no accessor without a reference)
             continue
         ptr = f"{p}/inverseBindMatrices"
         joints = ctx.skin_joints(s)
@@ -260,6 +260,7 @@ def _check_bind_pose(ctx: Ctx, s, ptr, ibm, usable, joints) -> None:
             return
         if quantized and not _dequantization(ctx, d, size)[0].any():
             return  # one scale+offset for every joint: the quantizer's dequantization, baked into the IBMs
+    assert best is not None  # bind_spaces() yields the scene's space at least
     bad, dt, angle, lin, size, d = best
     tol = ctx.limit("SK305")
     if bad.any():
@@ -318,7 +319,9 @@ def _bind_size(ctx: Ctx, s: int, ks: list[int], d: np.ndarray, ibm: np.ndarray) 
             dist = []
             joints = ctx.skin_joints(s)
             for i, k in enumerate(ks):
-                x, _ = geometry(ctx).cloud(joints[k], subtree=False)
+                node = joints[k]
+                assert node is not None  # ks: the joints with a node
+                x, _ = geometry(ctx).cloud(node, subtree=False)
                 q = np.c_[x, np.ones(len(x))] @ inverse(ibm[k]).T  # the children at bind
                 dist.append(
                     np.linalg.norm((q @ (d[i] - np.eye(4)).T)[:, :3], axis=-1).max(initial=0.0)
@@ -379,11 +382,11 @@ def check_bones(ctx: Ctx) -> None:
             continue
         isj = np.zeros(len(sub.nodes), dtype=bool)
         isj[sub.flat[jset]] = True
-        near = [-1] * len(par)  # nearest joint strictly above, in flat indices
+        above = [-1] * len(par)  # nearest joint strictly above, in flat indices
         for k in range(len(par)):
             q = par[k]
-            near[k] = -1 if q < 0 else (q if isj[q] else near[q])
-        near = np.array(near, dtype=np.int64)
+            above[k] = -1 if q < 0 else (q if isj[q] else above[q])
+        near = np.array(above, dtype=np.int64)
         ks = sub.flat[jset]
         ks = ks[near[ks] >= 0]
         if not len(ks):

@@ -136,9 +136,9 @@ def references(ctx: Ctx) -> Iterator[tuple[tuple, Any, Any]]:
                     ch["sampler"],
                     ("samplers", nsamp),
                 )
-            t = ch.get("target")
-            if isinstance(t, dict) and "node" in t:
-                yield ("animations", a, "channels", c, "target", "node"), t["node"], "nodes"
+            aim = ch.get("target")
+            if isinstance(aim, dict) and "node" in aim:
+                yield ("animations", a, "channels", c, "target", "node"), aim["node"], "nodes"
     for i, acc in _objs(ctx, "accessors"):
         if "bufferView" in acc:
             yield ("accessors", i, "bufferView"), acc["bufferView"], "bufferViews"

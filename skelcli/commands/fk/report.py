@@ -85,15 +85,16 @@ def fk_report(
             f"{frames:,} frames × {len(h):,} nodes is more than {limit:,} matrices"
             + ("" if binary else " for text output (--format npy allows more)")
         )
-    rows = list(zip(range(len(h)), h.nodes.tolist(), h.names, h.parents.tolist()))
+    rows: list[tuple] = list(zip(range(len(h)), h.nodes.tolist(), h.names, h.parents.tolist()))
     space, rel = "world", None
     if skinning:
         space = "skinning"
         joints = sk.skin_joints()
-        rows = [
-            (h.flat_index(j), j, h.names[h.flat_index(j)], int(h.parents[h.flat_index(j)]), k)
-            for k, j in enumerate(joints)
-        ]
+        rows = []
+        for k, j in enumerate(joints):
+            i = h.flat_index(j)
+            assert i is not None  # a skin's hierarchy holds its joints
+            rows.append((i, j, h.names[i], int(h.parents[i]), k))
     elif relative_to is not None:
         space, rel = "relative", node_by_key(asset, relative_to)
     per_frame = None if t is None else np.broadcast_to(t, (frames,)) if len(t) == 1 else t

@@ -139,7 +139,7 @@ def read_map_file(path: str, names: list[str]) -> dict[str, int]:
 
 def _map_node(entry: Any, ptr: str, names: list[str], path: str) -> int:
     if type(entry) is int or (isinstance(entry, dict) and "node" in entry):
-        n = entry if type(entry) is int else entry["node"]
+        n = entry["node"] if isinstance(entry, dict) else entry
         if type(n) is not int or not 0 <= n < len(names):
             raise AssetError(
                 f"node {json.dumps(n)} is not a node index of the model (0..{len(names) - 1})",

@@ -53,7 +53,7 @@ def _file(out, k: int, r) -> None:
     out.write(
         f'<section class="file" id="file{k}">\n<h2>{_e(r.file)}</h2>\n<div class="pictures">\n'
     )
-    names = {}
+    names: dict[str, str] = {}
     try:
         pics, names = _pictures(r)
         for p in pics:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 from ....rules import RULES
 from .results import write_json
 
@@ -11,7 +13,7 @@ SARIF_LEVEL = {"error": "error", "warning": "warning", "info": "note"}
 def sarif_rules() -> list[dict]:
     out = []
     for r in RULES:
-        d = {
+        d: dict[str, Any] = {
             "id": r.code,
             "name": _pascal(r.name),
             "shortDescription": {"text": r.description},
@@ -50,7 +52,7 @@ def render_sarif(results, out, fail_on, colour) -> None:
     for r in results:
         where = regions(r.file, {f.pointer for f in r.findings}) if r.findings else {}
         for f in r.findings:
-            loc = {"physicalLocation": {"artifactLocation": {"uri": _uri(r.file)}}}
+            loc: dict[str, Any] = {"physicalLocation": {"artifactLocation": {"uri": _uri(r.file)}}}
             if f.pointer in where:
                 loc["physicalLocation"]["region"] = where[f.pointer]
             if f.pointer:
