@@ -88,8 +88,6 @@ def random_locals(rng, n, frames=()):
 @settings(max_examples=60, deadline=None, derandomize=True, database=None)
 @given(st.integers(1, 60), st.integers(0, 2**32 - 1))
 def test_ordered_equals_recursive_on_shuffled_random_trees(n, seed):
-    from skelcli.model.hierarchy import depth_sorted
-
     rng = np.random.default_rng(seed)
     sp = random_tree(rng, n)  # arbitrary order: children may precede parents
     local = random_locals(rng, n)
@@ -105,7 +103,7 @@ def test_ordered_equals_recursive_on_shuffled_random_trees(n, seed):
     flat = np.empty(n, dtype=int)
     flat[order] = np.arange(n)
     parents = np.array([-1 if sp[o] < 0 else flat[sp[o]] for o in order])
-    assert depth_sorted(parents)
+    assert ((parents >= -1) & (parents < np.arange(n))).all()  # every parent before its children
     world = solve_fk(parents, local[order])
     assert np.allclose(world, ref[order], rtol=1e-12, atol=1e-12)
 

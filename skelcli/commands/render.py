@@ -537,11 +537,6 @@ def bind_frames(asset, sk, rest_world: np.ndarray) -> np.ndarray:
     return res
 
 
-def bind_positions(asset, sk, rest_world: np.ndarray) -> np.ndarray:
-    """(N, 3) bind-pose positions (see bind_frames)."""
-    return bind_frames(asset, sk, rest_world)[:, :3, 3]
-
-
 def bind_mismatch(bind: np.ndarray, rest: np.ndarray, tol: float = 1e-4) -> np.ndarray:
     """Flat indices of joints whose bind frame differs from the rest frame (position relative
     to the rig's size, basis entries absolutely): where SK305 is, drawn on the picture."""

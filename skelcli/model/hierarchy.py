@@ -334,11 +334,6 @@ def ancestor_hierarchy(
     return graph.subset(members, "ancestors", None, None, joints)
 
 
-def depth_sorted(parents: np.ndarray) -> bool:
-    p = np.asarray(parents)
-    return bool(p.ndim == 1 and (p < np.arange(len(p))).all() and (p >= -1).all())
-
-
 def nearest_joint_parent(parents: np.ndarray, joint: np.ndarray) -> np.ndarray:
     """For each node, its nearest ancestor that is a joint (-1 if none); parents[i] < i."""
     out = np.full(len(parents), -1, dtype=np.int64)

@@ -316,10 +316,4 @@ def _bvh_clip(rig: Rig) -> SourceClip:
     return SourceClip(Path(rig.path).stem, 0, samplers, t, [bvh.names[j] for j in sorted(moving)])
 
 
-def rest_trs(rig: Rig, node: int) -> tuple[np.ndarray, np.ndarray]:
-    """(translation, rotation) of a node's rest local transform (rigid part)."""
-    local = np.linalg.inv(rig.parent_world(node)) @ rig.rest_world[node]
-    return local[:3, 3].copy(), matrix_to_quat(rigid_rotation(local[:3, :3]))
-
-
 __all__ = ["Rig", "SourceClip", "clips", "open_rig", "pair_free", "world_of"]
