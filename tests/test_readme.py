@@ -130,3 +130,11 @@ def test_json_rule_by_hand():
     assert mismatch({"missing": 1}, real) == "/missing: not in the output"
     assert mismatch({"extra": 1}, real) == "/extra: 1 != True"  # a bool is not a number
     assert mismatch({"s": "y"}, real) == "/s: 'y' != 'x // not a comment ...'"
+
+
+def test_the_install_command_is_the_one_ci_runs():
+    """README's `pip install -e ".[...]"` lines name the extras `.ci/run` installs."""
+    pattern = re.compile(r'pip install -e "(\.\[[^\]]*\])"')
+    ci = pattern.findall((REPO / ".ci" / "run").read_text(encoding="utf-8"))
+    shown = pattern.findall(_readme())
+    assert len(ci) == 1 and shown and set(shown) == set(ci), (ci, shown)
