@@ -287,10 +287,10 @@ def scene_roots(reader: Reader, diags: list) -> tuple[int | None, list[int]]:
     s = 0
     if "scene" in reader.json:
         ref, d = reference(reader.json["scene"], "/scene", len(scenes), "scenes")
-        if d or ref is None:
-            if d:
-                diags.append(d)
+        if d:
+            diags.append(d)
             return None, []
+        assert ref is not None  # reference() gives an index or a diagnostic
         s = ref
     roots: list[int] = []
     scene = reader.array("scenes")[s] if s < len(scenes) else None
