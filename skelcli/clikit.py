@@ -27,7 +27,7 @@ class OneLine(click.ClickException):
 
     def __init__(self, e: click.ClickException, command: list[str]):
         super().__init__(e.format_message())
-        self.exit_code = e.exit_code
+        self.exit_code = e.exit_code  # type: ignore[misc]  # click types it per class; it is the wrapped error's
         self.line = _one_line(e, command)
 
     def show(self, file=None) -> None:
@@ -114,8 +114,10 @@ def _debug(ctx: click.Context) -> bool:
 
 
 def _fail(ctx: click.Context, msg: str) -> None:
-    if _debug(ctx):
-        raise
+    # called from an except block: under --debug the exception being handled goes on, traceback kept
+    handled = sys.exc_info()[1]
+    if handled is not None and _debug(ctx):
+        raise handled
     from .errors import printable
 
     click.echo(f"skelcli: error: {printable(msg)}", err=True)  # always one line
