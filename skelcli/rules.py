@@ -41,6 +41,7 @@ FIXES = {
     "SK601": "normalise-rotation-keys",
     "SK608": "sign-continuous-rotation-keys",
     "SK610": "sign-continuous-cubic-keys",
+    "SK611": "repack-animation-accessors",
 }
 
 
@@ -90,7 +91,7 @@ VISIBLE = 1e-3
 # configuration) turns the floor off for the rules it covers: everything above that threshold is
 # reported.
 FLOOR = 1e-4
-TILT = "; moves its end by {disp:.3g} units ({frac:.2g} of the body height)"
+TILT = "; moves its end by {disp:.3g} units ({frac:.2g} of the body height){more}"
 ASYM = "; {disp:.3g} units further ({frac:.2g} of the body height)"
 SIZE = "; moves the mesh by up to {disp:.3g} units ({frac:.2g} of the skeleton's extent)"
 
@@ -258,9 +259,11 @@ RULES: tuple[Rule, ...] = (
         "SK205",
         "local-mirror",
         "warning",
-        "{node} local frame is mirrored (determinant {det:.3g})",
+        "{node} local frame is mirrored (determinant {det:.3g}){why}",
         None,
-        "A node's local frame is left-handed (negative determinant).",
+        "A node's local frame is left-handed (negative determinant). A warning on joints and on nodes "
+        "above a joint or a skinned mesh (the skeleton's frames flip); info elsewhere: a mirrored prop "
+        "is valid glTF and renders as its author saw it.",
     ),
     _r(
         "SK206",
@@ -477,9 +480,11 @@ RULES: tuple[Rule, ...] = (
         "info",
         "skinned {node} has a local transform, which skinning ignores{why}",
         "NODE_SKINNED_MESH_LOCAL_TRANSFORMS",
-        "A skinned mesh node has its own transform (the spec says it is ignored). Info while the skin binds "
-        "on its skeleton at rest (conforming engines show the mesh where its author did); a warning when "
-        "the bind pose also differs from the rest pose (SK305): the ignored transform may be what placed it.",
+        "A skinned mesh node has its own transform (the spec says it is ignored). A warning only when the "
+        "bind pose differs visibly from the rest pose (an SK305 finding) and skinning the mesh at rest "
+        "with the ignored transform applied removes at least half of that mismatch (and a visible "
+        "amount, 1e-3 of the extent) against skinning it as the spec says: then the transform is what "
+        "placed it, and engines disagree. Info otherwise.",
         threshold="|local − identity| > 1e-5 (matrix entries)",
         limit=EXACT,
     ),
@@ -487,11 +492,12 @@ RULES: tuple[Rule, ...] = (
         "SK402",
         "skinned-mesh-parent-transform",
         "info",
-        "skinned {node} has ancestor {parent} with a transform, which skinning ignores{why}",
+        "skinned {node} has ancestor {parent} with a transform, which skinning ignores{more}{why}",
         "NODE_SKINNED_MESH_PARENT_TRANSFORMS",
-        "A skinned mesh node's ancestors have transforms (ignored; "
-        "Blender exports the armature object's transform so). Info while the skin binds on its skeleton "
-        "at rest; a warning when the bind pose also differs from the rest pose (SK305).",
+        "A skinned mesh node's ancestors have transforms (ignored; Blender exports the armature object's "
+        "transform so). One finding per ancestor, naming its skinned nodes; a warning under the same "
+        "condition as SK401 (applying the ignored transforms would remove at least half of the "
+        "bind-pose mismatch, and a visible amount), info otherwise.",
         threshold="|local − identity| > 1e-5 (matrix entries)",
         limit=EXACT,
     ),
@@ -548,11 +554,12 @@ RULES: tuple[Rule, ...] = (
         "SK503",
         "weights-non-normalized",
         "error",
-        "vertex {vertex} weights sum to {value:.6g}{more}",
+        "vertex {vertex} weights sum to {value:.8g}{more}",
         "ACCESSOR_WEIGHTS_NON_NORMALIZED",
         "Valid influences of a vertex do not sum to 1.",
-        threshold="|sum − 1| > 1e-5 (at least 2e-7 per component; normalized integers: half a quantum each)",
-        limit=EXACT,
+        threshold="|sum − 1| > 2e-7 per weight, summed in float32 (the glTF-Validator's test); "
+        "normalized integers and Draco-quantised weights: half a quantum each",
+        limit=2e-7,
     ),
     _r(
         "SK504",
@@ -569,6 +576,16 @@ RULES: tuple[Rule, ...] = (
         "{n} vertices use more than 4 influences ({sets} sets)",
         None,
         "Vertices use JOINTS_1/WEIGHTS_1 (several engines keep only the first 4 influences).",
+    ),
+    _r(
+        "SK506",
+        "joints-used-zero-weight",
+        "info",
+        "{n} use{s} a non-zero joint index with zero weight (first: vertex {vertex}, component "
+        "{comp}, joint {value})",
+        "ACCESSOR_JOINTS_USED_ZERO_WEIGHT",
+        "A JOINTS_n component is non-zero where its weight is 0 (harmless: a zero weight adds nothing; the "
+        "validator warns on every such component, skelcli counts them once per primitive).",
     ),
     # -- animations
     _r(
@@ -664,6 +681,16 @@ RULES: tuple[Rule, ...] = (
         "and the normalised rotation sweeps a large arc between the keys, in every conforming engine.",
         threshold="dot < −1e-4",
         limit=FRAME,
+    ),
+    _r(
+        "SK611",
+        "animation-sampler-bytestride",
+        "error",
+        "animation {anim} sampler {sampler} {which} accessor {acc}: bufferView {view} defines "
+        "byteStride {stride}{more}",
+        "ANIMATION_SAMPLER_ACCESSOR_WITH_BYTESTRIDE",
+        "An animation sampler's input or output accessor lies in a bufferView with a byteStride (the spec "
+        "forbids it; one finding per bufferView, with the count of other sampler accessors in it).",
     ),
     # -- humanoid (VRM 1.0 humanoid.md / tpose.md; run on files with a VRMC_vrm, VRM or VRMC_vrm_animation
     #    map, and on any rig with `check --humanoid` or `--map`)
@@ -773,7 +800,7 @@ RULES: tuple[Rule, ...] = (
         "SK721",
         "humanoid-not-grounded",
         "warning",
-        "the lowest foot joint ({bone}) is at Y = {y:.3g} ({frac:.2g} of the body height)",
+        "the lowest foot joint ({bone}) is at Y = {y:.3g} ({frac:.2g} of the body height){more}",
         None,
         "tpose.md: the avatar stands on Y = 0; the lowest foot/toe joint (above the sole) is judged at 10 % of the "
         "body height (hips→head chain plus the mean leg length).",

@@ -71,7 +71,7 @@ def test_text_format_and_paths(assets):
         if "SK000" in ln
     )
     assert f"{assets / 'legacy' / 'c_error.gltf'}:/skins/0/joints: SK306 error" in out
-    assert lines[-1] == "Checked 4 files: 2 errors, 1 warning, 0 infos."
+    assert lines[-1] == "Checked 4 files: 2 errors, 1 warning, 2 infos."  # SK205's SK402/SK403
     assert "\x1b[" not in out  # no colour off a terminal
     assert run(assets / "a_clean.gltf")[1] == "All checks passed (1 file).\n"
 
@@ -96,7 +96,7 @@ def test_json_format(assets):
     code, out = run(assets, "--format", "json")
     doc = json.loads(out)
     assert set(doc) == {"files", "summary"}
-    assert doc["summary"] == {"files": 4, "errors": 2, "warnings": 1, "infos": 0}
+    assert doc["summary"] == {"files": 4, "errors": 2, "warnings": 1, "infos": 2}
     for f in doc["files"]:
         assert set(f) == {"file", "findings"}
         for x in f["findings"]:
@@ -118,7 +118,7 @@ def test_json_format(assets):
 def test_github_format(assets):
     code, out = run(assets, "--format", "github")
     lines = out.splitlines()
-    assert len(lines) == 3
+    assert len(lines) == 5  # 2 errors, 1 warning, 2 notices
     assert all(
         ln.startswith(("::error file=", "::warning file=", "::notice file=")) for ln in lines
     )
@@ -254,7 +254,7 @@ def test_config_pyproject(assets, tmp_path):
     found = {f["file"].rsplit("/", 1)[-1]: [x["code"] for x in f["findings"]] for f in doc["files"]}
     assert found == {
         "a_clean.gltf": [],
-        "b_warn.gltf": ["SK205"],
+        "b_warn.gltf": ["SK205", "SK403", "SK402"],
         "c_error.gltf": [],
         "d_broken.glb": [],
     }
@@ -533,7 +533,7 @@ def test_config_file_option_and_output_protection(assets, tmp_path):
     cfg = tmp_path / "lint.toml"
     cfg.write_text('[tool.skelcli]\nignore = ["SK2"]\n')
     code, out = run(assets / "b_warn.gltf", "--config", cfg, "--fail-on", "warning")
-    assert code == 0 and "All checks passed" in out
+    assert code == 0 and "0 errors, 0 warnings, 2 infos" in out
     code, out = run(assets / "b_warn.gltf", "--config", tmp_path / "nope.toml")
     assert code == 2 and "nope.toml" in out
     code, out = run(assets / "b_warn.gltf", "-o", assets / "b_warn.gltf")

@@ -162,7 +162,7 @@ REAL = {  # the findings each clean-or-known real model gives, and why
     "03_skinned_cylinder": "SK305",  # README: rest pose != bind pose
     "Animation_Skin_08": "SK305",  # README: rest pose != bind pose
     "Animation_SkinType_01": "SK305",
-    "Animation_Skin_07": "SK305",
+    "Animation_Skin_07": "SK305 SK506",
     "Animation_Skin_09": "SK305",
     "Animation_Skin_11": "SK305",  # Asset Generator rigs are posed away from their bind pose at rest
     "Animation_Skin_02": "SK305 SK401 SK402 SK403",  # README: ignored mesh-node + parent rotations
@@ -170,8 +170,8 @@ REAL = {  # the findings each clean-or-known real model gives, and why
     "Fox": "SK315 SK403",  # b_Root_00 sits on _rootJoint; skinned node under 'root'
     "RiggedFigure": "SK402 SK403",
     "RiggedSimple": "SK313 SK402 SK403",  # mesh under a matrix root
-    "SimpleSkin": "SK313 SK315",
-    "assimp_simple_skin": "SK305 SK313 SK315",  # unnamed, coincident joints
+    "SimpleSkin": "SK313 SK315 SK506",  # SK506: joint 1 listed with weight 0
+    "assimp_simple_skin": "SK305 SK313 SK315 SK506",  # unnamed, coincident joints
     "assimp_quad_skin": "SK203 SK401 SK403 SK505",  # scale 100 Armature, 12 influences
 }
 
@@ -329,19 +329,97 @@ def test_planted_binary_defect_in_fox(tmp_path, code):
     assert got - {code} <= {"SK315", "SK403", "SK503", "SK305"}, got
 
 
-def test_ignored_mesh_transforms_are_loud_only_when_the_mesh_is_off_its_skeleton(tmp_path):
-    """SK401/SK402 (transforms skinning ignores): info while the skin binds on its skeleton at
-    rest (Blender's armature-object transform, as on the Godot player), a warning when the bind
-    pose differs from the rest pose as well (SK305): then the ignored transform likely placed it."""
-    quiet = {f.code: f for f in lint_file(str(LINT / "SK402.gltf"))}
-    assert quiet["SK402"].severity == "info" and "SK305" not in quiet
-    doc = json.loads((LINT / "SK402.gltf").read_text())
-    root = next(n for n in doc["nodes"] if n.get("name") == "root")
-    root["translation"] = [
-        t + d for t, d in zip(root.get("translation", [0.0, 0.0, 0.0]), (0.0, 0.5, 0.0))
-    ]
-    p = tmp_path / "loud.gltf"
-    p.write_text(json.dumps(doc))
-    loud = {f.code: f for f in lint_file(str(p))}
-    assert "SK305" in loud and loud["SK402"].severity == "warning"
-    assert loud["SK402"].message.endswith("the bind pose differs from the rest pose too (SK305)")
+def _lint_rig(tmp_path, name: str, mutate) -> dict[str, list]:
+    """fixtures/lint's clean rig, mutated (``mutate(rig, build module)``), linted: code -> findings."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("lint_build", LINT / "build.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    r = mod.Rig()
+    mutate(r, mod)
+    p = tmp_path / f"{name}.gltf"
+    p.write_text(json.dumps(r.finish()))
+    out: dict[str, list] = {}
+    for f in lint_file(str(p)):
+        out.setdefault(f.code, []).append(f)
+    return out
+
+
+def test_ignored_mesh_transforms_are_loud_only_when_they_explain_the_mismatch(tmp_path):
+    """SK401/SK402 (transforms skinning ignores). The rig (joints at y = 0, 1, 2; the mesh's
+    three vertices weighted to all of them) under a 'holder' translated by (0, 0, 1):
+    - IBMs bound on the rest pose: no SK305, SK402 info;
+    - IBMs bound 1 unit off along -z (IBM = world⁻¹ · T(0, 0, 1)⁻¹): SK305 (every vertex 1 unit
+      off as the spec skins it), and the holder's ignored T(0, 0, 1) put back brings them to 0:
+      SK402 a warning, its message giving both numbers;
+    - a 1-unit bind offset along -y instead: SK305, but the holder's transform does not
+      explain it (applying it gives √2 = 1.41 units): SK402 stays info."""
+    holder = lambda r, m: m.insert_above(r, 0, name="holder", translation=[0.0, 0.0, 1.0])  # noqa: E731
+
+    def offset(t):
+        def mutate(r, m):
+            holder(r, m)
+            shift = np.eye(4)
+            shift[:3, 3] = t
+            r.ibm_override = lambda ibm: (ibm @ np.linalg.inv(shift), {})
+
+        return mutate
+
+    quiet = _lint_rig(tmp_path, "quiet", holder)
+    assert "SK305" not in quiet and quiet["SK402"][0].severity == "info"
+    loud = _lint_rig(tmp_path, "loud", offset([0.0, 0.0, 1.0]))
+    assert "SK305" in loud and [f.severity for f in loud["SK402"]] == ["warning"]
+    msg = loud["SK402"][0].message
+    assert "1 units off its bind pose as the spec skins it, 0 with" in msg, msg
+    assert "SK305" not in msg  # no finding is cited: the report may not hold it
+    other = _lint_rig(tmp_path, "other", offset([0.0, -1.0, 0.0]))
+    assert "SK305" in other and other["SK402"][0].severity == "info"
+
+
+def test_skinned_nodes_under_one_ancestor_are_one_sk402(tmp_path):
+    """Three skinned nodes under one transformed node: one SK402 at the first, naming the others
+    (the validator's NODE_SKINNED_MESH_PARENT_TRANSFORMS is per node; the fix is the ancestor's)."""
+
+    def mutate(r, m):
+        h = m.insert_above(r, 0, name="holder", translation=[0.0, 0.0, 1.0])
+        for k in (1, 2):
+            n = m.add_node(r, name=f"body{k}", mesh=0, skin=0)
+            r.json["nodes"][h]["children"].append(n)
+
+    got = _lint_rig(tmp_path, "three", mutate)
+    assert len(got["SK402"]) == 1 and len(got["SK403"]) == 3
+    f = got["SK402"][0]
+    assert f.pointer == "/nodes/0"
+    assert "(as 2 more skinned nodes: node 5 'body1', node 6 'body2')" in f.message
+
+
+def test_mirrored_prop_is_info_mirrored_skeleton_a_warning(tmp_path):
+    """SK205: a scale of (-1, -1, -1) on a node with no skin below it is valid and harmless
+    (info); the fixture's mirror above the skinned mesh is a warning, as on a joint."""
+    prop = _lint_rig(
+        tmp_path, "prop", lambda r, m: m.add_node(r, name="prop", scale=[-1.0, -1.0, -1.0])
+    )
+    (f,) = prop["SK205"]
+    assert f.severity == "info" and f.message.endswith("(no skin below it)")
+    assert f.message.startswith("node 4 'prop' local frame is mirrored (determinant -1)")
+    joint = _lint_rig(
+        tmp_path, "joint", lambda r, m: r.json["nodes"][3].update(scale=[-1.0, 1.0, 1.0])
+    )
+    assert [x.severity for x in joint["SK205"]] == ["warning"]
+    (g,) = (x for x in lint_file(str(LINT / "SK205.gltf")) if x.code == "SK205")
+    assert g.severity == "warning"
+
+
+def test_every_validator_code_exists():
+    """Each rule's glTF-Validator code is one of the validator's issue codes (its ISSUES.md,
+    copied with its source into tests/data)."""
+    text = (REPO / "tests" / "data" / "gltf_validator_codes.txt").read_text()
+    known = {ln.strip() for ln in text.splitlines() if ln.strip() and not ln.startswith("#")}
+    assert len(known) > 150
+    mapped = {r.gltf_validator for r in RULES if r.gltf_validator}
+    assert mapped <= known, mapped - known
+    assert {
+        "ANIMATION_SAMPLER_ACCESSOR_WITH_BYTESTRIDE",
+        "ACCESSOR_JOINTS_USED_ZERO_WEIGHT",
+    } <= mapped

@@ -486,7 +486,7 @@ def test_check_summary_plurals(tmp_path):
         == "Checked 1 file: 1 error, 0 warnings, 0 infos."
     )
     two = check(LINT / "SK103.gltf", LINT / "SK205.gltf")[1].splitlines()[-1]
-    assert two == "Checked 2 files: 2 errors, 1 warning, 0 infos."
+    assert two == "Checked 2 files: 2 errors, 1 warning, 2 infos."
 
 
 def test_plural_helper():

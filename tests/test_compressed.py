@@ -79,7 +79,15 @@ def test_compressed_reads_as_its_decoded_twin(packed, twin):
                     rtol=1e-9,
                     atol=1e-9 * max(1.0, np.abs(wb).max()),
                 )
-    assert findings(packed) == findings(twin)
+    if ".draco." in packed.name:  # the twin's weights are Draco's, now plain floats: their
+        # sums are off by up to the quantisation step, which only the Draco file explains
+        drop = lambda fs: [f for f in fs if f[0] != "SK503"]  # noqa: E731
+        assert drop(findings(packed)) == drop(findings(twin))
+        assert {f[1] for f in findings(packed) if f[0] == "SK503"} <= {
+            f[1] for f in findings(twin) if f[0] == "SK503"
+        }
+    else:
+        assert findings(packed) == findings(twin)
 
 
 @pytest.mark.parametrize("path", _draco(ALL), ids=lambda p: p.name)
@@ -255,7 +263,9 @@ def test_quantized_files_say_what_their_originals_say(name):
     nodes): not a bind-pose mismatch (SK305) nor a scaled frame (SK203)."""
     orig = FIXTURES / "models" / name / f"{name}.gltf"
     packed = MODELS / f"{name}.quantize.glb"
-    assert {f.code for f in lint_file(str(packed))} == {f.code for f in lint_file(str(orig))}
+    # SK506 aside: quantize writes joint 0 where a weight is 0 (SimpleSkin's zero-weight joint 1)
+    codes = lambda p: {f.code for f in lint_file(str(p))} - {"SK506"}  # noqa: E731
+    assert codes(packed) == codes(orig)
     a, b = skelcli.load(orig), skelcli.load(packed)
     for sa, sb in zip(a.skeletons(), b.skeletons()):  # the rig itself is untouched
         np.testing.assert_allclose(

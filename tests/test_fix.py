@@ -204,6 +204,7 @@ PLAIN = {  # code: pointers the repair may change in the JSON
     "SK601": set(),
     "SK608": set(),
     "SK503": set(),
+    "SK611": {"/bufferViews/0/byteStride"},  # the view already lies tight: only the member goes
 }
 
 
@@ -550,7 +551,7 @@ def _node_ptrs(out: Path) -> set[str]:
 def test_rules_mark_fixable():
     code, text = run("rules")
     lines = {line.split()[0]: line for line in text.splitlines()}
-    for c in ("SK206", "SK305", "SK308", "SK503", "SK601", "SK608", "SK610"):
+    for c in ("SK206", "SK305", "SK308", "SK503", "SK601", "SK608", "SK610", "SK611"):
         assert "  fix  " in lines[c]
     assert "  fix  " not in lines["SK304"]
     code, text = run("rules", "--format", "json")
@@ -562,6 +563,7 @@ def test_rules_mark_fixable():
         "SK601",
         "SK608",
         "SK610",
+        "SK611",
     }
 
 
@@ -648,8 +650,8 @@ def test_duplicate_joint_removed_and_indices_renumbered(tmp_path, container):
     assert not codes(out, "SK308")
     others = lambda p: sorted(f.code for f in lint_file(str(p)) if f.code != "SK308")  # noqa: E731
     assert (
-        others(out) == others(src) == ["SK305"]
-    )  # the rig's tip is bound unrotated: each joint skins apart
+        others(out) == others(src) == ["SK305", "SK506"]
+    )  # the rig's tip is bound unrotated: each joint skins apart; joint 2 at weight 0 (SK506)
     doc = json.loads(json_text(out))
     assert doc["skins"][0]["joints"] == [1, 2, 3]
     ibm_acc = doc["skins"][0]["inverseBindMatrices"]
@@ -766,3 +768,92 @@ def test_compressed_keys_are_refused_not_rewritten(tmp_path):
     )
     assert lines[-1].endswith("nothing fixed.")
     assert not (tmp_path / "out.glb").exists()
+
+
+# ------------------------------------------------------------------ SK611 on an interleaved view
+def _interleaved(tmp_path, shared: bool) -> tuple[Path, dict, bytes, np.ndarray, np.ndarray]:
+    """The gltfgen rig with its STEP sampler's key times and translations interleaved in one
+    view of stride 16 (a time, then a VEC3); ``shared``: a mesh attribute in that view too."""
+    from gltfgen import write_gltf
+
+    doc, _ = rig(4)
+    times = np.array([0.0, 0.5, 1.0], dtype="<f4")
+    moves = np.array([[0.0, 1.0, 0.0], [0.0, 1.5, 0.0], [0.0, 1.0, 0.0]], dtype="<f4")
+    inter = np.zeros((3, 4), dtype="<f4")
+    inter[:, 0], inter[:, 1:] = times, moves
+    raw = base64.b64decode(doc["buffers"][0]["uri"].split(",", 1)[1])
+    raw += b"\0" * (-len(raw) % 4)
+    off = len(raw)
+    raw += inter.tobytes()
+    doc["bufferViews"].append({"buffer": 0, "byteOffset": off, "byteLength": 48, "byteStride": 16})
+    v = len(doc["bufferViews"]) - 1
+    doc["accessors"] += [
+        {
+            "bufferView": v,
+            "componentType": 5126,
+            "count": 3,
+            "type": "SCALAR",
+            "min": [0],
+            "max": [1],
+        },
+        {"bufferView": v, "byteOffset": 4, "componentType": 5126, "count": 3, "type": "VEC3"},
+    ]
+    ti, mi = len(doc["accessors"]) - 2, len(doc["accessors"]) - 1
+    doc["animations"][0]["samplers"][1] = {"input": ti, "output": mi, "interpolation": "STEP"}
+    if shared:  # the translations are also a mesh's positions: that use keeps the strided view
+        doc["meshes"] = [{"primitives": [{"attributes": {"POSITION": mi}}]}]
+        doc["accessors"][mi].update(min=[0.0, 1.0, 0.0], max=[0.0, 1.5, 0.0])
+        doc["nodes"].append({"name": "prop", "mesh": 0})
+        doc["scenes"][0]["nodes"].append(len(doc["nodes"]) - 1)
+    doc["buffers"][0] = {"byteLength": len(raw), "uri": data_uri(raw)}
+    return write_gltf(tmp_path / "interleaved.gltf", doc), doc, raw, times, moves
+
+
+def _floats(doc: dict, data: bytes, acc: int, n: int) -> np.ndarray:
+    a = doc["accessors"][acc]
+    start = doc["bufferViews"][a["bufferView"]].get("byteOffset", 0) + a.get("byteOffset", 0)
+    return np.frombuffer(data, "<f4", n, start)
+
+
+@pytest.mark.parametrize("shared", [False, True], ids=["in-place", "copied"])
+def test_sampler_accessors_repacked_out_of_an_interleaved_view(tmp_path, shared):
+    """Only samplers use the view: it is rewritten tight in place (no new view, nothing unused);
+    a mesh uses it too: the sampler accessors get tight copies appended, the mesh keeps it."""
+    src, doc, raw, times, moves = _interleaved(tmp_path, shared)
+    found = codes(src, "SK611")
+    assert len(found) == 1 and "(and 1 more sampler accessor in it)" in found[0].message
+    out = fix(src, "--select", "SK611")
+    assert not codes(out, "SK611")
+    new = json.loads(out.read_text())
+    data = base64.b64decode(new["buffers"][0]["uri"].split(",", 1)[1])
+    ti, mi = len(doc["accessors"]) - 2, len(doc["accessors"]) - 1
+    v = doc["accessors"][ti]["bufferView"]
+    np.testing.assert_array_equal(_floats(new, data, ti, 3), times)
+    if not shared:  # (shared: the mesh's accessor stays strided)
+        np.testing.assert_array_equal(_floats(new, data, mi, 9).reshape(3, 3), moves)
+    if shared:
+        assert new["bufferViews"][v] == doc["bufferViews"][v]  # the mesh keeps its view
+        assert new["accessors"][ti]["bufferView"] == v + 1  # only samplers read it: moved
+        assert new["accessors"][mi] == doc["accessors"][mi]  # the mesh's: kept, samplers copy it
+        copy = new["animations"][0]["samplers"][1]["output"]
+        assert copy == len(doc["accessors"]) and new["accessors"][copy]["bufferView"] == v + 2
+        np.testing.assert_array_equal(_floats(new, data, copy, 9).reshape(3, 3), moves)
+        assert data[: len(raw)] == raw  # every old byte kept, the tight copies appended
+    else:
+        assert len(new["bufferViews"]) == len(doc["bufferViews"])
+        assert new["bufferViews"][v] == {
+            "buffer": 0,
+            "byteOffset": 48 * 0 + doc["bufferViews"][v]["byteOffset"],
+            "byteLength": 48,
+        }
+        assert new["accessors"][mi]["byteOffset"] == 12  # after the 3 times
+        start = doc["bufferViews"][v]["byteOffset"]
+        assert data[:start] == raw[:start] and len(data) == len(raw)  # only the view's bytes
+        assert_untouched(
+            src, out, {"SK611"}, changed={f"/bufferViews/{v}", f"/accessors/{mi}/byteOffset"}
+        )
+    assert_fk_equal(fk_all(out), fk_all(src))
+    code = "ANIMATION_SAMPLER_ACCESSOR_WITH_BYTESTRIDE"
+    assert (code, 0, "/animations/0/samplers/1/input") in validator_issues(src)
+    assert_validator_nothing_new(src, out)
+    assert not {m for m in validator_issues(out) if m[0] == code}

@@ -91,7 +91,8 @@ PINS = {
     ),
     "SK401": lambda r, v: _set(r.json["nodes"][0], "translation", [v, 0.0, 0.0]),
     "SK402": lambda r, v: B.insert_above(r, 0, name="holder", translation=[0.0, 0.0, v]),
-    "SK503": lambda r, v: r.weights.__setitem__(2, [0.5, 0.25, 0.25 + v, 0.0]),
+    # per weight summed (float32 sum, the validator's test): three weights, three times v
+    "SK503": lambda r, v: r.weights.__setitem__(2, [0.5, 0.25, 0.25 + 3 * v, 0.0]),
     "SK601": lambda r, v: setattr(r, "anim_rot", [B.qz(0), [0.0, 0.0, 0.0, 1.0 + v], B.qz(40)]),
     "SK608": lambda r, v: setattr(r, "anim_rot", [B.qz(0), flip_quat(v), B.qz(40)]),
     "SK610": lambda r, v: B.anim(

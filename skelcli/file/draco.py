@@ -88,3 +88,30 @@ def _decode(doc: Document, view: int, ptr: str):
         raise AssetError(
             f"{EXT}: cannot decode bufferView {view}: {type(e).__name__}: {e}", ptr
         ) from None
+
+
+def grid_step(values: np.ndarray) -> float:
+    """The quantisation step of Draco-decoded values (0.0: not on a grid).
+
+    Draco's quantizer maps each component from its minimum over the data to integers
+    0 .. 2^bits - 1, one range (the largest component span) for all components; the minima and
+    that range are the data's own, so the step range / (2^bits - 1) follows from the decoded
+    values: the fewest bits whose grid holds every value (within float32 rounding). The bits
+    are in the bitstream only after the entropy-coded values, which DracoPy does not expose."""
+    v = np.asarray(values, dtype=np.float64)
+    if v.ndim != 2 or not len(v) or not np.isfinite(v).all():
+        return 0.0
+    lo = v.min(axis=0)
+    span = float((v.max(axis=0) - lo).max())
+    if span <= 0.0:
+        return 0.0
+    eps = 4.0 * float(np.finfo(np.float32).eps) * max(1.0, float(np.abs(v).max()))
+    q = v - lo
+    for bits in range(1, 31):
+        step = span / (2**bits - 1)
+        if step <= eps:
+            return 0.0  # finer than float32 holds: no grid to speak of
+        k = q / step
+        if float(np.abs(k - np.round(k)).max()) * step <= max(0.01 * step, eps):
+            return step
+    return 0.0

@@ -346,8 +346,38 @@ def _check_rotations(
                 e[:4], e[6] = [float(dots[k]), a, s, k], t
 
 
+def check_strides(ctx: Ctx) -> None:
+    """SK611: sampler accessors in a bufferView with a byteStride, once per bufferView (the
+    view is what to fix), at its first sampler reference, with the count of the others."""
+    views: dict[int, list] = {}  # bufferView -> [(pointer, anim, sampler, which, accessor)]
+    for clip in ctx.reader.clips:
+        for s, refs in enumerate(clip.sampler_refs):
+            for which, acc in zip(("input", "output"), refs[:2]):
+                info = ctx.accessor(acc)
+                if info is None or info.view is None:
+                    continue
+                if "byteStride" in ctx.item("bufferViews", info.view):
+                    ptr = f"/animations/{clip.index}/samplers/{s}/{which}"
+                    views.setdefault(info.view, []).append((ptr, clip.index, s, which, acc))
+    for view, refs in views.items():
+        ptr, a, s, which, acc = refs[0]
+        n = len(refs) - 1
+        ctx.add(
+            "SK611",
+            ptr,
+            anim=a,
+            sampler=s,
+            which=which,
+            acc=acc,
+            view=view,
+            stride=ctx.item("bufferViews", view).get("byteStride"),
+            more=f" (and {plural(n, 'more sampler accessor')} in it)" if n else "",
+        )
+
+
 FAMILIES = (
     ("animation-inputs", check_inputs),
+    ("animation-strides", check_strides),
     ("animation-channels", check_channels),
     ("animation-pointers", check_pointers),
 )

@@ -65,9 +65,8 @@ class Ctx:
         self.opts = opts
         self.findings: list[Finding] = []
         self.geometry = None  # magnitude.geometry(ctx): finding sizes, made when a sized rule fires
-        self.bind_mismatch: set[int] = (
-            set()
-        )  # skins SK305 found (the skin family runs before meshes)
+        # skins whose SK305 was reported -> what it measured (the skin family runs before meshes)
+        self.bind_mismatch: dict = {}
         # The reader's view, bound once: the families call these hundreds of times per file.
         r = self.reader
         self.arr, self.item, self.count, self.ref = r.array, r.item, r.count, r.ref

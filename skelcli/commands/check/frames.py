@@ -83,6 +83,7 @@ def check_local(ctx: Ctx) -> None:
     flagged = (
         bad_row | sheared | bad_q | scaled | mirrored | nonuni
     )  # non-finite values: the reader's SK201
+    skeletal = _skeletal(ctx) if mirrored.any() else set()
     for i in np.flatnonzero(flagged).tolist():
         label, p = ctx.label(i), f"/nodes/{i}"
         if bad_row[i]:
@@ -95,10 +96,41 @@ def check_local(ctx: Ctx) -> None:
         if scaled[i]:
             ctx.add("SK203", f"{p}/{key}", node=label, scale=_fmt(norms[i]))
         if mirrored[i]:
-            ctx.add("SK205", f"{p}/{key}", node=label, det=float(det[i]))
+            _mirror(ctx, i in skeletal, f"{p}/{key}", label, float(det[i]))
         if nonuni[i]:
             disp, extent = _scale_size(ctx, i)
             ctx.add_sized("SK204", f"{p}/{key}", disp, extent, node=label, scale=_fmt(norms[i]))
+
+
+def _mirror(ctx: Ctx, skeletal: bool, ptr: str, label: str, det: float) -> None:
+    """SK205: a warning where the mirror reaches a skeleton (a joint, or a node above a joint or
+    a skinned mesh: skinning and animation retargeting see flipped frames); info on a prop,
+    which renders as its author saw it (the spec allows negative scales)."""
+    if skeletal:
+        ctx.add("SK205", ptr, node=label, det=det, why="")
+    else:
+        ctx.add("SK205", ptr, node=label, det=det, severity="info", why=" (no skin below it)")
+
+
+def _skeletal(ctx: Ctx) -> set[int]:
+    """Joints, humanoid bones (a VRM avatar's skeleton need not be skinned), skinned mesh nodes
+    and every ancestor of one."""
+    from ...model.humanoid.vrm import read_map
+
+    par = ctx.graph.parent.tolist()
+    seeds = set(ctx.joint_nodes)
+    own = read_map(ctx.json)
+    if own is not None:
+        seeds.update(n for n in own.bones.values() if isinstance(n, int))
+    for n, node in enumerate(ctx.arr("nodes")):
+        if isinstance(node, dict) and ctx.ref(node.get("skin"), "skins") is not None:
+            seeds.add(n)
+    out: set[int] = set()
+    for n in seeds:
+        while 0 <= n < len(par) and n not in out:
+            out.add(n)
+            n = par[n]
+    return out
 
 
 def _scale_size(ctx: Ctx, i: int) -> tuple[float, float]:

@@ -91,9 +91,8 @@ def check_humanoid(ctx: Ctx) -> None:
             bones=_bones(missing),
             why=" by the automatic map (the rig is not a complete VRM humanoid)",
         )
-    else:
-        for b in missing:
-            ctx.add("SK706", root, bones=_bones([b]), why="")
+    elif missing:  # one broken map, one finding: every missing bone named in it
+        ctx.add("SK706", root, bones=_bones(missing), why="")
     _scales(ctx, bones, pointers)
     _pose(
         ctx,
@@ -169,32 +168,9 @@ def _pose(ctx: Ctx, bones: dict[str, int], pointers: dict[str, str], avatar: str
     if height <= tpose.POSITION_EPS:
         return
     version = "0.x" if avatar == "VRM" else "1.0"
-    for m in tpose.measure_all(idx, world, version):
-        if m.name in TPOSE and avatar is not None:
-            code = TPOSE[m.name]
-            if m.value > ctx.limit(code):
-                length = _length(pos, m)
-                disp = 2.0 * length * math.sin(math.radians(m.value) / 2.0)
-                fields = {"angle": m.value}
-                if code == "SK720":
-                    fields["axis"] = "−Z (VRM 0.x)" if version == "0.x" else "+Z"
-                ctx.add_sized(code, pointers[m.bone], disp, height, bone=m.bone, **fields)
-        elif m.name == "ground-offset" and avatar is not None and abs(m.value) > ctx.limit("SK721"):
-            ctx.add_sized(
-                "SK721",
-                pointers[m.bone],
-                abs(m.value) * height,
-                height,
-                bone=m.bone,
-                y=m.value * height,
-            )
-        elif (
-            m.name == "mirror-side"
-            and m.value < -ctx.limit("SK731")
-            and (avatar is not None or ("leftToes" in pos and "rightToes" in pos))
-        ):
-            # the body's left needs a facing: the VRM version's, else where the toes point
-            ctx.add_sized("SK731", pointers[m.bone], -m.value * height, height, bone=m.bone)
+    found = _tpose_findings(ctx, idx, world, pos, height, version, avatar)
+    for f in _fold_rotation(ctx, idx, world, height, version, avatar, found):
+        ctx.add_sized(f[0], pointers[f[1]], f[2], height, bone=f[1], **f[3])
     for limb in LIMBS:
         r = _reach(pos, limb)
         if r is not None and abs(math.log(r[0] / r[1])) > math.log1p(ctx.limit("SK730")):
@@ -211,6 +187,89 @@ def _pose(ctx: Ctx, bones: dict[str, int], pointers: dict[str, str], avatar: str
                 ratio=r[k] / r[1 - k],
                 twin=r[2][1 - k],
             )
+
+
+Pending = tuple[str, str, float, dict]  # (code, bone, displacement, message fields)
+
+
+def _tpose_findings(ctx: Ctx, idx, world, pos, height, version, avatar) -> list[Pending]:
+    """The T-pose and mirror findings of one rest pose (SK720-SK725, SK731), not yet added."""
+    out: list[Pending] = []
+    for m in tpose.measure_all(idx, world, version):
+        if m.name in TPOSE and avatar is not None:
+            code = TPOSE[m.name]
+            if m.value > ctx.limit(code):
+                disp = 2.0 * _length(pos, m) * math.sin(math.radians(m.value) / 2.0)
+                fields = {"angle": m.value, "more": ""}
+                if code == "SK720":
+                    fields["axis"] = "−Z (VRM 0.x)" if version == "0.x" else "+Z"
+                out.append((code, m.bone, disp, fields))
+        elif m.name == "ground-offset" and avatar is not None and abs(m.value) > ctx.limit("SK721"):
+            out.append(
+                ("SK721", m.bone, abs(m.value) * height, {"y": m.value * height, "more": ""})
+            )
+        elif (
+            m.name == "mirror-side"
+            and m.value < -ctx.limit("SK731")
+            and (avatar is not None or ("leftToes" in pos and "rightToes" in pos))
+        ):
+            # the body's left needs a facing: the VRM version's, else where the toes point
+            out.append(("SK731", m.bone, -m.value * height, {}))
+    return out
+
+
+def _fold_rotation(ctx: Ctx, idx, world, height, version, avatar, found) -> list[Pending]:
+    """One root cause, said once: when turning the whole skeleton upright and to the expected
+    facing (one rotation, from hips→head and the thighs) clears two or more T-pose findings,
+    they are one finding — the torso's or the facing's, naming the rotation and what it explains."""
+    rot = _body_rotation(idx, world, version)
+    if rot is None or len(found) < 2:
+        return found
+    r4 = np.eye(4)
+    r4[:3, :3] = rot
+    pos = {b: (r4 @ world[k])[:3, 3] for b, k in idx.items()}
+    left = {
+        (f[0], f[1]) for f in _tpose_findings(ctx, idx, r4 @ world, pos, height, version, avatar)
+    }
+    explained = [f for f in found if f[0] != "SK731" and (f[0], f[1]) not in left]
+    if len(explained) < 2:
+        return found
+    angle = math.degrees(math.acos(max(-1.0, min(1.0, (np.trace(rot) - 1.0) / 2.0))))
+    order = {"SK723": 0, "SK720": 1}
+    root = min(explained, key=lambda f: (order.get(f[0], 2), -f[2]))
+    rest = [f for f in explained if f is not root]
+    counts: dict[str, int] = {}
+    for f in rest:
+        counts[f[0]] = counts.get(f[0], 0) + 1
+    what = ", ".join(f"{c} ×{n}" if n > 1 else c for c, n in sorted(counts.items()))
+    fields = dict(root[3])
+    fields["more"] = (
+        f"; the whole skeleton is turned {angle:.3g}° from upright and facing "
+        f"{'−Z' if version == '0.x' else '+Z'} (hips → head, across the thighs): that one rotation "
+        f"also explains {len(rest)} more T-pose finding{'s' if len(rest) > 1 else ''} ({what})"
+    )
+    return [(root[0], root[1], max(f[2] for f in explained), fields)] + [
+        f for f in found if f not in explained
+    ]
+
+
+def _body_rotation(idx, world, version) -> np.ndarray | None:
+    """The rotation taking the body's frame (up: hips→head; across: left→right thigh) to the
+    T-pose's (+Y up, facing ±Z); None when the bones do not span a frame."""
+    need = ("hips", "head", "leftUpperLeg", "rightUpperLeg")
+    if not all(b in idx for b in need):
+        return None
+    p = {b: world[idx[b], :3, 3] for b in need}
+    up, across = p["head"] - p["hips"], p["rightUpperLeg"] - p["leftUpperLeg"]
+    fwd = np.cross(up, across)
+    nu, nf = float(np.linalg.norm(up)), float(np.linalg.norm(fwd))
+    if nu <= tpose.POSITION_EPS or nf <= tpose.POSITION_EPS**2:
+        return None
+    u, f = up / nu, fwd / nf
+    measured = np.stack([np.cross(u, f), u, f])  # rows: side, up, forward
+    z = -1.0 if version == "0.x" else 1.0
+    target = np.array([[z, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, z]])  # side = up × forward
+    return target.T @ measured
 
 
 def _reach(pos: dict[str, np.ndarray], limb: tuple[str, ...]):

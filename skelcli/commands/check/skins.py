@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from ...errors import plural
@@ -274,7 +276,7 @@ def _check_bind_pose(ctx: Ctx, s, ptr, ibm, usable, joints) -> None:
             if rigid
             else "differs between joints: the mesh deforms at rest"
         )
-        ctx.bind_mismatch.add(s)
+        before = len(ctx.findings)
         ctx.add_sized(
             "SK305",
             ptr,
@@ -287,6 +289,30 @@ def _check_bind_pose(ctx: Ctx, s, ptr, ibm, usable, joints) -> None:
             angle=float(angle[worst]),
             kind=kind,
         )
+        if len(ctx.findings) > before:  # reported (not below the visibility floor)
+            ctx.bind_mismatch[s] = BindMismatch(ks, w @ ibk, ibm, ctx.findings[-1].severity)
+
+
+class BindMismatch(NamedTuple):
+    """A skin whose SK305 finding was reported: what SK401/SK402 weigh their transforms with."""
+
+    ks: list[int]  # joint indices measured
+    d: np.ndarray  # world(j)·IBM(j) at rest, scene space, per joint in ks
+    ibm: np.ndarray
+    severity: str
+
+
+def ignored_transform_gain(ctx: Ctx, s: int, applied: np.ndarray) -> tuple[float, float, float]:
+    """(mismatch as the spec skins it, mismatch with ``applied`` — the skinned node's ignored
+    global transform — put back, the skin's extent): the largest vertex distance from the bind
+    pose at rest, each in the bind space (scene, node parent, node) that fits it best."""
+    bm = ctx.bind_mismatch[s]
+    spaces = [inverse(ref) for ref in bind_spaces(ctx.reader, s)]
+
+    def best(d: np.ndarray) -> float:
+        return min(_bind_size(ctx, s, bm.ks, inv @ d, bm.ibm) for inv in spaces)
+
+    return best(bm.d), best(applied @ bm.d), geometry(ctx).extent(s)
 
 
 def _dequantization(ctx: Ctx, d: np.ndarray, size: float):
