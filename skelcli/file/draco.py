@@ -105,12 +105,13 @@ def grid_step(values: np.ndarray) -> float:
     span = float((v.max(axis=0) - lo).max())
     if span <= 0.0:
         return 0.0
-    eps = 4.0 * float(np.finfo(np.float32).eps) * max(1.0, float(np.abs(v).max()))
+    # float32 decoding rounds each value by half a unit in its last place; two units allowed
+    eps = 2.0 * float(np.finfo(np.float32).eps) * float(np.abs(v).max())
     q = v - lo
     for bits in range(1, 31):
         step = span / (2**bits - 1)
-        if step <= eps:
-            return 0.0  # finer than float32 holds: no grid to speak of
+        if eps > 0.25 * step:
+            return 0.0  # finer than float32 tells apart: any values would fit
         k = q / step
         if float(np.abs(k - np.round(k)).max()) * step <= max(0.01 * step, eps):
             return step

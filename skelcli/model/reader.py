@@ -51,12 +51,22 @@ HARMLESS_EXTENSIONS = frozenset(
         "KHR_xmp_json_ld",
         "EXT_lights_image_based",
         "EXT_mesh_gpu_instancing",
+        # VRM: the humanoid maps skelcli reads (they change no transform); spring bones and
+        # node constraints move nodes at runtime, after the stored rest pose and keys, which
+        # are read as written (fk shows the skeleton without that runtime layer)
+        "VRM",
+        "VRMC_vrm",
+        "VRMC_vrm_animation",
+        "VRMC_springBone",
+        "VRMC_springBone_extended_collider",
+        "VRMC_node_constraint",
     }
 )
 HARMLESS_PREFIXES = (
     "KHR_materials_",
     "KHR_texture_",
     "EXT_texture_",
+    "VRMC_materials_",
 )  # materials and textures only
 # What skelcli itself decodes (reported by `tree --json` / check JSON).
 DECODED_EXTENSIONS = frozenset(

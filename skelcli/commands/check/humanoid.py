@@ -225,18 +225,28 @@ def _fold_rotation(ctx: Ctx, idx, world, height, version, avatar, found) -> list
     rot = _body_rotation(idx, world, version)
     if rot is None or len(found) < 2:
         return found
-    r4 = np.eye(4)
-    r4[:3, :3] = rot
-    pos = {b: (r4 @ world[k])[:3, 3] for b, k in idx.items()}
-    left = {
-        (f[0], f[1]) for f in _tpose_findings(ctx, idx, r4 @ world, pos, height, version, avatar)
-    }
-    explained = [f for f in found if f[0] != "SK731" and (f[0], f[1]) not in left]
+    explained: list[Pending] = []
+    # about the world origin (an armature object turned) or about the hips (the root bone)
+    for pivot in (np.zeros(3), world[idx["hips"], :3, 3]):
+        r4 = np.eye(4)
+        r4[:3, :3], r4[:3, 3] = rot, pivot - rot @ pivot
+        turned = r4 @ world
+        pos = {b: turned[k, :3, 3] for b, k in idx.items()}
+        left = {
+            (f[0], f[1]) for f in _tpose_findings(ctx, idx, turned, pos, height, version, avatar)
+        }
+        these = [f for f in found if f[0] != "SK731" and (f[0], f[1]) not in left]
+        if len(these) > len(explained):
+            explained = these
     if len(explained) < 2:
         return found
     angle = math.degrees(math.acos(max(-1.0, min(1.0, (np.trace(rot) - 1.0) / 2.0))))
     order = {"SK723": 0, "SK720": 1}
-    root = min(explained, key=lambda f: (order.get(f[0], 2), -f[2]))
+    # the torso's lowest segment carries it (the rotation is the whole body's), else the facing
+    root = min(
+        explained,
+        key=lambda f: (order.get(f[0], 2), _TORSO.index(f[1]) if f[1] in _TORSO else 0, -f[2]),
+    )
     rest = [f for f in explained if f is not root]
     counts: dict[str, int] = {}
     for f in rest:
