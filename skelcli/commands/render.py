@@ -140,7 +140,8 @@ class _Boxes:
     """Axis-aligned boxes in a coarse grid, for overlap tests in O(1) per box."""
 
     def __init__(self, cell: float = 40.0):
-        self.cell, self.grid = cell, {}
+        self.cell = cell
+        self.grid: dict[tuple[int, int], list] = {}
 
     def _cells(self, b):
         c = self.cell
@@ -534,11 +535,6 @@ def bind_frames(asset, sk, rest_world: np.ndarray) -> np.ndarray:
     res = np.full((len(flat), 4, 4), np.nan)
     res[idx] = out
     return res
-
-
-def bind_positions(asset, sk, rest_world: np.ndarray) -> np.ndarray:
-    """(N, 3) bind-pose positions (see bind_frames)."""
-    return bind_frames(asset, sk, rest_world)[:, :3, 3]
 
 
 def bind_mismatch(bind: np.ndarray, rest: np.ndarray, tol: float = 1e-4) -> np.ndarray:

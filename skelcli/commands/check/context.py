@@ -64,7 +64,9 @@ class Ctx:
         self.json: dict = doc.json
         self.opts = opts
         self.findings: list[Finding] = []
-        self.geometry = None  # magnitude.geometry(ctx): finding sizes, made when a sized rule fires
+        self.geometry: object = (
+            None  # magnitude.geometry(ctx): finding sizes, made when a sized rule fires
+        )
         # skins whose SK305 was reported -> what it measured (the skin family runs before meshes)
         self.bind_mismatch: dict = {}
         # The reader's view, bound once: the families call these hundreds of times per file.
@@ -101,8 +103,12 @@ class Ctx:
         if given, else the rule's default."""
         if code in self.opts.thresholds:
             return self.opts.thresholds[code]
+        if self.opts.tolerance is not None:
+            return self.opts.tolerance
         lim = BY_CODE[code].limit
-        return self.opts.tolerance if self.opts.tolerance is not None else float(lim)
+        if lim is None:
+            raise ValueError(f"{code} has no noise threshold")
+        return float(lim)
 
     def add_sized(self, code: str, ptr: str, disp: float, extent: float, **fields) -> None:
         """A finding whose severity follows its size: not reported below FLOOR x extent (unless

@@ -139,7 +139,7 @@ def _more(n: int) -> str:
 def check_vertices(ctx: Ctx) -> None:
     skins = _mesh_skins(ctx)
     for m in range(ctx.count("meshes")):
-        for k, prim, attrs in _prims(ctx, m):
+        for k, _prim, attrs in _prims(ctx, m):
             _check_prim(ctx, f"/meshes/{m}/primitives/{k}/attributes", attrs, skins.get(m))
 
 
@@ -148,7 +148,7 @@ def _check_prim(ctx: Ctx, ap: str, attrs: dict, skin) -> None:
     if not sets:
         return
     js, ws = [], []
-    for n, j, w in sets:
+    for _, j, w in sets:
         jd, wd = ctx.read(j, as_float=False), ctx.read(w)
         if jd is None or wd is None:  # no bufferView: zeros, no data checks
             break
@@ -164,7 +164,7 @@ def _check_prim(ctx: Ctx, ap: str, attrs: dict, skin) -> None:
     if skin is not None:
         s, nj = skin
         oob = joints >= nj
-        for n, j, _ in sets:
+        for n, _, _ in sets:
             _first(
                 ctx,
                 "SK501",
@@ -176,7 +176,7 @@ def _check_prim(ctx: Ctx, ap: str, attrs: dict, skin) -> None:
             )
         valid &= ~oob
     dup = _duplicates(joints, live)
-    for n, j, _ in sets:
+    for n, _, _ in sets:
         _first(
             ctx,
             "SK502",
@@ -185,7 +185,7 @@ def _check_prim(ctx: Ctx, ap: str, attrs: dict, skin) -> None:
             joints[:, 4 * n : 4 * n + 4],
         )
     neg = weights < 0
-    for n, _, w in sets:
+    for n, _, _ in sets:
         _first(
             ctx,
             "SK504",
