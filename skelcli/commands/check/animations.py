@@ -347,17 +347,28 @@ def _check_rotations(
 def check_strides(ctx: Ctx) -> None:
     """SK611: sampler accessors in a bufferView with a byteStride, once per bufferView (the
     view is what to fix), at its first sampler reference, with the count of the others."""
+    strided = {
+        v
+        for v, bv in enumerate(ctx.arr("bufferViews"))
+        if isinstance(bv, dict) and "byteStride" in bv
+    }
+    if not strided:
+        return
     # bufferView -> [(pointer, anim, sampler, which, accessor)]
     views: dict[int, list[tuple[str, int, int, str, int]]] = {}
+    view_of: dict[int, int | None] = {}  # accessor -> its strided bufferView (samplers share keys)
     for clip in ctx.reader.clips:
         for s, refs in enumerate(clip.sampler_refs):
             for which, acc in zip(("input", "output"), refs[:2]):
-                info = ctx.accessor(acc)
-                if acc is None or info is None or info.view is None:
+                if acc is None:
                     continue
-                if "byteStride" in ctx.item("bufferViews", info.view):
+                if acc not in view_of:
+                    v = ctx.item("accessors", acc).get("bufferView")
+                    view_of[acc] = v if type(v) is int and v in strided else None
+                view = view_of[acc]
+                if view is not None:
                     ptr = f"/animations/{clip.index}/samplers/{s}/{which}"
-                    views.setdefault(info.view, []).append((ptr, clip.index, s, which, acc))
+                    views.setdefault(view, []).append((ptr, clip.index, s, which, acc))
     for view, found in views.items():
         ptr, a, s, which, acc = found[0]
         n = len(found) - 1

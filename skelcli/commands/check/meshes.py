@@ -88,7 +88,7 @@ def _loudness(ctx: Ctx, nodes: list[tuple[int, int]]) -> dict:
     for n, s in nodes:
         if s not in ctx.bind_mismatch:
             continue
-        spec, applied, extent = ignored_transform_gain(ctx, s, _global(ctx, n))
+        spec, applied, extent = ignored_transform_gain(ctx, s, n, _global(ctx, n))
         gain = spec - applied
         # the transform explains the mismatch: it removes most of it, and visibly
         explains = applied <= 0.5 * spec and gain > VISIBLE * extent
@@ -219,11 +219,9 @@ def float32_sums(
 ) -> tuple[np.ndarray, np.ndarray]:
     """(per-vertex sums of the valid weights, their tolerance), as the glTF-Validator tests
     them: summed in float32 one weight at a time, ``per`` (its 2e-7) allowed per weight summed."""
-    total = np.zeros(len(weights), dtype=np.float32)
-    for c in range(weights.shape[1]):
-        total = (total.astype(np.float64) + np.where(valid[:, c], weights[:, c], 0.0)).astype(
-            np.float32
-        )
+    live = np.where(valid, weights, 0.0).astype(np.float32)
+    # cumsum runs left to right in float32 (a reduction would sum pairwise)
+    total = np.cumsum(live, axis=1, dtype=np.float32)[:, -1] if live.shape[1] else live[:, 0]
     return total.astype(np.float64), per * (valid & (weights != 0)).sum(axis=1)
 
 
