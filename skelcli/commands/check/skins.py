@@ -291,8 +291,7 @@ def _check_bind_pose(ctx: Ctx, s, ptr, ibm, usable, joints) -> None:
             kind=kind,
         )
         if len(ctx.findings) > before:  # reported (not below the visibility floor)
-            spec = float(ctx.findings[-1].magnitude or 0.0) * geometry(ctx).extent(s)
-            ctx.bind_mismatch[s] = BindMismatch(ks, w @ ibk, ibm, spec, {})
+            ctx.bind_mismatch[s] = BindMismatch(ks, w @ ibk, ibm, {})
 
 
 class BindMismatch(NamedTuple):
@@ -301,24 +300,26 @@ class BindMismatch(NamedTuple):
     ks: list[int]  # joint indices measured
     d: np.ndarray  # world(j)·IBM(j) at rest, scene space, per joint in ks
     ibm: np.ndarray
-    spec: float  # the SK305 displacement: the mismatch as the spec skins the mesh
-    applied: dict[int, float]  # skinned node -> the mismatch with its ignored transform applied
+    # skinned node (-1: none) -> the mismatch with its ignored transform applied (-1: as the
+    # spec skins it), measured once
+    applied: dict[int, float]
 
 
 def ignored_transform_gain(
     ctx: Ctx, s: int, node: int, applied: np.ndarray
 ) -> tuple[float, float, float]:
-    """(mismatch as the spec skins it — SK305's, mismatch with ``applied`` — ``node``'s ignored
-    global transform — put back, the skin's extent): the largest vertex distance from the bind
-    pose at rest, the second in the bind space (scene, node parent, node) that fits it best."""
+    """(mismatch as the spec skins it, mismatch with ``applied`` — ``node``'s ignored global
+    transform — put back, the skin's extent): the largest vertex distance from the bind pose
+    at rest, each in the bind space (scene, node parent, node) that fits it best."""
     bm = ctx.bind_mismatch[s]
-    if node not in bm.applied:
-        d = applied @ bm.d
-        bm.applied[node] = min(
-            _bind_size(ctx, s, bm.ks, inverse(ref) @ d, bm.ibm)
-            for ref in bind_spaces(ctx.reader, s)
-        )
-    return bm.spec, bm.applied[node], geometry(ctx).extent(s)
+    for key, m in ((-1, np.eye(4)), (node, applied)):
+        if key not in bm.applied:
+            d = m @ bm.d
+            bm.applied[key] = min(
+                _bind_size(ctx, s, bm.ks, inverse(ref) @ d, bm.ibm)
+                for ref in bind_spaces(ctx.reader, s)
+            )
+    return bm.applied[-1], bm.applied[node], geometry(ctx).extent(s)
 
 
 def _dequantization(ctx: Ctx, d: np.ndarray, size: float):
