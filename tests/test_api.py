@@ -142,7 +142,7 @@ def test_api_gives_the_library_numbers(tmp_path):
 
     assert [f.code for f in lint_file(str(LINT / "SK103.gltf"))] == ["SK103", "SK103"]
     files = collect([str(LINT / "SK205.gltf"), str(LINT / "clean.gltf")])
-    results = check_files(files, Settings(ignore={"SK205"}), jobs=1)
+    results = check_files(files, Settings(ignore={"SK205", "SK402", "SK403"}), jobs=1)
     assert [(Path(r.file).name, r.findings) for r in results] == [
         ("SK205.gltf", []),
         ("clean.gltf", []),

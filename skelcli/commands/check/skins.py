@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from ...errors import plural
@@ -275,7 +277,7 @@ def _check_bind_pose(ctx: Ctx, s, ptr, ibm, usable, joints) -> None:
             if rigid
             else "differs between joints: the mesh deforms at rest"
         )
-        ctx.bind_mismatch.add(s)
+        before = len(ctx.findings)
         ctx.add_sized(
             "SK305",
             ptr,
@@ -288,6 +290,36 @@ def _check_bind_pose(ctx: Ctx, s, ptr, ibm, usable, joints) -> None:
             angle=float(angle[worst]),
             kind=kind,
         )
+        if len(ctx.findings) > before:  # reported (not below the visibility floor)
+            ctx.bind_mismatch[s] = BindMismatch(ks, w @ ibk, ibm, {})
+
+
+class BindMismatch(NamedTuple):
+    """A skin whose SK305 finding was reported: what SK401/SK402 weigh their transforms with."""
+
+    ks: list[int]  # joint indices measured
+    d: np.ndarray  # world(j)·IBM(j) at rest, scene space, per joint in ks
+    ibm: np.ndarray
+    # skinned node (-1: none) -> the mismatch with its ignored transform applied (-1: as the
+    # spec skins it), measured once
+    applied: dict[int, float]
+
+
+def ignored_transform_gain(
+    ctx: Ctx, s: int, node: int, applied: np.ndarray
+) -> tuple[float, float, float]:
+    """(mismatch as the spec skins it, mismatch with ``applied`` — ``node``'s ignored global
+    transform — put back, the skin's extent): the largest vertex distance from the bind pose
+    at rest, each in the bind space (scene, node parent, node) that fits it best."""
+    bm = ctx.bind_mismatch[s]
+    for key, m in ((-1, np.eye(4)), (node, applied)):
+        if key not in bm.applied:
+            d = m @ bm.d
+            bm.applied[key] = min(
+                _bind_size(ctx, s, bm.ks, inverse(ref) @ d, bm.ibm)
+                for ref in bind_spaces(ctx.reader, s)
+            )
+    return bm.applied[-1], bm.applied[node], geometry(ctx).extent(s)
 
 
 def _dequantization(ctx: Ctx, d: np.ndarray, size: float):
