@@ -17,10 +17,17 @@ CONVENTIONS = sorted(conventions())
 BODY = [b for b in BONE_NAMES if b != "jaw"]  # the hand-built rig has no jaw
 
 
-def test_all_seven_conventions_load():
-    assert CONVENTIONS == ["biped", "cc", "mixamo", "mmd", "rigify", "unity", "unreal"]
-    for conv in conventions().values():
-        assert conv.source and len(conv.bones) >= 50
+MOCAP = {"cmu", "cmu_max", "cmu_asf"}  # mocap skeletons: no finger chains, >= 26 bones
+
+
+def test_all_conventions_load():
+    assert CONVENTIONS == [
+        "biped", "cc", "cmu", "cmu_asf", "cmu_max", "mixamo", "mmd", "poser", "rigify", "rokoko",
+        "unity", "unreal",
+    ]  # fmt: skip
+    for name, conv in conventions().items():
+        named = {b for b in conv.bones.values() if b}
+        assert conv.source and len(named) >= (26 if name in MOCAP else 52), name
 
 
 @pytest.mark.parametrize("conv", CONVENTIONS)

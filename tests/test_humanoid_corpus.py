@@ -157,7 +157,8 @@ def test_auto_map_by_convention_names(conv):
     am = auto_map(names, parents, world, order)
     assert am.convention == conv
     named = [b for b in real if b in rev]
-    assert len(named) >= 45
+    # mocap namings (CMU's three, no finger chains) name the body and one finger joint a hand
+    assert len(named) >= (25 if conv.startswith("cmu") else 45)
     for bone in named:
         assert am.matches[bone].node == real[bone], bone
         assert am.matches[bone].method == f"name:{conv}"

@@ -34,6 +34,8 @@ from skelcli.model.rotations import (
 
 HERE = Path(__file__).parent / "retarget"
 CORPUS = Path(__file__).resolve().parents[2] / "shared" / "corpus" / "vrm"
+if not CORPUS.is_dir():  # the same two files are kept in fixtures/vrm (with their license)
+    CORPUS = Path(__file__).resolve().parents[1] / "fixtures" / "vrm"
 VRM = CORPUS / "VRMC_materials_mtoon_UV_Animation_Test.vrm"
 VRMA = CORPUS / "test.vrma"
 F32 = 2e-6  # float32 keys and three.js' float32 arithmetic, accumulated over ~10 bones

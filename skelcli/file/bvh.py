@@ -50,6 +50,7 @@ class Bvh:
     frame_time: float
     frames: np.ndarray  # (F, C), columns in file order
     end_sites: list[tuple[int, np.ndarray]] = field(default_factory=list)  # (joint, OFFSET)
+    lines: list[int] = field(default_factory=list)  # per joint, the line of its ROOT/JOINT
 
     def channel_starts(self) -> np.ndarray:
         """First frame column of each joint."""
@@ -226,6 +227,7 @@ def read_bvh(text: str, *, max_values: int = 50_000_000, max_joints: int = 10_00
     offsets: list[list[float]] = []
     channels: list[tuple[str, ...]] = []
     end_sites: list[tuple[int, np.ndarray]] = []
+    joint_lines: list[int] = []
     stack: list[int] = []  # open nodes: joint index, or -1 for an End Site
 
     def node(kind: str) -> None:
@@ -265,6 +267,7 @@ def read_bvh(text: str, *, max_values: int = 50_000_000, max_joints: int = 10_00
                 raise BvhError(f"bad or repeated channel {c!r}", lc)
             cs.append(_CANON[c.lower()])
         names.append(name)
+        joint_lines.append(name_line)
         parents.append(stack[-1] if stack else -1)
         offsets.append(off)
         channels.append(tuple(cs))
@@ -345,6 +348,7 @@ def read_bvh(text: str, *, max_values: int = 50_000_000, max_joints: int = 10_00
         frame_time,
         frames,
         end_sites,
+        joint_lines,
     )
 
 

@@ -183,6 +183,8 @@ class Document:
                 data += f.read() if regular else read_bounded(f, MAX_JSON_BYTES + 1)
                 if self.record is not None and regular:
                     self.record.digest = digest(data)
+                if self.path.suffix.lower() == ".bvh":
+                    return self._read_bvh(data)
                 if self.path.suffix.lower() == ".glb":
                     if len(data) < 4:
                         raise AssetError(
@@ -198,6 +200,22 @@ class Document:
         if len(data) > MAX_JSON_BYTES:
             raise AssetError("larger than the 1 GiB limit for glTF JSON")
         return parse_json(data)
+
+    def _read_bvh(self, data: bytes) -> Any:
+        """A BVH file as glTF (``bvh_gltf``): its nodes, rest pose and one animation."""
+        from .bvh import BvhError, read_bvh
+        from .bvh_gltf import bvh_document
+
+        if len(data) > MAX_JSON_BYTES:
+            raise AssetError("larger than the 1 GiB limit for a BVH file")
+        try:
+            bvh = read_bvh(data.decode("utf-8", errors="replace"))
+        except BvhError as e:
+            raise AssetError(f"not a valid BVH file: {e}") from None
+        doc, binary = bvh_document(bvh, self.path.stem)
+        if binary:
+            self.bin = memoryview(binary)
+        return doc
 
     def _read_glb(self, data: bytes) -> Any:
         if len(data) < 12:

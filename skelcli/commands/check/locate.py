@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import struct
 
 from ...file.jsonspans import walk
@@ -23,6 +24,26 @@ def offsets(text: str, wanted: set[str]) -> dict[str, tuple[int, int]]:
 
 Located = tuple[str, int, dict[str, tuple[int, int]]]
 
+_JOINT = re.compile(r"^[ \t]*(ROOT|JOINT)\b[^\n]*", re.IGNORECASE | re.MULTILINE)
+_MOTION = re.compile(r"^[ \t]*MOTION\b", re.IGNORECASE | re.MULTILINE)
+_NODE = re.compile(r"^/(?:nodes|skins/0/joints)/(\d+)")
+
+
+def bvh_offsets(text: str, wanted: set[str]) -> dict[str, tuple[int, int]]:
+    """Where the findings of a BVH file (read as glTF: ``file.bvh_gltf``) point in its text:
+    node ``i`` (and skin joint ``i``) at joint ``i``'s ROOT/JOINT line, the animation at MOTION;
+    the rest (the skin, accessors) has no place in a BVH and is left out."""
+    joints = [(m.start(), m.end()) for m in _JOINT.finditer(text)]
+    motion = _MOTION.search(text)
+    found = {}
+    for p in wanted:
+        m = _NODE.match(p)
+        if m and int(m.group(1)) < len(joints):
+            found[p] = joints[int(m.group(1))]
+        elif p.startswith("/animations") and motion is not None:
+            found[p] = (motion.start(), motion.end())
+    return found
+
 
 def _locate(path: str, pointers: set[str], glb_ok: bool = True) -> Located | None:
     """(JSON text, GLB size or 0 for a .gltf, {pointer: (start, end)}) of one file; None if
@@ -38,6 +59,9 @@ def _locate(path: str, pointers: set[str], glb_ok: bool = True) -> Located | Non
     if len(data) > MAX_BYTES:
         return None
     glb = len(data) >= 20 and data[:4] == b"glTF"
+    if path.lower().endswith(".bvh") and not glb:
+        text = data.decode("utf-8", errors="replace")
+        return text, 0, bvh_offsets(text, pointers)
     if glb:
         n = struct.unpack_from("<I", data, 12)[0]
         text = data[20 : 20 + n].decode("latin-1")

@@ -17,7 +17,7 @@ if TYPE_CHECKING:
 from ...rules import UNREADABLE
 from .formats import FileResult
 
-EXTENSIONS = (".gltf", ".glb", ".vrm", ".vrma")  # VRM avatars and clips are GLB
+EXTENSIONS = (".gltf", ".glb", ".vrm", ".vrma", ".bvh")  # VRM files are GLB; BVH: bvh_gltf
 MANY_FILES = 16  # from here on: one process per CPU by default, and a progress bar on a terminal
 FORKS = hasattr(os, "fork") and sys.platform != "darwin"  # --jobs forks children (parallel.py)
 

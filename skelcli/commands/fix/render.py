@@ -67,6 +67,11 @@ def run_fix(
     from ...output.atomic import atomic_output, same_file
     from .repairs import plan
 
+    if model.lower().endswith(".bvh"):
+        raise UsageError(
+            f"{model}: fix edits glTF files; a BVH file is read, not edited "
+            "(`skelcli export` writes BVH)"
+        )
     if recompute_ibm and rest_from_bind:
         raise UsageError("--recompute-ibm and --rest-from-bind are opposite repairs: pick one")
     if in_place and output:

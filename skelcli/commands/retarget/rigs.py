@@ -7,7 +7,6 @@ A rig is a node hierarchy (glTF nodes, or BVH joints) with rest world matrices a
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -41,7 +40,6 @@ class Rig:
     parent_of: dict[str, str | None]  # key -> parent key
     humanoid: bool = True
     asset: object = None
-    bvh: object = None
     missing: list[str] = field(default_factory=list)
 
     @property
@@ -101,15 +99,12 @@ def world_of(parents: np.ndarray, local: np.ndarray) -> np.ndarray:
 # ------------------------------------------------------------------ reading
 def open_rig(path: str, *, map_file: str | None, allow_outside: bool, role: str) -> Rig:
     """A source or target rig; ``role`` ("source"/"target") names it in errors."""
-    if Path(path).suffix.lower() == ".bvh":
-        if role == "target":
-            raise UsageError(
-                f"{path}: a BVH file cannot be a target (retarget onto a glTF, then "
-                "`skelcli export` it to BVH)"
-            )
-        rig = _bvh_rig(path)
-    else:
-        rig = _gltf_rig(path, allow_outside)
+    if Path(path).suffix.lower() == ".bvh" and role == "target":
+        raise UsageError(
+            f"{path}: a BVH file cannot be a target (retarget onto a glTF, then "
+            "`skelcli export` it to BVH)"
+        )
+    rig = _gltf_rig(path, allow_outside)
     if not np.all(np.isfinite(rig.rest_world)):  # (LAPACK's SVD may never return on NaN)
         raise AssetError("a rest world transform overflows or is not finite", "", path)
     _apply_map(rig, map_file)
@@ -142,44 +137,12 @@ def _gltf_rig(path: str, allow_outside: bool) -> Rig:
     world = world_of(parents, asset.rest.local) if n else np.zeros((0, 4, 4))
     own = read_map(asset.doc.json)
     kind = {"VRMC_vrm": "vrm1", "VRM": "vrm0", "VRMC_vrm_animation": "vrma"}.get(
-        own.source if own else "", "gltf"
+        own.source if own else "", "bvh" if Path(path).suffix.lower() == ".bvh" else "gltf"
     )
     h = humanoid(asset, auto=own is None)
     bones = {b: v.node for b, v in h.bones.items()} if h is not None else {}
     names = [str(x) for x in asset.graph.names]
     return Rig(path, kind, names, parents, world, bones, dict(PARENT), asset=asset)
-
-
-def _bvh_rig(path: str) -> Rig:
-    from ...file.bvh import BvhError, read_bvh
-    from ...model.humanoid.automap import auto_map
-
-    try:
-        size = os.path.getsize(path)
-        if size > 1 << 30:
-            raise AssetError(f"{size:,} bytes: too large for a BVH file", "", path)
-        with open(path, encoding="utf-8", errors="replace") as f:
-            bvh = read_bvh(f.read())
-    except OSError as e:
-        raise AssetError(f"cannot read: {e.strerror or e}", "", path) from None
-    except BvhError as e:
-        raise AssetError(f"not a BVH file: {e}", "", path) from None
-    n = len(bvh.names)
-    local = np.tile(np.eye(4), (n, 1, 1))
-    local[:, :3, 3] = bvh.offsets
-    world = world_of(bvh.parents, local)
-    found = auto_map(list(bvh.names), np.asarray(bvh.parents), world, list(range(n)))
-    bones = {b: m.node for b, m in found.matches.items()}
-    return Rig(
-        path,
-        "bvh",
-        list(bvh.names),
-        np.asarray(bvh.parents, int),
-        world,
-        bones,
-        dict(PARENT),
-        bvh=bvh,
-    )
 
 
 def _apply_map(rig: Rig, map_file: str | None) -> None:
@@ -263,8 +226,6 @@ def pair_free(source: Rig, target: Rig) -> None:
 # ------------------------------------------------------------------ clips
 def clips(rig: Rig, which: tuple[str, ...] = ()) -> list[SourceClip]:
     """The source clips asked for (every clip without ``which``)."""
-    if rig.bvh is not None:
-        return [_bvh_clip(rig)]
     asset = rig.asset
     all_clips = asset.clips
     if not all_clips:
@@ -287,26 +248,6 @@ def clips(rig: Rig, which: tuple[str, ...] = ()) -> list[SourceClip]:
         driven = sorted({rig.names[ch.node] for ch in c.channels})
         out.append(SourceClip(name, c.index, rot, trans, driven))
     return out
-
-
-def _bvh_clip(rig: Rig) -> SourceClip:
-    from ...model.bvh_motion import bvh_local
-
-    bvh = rig.bvh
-    rot, trans = bvh_local(bvh)
-    nf = rot.shape[0]
-    if nf == 0:
-        raise AssetError("the BVH file has no frames", "", rig.path)
-    times = np.arange(nf) * float(bvh.frame_time)
-    moving = {j for j, cs in enumerate(bvh.channels) if cs}
-    samplers = {k: Sampler(times, rot[:, n], "LINEAR") for k, n in rig.bones.items() if n in moving}
-    root = rig.bones.get(rig.root)
-    t = (
-        Sampler(times, trans[:, root], "LINEAR")
-        if root is not None and any(c.endswith("position") for c in bvh.channels[root])
-        else None
-    )
-    return SourceClip(Path(rig.path).stem, 0, samplers, t, [bvh.names[j] for j in sorted(moving)])
 
 
 def rest_trs(rig: Rig, node: int) -> tuple[np.ndarray, np.ndarray]:
