@@ -85,7 +85,7 @@ def retarget(
 
     from ..commands.retarget.write import write_retarget
 
-    write_retarget(
+    job = write_retarget(
         source,
         target,
         output,
@@ -98,3 +98,5 @@ def retarget(
         allow_outside=allow_outside,
         out=sys.stderr if output == "-" else sys.stdout,
     )
+    for line in job.notes:  # what the retarget pose corrected, one line each
+        click.echo(line, err=True)

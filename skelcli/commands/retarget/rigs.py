@@ -27,6 +27,9 @@ class SourceClip:
     rotation: dict[str, Sampler]
     translation: Sampler | None
     animated: list[str] = field(default_factory=list)  # names of every node the clip drives
+    times: np.ndarray = field(default_factory=lambda: np.zeros(0))  # every channel's keys
+    step: bool = False  # every channel STEP
+    node_times: dict[int, np.ndarray] = field(default_factory=dict)  # node -> its channels' keys
 
 
 @dataclass
@@ -246,7 +249,14 @@ def clips(rig: Rig, which: tuple[str, ...] = ()) -> list[SourceClip]:
                 trans = c.track(ch)
         name = c.name if c.name else (stem if len(all_clips) == 1 else f"{stem}-{c.index}")
         driven = sorted({rig.names[ch.node] for ch in c.channels})
-        out.append(SourceClip(name, c.index, rot, trans, driven))
+        tracks = [c.track(ch) for ch in c.channels]
+        keys = np.unique(np.concatenate([t.times for t in tracks])) if tracks else np.zeros(0)
+        step = bool(tracks) and all(t.interpolation == "STEP" for t in tracks)
+        per: dict[int, list[np.ndarray]] = {}
+        for ch, tr in zip(c.channels, tracks):
+            per.setdefault(ch.node, []).append(tr.times)
+        node_times = {n: np.unique(np.concatenate(v)) for n, v in per.items()}
+        out.append(SourceClip(name, c.index, rot, trans, driven, keys, step, node_times))
     return out
 
 

@@ -22,11 +22,10 @@ import numpy as np
 
 from ...errors import AssetError, UsageError
 from ...limits import MAX_MATRICES as MAX_KEYS
-from ...model.retarget import denormalize, fold_plan, fps_times, normalize
-from ...model.rotations import quat_identity, quat_mul
-from .rigs import Rig, SourceClip, clips, open_rig, pair_free
-
-FLIP = np.array([0.0, 1.0, 0.0, 0.0])  # 180° about +Y: VRM 0.x faces -Z, VRM 1.0 +Z
+from ...model.retarget import fold_plan, fps_times
+from ...model.rotations import quat_angle, quat_to_matrix
+from .prepare import Reference, reference
+from .rigs import Rig, SourceClip, clips, open_rig, pair_free, rest_trs
 
 
 @dataclass
@@ -49,6 +48,8 @@ class Result:
     folded: dict[str, list[str]] = field(
         default_factory=dict
     )  # target key -> source keys folded in
+    floor: dict = field(default_factory=dict)  # lowest foot heights (see _floor)
+    worlds: tuple = ()  # what the report measures: source worlds, target rotations
 
 
 @dataclass
@@ -57,6 +58,8 @@ class Retarget:
     target: Rig
     results: list[Result]
     scale: float
+    notes: list[str] = field(default_factory=list)  # one line per correction (stderr)
+    refs: tuple = ()  # (source, target) prepare.Reference
 
 
 def _float32_times(t: np.ndarray) -> np.ndarray:
@@ -75,74 +78,64 @@ def _continuous(q: np.ndarray) -> np.ndarray:
     return q
 
 
-def hips_ratio(source: Rig, target: Rig, scale: bool) -> float:
+def hips_ratio(source: Rig, target: Rig, ref_s: Reference, ref_t: Reference, scale: bool):
+    """(ratio, note): the target's hips height above its feet over the source's, in their
+    T-poses (a BVH root at its rest origin, a VRMA without hips translation: still a height);
+    without feet, the rest hips heights; 1 when neither is known (said in the note)."""
     if not scale:
-        return 1.0
-    hs = float(source.rest_world[source.bones[source.root], 1, 3])
-    ht = float(target.rest_world[target.bones[target.root], 1, 3])
-    if not (np.isfinite(hs) and abs(hs) > 1e-9 and np.isfinite(ht)):
-        raise UsageError(
-            f"{source.path}: the source's rest hips height is {hs:g}: the hips translation "
-            "cannot be scaled by it (use --no-hips-scale)"
-        )
-    return ht / hs
+        return 1.0, None
+    hs, ht = ref_s.hips_height, ref_t.hips_height
+    if hs and ht:
+        return ht / hs, None
+    try:
+        ys = float(source.rest_world[source.bones[source.root], 1, 3])
+        yt = float(target.rest_world[target.bones[target.root], 1, 3])
+    except KeyError:
+        ys = yt = 0.0
+    if abs(ys) > 1e-9 and np.isfinite(ys) and np.isfinite(yt) and yt / ys > 0:
+        return yt / ys, None
+    return 1.0, "hips height unknown (no feet mapped): hips translation not scaled"
+
+
+def _times(clip: SourceClip, fps: float | None) -> np.ndarray:
+    keyed = clip.times
+    if not len(keyed):
+        return keyed
+    if fps is None:
+        return _float32_times(keyed)
+    lo, hi = float(keyed[0]), float(keyed[-1])
+    if (hi - lo) * fps + 1 > MAX_KEYS:
+        raise UsageError(f"--fps {fps:g} over {hi - lo:g} s is more than {MAX_KEYS:,} keys")
+    return _float32_times(fps_times(lo, hi, fps))
 
 
 def retarget_clip(
-    source: Rig, target: Rig, clip: SourceClip, *, ratio: float, fps: float | None = None
+    source: Rig,
+    target: Rig,
+    clip: SourceClip,
+    *,
+    ratio: float,
+    fps: float | None = None,
+    refs: tuple[Reference, Reference] | None = None,
 ) -> Result:
-    flip = (source.kind == "vrm0") != (target.kind == "vrm0")
-    plan = fold_plan(list(source.bones), list(target.bones), target.parent_of)
+    from .transfer import (
+        frame_rotation,
+        source_rotations,
+        source_worlds,
+        target_rotations,
+    )
+
+    ref_s, ref_t = (
+        refs if refs is not None else (reference(source, "source"), reference(target, "target"))
+    )
     res = Result(clip.name, clip.index)
-    grid = None
-    if fps is not None:
-        keyed = [s.times for s in clip.rotation.values()] + (
-            [clip.translation.times] if clip.translation else []
+    t = _times(clip, fps)
+    if len(t) * max(len(source.names), len(target.names)) > MAX_KEYS:
+        raise UsageError(
+            f"{clip.name!r}: {len(t):,} keys x {len(target.names)} nodes is more than the limit "
+            f"of {MAX_KEYS:,} transforms"
         )
-        if keyed:
-            lo = min(float(t[0]) for t in keyed)
-            hi = max(float(t[-1]) for t in keyed)
-            if (hi - lo) * fps + 1 > MAX_KEYS:
-                raise UsageError(f"--fps {fps:g} over {hi - lo:g} s is more than {MAX_KEYS:,} keys")
-            grid = _float32_times(fps_times(lo, hi, fps))
-    for b in target.bones:
-        src = [s for s in plan.get(b, []) if s in clip.rotation]
-        if not src:
-            continue
-        samplers = [clip.rotation[s] for s in src]
-        t = (
-            grid
-            if grid is not None
-            else _float32_times(np.concatenate([s.times for s in samplers]))
-        )
-        n = quat_identity((len(t),))
-        for s, smp in zip(src, samplers):
-            q = smp.sample(t, rotation=True)
-            node = source.bones[s]
-            n = quat_mul(n, normalize(source.world_rot(node), source.parent_world_rot(s), q))
-        if flip:
-            n = quat_mul(quat_mul(FLIP, n), FLIP * np.array([-1, -1, -1, 1.0]))
-        node = target.bones[b]
-        q = denormalize(target.world_rot(node), target.parent_world_rot(b), n)
-        q = _continuous(q / np.linalg.norm(q, axis=-1, keepdims=True))
-        step = grid is None and all(smp.interpolation == "STEP" for smp in samplers)
-        res.tracks.append(Track(node, "rotation", t, q, "STEP" if step else "LINEAR"))
-        res.bones.append(b)
-        if src != [b]:
-            res.folded[b] = src
-    if clip.translation is not None and target.root in target.bones:
-        smp = clip.translation
-        t = grid if grid is not None else _float32_times(smp.times)
-        x = smp.sample(t)
-        ms = source.parent_world(source.bones[source.root])
-        world = x @ ms[:3, :3].T + ms[:3, 3]
-        if flip:
-            world = world * np.array([-1.0, 1.0, -1.0])
-        inv = np.linalg.inv(target.parent_world(target.bones[target.root]))
-        local = (world * ratio) @ inv[:3, :3].T + inv[:3, 3]
-        interp = "STEP" if grid is None and smp.interpolation == "STEP" else "LINEAR"
-        res.tracks.insert(0, Track(target.bones[target.root], "translation", t, local, interp))
-    if not res.tracks:
+    if not clip.rotation and clip.translation is None:
         drives = ", ".join(clip.animated[:8]) + (", …" if len(clip.animated) > 8 else "")
         raise AssetError(
             f"animation {clip.name!r} drives no mapped bone"
@@ -150,7 +143,86 @@ def retarget_clip(
             "",
             source.path,
         )
+    step = fps is None and clip.step
+    sw, scol = source_worlds(source, clip.index, t) if len(t) else (None, {})
+    r_s = source_rotations(source, sw, scol, clip, t)
+    local, _ = target_rotations(source, target, ref_s, ref_t, r_s, len(t))
+    key_of = {n: k for k, n in target.bones.items()}
+    plan = fold_plan(list(source.bones), list(target.bones), target.parent_of)
+    src_of = {target.bones[k]: source.bones[k] for k in source.bones if k in target.bones}
+    rest_local = {n: rest_trs(target, n)[1] for n in local}
+    for n in sorted(local, key=lambda n: list(target.bones.values()).index(n)):
+        q = _continuous(local[n] / np.linalg.norm(local[n], axis=-1, keepdims=True))
+        keep = _keys(source, clip, src_of[n], t, fps)
+        if not keep.any():  # a still source chain: one key where it departs from rest
+            if quat_angle(q[:1], rest_local[n][None])[0] < 1e-7:
+                continue
+            keep[0] = True
+        res.tracks.append(Track(n, "rotation", t[keep], q[keep], "STEP" if step else "LINEAR"))
+        b = key_of[n]
+        res.bones.append(b)
+        src = [k for k in plan.get(b, []) if k in clip.rotation]
+        if src and src != [b]:
+            res.folded[b] = src
+    root = target.bones.get(target.root)
+    root_t = None
+    if clip.translation is not None and root is not None and source.root in source.bones:
+        x = clip.translation.sample(t)
+        ms = source.parent_world(source.bones[source.root])
+        world = x @ ms[:3, :3].T + ms[:3, 3]
+        qm = quat_to_matrix(frame_rotation(ref_s, ref_t))
+        world = (world @ qm.T) * ratio
+        inv = np.linalg.inv(target.parent_world(root))
+        root_t = world @ inv[:3, :3].T + inv[:3, 3]
+    res.floor = _floor(source, target, ref_s, ref_t, sw, scol, local, root, root_t, len(t), ratio)
+    lift = res.floor.get("lift", 0.0)
+    if lift > 0 and root is not None:
+        up = ref_t.frame.axes[1] * lift
+        if root_t is None:
+            root_t = np.repeat(rest_trs(target, root)[0][None], len(t), axis=0)
+        inv = np.linalg.inv(target.parent_world(root))
+        root_t = root_t + up @ inv[:3, :3].T
+    if root_t is not None:
+        interp = "STEP" if step else "LINEAR"
+        res.tracks.insert(0, Track(root, "translation", t, root_t, interp))
+    if not res.tracks:
+        raise AssetError(f"animation {clip.name!r} drives no bone the target has", "", source.path)
+    res.worlds = (sw, scol, local, root, root_t)
     return res
+
+
+def _keys(source: Rig, clip: SourceClip, node: int, t: np.ndarray, fps) -> np.ndarray:
+    """Which of the times ``t`` a target bone is keyed at: the keys of the source joint and its
+    ancestors (its value depends on nothing else, and between them it turns as they do), or
+    every time of an --fps grid."""
+    if fps is not None:
+        return np.ones(len(t), dtype=bool)
+    chain, p = [], node
+    while p >= 0 and len(chain) <= len(source.parents):
+        chain.append(p)
+        p = int(source.parents[p])
+    keyed = [clip.node_times[c] for c in chain if c in clip.node_times]
+    if not keyed:
+        return np.zeros(len(t), dtype=bool)
+    return np.isin(t, _float32_times(np.concatenate(keyed)))
+
+
+def _floor(source, target, ref_s, ref_t, sw, scol, local, root, root_t, frames, ratio) -> dict:
+    """Lowest foot height over the clip, source (in target units) and target, and how far the
+    target's hips are lifted so its feet sink no lower than the source's."""
+    from ...model.humanoid.frame import feet
+    from .transfer import target_worlds
+
+    fs, ft = feet(source.bones), feet(target.bones)
+    if not (fs and ft and frames and sw is not None) or not all(n in scol for n in fs):
+        return {}
+    up_s = ref_s.frame.axes[1]
+    src_low = float((sw[:, [scol[n] for n in fs], :3, 3] @ up_s).min()) * ratio
+    tw, tcol = target_worlds(target, local, root, root_t, frames, set(ft))
+    up_t = ref_t.frame.axes[1]
+    tgt_low = float((tw[:, [tcol[n] for n in ft], :3, 3] @ up_t).min())
+    lift = max(0.0, src_low - tgt_low)
+    return {"source": src_low, "target": tgt_low, "lift": lift}
 
 
 def run_retarget(
@@ -169,8 +241,11 @@ def run_retarget(
     target = open_rig(target_path, map_file=target_map, allow_outside=allow_outside, role="target")
     if not (source.humanoid and target.humanoid):
         pair_free(source, target)
-    ratio = hips_ratio(source, target, hips_scale)
+    refs = (reference(source, "source"), reference(target, "target"))
+    ratio, note = hips_ratio(source, target, *refs, hips_scale)
     results = [
-        retarget_clip(source, target, c, ratio=ratio, fps=fps) for c in clips(source, animations)
+        retarget_clip(source, target, c, ratio=ratio, fps=fps, refs=refs)
+        for c in clips(source, animations)
     ]
-    return Retarget(source, target, results, ratio)
+    notes = refs[0].notes + refs[1].notes + ([note] if note else [])
+    return Retarget(source, target, results, ratio, notes, refs)

@@ -1,0 +1,134 @@
+"""Each rig's retarget pose (``model.humanoid.frame``): its character axes, its T-pose reference
+rotations, the bind pose when that is the T-pose, the hips height above the feet, and one line
+per correction for stderr."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ...model.humanoid.frame import Frame, character_frame, hips_height, retarget_pose
+from ...model.rotations import matrix_to_quat, quat_identity, rigid_rotation
+from .rigs import Rig
+
+# A rig's frame within this of a world axis is that axis (rigs are built axis-aligned; a
+# stance a few degrees wide must not turn the motion).
+SNAP_DEG = 10.0
+# The bind pose replaces the rest when it stands this much closer to the T-pose (mean degrees
+# over the measured segments) and the rest is off by more than that.
+BIND_BETTER_DEG = 5.0
+
+
+@dataclass
+class Reference:
+    """What the retarget measures a rig against."""
+
+    frame: Frame
+    rotations: np.ndarray  # (M, 4) T-pose world rotation per node
+    positions: np.ndarray  # (M, 3) T-pose world position per node
+    hips_height: float | None
+    notes: list[str] = field(default_factory=list)
+    corrected: dict[str, float] = field(default_factory=dict)  # group -> degrees
+    pose: str = "rest"  # rest | bind
+
+
+def _snap(frame: Frame) -> Frame:
+    fwd = frame.axes[2]
+    k = int(np.argmax(np.abs([fwd[0], fwd[2]]))) * 2
+    axis = np.zeros(3)
+    axis[k] = np.sign(fwd[k])
+    if np.degrees(np.arccos(np.clip(float(fwd @ axis), -1, 1))) > SNAP_DEG:
+        return frame
+    up = np.array([0.0, 1.0, 0.0])
+    left = np.cross(up, axis)
+    return Frame(np.stack([left, up, axis]), frame.facing, frame.from_legs)
+
+
+def _bind_world(rig: Rig) -> np.ndarray | None:
+    """Node world matrices of the bind pose (inverse IBMs, in the skinned mesh's space) where
+    every mapped bone is a joint of one skin; None otherwise."""
+    asset = rig.asset
+    if asset is None or rig.kind in ("vrma", "bvh"):
+        return None
+    nodes = set(rig.bones.values())
+    skins = asset.doc.json.get("skins") or []
+    for s in range(len(skins)):
+        try:
+            joints = asset.skin_joints(s)
+            ibm = asset.inverse_bind_matrices(s)
+        except Exception:  # a broken skin is `check`'s business: the rest pose then serves
+            continue
+        if not nodes <= set(joints):
+            continue
+        world = np.array(rig.rest_world, copy=True)
+        try:
+            inv = np.linalg.inv(ibm)
+        except np.linalg.LinAlgError:
+            continue
+        # inverse IBMs place the joints in the space the mesh was bound in; that space sits
+        # where the root-most joint's rest and bind agree (its world times its IBM)
+        top = min(range(len(joints)), key=lambda j: _depth(rig.parents, joints[j]))
+        mesh_world = rig.rest_world[joints[top]] @ ibm[top]
+        for j, n in enumerate(joints):
+            world[n] = mesh_world @ inv[j]
+        if not np.all(np.isfinite(world)):
+            continue
+        return world
+    return None
+
+
+def _depth(parents: np.ndarray, n: int) -> int:
+    d = 0
+    while n >= 0 and d <= len(parents):
+        n, d = int(parents[n]), d + 1
+    return d
+
+
+def _measure(rig: Rig, world: np.ndarray, default_fwd, tol):
+    pos = world[:, :3, 3]
+    frame = _snap(character_frame(rig.bones, pos, default_fwd))
+    rot = matrix_to_quat(rigid_rotation(world[:, :3, :3]))
+    pose = retarget_pose(rig.bones, rig.parents, rot, pos, frame, tol)
+    return frame, pose
+
+
+def reference(rig: Rig, role: str, *, correct: bool = True) -> Reference:
+    """The rig's reference (see module doc); ``correct=False``: the rest as it is."""
+    n = len(rig.names)
+    if not rig.humanoid or not n:  # free keys: no body to measure, the rest is the reference
+        rot = (
+            matrix_to_quat(rigid_rotation(rig.rest_world[:, :3, :3])) if n else quat_identity((0,))
+        )
+        ident = Frame(np.eye(3), "+Z", False)
+        return Reference(ident, rot, rig.rest_world[:, :3, 3], None)
+    default_fwd = (0, 0, -1) if rig.kind == "vrm0" else (0, 0, 1)
+    tol = None if correct else {}
+    frame, pose = _measure(rig, rig.rest_world, default_fwd, tol)
+    used = "rest"
+    bind = _bind_world(rig) if correct else None
+    if bind is not None:
+        _, bpose = _measure(rig, bind, default_fwd, {})
+        common = set(pose.deviation) & set(bpose.deviation)
+        if common:
+            rest_dev = float(np.mean([pose.deviation[b] for b in common]))
+            bind_dev = float(np.mean([bpose.deviation[b] for b in common]))
+            if rest_dev > BIND_BETTER_DEG and bind_dev + BIND_BETTER_DEG < rest_dev:
+                frame, pose = _measure(rig, bind, default_fwd, tol)
+                used = "bind"
+    notes = []
+    if used == "bind":
+        notes.append(f"{role} rest is not a T-pose, its bind pose is: the bind pose is used")
+    notes += pose.lines(role)
+    if frame.facing != "+Z":
+        notes.append(f"{role} faces {frame.facing}: turned")
+    height = hips_height(rig.bones, pose.positions, frame)
+    return Reference(
+        frame,
+        pose.rotations,
+        pose.positions,
+        height,
+        notes,
+        {g: v[0] for g, v in pose.corrected.items()},
+        used,
+    )
