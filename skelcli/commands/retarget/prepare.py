@@ -8,7 +8,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ...model.humanoid.frame import Frame, character_frame, hips_height, retarget_pose
+from ...model.humanoid.frame import (
+    SEGMENTS,
+    Frame,
+    character_frame,
+    hips_height,
+    retarget_pose,
+)
 from ...model.rotations import matrix_to_quat, quat_identity, rigid_rotation
 from .rigs import Rig
 
@@ -46,36 +52,33 @@ def _snap(frame: Frame) -> Frame:
 
 
 def _bind_world(rig: Rig) -> np.ndarray | None:
-    """Node world matrices of the bind pose (inverse IBMs, in the skinned mesh's space) where
-    every mapped bone is a joint of one skin; None otherwise."""
+    """Node world matrices of the bind pose (inverse IBMs, in the space each skin's mesh was
+    bound in) where the skins hold every mapped bone that has a T-pose segment; None otherwise."""
     asset = rig.asset
     if asset is None or rig.kind in ("vrma", "bvh"):
         return None
-    nodes = set(rig.bones.values())
-    skins = asset.doc.json.get("skins") or []
-    for s in range(len(skins)):
+    world = np.array(rig.rest_world, copy=True)
+    bound: set[int] = set()
+    for s in range(len(asset.doc.json.get("skins") or [])):
         try:
             joints = asset.skin_joints(s)
             ibm = asset.inverse_bind_matrices(s)
+            inv = np.linalg.inv(ibm)
         except Exception:  # a broken skin is `check`'s business: the rest pose then serves
             continue
-        if not nodes <= set(joints):
+        if not joints:
             continue
-        world = np.array(rig.rest_world, copy=True)
-        try:
-            inv = np.linalg.inv(ibm)
-        except np.linalg.LinAlgError:
-            continue
-        # inverse IBMs place the joints in the space the mesh was bound in; that space sits
-        # where the root-most joint's rest and bind agree (its world times its IBM)
+        # that space sits where the root-most joint's rest and bind agree (world times IBM)
         top = min(range(len(joints)), key=lambda j: _depth(rig.parents, joints[j]))
         mesh_world = rig.rest_world[joints[top]] @ ibm[top]
         for j, n in enumerate(joints):
-            world[n] = mesh_world @ inv[j]
-        if not np.all(np.isfinite(world)):
-            continue
-        return world
-    return None
+            if n not in bound:
+                world[n] = mesh_world @ inv[j]
+                bound.add(n)
+    need = {n for b, n in rig.bones.items() if b in SEGMENTS}
+    if not need or not need <= bound or not np.all(np.isfinite(world)):
+        return None
+    return world
 
 
 def _depth(parents: np.ndarray, n: int) -> int:
@@ -118,8 +121,8 @@ def reference(rig: Rig, role: str, *, correct: bool = True) -> Reference:
                 used = "bind"
     notes = []
     if used == "bind":
-        notes.append(f"{role} rest is not a T-pose, its bind pose is: the bind pose is used")
-    notes += pose.lines(role)
+        notes.append(f"{role} rest is not a T-pose, its bind pose (inverse IBMs) is: using it")
+    notes += pose.lines(f"{role} {'bind pose' if used == 'bind' else 'rest'}")
     if frame.facing != "+Z":
         notes.append(f"{role} faces {frame.facing}: turned")
     height = hips_height(rig.bones, pose.positions, frame)

@@ -157,13 +157,14 @@ class RetargetPose:
     corrected: dict[str, tuple[float, str]] = field(default_factory=dict)
     deviation: dict[str, float] = field(default_factory=dict)  # bone -> degrees off, before
 
-    def lines(self, role: str) -> list[str]:
-        """One sentence per corrected group: ``source rest: arms 41° below the T-pose, corrected``."""
+    def lines(self, label: str) -> list[str]:
+        """One sentence per corrected group, ``label`` naming the pose measured:
+        ``source rest: arms 41° below the T-pose, corrected``."""
         out = []
         for g in _ORDER:
             if g in self.corrected:
                 deg, where = self.corrected[g]
-                out.append(f"{role} rest: {g} {deg:.0f}° {where} the T-pose, corrected")
+                out.append(f"{label}: {g} {deg:.0f}° {where} the T-pose, corrected")
         return out
 
 

@@ -1,0 +1,204 @@
+"""`retarget` on real rigs, no flags, no hand-written map (issue: "retargeting that holds on real
+rigs"): limb segments of source and target agree in each rig's own character frame (yaw from
+its rest legs) — median <= 3°, 90th percentile <= 10° over 12 times of the clip — and the
+target's feet sink no more than 3 % of its height below the source's. Measured with this
+file's own FK of the written files (tests/limbs.py), not skelcli's.
+
+Always run: CMU BVH (fixtures/bvh) onto the sample VRM 1.0 and onto variants of it built here
+(A-posed VRM 0.x facing -Z, turned to +X, an idle frame baked into its rest). Mixamo rigs
+(three.js' Soldier.glb: an idle rest over a T-pose bind; Xbot.glb) are not redistributable
+here: put them in the folder ``SKELCLI_TEST_RIGS`` names to run those pairs."""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+from limbs import FEET, frame_of, gltf_world, lowest_foot, segment_errors
+from rigvariants import bound_at_rest, idle_rest, read, turned, vrm0_apose
+from test_bvh_input import numpy_fk
+
+import skelcli
+from skelcli.cli import cli
+from skelcli.model.humanoid.resolve import humanoid
+
+ROOT = Path(__file__).resolve().parent.parent
+BVH = ROOT / "fixtures" / "bvh"
+VRM = ROOT / "fixtures" / "vrm" / "VRMC_materials_mtoon_UV_Animation_Test.vrm"
+RIGS = Path(os.environ["SKELCLI_TEST_RIGS"]) if os.environ.get("SKELCLI_TEST_RIGS") else None
+
+
+def rig(name: str) -> Path:
+    if RIGS is None or not (RIGS / name).exists():
+        pytest.skip(f"{name}: set SKELCLI_TEST_RIGS to a folder holding it (not redistributable)")
+    return RIGS / name
+
+
+def retarget(src: Path, tgt: Path, out: Path, *args: str):
+    r = CliRunner().invoke(cli, ["retarget", str(src), str(tgt), "-o", str(out), *args])
+    assert r.exit_code == 0, r.output
+    return r
+
+
+def _bones(path: Path) -> dict[str, int]:
+    h = humanoid(skelcli.load(path), auto=True)
+    return {b: v.node for b, v in h.bones.items()}
+
+
+def _positions(path: Path, clip: int | None, at: np.ndarray, bones: dict[str, int]):
+    """bone -> (F, 3) world positions at ``at`` and bone -> rest position, by this file's FK."""
+    if path.suffix == ".bvh":
+        names, pos = numpy_fk(path)
+        ft = float(
+            skelcli.load(path).clips[0].track(skelcli.load(path).clips[0].channels[0]).times[1]
+        )
+        k = np.clip(np.round(at / ft).astype(int), 0, len(pos) - 1)
+        node_names = [str(n) for n in skelcli.load(path).graph.names]
+        rest = _bvh_rest(path)
+        return (
+            {b: pos[k, names.index(node_names[n])] for b, n in bones.items()},
+            {b: rest[names.index(node_names[n])] for b, n in bones.items()},
+        )
+    _, w = gltf_world(path, clip, at)
+    _, w0 = gltf_world(path, None, at[:1])
+    return {b: w[:, n, :3, 3] for b, n in bones.items()}, {
+        b: w0[0, n, :3, 3] for b, n in bones.items()
+    }
+
+
+def _bvh_rest(path: Path) -> np.ndarray:
+    from skelcli.file.bvh import read_bvh
+
+    b = read_bvh(path.read_text())
+    pos = np.zeros((len(b.names), 3))
+    for j, p in enumerate(b.parents):
+        pos[j] = b.offsets[j] + (pos[p] if p >= 0 else 0)
+    return pos
+
+
+def measure(src: Path, tgt: Path, tmp: Path, clip: int = 0) -> dict:
+    out = tmp / f"{src.stem}-on-{tgt.stem}.glb"
+    r = retarget(src, tgt, out, "-a", str(clip))
+    c = skelcli.load(src).clips[clip]
+    at = np.linspace(*c.time_range, 12)
+    bs, bt = _bones(src), _bones(tgt)
+    ps, rs = _positions(src, clip, at, bs)
+    doc, _ = read(out)
+    pt, rt = _positions(out, len(doc["animations"]) - 1, at, bt)
+    err = segment_errors(ps, pt, frame_of(rs), frame_of(rt))
+    every = np.concatenate(list(err.values()))
+
+    def hips_h(rest):
+        return rest["hips"][1] - min(rest[f][1] for f in FEET if f in rest)
+
+    height = max(v[1] for v in rt.values()) - min(v[1] for v in rt.values())
+    src_low = lowest_foot(ps) * hips_h(rt) / hips_h(rs)
+    return {
+        "median": float(np.median(every)),
+        "p90": float(np.percentile(every, 90)),
+        "sink": (src_low - lowest_foot(pt)) / height,
+        "segments": {k: float(np.median(v)) for k, v in err.items()},
+        "stderr": r.stderr if hasattr(r, "stderr") else r.output,
+        "out": out,
+    }
+
+
+def holds(m: dict) -> None:
+    assert m["median"] <= 3.0 and m["p90"] <= 10.0, m["segments"]
+    assert m["sink"] <= 0.03, m["sink"]
+    assert len(m["segments"]) == 6  # every measured segment kind was compared
+
+
+@pytest.fixture(scope="module")
+def variants(tmp_path_factory):
+    d = tmp_path_factory.mktemp("rigs")
+    return {
+        "apose0": vrm0_apose(VRM, d / "apose0.vrm"),
+        "plusx": turned(VRM, d / "plusx.vrm", 90),
+        "minusz": turned(VRM, d / "minusz.vrm", 180),
+        "dir": d,
+    }
+
+
+@pytest.mark.parametrize("bvh", ["cmu_walk.bvh", "cmu_max_131_03.bvh"])
+@pytest.mark.parametrize("target", ["vrm", "apose0", "plusx", "minusz"])
+def test_cmu_bvh_onto_vrm_rigs(bvh, target, variants, tmp_path):
+    tgt = VRM if target == "vrm" else variants[target]
+    holds(measure(BVH / bvh, tgt, tmp_path))
+
+
+def test_corrections_are_said_one_line_each(variants, tmp_path):
+    r = retarget(BVH / "cmu_max_131_03.bvh", variants["apose0"], tmp_path / "o.vrm")
+    err = r.stderr if hasattr(r, "stderr") else r.output
+    assert "source rest: arms 90° below the T-pose, corrected" in err
+    assert "target rest: arms 40° below the T-pose, corrected" in err
+    assert "target faces −Z: turned" in err
+    r = retarget(BVH / "cmu_walk.bvh", variants["plusx"], tmp_path / "o2.vrm")
+    assert "target faces +X: turned" in (r.stderr if hasattr(r, "stderr") else r.output)
+
+
+def test_same_world_motion_whatever_the_rest_and_facing(variants, tmp_path):
+    """CMU walk onto the T-posed VRM, its A-posed 0.x copy and its turned copies: the target
+    segments agree between every pair of outputs in the targets' frames (to float32 noise)."""
+    src = BVH / "cmu_walk.bvh"
+    at = np.linspace(0, 0.9, 12)
+    seen = {}
+    for name, tgt in [("vrm", VRM)] + [(k, variants[k]) for k in ("apose0", "plusx", "minusz")]:
+        out = tmp_path / f"{name}.glb"
+        retarget(src, tgt, out)
+        bones = _bones(tgt)
+        doc, _ = read(out)
+        pos, rest = _positions(out, len(doc["animations"]) - 1, at, bones)
+        seen[name] = (pos, frame_of(rest))
+    base = seen.pop("vrm")
+    for name, (pos, fr) in seen.items():
+        err = segment_errors(base[0], pos, base[1], fr)
+        assert max(float(v.max()) for v in err.values()) < 0.05, name
+
+
+def test_idle_frame_baked_into_the_rest(variants, tmp_path):
+    """A target whose nodes' rest is a frame of a walk (the IBMs keep the T-pose): the bind
+    pose is used and the motion holds; said on stderr."""
+    walked = tmp_path / "walked.vrm"
+    retarget(BVH / "cmu_walk.bvh", bound_at_rest(VRM, tmp_path / "bound.vrm"), walked)
+    doc, _ = read(walked)
+    idle = idle_rest(walked, tmp_path / "idle.vrm", len(doc["animations"]) - 1, 0.5)
+    m = measure(BVH / "cmu_max_131_03.bvh", idle, tmp_path)
+    holds(m)
+    assert "its bind pose (inverse IBMs) is: using it" in m["stderr"]
+
+
+# ------------------------------------------------------------------ Mixamo (when present)
+@pytest.mark.parametrize(
+    "src,clip,tgt",
+    [
+        ("Soldier.glb", 3, "Xbot.glb"),  # idle-rest Mixamo -> Mixamo
+        ("Soldier.glb", 3, "vrm"),  # idle-rest Mixamo -> VRM
+        ("Soldier.glb", 1, "apose0"),  # Mixamo -> A-posed VRM 0.x
+        ("cmu_walk.bvh", 0, "Soldier.glb"),  # CMU BVH -> Mixamo
+    ],
+)
+def test_mixamo_pairs(src, clip, tgt, variants, tmp_path):
+    s = BVH / src if src.endswith(".bvh") else rig(src)
+    t = VRM if tgt == "vrm" else variants.get(tgt) or rig(tgt)
+    holds(measure(s, t, tmp_path, clip))
+
+
+def test_report_json_numbers(variants, tmp_path):
+    """--report: per bone the limb-direction error (median/p90), length change, feet, ratio."""
+    rep = tmp_path / "r.json"
+    r = retarget(BVH / "cmu_walk.bvh", variants["apose0"], tmp_path / "o.vrm", "--report", str(rep))
+    data = json.loads(rep.read_text())
+    clip = data["clips"][0]
+    m = measure(BVH / "cmu_walk.bvh", variants["apose0"], tmp_path)
+    assert clip["limbs"]["leftUpperArm"]["median_deg"] == pytest.approx(
+        m["segments"]["upper arm"], abs=0.5
+    )
+    assert data["hips_height_ratio"] > 0 and "arms" in data["target"]["corrected"]
+    assert clip["feet"]["target_lowest"] >= clip["feet"]["source_lowest"] - 1e-6
+    err = r.stderr if hasattr(r, "stderr") else r.output
+    assert "limbs: median" in err and err.count("\n") >= 1
