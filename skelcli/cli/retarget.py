@@ -56,6 +56,13 @@ from ..clikit import (
     default=None,
     help="vrma: the clip alone as a VRMA  [default: TARGET's container]",
 )
+@click.option(
+    "--report",
+    type=click.Path(dir_okay=False),
+    metavar="FILE",
+    help="Write how well it held as JSON: per bone the limb-direction error (median, p90), "
+    "bone-length change, lowest feet, hips ratio, what was corrected or unmapped.",
+)
 @outside_option
 def retarget(
     source,
@@ -67,6 +74,7 @@ def retarget(
     no_hips_scale,
     fps,
     fmt,
+    report,
     allow_outside,
 ):
     """Move clips from SOURCE (.vrma, .vrm, humanoid glTF, .bvh) onto TARGET's rig.
@@ -97,6 +105,7 @@ def retarget(
         fmt=fmt,
         allow_outside=allow_outside,
         out=sys.stderr if output == "-" else sys.stdout,
+        report=report,
     )
     for line in job.notes:  # what the retarget pose corrected, one line each
         click.echo(line, err=True)

@@ -60,6 +60,7 @@ class Retarget:
     scale: float
     notes: list[str] = field(default_factory=list)  # one line per correction (stderr)
     refs: tuple = ()  # (source, target) prepare.Reference
+    report: dict = field(default_factory=dict)  # report.build
 
 
 def _float32_times(t: np.ndarray) -> np.ndarray:

@@ -204,6 +204,7 @@ def write_retarget(
     fmt: str | None = None,
     allow_outside: bool = False,
     out=None,
+    report: str | None = None,
 ) -> Retarget:
     """The body of ``skelcli retarget``: retarget, write OUT atomically, print the summary."""
     import os
@@ -215,6 +216,8 @@ def write_retarget(
     for p in (source, target):
         if output != "-" and same_file(p, output):
             raise UsageError(f"{output}: -o names an input file")
+        if report is not None and same_file(p, report):
+            raise UsageError(f"{report}: --report names an input file")
     job = run_retarget(
         source,
         target,
@@ -260,6 +263,12 @@ def write_retarget(
             f.write(blob)
     with atomic_output(output, binary=True, protect=inputs) as f:
         f.write(data)
+    from .report import build, summary_line, write_report
+
+    job.report = build(job)
+    job.notes.append(summary_line(job.report))
+    if report is not None:
+        write_report(job.report, report, inputs + (output,))
     if out is not None:
         out.write(summary(job, "standard output" if output == "-" else output, names))
     return job
