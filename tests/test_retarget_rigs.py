@@ -202,3 +202,85 @@ def test_report_json_numbers(variants, tmp_path):
     assert clip["feet"]["target_lowest"] >= clip["feet"]["source_lowest"] - 1e-6
     err = r.stderr if hasattr(r, "stderr") else r.output
     assert "limbs: median" in err and err.count("\n") >= 1
+
+
+# ------------------------------------------------------------------ incomplete sources
+def _tracks(out: Path) -> dict[int, set[str]]:
+    doc, _ = read(out)
+    a = doc["animations"][-1]
+    got: dict[int, set[str]] = {}
+    for ch in a["channels"]:
+        got.setdefault(ch["target"]["node"], set()).add(ch["target"]["path"])
+    return got
+
+
+def test_source_missing_bones_retargets_what_it_has(tmp_path):
+    """`null` unmaps a bone; a source without neck and head (required) still retargets: those
+    target bones keep their rest (no track), the CLI names them, the rest of the body holds."""
+    m = tmp_path / "map.json"
+    m.write_text(json.dumps({"bones": {"neck": None, "head": None}}))
+    out = tmp_path / "o.glb"
+    r = retarget(BVH / "cmu_walk.bvh", VRM, out, "--source-map", str(m))
+    err = r.stderr if hasattr(r, "stderr") else r.output
+    assert "source has no neck, head" in err and "(required: head): the target's keep" in err
+    tb = _bones(VRM)
+    got = _tracks(out)
+    assert tb["head"] not in got and tb["neck"] not in got
+    assert "rotation" in got[tb["leftUpperArm"]] and "translation" in got[tb["hips"]]
+    at = np.linspace(0, 0.9, 12)
+    ps, rs = _positions(BVH / "cmu_walk.bvh", 0, at, _bones(BVH / "cmu_walk.bvh"))
+    pt, rt = _positions(out, len(read(out)[0]["animations"]) - 1, at, tb)
+    err = segment_errors(ps, pt, frame_of(rs), frame_of(rt))
+    for seg in ("upper arm", "forearm", "thigh", "shin"):
+        assert float(np.median(err[seg])) < 1.0, seg
+
+
+def test_target_missing_a_required_bone_is_an_error(tmp_path):
+    m = tmp_path / "map.json"
+    m.write_text(json.dumps({"bones": {"leftUpperLeg": None}}))
+    r = CliRunner().invoke(
+        cli,
+        ["retarget", str(BVH / "cmu_walk.bvh"), str(VRM), "-o", str(tmp_path / "o.glb"),
+         "--target-map", str(m)],
+    )  # fmt: skip
+    assert r.exit_code == 2 and "lacks required bones: leftUpperLeg" in r.output
+    assert r.output.count("\n") == 1
+
+
+def test_bvh_root_at_zero_and_vrma_without_hips_translation(tmp_path):
+    """Hips scaled by the hips height above the feet: a BVH root resting at 0 gives the ratio
+    of leg heights; a VRMA without hips translation keeps its rotations (no refusal)."""
+    rep = tmp_path / "r.json"
+    retarget(BVH / "cmu_walk.bvh", VRM, tmp_path / "o.glb", "--report", str(rep))
+    data = json.loads(rep.read_text())
+    _, rs = _positions(BVH / "cmu_walk.bvh", 0, np.zeros(1), _bones(BVH / "cmu_walk.bvh"))
+    _, rt = _positions(VRM, None, np.zeros(1), _bones(VRM))
+
+    def legs(r):  # hips above the lowest foot joint, legs straightened (the T-pose)
+        h = []
+        for s in ("left", "right"):
+            drop = r["hips"][1] - r[s + "UpperLeg"][1]
+            drop += np.linalg.norm(r[s + "LowerLeg"] - r[s + "UpperLeg"])
+            drop += np.linalg.norm(r[s + "Foot"] - r[s + "LowerLeg"])
+            drop += max(0.0, r[s + "Foot"][1] - r[s + "Toes"][1])  # a foot keeps its pitch
+            h.append(drop)
+        return max(h)
+
+    assert data["hips_height_ratio"] == pytest.approx(legs(rt) / legs(rs), rel=0.01)
+    vrma = ROOT / "fixtures" / "vrm" / "test.vrma"
+    doc, binary = read(vrma)
+    hips = doc["extensions"]["VRMC_vrm_animation"]["humanoid"]["humanBones"]["hips"]["node"]
+    anim = doc["animations"][0]
+    anim["channels"] = [
+        c for c in anim["channels"]
+        if not (c["target"]["node"] == hips and c["target"]["path"] == "translation")
+    ]  # fmt: skip
+    from gltfgen import glb
+
+    still = tmp_path / "still.vrma"
+    still.write_bytes(glb(doc, binary))
+    out = tmp_path / "s.glb"
+    retarget(still, VRM, out)
+    got = _tracks(out)
+    assert "translation" not in got.get(_bones(VRM)["hips"], set())
+    assert sum("rotation" in v for v in got.values()) >= 15

@@ -119,7 +119,7 @@ def open_rig(path: str, *, map_file: str | None, allow_outside: bool, role: str)
         )
     if rig.humanoid:
         rig.missing = [b for b in BONE_NAMES if b in REQUIRED and b not in rig.bones]
-        if rig.missing:
+        if rig.missing and role == "target":  # a source retargets what it has
             raise AssetError(
                 f"the {role}'s humanoid map lacks required bones: {', '.join(rig.missing)} "
                 f"(map them with --{role}-map)",
@@ -149,14 +149,16 @@ def _gltf_rig(path: str, allow_outside: bool) -> Rig:
 
 
 def _apply_map(rig: Rig, map_file: str | None) -> None:
-    """--source-map/--target-map: VRM bone names replace or complete the map; other keys pair
-    joints freely (the rig then is no humanoid: keys match keys of the other side's map, or
+    """--source-map/--target-map: VRM bone names replace or complete the map (``null``
+    unmaps one); other keys pair joints freely (the rig then is no humanoid: keys match keys of the other side's map, or
     its joint names)."""
     if map_file is None:
         return
-    entries = read_pairs(map_file, rig.names)
-    if all(k in BONE_NAMES for k in entries):
+    entries, unmapped = read_pairs(map_file, rig.names)
+    if all(k in BONE_NAMES for k in entries) and all(k in BONE_NAMES for k in unmapped):
         rig.bones.update(entries)
+        for k in unmapped:  # `"neck": null` takes the bone out of the map
+            rig.bones.pop(k, None)
         rig.bones = {b: rig.bones[b] for b in BONE_NAMES if b in rig.bones}
         return
     rig.humanoid = False
@@ -180,14 +182,19 @@ def free_parents(bones: dict[str, int], parents: np.ndarray) -> dict[str, str | 
     return out
 
 
-def read_pairs(path: str, names: list[str]) -> dict[str, int]:
-    """``{"bones": {KEY: node index | node name | {"node": i} | {"name": s}}}`` -> key -> node."""
+def read_pairs(path: str, names: list[str]) -> tuple[dict[str, int], list[str]]:
+    """``{"bones": {KEY: node index | node name | {"node": i} | {"name": s} | null}}`` ->
+    (key -> node, the keys given as null: unmapped)."""
     from ...model.humanoid.resolve import map_entries
 
     bones = map_entries(path, "a map file", nonempty=True)
     out: dict[str, int] = {}
+    unmapped: list[str] = []
     for key, entry in bones.items():
         ptr = "/bones/" + key.replace("~", "~0").replace("/", "~1")
+        if entry is None:
+            unmapped.append(key)
+            continue
         v = entry.get("node", entry.get("name")) if isinstance(entry, dict) else entry
         if type(v) is int:
             if not 0 <= v < len(names):
@@ -205,7 +212,7 @@ def read_pairs(path: str, names: list[str]) -> dict[str, int]:
             )
     if len(set(out.values())) != len(out):
         raise AssetError("two keys name the same joint", "/bones", path)
-    return out
+    return out, unmapped
 
 
 def pair_free(source: Rig, target: Rig) -> None:

@@ -249,4 +249,13 @@ def run_retarget(
         for c in clips(source, animations)
     ]
     notes = refs[0].notes + refs[1].notes + ([note] if note else [])
+    lacks = [b for b in target.bones if b not in source.bones] if source.humanoid else []
+    if lacks:
+        shown = ", ".join(lacks[:8]) + (f", … ({len(lacks)})" if len(lacks) > 8 else "")
+        req = [b for b in source.missing if b in target.bones]
+        notes.append(
+            f"source has no {shown}"
+            + (f" (required: {', '.join(req)})" if req else "")
+            + ": the target's keep their rest"
+        )
     return Retarget(source, target, results, ratio, notes, refs)
