@@ -301,7 +301,10 @@ def test_auto_flag_recovers_the_real_map():
 
 
 # ------------------------------------------------------------------ automatic maps
-@pytest.mark.parametrize("conv", sorted(conventions()))
+# CMU's namings name one joint of a hand (no finger chains): renaming only those leaves the
+# sample's other finger names beside them, a mix no real rig has (tests/test_bvh_input.py
+# checks those namings on real CMU files)
+@pytest.mark.parametrize("conv", [c for c in sorted(conventions()) if not c.startswith("cmu")])
 def test_renamed_in_each_convention_recovers_every_named_bone(tmp_path, conv):
     doc, binary = split(need(VRM1))
     real = real_map(doc)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import sys
+
 import click
 
 from ..clikit import (
@@ -38,3 +40,5 @@ def humanoid(model, skin, map_file, auto, as_json, output, allow_outside):
     report = humanoid_report(asset, model, skin=skin_arg(skin), map_file=map_file, auto=auto)
     with atomic_output(output, protect=(model, *(p for p in (map_file,) if p))) as out:
         out.write(humanoid_json(report) if as_json or output != "-" else humanoid_table(report))
+    if report.not_humanoid:  # a quadruped named like a humanoid: said, and exit 1
+        sys.exit(1)

@@ -23,6 +23,7 @@ class HumanoidReport:
     unmapped_joints: list[int]
     unmapped_names: list[str] = field(default_factory=list)
     problems: list[dict] = field(default_factory=list)  # the file's own map: {"kind", "pointer"}
+    not_humanoid: str | None = None  # why the skeleton has no humanoid's shape (then no bones)
 
 
 def humanoid_report(
@@ -50,13 +51,18 @@ def humanoid_report(
         list(h.unmapped_joints),
         [names[n] for n in h.unmapped_joints],
         [{"kind": p.kind, "pointer": p.pointer} for p in h.problems],
+        h.not_humanoid,
     )
 
 
 def humanoid_json(r: HumanoidReport) -> str:
     """The report as JSON; `--map` reads it back."""
+    if r.not_humanoid:
+        doc_no = {"model": r.model, "humanoid": False, "reason": r.not_humanoid, "bones": {}}
+        return json.dumps(doc_no, indent=1, ensure_ascii=False) + "\n"
     doc = {
         "model": r.model,
+        "humanoid": True,
         "source": r.source,
         "bones": r.bones,
         "missing_required": r.missing_required,
@@ -68,6 +74,8 @@ def humanoid_json(r: HumanoidReport) -> str:
 
 
 def humanoid_table(r: HumanoidReport) -> str:
+    if r.not_humanoid:
+        return f"{r.model}: not a humanoid: {r.not_humanoid}\n"
     required = sum(b in REQUIRED for b in r.bones)
     lines = [
         f"{r.model}: humanoid map from {r.source}, {len(r.bones)} bones "

@@ -44,6 +44,7 @@ class Rig:
     humanoid: bool = True
     asset: object = None
     missing: list[str] = field(default_factory=list)
+    not_humanoid: str | None = None  # shape.not_humanoid of the automatic/own map
 
     @property
     def root(self) -> str:
@@ -111,6 +112,11 @@ def open_rig(path: str, *, map_file: str | None, allow_outside: bool, role: str)
     if not np.all(np.isfinite(rig.rest_world)):  # (LAPACK's SVD may never return on NaN)
         raise AssetError("a rest world transform overflows or is not finite", "", path)
     _apply_map(rig, map_file)
+    if rig.humanoid and rig.not_humanoid:
+        raise UsageError(
+            f"{path}: not a humanoid: {rig.not_humanoid} (a {role} must be one; a map file "
+            "pairing joints by name retargets any two rigs)"
+        )
     if not rig.bones:
         raise AssetError(
             f"no humanoid map: no joint could be mapped to a humanoid bone (give --{role}-map)",
@@ -145,7 +151,9 @@ def _gltf_rig(path: str, allow_outside: bool) -> Rig:
     h = humanoid(asset, auto=own is None)
     bones = {b: v.node for b, v in h.bones.items()} if h is not None else {}
     names = [str(x) for x in asset.graph.names]
-    return Rig(path, kind, names, parents, world, bones, dict(PARENT), asset=asset)
+    rig = Rig(path, kind, names, parents, world, bones, dict(PARENT), asset=asset)
+    rig.not_humanoid = h.not_humanoid if h is not None else None
+    return rig
 
 
 def _apply_map(rig: Rig, map_file: str | None) -> None:

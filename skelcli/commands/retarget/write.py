@@ -268,7 +268,7 @@ def write_retarget(
     job.report = build(job)
     job.notes.append(summary_line(job.report))
     if report is not None:
-        write_report(job.report, report, inputs + (output,))
+        write_report(job.report, report, (*inputs, output))
     if out is not None:
         out.write(summary(job, "standard output" if output == "-" else output, names))
     return job

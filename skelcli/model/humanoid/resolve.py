@@ -48,6 +48,7 @@ class Humanoid:
     unmapped_joints: list[int]  # glTF nodes of the rig's joints that no bone names
     pointers: dict[str, str] = field(default_factory=dict)  # bone -> JSON pointer of its entry
     problems: list[Problem] = field(default_factory=list)  # of the file's own map
+    not_humanoid: str | None = None  # why the mapped skeleton has no humanoid's shape (shape.py)
 
     @property
     def nodes(self) -> dict[str, int]:
@@ -96,8 +97,22 @@ def humanoid(
     mapped = {v.node for v in bones.values()}
     joints = [int(n) for n, j in zip(sk.nodes, sk.joint) if j and int(n) not in mapped]
     missing = [b for b in BONE_NAMES if b in REQUIRED and b not in bones]
+    from .shape import not_humanoid
+
+    why = None
+    if bones:
+        scene = asset.scene_hierarchy()
+        col = {int(n): i for i, n in enumerate(scene.nodes)}
+        placed = {b: col[v.node] for b, v in bones.items() if v.node in col}
+        why = not_humanoid(placed, scene.world()[0])
     return Humanoid(
-        source, bones, missing, joints, pointers, list(own.problems) if own and not auto else []
+        source,
+        bones,
+        missing,
+        joints,
+        pointers,
+        list(own.problems) if own and not auto else [],
+        why,
     )
 
 
