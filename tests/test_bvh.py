@@ -288,7 +288,10 @@ def test_writer_rejects_bad_input():
         write_bvh(["a"], [-1], z, [["Xrotation"]], np.array([[np.nan]]), 0.1)
     with pytest.raises(ValueError, match="shape"):
         write_bvh(["a"], [-1], z, [["Xrotation"]], np.zeros((1, 2)), 0.1)
-    assert safe_names(["a b", "a_b", "", "x{1}"]) == ["a_b", "a_b_2", "joint2", "x_1_"]
+    assert safe_names(["a b", "a_b", "", "x{1}"]) == ["a_b", "a_b_2", "joint2", "x_1"]
+    assert safe_names(["mixamorig:Hips", "Armature|Hips", "eye.L", "é", "a  b"]) == [
+        "mixamorig_Hips", "Armature_Hips", "eye_L", "joint3", "a_b",
+    ]  # fmt: skip
 
 
 # ---- folding a glTF hierarchy -----------------------------------------------------------

@@ -4,8 +4,11 @@ Joints are the skin's joints (every node of the scene hierarchy when there is no
 nodes between them fold into their children (``model.fold.fold_nonjoint``: world positions
 exact, world rotations' rigid part). OFFSETs are the rest translations, the root's its rest
 position, so the zero pose is the rest pose; the root has 6 channels, every other joint 3
-rotations, plus position channels where the clip moves it (scale, which BVH lacks, reaches the
-children through theirs). Frame ``k`` is the clip at ``start + k / fps``."""
+rotations, plus position channels where `tree --animation` calls it prismatic (the same "moved"
+test) or the clip changes its offset (scale, which BVH lacks, reaches the children through
+theirs). Names are reduced to ``[A-Za-z0-9_]`` (``file.bvh.safe_names``), numbers written in the
+shortest form that reads back to the same float32. Frame ``k`` is the clip at
+``start + k / fps``."""
 
 from __future__ import annotations
 
@@ -61,6 +64,31 @@ def world_aligned(
     )
 
 
+def _prismatic(asset, sk, clip, joints, mask, extra_root: int) -> np.ndarray:
+    """Which exported joints get position channels: those `tree --animation` calls prismatic
+    (``Asset.moved``, the same "moved" test), and those whose offset the clip changes through
+    what BVH folds into it (a moving non-joint node between it and its parent joint, or the
+    parent joint's scale). The root always has them (``bvh_from_local``)."""
+    out = np.zeros(extra_root + len(joints), dtype=bool)
+    if clip is None:
+        return out
+    kinds = asset.moved(clip, [sk])
+    parents = np.asarray(sk.parents, dtype=int)
+    for k, h in enumerate(joints):
+        paths = kinds.get(int(sk.nodes[h]), set())
+        hit = "translation" in paths
+        p = int(parents[h])
+        while not hit and p >= 0:
+            pk = kinds.get(int(sk.nodes[p]), set())
+            if mask[p]:  # the parent joint: only its scale reaches this joint's offset
+                hit = "scale" in pk
+                break
+            hit = bool(pk)  # a folded non-joint node that moves at all
+            p = int(parents[p])
+        out[extra_root + k] = hit
+    return out
+
+
 def export_bvh(
     asset, *, animation=None, skin=None, fps: float | None = None, euler: str = "ZXY"
 ) -> Export:
@@ -91,6 +119,7 @@ def export_bvh(
         raise UsageError(f"{asset.path}: cannot export: {e}") from None
     names = [sk.names[i] or f"node{int(sk.nodes[i])}" for i in joints]
     jpar = list(jpar)
+    jpar_in = list(jpar)
     rot, trans, offsets = world_aligned(jpar, rot, trans, rest_r[0], rest_t[0])
     roots = [j for j, p in enumerate(jpar) if p < 0]
     if len(roots) > 1:  # BVH has one root: a still one at the origin above them
@@ -105,10 +134,7 @@ def export_bvh(
         if j not in kids:
             o = offsets[j]
             ends[j] = (o * 0.25).tolist() if np.linalg.norm(o) > 0 else [0.0, 0.0, 0.0]
-    moved = np.any(
-        np.abs(trans - offsets) > 1e-7 * max(1.0, float(np.abs(offsets).max(initial=0))),
-        axis=(0, 2),
-    )
+    moved = _prismatic(asset, sk, clip, joints, mask, len(names) - len(jpar_in))
     text = bvh_from_local(
         safe_names(names),
         jpar,
@@ -119,6 +145,7 @@ def export_bvh(
         moved=moved,
         frame_time=1.0 / fps,
         end_sites=ends,
+        float32=True,
     )
     return Export(
         text, len(names), len(times), fps, clip.name if clip is not None else None, lo, times

@@ -61,11 +61,19 @@ class Bvh:
 # ---- writing ----------------------------------------------------------------------------
 
 
-def _fmt(x: float, precision: int | None) -> str:
+def _fmt(x: float, precision: int | None, f32: bool = False) -> str:
     if precision is not None:
         return f"{round(x, precision) + 0.0:.{precision}f}"  # + 0.0 turns -0.0 into 0.0
+    if f32:  # the shortest text that reads back to the same float32 (<= 9 significant digits)
+        return np.format_float_positional(np.float32(x) + np.float32(0), unique=True, trim="-")
     s = repr(x + 0.0)  # shortest text that reads back to the same double
     return s if "e" not in s else np.format_float_positional(x, unique=True, trim="-")
+
+
+# A value this small against its scale (180° for an angle, the largest offset or position of
+# the file for a length) is float32 noise of a computation (an exporter's -2.6e-18 for 0):
+# written as 0.
+FLUSH = 2.0**-24
 
 
 def _dfs(parents: Sequence[int]) -> list[int]:
@@ -90,10 +98,12 @@ def _dfs(parents: Sequence[int]) -> list[int]:
 
 
 def safe_names(names: Sequence[str]) -> list[str]:
-    """BVH-safe unique names: whitespace and braces become '_', empties and repeats get a suffix."""
+    """BVH names every reader binds: ``[A-Za-z0-9_]`` only (``mixamorig:Hips`` ->
+    ``mixamorig_Hips``: three.js' track names cannot hold ':' or '.'), unique (repeats get
+    ``_2``, ``_3``… in joint order), the same for the same names on every export."""
     out, seen = [], set()
     for i, n in enumerate(names):
-        base = re.sub(r"[\s{}]", "_", n) or f"joint{i}"
+        base = re.sub(r"_+", "_", re.sub(r"[^A-Za-z0-9_]", "_", n)).strip("_") or f"joint{i}"
         s, k = base, 1
         while s in seen:
             k += 1
@@ -113,12 +123,15 @@ def write_bvh(
     *,
     end_sites: Mapping[int, Sequence[float]] | None = None,
     precision: int | None = None,
+    float32: bool = False,
 ) -> str:
     """BVH text.  ``frames (F, C)`` columns are joint 0's channels, then joint 1's, ...
 
     Joints are written depth-first (children in index order) and the columns reordered
     to match.  Leaf joints get an End Site with the offset from ``end_sites`` (zero when
-    absent).  ``precision=None`` writes the shortest exact decimal of every number.
+    absent).  ``precision=None`` writes the shortest exact decimal of every number;
+    ``float32`` the shortest that reads back to the same float32, values below float32
+    resolution against their scale (``FLUSH``) as 0.
     """
     n = len(names)
     offsets = np.asarray(offsets, dtype=float)
@@ -128,7 +141,7 @@ def write_bvh(
         raise ValueError(
             "names, parents, offsets (N, 3) and channels must describe the same joints"
         )
-    if list(safe_names(names)) != list(names):
+    if len(set(names)) != n or any(not re.fullmatch(r"[^\s{}]+", x) for x in names):
         raise ValueError(
             "joint names must be unique, non-empty, without whitespace or braces (see safe_names)"
         )
@@ -150,7 +163,22 @@ def write_bvh(
     cols = np.concatenate([np.arange(starts[j], starts[j + 1]) for j in order] + [np.zeros(0, int)])
     has_kids = {int(p) for p in parents if p >= 0}
 
-    f = lambda x: _fmt(float(x), precision)  # noqa: E731
+    f = lambda x: _fmt(float(x), precision, float32)  # noqa: E731
+    if precision is None and float32:
+        # the scale a value is noise against: 180° for angles; for lengths the largest offset
+        # or position of the file
+        kinds = np.array([c.endswith("position") for cs in chans for c in cs], dtype=bool)
+        big = max(
+            float(np.abs(offsets).max(initial=0.0)),
+            float(np.abs(frames[:, kinds]).max(initial=0.0)) if frames.size else 0.0,
+        )
+        tiny = np.where(kinds, big, 180.0) * FLUSH
+        frames = np.where(np.abs(frames) < tiny[None, :], 0.0, frames)
+        offsets = np.where(np.abs(offsets) < big * FLUSH, 0.0, offsets)
+        end_sites = {
+            j: np.where(np.abs(np.asarray(e, float)) < big * FLUSH, 0.0, np.asarray(e, float))
+            for j, e in end_sites.items()
+        }
     out = ["HIERARCHY"]
     depth = {}
     close: list[int] = []  # depths of joints still open, innermost last

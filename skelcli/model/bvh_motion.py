@@ -31,6 +31,7 @@ def bvh_from_local(
     frame_time: float = 1.0 / 30.0,
     end_sites: Mapping[int, Sequence[float]] | None = None,
     precision: int | None = None,
+    float32: bool = False,
 ) -> str:
     """BVH text from per-frame local rotations ``(F, N, 4)`` quats or ``(F, N, 3, 3)`` matrices.
 
@@ -76,7 +77,15 @@ def bvh_from_local(
             cols.append(angles[:, j])
     frames = np.concatenate(cols, axis=1) if cols else np.zeros((nf, 0))
     return write_bvh(
-        names, parents, rest, channels, frames, frame_time, end_sites=end_sites, precision=precision
+        names,
+        parents,
+        rest,
+        channels,
+        frames,
+        frame_time,
+        end_sites=end_sites,
+        precision=precision,
+        float32=float32,
     )
 
 
