@@ -180,7 +180,7 @@ def write_bvh(
             for j, e in end_sites.items()
         }
     out = ["HIERARCHY"]
-    depth = {}
+    depth: dict[int, int] = {}
     close: list[int] = []  # depths of joints still open, innermost last
     for j in order:
         d = 0 if parents[j] < 0 else depth[int(parents[j])] + 1

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -16,6 +17,9 @@ from ...errors import AssetError, UsageError
 from ...model.animation import Sampler
 from ...model.humanoid.bones import BONE_NAMES, PARENT, REQUIRED
 from ...model.rotations import matrix_to_quat, quat_identity, rigid_rotation
+
+if TYPE_CHECKING:
+    from ...model.loader import Asset
 
 
 @dataclass
@@ -42,7 +46,7 @@ class Rig:
     bones: dict[str, int]  # key -> node
     parent_of: dict[str, str | None]  # key -> parent key
     humanoid: bool = True
-    asset: object = None
+    asset: Asset | None = None  # the loaded glTF / VRM / VRMA / BVH file
     missing: list[str] = field(default_factory=list)
     not_humanoid: str | None = None  # shape.not_humanoid of the automatic/own map
 
@@ -70,9 +74,8 @@ class Rig:
                 p = PARENT[p]
             if p is not None:
                 return self.world_rot(self.bones[p])
-        node = self.bones[key]
-        p = int(self.parents[node])
-        return self.world_rot(p) if p >= 0 else quat_identity()
+        parent = int(self.parents[self.bones[key]])
+        return self.world_rot(parent) if parent >= 0 else quat_identity()
 
     @property
     def extent(self) -> float:
@@ -85,7 +88,8 @@ def world_of(parents: np.ndarray, local: np.ndarray) -> np.ndarray:
     par = [int(p) for p in parents]
     depth = [-1] * len(par)
     for i in range(len(par)):  # memoized depths: linear in the node count, any tree shape
-        path, k = [], i
+        path: list[int] = []
+        k = i
         while k >= 0 and depth[k] < 0 and len(path) <= len(par):
             path.append(k)
             k = par[k]
@@ -245,6 +249,7 @@ def pair_free(source: Rig, target: Rig) -> None:
 def clips(rig: Rig, which: tuple[str, ...] = ()) -> list[SourceClip]:
     """The source clips asked for (every clip without ``which``)."""
     asset = rig.asset
+    assert asset is not None  # a rig is read from a BVH file or an asset
     all_clips = asset.clips
     if not all_clips:
         raise AssetError("the source has no animations", "/animations", rig.path)
