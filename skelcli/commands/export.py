@@ -142,7 +142,7 @@ def export_bvh(
         rot,
         trans,
         order=euler,
-        moved=moved,
+        moved=moved.tolist(),
         frame_time=1.0 / fps,
         end_sites=ends,
         float32=True,

@@ -176,7 +176,7 @@ def write_bvh(
         frames = np.where(np.abs(frames) < tiny[None, :], 0.0, frames)
         offsets = np.where(np.abs(offsets) < big * FLUSH, 0.0, offsets)
         end_sites = {
-            j: np.where(np.abs(np.asarray(e, float)) < big * FLUSH, 0.0, np.asarray(e, float))
+            j: [0.0 if abs(float(v)) < big * FLUSH else float(v) for v in e]
             for j, e in end_sites.items()
         }
     out = ["HIERARCHY"]

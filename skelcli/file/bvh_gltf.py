@@ -85,7 +85,7 @@ def bvh_document(bvh: Bvh, name: str) -> tuple[dict, bytes]:
         views.append({"buffer": 0, "byteOffset": offset, "byteLength": len(raw)})
         blobs.append(raw)
         offset += len(raw)
-        acc = {"bufferView": len(views) - 1, "componentType": 5126, "count": len(data)}
+        acc: dict = {"bufferView": len(views) - 1, "componentType": 5126, "count": len(data)}
         acc["type"] = kind
         if bounds:
             acc["min"] = [float(np.min(data))]

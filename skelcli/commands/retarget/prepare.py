@@ -106,7 +106,7 @@ def reference(rig: Rig, role: str, *, correct: bool = True) -> Reference:
         ident = Frame(np.eye(3), "+Z", False)
         return Reference(ident, rot, rig.rest_world[:, :3, 3], None)
     default_fwd = (0, 0, -1) if rig.kind == "vrm0" else (0, 0, 1)
-    tol = None if correct else {}
+    tol: dict[str, float] | None = None if correct else {}
     frame, pose = _measure(rig, rig.rest_world, default_fwd, tol)
     used = "rest"
     bind = _bind_world(rig) if correct else None

@@ -88,7 +88,7 @@ def build(job: Retarget) -> dict:
         pooled: list = []
         limbs = limb_errors(job, r, pooled)
         every = np.concatenate(pooled) if pooled else np.zeros(0)
-        summary = {"median_deg": None, "p90_deg": None, "worst": None}
+        summary: dict[str, object] = {"median_deg": None, "p90_deg": None, "worst": None}
         if len(every):
             summary = {
                 "median_deg": round(float(np.median(every)), 3),

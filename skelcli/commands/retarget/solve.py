@@ -183,7 +183,7 @@ def retarget_clip(
             root_t = np.repeat(rest_trs(target, root)[0][None], len(t), axis=0)
         inv = np.linalg.inv(target.parent_world(root))
         root_t = root_t + up @ inv[:3, :3].T
-    if root_t is not None:
+    if root_t is not None and root is not None:
         interp = "STEP" if step else "LINEAR"
         res.tracks.insert(0, Track(root, "translation", t, root_t, interp))
     if not res.tracks:
@@ -198,7 +198,8 @@ def _keys(source: Rig, clip: SourceClip, node: int, t: np.ndarray, fps) -> np.nd
     every time of an --fps grid."""
     if fps is not None:
         return np.ones(len(t), dtype=bool)
-    chain, p = [], node
+    chain: list[int] = []
+    p = node
     while p >= 0 and len(chain) <= len(source.parents):
         chain.append(p)
         p = int(source.parents[p])

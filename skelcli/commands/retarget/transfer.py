@@ -39,13 +39,14 @@ def source_worlds(
     rig: Rig, clip_index: int, times: np.ndarray
 ) -> tuple[np.ndarray, dict[int, int]]:
     """World matrices ``(F, N, 4, 4)`` of the source's scene at ``times`` and node -> column."""
+    assert rig.asset is not None  # every rig is read through the loader
     sk = rig.asset.scene_hierarchy()
     w = sk.world(times, clip_index)
     return w, {int(n): i for i, n in enumerate(sk.nodes)}
 
 
 def source_rotations(
-    rig: Rig, world: np.ndarray, col: dict[int, int], clip, times: np.ndarray
+    rig: Rig, world: np.ndarray | None, col: dict[int, int], clip, times: np.ndarray
 ) -> Quats:
     """``R_s(b, t)`` per mapped bone key."""
     out: Quats = {}
@@ -66,7 +67,7 @@ def source_rotations(
             out[key] = quat_mul(quat_mul(base, nrm), rest[key][None])
         return out
     for key, n in rig.bones.items():
-        if n in col:
+        if world is not None and n in col:
             out[key] = matrix_to_quat(rigid_rotation(world[:, col[n], :3, :3]))
     return out
 

@@ -179,7 +179,7 @@ def _where(group: str, d: np.ndarray) -> str:
 
 def retarget_pose(
     bones: Mapping[str, int],
-    parents: Sequence[int],
+    parents: Sequence[int] | np.ndarray,
     world_rot: np.ndarray,
     positions: np.ndarray,
     frame: Frame,
@@ -221,7 +221,8 @@ def retarget_pose(
             continue
         q, angle = _swing(dc, canon)
         group = SEGMENTS[b][2]
-        dev[b] = math.degrees(_swing(d0, _canon(b, d0) if b in YAW_ONLY else canon)[1])
+        c0 = _canon(b, d0) if b in YAW_ONLY else canon
+        dev[b] = math.degrees(_swing(d0, c0)[1]) if c0 is not None else 0.0
         if math.degrees(angle) > tols.get(group, 1e9):
             acc[n] = quat_mul(_conj_frame(q, frame), acc[n])
             if dev[b] > tols.get(group, 1e9):
@@ -250,11 +251,12 @@ def _conj_frame(q_char: np.ndarray, frame: Frame) -> np.ndarray:
     return np.append(axis, q_char[3])
 
 
-def _depth_order(parents: Sequence[int]) -> list[int]:
+def _depth_order(parents: Sequence[int] | np.ndarray) -> list[int]:
     par = [int(p) for p in parents]
     depth = [-1] * len(par)
     for i in range(len(par)):
-        path, k = [], i
+        path: list[int] = []
+        k = i
         while k >= 0 and depth[k] < 0 and len(path) <= len(par):
             path.append(k)
             k = par[k]
