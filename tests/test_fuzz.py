@@ -3,7 +3,8 @@
 A seeded mutation harness (byte flips, truncations, splices, JSON value swaps and
 type changes, index changes, buffer-byte edits, GLB header/chunk edits, hostile
 URIs, graph rewiring) plus a hypothesis test, and the whole glTF-Validator corpus.
-Every run must end with exit 0/2 (tree, fk) or 0/1 (check), no crash sign (tests/crash.py:
+Every run must end with exit 0/2 (tree, fk), 0/1 (check) or 0/1/2 (fix, diff, humanoid: 1 says
+"not a humanoid"), no crash sign (tests/crash.py:
 traceback, "internal error", an SK001 finding, SK000 "check failed:"), no numpy warning,
 and one line on stderr for an error. Case counts are fixed (never a time budget), so a
 run tests the same inputs on every machine; how long cases take is benchmarks/run.py's.
@@ -525,7 +526,13 @@ def run_one(path: Path, args: list[str], out: Path) -> str | None:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         r = CliRunner().invoke(cli, argv)
-    allowed = {0, 1} if args[0] == "check" else {0, 1, 2} if args[0] in ("fix", "diff") else {0, 2}
+    allowed = (
+        {0, 1}
+        if args[0] == "check"
+        else {0, 1, 2}
+        if args[0] in ("fix", "diff", "humanoid")  # humanoid: 1 = not a humanoid
+        else {0, 2}
+    )
     err = r.stderr
     if r.exception is not None and not isinstance(r.exception, SystemExit):
         return f"uncaught {type(r.exception).__name__}: {r.exception}"[:300]

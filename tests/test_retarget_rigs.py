@@ -283,4 +283,7 @@ def test_bvh_root_at_zero_and_vrma_without_hips_translation(tmp_path):
     retarget(still, VRM, out)
     got = _tracks(out)
     assert "translation" not in got.get(_bones(VRM)["hips"], set())
-    assert sum("rotation" in v for v in got.values()) >= 15
+    full = tmp_path / "f.glb"
+    retarget(vrma, VRM, full)
+    rotated = {n for n, v in _tracks(full).items() if "rotation" in v}
+    assert rotated and {n for n, v in got.items() if "rotation" in v} == rotated

@@ -93,7 +93,7 @@ def retarget(
 
     from ..commands.retarget.write import write_retarget
 
-    job = write_retarget(
+    write_retarget(
         source,
         target,
         output,
@@ -106,6 +106,5 @@ def retarget(
         allow_outside=allow_outside,
         out=sys.stderr if output == "-" else sys.stdout,
         report=report,
+        err=sys.stderr,
     )
-    for line in job.notes:  # what the retarget pose corrected, one line each
-        click.echo(line, err=True)

@@ -128,10 +128,16 @@ def summary_line(report: dict) -> str:
             head += f"limbs: median {s['median_deg']:.1f}°, p90 {s['p90_deg']:.1f}° (worst {s['worst']})"
         else:
             head += "limbs: not measured (no humanoid segments on both rigs)"
-        if f["target_lowest"] is not None:
+        hh = report["target"]["hips_height"]
+        if f["target_lowest"] is not None and hh:
+            pct = {
+                k: round(100 * f[k] / hh, 1) + 0.0
+                for k in ("source_lowest", "target_lowest", "lift")
+            }
             head += (
-                f"; lowest foot: source {f['source_lowest']:.3g}, target {f['target_lowest']:.3g}"
-                + (f" (hips lifted {f['lift']:.3g})" if f["lift"] else "")
+                f"; lowest foot: source {pct['source_lowest']:.1f} %, target "
+                f"{pct['target_lowest']:.1f} % of the hips height"
+                + (f" (hips lifted {pct['lift']:.1f} %)" if f["lift"] else "")
             )
         parts.append(head)
     return "; ".join(parts) + f"; hips height ratio {report['hips_height_ratio']:.4g}"

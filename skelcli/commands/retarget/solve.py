@@ -151,10 +151,11 @@ def retarget_clip(
     key_of = {n: k for k, n in target.bones.items()}
     plan = fold_plan(list(source.bones), list(target.bones), target.parent_of)
     src_of = {target.bones[k]: source.bones[k] for k in source.bones if k in target.bones}
+    stop = {n: _driven_parent(target, n, local, src_of) for n in local}
     rest_local = {n: rest_trs(target, n)[1] for n in local}
     for n in sorted(local, key=lambda n: list(target.bones.values()).index(n)):
         q = _continuous(local[n] / np.linalg.norm(local[n], axis=-1, keepdims=True))
-        keep = _keys(source, clip, src_of[n], t, fps)
+        keep = _keys(source, clip, src_of[n], stop[n], t, fps)
         if not keep.any():  # a still source chain: one key where it departs from rest
             if quat_angle(q[:1], rest_local[n][None])[0] < 1e-7:
                 continue
@@ -192,15 +193,26 @@ def retarget_clip(
     return res
 
 
-def _keys(source: Rig, clip: SourceClip, node: int, t: np.ndarray, fps) -> np.ndarray:
-    """Which of the times ``t`` a target bone is keyed at: the keys of the source joint and its
-    ancestors (its value depends on nothing else, and between them it turns as they do), or
+def _driven_parent(target: Rig, n: int, local: dict, src_of: dict) -> int:
+    """The source node of the nearest driven ancestor of target node ``n`` (-1: none)."""
+    p = int(target.parents[n])
+    while p >= 0:
+        if p in local:
+            return src_of[p]
+        p = int(target.parents[p])
+    return -1
+
+
+def _keys(source: Rig, clip: SourceClip, node: int, stop: int, t: np.ndarray, fps) -> np.ndarray:
+    """Which of the times ``t`` a target bone is keyed at: the keys of the source joints from
+    its own up to (not including) ``stop``, the source joint of its driven target parent — its
+    local rotation depends on nothing else, and between those keys it turns as they do — or
     every time of an --fps grid."""
     if fps is not None:
         return np.ones(len(t), dtype=bool)
     chain: list[int] = []
     p = node
-    while p >= 0 and len(chain) <= len(source.parents):
+    while p >= 0 and p != stop and len(chain) <= len(source.parents):
         chain.append(p)
         p = int(source.parents[p])
     keyed = [clip.node_times[c] for c in chain if c in clip.node_times]
@@ -252,7 +264,7 @@ def run_retarget(
     notes = refs[0].notes + refs[1].notes + ([note] if note else [])
     lacks = [b for b in target.bones if b not in source.bones] if source.humanoid else []
     if lacks:
-        shown = ", ".join(lacks[:8]) + (f", … ({len(lacks)})" if len(lacks) > 8 else "")
+        shown = ", ".join(lacks[:5]) + (f", … ({len(lacks)})" if len(lacks) > 5 else "")
         req = [b for b in source.missing if b in target.bones]
         notes.append(
             f"source has no {shown}"

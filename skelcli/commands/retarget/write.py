@@ -208,6 +208,7 @@ def write_retarget(
     allow_outside: bool = False,
     out=None,
     report: str | None = None,
+    err=None,
 ) -> Retarget:
     """The body of ``skelcli retarget``: retarget, write OUT atomically, print the summary."""
     import os
@@ -275,6 +276,9 @@ def write_retarget(
     job.notes.append(summary_line(job.report))
     if report is not None:
         write_report(job.report, report, (*inputs, output))
+    if err is not None:  # what was corrected or left out, one line each, and how well it held
+        err.write("".join(line + "\n" for line in job.notes))
+        err.flush()
     if out is not None:
         out.write(summary(job, "standard output" if output == "-" else output, names))
     return job
