@@ -186,15 +186,40 @@ def quat_to_euler(q: np.ndarray, order: str) -> np.ndarray:
     return matrix_to_euler(quat_to_matrix(q), order)
 
 
+def _det3(m: np.ndarray) -> np.ndarray:
+    return (
+        m[..., 0, 0] * (m[..., 1, 1] * m[..., 2, 2] - m[..., 1, 2] * m[..., 2, 1])
+        - m[..., 0, 1] * (m[..., 1, 0] * m[..., 2, 2] - m[..., 1, 2] * m[..., 2, 0])
+        + m[..., 0, 2] * (m[..., 1, 0] * m[..., 2, 1] - m[..., 1, 1] * m[..., 2, 0])
+    )
+
+
 def rigid_rotation(m: np.ndarray) -> np.ndarray:
     """Nearest rotation (polar factor) of ``(..., 3, 3)`` matrices that may carry scale/shear.
 
     A negative determinant (mirroring) keeps the rotation closest to the mirrored
     frame; the reflection itself cannot be represented and is dropped.
     """
-    u, _, vt = np.linalg.svd(np.asarray(m, dtype=float))
-    d = np.sign(np.linalg.det(u @ vt))
-    d = np.where(d == 0, 1.0, d)
-    u = u.copy()
-    u[..., :, 2] *= d[..., None]
-    return u @ vt
+    m = np.asarray(m, dtype=float)
+    # near a rotation times a uniform scale (what rigs hold, float32 quaternions a little off
+    # unit length): Björck's iteration X <- X (3I - X^T X) / 2 from m / scale converges
+    # quadratically to the polar factor (1e-7 -> 1e-14 -> exact; 1e-4 -> 1e-8 -> 1e-16), matrix products only, no SVD;
+    # FK worlds of a clip are tens of thousands of matrices
+    g = np.swapaxes(m, -1, -2) @ m
+    s2 = np.trace(g, axis1=-2, axis2=-1) / 3.0
+    off = np.abs(g - s2[..., None, None] * np.eye(3)).max(axis=(-2, -1))
+    fast = (off <= 1e-4 * s2) & (s2 > 0) & (_det3(m) > 0)
+    out = np.empty_like(m)
+    x = m[fast] / np.sqrt(s2[fast])[..., None, None]
+    for _ in range(2):
+        x = x @ (1.5 * np.eye(3) - 0.5 * (np.swapaxes(x, -1, -2) @ x))
+    out[fast] = x
+    slow = ~fast
+    if np.any(slow):
+        u, _, vt = np.linalg.svd(m[slow])
+        d = np.sign(np.linalg.det(u @ vt))
+        d = np.where(d == 0, 1.0, d)
+        u = u.copy()
+        u[..., :, 2] *= d[..., None]
+        out[slow] = u @ vt
+    return out

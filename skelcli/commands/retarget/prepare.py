@@ -81,6 +81,10 @@ def _bind_world(rig: Rig) -> np.ndarray | None:
     return world
 
 
+def _mean_dev(pose) -> float:
+    return float(np.mean(list(pose.deviation.values()))) if pose.deviation else 0.0
+
+
 def _depth(parents: np.ndarray, n: int) -> int:
     d = 0
     while n >= 0 and d <= len(parents):
@@ -109,7 +113,7 @@ def reference(rig: Rig, role: str, *, correct: bool = True) -> Reference:
     tol: dict[str, float] | None = None if correct else {}
     frame, pose = _measure(rig, rig.rest_world, default_fwd, tol)
     used = "rest"
-    bind = _bind_world(rig) if correct else None
+    bind = _bind_world(rig) if correct and _mean_dev(pose) > BIND_BETTER_DEG else None
     if bind is not None:
         _, bpose = _measure(rig, bind, default_fwd, {})
         common = set(pose.deviation) & set(bpose.deviation)

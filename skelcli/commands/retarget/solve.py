@@ -152,12 +152,11 @@ def retarget_clip(
     plan = fold_plan(list(source.bones), list(target.bones), target.parent_of)
     src_of = {target.bones[k]: source.bones[k] for k in source.bones if k in target.bones}
     stop = {n: _driven_parent(target, n, local, src_of) for n in local}
-    rest_local = {n: rest_trs(target, n)[1] for n in local}
     for n in sorted(local, key=lambda n: list(target.bones.values()).index(n)):
         q = _continuous(local[n] / np.linalg.norm(local[n], axis=-1, keepdims=True))
         keep = _keys(source, clip, src_of[n], stop[n], t, fps)
         if not keep.any():  # a still source chain: one key where it departs from rest
-            if quat_angle(q[:1], rest_local[n][None])[0] < 1e-7:
+            if quat_angle(q[:1], rest_trs(target, n)[1][None])[0] < 1e-7:
                 continue
             keep[0] = True
         res.tracks.append(Track(n, "rotation", t[keep], q[keep], "STEP" if step else "LINEAR"))

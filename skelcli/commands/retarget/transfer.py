@@ -66,9 +66,10 @@ def source_rotations(
             )
             out[key] = quat_mul(quat_mul(base, nrm), rest[key][None])
         return out
-    for key, n in rig.bones.items():
-        if world is not None and n in col:
-            out[key] = matrix_to_quat(rigid_rotation(world[:, col[n], :3, :3]))
+    keys = [k for k, n in rig.bones.items() if world is not None and n in col]
+    if keys and world is not None:
+        q = matrix_to_quat(rigid_rotation(world[:, [col[rig.bones[k]] for k in keys], :3, :3]))
+        out.update({k: q[:, i] for i, k in enumerate(keys)})
     return out
 
 

@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..rotations import quat_identity, quat_mul, quat_rotate
+from ..rotations import matrix_to_quat, quat_identity, quat_mul, quat_to_matrix
 
 #: Segments of the T-pose: bone -> (the bones its segment may end at, first present wins;
 #: direction in character axes, +1/-1 on X meaning the bone's side; the group it reports in).
@@ -194,7 +194,9 @@ def retarget_pose(
     node_bone = {int(n): b for b, n in bones.items()}
     rot = np.array(world_rot, dtype=float, copy=True)
     pos = np.array(positions, dtype=float, copy=True)
-    acc = quat_identity((m,))
+    positions = np.asarray(positions, dtype=float)
+    # the accumulated swings as 3x3 matrices: one small product per node (quaternions at the end)
+    acc = np.tile(np.eye(3), (m, 1, 1))
     dev: dict[str, float] = {}
     groups: dict[str, list[tuple[float, np.ndarray]]] = {}
     # positions are re-derived top-down: a node's offset from its parent turns with the
@@ -202,7 +204,7 @@ def retarget_pose(
     for n in order:
         p = int(parents[n])
         if p >= 0:
-            pos[n] = pos[p] + quat_rotate(acc[p], positions[n] - positions[p])
+            pos[n] = pos[p] + acc[p] @ (positions[n] - positions[p])
             acc[n] = acc[p]
         b = node_bone.get(n)
         if b is None or b not in SEGMENTS:
@@ -211,7 +213,7 @@ def retarget_pose(
         if not ends:
             continue
         rel = np.mean([positions[e] - positions[n] for e in ends], axis=0)
-        d = _unit(quat_rotate(acc[n], rel))
+        d = _unit(acc[n] @ rel)
         if d is None:
             continue
         dc = frame.to_char(d)
@@ -224,10 +226,10 @@ def retarget_pose(
         c0 = _canon(b, d0) if b in YAW_ONLY else canon
         dev[b] = math.degrees(_swing(d0, c0)[1]) if c0 is not None else 0.0
         if math.degrees(angle) > tols.get(group, 1e9):
-            acc[n] = quat_mul(_conj_frame(q, frame), acc[n])
+            acc[n] = quat_to_matrix(_conj_frame(q, frame)) @ acc[n]
             if dev[b] > tols.get(group, 1e9):
                 groups.setdefault(group, []).append((dev[b], d0))
-    rot = quat_mul(acc, rot)
+    rot = quat_mul(matrix_to_quat(acc), rot)
     corrected = {
         g: (float(np.mean([a for a, _ in v])), _where(g, np.mean([d for _, d in v], axis=0)))
         for g, v in groups.items()
