@@ -149,7 +149,7 @@ def mixamo_rig(
                     ("Shoulder", "UpLeg", "Leg", "Foot", "ToeBase", "Toe_End")
                 ):
                     d = world[n] - piv
-                    world[n] = piv + [c * d[0] - sn * d[1], sn * d[0] + c * d[1], d[2]]
+                    world[n] = piv + np.array([c * d[0] - sn * d[1], sn * d[0] + c * d[1], d[2]])
     if turn:
         for n in world:
             world[n] = world[n] * [-1, 1, -1]

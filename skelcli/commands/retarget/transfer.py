@@ -53,7 +53,6 @@ def source_rotations(
     if rig.kind == "vrma":  # three-vrm: local rotations relative to the humanoid parent bone
         rest = {k: rig.world_rot(n) for k, n in rig.bones.items()}
         for key in _top_down(rig):
-            n = rig.bones[key]
             smp = clip.rotation.get(key)
             q = smp.sample(times, rotation=True) if smp is not None else None
             par = rig.parent_world_rot(key)
