@@ -287,3 +287,39 @@ def test_bvh_root_at_zero_and_vrma_without_hips_translation(tmp_path):
     retarget(vrma, VRM, full)
     rotated = {n for n, v in _tracks(full).items() if "rotation" in v}
     assert rotated and {n for n, v in got.items() if "rotation" in v} == rotated
+
+
+# ------------------------------------------------------------------ maps without names
+def _scrambled_score(path: Path, tmp: Path) -> tuple[list[str], float]:
+    """Required bones placed wrong, and the share of all bones placed right, with every node
+    renamed ``joint000``… (the named automatic map is the truth: tests/test_bvh_input.py and
+    test_humanoid_* check those maps)."""
+    from rigvariants import scrambled
+
+    real = _bones(path)
+    out, _ = scrambled(path, tmp / f"scrambled-{path.stem}.glb")
+    got = _bones(out)
+    from skelcli.model.humanoid.bones import REQUIRED
+
+    wrong = [b for b in REQUIRED if got.get(b) != real.get(b)]
+    return wrong, sum(got.get(b) == n for b, n in real.items()) / len(real)
+
+
+@pytest.mark.parametrize("name", ["Soldier.glb", "Xbot.glb"])
+def test_maps_without_names_on_mixamo_rigs(name, tmp_path):
+    """Real Mixamo rigs (Soldier: an idle rest over a T-pose bind) with names scrambled: every
+    required bone exact, >= 95 % of all (shoulder vs upper arm, thumb by opposition, foot at
+    the ankle)."""
+    wrong, share = _scrambled_score(rig(name), tmp_path)
+    assert wrong == [] and share >= 0.95, (wrong, share)
+
+
+def test_maps_without_names_on_an_idle_rest(variants, tmp_path):
+    """The sample VRM bound at its T-pose, an idle frame baked into its rest, names scrambled:
+    the shape is read on the bind pose."""
+    walked = tmp_path / "walked.glb"
+    retarget(BVH / "cmu_walk.bvh", bound_at_rest(VRM, tmp_path / "bound.vrm"), walked)
+    doc, _ = read(walked)
+    idle = idle_rest(walked, tmp_path / "idle.glb", len(doc["animations"]) - 1, 0.5)
+    wrong, share = _scrambled_score(idle, tmp_path)
+    assert wrong == [] and share >= 0.95, (wrong, share)

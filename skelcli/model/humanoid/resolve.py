@@ -66,6 +66,49 @@ def rig(asset: Asset, skin: int | str | None = None) -> Skeleton:
     return asset.scene_hierarchy()
 
 
+def _score(m) -> tuple[int, int]:
+    return (sum(b in m.matches for b in REQUIRED), len(m.matches))
+
+
+def _droop(m, world: np.ndarray) -> float:
+    """Mean degrees the mapped arm segments hang off horizontal: the shape map reads arms that
+    branch sideways, so of two poses the one nearer a T-pose is the better reading."""
+    j = {b: v.joint for b, v in m.matches.items()}
+    angles = []
+    for s in ("left", "right"):
+        for a, b in ((s + "UpperArm", s + "LowerArm"), (s + "LowerArm", s + "Hand")):
+            if a in j and b in j:
+                d = world[j[b], :3, 3] - world[j[a], :3, 3]
+                n = float(np.linalg.norm(d))
+                if n > 0:
+                    angles.append(abs(float(np.degrees(np.arcsin(np.clip(d[1] / n, -1, 1))))))
+    return float(np.mean(angles)) if angles else 90.0
+
+
+def _bind_world(sk: Skeleton, rest: np.ndarray) -> np.ndarray | None:
+    """The skin's bind pose (inverse IBMs) as the skeleton's worlds, placed where its root-most
+    joint's rest and bind agree; None without a skin, or where it is the rest already."""
+    if sk.skin is None:
+        return None
+    try:
+        ibm = sk.inverse_bind_matrices()
+        inv = np.linalg.inv(ibm)
+    except (AssetError, np.linalg.LinAlgError, ValueError):
+        return None
+    flat = [sk.hierarchy.flat_index(j) for j in sk.skin_joints()]
+    if not flat:
+        return None
+    top = min(range(len(flat)), key=lambda k: flat[k])  # depth-sorted: the first is root-most
+    space = rest[flat[top]] @ ibm[top]
+    world = np.array(rest, copy=True)
+    world[flat] = space @ inv
+    if not np.all(np.isfinite(world)) or np.allclose(
+        world, rest, atol=1e-6 * max(1.0, float(np.abs(rest).max()))
+    ):
+        return None
+    return world
+
+
 def humanoid(
     asset: Asset, *, skin: int | str | None = None, map_file: str | None = None, auto: bool = False
 ) -> Humanoid | None:
@@ -84,7 +127,13 @@ def humanoid(
         bones = {b: Bone(n, names[n], 1.0, own.source) for b, n in own.bones.items()}
     elif auto or own is None:
         world = sk.world()[0]
-        found = auto_map(list(sk.names), np.asarray(sk.parents), world, [int(n) for n in sk.nodes])
+        nodes = [int(n) for n in sk.nodes]
+        found = auto_map(list(sk.names), np.asarray(sk.parents), world, nodes)
+        bind = _bind_world(sk, world)
+        if bind is not None:  # an idle-pose rest over a T-pose bind: the shape reads the bind
+            other = auto_map(list(sk.names), np.asarray(sk.parents), bind, nodes)
+            if (_score(other)[0], -_droop(other, bind)) > (_score(found)[0], -_droop(found, world)):
+                found = other
         bones = {
             b: Bone(m.node, names[m.node], float(m.confidence), m.method)
             for b, m in found.matches.items()

@@ -179,14 +179,15 @@ def _follow(rig: _Rig, start: int, score) -> list[int]:
 
 def _leg_chain(rig: _Rig, start: int) -> tuple[list[int], dict[str, int]]:
     chain = _follow(rig, start, lambda c: -rig.ymin[c])
-    foot = None
-    for k in range(2, len(chain) - 1):
-        d = rig.pos[chain[k + 1]] - rig.pos[chain[k]]
-        if abs(d[1]) < np.linalg.norm(_horizontal(d)):  # the chain turns forward: toes
-            foot = k
-            break
-    if foot is None:
-        foot = len(chain) - 1
+    # the foot is the ankle (humanoid.md), the first joint below the knee standing near the
+    # ground (a fifth of the leg's drop: an ankle stands ~7 % of the height up, a knee ~28 %);
+    # the toes are the joint after it
+    low = min(float(rig.pos[j, 1]) for j in chain)
+    drop = float(rig.pos[chain[0], 1]) - low
+    foot = next(
+        (k for k in range(2, len(chain)) if float(rig.pos[chain[k], 1]) - low <= 0.2 * drop),
+        len(chain) - 1,
+    )
     bones: dict[str, int] = {}
     if foot >= 2:
         mid = 0.5 * (rig.pos[chain[0], 1] + rig.pos[chain[foot], 1])
@@ -287,6 +288,25 @@ def _forward(rig: _Rig, legs: list, torso: dict | None, side: np.ndarray) -> np.
     return f / np.linalg.norm(f)
 
 
+def _thumb(rig: _Rig, hand: int, chains: list[list[int]], fwd) -> list[int]:
+    """The thumb opposes the fingers: the chain whose direction (its base to its tip) departs
+    most from the others' mean; where no chain stands out by 10°, the one furthest forward."""
+    dirs = []
+    for ch in chains:
+        d = rig.pos[ch[-1]] - rig.pos[hand]
+        n = float(np.linalg.norm(d))
+        dirs.append(d / n if n > 0 else d)
+    away = []
+    for k in range(len(chains)):
+        rest = np.mean([dirs[i] for i in range(len(chains)) if i != k], axis=0)
+        c = float(np.dot(dirs[k], rest) / max(float(np.linalg.norm(rest)), 1e-12))
+        away.append(np.degrees(np.arccos(np.clip(c, -1, 1))))
+    order = np.argsort(away)[::-1]
+    if away[order[0]] - away[order[1]] > 10.0:
+        return chains[int(order[0])]
+    return max(chains, key=lambda ch: fwd(ch[min(1, len(ch) - 1)]))
+
+
 def _arm(rig: _Rig, chain: list[int], forward: np.ndarray) -> dict[str, tuple[int, float]]:
     h = rig.height
 
@@ -309,7 +329,9 @@ def _arm(rig: _Rig, chain: list[int], forward: np.ndarray) -> dict[str, tuple[in
     hand = chain[hand_i]
     before = chain[:hand_i]
     out: dict[str, tuple[int, float]] = {}
-    if len(before) >= 3 and rig.dist(before[0], before[1]) < 0.3 * rig.dist(before[1], hand):
+    # the clavicle is the short link first: shorter than 0.4 of the shoulder-to-wrist reach
+    # (an upper arm is half of it)
+    if len(before) >= 3 and rig.dist(before[0], before[1]) < 0.4 * rig.dist(before[1], hand):
         out["Shoulder"] = (before[0], CONFIDENCE["shoulder"])
         before = before[1:]
     out["UpperArm"] = (before[0], CONFIDENCE["arm"])
@@ -327,12 +349,12 @@ def _arm(rig: _Rig, chain: list[int], forward: np.ndarray) -> dict[str, tuple[in
     def fwd(j: int) -> float:
         return float(np.dot(rig.pos[j] - rig.pos[hand], forward))
 
-    thumb = max(chains, key=lambda ch: fwd(ch[min(1, len(ch) - 1)]))
+    thumb = _thumb(rig, hand, chains, fwd)
     others = sorted((ch for ch in chains if ch is not thumb), key=lambda ch: -fwd(ch[0]))
     for j, part in zip(thumb, ("Metacarpal", "Proximal", "Distal")):
         out["Thumb" + part] = (j, CONFIDENCE["thumb"])
     for ch, finger in zip(others, ("Index", "Middle", "Ring", "Little")):
-        if len(ch) >= 4 and rig.dist(ch[0], ch[1]) > 1.5 * rig.dist(ch[1], ch[2]):
+        if len(ch) >= 4 and rig.dist(ch[0], ch[1]) > 1.8 * rig.dist(ch[1], ch[2]):
             ch = ch[1:]  # a long metacarpal (UE5) is not a humanoid bone
         for j, part in zip(ch, ("Proximal", "Intermediate", "Distal")):
             out[finger + part] = (j, CONFIDENCE["finger"])
