@@ -95,8 +95,9 @@ def _bind_world(sk: Skeleton, rest: np.ndarray) -> np.ndarray | None:
         inv = np.linalg.inv(ibm)
     except (AssetError, np.linalg.LinAlgError, ValueError):
         return None
-    flat = [sk.hierarchy.flat_index(j) for j in sk.skin_joints()]
-    if not flat:
+    found = [sk.hierarchy.flat_index(j) for j in sk.skin_joints()]
+    flat = [int(i) for i in found if i is not None]
+    if not flat or len(flat) != len(found):
         return None
     top = min(range(len(flat)), key=lambda k: flat[k])  # depth-sorted: the first is root-most
     space = rest[flat[top]] @ ibm[top]
