@@ -1,41 +1,24 @@
-"""The click machinery every command shares: one-line errors (``Group``), the help width, and the
-options and selections several commands parse the same way. ``cli`` declares the commands."""
+"""The click machinery every command shares: one-line errors (``Group``), the context settings
+(help options, click's help width up to 100 columns), and the options and selections several
+commands parse the same way. ``cli`` declares the commands."""
 
 from __future__ import annotations
 
 import os
 import sys
 import warnings
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import click
 
 from .errors import SkelcliError, UsageError
 
+if TYPE_CHECKING:
+    from .model.animation import Clip
+    from .model.loader import Asset, Skeleton
+
 CONTEXT = {"help_option_names": ["-h", "--help"], "max_content_width": 100}
-
-
-class HelpContext(click.Context):
-    """click's help width without importing shutil (which pulls in bz2/lzma/zlib and costs more
-    than rendering `skelcli --help`): the same columns as shutil.get_terminal_size."""
-
-    def make_formatter(self) -> click.HelpFormatter:
-        from click import formatting
-
-        width = self.terminal_width or formatting.FORCED_WIDTH
-        if width is None:
-            max_width = self.max_content_width or 80
-            try:
-                cols = int(os.environ.get("COLUMNS", "0"))
-            except ValueError:
-                cols = 0
-            if cols <= 0:
-                try:
-                    stdout = sys.__stdout__
-                    cols = os.get_terminal_size(stdout.fileno()).columns if stdout else 0
-                except (AttributeError, ValueError, OSError):
-                    cols = 0
-            width = max(min(cols or 80, max_width) - 2, 50)
-        return self.formatter_class(width=width, max_width=self.max_content_width)
 
 
 class OneLine(click.ClickException):
@@ -87,8 +70,6 @@ class Group(click.Group):
 
     click's own errors become one line here, for every subcommand: those of the top-level options
     (make_context) and those of resolving, parsing and running a subcommand (invoke)."""
-
-    context_class = HelpContext
 
     def make_context(self, *a, **k) -> click.Context:
         try:
@@ -158,7 +139,9 @@ def open_asset(model: str, allow_outside: bool):
     return load(model, allow_outside=allow_outside)
 
 
-def skin_arg(value: str | None):
+def index_or_name(value: str | None) -> int | str | None:
+    """A --skin or --animation value: an index when it is all digits (``"2"``, ``"-1"``), else
+    the name."""
     return (
         None
         if value is None
@@ -239,25 +222,40 @@ def selection(model, pose_path, skin, scene, animation, times, fps):
         if pose_file is None or pose_file.model is None:
             raise UsageError('give a MODEL, or a --pose file with a "model" entry')
         model = pose_file.model
-    skin = skin_arg(skin)
+    skin = index_or_name(skin)
     if skin is None and not scene and pose_file is not None:
         skin = pose_file.skin
     return model, pose_file, skin
 
 
-def posed(model, pose_path, skin, scene, animation, times, fps, allow_outside, *, max_frames=None):
-    """(asset, skeleton, clip, times, pose frames, protected paths) for render/pose."""
+@dataclass(frozen=True)
+class Posed:
+    """What render and pose draw: the asset, one of its hierarchies, the clip and times asked
+    for, the pose file's frames, and the files the output must not overwrite."""
+
+    asset: Asset
+    skeleton: Skeleton
+    clip: Clip | None
+    times: list[float] | None
+    pose: list | None
+    protect: tuple[str, ...]
+
+
+def posed(
+    model, pose_path, skin, scene, animation, times, fps, allow_outside, *, max_frames=None
+) -> Posed:
+    """The selection of render and pose, loaded and checked (see :class:`Posed`)."""
     from .model.loader import hierarchies
 
     model, pose_file, skin = selection(model, pose_path, skin, scene, animation, times, fps)
     asset = open_asset(model, allow_outside)
     sk = hierarchies(asset, skin, scene)[0]
-    clip = asset.animation(skin_arg(animation)) if animation is not None else None
+    clip = asset.animation(index_or_name(animation)) if animation is not None else None
     t = parse_times(times) if times else None
-    if fps and clip is not None:  # (selection() refuses --fps without --animation)
-        from .model.animation import clip_times
+    if fps and clip is not None:  # selection() refuses --fps without --animation
+        from .model.sampling import clip_times
 
         t = clip_times(clip, fps, max_frames).tolist()
     pose = pose_file.resolve(sk.hierarchy) if pose_file else None
     protect = (model, pose_path or "", *map(str, getattr(asset, "input_files", ())))
-    return asset, sk, clip, t, pose, protect
+    return Posed(asset, sk, clip, t, pose, protect)

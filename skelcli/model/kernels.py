@@ -1,4 +1,4 @@
-"""The optional compiled kernel (``skelcli/_fkc.c``) behind one small module.
+"""The optional compiled kernel (``skelcli/model/_fkc.c``) behind one small module.
 
 This is the only module that imports the extension. ``SKELCLI_NO_EXT=1`` switches it off
 (what a machine without a C compiler gets). ``active`` says whether it is in use; the
@@ -62,7 +62,7 @@ def sample(
     times: np.ndarray, values: np.ndarray, interpolation: str, t: np.ndarray, rotation: bool
 ) -> np.ndarray:
     """One glTF sampler at times ``t`` -> (T, C): key ``times`` (n,) strictly increasing,
-    ``values`` (n or 3n for CUBICSPLINE, C); the steps of animation._sample (equal to rounding)."""
+    ``values`` (n or 3n for CUBICSPLINE, C); the steps of sampling._sample (equal to rounding)."""
     import numpy as np
 
     kernel = _kernel()
