@@ -207,6 +207,8 @@ def write_retarget(
     fmt: str | None = None,
     allow_outside: bool = False,
     out=None,
+    report: str | None = None,
+    err=None,
 ) -> Retarget:
     """The body of ``skelcli retarget``: retarget, write OUT atomically, print the summary."""
     import os
@@ -218,6 +220,8 @@ def write_retarget(
     for p in (source, target):
         if output != "-" and same_file(p, output):
             raise UsageError(f"{output}: -o names an input file")
+        if report is not None and same_file(p, report):
+            raise UsageError(f"{report}: --report names an input file")
     job = run_retarget(
         source,
         target,
@@ -266,6 +270,15 @@ def write_retarget(
             f.write(blob)
     with atomic_output(output, binary=True, protect=inputs) as f:
         f.write(data)
+    from .report import build, summary_line, write_report
+
+    job.report = build(job)
+    job.notes.append(summary_line(job.report))
+    if report is not None:
+        write_report(job.report, report, (*inputs, output))
+    if err is not None:  # what was corrected or left out, one line each, and how well it held
+        err.write("".join(line + "\n" for line in job.notes))
+        err.flush()
     if out is not None:
         out.write(summary(job, "standard output" if output == "-" else output, names))
     return job
