@@ -33,3 +33,21 @@ def test_other_matrices_take_the_svd():
     m[0] = np.diag([1.0, 2.0, 3.0])
     m[1] = np.diag([-1.0, 1.0, 1.0])
     np.testing.assert_allclose(rigid_rotation(m), polar(m), atol=1e-12)
+
+
+def test_shapes_mixed_batches_and_input_left_alone():
+    """One matrix, an empty batch, a (F, N) batch mixing both paths: shapes kept, the input not
+    written to, every matrix as the SVD polar factor would give it on its own."""
+    rng = np.random.default_rng(5)
+    one = quat_to_matrix(np.array([0.1, 0.2, 0.3, 0.9])) * 2.0
+    kept = one.copy()
+    np.testing.assert_allclose(rigid_rotation(one), polar(one[None])[0], atol=1e-12)
+    np.testing.assert_array_equal(one, kept)
+    assert rigid_rotation(np.zeros((0, 3, 3))).shape == (0, 3, 3)
+    q = rng.normal(size=(7, 5, 4))
+    m = quat_to_matrix(q / np.linalg.norm(q, axis=-1, keepdims=True)) * 3.0
+    m[2, 1] = rng.normal(size=(3, 3))  # sheared: the SVD, the others Björck
+    m[4, 3] = np.diag([1.0, 1.0, -1.0])
+    r = rigid_rotation(m)
+    assert r.shape == (7, 5, 3, 3)
+    np.testing.assert_allclose(r, polar(m.reshape(-1, 3, 3)).reshape(m.shape), atol=1e-12)

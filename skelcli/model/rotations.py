@@ -186,11 +186,34 @@ def quat_to_euler(q: np.ndarray, order: str) -> np.ndarray:
     return matrix_to_euler(quat_to_matrix(q), order)
 
 
+def _soa(m: np.ndarray) -> np.ndarray:
+    """``(..., 3, 3)`` -> ``(3, 3, K)`` contiguous: each entry one flat array, so the 3×3
+    products below are nine vector expressions instead of K tiny matrix products."""
+    return np.moveaxis(m.reshape(-1, 3, 3), 0, -1).copy()  # a copy even for one matrix
+
+
+def _mul(a: np.ndarray, b: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    return np.einsum("ijn,jkn->ikn", a, b, out=out)
+
+
+def _gram(a: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    return np.einsum("jin,jkn->ikn", a, a, out=out)  # aᵀ a
+
+
+def _step(xtx: np.ndarray) -> np.ndarray:
+    """``(3I - XᵀX) / 2``, in place (fresh temporaries of this size cost page faults)."""
+    xtx *= -0.5
+    for i in range(3):
+        xtx[i, i] += 1.5
+    return xtx
+
+
 def _det3(m: np.ndarray) -> np.ndarray:
+    """Determinants of ``(3, 3, K)`` matrices."""
     return (
-        m[..., 0, 0] * (m[..., 1, 1] * m[..., 2, 2] - m[..., 1, 2] * m[..., 2, 1])
-        - m[..., 0, 1] * (m[..., 1, 0] * m[..., 2, 2] - m[..., 1, 2] * m[..., 2, 0])
-        + m[..., 0, 2] * (m[..., 1, 0] * m[..., 2, 1] - m[..., 1, 1] * m[..., 2, 0])
+        m[0, 0] * (m[1, 1] * m[2, 2] - m[1, 2] * m[2, 1])
+        - m[0, 1] * (m[1, 0] * m[2, 2] - m[1, 2] * m[2, 0])
+        + m[0, 2] * (m[1, 0] * m[2, 1] - m[1, 1] * m[2, 0])
     )
 
 
@@ -201,25 +224,33 @@ def rigid_rotation(m: np.ndarray) -> np.ndarray:
     frame; the reflection itself cannot be represented and is dropped.
     """
     m = np.asarray(m, dtype=float)
+    shape = m.shape
+    a = _soa(m)
     # near a rotation times a uniform scale (what rigs hold, float32 quaternions a little off
     # unit length): Björck's iteration X <- X (3I - X^T X) / 2 from m / scale converges
-    # quadratically to the polar factor (1e-7 -> 1e-14 -> exact; 1e-4 -> 1e-8 -> 1e-16), matrix products only, no SVD;
-    # FK worlds of a clip are tens of thousands of matrices
-    g = np.swapaxes(m, -1, -2) @ m
-    s2 = np.trace(g, axis1=-2, axis2=-1) / 3.0
-    off = np.abs(g - s2[..., None, None] * np.eye(3)).max(axis=(-2, -1))
-    fast = (off <= 1e-4 * s2) & (s2 > 0) & (_det3(m) > 0)
-    out = np.empty_like(m)
-    x = m[fast] / np.sqrt(s2[fast])[..., None, None]
-    for _ in range(2):
-        x = x @ (1.5 * np.eye(3) - 0.5 * (np.swapaxes(x, -1, -2) @ x))
-    out[fast] = x
-    slow = ~fast
-    if np.any(slow):
-        u, _, vt = np.linalg.svd(m[slow])
+    # quadratically to the polar factor (1e-7 -> 1e-14 -> exact; 1e-4 -> 1e-8 -> 1e-16), matrix
+    # products only, no SVD; FK worlds of a clip are tens of thousands of matrices
+    # (few fresh arrays, updated in place: first touches of new pages cost more than the math)
+    g = _gram(a)
+    s2 = (g[0, 0] + g[1, 1] + g[2, 2]) / 3.0
+    dev = g - s2 * np.eye(3)[..., None]
+    dev = np.abs(dev, out=dev).reshape(9, -1).max(axis=0)
+    fast = (dev <= 1e-4 * s2) & (s2 > 0) & (_det3(a) > 0)
+    every = bool(fast.all())
+    x, xtx = (a, g) if every else (a[..., fast], g[..., fast])
+    inv = 1.0 / s2 if every else 1.0 / s2[fast]
+    x *= np.sqrt(inv)
+    xtx *= inv  # the first iteration's XᵀX: the Gram matrix already computed
+    y = _mul(x, _step(xtx))
+    x = _mul(y, _step(_gram(y, out=xtx)), out=x)
+    out = np.moveaxis(x, -1, 0) if every else np.empty((a.shape[-1], 3, 3))
+    if not every:
+        out[fast] = np.moveaxis(x, -1, 0)
+        slow = ~fast
+        u, _, vt = np.linalg.svd(m.reshape(-1, 3, 3)[slow])
         d = np.sign(np.linalg.det(u @ vt))
         d = np.where(d == 0, 1.0, d)
         u = u.copy()
         u[..., :, 2] *= d[..., None]
         out[slow] = u @ vt
-    return out
+    return np.ascontiguousarray(out).reshape(shape)
