@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .bones import BONE_NAMES, REQUIRED, ancestor_bone
-from .names import EXACT, LOOSE, conventions, match_names
+from .names import EXACT, LOOSE, base_key, conventions, match_names
 from .skeleton import skeleton_map
 from .tokens import token_candidates
 
@@ -98,8 +98,9 @@ def _parents_list(parents: np.ndarray) -> list[int]:
 def best_convention(names: list[str]) -> tuple[str | None, dict[str, list[tuple[int, int]]]]:
     """The convention whose table names the most bones, with its hits."""
     best: tuple[tuple[int, int], str | None, dict] = ((0, 0), None, {})
+    bases = [base_key(n) for n in names]  # the conventions' shared part of each key, once
     for conv_name, conv in conventions().items():
-        hits = match_names(names, conv)
+        hits = match_names(names, conv, bases)
         score = (len(hits), sum(1 for v in hits.values() if min(v)[0] == EXACT))
         if score > best[0]:
             best = (score, conv_name, hits)

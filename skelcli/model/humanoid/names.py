@@ -7,7 +7,7 @@ import re
 import unicodedata
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cached_property, lru_cache
 
 from .bones import BONE_NAMES
 
@@ -40,23 +40,47 @@ class Convention:
 
     def key(self, name: object) -> str:
         """``name`` with namespace and the convention's prefixes removed."""
-        s = unicodedata.normalize("NFKC", name if isinstance(name, str) else "")
-        s = _NAMESPACE.sub("", s.strip())
+        return self.strip_prefixes(base_key(name))
+
+    @cached_property
+    def _own_keys(self) -> dict[str, str]:
+        """The keys of the table's own names (base and variants): the same for every rig."""
+        own = [*self.bones]
+        for v in self.variants:
+            own += [*v.when, *v.unless, *v.bones]
+        return {n: self.key(n) for n in own}
+
+    def own_key(self, name: str) -> str:
+        """``key`` of one of the table's own names (looked up, not recomputed)."""
+        k = self._own_keys.get(name)
+        return self.key(name) if k is None else k
+
+    def strip_prefixes(self, s: str) -> str:
+        """A ``base_key`` with the convention's prefixes removed."""
         for pat in self.strip:
             s = pat.sub("", s)
         return s
 
     def table(self, names: Iterable[object]) -> dict[str, str | None]:
         """The bone table for a rig with these names (variants applied)."""
-        present = {loose(self.key(n)) for n in names}
+        return self.table_for({loose(self.key(n)) for n in names})
+
+    def table_for(self, present: set[str]) -> dict[str, str | None]:
+        """``table`` of a rig whose names' loose keys are ``present``."""
         table = dict(self.bones)
         for v in self.variants:
-            hit = any(loose(self.key(w)) in present for w in v.when) if v.when else True
-            if v.unless and any(loose(self.key(u)) in present for u in v.unless):
+            hit = any(loose(self.own_key(w)) in present for w in v.when) if v.when else True
+            if v.unless and any(loose(self.own_key(u)) in present for u in v.unless):
                 hit = False
             if hit:
                 table.update(v.bones)
         return table
+
+
+def base_key(name: object) -> str:
+    """``name`` normalized (NFKC, trimmed), namespace removed: what every convention keys."""
+    s = unicodedata.normalize("NFKC", name if isinstance(name, str) else "")
+    return _NAMESPACE.sub("", s.strip())
 
 
 def loose(key: str) -> str:
@@ -95,12 +119,17 @@ def conventions() -> dict[str, Convention]:
     return out
 
 
-def match_names(names: Sequence[object], conv: Convention) -> dict[str, list[tuple[int, int]]]:
-    """bone -> [(tier, joint index), ...] for every joint whose name hits ``conv``."""
-    table = conv.table(names)
+def match_names(
+    names: Sequence[object], conv: Convention, bases: Sequence[str] | None = None
+) -> dict[str, list[tuple[int, int]]]:
+    """bone -> [(tier, joint index), ...] for every joint whose name hits ``conv``
+    (``bases``: the names' ``base_key``, when already computed for other conventions)."""
+    keys = [conv.strip_prefixes(b) for b in (bases or [base_key(n) for n in names])]
+    looses = [loose(k) for k in keys]
+    table = conv.table_for(set(looses))
     exact: dict[str, str | None] = {}
     for name, bone in table.items():
-        exact[conv.key(name)] = bone
+        exact[conv.own_key(name)] = bone
     # Loose keys that two table entries share (with different bones) would
     # guess; those only match exactly.
     lo: dict[str, str | None] = {}
@@ -113,9 +142,8 @@ def match_names(names: Sequence[object], conv: Convention) -> dict[str, list[tup
     for lk in clash:
         del lo[lk]
     hits: dict[str, list[tuple[int, int]]] = {}
-    for j, raw in enumerate(names):
-        k = conv.key(raw)
-        tier, bone = _lookup(k, exact, lo)
+    for j, (k, lk) in enumerate(zip(keys, looses)):
+        tier, bone = (EXACT, exact[k]) if k in exact else (LOOSE, lo.get(lk))
         if bone is None:
             k2 = _BLENDER_DUP.sub("", k)
             if k2 != k:

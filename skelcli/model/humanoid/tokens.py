@@ -31,6 +31,7 @@ class Table:
     reject: frozenset[str]
     metacarpal: frozenset[str]
     phrases: tuple[tuple[tuple[str, ...], str], ...]  # longest first
+    starting: dict[str, tuple[tuple[tuple[str, ...], str], ...]]  # first word -> its phrases
 
 
 @lru_cache(maxsize=1)
@@ -44,7 +45,11 @@ def table() -> Table:
     phrases = tuple(
         sorted(((tuple(p), part) for p, part in doc["parts"]), key=lambda t: -len(t[0]))
     )
-    return Table(sides, frozenset(doc["reject"]), frozenset(doc["metacarpal"]), phrases)
+    starting: dict[str, tuple[tuple[tuple[str, ...], str], ...]] = {}
+    for ph in phrases:  # kept longest first within each word
+        starting[ph[0][0]] = (*starting.get(ph[0][0], ()), ph)
+    meta = frozenset(doc["metacarpal"])
+    return Table(sides, frozenset(doc["reject"]), meta, phrases, starting)
 
 
 def words(name: object) -> list[str]:
@@ -65,7 +70,7 @@ def reading(name: object) -> tuple[str | None, str | None, bool]:
     parts: list[str] = []
     i = 0
     while i < len(ws):
-        for phrase, part in t.phrases:
+        for phrase, part in t.starting.get(ws[i], ()):
             if tuple(ws[i : i + len(phrase)]) == phrase:
                 parts.append(part)
                 i += len(phrase)
