@@ -152,9 +152,10 @@ def retarget_clip(
     plan = fold_plan(list(source.bones), list(target.bones), target.parent_of)
     src_of = {target.bones[k]: source.bones[k] for k in source.bones if k in target.bones}
     stop = {n: _driven_parent(target, n, local, src_of) for n in local}
+    keyed_at: dict[int, np.ndarray] = {}  # source node -> which of t it is keyed at
     for n in sorted(local, key=lambda n: list(target.bones.values()).index(n)):
         q = _continuous(local[n] / np.linalg.norm(local[n], axis=-1, keepdims=True))
-        keep = _keys(source, clip, src_of[n], stop[n], t, fps)
+        keep = _keys(source, clip, src_of[n], stop[n], t, fps, keyed_at)
         if not keep.any():  # a still source chain: one key where it departs from rest
             if quat_angle(q[:1], rest_trs(target, n)[1][None])[0] < 1e-7:
                 continue
@@ -202,11 +203,14 @@ def _driven_parent(target: Rig, n: int, local: dict, src_of: dict) -> int:
     return -1
 
 
-def _keys(source: Rig, clip: SourceClip, node: int, stop: int, t: np.ndarray, fps) -> np.ndarray:
+def _keys(
+    source: Rig, clip: SourceClip, node: int, stop: int, t: np.ndarray, fps, keyed_at: dict
+) -> np.ndarray:
     """Which of the times ``t`` a target bone is keyed at: the keys of the source joints from
     its own up to (not including) ``stop``, the source joint of its driven target parent — its
     local rotation depends on nothing else, and between those keys it turns as they do — or
-    every time of an --fps grid."""
+    every time of an --fps grid. ``keyed_at`` keeps each joint's keys as found (chains share
+    joints)."""
     if fps is not None:
         return np.ones(len(t), dtype=bool)
     chain: list[int] = []
@@ -214,10 +218,15 @@ def _keys(source: Rig, clip: SourceClip, node: int, stop: int, t: np.ndarray, fp
     while p >= 0 and p != stop and len(chain) <= len(source.parents):
         chain.append(p)
         p = int(source.parents[p])
-    keyed = [clip.node_times[c] for c in chain if c in clip.node_times]
-    if not keyed:
+    masks = []
+    for c in chain:
+        if c in clip.node_times:
+            if c not in keyed_at:
+                keyed_at[c] = np.isin(t, _float32_times(clip.node_times[c]))
+            masks.append(keyed_at[c])
+    if not masks:
         return np.zeros(len(t), dtype=bool)
-    return np.isin(t, _float32_times(np.concatenate(keyed)))
+    return np.logical_or.reduce(masks)  # a new array: the caller may set keys in it
 
 
 def _floor(source, target, ref_s, ref_t, sw, scol, local, root, root_t, frames, ratio) -> dict:

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .bones import BONE_NAMES, REQUIRED, ancestor_bone
+from .bones import BONE_NAMES, PARENT, REQUIRED, ancestor_bone
 from .names import EXACT, LOOSE, base_key, conventions, match_names
 from .skeleton import skeleton_map
 from .tokens import token_candidates
@@ -56,6 +56,18 @@ class AutoMap:
         return {b: self.matches[b].node for b in BONE_NAMES if b in self.matches}
 
 
+def _above(bone: str) -> frozenset[str]:
+    out = []
+    p = PARENT.get(bone)
+    while p is not None:
+        out.append(p)
+        p = PARENT.get(p)
+    return frozenset(out)
+
+
+_ABOVE = {b: _above(b) for b in BONE_NAMES}
+
+
 class _Placer:
     def __init__(self, parents: list[int]) -> None:
         self.parents = parents
@@ -79,7 +91,11 @@ class _Placer:
             return False
         with_bone = {**self.placed, bone: joint}
         for d, dj in self.placed.items():
-            if ancestor_bone(d, with_bone) == bone and not self.is_ancestor(joint, dj):
+            if (
+                bone in _ABOVE[d]  # only bones below it in the parent table can have it nearest
+                and ancestor_bone(d, with_bone) == bone
+                and not self.is_ancestor(joint, dj)
+            ):
                 return False
         return True
 
