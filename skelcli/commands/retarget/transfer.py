@@ -100,12 +100,14 @@ def target_rotations(
     """(driven node -> local rotations (F, 4), every computed node -> world rotations)."""
     q = frame_rotation(ref_s, ref_t)
     qc = quat_conj(q)
+    keys = [k for k in r_s if k in target.bones]
+    nodes = [target.bones[k] for k in keys]
     driven: dict[int, np.ndarray] = {}
-    for key, rs in r_s.items():
-        if key in target.bones:
-            g = quat_mul(rs, quat_conj(ref_s.rotations[source.bones[key]])[None])
-            n = target.bones[key]
-            driven[n] = quat_mul(quat_mul(quat_mul(q[None], g), qc[None]), ref_t.rotations[n][None])
+    if keys:  # every bone at once: (F, K, 4)
+        rs = np.stack([r_s[k] for k in keys], axis=1)
+        g = quat_mul(rs, quat_conj(ref_s.rotations[[source.bones[k] for k in keys]])[None])
+        rt = quat_mul(quat_mul(quat_mul(q, g), qc), ref_t.rotations[nodes][None])
+        driven = {n: rt[:, i] for i, n in enumerate(nodes)}
     need: set[int] = set()
     for n in driven:
         p = n
