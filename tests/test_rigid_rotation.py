@@ -51,3 +51,18 @@ def test_shapes_mixed_batches_and_input_left_alone():
     r = rigid_rotation(m)
     assert r.shape == (7, 5, 3, 3)
     np.testing.assert_allclose(r, polar(m.reshape(-1, 3, 3)).reshape(m.shape), atol=1e-12)
+
+
+def test_rigid_quat_is_matrix_to_quat_of_the_polar_factor():
+    """rigid_quat's component-major path gives matrix_to_quat(rigid_rotation(m)) bit for bit,
+    and a batch with one sheared matrix (the SVD) the same as well."""
+    from skelcli.model.rotations import matrix_to_quat, rigid_quat
+
+    rng = np.random.default_rng(6)
+    q = rng.normal(size=(40, 9, 4)).astype(np.float32)  # float32: a little off unit length
+    m = quat_to_matrix(q / np.linalg.norm(q, axis=-1, keepdims=True)) * 0.7
+    np.testing.assert_array_equal(rigid_quat(m), matrix_to_quat(rigid_rotation(m)))
+    m[3, 2] = rng.normal(size=(3, 3))
+    np.testing.assert_array_equal(rigid_quat(m), matrix_to_quat(rigid_rotation(m)))
+    assert rigid_quat(np.eye(3)).tolist() == [0.0, 0.0, 0.0, 1.0]
+    assert rigid_quat(np.zeros((0, 3, 3))).shape == (0, 4)

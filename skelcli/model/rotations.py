@@ -15,7 +15,7 @@ import numpy as np
 
 # one implementation of the matrix <-> quaternion conversions and the axis rotations:
 # transforms' (the reader's and FK's), re-exported here
-from .transforms import axis_rotation, matrix_to_quat, quat_to_matrix
+from .transforms import axis_rotation, matrix_to_quat, quat_of_entries, quat_to_matrix
 
 __all__ = [
     "EULER_ORDERS",
@@ -33,6 +33,7 @@ __all__ = [
     "quat_rotate",
     "quat_to_euler",
     "quat_to_matrix",
+    "rigid_quat",
     "rigid_rotation",
     "slerp",
 ]
@@ -214,14 +215,9 @@ def _det3(m: np.ndarray) -> np.ndarray:
     )
 
 
-def rigid_rotation(m: np.ndarray) -> np.ndarray:
-    """Nearest rotation (polar factor) of ``(..., 3, 3)`` matrices that may carry scale/shear.
-
-    A negative determinant (mirroring) keeps the rotation closest to the mirrored
-    frame; the reflection itself cannot be represented and is dropped.
-    """
-    m = np.asarray(m, dtype=float)
-    shape = m.shape
+def _polar_soa(m: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+    """Björck's polar factors ``(3, 3, K)`` of the matrices near a scaled rotation, and which
+    those are (None: all of them); the others are left to the SVD."""
     a = _soa(m)
     # near a rotation times a uniform scale (what rigs hold, float32 quaternions a little off
     # unit length): Björck's iteration X <- X (3I - X^T X) / 2 from m / scale converges
@@ -240,8 +236,32 @@ def rigid_rotation(m: np.ndarray) -> np.ndarray:
     xtx *= inv  # the first iteration's XᵀX: the Gram matrix already computed
     y = _mul(x, _step(xtx))
     x = _mul(y, _step(_gram(y, out=xtx)), out=x)
-    out = np.moveaxis(x, -1, 0) if every else np.empty((a.shape[-1], 3, 3))
-    if not every:
+    return x, None if every else fast
+
+
+def rigid_quat(m: np.ndarray) -> np.ndarray:
+    """``matrix_to_quat(rigid_rotation(m))``, the same numbers, without leaving the
+    component-major layout when every matrix is near a scaled rotation (FK worlds)."""
+    m = np.asarray(m, dtype=float)
+    x, fast = _polar_soa(m)
+    if fast is not None:
+        return matrix_to_quat(rigid_rotation(m))
+    return quat_of_entries(*x.reshape(9, -1)).reshape(*m.shape[:-2], 4)
+
+
+def rigid_rotation(m: np.ndarray) -> np.ndarray:
+    """Nearest rotation (polar factor) of ``(..., 3, 3)`` matrices that may carry scale/shear.
+
+    A negative determinant (mirroring) keeps the rotation closest to the mirrored
+    frame; the reflection itself cannot be represented and is dropped.
+    """
+    m = np.asarray(m, dtype=float)
+    shape = m.shape
+    x, fast = _polar_soa(m)
+    if fast is None:
+        out = np.moveaxis(x, -1, 0)
+    else:
+        out = np.empty((len(fast), 3, 3))
         out[fast] = np.moveaxis(x, -1, 0)
         slow = ~fast
         u, _, vt = np.linalg.svd(m.reshape(-1, 3, 3)[slow])

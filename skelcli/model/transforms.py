@@ -102,41 +102,48 @@ def compose(t: np.ndarray, r: np.ndarray, s: np.ndarray) -> np.ndarray:
 def matrix_to_quat(m: np.ndarray) -> np.ndarray:
     """(..., 3, 3) rotation matrices -> (..., 4) unit quaternions [x, y, z, w], w >= 0."""
     m = np.asarray(m, dtype=np.float64)
-    tr = m[..., 0, 0] + m[..., 1, 1] + m[..., 2, 2]
+    return quat_of_entries(*(m[..., i, j] for i in range(3) for j in range(3)))
+
+
+def quat_of_entries(*entries: np.ndarray) -> np.ndarray:
+    """``matrix_to_quat`` of matrices given as their nine entries, row by row (each
+    ``(...)``): what a component-major batch holds."""
+    m00, m01, m02, m10, m11, m12, m20, m21, m22 = entries
+    tr = m00 + m11 + m22
     cand = np.stack(
         [
             np.stack(
                 [
-                    1 + m[..., 0, 0] - m[..., 1, 1] - m[..., 2, 2],
-                    m[..., 0, 1] + m[..., 1, 0],
-                    m[..., 0, 2] + m[..., 2, 0],
-                    m[..., 2, 1] - m[..., 1, 2],
+                    1 + m00 - m11 - m22,
+                    m01 + m10,
+                    m02 + m20,
+                    m21 - m12,
                 ],
                 -1,
             ),
             np.stack(
                 [
-                    m[..., 0, 1] + m[..., 1, 0],
-                    1 - m[..., 0, 0] + m[..., 1, 1] - m[..., 2, 2],
-                    m[..., 1, 2] + m[..., 2, 1],
-                    m[..., 0, 2] - m[..., 2, 0],
+                    m01 + m10,
+                    1 - m00 + m11 - m22,
+                    m12 + m21,
+                    m02 - m20,
                 ],
                 -1,
             ),
             np.stack(
                 [
-                    m[..., 0, 2] + m[..., 2, 0],
-                    m[..., 1, 2] + m[..., 2, 1],
-                    1 - m[..., 0, 0] - m[..., 1, 1] + m[..., 2, 2],
-                    m[..., 1, 0] - m[..., 0, 1],
+                    m02 + m20,
+                    m12 + m21,
+                    1 - m00 - m11 + m22,
+                    m10 - m01,
                 ],
                 -1,
             ),
             np.stack(
                 [
-                    m[..., 2, 1] - m[..., 1, 2],
-                    m[..., 0, 2] - m[..., 2, 0],
-                    m[..., 1, 0] - m[..., 0, 1],
+                    m21 - m12,
+                    m02 - m20,
+                    m10 - m01,
                     1 + tr,
                 ],
                 -1,
@@ -144,7 +151,7 @@ def matrix_to_quat(m: np.ndarray) -> np.ndarray:
         ],
         -2,
     )  # (..., 4 candidates, 4)
-    diag = np.stack([m[..., 0, 0], m[..., 1, 1], m[..., 2, 2], tr], -1)
+    diag = np.stack([m00, m11, m22, tr], -1)
     best = np.argmax(diag, axis=-1)
     q = np.take_along_axis(cand, best[..., None, None], axis=-2)[..., 0, :]
     q /= np.linalg.norm(q, axis=-1, keepdims=True)

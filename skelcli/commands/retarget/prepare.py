@@ -15,7 +15,7 @@ from ...model.humanoid.frame import (
     hips_height,
     retarget_pose,
 )
-from ...model.rotations import matrix_to_quat, quat_identity, rigid_rotation
+from ...model.rotations import matrix_to_quat, quat_identity, rigid_quat, rigid_rotation
 from .rigs import Rig
 
 # A rig's frame within this of a world axis is that axis (rigs are built axis-aligned; a
@@ -95,7 +95,7 @@ def _depth(parents: np.ndarray, n: int) -> int:
 def _measure(rig: Rig, world: np.ndarray, default_fwd, tol):
     pos = world[:, :3, 3]
     frame = _snap(character_frame(rig.bones, pos, default_fwd))
-    rot = matrix_to_quat(rigid_rotation(world[:, :3, :3]))
+    rot = rigid_quat(world[:, :3, :3])
     pose = retarget_pose(rig.bones, rig.parents, rot, pos, frame, tol)
     return frame, pose
 

@@ -21,7 +21,7 @@ from ...model.rotations import (
     quat_conj,
     quat_identity,
     quat_mul,
-    rigid_rotation,
+    rigid_quat,
 )
 from .prepare import Reference
 from .rigs import Rig
@@ -67,7 +67,7 @@ def source_rotations(
         return out
     keys = [k for k, n in rig.bones.items() if world is not None and n in col]
     if keys and world is not None:
-        q = matrix_to_quat(rigid_rotation(world[:, [col[rig.bones[k]] for k in keys], :3, :3]))
+        q = rigid_quat(world[:, [col[rig.bones[k]] for k in keys], :3, :3])
         out.update({k: q[:, i] for i, k in enumerate(keys)})
     return out
 
@@ -114,7 +114,7 @@ def target_rotations(
         while p >= 0 and p not in need:
             need.add(p)
             p = int(target.parents[p])
-    rest = matrix_to_quat(rigid_rotation(target.rest_world[:, :3, :3]))
+    rest = rigid_quat(target.rest_world[:, :3, :3])
     world: dict[int, np.ndarray] = {}
     local: dict[int, np.ndarray] = {}
     for n in depth_order(target.parents):
