@@ -81,6 +81,44 @@ def _command(e: click.ClickException, ctx: click.Context | None) -> list[str]:
     return names[::-1]
 
 
+COLOR_CHOICES = ("auto", "always", "never")
+
+
+def _set_color(ctx: click.Context, param: click.Parameter, value: str | None) -> None:
+    if value is not None:  # `skelcli --color never check` is not undone by check's default
+        ctx.meta["skelcli.color"] = value
+
+
+def color_param() -> click.Option:
+    return click.Option(
+        ["--color"],
+        type=click.Choice(COLOR_CHOICES),
+        default=None,
+        expose_value=False,
+        callback=_set_color,
+        help="Colour the output  [default: auto: on a terminal, unless NO_COLOR is set or "
+        "FORCE_COLOR is]",
+    )
+
+
+def colour(stream) -> bool:
+    """Whether to write ANSI colours to ``stream``: --color always/never, else (auto) no-color.org's
+    NO_COLOR, then FORCE_COLOR (force-color.org; any non-empty value), then a terminal that is not
+    TERM=dumb."""
+    ctx = click.get_current_context(silent=True)
+    choice = ctx.meta.get("skelcli.color", "auto") if ctx is not None else "auto"
+    if choice != "auto":
+        return choice == "always"
+    if os.environ.get("NO_COLOR"):
+        return False
+    if os.environ.get("FORCE_COLOR"):
+        return True
+    try:
+        return bool(stream.isatty()) and os.environ.get("TERM") != "dumb"
+    except (AttributeError, ValueError):
+        return False
+
+
 class Group(click.Group):
     """Turns every failure into one line on stderr (exit 2); tracebacks only with --debug.
 
@@ -88,6 +126,12 @@ class Group(click.Group):
     (make_context) and those of resolving, parsing and running a subcommand (invoke)."""
 
     context_class = HelpContext
+
+    def add_command(self, cmd: click.Command, name: str | None = None) -> None:
+        """Every command takes the global ``--color`` too (where users type it)."""
+        if not any(p.name == "color" for p in cmd.params):
+            cmd.params.append(color_param())
+        super().add_command(cmd, name)
 
     def make_context(self, *a, **k) -> click.Context:
         try:

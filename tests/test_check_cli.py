@@ -96,7 +96,13 @@ def test_json_format(assets):
     code, out = run(assets, "--format", "json")
     doc = json.loads(out)
     assert set(doc) == {"files", "summary"}
-    assert doc["summary"] == {"files": 4, "errors": 2, "warnings": 1, "infos": 0}
+    assert doc["summary"] == {
+        "files": 4,
+        "errors": 2,
+        "warnings": 1,
+        "infos": 0,
+        "hidden": {"warnings": 0, "infos": 0},
+    }
     for f in doc["files"]:
         assert set(f) == {"file", "findings"}
         for x in f["findings"]:

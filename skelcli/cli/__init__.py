@@ -14,7 +14,7 @@ import sys
 import click
 
 from .. import __version__
-from ..clikit import CONTEXT, Group
+from ..clikit import CONTEXT, Group, color_param
 from ..model import kernels
 from .check import check, rules
 from .diff import diff
@@ -51,6 +51,7 @@ def cli(debug: bool) -> None:
     """
 
 
+cli.params.append(color_param())
 for _command in (tree, fk, check, rules, render, info, pose, fix, diff, humanoid, retarget, export):
     cli.add_command(_command)
 

@@ -8,6 +8,7 @@ import click
 
 from ..clikit import (
     CONTEXT,
+    colour,
     map_option,
     outside_option,
 )
@@ -38,6 +39,18 @@ from ..clikit import (
     type=click.Choice(["error", "warning", "info"]),
     default=None,
     help="Exit 1 on findings at or above this severity  [default: error]",
+)
+@click.option(
+    "--quiet",
+    "-q",
+    is_flag=True,
+    help="Warnings and errors only (--min-severity warning); the summary stays.",
+)
+@click.option(
+    "--min-severity",
+    type=click.Choice(["info", "warning", "error"]),
+    default=None,
+    help="Report only findings at or above this severity  [default: info]",
 )
 @click.option(
     "--tolerance",
@@ -84,6 +97,8 @@ def check(
     select,
     ignore,
     fail_on,
+    quiet,
+    min_severity,
     tolerance,
     jobs,
     shard_spec,
@@ -103,6 +118,7 @@ def check(
     \b
     Examples:
       skelcli check assets/
+      skelcli check assets/ --quiet           warnings and errors only
       skelcli check "assets/**/*.glb" --format sarif -o skelcli.sarif
       skelcli check assets/ --select SK2 --fail-on warning --jobs 4 --shard 1/4
       skelcli check assets/ --statistics
@@ -111,6 +127,8 @@ def check(
     """
     from ..commands.check.command import run_check
 
+    if quiet and min_severity:
+        raise click.UsageError("--quiet is --min-severity warning: give one of them")
     code = run_check(
         paths=paths,
         fmt=fmt,
@@ -128,6 +146,8 @@ def check(
         map_file=map_file,
         cache_dir=cache_dir,
         no_cache=no_cache,
+        min_severity="warning" if quiet else min_severity,
+        colour=colour(sys.stdout),
     )
     click.get_current_context().exit(code)
 

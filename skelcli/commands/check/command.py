@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import json
-import sys
 
 from ...errors import UsageError
 from ...rules import RULES, markdown_table, resolve_ignores, resolve_selectors, text_table
 from .config import load_settings, severity
-from .formats import STATISTICS_FORMATS, failing, render, render_statistics
+from .formats import STATISTICS_FORMATS, failing, render, render_statistics, shown
 from .runner import check_files, collect, parse_shard, shard
 
 
@@ -30,9 +29,13 @@ def run_check(
     map_file: str | None = None,
     cache_dir: str | None = None,
     no_cache: bool = False,
+    min_severity: str | None = None,
+    colour: bool = False,
 ) -> int:
     """Check the files; returns the exit code (0 clean, 1 findings at or above fail-on).
 
+    Findings below ``min_severity`` (else the configuration's) are left out of every format and
+    of the exit code; the summary says how many. ``colour``: ANSI colours in the text format.
     With ``statistics`` the counts per rule are printed instead of the findings (same exit code).
     Results are cached (``cache_dir``, else $SKELCLI_CACHE_DIR, else ./.skelcli_cache) unless
     ``no_cache``."""
@@ -48,6 +51,8 @@ def run_check(
             s.ignore = s.ignore | resolve_ignores(_split(ignore), "--ignore")
         if fail_on:
             s.fail_on = severity(fail_on)
+        if min_severity:
+            s.min_severity = severity(min_severity)
     except ValueError as e:
         raise UsageError(str(e)) from None
     if tolerance is not None:
@@ -66,7 +71,8 @@ def run_check(
 
         cache = Cache(folder_for(cache_dir), options(s, allow_outside), s)
     results = check_files(files, s, jobs=jobs, allow_outside=allow_outside, cache=cache)
-    colour = fmt == "text" and output == "-" and sys.stdout.isatty()
+    results = shown(results, s.min_severity)  # one filter, before any format renders
+    colour = colour and fmt == "text" and output == "-"
     with atomic_output(output, protect=tuple(files)) as out:
         if statistics:
             render_statistics(fmt, results, out)

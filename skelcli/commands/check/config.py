@@ -46,6 +46,7 @@ KEYS = (
     "select",
     "ignore",
     "fail-on",
+    "min-severity",
     "tolerance",
     "thresholds",
     "max-joints",
@@ -61,6 +62,7 @@ class Settings:
     select: set[str] = field(default_factory=lambda: set(BY_CODE))
     ignore: set[str] = field(default_factory=set)
     fail_on: str = "error"
+    min_severity: str = "info"  # findings below it are not reported (--quiet: warning)
     tolerance: float | None = None  # None: every rule its own threshold
     thresholds: dict[str, float] = field(default_factory=dict)  # per rule, over tolerance
     max_joints: int = 256
@@ -144,6 +146,8 @@ def _set(s: Settings, key: str, v) -> None:
         s.ignore = _codes(v, key)
     elif key == "fail-on":
         s.fail_on = severity(v)
+    elif key == "min-severity":
+        s.min_severity = severity(v)
     elif key == "tolerance":
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 < v < 1:
             raise ValueError(f"expected a number in (0, 1), got {v!r}")

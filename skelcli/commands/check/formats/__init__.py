@@ -13,7 +13,7 @@ from __future__ import annotations
 import importlib
 from typing import IO
 
-from .results import FileResult, failing, summary
+from .results import FileResult, failing, shown, summary
 
 FORMATS = ("text", "json", "github", "junit", "sarif", "gitlab", "html")
 STATISTICS_FORMATS = ("text", "json")
@@ -57,6 +57,7 @@ __all__ = [
     "failing",
     "render",
     "render_statistics",
+    "shown",
     "statistics",
     "summary",
 ]

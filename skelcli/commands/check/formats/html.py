@@ -10,7 +10,7 @@ import html
 import os
 from typing import IO
 
-from .results import summary
+from .results import hidden_text, summary
 
 MAX_PICTURES = 4  # skins drawn per file
 STYLE = """body{font-family:sans-serif;margin:1.5em;color:#222}
@@ -37,6 +37,8 @@ def render_html(results, out: IO[str], fail_on: str = "error", colour: bool = Fa
         f'<td class="warning">{s["warnings"]}</td><td class="info">{s["infos"]}</td>'
         f"<td>{_e(fail_on)}</td></tr></table>\n"
     )
+    if hidden_text(s):
+        out.write(f'<p class="hidden">{_e(hidden_text(s))}.</p>\n')
     out.write('<ul class="files">\n')
     for k, r in enumerate(results):
         n = len(r.findings)

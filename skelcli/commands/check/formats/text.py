@@ -6,7 +6,7 @@ from typing import IO
 
 from ....errors import plural
 from ....rules import BY_CODE, RANK
-from .results import FileResult, finding_json, summary, write_json
+from .results import FileResult, finding_json, hidden_text, summary, write_json
 
 COLOURS = {"error": "\x1b[31m", "warning": "\x1b[33m", "info": "\x1b[36m"}
 
@@ -24,12 +24,13 @@ def render_text(results, out, fail_on, colour) -> None:
     s = summary(results)
     n = s["files"]
     files = plural(n, "file")
+    hidden = hidden_text(s)
     if not (s["errors"] or s["warnings"] or s["infos"]):
-        out.write(f"All checks passed ({files}).\n")
+        out.write(f"All checks passed ({files}{'; ' + hidden if hidden else ''}).\n")
     else:
         out.write(
             f"Checked {files}: {plural(s['errors'], 'error')}, {plural(s['warnings'], 'warning')}, "
-            f"{plural(s['infos'], 'info')}.\n"
+            f"{plural(s['infos'], 'info')}{' (' + hidden + ')' if hidden else ''}.\n"
         )
         fixable = sum(BY_CODE[f.code].auto_fixable for r in results for f in r.findings)
         if fixable:
