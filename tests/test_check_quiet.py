@@ -28,7 +28,7 @@ def run(*args):
 
 def severities(paths, *opts) -> list[str]:
     """Every finding's severity, from the unfiltered JSON report (the reference)."""
-    code, out = run(*paths, "--format", "json", *opts)
+    _code, out = run(*paths, "--format", "json", *opts)
     return [f["severity"] for fr in json.loads(out)["files"] for f in fr["findings"]]
 
 
@@ -102,7 +102,7 @@ def test_min_severity_filters_every_finding_below(opts, kept):
     assert sorted(set(every)) == ["error", "info", "warning"]
     got = severities(MIXED, *opts)
     assert got == [s for s in every if s in kept]
-    code, out = run(*MIXED, *opts)
+    _code, out = run(*MIXED, *opts)
     lines = out.splitlines()
     assert len([ln for ln in lines if ": SK" in ln]) == len(got)
     hidden = {s: every.count(s) - got.count(s) for s in ("warning", "info")}
@@ -123,19 +123,19 @@ def test_exit_code_is_that_of_the_findings_shown():
 
 
 def test_statistics_counts_what_is_shown():
-    code, out = run(*MIXED, "--statistics", "--format", "json", "--min-severity", "warning")
+    _code, out = run(*MIXED, "--statistics", "--format", "json", "--min-severity", "warning")
     assert {d["severity"] for d in json.loads(out)} == {"error", "warning"}
 
 
 def test_config_key_and_command_line(tmp_path, monkeypatch):
     (tmp_path / "pyproject.toml").write_text('[tool.skelcli]\nmin-severity = "error"\n')
     monkeypatch.chdir(tmp_path)
-    code, out = run(*MIXED, "--format", "json")
+    _code, out = run(*MIXED, "--format", "json")
     doc = json.loads(out)
     assert [f["severity"] for fr in doc["files"] for f in fr["findings"]] == ["error"]
     assert doc["summary"]["hidden"] == {"warnings": 1, "infos": 1}
     # the command line wins over the configuration
-    code, out = run(*MIXED, "--format", "json", "--min-severity", "info")
+    _code, out = run(*MIXED, "--format", "json", "--min-severity", "info")
     assert len(json.loads(out)["files"][2]["findings"]) == 1
 
 
