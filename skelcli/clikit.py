@@ -193,6 +193,59 @@ def _quiet_pipe() -> None:
     sys.exit(0)
 
 
+def models_argument(required: bool = True):
+    """``MODEL...``: files, folders and glob patterns (expanded by :func:`model_files`)."""
+    return click.argument("models", nargs=-1, required=required, metavar="MODEL...")
+
+
+def model_files(models: tuple[str, ...] | list[str]) -> tuple[list[str], bool]:
+    """(the files ``models`` name, as `check` finds them; whether the command line asks for
+    several: more than one argument, or a folder or glob, however many files it matches)."""
+    from .file.paths import collect, is_pattern
+
+    return collect(models), len(models) > 1 or any(is_pattern(m) for m in models)
+
+
+def each(files: list[str], fn, several: bool = True) -> int:
+    """``fn(file)`` for every file; with ``several`` a file that fails prints its one-line error
+    and the others go on (exit code 2 at the end, as ``cat`` does); one file raises as usual."""
+    from .errors import printable
+
+    if not several:
+        for f in files:
+            fn(f)
+        return 0
+    code = 0
+    for f in files:
+        try:
+            fn(f)
+        except SkelcliError as e:
+            click.echo(f"skelcli: error: {printable(str(e))}", err=True)
+            code = 2
+    return code
+
+
+def per_model_outputs(
+    files: list[str], output: str, suffix: str, command: str
+) -> dict[str, str] | None:
+    """Where each of several models' output goes for ``-o DIR``: ``DIR/<stem><suffix>``
+    (None: ``output`` is not a folder). Two models of one stem are a usage error."""
+    if output == "-" or not os.path.isdir(output):
+        return None
+    out: dict[str, str] = {}
+    seen: dict[str, str] = {}
+    for f in files:
+        stem = os.path.splitext(os.path.basename(f))[0]
+        if stem in seen:
+            raise click.UsageError(
+                f"{seen[stem]} and {f} would both write {stem}{suffix} in {output}: "
+                f"run {command} on them apart"
+            )
+        seen[stem] = f
+        out[f] = os.path.join(output, stem + suffix)
+    return out
+
+
 def open_asset(model: str, allow_outside: bool):
     from .model.loader import load
 

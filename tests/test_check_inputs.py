@@ -141,7 +141,7 @@ def test_walk_finds_what_os_walk_finds(tmp_path):
     folders named like assets are not files."""
     import os
 
-    from skelcli.commands.check import runner
+    from skelcli.file import paths as runner
 
     def reference(d):
         out = []
@@ -162,7 +162,7 @@ def test_walk_finds_what_os_walk_finds(tmp_path):
     os.symlink(d / "nowhere.gltf", d / "dangling.gltf")
     os.symlink(d / "a", d / "dirlink")
     os.symlink(d / "a" / "fifo.gltf", d / "fifolink.gltf")
-    got = sorted(runner._walk(str(d)))
+    got = sorted(runner._walk(str(d), runner.EXTENSIONS))
     assert got == reference(str(d))
     assert [os.path.relpath(p, d) for p in got] == [
         "a/b/c.vrma",

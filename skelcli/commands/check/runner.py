@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import glob
 import os
 import sys
 from dataclasses import replace
 from typing import TYPE_CHECKING
 
 from ...errors import UsageError
+from ...file.paths import EXTENSIONS, collect  # noqa: F401  (the API's names for them)
 from .config import Settings, ignored_for
 from .findings import Finding, Options
 
@@ -17,78 +17,8 @@ if TYPE_CHECKING:
 from ...rules import UNREADABLE
 from .formats import FileResult
 
-EXTENSIONS = (".gltf", ".glb", ".vrm", ".vrma")  # VRM avatars and clips are GLB
 MANY_FILES = 16  # from here on: one process per CPU by default, and a progress bar on a terminal
 FORKS = hasattr(os, "fork") and sys.platform != "darwin"  # --jobs forks children (parallel.py)
-
-
-def collect(paths: tuple[str, ...] | list[str]) -> list[str]:
-    """Files named, found under directories (``*.gltf``/``*.glb``) or matched by globs; sorted."""
-    found: dict[str, str] = {}
-    for p in paths:
-        hits = _expand(p)
-        if not hits:
-            raise UsageError(f"{p}: no such file, or no .gltf/.glb file matches")
-        for h in hits:
-            found.setdefault(os.path.normpath(os.path.abspath(h)), h)
-    return sorted(set(found.values()))
-
-
-def _expand(p: str) -> list[str]:
-    if os.path.isfile(p):
-        return [p]
-    if os.path.isdir(p):
-        return _walk(p)
-    if glob.has_magic(p):
-        out = []
-        for h in glob.glob(p, recursive=True):
-            out.extend(
-                _walk(h)
-                if os.path.isdir(h)
-                else [h]
-                if h.lower().endswith(EXTENSIONS) and not _special(h)
-                else []
-            )
-        return out
-    return []
-
-
-def _walk(d: str) -> list[str]:
-    """The asset files under ``d``, as ``os.walk`` finds them (links to folders not followed,
-    unreadable folders skipped), with the entry types the directory listing already holds:
-    a stat only for links."""
-    out, todo = [], [d]
-    while todo:
-        top = todo.pop()
-        try:
-            entries = list(os.scandir(top))
-        except OSError:
-            continue
-        for e in entries:
-            try:
-                is_dir = e.is_dir()
-            except OSError:  # pragma: no cover - vanished meanwhile
-                continue
-            if is_dir:
-                if not e.is_symlink():
-                    todo.append(e.path)
-            elif e.name.lower().endswith(EXTENSIONS):
-                special = (
-                    _special(e.path) if e.is_symlink() else not e.is_file(follow_symlinks=False)
-                )
-                if not special:
-                    out.append(e.path)
-    return out
-
-
-def _special(path: str) -> bool:
-    """A FIFO, device or socket found by a walk: opening it could block forever."""
-    import stat
-
-    try:
-        return not stat.S_ISREG(os.stat(path).st_mode)
-    except OSError:  # a dangling link: reported as unreadable
-        return False
 
 
 def parse_shard(s: str | None) -> tuple[int, int] | None:
