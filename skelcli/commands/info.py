@@ -117,9 +117,11 @@ def animation_info(asset, clip) -> dict[str, Any]:
     for s in range(len(_arr(doc, "skins"))):
         joints.update(int(j) for j in asset.skeleton(s).skin_joints())
     names = [n.get("name", "") if isinstance(n, dict) else "" for n in _arr(doc, "nodes")]
+    # what the clip really moves (baked constants not): the joints; in a file without skins (a
+    # VRMA, a retarget output, a node animation) every node is one, as `export` treats them
     moved = sorted(
-        set(asset.moved(clip)) & joints
-    )  # what the clip really moves (baked constants not)
+        set(asset.moved(clip)) & joints if joints else asset.moved(clip, [asset.scene_hierarchy()])
+    )
     start, end = clip.time_range
     return {
         "index": clip.index,
@@ -130,7 +132,7 @@ def animation_info(asset, clip) -> dict[str, Any]:
         "channels": by_path,
         "interpolations": interps,
         "keys": sum(_count(doc, s.get("input")) for s in samplers if isinstance(s, dict)),
-        "joints_moved": [names[n] or str(n) for n in moved],
+        "joints_moved": [names[n] or f"node {n}" for n in moved],
     }
 
 
@@ -188,22 +190,27 @@ def info_json(report: dict) -> str:
     return json.dumps(report, indent=1) + "\n"
 
 
-def table(head: list[str], rows: list[list[Any]], indent: str = "  ") -> list[str]:
-    """Aligned columns: numbers right-aligned, text left-aligned."""
+def table(
+    head: list[str], rows: list[list[Any]], indent: str = "  ", right: set[int] | None = None
+) -> list[str]:
+    """Aligned columns: numbers (and the columns in ``right``) right-aligned, text left-aligned."""
     cells = [[_cell(v) for v in r] for r in rows]
     widths = [
         max(len(h), *(len(r[k]) for r in cells)) if cells else len(h) for k, h in enumerate(head)
     ]
-    right = [
+    right_ = [
         bool(rows)
-        and all(isinstance(r[k], (int, float)) and not isinstance(r[k], bool) for r in rows)
+        and (
+            k in (right or ())
+            or all(isinstance(r[k], (int, float)) and not isinstance(r[k], bool) for r in rows)
+        )
         for k in range(len(head))
     ]
 
     def line(vals):
         return (
             indent
-            + "  ".join(v.rjust(w) if r else v.ljust(w) for v, w, r in zip(vals, widths, right))
+            + "  ".join(v.rjust(w) if r else v.ljust(w) for v, w, r in zip(vals, widths, right_))
         ).rstrip()
 
     return [line(head)] + [line(r) for r in cells]
@@ -226,6 +233,11 @@ def _names(v: list[str], limit: int = 3) -> str:
     return ", ".join(shown) + (f" +{len(v) - limit}" if len(v) > limit else "") if v else "-"
 
 
+def _section(head: list[str], rows: list[list[Any]]) -> list[str]:
+    """A section's table; none (not even its header) for an empty section."""
+    return table(head, rows) if rows else []
+
+
 def info_table(report: dict) -> str:
     a, ext = report["asset"], report["extensions"]
     out = [
@@ -245,7 +257,7 @@ def info_table(report: dict) -> str:
             "",
         ]
     out.append(f"skins ({len(report['skins'])})")
-    out += table(
+    out += _section(
         [
             "#",
             "name",
@@ -277,8 +289,9 @@ def info_table(report: dict) -> str:
         ],
     )
     out += ["", f"animations ({len(report['animations'])})"]
-    out += table(
-        ["#", "name", "duration", "T", "R", "S", "W", "interpolation", "keys", "joints moved"],
+    moved = "joints moved" if report["skins"] else "nodes moved"
+    out += _section(
+        ["#", "name", "duration", "T", "R", "S", "W", "interpolation", "keys", moved],
         [
             [
                 c["index"],
@@ -293,7 +306,7 @@ def info_table(report: dict) -> str:
         ],
     )
     out += ["", f"meshes ({len(report['meshes'])})"]
-    out += table(
+    out += _section(
         ["#", "name", "primitives", "vertices", "skin", "max influences"],
         [
             [
@@ -308,3 +321,96 @@ def info_table(report: dict) -> str:
         ],
     )
     return "\n".join(out) + "\n"
+
+
+# ------------------------------------------------------------------ an asset library: one row a file
+def inventory_row(asset, model: str) -> dict[str, Any]:
+    """One file of an asset library: what it holds, its humanoid coverage and its size on disk
+    (the file and the buffer files it reads)."""
+    doc = asset.doc.json
+    joints: set[int] = set()
+    for s in range(len(_arr(doc, "skins"))):
+        joints.update(int(j) for j in asset.skeleton(s).skin_joints())
+    size = 0
+    for p in (model, *map(str, getattr(asset, "input_files", ()))):
+        try:
+            size += os.path.getsize(p)
+        except OSError:
+            pass
+    return {
+        "file": model,
+        "skins": len(_arr(doc, "skins")),
+        "joints": len(joints),
+        "nodes": len(_arr(doc, "nodes")),
+        "clips": len(asset.clips) if _arr(doc, "animations") else 0,
+        "meshes": len(_arr(doc, "meshes")),
+        "humanoid": humanoid_coverage(asset),
+        "bytes": size,
+    }
+
+
+def humanoid_coverage(asset) -> dict[str, Any] | None:
+    """The file's own humanoid map, else an automatic one (as ``skelcli humanoid``): its source
+    and how many bones, required ones apart, it maps (None: no rig to map)."""
+    from ..errors import SkelcliError
+    from ..model.humanoid import BONE_NAMES, REQUIRED
+    from ..model.humanoid.resolve import humanoid
+
+    try:
+        h = humanoid(asset) or humanoid(asset, auto=True)
+    except SkelcliError:
+        return None
+    if h is None or not h.bones:
+        return None
+    return {
+        "source": h.source,
+        "bones": len(h.bones),
+        "of": len(BONE_NAMES),
+        "required": sum(b in REQUIRED for b in h.bones),
+        "required_of": len(REQUIRED),
+    }
+
+
+def inventory_json(rows: list[dict]) -> str:
+    return json.dumps({"files": rows, "totals": _totals(rows)}, indent=1) + "\n"
+
+
+def _totals(rows: list[dict]) -> dict[str, int]:
+    keys = ("skins", "joints", "nodes", "clips", "meshes", "bytes")
+    return {"files": len(rows), **{k: sum(r[k] for r in rows) for k in keys}}
+
+
+def size_text(n: int) -> str:
+    """Bytes for people: ``812 B``, ``158.2 KiB``, ``4.1 MiB``."""
+    if n < 1024:
+        return f"{n} B"
+    for unit in ("KiB", "MiB", "GiB", "TiB"):
+        n /= 1024
+        if n < 1024 or unit == "TiB":
+            return f"{n:.1f} {unit}"
+    raise AssertionError  # pragma: no cover
+
+
+def inventory_table(rows: list[dict]) -> str:
+    def cover(h):
+        return "-" if h is None else f"{h['source']} {h['required']}/{h['required_of']}"
+
+    body = [
+        [
+            r["file"],
+            r["skins"],
+            r["joints"],
+            r["clips"],
+            cover(r["humanoid"]),
+            size_text(r["bytes"]),
+        ]
+        for r in rows
+    ]
+    head = ["file", "skins", "joints", "clips", "humanoid", "size"]
+    lines = table(head, body, indent="", right={5})  # sizes read right-aligned, though text
+    t = _totals(rows)
+    lines.append(
+        f"{plural(t['files'], 'file')}: {plural(t['skins'], 'skin')}, {plural(t['joints'], 'joint')}, "
+        f"{plural(t['clips'], 'clip')}, {size_text(t['bytes'])}"
+    )
+    return "\n".join(lines) + "\n"
