@@ -9,7 +9,7 @@ import warnings
 
 import click
 
-from .errors import SkelcliError, UsageError
+from .errors import OptionError, SkelcliError
 
 CONTEXT = {"help_option_names": ["-h", "--help"], "max_content_width": 100}
 
@@ -152,6 +152,11 @@ class Group(click.Group):
             raise
         except click.ClickException as e:
             raise OneLine(e, _command(e, ctx)) from None
+        except OptionError as e:  # a bad command line found by the command: its help, too
+            see = " ".join(
+                ["skelcli", *([ctx.invoked_subcommand] if ctx.invoked_subcommand else []), "--help"]
+            )
+            _fail(ctx, f"{e} (see '{see}')")
         except SkelcliError as e:
             _fail(ctx, str(e))
         except BrokenPipeError:
@@ -331,7 +336,7 @@ def selection(model, pose_path, skin, scene, animation, times, fps):
     pose_file = read_pose(pose_path) if pose_path else None
     if model is None:
         if pose_file is None or pose_file.model is None:
-            raise UsageError('give a MODEL, or a --pose file with a "model" entry')
+            raise OptionError('give a MODEL, or a --pose file with a "model" entry')
         model = pose_file.model
     skin = skin_arg(skin)
     if skin is None and not scene and pose_file is not None:

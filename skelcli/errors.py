@@ -28,6 +28,11 @@ class UsageError(SkelcliError):
     """A request that does not fit the asset (unknown skin, joint, animation...)."""
 
 
+class OptionError(UsageError):
+    """A bad command line (options that exclude each other, a value out of range, a PATH that
+    names no file): the one-line error names the command's help, as click's own errors do."""
+
+
 def pointer(*parts: object) -> str:
     """Build an RFC 6901 pointer from path parts, escaping ``~`` and ``/``."""
     out = []

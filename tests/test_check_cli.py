@@ -235,7 +235,7 @@ def test_colour_only_when_asked(assets):
 def test_output_file(assets, tmp_path):
     out = tmp_path / "report.json"
     code, text = run(assets, "-f", "json", "-o", out)
-    assert code == 1 and text == ""
+    assert code == 1 and text == f"Wrote {out}.\n"  # on stderr, as every command says it
     assert json.loads(out.read_text())["summary"]["files"] == 4
 
 

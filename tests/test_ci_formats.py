@@ -406,8 +406,8 @@ def test_usage_error_messages(tmp_path):
     assert r.stderr == "skelcli: error: --time/--fps need --animation (see 'skelcli fk --help')\n"
     r = CliRunner().invoke(cli, ["tree", str(tmp_path)])
     assert r.stderr == (
-        f"skelcli: error: invalid value for 'MODEL': File '{tmp_path}' is a directory "
-        "(see 'skelcli tree --help')\n"
+        f"skelcli: error: {tmp_path}: the folder holds no model (looked for .gltf, .glb, .vrm, "
+        ".vrma files, in subfolders too) (see 'skelcli tree --help')\n"
     )
     r = CliRunner().invoke(cli, ["fk", m, "--formt", "json"])
     assert r.stderr == (
@@ -417,8 +417,19 @@ def test_usage_error_messages(tmp_path):
     r = CliRunner().invoke(cli, ["check", m, "--statistics", "-f", "sarif"])
     assert (r.exit_code, r.stderr) == (
         2,
-        "skelcli: error: --statistics prints text or json, not --format sarif\n",
+        "skelcli: error: --statistics prints text or json, not --format sarif "
+        "(see 'skelcli check --help')\n",
     )
+    # the other usage errors check finds itself name the help too
+    for args, msg in (
+        (["--shard", "3/2"], "--shard '3/2': need 1 <= K <= N"),
+        (["--shard", "x"], "--shard 'x': expected K/N, e.g. 1/4"),
+        (["--select", "SK999"], "--select: unknown rule code or prefix 'SK999'"),
+        (["--tolerance", "2"], "--tolerance 2.0: expected a number in (0, 1)"),
+    ):
+        r = CliRunner().invoke(cli, ["check", m, *args])
+        assert r.exit_code == 2 and r.stderr.startswith(f"skelcli: error: {msg}"), r.stderr
+        assert r.stderr.endswith(" (see 'skelcli check --help')\n") and r.stderr.count("\n") == 1
 
 
 def test_usage_error_one_line_from_the_installed_entry_point(tmp_path):

@@ -700,10 +700,9 @@ def test_new_buffer_file_name_is_a_valid_uri(tmp_path):
 
 
 def test_nothing_to_fix_still_writes_the_output(tmp_path):
-    code, text = run("fix", LINT / "clean.gltf", "-o", tmp_path / "out.gltf")
-    assert code == 0 and text.endswith(
-        "nothing to fix; wrote " + str(tmp_path / "out.gltf") + " unchanged.\n"
-    )
+    r = CliRunner().invoke(cli, ["fix", str(LINT / "clean.gltf"), "-o", str(tmp_path / "out.gltf")])
+    assert r.exit_code == 0 and r.stdout.endswith("nothing to fix.\n")
+    assert r.stderr == f"Wrote {tmp_path / 'out.gltf'} (unchanged).\n"
     assert (tmp_path / "out.gltf").read_bytes() == (LINT / "clean.gltf").read_bytes()
 
 

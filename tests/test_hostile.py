@@ -939,8 +939,8 @@ def test_missing_file_and_directory(tmp_path):
     fails(["tree", tmp_path / "nope.gltf"], tmp_path / "nope.gltf", "", "no such file")
     d = tmp_path / "dir.gltf"
     d.mkdir()
-    r = invoke("tree", d)  # click refuses a directory (dir_okay=False): a usage error, exit 2
-    assert r.exit_code == 2
+    r = invoke("tree", d)  # a folder holding no model (whatever its name): a usage error, exit 2
+    assert r.exit_code == 2 and "the folder holds no model" in r.stderr
     load_fails(d, "", "is a directory, not a glTF file")
 
 

@@ -86,7 +86,8 @@ def test_commands_run_without_pygltflib(tmp_path):
             text=True,
             timeout=120,
         )
-        assert r.returncode in (0, 1) and r.stderr == "", (args, r.stderr)
+        said = f"Wrote {out}.\n" if out in args else ""  # what every command says after -o FILE
+        assert r.returncode in (0, 1) and r.stderr == said, (args, r.stderr)
     import numpy as np
 
     assert np.load(out).shape == (1, 2, 4, 4)  # the GLB's two joints at rest

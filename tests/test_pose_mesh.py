@@ -183,7 +183,9 @@ def test_outputs_atomic_and_never_over_the_input(tmp_path):
     r = run("pose", path, "-o", tmp_path / "two.gltf")
     assert r.exit_code == 2 and "refusing to overwrite" in r.output and path.read_bytes() == before
     r = run("pose", path, "-o", tmp_path / "x.fbx")
-    assert r.exit_code == 2 and "unknown mesh format" in r.output
+    assert (
+        r.exit_code == 2 and "pose writes .glb, .gltf, .obj, .ply, .stl files, not .fbx" in r.output
+    )
     assert sorted(p.name for p in tmp_path.iterdir()) == ["two.gltf"]  # no temporary left behind
 
 

@@ -45,6 +45,7 @@ def diff(a, b, skin, as_json, tolerance, humanoid, output, allow_outside):
     from ..commands.diff import DEFAULT_TOLERANCE, diff_json, diff_report, diff_text
     from ..model.loader import load
     from ..output.atomic import atomic_output
+    from ..output.report import wrote
 
     report = diff_report(
         load(a, allow_outside=allow_outside),
@@ -55,4 +56,5 @@ def diff(a, b, skin, as_json, tolerance, humanoid, output, allow_outside):
     )
     with atomic_output(output, protect=(a, b)) as out:
         out.write(diff_json(report) if as_json else diff_text(report))
+    wrote(output)
     click.get_current_context().exit(0 if report.verdict == "identical" else 1)

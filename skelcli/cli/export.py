@@ -11,6 +11,7 @@ from ..clikit import (
     skin_arg,
     skin_option,
 )
+from ..errors import plural
 
 
 @click.command(context_settings=CONTEXT)
@@ -38,8 +39,14 @@ from ..clikit import (
 @click.option(
     "-o", "--output", required=True, metavar="CLIP.bvh", help="Output file ('-': stdout)."
 )
+@click.option(
+    "--json",
+    "as_json",
+    is_flag=True,
+    help="What was written (joints, frames, channels; nodes folded away) as JSON (needs -o FILE).",
+)
 @outside_option
-def export(model, animation, skin, fps, euler, output, allow_outside):
+def export(model, animation, skin, fps, euler, output, as_json, allow_outside):
     """Write a skeleton and one clip as BVH (HIERARCHY + MOTION).
 
     \b
@@ -47,12 +54,19 @@ def export(model, animation, skin, fps, euler, output, allow_outside):
       skelcli export Fox.gltf -a Walk -o walk.bvh
       skelcli export avatar.vrm -a dance --fps 60 --euler XYZ -o - | head
     """
-    from ..commands.export import export_bvh
+    from ..commands.export import export_bvh, export_json
     from ..output.atomic import atomic_output
+    from ..output.report import check_extension, wrote
 
+    check_extension("export", output, protect=(model,))
+    if as_json and output == "-":
+        raise click.UsageError("--json prints to standard output: give -o FILE for the BVH")
     asset = open_asset(model, allow_outside)
     result = export_bvh(
         asset, animation=skin_arg(animation), skin=skin_arg(skin), fps=fps, euler=euler
     )
     with atomic_output(output, protect=(model, *map(str, asset.input_files))) as out:
         out.write(result.text)
+    if as_json:
+        click.echo(export_json(result, model, output), nl=False)
+    wrote(output, f"{plural(result.joints, 'joint')}, {plural(result.frames, 'frame')}")

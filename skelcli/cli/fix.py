@@ -32,6 +32,12 @@ from ..clikit import (
 @click.option(
     "--rest-from-bind", is_flag=True, help="SK305: joint rest TRS from the bind pose of the IBMs."
 )
+@click.option(
+    "--json",
+    "as_json",
+    is_flag=True,
+    help="What was written, changed and refused, as JSON (with --dry-run: what would be).",
+)
 @outside_option
 def fix(
     model,
@@ -43,6 +49,7 @@ def fix(
     in_place,
     recompute_ibm,
     rest_from_bind,
+    as_json,
     allow_outside,
 ):
     """Repair what `skelcli check` flags as fixable, keeping every other byte.
@@ -58,11 +65,14 @@ def fix(
       skelcli fix model.gltf -o fixed.gltf
       skelcli fix model.glb --select SK601,SK608 --in-place
       skelcli fix model.glb --recompute-ibm -o rebound.glb
+      skelcli fix model.glb -o fixed.glb --json | jq .summary
     """
     from ..commands.fix.render import run_fix
 
     if dry_run and show_diff:
         raise click.UsageError("--dry-run and --diff exclude each other")
+    if as_json and show_diff:
+        raise click.UsageError("--json lists every change already: --diff is for people")
     code = run_fix(
         model,
         select=select,
@@ -75,5 +85,6 @@ def fix(
         rest_from_bind=rest_from_bind,
         allow_outside=allow_outside,
         out=sys.stdout,
+        as_json=as_json,
     )
     click.get_current_context().exit(code)

@@ -101,6 +101,7 @@ def fk(
     from ..commands.fk.render import fk_npy, fk_text
     from ..commands.fk.report import fk_report
     from ..output.atomic import atomic_output
+    from ..output.report import wrote
 
     if skinning and (scene or relative_to):
         raise click.UsageError("--skinning works on a skin, without --relative-to")
@@ -126,3 +127,4 @@ def fk(
         fk_npy(out, report) if fmt == "npy" else fk_text(
             out, report, fmt, euler_order if decompose else None
         )
+    wrote(output)

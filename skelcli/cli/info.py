@@ -12,6 +12,7 @@ from ..clikit import (
     open_asset,
     outside_option,
 )
+from ..errors import plural
 
 
 @click.command(context_settings=CONTEXT)
@@ -38,9 +39,10 @@ def info(models, as_json, output, allow_outside):
         inventory_json,
         inventory_row,
         inventory_table,
+        summarize,
     )
-    from ..commands.info import summarize
     from ..output.atomic import atomic_output
+    from ..output.report import wrote
 
     files, several = model_files(models)
     if not several:
@@ -50,9 +52,11 @@ def info(models, as_json, output, allow_outside):
         protect = (model, *map(str, getattr(asset, "input_files", ())))
         with atomic_output(output, protect=protect) as out:
             out.write(info_json(report) if as_json else info_table(report))
+        wrote(output)
         return
     rows: list[dict] = []
     code = each(files, lambda f: rows.append(inventory_row(open_asset(f, allow_outside), f)))
     with atomic_output(output, protect=tuple(files)) as out:
         out.write(inventory_json(rows) if as_json else inventory_table(rows))
+    wrote(output, plural(len(rows), "file"))
     click.get_current_context().exit(code)

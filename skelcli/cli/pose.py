@@ -11,6 +11,7 @@ from ..clikit import (
     skin_arg,
     skin_option,
 )
+from ..errors import plural
 
 
 @click.command(context_settings=CONTEXT)
@@ -36,8 +37,11 @@ from ..clikit import (
     metavar="OUT",
     help="OUT.glb, .gltf, .obj, .ply or .stl (the format follows the extension).",
 )
+@click.option(
+    "--json", "as_json", is_flag=True, help="What was written (primitives, vertices) as JSON."
+)
 @outside_option
-def pose(model, skin, pose_path, animation, time, skeleton, output, allow_outside):
+def pose(model, skin, pose_path, animation, time, skeleton, output, as_json, allow_outside):
     """Pose the meshes (linear blend skinning) and export them with trimesh.
 
     Needs the optional extra: pip install 'skelcli[mesh]'. The skinned mesh node's own
@@ -48,8 +52,11 @@ def pose(model, skin, pose_path, animation, time, skeleton, output, allow_outsid
       skelcli pose Fox.gltf -a Run --time 0.5 -o fox-run.glb
       skelcli pose --pose pose.json --skeleton -o posed.obj
     """
-    from ..commands.pose import run_pose
+    from ..commands.pose import file_type, pose_json, run_pose
+    from ..output.report import wrote
 
+    if output != "-":  # before any work: the same extension check as every command
+        file_type(output, protect=(model or "", pose_path or ""))
     if time is not None and animation is None:
         raise click.UsageError("--time needs --animation")
     asset, sk, clip, t, pose_frames, protect = posed(
@@ -64,7 +71,7 @@ def pose(model, skin, pose_path, animation, time, skeleton, output, allow_outsid
     )
     if pose_frames and len(pose_frames) > 1:
         raise click.UsageError("pose exports one pose: the pose file holds a list")
-    run_pose(
+    result = run_pose(
         asset,
         clip=clip,
         time=t[0] if t else None,
@@ -74,3 +81,7 @@ def pose(model, skin, pose_path, animation, time, skeleton, output, allow_outsid
         protect=protect,
         skin=skin_arg(skin),
     )
+    if as_json:
+        click.echo(pose_json(result, asset.path, output), nl=False)
+    n = sum(p.faces is not None and len(p.faces) > 0 for p in result["posed"])
+    wrote(output, f"{plural(n, 'primitive')}, {plural(result['bones'], 'bone')}")

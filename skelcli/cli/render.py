@@ -6,16 +6,21 @@ import click
 
 from ..clikit import (
     CONTEXT,
+    each,
+    model_files,
+    models_argument,
     outside_option,
+    per_model_outputs,
     posed,
     scene_option,
     skin_option,
     time_option,
 )
+from ..errors import plural
 
 
 @click.command(context_settings=CONTEXT)
-@click.argument("model", required=False, type=click.Path(dir_okay=False))
+@models_argument(required=False)
 @skin_option
 @scene_option
 @click.option(
@@ -47,10 +52,16 @@ from ..clikit import (
     show_default=True,
     help="Highlight joints flagged by `skelcli check`, with a legend of rule codes.",
 )
-@click.option("-o", "--output", default="-", metavar="OUT.svg", help="Output file ('-': stdout).")
+@click.option(
+    "-o",
+    "--output",
+    default="-",
+    metavar="OUT.svg",
+    help="Output file ('-': stdout); with several models a folder: OUT/<name>.svg each.",
+)
 @outside_option
 def render(
-    model,
+    models,
     skin,
     scene,
     pose_path,
@@ -68,6 +79,7 @@ def render(
     """Draw the skeleton as an SVG picture: bones, joints, local axes, names.
 
     Several times (--time a,b,c or --fps) give a contact sheet, one small frame per time.
+    Several models (files, folders, globs) need -o DIR: one DIR/<name>.svg per model.
 
     \b
     Examples:
@@ -75,29 +87,58 @@ def render(
       skelcli render Fox.gltf --bind --view iso -o fox-bind.svg
       skelcli render Fox.gltf -a Walk --fps 4 --no-labels -o walk.svg
       skelcli render --pose pose.json -o - | rsvg-convert > pose.png
+      skelcli render characters/ --view left -o pictures/
     """
     from ..commands.render import MAX_FRAMES, run_render
     from ..output.atomic import atomic_output
+    from ..output.report import check_extension, wrote
 
-    asset, sk, clip, t, pose, protect = posed(
-        model, pose_path, skin, scene, animation, times, fps, allow_outside, max_frames=MAX_FRAMES
-    )
-    findings = None
-    if lint:
-        from ..commands.check import lint_file
+    if len(models) == 0:  # the model of the --pose file
+        files, several = [None], False
+    else:
+        files, several = model_files(models)
+    targets = per_model_outputs(files, output, ".svg", "skelcli render") if several else None
+    if several and targets is None:
+        raise click.UsageError(
+            "several models give several pictures: give -o DIR (an existing folder)"
+            + (f", not -o {output}" if output != "-" else "")
+        )
+    if targets is None:
+        check_extension("render", output, protect=(*(f for f in files if f), pose_path or ""))
 
-        findings = lint_file(asset.path)
-    text = run_render(
-        asset,
-        sk,
-        clip=clip,
-        times=t,
-        pose=pose,
-        view=view,
-        axes=axes,
-        labels=labels,
-        bind=bind,
-        findings=findings,
-    )
-    with atomic_output(output, protect=protect) as out:
-        out.write(text)
+    def one(model: str | None) -> None:
+        asset, sk, clip, t, pose, protect = posed(
+            model,
+            pose_path,
+            skin,
+            scene,
+            animation,
+            times,
+            fps,
+            allow_outside,
+            max_frames=MAX_FRAMES,
+        )
+        findings = None
+        if lint:
+            from ..commands.check import lint_file
+
+            findings = lint_file(asset.path)
+        text = run_render(
+            asset,
+            sk,
+            clip=clip,
+            times=t,
+            pose=pose,
+            view=view,
+            axes=axes,
+            labels=labels,
+            bind=bind,
+            findings=findings,
+        )
+        target = targets[model] if targets is not None else output
+        with atomic_output(target, protect=(*protect, *(f for f in files if f))) as out:
+            out.write(text)
+        frames = len(t) if t else 1
+        wrote(target, plural(len(sk), "node") if frames == 1 else plural(frames, "frame"))
+
+    click.get_current_context().exit(each(files, one, several))

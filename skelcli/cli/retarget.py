@@ -56,6 +56,12 @@ from ..clikit import (
     default=None,
     help="vrma: the clip alone as a VRMA  [default: TARGET's container]",
 )
+@click.option(
+    "--json",
+    "as_json",
+    is_flag=True,
+    help="What was written, the new clips and the bones skipped, as JSON (needs -o FILE).",
+)
 @outside_option
 def retarget(
     source,
@@ -67,6 +73,7 @@ def retarget(
     no_hips_scale,
     fps,
     fmt,
+    as_json,
     allow_outside,
 ):
     """Move clips from SOURCE (.vrma, .vrm, humanoid glTF, .bvh) onto TARGET's rig.
@@ -82,9 +89,10 @@ def retarget(
       skelcli retarget rig_a.glb rig_b.glb -a Run --target-map b.json -o b_run.glb
       skelcli retarget dance.vrma avatar.vrm --format vrma -o dance-on-avatar.vrma
     """
-
     from ..commands.retarget.write import write_retarget
 
+    if as_json and output == "-":
+        raise click.UsageError("--json prints to standard output: give -o FILE for the clip")
     write_retarget(
         source,
         target,
@@ -97,4 +105,5 @@ def retarget(
         fmt=fmt,
         allow_outside=allow_outside,
         out=sys.stderr if output == "-" else sys.stdout,
+        as_json=as_json,
     )

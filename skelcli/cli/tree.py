@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import click
 
-from ..errors import printable
-
 from ..clikit import (
     CONTEXT,
     each,
@@ -17,6 +15,7 @@ from ..clikit import (
     skin_arg,
     skin_option,
 )
+from ..errors import printable
 
 
 @click.command(context_settings=CONTEXT)
@@ -46,6 +45,7 @@ def tree(models, skin, scene, animation, as_json, output, allow_outside):
     from ..commands.tree.render import tree_json_text, tree_text
     from ..commands.tree.report import tree_report
     from ..output.atomic import atomic_output
+    from ..output.report import wrote
 
     if skin is not None and scene:
         raise click.UsageError("--skin and --scene exclude each other")
@@ -68,4 +68,5 @@ def tree(models, skin, scene, animation, as_json, output, allow_outside):
         code = each(files, one, several)
         if as_json:
             out.write((f"[{', '.join(docs)}]" if several else "".join(docs)) + "\n")
+    wrote(output)
     click.get_current_context().exit(code)

@@ -9,7 +9,7 @@ children through theirs). Frame ``k`` is the clip at ``start + k / fps``."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -28,6 +28,9 @@ class Export:
     clip: str | None
     start: float
     times: np.ndarray  # the clip time of each frame
+    names: list[str] = field(default_factory=list)  # the BVH joints, in file order
+    positions: list[str] = field(default_factory=list)  # joints with position channels
+    folded: list[str] = field(default_factory=list)  # non-joint nodes folded into children
 
 
 def frame_times(lo: float, hi: float, fps: float, joints: int) -> np.ndarray:
@@ -120,6 +123,36 @@ def export_bvh(
         frame_time=1.0 / fps,
         end_sites=ends,
     )
+    bvh_names = safe_names(names)
+    kept = {int(i) for i in joints}
     return Export(
-        text, len(names), len(times), fps, clip.name if clip is not None else None, lo, times
+        text,
+        len(names),
+        len(times),
+        fps,
+        clip.name if clip is not None else None,
+        lo,
+        times,
+        names=list(bvh_names),
+        positions=[n for j, n in enumerate(bvh_names) if jpar[j] < 0 or moved[j]],
+        folded=[sk.names[i] or f"node {int(sk.nodes[i])}" for i in range(len(sk)) if i not in kept],
     )
+
+
+def export_json(e: Export, model: str, output: str) -> str:
+    """``export --json``: the writers' shape; a change per BVH joint (its channels), a skipped
+    entry per node folded away."""
+    from ..output.report import writer_json
+
+    pos = set(e.positions)
+    changes = [{"joint": n, "channels": 6 if n in pos else 3} for n in e.names]
+    skipped = [{"node": n, "reason": "not a joint: folded into its children"} for n in e.folded]
+    summary = {
+        "joints": e.joints,
+        "frames": e.frames,
+        "fps": e.fps,
+        "animation": e.clip,
+        "start": e.start,
+        "position_channels": len(pos),
+    }
+    return writer_json("export", [model], [output], summary, changes, skipped)

@@ -48,7 +48,7 @@ def humanoid_report(
         bones,
         list(h.missing_required),
         list(h.unmapped_joints),
-        [names[n] for n in h.unmapped_joints],
+        [names[n] or f"node {n}" for n in h.unmapped_joints],
         [{"kind": p.kind, "pointer": p.pointer} for p in h.problems],
     )
 

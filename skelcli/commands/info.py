@@ -6,6 +6,7 @@ Counts come from the accessors' JSON ``count`` (nothing decoded); only the skin 
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 from typing import Any
@@ -333,10 +334,8 @@ def inventory_row(asset, model: str) -> dict[str, Any]:
         joints.update(int(j) for j in asset.skeleton(s).skin_joints())
     size = 0
     for p in (model, *map(str, getattr(asset, "input_files", ()))):
-        try:
+        with contextlib.suppress(OSError):  # a buffer that vanished meanwhile
             size += os.path.getsize(p)
-        except OSError:
-            pass
     return {
         "file": model,
         "skins": len(_arr(doc, "skins")),

@@ -6,11 +6,9 @@ nearest joint ancestor) as a thin six-sided cylinder so the rig shows in any vie
 
 from __future__ import annotations
 
-import os
-
 import numpy as np
 
-from ..errors import UsageError
+from ..errors import OptionError, UsageError
 
 FORMATS = {".glb": "glb", ".gltf": "gltf", ".obj": "obj", ".ply": "ply", ".stl": "stl"}
 INSTALL = "skelcli pose needs trimesh: pip install 'skelcli[mesh]' (or pip install 'trimesh>=4')"
@@ -24,14 +22,11 @@ def need_trimesh():
     return trimesh
 
 
-def file_type(output: str) -> str:
-    ext = os.path.splitext(output)[1].lower()
-    if ext not in FORMATS:
-        raise UsageError(
-            f"{output}: unknown mesh format {ext or '(no extension)'!r}; "
-            f"use one of {', '.join(FORMATS)}"
-        )
-    return FORMATS[ext]
+def file_type(output: str, protect: tuple[str, ...] = ()) -> str:
+    """The mesh format of ``output``'s extension (the table every command checks against)."""
+    from ..output.report import check_extension
+
+    return FORMATS.get(check_extension("pose", output, protect), "glb")  # a device: binary glTF
 
 
 def bones(
@@ -88,15 +83,15 @@ def export_bytes(trimesh, scene, kind: str) -> bytes:
 
 def run_pose(
     asset, *, clip=None, time=None, pose=None, skeleton=False, output: str, protect=(), skin=None
-) -> None:
+) -> dict:
     """Pose every mesh of the default scene and write ``output`` (``--skeleton``: the bones of
-    ``skin``, index or name, or of every skin)."""
+    ``skin``, index or name, or of every skin). Returns what was written (:func:`pose_json`)."""
     from ..model.skinning import posed_primitives
     from ..output.atomic import atomic_output
 
     kind = file_type(output) if output != "-" else None
     if kind is None:
-        raise UsageError("pose writes a mesh file: give -o OUT.glb|.gltf|.obj|.ply|.stl")
+        raise OptionError("pose writes a mesh file: give -o OUT.glb|.gltf|.obj|.ply|.stl")
     trimesh = need_trimesh()
     times = None if time is None else [time]
     posed = posed_primitives(asset, times, clip, pose)
@@ -118,3 +113,27 @@ def run_pose(
     data = export_bytes(trimesh, scene, kind)
     with atomic_output(output, binary=True, protect=protect) as out:
         out.write(data)
+    return {"format": kind, "posed": posed, "bones": len(segments)}
+
+
+def pose_json(result: dict, model: str, output: str) -> str:
+    """``pose --json``: the writers' shape; a change per primitive posed, a skipped entry per
+    primitive without faces (points, lines)."""
+    from ..output.report import writer_json
+
+    changes, skipped = [], []
+    for p in result["posed"]:
+        item = {"mesh": p.mesh, "primitive": p.primitive, "node": p.node, "name": p.name}
+        if p.faces is None or not len(p.faces):
+            skipped.append({**item, "reason": "no triangles (points or lines)"})
+        else:
+            changes.append(
+                {**item, "skinned": p.skinned, "vertices": len(p.vertices), "faces": len(p.faces)}
+            )
+    summary = {
+        "format": result["format"],
+        "primitives": len(changes),
+        "vertices": sum(c["vertices"] for c in changes),
+        "bones": result["bones"],
+    }
+    return writer_json("pose", [model], [output], summary, changes, skipped)

@@ -8,7 +8,7 @@ import glob
 import os
 from collections.abc import Sequence
 
-from ..errors import UsageError
+from ..errors import OptionError, UsageError
 
 EXTENSIONS = (".gltf", ".glb", ".vrm", ".vrma")  # VRM avatars and clips are GLB
 
@@ -24,8 +24,9 @@ def collect(paths: Sequence[str], extensions: tuple[str, ...] = EXTENSIONS) -> l
     found: dict[str, str] = {}
     for p in paths:
         hits = _expand(p, extensions)
-        if not hits:
-            raise UsageError(_nothing(p, extensions))
+        if not hits:  # a missing file is the file's error; the others the command line's
+            err = UsageError if not os.path.lexists(p) and not glob.has_magic(p) else OptionError
+            raise err(_nothing(p, extensions))
         for h in hits:
             found.setdefault(os.path.normpath(os.path.abspath(h)), h)
     return sorted(set(found.values()))

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 
-from ...errors import UsageError
+from ...errors import OptionError
 from ...rules import RULES, markdown_table, resolve_ignores, resolve_selectors, text_table
 from .config import load_settings, severity
 from .formats import STATISTICS_FORMATS, failing, render, render_statistics, shown
@@ -40,9 +40,10 @@ def run_check(
     Results are cached (``cache_dir``, else $SKELCLI_CACHE_DIR, else ./.skelcli_cache) unless
     ``no_cache``."""
     from ...output.atomic import atomic_output
+    from ...output.report import wrote
 
     if statistics and fmt not in STATISTICS_FORMATS:
-        raise UsageError(f"--statistics prints text or json, not --format {fmt}")
+        raise OptionError(f"--statistics prints text or json, not --format {fmt}")
     s = load_settings(config)
     try:
         if select:
@@ -54,10 +55,10 @@ def run_check(
         if min_severity:
             s.min_severity = severity(min_severity)
     except ValueError as e:
-        raise UsageError(str(e)) from None
+        raise OptionError(str(e)) from None
     if tolerance is not None:
         if not 0 < tolerance < 1:
-            raise UsageError(f"--tolerance {tolerance}: expected a number in (0, 1)")
+            raise OptionError(f"--tolerance {tolerance}: expected a number in (0, 1)")
         s.tolerance = tolerance
     if humanoid:
         s.humanoid = True
@@ -78,6 +79,7 @@ def run_check(
             render_statistics(fmt, results, out)
         else:
             render(fmt, results, out, s.fail_on, colour)
+    wrote(output)
     return 1 if any(failing(f, s.fail_on) for r in results for f in r.findings) else 0
 
 

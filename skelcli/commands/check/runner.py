@@ -7,7 +7,7 @@ import sys
 from dataclasses import replace
 from typing import TYPE_CHECKING
 
-from ...errors import UsageError
+from ...errors import OptionError
 from ...file.paths import EXTENSIONS, collect  # noqa: F401  (the API's names for them)
 from .config import Settings, ignored_for
 from .findings import Finding, Options
@@ -28,9 +28,9 @@ def parse_shard(s: str | None) -> tuple[int, int] | None:
     try:
         k_, n_ = int(k), int(n)
     except ValueError:
-        raise UsageError(f"--shard {s!r}: expected K/N, e.g. 1/4") from None
+        raise OptionError(f"--shard {s!r}: expected K/N, e.g. 1/4") from None
     if not sep or not 1 <= k_ <= n_:
-        raise UsageError(f"--shard {s!r}: need 1 <= K <= N")
+        raise OptionError(f"--shard {s!r}: need 1 <= K <= N")
     return k_, n_
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 from typing import IO
 
-from ...errors import UsageError
+from ...errors import OptionError, UsageError
 from .repairs import FIXES, Repair
 
 
@@ -18,14 +18,17 @@ def select_codes(select: tuple[str, ...], ignore: tuple[str, ...]) -> set[str]:
         codes = resolve_selectors(items(select), "--select") if select else set(FIXES)
         codes -= resolve_selectors(items(ignore), "--ignore") if ignore else set()
     except ValueError as e:
-        raise UsageError(str(e)) from None
+        raise OptionError(str(e)) from None
     return codes & set(FIXES)
 
 
 def report_text(
     model: str, repairs: list[Repair], out: IO[str], diff: bool, written: str | None
 ) -> None:
-    """One line per repair that did something (with --diff its changes), refusals, then a summary."""
+    """One line per repair that did something (with --diff its changes), refusals, then a summary
+    (the file written: ``Wrote OUT (n changes).`` on stderr, as every command says it)."""
+    from ...output.report import wrote
+
     n = 0
     for r in repairs:
         if r.changes:
@@ -41,9 +44,13 @@ def report_text(
     if not n and any(r.refused for r in repairs):
         out.write(f"{model}: nothing fixed.\n")
     elif not n:
-        out.write(f"{model}: nothing to fix{f'; wrote {written} unchanged' if written else ''}.\n")
+        out.write(f"{model}: nothing to fix.\n")
+        if written:
+            out.flush()
+            wrote(written, "unchanged")
     elif written:
-        out.write(f"Wrote {written} ({n} change{'s' * (n != 1)}).\n")
+        out.flush()
+        wrote(written, f"{n} change{'s' * (n != 1)}")
     else:
         out.write(f"{n} change{'s' * (n != 1)} (nothing written).\n")
 
@@ -61,6 +68,7 @@ def run_fix(
     rest_from_bind: bool,
     allow_outside: bool,
     out: IO[str],
+    as_json: bool = False,
 ) -> int:
     """Returns 0 when every selected repair was made (or nothing needed one), 1 when some were refused."""
     from ...model.loader import load
@@ -68,16 +76,20 @@ def run_fix(
     from .repairs import plan
 
     if recompute_ibm and rest_from_bind:
-        raise UsageError("--recompute-ibm and --rest-from-bind are opposite repairs: pick one")
+        raise OptionError("--recompute-ibm and --rest-from-bind are opposite repairs: pick one")
     if in_place and output:
-        raise UsageError("-o and --in-place exclude each other")
+        raise OptionError("-o and --in-place exclude each other")
     writing = not (dry_run or diff)
     if writing and not (output or in_place):
-        raise UsageError(
+        raise OptionError(
             "give -o OUT or --in-place (or --dry-run / --diff to only show the changes)"
         )
     if output == "-":
-        raise UsageError("-o -: fix writes a file (use --diff to see the changes)")
+        raise OptionError("-o -: fix writes a file (use --diff to see the changes)")
+    if output:
+        from ...output.report import check_extension
+
+        check_extension("fix", output)
     asset = load(model, allow_outside=allow_outside)
     target = model if in_place else output
     if writing and not in_place and same_file(model, target):
@@ -86,6 +98,7 @@ def run_fix(
         o for o, on in (("recompute-ibm", recompute_ibm), ("rest-from-bind", rest_from_bind)) if on
     )
     ed, repairs = plan(asset, select_codes(select, ignore), options)
+    buffers: list[str] = []  # new buffer files written beside a .gltf
     refused = any(r.refused for r in repairs)
     changed = any(r.changes for r in repairs)
     if writing and not in_place and not changed and not refused:  # -o names a result: it exists
@@ -100,20 +113,47 @@ def run_fix(
         data, extra = ed.render(target)
         inputs = tuple(str(p) for p in asset.input_files)
         for path, blob in extra.items():  # new buffers first: the main file points at them
+            buffers.append(path)
             if _same_bytes(path, blob):  # named by content: a rerun finds its own buffer
                 continue
             with atomic_output(path, binary=True, protect=(model, *inputs)) as f:
                 f.write(blob)
         with atomic_output(target, binary=True, protect=() if in_place else (model, *inputs)) as f:
             f.write(data)
-    report_text(
-        model,
-        repairs,
-        out,
-        diff,
-        target if writing and (changed or not (in_place or refused)) else None,
-    )
+    target_written = target if writing and (changed or not (in_place or refused)) else None
+    if as_json:
+        out.write(report_json(model, repairs, target_written, buffers))
+        if target_written:
+            from ...output.report import wrote
+
+            n = sum(len(r.changes) for r in repairs)
+            wrote(target_written, f"{n} change{'s' * (n != 1)}" if n else "unchanged")
+    else:
+        report_text(model, repairs, out, diff, target_written)
     return 1 if refused else 0
+
+
+def report_json(
+    model: str, repairs: list[Repair], written: str | None, buffers: list[str] = ()
+) -> str:
+    """``fix --json``: the writers' shape; each change with its repair, pointer, before and after."""
+    from ...output.report import writer_json
+
+    changes = [
+        {"code": r.code, "repair": r.name, "where": c.where, "before": c.before, "after": c.after}
+        for r in repairs
+        for c in r.changes
+    ]
+    skipped = [
+        {"code": r.code, "repair": r.name, "reason": why} for r in repairs for why in r.refused
+    ]
+    summary = {
+        "changes": len(changes),
+        "refused": len(skipped),
+        "repairs": {r.code: len(r.changes) for r in repairs if r.changes},
+    }
+    outputs = [written, *buffers] if written else []
+    return writer_json("fix", [model], outputs, summary, changes, skipped)
 
 
 def _same_bytes(path: str, blob: bytes) -> bool:

@@ -164,7 +164,7 @@ def vrma_bytes(job: Retarget) -> bytes:
     return pack_glb(doc, bytes(buf))
 
 
-def summary(job: Retarget, written: str, names: list[str]) -> str:
+def summary(job: Retarget, names: list[str]) -> str:
     """What was written: one line per clip, then the map and the hips ratio."""
     lines = []
     for r, name in zip(job.results, names):
@@ -187,8 +187,38 @@ def summary(job: Retarget, written: str, names: list[str]) -> str:
     if lost:
         more = f", … ({len(lost)})" if len(lost) > 6 else ""
         lines.append(f"source bones the target lacks: {', '.join(lost[:6])}{more}")
-    lines.append(f"Wrote {written} ({len(names)} animation{'s' * (len(names) != 1)}).")
     return "\n".join(lines) + "\n"
+
+
+def summary_json(job: Retarget, names: list[str], inputs: list[str], outputs: list[str]) -> str:
+    """``retarget --json``: the writers' shape; a change per new animation, a skipped entry per
+    source bone the target lacks."""
+    from ...output.report import writer_json
+
+    changes = []
+    for r, name in zip(job.results, names):
+        changes.append(
+            {
+                "animation": name,
+                "source": r.name,
+                "bones": list(r.bones),
+                "hips_translation": any(t.path == "translation" for t in r.tracks),
+                "keys": max((len(t.times) for t in r.tracks), default=0),
+                "folded": {k: list(v) for k, v in r.folded.items()},
+            }
+        )
+    src, tgt = job.source, job.target
+    skipped = [
+        {"bone": b, "reason": "the target has no such bone"}
+        for b in sorted(set(src.bones) - set(tgt.bones))
+    ]
+    info = {
+        "animations": len(names),
+        "source": {"kind": src.kind, "bones": len(src.bones)},
+        "target": {"kind": tgt.kind, "bones": len(tgt.bones)},
+        "hips_height_ratio": job.scale,
+    }
+    return writer_json("retarget", inputs, outputs, info, changes, skipped)
 
 
 def write_retarget(
@@ -204,14 +234,18 @@ def write_retarget(
     fmt: str | None = None,
     allow_outside: bool = False,
     out=None,
+    as_json: bool = False,
 ) -> Retarget:
-    """The body of ``skelcli retarget``: retarget, write OUT atomically, print the summary."""
+    """The body of ``skelcli retarget``: retarget, write OUT atomically, print the summary to
+    ``out`` (``as_json``: the writers' JSON) and ``Wrote OUT`` on stderr."""
     import os
 
     from ...errors import UsageError
     from ...output.atomic import atomic_output, same_file
+    from ...output.report import check_extension, wrote
     from .solve import run_retarget
 
+    check_extension("retarget", output)
     for p in (source, target):
         if output != "-" and same_file(p, output):
             raise UsageError(f"{output}: -o names an input file")
@@ -261,7 +295,13 @@ def write_retarget(
     with atomic_output(output, binary=True, protect=inputs) as f:
         f.write(data)
     if out is not None:
-        out.write(summary(job, "standard output" if output == "-" else output, names))
+        if as_json:
+            out.write(summary_json(job, names, [source, target], [output, *extra]))
+        else:
+            out.write(summary(job, names))
+        out.flush()
+    n = len(names)
+    wrote(output, f"{n} animation{'s' * (n != 1)}")
     return job
 
 
