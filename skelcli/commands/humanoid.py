@@ -79,7 +79,7 @@ def humanoid_table(r: HumanoidReport) -> str:
         for b, v in r.bones.items()
     ]
     w = [max(len(row[k]) for row in rows) for k in range(5)]
-    for row in rows:
+    for row in rows if len(rows) > 1 else ():  # no bones: no table header either
         lines.append(
             f"  {row[0]:<{w[0]}}  {row[1]:>{w[1]}}  {row[2]:<{w[2]}}  {row[3]:<{w[3]}}  "
             f"{row[4]:>{w[4]}}".rstrip()
