@@ -65,11 +65,9 @@ def test_text_format_and_paths(assets):
     lines = out.splitlines()
     files = [ln.split(":", 1)[0] for ln in lines[:-1]]
     assert files == sorted(files)
-    assert any(
-        ln.endswith(".glb:: SK000 error " + ln.split(" error ", 1)[-1])
-        for ln in lines
-        if "SK000" in ln
-    )
+    broken = [ln for ln in lines if "SK000" in ln]
+    # a finding about the whole file has no pointer: "FILE: CODE", not "FILE:: CODE"
+    assert broken == [f"{assets / 'd_broken.glb'}: SK000 error " + broken[0].split(" error ", 1)[1]]
     assert f"{assets / 'legacy' / 'c_error.gltf'}:/skins/0/joints: SK306 error" in out
     assert lines[-1] == "Checked 4 files: 2 errors, 1 warning, 0 infos."
     assert "\x1b[" not in out  # no colour off a terminal

@@ -183,7 +183,7 @@ class Document:
                 data += f.read() if regular else read_bounded(f, MAX_JSON_BYTES + 1)
                 if self.record is not None and regular:
                     self.record.digest = digest(data)
-                if self.path.suffix.lower() == ".glb":
+                if self.path.suffix.lower() in GLB_SUFFIXES:
                     if len(data) < 4:
                         raise AssetError(
                             f"not a GLB file: only {plural(len(data), 'byte')}, shorter than the 12-byte header"
@@ -197,7 +197,19 @@ class Document:
             raise AssetError(f"cannot read: {e.strerror or e}") from None
         if len(data) > MAX_JSON_BYTES:
             raise AssetError("larger than the 1 GiB limit for glTF JSON")
-        return parse_json(data)
+        suffix = self.path.suffix.lower()
+        if suffix == ".gltf":
+            return parse_json(data)
+        # another name (notes.txt, a .json): say what it is not before what it holds
+        try:
+            doc = parse_json(data)
+        except AssetError as e:
+            raise AssetError(f"not a glTF file ({suffix or 'no extension'}; {e.message})") from None
+        if not isinstance(doc, dict) or not isinstance(doc.get("asset"), dict):
+            raise AssetError(
+                f"not a glTF file ({suffix or 'no extension'}; JSON without an \"asset\" object)"
+            )
+        return doc
 
     def _read_glb(self, data: bytes) -> Any:
         if len(data) < 12:
@@ -395,6 +407,9 @@ def pack_glb(doc: dict, binary: bytes) -> bytes:
         + binary
     )
     return struct.pack("<III", 0x46546C67, 2, 12 + len(body)) + body
+
+
+GLB_SUFFIXES = (".glb", ".vrm", ".vrma")  # VRM avatars and clips are GLB files
 
 
 def read_bounded(f, limit: int, chunk: int = 1 << 20) -> bytes:

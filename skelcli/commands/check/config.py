@@ -7,7 +7,7 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ...errors import UsageError
+from ...errors import UsageError, closest
 from ...rules import BY_CODE, SEVERITIES, resolve_ignores, resolve_selectors
 
 
@@ -122,9 +122,8 @@ def load_settings(path: str | None) -> Settings:
 def apply(s: Settings, table: dict, where: str) -> None:
     for key, v in table.items():
         if key not in KEYS:
-            raise UsageError(
-                f"{where}: unknown key '{key}' in [tool.skelcli] (known: {', '.join(KEYS)})"
-            )
+            hint = closest(str(key), list(KEYS)) or f" (known: {', '.join(KEYS)})"
+            raise UsageError(f"{where}: unknown key '{key}' in [tool.skelcli]{hint}")
         try:
             _set(s, key, v)
         except ValueError as e:

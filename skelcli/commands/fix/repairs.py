@@ -52,7 +52,8 @@ def _write(ed: Editor, r: Repair, acc: int, raw: np.ndarray, rows) -> bool:
 
 
 def _fmt(v) -> str:
-    return "[" + ", ".join(f"{x:.6g}" for x in np.ravel(v)) + "]"
+    """Numbers for --diff: 6 significant digits; -0 shown as 0 (+ 0.0 turns -0.0 into 0.0)."""
+    return "[" + ", ".join(f"{float(x) + 0.0:.6g}" for x in np.ravel(v)) + "]"
 
 
 # ------------------------------------------------------------------ SK206

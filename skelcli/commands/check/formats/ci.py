@@ -88,7 +88,7 @@ def render_junit(results, out, fail_on, colour) -> None:
 
 
 def _junit_line(f: Finding) -> str:
-    return f"{f.pointer}: {f.code} {f.severity} {f.message}"
+    return f"{f.pointer + ': ' if f.pointer else ''}{f.code} {f.severity} {f.message}"
 
 
 def repo_path(file: str) -> str:

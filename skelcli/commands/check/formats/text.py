@@ -20,7 +20,8 @@ def render_text(results, out, fail_on, colour) -> None:
                 code = f"\x1b[1m{f.code}\x1b[0m"
             else:
                 code = f.code
-            out.write(f"{r.file}:{f.pointer}: {code} {sev} {f.message}\n")
+            where = f"{r.file}:{f.pointer}" if f.pointer else r.file  # the whole file: no pointer
+            out.write(f"{where}: {code} {sev} {f.message}\n")
     s = summary(results)
     n = s["files"]
     files = plural(n, "file")
