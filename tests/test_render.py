@@ -294,11 +294,13 @@ def test_labels_never_overlap_on_a_dense_rig():
     texts = [f"joint_{k}" for k in range(150)]
     placed = place_labels(pts, texts, 9.0, 2.5, (0, 0, 300, 300))
     assert 10 < len(placed) < 150  # dense: some names are left to the tooltip
+    from skelcli.output.svgtext import text_width
+
     boxes = []
     for i, x, y, anchor in placed:
-        w = 0.6 * 9.0 * len(texts[i])
+        w = text_width(texts[i], 9.0)
         left = x if anchor == "start" else x - w if anchor == "end" else x - w / 2
-        boxes.append((left, y - 7.2, left + w, y + 1.8))
+        boxes.append((left, y - 0.76 * 9.0, left + w, y + 0.24 * 9.0))
     for k, a in enumerate(boxes):
         assert a[0] >= 0 and a[2] <= 300 and a[1] >= 0 and a[3] <= 300
         for b in boxes[k + 1 :]:

@@ -16,6 +16,7 @@ from xml.sax.saxutils import escape, quoteattr
 import numpy as np
 
 from ..model.hierarchy import nearest_joint_parent
+from ..output.svgtext import FONT_FAMILY
 from ..model.rest import bind_spaces
 from ..model.transforms import inverse
 
@@ -38,6 +39,7 @@ BONE, JOINT, NONJOINT, BIND = "#444444", "#222222", "#999999", "#9b30d0"
 MAX_FRAMES = 64  # a contact sheet larger than this is unreadable
 MAX_LABEL = 18  # characters; longer names are shortened with an ellipsis
 DENSE_LABELS = 40  # labels drawn at full strength; the deeper ones beyond are faded
+RING = 3.0  # a flagged joint's ring: this much wider than its dot (stroke 2.5)
 RANK = {"info": 0, "warning": 1, "error": 2}
 
 
@@ -164,37 +166,61 @@ def short(name: str, limit: int = MAX_LABEL) -> str:
     return name if len(name) <= limit else name[: limit - 1] + "…"
 
 
+LABEL_GAP = 0.5  # em of clear space between a label (with its joint's mark) and another label
+
+
 def place_labels(
     points: np.ndarray,
     texts: Sequence[str],
     font: float,
-    r: float,
+    r: float | np.ndarray,
     bounds: tuple[float, float, float, float],
 ) -> list[tuple[int, float, float, str]]:
-    """Greedy label layout: (index, x, y, anchor) for every label that fits beside its point
-    without overlapping another label or a joint dot; the others are left out (the tooltip
-    still names them). Points are tried in order, so callers list the important ones first."""
-    boxes, out = _Boxes(max(4 * font, 8.0)), []
-    for p in points:
+    """Greedy label layout: (index, x, y, anchor) for every label that fits beside its point,
+    clear of every other label (with LABEL_GAP to spare) and of every joint's mark (``r``: its
+    radius, per point where rings widen it); the others are left out (the tooltip still names
+    them). A label and its mark count as one box for the next labels. Points are tried in
+    order, so callers list the important ones first."""
+    from ..output.svgtext import ASCENT, DESCENT, text_width
+
+    radii = np.broadcast_to(np.asarray(r, dtype=float), (len(points),))
+    marks, boxes, out = _Boxes(max(4 * font, 8.0)), _Boxes(max(4 * font, 8.0)), []
+    for p, rp in zip(points, radii):
         if np.isfinite(p).all():
-            boxes.add((p[0] - r, p[1] - r, p[0] + r, p[1] + r))
+            marks.add((p[0] - rp, p[1] - rp, p[0] + rp, p[1] + rp))
+    gap = LABEL_GAP * font
     for i, (p, text) in enumerate(zip(points, texts)):
         if not text or not np.isfinite(p).all():
             continue
-        w, h = 0.6 * font * len(text), font
+        w, up, down = text_width(text, font), ASCENT * font, DESCENT * font
+        d = radii[i] + 2.0  # clear of the mark (and of its ring)
         for dx, dy, anchor in (
-            (r + 2, h / 3, "start"),
-            (-r - 2, h / 3, "end"),
-            (0.0, -r - 3, "middle"),
-            (0.0, r + h, "middle"),
+            (d, up / 2 - down / 2, "start"),  # right, centred on the point
+            (-d, up / 2 - down / 2, "end"),  # left
+            (0.0, -d - down, "middle"),  # above
+            (0.0, d + up, "middle"),  # below
+            (d * 0.7, -d * 0.7 - down, "start"),  # above right
+            (-d * 0.7, -d * 0.7 - down, "end"),  # above left
+            (d * 0.7, d * 0.7 + up, "start"),  # below right
+            (-d * 0.7, d * 0.7 + up, "end"),  # below left
         ):
             x, y = p[0] + dx, p[1] + dy
             left = x if anchor == "start" else x - w if anchor == "end" else x - w / 2
-            b = (left, y - h * 0.8, left + w, y + h * 0.2)
+            b = (left, y - up, left + w, y + down)
             if b[0] < bounds[0] or b[2] > bounds[2] or b[1] < bounds[1] or b[3] > bounds[3]:
                 continue
-            if not boxes.hits(b):
-                boxes.add(b)
+            if not marks.hits(b) and not boxes.hits((b[0] - gap, b[1] - 1, b[2] + gap, b[3] + 1)):
+                # the label holds its mark too: twins a side view projects onto one point get
+                # their names above and below, never "upperarm.r ● upperarm.l" on one line
+                rp = radii[i]
+                boxes.add(
+                    (
+                        min(b[0], p[0] - rp),
+                        min(b[1], p[1] - rp),
+                        max(b[2], p[0] + rp),
+                        max(b[3], p[1] + rp),
+                    )
+                )
                 out.append((i, x, y, anchor))
                 break
     return out
@@ -269,7 +295,7 @@ def svg(
         out.append('<?xml version="1.0" encoding="UTF-8"?>')
     out.append(
         f'<svg xmlns="http://www.w3.org/2000/svg" width="{_fmt(width)}" height="{_fmt(height)}" '
-        f'viewBox="0 0 {_fmt(width)} {_fmt(height)}" font-family="sans-serif" font-size="{_fmt(font)}">'
+        f'viewBox="0 0 {_fmt(width)} {_fmt(height)}" font-family="{FONT_FAMILY}" font-size="{_fmt(font)}">'
     )
     out.append(f"<title>{_x(pic.title)}</title>")
     out.append(f"<desc>{_x(_description(pic, view))}</desc>")
@@ -374,7 +400,7 @@ def _frame(pic, f, fr: Fit, xy, txy, bind_px, jparent, r, font, labels, box, she
         )
         if flag:
             out.append(
-                f'<circle class="flag" cx="{_fmt(px[i, 0])}" cy="{_fmt(px[i, 1])}" r="{_fmt(r + 3)}" '
+                f'<circle class="flag" cx="{_fmt(px[i, 0])}" cy="{_fmt(px[i, 1])}" r="{_fmt(r + RING)}" '
                 f'fill="none" stroke="{SEVERITY_COLOURS[flag.severity]}" stroke-width="2.5"/>'
             )
         if pic.joint[i]:
@@ -400,7 +426,13 @@ def _labels(pic, px, font, r, box, sheet) -> list[str]:
     order = np.lexsort((np.arange(len(px)), depth, ~np.asarray(pic.joint, dtype=bool))).tolist()
     texts = [short(pic.names[i]) for i in order]
     top = box[1] + (16 if sheet else 0)
-    placed = place_labels(px[order], texts, font, r, (box[0], top, box[2], box[3]))
+    # a flagged joint's ring (radius r + 3, stroke 2.5) is its mark, a non-joint node's square
+    # its side and half its stroke: labels keep clear of them
+    joint = np.asarray(pic.joint, dtype=bool)
+    radii = np.array(
+        [r + RING + 1.25 if i in pic.flags else r if joint[i] else r + 0.6 for i in order]
+    )
+    placed = place_labels(px[order], texts, font, radii, (box[0], top, box[2], box[3]))
     out = ['<g class="labels" fill="#333333">']
     # a dense rig: the labels past the first DENSE_LABELS (the deeper joints) are faded
     for rank, (k, x, y, anchor) in enumerate(placed):

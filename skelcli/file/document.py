@@ -207,7 +207,7 @@ class Document:
             raise AssetError(f"not a glTF file ({suffix or 'no extension'}; {e.message})") from None
         if not isinstance(doc, dict) or not isinstance(doc.get("asset"), dict):
             raise AssetError(
-                f"not a glTF file ({suffix or 'no extension'}; JSON without an \"asset\" object)"
+                f'not a glTF file ({suffix or "no extension"}; JSON without an "asset" object)'
             )
         return doc
 

@@ -10,14 +10,17 @@ import html
 import os
 from typing import IO
 
+from ....output.svgtext import FONT_FAMILY
 from .results import hidden_text, summary
 
 MAX_PICTURES = 4  # skins drawn per file
-STYLE = """body{font-family:sans-serif;margin:1.5em;color:#222}
+STYLE = (
+    """body{font-family:FONTS;margin:1.5em;color:#222}
 table{border-collapse:collapse;margin:.5em 0 1.5em}th,td{border:1px solid #ccc;padding:3px 8px;text-align:left;
 vertical-align:top;font-size:13px}th{background:#f0f0f0}.error{color:#c00000}.warning{color:#b06000}
 .info{color:#007090}.pictures svg{border:1px solid #ddd;margin:0 8px 8px 0;max-width:100%;height:auto}
 .summary td{font-weight:bold}code{font-size:12px}.clean{color:#207020}"""
+).replace("FONTS", FONT_FAMILY)
 
 
 def _e(s) -> str:
