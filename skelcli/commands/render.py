@@ -16,9 +16,9 @@ from xml.sax.saxutils import escape, quoteattr
 import numpy as np
 
 from ..model.hierarchy import nearest_joint_parent
-from ..output.svgtext import FONT_FAMILY
 from ..model.rest import bind_spaces
 from ..model.transforms import inverse
+from ..output.svgtext import FONT_FAMILY
 
 # (right, up) screen vectors in world coordinates; right = forward × up
 VIEWS = {
