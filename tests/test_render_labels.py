@@ -15,7 +15,8 @@ from fontmetrics import DEJAVU, advance_widths
 from skelcli.cli import cli
 
 SVG = "{http://www.w3.org/2000/svg}"
-MODELS = sorted((REPO / "fixtures" / "models").glob("*/*.gltf")) + [
+MODELS = [
+    *sorted((REPO / "fixtures" / "models").glob("*/*.gltf")),
     REPO / "fixtures" / "vrm" / "VRMC_materials_mtoon_UV_Animation_Test.vrm",
     REPO / "fixtures" / "lint" / "SK724.gltf",
 ]
