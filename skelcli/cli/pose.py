@@ -59,7 +59,7 @@ def pose(model, skin, pose_path, animation, time, skeleton, output, as_json, all
         file_type(output, protect=(model or "", pose_path or ""))
     if time is not None and animation is None:
         raise click.UsageError("--time needs --animation")
-    asset, sk, clip, t, pose_frames, protect = posed(
+    asset, _sk, clip, t, pose_frames, protect = posed(
         model,
         pose_path,
         skin,

@@ -13,7 +13,9 @@ from .document import Document, get_int, get_str, index, opt_index
 from .fp import quiet
 from .views import view_bytes
 
-COMPONENTS = {  # componentType: (numpy dtype, size, normalization divisor, signed)
+COMPONENTS: dict[
+    int, tuple[np.dtype, int, float | None, bool]
+] = {  # componentType: (numpy dtype, size, normalization divisor, signed)
     5120: (np.dtype("i1"), 1, 127.0, True),
     5121: (np.dtype("u1"), 1, 255.0, False),
     5122: (np.dtype("<i2"), 2, 32767.0, True),
@@ -60,9 +62,10 @@ class AccessorInfo:
         self.ctype = get_int(acc, "componentType", ptr)
         if self.ctype not in COMPONENTS:
             raise AssetError(f"unknown componentType {self.ctype}", f"{ptr}/componentType")
-        self.type = get_str(acc, "type", ptr)
-        if self.type not in TYPES:
-            raise AssetError(f"unknown accessor type {self.type!r}", f"{ptr}/type")
+        atype = get_str(acc, "type", ptr)
+        if atype is None or atype not in TYPES:
+            raise AssetError(f"unknown accessor type {atype!r}", f"{ptr}/type")
+        self.type: str = atype
         self.count = get_int(acc, "count", ptr, lo=1)
         self.normalized = acc.get("normalized", False)
         if not isinstance(self.normalized, bool):
@@ -116,7 +119,7 @@ def read_accessor(doc: Document, i: int, *, as_float: bool = True) -> np.ndarray
     """
     info = accessor_info(doc, i)
     cols, rows = TYPES[info.type]
-    dtype, _, divisor, _ = COMPONENTS[info.ctype]
+    dtype, _, _divisor, _ = COMPONENTS[info.ctype]
     used = doc.json.get("extensionsUsed")
     if info.view is None and isinstance(used, list) and "KHR_draco_mesh_compression" in used:
         from . import draco
@@ -129,7 +132,7 @@ def read_accessor(doc: Document, i: int, *, as_float: bool = True) -> np.ndarray
                 .reshape(info.count, cols, rows)
             )
             return np.swapaxes(_convert(raw, info, as_float), 1, 2).reshape(
-                (info.count,) + info.shape
+                (info.count, *info.shape)
             )
     if info.view is None:  # all zeros by the spec: bounded, since no buffer bounds it
         if info.count * cols * rows * 8 > MAX_IMPLICIT_BYTES:
@@ -147,7 +150,7 @@ def read_accessor(doc: Document, i: int, *, as_float: bool = True) -> np.ndarray
     out = _convert(raw, info, as_float)
     if cols > 1:
         out = np.swapaxes(out, 1, 2)  # stored column-major
-    return out.reshape((info.count,) + info.shape)
+    return out.reshape((info.count, *info.shape))
 
 
 def _convert(raw: np.ndarray, info: AccessorInfo, as_float: bool) -> np.ndarray:

@@ -15,8 +15,11 @@ import os
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
+    from types import ModuleType
+
     import numpy as np
 
+_fkc: ModuleType | None
 if os.environ.get("SKELCLI_NO_EXT") == "1":
     _fkc = None
     status = "disabled by SKELCLI_NO_EXT=1"
@@ -115,7 +118,7 @@ def frames(m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarra
         out[:, 0].astype(bool).reshape(lead),
         out[:, 1].reshape(lead),
         out[:, 2].reshape(lead),
-        out[:, 3:].reshape(lead + (3,)),
+        out[:, 3:].reshape((*lead, 3)),
     )
 
 
