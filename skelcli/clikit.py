@@ -6,6 +6,8 @@ from __future__ import annotations
 import os
 import sys
 import warnings
+from collections.abc import Callable, Sequence
+from typing import Any
 
 import click
 
@@ -85,7 +87,7 @@ def _command(e: click.ClickException, ctx: click.Context | None) -> list[str]:
 COLOR_CHOICES = ("auto", "always", "never")
 
 
-def _set_color(ctx: click.Context, param: click.Parameter, value: str | None) -> None:
+def _set_color(ctx: click.Context, _param: click.Parameter, value: str | None) -> None:
     if value is not None:  # `skelcli --color never check` is not undone by check's default
         ctx.meta["skelcli.color"] = value
 
@@ -214,7 +216,7 @@ def model_files(models: tuple[str, ...] | list[str]) -> tuple[list[str], bool]:
     return collect(models), len(models) > 1 or any(is_pattern(m) for m in models)
 
 
-def each(files: list[str], fn, several: bool = True) -> int:
+def each(files: Sequence[str | None], fn: Callable[[Any], None], several: bool = True) -> int:
     """``fn(file)`` for every file; with ``several`` a file that fails prints its one-line error
     and the others go on (exit code 2 at the end, as ``cat`` does); one file raises as usual."""
     from .errors import printable

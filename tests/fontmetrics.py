@@ -43,7 +43,9 @@ def advance_widths(path: Path) -> tuple[dict[int, float], float]:
             if ranges[s] == 0:
                 g = (c + deltas[s]) & 0xFFFF
             else:
-                (g,) = struct.unpack_from(">H", data, ro_at + 2 * s + ranges[s] + 2 * (c - starts[s]))
+                (g,) = struct.unpack_from(
+                    ">H", data, ro_at + 2 * s + ranges[s] + 2 * (c - starts[s])
+                )
                 g = (g + deltas[s]) & 0xFFFF if g else 0
             out[c] = adv[min(g, nmetrics - 1)] / units
     return out, max(adv) / units

@@ -546,7 +546,7 @@ def run_one(path: Path, args: list[str], out: Path) -> str | None:
         and (err.count("\n") != 1 or not err.startswith("skelcli: error: "))
     ):
         return f"not one clean line: {err[:300]!r}"
-    if "-o" in args and not argv[args.index("-o") + 1] == "-":  # every writer says it, once
+    if "-o" in args and argv[args.index("-o") + 1] != "-":  # every writer says it, once
         wrote = f"Wrote {argv[args.index('-o') + 1]}"
         if r.exit_code in (0, 1) and err.count(wrote) == 1:
             err = "".join(ln for ln in err.splitlines(True) if not ln.startswith(wrote))

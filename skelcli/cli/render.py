@@ -93,18 +93,20 @@ def render(
     from ..output.atomic import atomic_output
     from ..output.report import check_extension, wrote
 
-    if len(models) == 0:  # the model of the --pose file
-        files, several = [None], False
-    else:
-        files, several = model_files(models)
-    targets = per_model_outputs(files, output, ".svg", "skelcli render") if several else None
+    files: list[str | None] = [None]  # no MODEL: the model of the --pose file
+    several = False
+    if models:
+        named, several = model_files(models)
+        files = list(named)
+    inputs = tuple(f for f in files if f)
+    targets = per_model_outputs(list(inputs), output, ".svg", "skelcli render") if several else None
     if several and targets is None:
         raise click.UsageError(
             "several models give several pictures: give -o DIR (an existing folder)"
             + (f", not -o {output}" if output != "-" else "")
         )
     if targets is None:
-        check_extension("render", output, protect=(*(f for f in files if f), pose_path or ""))
+        check_extension("render", output, protect=(*inputs, pose_path or ""))
 
     def one(model: str | None) -> None:
         asset, sk, clip, t, pose, protect = posed(
@@ -135,8 +137,8 @@ def render(
             bind=bind,
             findings=findings,
         )
-        target = targets[model] if targets is not None else output
-        with atomic_output(target, protect=(*protect, *(f for f in files if f))) as out:
+        target = targets[model] if targets is not None and model else output
+        with atomic_output(target, protect=(*protect, *inputs)) as out:
             out.write(text)
         frames = len(t) if t else 1
         wrote(target, plural(len(sk), "node") if frames == 1 else plural(frames, "frame"))

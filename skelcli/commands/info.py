@@ -377,10 +377,11 @@ def size_text(n: int) -> str:
     """Bytes for people: ``812 B``, ``158.2 KiB``, ``4.1 MiB``."""
     if n < 1024:
         return f"{n} B"
+    x = float(n)
     for unit in ("KiB", "MiB", "GiB", "TiB"):
-        n /= 1024
-        if n < 1024 or unit == "TiB":
-            return f"{n:.1f} {unit}"
+        x /= 1024
+        if x < 1024 or unit == "TiB":
+            return f"{x:.1f} {unit}"
     raise AssertionError  # pragma: no cover
 
 

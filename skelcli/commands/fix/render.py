@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from typing import IO
 
 from ...errors import OptionError, UsageError
@@ -134,7 +135,7 @@ def run_fix(
 
 
 def report_json(
-    model: str, repairs: list[Repair], written: str | None, buffers: list[str] = ()
+    model: str, repairs: list[Repair], written: str | None, buffers: Sequence[str] = ()
 ) -> str:
     """``fix --json``: the writers' shape; each change with its repair, pointer, before and after."""
     from ...output.report import writer_json
