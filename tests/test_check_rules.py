@@ -89,10 +89,10 @@ def test_selectors():
         resolve_selectors(["SK9"], "x")
 
 
-def test_readme_rule_table_is_generated():
-    readme = (REPO / "README.md").read_text(encoding="utf-8")
-    assert markdown_table() in readme, (
-        "README rule table is stale: paste `skelcli rules --format markdown`"
+def test_docs_rule_table_is_generated():
+    page = (REPO / "docs" / "rules.md").read_text(encoding="utf-8")
+    assert markdown_table() in page, (
+        "docs/rules.md: the rule table is stale: paste `skelcli rules --format markdown`"
     )
 
 

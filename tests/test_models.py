@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import warnings
-
 import numpy as np
 import pytest
 from conftest import all_models, corpus_models, need_shared
@@ -66,6 +64,20 @@ def test_bind_pose_equals_rest_pose(path):
         assert np.allclose(r @ r.T, np.eye(3), atol=1e-4)
 
 
+# the corpus models whose rest pose is not their bind pose (the asset's own choice, not a defect:
+# check reports it as SK305, info), each skin named
+REST_IS_NOT_BIND = [
+    "03_skinned_cylinder/skin 0",
+    "Animation_SkinType_01/skin 0",
+    "Animation_Skin_02/skin 0",
+    "Animation_Skin_03/skin 0",
+    "Animation_Skin_06/skin 0",
+    "Animation_Skin_08/skin 0",
+    "Animation_Skin_11/skin 0",
+    "Animation_Skin_11/skin 1",
+]
+
+
 def test_list_assets_whose_rest_pose_is_not_the_bind_pose():
     need_shared()
     differ = []
@@ -75,9 +87,7 @@ def test_list_assets_whose_rest_pose_is_not_the_bind_pose():
             m = sk.skinning(sk.world())[0]
             if np.abs(m - m[0]).max() > 1e-5 * max(1.0, np.abs(m).max()):
                 differ.append(f"{path.stem}/skin {sk.skin}")
-    msg = "rest pose != bind pose (the asset's own choice): " + ", ".join(differ)
-    print(msg)
-    warnings.warn(msg, stacklevel=1)
+    assert sorted(differ) == REST_IS_NOT_BIND  # asserted, not printed as a UserWarning
     assert not {d.split("/")[0] for d in differ} & CONSISTENT
 
 

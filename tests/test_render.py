@@ -396,12 +396,12 @@ def test_the_readme_pictures_are_current(tmp_path, monkeypatch):
     cyl = "../shared/corpus/models/03_skinned_cylinder/03_skinned_cylinder.gltf"
     if (REPO / cyl).exists():
         cases.append(("docs/skinned-cylinder-bind.svg", [cyl, "--bind", "--view", "iso"]))
-    readme = (REPO / "README.md").read_text(encoding="utf-8")
+    docs = "".join(p.read_text(encoding="utf-8") for p in (REPO / "docs").rglob("*.md"))
     for doc, args in cases:
         out = tmp_path / "x.svg"
         assert run("render", *args, "-o", out).exit_code == 0
         assert out.read_bytes() == (REPO / doc).read_bytes(), doc
-        assert doc in readme
+        assert f"-o {doc}" in " ".join(docs.split())  # the command that made it is shown
 
 
 def test_hostile_names_still_give_valid_xml(tmp_path):
