@@ -27,7 +27,6 @@ import sys
 from pathlib import Path
 
 import pytest
-
 from click.testing import CliRunner
 from conftest import REPO
 
