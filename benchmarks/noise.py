@@ -20,7 +20,7 @@ Two measurements, printed as distributions (count, median, 99th percentile, max)
    value below the motion threshold (1e-4) and the smallest above it, with counts per decade.
 
 The default thresholds (skelcli/check/rules.py) sit above the largest noise this prints and
-well below a visible displacement; the README explains the choice.
+well below a visible displacement; docs/rules.md explains the choice.
 """
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
 """The rule catalogue: one table, the single source of codes, names, severities and
-messages (the README table and SARIF's ``tool.driver.rules`` are generated from it)."""
+messages (the table of docs/rules.md and SARIF's ``tool.driver.rules`` are generated from it)."""
 
 from __future__ import annotations
 
@@ -69,7 +69,7 @@ def _r(
     )
 
 
-# Default thresholds (see benchmarks/noise.py and the README, "How the thresholds were chosen"):
+# Default thresholds (see benchmarks/noise.py and docs/rules.md, "How they were chosen"):
 # clean float32 exports reach 2e-5 (scale ratios, IBM shear, animated world shear); 1e-4 sits 5x
 # above that and, on a 2 m character, moves a vertex by at most 0.2 mm.
 FRAME = 1e-4

@@ -56,8 +56,8 @@ def test_gimbal_lock(order):
 
 
 def test_fk_decompose_chain_by_hand():
-    """chain.gltf at t = 1 (the README's fk example): Root = T(1,0,0)·Rz(90°); Mid adds
-    scale 2; the matrices are in the README, so the TRS are known by hand."""
+    """chain.gltf at t = 1 (the README's fk example, docs/commands/fk.md's too): Root = T(1,0,0)·Rz(90°); Mid adds
+    scale 2; the matrices are in docs/commands/fk.md, so the TRS are known by hand."""
     out = run(
         "fk", GEN / "chain.gltf", "--animation", "Wave", "--time", "1", "--decompose", "-f", "json"
     )

@@ -166,7 +166,7 @@ def test_package_layout():
 
 
 def test_readme_python_api_paths_still_import():
-    """The module paths of the README's Python API (issue 15: unchanged by the layout)."""
+    """The module paths of the Python API (docs/api.md; issue 15: unchanged by the layout)."""
     code = (
         "import skelcli, skelcli.check.runner\n"
         "from skelcli.check import lint_file, Finding, Options, RULES\n"

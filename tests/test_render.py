@@ -373,7 +373,7 @@ def test_every_real_model_renders_its_fk(tmp_path):
 
 
 def test_the_readme_pictures_are_current(tmp_path, monkeypatch):
-    """docs/*.svg are the commands the README names, byte for byte."""
+    """docs/*.svg are the commands the docs pages name, byte for byte."""
     from conftest import REPO
 
     monkeypatch.chdir(REPO)

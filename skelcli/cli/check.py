@@ -162,7 +162,7 @@ def check(
     show_default=True,
 )
 def rules(fmt):
-    """List the rules of `skelcli check` (markdown: the README table)."""
+    """List the rules of `skelcli check` (markdown: the table of docs/rules.md)."""
     from ..commands.check.command import run_rules
 
     run_rules(fmt, sys.stdout)
