@@ -20,8 +20,19 @@ FORMATS = ("text", "json", "github", "junit", "sarif", "gitlab", "html")
 MIXED = [LINT / "SK206.gltf", LINT / "SK724.gltf", LINT / "SK608.gltf"]
 
 
+CACHE: list[str] = []  # one result cache for the session (in a temporary folder): the
+# production files are linted once, then every format renders the same findings from it
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _cache(tmp_path_factory):
+    CACHE[:] = ["--cache-dir", str(tmp_path_factory.mktemp("cache"))]
+    yield
+    CACHE.clear()
+
+
 def run(*args):
-    r = CliRunner().invoke(cli, ["check", "--no-cache", *map(str, args)], catch_exceptions=False)
+    r = CliRunner().invoke(cli, ["check", *CACHE, *map(str, args)], catch_exceptions=False)
     assert_no_crash(r)
     return r.exit_code, r.output
 
