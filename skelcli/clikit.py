@@ -99,8 +99,8 @@ def color_param() -> click.Option:
         default=None,
         expose_value=False,
         callback=_set_color,
-        help="Colour the output  [default: auto: on a terminal, unless NO_COLOR is set or "
-        "FORCE_COLOR is]",
+        help="Colour the output  [default: auto: on a terminal; NO_COLOR set: never, "
+        "FORCE_COLOR set: also in a pipe]",
     )
 
 
