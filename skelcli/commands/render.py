@@ -195,15 +195,18 @@ def place_labels(
             continue
         w, up, down = text_width(text, font), ASCENT * font, DESCENT * font
         d = radii[i] + 2.0  # clear of the mark (and of its ring)
+        # above and below: clear of the mark and a line apart from a label beside the point
+        # (a twin's, which holds the mark too)
+        v = max(d, (up + down) / 2 + 2.0)
         for dx, dy, anchor in (
             (d, up / 2 - down / 2, "start"),  # right, centred on the point
             (-d, up / 2 - down / 2, "end"),  # left
-            (0.0, -d - down, "middle"),  # above
-            (0.0, d + up, "middle"),  # below
-            (d * 0.7, -d * 0.7 - down, "start"),  # above right
-            (-d * 0.7, -d * 0.7 - down, "end"),  # above left
-            (d * 0.7, d * 0.7 + up, "start"),  # below right
-            (-d * 0.7, d * 0.7 + up, "end"),  # below left
+            (0.0, -v - down, "middle"),  # above
+            (0.0, v + up, "middle"),  # below
+            (d * 0.7, -v - down, "start"),  # above right
+            (-d * 0.7, -v - down, "end"),  # above left
+            (d * 0.7, v + up, "start"),  # below right
+            (-d * 0.7, v + up, "end"),  # below left
         ):
             x, y = p[0] + dx, p[1] + dy
             left = x if anchor == "start" else x - w if anchor == "end" else x - w / 2
