@@ -231,6 +231,32 @@ def test_version_and_help():
         assert "Examples:" in run(cmd, "--help").output
 
 
+@pytest.mark.parametrize("columns,width", [("60", 58), ("300", 100), ("", 78), ("x", 78)])
+@pytest.mark.parametrize("command", [[], ["check"], ["fk"]])
+def test_help_width_follows_the_terminal(columns, width, command):
+    """click's own width rule for every help page: the terminal's columns (COLUMNS, else 80 off a
+    terminal) less 2, at most max_content_width (100), at least 50."""
+    env = {k: v for k, v in os.environ.items() if k != "COLUMNS"}
+    if columns:
+        env["COLUMNS"] = columns
+    r = subprocess.run(
+        [sys.executable, "-m", "skelcli", *command, "--help"],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=120,
+    )
+    assert r.returncode == 0 and r.stderr == ""
+    head, *paragraphs = r.stdout.split("Options:")[0].split("\n\n")
+    assert head.startswith("Usage: skelcli")
+    wrapped = [  # the description's paragraphs click wraps (not the \\b example blocks)
+        p.splitlines() for p in paragraphs if p.strip() and "Examples:" not in p
+    ]
+    longest = max(wrapped, key=len)
+    assert max(len(line) for p in wrapped for line in p) <= width
+    assert len(longest) == 1 or max(map(len, longest)) > width - 16  # filled up to the width
+
+
 def test_output_file_written_atomically(tmp_path):
     out = tmp_path / "tree.json"
     run("tree", SHUF, "--json", "-o", str(out))
@@ -378,3 +404,19 @@ def test_the_console_entry_is_quiet_when_the_reader_goes_away():
     p.stdout.close()
     err = p.stderr.read().decode()
     assert p.wait(timeout=60) == 0 and err == ""
+
+
+def test_posed_names_what_render_and_pose_draw(tmp_path):
+    """clikit.posed: the selection as named fields (asset, skeleton, clip, times, pose, protect)."""
+    from skelcli.clikit import Posed, posed
+
+    chain = str(GEN / "chain.gltf")
+    p = posed(chain, None, None, True, "Wave", ("0.25,0.5",), None, False)
+    assert isinstance(p, Posed) and p.times == [0.25, 0.5] and p.pose is None
+    assert p.skeleton.kind == "scene" and p.clip.name == "Wave" and p.protect[0] == chain
+    assert p.asset.path == p.protect[0]
+    pose = tmp_path / "pose.json"
+    pose.write_text(json.dumps({"model": chain, "joints": {"Mid": {"euler": [0, 0, 90]}}}))
+    p = posed(None, str(pose), None, False, None, (), None, False)
+    assert p.protect[:2] == (chain, str(pose)) and p.skeleton.kind == "skin"
+    assert p.pose is not None and p.clip is None and p.times is None

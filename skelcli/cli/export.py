@@ -6,9 +6,9 @@ import click
 
 from ..clikit import (
     CONTEXT,
+    index_or_name,
     open_asset,
     outside_option,
-    skin_arg,
     skin_option,
 )
 from ..errors import plural
@@ -63,7 +63,7 @@ def export(model, animation, skin, fps, euler, output, as_json, allow_outside):
         raise click.UsageError("--json prints to standard output: give -o FILE for the BVH")
     asset = open_asset(model, allow_outside)
     result = export_bvh(
-        asset, animation=skin_arg(animation), skin=skin_arg(skin), fps=fps, euler=euler
+        asset, animation=index_or_name(animation), skin=index_or_name(skin), fps=fps, euler=euler
     )
     with atomic_output(output, protect=(model, *map(str, asset.input_files))) as out:
         out.write(result.text)

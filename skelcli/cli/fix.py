@@ -67,7 +67,7 @@ def fix(
       skelcli fix model.glb --recompute-ibm -o rebound.glb
       skelcli fix model.glb -o fixed.glb --json | jq .summary
     """
-    from ..commands.fix.render import run_fix
+    from ..commands.fix.write import run_fix
 
     if dry_run and show_diff:
         raise click.UsageError("--dry-run and --diff exclude each other")

@@ -7,13 +7,13 @@ import click
 from ..clikit import (
     CONTEXT,
     each,
+    index_or_name,
     map_option,
     model_files,
     models_argument,
     open_asset,
     outside_option,
     per_model_outputs,
-    skin_arg,
     skin_option,
 )
 
@@ -54,7 +54,9 @@ def humanoid(models, skin, map_file, auto, as_json, output, allow_outside):
     if not several:
         model = files[0]
         asset = open_asset(model, allow_outside)
-        report = humanoid_report(asset, model, skin=skin_arg(skin), map_file=map_file, auto=auto)
+        report = humanoid_report(
+            asset, model, skin=index_or_name(skin), map_file=map_file, auto=auto
+        )
         with atomic_output(output, protect=(model, *protect_map)) as out:
             out.write(humanoid_json(report) if as_json or output != "-" else humanoid_table(report))
         if output != "-":
@@ -70,7 +72,9 @@ def humanoid(models, skin, map_file, auto, as_json, output, allow_outside):
 
     def one(model: str) -> None:
         asset = open_asset(model, allow_outside)
-        report = humanoid_report(asset, model, skin=skin_arg(skin), map_file=map_file, auto=auto)
+        report = humanoid_report(
+            asset, model, skin=index_or_name(skin), map_file=map_file, auto=auto
+        )
         if targets is not None:
             with atomic_output(targets[model], protect=(*files, *protect_map)) as out:
                 out.write(humanoid_json(report))

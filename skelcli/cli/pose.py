@@ -6,9 +6,9 @@ import click
 
 from ..clikit import (
     CONTEXT,
+    index_or_name,
     outside_option,
     posed,
-    skin_arg,
     skin_option,
 )
 from ..errors import plural
@@ -59,7 +59,7 @@ def pose(model, skin, pose_path, animation, time, skeleton, output, as_json, all
         file_type(output, protect=(model or "", pose_path or ""))
     if time is not None and animation is None:
         raise click.UsageError("--time needs --animation")
-    asset, _sk, clip, t, pose_frames, protect = posed(
+    p = posed(
         model,
         pose_path,
         skin,
@@ -69,19 +69,19 @@ def pose(model, skin, pose_path, animation, time, skeleton, output, as_json, all
         None,
         allow_outside,
     )
-    if pose_frames and len(pose_frames) > 1:
+    if p.pose and len(p.pose) > 1:
         raise click.UsageError("pose exports one pose: the pose file holds a list")
     result = run_pose(
-        asset,
-        clip=clip,
-        time=t[0] if t else None,
-        pose=pose_frames,
+        p.asset,
+        clip=p.clip,
+        time=p.times[0] if p.times else None,
+        pose=p.pose,
         skeleton=skeleton,
         output=output,
-        protect=protect,
-        skin=skin_arg(skin),
+        protect=p.protect,
+        skin=index_or_name(skin),
     )
     if as_json:
-        click.echo(pose_json(result, asset.path, output), nl=False)
-    n = sum(p.faces is not None and len(p.faces) > 0 for p in result["posed"])
+        click.echo(pose_json(result, p.asset.path, output), nl=False)
+    n = sum(q.faces is not None and len(q.faces) > 0 for q in result["posed"])
     wrote(output, f"{plural(n, 'primitive')}, {plural(result['bones'], 'bone')}")

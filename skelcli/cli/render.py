@@ -109,7 +109,7 @@ def render(
         check_extension("render", output, protect=(*inputs, pose_path or ""))
 
     def one(model: str | None) -> None:
-        asset, sk, clip, t, pose, protect = posed(
+        p = posed(
             model,
             pose_path,
             skin,
@@ -124,13 +124,13 @@ def render(
         if lint:
             from ..commands.check import lint_file
 
-            findings = lint_file(asset.path)
+            findings = lint_file(p.asset.path)
         text = run_render(
-            asset,
-            sk,
-            clip=clip,
-            times=t,
-            pose=pose,
+            p.asset,
+            p.skeleton,
+            clip=p.clip,
+            times=p.times,
+            pose=p.pose,
             view=view,
             axes=axes,
             labels=labels,
@@ -138,9 +138,9 @@ def render(
             findings=findings,
         )
         target = targets[model] if targets is not None and model else output
-        with atomic_output(target, protect=(*protect, *inputs)) as out:
+        with atomic_output(target, protect=(*p.protect, *inputs)) as out:
             out.write(text)
-        frames = len(t) if t else 1
-        wrote(target, plural(len(sk), "node") if frames == 1 else plural(frames, "frame"))
+        frames = len(p.times) if p.times else 1
+        wrote(target, plural(len(p.skeleton), "node") if frames == 1 else plural(frames, "frame"))
 
     click.get_current_context().exit(each(files, one, several))

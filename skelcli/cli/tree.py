@@ -7,12 +7,12 @@ import click
 from ..clikit import (
     CONTEXT,
     each,
+    index_or_name,
     model_files,
     models_argument,
     open_asset,
     outside_option,
     scene_option,
-    skin_arg,
     skin_option,
 )
 from ..errors import printable
@@ -55,7 +55,10 @@ def tree(models, skin, scene, animation, as_json, output, allow_outside):
 
         def one(model: str) -> None:
             report = tree_report(
-                open_asset(model, allow_outside), skin_arg(skin), scene, skin_arg(animation)
+                open_asset(model, allow_outside),
+                index_or_name(skin),
+                scene,
+                index_or_name(animation),
             )
             if as_json:
                 docs.append(tree_json_text(report))
