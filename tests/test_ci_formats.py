@@ -407,7 +407,7 @@ def test_usage_error_messages(tmp_path):
     r = CliRunner().invoke(cli, ["tree", str(tmp_path)])
     assert r.stderr == (
         f"skelcli: error: {tmp_path}: the folder holds no model (looked for .gltf, .glb, .vrm, "
-        ".vrma files, in subfolders too) (see 'skelcli tree --help')\n"
+        ".vrma, .bvh files, in subfolders too) (see 'skelcli tree --help')\n"
     )
     r = CliRunner().invoke(cli, ["fk", m, "--formt", "json"])
     assert r.stderr == (
@@ -497,7 +497,7 @@ def test_check_summary_plurals(tmp_path):
         == "Checked 1 file: 1 error, 0 warnings, 0 infos."
     )
     two = check(LINT / "SK103.gltf", LINT / "SK205.gltf")[1].splitlines()[-1]
-    assert two == "Checked 2 files: 2 errors, 1 warning, 0 infos."
+    assert two == "Checked 2 files: 2 errors, 1 warning, 2 infos."
 
 
 def test_plural_helper():

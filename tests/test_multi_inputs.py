@@ -118,8 +118,8 @@ def test_info_folder_inventory_against_the_files():
         from skelcli.model.humanoid import REQUIRED
 
         required = sum(b in REQUIRED for b in h["bones"])
-        if row["humanoid"] is None:
-            assert not h["bones"]
+        if row["humanoid"] is None:  # no map, or not a humanoid's shape (the Fox)
+            assert not h["bones"] or h.get("humanoid") is False
         else:
             assert row["humanoid"]["source"] == h["source"]
             assert (row["humanoid"]["required"], row["humanoid"]["bones"]) == (
@@ -154,7 +154,7 @@ def test_info_one_file_is_the_full_report():
 
 # ------------------------------------------------------------------ humanoid
 def test_humanoid_several(tmp_path):
-    files = [str(VRM / "test.vrma"), str(MODELS / "Fox" / "Fox.gltf")]
+    files = [str(VRM / "test.vrma"), str(MODELS / "RiggedFigure" / "RiggedFigure.gltf")]
     r = run("humanoid", *files)
     assert r.exit_code == 0
     assert r.stdout == "\n".join(run("humanoid", f).stdout for f in sorted(files))
@@ -164,9 +164,9 @@ def test_humanoid_several(tmp_path):
     out.mkdir()
     r = run("humanoid", *files, "-o", out)
     assert r.exit_code == 0 and r.stdout == ""
-    assert sorted(os.listdir(out)) == ["Fox.json", "test.json"]
-    assert r.stderr == "".join(f"Wrote {out / n}.\n" for n in ("Fox.json", "test.json"))
-    for f, name in zip(files, ("test.json", "Fox.json")):
+    assert sorted(os.listdir(out)) == ["RiggedFigure.json", "test.json"]
+    assert r.stderr == "".join(f"Wrote {out / n}.\n" for n in ("RiggedFigure.json", "test.json"))
+    for f, name in zip(files, ("test.json", "RiggedFigure.json")):
         assert json.loads((out / name).read_text()) == json.loads(
             run("humanoid", f, "--json").stdout
         )
@@ -215,5 +215,5 @@ def test_empty_folder_says_so(cmd, tmp_path):
     assert r.exit_code == 2
     assert r.stderr == (
         f"skelcli: error: {tmp_path}: the folder holds no model (looked for .gltf, .glb, .vrm, "
-        f".vrma files, in subfolders too) (see 'skelcli {cmd} --help')\n"
+        f".vrma, .bvh files, in subfolders too) (see 'skelcli {cmd} --help')\n"
     )

@@ -36,9 +36,16 @@ def doc_of(r, command: str, written: list) -> dict:
     doc = json.loads(r.stdout)
     assert list(doc) == SHAPE and doc["command"] == command
     assert doc["written"] == [{"path": str(p), "bytes": os.path.getsize(p)} for p in written]
-    m = WROTE.fullmatch(r.stderr)
+    m = said(r.stderr)
     assert m and m["path"] == str(written[0]), r.stderr
     return doc
+
+
+def said(stderr: str):
+    """The one ``Wrote`` line, the last of stderr (retarget's notes come before it)."""
+    lines = stderr.splitlines(True)
+    assert sum(ln.startswith("Wrote ") for ln in lines) == 1, stderr
+    return WROTE.fullmatch(lines[-1])
 
 
 # ------------------------------------------------------------------ --json, one shape each
@@ -144,7 +151,7 @@ def test_every_writer_says_wrote_on_stderr(tmp_path, args, name):
     out = tmp_path / name
     r = run(*args, "-o", out)
     assert r.exit_code in (0, 1), r.output
-    m = WROTE.fullmatch(r.stderr)
+    m = said(r.stderr)
     assert m and m["path"] == str(out) and out.is_file(), r.stderr
     assert "Wrote" not in r.stdout
     r = run(*args, "-o", "-") if args[0] not in ("fix", "pose") else None

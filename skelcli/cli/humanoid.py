@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import sys
+
 import click
 
 from ..clikit import (
@@ -61,6 +63,8 @@ def humanoid(models, skin, map_file, auto, as_json, output, allow_outside):
             out.write(humanoid_json(report) if as_json or output != "-" else humanoid_table(report))
         if output != "-":
             wrote(output)
+        if report.not_humanoid:  # a quadruped named like a humanoid: said, and exit 1
+            sys.exit(1)
         return
     targets = per_model_outputs(files, output, ".json", "skelcli humanoid")
     if output != "-" and targets is None:
@@ -69,12 +73,15 @@ def humanoid(models, skin, map_file, auto, as_json, output, allow_outside):
         )
 
     texts: list[str] = []
+    not_humanoid: list[str] = []
 
     def one(model: str) -> None:
         asset = open_asset(model, allow_outside)
         report = humanoid_report(
             asset, model, skin=index_or_name(skin), map_file=map_file, auto=auto
         )
+        if report.not_humanoid:
+            not_humanoid.append(model)
         if targets is not None:
             with atomic_output(targets[model], protect=(*files, *protect_map)) as out:
                 out.write(humanoid_json(report))
@@ -86,4 +93,4 @@ def humanoid(models, skin, map_file, auto, as_json, output, allow_outside):
     if targets is None:
         with atomic_output("-") as out:
             out.write("[" + ",\n".join(texts) + "]\n" if as_json else "\n".join(texts))
-    click.get_current_context().exit(code)
+    click.get_current_context().exit(code or (1 if not_humanoid else 0))

@@ -62,6 +62,13 @@ from ..clikit import (
     is_flag=True,
     help="What was written, the new clips and the bones skipped, as JSON (needs -o FILE).",
 )
+@click.option(
+    "--report",
+    type=click.Path(dir_okay=False),
+    metavar="FILE",
+    help="Write how well it held as JSON: per bone the limb-direction error (median, p90), "
+    "bone-length change, lowest feet, hips ratio, what was corrected or unmapped.",
+)
 @outside_option
 def retarget(
     source,
@@ -74,6 +81,7 @@ def retarget(
     fps,
     fmt,
     as_json,
+    report,
     allow_outside,
 ):
     """Move clips from SOURCE (.vrma, .vrm, humanoid glTF, .bvh) onto TARGET's rig.
@@ -106,4 +114,6 @@ def retarget(
         allow_outside=allow_outside,
         out=sys.stderr if output == "-" else sys.stdout,
         as_json=as_json,
+        report=report,
+        err=sys.stderr,
     )

@@ -353,8 +353,8 @@ def humanoid_coverage(asset) -> dict[str, Any] | None:
         h = humanoid(asset) or humanoid(asset, auto=True)
     except SkelcliError:
         return None
-    if h is None or not h.bones:
-        return None
+    if h is None or not h.bones or getattr(h, "not_humanoid", None):
+        return None  # no map, or a skeleton without a humanoid's shape (a quadruped)
     return {
         "source": h.source,
         "bones": len(h.bones),

@@ -10,7 +10,7 @@ from collections.abc import Sequence
 
 from ..errors import OptionError, UsageError
 
-EXTENSIONS = (".gltf", ".glb", ".vrm", ".vrma")  # VRM avatars and clips are GLB
+EXTENSIONS = (".gltf", ".glb", ".vrm", ".vrma", ".bvh")  # VRM files are GLB; BVH: file.bvh_gltf
 
 
 def is_pattern(p: str) -> bool:

@@ -238,6 +238,8 @@ def write_retarget(
     allow_outside: bool = False,
     out=None,
     as_json: bool = False,
+    report: str | None = None,
+    err=None,
 ) -> Retarget:
     """The body of ``skelcli retarget``: retarget, write OUT atomically, print the summary to
     ``out`` (``as_json``: the writers' JSON) and ``Wrote OUT`` on stderr."""
@@ -252,6 +254,8 @@ def write_retarget(
     for p in (source, target):
         if output != "-" and same_file(p, output):
             raise UsageError(f"{output}: -o names an input file")
+        if report is not None and same_file(p, report):
+            raise UsageError(f"{report}: --report names an input file")
     job = run_retarget(
         source,
         target,
@@ -300,6 +304,15 @@ def write_retarget(
             f.write(blob)
     with atomic_output(output, binary=True, protect=inputs) as f:
         f.write(data)
+    from .report import build, summary_line, write_report
+
+    job.report = build(job)
+    job.notes.append(summary_line(job.report))
+    if report is not None:
+        write_report(job.report, report, (*inputs, output))
+    if err is not None:  # what was corrected or left out, one line each, and how well it held
+        err.write("".join(line + "\n" for line in job.notes))
+        err.flush()
     if out is not None:
         if as_json:
             out.write(summary_json(job, names, [source, target], [output, *extra]))
