@@ -7,12 +7,13 @@ from __future__ import annotations
 import os
 import sys
 import warnings
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import click
 
-from .errors import SkelcliError, UsageError
+from .errors import OptionError, SkelcliError
 
 if TYPE_CHECKING:
     from .model.animation import Clip
@@ -65,11 +66,55 @@ def _command(e: click.ClickException, ctx: click.Context | None) -> list[str]:
     return names[::-1]
 
 
+COLOR_CHOICES = ("auto", "always", "never")
+
+
+def _set_color(ctx: click.Context, _param: click.Parameter, value: str | None) -> None:
+    if value is not None:  # `skelcli --color never check` is not undone by check's default
+        ctx.meta["skelcli.color"] = value
+
+
+def color_param() -> click.Option:
+    return click.Option(
+        ["--color"],
+        type=click.Choice(COLOR_CHOICES),
+        default=None,
+        expose_value=False,
+        callback=_set_color,
+        help="Colour the output  [default: auto: on a terminal; NO_COLOR set: never, "
+        "FORCE_COLOR set: also in a pipe]",
+    )
+
+
+def colour(stream) -> bool:
+    """Whether to write ANSI colours to ``stream``: --color always/never, else (auto) no-color.org's
+    NO_COLOR, then FORCE_COLOR (force-color.org; any non-empty value), then a terminal that is not
+    TERM=dumb."""
+    ctx = click.get_current_context(silent=True)
+    choice = ctx.meta.get("skelcli.color", "auto") if ctx is not None else "auto"
+    if choice != "auto":
+        return choice == "always"
+    if os.environ.get("NO_COLOR"):
+        return False
+    if os.environ.get("FORCE_COLOR"):
+        return True
+    try:
+        return bool(stream.isatty()) and os.environ.get("TERM") != "dumb"
+    except (AttributeError, ValueError):
+        return False
+
+
 class Group(click.Group):
     """Turns every failure into one line on stderr (exit 2); tracebacks only with --debug.
 
     click's own errors become one line here, for every subcommand: those of the top-level options
     (make_context) and those of resolving, parsing and running a subcommand (invoke)."""
+
+    def add_command(self, cmd: click.Command, name: str | None = None) -> None:
+        """Every command takes the global ``--color`` too (where users type it)."""
+        if not any(p.name == "color" for p in cmd.params):
+            cmd.params.append(color_param())
+        super().add_command(cmd, name)
 
     def make_context(self, *a, **k) -> click.Context:
         try:
@@ -90,6 +135,11 @@ class Group(click.Group):
             raise
         except click.ClickException as e:
             raise OneLine(e, _command(e, ctx)) from None
+        except OptionError as e:  # a bad command line found by the command: its help, too
+            see = " ".join(
+                ["skelcli", *([ctx.invoked_subcommand] if ctx.invoked_subcommand else []), "--help"]
+            )
+            _fail(ctx, f"{e} (see '{see}')")
         except SkelcliError as e:
             _fail(ctx, str(e))
         except BrokenPipeError:
@@ -131,6 +181,59 @@ def _quiet_pipe() -> None:
     except OSError:
         pass
     sys.exit(0)
+
+
+def models_argument(required: bool = True):
+    """``MODEL...``: files, folders and glob patterns (expanded by :func:`model_files`)."""
+    return click.argument("models", nargs=-1, required=required, metavar="MODEL...")
+
+
+def model_files(models: tuple[str, ...] | list[str]) -> tuple[list[str], bool]:
+    """(the files ``models`` name, as `check` finds them; whether the command line asks for
+    several: more than one argument, or a folder or glob, however many files it matches)."""
+    from .file.paths import collect, is_pattern
+
+    return collect(models), len(models) > 1 or any(is_pattern(m) for m in models)
+
+
+def each(files: Sequence[str | None], fn: Callable[[Any], None], several: bool = True) -> int:
+    """``fn(file)`` for every file; with ``several`` a file that fails prints its one-line error
+    and the others go on (exit code 2 at the end, as ``cat`` does); one file raises as usual."""
+    from .errors import printable
+
+    if not several:
+        for f in files:
+            fn(f)
+        return 0
+    code = 0
+    for f in files:
+        try:
+            fn(f)
+        except SkelcliError as e:
+            click.echo(f"skelcli: error: {printable(str(e))}", err=True)
+            code = 2
+    return code
+
+
+def per_model_outputs(
+    files: list[str], output: str, suffix: str, command: str
+) -> dict[str, str] | None:
+    """Where each of several models' output goes for ``-o DIR``: ``DIR/<stem><suffix>``
+    (None: ``output`` is not a folder). Two models of one stem are a usage error."""
+    if output == "-" or not os.path.isdir(output):
+        return None
+    out: dict[str, str] = {}
+    seen: dict[str, str] = {}
+    for f in files:
+        stem = os.path.splitext(os.path.basename(f))[0]
+        if stem in seen:
+            raise click.UsageError(
+                f"{seen[stem]} and {f} would both write {stem}{suffix} in {output}: "
+                f"run {command} on them apart"
+            )
+        seen[stem] = f
+        out[f] = os.path.join(output, stem + suffix)
+    return out
 
 
 def open_asset(model: str, allow_outside: bool):
@@ -220,7 +323,7 @@ def selection(model, pose_path, skin, scene, animation, times, fps):
     pose_file = read_pose(pose_path) if pose_path else None
     if model is None:
         if pose_file is None or pose_file.model is None:
-            raise UsageError('give a MODEL, or a --pose file with a "model" entry')
+            raise OptionError('give a MODEL, or a --pose file with a "model" entry')
         model = pose_file.model
     skin = index_or_name(skin)
     if skin is None and not scene and pose_file is not None:

@@ -104,8 +104,10 @@ def test_api_names_are_the_library_objects():
 
 
 def _documented_paths() -> set[str]:
-    """Every ``skelcli.a.b`` path and ``from skelcli.x import y`` the README names."""
-    text = (REPO / "README.md").read_text(encoding="utf-8")
+    """Every ``skelcli.a.b`` path and ``from skelcli.x import y`` the README and the pages of
+    docs/ name."""
+    pages = [REPO / "README.md", *sorted((REPO / "docs").rglob("*.md"))]
+    text = "\n".join(p.read_text(encoding="utf-8") for p in pages)
     paths = set(re.findall(r"\b(skelcli(?:\.[A-Za-z_]\w*)+)", text))
     for mod, names in re.findall(r"from (skelcli[\w.]*) import ([\w, ]+)", text):
         paths |= {f"{mod}.{n.strip()}" for n in names.split(",") if n.strip()}

@@ -65,11 +65,9 @@ def test_text_format_and_paths(assets):
     lines = out.splitlines()
     files = [ln.split(":", 1)[0] for ln in lines[:-1]]
     assert files == sorted(files)
-    assert any(
-        ln.endswith(".glb:: SK000 error " + ln.split(" error ", 1)[-1])
-        for ln in lines
-        if "SK000" in ln
-    )
+    broken = [ln for ln in lines if "SK000" in ln]
+    # a finding about the whole file has no pointer: "FILE: CODE", not "FILE:: CODE"
+    assert broken == [f"{assets / 'd_broken.glb'}: SK000 error " + broken[0].split(" error ", 1)[1]]
     assert f"{assets / 'legacy' / 'c_error.gltf'}:/skins/0/joints: SK306 error" in out
     assert lines[-1] == "Checked 4 files: 2 errors, 1 warning, 2 infos."  # SK205's SK402/SK403
     assert "\x1b[" not in out  # no colour off a terminal
@@ -96,7 +94,13 @@ def test_json_format(assets):
     _code, out = run(assets, "--format", "json")
     doc = json.loads(out)
     assert set(doc) == {"files", "summary"}
-    assert doc["summary"] == {"files": 4, "errors": 2, "warnings": 1, "infos": 2}
+    assert doc["summary"] == {
+        "files": 4,
+        "errors": 2,
+        "warnings": 1,
+        "infos": 2,
+        "hidden": {"warnings": 0, "infos": 0},
+    }
     for f in doc["files"]:
         assert set(f) == {"file", "findings"}
         for x in f["findings"]:
@@ -229,7 +233,7 @@ def test_colour_only_when_asked(assets):
 def test_output_file(assets, tmp_path):
     out = tmp_path / "report.json"
     code, text = run(assets, "-f", "json", "-o", out)
-    assert code == 1 and text == ""
+    assert code == 1 and text == f"Wrote {out}.\n"  # on stderr, as every command says it
     assert json.loads(out.read_text())["summary"]["files"] == 4
 
 

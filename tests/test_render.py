@@ -294,11 +294,13 @@ def test_labels_never_overlap_on_a_dense_rig():
     texts = [f"joint_{k}" for k in range(150)]
     placed = place_labels(pts, texts, 9.0, 2.5, (0, 0, 300, 300))
     assert 10 < len(placed) < 150  # dense: some names are left to the tooltip
+    from skelcli.output.svgtext import text_width
+
     boxes = []
     for i, x, y, anchor in placed:
-        w = 0.6 * 9.0 * len(texts[i])
+        w = text_width(texts[i], 9.0)
         left = x if anchor == "start" else x - w if anchor == "end" else x - w / 2
-        boxes.append((left, y - 7.2, left + w, y + 1.8))
+        boxes.append((left, y - 0.76 * 9.0, left + w, y + 0.24 * 9.0))
     for k, a in enumerate(boxes):
         assert a[0] >= 0 and a[2] <= 300 and a[1] >= 0 and a[3] <= 300
         for b in boxes[k + 1 :]:
@@ -371,7 +373,7 @@ def test_every_real_model_renders_its_fk(tmp_path):
 
 
 def test_the_readme_pictures_are_current(tmp_path, monkeypatch):
-    """docs/*.svg are the commands the README names, byte for byte."""
+    """docs/*.svg are the commands the docs pages name, byte for byte."""
     from conftest import REPO
 
     monkeypatch.chdir(REPO)
@@ -394,12 +396,12 @@ def test_the_readme_pictures_are_current(tmp_path, monkeypatch):
     cyl = "../shared/corpus/models/03_skinned_cylinder/03_skinned_cylinder.gltf"
     if (REPO / cyl).exists():
         cases.append(("docs/skinned-cylinder-bind.svg", [cyl, "--bind", "--view", "iso"]))
-    readme = (REPO / "README.md").read_text(encoding="utf-8")
+    docs = "".join(p.read_text(encoding="utf-8") for p in (REPO / "docs").rglob("*.md"))
     for doc, args in cases:
         out = tmp_path / "x.svg"
         assert run("render", *args, "-o", out).exit_code == 0
         assert out.read_bytes() == (REPO / doc).read_bytes(), doc
-        assert doc in readme
+        assert f"-o {doc}" in " ".join(docs.split())  # the command that made it is shown
 
 
 def test_hostile_names_still_give_valid_xml(tmp_path):

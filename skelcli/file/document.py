@@ -189,7 +189,7 @@ class Document:
                     self.record.digest = digest(data)
                 if self.path.suffix.lower() == ".bvh":
                     return self._read_bvh(data)
-                if self.path.suffix.lower() == ".glb":
+                if self.path.suffix.lower() in GLB_SUFFIXES:
                     if len(data) < 4:
                         raise AssetError(
                             f"not a GLB file: only {plural(len(data), 'byte')}, shorter than the 12-byte header"
@@ -203,7 +203,19 @@ class Document:
             raise AssetError(f"cannot read: {e.strerror or e}") from None
         if len(data) > MAX_JSON_BYTES:
             raise AssetError("larger than the 1 GiB limit for glTF JSON")
-        return parse_json(data)
+        suffix = self.path.suffix.lower()
+        if suffix == ".gltf":
+            return parse_json(data)
+        # another name (notes.txt, a .json): say what it is not before what it holds
+        try:
+            doc = parse_json(data)
+        except AssetError as e:
+            raise AssetError(f"not a glTF file ({suffix or 'no extension'}; {e.message})") from None
+        if not isinstance(doc, dict) or not isinstance(doc.get("asset"), dict):
+            raise AssetError(
+                f'not a glTF file ({suffix or "no extension"}; JSON without an "asset" object)'
+            )
+        return doc
 
     def _read_bvh(self, data: bytes) -> Any:
         """A BVH file as glTF (``bvh_gltf``): its nodes, rest pose and one animation."""
@@ -408,6 +420,9 @@ def _differs(path: Path, raw: bytes, block: int = 1 << 20) -> str | None:
     except OSError as e:
         return f"cannot be read again: {e.strerror or e}"
     return None
+
+
+GLB_SUFFIXES = (".glb", ".vrm", ".vrma")  # VRM avatars and clips are GLB files
 
 
 def read_bounded(f, limit: int, chunk: int = 1 << 20) -> bytes:

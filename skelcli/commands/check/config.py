@@ -9,7 +9,7 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ...errors import UsageError
+from ...errors import UsageError, closest
 from ...rules import BY_CODE, SEVERITIES, resolve_ignores, resolve_selectors
 
 
@@ -65,6 +65,7 @@ KEYS = (
     "select",
     "ignore",
     "fail-on",
+    "min-severity",
     "tolerance",
     "thresholds",
     "max-joints",
@@ -80,6 +81,7 @@ class Settings:
     select: set[str] = field(default_factory=lambda: set(BY_CODE))
     ignore: set[str] = field(default_factory=set)
     fail_on: str = "error"
+    min_severity: str = "info"  # findings below it are not reported (--quiet: warning)
     tolerance: float | None = None  # None: every rule its own threshold
     thresholds: dict[str, float] = field(default_factory=dict)  # per rule, over tolerance
     max_joints: int = 256
@@ -151,9 +153,8 @@ def load_settings(path: str | None) -> Settings:
 def apply(s: Settings, table: dict, where: str) -> None:
     for key, v in table.items():
         if key not in KEYS:
-            raise UsageError(
-                f"{where}: unknown key '{key}' in [tool.skelcli] (known: {', '.join(KEYS)})"
-            )
+            hint = closest(str(key), list(KEYS)) or f" (known: {', '.join(KEYS)})"
+            raise UsageError(f"{where}: unknown key '{key}' in [tool.skelcli]{hint}")
         try:
             _set(s, key, v)
         except ValueError as e:
@@ -175,6 +176,8 @@ def _set(s: Settings, key: str, v) -> None:
         s.ignore = _codes(v, key)
     elif key == "fail-on":
         s.fail_on = severity(v)
+    elif key == "min-severity":
+        s.min_severity = severity(v)
     elif key == "tolerance":
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 < v < 1:
             raise ValueError(f"expected a number in (0, 1), got {v!r}")
