@@ -222,11 +222,21 @@ def _keys(
     for c in chain:
         if c in clip.node_times:
             if c not in keyed_at:
-                keyed_at[c] = np.isin(t, _float32_times(clip.node_times[c]))
+                keyed_at[c] = _members(t, _float32_times(clip.node_times[c]))
             masks.append(keyed_at[c])
     if not masks:
         return np.zeros(len(t), dtype=bool)
     return np.logical_or.reduce(masks)  # a new array: the caller may set keys in it
+
+
+def _members(t: np.ndarray, keys: np.ndarray) -> np.ndarray:
+    """``np.isin(t, keys)`` for sorted, unique ``t``: a binary search per key."""
+    out = np.zeros(len(t), dtype=bool)
+    at = np.searchsorted(t, keys)
+    inside = at < len(t)
+    at = at[inside]
+    out[at[t[at] == keys[inside]]] = True
+    return out
 
 
 def _floor(source, target, ref_s, ref_t, sw, scol, local, root, root_t, frames, ratio) -> dict:
