@@ -23,6 +23,7 @@ from .fix import fix
 from .fk import fk
 from .humanoid import humanoid
 from .info import info
+from .motion import motion
 from .pose import pose
 from .render import render
 from .retarget import retarget
@@ -51,7 +52,21 @@ def cli(debug: bool) -> None:
     """
 
 
-for _command in (tree, fk, check, rules, render, info, pose, fix, diff, humanoid, retarget, export):
+for _command in (
+    tree,
+    fk,
+    check,
+    rules,
+    render,
+    info,
+    pose,
+    fix,
+    diff,
+    humanoid,
+    retarget,
+    export,
+    motion,
+):
     cli.add_command(_command)
 
 # numpy's OpenBLAS starts a thread per core when it loads, and they spin: on 2 cores that is

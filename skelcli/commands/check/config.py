@@ -9,6 +9,7 @@ from pathlib import Path
 
 from ...errors import UsageError
 from ...rules import BY_CODE, SEVERITIES, resolve_ignores, resolve_selectors
+from ..motion.contracts import Contract, parse
 
 
 def _toml():
@@ -53,6 +54,7 @@ KEYS = (
     "severity",
     "per-path-ignores",
     "humanoid",
+    "clips",
 )
 
 
@@ -71,6 +73,7 @@ class Settings:
     source: str | None = None
     humanoid: bool = False  # humanoid rules on every rig (automatic map)
     map_file: str | None = None  # --map (command line only)
+    clips: tuple[Contract, ...] = ()  # clip contracts ([tool.skelcli.clips]), in order written
 
 
 def find_config(start: Path | None = None) -> Path | None:
@@ -172,6 +175,8 @@ def _set(s: Settings, key: str, v) -> None:
         for code, sev in v.items():
             for c in _codes([code], key):
                 s.severity[c] = severity(sev)
+    elif key == "clips":
+        s.clips = parse(v)
     elif key == "per-path-ignores":
         if not isinstance(v, dict):
             raise ValueError(f'expected a table {{"glob" = [CODES]}}, got {v!r}')
