@@ -69,6 +69,11 @@ def _r(
     )
 
 
+def _m(code, name, severity, message, description, threshold: str, limit: float) -> Rule:
+    """A motion rule: sized, with a threshold, no glTF-Validator code."""
+    return _r(code, name, severity, message, None, description, threshold, limit, sized=True)
+
+
 # Default thresholds (see benchmarks/noise.py and the README, "How the thresholds were chosen"):
 # clean float32 exports reach 2e-5 (scale ratios, IBM shear, animated world shear); 1e-4 sits 5x
 # above that and, on a 2 m character, moves a vertex by at most 0.2 mm.
@@ -92,6 +97,7 @@ VISIBLE = 1e-3
 FLOOR = 1e-4
 TILT = "; moves its end by {disp:.3g} units ({frac:.2g} of the body height)"
 ASYM = "; {disp:.3g} units further ({frac:.2g} of the body height)"
+MOVE = "; {disp:.3g} units ({frac:.2g} of the body height)"
 SIZE = "; moves the mesh by up to {disp:.3g} units ({frac:.2g} of the skeleton's extent)"
 
 
@@ -849,6 +855,71 @@ RULES: tuple[Rule, ...] = (
         threshold="offset > 1e-5 × body height",
         limit=1e-5,
         sized=True,
+    ),
+    # -- motion (SK8xx), as `skelcli motion` measures: H = the rest height; contracts: [tool.skelcli.clips]
+    _m(
+        "SK801",
+        "loop-seam",
+        "warning",
+        "{clip} does not loop: the last pose is {angle:.3g}° and {pos:.3g} of the body height from "
+        "the first (at {joint}){hint}" + MOVE,
+        "Contract `loop`: the pose at the last key must equal the first (rotation channels within 2°, joint "
+        "positions within 0.01 H after the root's travel); an end pose about one key step short is a missing "
+        "closing key.",
+        "> 2° or > 0.01 H",
+        0.01,
+    ),
+    _m(
+        "SK802",
+        "in-place-drift",
+        "warning",
+        "{clip} should stay in place: {root} drifts {drift:.3g} of the body height from its start"
+        + MOVE,
+        "Contract `in-place = true`: the hips' largest horizontal distance from their start.",
+        "drift > 0.05 H",
+        0.05,
+    ),
+    _m(
+        "SK803",
+        "foot-slide",
+        "warning",
+        "{clip}: the {side} foot slides in {skate:.0%} of the frame steps, {share:.0%} of its "
+        "contact{more}" + MOVE,
+        "Contract `in-place = false` (root motion): a foot skates (in contact, within 0.03 H of its standing "
+        "height, moving faster than 0.3 H/s) for more than half the time it is in contact.",
+        "skate > 0.5 × contact",
+        0.5,
+    ),
+    _m(
+        "SK804",
+        "root-speed",
+        "warning",
+        "{clip}: the root moves at {speed} where the contract says {want} ({off:+.0%})" + MOVE,
+        "Contract `speed` (m/s, or \"1.9H\" in rest heights per second): the root's travel over the clip's "
+        "duration.",
+        "|speed / contract − 1| > 10 %",
+        0.1,
+    ),
+    _m(
+        "SK805",
+        "floor-penetration",
+        "warning",
+        "{clip}: the {side} foot ({joint}) goes {depth:.3g} of the body height below its standing height"
+        + MOVE,
+        "Where the feet are known (a humanoid map with both legs): a foot joint below the lower of both sides' "
+        "rest heights, while the other foot is on the floor (within 0.1 H: a ladder or a ledge has none).",
+        "depth > 0.03 H",
+        0.03,
+    ),
+    _m(
+        "SK806",
+        "bone-stretch",
+        "info",
+        "{clip}: bone {joint} stretches to {ratio:.4g}× its rest length" + MOVE,
+        "Where the feet are known: a humanoid bone's distance to its parent joint (hips excluded) changes by "
+        "more than 2 %. Info: squash and stretch and stretchy IK legs are deliberate in game rigs.",
+        "|length / rest − 1| > 2 %",
+        0.02,
     ),
 )
 

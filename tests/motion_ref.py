@@ -105,8 +105,20 @@ def measures(ref: Ref, a: int, joints, head, feet, root, bones, fps: float) -> d
     out["seam_rotation"] = best
     travel = p[-1, col[root]] - p[0, col[root]]
     travel[1] = 0.0
+
+    def below_root(j):
+        while j is not None:
+            if j == root:
+                return True
+            j = ref.r.parent.get(j)
+        return False
+
     out["seam_position"] = (
-        max(float(np.linalg.norm(p[-1, col[j]] - p[0, col[j]] - travel)) for j in joints) / H
+        max(
+            float(np.linalg.norm(p[-1, col[j]] - p[0, col[j]] - (travel if below_root(j) else 0)))
+            for j in joints
+        )
+        / H
     )
     # root
     r = p[:, col[root]][:, [0, 2]]

@@ -21,8 +21,10 @@ LINT = REPO / "fixtures" / "lint"
 EXPECTED = json.loads((LINT / "expected.json").read_text())
 NO_FIXTURE = {
     "SK001",  # internal-error: tested by breaking a family on purpose
-    "SK003",
-}  # data-not-decoded: needs DracoPy blocked (tests/test_compressed.py)
+    "SK003",  # data-not-decoded: needs DracoPy blocked (tests/test_compressed.py)
+    # motion rules: planted copies of real clips, with clip contracts (tests/test_motion_rules.py)
+    *("SK801", "SK802", "SK803", "SK804", "SK805", "SK806"),
+}
 
 
 def codes(path) -> set[str]:

@@ -4,8 +4,12 @@ plain data, so the formats and the result cache need nothing of the reader."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 from ...rules import BY_CODE
+
+if TYPE_CHECKING:
+    from ..motion.contracts import Contract
 
 
 @dataclass(frozen=True)
@@ -31,3 +35,4 @@ class Options:
     allow_outside: bool = False
     humanoid: bool = False  # humanoid rules on rigs without a map too (automatic map)
     map_file: str | None = None  # a `skelcli humanoid -o` map completing / replacing the file's
+    clips: tuple[Contract, ...] = ()  # clip contracts ([tool.skelcli.clips]): the motion rules

@@ -14,7 +14,7 @@ from ...file import draco  # noqa: F401
 from ...file.document import Document
 from ...file.fp import quiet
 from ...model import hierarchy  # noqa: F401
-from . import animations, frames, humanoid, meshes, skins, structure
+from . import animations, frames, humanoid, meshes, motion, skins, structure
 from .context import Ctx
 from .findings import Finding, Options
 
@@ -26,6 +26,7 @@ FAMILIES: tuple[Family, ...] = (
     + meshes.FAMILIES
     + animations.FAMILIES
     + humanoid.FAMILIES
+    + motion.FAMILIES
 )
 
 

@@ -121,6 +121,7 @@ def options(s: Settings, allow_outside: bool = False) -> Options:
         allow_outside=allow_outside,
         humanoid=s.humanoid,
         map_file=s.map_file,
+        clips=s.clips,
     )
 
 

@@ -72,12 +72,12 @@ def parse(table: object) -> tuple[Contract, ...]:
 
 def _speed(v: object, pattern: str) -> tuple[float, str]:
     if isinstance(v, (int, float)) and not isinstance(v, bool):
-        if not 0 <= v < 1e6:
-            raise ValueError(f"{pattern!r}: speed: expected a number of m/s >= 0, got {v!r}")
+        if not 0 < v < 1e6:
+            raise ValueError(f"{pattern!r}: speed: expected a number of m/s > 0, got {v!r}")
         return float(v), "m/s"
     if isinstance(v, str):
         m = _SPEED_H.match(v)
-        if m:
+        if m and float(m.group(1)) > 0:
             return float(m.group(1)), "H/s"
     raise ValueError(
         f'{pattern!r}: speed: expected m/s (3.2) or rest heights per second ("1.9H"), got {v!r}'

@@ -7,7 +7,7 @@ is up.
 
 - ``seam.rotation``: the largest angle between a rotation channel's values at the first and the
   last key time; ``seam.position``: the largest joint-position difference between those two
-  poses, after the root's horizontal travel is removed.
+  poses, after the root's horizontal travel is removed (from the hips and the joints below them).
 - ``root``: the hips (the humanoid map's; else the rig's top joint): ``travel`` start to end,
   ``drift`` the largest horizontal distance from the start, ``speed`` = travel / duration.
 - ``feet``: each side's foot and toes joints. A joint's standing height is the lower of the two
@@ -48,6 +48,7 @@ SKATE_SPEED = 0.3  # H/s: a foot in contact moving faster slides (GMD's 2.5 cm/s
 SIDES = ("left", "right")
 FOOT_BONES = ("Foot", "Toes")
 MIN_BONE = 0.01  # H: shorter bones are not measured by stretch
+GROUND = 0.1  # H: the other foot this near its standing height: the body stands on the floor
 CHUNK = 2048  # frames per FK pass: the locals and worlds of a chunk stay small
 
 
@@ -68,6 +69,8 @@ class Foot:
     speed: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (F-1,) horizontal, H/s
     in_contact: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))  # (F-1,)
     skating: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))  # (F-1,)
+    slid: float = 0.0  # H: the horizontal distance the foot skates over the clip
+    sunk: float = 0.0  # H: penetration while the other foot is on the floor (check's SK805)
 
 
 @dataclass
@@ -92,6 +95,8 @@ class ClipMotion:
     stretch: float = 0.0
     stretch_joint: str | None = None
     stretch_node: int | None = None
+    stretch_length: float = 0.0  # model units: |length − rest length| of that bone
+    stretch_ratio: float = 1.0  # length / rest length there
     jitter: float = 0.0  # H/s^3
     jitter_joint: str | None = None
     contract: Contract | None = None
@@ -123,6 +128,7 @@ class _Rig:
     head: int | None
     bones: list[tuple[int, int]]  # (joint, parent joint) pairs measured by stretch
     source: str | None
+    mapped: dict[str, int] = field(default_factory=dict)  # humanoid bone -> flat index
 
 
 def motion_report(
@@ -138,11 +144,7 @@ def motion_report(
     rig = _rig(asset, map_file)
     sk = rig.sk
     rest = sk.world()[0][:, :3, 3]
-    low = min((float(rest[j, UP]) for _, js in rig.feet for j in js), default=0.0)
-    top = float(rest[rig.head, UP]) if rig.head is not None else float(rest[rig.joints, UP].max())
-    height = top - low
-    if not height > 1e-9 * max(1.0, abs(top)):
-        height = sk.extent() or 1.0
+    height = rest_height(rig, rest)
     clips = list(asset.clips) if animations is None else [asset.animation(a) for a in animations]
     out = []
     for clip in clips:
@@ -166,6 +168,17 @@ def motion_report(
 
 
 # ------------------------------------------------------------------ the rig
+def rest_height(rig: _Rig, rest: np.ndarray) -> float:
+    """H: the head joint (else the highest joint) above the lowest foot joint, at rest; the
+    skeleton's extent where that is no height."""
+    low = min((float(rest[j, UP]) for _, js in rig.feet for j in js), default=0.0)
+    top = float(rest[rig.head, UP]) if rig.head is not None else float(rest[rig.joints, UP].max())
+    height = top - low
+    if not height > 1e-9 * max(1.0, abs(top)):
+        height = rig.sk.extent() or 1.0
+    return height
+
+
 def _rig(asset: Asset, map_file: str | None) -> _Rig:
     from ...model.humanoid.resolve import humanoid, rig
     from ...model.humanoid.vrm import read_map
@@ -197,7 +210,7 @@ def _rig(asset: Asset, map_file: str | None) -> _Rig:
         below = _below(h.parents, root) if root is not None else set()
         measured = [int(j) for j in joints if int(j) in below]
     pairs = [(j, int(parent_joint[j])) for j in measured if parent_joint[j] >= 0]
-    return _Rig(sk, joints, feet, root, bones.get("head"), pairs, source)
+    return _Rig(sk, joints, feet, root, bones.get("head"), pairs, source, bones)
 
 
 def _parent_joints(parents: np.ndarray, joints: np.ndarray, n: int) -> np.ndarray:
@@ -274,12 +287,17 @@ def measure_clip(
     clip: Clip,
     fps: float,
     keep: bool = False,
+    times: np.ndarray | None = None,
 ) -> ClipMotion:
+    """The measures of one clip sampled every 1/fps s; at ``times`` instead (check's default
+    rules: the key times), only the root, feet and stretch."""
     from ...model.animation import clip_times
 
     sk = rig.sk
     lo, hi = clip.time_range
-    times = clip_times(clip, fps, MAX_MATRICES // max(len(sk.hierarchy), 1))
+    light = times is not None
+    if times is None:
+        times = clip_times(clip, fps, MAX_MATRICES // max(len(sk.hierarchy), 1))
     p = positions(asset, sk, clip, times)
     if not np.isfinite(p).all():
         raise UsageError(
@@ -288,7 +306,8 @@ def measure_clip(
         )
     cm = ClipMotion(clip.index, clip.name, lo, hi - lo, times, positions=p if keep else None)
     names = sk.names
-    _seam(cm, asset, rig, clip, p, height)
+    if not light:
+        _seam(cm, asset, rig, clip, p, height)
     if rig.root is not None:
         r = p[:, rig.root][:, [0, 2]]
         d = np.linalg.norm(r - r[0], axis=-1)
@@ -299,15 +318,22 @@ def measure_clip(
     standing = _standing(rig, rest)
     for side, js in rig.feet:
         cm.feet[side] = _foot(sk, side, js, standing, p, times, height)
+    for side, f in cm.feet.items():
+        others = [g.height for s, g in cm.feet.items() if s != side]
+        grounded = (others[0] <= GROUND) if others else np.ones(len(f.height), dtype=bool)
+        f.sunk = max(0.0, -float(f.height[grounded].min())) if grounded.any() else 0.0
     for j, pj in rig.bones:
         l0 = float(np.linalg.norm(rest[j] - rest[pj]))
         if l0 < MIN_BONE * height:
             continue
-        s = float(np.abs(np.linalg.norm(p[:, j] - p[:, pj], axis=-1) / l0 - 1.0).max())
+        ratio = np.linalg.norm(p[:, j] - p[:, pj], axis=-1) / l0
+        k = int(np.argmax(np.abs(ratio - 1.0)))
+        s = abs(float(ratio[k]) - 1.0)
         if s > cm.stretch:
             cm.stretch, cm.stretch_joint, cm.stretch_node = s, names[j], int(sk.nodes[j])
+            cm.stretch_length, cm.stretch_ratio = s * l0, float(ratio[k])
     uniform = p if len(times) < 2 or _uniform(times, fps) else p[:-1]
-    if len(uniform) >= 4 and len(rig.joints):
+    if not light and len(uniform) >= 4 and len(rig.joints):
         d3 = np.diff(uniform[:, rig.joints], n=3, axis=0) * fps**3
         mean = np.linalg.norm(d3, axis=-1).mean(axis=0) / height
         k = int(np.argmax(mean))
@@ -353,6 +379,7 @@ def _foot(sk, side, js, standing, p, times, height) -> Foot:
     low = np.argmin(rel[1:] + rel[:-1], axis=1)
     f.speed = speed[np.arange(len(low)), low]
     f.contact, f.skate = float(f.in_contact.mean()), float(f.skating.mean())
+    f.slid = float((f.speed * dt)[f.skating].sum())
     return f
 
 
@@ -378,10 +405,11 @@ def _seam(cm: ClipMotion, asset: Asset, rig: _Rig, clip: Clip, p: np.ndarray, he
             rot_node = ch.node
     pose = positions(asset, sk, clip, ends)
     move = pose[1] - pose[0]
-    if rig.root is not None:
+    if rig.root is not None:  # the hips and what hangs from them travel; the joints above do not
         travel = move[rig.root].copy()
         travel[UP] = 0.0
-        move = move - travel
+        carried = np.array(sorted(_below(sk.parents, rig.root) | {rig.root}))
+        move[carried] -= travel
     d = np.linalg.norm(move[rig.joints], axis=-1) / height
     k = int(np.argmax(d)) if len(d) else 0
     cm.seam_position = float(d[k]) if len(d) else 0.0
