@@ -41,6 +41,7 @@ FIXES = {
     "SK601": "normalise-rotation-keys",
     "SK608": "sign-continuous-rotation-keys",
     "SK610": "sign-continuous-cubic-keys",
+    "SK801": "add-closing-key",
 }
 
 

@@ -550,7 +550,7 @@ def _node_ptrs(out: Path) -> set[str]:
 def test_rules_mark_fixable():
     code, text = run("rules")
     lines = {line.split()[0]: line for line in text.splitlines()}
-    for c in ("SK206", "SK305", "SK308", "SK503", "SK601", "SK608", "SK610"):
+    for c in ("SK206", "SK305", "SK308", "SK503", "SK601", "SK608", "SK610", "SK801"):
         assert "  fix  " in lines[c]
     assert "  fix  " not in lines["SK304"]
     code, text = run("rules", "--format", "json")
@@ -562,6 +562,7 @@ def test_rules_mark_fixable():
         "SK601",
         "SK608",
         "SK610",
+        "SK801",
     }
 
 

@@ -16,6 +16,7 @@ import numpy as np
 from ...file.accessors import COMPONENTS, quantum
 from ...file.edit import Change, Editor, Refused
 from ...model.transforms import UNIT_TOL
+from .closing import closing_keys
 
 if TYPE_CHECKING:
     from ...model.loader import Asset
@@ -627,6 +628,7 @@ FIXES: dict[str, tuple[str, Callable]] = {
     "SK610": ("sign-continuous-cubic-keys", rotation_signs),
     "SK503": ("normalise-weights", skin_weights),
     "SK308": ("remove-duplicate-joints", duplicate_joints),
+    "SK801": ("add-closing-key", closing_keys),
 }
 OPTIONAL: dict[str, tuple[str, Callable]] = {  # SK305 has two opposite repairs: the user picks one
     "recompute-ibm": ("recompute-ibm", recompute_ibm),
