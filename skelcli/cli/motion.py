@@ -28,6 +28,18 @@ from ..clikit import CONTEXT, map_option, open_asset, outside_option, skin_arg
 )
 @click.option("--json", "as_json", is_flag=True, help="Machine-readable JSON.")
 @click.option(
+    "--plot",
+    metavar="OUT.svg",
+    type=click.Path(dir_okay=False),
+    help="Write an SVG: feet heights and speeds over time, contact/skate bars, the hips' path.",
+)
+@click.option(
+    "--html",
+    metavar="OUT.html",
+    type=click.Path(dir_okay=False),
+    help="Write a self-contained page that plays each clip beside its numbers.",
+)
+@click.option(
     "--config",
     "config",
     metavar="FILE",
@@ -36,7 +48,7 @@ from ..clikit import CONTEXT, map_option, open_asset, outside_option, skin_arg
 )
 @click.option("-o", "--output", default="-", metavar="OUT", help="Output file ('-': stdout).")
 @outside_option
-def motion(model, animations, map_file, fps, as_json, config, output, allow_outside):
+def motion(model, animations, map_file, fps, as_json, plot, html, config, output, allow_outside):
     """Is the motion any good? Loop seam, root travel, foot contact and skating,
     floor penetration, bone stretch and jitter of each clip.
 
@@ -51,6 +63,7 @@ def motion(model, animations, map_file, fps, as_json, config, output, allow_outs
       skelcli motion Fox.gltf
       skelcli motion Soldier.glb -a Walk -a Run --json
       skelcli motion clip.vrma --fps 120
+      skelcli motion Fox.gltf --plot fox.svg --html fox.html
       skelcli motion hero.glb --config clips.toml
     """
     from ..commands.check.config import load_settings
@@ -66,7 +79,19 @@ def motion(model, animations, map_file, fps, as_json, config, output, allow_outs
         map_file=map_file,
         fps=fps,
         contracts=settings.clips,
+        keep_positions=html is not None,
     )
     protect = (model, *(p for p in (map_file, config) if p), *map(str, asset.input_files))
-    with atomic_output(output, protect=protect) as out:
-        out.write(motion_json(report) if as_json else motion_text(report))
+    if plot is not None:
+        from ..commands.motion.plot import motion_svg
+
+        with atomic_output(plot, protect=protect) as out:
+            out.write(motion_svg(report))
+    if html is not None:
+        from ..commands.motion.player import motion_html
+
+        with atomic_output(html, protect=protect) as out:
+            out.write(motion_html(report))
+    if (plot is None and html is None) or as_json or output != "-":
+        with atomic_output(output, protect=protect) as out:
+            out.write(motion_json(report) if as_json else motion_text(report))

@@ -1,7 +1,8 @@
 """`check --format html`: one self-contained page for CI artifacts.
 
 A summary at the top, then per file: the skeleton picture(s) with flagged joints circled
-(inline SVG from skelcli.render), and the findings table. No scripts, no network.
+(inline SVG from skelcli.render), the clip player of `skelcli motion --html` for a file with
+clips, and the findings table. No network; one inline script, for the players.
 """
 
 from __future__ import annotations
@@ -30,7 +31,12 @@ def render_html(results, out: IO[str], fail_on: str = "error", colour: bool = Fa
         '<!DOCTYPE html>\n<html lang="en">\n<head>\n<meta charset="utf-8">\n'
         "<title>skelcli check report</title>\n"
     )
-    out.write(f"<style>{STYLE}</style>\n</head>\n<body>\n<h1>skelcli check report</h1>\n")
+    from ...motion.player import PLAYER_JS
+    from ...motion.player import STYLE as PLAYER_STYLE
+
+    out.write(
+        f"<style>{STYLE}\n{PLAYER_STYLE}</style>\n</head>\n<body>\n<h1>skelcli check report</h1>\n"
+    )
     out.write(
         '<table class="summary"><tr><th>files</th><th>errors</th><th>warnings</th><th>infos</th>'
         f'<th>fail on</th></tr>\n<tr><td>{s["files"]}</td><td class="error">{s["errors"]}</td>'
@@ -44,12 +50,14 @@ def render_html(results, out: IO[str], fail_on: str = "error", colour: bool = Fa
             f'<li><a href="#file{k}">{_e(r.file)}</a>: {n} finding{"s" if n != 1 else ""}</li>\n'
         )
     out.write("</ul>\n")
-    for k, r in enumerate(results):
-        _file(out, k, r)
+    players = sum(_file(out, k, r) for k, r in enumerate(results))
+    if players:
+        out.write(f"<script>{PLAYER_JS}</script>\n")
     out.write("</body>\n</html>\n")
 
 
-def _file(out, k: int, r) -> None:
+def _file(out, k: int, r) -> bool:
+    """One file's section; True when it holds a clip player."""
     out.write(
         f'<section class="file" id="file{k}">\n<h2>{_e(r.file)}</h2>\n<div class="pictures">\n'
     )
@@ -61,9 +69,12 @@ def _file(out, k: int, r) -> None:
     except Exception as e:  # a file the loader refuses still gets its findings table
         out.write(f'<p class="no-picture">no picture: {_e(e)}</p>\n')
     out.write("</div>\n")
+    player = _player(r)
+    if player:
+        out.write(f"<h3>clips</h3>\n{player}")
     if not r.findings:
         out.write('<p class="clean">No findings.</p>\n</section>\n')
-        return
+        return bool(player)
     out.write(
         '<table class="findings"><tr><th>rule</th><th>severity</th><th>joint</th><th>what (size)</th>'
         "<th>pointer</th></tr>\n"
@@ -75,6 +86,26 @@ def _file(out, k: int, r) -> None:
             f"<td><code>{_e(f.pointer)}</code></td></tr>\n"
         )
     out.write("</table>\n</section>\n")
+    return bool(player)
+
+
+PLAYER_FPS = 30.0  # the report's players: half `skelcli motion`'s rate, pages stay small
+
+
+def _player(r) -> str:
+    """The clip player of a file with clips ('' without clips, or when it cannot be read)."""
+    try:
+        import skelcli
+
+        from ...motion.player import player_section
+        from ...motion.report import motion_report
+
+        asset = skelcli.load(r.file)
+        if not asset.clips:
+            return ""
+        return player_section(motion_report(asset, fps=PLAYER_FPS, keep_positions=True))
+    except Exception:  # the findings say why a file cannot be read; the page goes on
+        return ""
 
 
 def _pictures(r) -> tuple[list[str], dict[str, str]]:
