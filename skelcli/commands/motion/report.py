@@ -171,6 +171,8 @@ def motion_report(
 def rest_height(rig: _Rig, rest: np.ndarray) -> float:
     """H: the head joint (else the highest joint) above the lowest foot joint, at rest; the
     skeleton's extent where that is no height."""
+    if not len(rig.joints):
+        return 1.0  # no joint, no height: nothing is measured
     low = min((float(rest[j, UP]) for _, js in rig.feet for j in js), default=0.0)
     top = float(rest[rig.head, UP]) if rig.head is not None else float(rest[rig.joints, UP].max())
     height = top - low
