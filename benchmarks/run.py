@@ -961,6 +961,48 @@ def target9(rep: Report, repeat: int):
     )
 
 
+def target10(rep: Report, repeat: int):
+    rep.h("10. motion on the 100-joint clip at 5000 fps (10,001 frames) vs fk --fps export of it")
+    f = str(DATA / "clip_100.gltf")
+    out = DATA / "out.npy"
+    fk = [SKELCLI, "fk", f, "-a", "0", "--fps", "5000", "--format", "npy", "-o", str(out)]
+    t = compare(
+        {
+            "fk --fps 5000 → npy": fk,
+            "motion --fps 5000 --json": [
+                SKELCLI,
+                "motion",
+                f,
+                "--fps",
+                "5000",
+                "--json",
+                "-o",
+                os.devnull,
+            ],
+        },
+        repeat,
+    )
+    out.unlink(missing_ok=True)
+    base = t["fk --fps 5000 → npy"]
+    rep.table(
+        ["command", "wall", "ratio (wall)", "CPU", "ratio (CPU)"],
+        [
+            [
+                k,
+                ms(v),
+                f"{v / base:.2f}×",
+                ms(CPU[k]),
+                f"{CPU[k] / CPU['fk --fps 5000 → npy']:.2f}×",
+            ]
+            for k, v in t.items()
+        ],
+    )
+    r = t["motion --fps 5000 --json"] / base
+    rep.target(
+        "10 motion, 10,001 frames", f"{r:.2f}× fk's export of the same frames", "≤ 2×", r <= 2
+    )
+
+
 TARGETS = {
     1: target1,
     2: target2,
@@ -971,6 +1013,7 @@ TARGETS = {
     7: target7,
     8: target8,
     9: target9,
+    10: target10,
 }
 
 
