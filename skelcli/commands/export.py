@@ -85,20 +85,20 @@ def export_bvh(
     rest = sk.local()  # (1, N, 4, 4)
     local = sk.local(times, clip) if clip is not None else rest
     try:
-        joints, jpar, rot, trans = fold_nonjoint(parents, local, mask)
+        joints, joint_parents, rot, trans = fold_nonjoint(parents, local, mask)
         _, _, rest_r, rest_t = fold_nonjoint(parents, rest, mask)
     except ValueError as e:
         raise UsageError(f"{asset.path}: cannot export: {e}") from None
     names = [sk.names[i] or f"node{int(sk.nodes[i])}" for i in joints]
-    jpar = list(jpar)
+    jpar = [int(p) for p in joint_parents]
     rot, trans, offsets = world_aligned(jpar, rot, trans, rest_r[0], rest_t[0])
     roots = [j for j, p in enumerate(jpar) if p < 0]
     if len(roots) > 1:  # BVH has one root: a still one at the origin above them
         names.insert(0, "Root")
         jpar = [-1] + [p + 1 if p >= 0 else 0 for p in jpar]
         offsets = np.vstack([np.zeros(3), offsets])
-        rot = np.concatenate([np.tile([0.0, 0.0, 0.0, 1.0], rot.shape[:-2] + (1, 1)), rot], axis=-2)
-        trans = np.concatenate([np.zeros(trans.shape[:-2] + (1, 3)), trans], axis=-2)
+        rot = np.concatenate([np.tile([0.0, 0.0, 0.0, 1.0], (*rot.shape[:-2], 1, 1)), rot], axis=-2)
+        trans = np.concatenate([np.zeros((*trans.shape[:-2], 1, 3)), trans], axis=-2)
     ends = {}
     kids = {p for p in jpar if p >= 0}
     for j in range(len(names)):
