@@ -84,9 +84,10 @@ def _speed(v: object, pattern: str) -> tuple[float, str]:
     )
 
 
-def match(contracts: tuple[Contract, ...], name: str | None) -> Contract | None:
-    """The first contract whose pattern matches ``name`` (case-insensitive)."""
-    key = (name or "").lower()
+def match(contracts: tuple[Contract, ...], name: object) -> Contract | None:
+    """The first contract whose pattern matches ``name`` (case-insensitive; a name that is not
+    a string, as a broken file may write it, matches as the empty name)."""
+    key = name.lower() if isinstance(name, str) else ""
     for c in contracts:
         if fnmatchcase(key, c.pattern.lower()):
             return c
