@@ -216,3 +216,23 @@ def test_real_clean_clips_raise_no_motion_warning():
     for f in files:
         loud = [x for x in motion_findings(f) if x[1] != "info"]
         assert loud == [], (f, loud)
+
+
+def test_motion_thresholds_follow_the_configuration_not_tolerance(tmp_path):
+    pl = Planted(SOLDIER)
+    _, t, acc = pl.channel(3, pl.node("mixamorig:LeftFoot"), "translation")
+    pl.write_values(acc, t * 1.1)
+    shin = pl.save(tmp_path / "shin.gltf")
+    # --tolerance is the float-noise number: it leaves the motion thresholds (H, degrees) alone
+    r = CliRunner().invoke(
+        cli, ["check", str(SOLDIER), "--tolerance", "1e-4", "--format", "json", "--no-cache"]
+    )
+    assert not [
+        f for f in json.loads(r.output)["files"][0]["findings"] if f["code"].startswith("SK8")
+    ]
+    # a rule's own threshold in the configuration moves it: 10 % stretch is under 0.15
+    loose = _config(tmp_path, "[tool.skelcli]\nthresholds = {SK806 = 0.15, SK805 = 0.5}\n")
+    assert motion_findings(shin, loose) == []
+    tight = tmp_path / "tight.toml"
+    tight.write_text("[tool.skelcli]\nthresholds = {SK806 = 0.05}\n")
+    assert ("SK806", "info", "/animations/3") in motion_findings(shin, tight)

@@ -120,8 +120,8 @@ def _cubic(values: list) -> list:
 
 
 NOISE_RULES = [
-    r for r in RULES if r.limit is not None and not r.code.startswith("SK7")
-]  # SK7xx: poses
+    r for r in RULES if r.limit is not None and not r.code.startswith(("SK7", "SK8"))
+]  # SK7xx: poses; SK8xx: motion (tests/test_motion_rules.py)
 
 
 def test_every_threshold_rule_is_pinned():
@@ -245,9 +245,10 @@ def test_severity_follows_size(tmp_path):
     assert big.severity == "warning" and big.magnitude >= VISIBLE
 
 
-# the noise-sized rules; the humanoid ones (SK72x, SK73x) measure a pose, not noise: their
-# thresholds are tested in tests/test_humanoid_cli.py
-SIZED = sorted(r.code for r in RULES if r.sized and not r.code.startswith("SK7"))
+# the noise-sized rules; the humanoid ones (SK72x, SK73x) measure a pose, the motion ones (SK8xx)
+# a clip, not noise: their thresholds are tested in tests/test_humanoid_cli.py and
+# tests/test_motion_rules.py
+SIZED = sorted(r.code for r in RULES if r.sized and not r.code.startswith(("SK7", "SK8")))
 
 
 @pytest.mark.parametrize("code", SIZED)

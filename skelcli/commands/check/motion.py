@@ -18,6 +18,7 @@ import numpy as np
 from ...errors import SkelcliError
 from ...limits import CHECK_BATCH_MATRICES
 from ...model.humanoid import vrm
+from ...rules import BY_CODE
 from ..motion.contracts import match
 from .context import Ctx
 
@@ -75,6 +76,14 @@ def check_motion(ctx: Ctx) -> None:
             _defaults(ctx, ptr, label, cm, height)
 
 
+def _limit(ctx: Ctx, code: str) -> float:
+    """A motion rule's threshold: the configuration's for that rule, else the registry's. Not
+    --tolerance: that one number is for float noise, these measure a clip (in H, degrees...)."""
+    if code in ctx.opts.thresholds:
+        return ctx.opts.thresholds[code]
+    return float(BY_CODE[code].limit or 0.0)
+
+
 def _named_legs(names: list[str]) -> bool:
     return any(_FOOT.search(n) for n in names) and any(_THIGH.search(n) for n in names)
 
@@ -96,7 +105,7 @@ def _key_times(clip, rig) -> np.ndarray:
 
 
 def _contract(ctx: Ctx, ptr: str, label: str, c, cm, height: float, path: str) -> None:
-    if c.loop and (cm.seam_rotation > LOOP_ANGLE or cm.seam_position > ctx.limit("SK801")):
+    if c.loop and (cm.seam_rotation > LOOP_ANGLE or cm.seam_position > _limit(ctx, "SK801")):
         hint = ""
         if cm.closing_step is not None:
             end = cm.start + cm.duration + cm.closing_step
@@ -115,12 +124,12 @@ def _contract(ctx: Ctx, ptr: str, label: str, c, cm, height: float, path: str) -
             joint=cm.seam_joint or "-",
             hint=hint,
         )
-    if c.in_place is True and cm.drift > ctx.limit("SK802"):
+    if c.in_place is True and cm.drift > _limit(ctx, "SK802"):
         ctx.add_sized(
             "SK802", ptr, cm.drift * height, height, clip=label, root=cm.root_name, drift=cm.drift
         )
     if c.in_place is False:
-        share = ctx.limit("SK803")
+        share = _limit(ctx, "SK803")
         for side, f in cm.feet.items():
             if f.contact > 0 and f.skate > share * f.contact:
                 ctx.add_sized(
@@ -139,7 +148,7 @@ def _contract(ctx: Ctx, ptr: str, label: str, c, cm, height: float, path: str) -
         got = cm.speed * height if metres else cm.speed
         unit = "m/s" if metres else "H/s"
         off = got / c.speed - 1.0
-        if abs(off) > ctx.limit("SK804"):
+        if abs(off) > _limit(ctx, "SK804"):
             dist = abs(got - c.speed) * cm.duration * (1.0 if metres else height)
             ctx.add_sized(
                 "SK804",
@@ -155,7 +164,7 @@ def _contract(ctx: Ctx, ptr: str, label: str, c, cm, height: float, path: str) -
 
 def _defaults(ctx: Ctx, ptr: str, label: str, cm, height: float) -> None:
     for side, f in cm.feet.items():
-        if f.sunk > ctx.limit("SK805"):
+        if f.sunk > _limit(ctx, "SK805"):
             ctx.add_sized(
                 "SK805",
                 ptr,
@@ -166,7 +175,7 @@ def _defaults(ctx: Ctx, ptr: str, label: str, cm, height: float) -> None:
                 joint=", ".join(f.names),
                 depth=f.sunk,
             )
-    if cm.stretch > ctx.limit("SK806") and cm.stretch_joint is not None:
+    if cm.stretch > _limit(ctx, "SK806") and cm.stretch_joint is not None:
         ctx.add_sized(
             "SK806",
             ptr,
