@@ -52,7 +52,7 @@ def check_motion(ctx: Ctx) -> None:
 
     try:
         asset = Asset(ctx.doc)
-        rig = report._rig(asset, ctx.opts.map_file)
+        rig = report.motion_rig(asset, ctx.opts.map_file)
         clips = asset.clips
     except SkelcliError:
         return  # the reader's own findings say why the rig or its clips cannot be read

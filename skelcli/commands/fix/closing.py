@@ -42,7 +42,7 @@ def closing_keys(
     if not loops:
         return
     seam = float(BY_CODE["SK801"].limit or 0.01)
-    rig = report._rig(asset, None)
+    rig = report.motion_rig(asset, None)
     rest = rig.sk.world()[0][:, :3, 3]
     height = report.rest_height(rig, rest)
     for clip in loops:

@@ -19,7 +19,7 @@ import json
 import numpy as np
 
 from .render import clip_json, clip_title, motion_text
-from .report import MotionReport, _parent_joints
+from .report import MotionReport, parent_joints
 
 MAX_NUMBERS = 400_000  # positions per clip kept for the page; longer clips keep every k-th frame
 
@@ -134,7 +134,7 @@ def player_data(r: MotionReport) -> dict:
     flat = {int(n): k for k, n in enumerate(sk.nodes.tolist())}
     joints = [flat[n] for n in r.joints]
     col = {j: k for k, j in enumerate(joints)}
-    pj = _parent_joints(sk.parents, np.array(joints, dtype=np.int64), len(sk.hierarchy))
+    pj = parent_joints(sk.parents, np.array(joints, dtype=np.int64), len(sk.hierarchy))
     parents = [col.get(int(pj[j]), -1) for j in joints]
     clips = []
     for c in r.clips:

@@ -120,7 +120,9 @@ class MotionReport:
 
 
 @dataclass
-class _Rig:
+class MotionRig:
+    """The rig the measures are taken on (``motion_rig``): indices are flat, in ``sk``."""
+
     sk: Skeleton
     joints: np.ndarray  # flat indices of the joints measured (stretch, jitter, seam)
     feet: list[tuple[str, list[int]]]  # (side, flat joints)
@@ -141,7 +143,7 @@ def motion_report(
     keep_positions: bool = False,
 ) -> MotionReport:
     """The measures of each clip (``animations``: indices or names; default all)."""
-    rig = _rig(asset, map_file)
+    rig = motion_rig(asset, map_file)
     sk = rig.sk
     rest = sk.world()[0][:, :3, 3]
     height = rest_height(rig, rest)
@@ -168,7 +170,7 @@ def motion_report(
 
 
 # ------------------------------------------------------------------ the rig
-def rest_height(rig: _Rig, rest: np.ndarray) -> float:
+def rest_height(rig: MotionRig, rest: np.ndarray) -> float:
     """H: the head joint (else the highest joint) above the lowest foot joint, at rest; the
     skeleton's extent where that is no height."""
     if not len(rig.joints):
@@ -181,7 +183,10 @@ def rest_height(rig: _Rig, rest: np.ndarray) -> float:
     return height
 
 
-def _rig(asset: Asset, map_file: str | None) -> _Rig:
+def motion_rig(asset: Asset, map_file: str | None) -> MotionRig:
+    """The hierarchy the humanoid map is made on, its feet, root, head and measured bones: the
+    file's map (or ``map_file``), else the automatic one; feet from the rig's lowest joints
+    where no map gives any."""
     from ...model.humanoid.resolve import humanoid, rig
     from ...model.humanoid.vrm import read_map
 
@@ -202,7 +207,7 @@ def _rig(asset: Asset, map_file: str | None) -> _Rig:
     rest = sk.world()[0][:, :3, 3]
     if not feet:
         feet = _lowest(h.parents, rest, joints)
-    parent_joint = _parent_joints(h.parents, joints, len(h))
+    parent_joint = parent_joints(h.parents, joints, len(h))
     root = bones.get("hips")
     if root is None:
         root = int(joints[0]) if len(joints) else None
@@ -212,10 +217,10 @@ def _rig(asset: Asset, map_file: str | None) -> _Rig:
         below = _below(h.parents, root) if root is not None else set()
         measured = [int(j) for j in joints if int(j) in below]
     pairs = [(j, int(parent_joint[j])) for j in measured if parent_joint[j] >= 0]
-    return _Rig(sk, joints, feet, root, bones.get("head"), pairs, source, bones)
+    return MotionRig(sk, joints, feet, root, bones.get("head"), pairs, source, bones)
 
 
-def _parent_joints(parents: np.ndarray, joints: np.ndarray, n: int) -> np.ndarray:
+def parent_joints(parents: np.ndarray, joints: np.ndarray, n: int) -> np.ndarray:
     """The nearest joint ancestor of every node (-1: none)."""
     is_joint = np.zeros(n, dtype=bool)
     is_joint[joints] = True
@@ -283,7 +288,7 @@ def positions(asset: Asset, sk: Skeleton, clip: Clip, times: np.ndarray) -> np.n
 
 def measure_clip(
     asset: Asset,
-    rig: _Rig,
+    rig: MotionRig,
     rest: np.ndarray,
     height: float,
     clip: Clip,
@@ -347,7 +352,7 @@ def _uniform(times: np.ndarray, fps: float) -> bool:
     return abs(float(times[-1] - times[-2]) * fps - 1.0) < 1e-6
 
 
-def _standing(rig: _Rig, rest: np.ndarray) -> dict[int, float]:
+def _standing(rig: MotionRig, rest: np.ndarray) -> dict[int, float]:
     """Each foot joint's standing height: the lower of both sides' rest heights of that joint
     (the foot of either side with the other's foot, toes with toes)."""
     out = {}
@@ -385,7 +390,7 @@ def _foot(sk, side, js, standing, p, times, height) -> Foot:
     return f
 
 
-def _seam(cm: ClipMotion, asset: Asset, rig: _Rig, clip: Clip, p: np.ndarray, height) -> None:
+def _seam(cm: ClipMotion, asset: Asset, rig: MotionRig, clip: Clip, p: np.ndarray, height) -> None:
     """The wrap from the last key back to the first: rotation channels and joint positions."""
     sk = rig.sk
     lo, hi = clip.time_range
@@ -425,7 +430,7 @@ def _seam(cm: ClipMotion, asset: Asset, rig: _Rig, clip: Clip, p: np.ndarray, he
     cm.closing_step = _closing_step(asset, rig, clip, pose, height)
 
 
-def _closing_step(asset, rig: _Rig, clip: Clip, pose: np.ndarray, height: float):
+def _closing_step(asset, rig: MotionRig, clip: Clip, pose: np.ndarray, height: float):
     """The key step when the end pose is one key short of the start: the pose one key step after
     the last key, continued at the last step's velocity, is closer to the first pose than the
     last pose is (a closing key equal to the first would close the loop)."""
