@@ -61,7 +61,7 @@ def rig(asset: Asset, skin: int | str | None = None) -> Skeleton:
         return asset.skeleton(skin)
     skins = asset.skeletons()
     if skins:
-        return max(skins, key=lambda sk: (int(np.asarray(sk.joint).sum()), -sk.skin))
+        return max(skins, key=lambda sk: (int(np.asarray(sk.joint).sum()), -(sk.skin or 0)))
     return asset.scene_hierarchy()
 
 
