@@ -106,7 +106,8 @@ def test_api_names_are_the_library_objects():
 def _documented_paths() -> set[str]:
     """Every ``skelcli.a.b`` path and ``from skelcli.x import y`` the README names."""
     text = (REPO / "README.md").read_text(encoding="utf-8")
-    paths = set(re.findall(r"\b(skelcli(?:\.[A-Za-z_]\w*)+)", text))
+    # (not ``tool.skelcli.clips``: a TOML table of the configuration, not a Python path)
+    paths = set(re.findall(r"(?<!tool\.)\b(skelcli(?:\.[A-Za-z_]\w*)+)", text))
     for mod, names in re.findall(r"from (skelcli[\w.]*) import ([\w, ]+)", text):
         paths |= {f"{mod}.{n.strip()}" for n in names.split(",") if n.strip()}
     files = ("gltf", "glb", "vrm", "vrma", "toml", "json", "sarif", "xml", "html", "csv", "svg")

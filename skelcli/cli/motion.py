@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import click
 
-from ..clikit import CONTEXT, map_option, open_asset, outside_option, skin_arg
+from ..clikit import CONTEXT, index_or_name, map_option, open_asset, outside_option
 
 
 @click.command(context_settings=CONTEXT)
@@ -75,7 +75,7 @@ def motion(model, animations, map_file, fps, as_json, plot, html, config, output
     asset = open_asset(model, allow_outside)
     report = motion_report(
         asset,
-        animations=[skin_arg(a) for a in animations] if animations else None,
+        animations=[v for a in animations if (v := index_or_name(a)) is not None] or None,
         map_file=map_file,
         fps=fps,
         contracts=settings.clips,

@@ -298,7 +298,7 @@ def measure_clip(
 ) -> ClipMotion:
     """The measures of one clip sampled every 1/fps s; at ``times`` instead (check's default
     rules: the key times), only the root, feet and stretch."""
-    from ...model.animation import clip_times
+    from ...model.sampling import clip_times
 
     sk = rig.sk
     lo, hi = clip.time_range
