@@ -41,6 +41,7 @@ FIXES = {
     "SK601": "normalise-rotation-keys",
     "SK608": "sign-continuous-rotation-keys",
     "SK610": "sign-continuous-cubic-keys",
+    "SK611": "repack-animation-accessors",
     "SK801": "add-closing-key",
 }
 
@@ -96,10 +97,47 @@ VISIBLE = 1e-3
 # configuration) turns the floor off for the rules it covers: everything above that threshold is
 # reported.
 FLOOR = 1e-4
-TILT = "; moves its end by {disp:.3g} units ({frac:.2g} of the body height)"
+TILT = "; moves its end by {disp:.3g} units ({frac:.2g} of the body height){more}"
 ASYM = "; {disp:.3g} units further ({frac:.2g} of the body height)"
 MOVE = "; {disp:.3g} units ({frac:.2g} of the body height)"
 SIZE = "; moves the mesh by up to {disp:.3g} units ({frac:.2g} of the skeleton's extent)"
+
+
+# -- motion (SK8xx), as `skelcli motion` measures: H = the rest height; contracts: [tool.skelcli.clips]
+# (code, name, severity, message, description, threshold, limit)
+# fmt: off
+_MOTION = (
+    ("SK801", "loop-seam", "warning",
+     "{clip} does not loop: the last pose is {angle:.3g}° and {pos:.3g} of the body height from the first "
+     "(at {joint}){hint}" + MOVE,
+     "Contract `loop`: the pose at the last key must equal the first (rotation channels within 2°, joint "
+     "positions within 0.01 H after the root's travel); an end pose about one key step short is a missing "
+     "closing key.", "> 2° or > 0.01 H", 0.01),
+    ("SK802", "in-place-drift", "warning",
+     "{clip} should stay in place: {root} drifts {drift:.3g} of the body height from its start" + MOVE,
+     "Contract `in-place = true`: the hips' largest horizontal distance from their start.",
+     "drift > 0.05 H", 0.05),
+    ("SK803", "foot-slide", "warning",
+     "{clip}: the {side} foot slides in {skate:.0%} of the frame steps, {share:.0%} of its contact{more}" + MOVE,
+     "Contract `in-place = false` (root motion): a foot skates (in contact, within 0.03 H of its standing "
+     "height, moving faster than 0.3 H/s) for more than half the time it is in contact.",
+     "skate > 0.5 × contact", 0.5),
+    ("SK804", "root-speed", "warning",
+     "{clip}: the root moves at {speed} where the contract says {want} ({off:+.0%})" + MOVE,
+     "Contract `speed` (m/s, or \"1.9H\" in rest heights per second): the root's travel over the clip's "
+     "duration.", "|speed / contract − 1| > 10 %", 0.1),
+    ("SK805", "floor-penetration", "warning",
+     "{clip}: the {side} foot ({joint}) goes {depth:.3g} of the body height below its standing height" + MOVE,
+     "Where the feet are known (a humanoid map with both legs): a foot joint below the lower of both sides' "
+     "rest heights, while the other foot is on the floor (within 0.1 H: a ladder or a ledge has none).",
+     "depth > 0.03 H", 0.03),
+    ("SK806", "bone-stretch", "info",
+     "{clip}: bone {joint} stretches to {ratio:.4g}× its rest length" + MOVE,
+     "Where the feet are known: a humanoid bone's distance to its parent joint (hips excluded) changes by "
+     "more than 2 %. Info: squash and stretch and stretchy IK legs are deliberate in game rigs.",
+     "|length / rest − 1| > 2 %", 0.02),
+)
+# fmt: on
 
 
 RULES: tuple[Rule, ...] = (
@@ -265,9 +303,11 @@ RULES: tuple[Rule, ...] = (
         "SK205",
         "local-mirror",
         "warning",
-        "{node} local frame is mirrored (determinant {det:.3g})",
+        "{node} local frame is mirrored (determinant {det:.3g}){why}",
         None,
-        "A node's local frame is left-handed (negative determinant).",
+        "A node's local frame is left-handed (negative determinant). A warning on joints and on nodes "
+        "above a joint or a skinned mesh (the skeleton's frames flip); info elsewhere: a mirrored prop "
+        "is valid glTF and renders as its author saw it.",
     ),
     _r(
         "SK206",
@@ -484,9 +524,11 @@ RULES: tuple[Rule, ...] = (
         "info",
         "skinned {node} has a local transform, which skinning ignores{why}",
         "NODE_SKINNED_MESH_LOCAL_TRANSFORMS",
-        "A skinned mesh node has its own transform (the spec says it is ignored). Info while the skin binds "
-        "on its skeleton at rest (conforming engines show the mesh where its author did); a warning when "
-        "the bind pose also differs from the rest pose (SK305): the ignored transform may be what placed it.",
+        "A skinned mesh node has its own transform (the spec says it is ignored). A warning only when the "
+        "bind pose differs visibly from the rest pose (an SK305 finding) and skinning the mesh at rest "
+        "with the ignored transform applied removes at least half of that mismatch (and a visible "
+        "amount, 1e-3 of the extent) against skinning it as the spec says: then the transform is what "
+        "placed it, and engines disagree. Info otherwise.",
         threshold="|local − identity| > 1e-5 (matrix entries)",
         limit=EXACT,
     ),
@@ -494,11 +536,12 @@ RULES: tuple[Rule, ...] = (
         "SK402",
         "skinned-mesh-parent-transform",
         "info",
-        "skinned {node} has ancestor {parent} with a transform, which skinning ignores{why}",
+        "skinned {node} has ancestor {parent} with a transform, which skinning ignores{more}{why}",
         "NODE_SKINNED_MESH_PARENT_TRANSFORMS",
-        "A skinned mesh node's ancestors have transforms (ignored; "
-        "Blender exports the armature object's transform so). Info while the skin binds on its skeleton "
-        "at rest; a warning when the bind pose also differs from the rest pose (SK305).",
+        "A skinned mesh node's ancestors have transforms (ignored; Blender exports the armature object's "
+        "transform so). One finding per ancestor, naming its skinned nodes; a warning under the same "
+        "condition as SK401 (applying the ignored transforms would remove at least half of the "
+        "bind-pose mismatch, and a visible amount), info otherwise.",
         threshold="|local − identity| > 1e-5 (matrix entries)",
         limit=EXACT,
     ),
@@ -555,11 +598,12 @@ RULES: tuple[Rule, ...] = (
         "SK503",
         "weights-non-normalized",
         "error",
-        "vertex {vertex} weights sum to {value:.6g}{more}",
+        "vertex {vertex} weights sum to {value:.8g}{more}",
         "ACCESSOR_WEIGHTS_NON_NORMALIZED",
         "Valid influences of a vertex do not sum to 1.",
-        threshold="|sum − 1| > 1e-5 (at least 2e-7 per component; normalized integers: half a quantum each)",
-        limit=EXACT,
+        threshold="|sum − 1| > 2e-7 per weight, summed in float32 (the glTF-Validator's test); "
+        "normalized integers and Draco-quantised weights: half a quantum each",
+        limit=2e-7,
     ),
     _r(
         "SK504",
@@ -576,6 +620,16 @@ RULES: tuple[Rule, ...] = (
         "{n} vertices use more than 4 influences ({sets} sets)",
         None,
         "Vertices use JOINTS_1/WEIGHTS_1 (several engines keep only the first 4 influences).",
+    ),
+    _r(
+        "SK506",
+        "joints-used-zero-weight",
+        "info",
+        "{n} use{s} a non-zero joint index with zero weight (first: vertex {vertex}, component "
+        "{comp}, joint {value})",
+        "ACCESSOR_JOINTS_USED_ZERO_WEIGHT",
+        "A JOINTS_n component is non-zero where its weight is 0 (harmless: a zero weight adds nothing; the "
+        "validator warns on every such component, skelcli counts them once per primitive).",
     ),
     # -- animations
     _r(
@@ -671,6 +725,16 @@ RULES: tuple[Rule, ...] = (
         "and the normalised rotation sweeps a large arc between the keys, in every conforming engine.",
         threshold="dot < −1e-4",
         limit=FRAME,
+    ),
+    _r(
+        "SK611",
+        "animation-sampler-bytestride",
+        "error",
+        "animation {anim} sampler {sampler} {which} accessor {acc}: bufferView {view} defines "
+        "byteStride {stride}{more}",
+        "ANIMATION_SAMPLER_ACCESSOR_WITH_BYTESTRIDE",
+        "An animation sampler's input or output accessor lies in a bufferView with a byteStride (the spec "
+        "forbids it; one finding per bufferView, with the count of other sampler accessors in it).",
     ),
     # -- humanoid (VRM 1.0 humanoid.md / tpose.md; run on files with a VRMC_vrm, VRM or VRMC_vrm_animation
     #    map, and on any rig with `check --humanoid` or `--map`)
@@ -780,7 +844,7 @@ RULES: tuple[Rule, ...] = (
         "SK721",
         "humanoid-not-grounded",
         "warning",
-        "the lowest foot joint ({bone}) is at Y = {y:.3g} ({frac:.2g} of the body height)",
+        "the lowest foot joint ({bone}) is at Y = {y:.3g} ({frac:.2g} of the body height){more}",
         None,
         "tpose.md: the avatar stands on Y = 0; the lowest foot/toe joint (above the sole) is judged at 10 % of the "
         "body height (hips→head chain plus the mean leg length).",
@@ -857,71 +921,7 @@ RULES: tuple[Rule, ...] = (
         limit=1e-5,
         sized=True,
     ),
-    # -- motion (SK8xx), as `skelcli motion` measures: H = the rest height; contracts: [tool.skelcli.clips]
-    _m(
-        "SK801",
-        "loop-seam",
-        "warning",
-        "{clip} does not loop: the last pose is {angle:.3g}° and {pos:.3g} of the body height from "
-        "the first (at {joint}){hint}" + MOVE,
-        "Contract `loop`: the pose at the last key must equal the first (rotation channels within 2°, joint "
-        "positions within 0.01 H after the root's travel); an end pose about one key step short is a missing "
-        "closing key.",
-        "> 2° or > 0.01 H",
-        0.01,
-    ),
-    _m(
-        "SK802",
-        "in-place-drift",
-        "warning",
-        "{clip} should stay in place: {root} drifts {drift:.3g} of the body height from its start"
-        + MOVE,
-        "Contract `in-place = true`: the hips' largest horizontal distance from their start.",
-        "drift > 0.05 H",
-        0.05,
-    ),
-    _m(
-        "SK803",
-        "foot-slide",
-        "warning",
-        "{clip}: the {side} foot slides in {skate:.0%} of the frame steps, {share:.0%} of its "
-        "contact{more}" + MOVE,
-        "Contract `in-place = false` (root motion): a foot skates (in contact, within 0.03 H of its standing "
-        "height, moving faster than 0.3 H/s) for more than half the time it is in contact.",
-        "skate > 0.5 × contact",
-        0.5,
-    ),
-    _m(
-        "SK804",
-        "root-speed",
-        "warning",
-        "{clip}: the root moves at {speed} where the contract says {want} ({off:+.0%})" + MOVE,
-        "Contract `speed` (m/s, or \"1.9H\" in rest heights per second): the root's travel over the clip's "
-        "duration.",
-        "|speed / contract − 1| > 10 %",
-        0.1,
-    ),
-    _m(
-        "SK805",
-        "floor-penetration",
-        "warning",
-        "{clip}: the {side} foot ({joint}) goes {depth:.3g} of the body height below its standing height"
-        + MOVE,
-        "Where the feet are known (a humanoid map with both legs): a foot joint below the lower of both sides' "
-        "rest heights, while the other foot is on the floor (within 0.1 H: a ladder or a ledge has none).",
-        "depth > 0.03 H",
-        0.03,
-    ),
-    _m(
-        "SK806",
-        "bone-stretch",
-        "info",
-        "{clip}: bone {joint} stretches to {ratio:.4g}× its rest length" + MOVE,
-        "Where the feet are known: a humanoid bone's distance to its parent joint (hips excluded) changes by "
-        "more than 2 %. Info: squash and stretch and stretchy IK legs are deliberate in game rigs.",
-        "|length / rest − 1| > 2 %",
-        0.02,
-    ),
+    *(_m(*row) for row in _MOTION),
 )
 
 

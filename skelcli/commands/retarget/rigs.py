@@ -7,7 +7,6 @@ A rig is a node hierarchy (glTF nodes, or BVH joints) with rest world matrices a
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -20,7 +19,6 @@ from ...model.humanoid.bones import BONE_NAMES, PARENT, REQUIRED
 from ...model.rotations import matrix_to_quat, quat_identity, rigid_rotation
 
 if TYPE_CHECKING:
-    from ...file.bvh import Bvh
     from ...model.loader import Asset
 
 
@@ -33,6 +31,9 @@ class SourceClip:
     rotation: dict[str, Sampler]
     translation: Sampler | None
     animated: list[str] = field(default_factory=list)  # names of every node the clip drives
+    times: np.ndarray = field(default_factory=lambda: np.zeros(0))  # every channel's keys
+    step: bool = False  # every channel STEP
+    node_times: dict[int, np.ndarray] = field(default_factory=dict)  # node -> its channels' keys
 
 
 @dataclass
@@ -45,9 +46,9 @@ class Rig:
     bones: dict[str, int]  # key -> node
     parent_of: dict[str, str | None]  # key -> parent key
     humanoid: bool = True
-    asset: Asset | None = None  # a glTF / VRM / VRMA rig
-    bvh: Bvh | None = None  # a BVH rig
+    asset: Asset | None = None  # the loaded glTF / VRM / VRMA / BVH file
     missing: list[str] = field(default_factory=list)
+    not_humanoid: str | None = None  # shape.not_humanoid of the automatic/own map
 
     @property
     def root(self) -> str:
@@ -106,18 +107,20 @@ def world_of(parents: np.ndarray, local: np.ndarray) -> np.ndarray:
 # ------------------------------------------------------------------ reading
 def open_rig(path: str, *, map_file: str | None, allow_outside: bool, role: str) -> Rig:
     """A source or target rig; ``role`` ("source"/"target") names it in errors."""
-    if Path(path).suffix.lower() == ".bvh":
-        if role == "target":
-            raise UsageError(
-                f"{path}: a BVH file cannot be a target (retarget onto a glTF, then "
-                "`skelcli export` it to BVH)"
-            )
-        rig = _bvh_rig(path)
-    else:
-        rig = _gltf_rig(path, allow_outside)
+    if Path(path).suffix.lower() == ".bvh" and role == "target":
+        raise UsageError(
+            f"{path}: a BVH file cannot be a target (retarget onto a glTF, then "
+            "`skelcli export` it to BVH)"
+        )
+    rig = _gltf_rig(path, allow_outside)
     if not np.all(np.isfinite(rig.rest_world)):  # (LAPACK's SVD may never return on NaN)
         raise AssetError("a rest world transform overflows or is not finite", "", path)
     _apply_map(rig, map_file)
+    if rig.humanoid and rig.not_humanoid:
+        raise UsageError(
+            f"{path}: not a humanoid: {rig.not_humanoid} (a {role} must be one; a map file "
+            "pairing joints by name retargets any two rigs)"
+        )
     if not rig.bones:
         raise AssetError(
             f"no humanoid map: no joint could be mapped to a humanoid bone (give --{role}-map)",
@@ -126,7 +129,7 @@ def open_rig(path: str, *, map_file: str | None, allow_outside: bool, role: str)
         )
     if rig.humanoid:
         rig.missing = [b for b in BONE_NAMES if b in REQUIRED and b not in rig.bones]
-        if rig.missing:
+        if rig.missing and role == "target":  # a source retargets what it has
             raise AssetError(
                 f"the {role}'s humanoid map lacks required bones: {', '.join(rig.missing)} "
                 f"(map them with --{role}-map)",
@@ -147,55 +150,27 @@ def _gltf_rig(path: str, allow_outside: bool) -> Rig:
     world = world_of(parents, asset.rest.local) if n else np.zeros((0, 4, 4))
     own = read_map(asset.doc.json)
     kind = {"VRMC_vrm": "vrm1", "VRM": "vrm0", "VRMC_vrm_animation": "vrma"}.get(
-        own.source if own else "", "gltf"
+        own.source if own else "", "bvh" if Path(path).suffix.lower() == ".bvh" else "gltf"
     )
     h = humanoid(asset, auto=own is None)
     bones = {b: v.node for b, v in h.bones.items()} if h is not None else {}
     names = [str(x) for x in asset.graph.names]
-    return Rig(path, kind, names, parents, world, bones, dict(PARENT), asset=asset)
-
-
-def _bvh_rig(path: str) -> Rig:
-    from ...file.bvh import BvhError, read_bvh
-    from ...model.humanoid.automap import auto_map
-
-    try:
-        size = os.path.getsize(path)
-        if size > 1 << 30:
-            raise AssetError(f"{size:,} bytes: too large for a BVH file", "", path)
-        with open(path, encoding="utf-8", errors="replace") as f:
-            bvh = read_bvh(f.read())
-    except OSError as e:
-        raise AssetError(f"cannot read: {e.strerror or e}", "", path) from None
-    except BvhError as e:
-        raise AssetError(f"not a BVH file: {e}", "", path) from None
-    n = len(bvh.names)
-    local = np.tile(np.eye(4), (n, 1, 1))
-    local[:, :3, 3] = bvh.offsets
-    world = world_of(bvh.parents, local)
-    found = auto_map(list(bvh.names), np.asarray(bvh.parents), world, list(range(n)))
-    bones = {b: m.node for b, m in found.matches.items()}
-    return Rig(
-        path,
-        "bvh",
-        list(bvh.names),
-        np.asarray(bvh.parents, int),
-        world,
-        bones,
-        dict(PARENT),
-        bvh=bvh,
-    )
+    rig = Rig(path, kind, names, parents, world, bones, dict(PARENT), asset=asset)
+    rig.not_humanoid = h.not_humanoid if h is not None else None
+    return rig
 
 
 def _apply_map(rig: Rig, map_file: str | None) -> None:
-    """--source-map/--target-map: VRM bone names replace or complete the map; other keys pair
-    joints freely (the rig then is no humanoid: keys match keys of the other side's map, or
+    """--source-map/--target-map: VRM bone names replace or complete the map (``null``
+    unmaps one); other keys pair joints freely (the rig then is no humanoid: keys match keys of the other side's map, or
     its joint names)."""
     if map_file is None:
         return
-    entries = read_pairs(map_file, rig.names)
-    if all(k in BONE_NAMES for k in entries):
+    entries, unmapped = read_pairs(map_file, rig.names)
+    if all(k in BONE_NAMES for k in entries) and all(k in BONE_NAMES for k in unmapped):
         rig.bones.update(entries)
+        for k in unmapped:  # `"neck": null` takes the bone out of the map
+            rig.bones.pop(k, None)
         rig.bones = {b: rig.bones[b] for b in BONE_NAMES if b in rig.bones}
         return
     rig.humanoid = False
@@ -219,14 +194,19 @@ def free_parents(bones: dict[str, int], parents: np.ndarray) -> dict[str, str | 
     return out
 
 
-def read_pairs(path: str, names: list[str]) -> dict[str, int]:
-    """``{"bones": {KEY: node index | node name | {"node": i} | {"name": s}}}`` -> key -> node."""
+def read_pairs(path: str, names: list[str]) -> tuple[dict[str, int], list[str]]:
+    """``{"bones": {KEY: node index | node name | {"node": i} | {"name": s} | null}}`` ->
+    (key -> node, the keys given as null: unmapped)."""
     from ...model.humanoid.resolve import map_entries
 
     bones = map_entries(path, "a map file", nonempty=True)
     out: dict[str, int] = {}
+    unmapped: list[str] = []
     for key, entry in bones.items():
         ptr = "/bones/" + key.replace("~", "~0").replace("/", "~1")
+        if entry is None:
+            unmapped.append(key)
+            continue
         v = entry.get("node", entry.get("name")) if isinstance(entry, dict) else entry
         if type(v) is int:
             if not 0 <= v < len(names):
@@ -244,7 +224,7 @@ def read_pairs(path: str, names: list[str]) -> dict[str, int]:
             )
     if len(set(out.values())) != len(out):
         raise AssetError("two keys name the same joint", "/bones", path)
-    return out
+    return out, unmapped
 
 
 def pair_free(source: Rig, target: Rig) -> None:
@@ -268,8 +248,6 @@ def pair_free(source: Rig, target: Rig) -> None:
 # ------------------------------------------------------------------ clips
 def clips(rig: Rig, which: tuple[str, ...] = ()) -> list[SourceClip]:
     """The source clips asked for (every clip without ``which``)."""
-    if rig.bvh is not None:
-        return [_bvh_clip(rig)]
     asset = rig.asset
     assert asset is not None  # a rig is read from a BVH file or an asset
     all_clips = asset.clips
@@ -291,29 +269,21 @@ def clips(rig: Rig, which: tuple[str, ...] = ()) -> list[SourceClip]:
                 trans = c.track(ch)
         name = c.name if c.name else (stem if len(all_clips) == 1 else f"{stem}-{c.index}")
         driven = sorted({rig.names[ch.node] for ch in c.channels})
-        out.append(SourceClip(name, c.index, rot, trans, driven))
+        tracks = [c.track(ch) for ch in c.channels]
+        keys = np.unique(np.concatenate([t.times for t in tracks])) if tracks else np.zeros(0)
+        step = bool(tracks) and all(t.interpolation == "STEP" for t in tracks)
+        per: dict[int, list[np.ndarray]] = {}
+        for ch, tr in zip(c.channels, tracks):
+            per.setdefault(ch.node, []).append(tr.times)
+        node_times = {n: np.unique(np.concatenate(v)) for n, v in per.items()}
+        out.append(SourceClip(name, c.index, rot, trans, driven, keys, step, node_times))
     return out
 
 
-def _bvh_clip(rig: Rig) -> SourceClip:
-    from ...model.bvh_motion import bvh_local
-
-    bvh = rig.bvh
-    assert bvh is not None
-    rot, trans = bvh_local(bvh)
-    nf = rot.shape[0]
-    if nf == 0:
-        raise AssetError("the BVH file has no frames", "", rig.path)
-    times = np.arange(nf) * float(bvh.frame_time)
-    moving = {j for j, cs in enumerate(bvh.channels) if cs}
-    samplers = {k: Sampler(times, rot[:, n], "LINEAR") for k, n in rig.bones.items() if n in moving}
-    root = rig.bones.get(rig.root)
-    t = (
-        Sampler(times, trans[:, root], "LINEAR")
-        if root is not None and any(c.endswith("position") for c in bvh.channels[root])
-        else None
-    )
-    return SourceClip(Path(rig.path).stem, 0, samplers, t, [bvh.names[j] for j in sorted(moving)])
+def rest_trs(rig: Rig, node: int) -> tuple[np.ndarray, np.ndarray]:
+    """(translation, rotation) of a node's rest local transform (rigid part)."""
+    local = np.linalg.inv(rig.parent_world(node)) @ rig.rest_world[node]
+    return local[:3, 3].copy(), matrix_to_quat(rigid_rotation(local[:3, :3]))
 
 
 __all__ = ["Rig", "SourceClip", "clips", "open_rig", "pair_free", "world_of"]
