@@ -553,7 +553,8 @@ def run_one(path: Path, args: list[str], out: Path) -> str | None:
         and (err.count("\n") != 1 or not err.startswith("skelcli: error: "))
     ):
         return f"not one clean line: {err[:300]!r}"
-    if args[0] != "check" and r.exit_code == 0 and err:
+    # retarget's notes (a rest pose corrected to the T-pose, bones missing) go to stderr by design
+    if args[0] not in ("check", "retarget") and r.exit_code == 0 and err:
         return f"stderr on success: {err[:200]!r}"
     return None
 

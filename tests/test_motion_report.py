@@ -269,3 +269,21 @@ def test_unknown_clip_is_a_one_line_error():
 def test_help_has_examples():
     r = CliRunner().invoke(cli, ["motion", "--help"])
     assert r.exit_code == 0 and "Examples:" in r.output and "skelcli motion" in r.output
+
+
+def test_cmu_mocap_walk_from_bvh_plants_its_feet():
+    """A real root-motion mocap walk (CMU, BVH): its zero pose holds the hips at the origin, so the
+    floor is where the clip's first frame stands; the feet then touch it and barely slide."""
+    bvh = FIXTURES / "bvh" / "cmu_walk.bvh"
+    if not bvh.exists():
+        pytest.skip(f"{bvh} is absent")
+    rep = motion_report(skelcli.load(bvh))
+    c = rep.clips[0]
+    assert rep.unit is None and rep.humanoid == "auto"  # BVH has no unit: H and H/s only
+    assert c.feet["left"].names == ["LeftFoot", "LeftToeBase"] and c.root_name == "Hips"
+    assert c.speed > 0.5  # it walks forward
+    for f in c.feet.values():
+        assert f.contact > 0.5 and f.skate < 0.5 * f.contact
+        assert f.float_ == 0 and f.penetration < 0.05
+    text = CliRunner().invoke(cli, ["motion", str(bvh)]).output
+    assert " units (rest height)" in text and " m)" not in text

@@ -11,7 +11,8 @@ is up.
 - ``root``: the hips (the humanoid map's; else the rig's top joint): ``travel`` start to end,
   ``drift`` the largest horizontal distance from the start, ``speed`` = travel / duration.
 - ``feet``: each side's foot and toes joints. A joint's standing height is the lower of the two
-  sides' rest heights of that joint. ``penetration``: how far a foot joint goes below its
+  sides' rest heights of that joint (a BVH's zero pose has the root at the origin, not on its
+  feet: there with the root at its height in the clip's first frame). ``penetration``: how far a foot joint goes below its
   standing height; ``float``: how far the foot's lowest joint stays above it at its lowest. A
   joint is in contact over a frame step when it is no higher than its standing height + 0.03 H
   in both frames; the foot skates when it is in contact and each of its joints in contact moves
@@ -153,7 +154,7 @@ def motion_report(
         cm = measure_clip(asset, rig, rest, height, clip, fps, keep_positions)
         cm.contract = match(contracts, clip.name)
         out.append(cm)
-    unit = "m" if not asset.path.lower().endswith(".bvh") else None
+    unit = None if _is_bvh(asset) else "m"  # glTF is in metres; BVH has no unit
     nodes = sk.nodes.tolist()
     return MotionReport(
         asset.path,
@@ -323,6 +324,11 @@ def measure_clip(
         cm.speed = cm.travel / cm.duration if cm.duration > 0 else 0.0
         cm.path = (r - r[0]) / height
     standing = _standing(rig, rest)
+    if rig.root is not None and _is_bvh(asset):
+        # a BVH's zero pose holds the root at its OFFSET (mocap: the origin), not on its feet:
+        # the standing heights are taken with the root at its height in the clip's first frame
+        lift = float(p[0, rig.root, UP] - rest[rig.root, UP])
+        standing = {j: h + lift for j, h in standing.items()}
     for side, js in rig.feet:
         cm.feet[side] = _foot(sk, side, js, standing, p, times, height)
     for side, f in cm.feet.items():
@@ -346,6 +352,10 @@ def measure_clip(
         k = int(np.argmax(mean))
         cm.jitter, cm.jitter_joint = float(mean[k]), names[int(rig.joints[k])]
     return cm
+
+
+def _is_bvh(asset: Asset) -> bool:
+    return str(asset.path).lower().endswith(".bvh")
 
 
 def _uniform(times: np.ndarray, fps: float) -> bool:
