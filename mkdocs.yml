@@ -27,6 +27,7 @@ nav:
       - pose: commands/pose.md
       - retarget: commands/retarget.md
       - export: commands/export.md
+      - motion: commands/motion.md
   - Rules: rules.md
   - Configuration: configuration.md
   - Formats: formats.md

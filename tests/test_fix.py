@@ -551,7 +551,7 @@ def _node_ptrs(out: Path) -> set[str]:
 def test_rules_mark_fixable():
     _code, text = run("rules")
     lines = {line.split()[0]: line for line in text.splitlines()}
-    for c in ("SK206", "SK305", "SK308", "SK503", "SK601", "SK608", "SK610", "SK611"):
+    for c in ("SK206", "SK305", "SK308", "SK503", "SK601", "SK608", "SK610", "SK611", "SK801"):
         assert "  fix  " in lines[c]
     assert "  fix  " not in lines["SK304"]
     _code, text = run("rules", "--format", "json")
@@ -564,6 +564,7 @@ def test_rules_mark_fixable():
         "SK608",
         "SK610",
         "SK611",
+        "SK801",
     }
 
 

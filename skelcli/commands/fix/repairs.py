@@ -17,6 +17,7 @@ from ...file.accessors import COMPONENTS, quantum
 from ...file.edit import Change, Editor, Refused
 from ...model.transforms import UNIT_TOL
 from . import strides
+from .closing import closing_keys
 
 if TYPE_CHECKING:
     from ...model.loader import Asset
@@ -643,6 +644,7 @@ FIXES: dict[str, tuple[str, Callable]] = {
     "SK503": ("normalise-weights", skin_weights),
     "SK308": ("remove-duplicate-joints", duplicate_joints),
     "SK611": ("repack-animation-accessors", strides.sampler_strides),
+    "SK801": ("add-closing-key", closing_keys),
 }
 OPTIONAL: dict[str, tuple[str, Callable]] = {  # SK305 has two opposite repairs: the user picks one
     "recompute-ibm": ("recompute-ibm", recompute_ibm),
