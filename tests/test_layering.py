@@ -225,33 +225,6 @@ def test_only_kernels_imports_the_compiled_kernel():
             }, p.name
 
 
-def test_parallel_check_forks_only_where_fork_is_safe(monkeypatch):
-    """--jobs forks its children on Linux and the BSDs, never on macOS (fork is unsafe beside
-    its system libraries) or Windows (no fork): there a pool of spawned workers runs."""
-    import importlib
-    import os
-    import sys
-
-    from skelcli.commands.check import runner
-
-    src = (CHECK / "runner.py").read_text(encoding="utf-8")
-    assert 'get_context("spawn")' in src and "get_context()" not in src
-    try:
-        for platform, fork, want in (
-            ("darwin", True, False),
-            ("win32", False, False),
-            ("linux", True, True),
-        ):
-            monkeypatch.setattr(sys, "platform", platform)
-            if not fork:
-                monkeypatch.delattr(os, "fork", raising=False)
-            assert importlib.reload(runner).FORKS is want, platform
-            monkeypatch.undo()
-    finally:
-        monkeypatch.undo()
-        importlib.reload(runner)
-
-
 def test_no_dead_module_level_names():
     """Module constants nothing reads (GLB_MAGIC, TRS_DEFAULT, SET were such)."""
     sources = {p: p.read_text(encoding="utf-8") for p in MODULES}

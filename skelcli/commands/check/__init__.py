@@ -7,7 +7,7 @@
 The rule catalogue is ``skelcli.rules.RULES`` (the one registry, below the reader); rule
 families live in ``structure``, ``frames``, ``skins``, ``meshes`` and ``animations``, over the
 shared ``context``; ``lint`` runs them on one file, ``runner`` on many (``parallel``: ``--jobs``
-on forked processes); ``formats`` renders findings.
+in a process pool); ``formats`` renders findings.
 
 May import: the model, file and output layers, ``skelcli.rules``, and ``commands.render`` (the
 HTML report's pictures). The context imports no rule family.

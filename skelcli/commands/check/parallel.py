@@ -1,158 +1,184 @@
-"""``check --jobs N`` where processes fork (Linux, BSD): this process and ``N - 1`` forked
-children take the next file from one shared counter, so a few large files cannot leave a
-process idle, and this process lints instead of waiting on a pool (a third process on two
-cores). Answers come back through one pipe per child, pickled and length-prefixed, read by a
-thread per child while this process lints its own files.
+"""``check --jobs N``: files linted in a ``concurrent.futures.ProcessPoolExecutor`` of N
+workers, in chunks, answers given back in the order of the work list.
 
-Built on ``os.fork``, a POSIX record lock and pipes rather than ``multiprocessing``: importing
-that package (its contexts, shared ctypes, heap and connections) costs ≈ 17 ms, a tenth of
-``check``'s start-up. The counter lives in an anonymous file under ``fcntl.lockf``, which the
-kernel releases when its holder dies, so a child that crashes cannot block the others; a file
-it took and never answered is linted here.
+The workers are forked where that is safe (Linux and the BSDs, with no other thread running in
+this process: a fork copies only the calling thread, so a lock another thread holds would stay
+held in the child); they then inherit the modules this process imported and the rule hooks it
+set. Elsewhere (macOS, whose system libraries are not fork-safe; Windows; a threaded caller)
+they are started with ``forkserver`` where it exists, else ``spawn``.
+
+A worker that dies mid-file (a segfault in a native library, the out-of-memory killer) breaks
+the pool. The files of the chunks it left unanswered are then run again one at a time, each
+in a pool of its own, so that only the file that kills its process gets ``crashed(item)`` as
+its answer; the rest of the run goes on in a fresh pool.
 """
 
 from __future__ import annotations
 
-import fcntl
+import contextlib
 import gc
-import os
-import pickle
 import signal
-import struct
 import sys
 import threading
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
+from typing import Any, TypeVar
 
-HEADER = struct.Struct("<Q")
+T = TypeVar("T")
+R = TypeVar("R")
 
-
-class Counter:
-    """An integer in an anonymous file, taken and incremented under its record lock."""
-
-    def __init__(self) -> None:
-        if hasattr(os, "memfd_create"):
-            self._keep = None
-            self.fd = os.memfd_create("skelcli-check")
-        else:  # pragma: no cover - platforms without memfd
-            import tempfile
-
-            self._keep = tempfile.TemporaryFile()
-            self.fd = self._keep.fileno()
-        os.pwrite(self.fd, HEADER.pack(0), 0)
-
-    def take(self) -> int:
-        fcntl.lockf(self.fd, fcntl.LOCK_EX)
-        try:
-            i = HEADER.unpack(os.pread(self.fd, HEADER.size, 0))[0]
-            os.pwrite(self.fd, HEADER.pack(i + 1), 0)
-        finally:
-            fcntl.lockf(self.fd, fcntl.LOCK_UN)
-        return i
-
-    def close(self) -> None:
-        if self._keep is not None:  # pragma: no cover
-            self._keep.close()
-        else:
-            os.close(self.fd)
+CHUNKS_PER_WORKER = 8  # chunks per worker: few enough to amortise a round trip, enough to balance
+MAX_CHUNK = 16  # files per chunk at most: a crash re-runs at most this many files one by one
 
 
-def answers(work: list, jobs: int, run: Callable) -> Iterator:
-    """``run(item)`` for every item of ``work``, in order, computed by this process and
-    ``jobs - 1`` forked children."""
-    counter = Counter()
-    children: dict[int, int] = {}  # read end -> pid
-    readers: list[threading.Thread] = []
-    done: dict[int, object] = {}
+def start_method() -> str:
+    """``fork`` where it is safe (Linux, the BSDs, a single-threaded caller), else
+    ``forkserver`` where it exists, else ``spawn``."""
+    import multiprocessing as mp
+
+    methods = mp.get_all_start_methods()
+    if "fork" in methods and sys.platform != "darwin" and threading.active_count() == 1:
+        return "fork"
+    return "forkserver" if "forkserver" in methods else "spawn"
+
+
+def chunksize(n: int, jobs: int) -> int:
+    """Files per task: about ``CHUNKS_PER_WORKER`` tasks per worker, at most ``MAX_CHUNK``."""
+    return max(1, min(MAX_CHUNK, -(-n // (jobs * CHUNKS_PER_WORKER))))
+
+
+def answers(
+    work: Sequence[T],
+    jobs: int,
+    run: Callable[[T], R],
+    crashed: Callable[[T], R],
+) -> Iterator[R]:
+    """``run(item)`` for every item of ``work``, in order, computed by ``jobs`` worker
+    processes; ``crashed(item)`` for an item whose worker died while running it."""
+    size = chunksize(len(work), jobs)
+    todo: list[Chunk] = [Chunk(list(work[i : i + size])) for i in range(0, len(work), size)]
+    method = start_method()
+    while todo:
+        todo = yield from _pool(todo, jobs, run, method)
+        # The pool broke. The chunk that killed a worker is one of those it had handed out and
+        # not answered: in the order of the list, at most one per worker and the call queue's
+        # jobs + 1 beyond. Run the unanswered ones a file at a time, each alone, until the
+        # crashing file is found; what follows goes back to a pool (a second crash further on
+        # is found the same way).
+        suspects = 2 * jobs + 1
+        while todo and suspects:
+            chunk = todo.pop(0)
+            if chunk.answers is not None:  # answered before the pool broke
+                yield from chunk.answers
+                continue
+            suspects -= 1
+            found = False
+            for item in chunk.items:
+                answer, ok = _alone(item, run, method)
+                found |= not ok
+                yield answer if ok else crashed(item)
+            if found:
+                break
+
+
+class Chunk:
+    """Items run as one task, and their answers once known."""
+
+    __slots__ = ("answers", "items")
+
+    def __init__(self, items: list) -> None:
+        self.items = items
+        self.answers: list | None = None
+
+
+def _pool(todo: list[Chunk], jobs: int, run: Callable, method: str):
+    """Run the unanswered chunks of ``todo`` in one pool, yielding every chunk's answers in
+    order until the pool breaks; returns the chunks from the first one left unanswered on
+    (those answered before the break keep their answers)."""
+    import multiprocessing as mp
+
+    sys.stdout.flush()  # a forked child must not write this process's buffered output again
+    sys.stderr.flush()
+    ex = ProcessPoolExecutor(
+        max_workers=max(1, min(jobs, sum(c.answers is None for c in todo))),
+        mp_context=mp.get_context(method),
+        initializer=_worker_init,
+    )
+    ok = False
+    try:
+        futures: list[Future | None] = [
+            ex.submit(_run_chunk, run, c.items) if c.answers is None else None for c in todo
+        ]
+        for k, (chunk, f) in enumerate(zip(todo, futures)):
+            if f is not None:
+                try:
+                    chunk.answers = f.result()
+                except BrokenProcessPool:
+                    for c, g in zip(todo[k:], futures[k:]):
+                        if g is not None and g.done() and g.exception() is None:
+                            c.answers = g.result()
+                    ok = True
+                    return todo[k:]
+            yield from chunk.answers
+            chunk.answers = None  # given: not kept for the rest of the run
+        ok = True
+        return []
+    finally:
+        if ok:
+            ex.shutdown(wait=True)
+        else:  # stopped early (Ctrl-C, the consumer's error): end the workers now
+            _stop(ex)
+
+
+def _alone(item: Any, run: Callable, method: str) -> tuple[Any, bool]:
+    """(``run(item)``, True) computed in a process of its own, or (None, False) if it died."""
+    import multiprocessing as mp
+
     sys.stdout.flush()
     sys.stderr.flush()
-    # Out of the collector's sight while the children run: a collection touches every object it
-    # tracks, and each touched page shared with a child is then copied (≈ 4 % of a run).
+    ex = ProcessPoolExecutor(1, mp_context=mp.get_context(method), initializer=_worker_init)
+    ok = False
+    try:
+        try:
+            answer = ex.submit(_run_chunk, run, [item]).result()[0]
+        except BrokenProcessPool:
+            ok = True
+            return None, False
+        ok = True
+        return answer, True
+    finally:
+        if ok:
+            ex.shutdown(wait=True)
+        else:
+            _stop(ex)
+
+
+def _run_chunk(run: Callable[[T], R], chunk: list[T]) -> list[R]:
+    return [run(item) for item in chunk]
+
+
+def _worker_init() -> None:
+    # Ctrl-C reaches every process of the terminal's group: the parent handles it and ends the
+    # workers (a worker interrupted while it waits for work would print a traceback).
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # What a forked worker inherited, out of the collector's sight: a collection touches every
+    # object it tracks, and each touched page shared with the parent is then copied.
     gc.freeze()
-    try:
-        for _ in range(jobs - 1):
-            r, w = os.pipe()
-            try:
-                pid = os.fork()
-            except OSError:  # no more processes (a limit, memory): go on with those there are
-                os.close(r)
-                os.close(w)
-                break
-            if pid == 0:  # the child: never returns
-                os.close(r)
-                for other in children:
-                    os.close(other)
-                _child(work, run, counter, w)
-            os.close(w)
-            children[r] = pid
-        # one reader thread per child (after the last fork: a child has no threads), so that a
-        # child never waits on a full pipe while this process lints a big file of its own
-        for r in children:
-            readers.append(threading.Thread(target=_receive, args=(r, done), daemon=True))
-            readers[-1].start()
-        nxt = 0
-        while (i := counter.take()) < len(work):
-            done[i] = run(work[i])
-            while nxt in done:
-                yield done.pop(nxt)
-                nxt += 1
-        for t in readers:  # each ends when its child has exited
-            t.join()
-        for i in range(nxt, len(work)):
-            yield done.pop(i) if i in done else run(work[i])  # a dead child's file: again, here
-    finally:
-        for pid in children.values():
-            _stop(pid)
-        for t in readers:
-            t.join()
-        counter.close()
-        gc.unfreeze()
 
 
-def _receive(r: int, done: dict) -> None:
-    """Read one child's answers into ``done`` until its pipe closes (it exited or died)."""
-    buf = bytearray()
-    try:
-        while data := os.read(r, 1 << 16):
-            buf += data
-            while len(buf) >= HEADER.size:
-                size = HEADER.unpack_from(buf)[0]
-                if len(buf) < HEADER.size + size:
-                    break
-                i, answer = pickle.loads(buf[HEADER.size : HEADER.size + size])
-                done[i] = answer  # one dict store: atomic under the interpreter lock
-                del buf[: HEADER.size + size]
-    finally:
-        os.close(r)
-
-
-def _child(work: list, run: Callable, counter: Counter, w: int) -> None:
-    """Lint files until none is left, sending each answer; exit without Python's clean-up (the
-    parent's buffers and handlers are not this process's to run)."""
-    code = 0
-    try:
-        signal.signal(
-            signal.SIGINT, signal.SIG_IGN
-        )  # Ctrl-C is the parent's: it stops the children
-        while (i := counter.take()) < len(work):
-            data = pickle.dumps((i, run(work[i])), protocol=pickle.HIGHEST_PROTOCOL)
-            _write_all(w, HEADER.pack(len(data)) + data)
-    except BaseException:  # the parent lints again what this child took and did not answer
-        code = 1
-    finally:
-        os._exit(code)
-
-
-def _write_all(fd: int, data: bytes) -> None:
-    view = memoryview(data)
-    while view:
-        view = view[os.write(fd, view) :]
-
-
-def _stop(pid: int) -> None:
-    """Reap child ``pid``, ending it first if it still runs (this process stopped early)."""
-    try:
-        if os.waitpid(pid, os.WNOHANG) == (0, 0):
-            os.kill(pid, signal.SIGTERM)
-            os.waitpid(pid, 0)
-    except (ChildProcessError, ProcessLookupError):  # pragma: no cover - reaped already
-        pass
+def _stop(ex: ProcessPoolExecutor) -> None:
+    """Cancel what is queued and end the workers without waiting for their current files."""
+    terminate = getattr(ex, "terminate_workers", None)  # Python 3.14
+    if terminate is not None:  # pragma: no cover - newer Pythons
+        terminate()
+        return
+    # Before 3.14 the executor offers no way to end busy workers; its process table is the
+    # only handle on them (a mapping pid -> multiprocessing.Process).
+    procs = list((getattr(ex, "_processes", None) or {}).values())
+    ex.shutdown(wait=False, cancel_futures=True)
+    for p in procs:
+        with contextlib.suppress(OSError, ValueError):  # already gone
+            p.terminate()
+    for p in procs:
+        p.join()

@@ -19,7 +19,6 @@ from .formats import FileResult
 
 EXTENSIONS = (".gltf", ".glb", ".vrm", ".vrma")  # VRM avatars and clips are GLB
 MANY_FILES = 16  # from here on: one process per CPU by default, and a progress bar on a terminal
-FORKS = hasattr(os, "fork") and sys.platform != "darwin"  # --jobs forks children (parallel.py)
 
 
 def collect(paths: tuple[str, ...] | list[str]) -> list[str]:
@@ -143,6 +142,14 @@ def _work(args: tuple[str, Options, bool]) -> tuple[list[Finding], str | None, l
         return [_finding("SK000", "", detail=f"check failed: {type(e).__name__}: {e}")], None, None
 
 
+def _crashed(args: tuple[str, Options, bool]) -> tuple[list[Finding], None, None]:
+    """The answer for a file whose worker process died while checking it."""
+    from .lint import _finding
+
+    detail = "check failed: the process checking this file died (a crash or a kill signal)"
+    return [_finding("SK000", "", detail=detail)], None, None
+
+
 def check_files(
     files: list[str],
     s: Settings,
@@ -172,19 +179,13 @@ def check_files(
     jobs = max(1, min(jobs, len(todo) or 1))
     record = cache is not None and cache.enabled
     work = [(files[i], opts, record) for i in todo]
-    pool = None
     if jobs == 1:
         answers = map(_work, work)
-    elif FORKS:
-        from . import lint  # noqa: F401  imported once, before forking: inherited by every child
-        from .parallel import answers as shared
+    else:
+        from . import lint  # noqa: F401  imported before the workers fork: they inherit it
+        from .parallel import answers as pooled
 
-        answers = shared(work, jobs, _work)
-    else:  # macOS (fork is unsafe beside its system libraries), Windows: a pool of spawned workers
-        import multiprocessing as mp
-
-        pool = mp.get_context("spawn").Pool(jobs)
-        answers = pool.imap(_work, work, chunksize=max(1, min(64, len(work) // (jobs * 4))))
+        answers = pooled(work, jobs, _work, _crashed)
     try:
         for i, (found, digest, deps) in zip(todo, answers):
             raw[i] = found
@@ -192,10 +193,8 @@ def check_files(
                 cache.store(files[i], digest, deps, found)
             bar and bar.step()
     finally:
-        if pool is not None:
-            pool.terminate()
-        elif jobs > 1:
-            answers.close()  # stops the children of _shared (also when a store fails)
+        if jobs > 1:
+            answers.close()  # ends the workers (also when a store fails or on Ctrl-C)
     if cache is not None and cache.written:
         cache.prune()
     if bar:
