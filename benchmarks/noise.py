@@ -38,6 +38,7 @@ from skelcli.commands.check.context import Ctx  # noqa: E402
 from skelcli.commands.check.findings import Options  # noqa: E402
 from skelcli.file.document import Document  # noqa: E402
 from skelcli.model.rest import bind_spaces  # noqa: E402
+from skelcli.model import skinning  # noqa: E402
 from skelcli.model.transforms import compose  # noqa: E402
 
 INTENT = 1e-2  # above this a deviation is the asset's intent, not rounding
@@ -145,10 +146,10 @@ def rule_measures(ctx: Ctx) -> dict[str, list[float]]:
         ks = [k for k, jn in enumerate(joints) if jn is not None]
         w = world[[sub.flat[joints[k]] for k in ks]]
         best = None
-        scale = skins._bind_scale(w, m[ks])
+        size = skinning.bind_scale(w, m[ks])
         for ref in bind_spaces(ctx.reader, s):
             d = np.linalg.inv(ref) @ w @ m[ks]
-            _, dt, _, lin, size, _ = skins._mismatch(ctx, d, scale)
+            dt, _, lin = skinning.mismatch(d)
             cand = (float((dt / size).max()), float(lin.max()))
             best = cand if best is None or sum(cand) < sum(best) else best
         out["SK305 bind offset / size"].append(best[0])

@@ -213,10 +213,10 @@ def test_entries_are_bounded(tmp_path):
     store = cache_mod.Cache(c, options(s), s, max_entries=10)
     check_files(files, s, jobs=1, cache=store)
     assert len(entries(c)) <= 10
-    (c / "v1" / ".tmp-1-dead-x.json").write_text("{")
-    os.utime(c / "v1" / ".tmp-1-dead-x.json", (0, 0))
+    (c / f"v{cache_mod.SCHEMA}" / ".tmp-1-dead-x.json").write_text("{")
+    os.utime(c / f"v{cache_mod.SCHEMA}" / ".tmp-1-dead-x.json", (0, 0))
     store.prune()
-    assert not (c / "v1" / ".tmp-1-dead-x.json").exists()
+    assert not (c / f"v{cache_mod.SCHEMA}" / ".tmp-1-dead-x.json").exists()
 
 
 def test_concurrent_runs_share_one_cache(assets, tmp_path):
@@ -245,5 +245,5 @@ def test_concurrent_runs_share_one_cache(assets, tmp_path):
     assert len(entries(c)) == 8
     for e in entries(c):
         json.loads(e.read_text())
-    assert not [p for p in (c / "v1").iterdir() if p.name.startswith(".tmp")]
+    assert not [p for p in (c / f"v{cache_mod.SCHEMA}").iterdir() if p.name.startswith(".tmp")]
     assert subprocess.run(argv, capture_output=True, text=True).stdout == expect

@@ -486,7 +486,8 @@ def _special_frames(rng, shape) -> np.ndarray:
 @needs_kernel
 @pytest.mark.parametrize("seed", range(8))
 def test_frames_gives_the_numbers_of_the_numpy_measures(seed):
-    """Bit for bit (NaN where numpy has NaN): the same steps in the same order."""
+    """The kernel's measures against the plain-numpy ones (LAPACK's determinant, linalg.norm,
+    the Gram matrix by matmul): equal to rounding, NaN and infinities where numpy has them."""
     from skelcli.commands.check.frames import measures_numpy
 
     rng = np.random.default_rng(300 + seed)
@@ -498,33 +499,45 @@ def test_frames_gives_the_numbers_of_the_numpy_measures(seed):
     m = _special_frames(rng, shape)
     for got, want in zip(kernels.frames(m), measures_numpy(m)):
         assert got.shape == want.shape and got.dtype == want.dtype
-        assert np.array_equal(got, want, equal_nan=True)
+        _close_with_nonfinite(got, want)
+
+
+def _close_with_nonfinite(got, want):
+    """Finite entries to rtol 1e-12, the non-finite ones the same."""
+    if got.dtype == bool:
+        assert np.array_equal(got, want)
+        return
+    fin = np.isfinite(want)
+    assert np.array_equal(np.isfinite(got), fin)
+    assert np.array_equal(got[~fin], want[~fin], equal_nan=True)
+    np.testing.assert_allclose(got[fin], want[fin], rtol=1e-12, atol=1e-300)
 
 
 @needs_kernel
 @pytest.mark.parametrize("seed", range(6))
 def test_mismatch_gives_the_numbers_of_numpy(seed):
-    """The bind-pose test's (|t|, cos, linear error), bit for bit with NaN kept."""
-    from skelcli.commands.check.skins import _mismatch_numpy
+    """The bind-pose test's (|t|, cos, linear error) against numpy's: equal to rounding, NaN
+    kept."""
+    from skelcli.model.skinning import mismatch_numpy
 
     rng = np.random.default_rng(400 + seed)
     d = _special_frames(rng, (int(rng.integers(0, 50)),))
     if len(d) > 8:
         d[7, :3, :3] = np.eye(3)  # the identity: cos exactly 1
         d[8, :3, :3] = -np.eye(3)  # cos below -1 before the clamp
-    for got, want in zip(kernels.mismatch(d), _mismatch_numpy(d)):
-        assert np.array_equal(got, want, equal_nan=True)
+    for got, want in zip(kernels.mismatch(d), mismatch_numpy(d)):
+        _close_with_nonfinite(got, want)
 
 
 def test_numpy_mismatch_is_the_textbook_one():
     """|t|, the rotation angle's cosine (trace of the unit-column basis) and max |B - I|."""
-    from skelcli.commands.check.skins import _mismatch_numpy
+    from skelcli.model.skinning import mismatch_numpy
 
     rng = np.random.default_rng(5)
     d = rng.normal(size=(100, 4, 4))
     b = d[:, :3, :3]
     u = b / np.linalg.norm(b, axis=-2, keepdims=True)
-    dt, cos, lin = _mismatch_numpy(d)
+    dt, cos, lin = mismatch_numpy(d)
     _rel_close(dt, np.linalg.norm(d[:, :3, 3], axis=-1))
     np.testing.assert_allclose(
         cos, np.clip((np.trace(u, axis1=1, axis2=2) - 1) / 2, -1, 1), rtol=1e-12, atol=1e-15

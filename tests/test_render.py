@@ -194,6 +194,43 @@ def test_joint_markers_sit_at_the_projected_fk_positions(tmp_path):
             assert px[0, 1] > px[1, 1] > px[2, 1]
 
 
+def _circled(root: ET.Element) -> list[int]:
+    fr = next(g for g in root.iter(SVG + "g") if g.get("class") == "frame")
+    return sorted(
+        int(g.get("data-index"))
+        for g in fr.iter(SVG + "g")
+        if g.get("class") == "joint" and g.find(SVG + "circle[@class='flag']") is not None
+    )
+
+
+def test_render_circles_exactly_the_joints_check_reports_as_sk305(tmp_path):
+    """A small chain (0.1 units tall) bound where it rests, but for two joints whose IBMs
+    move them, and a third moved by 5e-5: within SK305's tolerance (1e-4 of a size of at least
+    1), though 5e-4 of the rig's height. check counts two joints; the picture circles those two."""
+    step, n = 0.02, 6
+    b = Builder()
+    root = b.node("Armature")
+    b.json["scenes"][0]["nodes"].append(root)
+    prev, js = root, []
+    for k in range(n):
+        j = b.node(f"joint{k}", translation=[0.0, step if k else 0.0, 0.0])
+        b.child(prev, j)
+        js.append(j)
+        prev = j
+    ibm = np.tile(np.eye(4), (n, 1, 1))
+    ibm[:, 1, 3] = -step * np.arange(n)  # IBM(k) = inverse(rest world(k))
+    ibm[2, 1, 3] += 0.25
+    ibm[4, 0, 3] += 0.5
+    ibm[5, 0, 3] += 5e-5
+    b.json["skins"] = [{"joints": js, "inverseBindMatrices": b.accessor(ibm, "MAT4")}]
+    b.json["scenes"][0]["nodes"].append(b.node("body", skin=0))
+    path = write_gltf(tmp_path / "chain.gltf", b.finish())
+    r = run("check", path, "-f", "json", "--select", "SK305", "--no-cache")
+    (f,) = json.loads(r.output)["files"][0]["findings"]
+    assert f["code"] == "SK305" and " at 2 of 6 joints" in f["message"]
+    assert _circled(render(path, tmp_path)) == [2, 4]
+
+
 def test_titles_name_every_joint_and_non_joints_are_distinct(tmp_path):
     doc, _ = rig(3)
     path = write_gltf(tmp_path / "rig.gltf", doc)

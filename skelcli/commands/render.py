@@ -516,40 +516,32 @@ def finding_nodes(parts: list[str], reader, skin, skin_joints) -> list[int]:
 
 def bind_frames(asset, sk, rest_world: np.ndarray) -> np.ndarray:
     """(N, 4, 4) bind-pose frames: inverse(IBM(j)), which lives in the skinned mesh's space,
-    taken to the scene by the space the rig was bound in — the identity or the skinned mesh
-    node's global transform (or its parent's: skinning ignores the node's own local), whichever
-    matches the rest pose best (the spaces SK305 accepts). NaN for nodes that are not joints."""
+    taken to the scene by the space the rig was bound in: the one SK305's test accepts or
+    comes closest in (``model.skinning.bind_mismatch``), among the identity and the skinned
+    mesh node's global transform (or its parent's: skinning ignores the node's own local).
+    NaN for nodes that are not joints, and for joints whose IBM or rest frame is not finite."""
+    from ..model.skinning import bind_mismatch
+    from ..rules import BY_CODE
+
     joints = sk.skin_joints()
-    with np.errstate(all="ignore"):
-        inv = inverse(sk.inverse_bind_matrices())
+    ibm = sk.inverse_bind_matrices()
     flat = {int(n): i for i, n in enumerate(np.asarray(sk.nodes).tolist())}
-    idx = [flat[int(j)] for j in joints]
-    rest = rest_world[idx, :3, 3]
-    best, out = None, None
-    for ref in bind_spaces(asset.reader, sk.skin):
-        m = ref @ inv
-        err = float(np.nansum(np.linalg.norm(m[:, :3, 3] - rest, axis=-1)))
-        if best is None or err < best - 1e-9:
-            best, out = err, m
+    idx = np.array([flat[int(j)] for j in joints], dtype=np.int64)
     res = np.full((len(flat), 4, 4), np.nan)
-    res[idx] = out
+    w = rest_world[idx]
+    ok = np.isfinite(ibm).all(axis=(1, 2)) & np.isfinite(w).all(axis=(1, 2))
+    if not ok.any():
+        return res
+    spaces = bind_spaces(asset.reader, sk.skin)
+    with np.errstate(all="ignore"):
+        found = bind_mismatch(w[ok], ibm[ok], spaces, float(BY_CODE["SK305"].limit))
+        res[idx[ok]] = spaces[found.space] @ inverse(ibm[ok])
     return res
 
 
 def bind_positions(asset, sk, rest_world: np.ndarray) -> np.ndarray:
     """(N, 3) bind-pose positions (see bind_frames)."""
     return bind_frames(asset, sk, rest_world)[:, :3, 3]
-
-
-def bind_mismatch(bind: np.ndarray, rest: np.ndarray, tol: float = 1e-4) -> np.ndarray:
-    """Flat indices of joints whose bind frame differs from the rest frame (position relative
-    to the rig's size, basis entries absolutely): where SK305 is, drawn on the picture."""
-    ok = np.isfinite(bind).all(axis=(-2, -1))
-    size = max(_extent(rest[:, :3, 3]), 1e-12)
-    with np.errstate(all="ignore"):
-        dt = np.linalg.norm(bind[:, :3, 3] - rest[:, :3, 3], axis=-1) / size
-        db = np.abs(bind[:, :3, :3] - rest[:, :3, :3]).max(axis=(-2, -1))
-    return np.flatnonzero(ok & ((dt > tol) | (db > 10 * tol)))
 
 
 def hierarchy_label(sk) -> str:
@@ -594,24 +586,21 @@ def picture(
         label,
         posed=bool(pose) and len(pose) > 1,
     )
-    frames = None
     sk305 = [
         f
         for f in findings or ()
         if f.code == "SK305" and f.pointer.startswith(f"/skins/{sk.skin}/")
     ]
-    if sk.kind == "skin" and (bind or sk305):  # a scene hierarchy has no bind pose
+    if sk.kind == "skin" and bind:  # a scene hierarchy has no bind pose
         rest = worlds[0] if clip is None and pose is None else sk.world()[0]
-        frames = bind_frames(asset, sk, rest)
-        if bind:
-            pic.bind = frames[:, :3, 3]
+        pic.bind = bind_frames(asset, sk, rest)[:, :3, 3]
     if findings:
         joints = sk.skin_joints() if sk.kind == "skin" else []
-        if frames is not None and sk305:  # SK305 names the skin: circle the joints it is about
-            extra = [f"/nodes/{pic.nodes[i]}" for i in bind_mismatch(frames, rest).tolist()]
+        if sk305:  # SK305 names the skin: circle the joints it found (its ``related_nodes``)
             f = sk305[0]
             findings = list(findings) + [
-                Mark(f.code, p, f.severity, getattr(f, "name", "")) for p in extra
+                Mark(f.code, f"/nodes/{n}", f.severity, getattr(f, "name", ""))
+                for n in getattr(f, "related_nodes", ())
             ]
         pic.flags, pic.legend = flags_from_findings(
             findings, asset.reader, pic.nodes, sk.skin, joints

@@ -103,8 +103,8 @@ def compose(out: np.ndarray, cols: np.ndarray, t: np.ndarray, r: np.ndarray, s: 
 
 
 def frames(m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(finite, shear, det, column norms) of (..., 4, 4) matrices' 3x3 bases: the steps of
-    check/frames.measures in the same order (the same numbers), one pass in C."""
+    """(finite, shear, det, column norms) of (..., 4, 4) matrices' 3x3 bases, one pass in C
+    (check/frames.measures_numpy's numbers, to rounding)."""
     import numpy as np
 
     lead = m.shape[:-2]
@@ -120,8 +120,8 @@ def frames(m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarra
 
 
 def mismatch(d: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(|translation|, cosine of the rotation angle, max |basis - I|) of (n, 4, 4) matrices:
-    check/skins._mismatch's steps in its order, one pass in C."""
+    """(|translation|, cosine of the rotation angle, max |basis - I|) of (n, 4, 4) matrices,
+    one pass in C (model.skinning.mismatch_numpy's numbers, to rounding)."""
     import numpy as np
 
     n = len(d)

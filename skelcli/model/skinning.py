@@ -204,3 +204,109 @@ def posed_primitives(asset, times=None, clip=None, pose=None) -> list[Posed]:
                 )
             )
     return out
+
+
+# ------------------------------------------------------------------ the bind pose against the rest pose
+@dataclass
+class BindMismatch:
+    """world(j) · IBM(j) against the identity in the bind space that fits best, per joint:
+    ``bad`` (K,) the joints whose bind frame is not their rest frame, their translation error
+    ``dt``, rotation ``angle`` (degrees) and linear error ``lin`` (max |basis − I|); ``size`` the
+    scale translations are measured against; ``d`` (K, 4, 4) = space⁻¹ · world · IBM; ``space``
+    the index of that space in the candidates."""
+
+    bad: np.ndarray
+    dt: np.ndarray
+    angle: np.ndarray
+    lin: np.ndarray
+    size: float
+    d: np.ndarray
+    space: int
+
+
+def bind_mismatch(
+    world: np.ndarray,
+    ibm: np.ndarray,
+    spaces: list[np.ndarray],
+    tol: float,
+    dequantize: bool = False,
+) -> BindMismatch:
+    """SK305's test, for ``check`` and the joints ``render`` circles: (K, 4, 4) rest worlds and
+    inverse bind matrices of the same joints, the candidate bind spaces (the scene's identity
+    first, see ``rest.bind_spaces``), the tolerance. A joint matches when its translation error
+    is within ``tol`` × size and every basis entry within ``tol``. The first space where every
+    joint matches is the answer, else the one with the fewest mismatches. ``dequantize``: a skin
+    of quantized meshes also matches after one uniform scale and offset shared by every joint
+    (KHR_mesh_quantization's dequantization, baked into the IBMs)."""
+    from .transforms import inverse
+
+    size = bind_scale(world, ibm)  # the same for every candidate space
+    best = None
+    for k, ref in enumerate(spaces):
+        d = world @ ibm if k == 0 else inverse(ref) @ world @ ibm
+        res = _against_identity(d, size, tol, k)
+        if best is None or res.bad.sum() < best.bad.sum():
+            best = res
+        if not res.bad.any():
+            return res
+        if dequantize:
+            dq = _dequantized(d, size, tol, k)
+            if not dq.bad.any():
+                return dq
+    assert best is not None, "no candidate space (the identity is always one)"
+    return best
+
+
+def _against_identity(d: np.ndarray, size: float, tol: float, space: int) -> BindMismatch:
+    dt, cosang, lin = mismatch(d)
+    bad = ~((dt <= tol * size) & (lin <= tol))
+    return BindMismatch(bad, dt, np.degrees(np.arccos(cosang)), lin, size, d, space)
+
+
+def _dequantized(d: np.ndarray, size: float, tol: float, space: int) -> BindMismatch:
+    """The mismatch left after taking out a dequantization transform D (a uniform scale and an
+    offset, the same for every joint): D is the joints' median d when that is scale+offset
+    only, else nothing is taken out."""
+    from .transforms import inverse
+
+    dq = np.median(d, axis=0)
+    b = dq[:3, :3]
+    k = float(np.mean(np.diag(b)))
+    if not (
+        k > 0
+        and np.abs(b - k * np.eye(3)).max() <= tol * k
+        and np.abs(dq[3] - [0, 0, 0, 1]).max() <= tol
+    ):
+        return _against_identity(d, size, tol, space)
+    return _against_identity(inverse(dq) @ d, size, tol, space)
+
+
+def bind_scale(world: np.ndarray, ibm: np.ndarray) -> float:
+    """The size translation errors are measured against: the largest bind or rest joint
+    position coordinate, at least 1."""
+    from .transforms import inverse
+
+    inv = inverse(ibm)
+    return max(1.0, float(np.abs(inv[:, :3, 3]).max()), float(np.abs(world[:, :3, 3]).max()))
+
+
+def mismatch(d: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(|translation|, cosine of the rotation angle, max |basis − I|) of (K, 4, 4) matrices; the
+    angle is that of the basis with unit columns. The compiled kernel where it is active (one
+    pass instead of a dozen numpy calls on a few dozen joints), else ``mismatch_numpy``."""
+    from . import kernels
+
+    return kernels.mismatch(d) if kernels.active else mismatch_numpy(d)
+
+
+def mismatch_numpy(d: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``mismatch`` in numpy."""
+    from ..file.fp import quiet
+
+    with quiet():
+        dt = np.linalg.norm(d[:, :3, 3], axis=-1)
+        b = d[:, :3, :3]
+        n = np.linalg.norm(b, axis=-2)
+        u = b / np.where(n > 0, n, 1.0)[:, None, :]
+        cosang = np.clip((np.trace(u, axis1=-2, axis2=-1) - 1.0) / 2.0, -1.0, 1.0)
+        return dt, cosang, np.abs(b - np.eye(3)).max(axis=(-2, -1))

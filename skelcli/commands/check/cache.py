@@ -39,7 +39,7 @@ from ... import __version__
 from ...errors import AssetError
 from .findings import Finding, Options
 
-SCHEMA = 1
+SCHEMA = 2
 DEFAULT_DIR = ".skelcli_cache"
 MAX_ENTRIES = 20_000
 REFRESH_AFTER = 86_400  # seconds: a hit on an entry older than this refreshes its mtime (LRU order)
@@ -225,7 +225,8 @@ class Cache:
                 if not all(_dep_holds(d, folder, self.opts.allow_outside) for d in deps):
                     return digest, None
             found = [
-                Finding(c, s, ptr, msg, gv, mag) for c, s, ptr, msg, gv, mag in data["findings"]
+                Finding(c, s, ptr, msg, gv, mag, tuple(related))
+                for c, s, ptr, msg, gv, mag, related in data["findings"]
             ]
         except (OSError, ValueError, KeyError, TypeError, AttributeError):
             return digest, None  # absent, corrupt, truncated or foreign: a miss
@@ -245,7 +246,15 @@ class Cache:
                 "digest": digest,
                 "deps": deps,
                 "findings": [
-                    [f.code, f.severity, f.pointer, f.message, f.gltf_validator, f.magnitude]
+                    [
+                        f.code,
+                        f.severity,
+                        f.pointer,
+                        f.message,
+                        f.gltf_validator,
+                        f.magnitude,
+                        f.related_nodes,
+                    ]
                     for f in findings
                 ],
             },

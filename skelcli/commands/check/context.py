@@ -65,9 +65,9 @@ class Ctx:
         self.opts = opts
         self.findings: list[Finding] = []
         self.geometry = None  # magnitude.geometry(ctx): finding sizes, made when a sized rule fires
-        self.bind_mismatch: set[int] = (
-            set()
-        )  # skins SK305 found (the skin family runs before meshes)
+        # skin -> the joints whose bind pose differs from their rest pose (SK305), set by the
+        # skin family (before the meshes' one, which reads it)
+        self.bind_mismatch: dict[int, list[int]] = {}
         # The reader's view, bound once: the families call these hundreds of times per file.
         r = self.reader
         self.arr, self.item, self.count, self.ref = r.array, r.item, r.count, r.ref
@@ -86,6 +86,7 @@ class Ctx:
         *,
         severity: str | None = None,
         magnitude: float | None = None,
+        related_nodes: tuple[int, ...] = (),
         **fields,
     ) -> None:
         rule = BY_CODE[code]
@@ -94,7 +95,15 @@ class Ctx:
         except (KeyError, ValueError, IndexError):
             msg = rule.description
         self.findings.append(
-            Finding(code, severity or rule.severity, ptr, msg, rule.gltf_validator, magnitude)
+            Finding(
+                code,
+                severity or rule.severity,
+                ptr,
+                msg,
+                rule.gltf_validator,
+                magnitude,
+                related_nodes,
+            )
         )
 
     def limit(self, code: str) -> float:
@@ -105,7 +114,15 @@ class Ctx:
         lim = BY_CODE[code].limit
         return self.opts.tolerance if self.opts.tolerance is not None else float(lim)
 
-    def add_sized(self, code: str, ptr: str, disp: float, extent: float, **fields) -> None:
+    def add_sized(
+        self,
+        code: str,
+        ptr: str,
+        disp: float,
+        extent: float,
+        related_nodes: tuple[int, ...] = (),
+        **fields,
+    ) -> None:
         """A finding whose severity follows its size: not reported below FLOOR x extent (unless
         the user set the rule's threshold), info below VISIBLE x extent, else the rule's."""
         frac = float(disp) / extent if extent > 0 else 0.0
@@ -114,7 +131,16 @@ class Ctx:
         sev = BY_CODE[code].severity
         if frac < VISIBLE and RANK[sev] > RANK["info"]:
             sev = "info"
-        self.add(code, ptr, severity=sev, magnitude=frac, disp=float(disp), frac=frac, **fields)
+        self.add(
+            code,
+            ptr,
+            severity=sev,
+            magnitude=frac,
+            related_nodes=related_nodes,
+            disp=float(disp),
+            frac=frac,
+            **fields,
+        )
 
     def report(self, d: Diagnostic) -> None:
         rule = BY_CODE[d.code]

@@ -16,6 +16,9 @@ class Finding:
     message: str
     gltf_validator: str | None
     magnitude: float | None = None  # sized rules: the largest displacement / the skeleton's extent
+    # the nodes a finding on a whole skin is about (SK305: the joints whose bind pose differs),
+    # for the pictures that circle them; the text formats show the pointer and the message
+    related_nodes: tuple[int, ...] = ()
 
     @property
     def name(self) -> str:

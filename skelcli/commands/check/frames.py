@@ -18,41 +18,42 @@ ROTATING = 1e-5  # 1 − |w| of a rotation that counts as rotating (about 0.5 de
 
 # ------------------------------------------------------------------ frame measures
 def measures(m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(finite, shear, det, column norms) of (..., 4, 4) transforms.
+    """(finite, shear, det, column norms) of (..., 4, 4) transforms' 3×3 bases.
 
-    shear = the largest |cos| between two basis columns (0 for an orthogonal basis). The
-    compiled kernel runs ``measures_numpy``'s steps in its order (the same numbers, tested),
-    without its forty array calls per batch: a file measures a few small batches."""
+    shear = the largest |cos| between two basis columns (0 for an orthogonal basis); a basis
+    with a non-finite entry reads as zeros. The compiled kernel computes the same measures in
+    one pass (equal to rounding, see tests/test_kernel.py): a file measures a few small batches,
+    where numpy's per-call cost dominates."""
     if kernels.active:
         return kernels.frames(m)
     return measures_numpy(m)
 
 
 def measures_numpy(m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """``measures`` in numpy, per component: one elementwise pass per term over every matrix
-    of a clip at once (numpy's batched ``det`` and ``einsum`` cost microseconds per 3×3); the
-    sums run in the order of ``linalg.norm`` and of the Gram matrix."""
+    """``measures`` in numpy: column norms, the Gram matrix of the unit columns, ``linalg.det``."""
+    m = np.asarray(m, dtype=np.float64)
     with quiet():
         finite = np.isfinite(m).all(axis=(-2, -1))
-        b = m[..., :3, :3]
-        if not finite.all():
-            b = np.where(finite[..., None, None], b, 0.0)
-        sq = b * b
-        norms = np.sqrt(sq[..., 0, :] + sq[..., 1, :] + sq[..., 2, :])
-        big = norms.max(axis=-1, keepdims=True)
-        ok = norms > 1e-12 * np.maximum(big, 1e-300)
-        bn = b / np.where(ok, norms, 1.0)[..., None, :]
-        c = [bn[..., :, j] for j in range(3)]
-        shear = np.zeros(finite.shape)
-        for i, j in ((0, 1), (0, 2), (1, 2)):
-            g = np.abs(
-                c[i][..., 0] * c[j][..., 0]
-                + c[i][..., 1] * c[j][..., 1]
-                + c[i][..., 2] * c[j][..., 2]
-            )
-            np.maximum(shear, np.where(ok[..., i] & ok[..., j], g, 0.0), out=shear)
-        det = transforms.det3(b)
+        b = np.where(finite[..., None, None], m[..., :3, :3], 0.0)
+        norms = np.linalg.norm(b, axis=-2)
+        ok = norms > 1e-12 * np.maximum(norms.max(axis=-1, keepdims=True), 1e-300)
+        u = b / np.where(ok, norms, 1.0)[..., None, :]
+        gram = np.abs(np.swapaxes(u, -1, -2) @ u)
+        gram = np.where(ok[..., :, None] & ok[..., None, :], gram, 0.0)
+        shear = np.max(gram[..., [0, 0, 1], [1, 2, 2]], axis=-1, initial=0.0)
+        det = np.linalg.det(b) if b.size else np.zeros(finite.shape)
     return finite, shear, det, norms
+
+
+SINGULAR = 1e-9  # |det| at most this times the largest column norm cubed: a singular basis
+
+
+def _mirrored(det: np.ndarray, norms: np.ndarray) -> np.ndarray:
+    """Bases that mirror: a determinant clearly below zero. A (numerically) singular basis
+    mirrors nothing, and its determinant's sign is rounding (it differs between LAPACK's
+    and the kernel's cofactor determinant)."""
+    with quiet():
+        return det < -SINGULAR * norms.max(axis=-1, initial=0.0) ** 3
 
 
 # ------------------------------------------------------------------ local frames
@@ -73,7 +74,7 @@ def check_local(ctx: Ctx) -> None:
         ctx.quantized_meshes
     ):  # a quantizer's uniform dequantization scale on a mesh node is no defect
         scaled &= ~_dequantizing(ctx, norms)
-    mirrored = finite & (det < 0)
+    mirrored = finite & _mirrored(det, norms)
     lo, hi = norms.min(axis=-1), norms.max(axis=-1)
     joint = np.zeros(n, dtype=bool)
     joint[list(ctx.joint_nodes)] = True
@@ -165,8 +166,8 @@ def check_world(ctx: Ctx) -> None:
     if not ctx.joint_nodes:
         return
     sub, world = ctx.rest_world
-    finite, shear, det, _ = measures(world)
-    bad_rest = _report_rest(ctx, sub, world, finite, shear, det)
+    finite, shear, det, norms = measures(world)
+    bad_rest = _report_rest(ctx, sub, world, finite, shear, _mirrored(det, norms))
     _check_animations(ctx, sub, bad_rest)
 
 
@@ -174,9 +175,9 @@ def _more(n: int) -> str:
     return f" (and {n} joint{'s' if n > 1 else ''} below)" if n else ""
 
 
-def _report_rest(ctx: Ctx, sub: Subset, world, finite, shear, det) -> np.ndarray:
+def _report_rest(ctx: Ctx, sub: Subset, world, finite, shear, flipped) -> np.ndarray:
     """Report onsets (bad joints without a bad joint above) of each defect at rest; returns bad mask."""
-    nonfin, sheared, mirrored = ~finite, finite & (shear > ctx.limit("SK211")), finite & (det < 0)
+    nonfin, sheared, mirrored = ~finite, finite & (shear > ctx.limit("SK211")), finite & flipped
     for code, bad in (("SK210", nonfin), ("SK211", sheared), ("SK212", mirrored)):
         for k, more in _onsets(sub, bad):
             node = int(sub.nodes[k])
@@ -244,13 +245,13 @@ def _check_animations(ctx: Ctx, sub: Subset, bad_rest: np.ndarray) -> None:
         if _similarities(ctx, sub, trs, lim):
             continue  # every world frame is a similarity: nothing for SK210/SK213/SK214 to find
         world = _animated_world(ctx, sub, trs, times)
-        finite, shear, det, _ = measures(world)
+        finite, shear, det, norms = measures(world)
         name = ctx.item("animations", a).get("name")
         label = f"animation {a}" + (f" {name!r}" if isinstance(name, str) and name else "")
         for code, bad in (
             ("SK210", ~finite),
             ("SK213", finite & (shear > lim)),
-            ("SK214", finite & (det < 0)),
+            ("SK214", finite & _mirrored(det, norms)),
         ):
             for k, more in _onsets(sub, bad.any(axis=0) & ~bad_rest):
                 node = int(sub.nodes[k])

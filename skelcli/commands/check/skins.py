@@ -6,8 +6,8 @@ import numpy as np
 
 from ...errors import plural
 from ...file.fp import quiet
-from ...model import kernels
 from ...model.rest import bind_spaces
+from ...model.skinning import bind_mismatch
 from ...model.transforms import inverse
 from .context import Ctx
 from .frames import measures
@@ -245,22 +245,10 @@ def _check_bind_pose(ctx: Ctx, s, ptr, ibm, usable, joints) -> None:
     if not ks:
         return
     w = world[[sub.flat[joints[k]] for k in ks]]
-    ibk = ibm[ks]
-    size = _bind_scale(w, ibk)  # the same for every candidate space: computed once
-    best = None
-    quantized = ctx.quantized_skin(s)
-    for k, ref in enumerate(bind_spaces(ctx.reader, s)):
-        d = (
-            w @ ibk if k == 0 else inverse(ref) @ w @ ibk
-        )  # the first space is the scene's (identity)
-        res = _mismatch(ctx, d, size)
-        if best is None or res[0].sum() < best[0].sum():
-            best = res
-        if not res[0].any():
-            return
-        if quantized and not _dequantization(ctx, d, size)[0].any():
-            return  # one scale+offset for every joint: the quantizer's dequantization, baked into the IBMs
-    bad, dt, angle, lin, size, d = best
+    found = bind_mismatch(
+        w, ibm[ks], bind_spaces(ctx.reader, s), ctx.limit("SK305"), ctx.quantized_skin(s)
+    )
+    bad, dt, angle, lin, size, d = found.bad, found.dt, found.angle, found.lin, found.size, found.d
     tol = ctx.limit("SK305")
     if bad.any():
         score = dt / size + np.radians(angle) + lin
@@ -274,12 +262,13 @@ def _check_bind_pose(ctx: Ctx, s, ptr, ibm, usable, joints) -> None:
             if rigid
             else "differs between joints: the mesh deforms at rest"
         )
-        ctx.bind_mismatch.add(s)
+        ctx.bind_mismatch[s] = [joints[ks[k]] for k in np.flatnonzero(bad).tolist()]
         ctx.add_sized(
             "SK305",
             ptr,
             _bind_size(ctx, s, ks, d, ibm),
             geometry(ctx).extent(s),
+            related_nodes=tuple(sorted(set(ctx.bind_mismatch[s]))),
             n=int(bad.sum()),
             total=len(ks),
             node=ctx.label(joints[ks[worst]]),
@@ -287,22 +276,6 @@ def _check_bind_pose(ctx: Ctx, s, ptr, ibm, usable, joints) -> None:
             angle=float(angle[worst]),
             kind=kind,
         )
-
-
-def _dequantization(ctx: Ctx, d: np.ndarray, size: float):
-    """The mismatch left after taking out a dequantization transform D (a uniform scale and an
-    offset, the same for every joint; KHR_mesh_quantization puts it into the IBMs): D is the
-    joints' median d when that is scale+offset only, else nothing is taken out."""
-    dq = np.median(d, axis=0)
-    b = dq[:3, :3]
-    k = float(np.mean(np.diag(b)))
-    if not (
-        k > 0
-        and np.abs(b - k * np.eye(3)).max() <= ctx.limit("SK305") * k
-        and np.abs(dq[3] - [0, 0, 0, 1]).max() <= ctx.limit("SK305")
-    ):
-        return _mismatch(ctx, d, size)
-    return _mismatch(ctx, inverse(dq) @ d, size)
 
 
 def _bind_size(ctx: Ctx, s: int, ks: list[int], d: np.ndarray, ibm: np.ndarray) -> float:
@@ -327,42 +300,6 @@ def _bind_size(ctx: Ctx, s: int, ks: list[int], d: np.ndarray, ibm: np.ndarray) 
             dist = np.array(dist)
     dist = np.asarray(dist)[np.isfinite(dist)]
     return float(dist.max()) if len(dist) else 0.0
-
-
-def _bind_scale(w: np.ndarray, ibm: np.ndarray) -> float:
-    """The size translation errors are measured against: the largest bind or rest joint
-    position coordinate, at least 1."""
-    inv = inverse(ibm)
-    return max(1.0, float(np.abs(inv[:, :3, 3]).max()), float(np.abs(w[:, :3, 3]).max()))
-
-
-EYE3 = np.eye(3)
-
-
-def _mismatch(ctx: Ctx, d, size: float):
-    """(bad mask, translation error, angle in degrees, linear error, size, d) of d vs identity.
-    The angle is that of the basis with unit columns: only the trace of that basis is needed,
-    so only its diagonal is divided out (the same numbers as the whole division's trace)."""
-    dt, cosang, lin = kernels.mismatch(d) if kernels.active else _mismatch_numpy(d)
-    angle = np.degrees(np.arccos(cosang))
-    tol = ctx.limit("SK305")  # float32 data composed along a chain
-    bad = ~((dt <= tol * size) & (lin <= tol))
-    return bad, dt, angle, lin, size, d
-
-
-def _mismatch_numpy(d: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(|translation|, cos angle, max |basis - I|): what the kernel computes, in numpy."""
-    with quiet():
-        dt = np.linalg.norm(d[:, :3, 3], axis=-1)
-        b = d[:, :3, :3]
-        n = np.sqrt(
-            (b[:, 0] * b[:, 0] + b[:, 1] * b[:, 1]) + b[:, 2] * b[:, 2]
-        )  # column norms, linalg.norm's sums
-        diag = np.diagonal(b, axis1=-2, axis2=-1) / np.where(n > 0, n, 1.0)
-        cosang = np.minimum(
-            np.maximum(((diag[:, 0] + diag[:, 1]) + diag[:, 2] - 1.0) / 2.0, -1.0), 1.0
-        )
-        return dt, cosang, np.abs(b - EYE3).max(axis=(-2, -1))
 
 
 def check_bones(ctx: Ctx) -> None:
