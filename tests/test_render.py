@@ -487,3 +487,21 @@ def test_a_failed_render_leaves_the_previous_output(tmp_path):
         "keep.svg",
     ]  # no temporary left
     assert run("render", path, "-o", out).exit_code == 0 and out.read_text().startswith("<?xml")
+
+
+@pytest.mark.parametrize("name", ["Fox", "RiggedSimple", "SimpleSkin"])
+def test_bind_overlay_of_a_quantized_skin_is_at_rest(name):
+    """KHR_mesh_quantization tools fold the positions' dequantization into the IBMs: the bind
+    pose check accepts (no SK305) is drawn where the rig rests, not in the quantized space."""
+    from skelcli import load
+    from skelcli.commands.render import bind_frames
+
+    path = Path(__file__).resolve().parent.parent / "fixtures/compressed/models"
+    asset = load(str(path / f"{name}.quantize.glb"))
+    sk = asset.skeleton(0)
+    rest = sk.world()[0]
+    bind = bind_frames(asset, sk, rest)
+    drawn = np.isfinite(bind).all(axis=(1, 2))
+    assert drawn.sum() == len(sk.skin_joints())
+    size = max(1.0, float(np.abs(rest[:, :3, 3]).max()))
+    assert np.abs(bind[drawn, :3, 3] - rest[drawn, :3, 3]).max() <= 1e-4 * size

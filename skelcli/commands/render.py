@@ -520,7 +520,7 @@ def bind_frames(asset, sk, rest_world: np.ndarray) -> np.ndarray:
     comes closest in (``model.skinning.bind_mismatch``), among the identity and the skinned
     mesh node's global transform (or its parent's: skinning ignores the node's own local).
     NaN for nodes that are not joints, and for joints whose IBM or rest frame is not finite."""
-    from ..model.skinning import bind_mismatch
+    from ..model.skinning import bind_mismatch, quantized_skin
     from ..rules import BY_CODE
 
     joints = sk.skin_joints()
@@ -528,14 +528,16 @@ def bind_frames(asset, sk, rest_world: np.ndarray) -> np.ndarray:
     flat = {int(n): i for i, n in enumerate(np.asarray(sk.nodes).tolist())}
     idx = np.array([flat[int(j)] for j in joints], dtype=np.int64)
     res = np.full((len(flat), 4, 4), np.nan)
-    w = rest_world[idx]
-    ok = np.isfinite(ibm).all(axis=(1, 2)) & np.isfinite(w).all(axis=(1, 2))
-    if not ok.any():
-        return res
-    spaces = bind_spaces(asset.reader, sk.skin)
+    drawn = np.isfinite(ibm).all(axis=(1, 2))
+    fits = drawn & np.isfinite(rest_world[idx]).all(axis=(1, 2))  # what can choose the space
     with np.errstate(all="ignore"):
-        found = bind_mismatch(w[ok], ibm[ok], spaces, float(BY_CODE["SK305"].limit))
-        res[idx[ok]] = spaces[found.space] @ inverse(ibm[ok])
+        space = np.eye(4)
+        if fits.any():
+            limit = float(BY_CODE["SK305"].limit)
+            spaces = bind_spaces(asset.reader, sk.skin)
+            quantized = quantized_skin(asset.reader, sk.skin)
+            space = bind_mismatch(rest_world[idx[fits]], ibm[fits], spaces, limit, quantized).space
+        res[idx[drawn]] = space @ inverse(ibm[drawn])
     return res
 
 

@@ -213,7 +213,8 @@ class BindMismatch:
     ``bad`` (K,) the joints whose bind frame is not their rest frame, their translation error
     ``dt``, rotation ``angle`` (degrees) and linear error ``lin`` (max |basis − I|); ``size`` the
     scale translations are measured against; ``d`` (K, 4, 4) = space⁻¹ · world · IBM; ``space``
-    the index of that space in the candidates."""
+    the transform that takes a bind frame inverse(IBM) to the scene (the bind space, times the
+    dequantization a quantized skin's IBMs hold)."""
 
     bad: np.ndarray
     dt: np.ndarray
@@ -221,7 +222,33 @@ class BindMismatch:
     lin: np.ndarray
     size: float
     d: np.ndarray
-    space: int
+    space: np.ndarray
+
+
+def quantized_meshes(reader) -> set[int]:
+    """Meshes whose POSITION is stored as integers (KHR_mesh_quantization): their
+    dequantization transform lives in the mesh node or in the skin's IBMs."""
+    out = set()
+    for m, mesh in enumerate(reader.array("meshes")):
+        for prim in reader.array("primitives", mesh):
+            attrs = prim.get("attributes") if isinstance(prim, dict) else None
+            acc = (
+                reader.ref(attrs.get("POSITION"), "accessors") if isinstance(attrs, dict) else None
+            )
+            if acc is not None and reader.item("accessors", acc).get("componentType") != 5126:
+                out.add(m)
+    return out
+
+
+def quantized_skin(reader, s: int, meshes: set[int] | None = None) -> bool:
+    """Skin ``s`` skins a mesh with quantized positions (``meshes``: quantized_meshes)."""
+    meshes = quantized_meshes(reader) if meshes is None else meshes
+    return any(
+        isinstance(n, dict)
+        and reader.ref(n.get("skin"), "skins") == s
+        and reader.ref(n.get("mesh"), "meshes") in meshes
+        for n in reader.array("nodes")
+    )
 
 
 def bind_mismatch(
@@ -244,26 +271,26 @@ def bind_mismatch(
     best = None
     for k, ref in enumerate(spaces):
         d = world @ ibm if k == 0 else inverse(ref) @ world @ ibm
-        res = _against_identity(d, size, tol, k)
+        res = _against_identity(d, size, tol, ref)
         if best is None or res.bad.sum() < best.bad.sum():
             best = res
         if not res.bad.any():
             return res
         if dequantize:
-            dq = _dequantized(d, size, tol, k)
+            dq = _dequantized(d, size, tol, ref)
             if not dq.bad.any():
                 return dq
     assert best is not None, "no candidate space (the identity is always one)"
     return best
 
 
-def _against_identity(d: np.ndarray, size: float, tol: float, space: int) -> BindMismatch:
+def _against_identity(d: np.ndarray, size: float, tol: float, space: np.ndarray) -> BindMismatch:
     dt, cosang, lin = mismatch(d)
     bad = ~((dt <= tol * size) & (lin <= tol))
     return BindMismatch(bad, dt, np.degrees(np.arccos(cosang)), lin, size, d, space)
 
 
-def _dequantized(d: np.ndarray, size: float, tol: float, space: int) -> BindMismatch:
+def _dequantized(d: np.ndarray, size: float, tol: float, space: np.ndarray) -> BindMismatch:
     """The mismatch left after taking out a dequantization transform D (a uniform scale and an
     offset, the same for every joint): D is the joints' median d when that is scale+offset
     only, else nothing is taken out."""
@@ -278,7 +305,7 @@ def _dequantized(d: np.ndarray, size: float, tol: float, space: int) -> BindMism
         and np.abs(dq[3] - [0, 0, 0, 1]).max() <= tol
     ):
         return _against_identity(d, size, tol, space)
-    return _against_identity(inverse(dq) @ d, size, tol, space)
+    return _against_identity(inverse(dq) @ d, size, tol, space @ dq)
 
 
 def bind_scale(world: np.ndarray, ibm: np.ndarray) -> float:

@@ -169,29 +169,16 @@ class Ctx:
     # ------------------------------------------------------------ shared caches
     @functools.cached_property
     def quantized_meshes(self) -> set[int]:
-        """Meshes whose POSITION is stored as integers (KHR_mesh_quantization): their
-        dequantization transform lives in the mesh node or in the skin's IBMs."""
-        out = set()
-        for m, mesh in enumerate(self.arr("meshes")):
-            for prim in self.arr("primitives", mesh):
-                attrs = prim.get("attributes") if isinstance(prim, dict) else None
-                acc = (
-                    self.ref(attrs.get("POSITION"), "accessors")
-                    if isinstance(attrs, dict)
-                    else None
-                )
-                if acc is not None and self.item("accessors", acc).get("componentType") != 5126:
-                    out.add(m)
-        return out
+        """Meshes whose POSITION is stored as integers (KHR_mesh_quantization)."""
+        from ...model.skinning import quantized_meshes
+
+        return quantized_meshes(self.reader)
 
     def quantized_skin(self, s: int) -> bool:
         """Skin ``s`` skins a mesh with quantized positions."""
-        return any(
-            isinstance(n, dict)
-            and self.ref(n.get("skin"), "skins") == s
-            and self.ref(n.get("mesh"), "meshes") in self.quantized_meshes
-            for n in self.arr("nodes")
-        )
+        from ...model.skinning import quantized_skin
+
+        return quantized_skin(self.reader, s, self.quantized_meshes)
 
     @functools.cached_property
     def rest_world(self) -> tuple[Subset, np.ndarray]:
