@@ -437,6 +437,42 @@ def test_recompute_ibm_in_place(tmp_path, container):
     assert_validator_nothing_new(src, out)
 
 
+@pytest.mark.parametrize("option", ["recompute-ibm", "rest-from-bind"])
+def test_sk305_repairs_read_the_file_once_and_lint_only_the_skins(tmp_path, monkeypatch, option):
+    """The skins to repair come from check's skin family on the document already read: the
+    same SK305 findings as a whole lint, without reading or linting the file again."""
+    from skelcli.commands.check import lint
+    from skelcli.commands.fix import repairs
+
+    src = _rig(tmp_path, "data")
+    want = {int(f.pointer.split("/")[2]) for f in lint_file(str(src)) if f.code == "SK305"}
+    asset = load(src)
+
+    def refused(*args, **kwargs):
+        raise AssertionError("the whole file linted again")
+
+    monkeypatch.setattr(lint, "lint_file", refused)
+    monkeypatch.setattr(lint, "Document", refused)
+    assert want == {0} and repairs._mismatched_skins(asset) == want
+    _, done = plan(asset, set(), (option,))
+    assert done[0].changes and not done[0].refused
+
+
+def test_scene_worlds_are_the_one_fk():
+    """fix's scene-global worlds (every node, depth order) against a recursive product."""
+    from skelcli.commands.fix.repairs import _worlds
+
+    asset = load(REPO / "fixtures" / "models" / "Fox" / "Fox.gltf")
+    local, parent = asset.rest.local, asset.graph.parent
+
+    def world(n):
+        return local[n] if parent[n] < 0 else world(int(parent[n])) @ local[n]
+
+    got = _worlds(asset, local)
+    for n in range(len(local)):
+        np.testing.assert_allclose(got[n], world(n), rtol=1e-12, atol=1e-12)
+
+
 @pytest.mark.parametrize("container", CONTAINERS)
 def test_recompute_ibm_writes_them_where_the_skin_has_none(tmp_path, container):
     src = _rig(tmp_path, container, ibm=False)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Collection
 
 from ...errors import AssetError
 
@@ -55,8 +55,23 @@ def _lint(path: str, opts: Options, record) -> tuple[list[Finding], Document | N
     except Exception as e:  # pragma: no cover - last resort, never a traceback
         return [_finding("SK000", "", detail=f"cannot read: {type(e).__name__}: {e}")], None
     ctx = Ctx(doc, opts)
+    _run(ctx, (("reader", _read), *FAMILIES))
+    for d in ctx.reader.diagnostics:  # every part the families read, accessors included
+        ctx.report(d)
+    return _dedupe(ctx.findings), doc
+
+
+def lint_families(doc: Document, opts: Options, names: Collection[str]) -> list[Finding]:
+    """The findings of the named rule families alone, on a document already read (what a
+    repair needs to know, without linting the whole file again)."""
+    ctx = Ctx(doc, opts)
+    _run(ctx, tuple(f for f in FAMILIES if f[0] in names))
+    return _dedupe(ctx.findings)
+
+
+def _run(ctx: Ctx, families: tuple[Family, ...]) -> None:
     with quiet():  # the families' own numpy regions then cost nothing to enter
-        for name, fn in (("reader", _read),) + FAMILIES:
+        for name, fn in families:
             try:
                 fn(ctx)
             except AssetError as e:
@@ -65,9 +80,6 @@ def _lint(path: str, opts: Options, record) -> tuple[list[Finding], Document | N
                 ctx.add("SK001", "", family=name, detail=type(e).__name__)
             except Exception as e:  # one broken family must not hide the others
                 ctx.add("SK001", "", family=name, detail=f"{type(e).__name__}: {e}")
-    for d in ctx.reader.diagnostics:  # every part the families read, accessors included
-        ctx.report(d)
-    return _dedupe(ctx.findings), doc
 
 
 def _read(ctx: Ctx) -> None:

@@ -15,6 +15,7 @@ import numpy as np
 
 from ...file.accessors import COMPONENTS, quantum
 from ...file.edit import Change, Editor, Refused
+from ...model.fk import solve_fk
 from ...model.transforms import UNIT_TOL
 
 if TYPE_CHECKING:
@@ -329,13 +330,17 @@ def _normalised(w: np.ndarray, info) -> np.ndarray:
 
 
 # ------------------------------------------------------------------ SK305
-def _worlds(asset: Asset, local: np.ndarray) -> np.ndarray:
-    """Scene-global worlds of every node from ``local`` (glTF parents, depth order)."""
+def _worlds(asset: Asset, local: np.ndarray, parent: np.ndarray | None = None) -> np.ndarray:
+    """Scene-global worlds of every node from ``local`` (N, 4, 4): the one FK (``solve_fk``)
+    over the node graph in depth order; ``parent`` (N,) in place of the graph's parents."""
     g = asset.graph
+    order = g.order
+    flat = np.empty(len(order), dtype=np.int64)
+    flat[order] = np.arange(len(order))
+    par = (g.parent if parent is None else parent)[order]
+    world = solve_fk(np.where(par >= 0, flat[np.maximum(par, 0)], -1), local[order])
     out = np.empty_like(local)
-    for n in g.order.tolist():
-        p = int(g.parent[n])
-        out[n] = local[n] if p < 0 else out[p] @ local[n]
+    out[order] = world
     return out
 
 
@@ -347,14 +352,15 @@ def _skin_ibm(asset: Asset, s: int) -> tuple[int | None, np.ndarray]:
 
 def _mismatched_skins(asset: Asset) -> set[int]:
     """Skins whose bind pose differs from the rest pose as `check` measures it (SK305: in scene
-    space or in the skinned mesh node's), so a skin bound in its mesh node's space stays as it is."""
+    space or in the skinned mesh node's), so a skin bound in its mesh node's space stays as it
+    is; only the skin family that holds SK305 runs, on the document already read."""
     from ..check.findings import Options
-    from ..check.lint import lint_file
+    from ..check.lint import lint_families
 
     opts = Options(allow_outside=getattr(asset.doc, "allow_outside", False))
     return {
         int(f.pointer.split("/")[2])
-        for f in lint_file(str(asset.doc.path), opts)
+        for f in lint_families(asset.doc, opts, ("skin-ibm",))
         if f.code == "SK305"
     }
 
@@ -456,14 +462,16 @@ def rest_from_bind(asset: Asset, ed: Editor, r: Repair) -> None:
                 )
                 continue
             bind.setdefault(j, m)
+    # world(n) = bind(n) for the bound joints: FK with each of them cut from its parent and
+    # placed at its bind frame, then local(n) = world(parent)⁻¹ · bind(n)
+    pinned, cut = rest.local.copy(), g.parent.copy()
+    for n, m in bind.items():
+        pinned[n], cut[n] = m, -1
+    world = _worlds(asset, pinned, cut)
     local = rest.local.copy()
-    world = np.empty_like(local)
-    for n in g.order.tolist():
+    for n, m in bind.items():
         p = int(g.parent[n])
-        pw = np.eye(4) if p < 0 else world[p]
-        if n in bind:
-            local[n] = np.linalg.inv(pw) @ bind[n]
-        world[n] = pw @ local[n]
+        local[n] = m if p < 0 else np.linalg.inv(world[p]) @ m
     for n in sorted(bind):
         old, new = rest.local[n], local[n]
         scale = max(1.0, float(np.abs(new[:3, 3]).max()))
