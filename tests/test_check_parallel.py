@@ -261,3 +261,12 @@ def test_workers_freeze_what_they_inherit_and_this_process_does_not():
     got = list(parallel.answers(list(range(4)), 2, _frozen, lambda item: None))
     assert all(n > 0 for n in got)
     assert gc.get_freeze_count() == before and gc.isenabled()
+
+
+def test_a_finished_run_leaves_no_thread_and_the_next_run_forks_again(serial):
+    """The pool is shut down when the last answer is taken (its threads joined), so the
+    process is single-threaded again and a second run may fork."""
+    _forking()
+    files, want = serial
+    assert check_files(files[:8], Settings(), jobs=2) == want[:8]
+    assert threading.active_count() == 1 and parallel.start_method() == "fork"

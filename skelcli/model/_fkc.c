@@ -449,10 +449,10 @@ static PyObject *sample(PyObject *self, PyObject *args)
 }
 
 /* frames(m, out, n): per (4, 4) matrix of m (n, 4, 4), out[i] = (finite, shear, det, |col0|, |col1|,
- * |col2|) of its 3x3 basis: check/frames.measures' steps in its order (column norms as
- * sqrt((x0^2 + x1^2) + x2^2), the cosines' sums left to right, the determinant by cofactors of
- * the first row), so the two give the same numbers. finite is 1.0 when all 16 entries are finite
- * (else 0.0, and the basis reads as zeros). m, out float64; out (n, 6). */
+ * |col2|) of its 3x3 basis (check/frames.measures_numpy's measures, equal to rounding: the
+ * column norms, the largest |cos| between two unit columns, the determinant by cofactors of the
+ * first row). finite is 1.0 when all 16 entries are finite (else 0.0, and the basis reads as
+ * zeros). m, out float64; out (n, 6). */
 /* The arguments (in, out, n) of a function per 4x4 matrix: n float64 matrices in (named `what`
  * in messages), n rows of `width` float64 out, not overlapping. On success b holds them (v[0]
  * in, v[1] out); on failure nothing is held and an exception is set. */
@@ -529,9 +529,9 @@ static PyObject *frames(PyObject *self, PyObject *args)
 }
 
 /* mismatch(d, out, n): per (4, 4) matrix of d (n, 4, 4), out[i] = (|translation|, cos, linear error)
- * of check/skins._mismatch's bind-pose test, in its order: |t| as sqrt((x^2 + y^2) + z^2), cos as
- * ((u00 + u11) + u22 - 1) / 2 clamped to [-1, 1] (u: the basis with unit columns, NaN kept), the
- * linear error as max |b - I| over the 3x3 basis (NaN if any entry is). d, out float64. */
+ * of the bind-pose test (model/skinning.mismatch_numpy's, equal to rounding): |t|, cos as
+ * (trace(u) - 1) / 2 clamped to [-1, 1] (u: the basis with unit columns, NaN kept), the linear
+ * error as max |b - I| over the 3x3 basis (NaN if any entry is). d, out float64. */
 static inline double clamp_nan(double x, double lo, double hi)
 {
     if (x < lo)

@@ -187,7 +187,7 @@ def check_files(
 
         answers = pooled(work, jobs, _work, _crashed)
     try:
-        for i, (found, digest, deps) in zip(todo, answers):
+        for (found, digest, deps), i in zip(answers, todo):  # answers first: it runs to its end
             raw[i] = found
             if record and digest is not None:
                 cache.store(files[i], digest, deps, found)
