@@ -140,7 +140,8 @@ class _Boxes:
     """Axis-aligned boxes in a coarse grid, for overlap tests in O(1) per box."""
 
     def __init__(self, cell: float = 40.0):
-        self.cell, self.grid = cell, {}
+        self.cell = cell
+        self.grid: dict[tuple[int, int], list] = {}
 
     def _cells(self, b):
         c = self.cell
@@ -533,17 +534,12 @@ def bind_frames(asset, sk, rest_world: np.ndarray) -> np.ndarray:
     with np.errstate(all="ignore"):
         space = np.eye(4)
         if fits.any():
-            limit = float(BY_CODE["SK305"].limit)
+            limit = float(BY_CODE["SK305"].limit or 0.0)  # SK305 has a threshold
             spaces = bind_spaces(asset.reader, sk.skin)
             quantized = quantized_skin(asset.reader, sk.skin)
             space = bind_mismatch(rest_world[idx[fits]], ibm[fits], spaces, limit, quantized).space
         res[idx[drawn]] = space @ inverse(ibm[drawn])
     return res
-
-
-def bind_positions(asset, sk, rest_world: np.ndarray) -> np.ndarray:
-    """(N, 3) bind-pose positions (see bind_frames)."""
-    return bind_frames(asset, sk, rest_world)[:, :3, 3]
 
 
 def hierarchy_label(sk) -> str:

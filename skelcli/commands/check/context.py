@@ -64,7 +64,9 @@ class Ctx:
         self.json: dict = doc.json
         self.opts = opts
         self.findings: list[Finding] = []
-        self.geometry = None  # magnitude.geometry(ctx): finding sizes, made when a sized rule fires
+        self.geometry: object = (
+            None  # magnitude.geometry(ctx): finding sizes, made when a sized rule fires
+        )
         # skin -> the joints whose bind pose differs from their rest pose (SK305), set by the
         # skin family (before the meshes' one, which reads it)
         self.bind_mismatch: dict[int, list[int]] = {}
@@ -89,6 +91,8 @@ class Ctx:
         related_nodes: tuple[int, ...] = (),
         **fields,
     ) -> None:
+        """One finding, its message formatted from ``fields``; ``related_nodes``: the nodes a
+        finding about a whole skin concerns (the pictures circle them)."""
         rule = BY_CODE[code]
         try:
             msg = rule.message.format(**fields)
@@ -111,20 +115,18 @@ class Ctx:
         if given, else the rule's default."""
         if code in self.opts.thresholds:
             return self.opts.thresholds[code]
+        if self.opts.tolerance is not None:
+            return self.opts.tolerance
         lim = BY_CODE[code].limit
-        return self.opts.tolerance if self.opts.tolerance is not None else float(lim)
+        if lim is None:
+            raise ValueError(f"{code} has no noise threshold")
+        return float(lim)
 
-    def add_sized(
-        self,
-        code: str,
-        ptr: str,
-        disp: float,
-        extent: float,
-        related_nodes: tuple[int, ...] = (),
-        **fields,
-    ) -> None:
+    def add_sized(self, code: str, ptr: str, disp: float, extent: float, **fields) -> None:
         """A finding whose severity follows its size: not reported below FLOOR x extent (unless
-        the user set the rule's threshold), info below VISIBLE x extent, else the rule's."""
+        the user set the rule's threshold), info below VISIBLE x extent, else the rule's.
+        ``related_nodes`` among ``fields``: see ``add``."""
+        related_nodes = tuple(fields.pop("related_nodes", ()))
         frac = float(disp) / extent if extent > 0 else 0.0
         if frac < FLOOR and self.opts.tolerance is None and code not in self.opts.thresholds:
             return  # nothing can see it: float32 noise of a clean export

@@ -9,6 +9,7 @@ the bone's entry in the file's map, else at the bone's node.
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -175,7 +176,7 @@ def _pose(ctx: Ctx, bones: dict[str, int], pointers: dict[str, str], avatar: str
             if m.value > ctx.limit(code):
                 length = _length(pos, m)
                 disp = 2.0 * length * math.sin(math.radians(m.value) / 2.0)
-                fields = {"angle": m.value}
+                fields: dict[str, object] = {"angle": m.value}
                 if code == "SK720":
                     fields["axis"] = "−Z (VRM 0.x)" if version == "0.x" else "+Z"
                 ctx.add_sized(code, pointers[m.bone], disp, height, bone=m.bone, **fields)
@@ -232,13 +233,14 @@ def _reach(pos: dict[str, np.ndarray], limb: tuple[str, ...]):
 def _length(pos: dict[str, np.ndarray], m: tpose.Measure, limb: bool = False) -> float:
     """Length of the segment (or whole limb) a measure was taken on."""
     b = m.bone
+    chain: list[str]
     if m.name == "facing":
         chain = [x for x in ("hips", "head") if x in pos]
     elif b in _TORSO:
         later = [x for x in _TORSO[_TORSO.index(b) + 1 :] if x in pos]
-        chain = [b] + later[:1]
+        chain = [b, *later[:1]]
     else:
-        side, part = ("left", b[4:]) if b.startswith("left") else ("right", b[5:])
+        side, _part = ("left", b[4:]) if b.startswith("left") else ("right", b[5:])
         chain = [b]
         while chain[-1][len(side) :] in _NEXT and (limb or len(chain) < 2):
             nxt = side + _NEXT[chain[-1][len(side) :]]
@@ -247,8 +249,8 @@ def _length(pos: dict[str, np.ndarray], m: tpose.Measure, limb: bool = False) ->
             chain.append(nxt)
         if m.name == "palm-tilt":
             bases = [side + f + "Proximal" for f in ("Index", "Middle", "Ring", "Little")]
-            chain = [b] + [x for x in bases if x in pos][:1]
-    return sum(float(np.linalg.norm(pos[y] - pos[x])) for x, y in zip(chain, chain[1:]))
+            chain = [b, *[x for x in bases if x in pos][:1]]
+    return sum(float(np.linalg.norm(pos[y] - pos[x])) for x, y in itertools.pairwise(chain))
 
 
 FAMILIES = (("humanoid", check_humanoid),)

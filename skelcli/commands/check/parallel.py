@@ -120,8 +120,8 @@ def _pool(todo: list[Chunk], jobs: int, run: Callable, method: str):
                             c.answers = g.result()
                     ok = True
                     return todo[k:]
-            yield from chunk.answers
-            chunk.answers = None  # given: not kept for the rest of the run
+            given, chunk.answers = chunk.answers, None  # not kept for the rest of the run
+            yield from given or ()
         ok = True
         return []
     finally:

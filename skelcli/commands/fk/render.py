@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import json
-from typing import IO, BinaryIO
+from typing import IO
 
 import numpy as np
 
@@ -11,7 +11,7 @@ from ...output.names import display_name
 from .report import FKReport, frame_chunks
 
 
-def fk_npy(out: BinaryIO, r: FKReport) -> None:
+def fk_npy(out: IO[bytes], r: FKReport) -> None:
     """Streamed in ~16 MB frame chunks: bounded memory, buffers reused."""
     from numpy.lib import format as npformat
 
@@ -52,7 +52,12 @@ def fk_json(out: IO[str], rep: FKReport, mats: np.ndarray) -> None:
         t = None if times is None else float(times[f])
         out.write(("," if f else "") + '\n{"time": ' + json.dumps(t) + ', "joints": [')
         # JSON has no NaN/Infinity: a non-finite entry (from a broken file) is written as null
-        m = mats[f].tolist() if finite else np.where(np.isfinite(mats[f]), mats[f], None).tolist()
+        if finite:
+            m = mats[f].tolist()
+        else:
+            cells = mats[f].astype(object)
+            cells[~np.isfinite(mats[f])] = None
+            m = cells.tolist()
         out.write(",".join(f'{p}, "matrix": {json.dumps(mm)}}}' for p, mm in zip(prefix, m)))
         out.write("]}")
     out.write("\n]}\n")
@@ -72,7 +77,7 @@ def fk_csv(out: IO[str], rep: FKReport, mats: np.ndarray) -> None:
     times, rows = rep.times, rep.rows
     w = csv.writer(out, lineterminator="\n")
     cols = [f"m{r}{c}" for r in range(4) for c in range(4)]
-    w.writerow(["frame", "time", "index", "node", "name", "parent"] + cols)
+    w.writerow(["frame", "time", "index", "node", "name", "parent", *cols])
     for f in range(mats.shape[0]):
         t = "" if times is None else repr(float(times[f]))
         flat = mats[f].reshape(len(rows), 16).tolist()
