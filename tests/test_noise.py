@@ -91,7 +91,8 @@ PINS = {
     ),
     "SK401": lambda r, v: _set(r.json["nodes"][0], "translation", [v, 0.0, 0.0]),
     "SK402": lambda r, v: B.insert_above(r, 0, name="holder", translation=[0.0, 0.0, v]),
-    "SK503": lambda r, v: r.weights.__setitem__(2, [0.5, 0.25, 0.25 + v, 0.0]),
+    # per weight summed (float32 sum, the validator's test): three weights, three times v
+    "SK503": lambda r, v: r.weights.__setitem__(2, [0.5, 0.25, 0.25 + 3 * v, 0.0]),
     "SK601": lambda r, v: setattr(r, "anim_rot", [B.qz(0), [0.0, 0.0, 0.0, 1.0 + v], B.qz(40)]),
     "SK608": lambda r, v: setattr(r, "anim_rot", [B.qz(0), flip_quat(v), B.qz(40)]),
     "SK610": lambda r, v: B.anim(
@@ -389,7 +390,7 @@ def test_cubicspline_flip_is_a_warning_linear_info_step_nothing(tmp_path):
 def test_cubicspline_flip_really_sweeps(tmp_path):
     """Why SK610 warns: halfway between keys q and -q' the Hermite value is near zero and the
     normalised rotation is far from both keys' rotation (slerp would stay at the 20 degrees)."""
-    from skelcli.model.animation import sample
+    from skelcli.model.sampling import sample
 
     keys = np.array(_cubic([B.qz(0), [-x for x in B.qz(20)]]), dtype=float)
     mid = sample(np.array([0.0, 1.0]), keys, "CUBICSPLINE", np.array([0.5]), rotation=True)[0]

@@ -1,6 +1,6 @@
 /* Optional compiled kernel for skelcli: forward kinematics, T·R·S composition, glTF sampling and
  * the frame measures of skelcli check.
- * Python reaches it only through skelcli/kernels.py.
+ * Python reaches it only through skelcli/model/kernels.py.
  *
  * solve:   world[b, i] = world[b, parents[i]] @ local[b, i]   (-1 <= parents[i] < i)
  *          world[b, r] = root[b] @ local[b, r] for roots (parents[r] == -1), or local[b, r] without root.
@@ -293,7 +293,7 @@ static PyObject *compose(PyObject *self, PyObject *args)
 }
 
 /* sample(times, values, t, out, interp, rotation, n, c, nt): glTF Appendix C sampling of one
- * sampler, the same steps and expressions as animation._sample (numpy): key search as
+ * sampler, the same steps and expressions as sampling._sample (numpy): key search as
  * searchsorted(side="right") - 1 clipped to [0, n-2], u clipped to [0, 1], STEP / LINEAR (slerp
  * along the shortest arc for rotations) / CUBICSPLINE (Hermite, rotations normalised), then
  * the first key before the clip and the last key from its end on. interp: 0 LINEAR, 1 STEP,

@@ -15,9 +15,9 @@ import numpy as np
 
 from ...file.document import Document
 from ...file.fp import quiet
-from ...model.animation import sample_valid
 from ...model.diagnostics import Diagnostic
 from ...model.reader import Reader
+from ...model.sampling import sample_valid
 from ...rules import BY_CODE, FLOOR, RANK, VISIBLE
 from .findings import Finding, Options
 
@@ -67,9 +67,8 @@ class Ctx:
         self.geometry: object = (
             None  # magnitude.geometry(ctx): finding sizes, made when a sized rule fires
         )
-        # skin -> the joints whose bind pose differs from their rest pose (SK305), set by the
-        # skin family (before the meshes' one, which reads it)
-        self.bind_mismatch: dict[int, list[int]] = {}
+        # skins whose SK305 was reported -> what it measured (the skin family runs before meshes)
+        self.bind_mismatch: dict = {}
         # The reader's view, bound once: the families call these hundreds of times per file.
         r = self.reader
         self.arr, self.item, self.count, self.ref = r.array, r.item, r.count, r.ref

@@ -17,6 +17,7 @@ from ...file.accessors import COMPONENTS, quantum
 from ...file.edit import Change, Editor, Refused
 from ...model.fk import solve_fk
 from ...model.transforms import UNIT_TOL
+from . import strides
 
 if TYPE_CHECKING:
     from ...model.loader import Asset
@@ -253,6 +254,8 @@ def _weight_sets(asset: Asset) -> list[tuple[str, list[tuple[int, int]], int | N
 def skin_weights(asset: Asset, ed: Editor, r: Repair) -> None:
     """Normalise per-vertex weights in their component type (unsigned normalized: the sum is
     exactly the type's maximum, remainders to the largest fractions)."""
+    from ..check.meshes import float32_sums
+
     done: set[tuple] = set()
     for prim, sets, nj in _weight_sets(asset):
         key = tuple(sets)
@@ -289,11 +292,10 @@ def skin_weights(asset: Asset, ed: Editor, r: Repair) -> None:
             invalid[:, c] |= ((jd[:, :c] == jd[:, c : c + 1]) & live[:, :c]).any(axis=1) & live[
                 :, c
             ]
-        total = np.where(invalid, 0.0, w).sum(axis=1)
+        total, tol = float32_sums(w, ~invalid, limit("SK503"))  # check's (the validator's) test
         ncomp = w.shape[1]
-        tol = max(limit("SK503"), 2e-7 * ncomp)
         if info.ctype in (5121, 5123) and info.normalized:
-            tol = max(tol, 0.5 * ncomp * quantum(info.ctype))
+            tol = np.maximum(tol, 0.5 * ncomp * quantum(info.ctype))
         bad = ~(np.abs(total - 1.0) <= tol)
         skip = bad & (invalid.any(axis=1) | (total <= 0))
         if skip.any():
@@ -647,6 +649,7 @@ FIXES: dict[str, tuple[str, Callable]] = {
     "SK610": ("sign-continuous-cubic-keys", rotation_signs),
     "SK503": ("normalise-weights", skin_weights),
     "SK308": ("remove-duplicate-joints", duplicate_joints),
+    "SK611": ("repack-animation-accessors", strides.sampler_strides),
 }
 OPTIONAL: dict[str, tuple[str, Callable]] = {  # SK305 has two opposite repairs: the user picks one
     "recompute-ibm": ("recompute-ibm", recompute_ibm),
