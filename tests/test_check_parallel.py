@@ -167,10 +167,11 @@ def _slow(item):
 
 def test_stopped_early_leaves_no_worker():
     """A consumer that stops (an error while storing an answer, Ctrl-C) ends the workers."""
+    before = set(multiprocessing.active_children())  # another test's, if any: not this one's
     g = parallel.answers(list(range(400)), 3, _slow, lambda item: None)
     assert next(g) == 0
     g.close()
-    _no_children()
+    assert set(multiprocessing.active_children()) <= before
 
 
 CTRL_C = """
