@@ -174,11 +174,9 @@ def _stop(ex: ProcessPoolExecutor) -> None:
         terminate()
         return
     # Before 3.14 the executor offers no way to end busy workers; its process table is the
-    # only handle on them (a mapping pid -> multiprocessing.Process).
-    procs = list((getattr(ex, "_processes", None) or {}).values())
-    ex.shutdown(wait=False, cancel_futures=True)
-    for p in procs:
+    # only handle on them (a mapping pid -> multiprocessing.Process). Ended first, then the
+    # executor shut down: its manager thread sees them gone and joins every process it made.
+    for p in list((getattr(ex, "_processes", None) or {}).values()):
         with contextlib.suppress(OSError, ValueError):  # already gone
             p.terminate()
-    for p in procs:
-        p.join()
+    ex.shutdown(wait=True, cancel_futures=True)
