@@ -2,7 +2,7 @@
 contract (``[tool.importlinter]`` in pyproject.toml, run here and by .ci/run); these are the
 rules it cannot express: no import cycle at all (lazy imports count), the package layout, one
 limit per measure and only the kernel module loading the compiled kernel (both seen in what the
-commands do), --jobs forking only where fork is safe."""
+commands do)."""
 
 from __future__ import annotations
 
@@ -164,31 +164,6 @@ def test_package_layout():
         n = len(p.read_text(encoding="utf-8").splitlines())
         limit = 1000 if p.name == "rules.py" else 900
         assert n <= limit, f"{p.relative_to(ROOT)}: {n} lines"
-
-
-def test_parallel_check_forks_only_where_fork_is_safe(monkeypatch):
-    """--jobs forks its children on Linux and the BSDs, never on macOS (fork is unsafe beside
-    its system libraries) or Windows (no fork): there a pool of spawned workers runs."""
-    import importlib
-    import os
-    import sys
-
-    from skelcli.commands.check import runner
-
-    try:
-        for platform, fork, want in (
-            ("darwin", True, False),
-            ("win32", False, False),
-            ("linux", True, True),
-        ):
-            monkeypatch.setattr(sys, "platform", platform)
-            if not fork:
-                monkeypatch.delattr(os, "fork", raising=False)
-            assert importlib.reload(runner).FORKS is want, platform
-            monkeypatch.undo()
-    finally:
-        monkeypatch.undo()
-        importlib.reload(runner)
 
 
 def test_cli_view_choices_are_the_renderers_views():

@@ -529,35 +529,29 @@ def flags_from_findings(
 
 def bind_frames(asset, sk, rest_world: np.ndarray) -> np.ndarray:
     """(N, 4, 4) bind-pose frames: inverse(IBM(j)), which lives in the skinned mesh's space,
-    taken to the scene by the space the rig was bound in — the identity or the skinned mesh
-    node's global transform (or its parent's: skinning ignores the node's own local), whichever
-    matches the rest pose best (the spaces SK305 accepts). NaN for nodes that are not joints."""
+    taken to the scene by the space the rig was bound in: the one SK305's test accepts or
+    comes closest in (``model.skinning.bind_mismatch``), among the identity and the skinned
+    mesh node's global transform (or its parent's: skinning ignores the node's own local).
+    NaN for nodes that are not joints, and for joints whose IBM or rest frame is not finite."""
+    from ..model.skinning import bind_mismatch, quantized_skin
+    from ..rules import BY_CODE
+
     joints = sk.skin_joints()
-    with np.errstate(all="ignore"):
-        inv = inverse(sk.inverse_bind_matrices())
+    ibm = sk.inverse_bind_matrices()
     flat = {int(n): i for i, n in enumerate(np.asarray(sk.nodes).tolist())}
-    idx = [flat[int(j)] for j in joints]
-    rest = rest_world[idx, :3, 3]
-    best, out = None, None
-    for ref in bind_spaces(asset.reader, sk.skin):
-        m = ref @ inv
-        err = float(np.nansum(np.linalg.norm(m[:, :3, 3] - rest, axis=-1)))
-        if best is None or err < best - 1e-9:
-            best, out = err, m
+    idx = np.array([flat[int(j)] for j in joints], dtype=np.int64)
     res = np.full((len(flat), 4, 4), np.nan)
-    res[idx] = out
-    return res
-
-
-def bind_mismatch(bind: np.ndarray, rest: np.ndarray, tol: float = 1e-4) -> np.ndarray:
-    """Flat indices of joints whose bind frame differs from the rest frame (position relative
-    to the rig's size, basis entries absolutely): where SK305 is, drawn on the picture."""
-    ok = np.isfinite(bind).all(axis=(-2, -1))
-    size = max(_extent(rest[:, :3, 3]), 1e-12)
+    drawn = np.isfinite(ibm).all(axis=(1, 2))
+    fits = drawn & np.isfinite(rest_world[idx]).all(axis=(1, 2))  # what can choose the space
     with np.errstate(all="ignore"):
-        dt = np.linalg.norm(bind[:, :3, 3] - rest[:, :3, 3], axis=-1) / size
-        db = np.abs(bind[:, :3, :3] - rest[:, :3, :3]).max(axis=(-2, -1))
-    return np.flatnonzero(ok & ((dt > tol) | (db > 10 * tol)))
+        space = np.eye(4)
+        if fits.any():
+            limit = float(BY_CODE["SK305"].limit or 0.0)  # SK305 has a threshold
+            spaces = bind_spaces(asset.reader, sk.skin)
+            quantized = quantized_skin(asset.reader, sk.skin)
+            space = bind_mismatch(rest_world[idx[fits]], ibm[fits], spaces, limit, quantized).space
+        res[idx[drawn]] = space @ inverse(ibm[drawn])
+    return res
 
 
 def hierarchy_label(sk) -> str:
@@ -602,24 +596,21 @@ def picture(
         label,
         posed=bool(pose) and len(pose) > 1,
     )
-    frames = None
     sk305 = [
         f
         for f in findings or ()
         if f.code == "SK305" and f.pointer.startswith(f"/skins/{sk.skin}/")
     ]
-    if sk.kind == "skin" and (bind or sk305):  # a scene hierarchy has no bind pose
+    if sk.kind == "skin" and bind:  # a scene hierarchy has no bind pose
         rest = worlds[0] if clip is None and pose is None else sk.world()[0]
-        frames = bind_frames(asset, sk, rest)
-        if bind:
-            pic.bind = frames[:, :3, 3]
+        pic.bind = bind_frames(asset, sk, rest)[:, :3, 3]
     if findings:
         joints = sk.skin_joints() if sk.kind == "skin" else []
-        if frames is not None and sk305:  # SK305 names the skin: circle the joints it is about
-            extra = [f"/nodes/{pic.nodes[i]}" for i in bind_mismatch(frames, rest).tolist()]
+        if sk305:  # SK305 names the skin: circle the joints it found (its ``related_nodes``)
             f = sk305[0]
             findings = list(findings) + [
-                Mark(f.code, p, f.severity, getattr(f, "name", "")) for p in extra
+                Mark(f.code, f"/nodes/{n}", f.severity, getattr(f, "name", ""))
+                for n in getattr(f, "related_nodes", ())
             ]
         pic.flags, pic.legend = flags_from_findings(
             findings, asset.reader, pic.nodes, sk.skin, joints

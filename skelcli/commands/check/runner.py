@@ -19,7 +19,6 @@ from ...rules import UNREADABLE
 from .formats import FileResult
 
 MANY_FILES = 16  # from here on: one process per CPU by default, and a progress bar on a terminal
-FORKS = hasattr(os, "fork") and sys.platform != "darwin"  # --jobs forks children (parallel.py)
 
 
 def parse_shard(s: str | None) -> tuple[int, int] | None:
@@ -75,6 +74,14 @@ def _work(args: tuple[str, Options, bool]) -> tuple[list[Finding], str | None, l
         return [_finding("SK000", "", detail=f"check failed: {type(e).__name__}: {e}")], None, None
 
 
+def _crashed(args: tuple[str, Options, bool]) -> tuple[list[Finding], None, None]:
+    """The answer for a file whose worker process died while checking it."""
+    from .lint import _finding
+
+    detail = "check failed: the process checking this file died (a crash or a kill signal)"
+    return [_finding("SK000", "", detail=detail)], None, None
+
+
 def check_files(
     files: list[str],
     s: Settings,
@@ -105,32 +112,24 @@ def check_files(
     jobs = max(1, min(jobs, len(todo) or 1))
     record = cache is not None and cache.enabled
     work = [(files[i], opts, record) for i in todo]
-    pool = None
     answers: Iterator[tuple[list[Finding], str | None, list | None]]
     if jobs == 1:
         answers = map(_work, work)
-    elif FORKS:
-        from . import lint  # noqa: F401  imported once, before forking: inherited by every child
-        from .parallel import answers as shared
+    else:
+        from . import lint  # noqa: F401  imported before the workers fork: they inherit it
+        from .parallel import answers as pooled
 
-        answers = shared(work, jobs, _work)
-    else:  # macOS (fork is unsafe beside its system libraries), Windows: a pool of spawned workers
-        import multiprocessing as mp
-
-        pool = mp.get_context("spawn").Pool(jobs)
-        answers = pool.imap(_work, work, chunksize=max(1, min(64, len(work) // (jobs * 4))))
+        answers = pooled(work, jobs, _work, _crashed)
     try:
-        for i, (found, digest, deps) in zip(todo, answers):
+        for (found, digest, deps), i in zip(answers, todo):  # answers first: it runs to its end
             raw[i] = found
             if record and cache is not None and digest is not None:
                 cache.store(files[i], digest, deps, found)
             if bar:
                 bar.step()
     finally:
-        if pool is not None:
-            pool.terminate()
-        elif isinstance(answers, Generator):
-            answers.close()  # stops parallel.answers' children (also when a store fails)
+        if isinstance(answers, Generator):
+            answers.close()  # ends the workers (also when a store fails or on Ctrl-C)
     if cache is not None and cache.written:
         cache.prune()
     if bar:
