@@ -108,7 +108,8 @@ def _documented_paths() -> set[str]:
     docs/ name."""
     pages = [REPO / "README.md", *sorted((REPO / "docs").rglob("*.md"))]
     text = "\n".join(p.read_text(encoding="utf-8") for p in pages)
-    paths = set(re.findall(r"\b(skelcli(?:\.[A-Za-z_]\w*)+)", text))
+    # (not ``tool.skelcli.clips``: a TOML table of the configuration, not a Python path)
+    paths = set(re.findall(r"(?<!tool\.)\b(skelcli(?:\.[A-Za-z_]\w*)+)", text))
     for mod, names in re.findall(r"from (skelcli[\w.]*) import ([\w, ]+)", text):
         paths |= {f"{mod}.{n.strip()}" for n in names.split(",") if n.strip()}
     files = ("gltf", "glb", "vrm", "vrma", "toml", "json", "sarif", "xml", "html", "csv", "svg")

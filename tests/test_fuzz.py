@@ -557,7 +557,8 @@ def run_one(path: Path, args: list[str], out: Path) -> str | None:
         wrote = f"Wrote {argv[args.index('-o') + 1]}"
         if r.exit_code in (0, 1) and err.count(wrote) == 1:
             err = "".join(ln for ln in err.splitlines(True) if not ln.startswith(wrote))
-    if args[0] != "check" and r.exit_code == 0 and err:
+    # retarget's notes (a rest pose corrected to the T-pose, bones missing) go to stderr by design
+    if args[0] not in ("check", "retarget") and r.exit_code == 0 and err:
         return f"stderr on success: {err[:200]!r}"
     return None
 

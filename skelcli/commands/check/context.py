@@ -87,15 +87,26 @@ class Ctx:
         *,
         severity: str | None = None,
         magnitude: float | None = None,
+        related_nodes: tuple[int, ...] = (),
         **fields,
     ) -> None:
+        """One finding, its message formatted from ``fields``; ``related_nodes``: the nodes a
+        finding about a whole skin concerns (the pictures circle them)."""
         rule = BY_CODE[code]
         try:
             msg = rule.message.format(**fields)
         except (KeyError, ValueError, IndexError):
             msg = rule.description
         self.findings.append(
-            Finding(code, severity or rule.severity, ptr, msg, rule.gltf_validator, magnitude)
+            Finding(
+                code,
+                severity or rule.severity,
+                ptr,
+                msg,
+                rule.gltf_validator,
+                magnitude,
+                related_nodes,
+            )
         )
 
     def limit(self, code: str) -> float:
@@ -112,14 +123,25 @@ class Ctx:
 
     def add_sized(self, code: str, ptr: str, disp: float, extent: float, **fields) -> None:
         """A finding whose severity follows its size: not reported below FLOOR x extent (unless
-        the user set the rule's threshold), info below VISIBLE x extent, else the rule's."""
+        the user set the rule's threshold), info below VISIBLE x extent, else the rule's.
+        ``related_nodes`` among ``fields``: see ``add``."""
+        related_nodes = tuple(fields.pop("related_nodes", ()))
         frac = float(disp) / extent if extent > 0 else 0.0
         if frac < FLOOR and self.opts.tolerance is None and code not in self.opts.thresholds:
             return  # nothing can see it: float32 noise of a clean export
         sev = BY_CODE[code].severity
         if frac < VISIBLE and RANK[sev] > RANK["info"]:
             sev = "info"
-        self.add(code, ptr, severity=sev, magnitude=frac, disp=float(disp), frac=frac, **fields)
+        self.add(
+            code,
+            ptr,
+            severity=sev,
+            magnitude=frac,
+            related_nodes=related_nodes,
+            disp=float(disp),
+            frac=frac,
+            **fields,
+        )
 
     def report(self, d: Diagnostic) -> None:
         rule = BY_CODE[d.code]
@@ -148,29 +170,16 @@ class Ctx:
     # ------------------------------------------------------------ shared caches
     @functools.cached_property
     def quantized_meshes(self) -> set[int]:
-        """Meshes whose POSITION is stored as integers (KHR_mesh_quantization): their
-        dequantization transform lives in the mesh node or in the skin's IBMs."""
-        out = set()
-        for m, mesh in enumerate(self.arr("meshes")):
-            for prim in self.arr("primitives", mesh):
-                attrs = prim.get("attributes") if isinstance(prim, dict) else None
-                acc = (
-                    self.ref(attrs.get("POSITION"), "accessors")
-                    if isinstance(attrs, dict)
-                    else None
-                )
-                if acc is not None and self.item("accessors", acc).get("componentType") != 5126:
-                    out.add(m)
-        return out
+        """Meshes whose POSITION is stored as integers (KHR_mesh_quantization)."""
+        from ...model.skinning import quantized_meshes
+
+        return quantized_meshes(self.reader)
 
     def quantized_skin(self, s: int) -> bool:
         """Skin ``s`` skins a mesh with quantized positions."""
-        return any(
-            isinstance(n, dict)
-            and self.ref(n.get("skin"), "skins") == s
-            and self.ref(n.get("mesh"), "meshes") in self.quantized_meshes
-            for n in self.arr("nodes")
-        )
+        from ...model.skinning import quantized_skin
+
+        return quantized_skin(self.reader, s, self.quantized_meshes)
 
     @functools.cached_property
     def rest_world(self) -> tuple[Subset, np.ndarray]:

@@ -4,8 +4,12 @@ plain data, so the formats and the result cache need nothing of the reader."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 from ...rules import BY_CODE
+
+if TYPE_CHECKING:
+    from ..motion.contracts import Contract
 
 
 @dataclass(frozen=True)
@@ -16,6 +20,9 @@ class Finding:
     message: str
     gltf_validator: str | None
     magnitude: float | None = None  # sized rules: the largest displacement / the skeleton's extent
+    # the nodes a finding on a whole skin is about (SK305: the joints whose bind pose differs),
+    # for the pictures that circle them; the text formats show the pointer and the message
+    related_nodes: tuple[int, ...] = ()
 
     @property
     def name(self) -> str:
@@ -31,3 +38,4 @@ class Options:
     allow_outside: bool = False
     humanoid: bool = False  # humanoid rules on rigs without a map too (automatic map)
     map_file: str | None = None  # a `skelcli humanoid -o` map completing / replacing the file's
+    clips: tuple[Contract, ...] = ()  # clip contracts ([tool.skelcli.clips]): the motion rules
