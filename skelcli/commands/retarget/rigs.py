@@ -16,6 +16,7 @@ import numpy as np
 from ...errors import AssetError, UsageError
 from ...model.animation import Sampler
 from ...model.humanoid.bones import BONE_NAMES, PARENT, REQUIRED
+from ...model.humanoid.frame import depth_order
 from ...model.rotations import matrix_to_quat, quat_identity, rigid_rotation
 
 if TYPE_CHECKING:
@@ -86,19 +87,8 @@ class Rig:
 def world_of(parents: np.ndarray, local: np.ndarray) -> np.ndarray:
     """World matrices ``(..., M, 4, 4)`` of a forest given parents (any order) and locals."""
     par = [int(p) for p in parents]
-    depth = [-1] * len(par)
-    for i in range(len(par)):  # memoized depths: linear in the node count, any tree shape
-        path: list[int] = []
-        k = i
-        while k >= 0 and depth[k] < 0 and len(path) <= len(par):
-            path.append(k)
-            k = par[k]
-        d = depth[k] if k >= 0 else -1
-        for k in reversed(path):
-            d += 1
-            depth[k] = d
     world = np.array(local, dtype=float, copy=True)
-    for i in np.argsort(np.asarray(depth), kind="stable").tolist():
+    for i in depth_order(par):
         if par[i] >= 0:
             world[..., i, :, :] = world[..., par[i], :, :] @ world[..., i, :, :]
     return world

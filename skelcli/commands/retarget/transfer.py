@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ...model.humanoid.frame import depth_order
 from ...model.retarget import normalize
 from ...model.rotations import (
     matrix_to_quat,
@@ -27,12 +28,6 @@ from .prepare import Reference
 from .rigs import Rig
 
 Quats = dict[str, np.ndarray]
-
-
-def depth_order(parents: np.ndarray) -> list[int]:
-    from ...model.humanoid.frame import _depth_order
-
-    return _depth_order(parents)
 
 
 def source_worlds(

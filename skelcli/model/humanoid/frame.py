@@ -190,7 +190,7 @@ def retarget_pose(
     degrees per group (default ``TOLERANCE``; ``{}``: nothing is corrected)."""
     tols = TOLERANCE if tolerance is None else tolerance
     m = len(parents)
-    order = _depth_order(parents)
+    order = depth_order(parents)
     node_bone = {int(n): b for b, n in bones.items()}
     rot = np.array(world_rot, dtype=float, copy=True)
     pos = np.array(positions, dtype=float, copy=True)
@@ -253,7 +253,8 @@ def _conj_frame(q_char: np.ndarray, frame: Frame) -> np.ndarray:
     return np.append(axis, q_char[3])
 
 
-def _depth_order(parents: Sequence[int] | np.ndarray) -> list[int]:
+def depth_order(parents: Sequence[int] | np.ndarray) -> list[int]:
+    """Node indices by depth (then index) for parents in any order; a loop is cut."""
     par = [int(p) for p in parents]
     depth = [-1] * len(par)
     for i in range(len(par)):
