@@ -120,7 +120,8 @@ def test_player_page_is_self_contained(tmp_path):
     assert "skate" in data["clips"][0]["text"]
 
 
-def _dom(exe, page, tmp_path, fragment: str) -> str:
+def _dom(exe, page, tmp_path, fragment: str, budget: int = 2000) -> str:
+    """The DOM after ``budget`` ms of virtual time (the clock requestAnimationFrame reads)."""
     cmd = [
         exe,
         "--headless",
@@ -128,7 +129,7 @@ def _dom(exe, page, tmp_path, fragment: str) -> str:
         "--disable-gpu",
         "--no-first-run",
         f"--user-data-dir={tmp_path / 'profile'}",
-        "--virtual-time-budget=2000",
+        f"--virtual-time-budget={budget}",
         "--dump-dom",
         page.as_uri() + "#" + fragment,
     ]
@@ -181,7 +182,8 @@ def test_a_headless_browser_plays_and_scrubs_the_skeleton(tmp_path):
     cls = re.findall(r'<circle[^>]*class="([^"]+)"', scrubbed[scrubbed.index("<svg") :])
     mark = "foot skate" if left["skate"][20] else "foot contact" if left["contact"][20] else "foot"
     assert all(cls[k] == mark for k in left["joints"])
-    played = _dom(exe, page, tmp_path, "play")
+    # 0.4 s of play: well inside the 1 s loop (2 s would come round to about frame 0 again)
+    played = _dom(exe, page, tmp_path, "play", budget=400)
     frame = int(re.search(r'data-frame="(\d+)"', played).group(1))
     assert frame > 0 and "pause" in played  # it played on, and the button offers to pause
 

@@ -92,6 +92,9 @@ PLAYER_JS = r"""(function () {
       clip = d.clips[i]; pick.value = String(i); scrub.max = String(clip.pos.length - 1);
       numbers.textContent = clip.text; refit(); clock = 0; draw(0);
     }
+    // a timer, not requestAnimationFrame: a headless or hidden page gets no animation frames,
+    // and the clock reads performance.now() either way
+    function later() { setTimeout(function () { tick(performance.now()); }, 1000 / 60); }
     function tick(now) {
       if (!playing) { last = null; return; }
       if (last !== null) {
@@ -102,11 +105,11 @@ PLAYER_JS = r"""(function () {
         while (f + 1 < clip.times.length && clip.times[f + 1] <= t) f++;
         draw(f);
       }
-      last = now; requestAnimationFrame(tick);
+      last = now; later();
     }
     function toggle(on) {
       playing = on === undefined ? !playing : on; play.textContent = playing ? "pause" : "play";
-      if (playing) { clock = clip.times[frame] - clip.times[0]; requestAnimationFrame(tick); }
+      if (playing) { clock = clip.times[frame] - clip.times[0]; later(); }
     }
     d.clips.forEach(function (c, i) { var o = document.createElement("option");
       o.value = String(i); o.textContent = c.title; pick.appendChild(o); });
