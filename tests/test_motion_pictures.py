@@ -121,7 +121,7 @@ def test_player_page_is_self_contained(tmp_path):
 
 
 def _dom(exe, page, tmp_path, fragment: str, budget: int = 2000) -> str:
-    """The DOM after ``budget`` ms of virtual time (the clock requestAnimationFrame reads)."""
+    """The DOM after ``budget`` ms of virtual time (the clock the page's timers read)."""
     cmd = [
         exe,
         "--headless",
