@@ -164,35 +164,12 @@ def _check_prim(ctx: Ctx, ap: str, attrs: dict, skin) -> None:
     if skin is not None:
         s, nj = skin
         oob = joints >= nj
-        for n, _, _ in sets:
-            _first(
-                ctx,
-                "SK501",
-                f"{ap}/JOINTS_{n}",
-                oob[:, 4 * n : 4 * n + 4],
-                joints[:, 4 * n : 4 * n + 4],
-                skin=s,
-                joints=nj,
-            )
+        _per_set(ctx, "SK501", ap, "JOINTS", sets, oob, joints, skin=s, joints=nj)
         valid &= ~oob
     dup = _duplicates(joints, live)
-    for n, _, _ in sets:
-        _first(
-            ctx,
-            "SK502",
-            f"{ap}/JOINTS_{n}",
-            dup[:, 4 * n : 4 * n + 4],
-            joints[:, 4 * n : 4 * n + 4],
-        )
+    _per_set(ctx, "SK502", ap, "JOINTS", sets, dup, joints)
     neg = weights < 0
-    for n, _, _ in sets:
-        _first(
-            ctx,
-            "SK504",
-            f"{ap}/WEIGHTS_{n}",
-            neg[:, 4 * n : 4 * n + 4],
-            weights[:, 4 * n : 4 * n + 4],
-        )
+    _per_set(ctx, "SK504", ap, "WEIGHTS", sets, neg, weights)
     valid &= ~dup & ~neg
     total, tol = float32_sums(weights, valid, ctx.limit("SK503"))
     tol = np.maximum(tol, _weight_tolerance(ctx, sets, weights.shape[1], ws))
@@ -277,6 +254,13 @@ def _duplicates(joints: np.ndarray, live: np.ndarray) -> np.ndarray:
         same = (joints[:, :c] == joints[:, c : c + 1]) & live[:, :c]
         dup[:, c] = same.any(axis=1) & live[:, c]
     return dup
+
+
+def _per_set(ctx, code: str, ap: str, attr: str, sets, bad, values, **fields) -> None:
+    """``_first`` for each JOINTS_n / WEIGHTS_n set: its four columns of ``bad`` and ``values``."""
+    for n, _, _ in sets:
+        cols = slice(4 * n, 4 * n + 4)
+        _first(ctx, code, f"{ap}/{attr}_{n}", bad[:, cols], values[:, cols], **fields)
 
 
 def _first(ctx: Ctx, code: str, ptr: str, mask: np.ndarray, values: np.ndarray, **fields) -> None:
