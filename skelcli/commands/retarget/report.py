@@ -30,26 +30,32 @@ def limb_errors(
     src, tgt = job.source, job.target
     if not res.worlds or not (src.humanoid and tgt.humanoid):
         return {}
-    sw, scol, local, root, root_t = res.worlds
-    if sw is None or not len(sw):
+    motion, local, root, root_t = res.worlds
+    if motion is None or not motion.frames:
         return {}
-    pick = np.unique(np.linspace(0, len(sw) - 1, min(SAMPLES, len(sw))).astype(int))
+    pick = np.unique(np.linspace(0, motion.frames - 1, min(SAMPLES, motion.frames)).astype(int))
     ref_s, ref_t = job.refs
     pairs = {}
     for b in SEGMENTS:
         es, et = segment_end(b, src.bones), segment_end(b, tgt.bones)
-        if b in src.bones and b in tgt.bones and es and et and b in tgt.bones:
+        if b in src.bones and b in tgt.bones and es and et:
             pairs[b] = (es, et)
     if not pairs:
         return {}
-    nodes = {tgt.bones[b] for b in pairs} | {e for _, et in pairs.values() for e in et}
+    sw = motion.worlds(
+        {src.bones[b] for b in pairs} | {e for es, _ in pairs.values() for e in es}, pick
+    )
     loc = {n: q[pick] for n, q in local.items()}
     rt = None if root_t is None else root_t[pick]
-    tw, tcol = target_worlds(tgt, loc, root, rt, len(pick), nodes)
+    nodes = {tgt.bones[b] for b in pairs} | {e for _, et in pairs.values() for e in et}
+    tw = target_worlds(tgt, loc, root, rt, len(pick), nodes)
     out = {}
-    sp, tp = sw[pick][..., :3, 3], tw[..., :3, 3]  # (F, N, 3) positions
+    sp, tp = sw.pos, tw.pos  # (F, N, 3) positions
+    scol, tcol = sw.col, tw.col
     for b, (es, et) in pairs.items():
-        if src.bones[b] not in scol or not all(e in scol for e in es):
+        if not all(n in scol for n in (src.bones[b], *es)):
+            continue
+        if not all(n in tcol for n in (tgt.bones[b], *et)):
             continue
         ps = sp[:, [scol[e] for e in es]].mean(axis=1) - sp[:, scol[src.bones[b]]]
         pt = tp[:, [tcol[e] for e in et]].mean(axis=1) - tp[:, tcol[tgt.bones[b]]]

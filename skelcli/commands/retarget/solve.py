@@ -27,6 +27,10 @@ from ...model.rotations import quat_angle, quat_to_matrix
 from .prepare import Reference, reference
 from .rigs import Rig, SourceClip, clips, open_rig, pair_free, rest_trs
 
+# A lift smaller than this fraction of the target's hips height is rounding (float32 rests
+# put the lowest feet of matching rigs 1e-7 apart), not a sinking foot.
+LIFT_TOL = 1e-5
+
 
 @dataclass
 class Track:
@@ -49,7 +53,7 @@ class Result:
         default_factory=dict
     )  # target key -> source keys folded in
     floor: dict = field(default_factory=dict)  # lowest foot heights (see _floor)
-    worlds: tuple = ()  # what the report measures: source worlds, target rotations
+    worlds: tuple = ()  # what the report measures: source motion, target locals and root
 
 
 @dataclass
@@ -121,8 +125,7 @@ def retarget_clip(
 ) -> Result:
     from .transfer import (
         frame_rotation,
-        source_rotations,
-        source_worlds,
+        source_motion,
         target_rotations,
     )
 
@@ -145,9 +148,8 @@ def retarget_clip(
             source.path,
         )
     step = fps is None and clip.step
-    sw, scol = source_worlds(source, clip.index, t) if len(t) else (None, {})
-    r_s = source_rotations(source, sw, scol, clip, t)
-    local, _ = target_rotations(source, target, ref_s, ref_t, r_s, len(t))
+    motion = source_motion(source, clip, t) if len(t) else None
+    local = target_rotations(source, target, ref_s, ref_t, motion) if motion is not None else {}
     key_of = {n: k for k, n in target.bones.items()}
     plan = fold_plan(list(source.bones), list(target.bones), target.parent_of)
     src_of = {target.bones[k]: source.bones[k] for k in source.bones if k in target.bones}
@@ -176,7 +178,8 @@ def retarget_clip(
         world = (world @ qm.T) * ratio
         inv = np.linalg.inv(target.parent_world(root))
         root_t = world @ inv[:3, :3].T + inv[:3, 3]
-    res.floor = _floor(source, target, ref_s, ref_t, sw, scol, local, root, root_t, len(t), ratio)
+    if motion is not None and source.humanoid and target.humanoid:
+        res.floor = _floor(source, target, ref_s, ref_t, motion, local, root, root_t, ratio)
     lift = res.floor.get("lift", 0.0)
     if lift > 0 and root is not None:
         up = ref_t.frame.axes[1] * lift
@@ -189,7 +192,7 @@ def retarget_clip(
         res.tracks.insert(0, Track(root, "translation", t, root_t, interp))
     if not res.tracks:
         raise AssetError(f"animation {clip.name!r} drives no bone the target has", "", source.path)
-    res.worlds = (sw, scol, local, root, root_t)
+    res.worlds = (motion, local, root, root_t)
     return res
 
 
@@ -239,21 +242,23 @@ def _members(t: np.ndarray, keys: np.ndarray) -> np.ndarray:
     return out
 
 
-def _floor(source, target, ref_s, ref_t, sw, scol, local, root, root_t, frames, ratio) -> dict:
+def _floor(source, target, ref_s, ref_t, motion, local, root, root_t, ratio) -> dict:
     """Lowest foot height over the clip, source (in target units) and target, and how far the
     target's hips are lifted so its feet sink no lower than the source's."""
     from ...model.humanoid.frame import feet
     from .transfer import target_worlds
 
     fs, ft = feet(source.bones), feet(target.bones)
-    if not (fs and ft and frames and sw is not None) or not all(n in scol for n in fs):
+    if not (fs and ft and motion.frames):
         return {}
-    up_s = ref_s.frame.axes[1]
-    src_low = float((sw[:, [scol[n] for n in fs], :3, 3] @ up_s).min()) * ratio
-    tw, tcol = target_worlds(target, local, root, root_t, frames, set(ft))
-    up_t = ref_t.frame.axes[1]
-    tgt_low = float((tw[:, [tcol[n] for n in ft], :3, 3] @ up_t).min())
-    lift = max(0.0, src_low - tgt_low)
+    sw = motion.worlds(fs)
+    tw = target_worlds(target, local, root, root_t, motion.frames, set(ft))
+    if not all(n in sw.col for n in fs) or not all(n in tw.col for n in ft):
+        return {}
+    src_low = float((sw.pos[:, [sw.col[n] for n in fs]] @ ref_s.frame.axes[1]).min()) * ratio
+    tgt_low = float((tw.pos[:, [tw.col[n] for n in ft]] @ ref_t.frame.axes[1]).min())
+    size = ref_t.hips_height or target.extent
+    lift = src_low - tgt_low if src_low - tgt_low > LIFT_TOL * size else 0.0
     return {"source": src_low, "target": tgt_low, "lift": lift}
 
 

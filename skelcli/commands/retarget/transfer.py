@@ -6,17 +6,23 @@ bone relative to its humanoid parent) and its turn from the T-pose ``G(b, t) = R
 The target bone gets the same turn in its own frame: ``R_t(b, t) = Q · G · Q⁻¹ · T_t(b)`` with
 ``Q`` the rotation from the source's character axes to the target's. Target nodes without a source
 bone keep their rest local rotation; a mapped bone's local rotation is its parent's world
-rotation inverted times its own (one top-down pass). On two T-posed rigs whose in-between joints
-stay at rest this is VRMC_vrm_animation's normalize/denormalize exactly; with the spec's folding:
-a bone the target lacks turns its children, whose world rotations carry it.
+rotation inverted times its own. On two T-posed rigs whose in-between joints stay at rest this is
+VRMC_vrm_animation's normalize/denormalize exactly; with the spec's folding: a bone the target
+lacks turns its children, whose world rotations carry it.
+
+World rotations and positions come from ``model.rigid`` (quaternion FK) where every scale is
+uniform, else from the matrix FK and the polar factor of each world matrix.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
 from ...model.humanoid.frame import depth_order
 from ...model.retarget import normalize
+from ...model.rigid import rigid_fk, similarity, uniform
 from ...model.rotations import (
     matrix_to_quat,
     quat_conj,
@@ -24,46 +30,161 @@ from ...model.rotations import (
     quat_mul,
     rigid_quat,
 )
+from ...model.transforms import unit_quaternions
 from .prepare import Reference
 from .rigs import Rig
 
 Quats = dict[str, np.ndarray]
 
 
-def source_worlds(
-    rig: Rig, clip_index: int, times: np.ndarray
-) -> tuple[np.ndarray, dict[int, int]]:
-    """World matrices ``(F, N, 4, 4)`` of the source's scene at ``times`` and node -> column."""
+@dataclass
+class Worlds:
+    """World rotations ``(F, K, 4)`` and positions ``(F, K, 3)`` of some of a rig's nodes over a
+    clip; ``col``: node -> column."""
+
+    rot: np.ndarray
+    pos: np.ndarray
+    col: dict[int, int]
+
+
+@dataclass
+class Motion:
+    """A source clip sampled at the retarget's times: the local translations ``(F, K, 3)``,
+    unit rotations ``(F, K, 4)`` and uniform scales ``(F, K)`` of the mapped bones and the nodes
+    above them (``parents`` among those, ``col``: node -> column) — or, where some scale is
+    not uniform, every world already solved by the matrix FK (``solved``)."""
+
+    parents: np.ndarray
+    col: dict[int, int]
+    trs: tuple[np.ndarray, np.ndarray, np.ndarray] | None
+    solved: Worlds | None = None
+    vrma: Quats | None = None  # a VRMA's bone world rotations, read as three-vrm reads them
+
+    @property
+    def frames(self) -> int:
+        return len(self.solved.pos) if self.solved is not None else len(self.trs[0])  # type: ignore[index]
+
+    def worlds(self, nodes, rows: np.ndarray | slice = slice(None)) -> Worlds:
+        """World rotations and positions of ``nodes`` and the nodes above them, at ``rows``."""
+        if self.solved is not None:
+            w = self.solved
+            return Worlds(w.rot[rows], w.pos[rows], w.col)
+        assert self.trs is not None
+        keep = _with_ancestors(self.parents, [self.col[n] for n in nodes if n in self.col])
+        remap = np.full(len(self.parents), -1, dtype=np.int64)
+        remap[keep] = np.arange(len(keep))
+        up = self.parents[keep]
+        par = np.where(up >= 0, remap[np.maximum(up, 0)], -1)
+        t, r, s = (a[rows][:, keep] for a in self.trs)
+        rot, pos = rigid_fk(par, t, r, s)
+        node_of = {c: n for n, c in self.col.items()}
+        return Worlds(rot, pos, {node_of[int(c)]: i for i, c in enumerate(keep.tolist())})
+
+    def turn(self, a: int, n: int) -> np.ndarray | None:
+        """``R(a)⁻¹ · R(n)``, node ``n``'s world rotation relative to its ancestor ``a``: the
+        product of the local rotations from below ``a`` down to ``n`` (scales are uniform);
+        None when ``a`` is not above ``n``."""
+        if self.trs is None or a not in self.col or n not in self.col:
+            return None
+        path = []
+        c, stop = self.col[n], self.col[a]
+        while c >= 0 and c != stop:
+            path.append(c)
+            c = int(self.parents[c])
+        if c != stop:
+            return None
+        r = self.trs[1]
+        out = r[:, path[-1]]
+        for c in reversed(path[:-1]):
+            out = quat_mul(out, r[:, c])
+        return out
+
+
+def source_motion(rig: Rig, clip, times: np.ndarray) -> Motion:
+    """The source clip ``clip`` (a ``rigs.SourceClip``) at ``times``."""
     assert rig.asset is not None  # every rig is read through the loader
     sk = rig.asset.scene_hierarchy()
-    w = sk.world(times, clip_index)
-    return w, {int(n): i for i, n in enumerate(sk.nodes)}
+    motion = _rigid_locals(rig, sk, clip.index, times)
+    if motion is None:
+        w = sk.world(times, clip.index)
+        col = {int(n): i for i, n in enumerate(sk.nodes)}
+        solved = Worlds(rigid_quat(w[..., :3, :3]), w[..., :3, 3], col)
+        motion = Motion(np.asarray(sk.parents), col, None, solved)
+    if rig.kind == "vrma":
+        motion.vrma = _vrma_rotations(rig, clip, times)
+    return motion
 
 
-def source_rotations(
-    rig: Rig, world: np.ndarray | None, col: dict[int, int], clip, times: np.ndarray
-) -> Quats:
-    """``R_s(b, t)`` per mapped bone key."""
+def _rigid_locals(rig: Rig, sk, clip_index: int, times: np.ndarray) -> Motion | None:
+    """The sampled locals (see ``Motion``); None where a scale is not uniform (or a root hangs
+    below nodes outside the scene)."""
+    assert rig.asset is not None
+    if (np.asarray(sk.hierarchy.anchors) >= 0).any():
+        return None
+    rest = rig.asset.rest
+    flat = {int(n): i for i, n in enumerate(sk.nodes)}
+    all_parents = np.asarray(sk.parents)
+    keep = _with_ancestors(all_parents, [flat[n] for n in rig.bones.values() if n in flat])
+    nodes = np.asarray(sk.nodes, dtype=np.int64)[keep]
+    remap = np.full(len(sk.nodes), -1, dtype=np.int64)
+    remap[keep] = np.arange(len(keep))
+    up = all_parents[keep]
+    parents = np.where(up >= 0, remap[np.maximum(up, 0)], -1)
+    t0, r0, s0 = rest.t[nodes], unit_quaternions(rest.r[nodes]), rest.s[nodes]
+    mat = np.flatnonzero(rest.has_matrix[nodes])
+    if len(mat):
+        sim = similarity(rest.local[nodes[mat], :3, :3])
+        if sim is None:
+            return None
+        t0, s0 = t0.copy(), s0.copy()
+        t0[mat] = rest.local[nodes[mat], :3, 3]
+        r0[mat] = sim[0]
+        s0[mat] = sim[1][:, None]
+    if not uniform(s0):
+        return None
+    f = len(times)
+    t, r = np.repeat(t0[None], f, 0), np.repeat(r0[None], f, 0)
+    s = np.repeat(s0[None, :, 0], f, 0)
+    col = {int(n): i for i, n in enumerate(nodes.tolist())}
+    for (n, path), v in rig.asset.clips[clip_index].sample(times, col).items():
+        if path == "translation":
+            t[:, col[n]] = v
+        elif path == "rotation":
+            r[:, col[n]] = unit_quaternions(v)
+        else:
+            if not uniform(v):
+                return None
+            s[:, col[n]] = v[:, 0]
+    return Motion(parents, col, (t, r, s))
+
+
+def _with_ancestors(parents: np.ndarray, nodes) -> np.ndarray:
+    """Sorted indices of ``nodes`` and every ancestor of theirs."""
+    mark = np.zeros(len(parents), dtype=bool)
+    for n in nodes:
+        while n >= 0 and not mark[n]:
+            mark[n] = True
+            n = int(parents[n])
+    return np.flatnonzero(mark)
+
+
+def _vrma_rotations(rig: Rig, clip, times: np.ndarray) -> Quats:
+    """``R_s(b, t)`` per bone of a VRMA, each local rotation relative to its humanoid parent
+    bone (three-vrm)."""
     out: Quats = {}
-    if rig.kind == "vrma":  # three-vrm: local rotations relative to the humanoid parent bone
-        rest = {k: rig.world_rot(n) for k, n in rig.bones.items()}
-        for key in _top_down(rig):
-            smp = clip.rotation.get(key)
-            q = smp.sample(times, rotation=True) if smp is not None else None
-            par = rig.parent_world_rot(key)
-            nrm = normalize(rest[key], par, q) if q is not None else quat_identity((len(times),))
-            up = _mapped_parent(rig, key)
-            base = (
-                quat_mul(out[up], quat_conj(rest[up])[None])
-                if up is not None
-                else quat_identity((len(times),))
-            )
-            out[key] = quat_mul(quat_mul(base, nrm), rest[key][None])
-        return out
-    keys = [k for k, n in rig.bones.items() if world is not None and n in col]
-    if keys and world is not None:
-        q = rigid_quat(world[:, [col[rig.bones[k]] for k in keys], :3, :3])
-        out.update({k: q[:, i] for i, k in enumerate(keys)})
+    rest = {k: rig.world_rot(n) for k, n in rig.bones.items()}
+    for key in _top_down(rig):
+        smp = clip.rotation.get(key)
+        q = smp.sample(times, rotation=True) if smp is not None else None
+        par = rig.parent_world_rot(key)
+        nrm = normalize(rest[key], par, q) if q is not None else quat_identity((len(times),))
+        up = _mapped_parent(rig, key)
+        base = (
+            quat_mul(out[up], quat_conj(rest[up])[None])
+            if up is not None
+            else quat_identity((len(times),))
+        )
+        out[key] = quat_mul(quat_mul(base, nrm), rest[key][None])
     return out
 
 
@@ -89,44 +210,101 @@ def target_rotations(
     target: Rig,
     ref_s: Reference,
     ref_t: Reference,
-    r_s: Quats,
-    frames: int,
-) -> tuple[dict[int, np.ndarray], dict[int, np.ndarray]]:
-    """(driven node -> local rotations (F, 4), every computed node -> world rotations)."""
+    motion: Motion,
+) -> dict[int, np.ndarray]:
+    """Driven target node -> its local rotations ``(F, 4)``, every driven node in one batch.
+
+    With ``C_n = T_s(n)⁻¹ · Q⁻¹ · T_t(n)`` the target's world rotation is
+    ``R_t(n) = Q · R_s(n) · C_n``. Its parent turns with the nearest driven node above it, ``a``,
+    and keeps its rest rotation relative to it: ``R_t(a) · O_n`` with ``O_n = W_a⁻¹ · W_p`` (``W``
+    rest world rotations; ``W_p`` alone where nothing above is driven). So the local rotation
+    ``(R_t(a) · O_n)⁻¹ · R_t(n)`` is ``(C_a · O_n)⁻¹ · R_s(a)⁻¹ R_s(n) · C_n`` — ``Q`` cancels and
+    ``R_s(a)⁻¹ R_s(n)`` is the product of the source's local rotations between the two bones —
+    and ``O_n⁻¹ · Q · R_s(n) · C_n`` at the top."""
+    key_of = {n: k for k, n in source.bones.items()}
+    pairs = [
+        (n, target.bones[k])
+        for k, n in source.bones.items()
+        if k in target.bones and _has(motion, k, n)
+    ]
+    if not pairs or not motion.frames:
+        return {}
     q = frame_rotation(ref_s, ref_t)
-    qc = quat_conj(q)
-    keys = [k for k in r_s if k in target.bones]
-    nodes = [target.bones[k] for k in keys]
-    driven: dict[int, np.ndarray] = {}
-    if keys:  # every bone at once: (F, K, 4)
-        rs = np.stack([r_s[k] for k in keys], axis=1)
-        g = quat_mul(rs, quat_conj(ref_s.rotations[[source.bones[k] for k in keys]])[None])
-        rt = quat_mul(quat_mul(quat_mul(q, g), qc), ref_t.rotations[nodes][None])
-        driven = {n: rt[:, i] for i, n in enumerate(nodes)}
-    need: set[int] = set()
-    for n in driven:
-        p = n
-        while p >= 0 and p not in need:
-            need.add(p)
-            p = int(target.parents[p])
+    src = np.array([s for s, _ in pairs])
+    nodes = [n for _, n in pairs]
+    c = quat_mul(
+        quat_mul(quat_conj(ref_s.rotations[src]), quat_conj(q)[None]), ref_t.rotations[nodes]
+    )
     rest = rigid_quat(target.rest_world[:, :3, :3])
-    world: dict[int, np.ndarray] = {}
-    local: dict[int, np.ndarray] = {}
-    for n in depth_order(target.parents):
-        if n not in need:
-            continue
+    column = {n: i for i, n in enumerate(nodes)}
+    left = np.empty((len(nodes), 4))
+    turns: list[np.ndarray | None] = []
+    tops: list[int] = []
+    for i, n in enumerate(nodes):
         p = int(target.parents[n])
-        pw = world[p] if p >= 0 else None
-        if n in driven:
-            world[n] = driven[n]
-            parent = pw if pw is not None else quat_identity((frames,))
-            local[n] = quat_mul(quat_conj(parent), driven[n])
-        elif pw is None:
-            world[n] = np.repeat(rest[n][None], frames, axis=0)
-        else:
-            lr = quat_mul(quat_conj(rest[p]), rest[n])
-            world[n] = quat_mul(pw, lr[None])
-    return local, world
+        a = p
+        while a >= 0 and a not in column:
+            a = int(target.parents[a])
+        offset = quat_identity() if p < 0 or a == p else rest[p]
+        if 0 <= a != p:
+            offset = quat_mul(quat_conj(rest[a]), rest[p])
+        if a < 0:
+            left[i] = quat_mul(quat_conj(offset), q)
+            turns.append(None)
+            tops.append(i)
+            continue
+        left[i] = quat_conj(quat_mul(c[column[a]], offset))
+        turns.append(_turn(motion, key_of, src[column[a]], src[i]))
+    need = {int(src[i]) for i, x in enumerate(turns) if x is None}
+    need |= {
+        int(src[column[_driven_above(target, nodes[i], column)]])
+        for i, x in enumerate(turns)
+        if x is None and i not in tops
+    }
+    world = _world_rotations(motion, key_of, need)
+    x = np.empty((motion.frames, len(nodes), 4))
+    for i, turn in enumerate(turns):
+        if turn is not None:
+            x[:, i] = turn
+        elif i in tops:
+            x[:, i] = world[int(src[i])]
+        else:  # a map whose bones do not nest as the source's joints do: from world rotations
+            a = _driven_above(target, nodes[i], column)
+            x[:, i] = quat_mul(quat_conj(world[int(src[column[a]])]), world[int(src[i])])
+    local = quat_mul(quat_mul(left[None], x), c[None])
+    return {n: local[:, i] for i, n in enumerate(nodes)}
+
+
+def _has(motion: Motion, key: str, node: int) -> bool:
+    if motion.vrma is not None:
+        return key in motion.vrma
+    return node in (motion.solved.col if motion.solved is not None else motion.col)
+
+
+def _driven_above(target: Rig, n: int, column: dict[int, int]) -> int:
+    a = int(target.parents[n])
+    while a >= 0 and a not in column:
+        a = int(target.parents[a])
+    return a
+
+
+def _turn(motion: Motion, key_of: dict[int, str], a: int, n: int) -> np.ndarray | None:
+    if motion.vrma is not None:
+        return quat_mul(quat_conj(motion.vrma[key_of[a]]), motion.vrma[key_of[n]])
+    if motion.solved is not None:
+        w = motion.solved
+        return quat_mul(quat_conj(w.rot[:, w.col[a]]), w.rot[:, w.col[n]])
+    return motion.turn(a, n)
+
+
+def _world_rotations(motion: Motion, key_of: dict[int, str], nodes: set[int]) -> dict:
+    """Source node -> world rotations ``(F, 4)``."""
+    if not nodes:
+        return {}
+    if motion.vrma is not None:
+        return {n: motion.vrma[key_of[n]] for n in nodes}
+    w = motion.worlds(nodes)
+    return {n: w.rot[:, w.col[n]] for n in nodes}
 
 
 def target_worlds(
@@ -135,39 +313,49 @@ def target_worlds(
     root: int | None,
     root_t: np.ndarray | None,
     frames: int,
-    nodes: set[int],
-) -> tuple[np.ndarray, dict[int, int]]:
-    """World matrices of ``nodes`` and their ancestors under the new rotations (and the root's
-    translation): ``(F, K, 4, 4)`` and node -> column."""
-    keep: set[int] = set()
-    for n in nodes:
-        p = n
-        while p >= 0 and p not in keep:
-            keep.add(p)
-            p = int(target.parents[p])
-    order = [n for n in depth_order(target.parents) if n in keep]
-    col = {n: i for i, n in enumerate(order)}
-    w = np.empty((frames, len(order), 4, 4))
-    for n in order:
-        p = int(target.parents[n])
-        pw_rest = target.rest_world[p] if p >= 0 else np.eye(4)
-        rest_local = np.linalg.inv(pw_rest) @ target.rest_world[n]
-        loc = np.repeat(rest_local[None], frames, axis=0)
-        if n in local_rot:
-            from ...model.rotations import quat_to_matrix
+    nodes,
+) -> Worlds:
+    """World rotations and positions of ``nodes`` and the nodes above them under the new local
+    rotations (and the root's translation)."""
+    keep = _with_ancestors(np.asarray(target.parents), sorted(nodes))
+    col = {int(n): i for i, n in enumerate(keep.tolist())}
+    par = np.asarray(target.parents, dtype=np.int64)[keep]
+    par = np.array([col[int(p)] if p >= 0 else -1 for p in par], dtype=np.int64)
+    world = target.rest_world[keep]
+    pw = np.where(par[:, None, None] >= 0, world[np.maximum(par, 0)], np.eye(4))
+    rest_local = np.linalg.solve(pw, world) if len(keep) else np.zeros((0, 4, 4))
+    sim = similarity(rest_local[:, :3, :3])
+    driven = [n for n in local_rot if n in col]
+    at = [col[n] for n in driven]
+    if sim is not None:
+        t = np.repeat(rest_local[None, :, :3, 3], frames, 0)
+        r = np.repeat(sim[0][None], frames, 0)
+        if driven:
+            r[:, at] = np.stack([local_rot[n] for n in driven], axis=1)
+        if root in col and root_t is not None:
+            t[:, col[root]] = root_t
+        rot, pos = rigid_fk(par, t, r, np.repeat(sim[1][None], frames, 0))
+        return Worlds(rot, pos, col)
+    from ...model.rotations import quat_to_matrix
 
-            s = np.linalg.norm(rest_local[:3, :3], axis=0)
-            loc[:, :3, :3] = quat_to_matrix(local_rot[n]) * s[None, None, :]
-        if n == root and root_t is not None:
-            loc[:, :3, 3] = root_t
-        w[:, col[n]] = w[:, col[p]] @ loc if p >= 0 else loc
-    return w, col
+    loc = np.repeat(rest_local[None], frames, axis=0)
+    for n, i in zip(driven, at):
+        s = np.linalg.norm(rest_local[i, :3, :3], axis=0)
+        loc[:, i, :3, :3] = quat_to_matrix(local_rot[n]) * s[None, None, :]
+    if root in col and root_t is not None:
+        loc[:, col[root], :3, 3] = root_t
+    w = np.empty_like(loc)
+    for i in depth_order(par):
+        p = int(par[i])
+        w[:, i] = w[:, p] @ loc[:, i] if p >= 0 else loc[:, i]
+    return Worlds(rigid_quat(w[..., :3, :3]), w[..., :3, 3], col)
 
 
 __all__ = [
+    "Motion",
+    "Worlds",
     "frame_rotation",
-    "source_rotations",
-    "source_worlds",
+    "source_motion",
     "target_rotations",
     "target_worlds",
 ]

@@ -1,0 +1,128 @@
+"""model.rigid: quaternion FK equals the polar factor and translation of the matrix FK wherever
+scales are uniform (random trees, parents in any order), and the retarget reads the same motion
+through it as through the matrix FK."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from skelcli.model.rigid import levels, rigid_fk, similarity, uniform
+from skelcli.model.rotations import quat_angle, quat_to_matrix, rigid_quat
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _random_tree(rng, n: int) -> np.ndarray:
+    """Parents of a random forest of ``n`` nodes, numbered in a shuffled order."""
+    depth_sorted = np.array([-1] + [int(rng.integers(-1, i)) if i > 2 else 0 for i in range(1, n)])
+    perm = rng.permutation(n)  # node i of the sorted tree is node perm[i]
+    parents = np.full(n, -1)
+    for i, p in enumerate(depth_sorted):
+        parents[perm[i]] = perm[p] if p >= 0 else -1
+    return parents
+
+
+def _recursive_world(parents, local):
+    """World matrices by recursion from each node up to its root (no ordering assumed)."""
+    memo: dict[int, np.ndarray] = {}
+
+    def world(n: int) -> np.ndarray:
+        if n not in memo:
+            p = int(parents[n])
+            memo[n] = local[:, n] if p < 0 else world(p) @ local[:, n]
+        return memo[n]
+
+    return np.stack([world(n) for n in range(len(parents))], axis=1)
+
+
+@pytest.mark.parametrize("seed", range(25))
+def test_rigid_fk_is_the_matrix_fk_on_shuffled_random_trees(seed):
+    rng = np.random.default_rng(seed)
+    n, f = int(rng.integers(1, 40)), int(rng.integers(1, 6))
+    parents = _random_tree(rng, n)
+    t = rng.normal(size=(f, n, 3))
+    r = rng.normal(size=(f, n, 4)) * rng.uniform(0.5, 2.0, size=(f, n, 1))  # not unit: normalised
+    s = rng.uniform(0.2, 3.0, size=(f, n))
+    local = np.zeros((f, n, 4, 4))
+    local[..., :3, :3] = (
+        quat_to_matrix(r / np.linalg.norm(r, axis=-1, keepdims=True)) * s[..., None, None]
+    )
+    local[..., :3, 3] = t
+    local[..., 3, 3] = 1.0
+    want = _recursive_world(parents, local)
+    rot, pos = rigid_fk(parents, t, r, s)
+    assert np.abs(pos - want[..., :3, 3]).max() < 1e-9 * max(1.0, np.abs(want[..., :3, 3]).max())
+    assert np.degrees(quat_angle(rot, rigid_quat(want[..., :3, :3]))).max() < 1e-9
+
+
+def test_rigid_fk_hand_computed_chain():
+    # root at (1, 0, 0) turned 90° about Z and scaled 2; a child 1 along its x; a grandchild
+    # turned 90° about X, 1 along its parent's y
+    s2 = np.sqrt(0.5)
+    parents = np.array([1, -1, 0])  # node 1 is the root, 0 its child, 2 the grandchild
+    t = np.array([[[1.0, 0, 0], [1.0, 0, 0], [0, 1.0, 0]]])
+    r = np.array([[[0, 0, 0, 1.0], [0, 0, s2, s2], [s2, 0, 0, s2]]])
+    s = np.array([[1.0, 2.0, 1.0]])
+    rot, pos = rigid_fk(parents, t, r, s)
+    assert np.allclose(pos[0, 1], [1, 0, 0])
+    assert np.allclose(pos[0, 0], [1, 2, 0])  # 2 · Rz(90°)·(1, 0, 0) from the root
+    assert np.allclose(pos[0, 2], [-1, 2, 0])  # 2 · Rz(90°)·(0, 1, 0) from node 0
+    assert np.allclose(np.abs(rot[0, 2]), [0.5, 0.5, 0.5, 0.5])  # Rz(90°)·Rx(90°)
+
+
+def test_levels_group_by_depth_in_any_order_and_refuse_loops():
+    assert [g.tolist() for g in levels(np.array([2, 0, -1, 2]))] == [[2], [0, 3], [1]]
+    with pytest.raises(ValueError):
+        levels(np.array([1, 0]))
+
+
+def test_uniform_and_similarity():
+    assert uniform(np.array([[2.0, 2.0, 2.0], [1.0, 1.0 + 5e-7, 1.0]]))
+    assert not uniform(np.array([[1.0, 1.0, 1.1]]))
+    assert not uniform(np.array([[-1.0, -1.0, -1.0]]))
+    rot = quat_to_matrix(np.array([0.1, 0.2, 0.3, 0.9]) / np.linalg.norm([0.1, 0.2, 0.3, 0.9]))
+    q, sc = similarity(np.stack([3.0 * rot, np.eye(3)]))
+    assert np.allclose(sc, [3.0, 1.0]) and np.allclose(quat_to_matrix(q[0]), rot)
+    assert similarity(np.stack([np.diag([1.0, 1.0, 2.0])])) is None  # non-uniform
+    assert similarity(np.stack([np.diag([1.0, 1.0, -1.0])])) is None  # a mirror
+    shear = np.eye(3)
+    shear[0, 1] = 0.1
+    assert similarity(shear[None]) is None
+
+
+def test_retarget_reads_the_same_motion_through_quaternion_and_matrix_fk(monkeypatch, tmp_path):
+    """The retarget's quaternion path against its matrix path (forced by calling every scale
+    non-uniform) from a BVH, a VRMA and a glTF clip (the BVH's walk on the sample VRM) onto
+    the VRM and an A-posed VRM 0.x facing -Z: the written tracks agree to rounding."""
+    from rigvariants import vrm0_apose
+
+    from skelcli.commands.retarget import transfer
+    from skelcli.commands.retarget.solve import run_retarget
+    from skelcli.commands.retarget.write import append_animations
+
+    vrm = ROOT / "fixtures" / "vrm" / "VRMC_materials_mtoon_UV_Animation_Test.vrm"
+    walk = ROOT / "fixtures" / "bvh" / "cmu_walk.bvh"
+    walked = tmp_path / "walked.glb"
+    walked.write_bytes(append_animations(run_retarget(str(walk), str(vrm)), str(walked))[0])
+    apose = vrm0_apose(vrm, tmp_path / "apose.vrm")
+    pairs = [(walk, vrm), (ROOT / "fixtures" / "vrm" / "test.vrma", vrm), (walked, apose)]
+    for src, tgt in pairs:
+        quick = run_retarget(str(src), str(tgt))
+        with monkeypatch.context() as m:
+            m.setattr(transfer, "uniform", lambda s: False)
+            slow = run_retarget(str(src), str(tgt))
+        for a, b in zip(quick.results, slow.results):
+            assert [(x.node, x.path) for x in a.tracks] == [(x.node, x.path) for x in b.tracks]
+            for x, y in zip(a.tracks, b.tracks):
+                assert np.array_equal(x.times, y.times)
+                if x.path == "rotation":  # float32 keys are 1e-8 off unit length: the polar
+                    # factor of their matrices and their normalised product part by ~2e-6°
+                    assert np.degrees(quat_angle(x.values, y.values)).max() < 1e-5
+                else:
+                    assert np.abs(x.values - y.values).max() < 1e-9
+            assert a.floor.keys() == b.floor.keys()
+            for k in a.floor:
+                assert a.floor[k] == pytest.approx(b.floor[k], abs=1e-6)  # metres, float32 rests
