@@ -63,6 +63,33 @@ def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
+def quat_products(left: np.ndarray, q: np.ndarray, right: np.ndarray) -> np.ndarray:
+    """``left[k] * q[k, ...] * right[k]`` for constant ``left`` and ``right`` ``(K, 4)`` and
+    ``q (K, ..., 4)``: each pair of fixed factors is one 4x4 matrix acting on ``q``, and the
+    products are one batched matrix product instead of two component-wise Hamilton products."""
+    left = np.asarray(left, dtype=float)
+    right = np.asarray(right, dtype=float)
+    q = np.asarray(q, dtype=float)
+    basis = np.eye(4)[None, :, :]  # [k, j] = e_j
+    # m[k, j] = left_k * e_j * right_k, the image of e_j: the row vector q times m[k] is the
+    # product (it is linear in q)
+    m = quat_mul(quat_mul(left[:, None, :], basis), right[:, None, :])
+    flat = q.reshape(len(q), -1, 4)
+    return np.matmul(flat, m).reshape(q.shape)
+
+
+def quat_continuous(q: np.ndarray, axis: int = 0) -> np.ndarray:
+    """The same rotations ``(..., 4)`` in place, each on the side of the one before it along
+    ``axis`` (no sign flips between keys); returns ``q``."""
+    n = q.shape[axis]
+    if n > 1:
+        a = np.moveaxis(q, axis, 0)
+        s = np.sign(np.einsum("...i,...i->...", a[1:], a[:-1]))
+        s[s == 0] = 1
+        a[1:] *= np.cumprod(s, axis=0)[..., None]
+    return q
+
+
 def quat_conj(q: np.ndarray) -> np.ndarray:
     """Conjugate, the inverse of a unit quaternion."""
     q = np.array(q, dtype=float)

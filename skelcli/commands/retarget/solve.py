@@ -73,16 +73,6 @@ def _float32_times(t: np.ndarray) -> np.ndarray:
     return t32.astype(np.float64)
 
 
-def _continuous(q: np.ndarray) -> np.ndarray:
-    """Same rotations, each key on the side of the previous one (no sign flips between keys)."""
-    q = q.copy()
-    if len(q) > 1:
-        s = np.sign(np.sum(q[1:] * q[:-1], axis=-1))
-        s[s == 0] = 1
-        q[1:] *= np.cumprod(s)[:, None]
-    return q
-
-
 def hips_ratio(source: Rig, target: Rig, ref_s: Reference, ref_t: Reference, scale: bool):
     """(ratio, note): the target's hips height above its feet over the source's, in their
     T-poses (a BVH root at its rest origin, a VRMA without hips translation: still a height);
@@ -156,7 +146,7 @@ def retarget_clip(
     stop = {n: _driven_parent(target, n, local, src_of) for n in local}
     keyed_at: dict[int, np.ndarray] = {}  # source node -> which of t it is keyed at
     for n in sorted(local, key=lambda n: list(target.bones.values()).index(n)):
-        q = _continuous(local[n] / np.linalg.norm(local[n], axis=-1, keepdims=True))
+        q = local[n]  # unit, each key on the side of the one before
         keep = _keys(source, clip, src_of[n], stop[n], t, fps, keyed_at)
         if not keep.any():  # a still source chain: one key where it departs from rest
             if quat_angle(q[:1], rest_trs(target, n)[1][None])[0] < 1e-7:

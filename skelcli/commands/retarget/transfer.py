@@ -26,8 +26,10 @@ from ...model.rigid import rigid_fk, similarity, uniform
 from ...model.rotations import (
     matrix_to_quat,
     quat_conj,
+    quat_continuous,
     quat_identity,
     quat_mul,
+    quat_products,
     rigid_quat,
 )
 from ...model.transforms import unit_quaternions
@@ -130,13 +132,13 @@ def _rigid_locals(rig: Rig, sk, clip_index: int, times: np.ndarray) -> Motion | 
     remap[keep] = np.arange(len(keep))
     up = all_parents[keep]
     parents = np.where(up >= 0, remap[np.maximum(up, 0)], -1)
-    t0, r0, s0 = rest.t[nodes], unit_quaternions(rest.r[nodes]), rest.s[nodes]
+    t0, r0, s0 = rest.t[nodes], rest.r[nodes], rest.s[nodes]
     mat = np.flatnonzero(rest.has_matrix[nodes])
     if len(mat):
         sim = similarity(rest.local[nodes[mat], :3, :3])
         if sim is None:
             return None
-        t0, s0 = t0.copy(), s0.copy()
+        t0, r0, s0 = t0.copy(), r0.copy(), s0.copy()
         t0[mat] = rest.local[nodes[mat], :3, 3]
         r0[mat] = sim[0]
         s0[mat] = sim[1][:, None]
@@ -150,12 +152,12 @@ def _rigid_locals(rig: Rig, sk, clip_index: int, times: np.ndarray) -> Motion | 
         if path == "translation":
             t[:, col[n]] = v
         elif path == "rotation":
-            r[:, col[n]] = unit_quaternions(v)
+            r[:, col[n]] = v
         else:
             if not uniform(v):
                 return None
             s[:, col[n]] = v[:, 0]
-    return Motion(parents, col, (t, r, s))
+    return Motion(parents, col, (t, unit_quaternions(r), s))
 
 
 def _with_ancestors(parents: np.ndarray, nodes) -> np.ndarray:
@@ -262,17 +264,17 @@ def target_rotations(
         if x is None and i not in tops
     }
     world = _world_rotations(motion, key_of, need)
-    x = np.empty((motion.frames, len(nodes), 4))
+    x = np.empty((len(nodes), motion.frames, 4))  # bone-major: each bone's keys contiguous
     for i, turn in enumerate(turns):
         if turn is not None:
-            x[:, i] = turn
+            x[i] = turn
         elif i in tops:
-            x[:, i] = world[int(src[i])]
+            x[i] = world[int(src[i])]
         else:  # a map whose bones do not nest as the source's joints do: from world rotations
             a = _driven_above(target, nodes[i], column)
-            x[:, i] = quat_mul(quat_conj(world[int(src[column[a]])]), world[int(src[i])])
-    local = quat_mul(quat_mul(left[None], x), c[None])
-    return {n: local[:, i] for i, n in enumerate(nodes)}
+            x[i] = quat_mul(quat_conj(world[int(src[column[a]])]), world[int(src[i])])
+    local = quat_continuous(quat_products(left, x, c), axis=1)  # unit: of unit quaternions
+    return {n: local[i] for i, n in enumerate(nodes)}
 
 
 def _has(motion: Motion, key: str, node: int) -> bool:
