@@ -81,6 +81,14 @@ def _bind_world(rig: Rig) -> np.ndarray | None:
     return world
 
 
+def _same_positions(world: np.ndarray, rig: Rig) -> bool:
+    """Whether every joint of ``world`` stands where the rest has it (1e-5 of the rig's size:
+    its segments then point within a few hundredths of a degree the same way, far inside
+    ``BIND_BETTER_DEG``)."""
+    d = np.abs(world[:, :3, 3] - rig.rest_world[:, :3, 3])
+    return bool(d.max(initial=0.0) <= 1e-5 * rig.extent)
+
+
 def _mean_dev(pose) -> float:
     return float(np.mean(list(pose.deviation.values()))) if pose.deviation else 0.0
 
@@ -114,6 +122,8 @@ def reference(rig: Rig, role: str, *, correct: bool = True) -> Reference:
     frame, pose = _measure(rig, rig.rest_world, default_fwd, tol)
     used = "rest"
     bind = _bind_world(rig) if correct and _mean_dev(pose) > BIND_BETTER_DEG else None
+    if bind is not None and _same_positions(bind, rig):
+        bind = None  # bound at rest: the same pose, measured already
     if bind is not None:
         _, bpose = _measure(rig, bind, default_fwd, {})
         common = set(pose.deviation) & set(bpose.deviation)

@@ -6,6 +6,7 @@ it as JSON, one summary line goes to stderr."""
 from __future__ import annotations
 
 import json
+import warnings
 
 import numpy as np
 
@@ -49,32 +50,51 @@ def limb_errors(
     rt = None if root_t is None else root_t[pick]
     nodes = {tgt.bones[b] for b in pairs} | {e for _, et in pairs.values() for e in et}
     tw = target_worlds(tgt, loc, root, rt, len(pick), nodes)
+    names = [b for b, (es, et) in pairs.items() if _all_in(sw.col, src.bones[b], es)]
+    names = [b for b in names if _all_in(tw.col, tgt.bones[b], pairs[b][1])]
+    if not names:
+        return {}
+    u = _segments(sw, [(src.bones[b], pairs[b][0]) for b in names]) @ ref_s.frame.axes.T
+    v = _segments(tw, [(tgt.bones[b], pairs[b][1]) for b in names]) @ ref_t.frame.axes.T
+    nu, nv = np.linalg.norm(u, axis=-1), np.linalg.norm(v, axis=-1)  # (F, B)
+    ok = (nu > 1e-12) & (nv > 1e-12)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        c = np.einsum("fbi,fbi->fb", u, v) / (nu * nv)
+    ang = np.where(ok, np.degrees(np.arccos(np.clip(c, -1, 1))), np.nan)
+    # every statistic per bone in one call each (NaN where a segment has no length)
+    with np.errstate(invalid="ignore", divide="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # a bone without one measured frame
+        median, pct = (np.median, np.percentile) if ok.all() else (np.nanmedian, np.nanpercentile)
+        med, p90 = median(ang, axis=0), pct(ang, 90, axis=0)
+        su = median(np.where(ok, nu, np.nan), axis=0)
+        sv = median(np.where(ok, nv, np.nan), axis=0)
     out = {}
-    sp, tp = sw.pos, tw.pos  # (F, N, 3) positions
-    scol, tcol = sw.col, tw.col
-    for b, (es, et) in pairs.items():
-        if not all(n in scol for n in (src.bones[b], *es)):
+    for i, b in enumerate(names):
+        if not ok[:, i].any():
             continue
-        if not all(n in tcol for n in (tgt.bones[b], *et)):
-            continue
-        ps = sp[:, [scol[e] for e in es]].mean(axis=1) - sp[:, scol[src.bones[b]]]
-        pt = tp[:, [tcol[e] for e in et]].mean(axis=1) - tp[:, tcol[tgt.bones[b]]]
-        u, v = ps @ ref_s.frame.axes.T, pt @ ref_t.frame.axes.T
-        nu, nv = np.linalg.norm(u, axis=-1), np.linalg.norm(v, axis=-1)
-        ok = (nu > 1e-12) & (nv > 1e-12)
-        if not ok.any():
-            continue
-        c = np.sum(u[ok] * v[ok], -1) / (nu[ok] * nv[ok])
-        ang = np.degrees(np.arccos(np.clip(c, -1, 1)))
         if pooled is not None and b in SUMMARY:
-            pooled.append(ang)
-        length = float(np.median(nv[ok]) / (np.median(nu[ok]) * job.scale)) if job.scale else 0.0
+            pooled.append(ang[ok[:, i], i])
+        length = float(sv[i] / (su[i] * job.scale)) if job.scale else 0.0
         out[b] = {
-            "median_deg": round(float(np.median(ang)), 3),
-            "p90_deg": round(float(np.percentile(ang, 90)), 3),
+            "median_deg": round(float(med[i]), 3),
+            "p90_deg": round(float(p90[i]), 3),
             "length_ratio": round(length, 4),
         }
     return out
+
+
+def _all_in(col: dict[int, int], node: int, ends: list[int]) -> bool:
+    return node in col and all(e in col for e in ends)
+
+
+def _segments(w, segs: list[tuple[int, list[int]]]) -> np.ndarray:
+    """``(F, B, 3)``: per segment, the mean of its end joints' positions minus its joint's."""
+    weights = np.zeros((len(w.col), len(segs)))
+    for i, (node, ends) in enumerate(segs):
+        for e in ends:
+            weights[w.col[e], i] += 1.0 / len(ends)
+        weights[w.col[node], i] -= 1.0
+    return np.einsum("fnc,nb->fbc", w.pos, weights)
 
 
 def build(job: Retarget) -> dict:

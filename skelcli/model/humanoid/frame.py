@@ -85,8 +85,15 @@ class Frame:
 
 
 def _unit(v: np.ndarray) -> np.ndarray | None:
-    n = float(np.linalg.norm(v))
+    n = math.sqrt(float(np.dot(v, v)))
     return v / n if n > 1e-12 else None
+
+
+def _cross(a, b) -> np.ndarray:
+    """``np.cross`` of two 3-vectors (without its broadcasting machinery: this runs per bone)."""
+    ax, ay, az = float(a[0]), float(a[1]), float(a[2])
+    bx, by, bz = float(b[0]), float(b[1]), float(b[2])
+    return np.array([ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx])
 
 
 def _axis_name(v: np.ndarray) -> str:
@@ -132,17 +139,17 @@ def segment_end(bone: str, bones: Mapping[str, int]) -> list[int]:
 
 def _swing(d: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, float]:
     """The shortest rotation (quaternion) taking unit ``d`` onto unit ``c``, and its angle."""
-    cos = float(np.clip(np.dot(d, c), -1.0, 1.0))
-    axis = np.cross(d, c)
-    s = float(np.linalg.norm(axis))
+    cos = min(1.0, max(-1.0, float(np.dot(d, c))))
+    axis = _cross(d, c)
+    s = math.sqrt(float(np.dot(axis, axis)))
     angle = math.atan2(s, cos)
     if s < 1e-12:
         if cos > 0:
             return quat_identity(), 0.0
-        axis = np.cross(d, [1.0, 0.0, 0.0])
-        if np.linalg.norm(axis) < 1e-6:
-            axis = np.cross(d, [0.0, 1.0, 0.0])
-        s = float(np.linalg.norm(axis))
+        axis = _cross(d, [1.0, 0.0, 0.0])
+        if math.sqrt(float(np.dot(axis, axis))) < 1e-6:
+            axis = _cross(d, [0.0, 1.0, 0.0])
+        s = math.sqrt(float(np.dot(axis, axis)))
     axis = axis / s
     return np.append(axis * math.sin(angle / 2), math.cos(angle / 2)), angle
 

@@ -69,12 +69,40 @@ class Convention:
         """``table`` of a rig whose names' loose keys are ``present``."""
         table = dict(self.bones)
         for v in self.variants:
-            hit = any(loose(self.own_key(w)) in present for w in v.when) if v.when else True
-            if v.unless and any(loose(self.own_key(u)) in present for u in v.unless):
-                hit = False
-            if hit:
+            if self._applies(v, present):
                 table.update(v.bones)
         return table
+
+    def _applies(self, v: Variant, present: set[str]) -> bool:
+        hit = any(loose(self.own_key(w)) in present for w in v.when) if v.when else True
+        if v.unless and any(loose(self.own_key(u)) in present for u in v.unless):
+            hit = False
+        return hit
+
+    @cached_property
+    def _lookups(self) -> dict[tuple[bool, ...], tuple[dict, dict]]:
+        return {}
+
+    def lookup(self, present: set[str]) -> tuple[dict[str, str | None], dict[str, str | None]]:
+        """(own key -> bone, loose key -> bone) of ``table_for(present)``; loose keys that two
+        entries share with different bones are left out (they would guess). Kept per set of
+        variants that apply: every rig of a convention shares them."""
+        which = tuple(self._applies(v, present) for v in self.variants)
+        if which not in self._lookups:
+            exact: dict[str, str | None] = {}
+            for name, bone in self.table_for(present).items():
+                exact[self.own_key(name)] = bone
+            lo: dict[str, str | None] = {}
+            clash: set[str] = set()
+            for k, bone in exact.items():
+                lk = loose(k)
+                if lk in lo and lo[lk] != bone:
+                    clash.add(lk)
+                lo[lk] = bone
+            for lk in clash:
+                del lo[lk]
+            self._lookups[which] = (exact, lo)
+        return self._lookups[which]
 
 
 def base_key(name: object) -> str:
@@ -126,21 +154,7 @@ def match_names(
     (``bases``: the names' ``base_key``, when already computed for other conventions)."""
     keys = [conv.strip_prefixes(b) for b in (bases or [base_key(n) for n in names])]
     looses = [loose(k) for k in keys]
-    table = conv.table_for(set(looses))
-    exact: dict[str, str | None] = {}
-    for name, bone in table.items():
-        exact[conv.own_key(name)] = bone
-    # Loose keys that two table entries share (with different bones) would
-    # guess; those only match exactly.
-    lo: dict[str, str | None] = {}
-    clash: set[str] = set()
-    for k, bone in exact.items():
-        lk = loose(k)
-        if lk in lo and lo[lk] != bone:
-            clash.add(lk)
-        lo[lk] = bone
-    for lk in clash:
-        del lo[lk]
+    exact, lo = conv.lookup(set(looses))
     hits: dict[str, list[tuple[int, int]]] = {}
     for j, (k, lk) in enumerate(zip(keys, looses)):
         tier, bone = (EXACT, exact[k]) if k in exact else (LOOSE, lo.get(lk))
