@@ -84,13 +84,12 @@ def test_uniform_and_similarity():
     assert not uniform(np.array([[1.0, 1.0, 1.1]]))
     assert not uniform(np.array([[-1.0, -1.0, -1.0]]))
     rot = quat_to_matrix(np.array([0.1, 0.2, 0.3, 0.9]) / np.linalg.norm([0.1, 0.2, 0.3, 0.9]))
-    q, sc = similarity(np.stack([3.0 * rot, np.eye(3)]))
-    assert np.allclose(sc, [3.0, 1.0]) and np.allclose(quat_to_matrix(q[0]), rot)
-    assert similarity(np.stack([np.diag([1.0, 1.0, 2.0])])) is None  # non-uniform
-    assert similarity(np.stack([np.diag([1.0, 1.0, -1.0])])) is None  # a mirror
     shear = np.eye(3)
     shear[0, 1] = 0.1
-    assert similarity(shear[None]) is None
+    bases = [3.0 * rot, np.eye(3), np.diag([1.0, 1.0, 2.0]), np.diag([1.0, 1.0, -1.0]), shear]
+    q, sc, ok = similarity(np.stack([*bases, np.full((3, 3), np.nan), np.zeros((3, 3))]))
+    assert ok.tolist() == [True, True, False, False, False, False, False]
+    assert np.allclose(sc[:2], [3.0, 1.0]) and np.allclose(quat_to_matrix(q[0]), rot)
 
 
 def test_retarget_reads_the_same_motion_through_quaternion_and_matrix_fk(monkeypatch, tmp_path):

@@ -32,22 +32,22 @@ def uniform(scale: np.ndarray) -> bool:
     return bool(np.all(lo > 0) and np.all(hi - lo <= UNIFORM_TOL * hi))
 
 
-def similarity(basis: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
-    """``(quaternions (N, 4), scales (N,))`` of bases ``(N, 3, 3)`` that are each a rotation
-    times a positive uniform scale; None when one is not (a shear, a mirror, a non-uniform
-    scale)."""
+def similarity(basis: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(quaternions (N, 4), scales (N,), ok (N,))`` of bases ``(N, 3, 3)``: ``ok`` where a
+    basis is a rotation times a positive uniform scale (not a shear, a mirror, a non-uniform
+    scale); the others' rotations and scales are meaningless."""
     b = np.asarray(basis, dtype=np.float64)
     if not len(b):
-        return np.zeros((0, 4)), np.zeros(0)
+        return np.zeros((0, 4)), np.zeros(0), np.zeros(0, dtype=bool)
     gram = np.swapaxes(b, -1, -2) @ b
     s2 = np.trace(gram, axis1=-2, axis2=-1) / 3.0
-    if not np.all(np.isfinite(s2)) or np.any(s2 <= 0):
-        return None
-    off = np.abs(gram - s2[:, None, None] * np.eye(3)).max(axis=(1, 2))
-    if np.any(off > 2 * UNIFORM_TOL * s2) or np.any(np.linalg.det(b) <= 0):
-        return None
-    s = np.sqrt(s2)
-    return matrix_to_quat(b / s[:, None, None]), s
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        off = np.abs(gram - s2[:, None, None] * np.eye(3)).max(axis=(1, 2))
+        ok = np.isfinite(s2) & (s2 > 0) & (off <= 2 * UNIFORM_TOL * s2)
+        ok &= np.linalg.det(np.where(ok[:, None, None], b, np.eye(3))) > 0
+        s = np.sqrt(np.where(ok, s2, 1.0))
+        q = matrix_to_quat(np.where(ok[:, None, None], b / s[:, None, None], np.eye(3)))
+    return q, s, ok
 
 
 def levels(parents: np.ndarray) -> list[np.ndarray]:
@@ -62,13 +62,14 @@ def levels(parents: np.ndarray) -> list[np.ndarray]:
 
 
 def rigid_fk(
-    parents: np.ndarray, t: np.ndarray, r: np.ndarray, s: np.ndarray
+    parents: np.ndarray, t: np.ndarray, r: np.ndarray, s: np.ndarray, *, unit: bool = False
 ) -> tuple[np.ndarray, np.ndarray]:
     """``(world rotations (F, N, 4), world positions (F, N, 3))`` from local translations
-    ``(F, N, 3)``, rotations ``(F, N, 4)`` (normalised here) and uniform scales ``(F, N)``;
-    roots' locals are their worlds. One pass per depth level, batched over frames."""
+    ``(F, N, 3)``, rotations ``(F, N, 4)`` (normalised here unless ``unit`` says they are) and
+    uniform scales ``(F, N)``; roots' locals are their worlds. One pass per depth level,
+    batched over frames."""
     p = np.asarray(parents, dtype=np.int64)
-    rot = unit_quaternions(r)
+    rot = np.array(r, dtype=np.float64, copy=True) if unit else unit_quaternions(r)
     pos = np.array(t, dtype=np.float64, copy=True)
     scl = np.array(s, dtype=np.float64, copy=True)
     for group in levels(p)[1:]:

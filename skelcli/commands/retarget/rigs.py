@@ -8,6 +8,7 @@ A rig is a node hierarchy (glTF nodes, or BVH joints) with rest world matrices a
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -77,6 +78,17 @@ class Rig:
                 return self.world_rot(self.bones[p])
         parent = int(self.parents[self.bones[key]])
         return self.world_rot(parent) if parent >= 0 else quat_identity()
+
+    @cached_property
+    def rest_local(self) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        """Every node's rest local matrix ``(M, 4, 4)`` (from the rest worlds), and its
+        ``model.rigid.similarity``: rotations, uniform scales and where they hold."""
+        from ...model.rigid import similarity
+
+        par = np.asarray(self.parents, dtype=np.int64)
+        pw = np.where(par[:, None, None] >= 0, self.rest_world[np.maximum(par, 0)], np.eye(4))
+        local = np.linalg.solve(pw, self.rest_world) if len(par) else np.zeros((0, 4, 4))
+        return local, similarity(local[:, :3, :3])
 
     @property
     def extent(self) -> float:

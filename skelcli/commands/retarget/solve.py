@@ -145,14 +145,16 @@ def retarget_clip(
     src_of = {target.bones[k]: source.bones[k] for k in source.bones if k in target.bones}
     stop = {n: _driven_parent(target, n, local, src_of) for n in local}
     keyed_at: dict[int, np.ndarray] = {}  # source node -> which of t it is keyed at
-    for n in sorted(local, key=lambda n: list(target.bones.values()).index(n)):
+    order = {n: i for i, n in enumerate(target.bones.values())}
+    for n in sorted(local, key=order.__getitem__):
         q = local[n]  # unit, each key on the side of the one before
         keep = _keys(source, clip, src_of[n], stop[n], t, fps, keyed_at)
         if not keep.any():  # a still source chain: one key where it departs from rest
             if quat_angle(q[:1], rest_trs(target, n)[1][None])[0] < 1e-7:
                 continue
             keep[0] = True
-        res.tracks.append(Track(n, "rotation", t[keep], q[keep], "STEP" if step else "LINEAR"))
+        kt, kq = (t, q) if keep.all() else (t[keep], q[keep])
+        res.tracks.append(Track(n, "rotation", kt, kq, "STEP" if step else "LINEAR"))
         b = key_of[n]
         res.bones.append(b)
         src = [k for k in plan.get(b, []) if k in clip.rotation]
@@ -224,6 +226,8 @@ def _keys(
 
 def _members(t: np.ndarray, keys: np.ndarray) -> np.ndarray:
     """``np.isin(t, keys)`` for sorted, unique ``t``: a binary search per key."""
+    if len(keys) == len(t) and np.array_equal(keys, t):  # keyed at every time (the usual clip)
+        return np.ones(len(t), dtype=bool)
     out = np.zeros(len(t), dtype=bool)
     at = np.searchsorted(t, keys)
     inside = at < len(t)

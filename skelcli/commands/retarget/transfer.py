@@ -78,7 +78,7 @@ class Motion:
         up = self.parents[keep]
         par = np.where(up >= 0, remap[np.maximum(up, 0)], -1)
         t, r, s = (a[rows][:, keep] for a in self.trs)
-        rot, pos = rigid_fk(par, t, r, s)
+        rot, pos = rigid_fk(par, t, r, s, unit=True)
         node_of = {c: n for n, c in self.col.items()}
         return Worlds(rot, pos, {node_of[int(c)]: i for i, c in enumerate(keep.tolist())})
 
@@ -136,7 +136,7 @@ def _rigid_locals(rig: Rig, sk, clip_index: int, times: np.ndarray) -> Motion | 
     mat = np.flatnonzero(rest.has_matrix[nodes])
     if len(mat):
         sim = similarity(rest.local[nodes[mat], :3, :3])
-        if sim is None:
+        if not sim[2].all():
             return None
         t0, r0, s0 = t0.copy(), r0.copy(), s0.copy()
         t0[mat] = rest.local[nodes[mat], :3, 3]
@@ -321,12 +321,13 @@ def target_worlds(
     rotations (and the root's translation)."""
     keep = _with_ancestors(np.asarray(target.parents), sorted(nodes))
     col = {int(n): i for i, n in enumerate(keep.tolist())}
-    par = np.asarray(target.parents, dtype=np.int64)[keep]
-    par = np.array([col[int(p)] if p >= 0 else -1 for p in par], dtype=np.int64)
-    world = target.rest_world[keep]
-    pw = np.where(par[:, None, None] >= 0, world[np.maximum(par, 0)], np.eye(4))
-    rest_local = np.linalg.solve(pw, world) if len(keep) else np.zeros((0, 4, 4))
-    sim = similarity(rest_local[:, :3, :3])
+    remap = np.full(len(target.parents), -1, dtype=np.int64)
+    remap[keep] = np.arange(len(keep))
+    up = np.asarray(target.parents, dtype=np.int64)[keep]
+    par = np.where(up >= 0, remap[np.maximum(up, 0)], -1)
+    every, (sq, ss, sok) = target.rest_local
+    rest_local = every[keep]
+    sim = (sq[keep], ss[keep]) if sok[keep].all() else None
     driven = [n for n in local_rot if n in col]
     at = [col[n] for n in driven]
     if sim is not None:
@@ -336,7 +337,7 @@ def target_worlds(
             r[:, at] = np.stack([local_rot[n] for n in driven], axis=1)
         if root in col and root_t is not None:
             t[:, col[root]] = root_t
-        rot, pos = rigid_fk(par, t, r, np.repeat(sim[1][None], frames, 0))
+        rot, pos = rigid_fk(par, t, r, np.repeat(sim[1][None], frames, 0), unit=True)
         return Worlds(rot, pos, col)
     from ...model.rotations import quat_to_matrix
 
