@@ -80,6 +80,13 @@ class Rig:
         return self.world_rot(parent) if parent >= 0 else quat_identity()
 
     @cached_property
+    def rest_rot(self) -> np.ndarray:
+        """Every node's rest world rotation ``(M, 4)`` (the polar factor of its basis)."""
+        from ...model.rotations import rigid_quat
+
+        return rigid_quat(self.rest_world[:, :3, :3])
+
+    @cached_property
     def rest_local(self) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray, np.ndarray]]:
         """Every node's rest local matrix ``(M, 4, 4)`` (from the rest worlds), and its
         ``model.rigid.similarity``: rotations, uniform scales and where they hold."""

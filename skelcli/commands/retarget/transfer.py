@@ -237,42 +237,46 @@ def target_rotations(
     c = quat_mul(
         quat_mul(quat_conj(ref_s.rotations[src]), quat_conj(q)[None]), ref_t.rotations[nodes]
     )
-    rest = rigid_quat(target.rest_world[:, :3, :3])
+    rest = target.rest_rot
     column = {n: i for i, n in enumerate(nodes)}
+    above = np.array([_driven_above(target, n, column) for n in nodes], dtype=np.int64)
+    par = np.asarray(target.parents, dtype=np.int64)[nodes]
+    top = above < 0
+    offset = quat_identity((len(nodes),))  # O_n; identity where the parent is driven itself
+    mid = ~top & (above != par)
+    offset[mid] = quat_mul(quat_conj(rest[above[mid]]), rest[par[mid]])
+    high = top & (par >= 0)
+    offset[high] = rest[par[high]]
     left = np.empty((len(nodes), 4))
-    turns: list[np.ndarray | None] = []
-    tops: list[int] = []
-    for i, n in enumerate(nodes):
-        p = int(target.parents[n])
-        a = p
-        while a >= 0 and a not in column:
-            a = int(target.parents[a])
-        offset = quat_identity() if p < 0 or a == p else rest[p]
-        if 0 <= a != p:
-            offset = quat_mul(quat_conj(rest[a]), rest[p])
-        if a < 0:
-            left[i] = quat_mul(quat_conj(offset), q)
-            turns.append(None)
-            tops.append(i)
-            continue
-        left[i] = quat_conj(quat_mul(c[column[a]], offset))
-        turns.append(_turn(motion, key_of, src[column[a]], src[i]))
-    need = {int(src[i]) for i, x in enumerate(turns) if x is None}
-    need |= {
-        int(src[column[_driven_above(target, nodes[i], column)]])
-        for i, x in enumerate(turns)
-        if x is None and i not in tops
-    }
-    world = _world_rotations(motion, key_of, need)
+    left[top] = quat_mul(quat_conj(offset[top]), q[None])
+    up = np.array([column[int(a)] for a in above[~top]], dtype=np.int64)
+    left[~top] = quat_conj(quat_mul(c[up], offset[~top]))
     x = np.empty((len(nodes), motion.frames, 4))  # bone-major: each bone's keys contiguous
-    for i, turn in enumerate(turns):
+    done = np.zeros(len(nodes), dtype=bool)
+    if motion.trs is not None and motion.vrma is None and (~top).any():
+        # a bone right below its driven parent's joint turns by its own local rotation
+        rows = np.flatnonzero(~top)
+        own = np.array([motion.col[int(src[i])] for i in rows])
+        direct = motion.parents[own] == np.array([motion.col[int(src[j])] for j in up])
+        x[rows[direct]] = np.swapaxes(motion.trs[1][:, own[direct]], 0, 1)
+        done[rows[direct]] = True
+    turns = {
+        i: _turn(motion, key_of, src[column[int(above[i])]], src[i])
+        for i in np.flatnonzero(~top & ~done).tolist()
+    }
+    need = {int(src[i]) for i in np.flatnonzero(top).tolist()}
+    for i, turn in turns.items():
+        if turn is None:
+            need |= {int(src[i]), int(src[column[int(above[i])]])}
+    world = _world_rotations(motion, key_of, need)
+    for i in np.flatnonzero(~done).tolist():
+        turn = turns.get(i)
         if turn is not None:
             x[i] = turn
-        elif i in tops:
+        elif top[i]:
             x[i] = world[int(src[i])]
         else:  # a map whose bones do not nest as the source's joints do: from world rotations
-            a = _driven_above(target, nodes[i], column)
-            x[i] = quat_mul(quat_conj(world[int(src[column[a]])]), world[int(src[i])])
+            x[i] = quat_mul(quat_conj(world[int(src[column[int(above[i])]])]), world[int(src[i])])
     local = quat_continuous(quat_products(left, x, c), axis=1)  # unit: of unit quaternions
     return {n: local[i] for i, n in enumerate(nodes)}
 
