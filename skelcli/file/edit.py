@@ -32,14 +32,21 @@ class Refused(SkelcliError):
 
 def dumps(v: Any) -> str:
     """JSON text of a value: floats as the shortest repr that round-trips, integers as integers."""
+    text = json.dumps(v, allow_nan=False)  # the C encoder writes every float as repr does
+    if "-0.0" not in text:  # ...but negative zero, which is written "0.0" here
+        return text
+    return _dumps(v)
+
+
+def _dumps(v: Any) -> str:
     if isinstance(v, float):
         if not math.isfinite(v):
             raise ValueError("non-finite number")
         return repr(int(v)) + ".0" if v.is_integer() and abs(v) < 1e16 else repr(v)
     if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(dumps(x) for x in v) + "]"
+        return "[" + ", ".join(_dumps(x) for x in v) + "]"
     if isinstance(v, dict):
-        return "{" + ", ".join(f"{json.dumps(k)}: {dumps(x)}" for k, x in v.items()) + "}"
+        return "{" + ", ".join(f"{json.dumps(k)}: {_dumps(x)}" for k, x in v.items()) + "}"
     return json.dumps(v)
 
 

@@ -20,9 +20,6 @@ def sample(
     times: np.ndarray, values: np.ndarray, interpolation: str, t: np.ndarray, rotation: bool = False
 ) -> np.ndarray:
     """Values at times ``t`` (T,) -> (T, C). Clamped to the first/last key outside the clip."""
-    at_keys = _at_keys(times, values, interpolation, t, rotation)
-    if at_keys is not None:
-        return at_keys
     fast = _sample_kernel(times, values, interpolation, t, rotation)
     if fast is not None:  # the compiled loop (model/_fkc.c): same steps, no temporaries
         return fast
@@ -45,24 +42,6 @@ def sample_valid(
     ):
         return kernels.sample(times, values, interpolation, t, rotation)
     return sample(times, values, interpolation, t, rotation)
-
-
-def _at_keys(times, values, interpolation, t, rotation) -> np.ndarray | None:
-    """The keys themselves where ``t`` is exactly the key times (every interpolant passes
-    through its keys; a retarget evaluates clips at their own keys), as the compiled sampler
-    gives them (a cubic rotation normalised); None otherwise."""
-    values = np.asarray(values)
-    if len(t) != len(times) or values.ndim != 2 or not np.array_equal(t, times):
-        return None
-    cubic = interpolation == "CUBICSPLINE"
-    if len(values) != (3 if cubic else 1) * len(times) or interpolation not in (
-        "LINEAR",
-        "STEP",
-        "CUBICSPLINE",
-    ):
-        return None
-    keys = np.array(values[1::3] if cubic else values, dtype=np.float64)
-    return unit_quaternions(keys) if rotation and cubic else keys
 
 
 def _sample_kernel(times, values, interpolation, t, rotation) -> np.ndarray | None:

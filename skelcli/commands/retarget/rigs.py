@@ -279,14 +279,32 @@ def clips(rig: Rig, which: tuple[str, ...] = ()) -> list[SourceClip]:
         name = c.name if c.name else (stem if len(all_clips) == 1 else f"{stem}-{c.index}")
         driven = sorted({rig.names[ch.node] for ch in c.channels})
         tracks = [c.track(ch) for ch in c.channels]
-        keys = np.unique(np.concatenate([t.times for t in tracks])) if tracks else np.zeros(0)
+        shared = _shared_times([t.times for t in tracks])
+        if shared is not None:  # one key-time array for every channel (the usual clip)
+            keys = shared
+        else:
+            keys = np.unique(np.concatenate([t.times for t in tracks])) if tracks else np.zeros(0)
         step = bool(tracks) and all(t.interpolation == "STEP" for t in tracks)
         per: dict[int, list[np.ndarray]] = {}
         for ch, tr in zip(c.channels, tracks):
             per.setdefault(ch.node, []).append(tr.times)
-        node_times = {n: np.unique(np.concatenate(v)) for n, v in per.items()}
+        node_times = {
+            n: keys if shared is not None else np.unique(np.concatenate(v)) for n, v in per.items()
+        }
         out.append(SourceClip(name, c.index, rot, trans, driven, keys, step, node_times))
     return out
+
+
+def _shared_times(times: list[np.ndarray]) -> np.ndarray | None:
+    """The key times of every track when they are all the same increasing array, else None."""
+    if not times:
+        return None
+    first = times[0]
+    if len(first) > 1 and not (first[1:] > first[:-1]).all():
+        return None
+    if all(t is first or np.array_equal(t, first) for t in times[1:]):
+        return first
+    return None
 
 
 def rest_trs(rig: Rig, node: int) -> tuple[np.ndarray, np.ndarray]:

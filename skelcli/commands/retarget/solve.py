@@ -217,7 +217,11 @@ def _keys(
     for c in chain:
         if c in clip.node_times:
             if c not in keyed_at:
-                keyed_at[c] = _members(t, _float32_times(clip.node_times[c]))
+                keys = clip.node_times[c]
+                same = keys is clip.times and fps is None and len(t) == len(keys)
+                keyed_at[c] = (
+                    np.ones(len(t), dtype=bool) if same else _members(t, _float32_times(keys))
+                )
             masks.append(keyed_at[c])
     if not masks:
         return np.zeros(len(t), dtype=bool)

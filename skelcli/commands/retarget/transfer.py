@@ -148,7 +148,7 @@ def _rigid_locals(rig: Rig, sk, clip_index: int, times: np.ndarray) -> Motion | 
     t, r = np.repeat(t0[None], f, 0), np.repeat(r0[None], f, 0)
     s = np.repeat(s0[None, :, 0], f, 0)
     col = {int(n): i for i, n in enumerate(nodes.tolist())}
-    for (n, path), v in rig.asset.clips[clip_index].sample(times, col).items():
+    for (n, path), v in _sampled(rig.asset.clips[clip_index], times, col):
         if path == "translation":
             t[:, col[n]] = v
         elif path == "rotation":
@@ -158,6 +158,21 @@ def _rigid_locals(rig: Rig, sk, clip_index: int, times: np.ndarray) -> Motion | 
                 return None
             s[:, col[n]] = v[:, 0]
     return Motion(parents, col, (t, unit_quaternions(r), s))
+
+
+def _sampled(clip, times: np.ndarray, nodes: dict[int, int]):
+    """((node, path), values at ``times``) of the clip's channels on ``nodes``. A track keyed
+    at exactly ``times`` gives its keys (every interpolant passes through them; the rotations
+    are normalised after, as every rotation here is)."""
+    for ch in clip.channels:
+        if ch.node not in nodes:
+            continue
+        tr = clip.track(ch)
+        if len(tr.times) == len(times) and np.array_equal(tr.times, times):
+            keys = tr.values[1::3] if tr.interpolation == "CUBICSPLINE" else tr.values
+            yield (ch.node, ch.path), np.asarray(keys, dtype=np.float64)
+        else:
+            yield (ch.node, ch.path), tr.sample(times, rotation=ch.path == "rotation")
 
 
 def _with_ancestors(parents: np.ndarray, nodes) -> np.ndarray:
