@@ -111,8 +111,10 @@ def base_key(name: object) -> str:
     return _NAMESPACE.sub("", s.strip())
 
 
+@lru_cache(maxsize=8192)
 def loose(key: str) -> str:
-    """Case- and separator-insensitive form of a key (``Spine_01`` -> ``spine01``)."""
+    """Case- and separator-insensitive form of a key (``Spine_01`` -> ``spine01``); kept per
+    key: every convention asks it of the same names."""
     return _SEPARATORS.sub("", key).casefold()
 
 
