@@ -168,6 +168,41 @@ def test_fix_refuses_bvh(tmp_path):
     assert r.exit_code == 2 and "a BVH file is read, not edited" in r.output
 
 
+FLIP = """HIERARCHY
+ROOT a
+{
+OFFSET 0 0 0
+CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation
+JOINT b
+{
+OFFSET 0 1 0
+CHANNELS 3 Zrotation Xrotation Yrotation
+End Site
+{
+OFFSET 0 1 0
+}
+}
+}
+MOTION
+Frames: 2
+Frame Time: 0.1
+0 0 0 0 0 0 178 0 0
+0 0 0 0 0 0 -178 0 0
+"""
+
+
+def test_check_does_not_offer_fix_for_bvh(tmp_path):
+    # 178° -> -178° about Z: the per-frame quaternions change hemisphere (SK608, fixable in a
+    # glTF); `fix` refuses BVH, so the summary must not send the user there
+    flip = tmp_path / "flip.bvh"
+    flip.write_text(FLIP)
+    r = run("check", flip, "--no-cache")
+    assert "SK608" in r.output and "fixable" not in r.output, r.output
+    lint = ROOT / "fixtures" / "lint"
+    both = run("check", flip, lint / "SK601.gltf", "--no-cache")  # the glTF's one still counts
+    assert "SK608" in both.output and both.output.endswith("1 fixable with `skelcli fix`.\n")
+
+
 # UniVRM's BvhSkeletonEstimator tests state these maps for the cgspeed and Arena namings.
 MAPS = {
     "cmu_walk.bvh": {  # MotionBuilder-friendly: LeftShoulder is the clavicle

@@ -33,9 +33,19 @@ def render_text(results, out, fail_on, colour) -> None:
             f"Checked {files}: {plural(s['errors'], 'error')}, {plural(s['warnings'], 'warning')}, "
             f"{plural(s['infos'], 'info')}{' (' + hidden + ')' if hidden else ''}.\n"
         )
-        fixable = sum(BY_CODE[f.code].auto_fixable for r in results for f in r.findings)
+        fixable = sum(
+            BY_CODE[f.code].auto_fixable
+            for r in results
+            if _fixable_file(r.file)
+            for f in r.findings
+        )
         if fixable:
             out.write(f"{fixable} fixable with `skelcli fix`.\n")
+
+
+def _fixable_file(name: str) -> bool:
+    """Whether `skelcli fix` edits this kind of file (it refuses BVH: it edits glTF)."""
+    return not name.lower().endswith(".bvh")
 
 
 def render_json(results, out, fail_on, colour) -> None:
