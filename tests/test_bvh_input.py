@@ -143,8 +143,10 @@ def test_every_reading_command_reads_bvh(tmp_path):
     svg = tmp_path / "w.svg"
     assert run("render", f, "-o", svg).exit_code == 0 and svg.read_text().startswith("<")
     out = tmp_path / "w.glb"
-    rt = run("retarget", f, f, "-o", out)  # a BVH cannot be a target: one line, exit 2
-    assert rt.exit_code == 2 and "cannot be a target" in rt.output
+    rt = run("retarget", f, f, "-o", out)  # a BVH target, a .glb OUT: the BVH as glTF + the clip
+    assert rt.exit_code == 0, rt.output
+    got = load(out)
+    assert [str(n) for n in got.graph.names] == names and len(got.clips) == 2
 
 
 def test_check_reports_parse_problems_with_their_line(tmp_path):

@@ -52,7 +52,7 @@ from ..clikit import (
 @click.option(
     "--format",
     "fmt",
-    type=click.Choice(["glb", "gltf", "vrma"]),
+    type=click.Choice(["glb", "gltf", "vrma", "bvh"]),
     default=None,
     help="vrma: the clip alone as a VRMA  [default: TARGET's container]",
 )

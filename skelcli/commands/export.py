@@ -17,9 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import UsageError
-from ..limits import MAX_TEXT_MATRICES
-
-DEFAULT_FPS = 30.0
+from ..model.bvh_motion import DEFAULT_FPS, frame_times
 
 
 @dataclass
@@ -34,18 +32,6 @@ class Export:
     names: list[str] = field(default_factory=list)  # the BVH joints, in file order
     positions: list[str] = field(default_factory=list)  # joints with position channels
     folded: list[str] = field(default_factory=list)  # non-joint nodes folded into children
-
-
-def frame_times(lo: float, hi: float, fps: float, joints: int) -> np.ndarray:
-    """``lo + k/fps`` for k = 0.. until ``hi`` is reached (the last frame at or past it)."""
-    frames = (hi - lo) * fps + 2
-    if not np.isfinite(frames) or frames * max(joints, 1) > MAX_TEXT_MATRICES:
-        raise UsageError(
-            f"--fps {fps:g} over the clip's {hi - lo:g} s is {frames:.4g} frames of {joints} joints: "
-            f"more than the limit of {MAX_TEXT_MATRICES:,} joint transforms of a BVH text"
-        )
-    n = int(np.ceil((hi - lo) * fps - 1e-6)) + 1 if hi > lo else 1
-    return lo + np.arange(n) / fps
 
 
 def world_aligned(

@@ -7,7 +7,8 @@ after the file: per joint a LINEAR rotation channel (the Euler channels composed
 listed, ``R = R_first · R_second · R_third``, degrees) and, where it has position channels, a
 translation channel ``OFFSET + (Xposition, Yposition, Zposition)``; frame ``k`` at
 ``k · Frame Time``. Key data go to a binary buffer (the GLB ``BIN`` chunk's place), float32 as
-glTF stores them. ``extras.bvh`` on each node holds the line its JOINT starts on, for findings.
+glTF stores them. ``extras.bvh`` on each node holds the line its JOINT starts on (for findings)
+and its channels as listed (what a retarget onto the BVH writes back).
 """
 
 from __future__ import annotations
@@ -62,6 +63,7 @@ def bvh_document(bvh: Bvh, name: str) -> tuple[dict, bytes]:
         if kids[j]:
             node["children"] = kids[j]
         extras: dict = {"bvh": {"line": bvh.lines[j]}} if bvh.lines else {}
+        extras.setdefault("bvh", {})["channels"] = list(bvh.channels[j])
         if j in ends:
             extras["bvhEndSite"] = [float(v) for v in ends[j]]
         if extras:

@@ -8,7 +8,9 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from ..errors import UsageError
 from ..file.bvh import POSITIONS, Bvh, write_bvh
+from ..limits import MAX_TEXT_MATRICES
 from .rotations import (
     EULER_ORDERS,
     matrix_to_euler,
@@ -17,6 +19,20 @@ from .rotations import (
     quat_mul,
     quat_to_matrix,
 )
+
+DEFAULT_FPS = 30.0  # BVH frames per second where nothing else says
+
+
+def frame_times(lo: float, hi: float, fps: float, joints: int) -> np.ndarray:
+    """``lo + k/fps`` for k = 0.. until ``hi`` is reached (the last frame at or past it)."""
+    frames = (hi - lo) * fps + 2
+    if not np.isfinite(frames) or frames * max(joints, 1) > MAX_TEXT_MATRICES:
+        raise UsageError(
+            f"--fps {fps:g} over the clip's {hi - lo:g} s is {frames:.4g} frames of {joints} joints: "
+            f"more than the limit of {MAX_TEXT_MATRICES:,} joint transforms of a BVH text"
+        )
+    n = int(np.ceil((hi - lo) * fps - 1e-6)) + 1 if hi > lo else 1
+    return lo + np.arange(n) / fps
 
 
 def bvh_from_local(
@@ -32,6 +48,7 @@ def bvh_from_local(
     end_sites: Mapping[int, Sequence[float]] | None = None,
     precision: int | None = None,
     float32: bool = False,
+    channels: Sequence[Sequence[str]] | None = None,
 ) -> str:
     """BVH text from per-frame local rotations ``(F, N, 4)`` quats or ``(F, N, 3, 3)`` matrices.
 
@@ -39,6 +56,9 @@ def bvh_from_local(
     zero pose is the rest pose.  The root gets ``X/Y/Zposition`` + three rotations in
     ``order``; other joints three rotations, plus position channels where ``moved``
     (default: where ``translations`` departs from rest), valued ``translation - OFFSET``.
+    ``channels`` instead gives each joint's channels as a file lists them (canonical
+    spelling): its rotation decomposed in the order of its rotation channels (three, or none
+    for a joint that never turns), positions valued as above, columns in that order.
     Euler angles are unwrapped along the frames so channels do not jump by 360.
     """
     if order.upper() not in EULER_ORDERS:
@@ -62,31 +82,69 @@ def bvh_from_local(
         mask = np.any(np.abs(trans - rest) > tol, axis=(0, 2))
     else:
         mask = np.asarray(moved, dtype=bool)
-    rot_names = [f"{c}rotation" for c in order.upper()]
-    # unwrap keeps each channel continuous across frames (same rotations, no 360 jumps)
-    angles = (
-        np.degrees(np.unwrap(matrix_to_euler(mats, order), axis=0)) if nf else np.zeros((0, n, 3))
-    )
-    channels, cols = [], []
-    for j in range(n):
-        if parents[j] < 0 or mask[j]:
-            channels.append(POSITIONS + rot_names)
-            cols += [trans[:, j] - rest[j], angles[:, j]]
-        else:
-            channels.append(rot_names)
-            cols.append(angles[:, j])
-    frames = np.concatenate(cols, axis=1) if cols else np.zeros((nf, 0))
+    if channels is not None:
+        layout = [list(c) for c in channels]
+        if len(layout) != n:
+            raise ValueError(f"channels must list {n} joints, got {len(layout)}")
+        frames = _given_layout(layout, mats, trans, rest)
+    else:
+        rot_names = [f"{c}rotation" for c in order.upper()]
+        angles = _angles(mats, order)
+        layout, cols = [], []
+        for j in range(n):
+            if parents[j] < 0 or mask[j]:
+                layout.append(POSITIONS + rot_names)
+                cols += [trans[:, j] - rest[j], angles[:, j]]
+            else:
+                layout.append(rot_names)
+                cols.append(angles[:, j])
+        frames = np.concatenate(cols, axis=1) if cols else np.zeros((nf, 0))
     return write_bvh(
         names,
         parents,
         rest,
-        channels,
+        layout,
         frames,
         frame_time,
         end_sites=end_sites,
         precision=precision,
         float32=float32,
     )
+
+
+def _angles(mats: np.ndarray, order: str) -> np.ndarray:
+    """Degrees ``(F, N, 3)`` in ``order``; unwrapped along the frames so each channel stays
+    continuous (same rotations, no 360 jumps)."""
+    if not len(mats):
+        return np.zeros((0, mats.shape[1], 3))
+    return np.degrees(np.unwrap(matrix_to_euler(mats, order), axis=0))
+
+
+def _given_layout(
+    layout: list[list[str]], mats: np.ndarray, trans: np.ndarray, rest: np.ndarray
+) -> np.ndarray:
+    """Frame columns for each joint's own channels (see ``bvh_from_local``)."""
+    orders = []
+    for j, cs in enumerate(layout):
+        axes = "".join(c[0].upper() for c in cs if c.lower().endswith("rotation"))
+        if axes and axes not in EULER_ORDERS:
+            raise ValueError(f"joint {j}: rotation channels {axes!r} are not three distinct axes")
+        if not axes and not np.allclose(mats[:, j], np.eye(3), atol=1e-9):
+            raise ValueError(f"joint {j} turns but has no rotation channels")
+        orders.append(axes)
+    angles = np.zeros((len(mats), len(layout), 3))
+    for o in set(orders) - {""}:  # one decomposition per order the file uses
+        js = [j for j, x in enumerate(orders) if x == o]
+        angles[:, js] = _angles(mats[:, js], o)
+    cols = []
+    for j, cs in enumerate(layout):
+        for c in cs:
+            a = "XYZ".index(c[0].upper())
+            if c.lower().endswith("position"):
+                cols.append(trans[:, j, a] - rest[j, a])
+            else:
+                cols.append(angles[:, j, orders[j].index(c[0].upper())])
+    return np.stack(cols, axis=1) if cols else np.zeros((len(mats), 0))
 
 
 # ---- reading ----------------------------------------------------------------------------

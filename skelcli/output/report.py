@@ -19,7 +19,7 @@ OUTPUT_EXTENSIONS: dict[str, tuple[str, ...]] = {
     "export": (".bvh",),
     "render": (".svg",),
     "fix": (".gltf", ".glb", ".vrm", ".vrma"),
-    "retarget": (".gltf", ".glb", ".vrm", ".vrma"),
+    "retarget": (".gltf", ".glb", ".vrm", ".vrma", ".bvh"),
 }
 
 

@@ -97,11 +97,6 @@ def world_of(parents: np.ndarray, local: np.ndarray) -> np.ndarray:
 # ------------------------------------------------------------------ reading
 def open_rig(path: str, *, map_file: str | None, allow_outside: bool, role: str) -> Rig:
     """A source or target rig; ``role`` ("source"/"target") names it in errors."""
-    if Path(path).suffix.lower() == ".bvh" and role == "target":
-        raise UsageError(
-            f"{path}: a BVH file cannot be a target (retarget onto a glTF, then "
-            "`skelcli export` it to BVH)"
-        )
     rig = _gltf_rig(path, allow_outside)
     if not np.all(np.isfinite(rig.rest_world)):  # (LAPACK's SVD may never return on NaN)
         raise AssetError("a rest world transform overflows or is not finite", "", path)

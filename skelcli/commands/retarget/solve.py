@@ -118,6 +118,7 @@ def retarget_clip(
     ratio: float,
     fps: float | None = None,
     refs: tuple[Reference, Reference] | None = None,
+    grid=None,
 ) -> Result:
     from .transfer import (
         frame_rotation,
@@ -130,7 +131,8 @@ def retarget_clip(
         refs if refs is not None else (reference(source, "source"), reference(target, "target"))
     )
     res = Result(clip.name, clip.index)
-    t = _times(clip, fps)
+    # grid: a callable from the source's key times to evenly spaced frame times (a BVH OUT)
+    t = grid(clip) if grid is not None else _times(clip, fps)
     if len(t) * max(len(source.names), len(target.names)) > MAX_KEYS:
         raise UsageError(
             f"{clip.name!r}: {len(t):,} keys x {len(target.names)} nodes is more than the limit "
@@ -144,7 +146,7 @@ def retarget_clip(
             "",
             source.path,
         )
-    step = fps is None and clip.step
+    step = fps is None and clip.step and grid is None
     sw, scol = source_worlds(source, clip.index, t) if len(t) else (None, {})
     r_s = source_rotations(source, sw, scol, clip, t)
     local, _ = target_rotations(source, target, ref_s, ref_t, r_s, len(t))
@@ -155,7 +157,7 @@ def retarget_clip(
     keyed_at: dict[int, np.ndarray] = {}  # source node -> which of t it is keyed at
     for n in sorted(local, key=lambda n: list(target.bones.values()).index(n)):
         q = _continuous(local[n] / np.linalg.norm(local[n], axis=-1, keepdims=True))
-        keep = _keys(source, clip, src_of[n], stop[n], t, fps, keyed_at)
+        keep = _keys(source, clip, src_of[n], stop[n], t, fps if grid is None else 1, keyed_at)
         if not keep.any():  # a still source chain: one key where it departs from rest
             if quat_angle(q[:1], rest_trs(target, n)[1][None])[0] < 1e-7:
                 continue
@@ -267,6 +269,7 @@ def run_retarget(
     hips_scale: bool = True,
     fps: float | None = None,
     allow_outside: bool = False,
+    grid=None,
 ) -> Retarget:
     """Read both rigs and retarget the source's clips (all, or ``animations``) onto the target."""
     source = open_rig(source_path, map_file=source_map, allow_outside=allow_outside, role="source")
@@ -276,7 +279,7 @@ def run_retarget(
     refs = (reference(source, "source"), reference(target, "target"))
     ratio, note = hips_ratio(source, target, *refs, hips_scale)
     results = [
-        retarget_clip(source, target, c, ratio=ratio, fps=fps, refs=refs)
+        retarget_clip(source, target, c, ratio=ratio, fps=fps, refs=refs, grid=grid)
         for c in clips(source, animations)
     ]
     notes = refs[0].notes + refs[1].notes + ([note] if note else [])

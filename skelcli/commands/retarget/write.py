@@ -1,14 +1,18 @@
 """Writing a retarget: the target with the new animations appended (the editor `fix` writes
-with: every other byte kept, GLB stays GLB), or a VRMA of the target's humanoid bones."""
+with: every other byte kept, GLB stays GLB), or a VRMA of the target's humanoid bones; a BVH
+target as BVH (``bvh``: its own hierarchy, the clip as MOTION) or as the glTF its reader makes
+plus the new clips."""
 
 from __future__ import annotations
 
+import os
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
 from ... import __version__
+from ...errors import plural
 from ...file.document import pack_glb
 from ...model.retarget import denormalize, normalize
 from ...model.rotations import matrix_to_quat, quat_identity, rigid_rotation
@@ -193,9 +197,15 @@ def summary(job: Retarget, names: list[str]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def summary_json(job: Retarget, names: list[str], inputs: list[str], outputs: list[str]) -> str:
+def summary_json(
+    job: Retarget,
+    names: list[str],
+    inputs: list[str],
+    outputs: list[str],
+    more: dict[str, Any] | None = None,
+) -> str:
     """``retarget --json``: the writers' shape; a change per new animation, a skipped entry per
-    source bone the target lacks."""
+    source bone the target lacks (``more``: a BVH OUT's frames)."""
     from ...output.report import writer_json
 
     changes = []
@@ -220,8 +230,70 @@ def summary_json(job: Retarget, names: list[str], inputs: list[str], outputs: li
         "source": {"kind": src.kind, "bones": len(src.bones)},
         "target": {"kind": tgt.kind, "bones": len(tgt.bones)},
         "hips_height_ratio": job.scale,
+        **(more or {}),
     }
     return writer_json("retarget", inputs, outputs, info, changes, skipped)
+
+
+def _out_format(target: str, output: str, ext: str, fmt: str | None) -> str | None:
+    """What OUT is: ``bvh``, ``vrma``, ``glb`` or ``gltf`` (a BVH target, converted), or None
+    (a glTF target's own container). One usage error where the combination cannot be."""
+    from ...errors import UsageError
+
+    bvh_target = os.path.splitext(target)[1].lower() == ".bvh"
+    named = {".bvh": "bvh", ".gltf": "gltf", ".glb": "glb", ".vrm": "glb", ".vrma": "vrma"}
+    if fmt == "bvh" or (fmt is None and ext == ".bvh"):
+        if not bvh_target:
+            raise UsageError(
+                f"{output}: a BVH OUT keeps a BVH TARGET's hierarchy, and {target} is glTF "
+                "(write a .glb, then `skelcli export` it to BVH)"
+            )
+        if ext in named and ext != ".bvh":
+            raise UsageError(f"--format bvh: {output} is a {ext} name (give -o OUT.bvh)")
+        return "bvh"
+    if not bvh_target or fmt == "vrma":
+        return fmt
+    want = fmt or named.get(ext, "bvh")  # a BVH target: OUT's extension says (stdout: BVH)
+    if fmt is not None and ext in named and named[ext] != fmt:
+        raise UsageError(f"--format {fmt}: {output} is a {ext} name")
+    return want
+
+
+def bvh_target_gltf(job: Retarget, output: str, container: str) -> tuple[bytes, list[str]]:
+    """A BVH target as the glTF its reader makes (``file.bvh_gltf``: its joints, its own clip)
+    plus the new clips: one GLB, or a .gltf with its buffer embedded (a data URI)."""
+    import base64
+    import copy
+    import json
+
+    asset = job.target.asset
+    assert asset is not None
+    doc = copy.deepcopy(asset.doc.json)
+    buf = bytearray(bytes(asset.doc.bin) if asset.doc.bin is not None else b"")
+    doc["asset"] = {"version": "2.0", "generator": f"skelcli {__version__} retarget"}
+    for key in ("accessors", "bufferViews", "animations"):
+        doc.setdefault(key, [])
+
+    def accessor(raw, atype, extra):
+        data = np.ascontiguousarray(raw, dtype="<f4").tobytes()
+        buf.extend(b"\0" * (-len(buf) % 4))
+        doc["bufferViews"].append({"buffer": 0, "byteOffset": len(buf), "byteLength": len(data)})
+        buf.extend(data)
+        acc = {"bufferView": len(doc["bufferViews"]) - 1, "componentType": FLOAT}
+        acc.update({"count": len(raw), "type": atype, **(extra or {})})
+        doc["accessors"].append(acc)
+        return len(doc["accessors"]) - 1
+
+    names = _names([a.get("name", "") for a in doc["animations"]], [r.name for r in job.results])
+    for r, name in zip(job.results, names):
+        samplers, channels = _samplers(r.tracks, accessor)
+        doc["animations"].append({"name": name, "channels": channels, "samplers": samplers})
+    doc["buffers"] = [{"byteLength": len(buf)}]
+    if container == "glb":
+        return pack_glb(doc, bytes(buf)), names
+    uri = "data:application/octet-stream;base64," + base64.b64encode(bytes(buf)).decode("ascii")
+    doc["buffers"][0]["uri"] = uri
+    return (json.dumps(doc, separators=(",", ":")) + "\n").encode("utf-8"), names
 
 
 def write_retarget(
@@ -243,19 +315,20 @@ def write_retarget(
 ) -> Retarget:
     """The body of ``skelcli retarget``: retarget, write OUT atomically, print the summary to
     ``out`` (``as_json``: the writers' JSON) and ``Wrote OUT`` on stderr."""
-    import os
-
     from ...errors import UsageError
     from ...output.atomic import atomic_output, same_file
     from ...output.report import check_extension, wrote
+    from .bvh import Frames
     from .solve import run_retarget
 
-    check_extension("retarget", output)
+    ext = check_extension("retarget", output)
     for p in (source, target):
         if output != "-" and same_file(p, output):
             raise UsageError(f"{output}: -o names an input file")
         if report is not None and same_file(p, report):
             raise UsageError(f"{report}: --report names an input file")
+    container = _out_format(target, output, ext, fmt)
+    frames = Frames(fps, 0, source) if container == "bvh" else None
     job = run_retarget(
         source,
         target,
@@ -265,6 +338,7 @@ def write_retarget(
         hips_scale=hips_scale,
         fps=fps,
         allow_outside=allow_outside,
+        grid=frames,
     )
     inputs = (
         source,
@@ -276,12 +350,22 @@ def write_retarget(
             if job.source.asset is not None
         ),
     )
-    extra: dict[str, bytes]
-    if fmt == "vrma":
-        data, extra, names = vrma_bytes(job), {}, [r.name for r in job.results]
+    extra: dict[str, bytes] = {}
+    bvh = None
+    if container == "bvh":
+        from .bvh import bvh_out
+
+        assert frames is not None
+        bvh = bvh_out(job, frames)
+        data, names = bvh.text.encode("utf-8"), [r.name for r in job.results]
+        job.notes += bvh.notes
+    elif container == "vrma":
+        data, names = vrma_bytes(job), [r.name for r in job.results]
+    elif container is not None:
+        data, names = bvh_target_gltf(job, output, container)
     else:
         target_asset = job.target.asset
-        assert target_asset is not None  # not a BVH: refused as a target where the job is made
+        assert target_asset is not None  # a glTF target
         with open(target, "rb") as f:
             glb_target = target_asset.doc.bin is not None or f.read(4) == b"glTF"
         if fmt is not None and (fmt == "glb") != glb_target:
@@ -313,15 +397,36 @@ def write_retarget(
     if err is not None:  # what was corrected or left out, one line each, and how well it held
         err.write("".join(line + "\n" for line in job.notes))
         err.flush()
+    frames_info = _bvh_info(bvh)
     if out is not None:
         if as_json:
-            out.write(summary_json(job, names, [source, target], [output, *extra]))
+            out.write(summary_json(job, names, [source, target], [output, *extra], frames_info))
         else:
             out.write(summary(job, names))
+            if bvh is not None:
+                out.write(
+                    f"BVH: {bvh.joints} joints, {bvh.frames} frames, Frame Time "
+                    f"{bvh.frame_time:.9g} s ({bvh.why})\n"
+                )
         out.flush()
     n = len(names)
-    wrote(output, f"{n} animation{'s' * (n != 1)}")
+    if bvh is not None:
+        wrote(output, f"{plural(bvh.joints, 'joint')}, {plural(bvh.frames, 'frame')}")
+    else:
+        wrote(output, f"{n} animation{'s' * (n != 1)}")
     return job
+
+
+def _bvh_info(bvh) -> dict[str, Any]:
+    if bvh is None:
+        return {}
+    return {
+        "format": "bvh",
+        "joints": bvh.joints,
+        "frames": bvh.frames,
+        "frame_time": bvh.frame_time,
+        "frame_time_from": bvh.why,
+    }
 
 
 def _external(asset) -> bool:
