@@ -8,6 +8,7 @@ text itself (``test_bvh_input.numpy_fk``)."""
 
 from __future__ import annotations
 
+import base64
 import json
 import struct
 from pathlib import Path
@@ -27,8 +28,10 @@ FEET = ("leftFoot", "rightFoot", "leftToes", "rightToes")
 
 def _glb(path: Path) -> tuple[dict, bytes]:
     data = path.read_bytes()
-    if data[:4] != b"glTF":
-        return json.loads(data), b""
+    if data[:4] != b"glTF":  # a .gltf: its one buffer, where it is a data URI
+        doc = json.loads(data)
+        uri = (doc.get("buffers") or [{}])[0].get("uri", "")
+        return doc, base64.b64decode(uri.split(",", 1)[1]) if uri.startswith("data:") else b""
     n = struct.unpack_from("<I", data, 12)[0]
     doc = json.loads(data[20 : 20 + n])
     bn = struct.unpack_from("<I", data, 20 + n)[0] if len(data) > 28 + n else 0
