@@ -20,7 +20,8 @@ from ..clikit import (
     "--output",
     required=True,
     metavar="OUT",
-    help="TARGET with the new clip(s) ('-': stdout).",
+    help="TARGET with the new clip(s); TARGET.bvh: OUT.bvh, its hierarchy with the clip "
+    "('-': stdout).",
 )
 @click.option(
     "--animation",
@@ -54,7 +55,8 @@ from ..clikit import (
     "fmt",
     type=click.Choice(["glb", "gltf", "vrma", "bvh"]),
     default=None,
-    help="vrma: the clip alone as a VRMA  [default: TARGET's container]",
+    help="vrma: the clip alone as a VRMA; bvh: a BVH TARGET's hierarchy with the clip  "
+    "[default: TARGET's container; a BVH TARGET: OUT's extension]",
 )
 @click.option(
     "--json",
@@ -88,12 +90,15 @@ def retarget(
 
     Rotations go through normalized humanoid rotations (VRMC_vrm_animation); bones
     TARGET lacks fold into their children; the hips translation is scaled by the
-    ratio of the rigs' rest hips heights. OUT is TARGET plus the new animations.
+    ratio of the rigs' rest hips heights. OUT is TARGET plus the new animations; onto
+    a .bvh TARGET, OUT.bvh is its hierarchy (names, OFFSETs, channels and their
+    rotation orders) with one clip as MOTION (OUT.glb: the BVH as glTF plus the clip).
 
     \b
     Examples:
       skelcli retarget dance.vrma avatar.vrm -o dancing.vrm
       skelcli retarget walk.bvh avatar.glb -o walking.glb --fps 30
+      skelcli retarget avatar.glb cmu_rig.bvh -a Walk -o walk_cmu.bvh
       skelcli retarget rig_a.glb rig_b.glb -a Run --target-map b.json -o b_run.glb
       skelcli retarget dance.vrma avatar.vrm --format vrma -o dance-on-avatar.vrma
     """
