@@ -134,6 +134,10 @@ def bvh_out(job, frames: Frames) -> BvhOut:
         else:
             trans[:, tr.node] = tr.values
             moved.add(int(tr.node))
+    if not all("channels" in ((nd.get("extras") or {}).get("bvh") or {}) for nd in nodes):
+        raise UsageError(
+            f"{tgt.path}: not BVH text (a glTF named .bvh): write OUT as .glb or .gltf"
+        )
     notes: list[str] = []
     names = [str(nd.get("name", f"joint{j}")) for j, nd in enumerate(nodes)]
     layout = [

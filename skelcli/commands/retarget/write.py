@@ -405,7 +405,7 @@ def write_retarget(
             out.write(summary(job, names))
             if bvh is not None:
                 out.write(
-                    f"BVH: {bvh.joints} joints, {bvh.frames} frames, Frame Time "
+                    f"BVH: {plural(bvh.joints, 'joint')}, {plural(bvh.frames, 'frame')}, Frame Time "
                     f"{bvh.frame_time:.9g} s ({bvh.why})\n"
                 )
         out.flush()
