@@ -412,6 +412,8 @@ def test_a_glb_or_gltf_out_from_a_bvh_target(tmp_path):
         ("arena_louise.bvh", "o.glb", ["--format", "bvh"], "--format bvh: "),
         ("arena_louise.bvh", "o.gltf", ["--format", "glb"], "--format glb: "),
         ("arena_louise.bvh", "o.bvh", ["-a", "0", "-a", "1"], "a BVH holds one clip"),
+        ("arena_louise.bvh", "o.bvh", ["--format", "vrma"], "--format vrma: "),
+        ("vrm", "o.bvh", ["--format", "glb"], "--format glb: "),
     ],
 )
 def test_refusals_are_one_line(tgt, out, args, words, tmp_path):

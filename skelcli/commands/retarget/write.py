@@ -242,6 +242,8 @@ def _out_format(target: str, output: str, ext: str, fmt: str | None) -> str | No
 
     bvh_target = os.path.splitext(target)[1].lower() == ".bvh"
     named = {".bvh": "bvh", ".gltf": "gltf", ".glb": "glb", ".vrm": "glb", ".vrma": "vrma"}
+    if ext == ".bvh" and fmt not in (None, "bvh"):
+        raise UsageError(f"--format {fmt}: {output} is a .bvh name")
     if fmt == "bvh" or (fmt is None and ext == ".bvh"):
         if not bvh_target:
             raise UsageError(
