@@ -344,3 +344,25 @@ def test_fold_nonjoint_keeps_joint_world_positions(seed):
     for f in range(nf):
         want = full_fk(parents, local[f])[joints]
         assert np.abs(rigid_fk(jpar.tolist(), r[f], t[f]) - want).max() < 1e-9
+
+
+def test_float32_frames_text_is_each_values_shortest_float32():
+    """The frame lines (formatted once per distinct float32) hold, value by value, the text of
+    the per-number formatter: numpy's Dragon4 shortest that reads back to the same float32,
+    positional, -0 as 0, from 1e-30 to 1e30 and the edges of numpy's positional range."""
+    from skelcli.file.bvh import _f32_texts, _fmt
+
+    rng = np.random.default_rng(7)
+    mags = 10.0 ** rng.integers(-30, 30, 20000)
+    vals = np.concatenate(
+        [
+            rng.standard_normal(20000) * mags,
+            rng.integers(-2000, 2000, 2000).astype(float),
+            [0.0, -0.0, 1e-4, 9.999e-5, -1e-4, 1e16, 9.99e15, 0.5, 16777217.0, 2.0**-24],
+        ]
+    ).astype(np.float32)
+    got = _f32_texts(vals.reshape(-1, 2) if len(vals) % 2 == 0 else vals[None])
+    want = [_fmt(float(v), None, True) for v in vals]
+    assert got.ravel().tolist() == want
+    assert all(np.float32(float(s)) == v for s, v in zip(want, vals))
+    assert "e" not in "".join(want) and want[len(vals) - 10 : len(vals) - 8] == ["0", "0"]

@@ -207,8 +207,28 @@ def write_bvh(
         out.append("\t" * close.pop() + "}")
     out += ["MOTION", f"Frames: {frames.shape[0]}", f"Frame Time: {_fmt(float(frame_time), None)}"]
     data = frames[:, cols]
-    out += [" ".join(f(v) for v in row) for row in data]
+    if precision is None and float32:
+        out += [" ".join(row) for row in _f32_texts(data).tolist()]
+    else:
+        out += [" ".join(f(v) for v in row) for row in data]
     return "\n".join(out) + "\n"
+
+
+def _f32_texts(a: np.ndarray) -> np.ndarray:
+    """``_fmt(x, None, True)`` of every value, the same text, formatted once per distinct
+    float32 (mocap repeats many: zeros, still channels). numpy's float32 ``str`` is the same
+    shortest round-trip digits (Dragon4), positional between 1e-4 and 1e16; outside that it
+    is scientific, and those few go through ``_fmt``."""
+    v = np.asarray(a, dtype=np.float32) + np.float32(0)  # -0 -> 0
+    uniq, inv = np.unique(v, return_inverse=True)
+    texts = []
+    for s, x in zip(map(str, uniq), uniq.tolist()):
+        if "e" in s:
+            s = _fmt(x, None, True)
+        elif s.endswith(".0"):
+            s = s[:-2]
+        texts.append(s)
+    return np.array(texts, dtype=object)[inv.reshape(v.shape)]
 
 
 _TOKEN = re.compile(r"[{}]|[^\s{}]+")
