@@ -198,7 +198,7 @@ TWO = """HIERARCHY
 ROOT Root
 {{
 \tOFFSET 0 0 0
-\tCHANNELS 6 {root}
+\tCHANNELS {rn} {root}
 \tJOINT Arm
 \t{{
 \t\tOFFSET 0 1 0
@@ -220,7 +220,14 @@ STANDARD = "Xposition Yposition Zposition Zrotation Xrotation Yrotation"
 def _two(path: Path, root: str, arm: list[str], rows: list[list[float]]) -> Path:
     data = "\n".join(" ".join(f"{v:g}" for v in r) for r in rows)
     path.write_text(
-        TWO.format(root=root, n=len(arm), arm=" ".join(arm), frames=len(rows), data=data)
+        TWO.format(
+            rn=len(root.split()),
+            root=root,
+            n=len(arm),
+            arm=" ".join(arm),
+            frames=len(rows),
+            data=data,
+        )
     )
     return path
 
@@ -307,6 +314,58 @@ def test_a_joint_without_rotation_channels_gets_them(tmp_path):
     assert chans["Arm"] == ["Zrotation", "Xrotation", "Yrotation"]
     assert "target joint Arm: channels (none) -> Zrotation Xrotation Yrotation" in _err(r)
     np.testing.assert_allclose(frames[1, 6:], [0, 40, 0], atol=1e-5)
+
+
+def test_partial_channels_are_completed(tmp_path):
+    """A root with rotations only that the hips translation moves, an arm with two rotation
+    axes that turns about the third: the missing channels are added after the listed ones
+    (positions first), one stderr line each, and the values are the source's."""
+    src = _two(
+        tmp_path / "src.bvh",
+        STANDARD,
+        ["Zrotation", "Xrotation", "Yrotation"],
+        [[0] * 9, [0.5, 0, -2, 0, 0, 0, 0, 0, 25]],
+    )
+    tgt = _two(
+        tmp_path / "tgt.bvh", "Yrotation Zrotation Xrotation", ["Zrotation", "Xrotation"], [[0] * 5]
+    )
+    m = _pair_by_name(tmp_path)
+    out = tmp_path / "out.bvh"
+    r = run(src, tgt, "-o", out, "--source-map", m, "--target-map", m)
+    chans, frames, _ = _channel_rows(out)
+    assert chans["Root"] == [
+        "Xposition",
+        "Yposition",
+        "Zposition",
+        "Yrotation",
+        "Zrotation",
+        "Xrotation",
+    ]
+    assert chans["Arm"] == ["Zrotation", "Xrotation", "Yrotation"]
+    err = _err(r)
+    assert "target joint Root: channels Yrotation Zrotation Xrotation -> Xposition" in err
+    assert "target joint Arm: channels Zrotation Xrotation -> Zrotation Xrotation Yrotation" in err
+    np.testing.assert_allclose(frames[1], [0.5, 0, -2, 0, 0, 0, 0, 0, 25], atol=1e-5)
+
+
+def test_frame_grids():
+    """Evenly spaced float32 key times give their spacing as the shortest decimal they bear
+    out; uneven keys give none, and the BVH frames then run at 30 fps over the clip."""
+    from skelcli.commands.retarget.bvh import Frames, even_step
+    from skelcli.commands.retarget.rigs import SourceClip
+
+    for step, n in [(0.0083333, 120), (1 / 24, 25), (0.01, 60_000), (1 / 30, 2)]:
+        keys = (np.arange(n) * step).astype(np.float32).astype(float)
+        got = even_step(keys)
+        assert got == pytest.approx(step, rel=1e-6) and len(repr(got)) <= 12, (step, got)
+    uneven = np.array([0.0, 0.1, 0.25, 0.3], dtype=np.float32).astype(float)
+    assert even_step(uneven) is None
+    f = Frames(None, 0, "s.glb")
+    t = f(SourceClip("c", 0, {}, None, times=uneven))
+    assert f.frame_time == pytest.approx(1 / 30) and "not evenly spaced" in f.why
+    np.testing.assert_allclose(t, np.arange(10) / 30)  # 0 .. 0.3 s: the last frame at its end
+    g = Frames(60.0, 0, "s.glb")
+    assert len(g(SourceClip("c", 0, {}, None, times=uneven))) == 19 and g.why == "--fps"
 
 
 def test_mixed_orders_match_threejs_and_the_glb(tmp_path):
