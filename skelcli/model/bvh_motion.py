@@ -8,7 +8,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from ..errors import UsageError
+from ..errors import UsageError, plural
 from ..file.bvh import POSITIONS, Bvh, write_bvh
 from ..limits import MAX_TEXT_MATRICES
 from .rotations import (
@@ -28,7 +28,8 @@ def frame_times(lo: float, hi: float, fps: float, joints: int) -> np.ndarray:
     frames = (hi - lo) * fps + 2
     if not np.isfinite(frames) or frames * max(joints, 1) > MAX_TEXT_MATRICES:
         raise UsageError(
-            f"--fps {fps:g} over the clip's {hi - lo:g} s is {frames:.4g} frames of {joints} joints: "
+            f"--fps {fps:g} over the clip's {hi - lo:g} s is {frames:.4g} frames of "
+            f"{plural(max(joints, 1), 'joint')}: "
             f"more than the limit of {MAX_TEXT_MATRICES:,} joint transforms of a BVH text"
         )
     n = int(np.ceil((hi - lo) * fps - 1e-6)) + 1 if hi > lo else 1

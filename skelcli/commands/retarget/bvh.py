@@ -55,6 +55,7 @@ class Frames:
         fps = self.fps or DEFAULT_FPS
         self.frame_time = 1.0 / fps
         self.why = "--fps" if self.fps else "the source's keys are not evenly spaced"
+        # (the solve then bounds frames x the rigs' nodes as for any retarget)
         return frame_times(float(keys[0]), float(keys[-1]), fps, self.joints)
 
 
