@@ -16,6 +16,7 @@ world matrix and ``k`` the ratio of the target's to the source's rest hips heigh
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -112,6 +113,7 @@ def retarget_clip(
     ratio: float,
     fps: float | None = None,
     refs: tuple[Reference, Reference] | None = None,
+    grid: Callable[[SourceClip], np.ndarray] | None = None,
 ) -> Result:
     from .transfer import (
         frame_rotation,
@@ -123,7 +125,8 @@ def retarget_clip(
         refs if refs is not None else (reference(source, "source"), reference(target, "target"))
     )
     res = Result(clip.name, clip.index)
-    t = _times(clip, fps)
+    # grid: a callable from the source's key times to evenly spaced frame times (a BVH OUT)
+    t = grid(clip) if grid is not None else _times(clip, fps)
     if len(t) * max(len(source.names), len(target.names)) > MAX_KEYS:
         raise UsageError(
             f"{clip.name!r}: {len(t):,} keys x {len(target.names)} nodes is more than the limit "
@@ -137,7 +140,7 @@ def retarget_clip(
             "",
             source.path,
         )
-    step = fps is None and clip.step
+    step = fps is None and clip.step and grid is None
     motion = source_motion(source, clip, t) if len(t) else None
     local = target_rotations(source, target, ref_s, ref_t, motion) if motion is not None else {}
     key_of = {n: k for k, n in target.bones.items()}
@@ -148,7 +151,7 @@ def retarget_clip(
     order = {n: i for i, n in enumerate(target.bones.values())}
     for n in sorted(local, key=order.__getitem__):
         q = local[n]  # unit, each key on the side of the one before
-        keep = _keys(source, clip, src_of[n], stop[n], t, fps, keyed_at)
+        keep = _keys(source, clip, src_of[n], stop[n], t, fps if grid is None else 1, keyed_at)
         if not keep.any():  # a still source chain: one key where it departs from rest
             if quat_angle(q[:1], rest_trs(target, n)[1][None])[0] < 1e-7:
                 continue
@@ -270,6 +273,7 @@ def run_retarget(
     hips_scale: bool = True,
     fps: float | None = None,
     allow_outside: bool = False,
+    grid: Callable[[SourceClip], np.ndarray] | None = None,
 ) -> Retarget:
     """Read both rigs and retarget the source's clips (all, or ``animations``) onto the target."""
     source = open_rig(source_path, map_file=source_map, allow_outside=allow_outside, role="source")
@@ -279,7 +283,7 @@ def run_retarget(
     refs = (reference(source, "source"), reference(target, "target"))
     ratio, note = hips_ratio(source, target, *refs, hips_scale)
     results = [
-        retarget_clip(source, target, c, ratio=ratio, fps=fps, refs=refs)
+        retarget_clip(source, target, c, ratio=ratio, fps=fps, refs=refs, grid=grid)
         for c in clips(source, animations)
     ]
     notes = refs[0].notes + refs[1].notes + ([note] if note else [])
