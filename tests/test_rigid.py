@@ -1,6 +1,6 @@
-"""model.rigid: quaternion FK equals the polar factor and translation of the matrix FK wherever
-scales are uniform (random trees, parents in any order), and the retarget reads the same motion
-through it as through the matrix FK."""
+"""World rotations as products of local rotations (model.rigid's premise, the retarget's
+``Motion``) equal the polar factors of the matrix FK wherever scales are uniform (random trees),
+and the retarget reads the same motion that way as through the matrix FK."""
 
 from __future__ import annotations
 
@@ -9,20 +9,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from skelcli.model.rigid import levels, rigid_fk, similarity, uniform
-from skelcli.model.rotations import quat_angle, quat_to_matrix, rigid_quat
+from skelcli.model.rigid import similarity, uniform
+from skelcli.model.rotations import quat_angle, quat_conj, quat_mul, quat_to_matrix, rigid_quat
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
 def _random_tree(rng, n: int) -> np.ndarray:
-    """Parents of a random forest of ``n`` nodes, numbered in a shuffled order."""
-    depth_sorted = np.array([-1] + [int(rng.integers(-1, i)) if i > 2 else 0 for i in range(1, n)])
-    perm = rng.permutation(n)  # node i of the sorted tree is node perm[i]
-    parents = np.full(n, -1)
-    for i, p in enumerate(depth_sorted):
-        parents[perm[i]] = perm[p] if p >= 0 else -1
-    return parents
+    """Parents of a random depth-sorted forest of ``n`` nodes (``parents[i] < i``)."""
+    return np.array([-1] + [int(rng.integers(-1, i)) for i in range(1, n)])
 
 
 def _recursive_world(parents, local):
@@ -39,44 +34,62 @@ def _recursive_world(parents, local):
 
 
 @pytest.mark.parametrize("seed", range(25))
-def test_rigid_fk_is_the_matrix_fk_on_shuffled_random_trees(seed):
+def test_motion_turns_and_positions_are_the_matrix_fk_on_random_trees(seed):
+    """Products of local rotations (``Motion.turn``) equal the polar factor of recursive matrix
+    FK, relative to any ancestor; positions equal its translations (uniform scales)."""
+    from skelcli.commands.retarget.transfer import Motion
+
     rng = np.random.default_rng(seed)
     n, f = int(rng.integers(1, 40)), int(rng.integers(1, 6))
     parents = _random_tree(rng, n)
     t = rng.normal(size=(f, n, 3))
-    r = rng.normal(size=(f, n, 4)) * rng.uniform(0.5, 2.0, size=(f, n, 1))  # not unit: normalised
+    r = rng.normal(size=(f, n, 4))
+    r /= np.linalg.norm(r, axis=-1, keepdims=True)
     s = rng.uniform(0.2, 3.0, size=(f, n))
     local = np.zeros((f, n, 4, 4))
-    local[..., :3, :3] = (
-        quat_to_matrix(r / np.linalg.norm(r, axis=-1, keepdims=True)) * s[..., None, None]
-    )
+    local[..., :3, :3] = quat_to_matrix(r) * s[..., None, None]
     local[..., :3, 3] = t
     local[..., 3, 3] = 1.0
     want = _recursive_world(parents, local)
-    rot, pos = rigid_fk(parents, t, r, s)
-    assert np.abs(pos - want[..., :3, 3]).max() < 1e-9 * max(1.0, np.abs(want[..., :3, 3]).max())
-    assert np.degrees(quat_angle(rot, rigid_quat(want[..., :3, :3]))).max() < 1e-9
+    nodes = rng.permutation(100)[:n]  # glTF node numbers of the columns
+    motion = Motion(parents, {int(k): i for i, k in enumerate(nodes)}, (t, r, s))
+    got = motion.positions([int(k) for k in nodes])
+    size = max(1.0, float(np.abs(want[..., :3, 3]).max()))
+    for node, i in got.col.items():
+        j = int(np.flatnonzero(nodes == node)[0])
+        assert np.abs(got.pos[:, i] - want[:, j, :3, 3]).max() < 1e-9 * size
+    world_rot = rigid_quat(want[..., :3, :3])
+    for j in range(n):
+        ancestors = [-1]
+        p = int(parents[j])
+        while p >= 0:
+            ancestors.append(p)
+            p = int(parents[p])
+        for a in ancestors:
+            turn = motion.turn(int(nodes[a]) if a >= 0 else -1, int(nodes[j]))
+            ref = (
+                world_rot[:, j] if a < 0 else quat_mul(quat_conj(world_rot[:, a]), world_rot[:, j])
+            )
+            assert np.degrees(quat_angle(turn, ref)).max() < 1e-9
+        others = [k for k in range(n) if k not in ancestors and k != j]
+        for k in others[:3]:  # not above: no product of locals gives it
+            assert motion.turn(int(nodes[k]), int(nodes[j])) is None
 
 
-def test_rigid_fk_hand_computed_chain():
-    # root at (1, 0, 0) turned 90° about Z and scaled 2; a child 1 along its x; a grandchild
-    # turned 90° about X, 1 along its parent's y
+def test_motion_hand_computed_chain():
+    """A root at (1, 0, 0) turned 90° about Z and scaled 2; a child 1 along its x; a grandchild
+    turned 90° about X, 1 along its parent's y."""
+    from skelcli.commands.retarget.transfer import Motion
+
     s2 = np.sqrt(0.5)
-    parents = np.array([1, -1, 0])  # node 1 is the root, 0 its child, 2 the grandchild
     t = np.array([[[1.0, 0, 0], [1.0, 0, 0], [0, 1.0, 0]]])
-    r = np.array([[[0, 0, 0, 1.0], [0, 0, s2, s2], [s2, 0, 0, s2]]])
-    s = np.array([[1.0, 2.0, 1.0]])
-    rot, pos = rigid_fk(parents, t, r, s)
-    assert np.allclose(pos[0, 1], [1, 0, 0])
-    assert np.allclose(pos[0, 0], [1, 2, 0])  # 2 · Rz(90°)·(1, 0, 0) from the root
-    assert np.allclose(pos[0, 2], [-1, 2, 0])  # 2 · Rz(90°)·(0, 1, 0) from node 0
-    assert np.allclose(np.abs(rot[0, 2]), [0.5, 0.5, 0.5, 0.5])  # Rz(90°)·Rx(90°)
-
-
-def test_levels_group_by_depth_in_any_order_and_refuse_loops():
-    assert [g.tolist() for g in levels(np.array([2, 0, -1, 2]))] == [[2], [0, 3], [1]]
-    with pytest.raises(ValueError):
-        levels(np.array([1, 0]))
+    r = np.array([[[0, 0, s2, s2], [0, 0, 0, 1.0], [s2, 0, 0, s2]]])
+    s = np.array([[2.0, 1.0, 1.0]])
+    motion = Motion(np.array([-1, 0, 1]), {10: 0, 11: 1, 12: 2}, (t, r, s))
+    pos = motion.positions([12]).pos[0]
+    assert np.allclose(pos, [[1, 0, 0], [1, 2, 0], [-1, 2, 0]])  # 2·Rz(90°)·(0, 1, 0) at the end
+    assert np.allclose(np.abs(motion.turn(-1, 12)[0]), [0.5, 0.5, 0.5, 0.5])  # Rz(90°)·Rx(90°)
+    assert np.allclose(np.abs(motion.turn(10, 12)[0]), [s2, 0, 0, s2])  # Rx(90°) below the root
 
 
 def test_uniform_and_similarity():

@@ -43,7 +43,7 @@ def limb_errors(
             pairs[b] = (es, et)
     if not pairs:
         return {}
-    sw = motion.worlds(
+    sw = motion.positions(
         {src.bones[b] for b in pairs} | {e for es, _ in pairs.values() for e in es}, pick
     )
     loc = {n: q[pick] for n, q in local.items()}

@@ -87,15 +87,11 @@ class Rig:
         return rigid_quat(self.rest_world[:, :3, :3])
 
     @cached_property
-    def rest_local(self) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray, np.ndarray]]:
-        """Every node's rest local matrix ``(M, 4, 4)`` (from the rest worlds), and its
-        ``model.rigid.similarity``: rotations, uniform scales and where they hold."""
-        from ...model.rigid import similarity
-
+    def rest_local(self) -> np.ndarray:
+        """Every node's rest local matrix ``(M, 4, 4)``, from the rest worlds."""
         par = np.asarray(self.parents, dtype=np.int64)
         pw = np.where(par[:, None, None] >= 0, self.rest_world[np.maximum(par, 0)], np.eye(4))
-        local = np.linalg.solve(pw, self.rest_world) if len(par) else np.zeros((0, 4, 4))
-        return local, similarity(local[:, :3, :3])
+        return np.linalg.solve(pw, self.rest_world) if len(par) else np.zeros((0, 4, 4))
 
     @property
     def extent(self) -> float:

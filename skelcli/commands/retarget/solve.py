@@ -252,7 +252,7 @@ def _floor(source, target, ref_s, ref_t, motion, local, root, root_t, ratio) -> 
     fs, ft = feet(source.bones), feet(target.bones)
     if not (fs and ft and motion.frames):
         return {}
-    sw = motion.worlds(fs)
+    sw = motion.positions(fs)
     tw = target_worlds(target, local, root, root_t, motion.frames, set(ft))
     if not all(n in sw.col for n in fs) or not all(n in tw.col for n in ft):
         return {}

@@ -20,9 +20,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ...model.fk import solve_fk
 from ...model.humanoid.frame import depth_order
 from ...model.retarget import normalize
-from ...model.rigid import rigid_fk, similarity, uniform
+from ...model.rigid import similarity, uniform
 from ...model.rotations import (
     matrix_to_quat,
     quat_conj,
@@ -32,7 +33,7 @@ from ...model.rotations import (
     quat_products,
     rigid_quat,
 )
-from ...model.transforms import unit_quaternions
+from ...model.transforms import compose_into, quat_to_matrix, unit_quaternions
 from .prepare import Reference
 from .rigs import Rig
 
@@ -41,20 +42,20 @@ Quats = dict[str, np.ndarray]
 
 @dataclass
 class Worlds:
-    """World rotations ``(F, K, 4)`` and positions ``(F, K, 3)`` of some of a rig's nodes over a
-    clip; ``col``: node -> column."""
+    """World positions ``(F, K, 3)`` (and rotations ``(F, K, 4)`` where solved) of some of a
+    rig's nodes over a clip; ``col``: node -> column."""
 
-    rot: np.ndarray
     pos: np.ndarray
     col: dict[int, int]
+    rot: np.ndarray | None = None
 
 
 @dataclass
 class Motion:
     """A source clip sampled at the retarget's times: the local translations ``(F, K, 3)``,
     unit rotations ``(F, K, 4)`` and uniform scales ``(F, K)`` of the mapped bones and the nodes
-    above them (``parents`` among those, ``col``: node -> column) — or, where some scale is
-    not uniform, every world already solved by the matrix FK (``solved``)."""
+    above them (``parents`` among those, depth-sorted; ``col``: node -> column) — or, where
+    some scale is not uniform, every world already solved by the matrix FK (``solved``)."""
 
     parents: np.ndarray
     col: dict[int, int]
@@ -66,11 +67,12 @@ class Motion:
     def frames(self) -> int:
         return len(self.solved.pos) if self.solved is not None else len(self.trs[0])  # type: ignore[index]
 
-    def worlds(self, nodes, rows: np.ndarray | slice = slice(None)) -> Worlds:
-        """World rotations and positions of ``nodes`` and the nodes above them, at ``rows``."""
+    def positions(self, nodes, rows: np.ndarray | slice = slice(None)) -> Worlds:
+        """World positions of ``nodes`` and the nodes above them at ``rows``: FK of their local
+        matrices (``model.fk``)."""
         if self.solved is not None:
             w = self.solved
-            return Worlds(w.rot[rows], w.pos[rows], w.col)
+            return Worlds(w.pos[rows], w.col)
         assert self.trs is not None
         keep = _with_ancestors(self.parents, [self.col[n] for n in nodes if n in self.col])
         remap = np.full(len(self.parents), -1, dtype=np.int64)
@@ -78,18 +80,18 @@ class Motion:
         up = self.parents[keep]
         par = np.where(up >= 0, remap[np.maximum(up, 0)], -1)
         t, r, s = (a[rows][:, keep] for a in self.trs)
-        rot, pos = rigid_fk(par, t, r, s, unit=True)
         node_of = {c: n for n, c in self.col.items()}
-        return Worlds(rot, pos, {node_of[int(c)]: i for i, c in enumerate(keep.tolist())})
+        col = {node_of[int(c)]: i for i, c in enumerate(keep.tolist())}
+        return Worlds(_fk_positions(par, t, r, np.repeat(s[..., None], 3, axis=-1)), col)
 
     def turn(self, a: int, n: int) -> np.ndarray | None:
-        """``R(a)⁻¹ · R(n)``, node ``n``'s world rotation relative to its ancestor ``a``: the
-        product of the local rotations from below ``a`` down to ``n`` (scales are uniform);
-        None when ``a`` is not above ``n``."""
-        if self.trs is None or a not in self.col or n not in self.col:
+        """``R(a)⁻¹ · R(n)``, node ``n``'s world rotation relative to its ancestor ``a`` (-1: its
+        world rotation): the product of the local rotations from below ``a`` down to ``n``
+        (scales are uniform); None when ``a`` is not above ``n``."""
+        if self.trs is None or n not in self.col or (a >= 0 and a not in self.col):
             return None
         path = []
-        c, stop = self.col[n], self.col[a]
+        c, stop = self.col[n], self.col[a] if a >= 0 else -1
         while c >= 0 and c != stop:
             path.append(c)
             c = int(self.parents[c])
@@ -102,6 +104,14 @@ class Motion:
         return out
 
 
+def _fk_positions(parents: np.ndarray, t, r, s) -> np.ndarray:
+    """World positions ``(F, K, 3)`` from local T, R, S ``(F, K, 3|4|3)``; ``parents[i] < i``."""
+    f, k = t.shape[:2]
+    local = np.empty((f, k, 4, 4))
+    compose_into(local, np.arange(k, dtype=np.int64), t, r, s)
+    return solve_fk(parents, local)[..., :3, 3]
+
+
 def source_motion(rig: Rig, clip, times: np.ndarray) -> Motion:
     """The source clip ``clip`` (a ``rigs.SourceClip``) at ``times``."""
     assert rig.asset is not None  # every rig is read through the loader
@@ -110,7 +120,7 @@ def source_motion(rig: Rig, clip, times: np.ndarray) -> Motion:
     if motion is None:
         w = sk.world(times, clip.index)
         col = {int(n): i for i, n in enumerate(sk.nodes)}
-        solved = Worlds(rigid_quat(w[..., :3, :3]), w[..., :3, 3], col)
+        solved = Worlds(w[..., :3, 3], col, rigid_quat(w[..., :3, :3]))
         motion = Motion(np.asarray(sk.parents), col, None, solved)
     if rig.kind == "vrma":
         motion.vrma = _vrma_rotations(rig, clip, times)
@@ -314,18 +324,25 @@ def _turn(motion: Motion, key_of: dict[int, str], a: int, n: int) -> np.ndarray 
         return quat_mul(quat_conj(motion.vrma[key_of[a]]), motion.vrma[key_of[n]])
     if motion.solved is not None:
         w = motion.solved
+        assert w.rot is not None  # the matrix FK's polar factors
         return quat_mul(quat_conj(w.rot[:, w.col[a]]), w.rot[:, w.col[n]])
     return motion.turn(a, n)
 
 
 def _world_rotations(motion: Motion, key_of: dict[int, str], nodes: set[int]) -> dict:
     """Source node -> world rotations ``(F, 4)``."""
-    if not nodes:
-        return {}
     if motion.vrma is not None:
         return {n: motion.vrma[key_of[n]] for n in nodes}
-    w = motion.worlds(nodes)
-    return {n: w.rot[:, w.col[n]] for n in nodes}
+    if motion.solved is not None:
+        w = motion.solved
+        assert w.rot is not None  # the matrix FK's polar factors
+        return {n: w.rot[:, w.col[n]] for n in nodes}
+    out = {}
+    for n in nodes:
+        q = motion.turn(-1, n)
+        assert q is not None  # every mapped bone is in the motion
+        out[n] = q
+    return out
 
 
 def target_worlds(
@@ -336,41 +353,23 @@ def target_worlds(
     frames: int,
     nodes,
 ) -> Worlds:
-    """World rotations and positions of ``nodes`` and the nodes above them under the new local
-    rotations (and the root's translation)."""
+    """World positions of ``nodes`` and the nodes above them under the new local rotations (each
+    basis column keeps its rest scale) and the root's translation: FK of the local matrices."""
     keep = _with_ancestors(np.asarray(target.parents), sorted(nodes))
-    col = {int(n): i for i, n in enumerate(keep.tolist())}
-    remap = np.full(len(target.parents), -1, dtype=np.int64)
-    remap[keep] = np.arange(len(keep))
-    up = np.asarray(target.parents, dtype=np.int64)[keep]
-    par = np.where(up >= 0, remap[np.maximum(up, 0)], -1)
-    every, (sq, ss, sok) = target.rest_local
-    rest_local = every[keep]
-    sim = (sq[keep], ss[keep]) if sok[keep].all() else None
-    driven = [n for n in local_rot if n in col]
-    at = [col[n] for n in driven]
-    if sim is not None:
-        t = np.repeat(rest_local[None, :, :3, 3], frames, 0)
-        r = np.repeat(sim[0][None], frames, 0)
-        if driven:
-            r[:, at] = np.stack([local_rot[n] for n in driven], axis=1)
-        if root in col and root_t is not None:
-            t[:, col[root]] = root_t
-        rot, pos = rigid_fk(par, t, r, np.repeat(sim[1][None], frames, 0), unit=True)
-        return Worlds(rot, pos, col)
-    from ...model.rotations import quat_to_matrix
-
+    order = [int(n) for n in depth_order(target.parents) if n in set(keep.tolist())]
+    col = {n: i for i, n in enumerate(order)}
+    par = np.array([col.get(int(target.parents[n]), -1) for n in order], dtype=np.int64)
+    rest_local = target.rest_local[order]
     loc = np.repeat(rest_local[None], frames, axis=0)
-    for n, i in zip(driven, at):
-        s = np.linalg.norm(rest_local[i, :3, :3], axis=0)
-        loc[:, i, :3, :3] = quat_to_matrix(local_rot[n]) * s[None, None, :]
+    driven = [n for n in local_rot if n in col]
+    if driven:
+        at = np.array([col[n] for n in driven])
+        scale = np.linalg.norm(rest_local[at, :3, :3], axis=-2)  # (D, 3) column lengths
+        q = np.stack([local_rot[n] for n in driven], axis=1)  # (F, D, 4)
+        loc[:, at, :3, :3] = quat_to_matrix(q) * scale[None, :, None, :]
     if root in col and root_t is not None:
         loc[:, col[root], :3, 3] = root_t
-    w = np.empty_like(loc)
-    for i in depth_order(par):
-        p = int(par[i])
-        w[:, i] = w[:, p] @ loc[:, i] if p >= 0 else loc[:, i]
-    return Worlds(rigid_quat(w[..., :3, :3]), w[..., :3, 3], col)
+    return Worlds(solve_fk(par, loc)[..., :3, 3], col)
 
 
 __all__ = [
