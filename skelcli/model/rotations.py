@@ -84,8 +84,7 @@ def quat_continuous(q: np.ndarray, axis: int = 0) -> np.ndarray:
     n = q.shape[axis]
     if n > 1:
         a = np.moveaxis(q, axis, 0)
-        s = np.sign(np.einsum("...i,...i->...", a[1:], a[:-1]))
-        s[s == 0] = 1
+        s = np.where(np.einsum("...i,...i->...", a[1:], a[:-1]) < 0, -1.0, 1.0)
         a[1:] *= np.cumprod(s, axis=0)[..., None]
     return q
 

@@ -80,6 +80,11 @@ class Rig:
         return self.world_rot(parent) if parent >= 0 else quat_identity()
 
     @cached_property
+    def depth_order(self) -> list[int]:
+        """Node indices by depth (``model.humanoid.frame.depth_order``)."""
+        return [int(n) for n in depth_order(self.parents)]
+
+    @cached_property
     def rest_rot(self) -> np.ndarray:
         """Every node's rest world rotation ``(M, 4)`` (the polar factor of its basis)."""
         from ...model.rotations import rigid_quat

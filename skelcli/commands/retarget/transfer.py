@@ -33,7 +33,7 @@ from ...model.rotations import (
     quat_products,
     rigid_quat,
 )
-from ...model.transforms import compose_into, quat_to_matrix, unit_quaternions
+from ...model.transforms import compose_into, quat_to_matrix
 from .prepare import Reference
 from .rigs import Rig
 
@@ -167,7 +167,9 @@ def _rigid_locals(rig: Rig, sk, clip_index: int, times: np.ndarray) -> Motion | 
             if not uniform(v):
                 return None
             s[:, col[n]] = v[:, 0]
-    return Motion(parents, col, (t, unit_quaternions(r), s))
+    n = np.sqrt(np.einsum("fki,fki->fk", r, r))
+    r /= np.where(n > 0, n, 1.0)[..., None]  # unit (a zero key stays zero: check reports it)
+    return Motion(parents, col, (t, r, s))
 
 
 def _sampled(clip, times: np.ndarray, nodes: dict[int, int]):
@@ -356,7 +358,8 @@ def target_worlds(
     """World positions of ``nodes`` and the nodes above them under the new local rotations (each
     basis column keeps its rest scale) and the root's translation: FK of the local matrices."""
     keep = _with_ancestors(np.asarray(target.parents), sorted(nodes))
-    order = [int(n) for n in depth_order(target.parents) if n in set(keep.tolist())]
+    kept = set(keep.tolist())
+    order = [n for n in target.depth_order if n in kept]
     col = {n: i for i, n in enumerate(order)}
     par = np.array([col.get(int(target.parents[n]), -1) for n in order], dtype=np.int64)
     rest_local = target.rest_local[order]

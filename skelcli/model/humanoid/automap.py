@@ -89,15 +89,23 @@ class _Placer:
         up = ancestor_bone(bone, self.placed)
         if up is not None and not self.is_ancestor(self.placed[up], joint):
             return False
-        with_bone = {**self.placed, bone: joint}
         for d, dj in self.placed.items():
+            # only bones below it in the parent table can have it as their nearest placed one
             if (
-                bone in _ABOVE[d]  # only bones below it in the parent table can have it nearest
-                and ancestor_bone(d, with_bone) == bone
+                bone in _ABOVE[d]
+                and self._nearest_above(d, bone)
                 and not self.is_ancestor(joint, dj)
             ):
                 return False
         return True
+
+    def _nearest_above(self, d: str, bone: str) -> bool:
+        """Whether ``bone`` (above ``d`` in the parent table, not placed) would be the nearest
+        placed bone above ``d``: no placed bone lies between them."""
+        p = PARENT[d]
+        while p != bone and p not in self.placed:
+            p = PARENT[p]
+        return p == bone
 
     def place(self, bone: str, joint: int) -> None:
         self.placed[bone] = joint

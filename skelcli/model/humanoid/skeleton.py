@@ -65,14 +65,15 @@ class _Rig:
 
     def reduce(self, v: np.ndarray) -> tuple[np.ndarray, ...]:
         """Subtree min / max (and sum) of a per-joint value."""
-        lo, hi, tot = v.astype(float).copy(), v.astype(float).copy(), v.astype(float).copy()
+        # Python floats: a per-joint loop over numpy scalars costs several times as much
+        lo, hi, tot = (np.asarray(v, dtype=float).tolist() for _ in range(3))
         for j in range(self.n - 1, -1, -1):
             p = self.parents[j]
             if p >= 0:
                 lo[p] = min(lo[p], lo[j])
                 hi[p] = max(hi[p], hi[j])
                 tot[p] += tot[j]
-        return lo, hi, tot
+        return np.array(lo), np.array(hi), np.array(tot)
 
     def dist(self, a: int, b: int) -> float:
         return float(np.linalg.norm(self.pos[a] - self.pos[b]))
