@@ -69,7 +69,8 @@ def _bind_world(rig: Rig) -> np.ndarray | None:
         if not joints:
             continue
         # that space sits where the root-most joint's rest and bind agree (world times IBM)
-        top = min(range(len(joints)), key=lambda j: _depth(rig.parents, joints[j]))
+        depth = rig.depth
+        top = min(range(len(joints)), key=lambda j: depth[joints[j]])
         mesh_world = rig.rest_world[joints[top]] @ ibm[top]
         for j, n in enumerate(joints):
             if n not in bound:
@@ -91,13 +92,6 @@ def _same_positions(world: np.ndarray, rig: Rig) -> bool:
 
 def _mean_dev(pose) -> float:
     return float(np.mean(list(pose.deviation.values()))) if pose.deviation else 0.0
-
-
-def _depth(parents: np.ndarray, n: int) -> int:
-    d = 0
-    while n >= 0 and d <= len(parents):
-        n, d = int(parents[n]), d + 1
-    return d
 
 
 def _measure(rig: Rig, world: np.ndarray, default_fwd, tol):

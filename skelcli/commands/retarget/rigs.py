@@ -80,6 +80,15 @@ class Rig:
         return self.world_rot(parent) if parent >= 0 else quat_identity()
 
     @cached_property
+    def depth(self) -> list[int]:
+        """Each node's depth (a root's is 1; a loop is cut as ``depth_order`` cuts it)."""
+        out = [0] * len(self.parents)
+        for n in self.depth_order:
+            p = int(self.parents[n])
+            out[n] = out[p] + 1 if p >= 0 else 1
+        return out
+
+    @cached_property
     def depth_order(self) -> list[int]:
         """Node indices by depth (``model.humanoid.frame.depth_order``)."""
         return [int(n) for n in depth_order(self.parents)]

@@ -219,7 +219,11 @@ def retarget_pose(
         ends = segment_end(b, bones)
         if not ends:
             continue
-        rel = np.mean([positions[e] - positions[n] for e in ends], axis=0)
+        rel = (
+            positions[ends[0]] - positions[n]
+            if len(ends) == 1
+            else np.mean([positions[e] - positions[n] for e in ends], axis=0)
+        )
         d = _unit(acc[n] @ rel)
         if d is None:
             continue
