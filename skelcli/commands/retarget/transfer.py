@@ -21,8 +21,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...model.fk import solve_fk
-from ...model.humanoid.frame import depth_order
-from ...model.retarget import normalize
 from ...model.rigid import similarity, uniform
 from ...model.rotations import (
     matrix_to_quat,
@@ -61,7 +59,7 @@ class Motion:
     col: dict[int, int]
     trs: tuple[np.ndarray, np.ndarray, np.ndarray] | None
     solved: Worlds | None = None
-    vrma: Quats | None = None  # a VRMA's bone world rotations, read as three-vrm reads them
+    vrma: VrmaTurns | None = None  # a VRMA's bones, read as three-vrm reads them
 
     @property
     def frames(self) -> int:
@@ -123,7 +121,7 @@ def source_motion(rig: Rig, clip, times: np.ndarray) -> Motion:
         solved = Worlds(w[..., :3, 3], col, rigid_quat(w[..., :3, :3]))
         motion = Motion(np.asarray(sk.parents), col, None, solved)
     if rig.kind == "vrma":
-        motion.vrma = _vrma_rotations(rig, clip, times)
+        motion.vrma = _vrma_turns(rig, clip, times)
     return motion
 
 
@@ -197,24 +195,52 @@ def _with_ancestors(parents: np.ndarray, nodes) -> np.ndarray:
     return np.flatnonzero(mark)
 
 
-def _vrma_rotations(rig: Rig, clip, times: np.ndarray) -> Quats:
-    """``R_s(b, t)`` per bone of a VRMA, each local rotation relative to its humanoid parent
-    bone (three-vrm)."""
-    out: Quats = {}
-    rest = {k: rig.world_rot(n) for k, n in rig.bones.items()}
-    for key in _top_down(rig):
+@dataclass
+class VrmaTurns:
+    """A VRMA's bones as three-vrm reads them: each bone's rotation relative to its humanoid
+    parent bone ``up``, ``local`` (``(F, 4)``, or ``(4,)`` for a bone the clip leaves still).
+    With ``W`` rest world and ``P`` the rotation a key is relative to (``Rig.parent_world_rot``),
+    three-vrm's ``R(b) = R(up) · W_up⁻¹ · (P · q · W⁻¹) · W`` is ``R(up) · (W_up⁻¹ · P) · q``."""
+
+    local: dict[str, np.ndarray]
+    up: dict[str, str | None]
+    frames: int
+
+    def turn(self, a: str | None, n: str) -> np.ndarray:
+        """``R(a)⁻¹ · R(n)`` (``a`` None: ``R(n)``): the product of the relative rotations down
+        the humanoid chain from below ``a`` to ``n``."""
+        chain = []
+        k: str | None = n
+        while k is not None and k != a:
+            chain.append(k)
+            k = self.up[k]
+        if k != a:  # not above it: through the world rotations
+            assert a is not None  # the walk ends at the top (None) otherwise
+            return quat_mul(quat_conj(self.turn(None, a)), self.turn(None, n))
+        out = self.local[chain[-1]]
+        for k in reversed(chain[:-1]):
+            out = quat_mul(out, self.local[k])
+        return np.broadcast_to(out, (self.frames, 4))
+
+
+def _vrma_turns(rig: Rig, clip, times: np.ndarray) -> VrmaTurns:
+    rest = rig.rest_rot
+    local: dict[str, np.ndarray] = {}
+    up: dict[str, str | None] = {}
+    for key, node in rig.bones.items():
+        up[key] = u = _mapped_parent(rig, key)
+        below = quat_identity() if u is None else quat_conj(rest[rig.bones[u]])
         smp = clip.rotation.get(key)
-        q = smp.sample(times, rotation=True) if smp is not None else None
-        par = rig.parent_world_rot(key)
-        nrm = normalize(rest[key], par, q) if q is not None else quat_identity((len(times),))
-        up = _mapped_parent(rig, key)
-        base = (
-            quat_mul(out[up], quat_conj(rest[up])[None])
-            if up is not None
-            else quat_identity((len(times),))
-        )
-        out[key] = quat_mul(quat_mul(base, nrm), rest[key][None])
-    return out
+        if smp is None:
+            local[key] = quat_mul(below, rest[node])
+            continue
+        if key != "hips" and u is not None:  # relative to the humanoid parent bone
+            par = rest[rig.bones[u]]
+        else:
+            p = int(rig.parents[node])
+            par = rest[p] if p >= 0 else quat_identity()
+        local[key] = quat_mul(quat_mul(below, par)[None], smp.sample(times, rotation=True))
+    return VrmaTurns(local, up, len(times))
 
 
 def _mapped_parent(rig: Rig, key: str) -> str | None:
@@ -222,11 +248,6 @@ def _mapped_parent(rig: Rig, key: str) -> str | None:
     while p is not None and p not in rig.bones:
         p = rig.parent_of.get(p)
     return p
-
-
-def _top_down(rig: Rig) -> list[str]:
-    order = {n: i for i, n in enumerate(depth_order(rig.parents))}
-    return sorted(rig.bones, key=lambda k: order[rig.bones[k]])
 
 
 def frame_rotation(ref_s: Reference, ref_t: Reference) -> np.ndarray:
@@ -310,7 +331,7 @@ def target_rotations(
 
 def _has(motion: Motion, key: str, node: int) -> bool:
     if motion.vrma is not None:
-        return key in motion.vrma
+        return key in motion.vrma.local
     return node in (motion.solved.col if motion.solved is not None else motion.col)
 
 
@@ -323,7 +344,7 @@ def _driven_above(target: Rig, n: int, column: dict[int, int]) -> int:
 
 def _turn(motion: Motion, key_of: dict[int, str], a: int, n: int) -> np.ndarray | None:
     if motion.vrma is not None:
-        return quat_mul(quat_conj(motion.vrma[key_of[a]]), motion.vrma[key_of[n]])
+        return motion.vrma.turn(key_of[a], key_of[n])
     if motion.solved is not None:
         w = motion.solved
         assert w.rot is not None  # the matrix FK's polar factors
@@ -334,7 +355,8 @@ def _turn(motion: Motion, key_of: dict[int, str], a: int, n: int) -> np.ndarray 
 def _world_rotations(motion: Motion, key_of: dict[int, str], nodes: set[int]) -> dict:
     """Source node -> world rotations ``(F, 4)``."""
     if motion.vrma is not None:
-        return {n: motion.vrma[key_of[n]] for n in nodes}
+        vrma = motion.vrma
+        return {n: vrma.turn(None, key_of[n]) for n in nodes}
     if motion.solved is not None:
         w = motion.solved
         assert w.rot is not None  # the matrix FK's polar factors

@@ -103,7 +103,7 @@ class _Placer:
         """Whether ``bone`` (above ``d`` in the parent table, not placed) would be the nearest
         placed bone above ``d``: no placed bone lies between them."""
         p = PARENT[d]
-        while p != bone and p not in self.placed:
+        while p is not None and p != bone and p not in self.placed:
             p = PARENT[p]
         return p == bone
 
