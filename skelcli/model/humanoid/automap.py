@@ -174,6 +174,12 @@ def auto_map(
     # or the shape, may place more. The best of the three orders wins, a bone placed on a
     # joint whose words name another limb bone counting against it.
     best = None
+    # no order places a bone no source names, nor more bones than joints: an order reaching
+    # that with every required bone and nothing against it cannot be beaten (ties keep the first)
+    named_somewhere = {
+        b for src in (names_first, words_first, shape, fallback) for b in src if src[b]
+    }
+    ceiling = (len(REQUIRED), min(len(named_somewhere), n))
     for steps in (
         [names_first, shape, fallback],
         [words_first, shape, fallback],
@@ -185,6 +191,8 @@ def auto_map(
         score = (sum(b in placer.placed for b in REQUIRED) - against, len(placer.placed) - against)
         if best is None or score > best[0]:
             best = (score, placer, methods)
+        if score >= ceiling:
+            break
     assert best is not None  # the loop above ran
     _, placer, methods = best
     result = AutoMap(convention=conv)
