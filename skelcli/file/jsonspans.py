@@ -12,10 +12,13 @@ TOKEN = re.compile(r'"(?:[^"\\]|\\.)*"|[{}\[\],:]|[^\s{}\[\],:"]+', re.S)
 
 def _key(tok: str) -> str:
     """An object key token as a pointer segment (RFC 6901 escapes)."""
-    try:
-        key = json.loads(tok)
-    except ValueError:
+    if "\\" not in tok:  # no escape: the text between the quotes is the key
         key = tok[1:-1]
+    else:
+        try:
+            key = json.loads(tok)
+        except ValueError:
+            key = tok[1:-1]
     return key.replace("~", "~0").replace("/", "~1")
 
 

@@ -97,7 +97,7 @@ def _mean_dev(pose) -> float:
 def _measure(rig: Rig, world: np.ndarray, default_fwd, tol):
     pos = world[:, :3, 3]
     frame = _snap(character_frame(rig.bones, pos, default_fwd))
-    rot = rigid_quat(world[:, :3, :3])
+    rot = rig.rest_rot if world is rig.rest_world else rigid_quat(world[:, :3, :3])
     pose = retarget_pose(rig.bones, rig.parents, rot, pos, frame, tol)
     return frame, pose
 
