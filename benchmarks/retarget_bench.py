@@ -227,27 +227,29 @@ def mixamo(a) -> None:
 
         retarget()
         fk()
-        rt, ft = [], []
+        rt, ft, rc, fc = [], [], [], []
         for _ in range(a.repeat):
-            s = time.perf_counter()
-            retarget()
-            rt.append(time.perf_counter() - s)
-            s = time.perf_counter()
-            fk()
-            ft.append(time.perf_counter() - s)
-        r, f = statistics.median(rt), statistics.median(ft)
+            for run, wall, cpu in ((retarget, rt, rc), (fk, ft, fc)):
+                s, c = time.perf_counter(), time.process_time()
+                run()
+                wall.append(time.perf_counter() - s)
+                cpu.append(time.process_time() - c)
+        m = statistics.median
+        r, f = m(rt), m(ft)
         print(
-            f"retarget 65-joint Mixamo rig x {a.frames:,} frames onto a 65-joint A-posed rig facing -Z (written): {r * 1e3:.0f} ms"
+            f"retarget 65-joint Mixamo rig x {a.frames:,} frames onto a 65-joint A-posed rig "
+            f"facing -Z (written): {r * 1e3:.0f} ms (CPU {m(rc) * 1e3:.0f} ms)"
         )
         print(
-            f"skelcli fk --fps 30 -f npy of the same clip (65 joints x {a.frames:,} frames): {f * 1e3:.0f} ms"
+            f"skelcli fk --fps 30 -f npy of the same clip (65 joints x {a.frames:,} frames): "
+            f"{f * 1e3:.0f} ms (CPU {m(fc) * 1e3:.0f} ms)"
         )
-        print(f"ratio retarget / fk --fps: {r / f:.2f}")
+        print(f"ratio retarget / fk --fps: {r / f:.2f} (CPU {m(rc) / m(fc):.2f})")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--repeat", type=int, default=15)
     ap.add_argument("--frames", type=int, default=None)
     ap.add_argument("--mixamo", action="store_true", help="issue 24's Mixamo-rig measure")
     a = ap.parse_args()

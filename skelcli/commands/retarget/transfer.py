@@ -96,6 +96,8 @@ class Motion:
         if c != stop:
             return None
         r = self.trs[1]
+        if not path:  # a node relative to itself
+            return quat_identity((len(r),))
         out = r[:, path[-1]]
         for c in reversed(path[:-1]):
             out = quat_mul(out, r[:, c])
@@ -217,6 +219,8 @@ class VrmaTurns:
         if k != a:  # not above it: through the world rotations
             assert a is not None  # the walk ends at the top (None) otherwise
             return quat_mul(quat_conj(self.turn(None, a)), self.turn(None, n))
+        if not chain:  # a bone relative to itself
+            return quat_identity((self.frames,))
         out = self.local[chain[-1]]
         for k in reversed(chain[:-1]):
             out = quat_mul(out, self.local[k])
