@@ -57,6 +57,44 @@ class Bvh:
         n = np.array([len(c) for c in self.channels], dtype=int)
         return np.concatenate([[0], np.cumsum(n)[:-1]]).astype(int)
 
+    def positions_replace_offsets(self) -> bool:
+        """Whether position channels hold each joint's whole local translation (OFFSET
+        included), as exporters that key every joint's translation write them. Decided on the
+        non-root joints with an OFFSET and position channels that never move: they hold their
+        OFFSET in them (most of them, none holding 0). Otherwise (BVHLoader, CMU) a channel
+        adds to the OFFSET; where only the root has them (OFFSET 0) both read the same."""
+        starts = self.channel_starts()
+        whole = added = still = 0
+        for j, cs in enumerate(self.channels):
+            cols = [int(starts[j]) + k for k, c in enumerate(cs) if c.endswith("position")]
+            scale = float(np.linalg.norm(self.offsets[j]))
+            if int(self.parents[j]) < 0 or len(cols) != 3 or scale == 0 or not len(self.frames):
+                continue
+            got = self.frames[:, cols]
+            if float(np.ptp(got, axis=0).max()) > 1e-3 * scale:
+                continue  # a moving joint says nothing of the convention
+            still += 1
+            tol = 1e-3 * scale
+            if float(np.abs(got - self.offsets[j]).max()) <= tol:
+                whole += 1
+            elif float(np.abs(got).max()) <= tol:
+                added += 1
+        return whole > 0 and added == 0 and 2 * whole >= still
+
+    def local_translations(self) -> np.ndarray:
+        """Per frame, each joint's local translation ``(F, N, 3)``: OFFSET plus its position
+        channels, or the channels alone where they hold it all (``positions_replace_offsets``)."""
+        nf = self.frames.shape[0]
+        trans = np.repeat(self.offsets[None], nf, axis=0)
+        whole = self.positions_replace_offsets()
+        for j, (cs, start) in enumerate(zip(self.channels, self.channel_starts())):
+            for k, c in enumerate(cs):
+                if c.endswith("position"):
+                    a = "XYZ".index(c[0])
+                    v = self.frames[:, int(start) + k]
+                    trans[:, j, a] = v if whole else trans[:, j, a] + v
+        return trans
+
 
 # ---- writing ----------------------------------------------------------------------------
 

@@ -5,7 +5,8 @@ One node per joint, all joints of one skin bound at rest (End Sites are not join
 is the rest pose, as three.js' ``BVHLoader`` reads it. The motion becomes one animation named
 after the file: per joint a LINEAR rotation channel (the Euler channels composed in the order
 listed, ``R = R_first · R_second · R_third``, degrees) and, where it has position channels, a
-translation channel ``OFFSET + (Xposition, Yposition, Zposition)``; frame ``k`` at
+translation channel ``OFFSET + (Xposition, Yposition, Zposition)`` (the channels alone where
+every joint's hold its whole translation: ``Bvh.positions_replace_offsets``); frame ``k`` at
 ``k · Frame Time``. Key data go to a binary buffer (the GLB ``BIN`` chunk's place), float32 as
 glTF stores them. ``extras.bvh`` on each node holds the line its JOINT starts on, for findings.
 """
@@ -112,6 +113,7 @@ def bvh_document(bvh: Bvh, name: str) -> tuple[dict, bytes]:
     times = (np.arange(nf) * float(bvh.frame_time)).astype(np.float32)
     t_acc = add(times, "SCALAR", bounds=True)
     channels, samplers = [], []
+    trans = bvh.local_translations()
     for j, start in enumerate(bvh.channel_starts()):
         cs = bvh.channels[j]
         if any(c.endswith("rotation") for c in cs):
@@ -121,11 +123,7 @@ def bvh_document(bvh: Bvh, name: str) -> tuple[dict, bytes]:
                 {"sampler": len(samplers) - 1, "target": {"node": j, "path": "rotation"}}
             )
         if any(c.endswith("position") for c in cs):
-            t = np.repeat(bvh.offsets[j][None], nf, axis=0)
-            for k, c in enumerate(cs):
-                if c.endswith("position"):
-                    t[:, _AXES[c[0]]] += bvh.frames[:, int(start) + k]
-            out = add(t, "VEC3")
+            out = add(trans[:, j], "VEC3")
             samplers.append({"input": t_acc, "output": out, "interpolation": "LINEAR"})
             channels.append(
                 {"sampler": len(samplers) - 1, "target": {"node": j, "path": "translation"}}

@@ -269,7 +269,9 @@ class Editor:
         nbuf = (
             len(self.json.get("buffers", [])) if isinstance(self.json.get("buffers"), list) else 0
         )
-        if nbuf == 0:
+        if self._new_buffer is not None:  # a file without buffers: the one made below
+            b = self._new_buffer
+        elif nbuf == 0:
             b = self.append("buffers", {"byteLength": 0})
             self._buffers[b] = bytearray()
             self._new_buffer = b

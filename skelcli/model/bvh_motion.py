@@ -96,14 +96,12 @@ def bvh_local(bvh: Bvh) -> tuple[np.ndarray, np.ndarray]:
     """Local rotations ``(F, N, 4)`` and translations ``(F, N, 3)`` per frame, as BVHLoader."""
     nf, n = bvh.frames.shape[0], len(bvh.names)
     rot = quat_identity((nf, n))
-    trans = np.repeat(bvh.offsets[None], nf, axis=0)
+    trans = bvh.local_translations()
     axes = np.eye(3)
     for j, (cs, start) in enumerate(zip(bvh.channels, bvh.channel_starts())):
         for k, c in enumerate(cs):
             v = bvh.frames[:, start + k]
             a = "XYZ".index(c[0])
-            if c.endswith("position"):
-                trans[:, j, a] += v
-            else:  # post-multiply: channels compose in the order listed
+            if not c.endswith("position"):  # post-multiply: channels compose in the order listed
                 rot[:, j] = quat_mul(rot[:, j], quat_from_axis_angle(axes[a], np.radians(v)))
     return rot, trans

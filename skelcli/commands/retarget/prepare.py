@@ -13,14 +13,15 @@ from ...model.humanoid.frame import (
     Frame,
     character_frame,
     hips_height,
+    pelvis_drop,
     retarget_pose,
 )
 from ...model.rotations import matrix_to_quat, quat_identity, rigid_quat, rigid_rotation
 from .rigs import Rig
 
-# A rig's frame within this of a world axis is that axis (rigs are built axis-aligned; a
-# stance a few degrees wide must not turn the motion).
-SNAP_DEG = 10.0
+# A rig's frame within this of a world axis is that axis (float noise of an export); beyond
+# it the rest legs' yaw is the frame, as the retarget is measured (an idle rest turned 5°).
+SNAP_DEG = 0.5
 # The bind pose replaces the rest when it stands this much closer to the T-pose (mean degrees
 # over the measured segments) and the rest is off by more than that.
 BIND_BETTER_DEG = 5.0
@@ -37,6 +38,7 @@ class Reference:
     notes: list[str] = field(default_factory=list)
     corrected: dict[str, float] = field(default_factory=dict)  # group -> degrees
     pose: str = "rest"  # rest | bind
+    drop: float = 0.0  # the hips joint below its thighs (frame.pelvis_drop): hips translation
 
 
 def _snap(frame: Frame) -> Frame:
@@ -81,6 +83,22 @@ def _bind_world(rig: Rig) -> np.ndarray | None:
     return world
 
 
+def _first_frame_world(rig: Rig) -> np.ndarray | None:
+    """Node world matrices at a BVH clip's first frame: a mocap file's zero pose is whatever
+    its joint axes make it (a Maya-style skeleton lies along X), its first frame stands."""
+    asset = rig.asset
+    if asset is None or not asset.clips:
+        return None
+    clip = asset.clips[0]
+    if not clip.channels:
+        return None
+    t0 = float(clip.time_range[0])
+    scene = asset.scene_hierarchy()
+    world = np.array(rig.rest_world, copy=True)
+    world[np.asarray(scene.nodes, dtype=int)] = scene.world(np.array([t0]), 0)[0]
+    return world if np.all(np.isfinite(world)) else None
+
+
 def _mean_dev(pose) -> float:
     return float(np.mean(list(pose.deviation.values()))) if pose.deviation else 0.0
 
@@ -113,7 +131,9 @@ def reference(rig: Rig, role: str, *, correct: bool = True) -> Reference:
     tol: dict[str, float] | None = None if correct else {}
     frame, pose = _measure(rig, rig.rest_world, default_fwd, tol)
     used = "rest"
-    bind = _bind_world(rig) if correct and _mean_dev(pose) > BIND_BETTER_DEG else None
+    bind = None
+    if correct and _mean_dev(pose) > BIND_BETTER_DEG:
+        bind = _first_frame_world(rig) if rig.kind == "bvh" else _bind_world(rig)
     if bind is not None:
         _, bpose = _measure(rig, bind, default_fwd, {})
         common = set(pose.deviation) & set(bpose.deviation)
@@ -124,9 +144,12 @@ def reference(rig: Rig, role: str, *, correct: bool = True) -> Reference:
                 frame, pose = _measure(rig, bind, default_fwd, tol)
                 used = "bind"
     notes = []
-    if used == "bind":
+    if used == "bind" and rig.kind == "bvh":
+        notes.append(f"{role} zero pose is not standing, its first frame is: measuring that")
+    elif used == "bind":
         notes.append(f"{role} rest is not a T-pose, its bind pose (inverse IBMs) is: using it")
-    notes += pose.lines(f"{role} {'bind pose' if used == 'bind' else 'rest'}")
+    label = "rest" if used == "rest" else "first frame" if rig.kind == "bvh" else "bind pose"
+    notes += pose.lines(f"{role} {label}")
     if frame.facing != "+Z":
         notes.append(f"{role} faces {frame.facing}: turned")
     height = hips_height(rig.bones, pose.positions, frame)
@@ -138,4 +161,5 @@ def reference(rig: Rig, role: str, *, correct: bool = True) -> Reference:
         notes,
         {g: v[0] for g, v in pose.corrected.items()},
         used,
+        pelvis_drop(rig.bones, pose.positions, frame),
     )

@@ -171,9 +171,9 @@ def retarget_clip(
     if clip.translation is not None and root is not None and source.root in source.bones:
         x = clip.translation.sample(t)
         ms = source.parent_world(source.bones[source.root])
-        world = x @ ms[:3, :3].T + ms[:3, 3]
+        world = x @ ms[:3, :3].T + ms[:3, 3] + ref_s.frame.axes[1] * ref_s.drop
         qm = quat_to_matrix(frame_rotation(ref_s, ref_t))
-        world = (world @ qm.T) * ratio
+        world = (world @ qm.T) * ratio - ref_t.frame.axes[1] * ref_t.drop
         inv = np.linalg.inv(target.parent_world(root))
         root_t = world @ inv[:3, :3].T + inv[:3, 3]
     res.floor = _floor(source, target, ref_s, ref_t, sw, scol, local, root, root_t, len(t), ratio)

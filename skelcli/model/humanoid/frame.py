@@ -275,13 +275,34 @@ def feet(bones: Mapping[str, int]) -> list[int]:
     return [bones[b] for b in FEET if b in bones]
 
 
+def pelvis_drop(bones: Mapping[str, int], positions: np.ndarray, frame: Frame) -> float:
+    """How far (character up) the hips joint sits below its thighs' mean where that is more
+    than half a thigh (a rig whose legs hang from a root at the floor, its spine from a
+    ``Hips`` child); 0 for a hips joint at the thighs' level or above, as nearly every rig
+    (and three-vrm's hips scaling) has it."""
+    legs = [s for s in ("left", "right") if s + "UpperLeg" in bones]
+    if "hips" not in bones or not legs:
+        return 0.0
+    up = frame.axes[1]
+    level = float(np.mean([positions[bones[s + "UpperLeg"]] @ up for s in legs]))
+    drop = level - float(positions[bones["hips"]] @ up)
+    thigh = [
+        float(np.linalg.norm(positions[bones[s + "LowerLeg"]] - positions[bones[s + "UpperLeg"]]))
+        for s in legs
+        if s + "LowerLeg" in bones
+    ]
+    return drop if thigh and drop > 0.5 * max(thigh) else 0.0
+
+
 def hips_height(bones: Mapping[str, int], positions: np.ndarray, frame: Frame) -> float | None:
-    """Height of the hips above the lowest foot joint (character up), None without both."""
+    """Height of the hips above the lowest foot joint (character up), None without both; of
+    the thighs where the hips joint sits below them (``pelvis_drop``)."""
     fs = feet(bones)
     if "hips" not in bones or not fs:
         return None
     up = frame.axes[1]
-    h = float(positions[bones["hips"]] @ up - min(float(positions[f] @ up) for f in fs))
+    hips = float(positions[bones["hips"]] @ up) + pelvis_drop(bones, positions, frame)
+    h = hips - min(float(positions[f] @ up) for f in fs)
     return h if h > 0 else None
 
 
@@ -304,6 +325,7 @@ __all__ = [
     "feet",
     "hips_height",
     "lowest_foot",
+    "pelvis_drop",
     "retarget_pose",
     "segment_end",
 ]

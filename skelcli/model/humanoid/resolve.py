@@ -155,6 +155,11 @@ def humanoid(
         col = {int(n): i for i, n in enumerate(scene.nodes)}
         placed = {b: col[v.node] for b, v in bones.items() if v.node in col}
         why = not_humanoid(placed, scene.world()[0])
+        if why and asset.path.lower().endswith(".bvh") and asset.clips:
+            # a mocap zero pose need not stand (joint axes along X): its first frame does
+            first = asset.clips[0].time_range[0]
+            if not not_humanoid(placed, scene.world(np.array([first]), 0)[0]):
+                why = None
     return Humanoid(
         source,
         bones,
