@@ -75,44 +75,6 @@ def _standing(rest: dict[str, np.ndarray]) -> bool:
     return bool(np.hypot(d[0], d[2]) > 0.5 * np.linalg.norm(d) and up[1] > 0.5 * np.linalg.norm(up))
 
 
-def bvh_fk(path: Path) -> tuple[list[str], np.ndarray]:
-    """numpy_fk of the text, where position channels hold the whole translation (every
-    still joint keys its OFFSET) read as such."""
-    from skelcli.file.bvh import read_bvh
-
-    b = read_bvh(path.read_text())
-    names, pos = numpy_fk(path)
-    if not b.positions_replace_offsets():
-        return names, pos
-    doubled = {j for j, cs in enumerate(b.channels) if any(c.endswith("position") for c in cs)}
-    # the text's FK added OFFSET to the channels: redo it with the channels alone
-    from test_bvh_input import _rot
-
-    nf, n = b.frames.shape[0], len(b.names)
-    rot = np.zeros((nf, n, 3, 3))
-    out = np.zeros((nf, n, 3))
-    col = 0
-    for j, cs in enumerate(b.channels):
-        r = np.tile(np.eye(3), (nf, 1, 1))
-        t = np.tile(b.offsets[j], (nf, 1))
-        if j in doubled:
-            t[:] = 0.0
-        for c in cs:
-            v = b.frames[:, col]
-            col += 1
-            if c.endswith("rotation"):
-                r = r @ _rot("XYZ".index(c[0]), v)
-            else:
-                t[:, "XYZ".index(c[0])] += v
-        p = int(b.parents[j])
-        if p < 0:
-            rot[:, j], out[:, j] = r, t
-        else:
-            rot[:, j] = rot[:, p] @ r
-            out[:, j] = out[:, p] + np.einsum("fij,fj->fi", rot[:, p], t)
-    return list(b.names), out
-
-
 def _bvh_rest(path: Path) -> np.ndarray:
     from skelcli.file.bvh import read_bvh
 
@@ -126,7 +88,7 @@ def _bvh_rest(path: Path) -> np.ndarray:
 def positions(path: Path, clip: int | None, at: np.ndarray, bones: dict[str, int]):
     """bone -> (F, 3) world positions at ``at``, and bone -> rest position (own FK)."""
     if path.suffix.lower() == ".bvh":
-        names, pos = bvh_fk(path)
+        names, pos = numpy_fk(path)
         asset = skelcli.load(path)
         c = asset.clips[0]
         times = c.track(c.channels[0]).times

@@ -193,3 +193,81 @@ def bound_at_rest(src: Path, out: Path) -> Path:
     _, w = gltf_world(src, None, np.zeros(1))
     _rebind(doc, binary, out, worlds={i: w[0, i] for i in range(n)})
     return out
+
+
+def _zyx_degrees(m: np.ndarray) -> np.ndarray:
+    """(F, 3, 3) -> (F, 3) degrees (z, y, x) with m = Rz · Ry · Rx."""
+    y = np.arcsin(np.clip(-m[:, 2, 0], -1, 1))
+    z = np.arctan2(m[:, 1, 0], m[:, 0, 0])
+    x = np.arctan2(m[:, 2, 1], m[:, 2, 2])
+    return np.degrees(np.stack([z, y, x], -1))
+
+
+def _bvh_rot(axis: int, deg: np.ndarray) -> np.ndarray:
+    a = np.radians(deg)
+    c, s = np.cos(a), np.sin(a)
+    m = np.tile(np.eye(3), (len(a), 1, 1))
+    i, j = [(1, 2), (2, 0), (0, 1)][axis]
+    m[:, i, i], m[:, j, j], m[:, i, j], m[:, j, i] = c, c, -s, s
+    return m
+
+
+def joint_oriented_bvh(src: Path, out: Path, orient_deg: float = 90.0) -> Path:
+    """The same motion with every joint's axes turned ``orient_deg`` about its Z (as a Maya
+    skeleton's joint orients make them): OFFSET' = C_parent⁻¹·OFFSET, R' = C_parent⁻¹·R·C, so
+    every world position is the source's at every frame while the zero pose lies along X.
+    Rotations written Z Y X; the root keeps its position channels."""
+    from skelcli.file.bvh import read_bvh
+
+    b = read_bvh(src.read_text())
+    nf = b.frames.shape[0]
+    a = np.radians(orient_deg)
+    c = np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1.0]])
+    ident = np.eye(3)
+    rows = []
+    col = 0
+    for j, cs in enumerate(b.channels):
+        r = np.tile(np.eye(3), (nf, 1, 1))
+        pos = np.zeros((nf, 3))
+        for ch in cs:
+            v = b.frames[:, col]
+            col += 1
+            if ch.endswith("rotation"):
+                r = r @ _bvh_rot("XYZ".index(ch[0]), v)
+            else:
+                pos[:, "XYZ".index(ch[0])] = v
+        cp = ident if b.parents[j] < 0 else c
+        r2 = cp.T @ r @ c
+        part = [pos @ cp] if any(ch.endswith("position") for ch in cs) else []
+        rows.append(np.concatenate([*part, _zyx_degrees(r2)], axis=1))
+    frames = np.concatenate(rows, axis=1)
+    kids: dict[int, list[int]] = {}
+    for j, p in enumerate(b.parents):
+        kids.setdefault(int(p), []).append(j)
+    ends = dict(b.end_sites)
+    lines = ["HIERARCHY"]
+
+    def emit(j: int, depth: int) -> None:
+        pad = "  " * depth
+        cp = ident if b.parents[j] < 0 else c
+        o = cp.T @ b.offsets[j]
+        lines.append(f"{pad}{'ROOT' if b.parents[j] < 0 else 'JOINT'} {b.names[j]}")
+        lines.extend([f"{pad}{{", f"{pad}  OFFSET {o[0]:.6f} {o[1]:.6f} {o[2]:.6f}"])
+        pos = any(ch.endswith("position") for ch in b.channels[j])
+        lines.append(
+            f"{pad}  CHANNELS {6 if pos else 3} "
+            + ("Xposition Yposition Zposition " if pos else "")
+            + "Zrotation Yrotation Xrotation"
+        )
+        for k in kids.get(j, []):
+            emit(k, depth + 1)
+        if j in ends:
+            e = c.T @ np.asarray(ends[j], float)
+            lines.extend([f"{pad}  End Site", f"{pad}  {{", f"{pad}    OFFSET {e[0]:.6f} {e[1]:.6f} {e[2]:.6f}", f"{pad}  }}"])  # fmt: skip
+        lines.append(f"{pad}}}")
+
+    emit(kids[-1][0], 0)
+    lines += ["MOTION", f"Frames: {nf}", f"Frame Time: {b.frame_time:.6f}"]
+    lines += [" ".join(f"{v:.6f}" for v in row) for row in frames]
+    out.write_text("\n".join(lines) + "\n")
+    return out

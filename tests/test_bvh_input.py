@@ -38,17 +38,41 @@ def _rot(axis: int, deg: np.ndarray) -> np.ndarray:
     return m
 
 
+def _whole(b) -> bool:
+    """The text keys every joint's whole translation: the non-root joints with three position
+    channels that never change hold their OFFSET in them (most of them, none holding 0)."""
+    held = zero = still = 0
+    col = 0
+    for j, cs in enumerate(b.channels):
+        cols = [col + k for k, c in enumerate(cs) if c.endswith("position")]
+        col += len(cs)
+        size = float(np.linalg.norm(b.offsets[j]))
+        if b.parents[j] < 0 or len(cols) != 3 or size == 0 or not len(b.frames):
+            continue
+        v = b.frames[:, cols]
+        if np.ptp(v, axis=0).max() > 1e-3 * size:
+            continue
+        still += 1
+        held += bool(np.abs(v - b.offsets[j]).max() <= 1e-3 * size)
+        zero += bool(np.abs(v).max() <= 1e-3 * size)
+    return held > 0 and zero == 0 and 2 * held >= still
+
+
 def numpy_fk(path: Path) -> tuple[list[str], np.ndarray]:
     """Joint names and world positions (F, N, 3) straight from the text: R = R1·R2·R3 in channel
-    order, position = OFFSET + channels, world = parent · local (matrices, no quaternions)."""
+    order, position = OFFSET + channels (the channels alone where they key the whole
+    translation), world = parent · local (matrices, no quaternions)."""
     b = read_bvh(path.read_text())
     nf, n = b.frames.shape[0], len(b.names)
+    whole = _whole(b)
     rot = np.zeros((nf, n, 3, 3))
     pos = np.zeros((nf, n, 3))
     col = 0
     for j, cs in enumerate(b.channels):
         r = np.tile(np.eye(3), (nf, 1, 1))
         t = np.tile(b.offsets[j], (nf, 1))
+        if whole and any(c.endswith("position") for c in cs):
+            t[:] = 0.0
         for c in cs:
             v = b.frames[:, col]
             col += 1

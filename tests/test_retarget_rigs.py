@@ -5,7 +5,8 @@ target's feet sink no more than 3 % of its height below the source's. Measured w
 file's own FK of the written files (tests/limbs.py), not skelcli's.
 
 Always run: CMU BVH (fixtures/bvh) onto the sample VRM 1.0 and onto variants of it built here
-(A-posed VRM 0.x facing -Z, turned to +X, an idle frame baked into its rest). Mixamo rigs
+(A-posed VRM 0.x facing -Z, turned to +X, an idle frame baked into its rest); the layouts
+`benchmarks/rig_sweep.py` found failing on public rigs (fixtures/rigs, fixtures/bvh). Mixamo rigs
 (three.js' Soldier.glb: an idle rest over a T-pose bind; Xbot.glb) are not redistributable
 here: put them in the folder ``SKELCLI_TEST_RIGS`` names to run those pairs."""
 
@@ -59,6 +60,8 @@ def _positions(path: Path, clip: int | None, at: np.ndarray, bones: dict[str, in
         k = np.clip(np.round(at / ft).astype(int), 0, len(pos) - 1)
         node_names = [str(n) for n in skelcli.load(path).graph.names]
         rest = _bvh_rest(path)
+        if not _standing({b: rest[names.index(node_names[n])] for b, n in bones.items()}):
+            rest = pos[0]  # a zero pose along X (Maya joint orients): the first frame stands
         return (
             {b: pos[k, names.index(node_names[n])] for b, n in bones.items()},
             {b: rest[names.index(node_names[n])] for b, n in bones.items()},
@@ -68,6 +71,13 @@ def _positions(path: Path, clip: int | None, at: np.ndarray, bones: dict[str, in
     return {b: w[:, n, :3, 3] for b, n in bones.items()}, {
         b: w0[0, n, :3, 3] for b, n in bones.items()
     }
+
+
+def _standing(rest: dict[str, np.ndarray]) -> bool:
+    """The thighs side by side (horizontally) and the spine up."""
+    d = rest["leftUpperLeg"] - rest["rightUpperLeg"]
+    up = rest.get("head", rest.get("neck", rest["hips"])) - rest["hips"]
+    return bool(np.hypot(d[0], d[2]) > 0.5 * np.linalg.norm(d) and up[1] > 0.5 * np.linalg.norm(up))
 
 
 def _bvh_rest(path: Path) -> np.ndarray:
@@ -109,7 +119,7 @@ def measure(src: Path, tgt: Path, tmp: Path, clip: int = 0) -> dict:
 
 def holds(m: dict) -> None:
     assert m["median"] <= 3.0 and m["p90"] <= 10.0, m["segments"]
-    assert m["sink"] <= 0.03, m["sink"]
+    assert -0.03 <= m["sink"] <= 0.03, m["sink"]  # neither sinks nor floats
     assert len(m["segments"]) == 6  # every measured segment kind was compared
 
 
@@ -323,3 +333,82 @@ def test_maps_without_names_on_an_idle_rest(variants, tmp_path):
     idle = idle_rest(walked, tmp_path / "idle.glb", len(doc["animations"]) - 1, 0.5)
     wrong, share = _scrambled_score(idle, tmp_path)
     assert wrong == [] and share >= 0.95, (wrong, share)
+
+
+# ------------------------------------------------------------------ layouts of public rigs
+RIGS_FIX = ROOT / "fixtures" / "rigs"
+
+
+def test_target_without_buffers(tmp_path):
+    """A VRM 1.0 holding bones only (no ``buffers``): the retarget writes the file's first
+    buffer once, every new accessor in it (it crashed on the second accessor)."""
+    tgt = RIGS_FIX / "basic_armature_vrm1.vrm"
+    assert "buffers" not in read(tgt)[0]
+    m = measure(BVH / "cmu_walk.bvh", tgt, tmp_path)
+    holds(m)
+    doc, binary = read(m["out"])
+    assert len(doc["buffers"]) == 1 and doc["buffers"][0]["byteLength"] == len(binary)
+    assert {v["buffer"] for v in doc["bufferViews"]} == {0}
+
+
+def test_bvh_channels_keying_the_whole_translation(tmp_path):
+    """Every joint with 6 channels whose positions hold its OFFSET (milad.bvh): the channels
+    are the translation, not added to the OFFSET (the bones would double, the hips fly)."""
+    text = (
+        "HIERARCHY\nROOT Hips\n{\n OFFSET 0 90 0\n CHANNELS 6 Xposition Yposition Zposition "
+        "Zrotation Xrotation Yrotation\n JOINT Spine\n {\n  OFFSET 0 10 0\n  CHANNELS 6 Xposition "
+        "Yposition Zposition Zrotation Xrotation Yrotation\n  End Site\n  {\n   OFFSET 0 5 0\n  }\n"
+        " }\n}\nMOTION\nFrames: 2\nFrame Time: 0.1\n"
+        "0 91 0 0 0 0 0 10 0 90 0 0\n1 92 0 0 0 0 0 10 0 90 0 0\n"
+    )
+    small = tmp_path / "whole.bvh"
+    small.write_text(text)
+    asset = skelcli.load(small)
+    w = asset.scene_hierarchy().world(np.array([0.0, 0.1]), 0)[:, :, :3, 3]
+    names = [str(asset.graph.names[int(n)]) for n in asset.scene_hierarchy().nodes]
+    np.testing.assert_allclose(w[:, names.index("Hips")], [[0, 91, 0], [1, 92, 0]], atol=1e-5)
+    np.testing.assert_allclose(w[:, names.index("Spine")], [[0, 101, 0], [1, 102, 0]], atol=1e-5)
+    holds(measure(BVH / "milad_6ch.bvh", VRM, tmp_path))
+
+
+def test_bvh_zero_pose_lying_along_x(variants, tmp_path):
+    """Every joint's axes turned 90° (Maya joint orients: the zero pose lies along X, the
+    world motion is the CMU walk's to 1e-6): still a humanoid, measured at its first frame,
+    and the target moves as it does from the CMU walk itself."""
+    from rigvariants import joint_oriented_bvh
+    from test_bvh_input import numpy_fk
+
+    src = joint_oriented_bvh(BVH / "cmu_walk.bvh", tmp_path / "oriented.bvh")
+    np.testing.assert_allclose(numpy_fk(src)[1], numpy_fk(BVH / "cmu_walk.bvh")[1], atol=1e-4)
+    h = humanoid(skelcli.load(src), auto=True)
+    assert h.not_humanoid is None and not h.missing_required
+    for tgt in (VRM, variants["apose0"]):
+        m = measure(src, tgt, tmp_path)
+        holds(m)
+        assert "zero pose is not standing, its first frame is" in m["stderr"]
+        base = measure(BVH / "cmu_walk.bvh", tgt, tmp_path / "..")
+        for seg, v in m["segments"].items():
+            assert abs(v - base["segments"][seg]) < 1.0, seg
+
+
+def test_rest_legs_turned_a_few_degrees(tmp_path):
+    """A rig resting turned 5° (an idle rest's hips): its frame is its legs' yaw, not the
+    nearest world axis (snapping it turned the whole motion 5° off)."""
+    for src in ("cmu_walk.bvh", "cmu_max_131_03.bvh"):
+        base = measure(BVH / src, VRM, tmp_path)
+        for deg in (5, -7):
+            m = measure(BVH / src, turned(VRM, tmp_path / f"yaw{deg}.vrm", deg), tmp_path)
+            holds(m)  # snapped to +Z the walk's median was 1.3° (5°) and 1.9° (-7°)
+            assert abs(m["median"] - base["median"]) < 0.05 and abs(m["p90"] - base["p90"]) < 0.1
+
+
+def test_legs_hanging_from_a_root_at_the_floor(tmp_path):
+    """Quaternius' rig: the thighs hang from ``Root`` at the floor, the spine from its ``Hips``
+    child; hands named ``Fist``. Hips height and translation are taken at the thighs' level:
+    the target neither floats (it rose by 10 heights: the hips height read 0) nor sinks."""
+    tgt = RIGS_FIX / "Character_HumanoidRig.glb"
+    h = humanoid(skelcli.load(tgt), auto=True)
+    assert not h.missing_required and h.bones["leftHand"].name == "Fist.L"
+    assert h.bones["hips"].name == "Root"
+    for src in ("cmu_walk.bvh", "arena_louise.bvh"):
+        holds(measure(BVH / src, tgt, tmp_path))

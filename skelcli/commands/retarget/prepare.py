@@ -84,18 +84,29 @@ def _bind_world(rig: Rig) -> np.ndarray | None:
 
 
 def _first_frame_world(rig: Rig) -> np.ndarray | None:
-    """Node world matrices at a BVH clip's first frame: a mocap file's zero pose is whatever
-    its joint axes make it (a Maya-style skeleton lies along X), its first frame stands."""
+    """Node world matrices of a BVH's standing pose: a mocap file's zero pose is whatever its
+    joint axes make it (a Maya-style skeleton lies along X), its first frame stands. The
+    mapped bones take that frame's local transforms; the joints between them keep their zero
+    pose (a first frame is often a calibration pose: a neck joint bent 20° there would bend
+    the head's whole clip)."""
     asset = rig.asset
-    if asset is None or not asset.clips:
+    if asset is None or not asset.clips or not asset.clips[0].channels:
         return None
-    clip = asset.clips[0]
-    if not clip.channels:
-        return None
-    t0 = float(clip.time_range[0])
     scene = asset.scene_hierarchy()
+    nodes = np.asarray(scene.nodes, dtype=int)
+    t0 = np.array([float(asset.clips[0].time_range[0])])
+    local = np.array(scene.local(t0, 0)[0], dtype=float)
+    rest = np.array(scene.local()[0], dtype=float)
+    mapped = set(rig.bones.values())
+    keep = np.array([int(n) not in mapped for n in nodes])
+    local[keep] = rest[keep]
+    from .rigs import world_of
+
+    parents = np.array([int(rig.parents[n]) for n in nodes])
+    flat = {int(n): i for i, n in enumerate(nodes)}
+    par = np.array([flat.get(p, -1) for p in parents])
     world = np.array(rig.rest_world, copy=True)
-    world[np.asarray(scene.nodes, dtype=int)] = scene.world(np.array([t0]), 0)[0]
+    world[nodes] = world_of(par, local)
     return world if np.all(np.isfinite(world)) else None
 
 
