@@ -30,7 +30,7 @@ def test_fox_is_not_a_humanoid():
     r = run("humanoid", FOX)
     assert r.exit_code == 1
     assert r.output == (
-        f"{FOX}: not a humanoid: its spine runs horizontal (hips→head 74° from up) "
+        f"{FOX}: not a humanoid: its spine runs horizontal (hips→neck 79° from up) "
         "and all four limbs reach the ground\n"
     )
     doc = json.loads(run("humanoid", FOX, "--json").output)
@@ -76,3 +76,51 @@ def test_shape_rules_by_hand():
         not_humanoid(*_stick(False, False)) == "its spine runs horizontal (hips→head 86° from up)"
     )
     assert not_humanoid(*_stick(True, True)) == "all four limbs reach the ground"
+
+
+def test_without_hips_the_thighs_stand_for_them():
+    """A quadruped whose names map no pelvis (Quaternius' animals: ``Body``, ``Torso``,
+    ``BackUpperLeg.L``, ``Neck1``): the spine is measured from the thighs' midpoint, and the
+    steepest of chest, neck and head counts (a chest bone just above the pelvis stands up)."""
+    pos = {
+        "chest": (0, 2.85, -0.72),  # Quaternius' Horse, rest positions
+        "neck": (0, 2.89, 1.49),
+        "head": (0, 4.18, 2.52),
+        "leftUpperLeg": (0.42, 2.2, -0.96),
+        "rightUpperLeg": (-0.42, 2.2, -0.96),
+    }
+
+    def placed(bones):
+        world = np.tile(np.eye(4), (len(bones), 1, 1))
+        for i, b in enumerate(bones):
+            world[i, :3, 3] = pos[b]
+        return {b: i for i, b in enumerate(bones)}, world
+
+    # thighs (0, 2.2, -0.96) -> neck (0, 2.89, 1.49): atan2(2.45, 0.69) = 74.3° from up
+    assert not_humanoid(*placed(list(pos))) == "its spine runs horizontal (thighs→neck 74° from up)"
+    assert not_humanoid(*placed(["chest", "leftUpperLeg", "rightUpperLeg"])) is None  # 20°
+
+
+def test_a_quadruped_named_like_quaternius_animals_is_refused(tmp_path):
+    """The Fox renamed as Quaternius names its animals: no hips is mapped, and `humanoid`,
+    `retarget` (as a source: it used to drive 9 bones of the target, exit 0) refuse it."""
+    doc = json.loads(FOX.read_text())
+    names = {
+        "b_Hip_01": "Body", "b_Spine01_02": "Back", "b_Spine02_03": "Torso", "b_Neck_04": "Neck1",
+        "b_Head_05": "Head", "b_LeftUpperArm_09": "FrontUpperLeg.L",
+        "b_RightUpperArm_06": "FrontUpperLeg.R", "b_LeftForeArm_010": "FrontLowerLeg.L",
+        "b_RightForeArm_07": "FrontLowerLeg.R", "b_LeftLeg01_015": "BackUpperLeg.L",
+        "b_RightLeg01_019": "BackUpperLeg.R", "b_LeftLeg02_016": "BackLowerLeg.L",
+        "b_RightLeg02_020": "BackLowerLeg.R",
+    }  # fmt: skip
+    for nd in doc["nodes"]:
+        nd["name"] = names.get(nd.get("name"), nd.get("name"))
+    for b in doc["buffers"]:
+        b["uri"] = str(FOX.parent / b["uri"]) if not b["uri"].startswith("data:") else b["uri"]
+    fox = tmp_path / "animal.gltf"
+    fox.write_text(json.dumps(doc))
+    r = run("humanoid", fox, "--json", "--allow-outside")
+    got = json.loads(r.output)
+    assert r.exit_code == 1 and got["humanoid"] is False and "thighs→" in got["reason"]
+    r = run("retarget", fox, HUMANOIDS[0], "-o", tmp_path / "o.glb", "--allow-outside")
+    assert r.exit_code == 2 and r.output.count("\n") == 1 and "not a humanoid" in r.output

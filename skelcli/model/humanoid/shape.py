@@ -13,22 +13,31 @@ import numpy as np
 SPINE_DEG = 60.0
 # Hands this close to the lowest foot (of the body's height) reach the ground.
 GROUND = 0.2
-_TOP = ("head", "neck", "upperChest", "chest")
+# The torso above the hips; the steepest departure from up counts (an animal's chest bone
+# may sit just above its pelvis, its neck runs forward).
+_TOP = ("chest", "upperChest", "neck", "head")
 
 
 def not_humanoid(bones: Mapping[str, int], rest_world: np.ndarray) -> str | None:
-    """Why the mapped skeleton is no humanoid, or None when nothing says so."""
+    """Why the mapped skeleton is no humanoid, or None when nothing says so. Without a hips
+    bone (a quadruped's names map its hind legs and neck, not its pelvis) the thighs' midpoint
+    stands for it."""
     pos = {b: np.asarray(rest_world[n])[:3, 3] for b, n in bones.items()}
     reasons = []
-    top = next((b for b in _TOP if b in pos), None)
-    spine_deg = None
-    if "hips" in pos and top is not None:
-        d = pos[top] - pos["hips"]
+    base, base_name = pos.get("hips"), "hips"
+    if base is None and "leftUpperLeg" in pos and "rightUpperLeg" in pos:
+        base, base_name = (pos["leftUpperLeg"] + pos["rightUpperLeg"]) / 2, "thighs"
+    worst: tuple[float, str] | None = None
+    for top in (b for b in _TOP if b in pos and base is not None):
+        d = pos[top] - base
         n = float(np.linalg.norm(d))
         if n > 1e-9:
-            spine_deg = math.degrees(math.acos(max(-1.0, min(1.0, d[1] / n))))
-            if spine_deg > SPINE_DEG:
-                reasons.append(f"its spine runs horizontal (hips→{top} {spine_deg:.0f}° from up)")
+            deg = math.degrees(math.acos(max(-1.0, min(1.0, d[1] / n))))
+            worst = max(worst or (deg, top), (deg, top))
+    if worst is not None and worst[0] > SPINE_DEG:
+        reasons.append(
+            f"its spine runs horizontal ({base_name}→{worst[1]} {worst[0]:.0f}° from up)"
+        )
     feet = [
         pos[b][1] for b in ("leftFoot", "rightFoot", "leftLowerLeg", "rightLowerLeg") if b in pos
     ]
