@@ -8,6 +8,7 @@ A rig is a node hierarchy (glTF nodes, or BVH joints) with rest world matrices a
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -77,6 +78,24 @@ class Rig:
                 return self.world_rot(self.bones[p])
         parent = int(self.parents[self.bones[key]])
         return self.world_rot(parent) if parent >= 0 else quat_identity()
+
+    @cached_property
+    def rest_rot(self) -> np.ndarray:
+        """Every node's rest world rotation ``(M, 4)`` (the polar factor of its basis)."""
+        from ...model.rotations import rigid_quat
+
+        return rigid_quat(self.rest_world[:, :3, :3])
+
+    @cached_property
+    def rest_local(self) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        """Every node's rest local matrix ``(M, 4, 4)`` (from the rest worlds), and its
+        ``model.rigid.similarity``: rotations, uniform scales and where they hold."""
+        from ...model.rigid import similarity
+
+        par = np.asarray(self.parents, dtype=np.int64)
+        pw = np.where(par[:, None, None] >= 0, self.rest_world[np.maximum(par, 0)], np.eye(4))
+        local = np.linalg.solve(pw, self.rest_world) if len(par) else np.zeros((0, 4, 4))
+        return local, similarity(local[:, :3, :3])
 
     @property
     def extent(self) -> float:
@@ -260,14 +279,32 @@ def clips(rig: Rig, which: tuple[str, ...] = ()) -> list[SourceClip]:
         name = c.name if c.name else (stem if len(all_clips) == 1 else f"{stem}-{c.index}")
         driven = sorted({rig.names[ch.node] for ch in c.channels})
         tracks = [c.track(ch) for ch in c.channels]
-        keys = np.unique(np.concatenate([t.times for t in tracks])) if tracks else np.zeros(0)
+        shared = _shared_times([t.times for t in tracks])
+        if shared is not None:  # one key-time array for every channel (the usual clip)
+            keys = shared
+        else:
+            keys = np.unique(np.concatenate([t.times for t in tracks])) if tracks else np.zeros(0)
         step = bool(tracks) and all(t.interpolation == "STEP" for t in tracks)
         per: dict[int, list[np.ndarray]] = {}
         for ch, tr in zip(c.channels, tracks):
             per.setdefault(ch.node, []).append(tr.times)
-        node_times = {n: np.unique(np.concatenate(v)) for n, v in per.items()}
+        node_times = {
+            n: keys if shared is not None else np.unique(np.concatenate(v)) for n, v in per.items()
+        }
         out.append(SourceClip(name, c.index, rot, trans, driven, keys, step, node_times))
     return out
+
+
+def _shared_times(times: list[np.ndarray]) -> np.ndarray | None:
+    """The key times of every track when they are all the same increasing array, else None."""
+    if not times:
+        return None
+    first = times[0]
+    if len(first) > 1 and not (first[1:] > first[:-1]).all():
+        return None
+    if all(t is first or np.array_equal(t, first) for t in times[1:]):
+        return first
+    return None
 
 
 def rest_trs(rig: Rig, node: int) -> tuple[np.ndarray, np.ndarray]:
