@@ -80,6 +80,20 @@ class Rig:
         return self.world_rot(parent) if parent >= 0 else quat_identity()
 
     @cached_property
+    def depth(self) -> list[int]:
+        """Each node's depth (a root's is 1; a loop is cut as ``depth_order`` cuts it)."""
+        out = [0] * len(self.parents)
+        for n in self.depth_order:
+            p = int(self.parents[n])
+            out[n] = out[p] + 1 if p >= 0 else 1
+        return out
+
+    @cached_property
+    def depth_order(self) -> list[int]:
+        """Node indices by depth (``model.humanoid.frame.depth_order``)."""
+        return [int(n) for n in depth_order(self.parents)]
+
+    @cached_property
     def rest_rot(self) -> np.ndarray:
         """Every node's rest world rotation ``(M, 4)`` (the polar factor of its basis)."""
         from ...model.rotations import rigid_quat
@@ -87,15 +101,11 @@ class Rig:
         return rigid_quat(self.rest_world[:, :3, :3])
 
     @cached_property
-    def rest_local(self) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray, np.ndarray]]:
-        """Every node's rest local matrix ``(M, 4, 4)`` (from the rest worlds), and its
-        ``model.rigid.similarity``: rotations, uniform scales and where they hold."""
-        from ...model.rigid import similarity
-
+    def rest_local(self) -> np.ndarray:
+        """Every node's rest local matrix ``(M, 4, 4)``, from the rest worlds."""
         par = np.asarray(self.parents, dtype=np.int64)
         pw = np.where(par[:, None, None] >= 0, self.rest_world[np.maximum(par, 0)], np.eye(4))
-        local = np.linalg.solve(pw, self.rest_world) if len(par) else np.zeros((0, 4, 4))
-        return local, similarity(local[:, :3, :3])
+        return np.linalg.solve(pw, self.rest_world) if len(par) else np.zeros((0, 4, 4))
 
     @property
     def extent(self) -> float:
@@ -116,11 +126,6 @@ def world_of(parents: np.ndarray, local: np.ndarray) -> np.ndarray:
 # ------------------------------------------------------------------ reading
 def open_rig(path: str, *, map_file: str | None, allow_outside: bool, role: str) -> Rig:
     """A source or target rig; ``role`` ("source"/"target") names it in errors."""
-    if Path(path).suffix.lower() == ".bvh" and role == "target":
-        raise UsageError(
-            f"{path}: a BVH file cannot be a target (retarget onto a glTF, then "
-            "`skelcli export` it to BVH)"
-        )
     rig = _gltf_rig(path, allow_outside)
     if not np.all(np.isfinite(rig.rest_world)):  # (LAPACK's SVD may never return on NaN)
         raise AssetError("a rest world transform overflows or is not finite", "", path)
