@@ -203,6 +203,10 @@ def _multitool():
     reason="SARIF Multitool not found (set SARIF_MULTITOOL or "
     "`npm install @microsoft/sarif-multitool`)",
 )
+@pytest.mark.skipif(
+    os.environ.get("SKELCLI_LONG") != "1",
+    reason="the SARIF Multitool starts in about 15 s: it runs with SKELCLI_LONG=1 (.ci/run)",
+)
 def test_sarif_passes_multitool_validate(assets, tmp_path):
     sarif = tmp_path / "out.sarif"
     _code, _ = run(assets, LINT, "--format", "sarif", "-o", sarif)
