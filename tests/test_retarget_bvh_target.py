@@ -482,3 +482,23 @@ def test_refusals_are_one_line(tgt, out, args, words, tmp_path):
     )
     assert r.exit_code == 2 and words in r.output and r.output.count("\n") == 1, r.output
     assert not (tmp_path / out).exists()
+
+
+def test_a_target_resting_below_the_floor_is_lifted_onto_it(tmp_path):
+    """A BVH's zero pose has its hips at the origin, its feet below it. From a VRMA standing on
+    the floor, OUT's hips are lifted by the hips height; the report's target lowest foot is the
+    one OUT has (this file's FK of the written text), level with the source's."""
+    src = ROOT / "fixtures" / "vrm" / "test.vrma"
+    tgt = BVH / "cmu_walk.bvh"
+    out, rep = tmp_path / "o.bvh", tmp_path / "r.json"
+    run(src, tgt, "-o", out, "--report", rep)
+    feet = json.loads(rep.read_text())["clips"][0]["feet"]
+    names, pos = numpy_fk(out)
+    rest = _bvh_rest(tgt)
+    lows = [names.index(n) for n in ("LeftFoot", "RightFoot", "LeftToeBase", "RightToeBase")]
+    height = float(rest[names.index("Hips"), 1] - rest[lows, 1].min())
+    assert 0.9 * height < feet["lift"] < 1.2 * height  # it stood about a hips height too low
+    lowest = float(pos[:, lows, 1].min())
+    assert lowest == pytest.approx(0.0, abs=1e-3 * height)  # the VRMA's feet touch y = 0
+    assert feet["target_lowest"] == pytest.approx(lowest, abs=1e-3 * height)
+    assert feet["target_lowest"] == pytest.approx(feet["source_lowest"], abs=1e-3 * height)

@@ -244,8 +244,9 @@ def _members(t: np.ndarray, keys: np.ndarray) -> np.ndarray:
 
 
 def _floor(source, target, ref_s, ref_t, motion, local, root, root_t, ratio) -> dict:
-    """Lowest foot height over the clip, source (in target units) and target, and how far the
-    target's hips are lifted so its feet sink no lower than the source's."""
+    """Lowest foot height over the clip, source (in target units) and target (as written, after
+    the lift), and how far the target's hips are lifted so its feet sink no lower than the
+    source's."""
     from ...model.humanoid.frame import feet
     from .transfer import target_worlds
 
@@ -260,7 +261,7 @@ def _floor(source, target, ref_s, ref_t, motion, local, root, root_t, ratio) -> 
     tgt_low = float((tw.pos[:, [tw.col[n] for n in ft]] @ ref_t.frame.axes[1]).min())
     size = ref_t.hips_height or target.extent
     lift = src_low - tgt_low if src_low - tgt_low > LIFT_TOL * size else 0.0
-    return {"source": src_low, "target": tgt_low, "lift": lift}
+    return {"source": src_low, "target": tgt_low + lift, "lift": lift}  # as written: lifted
 
 
 def run_retarget(
