@@ -17,6 +17,7 @@ from skelcli.cli import cli
 from skelcli.model.humanoid.bones import BONE_NAMES, REQUIRED, V1_TO_V0
 from skelcli.model.humanoid.names import conventions, reverse_table
 
+ROOT = Path(__file__).resolve().parents[1]
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "corpus"
 VRM1 = SHARED / "vrm" / "VRMC_materials_mtoon_UV_Animation_Test.vrm"
 VRMA = SHARED / "vrm" / "test.vrma"
@@ -583,3 +584,18 @@ def test_info_shows_source_and_coverage():
         json.loads(run("info", str(need(PROD / "RaylibRobot/robot.glb")), "--json")[1])["humanoid"]
         is None
     )
+
+
+def test_no_joint_mapped_is_no_humanoid():
+    """A file none of whose joints maps to a bone (two joints named A and B) is not a humanoid:
+    said in one line, exit 1; --json says false, with the reason and no bones."""
+    model = str(ROOT / "fixtures" / "gen" / "accessors.glb")
+    code, out, _ = run("humanoid", model)
+    assert (
+        code == 1
+        and out == f"{model}: not a humanoid: no joint could be mapped to a humanoid bone\n"
+    )
+    code, out, _ = run("humanoid", "--json", model)
+    doc = json.loads(out)
+    assert code == 1 and doc["humanoid"] is False and doc["bones"] == {}
+    assert doc["reason"] == "no joint could be mapped to a humanoid bone"

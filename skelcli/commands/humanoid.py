@@ -52,7 +52,7 @@ def humanoid_report(
         list(h.unmapped_joints),
         [names[n] or f"node {n}" for n in h.unmapped_joints],
         [{"kind": p.kind, "pointer": p.pointer} for p in h.problems],
-        h.not_humanoid,
+        h.not_humanoid or (None if bones else "no joint could be mapped to a humanoid bone"),
     )
 
 
