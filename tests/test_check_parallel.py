@@ -175,7 +175,8 @@ def test_stopped_early_leaves_no_worker():
 
 
 CTRL_C = """
-import os, sys, time
+import faulthandler, os, signal, sys, time
+faulthandler.register(signal.SIGUSR1, all_threads=True)  # where it hangs, if it ever does
 from skelcli.commands.check import lint
 from skelcli.cli import main
 
@@ -216,7 +217,14 @@ def test_ctrl_c_ends_the_run_and_its_workers(tmp_path):
         else:
             raise AssertionError("the workers never started a file")
         os.killpg(p.pid, signal.SIGINT)
-        out, err = p.communicate(timeout=60)
+        try:
+            out, err = p.communicate(timeout=60)
+        except subprocess.TimeoutExpired:  # a hang: every thread's stack, then fail
+            os.kill(p.pid, signal.SIGUSR1)
+            time.sleep(2)
+            os.killpg(p.pid, signal.SIGKILL)
+            _, err = p.communicate()
+            raise AssertionError("no exit 60 s after Ctrl-C:\n" + err.decode()) from None
     finally:
         if p.poll() is None:
             os.killpg(p.pid, signal.SIGKILL)

@@ -174,13 +174,21 @@ def test_humanoid_several(tmp_path):
     assert r.exit_code == 2 and "give an existing folder" in r.stderr
 
 
-def test_humanoid_unnamed_joints_are_named_by_node():
-    r = run("humanoid", MODELS / "SimpleSkin" / "SimpleSkin.gltf")
-    doc = gltf_json(str(MODELS / "SimpleSkin" / "SimpleSkin.gltf"))
+def test_humanoid_unnamed_joints_are_named_by_node(tmp_path):
+    """SimpleSkin's two joints have no names: with one mapped by a map file, the table names it
+    and the other unmapped one by their nodes; with none mapped it is no humanoid."""
+    model = MODELS / "SimpleSkin" / "SimpleSkin.gltf"
+    doc = gltf_json(str(model))
     joints = doc["skins"][0]["joints"]
     assert all("name" not in doc["nodes"][j] for j in joints)
-    assert f"unmapped joints: {len(joints)} ({', '.join(f'node {j}' for j in joints)})" in r.stdout
-    assert "  bone  node" not in r.stdout  # no bone mapped: no table header
+    r = run("humanoid", model)
+    assert r.exit_code == 1 and "not a humanoid: no joint could be mapped" in r.stdout
+    mapping = tmp_path / "map.json"
+    mapping.write_text(json.dumps({"bones": {"hips": {"node": joints[0]}}}))
+    r = run("humanoid", model, "--map", mapping)
+    assert r.exit_code == 0, r.output
+    assert f"unmapped joints: 1 (node {joints[1]})" in r.stdout
+    assert f"  hips     {joints[0]}  -" in r.stdout  # an unnamed bone's name column: "-"
 
 
 # ------------------------------------------------------------------ render
