@@ -10,8 +10,9 @@ rotation inverted times its own. On two T-posed rigs whose in-between joints sta
 VRMC_vrm_animation's normalize/denormalize exactly; with the spec's folding: a bone the target
 lacks turns its children, whose world rotations carry it.
 
-World rotations and positions come from ``model.rigid`` (quaternion FK) where every scale is
-uniform, else from the matrix FK and the polar factor of each world matrix.
+Rotations come as products of the source's local rotations where every scale is uniform
+(``model.rigid`` says when; ``Motion``, ``VrmaTurns``), else from the matrix FK and the polar
+factor of each world matrix; positions from the matrix FK of the joints measured.
 """
 
 from __future__ import annotations
@@ -34,8 +35,6 @@ from ...model.rotations import (
 from ...model.transforms import compose_into, quat_to_matrix
 from .prepare import Reference
 from .rigs import Rig
-
-Quats = dict[str, np.ndarray]
 
 
 @dataclass
