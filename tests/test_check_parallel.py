@@ -177,6 +177,9 @@ def test_stopped_early_leaves_no_worker():
 CTRL_C = """
 import faulthandler, os, signal, sys, time
 faulthandler.register(signal.SIGUSR1, all_threads=True)  # where it hangs, if it ever does
+# as a terminal's foreground job has it, whatever this test run inherited (a job started in
+# the background of a non-interactive shell ignores SIGINT, and Python keeps that)
+signal.signal(signal.SIGINT, signal.default_int_handler)
 from skelcli.commands.check import lint
 from skelcli.cli import main
 
