@@ -183,7 +183,9 @@ def test_check_reports_parse_problems_with_their_line(tmp_path):
 
 
 def test_findings_point_at_the_joint_line():
-    r = run("check", BVH / "cmu_walk.bvh", "--no-cache", "--format", "github")
+    r = run(
+        "check", BVH / "cmu_walk.bvh", "--no-cache", "--format", "github", "--min-severity", "info"
+    )
     text = (BVH / "cmu_walk.bvh").read_text().splitlines()
     line = int(r.output.split("line=")[1].split(",")[0])
     assert text[line - 1].strip() == "JOINT LHipJoint"  # SK315: the zero-length LHipJoint link
@@ -222,10 +224,12 @@ def test_check_does_not_offer_fix_for_bvh(tmp_path):
     # glTF); `fix` refuses BVH, so the summary must not send the user there
     flip = tmp_path / "flip.bvh"
     flip.write_text(FLIP)
-    r = run("check", flip, "--no-cache")
+    r = run("check", flip, "--no-cache", "--min-severity", "info")
     assert "SK608" in r.output and "fixable" not in r.output, r.output
     lint = ROOT / "fixtures" / "lint"
-    both = run("check", flip, lint / "SK601.gltf", "--no-cache")  # the glTF's one still counts
+    both = run(
+        "check", flip, lint / "SK601.gltf", "--no-cache", "--min-severity", "info"
+    )  # the glTF's one still counts
     assert "SK608" in both.output and both.output.endswith("1 fixable with `skelcli fix`.\n")
 
 

@@ -92,16 +92,17 @@ def test_changed_content_is_checked_again_even_with_its_old_mtime(assets, tmp_pa
 def test_a_changed_buffer_is_checked_again(assets, tmp_path, linted):
     c = tmp_path / "cache"
     f = assets / "rig.gltf"
-    before = check(f, cache=c)
-    assert check(f, cache=c) == before
+    infos = ("--min-severity", "info")  # the scaled bind matrix is an info
+    before = check(f, *infos, cache=c)
+    assert check(f, *infos, cache=c) == before
     b = bytearray((assets / "rig.bin").read_bytes())
     ibm = np.frombuffer(bytes(b[:64]), dtype="<f4").copy()
     ibm[0] = 2.0  # joint 0's inverse bind matrix scaled: the bind pose no longer matches
     b[:64] = ibm.tobytes()
     (assets / "rig.bin").write_bytes(bytes(b))
     linted.clear()
-    after = check(f, cache=c)
-    assert linted == ["rig.gltf"] and after == check(f, "--no-cache") and after != before
+    after = check(f, *infos, cache=c)
+    assert linted == ["rig.gltf"] and after == check(f, *infos, "--no-cache") and after != before
     (assets / "rig.bin").unlink()  # a buffer gone: checked again, the error reported
     linted.clear()
     gone = check(f, cache=c)

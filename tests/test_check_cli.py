@@ -61,7 +61,7 @@ def test_exit_codes(assets):
 
 
 def test_text_format_and_paths(assets):
-    _code, out = run(assets)
+    _code, out = run(assets, "--min-severity", "info")
     lines = out.splitlines()
     files = [ln.split(":", 1)[0] for ln in lines[:-1]]
     assert files == sorted(files)
@@ -91,7 +91,7 @@ def test_unreadable_file_is_a_finding_and_others_continue(assets):
 
 # ------------------------------------------------------------------ formats
 def test_json_format(assets):
-    _code, out = run(assets, "--format", "json")
+    _code, out = run(assets, "--format", "json", "--min-severity", "info")
     doc = json.loads(out)
     assert set(doc) == {"files", "summary"}
     assert doc["summary"] == {
@@ -120,7 +120,7 @@ def test_json_format(assets):
 
 
 def test_github_format(assets):
-    _code, out = run(assets, "--format", "github")
+    _code, out = run(assets, "--format", "github", "--min-severity", "info")
     lines = out.splitlines()
     assert len(lines) == 5  # 2 errors, 1 warning, 2 notices
     assert all(
@@ -257,7 +257,9 @@ def test_config_pyproject(assets, tmp_path):
         'per-path-ignores = {"assets/legacy/**" = ["SK306"]}\nignore = ["SK000"]\n'
     )
     sub = assets / "legacy"
-    code, out = run(assets, "-f", "json", cwd=sub)  # found by searching upward
+    code, out = run(
+        assets, "-f", "json", "--min-severity", "info", cwd=sub
+    )  # found by searching upward
     doc = json.loads(out)
     found = {f["file"].rsplit("/", 1)[-1]: [x["code"] for x in f["findings"]] for f in doc["files"]}
     assert found == {
@@ -348,7 +350,9 @@ def test_pre_commit_hook_definition():
 def test_config_file_option_and_output_protection(assets, tmp_path):
     cfg = tmp_path / "lint.toml"
     cfg.write_text('[tool.skelcli]\nignore = ["SK2"]\n')
-    code, out = run(assets / "b_warn.gltf", "--config", cfg, "--fail-on", "warning")
+    code, out = run(
+        assets / "b_warn.gltf", "--config", cfg, "--fail-on", "warning", "--min-severity", "info"
+    )
     assert code == 0 and "0 errors, 0 warnings, 2 infos" in out
     code, out = run(assets / "b_warn.gltf", "--config", tmp_path / "nope.toml")
     assert code == 2 and "nope.toml" in out

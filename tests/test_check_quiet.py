@@ -1,5 +1,6 @@
-"""check --quiet / --min-severity / `min-severity` in [tool.skelcli]: one filter before every
-format, the summary line kept (and saying what it hid), the exit code of what is shown."""
+"""check --min-severity (default warning) / --quiet / `min-severity` in [tool.skelcli]: one
+filter before every format, the summary line kept (and saying what it hid), the exit code of
+what is shown."""
 
 from __future__ import annotations
 
@@ -38,9 +39,14 @@ def run(*args):
 
 
 def severities(paths, *opts) -> list[str]:
-    """Every finding's severity, from the unfiltered JSON report (the reference)."""
+    """The severity of every finding the JSON report shows with ``opts``."""
     _code, out = run(*paths, "--format", "json", *opts)
     return [f["severity"] for fr in json.loads(out)["files"] for f in fr["findings"]]
+
+
+def every(paths) -> list[str]:
+    """Every finding's severity, from the unfiltered JSON report (the reference)."""
+    return severities(paths, "--min-severity", "info")
 
 
 def production() -> list:
@@ -54,18 +60,21 @@ def production() -> list:
 
 # ------------------------------------------------------------------ the production characters
 def test_production_quiet_prints_only_the_summary():
+    """Clean real exports carry infos only, none an artist would fix: by default (and under
+    --quiet) they are counted in the summary, not printed."""
     files = production()
-    infos = severities(files)
+    infos = every(files)
     assert infos and set(infos) == {"info"}  # what the issue saw: info lines only
-    code, out = run(*files, "--quiet")
-    assert code == 0
-    assert out == f"All checks passed (3 files; {len(infos)} infos not shown).\n"
+    for opts in ((), ("--quiet",)):
+        code, out = run(*files, *opts)
+        assert code == 0
+        assert out == f"All checks passed (3 files; {len(infos)} infos not shown).\n"
 
 
 @pytest.mark.parametrize("fmt", FORMATS)
 def test_production_quiet_every_format(fmt):
     files = production()
-    n = len(severities(files))
+    n = len(every(files))
     code, out = run(*files, "--quiet", "--format", fmt)
     assert code == 0
     if fmt == "json":
@@ -100,7 +109,7 @@ def test_production_quiet_every_format(fmt):
 @pytest.mark.parametrize(
     "opts, kept",
     [
-        ((), {"error", "warning", "info"}),
+        ((), {"error", "warning"}),
         (("--min-severity", "info"), {"error", "warning", "info"}),
         (("--quiet",), {"error", "warning"}),
         (("-q",), {"error", "warning"}),
@@ -109,14 +118,14 @@ def test_production_quiet_every_format(fmt):
     ],
 )
 def test_min_severity_filters_every_finding_below(opts, kept):
-    every = severities(MIXED)
-    assert sorted(set(every)) == ["error", "info", "warning"]
+    all_ = every(MIXED)
+    assert sorted(set(all_)) == ["error", "info", "warning"]
     got = severities(MIXED, *opts)
-    assert got == [s for s in every if s in kept]
+    assert got == [s for s in all_ if s in kept]
     _code, out = run(*MIXED, *opts)
     lines = out.splitlines()
     assert len([ln for ln in lines if ": SK" in ln]) == len(got)
-    hidden = {s: every.count(s) - got.count(s) for s in ("warning", "info")}
+    hidden = {s: all_.count(s) - got.count(s) for s in ("warning", "info")}
     parts = [f"{n} {s}{'s' * (n != 1)}" for s, n in hidden.items() if n]
     summary = next(ln for ln in lines if ln.startswith("Checked "))
     assert (
@@ -127,9 +136,13 @@ def test_min_severity_filters_every_finding_below(opts, kept):
 
 
 def test_exit_code_is_that_of_the_findings_shown():
-    assert run(*MIXED[1:], "--fail-on", "info")[0] == 1
+    assert run(*MIXED[1:], "--fail-on", "info", "--min-severity", "info")[0] == 1
     assert run(*MIXED[1:], "--fail-on", "info", "--min-severity", "warning")[0] == 1
     assert run(LINT / "SK608.gltf", "--fail-on", "info", "--quiet")[0] == 0
+    # infos are not reported by default, but failing on them shows them
+    assert run(LINT / "SK608.gltf")[1] == "All checks passed (1 file; 1 info not shown).\n"
+    code, out = run(LINT / "SK608.gltf", "--fail-on", "info")
+    assert code == 1 and ": SK608 info " in out
     assert run(*MIXED, "--min-severity", "error")[0] == 1
 
 

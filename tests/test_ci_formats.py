@@ -162,9 +162,13 @@ def test_junit_one_testcase_per_file_one_failure_listing_findings(tmp_path):
     for fail_on in ("error", "warning", "info"):
         findings = {
             Path(f["file"]).name: f["findings"]
-            for f in json.loads(check("assets", "-f", "json", cwd=tmp_path)[1])["files"]
+            for f in json.loads(
+                check("assets", "-f", "json", "--min-severity", "info", cwd=tmp_path)[1]
+            )["files"]
         }
-        code, out = check("assets", "-f", "junit", "--fail-on", fail_on, cwd=tmp_path)
+        code, out = check(
+            "assets", "-f", "junit", "--fail-on", fail_on, "--min-severity", "info", cwd=tmp_path
+        )
         root = ET.fromstring(out)
         cases = root.findall("./testsuite/testcase")
         assert sorted(c.get("name") for c in cases) == sorted(f"assets/{n}" for n in findings)
@@ -226,7 +230,7 @@ def gl_assets(tmp_path):
 def test_gitlab_fields_and_types(gl_assets):
     tmp_path, docs = gl_assets
     code, issues = _gitlab(tmp_path)
-    ref = json.loads(check("assets", "-f", "json", cwd=tmp_path)[1])
+    ref = json.loads(check("assets", "-f", "json", "--min-severity", "info", cwd=tmp_path)[1])
     flat = [(f["file"], x) for f in ref["files"] for x in f["findings"]]
     assert code == 1 and isinstance(issues, list) and len(issues) == len(flat) >= 7
     for issue, (file, f) in zip(issues, flat):
@@ -496,8 +500,12 @@ def test_check_summary_plurals(tmp_path):
         check(LINT / "SK306.gltf")[1].splitlines()[-1]
         == "Checked 1 file: 1 error, 0 warnings, 0 infos."
     )
-    two = check(LINT / "SK103.gltf", LINT / "SK205.gltf")[1].splitlines()[-1]
+    two = check(LINT / "SK103.gltf", LINT / "SK205.gltf", "--min-severity", "info")[1].splitlines()[
+        -1
+    ]
     assert two == "Checked 2 files: 2 errors, 1 warning, 2 infos."
+    two = check(LINT / "SK103.gltf", LINT / "SK205.gltf")[1].splitlines()[-1]  # by default
+    assert two == "Checked 2 files: 2 errors, 1 warning, 0 infos (2 infos not shown)."
 
 
 def test_plural_helper():

@@ -605,8 +605,11 @@ def test_rules_mark_fixable():
 
 
 def test_check_counts_fixable():
-    _code, text = run("check", LINT / "SK206.gltf", LINT / "SK608.gltf", LINT / "SK305.gltf")
+    files = (LINT / "SK206.gltf", LINT / "SK608.gltf", LINT / "SK305.gltf")
+    _code, text = run("check", *files, "--min-severity", "info")
     assert text.endswith("2 fixable with `skelcli fix`.\n")  # SK305 needs an option
+    _code, text = run("check", *files)  # the SK608 info is not shown: not counted either
+    assert text.endswith("1 fixable with `skelcli fix`.\n")
     _code, text = run("check", LINT / "clean.gltf")
     assert "fixable" not in text
 

@@ -26,7 +26,7 @@ def _config(tmp_path, text: str):
 
 
 def check(path, config=None) -> list[dict]:
-    args = ["check", str(path), "--format", "json", "--no-cache"]
+    args = ["check", str(path), "--format", "json", "--no-cache", "--min-severity", "info"]
     if config is not None:
         args += ["--config", str(config)]
     r = CliRunner().invoke(cli, args)

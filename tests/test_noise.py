@@ -308,7 +308,18 @@ def test_floor_applies_to_every_format_and_statistics(tmp_path):
             assert res.exit_code == int(want), (extra, fmt)
         stats = CliRunner().invoke(
             cli,
-            ["check", str(p), "--statistics", "--select", "SK213", "--config", str(empty), *extra],
+            [
+                "check",
+                str(p),
+                "--statistics",
+                "--select",
+                "SK213",
+                "--min-severity",
+                "info",
+                "--config",
+                str(empty),
+                *extra,
+            ],
         )
         assert ("SK213" in stats.output) == want, (extra, stats.output)
 

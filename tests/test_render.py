@@ -225,7 +225,9 @@ def test_render_circles_exactly_the_joints_check_reports_as_sk305(tmp_path):
     b.json["skins"] = [{"joints": js, "inverseBindMatrices": b.accessor(ibm, "MAT4")}]
     b.json["scenes"][0]["nodes"].append(b.node("body", skin=0))
     path = write_gltf(tmp_path / "chain.gltf", b.finish())
-    r = run("check", path, "-f", "json", "--select", "SK305", "--no-cache")
+    r = run(
+        "check", path, "-f", "json", "--select", "SK305", "--no-cache", "--min-severity", "info"
+    )
     (f,) = json.loads(r.output)["files"][0]["findings"]
     assert f["code"] == "SK305" and " at 2 of 6 joints" in f["message"]
     assert _circled(render(path, tmp_path)) == [2, 4]

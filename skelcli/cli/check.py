@@ -44,13 +44,14 @@ from ..clikit import (
     "--quiet",
     "-q",
     is_flag=True,
-    help="Warnings and errors only (--min-severity warning); the summary stays.",
+    help="Warnings and errors only: the default, unless the configuration's min-severity says info.",
 )
 @click.option(
     "--min-severity",
     type=click.Choice(["info", "warning", "error"]),
     default=None,
-    help="Report only findings at or above this severity  [default: info]",
+    help="Report only findings at or above this severity; infos are what a clean export "
+    "may well carry  [default: warning; info with --fail-on info]",
 )
 @click.option(
     "--tolerance",

@@ -72,7 +72,7 @@ def run_check(
 
         cache = Cache(folder_for(cache_dir), options(s, allow_outside), s)
     results = check_files(files, s, jobs=jobs, allow_outside=allow_outside, cache=cache)
-    results = shown(results, s.min_severity)  # one filter, before any format renders
+    results = shown(results, s.reported)  # one filter, before any format renders
     colour = colour and fmt == "text" and output == "-"
     with atomic_output(output, protect=tuple(files)) as out:
         if statistics:

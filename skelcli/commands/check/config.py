@@ -83,7 +83,9 @@ class Settings:
     select: set[str] = field(default_factory=lambda: set(BY_CODE))
     ignore: set[str] = field(default_factory=set)
     fail_on: str = "error"
-    min_severity: str = "info"  # findings below it are not reported (--quiet: warning)
+    # findings below it are not reported; None: warnings and errors, or every finding where
+    # fail-on says info (what fails the run is shown)
+    min_severity: str | None = None
     tolerance: float | None = None  # None: every rule its own threshold
     thresholds: dict[str, float] = field(default_factory=dict)  # per rule, over tolerance
     max_joints: int = 256
@@ -95,6 +97,15 @@ class Settings:
     humanoid: bool = False  # humanoid rules on every rig (automatic map)
     map_file: str | None = None  # --map (command line only)
     clips: tuple[Contract, ...] = ()  # clip contracts ([tool.skelcli.clips]), in order written
+
+    @property
+    def reported(self) -> str:
+        """The lowest severity reported: ``min_severity`` where set; otherwise info where
+        ``fail_on`` says info (what fails the run is shown), else warning (an info is what a
+        clean export may well carry)."""
+        if self.min_severity is not None:
+            return self.min_severity
+        return "info" if self.fail_on == "info" else "warning"
 
 
 def find_config(start: Path | None = None) -> Path | None:
