@@ -29,8 +29,8 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests"))
 
 from click.testing import CliRunner  # noqa: E402
-from limbs import FEET, frame_of, gltf_world, lowest_foot, segment_errors  # noqa: E402
-from test_bvh_input import numpy_fk  # noqa: E402
+from limbs import positions  # noqa: E402
+from limbs import verdict as limb_verdict  # noqa: E402
 
 import skelcli  # noqa: E402
 from skelcli.cli import cli  # noqa: E402
@@ -69,67 +69,17 @@ def clips_of(path: Path, every: bool) -> list[int]:
     return [0]
 
 
-def _standing(rest: dict[str, np.ndarray]) -> bool:
-    d = rest["leftUpperLeg"] - rest["rightUpperLeg"]
-    up = rest.get("head", rest.get("neck", rest["hips"])) - rest["hips"]
-    return bool(np.hypot(d[0], d[2]) > 0.5 * np.linalg.norm(d) and up[1] > 0.5 * np.linalg.norm(up))
-
-
-def _bvh_rest(path: Path) -> np.ndarray:
-    from skelcli.file.bvh import read_bvh
-
-    b = read_bvh(path.read_text())
-    pos = np.zeros((len(b.names), 3))
-    for j, p in enumerate(b.parents):
-        pos[j] = b.offsets[j] + (pos[p] if p >= 0 else 0)
-    return pos
-
-
-def positions(path: Path, clip: int | None, at: np.ndarray, bones: dict[str, int]):
-    """bone -> (F, 3) world positions at ``at``, and bone -> rest position (own FK)."""
-    if path.suffix.lower() == ".bvh":
-        names, pos = numpy_fk(path)
-        asset = skelcli.load(path)
-        c = asset.clips[0]
-        times = c.track(c.channels[0]).times
-        ft = float(times[1] - times[0]) if len(times) > 1 else 1.0
-        k = np.clip(np.round(at / ft).astype(int), 0, len(pos) - 1)
-        node_names = [str(n) for n in asset.graph.names]
-        rest = _bvh_rest(path)
-        idx0 = {b: names.index(node_names[n]) for b, n in bones.items()}
-        if not _standing({b: rest[i] for b, i in idx0.items()}):
-            rest = pos[0]  # a zero pose along X (Maya joints): the first frame stands
-        idx = {b: names.index(node_names[n]) for b, n in bones.items()}
-        return {b: pos[k, i] for b, i in idx.items()}, {b: rest[i] for b, i in idx.items()}
-    _, w = gltf_world(path, clip, at)
-    _, w0 = gltf_world(path, None, at[:1])
-    return (
-        {b: w[:, n, :3, 3] for b, n in bones.items()},
-        {b: w0[0, n, :3, 3] for b, n in bones.items()},
-    )
-
-
 def measure(src: Path, clip: int, tgt: Path, out: Path, bs, bt) -> dict:
     c = skelcli.load(src).clips[clip]
     at = np.linspace(*c.time_range, 12)
     ps, rs = positions(src, clip, at, bs)
     doc = json.loads(_json_chunk(out))
     pt, rt = positions(out, len(doc["animations"]) - 1, at, bt)
-    err = segment_errors(ps, pt, frame_of(rs), frame_of(rt))
-    every = np.concatenate(list(err.values()))
-
-    def hips_h(rest):
-        return rest["hips"][1] - min(rest[f][1] for f in FEET if f in rest)
-
-    height = max(v[1] for v in rt.values()) - min(v[1] for v in rt.values())
-    src_low = lowest_foot(ps) * hips_h(rt) / hips_h(rs)
-    segs = {k: float(np.median(v)) for k, v in err.items()}
+    m = limb_verdict(ps, rs, pt, rt)
+    segs = m["segments"]
     return {
-        "median": float(np.median(every)),
-        "p90": float(np.percentile(every, 90)),
-        "sink": float((src_low - lowest_foot(pt)) / height),
+        **m,
         "worst": max(segs, key=segs.get),
-        "segments": segs,
         "n_segments": len(segs),
     }
 

@@ -174,4 +174,81 @@ def lowest_foot(pos: dict[str, np.ndarray]) -> float:
     return float(min(pos[b][:, 1].min() for b in FEET if b in pos))
 
 
-__all__ = ["SEGMENTS", "frame_of", "gltf_world", "lowest_foot", "segment_errors"]
+def bvh_rest(path: Path) -> np.ndarray:
+    """World positions ``(N, 3)`` of a BVH's joints in its zero pose: the OFFSETs summed."""
+    from skelcli.file.bvh import read_bvh
+
+    b = read_bvh(path.read_text())
+    pos = np.zeros((len(b.names), 3))
+    for j, p in enumerate(b.parents):
+        pos[j] = b.offsets[j] + (pos[p] if p >= 0 else 0)
+    return pos
+
+
+def standing(rest: dict[str, np.ndarray]) -> bool:
+    """The thighs side by side (horizontally) and the spine up."""
+    d = rest["leftUpperLeg"] - rest["rightUpperLeg"]
+    up = rest.get("head", rest.get("neck", rest["hips"])) - rest["hips"]
+    return bool(np.hypot(d[0], d[2]) > 0.5 * np.linalg.norm(d) and up[1] > 0.5 * np.linalg.norm(up))
+
+
+def positions(path: Path, clip: int | None, at: np.ndarray, bones: dict[str, int]):
+    """bone -> (F, 3) world positions at ``at`` and bone -> rest position, by this module's
+    FK (a BVH's by tests/test_bvh_input.numpy_fk, straight from its text; a zero pose that
+    does not stand, Maya joints along X, gives way to the first frame)."""
+    if path.suffix.lower() == ".bvh":
+        import skelcli
+        from test_bvh_input import numpy_fk
+
+        names, pos = numpy_fk(path)
+        asset = skelcli.load(path)
+        c = asset.clips[0]
+        times = c.track(c.channels[0]).times
+        ft = float(times[1] - times[0]) if len(times) > 1 else 1.0
+        k = np.clip(np.round(at / ft).astype(int), 0, len(pos) - 1)
+        node_names = [str(n) for n in asset.graph.names]
+        idx = {b: names.index(node_names[n]) for b, n in bones.items()}
+        rest = bvh_rest(path)
+        if not standing({b: rest[i] for b, i in idx.items()}):
+            rest = pos[0]
+        return {b: pos[k, i] for b, i in idx.items()}, {b: rest[i] for b, i in idx.items()}
+    _, w = gltf_world(path, clip, at)
+    _, w0 = gltf_world(path, None, at[:1])
+    return (
+        {b: w[:, n, :3, 3] for b, n in bones.items()},
+        {b: w0[0, n, :3, 3] for b, n in bones.items()},
+    )
+
+
+def verdict(ps, rs, pt, rt) -> dict:
+    """How a retarget held, from source and target positions over the clip (``ps``, ``pt``:
+    bone -> (F, 3)) and at rest (``rs``, ``rt``): median and 90th percentile of the limb
+    segments' angles in each rig's own frame, per segment kind, and how far the target's
+    lowest foot sinks below the source's (scaled by the hips heights), over its height."""
+    err = segment_errors(ps, pt, frame_of(rs), frame_of(rt))
+    every = np.concatenate(list(err.values()))
+
+    def hips_h(rest):
+        return rest["hips"][1] - min(rest[f][1] for f in FEET if f in rest)
+
+    height = max(v[1] for v in rt.values()) - min(v[1] for v in rt.values())
+    src_low = lowest_foot(ps) * hips_h(rt) / hips_h(rs)
+    return {
+        "median": float(np.median(every)),
+        "p90": float(np.percentile(every, 90)),
+        "sink": float((src_low - lowest_foot(pt)) / height),
+        "segments": {k: float(np.median(v)) for k, v in err.items()},
+    }
+
+
+__all__ = [
+    "SEGMENTS",
+    "bvh_rest",
+    "frame_of",
+    "gltf_world",
+    "lowest_foot",
+    "positions",
+    "segment_errors",
+    "standing",
+    "verdict",
+]

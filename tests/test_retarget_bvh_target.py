@@ -16,10 +16,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 from click.testing import CliRunner
-from limbs import FEET, frame_of, gltf_world, lowest_foot, segment_errors
+from limbs import bvh_rest, gltf_world, positions, verdict
 from rigvariants import read
 from test_bvh_input import _rot, numpy_fk
-from test_retarget_rigs import _bones, _bvh_rest, holds
+from test_retarget_rigs import _bones, holds
 
 from skelcli.cli import cli
 from skelcli.file.bvh import read_bvh
@@ -43,23 +43,6 @@ def _err(r) -> str:
 
 
 # ------------------------------------------------------------------ limb directions
-def _source_positions(src: Path, clip: int, at: np.ndarray, bones: dict[str, int]):
-    """bone -> (F, 3) world positions of the source at times ``at``, and its rest positions."""
-    if src.suffix == ".bvh":
-        names, pos = numpy_fk(src)
-        k = np.round(at / read_bvh(src.read_text()).frame_time).astype(int)
-        rest = _bvh_rest(src)
-        node = [str(n) for n in read_bvh(src.read_text()).names]
-        return {b: pos[k, names.index(node[n])] for b, n in bones.items()}, {
-            b: rest[names.index(node[n])] for b, n in bones.items()
-        }
-    _, w = gltf_world(src, clip, at)
-    _, w0 = gltf_world(src, None, at[:1])
-    return {b: w[:, n, :3, 3] for b, n in bones.items()}, {
-        b: w0[0, n, :3, 3] for b, n in bones.items()
-    }
-
-
 def measure_bvh(src: Path, tgt: Path, tmp: Path, clip: int = 0, *args: str) -> dict:
     """Retarget ``src`` onto the BVH ``tgt`` as OUT.bvh; compare limb segments at 12 frames."""
     out = tmp / f"{src.stem}-on-{tgt.stem}.bvh"
@@ -71,24 +54,13 @@ def measure_bvh(src: Path, tgt: Path, tmp: Path, clip: int = 0, *args: str) -> d
     start = _clip_start(src, clip)
     at = start + ks * written.frame_time
     bs, bt = _bones(src), _bones(out)
-    ps, rs = _source_positions(src, clip, at, bs)
+    ps, rs = positions(src, clip, at, bs)
     _, pos = numpy_fk(out)
     pt = {b: pos[ks, n] for b, n in bt.items()}  # OUT's joints are its nodes, in file order
-    rest = _bvh_rest(out)
+    rest = bvh_rest(out)
     rt = {b: rest[n] for b, n in bt.items()}
-    err = segment_errors(ps, pt, frame_of(rs), frame_of(rt))
-    every = np.concatenate(list(err.values()))
-
-    def hips_h(rest):
-        return rest["hips"][1] - min(rest[f][1] for f in FEET if f in rest)
-
-    height = max(v[1] for v in rt.values()) - min(v[1] for v in rt.values())
-    src_low = lowest_foot(ps) * hips_h(rt) / hips_h(rs)
     return {
-        "median": float(np.median(every)),
-        "p90": float(np.percentile(every, 90)),
-        "sink": (src_low - lowest_foot(pt)) / height,
-        "segments": {k: float(np.median(v)) for k, v in err.items()},
+        **verdict(ps, rs, pt, rt),
         "stderr": _err(r),
         "out": out,
     }
@@ -494,7 +466,7 @@ def test_a_target_resting_below_the_floor_is_lifted_onto_it(tmp_path):
     run(src, tgt, "-o", out, "--report", rep)
     feet = json.loads(rep.read_text())["clips"][0]["feet"]
     names, pos = numpy_fk(out)
-    rest = _bvh_rest(tgt)
+    rest = bvh_rest(tgt)
     lows = [names.index(n) for n in ("LeftFoot", "RightFoot", "LeftToeBase", "RightToeBase")]
     height = float(rest[names.index("Hips"), 1] - rest[lows, 1].min())
     assert 0.9 * height < feet["lift"] < 1.2 * height  # it stood about a hips height too low

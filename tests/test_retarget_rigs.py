@@ -19,9 +19,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 from click.testing import CliRunner
-from limbs import FEET, frame_of, gltf_world, lowest_foot, segment_errors
+from limbs import frame_of, positions, segment_errors, verdict
 from rigvariants import bound_at_rest, idle_rest, read, turned, vrm0_apose
-from test_bvh_input import numpy_fk
 
 import skelcli
 from skelcli.cli import cli
@@ -50,68 +49,17 @@ def _bones(path: Path) -> dict[str, int]:
     return {b: v.node for b, v in h.bones.items()}
 
 
-def _positions(path: Path, clip: int | None, at: np.ndarray, bones: dict[str, int]):
-    """bone -> (F, 3) world positions at ``at`` and bone -> rest position, by this file's FK."""
-    if path.suffix == ".bvh":
-        names, pos = numpy_fk(path)
-        ft = float(
-            skelcli.load(path).clips[0].track(skelcli.load(path).clips[0].channels[0]).times[1]
-        )
-        k = np.clip(np.round(at / ft).astype(int), 0, len(pos) - 1)
-        node_names = [str(n) for n in skelcli.load(path).graph.names]
-        rest = _bvh_rest(path)
-        if not _standing({b: rest[names.index(node_names[n])] for b, n in bones.items()}):
-            rest = pos[0]  # a zero pose along X (Maya joint orients): the first frame stands
-        return (
-            {b: pos[k, names.index(node_names[n])] for b, n in bones.items()},
-            {b: rest[names.index(node_names[n])] for b, n in bones.items()},
-        )
-    _, w = gltf_world(path, clip, at)
-    _, w0 = gltf_world(path, None, at[:1])
-    return {b: w[:, n, :3, 3] for b, n in bones.items()}, {
-        b: w0[0, n, :3, 3] for b, n in bones.items()
-    }
-
-
-def _standing(rest: dict[str, np.ndarray]) -> bool:
-    """The thighs side by side (horizontally) and the spine up."""
-    d = rest["leftUpperLeg"] - rest["rightUpperLeg"]
-    up = rest.get("head", rest.get("neck", rest["hips"])) - rest["hips"]
-    return bool(np.hypot(d[0], d[2]) > 0.5 * np.linalg.norm(d) and up[1] > 0.5 * np.linalg.norm(up))
-
-
-def _bvh_rest(path: Path) -> np.ndarray:
-    from skelcli.file.bvh import read_bvh
-
-    b = read_bvh(path.read_text())
-    pos = np.zeros((len(b.names), 3))
-    for j, p in enumerate(b.parents):
-        pos[j] = b.offsets[j] + (pos[p] if p >= 0 else 0)
-    return pos
-
-
 def measure(src: Path, tgt: Path, tmp: Path, clip: int = 0) -> dict:
     out = tmp / f"{src.stem}-on-{tgt.stem}.glb"
     r = retarget(src, tgt, out, "-a", str(clip))
     c = skelcli.load(src).clips[clip]
     at = np.linspace(*c.time_range, 12)
     bs, bt = _bones(src), _bones(tgt)
-    ps, rs = _positions(src, clip, at, bs)
+    ps, rs = positions(src, clip, at, bs)
     doc, _ = read(out)
-    pt, rt = _positions(out, len(doc["animations"]) - 1, at, bt)
-    err = segment_errors(ps, pt, frame_of(rs), frame_of(rt))
-    every = np.concatenate(list(err.values()))
-
-    def hips_h(rest):
-        return rest["hips"][1] - min(rest[f][1] for f in FEET if f in rest)
-
-    height = max(v[1] for v in rt.values()) - min(v[1] for v in rt.values())
-    src_low = lowest_foot(ps) * hips_h(rt) / hips_h(rs)
+    pt, rt = positions(out, len(doc["animations"]) - 1, at, bt)
     return {
-        "median": float(np.median(every)),
-        "p90": float(np.percentile(every, 90)),
-        "sink": (src_low - lowest_foot(pt)) / height,
-        "segments": {k: float(np.median(v)) for k, v in err.items()},
+        **verdict(ps, rs, pt, rt),
         "stderr": r.stderr if hasattr(r, "stderr") else r.output,
         "out": out,
     }
@@ -162,7 +110,7 @@ def test_same_world_motion_whatever_the_rest_and_facing(variants, tmp_path):
         retarget(src, tgt, out)
         bones = _bones(tgt)
         doc, _ = read(out)
-        pos, rest = _positions(out, len(doc["animations"]) - 1, at, bones)
+        pos, rest = positions(out, len(doc["animations"]) - 1, at, bones)
         seen[name] = (pos, frame_of(rest))
     base = seen.pop("vrm")
     for name, (pos, fr) in seen.items():
@@ -238,8 +186,8 @@ def test_source_missing_bones_retargets_what_it_has(tmp_path):
     assert tb["head"] not in got and tb["neck"] not in got
     assert "rotation" in got[tb["leftUpperArm"]] and "translation" in got[tb["hips"]]
     at = np.linspace(0, 0.9, 12)
-    ps, rs = _positions(BVH / "cmu_walk.bvh", 0, at, _bones(BVH / "cmu_walk.bvh"))
-    pt, rt = _positions(out, len(read(out)[0]["animations"]) - 1, at, tb)
+    ps, rs = positions(BVH / "cmu_walk.bvh", 0, at, _bones(BVH / "cmu_walk.bvh"))
+    pt, rt = positions(out, len(read(out)[0]["animations"]) - 1, at, tb)
     err = segment_errors(ps, pt, frame_of(rs), frame_of(rt))
     for seg in ("upper arm", "forearm", "thigh", "shin"):
         assert float(np.median(err[seg])) < 1.0, seg
@@ -263,8 +211,8 @@ def test_bvh_root_at_zero_and_vrma_without_hips_translation(tmp_path):
     rep = tmp_path / "r.json"
     retarget(BVH / "cmu_walk.bvh", VRM, tmp_path / "o.glb", "--report", str(rep))
     data = json.loads(rep.read_text())
-    _, rs = _positions(BVH / "cmu_walk.bvh", 0, np.zeros(1), _bones(BVH / "cmu_walk.bvh"))
-    _, rt = _positions(VRM, None, np.zeros(1), _bones(VRM))
+    _, rs = positions(BVH / "cmu_walk.bvh", 0, np.zeros(1), _bones(BVH / "cmu_walk.bvh"))
+    _, rt = positions(VRM, None, np.zeros(1), _bones(VRM))
 
     def legs(r):  # hips above the lowest foot joint, legs straightened (the T-pose)
         h = []
