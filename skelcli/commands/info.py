@@ -66,13 +66,22 @@ def humanoid_info(doc: dict) -> dict[str, Any] | None:
     if h is None:
         return None
     return {
+        **_coverage(h),
+        "missing_required": [b for b in BONE_NAMES if b in REQUIRED and b not in h.bones],
+        "problems": len(h.problems),
+    }
+
+
+def _coverage(h) -> dict[str, Any]:
+    """A map's source and how many bones, required ones apart, it maps."""
+    from ..model.humanoid import BONE_NAMES, REQUIRED
+
+    return {
         "source": h.source,
         "bones": len(h.bones),
         "of": len(BONE_NAMES),
         "required": sum(b in REQUIRED for b in h.bones),
         "required_of": len(REQUIRED),
-        "missing_required": [b for b in BONE_NAMES if b in REQUIRED and b not in h.bones],
-        "problems": len(h.problems),
     }
 
 
@@ -346,7 +355,6 @@ def humanoid_coverage(asset) -> dict[str, Any] | None:
     """The file's own humanoid map, else an automatic one (as ``skelcli humanoid``): its source
     and how many bones, required ones apart, it maps (None: no rig to map)."""
     from ..errors import SkelcliError
-    from ..model.humanoid import BONE_NAMES, REQUIRED
     from ..model.humanoid.resolve import humanoid
 
     try:
@@ -355,13 +363,7 @@ def humanoid_coverage(asset) -> dict[str, Any] | None:
         return None
     if h is None or not h.bones or getattr(h, "not_humanoid", None):
         return None  # no map, or a skeleton without a humanoid's shape (a quadruped)
-    return {
-        "source": h.source,
-        "bones": len(h.bones),
-        "of": len(BONE_NAMES),
-        "required": sum(b in REQUIRED for b in h.bones),
-        "required_of": len(REQUIRED),
-    }
+    return _coverage(h)
 
 
 def inventory_json(rows: list[dict]) -> str:

@@ -18,7 +18,7 @@ from ...errors import AssetError, UsageError
 from ...model.animation import Sampler
 from ...model.humanoid.bones import BONE_NAMES, PARENT, REQUIRED
 from ...model.humanoid.frame import depth_order
-from ...model.rotations import matrix_to_quat, quat_identity, rigid_rotation
+from ...model.rotations import matrix_to_quat, quat_identity, rigid_quat, rigid_rotation
 
 if TYPE_CHECKING:
     from ...model.loader import Asset
@@ -60,7 +60,7 @@ class Rig:
         return next((k for k, p in self.parent_of.items() if p is None and k in self.bones), "")
 
     def world_rot(self, node: int) -> np.ndarray:
-        return matrix_to_quat(rigid_rotation(self.rest_world[node, :3, :3]))
+        return self.rest_rot[node]
 
     def parent_world(self, node: int) -> np.ndarray:
         p = int(self.parents[node])
@@ -96,8 +96,6 @@ class Rig:
     @cached_property
     def rest_rot(self) -> np.ndarray:
         """Every node's rest world rotation ``(M, 4)`` (the polar factor of its basis)."""
-        from ...model.rotations import rigid_quat
-
         return rigid_quat(self.rest_world[:, :3, :3])
 
     @cached_property

@@ -62,7 +62,10 @@ class Motion:
 
     @property
     def frames(self) -> int:
-        return len(self.solved.pos) if self.solved is not None else len(self.trs[0])  # type: ignore[index]
+        if self.trs is not None:
+            return len(self.trs[0])
+        assert self.solved is not None  # a motion holds one or the other
+        return len(self.solved.pos)
 
     def positions(self, nodes, rows: np.ndarray | slice = slice(None)) -> Worlds:
         """World positions of ``nodes`` and the nodes above them at ``rows``: FK of their local
@@ -237,11 +240,7 @@ def _vrma_turns(rig: Rig, clip, times: np.ndarray) -> VrmaTurns:
         if smp is None:
             local[key] = quat_mul(below, rest[node])
             continue
-        if key != "hips" and u is not None:  # relative to the humanoid parent bone
-            par = rest[rig.bones[u]]
-        else:
-            p = int(rig.parents[node])
-            par = rest[p] if p >= 0 else quat_identity()
+        par = rig.parent_world_rot(key)  # a VRMA's: its humanoid parent bone's
         local[key] = quat_mul(quat_mul(below, par)[None], smp.sample(times, rotation=True))
     return VrmaTurns(local, up, len(times))
 
