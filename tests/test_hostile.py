@@ -615,18 +615,24 @@ def _patch_floats(d: dict, acc: int, values: list[float]) -> str:
 
 
 # ------------------------------------------------------------------ deep and wide
+# 100,000 nodes with SKELCLI_LONG (.ci/run), a scaling run of 12 s; 10,000 otherwise: as deep
+# past Python's recursion limit, a tenth of the time
+BIG = 100_000 if os.environ.get("SKELCLI_LONG") == "1" else 10_000
+
+
 @pytest.fixture(scope="module")
 def big(tmp_path_factory):
     folder = tmp_path_factory.mktemp("big")
-    (folder / "chain.gltf").write_text(json.dumps(chain(100_000)))
-    (folder / "flat.gltf").write_text(json.dumps(flat(100_000)))
+    (folder / "chain.gltf").write_text(json.dumps(chain(BIG)))
+    (folder / "flat.gltf").write_text(json.dumps(flat(BIG)))
     return folder
 
 
 @pytest.mark.parametrize("kind", ["chain", "flat"])
-def test_100k_nodes_tree_and_fk(big, kind):
-    """Depth 99,999 and width 99,999: every command completes with output linear in the node
-    count (bounded line width). Their times are benchmarks/run.py's target 8."""
+def test_big_trees_through_tree_and_fk(big, kind):
+    """Depth and width BIG - 1 (99,999 in the long run): every command completes with output
+    linear in the node count (bounded line width). Their times are benchmarks/run.py's target
+    8."""
     p = big / f"{kind}.gltf"
     for args in (
         ["tree", p],
@@ -640,17 +646,17 @@ def test_100k_nodes_tree_and_fk(big, kind):
         assert r.exit_code in ((0, 1) if args[0] == "check" else (0,)), r.output[-500:]
         if args[0] == "tree" and "--json" not in args:
             lines = r.stdout.splitlines()
-            assert len(lines) == 100_001  # title + one line per node
+            assert len(lines) == BIG + 1  # title + one line per node
             assert max(map(len, lines)) < 220  # bounded width: output linear in the node count
-            assert len(r.stdout) < 250 * 100_001
+            assert len(r.stdout) < 250 * (BIG + 1)
     w = np.load(big / "w.npy")
-    assert w.shape == (1, 100_000, 4, 4)
+    assert w.shape == (1, BIG, 4, 4)
     if kind == "chain":
         doc = json.loads(invoke("tree", p, "--json").stdout)
-        assert doc["hierarchies"][0]["nodes"][-1]["depth"] == 99_999
+        assert doc["hierarchies"][0]["nodes"][-1]["depth"] == BIG - 1
 
 
-def test_100k_chain_in_a_real_process(big):
+def test_deep_chain_in_a_real_process(big):
     """No recursion limit in a real interpreter (the timeout only catches a hang)."""
     r = subprocess.run(
         [sys.executable, "-m", "skelcli", "tree", str(big / "chain.gltf"), "--scene"],
@@ -660,7 +666,8 @@ def test_100k_chain_in_a_real_process(big):
     )
     assert r.returncode == 0 and r.stderr == "", r.stderr
     lines = r.stdout.splitlines()
-    assert lines[-1].startswith("┆+") and lines[-1].endswith("n99999  #99999 node 99999")
+    last = BIG - 1
+    assert lines[-1].startswith("┆+") and lines[-1].endswith(f"n{last}  #{last} node {last}")
 
 
 def test_deep_tree_text_keeps_its_shape():
