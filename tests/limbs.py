@@ -197,8 +197,9 @@ def positions(path: Path, clip: int | None, at: np.ndarray, bones: dict[str, int
     FK (a BVH's by tests/test_bvh_input.numpy_fk, straight from its text; a zero pose that
     does not stand, Maya joints along X, gives way to the first frame)."""
     if path.suffix.lower() == ".bvh":
-        import skelcli
         from test_bvh_input import numpy_fk
+
+        import skelcli
 
         names, pos = numpy_fk(path)
         asset = skelcli.load(path)
